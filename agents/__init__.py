@@ -1,0 +1,1 @@
+"""Scripted policies (fuzzy, apf, oracle, random), evaluation and training code."""

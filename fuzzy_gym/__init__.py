@@ -1,0 +1,20 @@
+"""fuzzy_gym: a Gymnasium testbed for global fuzzy path planning and learned navigation."""
+
+from fuzzy_gym.scenario import (
+    Scenario,
+    ScenarioError,
+    bundled_scenario_path,
+    bundled_scenarios,
+    generate_scenario,
+    load_scenario,
+)
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "generate_scenario",
+    "bundled_scenarios",
+    "bundled_scenario_path",
+]
+__version__ = "0.1.0"

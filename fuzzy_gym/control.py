@@ -1,0 +1,53 @@
+"""Unicycle tracking of a reference velocity (paper, "Considering the robot dynamics").
+
+The planners produce a reference velocity vector in the world frame (eq. 17).
+A differential-drive robot cannot follow a vector that points behind it, so
+it turns in place first: the forward speed is the component of the reference
+along the heading (never negative: no reversing), the turn rate is
+proportional to the heading error; both are saturated and returned as the
+environment's normalised action in ``[-1, 1]``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["velocity_to_action", "wrap_angle"]
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Angle(s) wrapped to ``[-pi, pi)``."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def velocity_to_action(
+    v_ref: np.ndarray,
+    pose: np.ndarray,
+    max_speed: float,
+    max_turn_rate: float,
+    heading_gain: float = 3.0,
+    turn_in_place: float = np.pi / 2,
+) -> np.ndarray:
+    """Map a world-frame reference velocity to the normalised ``(speed, turn)`` action.
+
+    Parameters
+    ----------
+    v_ref : (2,) reference velocity in m/s (world frame).
+    pose : (3,) robot ``x, y, heading``.
+    max_speed, max_turn_rate : the env's action scale (m/s, rad/s).
+    heading_gain : turn rate per radian of heading error (1/s).
+    turn_in_place : heading error (rad) beyond which the robot stops and turns.
+
+    The forward speed is ``|v_ref| cos(err)``, scaled down smoothly as the error
+    grows and zero beyond ``turn_in_place``; the path therefore follows the
+    field's direction, and ``|v_ref|`` (V_att) only changes the trip time.
+    """
+    v_ref = np.asarray(v_ref, dtype=float)
+    speed = float(np.hypot(v_ref[0], v_ref[1]))
+    if speed < 1e-9:
+        return np.zeros(2, dtype=np.float32)
+    err = float(wrap_angle(np.arctan2(v_ref[1], v_ref[0]) - pose[2]))
+    omega = np.clip(heading_gain * err, -max_turn_rate, max_turn_rate)
+    forward = speed * max(np.cos(err), 0.0) if abs(err) < turn_in_place else 0.0
+    forward = min(forward, max_speed)
+    return np.array([forward / max_speed, omega / max_turn_rate], dtype=np.float32)

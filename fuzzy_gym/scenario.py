@@ -1,0 +1,436 @@
+"""Scenarios: the map a robot navigates, loaded from YAML, validated, or generated.
+
+The file format is a contract (see DESIGN.md)::
+
+    name: u_trap                 # str, required
+    arena: [0, 0, 20, 20]        # [xmin, ymin, xmax, ymax], metres; walls on the border
+    robot:
+      radius: 0.2                # metres, > 0
+      start: [3.0, 10.0, 0.0]    # x, y, heading (rad)
+    goal: [17.0, 10.0]           # x, y
+    goal_tolerance: 0.3          # metres, > 0 (optional, default 0.3)
+    obstacles:                   # simple polygons, either winding, concave allowed
+      - [[6, 6], [12, 6], [12, 14], [6, 14]]
+    max_steps: 3000              # optional
+
+Every refusal raises :class:`ScenarioError` naming the field and the reason.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+import yaml
+from shapely.geometry import Point, Polygon, box
+from shapely.ops import unary_union
+
+__all__ = [
+    "Scenario",
+    "ScenarioError",
+    "load_scenario",
+    "bundled_scenarios",
+    "bundled_scenario_path",
+    "generate_scenario",
+]
+
+DEFAULT_GOAL_TOLERANCE = 0.3  # metres
+DEFAULT_MAX_STEPS = 3000
+_TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "max_steps"}
+_ROBOT_KEYS = {"radius", "start"}
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; ``str()`` is ``"SOURCE: FIELD: reason"``."""
+
+    def __init__(self, field: str, reason: str, source: str | None = None):
+        self.field = field
+        self.reason = reason
+        self.source = source
+        prefix = f"{source}: " if source else ""
+        super().__init__(f"{prefix}{field}: {reason}")
+
+    def with_source(self, source: str) -> ScenarioError:
+        return ScenarioError(self.field, self.reason, source)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated navigation problem. Lengths in metres, angles in radians.
+
+    ``obstacles`` holds each polygon as a tuple of ``(x, y)`` vertices in the
+    order given (either winding; concave polygons allowed).
+    """
+
+    name: str
+    arena: tuple[float, float, float, float]
+    robot_radius: float
+    start: tuple[float, float, float]
+    goal: tuple[float, float]
+    goal_tolerance: float = DEFAULT_GOAL_TOLERANCE
+    obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
+    max_steps: int = DEFAULT_MAX_STEPS
+    source: str | None = field(default=None, compare=False)
+
+    # --- derived geometry -------------------------------------------------
+    def obstacle_polygons(self) -> list[Polygon]:
+        """The obstacles as shapely polygons (not inflated)."""
+        return [Polygon(v) for v in self.obstacles]
+
+    def arena_box(self) -> Polygon:
+        return box(*self.arena)
+
+    def free_space(self, margin: float = 0.0) -> shapely.Geometry:
+        """Configuration space of the disc robot: the points its centre may occupy.
+
+        The arena shrunk by ``radius + margin`` minus every obstacle inflated
+        by ``radius + margin`` (the paper's note: robot size added to obstacles).
+        """
+        r = self.robot_radius + margin
+        inner = self.arena_box().buffer(-r, join_style="mitre")
+        if not self.obstacles:
+            return inner
+        inflated = unary_union([p.buffer(r) for p in self.obstacle_polygons()])
+        return inner.difference(inflated)
+
+    @property
+    def start_xy(self) -> np.ndarray:
+        return np.array(self.start[:2], dtype=float)
+
+    @property
+    def goal_xy(self) -> np.ndarray:
+        return np.array(self.goal, dtype=float)
+
+    def with_obstacles(self, obstacles: Sequence[Sequence[Sequence[float]]]) -> Scenario:
+        """A copy with ``obstacles`` appended (validated as polygons)."""
+        extra = tuple(
+            _polygon(v, f"obstacles[{len(self.obstacles) + i}]") for i, v in enumerate(obstacles)
+        )
+        d = self.to_dict()
+        d["obstacles"] = [list(map(list, o)) for o in self.obstacles + extra]
+        return load_scenario(d)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario in the file format (round-trips through :func:`load_scenario`)."""
+        return {
+            "name": self.name,
+            "arena": list(self.arena),
+            "robot": {"radius": self.robot_radius, "start": list(self.start)},
+            "goal": list(self.goal),
+            "goal_tolerance": self.goal_tolerance,
+            "obstacles": [[list(v) for v in poly] for poly in self.obstacles],
+            "max_steps": self.max_steps,
+        }
+
+
+# --- validation helpers ---------------------------------------------------------------------
+
+
+def _number(value: Any, field: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(field, f"expected a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ScenarioError(field, f"number is not finite ({value!r})")
+    return float(value)
+
+
+def _vector(value: Any, n: int, field: str) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise ScenarioError(field, f"expected a list of {n} numbers, got {value!r}")
+    return tuple(_number(v, f"{field}[{i}]") for i, v in enumerate(value))
+
+
+def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, (list, tuple)):
+        raise ScenarioError(field, f"expected a list of [x, y] vertices, got {value!r}")
+    verts = [_vector(v, 2, f"{field}[{i}]") for i, v in enumerate(value)]
+    # drop a repeated closing vertex and consecutive duplicates
+    cleaned: list[tuple[float, float]] = []
+    for v in verts:
+        if not cleaned or v != cleaned[-1]:
+            cleaned.append(v)
+    if len(cleaned) > 1 and cleaned[0] == cleaned[-1]:
+        cleaned.pop()
+    if len(set(cleaned)) < 3:
+        raise ScenarioError(field, f"polygon has fewer than 3 distinct vertices ({len(set(cleaned))})")
+    poly = Polygon(cleaned)
+    if poly.area <= 1e-12:
+        raise ScenarioError(field, "polygon has zero area")
+    if not poly.is_valid:
+        raise ScenarioError(field, "polygon crosses itself (not a simple polygon)")
+    return tuple(cleaned)
+
+
+def _check_keys(data: Mapping, allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ScenarioError(f"{prefix}{unknown[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+
+
+def _require(data: Mapping, key: str, where: str = "") -> Any:
+    if key not in data:
+        prefix = f"{where}." if where else ""
+        raise ScenarioError(f"{prefix}{key}", "required key is missing")
+    return data[key]
+
+
+def _parse(data: Any) -> Scenario:
+    if not isinstance(data, Mapping):
+        raise ScenarioError("<root>", f"expected a mapping of scenario keys, got {type(data).__name__}")
+    _check_keys(data, _TOP_KEYS, "")
+    name = _require(data, "name")
+    if not isinstance(name, str) or not name.strip():
+        raise ScenarioError("name", f"expected a non-empty string, got {name!r}")
+    arena = _vector(_require(data, "arena"), 4, "arena")
+    if not (arena[2] > arena[0] and arena[3] > arena[1]):
+        raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
+    robot = _require(data, "robot")
+    if not isinstance(robot, Mapping):
+        raise ScenarioError("robot", f"expected a mapping with radius and start, got {robot!r}")
+    _check_keys(robot, _ROBOT_KEYS, "robot")
+    radius = _number(_require(robot, "radius", "robot"), "robot.radius")
+    if radius <= 0:
+        raise ScenarioError("robot.radius", f"must be positive, got {radius}")
+    start = _vector(_require(robot, "start", "robot"), 3, "robot.start")
+    goal = _vector(_require(data, "goal"), 2, "goal")
+    tol = _number(data.get("goal_tolerance", DEFAULT_GOAL_TOLERANCE), "goal_tolerance")
+    if tol <= 0:
+        raise ScenarioError("goal_tolerance", f"must be positive, got {tol}")
+    raw_obs = data.get("obstacles", [])
+    if raw_obs is None:
+        raw_obs = []
+    if not isinstance(raw_obs, (list, tuple)):
+        raise ScenarioError("obstacles", f"expected a list of polygons, got {raw_obs!r}")
+    obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(raw_obs))
+    max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps <= 0:
+        raise ScenarioError("max_steps", f"expected a positive integer, got {max_steps!r}")
+
+    scenario = Scenario(
+        name=name.strip(),
+        arena=arena,  # type: ignore[arg-type]
+        robot_radius=radius,
+        start=start,  # type: ignore[arg-type]
+        goal=goal,  # type: ignore[arg-type]
+        goal_tolerance=tol,
+        obstacles=obstacles,
+        max_steps=max_steps,
+    )
+    _check_placement(scenario)
+    return scenario
+
+
+def _check_placement(s: Scenario) -> None:
+    """Start and goal inside the arena, clear of obstacles, in one free component."""
+    xmin, ymin, xmax, ymax = s.arena
+    polys = s.obstacle_polygons()
+    for field_name, xy in (("robot.start", s.start[:2]), ("goal", s.goal)):
+        x, y = xy
+        if not (xmin < x < xmax and ymin < y < ymax):
+            raise ScenarioError(field_name, f"point ({x:g}, {y:g}) is outside the arena {list(s.arena)}")
+        wall = min(x - xmin, xmax - x, y - ymin, ymax - y)
+        if wall < s.robot_radius:
+            raise ScenarioError(
+                field_name, f"within the robot radius ({s.robot_radius:g}) of the arena wall ({wall:.3g} m)"
+            )
+        p = Point(x, y)
+        for i, poly in enumerate(polys):
+            d = poly.distance(p)
+            if d < s.robot_radius:
+                where = "inside" if poly.covers(p) else f"{d:.3g} m from"
+                raise ScenarioError(
+                    field_name,
+                    f"{where} obstacles[{i}], closer than the robot radius ({s.robot_radius:g})",
+                )
+    free = s.free_space()
+    parts = list(getattr(free, "geoms", [free]))
+    start_p, goal_p = Point(s.start[:2]), Point(s.goal)
+    tol = 1e-9
+    comp = [i for i, g in enumerate(parts) if g.distance(start_p) <= tol]
+    if not comp or parts[comp[0]].distance(goal_p) > tol:
+        raise ScenarioError(
+            "goal",
+            "cannot be reached from the start: start and goal lie in different components of the "
+            "free space (obstacles inflated by the robot radius)",
+        )
+
+
+def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scenario:
+    """Load and validate a scenario from a YAML path, a dict, or pass a :class:`Scenario` through.
+
+    A bare name (``"u_trap"``) that is not an existing path loads the bundled
+    scenario of that name. Raises :class:`ScenarioError` (a ``ValueError``)
+    naming the file and the field.
+    """
+    if isinstance(path_or_dict, Scenario):
+        return path_or_dict
+    if isinstance(path_or_dict, Mapping):
+        return _parse(path_or_dict)
+    if not isinstance(path_or_dict, (str, os.PathLike)):
+        raise ScenarioError("scenario", f"expected a path, a dict or a Scenario, got {type(path_or_dict).__name__}")
+    path = Path(path_or_dict)
+    if not path.exists() and isinstance(path_or_dict, str) and (SCENARIO_DIR / f"{path_or_dict}.yaml").exists():
+        path = SCENARIO_DIR / f"{path_or_dict}.yaml"
+    source = str(path_or_dict)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ScenarioError("file", "no such file", source) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError("file", f"cannot read ({exc.__class__.__name__}: {exc})", source) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError("<yaml>", f"not valid YAML{where}: {problem}", source) from None
+    try:
+        scenario = _parse(data)
+    except ScenarioError as exc:
+        raise exc.with_source(source) from None
+    return Scenario(**{**scenario.__dict__, "source": str(path)})
+
+
+def bundled_scenarios() -> list[str]:
+    """Names of the scenarios shipped in ``configs/scenarios`` (package data)."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def bundled_scenario_path(name: str) -> Path:
+    path = SCENARIO_DIR / f"{name}.yaml"
+    if not path.exists():
+        raise ScenarioError("scenario", f"no bundled scenario named {name!r} (have: {', '.join(bundled_scenarios())})")
+    return path
+
+
+# --- procedural generator -------------------------------------------------------------------
+
+
+def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+    k = int(rng.integers(3, 8))
+    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
+    radii = size * rng.uniform(0.55, 1.0, k)
+    pts = centre + np.c_[radii * np.cos(angles), radii * np.sin(angles)]
+    hull = Polygon(pts).convex_hull
+    return np.asarray(hull.exterior.coords[:-1])
+
+
+def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+    """A U, L or C shape of outer size ``size`` with wall thickness ~size/4, randomly rotated."""
+    kind = rng.choice(["U", "L", "C"])
+    s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
+    if kind == "U":
+        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
+    elif kind == "L":
+        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
+    else:  # C: a U with its arms turned inward
+        a = s * 0.45
+        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t), (s, s),
+               (-s, s)]
+        pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
+    theta = rng.uniform(0, 2 * np.pi)
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    return centre + np.asarray(pts, dtype=float) @ rot.T
+
+
+def generate_scenario(
+    rng: np.random.Generator | int | None = None,
+    n_obstacles: int = 10,
+    concave_fraction: float = 0.3,
+    arena: tuple[float, float, float, float] = (0.0, 0.0, 20.0, 20.0),
+    robot_radius: float = 0.2,
+    size_range: tuple[float, float] = (0.6, 2.0),
+    min_gap: float | None = None,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    name: str | None = None,
+) -> Scenario:
+    """A seeded random map: ``n_obstacles`` polygons, ``concave_fraction`` of them U/L/C shapes.
+
+    Obstacles keep at least ``min_gap`` metres between each other and from the
+    walls (default ``2.5 * robot_radius``, so every gap is passable). Start and
+    goal are drawn in the free space with clearance, far apart, in one
+    connected component; the result always passes :func:`load_scenario`.
+    """
+    if not isinstance(rng, np.random.Generator):
+        rng = np.random.default_rng(rng)
+    if n_obstacles < 0:
+        raise ValueError(f"n_obstacles: must be >= 0, got {n_obstacles}")
+    if not 0.0 <= concave_fraction <= 1.0:
+        raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
+    gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
+    xmin, ymin, xmax, ymax = arena
+    inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
+    for _attempt in range(50):
+        placed: list[np.ndarray] = []
+        grown: list[Polygon] = []
+        n_concave = int(round(n_obstacles * concave_fraction))
+        tries = 0
+        while len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1):
+            tries += 1
+            size = rng.uniform(*size_range)
+            centre = rng.uniform([xmin, ymin], [xmax, ymax])
+            maker = _random_concave if len(placed) < n_concave else _random_convex
+            verts = np.round(maker(rng, centre, size), 3)
+            poly = Polygon(verts)
+            if not poly.is_valid or not inner.contains(poly):
+                continue
+            if any(poly.distance(g) < gap for g in grown):
+                continue
+            placed.append(verts)
+            grown.append(poly)
+        scenario_dict = {
+            "name": name or f"generated_{n_obstacles}",
+            "arena": list(arena),
+            "robot": {"radius": robot_radius, "start": [0.0, 0.0, 0.0]},
+            "goal": [0.0, 0.0],
+            "obstacles": [v.tolist() for v in placed],
+            "max_steps": max_steps,
+        }
+        probe = Scenario(
+            name="probe", arena=tuple(arena), robot_radius=robot_radius, start=(0.0, 0.0, 0.0),
+            goal=(0.0, 0.0), obstacles=tuple(tuple(map(tuple, v)) for v in placed),
+        )
+        free = probe.free_space(margin=robot_radius)
+        comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
+        if not comps or comps[0].is_empty:
+            continue
+        region = comps[0]
+        pts = _sample_in(rng, region, 64)
+        if len(pts) < 2:
+            continue
+        dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+        i, j = np.unravel_index(np.argmax(dists), dists.shape)
+        # a far pair, but not always the farthest: pick among the pairs above the 80th percentile
+        far = np.argwhere(dists >= np.quantile(dists, 0.9))
+        i, j = far[rng.integers(len(far))]
+        if i == j:
+            continue
+        heading = float(rng.uniform(-np.pi, np.pi))
+        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
+        scenario_dict["goal"] = [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
+        try:
+            return load_scenario(scenario_dict)
+        except ScenarioError:
+            continue
+    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or size_range")
+
+
+def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
+    minx, miny, maxx, maxy = region.bounds
+    out: list[np.ndarray] = []
+    for _ in range(50):
+        cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
+        inside = shapely.contains_xy(region, cand[:, 0], cand[:, 1])
+        out.extend(cand[inside])
+        if len(out) >= n:
+            break
+    return np.asarray(out[:n])
