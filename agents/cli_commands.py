@@ -25,5 +25,5 @@ def _add_bench(sub) -> None:
 def _run_bench(args) -> int:
     import importlib
 
-    mod = importlib.import_module(f"benchmarks.bench_{args.what}")
+    mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     return int(mod.main(["--steps", str(args.steps)]) or 0)

@@ -1,0 +1,1 @@
+"""Benchmarks behind ``fuzzy-gym bench NAME`` (thin scripts in ``benchmarks/`` call these)."""
