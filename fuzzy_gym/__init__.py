@@ -1,5 +1,6 @@
 """fuzzy_gym: a Gymnasium testbed for global fuzzy path planning and learned navigation."""
 
+from fuzzy_gym.envs import register_envs as _register_envs
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
@@ -18,3 +19,6 @@ __all__ = [
     "bundled_scenario_path",
 ]
 __version__ = "0.1.0"
+
+# Registration is idempotent, so gym.make("fuzzy_gym:FuzzyNav-v0") works in any process.
+_register_envs()

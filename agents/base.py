@@ -1,0 +1,88 @@
+"""The base of every scripted agent: SB3's ``predict`` over an env it can read.
+
+A scripted policy is *global*: it reads the map and the robot's state from
+the env it controls (``env.unwrapped``: ``scenario``, ``obstacles``,
+``robot_pose``, ``robot_velocity``, ``max_speed``, ``max_turn_rate``, ``dt``,
+``goal``...) rather than from the observation. It still has the signature of
+``stable_baselines3.common.type_aliases.PolicyPredictor``, so SB3's
+``evaluate_policy`` and this package's harness score it like a trained model.
+
+Subclasses implement :meth:`ScriptedPolicy.act` (one action for the env's
+current state) and, when they keep per-episode state, :meth:`reset`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ScriptedPolicy"]
+
+
+class ScriptedPolicy:
+    """Base class: holds the env, answers ``predict`` with :meth:`act`.
+
+    Parameters
+    ----------
+    env : the (possibly wrapped) ``FuzzyNavEnv`` this policy drives; it is read
+        through ``env.unwrapped`` at every step.
+
+    Lifecycle: the caller resets the env first, then calls
+    ``policy.reset(seed=episode_seed)``, then ``predict`` once per step.
+    ``predict(..., episode_start=[True])`` also calls ``reset()`` (no seed), as
+    SB3's ``evaluate_policy`` signals episode starts that way.
+    """
+
+    #: name used in results tables; subclasses override
+    name: str = "scripted"
+
+    def __init__(self, env: Any):
+        self.env = env
+
+    @property
+    def unwrapped(self) -> Any:
+        """The bare env (``env.unwrapped``): scenario, pose, obstacles, scales."""
+        return self.env.unwrapped
+
+    # --- hooks for subclasses -------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> None:
+        """Start of an episode (after ``env.reset``). ``seed`` reseeds stochastic policies."""
+
+    def act(self, observation: np.ndarray | None) -> np.ndarray:
+        """The normalised action ``(2,)`` float32 in ``[-1, 1]`` for the env's current state."""
+        raise NotImplementedError
+
+    # --- SB3 PolicyPredictor --------------------------------------------------------------
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray] | None,
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = True,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
+        """``(action, state)`` as SB3's ``BasePolicy.predict``; ``state`` passes through.
+
+        A batched observation (one more leading axis than the env's
+        observation space, as a one-env ``VecEnv`` gives) gets a batched
+        ``(1, 2)`` action back. The policy controls one env, so only batches of
+        one make sense.
+        """
+        if episode_start is not None and bool(np.any(episode_start)):
+            self.reset()
+        action = np.asarray(self.act(observation), dtype=np.float32)
+        if _is_batched(observation, getattr(self.env, "observation_space", None)):
+            action = action[None]
+        return action, state
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+def _is_batched(observation: Any, space: Any) -> bool:
+    if observation is None or isinstance(observation, dict) or space is None:
+        return False
+    shape = getattr(space, "shape", None)
+    if shape is None:
+        return False
+    return np.ndim(observation) == len(shape) + 1

@@ -1,0 +1,430 @@
+"""The evaluation harness: agents x scenarios x episodes -> per-episode metrics and a summary.
+
+``evaluate(["u_trap"], ["apf", "oracle"], episodes=3, seed=0)`` returns
+``{"episodes": [...], "summary": {...}}`` with only JSON-native values (no
+NaN: undefined numbers are ``None``). Episode ``i`` of every (scenario, agent)
+pair uses seed ``seed + i`` for both ``env.reset`` and ``agent.reset``, so
+agents are compared on the same starts. Each episode runs in a fresh env with
+a fresh agent, so results do not depend on the order or on the number of
+worker processes (``workers``); only ``planner_us_per_step`` is a timing.
+
+Episode fields (**contract** in DESIGN.md, extended):
+
+=====================  ==================================================================
+scenario, agent, seed  scenario name, agent name, episode seed
+success                reached the goal (``info["is_success"]`` at the end)
+collision              at least one step with contact (``collisions`` counts them)
+timeout                truncated by the time limit without reaching the goal
+steps, time_s          env steps taken; simulated seconds (``steps * dt``)
+path_length            metres driven (polyline through the poses, start included)
+optimal_length         oracle shortest path from the start pose, metres (``None``: none)
+path_ratio             ``path_length / optimal_length`` (``None`` if undefined)
+spl                    success weighted by path length (Anderson et al. 2018)
+min_clearance          smallest ``info["clearance"]`` over the episode, metres
+mean_abs_turn_rate     mean ``|omega|``, rad/s
+jerk                   mean squared jerk of the position, (m/s^3)^2
+planner_us_per_step    wall time of ``agent.predict`` per step, microseconds
+return                 sum of rewards
+=====================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from agents import metrics
+from agents.oracle import optimal_length
+from fuzzy_gym.scenario import Scenario, load_scenario
+
+__all__ = ["run_episode", "evaluate", "summarize", "format_table", "EPISODE_FIELDS"]
+
+EPISODE_FIELDS = (
+    "scenario",
+    "agent",
+    "seed",
+    "episode",
+    "success",
+    "collision",
+    "timeout",
+    "steps",
+    "time_s",
+    "path_length",
+    "optimal_length",
+    "path_ratio",
+    "spl",
+    "min_clearance",
+    "mean_abs_turn_rate",
+    "jerk",
+    "collisions",
+    "return",
+    "planner_us_per_step",
+)
+TIMING_FIELDS = ("planner_us_per_step",)
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def _num(x: Any) -> float | None:
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) -> dict[str, Any]:
+    """Run one episode of ``agent`` in ``env`` from ``env.reset(seed=seed)``; its metrics as a dict.
+
+    ``agent`` is a :class:`agents.base.ScriptedPolicy` (or any object with
+    ``reset(seed)`` and SB3's ``predict``). With ``keep_trajectory`` the dict
+    also holds ``"trajectory"``: the ``(T, 2)`` positions (not JSON).
+    """
+    obs, info = env.reset(seed=int(seed))
+    u = env.unwrapped
+    if hasattr(agent, "reset"):
+        agent.reset(seed=int(seed))
+    pose = np.array(u.robot_pose, dtype=float)
+    scenario = u.scenario
+    opt = optimal_length(scenario, start=pose[:2], obstacles=list(u.obstacles))
+    positions = [pose[:2].copy()]
+    omegas: list[float] = []
+    clearances = [info["clearance"]] if "clearance" in info else []
+    collisions = 0
+    ret = 0.0
+    predict_ns = 0
+    steps = 0
+    terminated = truncated = False
+    hard_cap = (
+        10 * int(scenario.max_steps) + 1000
+    )  # the env truncates itself; this only guards a bug
+    while not (terminated or truncated) and steps < hard_cap:
+        t0 = time.perf_counter_ns()
+        action, _ = agent.predict(obs, deterministic=True)
+        predict_ns += time.perf_counter_ns() - t0
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        ret += float(reward)
+        positions.append(np.array(u.robot_pose[:2], dtype=float))
+        omegas.append(float(u.robot_velocity[1]))
+        if "clearance" in info:
+            clearances.append(float(info["clearance"]))
+        collisions += int(bool(info.get("collision", False)))
+    success = bool(info.get("is_success", False))
+    traj = np.asarray(positions)
+    length = metrics.path_length(traj)
+    dt = float(u.dt)
+    record: dict[str, Any] = {
+        "scenario": str(scenario.name),
+        "agent": str(getattr(agent, "name", type(agent).__name__)),
+        "seed": int(seed),
+        "success": success,
+        "collision": collisions > 0,
+        "timeout": bool(truncated or steps >= hard_cap) and not bool(terminated),
+        "steps": int(steps),
+        "time_s": metrics.time_s(steps, dt),
+        "path_length": length,
+        "optimal_length": _num(opt),
+        "path_ratio": metrics.path_ratio(length, opt),
+        "spl": metrics.spl(success, opt, length),
+        "min_clearance": _num(metrics.min_clearance(clearances)),
+        "mean_abs_turn_rate": metrics.mean_abs_turn_rate(omegas),
+        "jerk": _num(metrics.jerk(traj, dt)),
+        "collisions": int(collisions),
+        "return": _num(ret),
+        "planner_us_per_step": predict_ns / 1e3 / max(steps, 1),
+    }
+    if keep_trajectory:
+        record["trajectory"] = traj
+    return record
+
+
+# --- tasks and workers ---------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Task:
+    scenario: Scenario
+    agent: str
+    seed: int
+    episode: int
+    env_kwargs: tuple[tuple[str, Any], ...] = ()
+    agent_kwargs: tuple[tuple[str, Any], ...] = ()
+    keep_trajectory: bool = False
+
+
+def _make_env(scenario: Scenario, env_kwargs: Mapping[str, Any]):
+    from fuzzy_gym.envs.nav_env import FuzzyNavEnv
+
+    return FuzzyNavEnv(scenario=scenario, **dict(env_kwargs))
+
+
+def _run_task(task: _Task) -> dict[str, Any]:
+    from agents.registry import make_agent
+
+    env = _make_env(task.scenario, dict(task.env_kwargs))
+    try:
+        agent = make_agent(task.agent, env, **dict(task.agent_kwargs))
+        record = run_episode(env, agent, task.seed, keep_trajectory=task.keep_trajectory)
+    finally:
+        env.close()
+    record["agent"] = task.agent
+    record["episode"] = task.episode
+    return record
+
+
+def _init_worker() -> None:
+    for var in _THREAD_VARS:
+        os.environ[var] = "1"
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+
+
+class _Progress:
+    """tqdm when installed (and stderr is a terminal), else a plain counter on a terminal."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.total, self.done = total, 0
+        self.bar = None
+        self.enabled = enabled and sys.stderr.isatty()
+        if enabled:
+            try:
+                from tqdm import tqdm
+
+                self.bar = tqdm(
+                    total=total, desc="episodes", unit="ep", file=sys.stderr, disable=None
+                )
+            except ImportError:
+                self.bar = None
+
+    def update(self, text: str = "") -> None:
+        self.done += 1
+        if self.bar is not None:
+            self.bar.set_postfix_str(text, refresh=False)
+            self.bar.update(1)
+        elif self.enabled:
+            print(f"\r{self.done}/{self.total} {text}", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.enabled:
+            print(file=sys.stderr)
+
+
+def evaluate(
+    scenarios: Iterable[Scenario | str | os.PathLike | Mapping],
+    agents: Sequence[str],
+    episodes: int = 1,
+    seed: int = 0,
+    workers: int = 1,
+    progress: bool = True,
+    env_kwargs: Mapping[str, Any] | None = None,
+    agent_kwargs: Mapping[str, Mapping[str, Any]] | None = None,
+    max_steps: int | None = None,
+    keep_trajectories: bool = False,
+) -> dict[str, Any]:
+    """Every agent on every scenario for ``episodes`` episodes (seeds ``seed + i``).
+
+    Parameters
+    ----------
+    scenarios : scenarios (paths, bundled names, dicts or ``Scenario`` objects).
+    agents : agent names for :func:`agents.registry.make_agent`.
+    episodes : episodes per (scenario, agent) pair, >= 1.
+    workers : processes (``spawn`` context, one BLAS/torch thread each); the
+        results equal those of one worker apart from ``planner_us_per_step``.
+    env_kwargs : passed to ``FuzzyNavEnv`` (e.g. ``collision="ignore"``).
+    agent_kwargs : ``{agent_name: {param: value}}`` for the agents' constructors.
+    max_steps : overrides every scenario's ``max_steps``.
+    keep_trajectories : also return ``"trajectories"``, the ``(T, 2)`` arrays
+        of the episodes in order (not JSON; used for plots).
+
+    Episodes come back ordered by scenario, then agent, then episode index.
+    """
+    if int(episodes) < 1:
+        raise ValueError(f"episodes: must be >= 1, got {episodes}")
+    if int(workers) < 1:
+        raise ValueError(f"workers: must be >= 1, got {workers}")
+    scen = [load_scenario(s) for s in scenarios]
+    if max_steps is not None:
+        if int(max_steps) < 1:
+            raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
+        scen = [dataclasses.replace(s, max_steps=int(max_steps)) for s in scen]
+    env_kw = tuple(sorted((env_kwargs or {}).items()))
+    tasks = [
+        _Task(
+            s,
+            a,
+            int(seed) + i,
+            i,
+            env_kw,
+            tuple(sorted(((agent_kwargs or {}).get(a) or {}).items())),
+            keep_trajectories,
+        )
+        for s in scen
+        for a in agents
+        for i in range(int(episodes))
+    ]
+    bar = _Progress(len(tasks), progress)
+    records: list[dict[str, Any]] = []
+    try:
+        if int(workers) == 1 or len(tasks) == 1:
+            for t in tasks:
+                records.append(_run_task(t))
+                bar.update(f"{t.agent}@{t.scenario.name}")
+        else:
+            records = _run_pool(tasks, min(int(workers), len(tasks)), bar.update)
+    finally:
+        bar.close()
+    trajectories = [r.pop("trajectory", None) for r in records]
+    ordered = [{k: r[k] for k in EPISODE_FIELDS if k in r} for r in records]
+    out: dict[str, Any] = {"episodes": ordered, "summary": summarize(ordered, agents)}
+    if keep_trajectories:
+        out["trajectories"] = trajectories
+    return out
+
+
+def _run_pool(
+    tasks: list[_Task], workers: int, tick: Callable[[str], None]
+) -> list[dict[str, Any]]:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+    os.environ.update({v: "1" for v in _THREAD_VARS})  # inherited by the spawned workers
+    try:
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(
+            max_workers=workers, mp_context=ctx, initializer=_init_worker
+        ) as pool:
+            futures = [pool.submit(_run_task, t) for t in tasks]
+            records = []
+            for t, f in zip(tasks, futures, strict=True):
+                records.append(f.result())
+                tick(f"{t.agent}@{t.scenario.name}")
+            return records
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+# --- summary -------------------------------------------------------------------------------
+
+
+def _mean(xs: list[float]) -> float | None:
+    xs = [x for x in xs if x is not None]
+    return float(sum(xs) / len(xs)) if xs else None
+
+
+def _stats(eps: list[dict[str, Any]]) -> dict[str, Any]:
+    n = len(eps)
+    wins = [e for e in eps if e["success"]]
+    ratios = [e["path_ratio"] for e in wins if e.get("path_ratio") is not None]
+    return {
+        "n": n,
+        "success_rate": len(wins) / n if n else None,
+        "collision_rate": sum(bool(e["collision"]) for e in eps) / n if n else None,
+        "timeout_rate": sum(bool(e["timeout"]) for e in eps) / n if n else None,
+        "path_ratio_median": float(statistics.median(ratios)) if ratios else None,
+        "path_ratio_mean": _mean(ratios),
+        "spl_mean": _mean([e.get("spl") for e in eps]),
+        "min_clearance_min": min(
+            (e["min_clearance"] for e in eps if e.get("min_clearance") is not None), default=None
+        ),
+        "steps_mean": _mean([e["steps"] for e in eps]),
+        "planner_us_per_step_mean": _mean([e.get("planner_us_per_step") for e in eps]),
+    }
+
+
+def summarize(
+    episodes: list[dict[str, Any]], agents: Sequence[str] | None = None
+) -> dict[str, Any]:
+    """Rates and means per agent (``per_agent``) and per agent and scenario (``per_agent_scenario``).
+
+    Path ratios are over successful episodes only; the SPL mean over all.
+    """
+    order = list(dict.fromkeys([*(agents or []), *(e["agent"] for e in episodes)]))
+    per_agent: dict[str, Any] = {}
+    per_pair: dict[str, dict[str, Any]] = {}
+    for a in order:
+        mine = [e for e in episodes if e["agent"] == a]
+        if not mine:
+            continue
+        per_agent[a] = _stats(mine)
+        names = list(dict.fromkeys(e["scenario"] for e in mine))
+        per_pair[a] = {s: _stats([e for e in mine if e["scenario"] == s]) for s in names}
+    return {"per_agent": per_agent, "per_agent_scenario": per_pair}
+
+
+def format_table(summary: Mapping[str, Any]) -> str:
+    """A plain-text table of the summary: one row per agent and scenario, then the agent's total."""
+
+    def pct(x):
+        return "-" if x is None else f"{100 * x:.0f}%"
+
+    def f2(x):
+        return "-" if x is None else f"{x:.2f}"
+
+    def f0(x):
+        return "-" if x is None else f"{x:.0f}"
+
+    header = (
+        "agent",
+        "scenario",
+        "n",
+        "success",
+        "collision",
+        "timeout",
+        "ratio_med",
+        "spl",
+        "us/step",
+    )
+    rows = []
+    for a, by_s in summary["per_agent_scenario"].items():
+        items = list(by_s.items())
+        if len(items) > 1:
+            items.append(("(all)", summary["per_agent"][a]))
+        for s, st in items:
+            rows.append(
+                (
+                    a,
+                    s,
+                    str(st["n"]),
+                    pct(st["success_rate"]),
+                    pct(st["collision_rate"]),
+                    pct(st["timeout_rate"]),
+                    f2(st["path_ratio_median"]),
+                    f2(st["spl_mean"]),
+                    f0(st["planner_us_per_step_mean"]),
+                )
+            )
+    widths = [
+        max(len(h), *(len(r[i]) for r in rows)) if rows else len(h) for i, h in enumerate(header)
+    ]
+    lines = [
+        "  ".join(
+            h.ljust(w) if i < 2 else h.rjust(w)
+            for i, (h, w) in enumerate(zip(header, widths, strict=True))
+        )
+    ]
+    for r in rows:
+        lines.append(
+            "  ".join(
+                c.ljust(w) if i < 2 else c.rjust(w)
+                for i, (c, w) in enumerate(zip(r, widths, strict=True))
+            )
+        )
+    return "\n".join(lines)

@@ -1,0 +1,223 @@
+"""``fuzzy-gym evaluate``: argument checks, output files, table and plots.
+
+All input is checked before the first episode runs; every user error is a
+``UsageError`` (one line ``error: ...``, exit 2). Output files are written to
+a temporary file beside the target and renamed into place at the end, so a
+failed run leaves no partial file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from fuzzy_gym.cli import UsageError
+
+__all__ = ["run", "to_json", "write_atomic", "plot_episodes"]
+
+
+def _jsonable(x: Any) -> Any:
+    """Python-native copy: numpy scalars to int/float/bool, NaN/inf to None, tuples to lists."""
+    import numpy as np
+
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    return x
+
+
+def to_json(result: dict[str, Any]) -> str:
+    data = {"episodes": result["episodes"], "summary": result["summary"]}
+    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+
+
+def _to_csv(episodes: list[dict[str, Any]]) -> str:
+    from agents.evaluate import EPISODE_FIELDS
+
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(EPISODE_FIELDS), lineterminator="\n")
+    w.writeheader()
+    for e in episodes:
+        w.writerow({k: ("" if e.get(k) is None else e.get(k)) for k in EPISODE_FIELDS})
+    return buf.getvalue()
+
+
+def write_atomic(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` to a temporary file in the target's directory, then rename it into place."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _check_output(option: str, value: str | None, allow_stdout: bool = False) -> None:
+    if value is None or (allow_stdout and value == "-"):
+        return
+    p = Path(value)
+    if p.is_dir():
+        raise UsageError(f"{option}: {value} is a directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{option}: directory {parent} does not exist")
+
+
+def _scenarios(args) -> list:
+    from agents.suites import SuiteError, generated_scenarios, load_suite
+    from fuzzy_gym.scenario import load_scenario
+
+    out = [load_scenario(s) for s in args.scenario]  # ScenarioError -> one line, exit 2
+    for name in args.suite:
+        try:
+            out += load_suite(name)
+        except SuiteError as exc:
+            raise UsageError(str(exc)) from None
+    if args.generated is not None:
+        if args.generated < 1:
+            raise UsageError(f"--generated: must be >= 1, got {args.generated}")
+        try:
+            out += generated_scenarios(args.generated, args.seed)
+        except (SuiteError, RuntimeError) as exc:
+            raise UsageError(f"--generated: {exc}") from None
+    if not out:
+        raise UsageError("evaluate: give at least one --scenario, --suite or --generated")
+    return out
+
+
+def _check_agents(names: list[str], scenario) -> None:
+    from agents.evaluate import _make_env
+    from agents.registry import check_agent_name, make_agent
+
+    if not names:
+        raise UsageError(
+            "evaluate: give at least one --agent (fuzzy, apf, oracle, random, sb3:PATH.zip)"
+        )
+    env = None
+    try:
+        for name in names:
+            try:
+                check_agent_name(name)
+                if env is None:
+                    env = _make_env(scenario, {})
+                    env.reset(seed=0)
+                make_agent(name, env)  # e.g. an SB3 model whose observations do not fit the env
+            except ValueError as exc:
+                raise UsageError(str(exc)) from None
+    finally:
+        if env is not None:
+            env.close()
+
+
+def run(args) -> int:
+    if args.episodes < 1:
+        raise UsageError(f"--episodes: must be >= 1, got {args.episodes}")
+    if args.workers < 1:
+        raise UsageError(f"--workers: must be >= 1, got {args.workers}")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise UsageError(f"--max-steps: must be >= 1, got {args.max_steps}")
+    _check_output("--json", args.json, allow_stdout=True)
+    _check_output("--csv", args.csv)
+    if args.plot is not None and Path(args.plot).exists() and not Path(args.plot).is_dir():
+        raise UsageError(f"--plot: {args.plot} exists and is not a directory")
+    scenarios = _scenarios(args)
+    agents = list(dict.fromkeys(args.agent))
+    _check_agents(agents, scenarios[0])
+
+    from agents.evaluate import evaluate, format_table
+
+    result = evaluate(
+        scenarios,
+        agents,
+        episodes=args.episodes,
+        seed=args.seed,
+        workers=args.workers,
+        progress=not args.no_progress,
+        max_steps=args.max_steps,
+        keep_trajectories=args.plot is not None,
+    )
+    table_out = sys.stderr if args.json == "-" else sys.stdout
+    print(format_table(result["summary"]), file=table_out)
+    if args.json == "-":
+        sys.stdout.write(to_json(result))
+        sys.stdout.flush()
+    elif args.json is not None:
+        write_atomic(args.json, to_json(result))
+    if args.csv is not None:
+        write_atomic(args.csv, _to_csv(result["episodes"]))
+    if args.plot is not None:
+        files = plot_episodes(result, scenarios, agents, args.episodes, args.plot)
+        print(f"wrote {len(files)} plots to {args.plot}", file=sys.stderr)
+    return 0
+
+
+def plot_episodes(
+    result: dict[str, Any],
+    scenarios: list,
+    agents: list[str],
+    episodes: int,
+    directory: str | os.PathLike,
+) -> list[Path]:
+    """One PNG per (scenario, episode): the map and every agent's trajectory over it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+    from matplotlib.patches import Polygon as MplPolygon
+
+    out_dir = Path(directory)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    eps, trajs = result["episodes"], result["trajectories"]
+    files: list[Path] = []
+    per_scenario = len(agents) * episodes
+    seen: dict[str, int] = {}
+    for si, sc in enumerate(scenarios):
+        k = seen.get(sc.name, 0)
+        seen[sc.name] = k + 1
+        stem = sc.name if k == 0 else f"{sc.name}_{k}"
+        for ei in range(episodes):
+            fig, ax = plt.subplots(figsize=(6, 6))
+            x0, y0, x1, y1 = sc.arena
+            ax.add_patch(
+                MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False, lw=2)
+            )
+            for o in sc.obstacles:
+                ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
+            ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
+            ax.plot(*sc.start[:2], "ko", ms=5)
+            for ai, name in enumerate(agents):
+                idx = si * per_scenario + ai * episodes + ei
+                e, t = eps[idx], trajs[idx]
+                tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
+                ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{name} ({tag}, {e['path_length']:.1f} m)")
+            ax.set_xlim(x0, x1)
+            ax.set_ylim(y0, y1)
+            ax.set_aspect("equal")
+            ax.set_title(f"{sc.name}, episode {ei} (seed {eps[si * per_scenario + ei]['seed']})")
+            ax.legend(loc="upper left", fontsize=8)
+            path = out_dir / f"{stem}_ep{ei:03d}.png"
+            fig.savefig(path, dpi=90, bbox_inches="tight")
+            plt.close(fig)
+            files.append(path)
+    return files

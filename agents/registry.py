@@ -1,0 +1,189 @@
+"""Agents by name: ``make_agent("apf", env)``, ``make_agent("sb3:runs/ppo.zip", env)``.
+
+Names: ``fuzzy`` (:class:`agents.fuzzy_policy.FuzzyPolicy`), ``apf``,
+``oracle``, ``random`` and ``sb3:PATH.zip`` (a saved Stable-Baselines3 model;
+a ``vecnormalize.pkl`` beside it normalises the observations as in training).
+Every agent is a :class:`agents.base.ScriptedPolicy` with SB3's ``predict``.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import pickle
+import zipfile
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import ScriptedPolicy
+
+__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "SB3Agent", "load_sb3_model"]
+
+#: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
+AGENTS: dict[str, str] = {
+    "fuzzy": "agents.fuzzy_policy:FuzzyPolicy",
+    "apf": "agents.apf:APFPolicy",
+    "oracle": "agents.oracle:OraclePolicy",
+    "random": "agents.random_policy:RandomPolicy",
+}
+_SB3_ALGOS = ("PPO", "SAC", "TD3", "A2C", "DQN", "DDPG")
+
+
+class AgentError(ValueError):
+    """An agent name that does not resolve or a model that does not load (one-line message)."""
+
+
+def _valid_names() -> str:
+    return ", ".join([*AGENTS, "sb3:PATH.zip"])
+
+
+def _agent_class(name: str) -> type[ScriptedPolicy]:
+    module_name, _, cls_name = AGENTS[name].partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise AgentError(f"agent {name!r}: cannot import {module_name} ({exc})") from None
+    try:
+        return getattr(module, cls_name)
+    except AttributeError:
+        raise AgentError(f"agent {name!r}: {module_name} has no {cls_name}") from None
+
+
+def check_agent_name(name: str) -> None:
+    """Raise :class:`AgentError` unless ``name`` resolves (imports the class, loads a model)."""
+    if name.startswith("sb3:"):
+        load_sb3_model(name[4:])
+    elif name in AGENTS:
+        _agent_class(name)
+    else:
+        raise AgentError(f"unknown agent {name!r} (valid: {_valid_names()})")
+
+
+def make_agent(name: str, env: Any, **kw: Any) -> ScriptedPolicy:
+    """The agent ``name`` driving ``env``; ``kw`` goes to its constructor (its parameters).
+
+    Raises :class:`AgentError` (a ``ValueError``) naming the agent and the valid
+    names for an unknown one, or saying why a model does not load.
+    """
+    if not isinstance(name, str):
+        raise AgentError(f"agent name must be a string, got {name!r}")
+    if name.startswith("sb3:"):
+        return SB3Agent(env, name[4:], **kw)
+    if name not in AGENTS:
+        raise AgentError(f"unknown agent {name!r} (valid: {_valid_names()})")
+    agent = _agent_class(name)(env, **kw)
+    agent.name = name
+    return agent
+
+
+# --- Stable-Baselines3 models ------------------------------------------------------------
+
+
+def _algo_order(path: Path) -> list[str]:
+    """Algorithms to try, the one the zip's policy class suggests first."""
+    hint: list[str] = []
+    try:
+        with zipfile.ZipFile(path) as zf:
+            data = json.loads(zf.read("data"))
+        policy = json.dumps(data.get("policy_class", ""))
+        for key, algos in (
+            (".sac.", ["SAC"]),
+            (".td3.", ["TD3", "DDPG"]),
+            (".dqn.", ["DQN"]),
+            ("common.policies", ["PPO", "A2C"]),
+        ):
+            if key in policy:
+                hint = algos
+                break
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        pass
+    return hint + [a for a in _SB3_ALGOS if a not in hint]
+
+
+@lru_cache(maxsize=8)
+def load_sb3_model(path: str) -> tuple[Any, Any]:
+    """``(model, vecnormalize_or_None)`` for a saved SB3 zip; :class:`AgentError` if it does not load."""
+    p = Path(path)
+    if not p.is_file():
+        raise AgentError(f"sb3:{path}: no such file")
+    if not zipfile.is_zipfile(p):
+        raise AgentError(
+            f"sb3:{path}: not a zip file (expected a model saved by Stable-Baselines3)"
+        )
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise AgentError(
+            f"sb3:{path}: stable-baselines3 is not installed (pip install fuzzy_gym[rl])"
+        ) from None
+    reasons = []
+    model = None
+    for algo in _algo_order(p):
+        try:
+            model = getattr(sb3, algo).load(str(p), device="cpu")
+            break
+        except Exception as exc:  # noqa: BLE001 - any failure means "not this algorithm"
+            reasons.append(f"{algo}: {type(exc).__name__}")
+    if model is None:
+        first = reasons[0] if reasons else "no algorithm"
+        raise AgentError(f"sb3:{path}: does not load as an SB3 model ({first})")
+    norm = None
+    vn_path = p.with_name("vecnormalize.pkl")
+    if vn_path.is_file():
+        try:
+            with vn_path.open("rb") as fh:
+                norm = pickle.load(fh)
+            norm.training = False
+        except Exception as exc:  # noqa: BLE001
+            raise AgentError(
+                f"sb3:{path}: {vn_path.name} does not load ({type(exc).__name__})"
+            ) from None
+    return model, norm
+
+
+class SB3Agent(ScriptedPolicy):
+    """A saved SB3 model behind the :class:`ScriptedPolicy` interface.
+
+    The model acts on the env's observations (normalised by the
+    ``vecnormalize.pkl`` beside the zip, if any); recurrent state is kept
+    between steps and cleared by :meth:`reset`.
+    """
+
+    def __init__(self, env: Any, path: str, deterministic: bool = True):
+        super().__init__(env)
+        self.path = str(path)
+        self.name = f"sb3:{path}"
+        self.model, self.norm = load_sb3_model(self.path)
+        self.deterministic = deterministic
+        space = getattr(env, "observation_space", None)
+        model_space = getattr(self.model, "observation_space", None)
+        if (
+            space is not None
+            and model_space is not None
+            and (getattr(space, "shape", None) != getattr(model_space, "shape", None))
+        ):
+            raise AgentError(
+                f"sb3:{path}: model observation shape {model_space.shape} does not match the env's {space.shape}"
+            )
+        self._state = None
+        self._start = True
+
+    def reset(self, seed: int | None = None) -> None:
+        self._state = None
+        self._start = True
+
+    def act(self, observation: np.ndarray | None) -> np.ndarray:
+        obs = np.asarray(observation)
+        if self.norm is not None:
+            obs = self.norm.normalize_obs(obs)
+        action, self._state = self.model.predict(
+            obs,
+            state=self._state,
+            episode_start=np.array([self._start]),
+            deterministic=self.deterministic,
+        )
+        self._start = False
+        return np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)

@@ -1,0 +1,115 @@
+"""Named scenario suites: ``configs/suites/NAME.yaml``.
+
+A suite file lists scenarios and, optionally, procedural maps::
+
+    # what the suite tests
+    description: U traps and pockets      # optional
+    scenarios: [u_trap, configs/scenarios/nested_trap.yaml]
+    generated: {n: 100, seed: 0, n_obstacles: 10, concave_fraction: 0.3}
+
+A scenario entry is a path (relative to the repository root, or absolute) or
+a bundled scenario name. Generated map ``i`` is
+``fuzzy_gym.generate_scenario(seed + i, ...)``, named ``generated_<seed+i>``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from fuzzy_gym.scenario import Scenario, generate_scenario, load_scenario
+
+__all__ = [
+    "SUITE_DIR",
+    "REPO_ROOT",
+    "SuiteError",
+    "available_suites",
+    "load_suite",
+    "generated_scenarios",
+]
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SUITE_DIR = REPO_ROOT / "configs" / "suites"
+_KEYS = {"description", "scenarios", "generated"}
+_GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps"}
+
+
+class SuiteError(ValueError):
+    """A suite that does not exist or is malformed (one-line message)."""
+
+
+def available_suites() -> list[str]:
+    return sorted(p.stem for p in SUITE_DIR.glob("*.yaml"))
+
+
+def generated_scenarios(n: int, seed: int = 0, **kw: Any) -> list[Scenario]:
+    """``n`` procedural maps, map ``i`` from seed ``seed + i`` (named ``generated_<seed+i>``)."""
+    if int(n) < 1:
+        raise SuiteError(f"generated: n must be >= 1, got {n}")
+    if "size_range" in kw:
+        kw["size_range"] = tuple(kw["size_range"])
+    try:
+        return [
+            generate_scenario(int(seed) + i, name=f"generated_{int(seed) + i}", **kw)
+            for i in range(int(n))
+        ]
+    except (TypeError, ValueError) as exc:
+        raise SuiteError(f"generated: {exc}") from None
+
+
+def _resolve(entry: Any, source: str) -> Scenario:
+    if not isinstance(entry, str) or not entry.strip():
+        raise SuiteError(f"{source}: scenarios: expected a path or a bundled name, got {entry!r}")
+    path = Path(entry)
+    if not path.is_absolute() and (REPO_ROOT / path).exists():
+        path = REPO_ROOT / path
+    return load_scenario(str(path) if path.exists() else entry)
+
+
+def load_suite(name_or_path: str) -> list[Scenario]:
+    """The scenarios of a suite, by name (``configs/suites/NAME.yaml``) or by a YAML path.
+
+    Raises :class:`SuiteError` for a missing or malformed suite and
+    ``fuzzy_gym.ScenarioError`` for an invalid scenario in it.
+    """
+    path = Path(name_or_path)
+    if not (path.suffix in (".yaml", ".yml") and path.is_file()):
+        path = SUITE_DIR / f"{name_or_path}.yaml"
+    if not path.is_file():
+        have = ", ".join(available_suites()) or "none"
+        raise SuiteError(f"unknown suite {name_or_path!r} (have: {have})")
+    source = str(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise SuiteError(f"{source}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise SuiteError(f"{source}: expected a mapping with 'scenarios' and/or 'generated'")
+    unknown = sorted(set(data) - _KEYS)
+    if unknown:
+        raise SuiteError(
+            f"{source}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_KEYS))})"
+        )
+    entries = data.get("scenarios") or []
+    if not isinstance(entries, list):
+        raise SuiteError(f"{source}: scenarios: expected a list")
+    out = [_resolve(e, source) for e in entries]
+    gen = data.get("generated")
+    if gen is not None:
+        if not isinstance(gen, dict) or "n" not in gen:
+            raise SuiteError(f"{source}: generated: expected a mapping with at least 'n'")
+        bad = sorted(set(gen) - _GEN_KEYS)
+        if bad:
+            raise SuiteError(
+                f"{source}: generated.{bad[0]}: unknown key (allowed: {', '.join(sorted(_GEN_KEYS))})"
+            )
+        kw = {k: v for k, v in gen.items() if k not in ("n", "seed")}
+        try:
+            out += generated_scenarios(gen["n"], gen.get("seed", 0), **kw)
+        except SuiteError as exc:
+            raise SuiteError(f"{source}: {exc}") from None
+    if not out:
+        raise SuiteError(f"{source}: the suite lists no scenarios")
+    return out

@@ -1,0 +1,67 @@
+"""Gymnasium environments of fuzzy_gym and their registration.
+
+``import fuzzy_gym`` calls :func:`register_envs`; the ids are listed by
+:func:`env_ids`. The env class is imported lazily (``fuzzy_gym.envs.FuzzyNavEnv``)
+so that registering does not import pymunk.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "register_envs", "env_ids", "scenario_env_id"]
+
+ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
+
+
+def scenario_env_id(name: str) -> str:
+    """The env id of a bundled scenario: ``u_trap`` -> ``FuzzyNav-UTrap-v0``."""
+    parts = [re.sub(r"[^0-9A-Za-z]", "", p) for p in re.split(r"[_\-\s]+", name)]
+    camel = "".join(p[:1].upper() + p[1:].lower() for p in parts if p)
+    if not camel:
+        raise ValueError(f"name: cannot form an env id from scenario name {name!r}")
+    return f"FuzzyNav-{camel}-v0"
+
+
+def _specs() -> dict[str, dict[str, Any]]:
+    from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
+
+    specs: dict[str, dict[str, Any]] = {
+        "FuzzyNav-v0": {},
+        "FuzzyNav-Random-v0": {"random_map": True},
+        # goal-conditioned for HER: compute_reward matches the sparse step reward
+        "FuzzyNavGoal-v0": {"obs_type": "goal", "reward_type": "sparse"},
+    }
+    for name in bundled_scenarios():
+        if name == "default":
+            continue
+        specs[scenario_env_id(name)] = {"scenario": str(bundled_scenario_path(name))}
+    return specs
+
+
+def env_ids() -> list[str]:
+    """Every id :func:`register_envs` registers (one per bundled scenario included)."""
+    return list(_specs())
+
+
+def register_envs() -> None:
+    """Register every fuzzy_gym id with Gymnasium; calling it again is a no-op.
+
+    No ``max_episode_steps``: the time limit belongs to the scenario
+    (``max_steps``), and the env truncates by itself.
+    """
+    import gymnasium
+
+    for env_id, kwargs in _specs().items():
+        if env_id in gymnasium.envs.registry:
+            continue
+        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs)
+
+
+def __getattr__(name: str):
+    if name == "FuzzyNavEnv":
+        from fuzzy_gym.envs.nav_env import FuzzyNavEnv
+
+        return FuzzyNavEnv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,79 @@
+"""The fuzzy control law (paper, Section 4.3: equations 17-18) and its parameters."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["FuzzyParams", "center_of_gravity"]
+
+
+@dataclass(frozen=True)
+class FuzzyParams:
+    """Parameters of the planner, with units.
+
+    ``v_drift = 2 v_rep = 2 v_att`` is eq. 18; pass ``v_rep`` / ``v_drift``
+    explicitly to break it. ``sigma="auto"`` takes the obstacle width as the
+    largest clearance of the free space (so every free point lies within
+    ``sigma`` of a surface and the centre-of-gravity sum never vanishes).
+    """
+
+    v_att: float = 0.5  # m/s, Rule II/IV speed; the trip speed (paper, "robot dynamics")
+    v_rep: float | None = None  # m/s, Rule I; default v_att (eq. 18)
+    v_drift: float | None = None  # m/s, Rule III; default 2 v_att (eq. 18)
+    sigma: float | str = "auto"  # m, obstacle width of eq. 1 (and goal width of eq. 8)
+    sigma_goal: float | None = None  # m, goal width; default sigma
+    eq_width: float = 0.25  # width of Eq / Gr (Fig. 7), in surface units (1 = sigma metres)
+    tnorm: str = "min"  # fuzzy intersection of eq. 12: "min" or "product"
+    slow_radius: float = 1.0  # m: all speeds scale by min(1, d_goal / slow_radius) (Section 4.4)
+    reference: str = "triangular"  # reference function f for Rule I (eq. 4) or "exponential"
+    spacing: float | None = None  # m, boundary sampling of the crisp graph; default radius / 2
+    clearance_weight: float = 1.0  # crisp-graph cost: length * (1 + w exp(-clearance / scale))
+    clearance_scale: float = 0.5  # m
+    gate_goal_region: bool = True  # Rule II acts in the goal's region of the fuzzy graph only
+
+    def __post_init__(self):
+        for name in ("v_att", "eq_width", "slow_radius", "clearance_scale"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: must be a positive number, got {v!r}")
+        for name in ("v_rep", "v_drift", "sigma_goal", "spacing"):
+            v = getattr(self, name)
+            if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: must be a positive number or None, got {v!r}")
+        if self.sigma != "auto" and not (
+            isinstance(self.sigma, (int, float)) and np.isfinite(self.sigma) and self.sigma > 0
+        ):
+            raise ValueError(f"sigma: must be a positive number or 'auto', got {self.sigma!r}")
+        if self.tnorm not in ("min", "product"):
+            raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
+        if self.reference not in ("triangular", "exponential"):
+            raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
+        if not (isinstance(self.clearance_weight, (int, float)) and self.clearance_weight >= 0):
+            raise ValueError(f"clearance_weight: must be >= 0, got {self.clearance_weight!r}")
+
+    @property
+    def rep(self) -> float:
+        return self.v_att if self.v_rep is None else self.v_rep
+
+    @property
+    def drift(self) -> float:
+        return 2.0 * self.v_att if self.v_drift is None else self.v_drift
+
+
+def center_of_gravity(n: int, terms) -> tuple[np.ndarray, np.ndarray]:
+    """Mamdani inference with singleton fuzzifier and centre-of-gravity defuzzifier, eq. 17.
+
+    ``terms`` is an iterable of ``(point_index (m,), weight (m,), speed, direction (m, 2))``:
+    one entry per fired rule instance. Returns ``V (n, 2) = sum w v n / sum w`` and
+    the total weight ``(n,)``; a point with zero total weight gets ``V = 0``.
+    """
+    terms = list(terms)
+    idx = np.concatenate([t[0] for t in terms])
+    w = np.concatenate([t[1] for t in terms])
+    wv = np.concatenate([(t[1] * t[2])[:, None] * t[3] for t in terms])
+    den = np.bincount(idx, w, minlength=n)
+    num = np.stack([np.bincount(idx, wv[:, 0], minlength=n), np.bincount(idx, wv[:, 1], minlength=n)], 1)
+    v = np.divide(num, den[:, None], out=np.zeros_like(num), where=den[:, None] > 0)
+    return v, den

@@ -1,0 +1,265 @@
+"""The fuzzy graph (paper, Section 3: equations 11-12) and the crisp graph it is built on.
+
+Crisp edges (eq. 11) are the loci where two generalized surfaces are equal
+and above all others. With one obstacle width for every obstacle these are
+the generalized Voronoi diagram (medial axis) of the free space: the points
+equidistant from two inflated sub-obstacles (or walls) and nearer to them
+than to any other. :func:`build_crisp_graph` computes it from a Voronoi
+diagram of densely sampled boundaries (shapely), keeps the ridges that are
+real passages, turns them into a networkx graph weighted by length and a
+clearance penalty, and directs every ridge along its shortest path to the
+goal (Dijkstra from the goal), so the fuzzy edges inherit directions that
+lead to the goal from any free point ("Sub-optimal path on fuzzy graph").
+
+Fuzzy edges (eq. 12) are computed per point from the surfaces with the
+``Eq`` and ``Gr`` functions of Fig. 7 (:func:`eq_membership`,
+:func:`gr_membership`) and a t-norm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+import shapely
+from shapely.geometry import MultiPoint
+
+from fuzzy_gym.fuzzy.surfaces import SurfaceSet
+
+__all__ = [
+    "eq_membership",
+    "gr_membership",
+    "tnorm",
+    "fuzzy_edge_membership",
+    "CrispGraph",
+    "build_crisp_graph",
+]
+
+
+def eq_membership(x: np.ndarray, width: float) -> np.ndarray:
+    """``Eq``, Fig. 7: almost-equality of two surfaces, a triangle ``(1 - |x|/width)+`` of their difference."""
+    return np.clip(1.0 - np.abs(x) / width, 0.0, 1.0)
+
+
+def gr_membership(x: np.ndarray, width: float) -> np.ndarray:
+    """``Gr``, Fig. 7: "greater than or almost equal": 1 for ``x >= 0``, a ramp to 0 at ``x = -width``."""
+    return np.clip(1.0 + np.asarray(x) / width, 0.0, 1.0)
+
+
+def tnorm(name: str):
+    """The fuzzy intersection of eq. 12: ``"min"`` or ``"product"``."""
+    if name == "min":
+        return np.minimum
+    if name == "product":
+        return np.multiply
+    raise ValueError(f"tnorm: expected 'min' or 'product', got {name!r}")
+
+
+def fuzzy_edge_membership(s_i, s_j, s_other, width: float, t: str = "min") -> np.ndarray:
+    """Fuzzy edge between surfaces i and j, eq. 12: ``Eq_ij ∩ Gr_ik ∩ Gr_jk``.
+
+    ``s_other`` is the largest of the other surfaces at each point (the
+    intersection over ``k != i, j`` of a monotone ``Gr`` is its value at the
+    largest ``s_k``); pass ``-inf`` where there is none.
+    """
+    T = tnorm(t)
+    return T(T(eq_membership(s_i - s_j, width), gr_membership(s_i - s_other, width)),
+             gr_membership(s_j - s_other, width))
+
+
+@dataclass
+class CrispGraph:
+    """Directed crisp graph: ridge pieces grouped into branches with a left and a right surface.
+
+    Moving along a branch towards the goal, surface ``left[b]`` lies on the
+    left (the ``i`` of eq. 15) and ``right[b]`` on the right.
+    """
+
+    graph: nx.Graph  # undirected ridge graph; node "goal" is the goal
+    cost_to_go: dict  # node -> Dijkstra cost to the goal
+    pieces: np.ndarray  # (P, 4) directed pieces x0, y0, x1, y1 (towards the goal)
+    piece_left: np.ndarray  # (P,)
+    piece_right: np.ndarray  # (P,)
+    piece_branch: np.ndarray  # (P,)
+    branch_geoms: np.ndarray  # (B,) shapely MultiLineStrings
+    left: np.ndarray  # (B,)
+    right: np.ndarray  # (B,)
+    max_clearance: float
+    stats: dict = field(default_factory=dict)
+
+
+def _sample_boundaries(obstacles, arena, spacing: float) -> np.ndarray:
+    xmin, ymin, xmax, ymax = arena
+    geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior]
+    geoms += [shapely.Polygon(v).exterior for v in obstacles]
+    dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
+    pts = shapely.get_coordinates(dense)
+    return np.unique(np.round(pts, 9), axis=0)
+
+
+def build_crisp_graph(
+    surfaces: SurfaceSet,
+    obstacles,
+    arena,
+    goal,
+    spacing: float,
+    min_clearance: float = 0.0,
+    clearance_weight: float = 1.0,
+    clearance_scale: float = 0.5,
+) -> CrispGraph:
+    """The crisp graph of eq. 11 as a directed networkx graph.
+
+    Parameters
+    ----------
+    spacing : boundary sampling step (m); ridges are accurate to about this.
+    min_clearance : ridge points closer than this to an inflated obstacle are
+        not passages (m, default 0: the inflated obstacles just touch).
+    clearance_weight, clearance_scale : edge cost is
+        ``length * (1 + clearance_weight * exp(-clearance / clearance_scale))``,
+        so the path prefers wide passages, by at most a factor ``1 + weight``.
+    """
+    goal = np.asarray(goal, dtype=float)
+    radius = surfaces.radius
+    samples = _sample_boundaries(obstacles, arena, spacing)
+    box = shapely.box(*arena)
+    edges = shapely.voronoi_polygons(MultiPoint(samples), only_edges=True, extend_to=box)
+    coords = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
+    a, b = coords[:, 0], coords[:, 1]
+    mid = 0.5 * (a + b)
+    xmin, ymin, xmax, ymax = arena
+    # Voronoi edges far from the samples (inside obstacles, outside the arena) are long and
+    # are not ridges of the free space: keep short pieces with both ends in the arena
+    lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
+    inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)
+    a, b, mid = a[inside], b[inside], mid[inside]
+
+    # exact nearest surface and point at each ridge midpoint
+    geoms = surfaces.geometries()
+    tree = shapely.STRtree(geoms)
+    near_a = _nearest(tree, mid)
+    r_a, alpha_a = surfaces.evaluate(mid, near_a)
+    q_a = mid - (r_a + radius)[:, None] * alpha_a
+    # reflect q_a across the ridge line: the other generator's nearest point
+    u = b - a
+    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+    v = q_a - mid
+    q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
+    separation = np.linalg.norm(q_a - q_b, axis=1)
+    lam = 1.5 * spacing
+    ends_free = (_nearest_r(surfaces, tree, a) > min_clearance) & (_nearest_r(surfaces, tree, b) > min_clearance)
+    keep = (r_a > min_clearance) & (separation >= lam) & ends_free
+    a, b, mid, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, mid, near_a, r_a, q_a, q_b))
+    near_b = _nearest(tree, q_b)
+    ok = near_b != near_a
+    a, b, mid, near_a, near_b, r_a, q_a = (x[ok] for x in (a, b, mid, near_a, near_b, r_a, q_a))
+
+    # the ridge graph
+    G = nx.Graph()
+    ka = [tuple(p) for p in np.round(a, 7)]
+    kb = [tuple(p) for p in np.round(b, 7)]
+    length = np.linalg.norm(b - a, axis=1)
+    cost = length * (1.0 + clearance_weight * np.exp(-np.maximum(r_a, 0.0) / clearance_scale))
+    for i in range(len(a)):
+        if ka[i] == kb[i]:
+            continue
+        G.add_edge(ka[i], kb[i], cost=float(cost[i]), piece=i)
+    nodes = list(G.nodes)
+    node_xy = np.array(nodes, dtype=float).reshape(-1, 2)
+    max_clearance = float(r_a.max()) if len(r_a) else 0.0
+
+    # connect the goal to the ridge nodes in its Voronoi cell (the straight line there is free)
+    G.add_node("goal")
+    if len(node_xy):
+        idx = np.arange(len(node_xy))
+        r_n = _nearest_r(surfaces, tree, node_xy)
+        dg = np.linalg.norm(node_xy - goal, axis=1)
+        in_cell = idx[dg <= r_n]
+        if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
+            free = _free_space(surfaces, obstacles, arena)
+            order = np.argsort(dg)[:50]
+            lines = shapely.linestrings(np.stack([np.repeat(goal[None], len(order), 0), node_xy[order]], 1))
+            vis = shapely.covers(free, lines)
+            in_cell = order[vis][:8]
+        for i in in_cell:
+            G.add_edge("goal", nodes[i], cost=float(dg[i]), piece=-1)
+
+    pred, dist = nx.dijkstra_predecessor_and_distance(G, "goal", weight="cost")
+    parent = {n: p[0] for n, p in pred.items() if p}
+
+    # direct every piece towards the goal; a piece off the shortest-path tree is split at
+    # its middle and each half flows to its own end (a source, not a junction that stalls)
+    starts, ends, gens = [], [], []
+    for u_node, v_node, data in G.edges(data=True):
+        i = data["piece"]
+        if i < 0 or u_node not in dist or v_node not in dist:
+            continue
+        pu, pv = np.array(u_node), np.array(v_node)
+        if parent.get(u_node) == v_node:
+            starts.append(pu), ends.append(pv), gens.append(i)
+        elif parent.get(v_node) == u_node:
+            starts.append(pv), ends.append(pu), gens.append(i)
+        else:
+            m = 0.5 * (pu + pv)
+            starts += [m, m]
+            ends += [pu, pv]
+            gens += [i, i]
+    if not starts:
+        empty = np.zeros(0, int)
+        return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
+                          empty, empty, max_clearance)
+    starts, ends, gens = np.array(starts), np.array(ends), np.array(gens)
+    d = ends - starts
+    rel = q_a[gens] - 0.5 * (starts + ends)
+    a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
+    left = np.where(a_left, near_a[gens], near_b[gens])
+    right = np.where(a_left, near_b[gens], near_a[gens])
+
+    # branches: connected runs of pieces with the same (left, right) surfaces
+    K = len(surfaces)
+    key = left * K + right
+    branch = -np.ones(len(starts), int)
+    n_branch = 0
+    for k in np.unique(key):
+        sel = np.flatnonzero(key == k)
+        H = nx.Graph()
+        for j in sel:
+            s, e = tuple(np.round(starts[j], 7)), tuple(np.round(ends[j], 7))
+            H.add_edge(s, e)
+            H.add_edge(("p", j), s)
+        for comp in nx.connected_components(H):
+            members = [n[1] for n in comp if isinstance(n[0], str)]
+            branch[members] = n_branch
+            n_branch += 1
+    pieces = np.c_[starts, ends]
+    lines = shapely.linestrings(pieces.reshape(-1, 2, 2))
+    branch_geoms = np.array(
+        [shapely.multilinestrings(lines[branch == k]) for k in range(n_branch)], dtype=object
+    )
+    b_left = np.zeros(n_branch, int)
+    b_right = np.zeros(n_branch, int)
+    b_left[branch], b_right[branch] = left, right
+    stats = {"samples": len(samples), "ridge_pieces": len(a), "branches": n_branch,
+             "nodes": G.number_of_nodes()}
+    return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
+                      max_clearance, stats)
+
+
+def _nearest(tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:
+    """Index of the nearest geometry to each point (the first of any ties)."""
+    res = tree.query_nearest(shapely.points(xy))
+    first = np.unique(res[0], return_index=True)[1]
+    return res[1][first]
+
+
+def _nearest_r(surfaces: SurfaceSet, tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:
+    r, _ = surfaces.evaluate(xy, _nearest(tree, xy))
+    return r
+
+
+def _free_space(surfaces: SurfaceSet, obstacles, arena):
+    r = surfaces.radius
+    inner = shapely.box(*arena).buffer(-r, join_style="mitre")
+    if len(obstacles) == 0:
+        return inner
+    return inner.difference(shapely.union_all([shapely.Polygon(v).buffer(r) for v in obstacles]))

@@ -1,0 +1,236 @@
+"""The global fuzzy planner: every part of the paper put together.
+
+>>> import fuzzy_gym
+>>> planner = fuzzy_gym.FuzzyPlanner.from_scenario(fuzzy_gym.load_scenario("u_trap"))
+>>> planner.velocity([3.0, 10.0]).shape
+(2,)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import shapely
+
+from fuzzy_gym.fuzzy import membership
+from fuzzy_gym.fuzzy.control_law import FuzzyParams, center_of_gravity
+from fuzzy_gym.fuzzy.graph import CrispGraph, build_crisp_graph, eq_membership, gr_membership, tnorm
+from fuzzy_gym.fuzzy.rules import attract_direction, avoid_direction, drift_direction, shift_direction
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
+from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
+
+__all__ = ["FuzzyPlanner"]
+
+
+class FuzzyPlanner:
+    """Reference velocity field of eq. 17 over a map of polygon obstacles.
+
+    Surfaces are the convex parts of the obstacles inflated by the robot
+    radius, plus the arena walls. The rules are: one Rule I per surface
+    (eq. 13), Rule II for the goal (eq. 14), one Rule III per directed branch
+    of the crisp graph (eq. 15) and one Rule IV per surface bordering the
+    goal's region (eq. 16), combined by centre of gravity (eq. 17).
+
+    Parameters are those of :class:`FuzzyParams`, passed as keywords.
+    """
+
+    def __init__(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None = None):
+        self.params = params or FuzzyParams()
+        self.arena = tuple(float(x) for x in arena)
+        self.goal = np.asarray(goal, dtype=float).reshape(2)
+        self.robot_radius = float(robot_radius)
+        self.obstacles = [np.asarray(v, dtype=float) for v in obstacles]
+        self.spacing = self.params.spacing or max(self.robot_radius / 2.0, 0.02)
+        self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
+        self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
+        self._sigma: float | None = None
+        self._rebuild_graph()
+
+    # --- construction -----------------------------------------------------------------------
+    @classmethod
+    def from_scenario(cls, scenario, **params) -> FuzzyPlanner:
+        """A planner for a :class:`Scenario` (or anything :func:`load_scenario` takes)."""
+        s: Scenario = load_scenario(scenario)
+        return cls(s.obstacles, s.arena, s.goal, s.robot_radius, FuzzyParams(**params))
+
+    def _rebuild_graph(self) -> None:
+        p = self.params
+        self.crisp: CrispGraph = build_crisp_graph(
+            self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
+            clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
+        )
+        if self._sigma is None:
+            # obstacle width: the largest clearance, so no free point has zero total weight
+            self._sigma = float(p.sigma) if p.sigma != "auto" else max(1.05 * self.crisp.max_clearance,
+                                                                       4 * self.spacing)
+        sigma, w = self._sigma, p.eq_width
+        self.sigma_goal = p.sigma_goal or sigma
+        cell = max(min(sigma / 2, 1.0), 0.25)
+        self._surface_grid = CandidateGrid(
+            self.surfaces.geometries(), self.arena, reach=(1 + w) * sigma + self.robot_radius + 1e-6,
+            cell=cell,
+        )
+        self._branch_reach = w * sigma + 2 * self.spacing
+        self._branch_grid = CandidateGrid(self.crisp.branch_geoms, self.arena, reach=self._branch_reach,
+                                          cell=cell)
+
+    @property
+    def sigma(self) -> float:
+        """Obstacle width of eq. 1 (m)."""
+        return self._sigma
+
+    def add_obstacle(self, vertices) -> None:
+        """Add an obstacle at any time: its Rule I surfaces, the graph and the edge directions.
+
+        The obstacle's convex parts are appended to the surfaces (the others
+        are kept, not decomposed again) and the crisp graph is rebuilt and
+        re-directed; ``sigma`` is kept (a new obstacle only lowers clearances).
+        """
+        try:
+            verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
+        except ScenarioError:
+            raise
+        self.obstacles.append(verts)
+        self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
+        self._rebuild_graph()
+
+    # --- the field --------------------------------------------------------------------------
+    def velocity(self, p) -> np.ndarray:
+        """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s)."""
+        pts = np.asarray(p, dtype=float)
+        single = pts.ndim == 1
+        v, _ = self._evaluate(pts.reshape(-1, 2))
+        return v[0] if single else v
+
+    def total_weight(self, p) -> np.ndarray:
+        """The denominator of eq. 17 (sum of all rule weights) at ``(n, 2)`` points."""
+        return self._evaluate(np.asarray(p, dtype=float).reshape(-1, 2))[1]
+
+    def rule_weights(self, p) -> dict[str, np.ndarray]:
+        """Per-point summed weight of each rule family (``avoid``, ``drift``, ``goal``, ``shift``)."""
+        return self._evaluate(np.asarray(p, dtype=float).reshape(-1, 2), detail=True)[2]
+
+    def obstacle_membership(self, p) -> np.ndarray:
+        """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)`` points."""
+        pts = np.asarray(p, dtype=float).reshape(-1, 2)
+        K = len(self.surfaces)
+        idx = np.tile(np.arange(K), len(pts))
+        r, _ = self.surfaces.evaluate(np.repeat(pts, K, axis=0), idx)
+        return membership.obstacle_membership(r, self.sigma, self._f).reshape(len(pts), K)
+
+    def goal_membership(self, p) -> np.ndarray:
+        """Fuzzy goal membership, eq. 8."""
+        d = np.linalg.norm(np.asarray(p, dtype=float).reshape(-1, 2) - self.goal, axis=1)
+        return membership.goal_membership(d, self.sigma_goal)
+
+    def _evaluate(self, pts: np.ndarray, detail: bool = False):
+        prm = self.params
+        sigma, w = self.sigma, prm.eq_width
+        T = tnorm(prm.tnorm)
+        n = len(pts)
+        # surfaces near each point: distances, normals, generalized surfaces (eq. 5)
+        cand = self._surface_grid.candidates(pts)  # (n, C)
+        pi, ci = np.nonzero(cand >= 0)
+        si = cand[pi, ci]
+        r, alpha = self.surfaces.evaluate(pts[pi], si)
+        S = np.full(cand.shape, -np.inf)
+        S[pi, ci] = membership.generalized_surface(r, sigma)
+        # top-3 surfaces per point (for the Gr terms of eq. 12)
+        order = np.argsort(-S, axis=1)[:, :3]
+        top_S = np.take_along_axis(S, order, 1)
+        top_id = np.where(np.isfinite(top_S), np.take_along_axis(cand, order, 1), -1)
+        if top_S.shape[1] < 3:
+            pad = 3 - top_S.shape[1]
+            top_S = np.pad(top_S, ((0, 0), (0, pad)), constant_values=-np.inf)
+            top_id = np.pad(top_id, ((0, 0), (0, pad)), constant_values=-1)
+
+        # goal surface (eq. 9) and the goal's region: Goal^G >= every obstacle surface (eq. 11)
+        d_goal = np.linalg.norm(pts - self.goal, axis=1)
+        G = membership.generalized_goal_surface(d_goal, self.sigma_goal)
+        in_goal_region = gr_membership(G - top_S[:, 0], w)
+        n_g = attract_direction(pts, self.goal)
+        terms = []
+
+        # Rule I (eq. 13): weight Ob_k (eq. 1/6), direction alpha_k
+        ob = membership.obstacle_membership(r, sigma, self._f)
+        if prm.gate_goal_region:
+            ob = ob * (1.0 - in_goal_region[pi])
+        fired = ob > 0
+        terms.append((pi[fired], ob[fired], prm.rep, avoid_direction(alpha[fired])))
+
+        # Rule II (eq. 14): the fuzzy goal (eq. 8), within the goal's region
+        goal_w = membership.goal_membership(d_goal, self.sigma_goal)
+        if prm.gate_goal_region:
+            goal_w = T(goal_w, in_goal_region)
+        idx = np.arange(n)
+        terms.append((idx, goal_w, prm.v_att, n_g))
+
+        # Rule IV (eq. 16): edges between the goal and the top surfaces
+        for j in range(3):
+            k = top_id[:, j]
+            ok = k >= 0
+            s_k = top_S[:, j]
+            s_oth = np.where(j == 0, top_S[:, 1], top_S[:, 0])
+            mu = T(T(eq_membership(G - s_k, w), gr_membership(G - s_oth, w)), gr_membership(s_k - s_oth, w))
+            mu = np.where(ok, mu, 0.0)
+            fired = mu > 0
+            if fired.any():
+                _, a_k = self.surfaces.evaluate(pts[fired], k[fired])
+                terms.append((idx[fired], mu[fired], prm.v_att,
+                              shift_direction(n_g[fired], a_k, self.sigma_goal, sigma)))
+
+        # Rule III (eq. 15): directed branches of the crisp graph near each point
+        drift_w = np.zeros(n)
+        bc = self._branch_grid.candidates(pts)
+        bp, bj = np.nonzero(bc >= 0)
+        if len(bp):
+            br = bc[bp, bj]
+            dist = shapely.distance(shapely.points(pts[bp]), self.crisp.branch_geoms[br])
+            near = dist <= self._branch_reach
+            bp, br, dist = bp[near], br[near], dist[near]
+            L, R = self.crisp.left[br], self.crisp.right[br]
+            K = len(self.surfaces)
+            pair = np.minimum(L, R) * K + np.maximum(L, R)
+            o = np.lexsort((dist, pair, bp))
+            bp, br, L, R, pair = bp[o], br[o], L[o], R[o], pair[o]
+            first = np.r_[True, (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])]
+            bp, L, R = bp[first], L[first], R[first]
+            rl, al = self.surfaces.evaluate(pts[bp], L)
+            rr, ar = self.surfaces.evaluate(pts[bp], R)
+            sl = membership.generalized_surface(rl, sigma)
+            sr = membership.generalized_surface(rr, sigma)
+            tid, tS = top_id[bp], top_S[bp]
+            other = (tid != L[:, None]) & (tid != R[:, None])
+            s_oth = np.max(np.where(other, tS, -np.inf), axis=1)
+            mu = T(T(eq_membership(sl - sr, w), gr_membership(sl - s_oth, w)), gr_membership(sr - s_oth, w))
+            # a passage only where free space separates the two surfaces: the midpoint of their
+            # nearest points lies off both (on a decomposition seam or at a shared vertex it lies
+            # on the obstacle, and the locus of eq. 11 there is not a path)
+            rad = self.robot_radius
+            q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr + rad)[:, None] * ar)
+            gap = np.minimum(self.surfaces.evaluate(q_mid, L)[0], self.surfaces.evaluate(q_mid, R)[0]) + rad
+            mu = T(mu, np.clip(gap / (0.5 * rad), 0.0, 1.0))
+            # the goal is a surface too: a branch fades where the goal surface is above it
+            mu = T(T(mu, gr_membership(sl - G[bp], w)), gr_membership(sr - G[bp], w))
+            fired = mu > 0
+            terms.append((bp[fired], mu[fired], prm.drift, drift_direction(al[fired], ar[fired], sigma)))
+            drift_w = np.bincount(bp[fired], mu[fired], minlength=n)
+
+        v, den = center_of_gravity(n, terms)
+        # Section 4.4: all speeds converge to zero at the goal
+        v *= np.minimum(1.0, d_goal / prm.slow_radius)[:, None]
+        if not detail:
+            return v, den
+        weights = {
+            "avoid": np.bincount(terms[0][0], terms[0][1], minlength=n),
+            "goal": goal_w,
+            "drift": drift_w,
+        }
+        weights["shift"] = den - weights["avoid"] - weights["goal"] - weights["drift"]
+        return v, den, weights
+
+    def replace(self, **params) -> FuzzyPlanner:
+        """A planner over the same map with some parameters changed."""
+        return FuzzyPlanner(self.obstacles, self.arena, self.goal, self.robot_radius,
+                            dataclasses.replace(self.params, **params))

@@ -1,0 +1,171 @@
+"""The surfaces of the planner: convex sub-obstacles and walls, evaluated in batches.
+
+The paper treats a concave obstacle as several convex sub-obstacles, each
+with its own surface (note after eq. 3). :class:`SurfaceSet` holds every
+convex part of every obstacle plus the four arena walls as padded numpy
+arrays, so the distance ``r`` to the *inflated* surface (eq. 2) and the
+outward normal ``alpha`` (Fig. 1) are computed for many ``(point, surface)``
+pairs in one pass. A uniform grid lists, per cell, the surfaces that can
+matter there, so a query costs the same with 10 or 1,000 obstacles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Polygon
+
+from fuzzy_gym.geometry import arena_segments, convex_parts
+
+__all__ = ["SurfaceSet", "CandidateGrid"]
+
+
+@dataclass
+class SurfaceSet:
+    """Convex parts and walls. Surface ``k`` belongs to obstacle ``owner[k]`` (-1 for walls)."""
+
+    seg_a: np.ndarray  # (K, E, 2) edge starts, padded with copies of edge 0
+    seg_b: np.ndarray  # (K, E, 2) edge ends
+    is_polygon: np.ndarray  # (K,) bool; walls are single segments
+    centroid: np.ndarray  # (K, 2)
+    owner: np.ndarray  # (K,) int
+    radius: float  # robot radius added to every surface
+
+    @classmethod
+    def build(cls, obstacles, arena, radius: float) -> SurfaceSet:
+        polys: list[np.ndarray] = []
+        owner: list[int] = []
+        for i, verts in enumerate(obstacles):
+            for part in convex_parts(verts):
+                polys.append(part)
+                owner.append(i)
+        walls = arena_segments(arena)
+        n_edges = max([len(p) for p in polys] + [1])
+        K = len(polys) + len(walls)
+        seg_a = np.zeros((K, n_edges, 2))
+        seg_b = np.zeros((K, n_edges, 2))
+        centroid = np.zeros((K, 2))
+        for k, p in enumerate(polys):
+            a, b = p, np.roll(p, -1, axis=0)
+            seg_a[k, : len(p)], seg_b[k, : len(p)] = a, b
+            seg_a[k, len(p) :], seg_b[k, len(p) :] = a[0], b[0]
+            centroid[k] = Polygon(p).centroid.coords[0]
+        for j, w in enumerate(walls):
+            k = len(polys) + j
+            seg_a[k], seg_b[k] = w[:2], w[2:]
+            centroid[k] = 0.5 * (w[:2] + w[2:])
+        is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
+        return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)], radius)
+
+    def extend(self, vertices, owner: int) -> SurfaceSet:
+        """A new set with the convex parts of one more obstacle (walls stay last)."""
+        parts = convex_parts(vertices)
+        n_poly = int(self.is_polygon.sum())
+        n_edges = max(self.seg_a.shape[1], *(len(p) for p in parts))
+        K = len(self.owner) + len(parts)
+
+        def pad(arr: np.ndarray) -> np.ndarray:
+            out = np.repeat(arr[:, :1], n_edges, axis=1)
+            out[:, : arr.shape[1]] = arr
+            return out
+
+        old_a, old_b = pad(self.seg_a), pad(self.seg_b)
+        new_a = np.zeros((len(parts), n_edges, 2))
+        new_b = np.zeros((len(parts), n_edges, 2))
+        cents = np.zeros((len(parts), 2))
+        for k, p in enumerate(parts):
+            a, b = p, np.roll(p, -1, axis=0)
+            new_a[k, : len(p)], new_b[k, : len(p)] = a, b
+            new_a[k, len(p) :], new_b[k, len(p) :] = a[0], b[0]
+            cents[k] = Polygon(p).centroid.coords[0]
+        order = lambda old, new: np.concatenate([old[:n_poly], new, old[n_poly:]])  # noqa: E731
+        return SurfaceSet(
+            order(old_a, new_a),
+            order(old_b, new_b),
+            np.r_[self.is_polygon[:n_poly], np.ones(len(parts), bool), self.is_polygon[n_poly:]],
+            order(self.centroid, cents),
+            np.r_[self.owner[:n_poly], np.full(len(parts), owner), self.owner[n_poly:]],
+            self.radius,
+        )
+
+    def __len__(self) -> int:
+        return len(self.owner)
+
+    def geometries(self) -> np.ndarray:
+        """Each surface as a shapely geometry (polygon or wall segment)."""
+        out = []
+        for k in range(len(self)):
+            if self.is_polygon[k]:
+                out.append(Polygon(self.seg_a[k]))
+            else:
+                out.append(LineString([self.seg_a[k, 0], self.seg_b[k, 0]]))
+        return np.array(out, dtype=object)
+
+    def evaluate(self, points: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to the inflated surface and outward normal for pairs ``(points[i], idx[i])``.
+
+        Returns ``r (P,)`` (``dist - radius``; negative inside the inflation,
+        ``-radius`` or less inside the polygon) and ``alpha (P, 2)``: the unit
+        vector from the nearest boundary point to the point; inside a polygon,
+        the unit vector from its centroid (so a point that got inside is still
+        pushed outward).
+        """
+        p = np.asarray(points, dtype=float)
+        a, b = self.seg_a[idx], self.seg_b[idx]  # (P, E, 2)
+        ab = b - a
+        ap = p[:, None, :] - a
+        denom = np.maximum(np.einsum("pek,pek->pe", ab, ab), 1e-300)
+        t = np.clip(np.einsum("pek,pek->pe", ap, ab) / denom, 0.0, 1.0)
+        near = a + t[..., None] * ab
+        diff = p[:, None, :] - near
+        d2 = np.einsum("pek,pek->pe", diff, diff)
+        j = np.argmin(d2, axis=1)
+        rows = np.arange(len(p))
+        dist = np.sqrt(d2[rows, j])
+        vec = diff[rows, j]
+        cross = ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0]
+        inside = self.is_polygon[idx] & np.all(cross >= 0.0, axis=1)
+        out = p - self.centroid[idx]
+        vec = np.where(inside[:, None], out, vec)
+        norm = np.linalg.norm(vec, axis=1, keepdims=True)
+        alpha = np.divide(vec, norm, out=np.zeros_like(vec), where=norm > 1e-12)
+        r = np.where(inside, -self.radius - dist, dist - self.radius)
+        return r, alpha
+
+
+class CandidateGrid:
+    """Per grid cell, the indices of geometries within ``reach`` of the cell (padded with -1)."""
+
+    def __init__(self, geoms: np.ndarray, bounds, reach: float, cell: float):
+        xmin, ymin, xmax, ymax = bounds
+        self.origin = np.array([xmin, ymin], dtype=float)
+        self.cell = float(cell)
+        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
+        nx, ny = self.shape
+        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        x0 = xmin + ix.ravel() * cell
+        y0 = ymin + iy.ravel() * cell
+        boxes = shapely.box(x0, y0, x0 + cell, y0 + cell)
+        if len(geoms):
+            tree = shapely.STRtree(geoms)
+            cell_idx, geom_idx = tree.query(boxes, predicate="dwithin", distance=reach)
+        else:
+            cell_idx = geom_idx = np.zeros(0, int)
+        counts = np.bincount(cell_idx, minlength=nx * ny)
+        width = max(int(counts.max()) if len(counts) else 0, 1)
+        table = -np.ones((nx * ny, width), dtype=np.int64)
+        order = np.argsort(cell_idx, kind="stable")
+        cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        col = np.arange(len(cell_sorted)) - starts[cell_sorted]
+        table[cell_sorted, col] = geom_sorted
+        self.table = table
+
+    def candidates(self, points: np.ndarray) -> np.ndarray:
+        """``(n, width)`` candidate indices for each point (-1 = none)."""
+        ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        ij[:, 0] = np.clip(ij[:, 0], 0, self.shape[0] - 1)
+        ij[:, 1] = np.clip(ij[:, 1], 0, self.shape[1] - 1)
+        return self.table[ij[:, 0] * self.shape[1] + ij[:, 1]]

@@ -1,0 +1,182 @@
+"""Constructor validation, returned types, info keys, observations, goal env, options."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fuzzy_gym
+from fuzzy_gym import ScenarioError
+from fuzzy_gym.envs.nav_env import FuzzyNavEnv
+
+INFO_KEYS = {"is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards"}
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc",
+    [
+        ({"n_beams": 0}, ValueError),
+        ({"n_beams": 2.5}, TypeError),
+        ({"n_beams": True}, TypeError),
+        ({"lidar_range": -1.0}, ValueError),
+        ({"lidar_range": float("inf")}, ValueError),
+        ({"obs_type": "image"}, ValueError),
+        ({"reward_type": "shaped"}, ValueError),
+        ({"collision": "ignore"}, ValueError),
+        ({"max_speed": 0}, ValueError),
+        ({"max_turn_rate": "fast"}, TypeError),
+        ({"max_accel": -2}, ValueError),
+        ({"max_angular_accel": float("nan")}, ValueError),
+        ({"dt": 0.0}, ValueError),
+        ({"substeps": 0}, ValueError),
+        ({"random_map": "yes"}, TypeError),
+        ({"map_kwargs": {"n_obstacles": 3}}, ValueError),  # without random_map
+        ({"random_map": True, "map_kwargs": {"bogus": 1}}, TypeError),
+        ({"random_map": True, "map_kwargs": [1]}, TypeError),
+        ({"render_mode": "ascii"}, ValueError),
+        ({"scenario": 42}, TypeError),
+    ],
+)
+def test_bad_kwargs_name_the_argument(kwargs, exc):
+    name = next(k for k in kwargs if k != "random_map") if len(kwargs) > 1 else next(iter(kwargs))
+    with pytest.raises(exc) as info:
+        FuzzyNavEnv(**kwargs)
+    assert str(info.value).startswith(f"{name}:")
+
+
+def test_bad_scenario_is_a_scenario_error(make_world):
+    with pytest.raises(ScenarioError, match="goal"):
+        FuzzyNavEnv(scenario=make_world(goal=(50, 50)))
+    with pytest.raises(ScenarioError, match="no such file"):
+        FuzzyNavEnv(scenario="/nonexistent/scenario.yaml")
+
+
+def test_types_and_info_keys_at_reset_and_step():
+    env = gym.make("FuzzyNav-v0")
+    obs, info = env.reset(seed=0)
+    assert set(info) == INFO_KEYS
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    for _ in range(20):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert type(reward) is float and type(terminated) is bool and type(truncated) is bool
+        assert set(info) == INFO_KEYS
+        assert type(info["is_success"]) is bool and type(info["collision"]) is bool
+        assert all(type(info[k]) is float for k in ("cost", "distance_to_goal", "clearance"))
+        assert set(info["rewards"]) == {"progress", "success", "collision", "time"}
+        assert reward == pytest.approx(sum(info["rewards"].values()))
+        assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+
+
+def test_observation_layout(make_world):
+    env = gym.make("FuzzyNav-v0", n_beams=4, scenario=make_world(start=(2, 2, np.pi / 2), goal=(6, 5)))
+    obs, info = env.reset(seed=0)
+    assert obs.shape == (9,)
+    assert obs[4] == pytest.approx(5.0 / np.hypot(10, 10))  # distance / arena diagonal
+    # goal at bearing atan2(3, 4) in the world; heading pi/2 -> robot-frame bearing atan2(3, 4) - pi/2
+    bearing = np.arctan2(3, 4) - np.pi / 2
+    assert obs[5] == pytest.approx(np.cos(bearing), abs=1e-6) and obs[6] == pytest.approx(np.sin(bearing), abs=1e-6)
+    assert obs[7] == 0.0 and obs[8] == 0.0
+    assert info["distance_to_goal"] == pytest.approx(5.0)
+    assert info["clearance"] == pytest.approx(2.0 - 0.2)
+    obs, *_ = env.step(np.array([1.0, -1.0], dtype=np.float32))
+    u = env.unwrapped
+    # acceleration limits: 2 m/s^2 * 0.1 s and 8 rad/s^2 * 0.1 s
+    assert u.robot_velocity == pytest.approx((0.2, -0.8))
+    assert obs[7] == pytest.approx(0.2 / u.max_speed) and obs[8] == pytest.approx(-0.8 / u.max_turn_rate)
+
+
+def test_public_state(make_world):
+    tri = [[5, 5], [6, 5], [5.5, 6]]
+    env = gym.make("FuzzyNav-v0", scenario=make_world([tri], start=(2, 3, 0.5)))
+    env.reset(seed=0)
+    u = env.unwrapped
+    assert isinstance(u.scenario, fuzzy_gym.Scenario)
+    assert len(u.obstacles) == 1 and np.array_equal(u.obstacles[0], np.array(tri, dtype=float))
+    assert u.robot_pose.dtype == np.float64 and u.robot_pose.shape == (3,)
+    assert u.robot_pose == pytest.approx([2, 3, 0.5])
+    assert u.robot_velocity == (0.0, 0.0)
+    assert u.goal == pytest.approx([8, 8]) and u.robot_radius == 0.2
+    assert (u.max_speed, u.max_turn_rate, u.dt, u.step_count) == (1.0, 2.0, 0.1, 0)
+    assert u.beam_angles.shape == (32,) and u.beam_angles[8] == pytest.approx(np.pi / 2)
+    with pytest.raises(AttributeError):
+        u.max_speed = 3.0
+    sq = [[1, 7], [2, 7], [2, 8], [1, 8]]
+    u.add_obstacle(sq)
+    assert len(u.obstacles) == 2 and np.array_equal(u.obstacles[1], np.array(sq, dtype=float))
+    assert len(u.scenario.obstacles) == 1  # the scenario itself is unchanged
+
+
+@pytest.mark.parametrize("bad", [[[0, 0], [1, 1]], [[0, 0], [2, 2], [2, 0], [0, 2]], "square"])
+def test_add_obstacle_validates(bad):
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0)
+    with pytest.raises(ScenarioError) as info:
+        env.unwrapped.add_obstacle(bad)
+    assert info.value.field == "obstacle"
+    assert len(env.unwrapped.obstacles) == len(env.unwrapped.scenario.obstacles)
+
+
+def test_sparse_reward():
+    env = gym.make("FuzzyNav-v0", reward_type="sparse")
+    env.reset(seed=0)
+    _, reward, *_, info = env.step(np.zeros(2, dtype=np.float32))
+    assert reward == -1.0 and info["rewards"] == {"sparse": -1.0}
+
+
+def test_reset_option_switches_scenario():
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0, options={"scenario": "u_trap"})
+    assert env.unwrapped.scenario.name == "u_trap"
+    env.reset()
+    assert env.unwrapped.scenario.name == "u_trap"
+    with pytest.raises(ValueError, match="options"):
+        env.reset(options={"bogus": 1})
+
+
+def test_random_map_kwargs():
+    env = gym.make("FuzzyNav-Random-v0", map_kwargs={"n_obstacles": 4, "concave_fraction": 0.5})
+    env.reset(seed=0)
+    first = env.unwrapped.scenario
+    assert len(first.obstacles) == 4
+    env.reset()
+    assert env.unwrapped.scenario != first  # a new map every reset
+
+
+def test_goal_env_compute_reward_matches_sparse_step_reward():
+    env = gym.make("FuzzyNavGoal-v0", scenario={
+        "name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0]}, "goal": [5, 5]})
+    obs, info = env.reset(seed=0)
+    assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
+    assert obs["achieved_goal"] == pytest.approx([2, 5]) and obs["desired_goal"] == pytest.approx([5, 5])
+    compute = env.unwrapped.compute_reward
+    rewards = []
+    for _ in range(60):
+        obs, reward, terminated, _, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
+        assert compute(obs["achieved_goal"], obs["desired_goal"], info) == reward
+        rewards.append(reward)
+        if terminated:
+            break
+    assert info["is_success"] and rewards[-1] == 0.0 and set(rewards[:-1]) == {-1.0}
+    # batched, info as an array of dicts
+    achieved = np.array([[5.0, 5.1], [1.0, 1.0], [5.29, 5.0]], dtype=np.float32)
+    desired = np.tile(np.array([5.0, 5.0], dtype=np.float32), (3, 1))
+    out = compute(achieved, desired, np.array([info] * 3))
+    assert out.shape == (3,) and out.tolist() == [0.0, -1.0, 0.0]
+    assert isinstance(compute(achieved[1], desired[1], info), float)
+    # vector envs have no compute_reward (SB3 would take them for goal envs)
+    assert not hasattr(gym.make("FuzzyNav-v0").unwrapped, "compute_reward")
+
+
+def test_her_replay_buffer_smoke():
+    from stable_baselines3 import SAC, HerReplayBuffer
+
+    # short episodes: HER samples only from finished ones
+    scenario = {**fuzzy_gym.load_scenario("default").to_dict(), "max_steps": 20}
+    env = gym.make("FuzzyNavGoal-v0", scenario=scenario, collision="penalize")
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
+                replay_buffer_kwargs={"n_sampled_goal": 2, "goal_selection_strategy": "future"},
+                learning_starts=40, batch_size=16, train_freq=20, gradient_steps=1,
+                policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
+    model.learn(total_timesteps=80)
+    assert model.replay_buffer.size() > 0

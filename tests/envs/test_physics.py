@@ -1,0 +1,135 @@
+"""pymunk physics: walls, thin walls, concave obstacles, goals, time limits."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+FORWARD = np.array([1.0, 0.0], dtype=np.float32)
+
+
+def drive(env, action=FORWARD, steps=200):
+    """Step with a fixed action until the episode ends; returns the step results."""
+    out = []
+    for _ in range(steps):
+        out.append(env.step(action))
+        if out[-1][2] or out[-1][3]:
+            break
+    return out
+
+
+def first_contact(results):
+    return next(i for i, r in enumerate(results) if r[4]["collision"])
+
+
+@pytest.mark.parametrize("max_speed", [1.0, 3.0])
+def test_thin_wall_stops_the_robot(make_world, max_speed):
+    # a 0.05 m thick wall at x = 5 .. 5.05; the robot (radius 0.2) drives at it from x = 2
+    wall = [[5.0, 1.0], [5.05, 1.0], [5.05, 9.0], [5.0, 9.0]]
+    env = gym.make("FuzzyNav-v0", scenario=make_world([wall]), max_speed=max_speed, max_accel=50.0,
+                   collision="penalize")
+    env.reset(seed=0)
+    xs = []
+    for _ in range(60):
+        *_, info = env.step(FORWARD)
+        xs.append(env.unwrapped.robot_pose[0])
+    assert info["collision"] and info["cost"] == 1.0
+    assert max(xs) < 5.0  # the centre never reached the wall, let alone passed it
+    assert xs[-1] == pytest.approx(5.0 - 0.2, abs=5e-3)  # resting against the wall's near face
+    assert info["clearance"] == pytest.approx(0.0, abs=5e-3)
+
+
+def test_collision_terminates_by_default(make_world):
+    env = gym.make("FuzzyNav-v0", scenario=make_world([[[5, 1], [6, 1], [6, 9], [5, 9]]]))
+    env.reset(seed=0)
+    results = drive(env)
+    _, reward, terminated, truncated, info = results[-1]
+    assert terminated and not truncated and info["collision"] and not info["is_success"]
+    assert info["rewards"]["collision"] == env.unwrapped.COLLISION_PENALTY
+    assert env.unwrapped.robot_pose[0] == pytest.approx(5.0 - 0.2, abs=0.05)
+
+
+def test_penalize_keeps_going(make_world):
+    env = gym.make("FuzzyNav-v0", scenario=make_world([[[5, 1], [6, 1], [6, 9], [5, 9]]]),
+                   collision="penalize")
+    env.reset(seed=0)
+    results = [env.step(FORWARD) for _ in range(60)]
+    hits = [r[4]["collision"] for r in results]
+    assert sum(hits) > 10 and not any(r[2] for r in results)
+
+
+def test_straight_to_goal_in_empty_arena(make_world):
+    env = gym.make("FuzzyNav-v0", scenario=make_world(start=(2, 5, 0), goal=(8, 5)))
+    env.reset(seed=0)
+    results = drive(env)
+    obs, reward, terminated, truncated, info = results[-1]
+    assert terminated and not truncated
+    assert info["is_success"] and not info["collision"]
+    assert info["distance_to_goal"] <= env.unwrapped.scenario.goal_tolerance
+    assert info["rewards"]["success"] == env.unwrapped.SUCCESS_BONUS
+    # progress rewards add up to the distance covered
+    progress = sum(r[4]["rewards"]["progress"] for r in results)
+    assert progress == pytest.approx(6.0 - info["distance_to_goal"], abs=1e-9)
+    assert not any(r[2] for r in results[:-1])
+    # x advanced at max_speed after the acceleration ramp (2 m/s^2 -> 5 steps), heading kept
+    pose = env.unwrapped.robot_pose
+    assert pose[1] == pytest.approx(5.0, abs=1e-9) and pose[2] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_unicycle_has_no_sideways_slip(make_world):
+    # constant speed and turn rate: a circle of radius v / omega
+    env = gym.make("FuzzyNav-v0", scenario=make_world(start=(5, 3, 0), goal=(9, 9)),
+                   max_accel=1e3, max_angular_accel=1e3)
+    env.reset(seed=0)
+    a = np.array([0.5, 0.25], dtype=np.float32)  # v = 0.5 m/s, omega = 0.5 rad/s -> R = 1 m
+    centre = np.array([5.0, 4.0])
+    for _ in range(40):
+        env.step(a)
+        x, y, _ = env.unwrapped.robot_pose
+        assert np.hypot(x - centre[0], y - centre[1]) == pytest.approx(1.0, abs=1e-6)
+    assert env.unwrapped.robot_velocity == pytest.approx((0.5, 0.5))
+    # 40 steps of 0.1 s at 0.5 rad/s: 2 rad of heading
+    assert env.unwrapped.robot_pose[2] == pytest.approx(2.0, abs=1e-6)
+
+
+def test_concave_pocket_is_not_its_hull(make_world):
+    # a U opening west: pocket x 6 .. 11.4, y 6.6 .. 13.4; its hull is the box 6..12 x 6..14
+    u = [[6, 6], [12, 6], [12, 14], [6, 14], [6, 13.4], [11.4, 13.4], [11.4, 6.6], [6, 6.6]]
+    env = gym.make("FuzzyNav-v0", scenario=make_world([u], start=(7, 10, 0), goal=(17, 10), arena=(0, 0, 20, 20)))
+    _, info = env.reset(seed=0)
+    assert info["clearance"] == pytest.approx(3.4 - 0.2)  # inside the hull, yet free
+    results = drive(env)
+    i = first_contact(results)
+    assert i > 20  # 4.2 m to the back wall at 1 m/s; a hull would hit at once
+    assert results[i][2]  # terminated on that contact
+    assert env.unwrapped.robot_pose[0] == pytest.approx(11.4 - 0.2, abs=0.05)
+
+
+def test_truncation_at_max_steps(make_world):
+    env = gym.make("FuzzyNav-v0", scenario=make_world(max_steps=5))
+    env.reset(seed=0)
+    zero = np.zeros(2, dtype=np.float32)
+    flags = [env.step(zero)[2:4] for _ in range(5)]
+    assert flags == [(False, False)] * 4 + [(False, True)]
+    assert env.unwrapped.step_count == 5
+    env.reset()
+    assert env.unwrapped.step_count == 0
+
+
+def test_add_obstacle_collides(make_world):
+    env = gym.make("FuzzyNav-v0", scenario=make_world(start=(2, 5, 0), goal=(9, 9)))
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(FORWARD)
+    x = env.unwrapped.robot_pose[0]
+    # a concave L whose short arm faces the robot at x = 5.
+    env.unwrapped.add_obstacle([[5, 4], [7, 4], [7, 4.5], [5.5, 4.5], [5.5, 6], [5, 6]])
+    assert len(env.unwrapped.obstacles) == 1
+    results = drive(env)
+    assert results[-1][4]["collision"] and results[-1][2]
+    assert x < env.unwrapped.robot_pose[0] == pytest.approx(5.0 - 0.2, abs=0.05)
+    env.reset()
+    assert env.unwrapped.obstacles == []
+    results = drive(env, steps=30)
+    assert not any(r[4]["collision"] for r in results)  # gone after reset
