@@ -34,13 +34,18 @@ class FuzzyNavEnv(gym.Env):
     planner is given the map (``env.scenario``, ``env.obstacles``) and steers
     the robot through :func:`fuzzy_gym.control.velocity_to_action`.
 
-    Physics is pymunk: the robot is a dynamic disc (1 kg) dragged by a
-    kinematic control body through a ``PivotJoint`` (no position correction,
-    force limited, so obstacles win) and a ``GearJoint``, as in pymunk's
-    top-down ``tank.py`` example. Obstacles are static ``pymunk.Poly`` pieces
-    (concave polygons split by ``geometry.convex_parts``); the arena border is
-    four static segments. The lidar casts against exactly the boundary edges of
-    those shapes. Lengths are metres, angles radians, time seconds.
+    Physics is pymunk: the robot is a dynamic, frictionless disc (1 kg) dragged
+    by a kinematic control body through a ``PivotJoint`` (velocity matching
+    only, force limited, so obstacles win) and a ``GearJoint``, as in pymunk's
+    top-down ``tank.py`` example; when the disc is free, it is also given the
+    step's velocity directly, since Chipmunk moves bodies before it solves
+    joints and the first substep would otherwise lag. Obstacles are static
+    ``pymunk.Poly`` pieces (concave polygons split by
+    ``geometry.convex_parts``: ``Poly`` alone would take the hull); the arena
+    border is four static segments; ``collision_slop`` is 0.1 mm. Contacts are
+    seen by ``space.on_collision`` callbacks. The lidar casts against exactly
+    the boundary edges of those shapes (``geometry.SegmentScene``). Lengths
+    are metres, angles radians, time seconds.
 
     ## Action Space
 
@@ -70,8 +75,9 @@ class FuzzyNavEnv(gym.Env):
     | n              | distance to the goal / arena diagonal                 | 0   | 1   |
     | n+1            | cos of the goal bearing in the robot frame            | -1  | 1   |
     | n+2            | sin of the goal bearing in the robot frame            | -1  | 1   |
-    | n+3            | forward speed / ``max_speed``                         | -1  | 1   |
-    | n+4            | turn rate / ``max_turn_rate``                         | -1  | 1   |
+    | n+3            | forward speed / ``max_speed`` (after the acceleration | -1  | 1   |
+    |                | limits; ``robot_velocity[0]``)                        |     |     |
+    | n+4            | turn rate / ``max_turn_rate`` (``robot_velocity[1]``) | -1  | 1   |
 
     ``obs_type="goal"``: ``Dict(observation=<the vector above>,
     achieved_goal=Box(arena, (2,)), desired_goal=Box(arena, (2,)))`` with the

@@ -14,17 +14,24 @@ class FuzzyParams:
     """Parameters of the planner, with units.
 
     ``v_drift = 2 v_rep = 2 v_att`` is eq. 18; pass ``v_rep`` / ``v_drift``
-    explicitly to break it. ``sigma="auto"`` takes the obstacle width as the
-    largest clearance of the free space (so every free point lies within
-    ``sigma`` of a surface and the centre-of-gravity sum never vanishes).
+    explicitly to break it.
+
+    Widths: ``sigma`` keeps Rule I local (a wide obstacle width lets the sum
+    of many far obstacles push the robot into a near one). The fuzzy edges
+    use the generalized surfaces (eq. 5), which never vanish; with ``Eq`` and
+    ``Gr`` as wide as ``edge_width`` metres (``auto``: twice the largest
+    clearance of the free space, the most by which the two nearest surfaces
+    of a free point can differ) every free point has a positive total
+    weight in eq. 17, as the paper's use of generalized surfaces intends.
     """
 
     v_att: float = 0.5  # m/s, Rule II/IV speed; the trip speed (paper, "robot dynamics")
     v_rep: float | None = None  # m/s, Rule I; default v_att (eq. 18)
     v_drift: float | None = None  # m/s, Rule III; default 2 v_att (eq. 18)
-    sigma: float | str = "auto"  # m, obstacle width of eq. 1 (and goal width of eq. 8)
-    sigma_goal: float | None = None  # m, goal width; default sigma
-    eq_width: float = 0.25  # width of Eq / Gr (Fig. 7), in surface units (1 = sigma metres)
+    sigma: float = 1.0  # m, obstacle width of eq. 1: Rule I acts within sigma of a surface
+    sigma_goal: float | str = "auto"  # m, goal width of eq. 8; auto: the largest clearance
+    edge_width: float | str = "auto"  # m, width of Eq / Gr (Fig. 7) as a surface-distance gap;
+    # auto: twice the largest clearance, so the fuzzy edges cover every free point
     tnorm: str = "min"  # fuzzy intersection of eq. 12: "min" or "product"
     slow_radius: float = 1.0  # m: all speeds scale by min(1, d_goal / slow_radius) (Section 4.4)
     reference: str = "triangular"  # reference function f for Rule I (eq. 4) or "exponential"
@@ -34,18 +41,18 @@ class FuzzyParams:
     gate_goal_region: bool = True  # Rule II acts in the goal's region of the fuzzy graph only
 
     def __post_init__(self):
-        for name in ("v_att", "eq_width", "slow_radius", "clearance_scale"):
+        for name in ("v_att", "sigma", "slow_radius", "clearance_scale"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number, got {v!r}")
-        for name in ("v_rep", "v_drift", "sigma_goal", "spacing"):
+        for name in ("v_rep", "v_drift", "spacing"):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number or None, got {v!r}")
-        if self.sigma != "auto" and not (
-            isinstance(self.sigma, (int, float)) and np.isfinite(self.sigma) and self.sigma > 0
-        ):
-            raise ValueError(f"sigma: must be a positive number or 'auto', got {self.sigma!r}")
+        for name in ("sigma_goal", "edge_width"):
+            v = getattr(self, name)
+            if v != "auto" and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"{name}: must be a positive number or 'auto', got {v!r}")
         if self.tnorm not in ("min", "product"):
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):

@@ -44,7 +44,7 @@ class FuzzyPlanner:
         self.spacing = self.params.spacing or max(self.robot_radius / 2.0, 0.02)
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
-        self._sigma: float | None = None
+        self._widths: tuple[float, float, float] | None = None
         self._rebuild_graph()
 
     # --- construction -----------------------------------------------------------------------
@@ -60,25 +60,34 @@ class FuzzyPlanner:
             self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
             clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
         )
-        if self._sigma is None:
-            # obstacle width: the largest clearance, so no free point has zero total weight
-            self._sigma = float(p.sigma) if p.sigma != "auto" else max(1.05 * self.crisp.max_clearance,
-                                                                       4 * self.spacing)
-        sigma, w = self._sigma, p.eq_width
-        self.sigma_goal = p.sigma_goal or sigma
-        cell = max(min(sigma / 2, 1.0), 0.25)
+        if self._widths is None:  # fixed at construction: a new obstacle only lowers clearances
+            clear = max(self.crisp.max_clearance, 2 * self.spacing)
+            self._widths = (
+                float(p.sigma),
+                1.05 * clear if p.sigma_goal == "auto" else float(p.sigma_goal),
+                2.1 * clear if p.edge_width == "auto" else float(p.edge_width),
+            )
+        sigma, _, width = self._widths
+        self.sigma_goal = self._widths[1]
+        self._w = width / sigma  # Eq / Gr width in units of the generalized surfaces
+        cell = 0.5
         self._surface_grid = CandidateGrid(
-            self.surfaces.geometries(), self.arena, reach=(1 + w) * sigma + self.robot_radius + 1e-6,
-            cell=cell,
+            self.surfaces.geometries(), self.arena,
+            reach=max(sigma, self.crisp.max_clearance + width) + self.robot_radius + 1e-6, cell=cell,
         )
-        self._branch_reach = w * sigma + 2 * self.spacing
+        self._branch_reach = width + 2 * self.spacing
         self._branch_grid = CandidateGrid(self.crisp.branch_geoms, self.arena, reach=self._branch_reach,
                                           cell=cell)
 
     @property
     def sigma(self) -> float:
         """Obstacle width of eq. 1 (m)."""
-        return self._sigma
+        return self._widths[0]
+
+    @property
+    def edge_width(self) -> float:
+        """Width of the Eq / Gr functions of Fig. 7 (m of surface-distance difference)."""
+        return self._widths[2]
 
     def add_obstacle(self, vertices) -> None:
         """Add an obstacle at any time: its Rule I surfaces, the graph and the edge directions.
@@ -126,7 +135,7 @@ class FuzzyPlanner:
 
     def _evaluate(self, pts: np.ndarray, detail: bool = False):
         prm = self.params
-        sigma, w = self.sigma, prm.eq_width
+        sigma, w = self.sigma, self._w
         T = tnorm(prm.tnorm)
         n = len(pts)
         # surfaces near each point: distances, normals, generalized surfaces (eq. 5)
@@ -147,7 +156,8 @@ class FuzzyPlanner:
 
         # goal surface (eq. 9) and the goal's region: Goal^G >= every obstacle surface (eq. 11)
         d_goal = np.linalg.norm(pts - self.goal, axis=1)
-        G = membership.generalized_goal_surface(d_goal, self.sigma_goal)
+        # compared with the obstacle surfaces on one scale, so the goal's region is its Voronoi cell
+        G = membership.generalized_goal_surface(d_goal, sigma)
         in_goal_region = gr_membership(G - top_S[:, 0], w)
         n_g = attract_direction(pts, self.goal)
         terms = []
@@ -178,7 +188,7 @@ class FuzzyPlanner:
             if fired.any():
                 _, a_k = self.surfaces.evaluate(pts[fired], k[fired])
                 terms.append((idx[fired], mu[fired], prm.v_att,
-                              shift_direction(n_g[fired], a_k, self.sigma_goal, sigma)))
+                              shift_direction(n_g[fired], a_k, sigma, sigma)))
 
         # Rule III (eq. 15): directed branches of the crisp graph near each point
         drift_w = np.zeros(n)

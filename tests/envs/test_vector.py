@@ -34,7 +34,8 @@ def test_sb3_subproc_vec_env():
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    venv = make_vec_env("FuzzyNav-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    # workers start fresh interpreters (forkserver): the module prefix registers the ids there
+    venv = make_vec_env("fuzzy_gym:FuzzyNav-v0", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
     try:
         obs = venv.reset()
         assert obs.shape == (2, 37)
