@@ -32,6 +32,7 @@ class FuzzyParams:
     sigma_goal: float | str = "auto"  # m, goal width of eq. 8; auto: the largest clearance
     edge_width: float | str = "auto"  # m, width of Eq / Gr (Fig. 7) as a surface-distance gap;
     # auto: twice the largest clearance, so the fuzzy edges cover every free point
+    gr_width: float = 0.5  # m, the "almost" of Gr (Fig. 7): how far below the top a surface still counts
     tnorm: str = "min"  # fuzzy intersection of eq. 12: "min" or "product"
     slow_radius: float = 1.0  # m: all speeds scale by min(1, d_goal / slow_radius) (Section 4.4)
     reference: str = "triangular"  # reference function f for Rule I (eq. 4) or "exponential"
@@ -41,7 +42,7 @@ class FuzzyParams:
     gate_goal_region: bool = True  # Rule II acts in the goal's region of the fuzzy graph only
 
     def __post_init__(self):
-        for name in ("v_att", "sigma", "slow_radius", "clearance_scale"):
+        for name in ("v_att", "sigma", "gr_width", "slow_radius", "clearance_scale"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number, got {v!r}")

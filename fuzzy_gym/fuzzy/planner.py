@@ -69,7 +69,8 @@ class FuzzyPlanner:
             )
         sigma, _, width = self._widths
         self.sigma_goal = self._widths[1]
-        self._w = width / sigma  # Eq / Gr width in units of the generalized surfaces
+        self._w = width / sigma  # Eq width in units of the generalized surfaces
+        self._wg = p.gr_width / sigma  # Gr width
         cell = 0.5
         self._surface_grid = CandidateGrid(
             self.surfaces.geometries(), self.arena,
@@ -135,7 +136,7 @@ class FuzzyPlanner:
 
     def _evaluate(self, pts: np.ndarray, detail: bool = False):
         prm = self.params
-        sigma, w = self.sigma, self._w
+        sigma, w, wg = self.sigma, self._w, self._wg
         T = tnorm(prm.tnorm)
         n = len(pts)
         # surfaces near each point: distances, normals, generalized surfaces (eq. 5)
@@ -145,7 +146,20 @@ class FuzzyPlanner:
         r, alpha = self.surfaces.evaluate(pts[pi], si)
         S = np.full(cand.shape, -np.inf)
         S[pi, ci] = membership.generalized_surface(r, sigma)
+        # A part of the nearest obstacle whose nearest point lies on the nearest part (a shared
+        # vertex, a decomposition seam) is seen only through it: it is no rival in eq. 12's Gr.
+        S_rank = S.copy()
+        top1_col = np.argmax(S, axis=1)
+        top1 = cand[np.arange(n), top1_col]
+        own = self.surfaces.owner
+        same = (si != top1[pi]) & (own[si] == own[top1[pi]]) & (own[si] >= 0)
+        if same.any():
+            q = pts[pi[same]] - (r[same] + self.robot_radius)[:, None] * alpha[same]
+            r_q, _ = self.surfaces.evaluate(q, top1[pi[same]])
+            hidden = r_q + self.robot_radius < 0.5 * self.spacing
+            S_rank[pi[same][hidden], ci[same][hidden]] = -np.inf
         # top-3 surfaces per point (for the Gr terms of eq. 12)
+        S = S_rank
         order = np.argsort(-S, axis=1)[:, :3]
         top_S = np.take_along_axis(S, order, 1)
         top_id = np.where(np.isfinite(top_S), np.take_along_axis(cand, order, 1), -1)
@@ -158,7 +172,7 @@ class FuzzyPlanner:
         d_goal = np.linalg.norm(pts - self.goal, axis=1)
         # compared with the obstacle surfaces on one scale, so the goal's region is its Voronoi cell
         G = membership.generalized_goal_surface(d_goal, sigma)
-        in_goal_region = gr_membership(G - top_S[:, 0], w)
+        in_goal_region = gr_membership(G - top_S[:, 0], wg)
         n_g = attract_direction(pts, self.goal)
         terms = []
 
@@ -182,7 +196,7 @@ class FuzzyPlanner:
             ok = k >= 0
             s_k = top_S[:, j]
             s_oth = np.where(j == 0, top_S[:, 1], top_S[:, 0])
-            mu = T(T(eq_membership(G - s_k, w), gr_membership(G - s_oth, w)), gr_membership(s_k - s_oth, w))
+            mu = T(T(eq_membership(G - s_k, w), gr_membership(G - s_oth, wg)), gr_membership(s_k - s_oth, wg))
             mu = np.where(ok, mu, 0.0)
             fired = mu > 0
             if fired.any():
@@ -213,7 +227,7 @@ class FuzzyPlanner:
             tid, tS = top_id[bp], top_S[bp]
             other = (tid != L[:, None]) & (tid != R[:, None])
             s_oth = np.max(np.where(other, tS, -np.inf), axis=1)
-            mu = T(T(eq_membership(sl - sr, w), gr_membership(sl - s_oth, w)), gr_membership(sr - s_oth, w))
+            mu = T(T(eq_membership(sl - sr, w), gr_membership(sl - s_oth, wg)), gr_membership(sr - s_oth, wg))
             # a passage only where free space separates the two surfaces: the midpoint of their
             # nearest points lies off both (on a decomposition seam or at a shared vertex it lies
             # on the obstacle, and the locus of eq. 11 there is not a path)
@@ -222,7 +236,7 @@ class FuzzyPlanner:
             gap = np.minimum(self.surfaces.evaluate(q_mid, L)[0], self.surfaces.evaluate(q_mid, R)[0]) + rad
             mu = T(mu, np.clip(gap / (0.5 * rad), 0.0, 1.0))
             # the goal is a surface too: a branch fades where the goal surface is above it
-            mu = T(T(mu, gr_membership(sl - G[bp], w)), gr_membership(sr - G[bp], w))
+            mu = T(T(mu, gr_membership(sl - G[bp], wg)), gr_membership(sr - G[bp], wg))
             fired = mu > 0
             terms.append((bp[fired], mu[fired], prm.drift, drift_direction(al[fired], ar[fired], sigma)))
             drift_w = np.bincount(bp[fired], mu[fired], minlength=n)
