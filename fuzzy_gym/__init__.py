@@ -1,6 +1,7 @@
 """fuzzy_gym: a Gymnasium testbed for global fuzzy path planning and learned navigation."""
 
 from fuzzy_gym.envs import register_envs as _register_envs
+from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
@@ -11,6 +12,8 @@ from fuzzy_gym.scenario import (
 )
 
 __all__ = [
+    "FuzzyParams",
+    "FuzzyPlanner",
     "Scenario",
     "ScenarioError",
     "load_scenario",

@@ -1,0 +1,70 @@
+"""The paper's fuzzy planner as a scripted policy (SB3 ``predict``)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from agents.base import ScriptedPolicy
+from fuzzy_gym.control import velocity_to_action
+from fuzzy_gym.fuzzy import FuzzyPlanner
+
+__all__ = ["FuzzyPolicy", "planner_for_env"]
+
+
+def planner_for_env(env: Any, **params) -> FuzzyPlanner:
+    """A :class:`FuzzyPlanner` for the env's current map (scenario plus added obstacles).
+
+    ``v_att`` defaults to half the env's top speed, so the drift of eq. 18
+    (``2 v_att``) runs at top speed.
+    """
+    u = env.unwrapped
+    s = u.scenario
+    params.setdefault("v_att", 0.5 * u.max_speed)
+    return FuzzyPlanner([np.asarray(o) for o in u.obstacles], s.arena, s.goal, s.robot_radius, _params(params))
+
+
+def _params(params):
+    from fuzzy_gym.fuzzy.control_law import FuzzyParams
+
+    return FuzzyParams(**params)
+
+
+class FuzzyPolicy(ScriptedPolicy):
+    """Follow the reference velocity of eq. 17 with the unicycle conversion of :mod:`fuzzy_gym.control`.
+
+    The planner is global: built from the env's map at the first step of each
+    map, it learns of obstacles added at run time (``env.unwrapped.add_obstacle``)
+    through :meth:`FuzzyPlanner.add_obstacle`. Keyword arguments are
+    :class:`fuzzy_gym.fuzzy.FuzzyParams`.
+    """
+
+    name = "fuzzy"
+
+    def __init__(self, env: Any, **params):
+        super().__init__(env)
+        self.params = params
+        self.planner: FuzzyPlanner | None = None
+        self._scenario = None
+
+    def reset(self, seed: int | None = None) -> None:
+        if self.unwrapped.scenario is not self._scenario:
+            self.planner = None
+
+    def _sync(self) -> FuzzyPlanner:
+        u = self.unwrapped
+        if self.planner is None or u.scenario is not self._scenario or len(u.obstacles) < len(self.planner.obstacles):
+            self.planner = planner_for_env(self.env, **self.params)
+            self._scenario = u.scenario
+        for verts in u.obstacles[len(self.planner.obstacles):]:
+            self.planner.add_obstacle(verts)
+        return self.planner
+
+    def reference_velocity(self) -> np.ndarray:
+        """Eq. 17 at the robot's position (m/s, world frame)."""
+        return self._sync().velocity(self.unwrapped.robot_pose[:2])
+
+    def act(self, observation=None) -> np.ndarray:
+        u = self.unwrapped
+        return velocity_to_action(self.reference_velocity(), u.robot_pose, u.max_speed, u.max_turn_rate)

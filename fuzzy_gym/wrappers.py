@@ -1,0 +1,78 @@
+"""Wrappers that put the fuzzy planner under an RL agent."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+__all__ = ["FuzzyActionWrapper"]
+
+
+class FuzzyActionWrapper(gym.Wrapper):
+    """Let an agent act on top of the fuzzy planner.
+
+    ``mode="residual"``: the agent's action in ``Box(-1, 1, (2,))`` is scaled by
+    ``scale`` and added to the planner's action (eq. 17 through the unicycle
+    conversion), then clipped to ``[-1, 1]``. A zero action reproduces the
+    scripted :class:`agents.FuzzyPolicy` exactly.
+
+    ``mode="observe"``: the agent's action goes to the env unchanged and the
+    planner's action is appended to the observation (2 more entries), so the
+    learner can see it. ``observe_planner=True`` appends it in residual mode too.
+
+    The planner's action is the one for the state the observation describes.
+    """
+
+    def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
+                 observe_planner: bool = False, **planner_params):
+        super().__init__(env)
+        if mode not in ("residual", "observe"):
+            raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
+        if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale >= 0):
+            raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
+        if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):
+            raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, got {env.action_space}")
+        from agents.fuzzy_policy import FuzzyPolicy
+
+        self.mode = mode
+        self.scale = float(scale)
+        self.policy = FuzzyPolicy(env, **planner_params)
+        self.observe_planner = observe_planner or mode == "observe"
+        self._planner_action = np.zeros(2, dtype=np.float32)
+        if self.observe_planner:
+            obs = env.observation_space
+            if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
+                raise TypeError(f"env: observing the planner needs a flat Box observation space, got {obs}")
+            self.observation_space = spaces.Box(
+                np.r_[obs.low, -1.0, -1.0].astype(np.float32), np.r_[obs.high, 1.0, 1.0].astype(np.float32),
+                dtype=np.float32,
+            )
+
+    @property
+    def planner_action(self) -> np.ndarray:
+        """The planner's action for the current state (normalised, ``(2,)``)."""
+        return self._planner_action.copy()
+
+    def _observe(self, obs):
+        self._planner_action = self.policy.act(None)
+        if self.observe_planner:
+            obs = np.concatenate([obs, self._planner_action]).astype(np.float32)
+        return obs
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.policy.reset(seed)
+        return self._observe(obs), info
+
+    def action(self, action) -> np.ndarray:
+        """The action sent to the env for the agent's ``action``."""
+        a = np.asarray(action, dtype=np.float32).reshape(2)
+        if self.mode == "observe":
+            return np.clip(a, -1.0, 1.0)
+        return np.clip(self._planner_action + self.scale * a, -1.0, 1.0).astype(np.float32)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(self.action(action))
+        info = dict(info, planner_action=self._planner_action.copy())
+        return self._observe(obs), reward, terminated, truncated, info
