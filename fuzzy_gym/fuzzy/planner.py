@@ -22,6 +22,8 @@ from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
 
 __all__ = ["FuzzyPlanner"]
 
+_TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
+
 
 class FuzzyPlanner:
     """Reference velocity field of eq. 17 over a map of polygon obstacles.
@@ -158,13 +160,13 @@ class FuzzyPlanner:
             r_q, _ = self.surfaces.evaluate(q, top1[pi[same]])
             hidden = r_q + self.robot_radius < 0.5 * self.spacing
             S_rank[pi[same][hidden], ci[same][hidden]] = -np.inf
-        # top-3 surfaces per point (for the Gr terms of eq. 12)
+        # the top surfaces per point (for the Gr terms of eq. 12): only they can carry a fuzzy edge
         S = S_rank
-        order = np.argsort(-S, axis=1)[:, :3]
+        order = np.argsort(-S, axis=1)[:, :_TOP]
         top_S = np.take_along_axis(S, order, 1)
         top_id = np.where(np.isfinite(top_S), np.take_along_axis(cand, order, 1), -1)
-        if top_S.shape[1] < 3:
-            pad = 3 - top_S.shape[1]
+        if top_S.shape[1] < _TOP:
+            pad = _TOP - top_S.shape[1]
             top_S = np.pad(top_S, ((0, 0), (0, pad)), constant_values=-np.inf)
             top_id = np.pad(top_id, ((0, 0), (0, pad)), constant_values=-1)
 
@@ -210,6 +212,10 @@ class FuzzyPlanner:
         bp, bj = np.nonzero(bc >= 0)
         if len(bp):
             br = bc[bp, bj]
+            # a branch whose two surfaces are not both among the point's top surfaces has Gr = 0
+            tp = top_id[bp]
+            both = (tp == self.crisp.left[br][:, None]).any(1) & (tp == self.crisp.right[br][:, None]).any(1)
+            bp, br = bp[both], br[both]
             dist = shapely.distance(shapely.points(pts[bp]), self.crisp.branch_geoms[br])
             near = dist <= self._branch_reach
             bp, br, dist = bp[near], br[near], dist[near]
