@@ -11,13 +11,17 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    for add in (_add_bench, _add_evaluate):
+    for add in (_add_bench, _add_demo, _add_evaluate):
         add(sub)
 
 
 def _add_bench(sub) -> None:
     p = sub.add_parser("bench", help="run a benchmark and print its figures")
-    p.add_argument("what", choices=["env"], help="which benchmark")
+    p.add_argument(
+        "what",
+        choices=["env", "planner"],
+        help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings",
+    )
     p.add_argument("--steps", type=int, default=20000, help="steps per measurement")
     p.set_defaults(func=_run_bench)
 
@@ -27,6 +31,100 @@ def _run_bench(args) -> int:
 
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     return int(mod.main(["--steps", str(args.steps)]) or 0)
+
+
+def _add_demo(sub) -> None:
+    p = sub.add_parser(
+        "demo",
+        help="run one episode of the fuzzy planner and save a PNG of its trajectory",
+        description="Run one episode of an agent (default: the paper's fuzzy planner) on a "
+        "scenario, print its metrics and write a PNG of the trajectory over the obstacles.",
+    )
+    p.add_argument(
+        "--scenario", default="default", metavar="FILE", help="scenario file or bundled name"
+    )
+    p.add_argument(
+        "--agent", default="fuzzy", metavar="NAME", help="fuzzy, apf, oracle, random or sb3:PATH.zip"
+    )
+    p.add_argument("--out", default="demo.png", metavar="PATH", help="the PNG to write")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed")
+    p.add_argument(
+        "--max-steps", type=int, default=None, metavar="N", help="override the scenario's max_steps"
+    )
+    p.set_defaults(func=_run_demo)
+
+
+def _run_demo(args) -> int:
+    import dataclasses
+    import os
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from fuzzy_gym.cli import UsageError
+    from fuzzy_gym.scenario import load_scenario
+
+    out = Path(args.out)
+    if out.is_dir():
+        raise UsageError(f"--out: {args.out} is a directory")
+    parent = out.parent if str(out.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"--out: directory {parent} does not exist")
+    if out.suffix.lower() != ".png":
+        raise UsageError(f"--out: expected a .png file, got {args.out}")
+    if args.max_steps is not None and args.max_steps < 1:
+        raise UsageError(f"--max-steps: must be >= 1, got {args.max_steps}")
+    scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
+    if args.max_steps is not None:
+        scenario = dataclasses.replace(scenario, max_steps=int(args.max_steps))
+
+    import gymnasium as gym
+
+    import fuzzy_gym  # noqa: F401  (registers the ids)
+    from agents.evaluate import run_episode
+    from agents.evaluate_cli import plot_episodes
+    from agents.registry import make_agent
+
+    env = gym.make("FuzzyNav-v0", scenario=scenario)
+    try:
+        env.reset(seed=args.seed)
+        try:
+            agent = make_agent(args.agent, env)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        record = run_episode(env, agent, args.seed, keep_trajectory=True)
+    finally:
+        env.close()
+    traj = record.pop("trajectory")
+    record["agent"] = args.agent
+
+    tmp = tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.")
+    try:
+        result = {"episodes": [record], "trajectories": [traj]}
+        (png,) = plot_episodes(result, [scenario], [args.agent], 1, tmp)
+        os.replace(png, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    def fmt(x, spec=".2f", unit=""):
+        return "-" if x is None else f"{x:{spec}}{unit}"
+
+    outcome = (
+        "reached the goal"
+        if record["success"]
+        else ("collision" if record["collision"] else "timeout")
+    )
+    print(f"scenario        {scenario.name} ({len(scenario.obstacles)} obstacles)")
+    print(f"agent           {args.agent} (seed {args.seed})")
+    print(f"success         {record['success']} ({outcome})")
+    print(f"path length     {fmt(record['path_length'], unit=' m')}")
+    print(f"optimal length  {fmt(record['optimal_length'], unit=' m')}")
+    print(f"path ratio      {fmt(record['path_ratio'], '.3f')}")
+    print(f"steps           {record['steps']} ({fmt(record['time_s'], '.1f', ' s')} simulated)")
+    print(f"min clearance   {fmt(record['min_clearance'], '.3f', ' m')}")
+    print(f"planner         {fmt(record['planner_us_per_step'], '.0f', ' us/step')}")
+    print(f"wrote {out}")
+    return 0
 
 
 def _add_evaluate(sub) -> None:

@@ -20,7 +20,7 @@ from typing import Any
 
 from fuzzy_gym.cli import UsageError
 
-__all__ = ["run", "to_json", "write_atomic", "plot_episodes"]
+__all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
 
 
 def _jsonable(x: Any) -> Any:
@@ -183,8 +183,6 @@ def plot_episodes(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.patches import Circle
-    from matplotlib.patches import Polygon as MplPolygon
 
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -198,26 +196,41 @@ def plot_episodes(
         stem = sc.name if k == 0 else f"{sc.name}_{k}"
         for ei in range(episodes):
             fig, ax = plt.subplots(figsize=(6, 6))
-            x0, y0, x1, y1 = sc.arena
-            ax.add_patch(
-                MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False, lw=2)
-            )
-            for o in sc.obstacles:
-                ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
-            ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
-            ax.plot(*sc.start[:2], "ko", ms=5)
+            runs = []
             for ai, name in enumerate(agents):
                 idx = si * per_scenario + ai * episodes + ei
-                e, t = eps[idx], trajs[idx]
-                tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
-                ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{name} ({tag}, {e['path_length']:.1f} m)")
-            ax.set_xlim(x0, x1)
-            ax.set_ylim(y0, y1)
-            ax.set_aspect("equal")
+                runs.append((name, eps[idx], trajs[idx]))
+            draw_runs(ax, sc, runs)
             ax.set_title(f"{sc.name}, episode {ei} (seed {eps[si * per_scenario + ei]['seed']})")
-            ax.legend(loc="upper left", fontsize=8)
             path = out_dir / f"{stem}_ep{ei:03d}.png"
             fig.savefig(path, dpi=90, bbox_inches="tight")
             plt.close(fig)
             files.append(path)
     return files
+
+
+def draw_runs(ax, scenario, runs, starts=None) -> None:
+    """Draw the map of ``scenario`` and trajectories ``runs`` = ``[(label, episode, (T, 2)), ...]``.
+
+    ``starts`` are the start points to mark (default: the scenario's start).
+    """
+    from matplotlib.patches import Circle
+    from matplotlib.patches import Polygon as MplPolygon
+
+    sc = scenario
+    x0, y0, x1, y1 = sc.arena
+    ax.add_patch(
+        MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False, lw=2)
+    )
+    for o in sc.obstacles:
+        ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
+    ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
+    for st in starts if starts is not None else [sc.start[:2]]:
+        ax.plot(st[0], st[1], "ko", ms=5)
+    for label, e, t in runs:
+        tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
+        ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{label} ({tag}, {e['path_length']:.1f} m)")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_aspect("equal")
+    ax.legend(loc="upper left", fontsize=8)

@@ -16,7 +16,7 @@ import shapely
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams, center_of_gravity
 from fuzzy_gym.fuzzy.graph import CrispGraph, build_crisp_graph, eq_membership, gr_membership, tnorm
-from fuzzy_gym.fuzzy.rules import attract_direction, avoid_direction, drift_direction, shift_direction
+from fuzzy_gym.fuzzy.rules import attract_direction, avoid_direction, drift_direction, shift_direction, unit
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
 
@@ -244,7 +244,14 @@ class FuzzyPlanner:
             # the goal is a surface too: a branch fades where the goal surface is above it
             mu = T(T(mu, gr_membership(sl - G[bp], wg)), gr_membership(sr - G[bp], wg))
             fired = mu > 0
-            terms.append((bp[fired], mu[fired], prm.drift, drift_direction(al[fired], ar[fired], sigma)))
+            n_ij = drift_direction(al[fired], ar[fired], sigma)
+            # Off the ridge the level curves of Ob_i - Ob_j can bend into a near obstacle; eq. 18's
+            # balance (drift beats repulsion) assumes a drift that does not point inwards, so the
+            # inward part is removed in proportion to that obstacle's membership (all of it at contact).
+            for r_s, a_s in ((rl[fired], al[fired]), (rr[fired], ar[fired])):
+                inward = np.minimum(np.einsum("ij,ij->i", n_ij, a_s), 0.0)
+                n_ij = n_ij - (membership.obstacle_membership(r_s, sigma, self._f) * inward)[:, None] * a_s
+            terms.append((bp[fired], mu[fired], prm.drift, unit(n_ij)))
             drift_w = np.bincount(bp[fired], mu[fired], minlength=n)
 
         v, den = center_of_gravity(n, terms)
