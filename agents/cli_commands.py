@@ -11,7 +11,7 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    for add in (_add_bench, _add_demo, _add_evaluate):
+    for add in (_add_bench, _add_demo, _add_evaluate, _add_plot, _add_reproduce):
         add(sub)
 
 
@@ -22,7 +22,12 @@ def _add_bench(sub) -> None:
         choices=["env", "planner"],
         help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings",
     )
-    p.add_argument("--steps", type=int, default=20000, help="steps per measurement")
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=None,
+        help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000)",
+    )
     p.set_defaults(func=_run_bench)
 
 
@@ -30,7 +35,8 @@ def _run_bench(args) -> int:
     import importlib
 
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
-    return int(mod.main(["--steps", str(args.steps)]) or 0)
+    argv = [] if args.steps is None else ["--steps", str(args.steps)]
+    return int(mod.main(argv) or 0)
 
 
 def _add_demo(sub) -> None:
@@ -186,3 +192,49 @@ def _run_evaluate(args) -> int:
     from agents.evaluate_cli import run
 
     return run(args)
+
+
+def _add_plot(sub) -> None:
+    from agents.plot_cli import PLOTS
+
+    p = sub.add_parser(
+        "plot",
+        help="draw a figure of the paper for a scenario (membership, surfaces, graph, field, trajectories)",
+        description="Draw one figure for a scenario; 'trajectories' runs each --agent once.",
+    )
+    p.add_argument("what", choices=PLOTS, help="which figure")
+    p.add_argument("--scenario", default=None, metavar="FILE", help="scenario file or bundled name")
+    p.add_argument("--out", default=None, metavar="PNG", help="PNG file to write")
+    p.add_argument(
+        "--agent",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="for trajectories: fuzzy, apf, oracle, random or sb3:PATH.zip (repeatable; default fuzzy)",
+    )
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed (trajectories)")
+    p.set_defaults(func=_run_plot)
+
+
+def _run_plot(args) -> int:
+    from agents.plot_cli import run_plot
+
+    return run_plot(args)
+
+
+def _add_reproduce(sub) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        help="write the paper's figures (2, 5, 8, 9) and a fuzzy/APF/oracle results table",
+        description="Write fig2_membership.png, fig5_surfaces.png, fig8_fuzzy_graph.png, "
+        "fig9_trajectories.png, field_u_trap.png and results.md into OUTDIR.",
+    )
+    p.add_argument("outdir", metavar="OUTDIR", help="output directory (created)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_reproduce)
+
+
+def _run_reproduce(args) -> int:
+    from agents.plot_cli import run_reproduce
+
+    return run_reproduce(args)

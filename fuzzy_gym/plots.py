@@ -10,8 +10,9 @@
 =============================  ==============================================================
 
 Every function takes a scenario (name, path, dict or :class:`Scenario`) or a
-ready planner, an optional matplotlib ``ax`` to draw into and ``path=`` to
-save a PNG, and returns the Figure. Nothing touches pyplot: figures are
+ready planner (then ``scenario=`` may add the start and the name), an
+optional matplotlib ``ax`` to draw into and ``path=`` to save a PNG, and
+returns the Figure. Nothing touches pyplot: figures are
 plain :class:`matplotlib.figure.Figure` objects on an Agg canvas, so importing
 this module (or calling it in a headless process) changes no global state.
 """
@@ -63,13 +64,16 @@ def save(fig, path: str | os.PathLike | None, dpi: int = 110) -> None:
         fig.savefig(os.fspath(path), dpi=dpi, bbox_inches="tight")
 
 
-def _resolve(scenario_or_planner) -> tuple[Any, Any]:
-    """``(scenario or None, planner)`` from a scenario-like object or a planner."""
+def _resolve(scenario_or_planner, scenario=None) -> tuple[Any, Any]:
+    """``(scenario or None, planner)`` from a scenario-like object or a planner.
+
+    With a planner, ``scenario`` (optional) supplies the start and the name.
+    """
     from fuzzy_gym.fuzzy import FuzzyPlanner
     from fuzzy_gym.scenario import load_scenario
 
     if isinstance(scenario_or_planner, FuzzyPlanner):
-        return None, scenario_or_planner
+        return (None if scenario is None else load_scenario(scenario)), scenario_or_planner
     s = load_scenario(scenario_or_planner)
     return s, FuzzyPlanner.from_scenario(s)
 
@@ -83,30 +87,65 @@ def _grid(arena, resolution: int):
     return xs, ys, np.c_[X.ravel(), Y.ravel()]
 
 
-def draw_map(ax, planner, scenario=None, *, obstacle_color="0.45", edge_color="k",
-             goal_color="tab:green", start=True, title=None) -> None:
+def draw_map(
+    ax,
+    planner,
+    scenario=None,
+    *,
+    obstacle_color="0.45",
+    edge_color="k",
+    goal_color="tab:green",
+    start=True,
+    title=None,
+) -> None:
     """Arena border, obstacles, the goal (with its tolerance) and the start; equal aspect."""
     from matplotlib.patches import Circle
     from matplotlib.patches import Polygon as MplPolygon
 
     x0, y0, x1, y1 = planner.arena
-    ax.add_patch(MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False,
-                            lw=2, ec=edge_color, zorder=4))
+    ax.add_patch(
+        MplPolygon(
+            [(x0, y0), (x1, y0), (x1, y1), (x0, y1)],
+            closed=True,
+            fill=False,
+            lw=2,
+            ec=edge_color,
+            zorder=4,
+        )
+    )
     for o in planner.obstacles:
-        ax.add_patch(MplPolygon(np.asarray(o), closed=True, fc=obstacle_color, ec=edge_color,
-                                lw=0.8, zorder=4))
+        ax.add_patch(
+            MplPolygon(
+                np.asarray(o), closed=True, fc=obstacle_color, ec=edge_color, lw=0.8, zorder=4
+            )
+        )
     tol = scenario.goal_tolerance if scenario is not None else 0.3
-    ax.add_patch(Circle(tuple(planner.goal), max(tol, 0.2), fc=goal_color, ec="k", lw=0.8,
-                        zorder=6))
-    ax.annotate("G", tuple(planner.goal), xytext=(6, 6), textcoords="offset points",
-                fontsize=10, weight="bold", zorder=7,
-                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+    ax.add_patch(
+        Circle(tuple(planner.goal), max(tol, 0.2), fc=goal_color, ec="k", lw=0.8, zorder=6)
+    )
+    ax.annotate(
+        "G",
+        tuple(planner.goal),
+        xytext=(6, 6),
+        textcoords="offset points",
+        fontsize=10,
+        weight="bold",
+        zorder=7,
+        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+    )
     if start and scenario is not None:
         sx, sy = scenario.start[:2]
         ax.plot(sx, sy, "o", ms=7, mfc="white", mec="k", zorder=6)
-        ax.annotate("S", (sx, sy), xytext=(6, 6), textcoords="offset points", fontsize=10,
-                    weight="bold", zorder=7,
-                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+        ax.annotate(
+            "S",
+            (sx, sy),
+            xytext=(6, 6),
+            textcoords="offset points",
+            fontsize=10,
+            weight="bold",
+            zorder=7,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+        )
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")
@@ -131,23 +170,30 @@ def _colorbar(fig, mappable, ax, label, **kw):
 # --- the figures ---------------------------------------------------------------------------
 
 
-def plot_membership(scenario_or_planner, ax=None, *, path=None, resolution: int = 200):
+def plot_membership(
+    scenario_or_planner, ax=None, *, path=None, scenario=None, resolution: int = 200
+):
     """Max over all surfaces of the fuzzy obstacle membership (eqs. 1-2) and the fuzzy goal (eq. 8).
 
     The image is ``max(max_k Ob_k, Goal)``; the goal's cone is also outlined
     by dashed contours, so it reads apart from the obstacles.
     """
-    scenario, planner = _resolve(scenario_or_planner)
+    scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
     xs, ys, pts = _grid(planner.arena, resolution)
     ob = planner.obstacle_membership(pts).max(axis=1).reshape(len(ys), len(xs))
     goal = planner.goal_membership(pts).reshape(len(ys), len(xs))
     im = _image(ax, np.maximum(ob, goal), xs, ys, cmap="viridis", vmin=0, vmax=1)
-    ax.contour(xs, ys, goal, levels=[0.25, 0.5, 0.75], colors="w", linestyles="--",
-               linewidths=0.8)
-    draw_map(ax, planner, scenario, obstacle_color="none", edge_color="w",
-             title=f"Fuzzy obstacles and goal: {_name(scenario)} (σ = {planner.sigma:g} m)")
-    _colorbar(fig, im, ax, "membership  max(Ob_k, Goal)")
+    ax.contour(xs, ys, goal, levels=[0.25, 0.5, 0.75], colors="w", linestyles="--", linewidths=0.8)
+    draw_map(
+        ax,
+        planner,
+        scenario,
+        obstacle_color="none",
+        edge_color="w",
+        title=f"Fuzzy obstacles and goal: {_name(scenario)} (σ = {planner.sigma:g} m)",
+    )
+    _colorbar(fig, im, ax, r"membership  $\max(Ob_k,\ Goal)$")
     save(fig, path)
     return fig
 
@@ -173,14 +219,14 @@ def _surface_envelope(planner, pts):
     return np.maximum(top, G), label
 
 
-def plot_surfaces(scenario_or_planner, ax=None, *, path=None, resolution: int = 200):
+def plot_surfaces(scenario_or_planner, ax=None, *, path=None, scenario=None, resolution: int = 200):
     """Upper view of the generalized obstacle and goal surfaces (Fig. 5).
 
     Colour and contours: ``max(max_k Ob^G_k, Goal^G)`` (eqs. 5 and 9, one
     ``σ``). Black lines: where the top surface changes, i.e. the crisp edges
     of eq. 11 (seams between convex parts of one obstacle are not edges).
     """
-    scenario, planner = _resolve(scenario_or_planner)
+    scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
     xs, ys, pts = _grid(planner.arena, resolution)
     env, label = _surface_envelope(planner, pts)
@@ -193,10 +239,18 @@ def plot_surfaces(scenario_or_planner, ax=None, *, path=None, resolution: int = 
     edge = np.zeros_like(label, dtype=bool)
     edge[1:, :] |= label[1:, :] != label[:-1, :]
     edge[:, 1:] |= label[:, 1:] != label[:, :-1]
-    _image(ax, np.ma.masked_where(~edge, edge.astype(float)), xs, ys, cmap="gray_r", vmin=0,
-           vmax=1, zorder=3)
+    _image(
+        ax,
+        np.ma.masked_where(~edge, edge.astype(float)),
+        xs,
+        ys,
+        cmap="gray_r",
+        vmin=0,
+        vmax=1,
+        zorder=3,
+    )
     draw_map(ax, planner, scenario, title=f"Generalized surfaces: {_name(scenario)}")
-    _colorbar(fig, cs, ax, "max(Ob^G_k, Goal^G)")
+    _colorbar(fig, cs, ax, r"$\max(Ob^G_k,\ Goal^G)$  (eqs. 5, 9)")
     save(fig, path)
     return fig
 
@@ -210,8 +264,16 @@ def _spread(points: np.ndarray, min_dist: float) -> np.ndarray:
     return np.asarray(keep, dtype=int)
 
 
-def plot_graph(scenario_or_planner, ax=None, *, path=None, resolution: int = 140,
-               arrow_spacing: float | None = None, include_goal_edges: bool = True):
+def plot_graph(
+    scenario_or_planner,
+    ax=None,
+    *,
+    path=None,
+    scenario=None,
+    resolution: int = 140,
+    arrow_spacing: float | None = None,
+    include_goal_edges: bool = True,
+):
     """The directed crisp graph over the fuzzy graph (Figs. 6 and 8).
 
     Background: the fuzzy edge memberships (eq. 12) summed over the edges,
@@ -223,7 +285,7 @@ def plot_graph(scenario_or_planner, ax=None, *, path=None, resolution: int = 140
     """
     from matplotlib.collections import LineCollection
 
-    scenario, planner = _resolve(scenario_or_planner)
+    scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
     xs, ys, pts = _grid(planner.arena, resolution)
     w = planner.rule_weights(pts)
@@ -232,8 +294,9 @@ def plot_graph(scenario_or_planner, ax=None, *, path=None, resolution: int = 140
     im = _image(ax, edges, xs, ys, cmap="YlGnBu", vmin=0, vmax=max(1.0, float(edges.max())))
     pieces = np.asarray(planner.crisp.pieces, dtype=float).reshape(-1, 4)
     if len(pieces):
-        ax.add_collection(LineCollection(pieces.reshape(-1, 2, 2), colors="tab:red",
-                                         linewidths=1.2, zorder=5))
+        ax.add_collection(
+            LineCollection(pieces.reshape(-1, 2, 2), colors="tab:red", linewidths=1.2, zorder=5)
+        )
         x0, y0, x1, y1 = planner.arena
         spacing = arrow_spacing or max(x1 - x0, y1 - y0) / 16
         d = pieces[:, 2:] - pieces[:, :2]
@@ -242,25 +305,47 @@ def plot_graph(scenario_or_planner, ax=None, *, path=None, resolution: int = 140
         mid = 0.5 * (pieces[:, :2] + pieces[:, 2:])
         sel = np.flatnonzero(ok)[_spread(mid[ok], spacing)]
         u = d[sel] / ln[sel, None]
-        ax.quiver(mid[sel, 0], mid[sel, 1], u[:, 0], u[:, 1], color="tab:red", angles="xy",
-                  scale_units="xy", scale=1 / (0.45 * spacing), width=0.006, headwidth=4,
-                  headlength=4.5, headaxislength=4, pivot="middle", zorder=6)
-    draw_map(ax, planner, scenario, title=f"Fuzzy graph and directed crisp graph: {_name(scenario)}")
-    label = "Σ Edge_ij + Σ Edge_gk" if include_goal_edges else "Σ Edge_ij"
+        ax.quiver(
+            mid[sel, 0],
+            mid[sel, 1],
+            u[:, 0],
+            u[:, 1],
+            color="tab:red",
+            angles="xy",
+            scale_units="xy",
+            scale=1 / (0.45 * spacing),
+            width=0.006,
+            headwidth=4,
+            headlength=4.5,
+            headaxislength=4,
+            pivot="middle",
+            zorder=6,
+        )
+    draw_map(
+        ax, planner, scenario, title=f"Fuzzy graph and directed crisp graph: {_name(scenario)}"
+    )
+    label = r"$\sum Edge_{ij} + \sum Edge_{gk}$" if include_goal_edges else r"$\sum Edge_{ij}$"
     _colorbar(fig, im, ax, f"fuzzy edges (eq. 12): {label}")
     save(fig, path)
     return fig
 
 
-def plot_field(scenario_or_planner, ax=None, *, path=None, resolution: int = 90,
-               kind: str = "stream"):
+def plot_field(
+    scenario_or_planner,
+    ax=None,
+    *,
+    path=None,
+    scenario=None,
+    resolution: int = 90,
+    kind: str = "stream",
+):
     """The reference velocity of eq. 17: streamlines (``kind="stream"``) or unit arrows ("quiver").
 
     Colour is the speed ``|V|``; obstacle interiors are masked.
     """
     import shapely
 
-    scenario, planner = _resolve(scenario_or_planner)
+    scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
     xs, ys, pts = _grid(planner.arena, resolution)
     v = planner.velocity(pts)
@@ -275,14 +360,25 @@ def plot_field(scenario_or_planner, ax=None, *, path=None, resolution: int = 90,
     V = np.ma.masked_where(blocked, u[:, 1]).reshape(shape)
     C = np.ma.masked_where(blocked, speed).reshape(shape)
     if kind == "stream":
-        sp = ax.streamplot(xs, ys, U, V, color=C, cmap="plasma", density=1.6, linewidth=0.8,
-                           arrowsize=0.8)
+        sp = ax.streamplot(
+            xs, ys, U, V, color=C, cmap="plasma", density=1.6, linewidth=0.8, arrowsize=0.8
+        )
         mappable = sp.lines
     elif kind == "quiver":
         step = max(1, resolution // 30)
         sl = (slice(None, None, step), slice(None, None, step))
-        mappable = ax.quiver(xs[::step], ys[::step], U[sl], V[sl], C[sl], cmap="plasma",
-                             angles="xy", pivot="middle", scale=40, width=0.003)
+        mappable = ax.quiver(
+            xs[::step],
+            ys[::step],
+            U[sl],
+            V[sl],
+            C[sl],
+            cmap="plasma",
+            angles="xy",
+            pivot="middle",
+            scale=40,
+            width=0.003,
+        )
     else:
         raise ValueError(f"kind: expected 'stream' or 'quiver', got {kind!r}")
     draw_map(ax, planner, scenario, title=f"Reference velocity field (eq. 17): {_name(scenario)}")
@@ -303,8 +399,9 @@ def polygon_membership(vertices, sigma: float, x, y) -> np.ndarray:
     return obstacle_membership(r, sigma).reshape(x.shape)
 
 
-def plot_polygon_membership(vertices=PAPER_POLYGON, sigma: float = 1.0, *, path=None,
-                            resolution: int = 120):
+def plot_polygon_membership(
+    vertices=PAPER_POLYGON, sigma: float = 1.0, *, path=None, resolution: int = 120
+):
     """Fig. 2: the FMF of the polygon (3,2), (5,4), (6,3), (4,2) with the triangular f (eq. 4).
 
     Left: the surface in 3D; right: its top view with the polygon outlined.
@@ -320,31 +417,38 @@ def plot_polygon_membership(vertices=PAPER_POLYGON, sigma: float = 1.0, *, path=
     M = polygon_membership(verts, sigma, X, Y)
     fig = new_figure((11.5, 4.8))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax3.plot_surface(X, Y, M, cmap="viridis", rstride=2, cstride=2, linewidth=0,
-                     antialiased=True, vmin=0, vmax=1)
+    ax3.plot_surface(
+        X, Y, M, cmap="viridis", rstride=2, cstride=2, linewidth=0, antialiased=True, vmin=0, vmax=1
+    )
     closed = np.vstack([verts, verts[:1]])
     ax3.plot(closed[:, 0], closed[:, 1], np.ones(len(closed)), "k-", lw=1.2)
     ax3.set_xlabel("x")
     ax3.set_ylabel("y")
-    ax3.set_zlabel("μ_Ob")
     ax3.set_zlim(0, 1.05)
     ax3.set_box_aspect((xmax - xmin, ymax - ymin, 0.4 * (xmax - xmin)))
     ax3.view_init(elev=32, azim=-60)
-    ax3.set_title("FMF of the polygon (eq. 2, triangular f)")
+    ax3.set_title(r"FMF $\mu_{Ob}(x, y)$ of the polygon (eq. 2, triangular f)")
     ax = fig.add_subplot(1, 2, 2)
-    im = ax.imshow(M, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap="viridis", vmin=0,
-                   vmax=1)
+    fig.subplots_adjust(wspace=0.25)
+    im = ax.imshow(
+        M, origin="lower", extent=(xmin, xmax, ymin, ymax), cmap="viridis", vmin=0, vmax=1
+    )
     ax.contour(xs, ys, M, levels=[0.25, 0.5, 0.75], colors="w", linewidths=0.7)
     ax.add_patch(MplPolygon(verts, closed=True, fill=False, ec="k", lw=1.5))
     for vx, vy in verts:
-        ax.annotate(f"({vx:g},{vy:g})", (vx, vy), fontsize=8, ha="center",
-                    xytext=(0, 6 if vy >= verts[:, 1].mean() else -12),
-                    textcoords="offset points")
+        ax.annotate(
+            f"({vx:g},{vy:g})",
+            (vx, vy),
+            fontsize=8,
+            ha="center",
+            xytext=(0, 6 if vy >= verts[:, 1].mean() else -12),
+            textcoords="offset points",
+        )
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
     ax.set_title(f"top view (σ = {sigma:g})")
-    _colorbar(fig, im, ax, "μ_Ob")
+    _colorbar(fig, im, ax, r"$\mu_{Ob}$")
     save(fig, path)
     return fig
 

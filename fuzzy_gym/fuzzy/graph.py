@@ -247,9 +247,10 @@ def build_crisp_graph(
 
 def _nearest(tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:
     """Index of the nearest geometry to each point (the first of any ties)."""
-    res = tree.query_nearest(shapely.points(xy))
-    first = np.unique(res[0], return_index=True)[1]
-    return res[1][first]
+    inp, idx = tree.query_nearest(shapely.points(xy))
+    out = np.full(len(xy), np.iinfo(np.int64).max)
+    np.minimum.at(out, inp, idx)  # ties (parts sharing a vertex): the lowest surface index
+    return out
 
 
 def _nearest_r(surfaces: SurfaceSet, tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:

@@ -25,6 +25,16 @@ __all__ = ["FuzzyPlanner"]
 _TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 
 
+def _rank(S: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """Column order of each row by decreasing surface value; exact ties (parts sharing a vertex)
+    go to the lower surface index, as in the crisp graph, so both name a ridge's surfaces alike."""
+    key = np.where(np.isfinite(S), np.round(S, 9), -np.inf)
+    order = np.argsort(ids, axis=1, kind="stable")
+    by_value = np.argsort(-np.take_along_axis(key, order, 1), axis=1, kind="stable")
+    order = np.take_along_axis(order, by_value, 1)
+    return order
+
+
 class FuzzyPlanner:
     """Reference velocity field of eq. 17 over a map of polygon obstacles.
 
@@ -148,23 +158,33 @@ class FuzzyPlanner:
         r, alpha = self.surfaces.evaluate(pts[pi], si)
         S = np.full(cand.shape, -np.inf)
         S[pi, ci] = membership.generalized_surface(r, sigma)
-        # A part of the nearest obstacle whose nearest point lies on the nearest part (a shared
-        # vertex, a decomposition seam) is seen only through it: it is no rival in eq. 12's Gr.
-        S_rank = S.copy()
-        top1_col = np.argmax(S, axis=1)
-        top1 = cand[np.arange(n), top1_col]
-        own = self.surfaces.owner
-        same = (si != top1[pi]) & (own[si] == own[top1[pi]]) & (own[si] >= 0)
-        if same.any():
-            q = pts[pi[same]] - (r[same] + self.robot_radius)[:, None] * alpha[same]
-            r_q, _ = self.surfaces.evaluate(q, top1[pi[same]])
-            hidden = r_q + self.robot_radius < 0.5 * self.spacing
-            S_rank[pi[same][hidden], ci[same][hidden]] = -np.inf
-        # the top surfaces per point (for the Gr terms of eq. 12): only they can carry a fuzzy edge
-        S = S_rank
-        order = np.argsort(-S, axis=1)[:, :_TOP]
+        # The surfaces that compete in eq. 12's Gr. A surface is no rival of the nearest one when the
+        # midpoint of their two nearest points lies on an obstacle (a shared vertex, a decomposition
+        # seam, two stretches of one straight line): no free space separates them there, so the
+        # locus of eq. 11 between them is not a path.
+        m = min(_TOP + 2, S.shape[1])
+        order = _rank(S, cand)[:, :m]
         top_S = np.take_along_axis(S, order, 1)
         top_id = np.where(np.isfinite(top_S), np.take_along_axis(cand, order, 1), -1)
+        if m > 1:
+            rad = self.robot_radius
+            rows, cols = np.nonzero(top_id >= 0)
+            rk, ak = self.surfaces.evaluate(pts[rows], top_id[rows, cols])
+            q = np.zeros(top_S.shape + (2,))
+            q[rows, cols] = pts[rows] - (rk + rad)[:, None] * ak  # nearest point on each top surface
+            for j in range(1, m):
+                for i in range(j):
+                    sel = np.flatnonzero(np.isfinite(top_S[:, i]) & np.isfinite(top_S[:, j]))
+                    if not len(sel):
+                        continue
+                    q_mid = 0.5 * (q[sel, i] + q[sel, j])
+                    gap = np.minimum(self.surfaces.evaluate(q_mid, top_id[sel, i])[0],
+                                     self.surfaces.evaluate(q_mid, top_id[sel, j])[0]) + rad
+                    top_S[sel[gap < 0.5 * self.spacing], j] = -np.inf
+            resort = _rank(top_S, top_id)
+            top_S = np.take_along_axis(top_S, resort, 1)
+            top_id = np.where(np.isfinite(top_S), np.take_along_axis(top_id, resort, 1), -1)
+        top_S, top_id = top_S[:, :_TOP], top_id[:, :_TOP]
         if top_S.shape[1] < _TOP:
             pad = _TOP - top_S.shape[1]
             top_S = np.pad(top_S, ((0, 0), (0, pad)), constant_values=-np.inf)

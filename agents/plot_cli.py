@@ -1,0 +1,290 @@
+"""``fuzzy-gym plot`` and ``fuzzy-gym reproduce``: the paper's figures and a comparison table.
+
+``plot WHAT --scenario S --out PNG`` draws one figure of :mod:`fuzzy_gym.plots`
+(``membership``, ``surfaces``, ``graph``, ``field``) or, for ``trajectories``,
+runs each ``--agent`` once and draws the paths over the map.
+
+``reproduce OUTDIR`` writes the figures of the paper (2, 5, 8, 9), the field
+of the U trap, and ``results.md``: fuzzy vs APF vs the oracle on the suites
+``paper`` and ``traps`` (one episode each: all three agents are deterministic).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from fuzzy_gym.cli import UsageError
+
+__all__ = [
+    "PLOTS",
+    "plot_trajectories",
+    "results_markdown",
+    "reproduce",
+    "run_plot",
+    "run_reproduce",
+]
+
+PLOTS = ("membership", "surfaces", "graph", "field", "trajectories")
+REPRODUCE_AGENTS = ("fuzzy", "apf", "oracle")
+REPRODUCE_SUITES = ("paper", "traps")
+
+
+def _same_map(a, b) -> bool:
+    return a.arena == b.arena and a.obstacles == b.obstacles and a.goal == b.goal
+
+
+def plot_trajectories(
+    scenarios,
+    agents=("fuzzy",),
+    seed: int = 0,
+    *,
+    result=None,
+    ax=None,
+    path=None,
+    title: str | None = None,
+):
+    """Run every agent once on every scenario and draw all paths over their (shared) map.
+
+    ``scenarios`` must share the arena, the obstacles and the goal (e.g.
+    ``fig9_s1`` and ``fig9_s2``); each start is marked ``S1``, ``S2``, ...
+    ``result`` reuses an :func:`agents.evaluate.evaluate` result made with
+    ``keep_trajectories=True`` instead of running the episodes again.
+    """
+    from agents.evaluate import evaluate
+    from agents.evaluate_cli import draw_runs
+    from fuzzy_gym import plots
+    from fuzzy_gym.scenario import load_scenario
+
+    scen = [
+        load_scenario(s)
+        for s in (
+            [scenarios]
+            if isinstance(scenarios, (str, dict)) or hasattr(scenarios, "arena")
+            else scenarios
+        )
+    ]
+    if not scen:
+        raise ValueError("plot_trajectories: no scenario given")
+    for s in scen[1:]:
+        if not _same_map(scen[0], s):
+            raise ValueError(
+                f"plot_trajectories: {s.name} does not share the map of {scen[0].name}"
+            )
+    agents = list(dict.fromkeys(agents))
+    if result is None:
+        result = evaluate(
+            scen, agents, episodes=1, seed=seed, progress=False, keep_trajectories=True
+        )
+    lookup = {
+        (e["scenario"], e["agent"]): (e, t)
+        for e, t in zip(result["episodes"], result["trajectories"], strict=True)
+    }
+    runs = []
+    for i, s in enumerate(scen):
+        for a in agents:
+            e, t = lookup[(s.name, a)]
+            label = a if len(scen) == 1 else f"{a} from S{i + 1}"
+            runs.append((label, e, t))
+    if ax is None:
+        fig = plots.new_figure((6.4, 6.4))
+        ax = fig.add_subplot(1, 1, 1)
+    else:
+        fig = ax.figure
+    draw_runs(ax, scen[0], runs, starts=[s.start[:2] for s in scen])
+    for i, s in enumerate(scen):
+        ax.annotate(
+            f"S{i + 1}" if len(scen) > 1 else "S",
+            s.start[:2],
+            xytext=(5, 5),
+            textcoords="offset points",
+            fontsize=10,
+            weight="bold",
+        )
+    ax.annotate(
+        "G", scen[0].goal, xytext=(6, 6), textcoords="offset points", fontsize=10, weight="bold"
+    )
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"Trajectories: {', '.join(s.name for s in scen)}")
+    plots.save(fig, path)
+    return fig
+
+
+# --- results table -------------------------------------------------------------------------
+
+
+def _cell(e: dict[str, Any]) -> str:
+    if e["success"]:
+        r = e.get("path_ratio")
+        return f"ok, {e['path_length']:.1f} m" + (f" (×{r:.2f})" if r is not None else "")
+    return "collision" if e["collision"] else "timeout"
+
+
+def _f(x, fmt="{:.2f}") -> str:
+    return "–" if x is None else fmt.format(x)
+
+
+def results_markdown(result: dict[str, Any], suites: dict[str, list], agents) -> str:
+    """Markdown: per-scenario outcome of every agent, then per-suite rates and means."""
+    from agents.evaluate import summarize
+
+    agents = list(agents)
+    by = {(e["scenario"], e["agent"]): e for e in result["episodes"]}
+    lines = [
+        "# Fuzzy planner vs baselines",
+        "",
+        "Written by `fuzzy-gym reproduce`. One episode per scenario and agent (seed 0): "
+        "the fuzzy planner, the artificial potential field (APF) and the visibility-graph "
+        "oracle are deterministic. A cell is the outcome, the path length and, in "
+        "brackets, the ratio to the shortest path from the start (ratios just below 1: "
+        "an episode ends within the goal tolerance).",
+        "",
+        "| suite | scenario | shortest (m) | " + " | ".join(agents) + " |",
+        "|---|---|---:|" + "---|" * len(agents),
+    ]
+    for suite, scen in suites.items():
+        for s in scen:
+            first = by[(s.name, agents[0])]
+            cells = [_cell(by[(s.name, a)]) for a in agents]
+            lines.append(
+                f"| {suite} | {s.name} | {_f(first.get('optimal_length'), '{:.1f}')} | "
+                + " | ".join(cells)
+                + " |"
+            )
+    lines += [
+        "",
+        "Per suite (path ratio over successful episodes; clearance in metres to the obstacles' "
+        "surfaces; planner time is wall time of `predict` per step on the machine that ran it):",
+        "",
+        "| suite | agent | success | collision | timeout | path ratio (median) | SPL (mean) "
+        "| min clearance (m) | planner µs/step |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    pct = lambda x: "–" if x is None else f"{100 * x:.0f}%"  # noqa: E731
+    for suite, scen in suites.items():
+        names = {s.name for s in scen}
+        summ = summarize([e for e in result["episodes"] if e["scenario"] in names], agents)
+        for a in agents:
+            st = summ["per_agent"][a]
+            lines.append(
+                f"| {suite} | {a} | {pct(st['success_rate'])} | {pct(st['collision_rate'])} | "
+                f"{pct(st['timeout_rate'])} | {_f(st['path_ratio_median'])} | "
+                f"{_f(st['spl_mean'])} | {_f(st['min_clearance_min'])} | "
+                f"{_f(st['planner_us_per_step_mean'], '{:.0f}')} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+# --- reproduce -----------------------------------------------------------------------------
+
+
+def reproduce(outdir: str | os.PathLike, progress: bool = False, log=None) -> list[Path]:
+    """Write the figures and ``results.md`` into ``outdir`` (created); the paths written."""
+    from agents.evaluate import evaluate
+    from agents.suites import load_suite
+    from fuzzy_gym import plots
+    from fuzzy_gym.fuzzy import FuzzyPlanner
+    from fuzzy_gym.scenario import load_scenario
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    def step(name, fn):
+        t0 = time.perf_counter()
+        fn(out / name)
+        written.append(out / name)
+        if log is not None:
+            print(f"wrote {out / name} ({time.perf_counter() - t0:.1f} s)", file=log)
+
+    step("fig2_membership.png", lambda p: plots.plot_polygon_membership(path=p))
+    indoor = load_scenario("indoor")
+    planner = FuzzyPlanner.from_scenario(indoor)
+    step("fig5_surfaces.png", lambda p: plots.plot_surfaces(planner, scenario=indoor, path=p))
+    step("fig8_fuzzy_graph.png", lambda p: plots.plot_graph(planner, scenario=indoor, path=p))
+    step("field_u_trap.png", lambda p: plots.plot_field("u_trap", path=p))
+
+    suites = {name: load_suite(name) for name in REPRODUCE_SUITES}
+    scen = [s for ss in suites.values() for s in ss]
+    t0 = time.perf_counter()
+    result = evaluate(
+        scen, list(REPRODUCE_AGENTS), episodes=1, seed=0, progress=progress, keep_trajectories=True
+    )
+    if log is not None:
+        print(
+            f"evaluated {len(scen)} scenarios x {len(REPRODUCE_AGENTS)} agents "
+            f"({time.perf_counter() - t0:.1f} s)",
+            file=log,
+        )
+    fig9 = [load_scenario("fig9_s1"), load_scenario("fig9_s2")]
+    have = {e["scenario"] for e in result["episodes"]}
+    reuse = result if all(s.name in have for s in fig9) else None
+    step(
+        "fig9_trajectories.png",
+        lambda p: plot_trajectories(
+            fig9,
+            ["fuzzy"],
+            result=reuse,
+            path=p,
+            title="Fig. 9: fuzzy planner from S1 and S2 (fig9_s1, fig9_s2)",
+        ),
+    )
+    md = out / "results.md"
+    md.write_text(results_markdown(result, suites, REPRODUCE_AGENTS), encoding="utf-8")
+    written.append(md)
+    if log is not None:
+        print(f"wrote {md}", file=log)
+    return written
+
+
+# --- command-line handlers -----------------------------------------------------------------
+
+
+def run_plot(args) -> int:
+    from agents.evaluate_cli import _check_output
+    from agents.registry import check_agent_name
+    from fuzzy_gym import plots
+    from fuzzy_gym.scenario import load_scenario
+
+    if args.scenario is None:
+        raise UsageError("plot: --scenario is required")
+    if args.out is None:
+        raise UsageError("plot: --out is required")
+    if Path(args.out).suffix.lower() != ".png":
+        raise UsageError(f"--out: expected a .png file, got {args.out}")
+    _check_output("--out", args.out)
+    scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
+    if args.what == "trajectories":
+        agents = list(dict.fromkeys(args.agent or ["fuzzy"]))
+        for name in agents:
+            try:
+                check_agent_name(name)
+            except ValueError as exc:
+                raise UsageError(str(exc)) from None
+        plot_trajectories(scenario, agents, seed=args.seed, path=args.out)
+    else:
+        if args.agent:
+            raise UsageError(f"--agent: only for 'plot trajectories', not {args.what!r}")
+        fn = {
+            "membership": plots.plot_membership,
+            "surfaces": plots.plot_surfaces,
+            "graph": plots.plot_graph,
+            "field": plots.plot_field,
+        }[args.what]
+        fn(scenario, path=args.out)
+    print(f"wrote {args.out}", file=sys.stderr)
+    return 0
+
+
+def run_reproduce(args) -> int:
+    out = Path(args.outdir)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"reproduce: {out} exists and is not a directory")
+    t0 = time.perf_counter()
+    reproduce(out, progress=not args.no_progress, log=sys.stderr)
+    print(f"reproduce: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

@@ -1,0 +1,308 @@
+"""Planner timings: construction, ``add_obstacle``, ``velocity`` and the policy in the env loop.
+
+Cases (all maps from :func:`fuzzy_gym.generate_scenario` with seed ``--seed``):
+
+- ``FuzzyPlanner.from_scenario`` on 10, 30 and 50 obstacles (20 x 20 m);
+- ``planner.add_obstacle(square)`` against a rebuild with the square, 50 obstacles;
+- ``planner.velocity``: one point (median of ``--calls`` calls) and 10,000
+  points in one call, 30 obstacles;
+- cost per point at the density of 30 obstacles in 20 x 20 m, from 10 to
+  ``--max-obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m);
+- :class:`agents.fuzzy_policy.FuzzyPolicy` plus ``env.step`` on
+  ``gym.make("FuzzyNav-v0")`` (resets inside the timed loop count).
+
+Times are wall-clock medians over ``--repeat`` runs unless said otherwise.
+Query points are drawn uniformly in the free space (outside the obstacles
+inflated by the robot radius).
+
+    python benchmarks/bench_planner.py --json bench_planner.json
+    fuzzy-gym bench planner
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+__all__ = ["main", "free_points", "free_square"]
+
+SWEEP = (10, 30, 100, 300, 1000)
+DENSITY_N, DENSITY_SIDE = 30, 20.0
+
+
+def _time(fn: Callable[[], Any], repeat: int) -> tuple[float, list[float]]:
+    """Median seconds of ``repeat`` calls of ``fn`` (and each run)."""
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        runs.append(time.perf_counter() - t0)
+    return float(statistics.median(runs)), runs
+
+
+def _free_space(scenario):
+    import shapely
+    from shapely.geometry import box
+
+    blocked = shapely.union_all([p.buffer(scenario.robot_radius) for p in scenario.obstacle_polygons()])
+    r = scenario.robot_radius
+    x0, y0, x1, y1 = scenario.arena
+    return box(x0 + r, y0 + r, x1 - r, y1 - r).difference(blocked)
+
+
+def free_points(scenario, n: int, seed: int = 0) -> np.ndarray:
+    """``n`` points drawn uniformly in the free space of ``scenario`` (``(n, 2)``)."""
+    import shapely
+
+    free = _free_space(scenario)
+    shapely.prepare(free)
+    rng = np.random.default_rng(seed)
+    x0, y0, x1, y1 = scenario.arena
+    out: list[np.ndarray] = []
+    have = 0
+    while have < n:
+        cand = rng.uniform((x0, y0), (x1, y1), size=(2 * n, 2))
+        keep = cand[shapely.contains_xy(free, cand[:, 0], cand[:, 1])]
+        out.append(keep)
+        have += len(keep)
+    return np.concatenate(out)[:n]
+
+
+def free_square(scenario, side: float = 0.6, seed: int = 0) -> list[list[float]]:
+    """A ``side`` x ``side`` square in free space, clear of the start and the goal."""
+    import shapely
+    from shapely.geometry import Point, box
+
+    free = _free_space(scenario).buffer(-(side / 2 + scenario.robot_radius))
+    keep_clear = Point(scenario.start[:2]).buffer(1.5).union(Point(scenario.goal).buffer(1.5))
+    free = free.difference(keep_clear)
+    if free.is_empty:
+        raise RuntimeError("no free place for the added square")
+    shapely.prepare(free)
+    for c in free_points(scenario, 2000, seed):
+        if free.contains(Point(c)):
+            sq = box(c[0] - side / 2, c[1] - side / 2, c[0] + side / 2, c[1] + side / 2)
+            return [[float(x), float(y)] for x, y in sq.exterior.coords[:-1]]
+    raise RuntimeError("no free place for the added square")
+
+
+def _with_obstacle(scenario, verts: list[list[float]]):
+    import dataclasses
+
+    obstacles = (*scenario.obstacles, tuple(tuple(v) for v in verts))
+    return dataclasses.replace(scenario, obstacles=obstacles)
+
+
+def _policy_steps_per_s(steps: int, warmup: int, seed: int, repeat: int) -> dict[str, Any]:
+    import gymnasium as gym
+
+    import fuzzy_gym  # noqa: F401  (registers the ids)
+    from agents.fuzzy_policy import FuzzyPolicy
+
+    env = gym.make("FuzzyNav-v0")
+    try:
+        policy = FuzzyPolicy(env)
+        obs, _ = env.reset(seed=seed)
+        policy.reset(seed=seed)
+        for _ in range(warmup):  # includes building the planner once
+            action, _ = policy.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                obs, _ = env.reset()
+                policy.reset()
+        runs, resets = [], 0
+        for _ in range(repeat):
+            obs, _ = env.reset(seed=seed)
+            policy.reset(seed=seed)
+            resets = 0
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                action, _ = policy.predict(obs, deterministic=True)
+                obs, _, terminated, truncated, _ = env.step(action)
+                if terminated or truncated:
+                    obs, _ = env.reset()
+                    policy.reset()
+                    resets += 1
+            runs.append(time.perf_counter() - t0)
+    finally:
+        env.close()
+    elapsed = float(statistics.median(runs))
+    return {
+        "steps": steps,
+        "seconds": elapsed,
+        "steps_per_s": steps / elapsed,
+        "us_per_step": 1e6 * elapsed / steps,
+        "resets": resets,
+        "runs_steps_per_s": [steps / r for r in runs],
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="bench planner", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--steps", type=int, default=3000, help="timed policy + env steps (default 3000)"
+    )
+    parser.add_argument("--repeat", type=int, default=3, help="timed runs per case (median printed)")
+    parser.add_argument("--calls", type=int, default=2000, help="single-point velocity calls timed")
+    parser.add_argument(
+        "--max-obstacles",
+        type=int,
+        default=SWEEP[-1],
+        metavar="N",
+        help=f"largest map of the fixed-density sweep (of {', '.join(map(str, SWEEP))})",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the generated maps")
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
+    args = parser.parse_args(argv)
+    for name in ("steps", "repeat", "calls"):
+        if getattr(args, name) <= 0:
+            parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
+
+    from fuzzy_gym import FuzzyPlanner, generate_scenario
+
+    out: dict[str, Any] = {"benchmark": "planner", "python": platform.python_version(),
+                           "numpy": np.__version__, "machine": platform.machine(), "seed": args.seed}
+    t_start = time.perf_counter()
+    print("planner timings (wall clock, one process; medians of "
+          f"{args.repeat} runs unless said otherwise)")
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    out["cpus"] = os.cpu_count()
+    out["load_average_at_start"] = load
+    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+          f"{os.cpu_count()} CPUs" + ("" if load is None else f", load average {load[0]:.2f} at start"))
+    print()
+
+    # --- construction -----------------------------------------------------------------------
+    print(f"{'FuzzyPlanner.from_scenario (20x20 m)':40s} {'ms':>10s} {'surfaces':>9s} {'branches':>9s}")
+    construction = []
+    maps: dict[int, Any] = {}
+    for n in (10, 30, 50):
+        sc = generate_scenario(args.seed, n_obstacles=n)
+        maps[n] = sc
+        box: dict[str, Any] = {}
+        med, runs = _time(lambda sc=sc, box=box: box.update(p=FuzzyPlanner.from_scenario(sc)),
+                          args.repeat)
+        p = box["p"]
+        row = {"obstacles": n, "ms": 1e3 * med, "runs_ms": [1e3 * r for r in runs],
+               "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
+        construction.append(row)
+        print(f"{f'{n} obstacles':40s} {row['ms']:10.1f} {row['surfaces']:9d} {row['branches']:9d}")
+    out["construction"] = construction
+    print()
+
+    # --- add_obstacle vs rebuild ------------------------------------------------------------
+    sc50 = maps[50]
+    square = free_square(sc50, seed=args.seed)
+    add_runs, rebuild_runs = [], []
+    for _ in range(args.repeat):
+        p = FuzzyPlanner.from_scenario(sc50)
+        t0 = time.perf_counter()
+        p.add_obstacle(square)
+        add_runs.append(time.perf_counter() - t0)
+        sc51 = _with_obstacle(sc50, square)
+        t0 = time.perf_counter()
+        FuzzyPlanner.from_scenario(sc51)
+        rebuild_runs.append(time.perf_counter() - t0)
+    add_ms = 1e3 * statistics.median(add_runs)
+    rebuild_ms = 1e3 * statistics.median(rebuild_runs)
+    out["add_obstacle"] = {"obstacles": 50, "square_side_m": 0.6, "add_ms": add_ms,
+                           "rebuild_ms": rebuild_ms, "speedup": rebuild_ms / add_ms,
+                           "add_runs_ms": [1e3 * r for r in add_runs],
+                           "rebuild_runs_ms": [1e3 * r for r in rebuild_runs]}
+    print(f"{'add_obstacle(0.6 m square), 50 obstacles':40s} {'ms':>10s}")
+    print(f"{'  planner.add_obstacle':40s} {add_ms:10.1f}")
+    print(f"{'  rebuild (from_scenario with it)':40s} {rebuild_ms:10.1f}")
+    print(f"{'  rebuild / add':40s} {rebuild_ms / add_ms:10.2f}")
+    print()
+
+    # --- velocity ---------------------------------------------------------------------------
+    sc30 = maps[30]
+    p30 = FuzzyPlanner.from_scenario(sc30)
+    pts = free_points(sc30, 10_000, seed=args.seed)
+    singles = pts[: min(args.calls, len(pts))]
+    for q in singles[:50]:
+        p30.velocity(q)  # warm up
+    one = []
+    for q in singles:
+        t0 = time.perf_counter_ns()
+        p30.velocity(q)
+        one.append(time.perf_counter_ns() - t0)
+    one_us = statistics.median(one) / 1e3
+    p30.velocity(pts)
+    batch_s, batch_runs = _time(lambda: p30.velocity(pts), args.repeat)
+    out["velocity"] = {"obstacles": 30, "one_point_us_median": one_us,
+                       "one_point_us_p90": float(np.percentile(one, 90)) / 1e3, "calls": len(one),
+                       "points_10000_ms": 1e3 * batch_s, "runs_ms": [1e3 * r for r in batch_runs]}
+    print(f"{'planner.velocity, 30 obstacles':40s}")
+    label = f"  one point (median of {len(one)} calls)"
+    print(f"{label:40s} {one_us:10.1f} us")
+    print(f"{'  10,000 points in one call':40s} {1e3 * batch_s:10.1f} ms")
+    print()
+
+    # --- per-point cost at fixed density ----------------------------------------------------
+    print(f"fixed density ({DENSITY_N} obstacles per {DENSITY_SIDE:g}x{DENSITY_SIDE:g} m), "
+          f"velocity on 2,000 free points in one call, single-point median of 200 calls")
+    print(f"{'obstacles':>9s} {'arena m':>8s} {'generate s':>10s} {'build s':>8s} "
+          f"{'us/point':>9s} {'1-pt us':>8s}")
+    sweep = []
+    for n in [n for n in SWEEP if n <= args.max_obstacles]:
+        side = DENSITY_SIDE * float(np.sqrt(n / DENSITY_N))
+        t0 = time.perf_counter()
+        try:
+            sc = generate_scenario(args.seed, n_obstacles=n, arena=(0.0, 0.0, side, side))
+        except (RuntimeError, ValueError) as exc:
+            print(f"{n:9d} {side:8.1f} generation failed: {exc}")
+            sweep.append({"obstacles": n, "arena_side_m": side, "error": str(exc)})
+            break
+        gen_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        p = FuzzyPlanner.from_scenario(sc)
+        build_s = time.perf_counter() - t0
+        q = free_points(sc, 2000, seed=args.seed)
+        p.velocity(q[:10])
+        med, _ = _time(lambda p=p, q=q: p.velocity(q), args.repeat)
+        ones = []
+        for x in q[:200]:
+            t1 = time.perf_counter_ns()
+            p.velocity(x)
+            ones.append(time.perf_counter_ns() - t1)
+        row = {"obstacles": n, "arena_side_m": side, "generate_s": gen_s, "build_s": build_s,
+               "us_per_point_batch": 1e6 * med / len(q), "one_point_us_median": statistics.median(ones) / 1e3,
+               "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
+        sweep.append(row)
+        print(f"{n:9d} {side:8.1f} {gen_s:10.2f} {build_s:8.2f} {row['us_per_point_batch']:9.1f} "
+              f"{row['one_point_us_median']:8.0f}", flush=True)
+    out["fixed_density"] = sweep
+    print()
+
+    # --- policy + env -----------------------------------------------------------------------
+    r = _policy_steps_per_s(args.steps, warmup=200, seed=args.seed, repeat=args.repeat)
+    out["policy_env"] = {"env": "FuzzyNav-v0", "scenario": "default", **r}
+    print(f"{'FuzzyPolicy + env.step, FuzzyNav-v0':40s} {r['steps_per_s']:10.0f} steps/s "
+          f"({r['us_per_step']:.0f} us/step, {r['steps']} steps, {r['resets']} resets)")
+    out["total_s"] = time.perf_counter() - t_start
+    end_load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    out["load_average_at_end"] = end_load
+    print(f"total {out['total_s']:.0f} s" + ("" if end_load is None else f", load average {end_load[0]:.2f} at end"))
+
+    if args.json:
+        text = json.dumps(out, indent=2)
+        if args.json == "-":
+            print(text)
+        else:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                fh.write(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

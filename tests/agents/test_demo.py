@@ -1,0 +1,60 @@
+"""``fuzzy-gym demo`` end to end: metrics printed, PNG written, user errors are one line and exit 2."""
+
+import pytest
+
+from fuzzy_gym.cli import main
+
+SMALL = {  # a short map with one box between start and goal
+    "name": "small",
+    "arena": [0, 0, 8, 8],
+    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
+    "goal": [7.0, 4.0],
+    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
+    "max_steps": 300,
+}
+
+
+@pytest.fixture
+def small_file(tmp_path):
+    import yaml
+
+    path = tmp_path / "small.yaml"
+    path.write_text(yaml.safe_dump(SMALL))
+    return path
+
+
+def test_demo_writes_png_and_prints_metrics(tmp_path, small_file, capsys):
+    out = tmp_path / "demo.png"
+    assert main(["demo", "--scenario", str(small_file), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    for label in ("success", "path length", "optimal length", "path ratio", "steps", "min clearance"):
+        assert label in printed
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["demo.png", "small.yaml"]  # no temp left
+
+
+def test_demo_other_agent(tmp_path, small_file, capsys):
+    out = tmp_path / "apf.png"
+    assert main(["demo", "--scenario", str(small_file), "--agent", "apf", "--out", str(out)]) == 0
+    assert "agent           apf" in capsys.readouterr().out
+    assert out.is_file()
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--agent", "nope"], "unknown agent 'nope'"),
+        (["--out", "{tmp}/missing/demo.png"], "--out: directory"),
+        (["--out", "{tmp}"], "is a directory"),
+        (["--out", "{tmp}/demo.txt"], "expected a .png"),
+        (["--scenario", "{tmp}/none.yaml"], "no such file"),
+        (["--max-steps", "0"], "--max-steps"),
+    ],
+)
+def test_demo_user_errors(tmp_path, small_file, capsys, extra, message):
+    argv = ["demo", "--scenario", str(small_file), "--out", str(tmp_path / "d.png")]
+    argv += [a.replace("{tmp}", str(tmp_path)) for a in extra]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and message in err and err.count("\n") == 1
+    assert not (tmp_path / "d.png").exists()

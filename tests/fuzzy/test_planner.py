@@ -1,0 +1,151 @@
+"""The planner as a whole: coverage, safety, obstacles added at run time, the crisp graph."""
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fuzzy_gym
+from fuzzy_gym import FuzzyPlanner, ScenarioError
+
+
+def _free_grid(scenario, step):
+    x0, y0, x1, y1 = scenario.arena
+    xs, ys = np.arange(x0 + step / 2, x1, step), np.arange(y0 + step / 2, y1, step)
+    X, Y = np.meshgrid(xs, ys)
+    pts = np.c_[X.ravel(), Y.ravel()]
+    free = scenario.free_space()
+    return pts[shapely.contains_xy(free, pts[:, 0], pts[:, 1])]
+
+
+@pytest.fixture(scope="module")
+def planners():
+    return {name: FuzzyPlanner.from_scenario(name) for name in fuzzy_gym.bundled_scenarios()}
+
+
+@pytest.mark.parametrize("name", fuzzy_gym.bundled_scenarios())
+def test_no_free_point_has_zero_total_weight(planners, name):
+    """The denominator of eq. 17 is positive on a 0.25 m grid of the free space."""
+    s = fuzzy_gym.load_scenario(name)
+    pts = _free_grid(s, 0.25)
+    den = planners[name].total_weight(pts)
+    assert np.all(den > 0), pts[den <= 0][:5]
+    v = planners[name].velocity(pts)
+    assert np.all(np.isfinite(v))
+    far = np.linalg.norm(pts - s.goal_xy, axis=1) > 1.0
+    assert np.all(np.linalg.norm(v[far], axis=1) > 1e-3)  # no stall point on the grid
+
+
+def test_velocity_shapes(planners):
+    p = planners["default"]
+    assert p.velocity([2.0, 2.0]).shape == (2,)
+    assert p.velocity(np.zeros((0, 2))).shape == (0, 2)
+    assert p.velocity(np.array([[2.0, 2.0], [3.0, 3.0]])).shape == (2, 2)
+    np.testing.assert_allclose(p.velocity(np.array([[2.0, 2.0]]))[0], p.velocity([2.0, 2.0]))
+
+
+def test_crisp_graph_is_directed_towards_the_goal(planners):
+    p = planners["u_trap"]
+    g = p.crisp
+    assert g.graph.has_node("goal") and len(g.pieces) > 100
+    # every ridge node reaches the goal, and pieces run downhill in cost-to-go
+    nodes = [n for n in g.graph.nodes if n != "goal"]
+    assert all(n in g.cost_to_go for n in nodes)
+    ends = [tuple(np.round(e, 7)) for e in g.pieces[:, 2:]]
+    starts = [tuple(np.round(s, 7)) for s in g.pieces[:, :2]]
+    down = [g.cost_to_go[e] <= g.cost_to_go[s] for s, e in zip(starts, ends) if s in g.cost_to_go and e in g.cost_to_go]
+    assert len(down) > 50 and all(down)
+    # the ridge inside the U's pocket exists (a real passage between two parts of one obstacle)
+    pocket = (g.pieces[:, 0] > 7) & (g.pieces[:, 0] < 11) & (np.abs(g.pieces[:, 1] - 10) < 0.5)
+    assert pocket.any()
+    # the pocket's ridge flows out of the pocket (west), towards the opening
+    assert np.all(g.pieces[pocket, 2] <= g.pieces[pocket, 0] + 1e-9)
+
+
+def test_no_ridge_along_decomposition_seams():
+    """An L obstacle split in two convex parts: no crisp edge runs out of its outer corner side."""
+    L = [(5, 5), (11, 5), (11, 7), (7, 7), (7, 11), (5, 11)]
+    p = FuzzyPlanner(
+        [L], (0, 0, 16, 16), (14.0, 14.0), 0.2
+    )
+    pcs = p.crisp.pieces
+    mid = 0.5 * (pcs[:, :2] + pcs[:, 2:])
+    # the outer sides x = 5 (west) and y = 5 (south) face open space up to the walls at 0:
+    # the only ridges there are with the walls, about 2.5 m out; nothing within 1.5 m of the sides
+    west = (mid[:, 0] > 3.5) & (mid[:, 0] < 5) & (mid[:, 1] > 5.5) & (mid[:, 1] < 10.5)
+    south = (mid[:, 1] > 3.5) & (mid[:, 1] < 5) & (mid[:, 0] > 5.5) & (mid[:, 0] < 10.5)
+    assert not west.any() and not south.any()
+    # but the real ridge from the inner (reflex) corner (7, 7) along the bisector is there
+    inner = (mid[:, 0] > 7.5) & (mid[:, 1] > 7.5) & (np.abs(mid[:, 0] - mid[:, 1]) < 0.2) & (mid[:, 0] < 10)
+    assert inner.any()
+
+
+def test_points_on_an_obstacle_boundary_are_pushed_outward(planners):
+    p = planners["u_trap"]
+    # just outside the inflated back wall of the U (x = 12 + 0.2 radius), facing east
+    v = p.velocity(np.array([[12.21, 8.0], [12.21, 12.0], [11.19, 10.0]]))
+    assert v[0, 0] > 0 and v[1, 0] > 0  # outside: pushed east, away from the wall
+    assert v[2, 0] < 0  # inside the pocket, against the back wall: pushed west, out
+
+
+def test_add_obstacle_updates_rules_and_graph():
+    s = fuzzy_gym.load_scenario("default")
+    p = FuzzyPlanner.from_scenario(s)
+    n_surfaces, n_pieces = len(p.surfaces), len(p.crisp.pieces)
+    wall = [(9.0, 0.0), (9.4, 0.0), (9.4, 8.5), (9.0, 8.5)]
+    p.add_obstacle(wall)
+    assert len(p.surfaces) == n_surfaces + 1 and len(p.obstacles) == len(s.obstacles) + 1
+    assert len(p.crisp.pieces) != n_pieces
+    fresh = FuzzyPlanner.from_scenario(s.with_obstacles([wall]), sigma=p.sigma, edge_width=p.edge_width,
+                                       sigma_goal=p.sigma_goal)
+    pts = _free_grid(s.with_obstacles([wall]), 0.5)
+    np.testing.assert_allclose(p.velocity(pts), fresh.velocity(pts), atol=1e-9)
+    # just west of the new wall, the field no longer points into it
+    v = p.velocity([8.7, 4.0])
+    assert v[0] < 0.05
+    with pytest.raises(ScenarioError, match="obstacle"):
+        p.add_obstacle([(0, 0), (1, 1)])
+
+
+def _integrate(planner, scenario, start, steps=4000, h=0.05):
+    free = scenario.free_space()
+    x = np.array(start, dtype=float)
+    for _ in range(steps):
+        v = planner.velocity(x)
+        n = np.linalg.norm(v)
+        if np.linalg.norm(x - scenario.goal_xy) < scenario.goal_tolerance:
+            return True, x
+        if n < 1e-9 or not free.contains(shapely.Point(x)):
+            return False, x
+        x = x + h * v / n * min(1.0, n / 0.25)
+    return False, x
+
+
+@pytest.mark.parametrize("name", ["u_trap", "fig9_s1", "fig9_s2", "start_in_pocket", "goal_in_pocket"])
+def test_field_leads_from_the_start_to_the_goal(planners, name):
+    s = fuzzy_gym.load_scenario(name)
+    ok, end = _integrate(planners[name], s, s.start[:2])
+    assert ok, f"stopped at {end}"
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 10_000), n=st.integers(0, 12))
+def test_generated_maps_finite_and_outward(seed, n):
+    s = fuzzy_gym.generate_scenario(seed, n_obstacles=n, concave_fraction=0.4)
+    p = FuzzyPlanner.from_scenario(s)
+    pts = np.random.default_rng(seed).uniform(s.arena[:2], s.arena[2:], size=(400, 2))
+    v = p.velocity(pts)
+    assert np.all(np.isfinite(v))
+    # points on the boundary of an inflated obstacle: the velocity has no inward component
+    for verts in s.obstacles:
+        ring = shapely.Polygon(verts).buffer(s.robot_radius + 0.01).exterior
+        b = shapely.get_coordinates(shapely.segmentize(ring, 0.3))[:-1]
+        inside_arena = np.all((b > np.array(s.arena[:2]) + 0.3) & (b < np.array(s.arena[2:]) - 0.3), axis=1)
+        b = b[inside_arena & (np.linalg.norm(b - s.goal_xy, axis=1) > 0.5)]
+        if not len(b):
+            continue
+        near = shapely.get_coordinates(shapely.shortest_line(shapely.points(b), shapely.Polygon(verts)))[1::2]
+        outward = (b - near) / np.linalg.norm(b - near, axis=1, keepdims=True)
+        vb = p.velocity(b)
+        assert np.all(np.einsum("ij,ij->i", vb, outward) > -1e-9)
