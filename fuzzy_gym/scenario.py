@@ -142,12 +142,16 @@ def _number(value: Any, field: str) -> float:
 
 
 def _vector(value: Any, n: int, field: str) -> tuple[float, ...]:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
     if not isinstance(value, (list, tuple)) or len(value) != n:
         raise ScenarioError(field, f"expected a list of {n} numbers, got {value!r}")
     return tuple(_number(v, f"{field}[{i}]") for i, v in enumerate(value))
 
 
 def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
     if not isinstance(value, (list, tuple)):
         raise ScenarioError(field, f"expected a list of [x, y] vertices, got {value!r}")
     verts = [_vector(v, 2, f"{field}[{i}]") for i, v in enumerate(value)]
@@ -408,8 +412,7 @@ def generate_scenario(
         if len(pts) < 2:
             continue
         dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-        i, j = np.unravel_index(np.argmax(dists), dists.shape)
-        # a far pair, but not always the farthest: pick among the pairs above the 80th percentile
+        # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
         far = np.argwhere(dists >= np.quantile(dists, 0.9))
         i, j = far[rng.integers(len(far))]
         if i == j:

@@ -18,11 +18,13 @@ class FuzzyParams:
 
     Widths: ``sigma`` keeps Rule I local (a wide obstacle width lets the sum
     of many far obstacles push the robot into a near one). The fuzzy edges
-    use the generalized surfaces (eq. 5), which never vanish; with ``Eq`` and
-    ``Gr`` as wide as ``edge_width`` metres (``auto``: twice the largest
-    clearance of the free space, the most by which the two nearest surfaces
-    of a free point can differ) every free point has a positive total
-    weight in eq. 17, as the paper's use of generalized surfaces intends.
+    use the generalized surfaces (eq. 5), which never vanish; ``Eq`` is a
+    triangle of ``eq_width`` metres on a low tail (``eq_tail``) that reaches
+    ``edge_width`` metres (``auto``: twice the largest clearance of the free
+    space, the most by which the two nearest surfaces of a free point can
+    differ), so every free point has a positive total weight in eq. 17, as
+    the paper's use of generalized surfaces intends. ``Gr``'s "almost" is
+    ``gr_width`` metres.
     """
 
     v_att: float = 0.5  # m/s, Rule II/IV speed; the trip speed (paper, "robot dynamics")
@@ -30,8 +32,10 @@ class FuzzyParams:
     v_drift: float | None = None  # m/s, Rule III; default 2 v_att (eq. 18)
     sigma: float = 1.0  # m, obstacle width of eq. 1: Rule I acts within sigma of a surface
     sigma_goal: float | str = "auto"  # m, goal width of eq. 8; auto: the largest clearance
-    edge_width: float | str = "auto"  # m, width of Eq / Gr (Fig. 7) as a surface-distance gap;
-    # auto: twice the largest clearance, so the fuzzy edges cover every free point
+    eq_width: float = 1.0  # m, Eq (Fig. 7): surfaces within this distance gap are "almost equal"
+    eq_tail: float = 0.1  # height of Eq's low, wide tail (0 = none)
+    edge_width: float | str = "auto"  # m, reach of Eq's tail; auto: twice the largest clearance,
+    # the most by which a free point's two nearest surfaces can differ: every free point is covered
     gr_width: float = 0.5  # m, the "almost" of Gr (Fig. 7): how far below the top a surface still counts
     tnorm: str = "min"  # fuzzy intersection of eq. 12: "min" or "product"
     slow_radius: float = 1.0  # m: all speeds scale by min(1, d_goal / slow_radius) (Section 4.4)
@@ -42,7 +46,7 @@ class FuzzyParams:
     gate_goal_region: bool = True  # Rule II acts in the goal's region of the fuzzy graph only
 
     def __post_init__(self):
-        for name in ("v_att", "sigma", "gr_width", "slow_radius", "clearance_scale"):
+        for name in ("v_att", "sigma", "eq_width", "gr_width", "slow_radius", "clearance_scale"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number, got {v!r}")
@@ -58,6 +62,8 @@ class FuzzyParams:
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):
             raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
+        if not (isinstance(self.eq_tail, (int, float)) and 0.0 <= self.eq_tail <= 1.0):
+            raise ValueError(f"eq_tail: must be in [0, 1], got {self.eq_tail!r}")
         if not (isinstance(self.clearance_weight, (int, float)) and self.clearance_weight >= 0):
             raise ValueError(f"clearance_weight: must be >= 0, got {self.clearance_weight!r}")
 
@@ -78,7 +84,7 @@ def center_of_gravity(n: int, terms) -> tuple[np.ndarray, np.ndarray]:
     the total weight ``(n,)``; a point with zero total weight gets ``V = 0``.
     """
     terms = list(terms)
-    idx = np.concatenate([t[0] for t in terms])
+    idx = np.concatenate([np.asarray(t[0], dtype=np.intp) for t in terms])
     w = np.concatenate([t[1] for t in terms])
     wv = np.concatenate([(t[1] * t[2])[:, None] * t[3] for t in terms])
     den = np.bincount(idx, w, minlength=n)

@@ -37,9 +37,18 @@ __all__ = [
 ]
 
 
-def eq_membership(x: np.ndarray, width: float) -> np.ndarray:
-    """``Eq``, Fig. 7: almost-equality of two surfaces, a triangle ``(1 - |x|/width)+`` of their difference."""
-    return np.clip(1.0 - np.abs(x) / width, 0.0, 1.0)
+def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None, tail: float = 0.0) -> np.ndarray:
+    """``Eq``, Fig. 7: almost-equality of two surfaces as a function of their difference ``x``.
+
+    A triangle ``(1 - |x|/width)+``; with ``tail > 0`` it sits on a low, wide
+    triangle ``tail * (1 - |x|/tail_width)+`` (the larger of the two), so far
+    from every crisp edge the nearest one still has a small weight and eq. 17
+    is defined at every free point, while near obstacles Rule I dominates it.
+    """
+    core = np.clip(1.0 - np.abs(x) / width, 0.0, 1.0)
+    if tail <= 0.0 or tail_width is None:
+        return core
+    return np.maximum(core, tail * np.clip(1.0 - np.abs(x) / tail_width, 0.0, 1.0))
 
 
 def gr_membership(x: np.ndarray, width: float) -> np.ndarray:

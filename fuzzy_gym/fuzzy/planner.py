@@ -16,12 +16,18 @@ import shapely
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams, center_of_gravity
 from fuzzy_gym.fuzzy.graph import CrispGraph, build_crisp_graph, eq_membership, gr_membership, tnorm
-from fuzzy_gym.fuzzy.rules import attract_direction, avoid_direction, drift_direction, shift_direction, unit
+from fuzzy_gym.fuzzy.rules import (
+    attract_direction,
+    avoid_direction,
+    drift_direction,
+    shift_direction,
+)
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
 
 __all__ = ["FuzzyPlanner"]
 
+_SIGHT = np.linspace(0.05, 0.95, 10)  # fractions of the way to a rival's nearest point probed for sight
 _TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 
 
@@ -81,7 +87,8 @@ class FuzzyPlanner:
             )
         sigma, _, width = self._widths
         self.sigma_goal = self._widths[1]
-        self._w = width / sigma  # Eq width in units of the generalized surfaces
+        self._w = p.eq_width / sigma  # Eq widths in units of the generalized surfaces
+        self._w_tail = width / sigma
         self._wg = p.gr_width / sigma  # Gr width
         cell = 0.5
         self._surface_grid = CandidateGrid(
@@ -99,7 +106,7 @@ class FuzzyPlanner:
 
     @property
     def edge_width(self) -> float:
-        """Width of the Eq / Gr functions of Fig. 7 (m of surface-distance difference)."""
+        """Reach of the tail of Eq (Fig. 7), in metres of surface-distance difference."""
         return self._widths[2]
 
     def add_obstacle(self, vertices) -> None:
@@ -122,6 +129,8 @@ class FuzzyPlanner:
         """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s)."""
         pts = np.asarray(p, dtype=float)
         single = pts.ndim == 1
+        if pts.size == 0:
+            return np.zeros((0, 2))
         v, _ = self._evaluate(pts.reshape(-1, 2))
         return v[0] if single else v
 
@@ -180,7 +189,13 @@ class FuzzyPlanner:
                     q_mid = 0.5 * (q[sel, i] + q[sel, j])
                     gap = np.minimum(self.surfaces.evaluate(q_mid, top_id[sel, i])[0],
                                      self.surfaces.evaluate(q_mid, top_id[sel, j])[0]) + rad
-                    top_S[sel[gap < 0.5 * self.spacing], j] = -np.inf
+                    # ...or when surface j is seen only through surface i (the way from the
+                    # point to j's nearest point crosses i): a pocket behind a wall is no rival
+                    ts = _SIGHT[None, :, None]
+                    probe = pts[sel, None] + ts * (q[sel, j] - pts[sel])[:, None]
+                    r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(top_id[sel, i], len(_SIGHT)))
+                    behind = (r_in.reshape(len(sel), -1) + rad < -0.25 * self.spacing).any(1)
+                    top_S[sel[(gap < 0.5 * self.spacing) | behind], j] = -np.inf
             resort = _rank(top_S, top_id)
             top_S = np.take_along_axis(top_S, resort, 1)
             top_id = np.where(np.isfinite(top_S), np.take_along_axis(top_id, resort, 1), -1)
@@ -218,7 +233,7 @@ class FuzzyPlanner:
             ok = k >= 0
             s_k = top_S[:, j]
             s_oth = np.where(j == 0, top_S[:, 1], top_S[:, 0])
-            mu = T(T(eq_membership(G - s_k, w), gr_membership(G - s_oth, wg)), gr_membership(s_k - s_oth, wg))
+            mu = T(T(eq_membership(G - s_k, w, self._w_tail, prm.eq_tail), gr_membership(G - s_oth, wg)), gr_membership(s_k - s_oth, wg))
             mu = np.where(ok, mu, 0.0)
             fired = mu > 0
             if fired.any():
@@ -232,10 +247,11 @@ class FuzzyPlanner:
         bp, bj = np.nonzero(bc >= 0)
         if len(bp):
             br = bc[bp, bj]
-            # a branch whose two surfaces are not both among the point's top surfaces has Gr = 0
-            tp = top_id[bp]
-            both = (tp == self.crisp.left[br][:, None]).any(1) & (tp == self.crisp.right[br][:, None]).any(1)
-            bp, br = bp[both], br[both]
+            # candidate crisp edges: those bounding the region of the point's nearest surface (the
+            # point lies in that surface's Voronoi cell, whose border is made of its crisp edges)
+            t1 = top_id[bp, 0]
+            bounding = (self.crisp.left[br] == t1) | (self.crisp.right[br] == t1)
+            bp, br = bp[bounding], br[bounding]
             dist = shapely.distance(shapely.points(pts[bp]), self.crisp.branch_geoms[br])
             near = dist <= self._branch_reach
             bp, br, dist = bp[near], br[near], dist[near]
@@ -243,17 +259,20 @@ class FuzzyPlanner:
             K = len(self.surfaces)
             pair = np.minimum(L, R) * K + np.maximum(L, R)
             o = np.lexsort((dist, pair, bp))
-            bp, br, L, R, pair = bp[o], br[o], L[o], R[o], pair[o]
+            bp, br, L, R, pair, dist = bp[o], br[o], L[o], R[o], pair[o], dist[o]
             first = np.r_[True, (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])]
-            bp, L, R = bp[first], L[first], R[first]
+            bp, br, L, R, dist = bp[first], br[first], L[first], R[first], dist[first]
+            d_min = np.full(n, np.inf)
+            np.minimum.at(d_min, bp, dist)
             rl, al = self.surfaces.evaluate(pts[bp], L)
             rr, ar = self.surfaces.evaluate(pts[bp], R)
             sl = membership.generalized_surface(rl, sigma)
             sr = membership.generalized_surface(rr, sigma)
-            tid, tS = top_id[bp], top_S[bp]
-            other = (tid != L[:, None]) & (tid != R[:, None])
-            s_oth = np.max(np.where(other, tS, -np.inf), axis=1)
-            mu = T(T(eq_membership(sl - sr, w), gr_membership(sl - s_oth, wg)), gr_membership(sr - s_oth, wg))
+            # eq. 12: Eq of the two surfaces at the point; its Gr part ("both above the others") is
+            # measured along the crisp graph: the edge the point faces (the nearest one bounding its
+            # nearest surfaces) has Gr = 1 and the others fade within gr_width metres further
+            gr = gr_membership(-(dist - d_min[bp]), prm.gr_width)
+            mu = T(eq_membership(sl - sr, w, self._w_tail, prm.eq_tail), gr)
             # a passage only where free space separates the two surfaces: the midpoint of their
             # nearest points lies off both (on a decomposition seam or at a shared vertex it lies
             # on the obstacle, and the locus of eq. 11 there is not a path)
@@ -261,20 +280,32 @@ class FuzzyPlanner:
             q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr + rad)[:, None] * ar)
             gap = np.minimum(self.surfaces.evaluate(q_mid, L)[0], self.surfaces.evaluate(q_mid, R)[0]) + rad
             mu = T(mu, np.clip(gap / (0.5 * rad), 0.0, 1.0))
-            # the goal is a surface too: a branch fades where the goal surface is above it
-            mu = T(T(mu, gr_membership(sl - G[bp], wg)), gr_membership(sr - G[bp], wg))
+            # the goal is a surface too: the drift fades in the goal's region, where Rules II/IV lead
+            mu = T(mu, 1.0 - in_goal_region[bp])
             fired = mu > 0
             n_ij = drift_direction(al[fired], ar[fired], sigma)
-            # Off the ridge the level curves of Ob_i - Ob_j can bend into a near obstacle; eq. 18's
-            # balance (drift beats repulsion) assumes a drift that does not point inwards, so the
-            # inward part is removed in proportion to that obstacle's membership (all of it at contact).
-            for r_s, a_s in ((rl[fired], al[fired]), (rr[fired], ar[fired])):
-                inward = np.minimum(np.einsum("ij,ij->i", n_ij, a_s), 0.0)
-                n_ij = n_ij - (membership.obstacle_membership(r_s, sigma, self._f) * inward)[:, None] * a_s
-            terms.append((bp[fired], mu[fired], prm.drift, unit(n_ij)))
-            drift_w = np.bincount(bp[fired], mu[fired], minlength=n)
+            # A drift that opposes the point's strongest one is dropped (ties go to the lower branch
+            # index). Where two routes round an obstacle cost the same, the point lies on a saddle of
+            # the field; blended, the two drifts cancel along the mirror line and hold the robot on it.
+            bpf, muf, brf = bp[fired], mu[fired], br[fired]
+            o = np.lexsort((brf, -muf, bpf))
+            lead = np.full(n, -1)
+            lead[bpf[o][::-1]] = o[::-1]  # the first of each point's run in o: its strongest drift
+            agree = np.einsum("ij,ij->i", n_ij, n_ij[lead[bpf]]) >= 0.0
+            bpf, muf, n_ij = bpf[agree], muf[agree], n_ij[agree]
+            terms.append((bpf, muf, prm.drift, n_ij))
+            drift_w = np.bincount(bpf, muf, minlength=n)
 
         v, den = center_of_gravity(n, terms)
+        # Rule I's rationale, enforced: close to the two nearest surfaces the velocity keeps no part
+        # that points into them. Off a ridge, eq. 15's level curves can bend into a near obstacle, and
+        # several weaker repulsions can add up to more than the nearest one's; within a contact band
+        # of a quarter of sigma the inward part is removed progressively, all of it at contact.
+        for j in reversed(range(min(2, top_id.shape[1]))):  # the nearest last: it is exact at contact
+            ok = np.flatnonzero(top_id[:, j] >= 0)
+            r_j, a_j = self.surfaces.evaluate(pts[ok], top_id[ok, j])
+            inward = np.minimum(np.einsum("ij,ij->i", v[ok], a_j), 0.0)
+            v[ok] -= (np.clip(1.0 - r_j / (0.25 * sigma), 0.0, 1.0) * inward)[:, None] * a_j
         # Section 4.4: all speeds converge to zero at the goal
         v *= np.minimum(1.0, d_goal / prm.slow_radius)[:, None]
         if not detail:

@@ -64,7 +64,6 @@ class SurfaceSet:
         parts = convex_parts(vertices)
         n_poly = int(self.is_polygon.sum())
         n_edges = max(self.seg_a.shape[1], *(len(p) for p in parts))
-        K = len(self.owner) + len(parts)
 
         def pad(arr: np.ndarray) -> np.ndarray:
             out = np.repeat(arr[:, :1], n_edges, axis=1)

@@ -1,0 +1,87 @@
+"""The fuzzy planner in the environment: scripted policy, residual wrapper, obstacles added at run time."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fuzzy_gym
+from agents import FuzzyPolicy
+from fuzzy_gym.wrappers import FuzzyActionWrapper
+
+
+def _run(env, policy, seed=0, max_steps=None):
+    obs, info = env.reset(seed=seed)
+    policy.reset(seed)
+    poses, collisions = [], 0
+    while True:
+        action, _ = policy.predict(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        poses.append(env.unwrapped.robot_pose.copy())
+        collisions += info["collision"]
+        if terminated or truncated or (max_steps and len(poses) >= max_steps):
+            return info, np.array(poses), collisions
+
+
+@pytest.mark.parametrize("name", fuzzy_gym.bundled_scenarios())
+def test_fuzzy_policy_reaches_the_goal_without_collision(name):
+    env = gym.make("FuzzyNav-v0", scenario=name)
+    info, poses, collisions = _run(env, FuzzyPolicy(env))
+    assert info["is_success"], f"ended at {poses[-1]}"
+    assert collisions == 0
+
+
+def test_zero_residual_reproduces_the_scripted_policy_exactly():
+    env = gym.make("FuzzyNav-v0", scenario="u_trap")
+    _, poses_scripted, _ = _run(env, FuzzyPolicy(env), max_steps=150)
+    wrapped = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario="u_trap"), mode="residual", scale=0.5)
+    wrapped.reset(seed=0)
+    poses = []
+    for _ in range(150):
+        _, _, term, trunc, info = wrapped.step(np.zeros(2, dtype=np.float32))
+        poses.append(wrapped.unwrapped.robot_pose.copy())
+        if term or trunc:
+            break
+    np.testing.assert_array_equal(np.array(poses), poses_scripted[: len(poses)])
+
+
+def test_residual_is_added_scaled_and_clipped():
+    w = FuzzyActionWrapper(gym.make("FuzzyNav-v0"), scale=0.5)
+    w.reset(seed=0)
+    base = w.planner_action
+    np.testing.assert_allclose(w.action(np.array([1.0, -1.0])), np.clip(base + [0.5, -0.5], -1, 1), atol=1e-7)
+
+
+def test_observe_mode_appends_the_planner_action():
+    w = FuzzyActionWrapper(gym.make("FuzzyNav-v0"), mode="observe")
+    obs, _ = w.reset(seed=0)
+    assert w.observation_space.shape[0] == w.env.observation_space.shape[0] + 2
+    assert obs.shape == w.observation_space.shape and obs.dtype == np.float32
+    np.testing.assert_allclose(obs[-2:], w.planner_action)
+    assert w.observation_space.contains(obs)
+
+
+def test_wrapper_rejects_bad_arguments():
+    with pytest.raises(ValueError, match="mode"):
+        FuzzyActionWrapper(gym.make("FuzzyNav-v0"), mode="sum")
+    with pytest.raises(ValueError, match="scale"):
+        FuzzyActionWrapper(gym.make("FuzzyNav-v0"), scale=-1)
+
+
+def test_obstacle_added_mid_episode_is_avoided():
+    env = gym.make("FuzzyNav-v0", scenario="default")
+    policy = FuzzyPolicy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(40):
+        obs, *_ = env.step(policy.predict(obs)[0])
+    x, y, _ = env.unwrapped.robot_pose
+    # a wall across the robot's way, 1.5 m ahead along its current path direction
+    block = np.array([[x + 1.0, y + 1.0], [x + 1.6, y + 1.0], [x + 1.6, y + 4.0], [x + 1.0, y + 4.0]])
+    env.unwrapped.add_obstacle(block)
+    collisions, info = 0, {}
+    for _ in range(3000):
+        obs, _, term, trunc, info = env.step(policy.predict(obs)[0])
+        collisions += info["collision"]
+        if term or trunc:
+            break
+    assert len(policy.planner.obstacles) == len(env.unwrapped.obstacles)
+    assert info["is_success"] and collisions == 0
