@@ -262,26 +262,24 @@ class FuzzyPlanner:
             bp, br, L, R, pair, dist = bp[o], br[o], L[o], R[o], pair[o], dist[o]
             first = np.r_[True, (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])]
             bp, br, L, R, dist = bp[first], br[first], L[first], R[first], dist[first]
-            d_min = np.full(n, np.inf)
-            np.minimum.at(d_min, bp, dist)
             rl, al = self.surfaces.evaluate(pts[bp], L)
             rr, ar = self.surfaces.evaluate(pts[bp], R)
             sl = membership.generalized_surface(rl, sigma)
             sr = membership.generalized_surface(rr, sigma)
-            # eq. 12: Eq of the two surfaces at the point; its Gr part ("both above the others") is
-            # measured along the crisp graph: the edge the point faces (the nearest one bounding its
-            # nearest surfaces) has Gr = 1 and the others fade within gr_width metres further
-            gr = gr_membership(-(dist - d_min[bp]), prm.gr_width)
-            mu = T(eq_membership(sl - sr, w, self._w_tail, prm.eq_tail), gr)
             # a passage only where free space separates the two surfaces: the midpoint of their
-            # nearest points lies off both (on a decomposition seam or at a shared vertex it lies
-            # on the obstacle, and the locus of eq. 11 there is not a path)
+            # nearest points lies off both (on a decomposition seam, at a shared vertex or between
+            # two stretches of one straight line it lies on an obstacle: the locus there is no path)
             rad = self.robot_radius
             q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr + rad)[:, None] * ar)
             gap = np.minimum(self.surfaces.evaluate(q_mid, L)[0], self.surfaces.evaluate(q_mid, R)[0]) + rad
-            mu = T(mu, np.clip(gap / (0.5 * rad), 0.0, 1.0))
-            # the goal is a surface too: the drift fades in the goal's region, where Rules II/IV lead
-            mu = T(mu, 1.0 - in_goal_region[bp])
+            # eq. 12: Eq of the two surfaces at the point, in the goal's region faded out (Rules II/IV
+            # lead there); its Gr part ("both above the others") is measured along the crisp graph:
+            # the nearest edge that passes the tests above has Gr = 1, others fade within gr_width
+            mu = T(T(eq_membership(sl - sr, w, self._w_tail, prm.eq_tail), np.clip(gap / (0.5 * rad), 0.0, 1.0)),
+                   1.0 - in_goal_region[bp])
+            d_min = np.full(n, np.inf)
+            np.minimum.at(d_min, bp[mu > 0], dist[mu > 0])
+            mu = T(mu, gr_membership(-(dist - d_min[bp]), prm.gr_width))
             fired = mu > 0
             n_ij = drift_direction(al[fired], ar[fired], sigma)
             # A drift that opposes the point's strongest one is dropped (ties go to the lower branch
