@@ -11,7 +11,15 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    for add in (_add_bench, _add_demo, _add_evaluate, _add_plot, _add_reproduce):
+    for add in (
+        _add_bench,
+        _add_demo,
+        _add_evaluate,
+        _add_plot,
+        _add_reproduce,
+        _add_train,
+        _add_compare,
+    ):
         add(sub)
 
 
@@ -19,14 +27,16 @@ def _add_bench(sub) -> None:
     p = sub.add_parser("bench", help="run a benchmark and print its figures")
     p.add_argument(
         "what",
-        choices=["env", "planner"],
-        help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings",
+        choices=["env", "planner", "train"],
+        help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings; "
+        "train: env steps/s of PPO training with 4 envs, pure and residual",
     )
     p.add_argument(
         "--steps",
         type=int,
         default=None,
-        help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000)",
+        help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000; "
+        "train: env steps per case, default 8192)",
     )
     p.set_defaults(func=_run_bench)
 
@@ -238,3 +248,42 @@ def _run_reproduce(args) -> int:
     from agents.plot_cli import run_reproduce
 
     return run_reproduce(args)
+
+
+def _add_train(sub) -> None:
+    p = sub.add_parser(
+        "train",
+        help="train a Stable-Baselines3 agent (PPO, SAC, TD3), pure or on top of the fuzzy planner",
+        description="Train with SB3 (hyperparameters from configs/agents/ALGO.yml, rl-zoo3 layout); "
+        "writes model.zip, vecnormalize.pkl, config.yml, best/, evaluations.npz and tb/ into --out.",
+    )
+    from agents.train import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=_run_train)
+
+
+def _run_train(args) -> int:
+    from agents.train import run
+
+    return run(args)
+
+
+def _add_compare(sub) -> None:
+    p = sub.add_parser(
+        "compare",
+        help="train pure and residual PPO/SAC over seeds, evaluate them with fuzzy/apf/oracle/random",
+        description="Train every algorithm pure and on top of the fuzzy planner (--seeds seeds each), "
+        "evaluate all of them and the scripted baselines on the suite, write results.md (IQM and "
+        "stratified-bootstrap 95%% CIs), learning_curves.png and raw JSON into --out.",
+    )
+    from agents.compare import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=_run_compare)
+
+
+def _run_compare(args) -> int:
+    from agents.compare import run
+
+    return run(args)

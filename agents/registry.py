@@ -2,7 +2,10 @@
 
 Names: ``fuzzy`` (:class:`agents.fuzzy_policy.FuzzyPolicy`), ``apf``,
 ``oracle``, ``random`` and ``sb3:PATH.zip`` (a saved Stable-Baselines3 model;
-a ``vecnormalize.pkl`` beside it normalises the observations as in training).
+a ``vecnormalize.pkl`` beside it normalises the observations as in training,
+and a ``config.yml`` beside it written by ``fuzzy-gym train`` with ``on_top:
+residual`` or ``observe`` puts the fuzzy planner under the model as
+:class:`fuzzy_gym.wrappers.FuzzyActionWrapper` did in training).
 Every agent is a :class:`agents.base.ScriptedPolicy` with SB3's ``predict``.
 """
 
@@ -20,7 +23,7 @@ import numpy as np
 
 from agents.base import ScriptedPolicy
 
-__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "SB3Agent", "load_sb3_model"]
+__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "SB3Agent", "load_sb3_model", "sb3_on_top"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
 AGENTS: dict[str, str] = {
@@ -144,12 +147,34 @@ def load_sb3_model(path: str) -> tuple[Any, Any]:
     return model, norm
 
 
+def sb3_on_top(path: str) -> tuple[str, float]:
+    """``(mode, scale)`` from the ``config.yml`` beside a model (``("none", 0.0)`` without one)."""
+    cfg = Path(path).with_name("config.yml")
+    if not cfg.is_file():
+        return "none", 0.0
+    import yaml
+
+    try:
+        data = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise AgentError(f"sb3:{path}: {cfg.name} does not load ({type(exc).__name__})") from None
+    mode = str(data.get("on_top", "none")) if isinstance(data, dict) else "none"
+    if mode not in ("none", "residual", "observe"):
+        raise AgentError(f"sb3:{path}: {cfg.name}: on_top: unknown mode {mode!r}")
+    return mode, float(data.get("on_top_scale", 0.5))
+
+
 class SB3Agent(ScriptedPolicy):
     """A saved SB3 model behind the :class:`ScriptedPolicy` interface.
 
     The model acts on the env's observations (normalised by the
     ``vecnormalize.pkl`` beside the zip, if any); recurrent state is kept
-    between steps and cleared by :meth:`reset`.
+    between steps and cleared by :meth:`reset`. With ``on_top`` ``residual``
+    (from the ``config.yml`` beside the zip) the action sent is
+    ``clip(planner + scale * model_action, -1, 1)``; with ``observe`` the
+    planner's action is appended to the observation: the same arithmetic as
+    :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`, so the harness can drive
+    the bare env.
     """
 
     def __init__(self, env: Any, path: str, deterministic: bool = True):
@@ -158,15 +183,24 @@ class SB3Agent(ScriptedPolicy):
         self.name = f"sb3:{path}"
         self.model, self.norm = load_sb3_model(self.path)
         self.deterministic = deterministic
+        self.on_top, self.scale = sb3_on_top(self.path)
+        self.fuzzy = None
+        if self.on_top != "none":
+            from agents.fuzzy_policy import FuzzyPolicy
+
+            self.fuzzy = FuzzyPolicy(env)
         space = getattr(env, "observation_space", None)
         model_space = getattr(self.model, "observation_space", None)
+        shape = getattr(space, "shape", None)
+        if shape is not None and self.on_top == "observe":
+            shape = (shape[0] + 2,)
         if (
             space is not None
             and model_space is not None
-            and (getattr(space, "shape", None) != getattr(model_space, "shape", None))
+            and (shape != getattr(model_space, "shape", None))
         ):
             raise AgentError(
-                f"sb3:{path}: model observation shape {model_space.shape} does not match the env's {space.shape}"
+                f"sb3:{path}: model observation shape {model_space.shape} does not match the env's {shape}"
             )
         self._state = None
         self._start = True
@@ -174,9 +208,16 @@ class SB3Agent(ScriptedPolicy):
     def reset(self, seed: int | None = None) -> None:
         self._state = None
         self._start = True
+        if self.fuzzy is not None:
+            self.fuzzy.reset(seed)
 
     def act(self, observation: np.ndarray | None) -> np.ndarray:
         obs = np.asarray(observation)
+        planner = None
+        if self.fuzzy is not None:
+            planner = np.asarray(self.fuzzy.act(None), dtype=np.float32)
+            if self.on_top == "observe":
+                obs = np.concatenate([obs, planner]).astype(np.float32)
         if self.norm is not None:
             obs = self.norm.normalize_obs(obs)
         action, self._state = self.model.predict(
@@ -186,4 +227,7 @@ class SB3Agent(ScriptedPolicy):
             deterministic=self.deterministic,
         )
         self._start = False
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(-1), -1.0, 1.0)
+        a = np.asarray(action, dtype=np.float32).reshape(-1)
+        if self.on_top == "residual":
+            a = planner + self.scale * a
+        return np.clip(a, -1.0, 1.0).astype(np.float32)

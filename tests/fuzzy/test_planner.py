@@ -151,3 +151,13 @@ def test_generated_maps_finite_and_outward(seed, n):
         outward = (b - near) / np.linalg.norm(b - near, axis=1, keepdims=True)
         vb = p.velocity(b)
         assert np.all(np.einsum("ij,ij->i", vb, outward) >= -1e-5 * np.linalg.norm(vb, axis=1))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", fuzzy_gym.bundled_scenarios())
+def test_global_convergence_map(planners, name):
+    """The field leads to the goal from every free cell of a 1 m grid (0.5 m: `fuzzy-gym bench convergence`)."""
+    from fuzzy_gym.fuzzy.convergence import convergence_map
+
+    report = convergence_map(planners[name], name, spacing=1.0, step=0.1)
+    assert report.fraction == 1.0, (report.starts[~report.reached][:5], report.ends[~report.reached][:5])

@@ -1,0 +1,548 @@
+"""Stable-Baselines3 training on the fuzzy_gym envs, pure or on top of the fuzzy planner.
+
+``train("ppo", "FuzzyNav-v0", "runs/ppo", timesteps=100_000)`` trains PPO and
+writes into ``runs/ppo``::
+
+    model.zip            the final model
+    vecnormalize.pkl     its VecNormalize statistics (when the config normalises)
+    config.yml           the exact resolved config: algo, env, scenario, on-top mode,
+                         hyperparameters (as read), arguments, package versions
+    best/                best_model.zip (best mean eval reward), its vecnormalize.pkl, config.yml
+    evaluations.npz      EvalCallback's timesteps, rewards, lengths and successes
+    tb/                  TensorBoard logs (rollout/*, train/*, eval/mean_reward, eval/success_rate)
+
+``fuzzy-gym evaluate --agent sb3:runs/ppo/model.zip`` (and ``make_agent``)
+restores the normalisation and, from ``config.yml``, the on-top mode: a
+residual model's action is added to the planner's, an observe model sees the
+planner's action, exactly as :class:`fuzzy_gym.wrappers.FuzzyActionWrapper` did
+in training.
+
+Hyperparameters come from rl-zoo3-style YAML (``configs/agents/ALGO.yml``):
+top-level keys are env ids (``default`` is the fallback), each section holds
+``n_timesteps``, ``policy``, ``n_envs``, ``normalize``, ``env_kwargs`` and the
+algorithm's keyword arguments, with rl-zoo3's conventions (``lin_3e-4``
+schedules, ``policy_kwargs`` as a ``dict(...)`` string, ``noise_type`` and
+``noise_std`` for TD3/SAC action noise).
+
+Residual mode starts at (almost) no effect: PPO's default initialisation of
+its action head (orthogonal, gain 0.01) already gives a mean action of about
+0; for SAC and TD3 the last layer of the actor (its mean) is zeroed, so the
+first actions are the planner's plus exploration noise only
+(``residual_zero_init`` in ``config.yml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import platform
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+__all__ = [
+    "ALGOS",
+    "ON_TOP",
+    "CONFIG_DIR",
+    "TrainError",
+    "load_hyperparams",
+    "resolve_config",
+    "make_env",
+    "train",
+    "throughput",
+    "package_versions",
+]
+
+ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
+ON_TOP = ("none", "residual", "observe")
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "agents"
+_CONFIG_NAME = "config.yml"
+# keys of an rl-zoo3 section that are not keyword arguments of the algorithm
+_SPECIAL = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "noise_type", "noise_std"}
+_UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs"}
+
+
+class TrainError(ValueError):
+    """Bad training input (unknown algo or env, bad config, bad number): one-line message."""
+
+
+# --- configuration -------------------------------------------------------------------------
+
+
+def _env_ids() -> list[str]:
+    from fuzzy_gym.envs import env_ids
+
+    return env_ids()
+
+
+def _bare_id(env_id: str) -> str:
+    return env_id.split(":", 1)[1] if env_id.startswith("fuzzy_gym:") else env_id
+
+
+def load_hyperparams(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
+    """The section of ``env_id`` (else ``default``) of an rl-zoo3-style YAML file, as written."""
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise TrainError(f"--config: cannot read {path} ({exc.strerror or exc})") from None
+    except yaml.YAMLError as exc:
+        raise TrainError(f"--config: {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise TrainError(f"--config: {path}: expected a mapping of env ids to hyperparameters")
+    env_id = _bare_id(env_id)
+    section = data.get(env_id, data.get(f"fuzzy_gym:{env_id}", data.get("default")))
+    if section is None:
+        have = ", ".join(map(str, data)) or "none"
+        raise TrainError(f"--config: {path}: no section for {env_id} and no 'default' (have: {have})")
+    if not isinstance(section, dict):
+        raise TrainError(f"--config: {path}: {env_id}: expected a mapping of hyperparameters")
+    bad = sorted(set(section) & _UNSUPPORTED)
+    if bad:
+        raise TrainError(
+            f"--config: {path}: {env_id}.{bad[0]}: not supported by fuzzy-gym train "
+            "(use --on-top for the planner wrapper)"
+        )
+    return dict(section)
+
+
+def _eval_string(value: str, what: str) -> Any:
+    """rl-zoo3 evaluates some strings as Python (``dict(net_arch=[64, 64])``); so do we, restricted."""
+    import torch.nn as nn
+
+    try:
+        return eval(value, {"__builtins__": {}, "dict": dict, "list": list, "nn": nn}, {})  # noqa: S307
+    except Exception as exc:  # noqa: BLE001
+        raise TrainError(f"{what}: cannot evaluate {value!r} ({type(exc).__name__}: {exc})") from None
+
+
+def _schedule(value: Any, key: str) -> Any:
+    if isinstance(value, str):
+        kind, _, initial = value.partition("_")
+        try:
+            x = float(initial)
+        except ValueError:
+            raise TrainError(f"{key}: expected a number or 'lin_X', got {value!r}") from None
+        if kind != "lin":
+            raise TrainError(f"{key}: only linear schedules ('lin_X') are supported, got {value!r}")
+        return lambda progress, x=x: progress * x
+    return value
+
+
+def resolve_config(
+    algo: str,
+    env_id: str,
+    *,
+    on_top: str | None = None,
+    timesteps: int | None = None,
+    seed: int = 0,
+    n_envs: int | None = None,
+    config: str | os.PathLike | None = None,
+    hyperparams: Mapping[str, Any] | None = None,
+    scenario: Any = None,
+    max_steps: int | None = None,
+    scale: float = 0.5,
+    eval_freq: int | None = None,
+    eval_episodes: int = 5,
+    env_kwargs: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Check the inputs and return the JSON/YAML-native config :func:`train` runs and records.
+
+    ``config`` defaults to ``configs/agents/ALGO.yml``; ``hyperparams``
+    overrides entries of its section (rl-zoo3's ``--hyperparams``).
+    ``timesteps``/``n_envs`` override the section's ``n_timesteps``/``n_envs``.
+    ``eval_freq`` is in total env steps (default: a tenth of the budget).
+    """
+    algo_key = str(algo).lower()
+    if algo_key not in ALGOS:
+        raise TrainError(f"--algo: unknown algorithm {algo!r} (valid: {', '.join(ALGOS)})")
+    bare = _bare_id(str(env_id))
+    if bare not in _env_ids():
+        raise TrainError(f"--env: unknown env id {env_id!r} (valid: {', '.join(_env_ids())})")
+    mode = "none" if on_top in (None, "none") else str(on_top)
+    if mode not in ON_TOP:
+        raise TrainError(f"--on-top: expected residual or observe, got {on_top!r}")
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
+        raise TrainError(f"scale: must be a finite number >= 0, got {scale!r}")
+    cfg_path = Path(config) if config is not None else CONFIG_DIR / f"{algo_key}.yml"
+    section = load_hyperparams(cfg_path, bare)
+    section.update(dict(hyperparams or {}))
+    if timesteps is None:
+        timesteps = section.get("n_timesteps")
+        if timesteps is None:
+            raise TrainError("--timesteps: not given and the config has no n_timesteps")
+    try:
+        timesteps = int(float(timesteps))
+    except (TypeError, ValueError):
+        raise TrainError(f"--timesteps: expected an integer, got {timesteps!r}") from None
+    if timesteps < 1:
+        raise TrainError(f"--timesteps: must be positive, got {timesteps}")
+    n_envs = int(n_envs if n_envs is not None else section.get("n_envs", 1))
+    if n_envs < 1:
+        raise TrainError(f"--n-envs: must be positive, got {n_envs}")
+    if eval_freq is None:
+        eval_freq = max(timesteps // 10, 1)
+    if int(eval_freq) < 0:
+        raise TrainError(f"--eval-freq: must be >= 0 (0: no evaluation), got {eval_freq}")
+    if int(eval_episodes) < 1:
+        raise TrainError(f"--eval-episodes: must be positive, got {eval_episodes}")
+    if max_steps is not None and int(max_steps) < 1:
+        raise TrainError(f"--max-steps: must be positive, got {max_steps}")
+
+    kw = dict(section.pop("env_kwargs", None) or {})
+    kw.update(dict(env_kwargs or {}))
+    if scenario is not None:
+        kw["scenario"] = scenario
+    if "scenario" in kw or max_steps is not None:
+        from fuzzy_gym.scenario import load_scenario
+
+        if "scenario" not in kw and bare == "FuzzyNav-Random-v0":
+            raise TrainError("--max-steps: use map_kwargs.max_steps with FuzzyNav-Random-v0")
+        if "scenario" not in kw:
+            import gymnasium as gym
+
+            kw["scenario"] = gym.spec(bare).kwargs.get("scenario", "default")
+        s = load_scenario(kw["scenario"])  # ScenarioError -> one line from the CLI
+        if max_steps is not None:
+            s = dataclasses.replace(s, max_steps=int(max_steps))
+        kw["scenario"] = s.to_dict()
+
+    normalize = section.pop("normalize", False)
+    if isinstance(normalize, str):
+        normalize = _eval_string(normalize, "normalize")
+    if normalize is True:
+        normalize = {"norm_obs": True, "norm_reward": algo_key == "ppo"}
+    elif not normalize:
+        normalize = None
+    elif not isinstance(normalize, dict):
+        raise TrainError(f"normalize: expected a bool, a dict or a dict string, got {normalize!r}")
+    hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
+    hp.setdefault("policy", "MlpPolicy")
+    noise = {k: section[k] for k in ("noise_type", "noise_std") if k in section}
+    return {
+        "algo": algo_key,
+        "env_id": bare,
+        "on_top": mode,
+        "on_top_scale": float(scale),
+        "residual_zero_init": mode == "residual" and algo_key in ("sac", "td3"),
+        "timesteps": timesteps,
+        "seed": int(seed),
+        "n_envs": n_envs,
+        "normalize": normalize,
+        "env_kwargs": kw,
+        "hyperparams": hp,
+        "action_noise": noise or None,
+        "eval_freq": int(eval_freq),
+        "eval_episodes": int(eval_episodes),
+        "config_file": str(cfg_path),
+    }
+
+
+# --- environments --------------------------------------------------------------------------
+
+
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 0.5):
+    """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top``, ``Monitor``."""
+    import gymnasium as gym
+    from stable_baselines3.common.monitor import Monitor
+
+    env = gym.make(f"fuzzy_gym:{_bare_id(env_id)}", **dict(env_kwargs))
+    if on_top != "none":
+        from fuzzy_gym.wrappers import FuzzyActionWrapper
+
+        env = FuzzyActionWrapper(env, mode=on_top, scale=scale)
+    return Monitor(env, info_keywords=("is_success",))
+
+
+def _vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    fns = [
+        partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"])
+        for _ in range(n_envs)
+    ]
+    use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
+    venv = SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+def _progress_bar_available() -> bool:
+    try:
+        import rich  # noqa: F401
+        import tqdm  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def package_versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for name in ("fuzzy_gym", "stable_baselines3", "torch", "gymnasium", "numpy", "pymunk",
+                 "shapely", "tensorboard", "rl_zoo3"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            pass
+    return out
+
+
+def _write_config(path: Path, record: dict[str, Any]) -> None:
+    native = json.loads(json.dumps(record, default=str))  # tuples -> lists, no numpy
+    path.write_text(yaml.safe_dump(native, sort_keys=False), encoding="utf-8")
+
+
+def _zero_actor_mean(model: Any) -> None:
+    """SAC/TD3 residual: zero the actor's last (mean) layer so the first residual is 0."""
+    import torch
+
+    with torch.no_grad():
+        actor = model.policy.actor
+        if hasattr(actor, "mu") and isinstance(actor.mu, torch.nn.Linear):  # SAC
+            layer = actor.mu
+        else:  # TD3: Sequential(..., Linear, Tanh)
+            layer = [m for m in actor.mu.modules() if isinstance(m, torch.nn.Linear)][-1]
+        layer.weight.zero_()
+        layer.bias.zero_()
+        if hasattr(model.policy, "actor_target"):
+            model.policy.actor_target.load_state_dict(actor.state_dict())
+
+
+# --- training ------------------------------------------------------------------------------
+
+
+def train(
+    algo: str,
+    env_id: str,
+    out: str | os.PathLike,
+    *,
+    progress_bar: bool | None = None,
+    verbose: int = 0,
+    vec_env: str = "auto",
+    tensorboard: bool = True,
+    args: Mapping[str, Any] | None = None,
+    **config_kw: Any,
+) -> dict[str, Any]:
+    """Train ``algo`` on ``env_id`` and save everything under ``out`` (see the module docstring).
+
+    ``config_kw`` are :func:`resolve_config`'s keyword arguments. ``vec_env``:
+    ``auto`` (SubprocVecEnv when ``n_envs > 1``), ``dummy`` or ``subproc``.
+    ``progress_bar=None`` shows SB3's bar when tqdm and rich are installed and
+    stderr is a terminal. Returns ``{"model", "best_model", "config",
+    "evaluations", "seconds", "steps_per_s"}`` (paths as strings).
+    """
+    cfg = resolve_config(algo, env_id, **config_kw)
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise TrainError(f"--out: {out} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+
+    import stable_baselines3 as sb3
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    record = {**cfg, "args": dict(args or {}), "versions": package_versions()}
+    venv = _vec_env(cfg, cfg["n_envs"], cfg["seed"], vec_env)
+    eval_env = None
+    try:
+        norm = cfg["normalize"]
+        gamma = cfg["hyperparams"].get("gamma", 0.99)
+        if norm:
+            venv = VecNormalize(venv, gamma=gamma, **norm)
+        kwargs = dict(cfg["hyperparams"])
+        policy = kwargs.pop("policy")
+        for key in ("learning_rate", "clip_range", "clip_range_vf"):
+            if key in kwargs:
+                kwargs[key] = _schedule(kwargs[key], key)
+        if isinstance(kwargs.get("policy_kwargs"), str):
+            kwargs["policy_kwargs"] = _eval_string(kwargs["policy_kwargs"], "policy_kwargs")
+        if isinstance(kwargs.get("train_freq"), list):
+            kwargs["train_freq"] = tuple(kwargs["train_freq"])
+        if cfg["action_noise"]:
+            kwargs["action_noise"] = _action_noise(cfg["action_noise"], venv.action_space.shape[0])
+        cls = getattr(sb3, ALGOS[cfg["algo"]])
+        try:
+            model = cls(
+                policy,
+                venv,
+                seed=cfg["seed"],
+                verbose=verbose,
+                device="cpu",
+                tensorboard_log=str(out / "tb") if tensorboard else None,
+                **kwargs,
+            )
+        except (TypeError, ValueError, KeyError) as exc:
+            raise TrainError(f"hyperparameters for {cfg['algo']}: {exc}") from None
+        if cfg["residual_zero_init"]:
+            _zero_actor_mean(model)
+
+        callbacks = []
+        best_dir = out / "best"
+        if cfg["eval_freq"] > 0:
+            eval_env = _vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
+            if norm:
+                eval_env = VecNormalize(eval_env, training=False, norm_obs=norm.get("norm_obs", True),
+                                        norm_reward=False, gamma=gamma)
+
+            class _SaveBest(BaseCallback):
+                def _on_step(self) -> bool:
+                    vn = self.model.get_vec_normalize_env()
+                    if vn is not None:
+                        vn.save(str(best_dir / "vecnormalize.pkl"))
+                    _write_config(best_dir / _CONFIG_NAME, record)
+                    return True
+
+            best_dir.mkdir(exist_ok=True)
+            callbacks.append(
+                EvalCallback(
+                    eval_env,
+                    callback_on_new_best=_SaveBest(),
+                    n_eval_episodes=cfg["eval_episodes"],
+                    eval_freq=max(cfg["eval_freq"] // cfg["n_envs"], 1),
+                    log_path=str(out),
+                    best_model_save_path=str(best_dir),
+                    deterministic=True,
+                    verbose=verbose,
+                )
+            )
+        if progress_bar is None:
+            progress_bar = sys.stderr.isatty()
+        progress_bar = bool(progress_bar) and _progress_bar_available()
+        _write_config(out / _CONFIG_NAME, record)
+        t0 = time.perf_counter()
+        model.learn(
+            total_timesteps=cfg["timesteps"],
+            callback=callbacks or None,
+            progress_bar=progress_bar,
+            tb_log_name=f"{cfg['algo']}_{cfg['on_top']}_s{cfg['seed']}",
+        )
+        seconds = time.perf_counter() - t0
+        model.save(str(out / "model.zip"))
+        if norm:
+            venv.save(str(out / "vecnormalize.pkl"))
+        record["result"] = {
+            "seconds": seconds,
+            "env_steps": int(model.num_timesteps),
+            "steps_per_s": model.num_timesteps / seconds if seconds > 0 else None,
+        }
+        _write_config(out / _CONFIG_NAME, record)
+    finally:
+        venv.close()
+        if eval_env is not None:
+            eval_env.close()
+    best = best_dir / "best_model.zip"
+    evals = out / "evaluations.npz"
+    return {
+        "model": str(out / "model.zip"),
+        "best_model": str(best) if best.is_file() else None,
+        "config": str(out / _CONFIG_NAME),
+        "evaluations": str(evals) if evals.is_file() else None,
+        **record["result"],
+    }
+
+
+def _action_noise(spec: Mapping[str, Any], n: int):
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kind = str(spec.get("noise_type", "normal")).strip()
+    std = float(spec.get("noise_std", 0.1))
+    if kind == "normal":
+        return NormalActionNoise(np.zeros(n), std * np.ones(n))
+    if kind == "ornstein-uhlenbeck":
+        return OrnsteinUhlenbeckActionNoise(np.zeros(n), std * np.ones(n))
+    raise TrainError(f"noise_type: expected normal or ornstein-uhlenbeck, got {kind!r}")
+
+
+# --- throughput ----------------------------------------------------------------------------
+
+
+def throughput(
+    on_top: str = "none",
+    n_envs: int = 4,
+    timesteps: int = 4096,
+    env_id: str = "FuzzyNav-v0",
+    seed: int = 0,
+    vec_env: str = "subproc",
+) -> dict[str, Any]:
+    """Env steps/s of PPO training (rollouts and updates, no evaluation) with ``n_envs`` envs."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="fuzzy_gym_tp_") as tmp:
+        res = train(
+            "ppo", env_id, tmp, on_top=on_top, n_envs=n_envs, timesteps=timesteps, seed=seed,
+            eval_freq=0, progress_bar=False, tensorboard=False, vec_env=vec_env,
+        )
+    return {"on_top": on_top, "n_envs": n_envs, "env_steps": res["env_steps"],
+            "seconds": res["seconds"], "steps_per_s": res["steps_per_s"]}
+
+
+# --- command line --------------------------------------------------------------------------
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--algo", required=True, metavar="ALGO", help="ppo, sac or td3")
+    p.add_argument("--env", default="FuzzyNav-v0", metavar="ID", help="a fuzzy_gym env id")
+    p.add_argument("--on-top", default="none", metavar="MODE",
+                   help="residual or observe: act on top of the fuzzy planner (default: none)")
+    p.add_argument("--scale", type=float, default=0.5, help="residual scale (default 0.5)")
+    p.add_argument("--scenario", default=None, metavar="FILE", help="scenario file or bundled name")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="override the scenario's max_steps")
+    p.add_argument("--timesteps", type=int, default=None, metavar="N",
+                   help="env steps (default: the config's n_timesteps)")
+    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--n-envs", type=int, default=None, metavar="K",
+                   help="parallel envs (default: the config's n_envs; >1 uses SubprocVecEnv)")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="rl-zoo3-style hyperparameter YAML (default configs/agents/ALGO.yml)")
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="override hyperparameters (values parsed as YAML)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--eval-freq", type=int, default=None, metavar="F",
+                   help="evaluate every F env steps (default: a tenth of --timesteps; 0: never)")
+    p.add_argument("--eval-episodes", type=int, default=5, metavar="E")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("-v", "--verbose", type=int, default=0)
+
+
+def _parse_overrides(items: Sequence[str]) -> dict[str, Any]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise TrainError(f"--hyperparams: expected KEY=VALUE, got {item!r}")
+        try:
+            out[key] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise TrainError(f"--hyperparams: {key}: not a YAML value: {value!r}") from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from fuzzy_gym.cli import UsageError
+
+    argv = {k: v for k, v in vars(args).items() if k != "func"}
+    try:
+        res = train(
+            args.algo, args.env, args.out,
+            on_top=args.on_top, scale=args.scale, scenario=args.scenario, max_steps=args.max_steps,
+            timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
+            hyperparams=_parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
+            eval_episodes=args.eval_episodes, progress_bar=False if args.no_progress else None,
+            verbose=args.verbose, args=argv,
+        )
+    except TrainError as exc:
+        raise UsageError(str(exc)) from None
+    print(json.dumps(res, indent=2))
+    return 0
