@@ -181,21 +181,20 @@ class FuzzyPlanner:
             rk, ak = self.surfaces.evaluate(pts[rows], top_id[rows, cols])
             q = np.zeros(top_S.shape + (2,))
             q[rows, cols] = pts[rows] - (rk + rad)[:, None] * ak  # nearest point on each top surface
-            for j in range(1, m):
-                for i in range(j):
-                    sel = np.flatnonzero(np.isfinite(top_S[:, i]) & np.isfinite(top_S[:, j]))
-                    if not len(sel):
-                        continue
-                    q_mid = 0.5 * (q[sel, i] + q[sel, j])
-                    gap = np.minimum(self.surfaces.evaluate(q_mid, top_id[sel, i])[0],
-                                     self.surfaces.evaluate(q_mid, top_id[sel, j])[0]) + rad
-                    # ...or when surface j is seen only through surface i (the way from the
-                    # point to j's nearest point crosses i): a pocket behind a wall is no rival
-                    ts = _SIGHT[None, :, None]
-                    probe = pts[sel, None] + ts * (q[sel, j] - pts[sel])[:, None]
-                    r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(top_id[sel, i], len(_SIGHT)))
-                    behind = (r_in.reshape(len(sel), -1) + rad < -0.25 * self.spacing).any(1)
-                    top_S[sel[(gap < 0.5 * self.spacing) | behind], j] = -np.inf
+            I, J = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
+            ok = np.isfinite(top_S[:, I]) & np.isfinite(top_S[:, J])
+            rr, pp = np.nonzero(ok)
+            si_, sj_ = top_id[rr, I[pp]], top_id[rr, J[pp]]
+            qi, qj = q[rr, I[pp]], q[rr, J[pp]]
+            q_mid = 0.5 * (qi + qj)
+            gap = np.minimum(self.surfaces.evaluate(q_mid, si_)[0], self.surfaces.evaluate(q_mid, sj_)[0]) + rad
+            # ...or when surface j is seen only through surface i (the way from the point to j's
+            # nearest point crosses i): a pocket behind a wall is no rival
+            probe = pts[rr, None] + _SIGHT[None, :, None] * (qj - pts[rr])[:, None]
+            r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_, len(_SIGHT)))
+            behind = (r_in.reshape(len(rr), -1) + rad < -0.25 * self.spacing).any(1)
+            hide = (gap < 0.5 * self.spacing) | behind
+            top_S[rr[hide], J[pp[hide]]] = -np.inf
             resort = _rank(top_S, top_id)
             top_S = np.take_along_axis(top_S, resort, 1)
             top_id = np.where(np.isfinite(top_S), np.take_along_axis(top_id, resort, 1), -1)

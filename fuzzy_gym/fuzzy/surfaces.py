@@ -21,6 +21,8 @@ from fuzzy_gym.geometry import arena_segments, convex_parts
 
 __all__ = ["SurfaceSet", "CandidateGrid"]
 
+_CHUNK = 4096  # (point, surface) pairs evaluated per numpy pass
+
 
 @dataclass
 class SurfaceSet:
@@ -112,6 +114,9 @@ class SurfaceSet:
         pushed outward).
         """
         p = np.asarray(points, dtype=float)
+        if len(p) > _CHUNK:  # keep the (P, E, 2) temporaries in cache
+            parts = [self.evaluate(p[i:i + _CHUNK], idx[i:i + _CHUNK]) for i in range(0, len(p), _CHUNK)]
+            return np.concatenate([r for r, _ in parts]), np.concatenate([a for _, a in parts])
         a, b = self.seg_a[idx], self.seg_b[idx]  # (P, E, 2)
         ab = b - a
         ap = p[:, None, :] - a

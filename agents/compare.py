@@ -1,0 +1,523 @@
+"""Pure RL vs RL on top of the fuzzy planner: train over seeds, evaluate, aggregate, plot.
+
+``compare("traps", "runs/cmp", timesteps=50_000, seeds=5)`` trains every
+algorithm in ``algos`` (default PPO and SAC) in every mode in ``modes``
+(default pure and residual), ``seeds`` seeds each (seed ``i`` for trial ``i``),
+then evaluates each final model and the scripted agents ``fuzzy``, ``apf``,
+``oracle``, ``random`` on all the suite's scenarios with the harness
+(:func:`agents.evaluate.evaluate`, episode seeds ``0 .. episodes-1``).
+
+Training env: a suite that lists scenarios trains on ``FuzzyNav-v0`` with the
+suite's first scenario (and is evaluated on all of them, so the others measure
+transfer); a suite of generated maps only trains on ``FuzzyNav-Random-v0``
+(a new map at every reset, drawn with the suite's ``generated`` settings), so
+the suite's own maps are held out.
+
+Outputs in ``out``:
+
+- ``results.md``: success, collision, path ratio and SPL per agent, the
+  interquartile mean (IQM) over runs x scenarios with a stratified-bootstrap
+  95% CI (rliable when installed, else the numpy version here; path ratios,
+  which are undefined for failed runs, always use the NaN-aware numpy version).
+  A learned agent's runs are its training seeds (each scored by its mean over
+  the episodes); a scripted agent's runs are the episodes.
+- ``learning_curves.png``: eval success rate vs env steps (from each run's
+  ``evaluations.npz``), IQM and 95% CI band over seeds.
+- ``results.json`` (the aggregates), ``raw/*.json`` (per-trial episodes and
+  training figures, the baselines' episodes), ``runs/LABEL-sSEED/`` (models,
+  configs, TensorBoard logs).
+
+Trials run in a ``spawn`` process pool (``workers``; one torch/BLAS thread
+each) or, with ``backend="ray"``, as Ray tasks (``pip install fuzzy_gym[ray]``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["compare", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run"]
+
+METRICS = ("success", "collision", "path_ratio", "spl")
+BASELINES = ("fuzzy", "apf", "oracle", "random")
+_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+class CompareError(ValueError):
+    """Bad comparison input (one-line message)."""
+
+
+def label_of(algo: str, on_top: str) -> str:
+    return algo if on_top == "none" else f"{algo}+{on_top}"
+
+
+# --- statistics ----------------------------------------------------------------------------
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean of all finite entries (scipy's ``trim_mean(x, 0.25)``; NaN if none)."""
+    x = np.sort(np.asarray(scores, dtype=float).ravel())
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return float("nan")
+    cut = int(0.25 * x.size)
+    return float(x[cut : x.size - cut].mean())
+
+
+def stratified_bootstrap_ci(
+    scores: np.ndarray, reps: int = 2000, alpha: float = 0.05, seed: int = 0
+) -> tuple[float, float]:
+    """Percentile CI of the IQM of ``scores`` (runs x tasks), resampling runs within each task."""
+    s = np.asarray(scores, dtype=float)
+    if s.ndim == 1:
+        s = s[:, None]
+    rng = np.random.default_rng(seed)
+    n = s.shape[0]
+    idx = rng.integers(0, n, size=(reps, n, s.shape[1]))
+    cols = np.arange(s.shape[1])
+    stats = np.array([iqm(s[i, cols]) for i in idx])
+    stats = stats[np.isfinite(stats)]
+    if stats.size == 0:
+        return float("nan"), float("nan")
+    return float(np.quantile(stats, alpha / 2)), float(np.quantile(stats, 1 - alpha / 2))
+
+
+def _rliable():
+    try:
+        from rliable import library as rly
+        from rliable import metrics as rmetrics
+    except ImportError:
+        return None
+    return rly, rmetrics
+
+
+def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> dict[str, Any]:
+    """``{"iqm", "ci": [lo, hi], "method"}`` for a runs x tasks matrix (NaN = undefined)."""
+    s = np.asarray(scores, dtype=float)
+    lib = _rliable()
+    if lib is not None and np.all(np.isfinite(s)) and s.size:
+        rly, rmetrics = lib
+        np.random.seed(seed)  # rliable draws from numpy's global generator
+        point, ci = rly.get_interval_estimates(
+            {"x": s}, lambda x: np.array([rmetrics.aggregate_iqm(x)]), reps=reps
+        )
+        return {"iqm": float(point["x"][0]), "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])],
+                "method": "rliable"}
+    lo, hi = stratified_bootstrap_ci(s, reps=reps, seed=seed)
+    return {"iqm": iqm(s), "ci": [lo, hi], "method": "numpy"}
+
+
+def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
+    """IQM and CI per eval point of ``curves`` (runs x points)."""
+    pts, lo, hi = [], [], []
+    for j in range(curves.shape[1]):
+        est = interval_estimates(curves[:, j : j + 1], reps=reps, seed=seed)
+        pts.append(est["iqm"])
+        lo.append(est["ci"][0])
+        hi.append(est["ci"][1])
+    return np.array(pts), np.array(lo), np.array(hi)
+
+
+# --- trials --------------------------------------------------------------------------------
+
+
+def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
+    """Train one (algo, mode, seed), then evaluate its final model on the suite's scenarios."""
+    from agents.evaluate import evaluate
+    from agents.train import train
+
+    for var in _THREAD_VARS:
+        os.environ[var] = "1"
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    res = train(
+        trial["algo"], trial["env_id"], trial["out"],
+        on_top=trial["on_top"], timesteps=trial["timesteps"], seed=trial["seed"],
+        n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
+        env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
+        eval_freq=trial["eval_freq"], eval_episodes=trial["eval_episodes"],
+        progress_bar=False, vec_env="dummy", args={"compare_trial": trial["label"]},
+    )
+    t0 = time.perf_counter()
+    ev = evaluate(trial["scenarios"], [f"sb3:{res['model']}"], episodes=trial["episodes"], seed=0,
+                  workers=1, progress=False, max_steps=trial["max_steps"])
+    for e in ev["episodes"]:
+        e["agent"] = trial["label"]
+        e["train_seed"] = trial["seed"]
+    curve = None
+    if res.get("evaluations"):
+        data = np.load(res["evaluations"])
+        curve = {"timesteps": data["timesteps"].tolist()}
+        if "successes" in data and data["successes"].size:
+            curve["success"] = data["successes"].mean(axis=1).tolist()
+        curve["mean_reward"] = data["results"].mean(axis=1).tolist()
+    return {"label": trial["label"], "algo": trial["algo"], "on_top": trial["on_top"],
+            "seed": trial["seed"], "train": res, "eval_seconds": time.perf_counter() - t0,
+            "episodes": ev["episodes"], "curve": curve}
+
+
+def _init_worker() -> None:
+    from agents.evaluate import _init_worker as init
+
+    init()
+
+
+def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str, Any]]:
+    if workers <= 1 or len(trials) == 1:
+        out = []
+        for t in trials:
+            out.append(_run_trial(t))
+            log(f"done {t['label']} seed {t['seed']}")
+        return out
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
+    os.environ.update({v: "1" for v in _THREAD_VARS})
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_init_worker) as pool:
+            futures = [pool.submit(_run_trial, t) for t in trials]
+            out = []
+            for t, f in zip(trials, futures, strict=True):
+                out.append(f.result())
+                log(f"done {t['label']} seed {t['seed']}")
+            return out
+    finally:
+        for v, old in saved.items():
+            if old is None:
+                os.environ.pop(v, None)
+            else:
+                os.environ[v] = old
+
+
+def _run_ray(trials: list[dict[str, Any]], address: str | None, log) -> list[dict[str, Any]]:
+    try:
+        import ray
+    except ImportError:
+        raise CompareError("--backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+    if not ray.is_initialized():
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False,
+                 runtime_env={"env_vars": {v: "1" for v in _THREAD_VARS}})
+    task = ray.remote(num_cpus=1)(_run_trial)
+    refs = [task.remote(t) for t in trials]
+    out = []
+    for t, r in zip(trials, refs, strict=True):
+        out.append(ray.get(r))
+        log(f"done {t['label']} seed {t['seed']}")
+    return out
+
+
+# --- the comparison ------------------------------------------------------------------------
+
+
+def _training_env(suite: str, scenarios: list[Any]) -> tuple[str, dict[str, Any]]:
+    """``(env_id, env_kwargs)``: the first listed scenario, else random maps like the suite's."""
+    if not scenarios[0].name.startswith("generated_"):
+        return "FuzzyNav-v0", {"scenario": scenarios[0].to_dict()}
+    import yaml
+
+    from agents.suites import SUITE_DIR
+
+    path = Path(suite)
+    if not (path.suffix in (".yaml", ".yml") and path.is_file()):
+        path = SUITE_DIR / f"{suite}.yaml"
+    gen = dict((yaml.safe_load(path.read_text(encoding="utf-8")) or {}).get("generated") or {})
+    kw = {k: v for k, v in gen.items() if k not in ("n", "seed")}
+    if "size_range" in kw:
+        kw["size_range"] = tuple(kw["size_range"])
+    return "FuzzyNav-Random-v0", {"map_kwargs": kw}
+
+
+def compare(
+    suite: str,
+    out: str | os.PathLike,
+    timesteps: int,
+    seeds: int = 3,
+    algos: Sequence[str] = ("ppo", "sac"),
+    modes: Sequence[str] = ("none", "residual"),
+    episodes: int = 1,
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    max_steps: int | None = None,
+    eval_freq: int | None = None,
+    eval_episodes: int = 1,
+    hyperparams: Mapping[str, Mapping[str, Any]] | None = None,
+    n_envs: int = 1,
+    baselines: Sequence[str] = BASELINES,
+    reps: int = 2000,
+    log=print,
+) -> dict[str, Any]:
+    """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
+
+    ``hyperparams`` maps an algo to overrides of its config section;
+    ``max_steps`` caps training and evaluation episodes.
+    """
+    from agents.evaluate import evaluate
+    from agents.suites import SuiteError, load_suite
+    from agents.train import ALGOS, CONFIG_DIR, ON_TOP
+
+    if int(timesteps) < 1:
+        raise CompareError(f"--timesteps: must be positive, got {timesteps}")
+    if int(seeds) < 1:
+        raise CompareError(f"--seeds: must be positive, got {seeds}")
+    if int(episodes) < 1:
+        raise CompareError(f"--episodes: must be positive, got {episodes}")
+    for a in algos:
+        if a not in ALGOS:
+            raise CompareError(f"--algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
+    for m in modes:
+        if m not in ON_TOP:
+            raise CompareError(f"--modes: unknown mode {m!r} (valid: {', '.join(ON_TOP)})")
+    if backend not in ("local", "ray"):
+        raise CompareError(f"--backend: expected local or ray, got {backend!r}")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise CompareError("--backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+    try:
+        scenarios = load_suite(suite)
+    except SuiteError as exc:
+        raise CompareError(f"--suite: {exc}") from None
+    env_id, env_kwargs = _training_env(suite, scenarios)
+    train_max_steps = max_steps
+    if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
+        env_kwargs["map_kwargs"]["max_steps"] = int(max_steps)
+        train_max_steps = None
+
+    out = Path(out)
+    (out / "raw").mkdir(parents=True, exist_ok=True)
+    scen_dicts = [s.to_dict() for s in scenarios]
+    trials = []
+    for algo in algos:
+        for mode in modes:
+            for seed in range(int(seeds)):
+                label = label_of(algo, mode)
+                trials.append({
+                    "label": label, "algo": algo, "on_top": mode, "seed": seed,
+                    "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
+                    "timesteps": int(timesteps), "n_envs": int(n_envs),
+                    "config": str(CONFIG_DIR / f"{algo}.yml"),
+                    "hyperparams": dict((hyperparams or {}).get(algo) or {}),
+                    "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
+                    "eval_episodes": int(eval_episodes),
+                    "out": str((out / "runs" / f"{label}-s{seed}").resolve()),
+                    "scenarios": scen_dicts, "episodes": int(episodes), "max_steps": max_steps,
+                })
+    workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
+    log(f"{len(trials)} trials on {env_id} ({scenarios[0].name if env_id == 'FuzzyNav-v0' else 'random maps'}), "
+        f"{timesteps} steps each, backend {backend}, {workers if backend == 'local' else 'ray'} workers")
+    t0 = time.perf_counter()
+    if backend == "ray":
+        results = _run_ray(trials, address, log)
+    else:
+        results = _run_local(trials, workers, log)
+    train_wall = time.perf_counter() - t0
+    base = evaluate(scenarios, list(baselines), episodes=int(episodes), seed=0,
+                    workers=max(1, min(workers, len(baselines))), progress=False,
+                    max_steps=max_steps) if baselines else {"episodes": []}
+
+    from agents.evaluate_cli import _jsonable
+
+    for r in results:
+        name = f"{r['label']}-s{r['seed']}.json"
+        (out / "raw" / name).write_text(json.dumps(_jsonable(r), indent=2) + "\n")
+    (out / "raw" / "baselines.json").write_text(json.dumps(_jsonable(base["episodes"]), indent=2) + "\n")
+
+    names = [s.name for s in scenarios]
+    labels = list(dict.fromkeys(r["label"] for r in results)) + list(baselines)
+    agg: dict[str, Any] = {}
+    for label in labels:
+        if label in baselines:
+            eps = [e for e in base["episodes"] if e["agent"] == label]
+            runs = sorted({e["episode"] for e in eps})
+            key = "episode"
+        else:
+            eps = [e for r in results if r["label"] == label for e in r["episodes"]]
+            runs = sorted({e["train_seed"] for e in eps})
+            key = "train_seed"
+        agg[label] = {"runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds"}
+        for metric in METRICS:
+            mat = np.full((len(runs), len(names)), np.nan)
+            for i, run_id in enumerate(runs):
+                for j, s in enumerate(names):
+                    vals = [_metric(e, metric) for e in eps if e[key] == run_id and e["scenario"] == s]
+                    vals = [v for v in vals if v is not None and np.isfinite(v)]
+                    if vals:
+                        mat[i, j] = float(np.mean(vals))
+            est = interval_estimates(mat, reps=reps)
+            est["per_run_scenario"] = mat.tolist()
+            agg[label][metric] = est
+    curves = _curves(results)
+    payload = {
+        "suite": suite, "train_env": env_id, "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
+        "scenarios": names, "timesteps": int(timesteps), "seeds": int(seeds), "episodes": int(episodes),
+        "algos": list(algos), "modes": list(modes), "backend": backend, "wall_s": train_wall,
+        "max_steps": max_steps, "agents": agg, "curves": curves,
+        "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+    }
+    from agents.train import package_versions
+
+    payload["versions"] = package_versions()
+    (out / "results.json").write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
+    (out / "results.md").write_text(format_markdown(payload))
+    png = plot_curves(curves, out / "learning_curves.png",
+                      reference={b: agg[b]["success"]["iqm"] for b in baselines if b in ("fuzzy",)})
+    payload["learning_curves"] = str(png) if png else None
+    log(f"wrote {out / 'results.md'}, {out / 'learning_curves.png'}, {out / 'results.json'}")
+    return payload
+
+
+def _metric(e: Mapping[str, Any], metric: str) -> float | None:
+    if metric in ("success", "collision"):
+        return float(bool(e[metric]))
+    if metric == "path_ratio":
+        return e.get("path_ratio") if e["success"] else None
+    v = e.get(metric)
+    return None if v is None else float(v)
+
+
+def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for label in dict.fromkeys(r["label"] for r in results):
+        mine = [r["curve"] for r in results if r["label"] == label and r["curve"] and "success" in r["curve"]]
+        if not mine:
+            continue
+        n = min(len(c["success"]) for c in mine)
+        if n == 0:
+            continue
+        mat = np.array([c["success"][:n] for c in mine])
+        pt, lo, hi = _curve_estimates(mat)
+        out[label] = {"timesteps": mine[0]["timesteps"][:n], "iqm": pt.tolist(), "lo": lo.tolist(),
+                      "hi": hi.tolist(), "per_seed": mat.tolist()}
+    return out
+
+
+def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
+                reference: Mapping[str, float] | None = None) -> Path | None:
+    """Success rate vs env steps, IQM line and 95% CI band per agent; PNG at ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    for label, c in curves.items():
+        x = np.asarray(c["timesteps"])
+        (line,) = ax.plot(x, c["iqm"], label=label, marker="o", ms=3)
+        ax.fill_between(x, c["lo"], c["hi"], color=line.get_color(), alpha=0.2)
+    for name, value in (reference or {}).items():
+        if value is not None and np.isfinite(value):
+            ax.axhline(value, ls="--", lw=1, color="k", alpha=0.6, label=f"{name} (scripted)")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("eval success rate (IQM over seeds)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.grid(alpha=0.3)
+    if curves or reference:
+        ax.legend(loc="best", fontsize=8)
+    ax.set_title("learning curves (95% stratified-bootstrap CI)")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def format_markdown(p: Mapping[str, Any]) -> str:
+    def cell(est: Mapping[str, Any], pct: bool) -> str:
+        v, (lo, hi) = est["iqm"], est["ci"]
+        if v is None or not np.isfinite(v):
+            return "-"
+        if pct:
+            return f"{100 * v:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
+        return f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
+
+    methods = sorted({p["agents"][a][m]["method"] for a in p["agents"] for m in METRICS})
+    lines = [
+        f"# Comparison on suite `{p['suite']}`",
+        "",
+        f"- training env: `{p['train_env']}`"
+        + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario") else " (a new random map every reset)"),
+        f"- evaluated on: {', '.join(f'`{s}`' for s in p['scenarios'])}; {p['episodes']} episode(s) per scenario",
+        f"- {p['timesteps']} env steps per run, {p['seeds']} seed(s) per learned agent; "
+        f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s ({p['backend']})",
+        "- cells: interquartile mean over runs x scenarios [95% stratified-bootstrap CI] "
+        f"({', '.join(methods)}); learned agents' runs are seeds, scripted agents' runs are episodes; "
+        "path ratio over successful runs only",
+        "",
+        "| agent | runs | success | collision | path ratio | SPL |",
+        "|---|---|---|---|---|---|",
+    ]
+    for label, a in p["agents"].items():
+        lines.append(
+            f"| {label} | {a['runs']} {a['runs_are']} | {cell(a['success'], True)} | "
+            f"{cell(a['collision'], True)} | {cell(a['path_ratio'], False)} | {cell(a['spl'], False)} |"
+        )
+    lines += ["", "Learning curves: `learning_curves.png`; raw episodes: `raw/`; models: `runs/`.", ""]
+    v = p.get("versions", {})
+    lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
+    return "\n".join(lines) + "\n"
+
+
+# --- command line --------------------------------------------------------------------------
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--suite", required=True, metavar="NAME", help="configs/suites/NAME.yaml or a suite file")
+    p.add_argument("--timesteps", type=int, required=True, metavar="N", help="env steps per run")
+    p.add_argument("--seeds", type=int, default=3, metavar="K", help="seeds per learned agent")
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--workers", type=int, default=None, metavar="W",
+                   help="processes (default: min(trials, CPUs))")
+    p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
+    p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
+    p.add_argument("--algos", default="ppo,sac", metavar="LIST", help="comma-separated (default ppo,sac)")
+    p.add_argument("--modes", default="none,residual", metavar="LIST",
+                   help="comma-separated of none, residual, observe (default none,residual)")
+    p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
+    p.add_argument("--eval-freq", type=int, default=None, metavar="F",
+                   help="learning-curve point every F env steps (default: a tenth of --timesteps)")
+    p.add_argument("--eval-episodes", type=int, default=1, metavar="E", help="episodes per curve point")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N", help="override max_steps")
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="ALGO.KEY=VALUE",
+                   help="overrides, e.g. ppo.n_steps=256 sac.learning_starts=100")
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.train import TrainError, _parse_overrides
+    from fuzzy_gym.cli import UsageError
+
+    try:
+        hp: dict[str, dict[str, Any]] = {}
+        for key, value in _parse_overrides(args.hyperparams).items():
+            algo, sep, name = key.partition(".")
+            if not sep:
+                raise CompareError(f"--hyperparams: expected ALGO.KEY=VALUE, got {key!r}")
+            hp.setdefault(algo, {})[name] = value
+        if args.max_steps is not None and args.max_steps < 1:
+            raise CompareError(f"--max-steps: must be positive, got {args.max_steps}")
+        if args.workers is not None and args.workers < 1:
+            raise CompareError(f"--workers: must be positive, got {args.workers}")
+        compare(
+            args.suite, args.out, args.timesteps, seeds=args.seeds,
+            algos=[a.strip().lower() for a in args.algos.split(",") if a.strip()],
+            modes=[m.strip().lower() for m in args.modes.split(",") if m.strip()],
+            episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
+            max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+            hyperparams=hp,
+        )
+    except (CompareError, TrainError) as exc:
+        raise UsageError(str(exc)) from None
+    return 0
