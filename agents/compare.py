@@ -93,7 +93,7 @@ def _rliable():
     try:
         from rliable import library as rly
         from rliable import metrics as rmetrics
-    except ImportError:
+    except Exception:  # noqa: BLE001 - not installed, or broken (arch 7.2 fails to import with pandas 3)
         return None
     return rly, rmetrics
 
@@ -104,9 +104,9 @@ def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> d
     lib = _rliable()
     if lib is not None and np.all(np.isfinite(s)) and s.size:
         rly, rmetrics = lib
-        np.random.seed(seed)  # rliable draws from numpy's global generator
         point, ci = rly.get_interval_estimates(
-            {"x": s}, lambda x: np.array([rmetrics.aggregate_iqm(x)]), reps=reps
+            {"x": s}, lambda x: np.array([rmetrics.aggregate_iqm(x)]), reps=reps,
+            random_state=np.random.RandomState(seed),  # noqa: NPY002 - rliable's API
         )
         return {"iqm": float(point["x"][0]), "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])],
                 "method": "rliable"}
@@ -115,13 +115,13 @@ def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> d
 
 
 def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
-    """IQM and CI per eval point of ``curves`` (runs x points)."""
+    """IQM and CI per eval point of ``curves`` (runs x points), with the numpy bootstrap (fast)."""
     pts, lo, hi = [], [], []
     for j in range(curves.shape[1]):
-        est = interval_estimates(curves[:, j : j + 1], reps=reps, seed=seed)
-        pts.append(est["iqm"])
-        lo.append(est["ci"][0])
-        hi.append(est["ci"][1])
+        pts.append(iqm(curves[:, j]))
+        a, b = stratified_bootstrap_ci(curves[:, j : j + 1], reps=reps, seed=seed)
+        lo.append(a)
+        hi.append(b)
     return np.array(pts), np.array(lo), np.array(hi)
 
 
@@ -275,6 +275,8 @@ def compare(
         raise CompareError(f"--seeds: must be positive, got {seeds}")
     if int(episodes) < 1:
         raise CompareError(f"--episodes: must be positive, got {episodes}")
+    if int(reps) < 1:
+        raise CompareError(f"--reps: must be positive, got {reps}")
     for a in algos:
         if a not in ALGOS:
             raise CompareError(f"--algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
@@ -491,6 +493,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="learning-curve point every F env steps (default: a tenth of --timesteps)")
     p.add_argument("--eval-episodes", type=int, default=1, metavar="E", help="episodes per curve point")
     p.add_argument("--max-steps", type=int, default=None, metavar="N", help="override max_steps")
+    p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="ALGO.KEY=VALUE",
                    help="overrides, e.g. ppo.n_steps=256 sac.learning_starts=100")
 
@@ -516,7 +519,7 @@ def run(args: argparse.Namespace) -> int:
             modes=[m.strip().lower() for m in args.modes.split(",") if m.strip()],
             episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-            hyperparams=hp,
+            hyperparams=hp, reps=args.reps,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(str(exc)) from None

@@ -93,9 +93,12 @@ class FuzzyPlanner:
         cell = 0.5
         self._surface_grid = CandidateGrid(
             self.surfaces.geometries(), self.arena,
-            reach=max(sigma, self.crisp.max_clearance + width) + self.robot_radius + 1e-6, cell=cell,
+            # Rule I acts within sigma; the nearest surface of a free point is at most the largest
+            # clearance away (the rivals ranked below it matter only as far as Gr reaches)
+            reach=max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6, cell=cell,
         )
-        self._branch_reach = width + 2 * self.spacing
+        # the crisp edge a point faces lies at most the largest clearance away along its normal
+        self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_grid = CandidateGrid(self.crisp.branch_geoms, self.arena, reach=self._branch_reach,
                                           cell=cell)
 
@@ -192,7 +195,7 @@ class FuzzyPlanner:
             # nearest point crosses i): a pocket behind a wall is no rival
             probe = pts[rr, None] + _SIGHT[None, :, None] * (qj - pts[rr])[:, None]
             r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_, len(_SIGHT)))
-            behind = (r_in.reshape(len(rr), -1) + rad < -0.25 * self.spacing).any(1)
+            behind = (r_in.reshape(len(rr), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             hide = (gap < 0.5 * self.spacing) | behind
             top_S[rr[hide], J[pp[hide]]] = -np.inf
             resort = _rank(top_S, top_id)

@@ -1,0 +1,89 @@
+"""``fuzzy-gym compare`` end to end with tiny budgets; the statistics helpers."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+from agents.compare import compare, interval_estimates, iqm, stratified_bootstrap_ci  # noqa: E402
+from fuzzy_gym.cli import main  # noqa: E402
+
+SMALL = {
+    "name": "small",
+    "arena": [0, 0, 8, 8],
+    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
+    "goal": [7.0, 4.0],
+    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
+    "max_steps": 50,
+}
+HP = {"ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+      "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000}}
+
+
+@pytest.fixture
+def suite(tmp_path):
+    scen = tmp_path / "small.yaml"
+    scen.write_text(yaml.safe_dump(SMALL))
+    path = tmp_path / "tiny_suite.yaml"
+    path.write_text(yaml.safe_dump({"description": "one small map", "scenarios": [str(scen)]}))
+    return path
+
+
+def test_iqm_and_bootstrap():
+    x = np.arange(8.0)
+    assert iqm(x) == pytest.approx(np.mean(x[2:6]))
+    assert np.isnan(iqm([np.nan]))
+    lo, hi = stratified_bootstrap_ci(np.ones((4, 2)))
+    assert lo == hi == 1.0
+    s = np.random.default_rng(0).random((6, 3))
+    est = interval_estimates(s, reps=300)
+    assert est["ci"][0] <= est["iqm"] <= est["ci"][1]
+    s[0, 0] = np.nan  # undefined entries (path ratio of failed runs) take the numpy path
+    assert interval_estimates(s, reps=300)["method"] == "numpy"
+
+
+@pytest.mark.slow
+def test_compare_end_to_end_local(tmp_path, suite):
+    out = tmp_path / "cmp"
+    payload = compare(str(suite), out, timesteps=256, seeds=2, episodes=1, workers=2,
+                      eval_freq=128, hyperparams=HP, reps=200, log=lambda *_: None)
+    labels = ["ppo", "ppo+residual", "sac", "sac+residual", "fuzzy", "apf", "oracle", "random"]
+    assert list(payload["agents"]) == labels
+    assert payload["train_env"] == "FuzzyNav-v0" and payload["train_scenario"] == "small"
+    for label in labels[:4]:
+        a = payload["agents"][label]
+        assert a["runs"] == 2 and a["runs_are"] == "seeds"
+        assert 0.0 <= a["success"]["iqm"] <= 1.0
+        assert len(payload["curves"][label]["iqm"]) == 2
+        for seed in (0, 1):
+            raw = json.loads((out / "raw" / f"{label}-s{seed}.json").read_text())
+            assert raw["episodes"][0]["scenario"] == "small" and raw["seed"] == seed
+    md = (out / "results.md").read_text()
+    for label in labels:
+        assert f"| {label} |" in md
+    assert (out / "learning_curves.png").stat().st_size > 1000
+    assert json.loads((out / "results.json").read_text())["seeds"] == 2
+
+
+def test_compare_bad_input(tmp_path, suite, capsys):
+    base = ["compare", "--suite", str(suite), "--out", str(tmp_path / "o"), "--seeds", "1"]
+    for extra, needle in (
+        (["--timesteps", "0"], "--timesteps"),
+        (["--timesteps", "8", "--algos", "dqn"], "--algos"),
+        (["--timesteps", "8", "--backend", "slurm"], "--backend"),
+    ):
+        assert main(base + extra) == 2
+        assert needle in capsys.readouterr().err
+    assert main(["compare", "--suite", "nope", "--timesteps", "8", "--out", str(tmp_path)]) == 2
+    assert "unknown suite" in capsys.readouterr().err
+
+
+def test_compare_ray_backend(tmp_path, suite):
+    pytest.importorskip("ray", reason="ray is not installed (pip install fuzzy_gym[ray])")
+    payload = compare(str(suite), tmp_path / "cmp", timesteps=128, seeds=1, algos=["ppo"],
+                      modes=["none"], backend="ray", eval_freq=64, hyperparams=HP, reps=50,
+                      baselines=["fuzzy"], log=lambda *_: None)
+    assert payload["agents"]["ppo"]["runs"] == 1
