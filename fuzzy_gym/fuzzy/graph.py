@@ -156,8 +156,10 @@ def build_crisp_graph(
     q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
     separation = np.linalg.norm(q_a - q_b, axis=1)
     lam = 1.5 * spacing
-    ends_free = (_nearest_r(surfaces, tree, a) > min_clearance) & (_nearest_r(surfaces, tree, b) > min_clearance)
-    keep = (r_a > min_clearance) & (separation >= lam) & ends_free
+    keep = np.flatnonzero((r_a > min_clearance) & (separation >= lam))
+    # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
+    ends = _nearest_r(surfaces, tree, np.concatenate([a[keep], b[keep]])).reshape(2, -1)
+    keep = keep[np.all(ends > min_clearance, axis=0)]
     a, b, mid, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, mid, near_a, r_a, q_a, q_b))
     near_b = _nearest(tree, q_b)
     ok = near_b != near_a

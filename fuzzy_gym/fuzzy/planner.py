@@ -184,11 +184,11 @@ class FuzzyPlanner:
             rk, ak = self.surfaces.evaluate(pts[rows], top_id[rows, cols])
             q = np.zeros(top_S.shape + (2,))
             q[rows, cols] = pts[rows] - (rk + rad)[:, None] * ak  # nearest point on each top surface
-            I, J = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
-            ok = np.isfinite(top_S[:, I]) & np.isfinite(top_S[:, J])
+            ci_, cj_ = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
+            ok = np.isfinite(top_S[:, ci_]) & np.isfinite(top_S[:, cj_])
             rr, pp = np.nonzero(ok)
-            si_, sj_ = top_id[rr, I[pp]], top_id[rr, J[pp]]
-            qi, qj = q[rr, I[pp]], q[rr, J[pp]]
+            si_, sj_ = top_id[rr, ci_[pp]], top_id[rr, cj_[pp]]
+            qi, qj = q[rr, ci_[pp]], q[rr, cj_[pp]]
             q_mid = 0.5 * (qi + qj)
             gap = np.minimum(self.surfaces.evaluate(q_mid, si_)[0], self.surfaces.evaluate(q_mid, sj_)[0]) + rad
             # ...or when surface j is seen only through surface i (the way from the point to j's
@@ -197,7 +197,7 @@ class FuzzyPlanner:
             r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_, len(_SIGHT)))
             behind = (r_in.reshape(len(rr), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             hide = (gap < 0.5 * self.spacing) | behind
-            top_S[rr[hide], J[pp[hide]]] = -np.inf
+            top_S[rr[hide], cj_[pp[hide]]] = -np.inf
             resort = _rank(top_S, top_id)
             top_S = np.take_along_axis(top_S, resort, 1)
             top_id = np.where(np.isfinite(top_S), np.take_along_axis(top_id, resort, 1), -1)
