@@ -20,7 +20,8 @@ SMALL = {
     "max_steps": 50,
 }
 HP = {"ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
-      "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000}}
+      "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000,
+              "policy_kwargs": "dict(net_arch=[32, 32])"}}
 
 
 @pytest.fixture

@@ -31,11 +31,22 @@ SMALL = {
     "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
     "max_steps": 50,
 }
-TINY = {  # hyperparameter overrides so 256 steps do some learning
+_SMALL_NET = "dict(net_arch=[32, 32])"
+TINY = {  # hyperparameter overrides so 256 steps do some learning, quickly
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
-    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000},
-    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000},
+    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
+    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
 }
+
+
+@pytest.fixture(autouse=True)
+def _one_torch_thread():
+    import torch
+
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny nets: more threads only add contention
+    yield
+    torch.set_num_threads(n)
 
 
 def _train(tmp_path, algo, on_top="none", **kw):

@@ -122,9 +122,10 @@ def _integrate(planner, scenario, start, steps=4000, h=0.05):
     return False, x
 
 
-# u_trap's start lies on the map's exact mirror axis, where the two equal routes around the trap
-# meet in a saddle of the point-robot field (a measure-zero set); the env test below covers it
-@pytest.mark.parametrize("name", ["fig9_s1", "fig9_s2", "start_in_pocket", "goal_in_pocket", "indoor"])
+# u_trap's and nested_trap's starts lie on the map's exact mirror axis, on the saddle between the
+# two equal routes round the trap: the field must not hold the robot there
+@pytest.mark.parametrize("name", ["u_trap", "nested_trap", "fig9_s1", "fig9_s2", "start_in_pocket",
+                                  "goal_in_pocket", "indoor"])
 def test_field_leads_from_the_start_to_the_goal(planners, name):
     s = fuzzy_gym.load_scenario(name)
     ok, end = _integrate(planners[name], s, s.start[:2])
