@@ -167,12 +167,6 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
             "episodes": ev["episodes"], "curve": curve}
 
 
-def _init_worker() -> None:
-    from agents.evaluate import _init_worker as init
-
-    init()
-
-
 def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str, Any]]:
     if workers <= 1 or len(trials) == 1:
         out = []
@@ -180,26 +174,9 @@ def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str
             out.append(_run_trial(t))
             log(f"done {t['label']} seed {t['seed']}")
         return out
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from agents.evaluate import run_in_pool
 
-    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-    os.environ.update({v: "1" for v in _THREAD_VARS})
-    try:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_init_worker) as pool:
-            futures = [pool.submit(_run_trial, t) for t in trials]
-            out = []
-            for t, f in zip(trials, futures, strict=True):
-                out.append(f.result())
-                log(f"done {t['label']} seed {t['seed']}")
-            return out
-    finally:
-        for v, old in saved.items():
-            if old is None:
-                os.environ.pop(v, None)
-            else:
-                os.environ[v] = old
+    return run_in_pool(_run_trial, trials, workers, lambda t: log(f"done {t['label']} seed {t['seed']}"))
 
 
 def _run_ray(trials: list[dict[str, Any]], address: str | None, log) -> list[dict[str, Any]]:

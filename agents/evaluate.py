@@ -294,31 +294,39 @@ def evaluate(
     return out
 
 
-def _run_pool(
-    tasks: list[_Task], workers: int, tick: Callable[[str], None]
-) -> list[dict[str, Any]]:
+def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
+                on_done: Callable[[Any], None] = lambda item: None) -> list[Any]:
+    """``[fn(item) for item in items]`` in a pool of spawned processes, in order.
+
+    Each worker runs numpy/BLAS and torch on one thread, so ``workers`` processes
+    do not fight over the cores; ``on_done(item)`` is called as results arrive.
+    """
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     saved = {v: os.environ.get(v) for v in _THREAD_VARS}
     os.environ.update({v: "1" for v in _THREAD_VARS})  # inherited by the spawned workers
     try:
-        ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(
-            max_workers=workers, mp_context=ctx, initializer=_init_worker
-        ) as pool:
-            futures = [pool.submit(_run_task, t) for t in tasks]
-            records = []
-            for t, f in zip(tasks, futures, strict=True):
-                records.append(f.result())
-                tick(f"{t.agent}@{t.scenario.name}")
-            return records
+        with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_init_worker) as pool:
+            futures = [pool.submit(fn, item) for item in items]
+            out = []
+            for item, f in zip(items, futures, strict=True):
+                out.append(f.result())
+                on_done(item)
+            return out
     finally:
         for v, old in saved.items():
             if old is None:
                 os.environ.pop(v, None)
             else:
                 os.environ[v] = old
+
+
+def _run_pool(
+    tasks: list[_Task], workers: int, tick: Callable[[str], None]
+) -> list[dict[str, Any]]:
+    return run_in_pool(_run_task, tasks, workers, lambda t: tick(f"{t.agent}@{t.scenario.name}"))
 
 
 # --- summary -------------------------------------------------------------------------------

@@ -14,7 +14,6 @@ maps with 5, 10, 30, 50 obstacles (20 x 20 m arena) and 100 obstacles (40 x
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import sys
 import time
@@ -23,6 +22,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+
+from fuzzy_gym.bench import write_json
 
 __all__ = ["main", "measure", "cases"]
 
@@ -139,12 +140,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.json:
         payload = {"benchmark": "env", "steps": args.steps, "python": platform.python_version(),
                    "results": results}
-        text = json.dumps(payload, indent=2)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w", encoding="utf-8") as fh:
-                fh.write(text + "\n")
+        write_json(args.json, payload)
     return 0
 
 

@@ -22,7 +22,6 @@ inflated by the robot radius).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -32,6 +31,8 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+
+from fuzzy_gym.bench import write_json
 
 __all__ = ["main", "free_points", "free_square"]
 
@@ -295,12 +296,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"total {out['total_s']:.0f} s" + ("" if end_load is None else f", load average {end_load[0]:.2f} at end"))
 
     if args.json:
-        text = json.dumps(out, indent=2)
-        if args.json == "-":
-            print(text)
-        else:
-            with open(args.json, "w", encoding="utf-8") as fh:
-                fh.write(text + "\n")
+        write_json(args.json, out)
     return 0
 
 
