@@ -27,7 +27,7 @@ from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
 
 __all__ = ["FuzzyPlanner"]
 
-_SIGHT = np.linspace(0.05, 0.95, 10)  # fractions of the way to a rival's nearest point probed for sight
+_SIGHT = np.linspace(0.05, 0.95, 8)  # fractions of the way to a rival's nearest point probed for sight
 _TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 
 
@@ -193,9 +193,13 @@ class FuzzyPlanner:
             gap = np.minimum(self.surfaces.evaluate(q_mid, si_)[0], self.surfaces.evaluate(q_mid, sj_)[0]) + rad
             # ...or when surface j is seen only through surface i (the way from the point to j's
             # nearest point crosses i): a pocket behind a wall is no rival
-            probe = pts[rr, None] + _SIGHT[None, :, None] * (qj - pts[rr])[:, None]
-            r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_, len(_SIGHT)))
-            behind = (r_in.reshape(len(rr), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
+            # (parts of one concave obstacle: its pocket seen through its own wall)
+            own = self.surfaces.owner
+            same = np.flatnonzero((own[si_] == own[sj_]) & (own[si_] >= 0))
+            probe = pts[rr[same], None] + _SIGHT[None, :, None] * (qj[same] - pts[rr[same]])[:, None]
+            r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_[same], len(_SIGHT)))
+            behind = np.zeros(len(rr), bool)
+            behind[same] = (r_in.reshape(len(same), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             hide = (gap < 0.5 * self.spacing) | behind
             top_S[rr[hide], cj_[pp[hide]]] = -np.inf
             resort = _rank(top_S, top_id)

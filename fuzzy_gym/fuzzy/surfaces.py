@@ -61,6 +61,13 @@ class SurfaceSet:
         is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
         return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)], radius)
 
+    def __post_init__(self) -> None:
+        # per-edge constants of the distance computation, split by coordinate
+        ab = self.seg_b - self.seg_a
+        self._ax, self._ay = self.seg_a[..., 0].copy(), self.seg_a[..., 1].copy()
+        self._ex, self._ey = ab[..., 0].copy(), ab[..., 1].copy()
+        self._inv_len2 = 1.0 / np.maximum(self._ex ** 2 + self._ey ** 2, 1e-300)
+
     def extend(self, vertices, owner: int) -> SurfaceSet:
         """A new set with the convex parts of one more obstacle (walls stay last)."""
         parts = convex_parts(vertices)
@@ -117,23 +124,20 @@ class SurfaceSet:
         if len(p) > _CHUNK:  # keep the (P, E, 2) temporaries in cache
             parts = [self.evaluate(p[i:i + _CHUNK], idx[i:i + _CHUNK]) for i in range(0, len(p), _CHUNK)]
             return np.concatenate([r for r, _ in parts]), np.concatenate([a for _, a in parts])
-        a, b = self.seg_a[idx], self.seg_b[idx]  # (P, E, 2)
-        ab = b - a
-        ap = p[:, None, :] - a
-        denom = np.maximum(np.einsum("pek,pek->pe", ab, ab), 1e-300)
-        t = np.clip(np.einsum("pek,pek->pe", ap, ab) / denom, 0.0, 1.0)
-        near = a + t[..., None] * ab
-        diff = p[:, None, :] - near
-        d2 = np.einsum("pek,pek->pe", diff, diff)
-        j = np.argmin(d2, axis=1)
-        rows = np.arange(len(p))
-        dist = np.sqrt(d2[rows, j])
-        vec = diff[rows, j]
-        cross = ab[..., 0] * ap[..., 1] - ab[..., 1] * ap[..., 0]
-        inside = self.is_polygon[idx] & np.all(cross >= 0.0, axis=1)
-        out = p - self.centroid[idx]
-        vec = np.where(inside[:, None], out, vec)
-        norm = np.linalg.norm(vec, axis=1, keepdims=True)
+        ax, ay = self._ax[idx], self._ay[idx]  # (P, E) edge starts
+        ex, ey, inv_len2 = self._ex[idx], self._ey[idx], self._inv_len2[idx]
+        px, py = p[:, 0:1], p[:, 1:2]
+        apx, apy = px - ax, py - ay
+        t = np.minimum(np.maximum((apx * ex + apy * ey) * inv_len2, 0.0), 1.0)
+        dx, dy = apx - t * ex, apy - t * ey  # from the nearest point on each edge to the point
+        d2 = dx * dx + dy * dy
+        j = np.argmin(d2, axis=1)[:, None]
+        dist = np.sqrt(np.take_along_axis(d2, j, 1)[:, 0])
+        vec = np.stack([np.take_along_axis(dx, j, 1)[:, 0], np.take_along_axis(dy, j, 1)[:, 0]], 1)
+        inside = self.is_polygon[idx] & np.all(ex * apy - ey * apx >= 0.0, axis=1)
+        if inside.any():
+            vec[inside] = p[inside] - self.centroid[idx[inside]]
+        norm = np.sqrt(vec[:, 0] ** 2 + vec[:, 1] ** 2)[:, None]
         alpha = np.divide(vec, norm, out=np.zeros_like(vec), where=norm > 1e-12)
         r = np.where(inside, -self.radius - dist, dist - self.radius)
         return r, alpha

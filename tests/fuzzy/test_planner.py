@@ -132,7 +132,7 @@ def test_field_leads_from_the_start_to_the_goal(planners, name):
     assert ok, f"stopped at {end}"
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(seed=st.integers(0, 10_000), n=st.integers(0, 12))
 def test_generated_maps_finite_and_outward(seed, n):
     s = fuzzy_gym.generate_scenario(seed, n_obstacles=n, concave_fraction=0.4)
@@ -151,7 +151,7 @@ def test_generated_maps_finite_and_outward(seed, n):
         near = shapely.get_coordinates(shapely.shortest_line(shapely.points(b), shapely.Polygon(verts)))[1::2]
         outward = (b - near) / np.linalg.norm(b - near, axis=1, keepdims=True)
         vb = p.velocity(b)
-        assert np.all(np.einsum("ij,ij->i", vb, outward) >= -1e-5 * np.linalg.norm(vb, axis=1))
+        assert np.all(np.einsum("ij,ij->i", vb, outward) >= -1e-6)  # m/s: none beyond rounding
 
 
 @pytest.mark.slow
