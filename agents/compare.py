@@ -43,11 +43,12 @@ from typing import Any
 
 import numpy as np
 
+from agents.evaluate import _THREAD_VARS
+
 __all__ = ["compare", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run"]
 
 METRICS = ("success", "collision", "path_ratio", "spl")
 BASELINES = ("fuzzy", "apf", "oracle", "random")
-_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
 class CompareError(ValueError):
@@ -130,17 +131,10 @@ def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
 
 def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     """Train one (algo, mode, seed), then evaluate its final model on the suite's scenarios."""
-    from agents.evaluate import evaluate
+    from agents.evaluate import _init_worker, evaluate
     from agents.train import train
 
-    for var in _THREAD_VARS:
-        os.environ[var] = "1"
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
+    _init_worker()  # one thread per trial, in a pool worker or a Ray task alike
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
         on_top=trial["on_top"], timesteps=trial["timesteps"], seed=trial["seed"],
