@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import statistics
 
 
 def write_json(path: str, payload: dict) -> None:
@@ -13,3 +14,10 @@ def write_json(path: str, payload: dict) -> None:
     else:
         with open(path, "w", encoding="utf-8") as fh:
             fh.write(text + "\n")
+
+
+def timing(steps: int, runs: list[float], **extra) -> dict:
+    """Steps/s and us/step of the median of timed ``runs`` (seconds for ``steps`` steps each)."""
+    elapsed = float(statistics.median(runs))
+    return {"steps": steps, "seconds": elapsed, "steps_per_s": steps / elapsed,
+            "us_per_step": 1e6 * elapsed / steps, "runs_steps_per_s": [steps / r for r in runs], **extra}

@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fuzzy_gym.bench import write_json
+from fuzzy_gym.bench import timing, write_json
 
 __all__ = ["main", "measure", "cases"]
 
@@ -59,15 +59,7 @@ def measure(
             runs.append(time.perf_counter() - t0)
     finally:
         env.close()
-    elapsed = float(np.median(runs))
-    return {
-        "steps": steps,
-        "seconds": elapsed,
-        "steps_per_s": steps / elapsed,
-        "us_per_step": 1e6 * elapsed / steps,
-        "runs_steps_per_s": [steps / r for r in runs],
-        "resets": resets,
-    }
+    return timing(steps, runs, resets=resets)
 
 
 def cases() -> list[tuple[str, Callable[[], gym.Env], dict[str, Any]]]:

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from fuzzy_gym.bench import write_json
+from fuzzy_gym.bench import timing, write_json
 
 __all__ = ["main", "free_points", "free_square"]
 
@@ -136,15 +136,7 @@ def _policy_steps_per_s(steps: int, warmup: int, seed: int, repeat: int) -> dict
             runs.append(time.perf_counter() - t0)
     finally:
         env.close()
-    elapsed = float(statistics.median(runs))
-    return {
-        "steps": steps,
-        "seconds": elapsed,
-        "steps_per_s": steps / elapsed,
-        "us_per_step": 1e6 * elapsed / steps,
-        "resets": resets,
-        "runs_steps_per_s": [steps / r for r in runs],
-    }
+    return timing(steps, runs, resets=resets)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

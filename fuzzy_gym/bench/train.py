@@ -10,10 +10,11 @@ the fuzzy planner in every env step (``FuzzyActionWrapper``).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 from collections.abc import Sequence
+
+from fuzzy_gym.bench import write_json
 
 __all__ = ["main"]
 
@@ -22,7 +23,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="bench train", description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=8192, help="env steps per case")
     parser.add_argument("--n-envs", type=int, default=4, help="parallel envs (SubprocVecEnv)")
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON")
+    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
     if args.steps <= 0:
         parser.error(f"--steps: must be positive, got {args.steps}")
@@ -44,8 +45,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{('pure' if mode == 'none' else mode):12s} {r['env_steps']:10d} "
               f"{r['seconds']:8.1f} {r['steps_per_s']:8.0f}")
     if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump({"benchmark": "train", "results": results, "versions": v}, fh, indent=2)
+        write_json(args.json, {"benchmark": "train", "results": results, "versions": v})
     return 0
 
 
