@@ -173,21 +173,31 @@ def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str
     return run_in_pool(_run_trial, trials, workers, lambda t: log(f"done {t['label']} seed {t['seed']}"))
 
 
-def _run_ray(trials: list[dict[str, Any]], address: str | None, log) -> list[dict[str, Any]]:
+def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int, log) -> list[dict[str, Any]]:
+    """Each trial a Ray task of one CPU. Without ``address`` a local Ray of ``workers`` CPUs is
+    started (and shut down after); with one, the trials go to that running cluster."""
     try:
         import ray
     except ImportError:
         raise CompareError("--backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
-    if not ray.is_initialized():
-        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False,
-                 runtime_env={"env_vars": {v: "1" for v in _THREAD_VARS}})
-    task = ray.remote(num_cpus=1)(_run_trial)
-    refs = [task.remote(t) for t in trials]
-    out = []
-    for t, r in zip(trials, refs, strict=True):
-        out.append(ray.get(r))
-        log(f"done {t['label']} seed {t['seed']}")
-    return out
+    started = not ray.is_initialized()
+    if started:
+        kwargs: dict[str, Any] = {"num_cpus": workers} if address is None else {}
+        ray.init(address=address, log_to_driver=False, include_dashboard=False,
+                 runtime_env={"env_vars": {v: "1" for v in _THREAD_VARS}}, **kwargs)
+    try:
+        task = ray.remote(num_cpus=1)(_run_trial)
+        pending = {task.remote(t): i for i, t in enumerate(trials)}
+        out: list[dict[str, Any] | None] = [None] * len(trials)
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            i = pending.pop(done[0])
+            out[i] = ray.get(done[0])
+            log(f"done {trials[i]['label']} seed {trials[i]['seed']}")
+        return out  # type: ignore[return-value]
+    finally:
+        if started:
+            ray.shutdown()
 
 
 # --- the comparison ------------------------------------------------------------------------
@@ -292,10 +302,10 @@ def compare(
                 })
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     log(f"{len(trials)} trials on {env_id} ({scenarios[0].name if env_id == 'FuzzyNav-v0' else 'random maps'}), "
-        f"{timesteps} steps each, backend {backend}, {workers if backend == 'local' else 'ray'} workers")
+        f"{timesteps} steps each, backend {backend}, {workers if backend == 'local' or address is None else 'cluster'} workers")
     t0 = time.perf_counter()
     if backend == "ray":
-        results = _run_ray(trials, address, log)
+        results = _run_ray(trials, address, workers, log)
     else:
         results = _run_local(trials, workers, log)
     train_wall = time.perf_counter() - t0

@@ -82,9 +82,23 @@ def test_compare_bad_input(tmp_path, suite, capsys):
     assert "unknown suite" in capsys.readouterr().err
 
 
-def test_compare_ray_backend(tmp_path, suite):
+@pytest.mark.slow
+def test_compare_ray_backend_matches_local(tmp_path, suite):
+    """Each trial a task on a local ``ray.init(num_cpus=2)``; seeded training is deterministic on
+    one thread, so the Ray sweep gives the local pool's per-seed results exactly."""
     pytest.importorskip("ray", reason="ray is not installed (pip install fuzzy_gym[ray])")
-    payload = compare(str(suite), tmp_path / "cmp", timesteps=128, seeds=1, algos=["ppo"],
-                      modes=["none"], backend="ray", eval_freq=64, hyperparams=HP, reps=50,
-                      baselines=["fuzzy"], log=lambda *_: None)
-    assert payload["agents"]["ppo"]["runs"] == 1
+    kw = dict(timesteps=128, seeds=2, algos=["ppo"], modes=["none", "residual"], eval_freq=64,
+              hyperparams=HP, reps=50, baselines=["fuzzy"], workers=2, log=lambda *_: None)
+    ray_out = compare(str(suite), tmp_path / "ray", backend="ray", **kw)
+    local_out = compare(str(suite), tmp_path / "local", backend="local", **kw)
+    assert ray_out["backend"] == "ray" and local_out["backend"] == "local"
+    for label in ("ppo", "ppo+residual"):
+        assert ray_out["agents"][label]["runs"] == 2
+        for seed in (0, 1):
+            a = json.loads((tmp_path / "ray" / "raw" / f"{label}-s{seed}.json").read_text())
+            b = json.loads((tmp_path / "local" / "raw" / f"{label}-s{seed}.json").read_text())
+            timing = ("planner_us_per_step", "wall_s", "fps")
+            strip = [{k: v for k, v in e.items() if k not in timing} for e in a["episodes"] + b["episodes"]]
+            assert strip[:len(a["episodes"])] == strip[len(a["episodes"]):]
+            assert a["curve"]["success"] == b["curve"]["success"]
+            assert a["curve"]["timesteps"] == b["curve"]["timesteps"]
