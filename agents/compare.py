@@ -258,6 +258,8 @@ def compare(
         raise CompareError(f"--episodes: must be positive, got {episodes}")
     if int(reps) < 1:
         raise CompareError(f"--reps: must be positive, got {reps}")
+    if int(n_envs) < 1:
+        raise CompareError(f"--n-envs: must be positive, got {n_envs}")
     for a in algos:
         if a not in ALGOS:
             raise CompareError(f"--algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
@@ -469,6 +471,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algos", default="ppo,sac", metavar="LIST", help="comma-separated (default ppo,sac)")
     p.add_argument("--modes", default="none,residual", metavar="LIST",
                    help="comma-separated of none, residual, observe (default none,residual)")
+    p.add_argument("--n-envs", type=int, default=1, metavar="K",
+                   help="envs per trial, stepped in the trial's own process (default 1)")
     p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
     p.add_argument("--eval-freq", type=int, default=None, metavar="F",
                    help="learning-curve point every F env steps (default: a tenth of --timesteps)")
@@ -500,7 +504,7 @@ def run(args: argparse.Namespace) -> int:
             modes=[m.strip().lower() for m in args.modes.split(",") if m.strip()],
             episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-            hyperparams=hp, reps=args.reps,
+            hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(str(exc)) from None

@@ -45,15 +45,15 @@ def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None, 
     from every crisp edge the nearest one still has a small weight and eq. 17
     is defined at every free point, while near obstacles Rule I dominates it.
     """
-    core = np.clip(1.0 - np.abs(x) / width, 0.0, 1.0)
+    core = np.maximum(1.0 - np.abs(x) / width, 0.0)  # <= 1 already
     if tail <= 0.0 or tail_width is None:
         return core
-    return np.maximum(core, tail * np.clip(1.0 - np.abs(x) / tail_width, 0.0, 1.0))
+    return np.maximum(core, tail * (1.0 - np.abs(x) / tail_width))  # core >= 0 clips the tail
 
 
 def gr_membership(x: np.ndarray, width: float) -> np.ndarray:
     """``Gr``, Fig. 7: "greater than or almost equal": 1 for ``x >= 0``, a ramp to 0 at ``x = -width``."""
-    return np.clip(1.0 + np.asarray(x) / width, 0.0, 1.0)
+    return np.minimum(np.maximum(1.0 + np.asarray(x) / width, 0.0), 1.0)
 
 
 def tnorm(name: str):
@@ -275,3 +275,78 @@ def _free_space(surfaces: SurfaceSet, obstacles, arena):
     if len(obstacles) == 0:
         return inner
     return inner.difference(shapely.union_all([shapely.Polygon(v).buffer(r) for v in obstacles]))
+
+
+class BranchIndex:
+    """The crisp edges a point can face, found by its cell and its nearest surface.
+
+    A free point lies in the Voronoi cell of its nearest surface ``k``, whose
+    border is made of the branches that have ``k`` on one side, so Rule III
+    (eq. 15) only needs those. Per grid cell and surface, this index lists the
+    segments of such branches within ``reach`` of the cell (compressed rows,
+    so a query costs what the point actually faces). Branches are simplified
+    by ``tolerance`` (Douglas-Peucker on the merged ridge lines) first: the
+    sampled medial axis has a vertex every few centimetres.
+    """
+
+    def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
+                 tolerance: float):
+        xmin, ymin, xmax, ymax = bounds
+        self.origin = np.array([xmin, ymin], dtype=float)
+        self.cell = float(cell)
+        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
+        self.n_surfaces = int(n_surfaces)
+        lines = shapely.simplify(shapely.line_merge(crisp.branch_geoms), tolerance)
+        parts, part_branch = shapely.get_parts(lines, return_index=True)
+        coords, coord_part = shapely.get_coordinates(parts, return_index=True)
+        seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
+        self.a, self.b = coords[seg], coords[seg + 1]
+        self.branch = part_branch[coord_part[seg]]
+        d = self.b - self.a
+        self._d = d
+        self._inv_len2 = 1.0 / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+        nx_, ny_ = self.shape
+        ix, iy = np.meshgrid(np.arange(nx_), np.arange(ny_), indexing="ij")
+        x0, y0 = xmin + ix.ravel() * cell, ymin + iy.ravel() * cell
+        if len(seg):
+            tree = shapely.STRtree(shapely.linestrings(np.stack([self.a, self.b], 1)))
+            cell_idx, seg_idx = tree.query(shapely.box(x0, y0, x0 + cell, y0 + cell),
+                                           predicate="dwithin", distance=reach)
+        else:
+            cell_idx = seg_idx = np.zeros(0, np.int64)
+        # each (cell, segment) pair is listed under both surfaces of the segment's branch
+        br = self.branch[seg_idx]
+        keys = np.r_[cell_idx * n_surfaces + crisp.left[br], cell_idx * n_surfaces + crisp.right[br]]
+        segs = np.r_[seg_idx, seg_idx]
+        o = np.lexsort((segs, self.branch[segs], keys))  # by key, then branch: runs per branch
+        keys, self.segs = keys[o], segs[o]
+        self.keys, self.starts, self.counts = np.unique(keys, return_index=True, return_counts=True)
+
+    def query(self, points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(point_index, branch, distance)``: each branch bounding ``surface[i]``'s cell within
+        reach of ``points[i]`` once, with the distance from the point to it."""
+        n = len(points)
+        ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
+        cell = (np.minimum(np.maximum(ij[:, 0], 0), self.shape[0] - 1) * self.shape[1]
+                + np.minimum(np.maximum(ij[:, 1], 0), self.shape[1] - 1))
+        key = cell * self.n_surfaces + surface
+        pos = np.minimum(np.searchsorted(self.keys, key), max(len(self.keys) - 1, 0))
+        found = (surface >= 0) & (len(self.keys) > 0)
+        if len(self.keys):
+            found &= self.keys[pos] == key
+        counts = np.where(found, self.counts[pos] if len(self.keys) else 0, 0)
+        total = int(counts.sum())
+        if total == 0:
+            e = np.zeros(0, np.int64)
+            return e, e, np.zeros(0)
+        pt = np.repeat(np.arange(n), counts)
+        run0 = np.cumsum(counts) - counts  # where each point's run starts in the expanded list
+        k = self.segs[np.repeat(self.starts[pos], counts) + np.arange(total) - np.repeat(run0, counts)]
+        ap = points[pt] - self.a[k]
+        t = np.minimum(np.maximum(np.einsum("ij,ij->i", ap, self._d[k]) * self._inv_len2[k], 0.0), 1.0)
+        off = ap - t[:, None] * self._d[k]
+        dist = np.sqrt(np.einsum("ij,ij->i", off, off))
+        br = self.branch[k]
+        new = np.r_[True, (pt[1:] != pt[:-1]) | (br[1:] != br[:-1])]
+        first = np.flatnonzero(new)
+        return pt[first], br[first], np.minimum.reduceat(dist, first)

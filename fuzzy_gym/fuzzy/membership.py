@@ -32,7 +32,7 @@ ReferenceFunction = Callable[[np.ndarray], np.ndarray]
 def triangular(r: np.ndarray) -> np.ndarray:
     """Triangular reference function, eq. 4: ``1 - r`` on ``[0, 1]``, 0 beyond."""
     r = np.asarray(r, dtype=float)
-    return np.clip(1.0 - r, 0.0, 1.0)
+    return np.minimum(np.maximum(1.0 - r, 0.0), 1.0)
 
 
 def exponential(r: np.ndarray) -> np.ndarray:
@@ -107,7 +107,7 @@ def generalized_gradient(r: np.ndarray, alpha: np.ndarray, sigma: float) -> np.n
 
 def goal_membership(r: np.ndarray, sigma: float) -> np.ndarray:
     """Fuzzy goal, eq. 8: the cone ``(1 - r/sigma) u(1 - r/sigma)``, ``r = |P - P_G|``."""
-    return np.clip(1.0 - np.asarray(r, dtype=float) / sigma, 0.0, 1.0)
+    return np.minimum(np.maximum(1.0 - np.asarray(r, dtype=float) / sigma, 0.0), 1.0)
 
 
 def generalized_goal_surface(r: np.ndarray, sigma: float) -> np.ndarray:

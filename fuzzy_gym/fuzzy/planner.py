@@ -11,11 +11,17 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import shapely
 
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams, center_of_gravity
-from fuzzy_gym.fuzzy.graph import CrispGraph, build_crisp_graph, eq_membership, gr_membership, tnorm
+from fuzzy_gym.fuzzy.graph import (
+    BranchIndex,
+    CrispGraph,
+    build_crisp_graph,
+    eq_membership,
+    gr_membership,
+    tnorm,
+)
 from fuzzy_gym.fuzzy.rules import (
     attract_direction,
     avoid_direction,
@@ -28,17 +34,18 @@ from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
 __all__ = ["FuzzyPlanner"]
 
 _SIGHT = np.linspace(0.05, 0.95, 8)  # fractions of the way to a rival's nearest point probed for sight
+_SIMPLIFY = 0.05  # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 
 
 def _rank(S: np.ndarray, ids: np.ndarray) -> np.ndarray:
     """Column order of each row by decreasing surface value; exact ties (parts sharing a vertex)
     go to the lower surface index, as in the crisp graph, so both name a ridge's surfaces alike."""
+    rows = np.arange(len(S))[:, None]
     key = np.where(np.isfinite(S), np.round(S, 9), -np.inf)
     order = np.argsort(ids, axis=1, kind="stable")
-    by_value = np.argsort(-np.take_along_axis(key, order, 1), axis=1, kind="stable")
-    order = np.take_along_axis(order, by_value, 1)
-    return order
+    by_value = np.argsort(-key[rows, order], axis=1, kind="stable")
+    return order[rows, by_value]
 
 
 class FuzzyPlanner:
@@ -99,8 +106,8 @@ class FuzzyPlanner:
         )
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
-        self._branch_grid = CandidateGrid(self.crisp.branch_geoms, self.arena, reach=self._branch_reach,
-                                          cell=cell)
+        self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
+                                     cell=cell, tolerance=_SIMPLIFY * self.spacing)
 
     @property
     def sigma(self) -> float:
@@ -162,54 +169,75 @@ class FuzzyPlanner:
         prm = self.params
         sigma, w, wg = self.sigma, self._w, self._wg
         T = tnorm(prm.tnorm)
+        sf, rad = self.surfaces, self.robot_radius
         n = len(pts)
-        # surfaces near each point: distances, normals, generalized surfaces (eq. 5)
+        rows = np.arange(n)
+        # surfaces near each point, evaluated once: distances r, normals alpha, generalized
+        # surfaces S (eq. 5); every later use is a lookup in these (n, C) tables
         cand = self._surface_grid.candidates(pts)  # (n, C)
+        C = cand.shape[1]
         pi, ci = np.nonzero(cand >= 0)
         si = cand[pi, ci]
-        r, alpha = self.surfaces.evaluate(pts[pi], si)
-        S = np.full(cand.shape, -np.inf)
+        r, alpha = sf.evaluate(pts[pi], si)
+        R = np.full((n, C), np.inf)
+        R[pi, ci] = r
+        A = np.zeros((n, C, 2))
+        A[pi, ci] = alpha
+        S = np.full((n, C), -np.inf)
         S[pi, ci] = membership.generalized_surface(r, sigma)
+
+        def lookup(at: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """r and alpha of surfaces ``k`` at points ``pts[at]``, from the tables when listed."""
+            hit = cand[at] == k[:, None]
+            col = np.argmax(hit, 1)
+            r_k, a_k = R[at, col], A[at, col]
+            miss = np.flatnonzero(~hit[np.arange(len(at)), col])
+            if len(miss):
+                r_k[miss], a_k[miss] = sf.evaluate(pts[at[miss]], k[miss])
+            return r_k, a_k
+
         # The surfaces that compete in eq. 12's Gr. A surface is no rival of the nearest one when the
         # midpoint of their two nearest points lies on an obstacle (a shared vertex, a decomposition
         # seam, two stretches of one straight line): no free space separates them there, so the
         # locus of eq. 11 between them is not a path.
-        m = min(_TOP + 2, S.shape[1])
-        order = _rank(S, cand)[:, :m]
-        top_S = np.take_along_axis(S, order, 1)
-        top_id = np.where(np.isfinite(top_S), np.take_along_axis(cand, order, 1), -1)
+        m = min(_TOP + 2, C)
+        col = _rank(S, cand)[:, :m]  # (n, m) columns of the top surfaces in the tables
+        top_S = S[rows[:, None], col]
+        top_id = np.where(np.isfinite(top_S), cand[rows[:, None], col], -1)
         if m > 1:
-            rad = self.robot_radius
-            rows, cols = np.nonzero(top_id >= 0)
-            rk, ak = self.surfaces.evaluate(pts[rows], top_id[rows, cols])
-            q = np.zeros(top_S.shape + (2,))
-            q[rows, cols] = pts[rows] - (rk + rad)[:, None] * ak  # nearest point on each top surface
+            # nearest point on each top surface
+            r_top = R[rows[:, None], col]
+            q = pts[:, None] - (np.where(np.isfinite(r_top), r_top, 0.0) + rad)[..., None] * A[rows[:, None], col]
             ci_, cj_ = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
-            ok = np.isfinite(top_S[:, ci_]) & np.isfinite(top_S[:, cj_])
-            rr, pp = np.nonzero(ok)
+            rr, pp = np.nonzero((top_id[:, ci_] >= 0) & (top_id[:, cj_] >= 0))
             si_, sj_ = top_id[rr, ci_[pp]], top_id[rr, cj_[pp]]
-            qi, qj = q[rr, ci_[pp]], q[rr, cj_[pp]]
-            q_mid = 0.5 * (qi + qj)
-            gap = np.minimum(self.surfaces.evaluate(q_mid, si_)[0], self.surfaces.evaluate(q_mid, sj_)[0]) + rad
+            q_mid = 0.5 * (q[rr, ci_[pp]] + q[rr, cj_[pp]])
             # ...or when surface j is seen only through surface i (the way from the point to j's
             # nearest point crosses i): a pocket behind a wall is no rival
             # (parts of one concave obstacle: its pocket seen through its own wall)
-            own = self.surfaces.owner
+            own = sf.owner
             same = np.flatnonzero((own[si_] == own[sj_]) & (own[si_] >= 0))
-            probe = pts[rr[same], None] + _SIGHT[None, :, None] * (qj[same] - pts[rr[same]])[:, None]
-            r_in, _ = self.surfaces.evaluate(probe.reshape(-1, 2), np.repeat(si_[same], len(_SIGHT)))
-            behind = np.zeros(len(rr), bool)
-            behind[same] = (r_in.reshape(len(same), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
+            p_same = pts[rr[same], None]
+            probe = p_same + _SIGHT[None, :, None] * (q[rr[same], cj_[pp[same]]][:, None] - p_same)
+            # one pass for the midpoints (against both surfaces) and the sight probes
+            r_all, _ = sf.evaluate(np.concatenate([q_mid, q_mid, probe.reshape(-1, 2)]),
+                                   np.concatenate([si_, sj_, np.repeat(si_[same], len(_SIGHT))]))
+            npair = len(rr)
+            gap = np.minimum(r_all[:npair], r_all[npair:2 * npair]) + rad
+            behind = np.zeros(npair, bool)
+            behind[same] = (r_all[2 * npair:].reshape(len(same), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             hide = (gap < 0.5 * self.spacing) | behind
             top_S[rr[hide], cj_[pp[hide]]] = -np.inf
             resort = _rank(top_S, top_id)
-            top_S = np.take_along_axis(top_S, resort, 1)
-            top_id = np.where(np.isfinite(top_S), np.take_along_axis(top_id, resort, 1), -1)
-        top_S, top_id = top_S[:, :_TOP], top_id[:, :_TOP]
+            top_S = top_S[rows[:, None], resort]
+            col = col[rows[:, None], resort]
+            top_id = np.where(np.isfinite(top_S), top_id[rows[:, None], resort], -1)
+        top_S, top_id, col = top_S[:, :_TOP], top_id[:, :_TOP], col[:, :_TOP]
         if top_S.shape[1] < _TOP:
-            pad = _TOP - top_S.shape[1]
-            top_S = np.pad(top_S, ((0, 0), (0, pad)), constant_values=-np.inf)
-            top_id = np.pad(top_id, ((0, 0), (0, pad)), constant_values=-1)
+            pad = ((0, 0), (0, _TOP - top_S.shape[1]))
+            top_S = np.pad(top_S, pad, constant_values=-np.inf)
+            top_id = np.pad(top_id, pad, constant_values=-1)
+            col = np.pad(col, pad)
 
         # goal surface (eq. 9) and the goal's region: Goal^G >= every obstacle surface (eq. 11)
         d_goal = np.linalg.norm(pts - self.goal, axis=1)
@@ -230,58 +258,48 @@ class FuzzyPlanner:
         goal_w = membership.goal_membership(d_goal, self.sigma_goal)
         if prm.gate_goal_region:
             goal_w = T(goal_w, in_goal_region)
-        idx = np.arange(n)
-        terms.append((idx, goal_w, prm.v_att, n_g))
+        terms.append((rows, goal_w, prm.v_att, n_g))
 
         # Rule IV (eq. 16): edges between the goal and the top surfaces
         for j in range(3):
-            k = top_id[:, j]
-            ok = k >= 0
             s_k = top_S[:, j]
-            s_oth = np.where(j == 0, top_S[:, 1], top_S[:, 0])
-            mu = T(T(eq_membership(G - s_k, w, self._w_tail, prm.eq_tail), gr_membership(G - s_oth, wg)), gr_membership(s_k - s_oth, wg))
-            mu = np.where(ok, mu, 0.0)
-            fired = mu > 0
-            if fired.any():
-                _, a_k = self.surfaces.evaluate(pts[fired], k[fired])
-                terms.append((idx[fired], mu[fired], prm.v_att,
-                              shift_direction(n_g[fired], a_k, sigma, sigma)))
+            s_oth = top_S[:, 1] if j == 0 else top_S[:, 0]
+            mu = T(T(eq_membership(G - s_k, w, self._w_tail, prm.eq_tail), gr_membership(G - s_oth, wg)),
+                   gr_membership(s_k - s_oth, wg))
+            fired = np.flatnonzero((top_id[:, j] >= 0) & (mu > 0))
+            if len(fired):
+                a_k = A[fired, col[fired, j]]
+                terms.append((fired, mu[fired], prm.v_att, shift_direction(n_g[fired], a_k, sigma, sigma)))
 
-        # Rule III (eq. 15): directed branches of the crisp graph near each point
+        # Rule III (eq. 15): directed branches of the crisp graph near each point. Candidates: the
+        # crisp edges bounding the region of the point's nearest surface (the point lies in that
+        # surface's Voronoi cell, whose border is made of its crisp edges).
         drift_w = np.zeros(n)
-        bc = self._branch_grid.candidates(pts)
-        bp, bj = np.nonzero(bc >= 0)
+        bp, br, dist = self._branches.query(pts, top_id[:, 0])
+        near = dist <= self._branch_reach
+        bp, br, dist = bp[near], br[near], dist[near]
         if len(bp):
-            br = bc[bp, bj]
-            # candidate crisp edges: those bounding the region of the point's nearest surface (the
-            # point lies in that surface's Voronoi cell, whose border is made of its crisp edges)
-            t1 = top_id[bp, 0]
-            bounding = (self.crisp.left[br] == t1) | (self.crisp.right[br] == t1)
-            bp, br = bp[bounding], br[bounding]
-            dist = shapely.distance(shapely.points(pts[bp]), self.crisp.branch_geoms[br])
-            near = dist <= self._branch_reach
-            bp, br, dist = bp[near], br[near], dist[near]
-            L, R = self.crisp.left[br], self.crisp.right[br]
-            K = len(self.surfaces)
-            pair = np.minimum(L, R) * K + np.maximum(L, R)
+            L, Rs = self.crisp.left[br], self.crisp.right[br]
+            K = len(sf)
+            pair = np.minimum(L, Rs) * K + np.maximum(L, Rs)
             o = np.lexsort((dist, pair, bp))
-            bp, br, L, R, pair, dist = bp[o], br[o], L[o], R[o], pair[o], dist[o]
+            bp, br, L, Rs, pair, dist = bp[o], br[o], L[o], Rs[o], pair[o], dist[o]
             first = np.r_[True, (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])]
-            bp, br, L, R, dist = bp[first], br[first], L[first], R[first], dist[first]
-            rl, al = self.surfaces.evaluate(pts[bp], L)
-            rr, ar = self.surfaces.evaluate(pts[bp], R)
+            bp, br, L, Rs, dist = bp[first], br[first], L[first], Rs[first], dist[first]
+            rl, al = lookup(bp, L)
+            rr_, ar = lookup(bp, Rs)
             sl = membership.generalized_surface(rl, sigma)
-            sr = membership.generalized_surface(rr, sigma)
+            sr = membership.generalized_surface(rr_, sigma)
             # a passage only where free space separates the two surfaces: the midpoint of their
             # nearest points lies off both (on a decomposition seam, at a shared vertex or between
             # two stretches of one straight line it lies on an obstacle: the locus there is no path)
-            rad = self.robot_radius
-            q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr + rad)[:, None] * ar)
-            gap = np.minimum(self.surfaces.evaluate(q_mid, L)[0], self.surfaces.evaluate(q_mid, R)[0]) + rad
+            q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr_ + rad)[:, None] * ar)
+            r_mid, _ = sf.evaluate(np.concatenate([q_mid, q_mid]), np.concatenate([L, Rs]))
+            gap = np.minimum(r_mid[:len(bp)], r_mid[len(bp):]) + rad
             # eq. 12: Eq of the two surfaces at the point, in the goal's region faded out (Rules II/IV
             # lead there); its Gr part ("both above the others") is measured along the crisp graph:
             # the nearest edge that passes the tests above has Gr = 1, others fade within gr_width
-            mu = T(T(eq_membership(sl - sr, w, self._w_tail, prm.eq_tail), np.clip(gap / (0.5 * rad), 0.0, 1.0)),
+            mu = T(T(eq_membership(sl - sr, w, self._w_tail, prm.eq_tail), np.minimum(np.maximum(gap / (0.5 * rad), 0.0), 1.0)),
                    1.0 - in_goal_region[bp])
             d_min = np.full(n, np.inf)
             np.minimum.at(d_min, bp[mu > 0], dist[mu > 0])
@@ -307,9 +325,9 @@ class FuzzyPlanner:
         # of a quarter of sigma the inward part is removed progressively, all of it at contact.
         for j in reversed(range(min(2, top_id.shape[1]))):  # the nearest last: it is exact at contact
             ok = np.flatnonzero(top_id[:, j] >= 0)
-            r_j, a_j = self.surfaces.evaluate(pts[ok], top_id[ok, j])
+            r_j, a_j = R[ok, col[ok, j]], A[ok, col[ok, j]]
             inward = np.minimum(np.einsum("ij,ij->i", v[ok], a_j), 0.0)
-            v[ok] -= (np.clip(1.0 - r_j / (0.25 * sigma), 0.0, 1.0) * inward)[:, None] * a_j
+            v[ok] -= (np.minimum(np.maximum(1.0 - r_j / (0.25 * sigma), 0.0), 1.0) * inward)[:, None] * a_j
         # Section 4.4: all speeds converge to zero at the goal
         v *= np.minimum(1.0, d_goal / prm.slow_radius)[:, None]
         if not detail:

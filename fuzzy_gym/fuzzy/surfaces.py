@@ -131,10 +131,12 @@ class SurfaceSet:
         t = np.minimum(np.maximum((apx * ex + apy * ey) * inv_len2, 0.0), 1.0)
         dx, dy = apx - t * ex, apy - t * ey  # from the nearest point on each edge to the point
         d2 = dx * dx + dy * dy
-        j = np.argmin(d2, axis=1)[:, None]
-        dist = np.sqrt(np.take_along_axis(d2, j, 1)[:, 0])
-        vec = np.stack([np.take_along_axis(dx, j, 1)[:, 0], np.take_along_axis(dy, j, 1)[:, 0]], 1)
-        inside = self.is_polygon[idx] & np.all(ex * apy - ey * apx >= 0.0, axis=1)
+        rows = np.arange(len(p))
+        j = np.argmin(d2, axis=1)
+        dist = np.sqrt(d2[rows, j])
+        vec = np.empty((len(p), 2))
+        vec[:, 0], vec[:, 1] = dx[rows, j], dy[rows, j]
+        inside = self.is_polygon[idx] & (ex * apy - ey * apx >= 0.0).all(axis=1)
         if inside.any():
             vec[inside] = p[inside] - self.centroid[idx[inside]]
         norm = np.sqrt(vec[:, 0] ** 2 + vec[:, 1] ** 2)[:, None]
@@ -174,6 +176,6 @@ class CandidateGrid:
     def candidates(self, points: np.ndarray) -> np.ndarray:
         """``(n, width)`` candidate indices for each point (-1 = none)."""
         ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
-        ij[:, 0] = np.clip(ij[:, 0], 0, self.shape[0] - 1)
-        ij[:, 1] = np.clip(ij[:, 1], 0, self.shape[1] - 1)
-        return self.table[ij[:, 0] * self.shape[1] + ij[:, 1]]
+        i = np.minimum(np.maximum(ij[:, 0], 0), self.shape[0] - 1)
+        j = np.minimum(np.maximum(ij[:, 1], 0), self.shape[1] - 1)
+        return self.table[i * self.shape[1] + j]

@@ -75,6 +75,7 @@ def test_compare_bad_input(tmp_path, suite, capsys):
         (["--timesteps", "0"], "--timesteps"),
         (["--timesteps", "8", "--algos", "dqn"], "--algos"),
         (["--timesteps", "8", "--backend", "slurm"], "--backend"),
+        (["--timesteps", "8", "--n-envs", "0"], "--n-envs"),
     ):
         assert main(base + extra) == 2
         assert needle in capsys.readouterr().err
