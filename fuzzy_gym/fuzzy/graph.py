@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint
 
-from fuzzy_gym.fuzzy.surfaces import SurfaceSet
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, grid_pairs
 
 __all__ = [
     "eq_membership",
@@ -144,9 +144,8 @@ def build_crisp_graph(
     a, b, mid = a[inside], b[inside], mid[inside]
 
     # exact nearest surface and point at each ridge midpoint
-    geoms = surfaces.geometries()
-    tree = shapely.STRtree(geoms)
-    near_a = _nearest(tree, mid)
+    nearest = _Nearest(surfaces, arena, reach=10 * radius + 2 * spacing)
+    near_a, _ = nearest(mid)
     r_a, alpha_a = surfaces.evaluate(mid, near_a)
     q_a = mid - (r_a + radius)[:, None] * alpha_a
     # reflect q_a across the ridge line: the other generator's nearest point
@@ -158,23 +157,21 @@ def build_crisp_graph(
     lam = 1.5 * spacing
     keep = np.flatnonzero((r_a > min_clearance) & (separation >= lam))
     # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
-    ends = _nearest_r(surfaces, tree, np.concatenate([a[keep], b[keep]])).reshape(2, -1)
+    ends = nearest(np.concatenate([a[keep], b[keep]]))[1].reshape(2, -1)
     keep = keep[np.all(ends > min_clearance, axis=0)]
     a, b, mid, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, mid, near_a, r_a, q_a, q_b))
-    near_b = _nearest(tree, q_b)
+    near_b, _ = nearest(q_b)
     ok = near_b != near_a
     a, b, mid, near_a, near_b, r_a, q_a = (x[ok] for x in (a, b, mid, near_a, near_b, r_a, q_a))
 
     # the ridge graph
     G = nx.Graph()
-    ka = [tuple(p) for p in np.round(a, 7)]
-    kb = [tuple(p) for p in np.round(b, 7)]
+    ka = list(map(tuple, np.round(a, 7).tolist()))
+    kb = list(map(tuple, np.round(b, 7).tolist()))
     length = np.linalg.norm(b - a, axis=1)
     cost = length * (1.0 + clearance_weight * np.exp(-np.maximum(r_a, 0.0) / clearance_scale))
-    for i in range(len(a)):
-        if ka[i] == kb[i]:
-            continue
-        G.add_edge(ka[i], kb[i], cost=float(cost[i]), piece=i)
+    G.add_edges_from((ka[i], kb[i], {"cost": c, "piece": i})
+                     for i, c in enumerate(cost.tolist()) if ka[i] != kb[i])
     nodes = list(G.nodes)
     node_xy = np.array(nodes, dtype=float).reshape(-1, 2)
     max_clearance = float(r_a.max()) if len(r_a) else 0.0
@@ -183,7 +180,7 @@ def build_crisp_graph(
     G.add_node("goal")
     if len(node_xy):
         idx = np.arange(len(node_xy))
-        r_n = _nearest_r(surfaces, tree, node_xy)
+        r_n = nearest(node_xy)[1]
         dg = np.linalg.norm(node_xy - goal, axis=1)
         in_cell = idx[dg <= r_n]
         if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
@@ -229,24 +226,32 @@ def build_crisp_graph(
     # branches: connected runs of pieces with the same (left, right) surfaces
     K = len(surfaces)
     key = left * K + right
-    branch = -np.ones(len(starts), int)
-    n_branch = 0
-    for k in np.unique(key):
-        sel = np.flatnonzero(key == k)
-        H = nx.Graph()
-        for j in sel:
-            s, e = tuple(np.round(starts[j], 7)), tuple(np.round(ends[j], 7))
-            H.add_edge(s, e)
-            H.add_edge(("p", j), s)
-        for comp in nx.connected_components(H):
-            members = [n[1] for n in comp if isinstance(n[0], str)]
-            branch[members] = n_branch
-            n_branch += 1
+    # pieces of one key that share an end are one branch: components of the graph on
+    # (key, end point) nodes; branches numbered by key, then by their first piece
+    _, end_id = np.unique(np.round(np.r_[starts, ends], 7), axis=0, return_inverse=True)
+    end_id = end_id.ravel()
+    n_ends = int(end_id.max()) + 1
+    _, node = np.unique(np.r_[key, key] * n_ends + end_id, return_inverse=True)
+    node = node.ravel()
+    u, v = node[: len(starts)], node[len(starts):]
+    H = nx.Graph()
+    H.add_nodes_from(range(int(node.max()) + 1))
+    H.add_edges_from(zip(u.tolist(), v.tolist(), strict=True))
+    comp_of = np.zeros(H.number_of_nodes(), int)
+    for c, members in enumerate(nx.connected_components(H)):
+        comp_of[list(members)] = c
+    comp = comp_of[u]
+    first = np.full(comp.max() + 1, len(starts))
+    np.minimum.at(first, comp, np.arange(len(starts)))
+    order = np.lexsort((first, key[first]))
+    rank = np.empty(len(order), int)
+    rank[order] = np.arange(len(order))
+    branch = rank[comp]
+    n_branch = len(order)
     pieces = np.c_[starts, ends]
     lines = shapely.linestrings(pieces.reshape(-1, 2, 2))
-    branch_geoms = np.array(
-        [shapely.multilinestrings(lines[branch == k]) for k in range(n_branch)], dtype=object
-    )
+    by_branch = np.argsort(branch, kind="stable")
+    branch_geoms = np.asarray(shapely.multilinestrings(lines[by_branch], indices=branch[by_branch]), dtype=object)
     b_left = np.zeros(n_branch, int)
     b_right = np.zeros(n_branch, int)
     b_left[branch], b_right[branch] = left, right
@@ -256,17 +261,42 @@ def build_crisp_graph(
                       max_clearance, stats)
 
 
-def _nearest(tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:
-    """Index of the nearest geometry to each point (the first of any ties)."""
-    inp, idx = tree.query_nearest(shapely.points(xy))
-    out = np.full(len(xy), np.iinfo(np.int64).max)
-    np.minimum.at(out, inp, idx)  # ties (parts sharing a vertex): the lowest surface index
-    return out
+class _Nearest:
+    """Nearest surface to points (lowest index among ties), numpy first, shapely for the rest.
 
+    A grid lists the surfaces within ``reach`` of each cell; a point whose nearest listed
+    surface lies within ``reach`` has found its true nearest (any unlisted one is farther).
+    The few others (open spaces) are answered by an ``STRtree`` of the surfaces.
+    """
 
-def _nearest_r(surfaces: SurfaceSet, tree: shapely.STRtree, xy: np.ndarray) -> np.ndarray:
-    r, _ = surfaces.evaluate(xy, _nearest(tree, xy))
-    return r
+    def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5):
+        self.surfaces = surfaces
+        self.reach = float(reach)
+        self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell)
+        self._tree: shapely.STRtree | None = None
+
+    def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
+        cand = self.grid.candidates(xy)
+        pi, ci = np.nonzero(cand >= 0)
+        r_all, _ = self.surfaces.evaluate(xy[pi], cand[pi, ci])
+        R = np.full(cand.shape, np.inf)
+        R[pi, ci] = r_all
+        key = np.round(R, 9)  # equal up to rounding: a vertex shared by two parts
+        best = key.min(axis=1, initial=np.inf)
+        ids = np.where(key == best[:, None], cand, np.iinfo(np.int64).max)
+        idx = ids.min(axis=1, initial=np.iinfo(np.int64).max)
+        r = R[np.arange(len(xy)), np.argmin(ids, axis=1)]
+        far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
+        if len(far):
+            if self._tree is None:
+                self._tree = shapely.STRtree(self.surfaces.geometries())
+            inp, found = self._tree.query_nearest(shapely.points(xy[far]))
+            out = np.full(len(far), np.iinfo(np.int64).max)
+            np.minimum.at(out, inp, found)  # ties (parts sharing a vertex): the lowest index
+            idx[far] = out
+            r[far], _ = self.surfaces.evaluate(xy[far], out)
+        return idx, r
 
 
 def _free_space(surfaces: SurfaceSet, obstacles, arena):
@@ -305,13 +335,9 @@ class BranchIndex:
         d = self.b - self.a
         self._d = d
         self._inv_len2 = 1.0 / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-        nx_, ny_ = self.shape
-        ix, iy = np.meshgrid(np.arange(nx_), np.arange(ny_), indexing="ij")
-        x0, y0 = xmin + ix.ravel() * cell, ymin + iy.ravel() * cell
         if len(seg):
-            tree = shapely.STRtree(shapely.linestrings(np.stack([self.a, self.b], 1)))
-            cell_idx, seg_idx = tree.query(shapely.box(x0, y0, x0 + cell, y0 + cell),
-                                           predicate="dwithin", distance=reach)
+            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, self.a[:, None], self.b[:, None],
+                                           np.zeros(len(seg), bool), reach)
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch

@@ -98,8 +98,8 @@ class FuzzyPlanner:
         self._w_tail = width / sigma
         self._wg = p.gr_width / sigma  # Gr width
         cell = 0.5
-        self._surface_grid = CandidateGrid(
-            self.surfaces.geometries(), self.arena,
+        self._surface_grid = CandidateGrid.for_surfaces(
+            self.surfaces, self.arena,
             # Rule I acts within sigma; the nearest surface of a free point is at most the largest
             # clearance away (the rivals ranked below it matter only as far as Gr reaches)
             reach=max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6, cell=cell,

@@ -14,12 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import shapely
 from shapely.geometry import LineString, Polygon
 
 from fuzzy_gym.geometry import arena_segments, convex_parts
 
-__all__ = ["SurfaceSet", "CandidateGrid"]
+__all__ = ["SurfaceSet", "CandidateGrid", "grid_pairs"]
 
 _CHUNK = 4096  # (point, surface) pairs evaluated per numpy pass
 
@@ -145,33 +144,104 @@ class SurfaceSet:
         return r, alpha
 
 
-class CandidateGrid:
-    """Per grid cell, the indices of geometries within ``reach`` of the cell (padded with -1)."""
+def _point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points ``p (P, 2)`` to the nearest of their segments ``a, b (P, E, 2)``."""
+    e = b - a
+    ap = p[:, None] - a
+    t = np.minimum(np.maximum(np.einsum("pej,pej->pe", ap, e) / np.maximum(np.einsum("pej,pej->pe", e, e), 1e-300),
+                              0.0), 1.0)
+    off = ap - t[..., None] * e
+    return np.sqrt(np.einsum("pej,pej->pe", off, off).min(axis=1))
 
-    def __init__(self, geoms: np.ndarray, bounds, reach: float, cell: float):
+
+def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray,
+               reach: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(cell_index, item_index)`` of every grid cell within ``reach`` of an item, in numpy.
+
+    Item ``g`` is the segments ``seg_a[g], seg_b[g] (E, 2)`` (padded with repeats); a
+    ``closed`` item is a convex polygon (counter-clockwise), the others are polylines.
+    Cells are indexed ``ix * ny + iy``. Pairs come from the cells overlapping each item's
+    bounding box grown by ``reach``; a cell whose centre lies within ``reach - h`` of the
+    item (``h`` the half diagonal) is in, one beyond ``reach + h`` is out, and in between
+    the exact distance between the cell and the item decides: there the two are disjoint
+    and it is attained at a vertex of one and an edge of the other.
+    """
+    nx_, ny_ = shape
+    ox, oy = origin
+    lo = np.minimum(seg_a.min(axis=1), seg_b.min(axis=1)) - reach
+    hi = np.maximum(seg_a.max(axis=1), seg_b.max(axis=1)) + reach
+    i0 = np.clip(np.floor((lo[:, 0] - ox) / cell).astype(np.int64), 0, nx_ - 1)
+    i1 = np.clip(np.floor((hi[:, 0] - ox) / cell).astype(np.int64), 0, nx_ - 1)
+    j0 = np.clip(np.floor((lo[:, 1] - oy) / cell).astype(np.int64), 0, ny_ - 1)
+    j1 = np.clip(np.floor((hi[:, 1] - oy) / cell).astype(np.int64), 0, ny_ - 1)
+    wx, wy = i1 - i0 + 1, j1 - j0 + 1
+    count = wx * wy
+    item = np.repeat(np.arange(len(seg_a)), count)
+    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
+    ix = i0[item] + k // wy[item]
+    iy = j0[item] + k % wy[item]
+    h = cell * np.sqrt(0.5)
+    keep = np.zeros(len(item), bool)
+    for s0 in range(0, len(item), _CHUNK):
+        sl = slice(s0, s0 + _CHUNK)
+        g = item[sl]
+        c = np.c_[ox + (ix[sl] + 0.5) * cell, oy + (iy[sl] + 0.5) * cell]
+        a, b = seg_a[g], seg_b[g]
+        d = _point_segments(c, a, b)
+        e = b - a
+        inside = closed[g] & (e[..., 0] * (c[:, None, 1] - a[..., 1]) - e[..., 1] * (c[:, None, 0] - a[..., 0])
+                              >= 0.0).all(axis=1)
+        d = np.where(inside, 0.0, d)
+        sure = d <= reach - h
+        band = np.flatnonzero(~sure & (d <= reach + h))
+        if len(band):
+            cb, ab, bb = c[band], a[band], b[band]
+            half = 0.5 * cell
+            # item vertices to the cell box
+            verts = np.concatenate([ab, bb], axis=1)
+            gap = np.maximum(np.abs(verts - cb[:, None]) - half, 0.0)
+            d_v = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
+            # cell corners to the item's edges
+            corners = cb[:, None] + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
+            d_c = _point_segments(corners.reshape(-1, 2), np.repeat(ab, 4, axis=0),
+                                  np.repeat(bb, 4, axis=0)).reshape(-1, 4).min(axis=1)
+            # a cell this close might overlap the item, where the formula does not hold: keep it
+            sure[band] = (np.minimum(d_v, d_c) <= reach) | (d[band] <= h)
+        keep[sl] = sure
+    return ix[keep] * ny_ + iy[keep], item[keep]
+
+
+class CandidateGrid:
+    """Per grid cell, the indices of items within ``reach`` of the cell (padded with -1).
+
+    Items are padded segment arrays as in :func:`grid_pairs` (a :class:`SurfaceSet`'s
+    convex parts and walls, via :meth:`for_surfaces`).
+    """
+
+    def __init__(self, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray, bounds, reach: float,
+                 cell: float):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
         nx, ny = self.shape
-        ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-        x0 = xmin + ix.ravel() * cell
-        y0 = ymin + iy.ravel() * cell
-        boxes = shapely.box(x0, y0, x0 + cell, y0 + cell)
-        if len(geoms):
-            tree = shapely.STRtree(geoms)
-            cell_idx, geom_idx = tree.query(boxes, predicate="dwithin", distance=reach)
+        if len(seg_a):
+            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell, seg_a, seg_b, closed, reach)
         else:
             cell_idx = geom_idx = np.zeros(0, int)
         counts = np.bincount(cell_idx, minlength=nx * ny)
         width = max(int(counts.max()) if len(counts) else 0, 1)
         table = -np.ones((nx * ny, width), dtype=np.int64)
-        order = np.argsort(cell_idx, kind="stable")
+        order = np.lexsort((geom_idx, cell_idx))
         cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
         starts = np.r_[0, np.cumsum(counts)[:-1]]
         col = np.arange(len(cell_sorted)) - starts[cell_sorted]
         table[cell_sorted, col] = geom_sorted
         self.table = table
+
+    @classmethod
+    def for_surfaces(cls, surfaces: SurfaceSet, bounds, reach: float, cell: float) -> CandidateGrid:
+        return cls(surfaces.seg_a, surfaces.seg_b, surfaces.is_polygon, bounds, reach, cell)
 
     def candidates(self, points: np.ndarray) -> np.ndarray:
         """``(n, width)`` candidate indices for each point (-1 = none)."""
