@@ -96,15 +96,72 @@ class CrispGraph:
     right: np.ndarray  # (B,)
     max_clearance: float
     stats: dict = field(default_factory=dict)
+    # kept for :func:`build_crisp_graph`'s local update: boundary samples and Voronoi edges
+    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    voronoi: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (np.zeros((0, 2)), np.zeros((0, 2))))
 
 
-def _sample_boundaries(obstacles, arena, spacing: float) -> np.ndarray:
+def _sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
     xmin, ymin, xmax, ymax = arena
-    geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior]
+    geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior] if walls else []
     geoms += [shapely.Polygon(v).exterior for v in obstacles]
     dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
     pts = shapely.get_coordinates(dense)
     return np.unique(np.round(pts, 9), axis=0)
+
+
+def _voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
+    """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
+    (the others are far from the samples: inside obstacles or outside)."""
+    box = shapely.box(*arena)
+    edges = shapely.voronoi_polygons(MultiPoint(samples), only_edges=True, extend_to=box)
+    coords = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
+    a, b = coords[:, 0], coords[:, 1]
+    xmin, ymin, xmax, ymax = arena
+    lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
+    inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)
+    return a[inside], b[inside]
+
+
+@dataclass
+class _LocalUpdate:
+    """The Voronoi edges after adding one obstacle, recomputed only near it.
+
+    Sites (boundary samples) of the new obstacle change the diagram only where they are
+    nearer than the old sites. A free point's nearest old site is at most
+    ``reach = max clearance + radius + spacing`` away, so an old edge farther than
+    ``cut = reach + spacing`` from the new obstacle is unchanged at its free points (the
+    rest of it is filtered out in both diagrams). Edges within ``cut`` come from the
+    diagram of the sites within ``exact + reach``, which is exact at free points within
+    ``exact = cut + reach + spacing``; :func:`build_crisp_graph` checks that every such
+    edge with a free end has both ends in that zone (else it builds the whole diagram).
+    """
+
+    samples: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    from_local: np.ndarray  # (E,) bool: the edge comes from the local diagram
+    far_end: np.ndarray  # (E,) bool: an end lies beyond the exact zone
+
+    @classmethod
+    def compute(cls, previous: CrispGraph, vertices, arena, spacing: float, radius: float) -> _LocalUpdate:
+        poly = shapely.Polygon(np.asarray(vertices, dtype=float))
+        shapely.prepare(poly)
+        reach = previous.max_clearance + radius + spacing
+        cut = reach + spacing
+        exact = cut + reach + spacing
+        new = _sample_boundaries([vertices], arena, spacing, walls=False)
+        samples = np.unique(np.r_[previous.samples, new], axis=0)
+        oa, ob = previous.voronoi
+        keep = shapely.distance(poly, shapely.linestrings(np.stack([oa, ob], 1))) >= cut
+        window = samples[shapely.distance(poly, shapely.points(samples)) <= exact + reach]
+        la, lb = _voronoi_edges(window, arena)
+        take = shapely.distance(poly, shapely.linestrings(np.stack([la, lb], 1))) < cut
+        far = (shapely.distance(poly, shapely.points(la)) > exact) | (shapely.distance(poly, shapely.points(lb)) > exact)
+        n_old = int(keep.sum())
+        return cls(samples, np.r_[oa[keep], la[take]], np.r_[ob[keep], lb[take]],
+                   np.r_[np.zeros(n_old, bool), np.ones(int(take.sum()), bool)],
+                   np.r_[np.zeros(n_old, bool), far[take]])
 
 
 def build_crisp_graph(
@@ -116,6 +173,8 @@ def build_crisp_graph(
     min_clearance: float = 0.0,
     clearance_weight: float = 1.0,
     clearance_scale: float = 0.5,
+    previous: CrispGraph | None = None,
+    added=None,
 ) -> CrispGraph:
     """The crisp graph of eq. 11 as a directed networkx graph.
 
@@ -127,21 +186,21 @@ def build_crisp_graph(
     clearance_weight, clearance_scale : edge cost is
         ``length * (1 + clearance_weight * exp(-clearance / clearance_scale))``,
         so the path prefers wide passages, by at most a factor ``1 + weight``.
+    previous, added : the graph before the obstacle ``added`` (vertices, already in
+        ``surfaces`` and ``obstacles``) was added: the Voronoi diagram is then recomputed
+        only near it (:class:`_LocalUpdate`); the result is that of a full build.
     """
     goal = np.asarray(goal, dtype=float)
     radius = surfaces.radius
-    samples = _sample_boundaries(obstacles, arena, spacing)
-    box = shapely.box(*arena)
-    edges = shapely.voronoi_polygons(MultiPoint(samples), only_edges=True, extend_to=box)
-    coords = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
-    a, b = coords[:, 0], coords[:, 1]
+    local = None
+    if previous is not None and added is not None and len(previous.samples):
+        local = _LocalUpdate.compute(previous, added, arena, spacing, radius)
+        samples, a, b = local.samples, local.a, local.b
+    else:
+        samples = _sample_boundaries(obstacles, arena, spacing)
+        a, b = _voronoi_edges(samples, arena)
+    voronoi = (a, b)
     mid = 0.5 * (a + b)
-    xmin, ymin, xmax, ymax = arena
-    # Voronoi edges far from the samples (inside obstacles, outside the arena) are long and
-    # are not ridges of the free space: keep short pieces with both ends in the arena
-    lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
-    inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)
-    a, b, mid = a[inside], b[inside], mid[inside]
 
     # exact nearest surface and point at each ridge midpoint
     nearest = _Nearest(surfaces, arena, reach=10 * radius + 2 * spacing)
@@ -158,6 +217,11 @@ def build_crisp_graph(
     keep = np.flatnonzero((r_a > min_clearance) & (separation >= lam))
     # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
     ends = nearest(np.concatenate([a[keep], b[keep]]))[1].reshape(2, -1)
+    if local is not None:
+        suspect = local.far_end[keep] & np.any(ends > min_clearance, axis=0)
+        if suspect.any():  # a free end outside the zone where the local diagram is exact
+            return build_crisp_graph(surfaces, obstacles, arena, goal, spacing, min_clearance,
+                                     clearance_weight, clearance_scale)
     keep = keep[np.all(ends > min_clearance, axis=0)]
     a, b, mid, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, mid, near_a, r_a, q_a, q_b))
     near_b, _ = nearest(q_b)
@@ -215,7 +279,7 @@ def build_crisp_graph(
     if not starts:
         empty = np.zeros(0, int)
         return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
-                          empty, empty, max_clearance)
+                          empty, empty, max_clearance, {"local_update": local is not None}, samples, voronoi)
     starts, ends, gens = np.array(starts), np.array(ends), np.array(gens)
     d = ends - starts
     rel = q_a[gens] - 0.5 * (starts + ends)
@@ -256,9 +320,9 @@ def build_crisp_graph(
     b_right = np.zeros(n_branch, int)
     b_left[branch], b_right[branch] = left, right
     stats = {"samples": len(samples), "ridge_pieces": len(a), "branches": n_branch,
-             "nodes": G.number_of_nodes()}
+             "nodes": G.number_of_nodes(), "local_update": local is not None}
     return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
-                      max_clearance, stats)
+                      max_clearance, stats, samples, voronoi)
 
 
 class _Nearest:

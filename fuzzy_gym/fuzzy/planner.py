@@ -48,6 +48,14 @@ def _rank(S: np.ndarray, ids: np.ndarray) -> np.ndarray:
     return order[rows, by_value]
 
 
+def _behind_line(x: np.ndarray, q: np.ndarray, alpha: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """A lower bound on the distance from ``x`` to a convex surface whose nearest point to some
+    outside point (at distance ``d > 0``) is ``q`` with outward normal ``alpha``: the surface lies
+    behind the line through ``q`` normal to ``alpha``. ``-inf`` (no bound) where ``d <= 0``."""
+    lb = np.einsum("ij,ij->i", x - q, alpha)
+    return np.where(d > 1e-12, lb, -np.inf)
+
+
 class FuzzyPlanner:
     """Reference velocity field of eq. 17 over a map of polygon obstacles.
 
@@ -79,11 +87,12 @@ class FuzzyPlanner:
         s: Scenario = load_scenario(scenario)
         return cls(s.obstacles, s.arena, s.goal, s.robot_radius, FuzzyParams(**params))
 
-    def _rebuild_graph(self) -> None:
+    def _rebuild_graph(self, added=None) -> None:
         p = self.params
         self.crisp: CrispGraph = build_crisp_graph(
             self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
             clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
+            previous=getattr(self, "crisp", None) if added is not None else None, added=added,
         )
         if self._widths is None:  # fixed at construction: a new obstacle only lowers clearances
             clear = max(self.crisp.max_clearance, 2 * self.spacing)
@@ -132,7 +141,7 @@ class FuzzyPlanner:
             raise
         self.obstacles.append(verts)
         self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
-        self._rebuild_graph()
+        self._rebuild_graph(added=verts)
 
     # --- the field --------------------------------------------------------------------------
     def velocity(self, p) -> np.ndarray:
@@ -207,27 +216,39 @@ class FuzzyPlanner:
         if m > 1:
             # nearest point on each top surface
             r_top = R[rows[:, None], col]
-            q = pts[:, None] - (np.where(np.isfinite(r_top), r_top, 0.0) + rad)[..., None] * A[rows[:, None], col]
+            a_top = A[rows[:, None], col]
+            q = pts[:, None] - (np.where(np.isfinite(r_top), r_top, 0.0) + rad)[..., None] * a_top
             ci_, cj_ = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
             rr, pp = np.nonzero((top_id[:, ci_] >= 0) & (top_id[:, cj_] >= 0))
-            si_, sj_ = top_id[rr, ci_[pp]], top_id[rr, cj_[pp]]
-            q_mid = 0.5 * (q[rr, ci_[pp]] + q[rr, cj_[pp]])
+            pi_, pj_ = ci_[pp], cj_[pp]
+            si_, sj_ = top_id[rr, pi_], top_id[rr, pj_]
+            qi, qj = q[rr, pi_], q[rr, pj_]
+            q_mid = 0.5 * (qi + qj)
             # ...or when surface j is seen only through surface i (the way from the point to j's
             # nearest point crosses i): a pocket behind a wall is no rival
             # (parts of one concave obstacle: its pocket seen through its own wall)
             own = sf.owner
-            same = np.flatnonzero((own[si_] == own[sj_]) & (own[si_] >= 0))
-            p_same = pts[rr[same], None]
-            probe = p_same + _SIGHT[None, :, None] * (q[rr[same], cj_[pp[same]]][:, None] - p_same)
+            same = (own[si_] == own[sj_]) & (own[si_] >= 0)
+            # Shortcuts that change no result: a convex surface seen from outside lies behind the
+            # line through its nearest point q normal to alpha, so (x - q) . alpha bounds the
+            # distance from x to it below; the midpoint is evaluated only when the bounds leave
+            # the gap test open, and the sight line only when it reaches behind that line.
+            lb_i = _behind_line(q_mid, qi, a_top[rr, pi_], r_top[rr, pi_] + rad)
+            lb_j = _behind_line(q_mid, qj, a_top[rr, pj_], r_top[rr, pj_] + rad)
+            test = np.flatnonzero(np.minimum(lb_i, lb_j) < 0.5 * self.spacing + 1e-9)
+            look = np.flatnonzero(same & (_behind_line(qj, qi, a_top[rr, pi_], r_top[rr, pi_] + rad) < 1e-9))
+            p_look = pts[rr[look], None]
+            probe = p_look + _SIGHT[None, :, None] * (qj[look][:, None] - p_look)
             # one pass for the midpoints (against both surfaces) and the sight probes
-            r_all, _ = sf.evaluate(np.concatenate([q_mid, q_mid, probe.reshape(-1, 2)]),
-                                   np.concatenate([si_, sj_, np.repeat(si_[same], len(_SIGHT))]))
-            npair = len(rr)
-            gap = np.minimum(r_all[:npair], r_all[npair:2 * npair]) + rad
+            r_all, _ = sf.evaluate(np.concatenate([q_mid[test], q_mid[test], probe.reshape(-1, 2)]),
+                                   np.concatenate([si_[test], sj_[test], np.repeat(si_[look], len(_SIGHT))]))
+            npair, nt = len(rr), len(test)
+            gap = np.full(npair, np.inf)
+            gap[test] = np.minimum(r_all[:nt], r_all[nt:2 * nt]) + rad
             behind = np.zeros(npair, bool)
-            behind[same] = (r_all[2 * npair:].reshape(len(same), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
+            behind[look] = (r_all[2 * nt:].reshape(len(look), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             hide = (gap < 0.5 * self.spacing) | behind
-            top_S[rr[hide], cj_[pp[hide]]] = -np.inf
+            top_S[rr[hide], pj_[hide]] = -np.inf
             resort = _rank(top_S, top_id)
             top_S = top_S[rows[:, None], resort]
             col = col[rows[:, None], resort]
@@ -293,9 +314,14 @@ class FuzzyPlanner:
             # a passage only where free space separates the two surfaces: the midpoint of their
             # nearest points lies off both (on a decomposition seam, at a shared vertex or between
             # two stretches of one straight line it lies on an obstacle: the locus there is no path)
-            q_mid = pts[bp] - 0.5 * ((rl + rad)[:, None] * al + (rr_ + rad)[:, None] * ar)
-            r_mid, _ = sf.evaluate(np.concatenate([q_mid, q_mid]), np.concatenate([L, Rs]))
-            gap = np.minimum(r_mid[:len(bp)], r_mid[len(bp):]) + rad
+            q_l, q_r = pts[bp] - (rl + rad)[:, None] * al, pts[bp] - (rr_ + rad)[:, None] * ar
+            q_mid = 0.5 * (q_l + q_r)
+            # evaluated only where the bounds of the shortcut above leave the gap below 0.5 rad
+            lb = np.minimum(_behind_line(q_mid, q_l, al, rl + rad), _behind_line(q_mid, q_r, ar, rr_ + rad))
+            test = np.flatnonzero(lb < 0.5 * rad + 1e-9)
+            r_mid, _ = sf.evaluate(np.concatenate([q_mid[test], q_mid[test]]), np.concatenate([L[test], Rs[test]]))
+            gap = np.full(len(bp), np.inf)
+            gap[test] = np.minimum(r_mid[:len(test)], r_mid[len(test):]) + rad
             # eq. 12: Eq of the two surfaces at the point, in the goal's region faded out (Rules II/IV
             # lead there); its Gr part ("both above the others") is measured along the crisp graph:
             # the nearest edge that passes the tests above has Gr = 1, others fade within gr_width

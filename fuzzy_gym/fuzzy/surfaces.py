@@ -238,14 +238,18 @@ class CandidateGrid:
         col = np.arange(len(cell_sorted)) - starts[cell_sorted]
         table[cell_sorted, col] = geom_sorted
         self.table = table
+        self.counts = counts
 
     @classmethod
     def for_surfaces(cls, surfaces: SurfaceSet, bounds, reach: float, cell: float) -> CandidateGrid:
         return cls(surfaces.seg_a, surfaces.seg_b, surfaces.is_polygon, bounds, reach, cell)
 
     def candidates(self, points: np.ndarray) -> np.ndarray:
-        """``(n, width)`` candidate indices for each point (-1 = none)."""
+        """``(n, width)`` candidate indices for each point (-1 = none); ``width`` is the longest
+        list among the points' cells, so a query does not pay for the most crowded cell of the map."""
         ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
         i = np.minimum(np.maximum(ij[:, 0], 0), self.shape[0] - 1)
         j = np.minimum(np.maximum(ij[:, 1], 0), self.shape[1] - 1)
-        return self.table[i * self.shape[1] + j]
+        cells = i * self.shape[1] + j
+        width = max(int(self.counts[cells].max(initial=0)), 1)
+        return self.table[cells, :width]

@@ -108,6 +108,28 @@ def test_add_obstacle_updates_rules_and_graph():
         p.add_obstacle([(0, 0), (1, 1)])
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
+    """add_obstacle recomputes the Voronoi diagram only near the new obstacle: the crisp graph
+    (pieces, their surfaces, branches) is the one a planner built with the obstacle has."""
+    s = fuzzy_gym.generate_scenario(seed, n_obstacles=20)
+    corner = np.asarray(s.obstacles[0], float)[0]  # a square touching an existing obstacle
+    sq = [(corner[0] - 0.6, corner[1] - 0.6), (corner[0], corner[1] - 0.6), tuple(corner),
+          (corner[0] - 0.6, corner[1])]
+    p = FuzzyPlanner.from_scenario(s)
+    p.add_obstacle(sq)
+    fresh = FuzzyPlanner.from_scenario(s.with_obstacles([sq]))
+    assert p.crisp.stats["local_update"] and not fresh.crisp.stats["local_update"]
+    assert p.crisp.stats["samples"] == fresh.crisp.stats["samples"]
+
+    def pieces(c):
+        return sorted(map(tuple, np.c_[np.round(c.pieces, 6), c.piece_left, c.piece_right].tolist()))
+
+    assert pieces(p.crisp) == pieces(fresh.crisp)
+    np.testing.assert_array_equal(p.crisp.left, fresh.crisp.left)
+    np.testing.assert_array_equal(p.crisp.right, fresh.crisp.right)
+
+
 def _integrate(planner, scenario, start, steps=4000, h=0.05):
     free = scenario.free_space()
     x = np.array(start, dtype=float)
