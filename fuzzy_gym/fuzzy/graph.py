@@ -437,6 +437,6 @@ class BranchIndex:
         off = ap - t[:, None] * self._d[k]
         dist = np.sqrt(np.einsum("ij,ij->i", off, off))
         br = self.branch[k]
-        new = np.r_[True, (pt[1:] != pt[:-1]) | (br[1:] != br[:-1])]
+        new = np.concatenate(([True], (pt[1:] != pt[:-1]) | (br[1:] != br[:-1])))
         first = np.flatnonzero(new)
         return pt[first], br[first], np.minimum.reduceat(dist, first)

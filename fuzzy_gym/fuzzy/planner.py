@@ -36,6 +36,7 @@ __all__ = ["FuzzyPlanner"]
 _SIGHT = np.linspace(0.05, 0.95, 8)  # fractions of the way to a rival's nearest point probed for sight
 _SIMPLIFY = 0.05  # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
+_PAIRS = {m: np.triu_indices(m, 1) for m in range(2, _TOP + 3)}  # read-only table of index pairs
 
 
 def _rank(S: np.ndarray, ids: np.ndarray) -> np.ndarray:
@@ -218,7 +219,7 @@ class FuzzyPlanner:
             r_top = R[rows[:, None], col]
             a_top = A[rows[:, None], col]
             q = pts[:, None] - (np.where(np.isfinite(r_top), r_top, 0.0) + rad)[..., None] * a_top
-            ci_, cj_ = np.triu_indices(m, 1)  # every pair of the top surfaces, i ranked above j
+            ci_, cj_ = _PAIRS[m]  # every pair of the top surfaces, i ranked above j
             rr, pp = np.nonzero((top_id[:, ci_] >= 0) & (top_id[:, cj_] >= 0))
             pi_, pj_ = ci_[pp], cj_[pp]
             si_, sj_ = top_id[rr, pi_], top_id[rr, pj_]
@@ -305,7 +306,7 @@ class FuzzyPlanner:
             pair = np.minimum(L, Rs) * K + np.maximum(L, Rs)
             o = np.lexsort((dist, pair, bp))
             bp, br, L, Rs, pair, dist = bp[o], br[o], L[o], Rs[o], pair[o], dist[o]
-            first = np.r_[True, (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])]
+            first = np.concatenate(([True], (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])))
             bp, br, L, Rs, dist = bp[first], br[first], L[first], Rs[first], dist[first]
             rl, al = lookup(bp, L)
             rr_, ar = lookup(bp, Rs)
@@ -336,10 +337,10 @@ class FuzzyPlanner:
             # index). Where two routes round an obstacle cost the same, the point lies on a saddle of
             # the field; blended, the two drifts cancel along the mirror line and hold the robot on it.
             bpf, muf, brf = bp[fired], mu[fired], br[fired]
-            o = np.lexsort((brf, -muf, bpf))
+            o = np.lexsort((brf, -np.round(muf, 9), bpf))  # near-ties (mirror maps) by branch index
             lead = np.full(n, -1)
             lead[bpf[o][::-1]] = o[::-1]  # the first of each point's run in o: its strongest drift
-            agree = np.einsum("ij,ij->i", n_ij, n_ij[lead[bpf]]) >= 0.0
+            agree = np.einsum("ij,ij->i", n_ij, n_ij[lead[bpf]]) > 1e-9  # perpendicular ones dropped too
             bpf, muf, n_ij = bpf[agree], muf[agree], n_ij[agree]
             terms.append((bpf, muf, prm.drift, n_ij))
             drift_w = np.bincount(bpf, muf, minlength=n)

@@ -18,8 +18,9 @@ R_MINUS_90 = np.array([[0.0, 1.0], [-1.0, 0.0]])
 
 def unit(v: np.ndarray) -> np.ndarray:
     """Row-wise unit vectors; zero rows stay zero."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
-    return np.divide(v, n, out=np.zeros_like(v, dtype=float), where=n > 1e-12)
+    v = np.asarray(v, dtype=float)
+    n = np.sqrt((v * v).sum(axis=-1, keepdims=True))
+    return v * np.where(n > 1e-12, 1.0 / np.maximum(n, 1e-12), 0.0)
 
 
 def avoid_direction(alpha: np.ndarray) -> np.ndarray:

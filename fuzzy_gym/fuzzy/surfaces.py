@@ -139,7 +139,7 @@ class SurfaceSet:
         if inside.any():
             vec[inside] = p[inside] - self.centroid[idx[inside]]
         norm = np.sqrt(vec[:, 0] ** 2 + vec[:, 1] ** 2)[:, None]
-        alpha = np.divide(vec, norm, out=np.zeros_like(vec), where=norm > 1e-12)
+        alpha = vec * np.where(norm > 1e-12, 1.0 / np.maximum(norm, 1e-12), 0.0)
         r = np.where(inside, -self.radius - dist, dist - self.radius)
         return r, alpha
 
