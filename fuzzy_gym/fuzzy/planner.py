@@ -111,7 +111,8 @@ class FuzzyPlanner:
         self._surface_grid = CandidateGrid.for_surfaces(
             self.surfaces, self.arena,
             # Rule I acts within sigma; the nearest surface of a free point is at most the largest
-            # clearance away (the rivals ranked below it matter only as far as Gr reaches)
+            # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule
+            # IV's "goal above all others" sees every surface listed, so the reach is one for all)
             reach=max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6, cell=cell,
         )
         # the crisp edge a point faces lies at most the largest clearance away along its normal
@@ -133,8 +134,13 @@ class FuzzyPlanner:
         """Add an obstacle at any time: its Rule I surfaces, the graph and the edge directions.
 
         The obstacle's convex parts are appended to the surfaces (the others
-        are kept, not decomposed again) and the crisp graph is rebuilt and
-        re-directed; ``sigma`` is kept (a new obstacle only lowers clearances).
+        are kept, not decomposed again). The Voronoi diagram behind the crisp
+        graph is recomputed only near the new obstacle (the rest of it cannot
+        change; see ``graph._LocalUpdate``), then the ridges are filtered, the
+        graph re-weighted and every edge re-directed by a new Dijkstra from the
+        goal: a new obstacle can change the best route anywhere. The result is
+        the crisp graph of a planner built with the obstacle; ``sigma`` and the
+        edge widths are kept (a new obstacle only lowers clearances).
         """
         try:
             verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
