@@ -120,6 +120,8 @@ class SurfaceSet:
         pushed outward).
         """
         p = np.asarray(points, dtype=float)
+        if len(p) == 0:
+            return np.zeros(0), np.zeros((0, 2))
         if len(p) > _CHUNK:  # keep the (P, E, 2) temporaries in cache
             parts = [self.evaluate(p[i:i + _CHUNK], idx[i:i + _CHUNK]) for i in range(0, len(p), _CHUNK)]
             return np.concatenate([r for r, _ in parts]), np.concatenate([a for _, a in parts])

@@ -1,0 +1,68 @@
+"""The spatial indexes behind the planner agree with shapely's exact answers."""
+
+import numpy as np
+import pytest
+import shapely
+
+import fuzzy_gym
+from fuzzy_gym import FuzzyPlanner
+from fuzzy_gym.fuzzy.graph import _Nearest
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
+
+
+@pytest.fixture(scope="module")
+def world():
+    s = fuzzy_gym.generate_scenario(5, n_obstacles=15)
+    surfaces = SurfaceSet.build([np.asarray(o, float) for o in s.obstacles], s.arena, s.robot_radius)
+    return s, surfaces
+
+
+@pytest.mark.parametrize("reach", [0.33, 1.07, 2.71])  # off the 0.5 m grid (ties at = reach)
+def test_candidate_grid_is_shapely_dwithin(world, reach):
+    """Cells list exactly the surfaces within ``reach`` of the cell box (convex parts and walls)."""
+    s, surfaces = world
+    grid = CandidateGrid.for_surfaces(surfaces, s.arena, reach, 0.5)
+    nx, ny = grid.shape
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    x0, y0 = s.arena[0] + ix.ravel() * 0.5, s.arena[1] + iy.ravel() * 0.5
+    boxes = shapely.box(x0, y0, x0 + 0.5, y0 + 0.5)
+    cell, geom = shapely.STRtree(surfaces.geometries()).query(boxes, predicate="dwithin", distance=reach)
+    expected = {(int(c), int(g)) for c, g in zip(cell, geom, strict=True)}
+    got = {(c, int(g)) for c in range(nx * ny) for g in grid.table[c] if g >= 0}
+    assert got == expected
+
+
+def test_nearest_surface_matches_strtree(world):
+    s, surfaces = world
+    xy = np.random.default_rng(0).uniform(s.arena[:2], s.arena[2:], size=(4000, 2))
+    idx, r = _Nearest(surfaces, s.arena, reach=1.0)(xy)  # reach small: many points take the fallback
+    inp, found = shapely.STRtree(surfaces.geometries()).query_nearest(shapely.points(xy))
+    best = np.full(len(xy), np.iinfo(np.int64).max)
+    np.minimum.at(best, inp, found)
+    d_exact = shapely.distance(shapely.points(xy), surfaces.geometries()[best])
+    d_got = shapely.distance(shapely.points(xy), surfaces.geometries()[idx])
+    np.testing.assert_allclose(d_got, d_exact, atol=1e-9)  # same distance (a tie may pick another part)
+    assert (idx == best).mean() > 0.99
+    r_check, _ = surfaces.evaluate(xy, idx)
+    np.testing.assert_allclose(r, r_check)
+
+
+def test_branch_index_distances(world):
+    """The Rule III lookup finds every branch bounding the nearest surface's cell within reach,
+    at its distance to within the simplification tolerance."""
+    s, _ = world
+    p = FuzzyPlanner.from_scenario(s)
+    pts = np.random.default_rng(1).uniform(s.arena[:2], s.arena[2:], size=(300, 2))
+    t1 = p.surfaces.evaluate(np.repeat(pts, len(p.surfaces), 0), np.tile(np.arange(len(p.surfaces)), len(pts)))[0]
+    t1 = t1.reshape(len(pts), -1).argmin(1)
+    bp, br, dist = p._branches.query(pts, t1)
+    tol = 0.05 * p.spacing + 1e-9
+    crisp = p.crisp
+    for i in range(len(pts)):
+        bounding = np.flatnonzero((crisp.left == t1[i]) | (crisp.right == t1[i]))
+        d = shapely.distance(shapely.points(pts[i]), crisp.branch_geoms[bounding])
+        want = set(bounding[d <= p._branch_reach - tol].tolist())
+        got = dict(zip(br[bp == i].tolist(), dist[bp == i].tolist(), strict=True))
+        assert want <= set(got)
+        for b, db in got.items():
+            assert abs(db - d[bounding.tolist().index(b)]) <= tol
