@@ -27,25 +27,35 @@ def _add_bench(sub) -> None:
     p = sub.add_parser("bench", help="run a benchmark and print its figures")
     p.add_argument(
         "what",
-        choices=["env", "planner", "train"],
+        choices=["env", "planner", "train", "convergence"],
         help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings; "
-        "train: env steps/s of PPO training with 4 envs, pure and residual",
+        "train: env steps/s of PPO training with 4 envs, pure and residual; convergence: share of "
+        "a 0.5 m grid of free starts from which the fuzzy field reaches the goal, per bundled map",
     )
     p.add_argument(
         "--steps",
         type=int,
         default=None,
         help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000; "
-        "train: env steps per case, default 8192)",
+        "train: env steps per case, default 8192; not for convergence)",
     )
+    p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
     p.set_defaults(func=_run_bench)
 
 
 def _run_bench(args) -> int:
     import importlib
 
+    from fuzzy_gym.cli import UsageError
+
+    if args.steps is not None and args.what == "convergence":
+        raise UsageError("--steps: not an option of bench convergence")
+    if args.steps is not None and args.steps <= 0:
+        raise UsageError(f"--steps: must be positive, got {args.steps}")
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
+    if args.json is not None:
+        argv += ["--json", args.json]
     return int(mod.main(argv) or 0)
 
 

@@ -1,0 +1,31 @@
+"""``fuzzy-gym bench convergence`` end to end on a coarse grid."""
+
+import json
+
+import pytest
+
+from fuzzy_gym.bench import convergence as bench_convergence
+from fuzzy_gym.cli import main
+
+
+def test_bench_convergence_writes_json(tmp_path, capsys):
+    path = tmp_path / "conv.json"
+    argv = ["--scenario", "u_trap", "--generated", "1", "--obstacles", "4", "--spacing", "2.0",
+            "--json", str(path)]
+    assert bench_convergence.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "u_trap" in out and "generated_4-s0" in out
+    data = json.loads(path.read_text())
+    assert data["spacing"] == 2.0 and [m["map"] for m in data["maps"]] == ["u_trap", "generated_4-s0"]
+    u = data["maps"][0]
+    # the U-trap's field leads out of the trap from every start of the 2 m grid
+    assert u["starts"] > 50 and u["reached_fraction"] == 1.0 and u["stalled"] == 0 and u["collided"] == 0
+
+
+def test_bench_convergence_bad_input(capsys):
+    with pytest.raises(SystemExit) as exc:
+        bench_convergence.main(["--spacing", "0"])
+    assert exc.value.code == 2 and "--spacing" in capsys.readouterr().err
+    assert main(["bench", "convergence", "--steps", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "--steps" in err and len(err.strip().splitlines()) == 1
