@@ -335,6 +335,12 @@ def compare(
             runs = sorted({e["train_seed"] for e in eps})
             key = "train_seed"
         agg[label] = {"runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds"}
+        ratios = [e["path_ratio"] for e in eps if e["success"] and e.get("path_ratio") is not None]
+        agg[label]["pooled"] = {
+            "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
+            "collisions": sum(bool(e["collision"]) for e in eps),
+            "path_ratio_median": float(np.median(ratios)) if ratios else None,
+        }
         for metric in METRICS:
             mat = np.full((len(runs), len(names)), np.nan)
             for i, run_id in enumerate(runs):
@@ -430,12 +436,15 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         return f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
 
     methods = sorted({p["agents"][a][m]["method"] for a in p["agents"] for m in METRICS})
+    names = list(p["scenarios"])
+    shown = names if len(names) <= 8 else [*names[:3], "...", names[-1]]
     lines = [
         f"# Comparison on suite `{p['suite']}`",
         "",
         f"- training env: `{p['train_env']}`"
         + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario") else " (a new random map every reset)"),
-        f"- evaluated on: {', '.join(f'`{s}`' for s in p['scenarios'])}; {p['episodes']} episode(s) per scenario",
+        f"- evaluated on {len(names)} scenario(s): {', '.join(x if x == '...' else f'`{x}`' for x in shown)}; "
+        f"{p['episodes']} episode(s) per scenario",
         f"- {p['timesteps']} env steps per run, {p['seeds']} seed(s) per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s ({p['backend']})",
         "- cells: interquartile mean over runs x scenarios [95% stratified-bootstrap CI] "
@@ -450,6 +459,17 @@ def format_markdown(p: Mapping[str, Any]) -> str:
             f"| {label} | {a['runs']} {a['runs_are']} | {cell(a['success'], True)} | "
             f"{cell(a['collision'], True)} | {cell(a['path_ratio'], False)} | {cell(a['spl'], False)} |"
         )
+    lines += ["", "All episodes pooled (every seed and scenario):", "",
+              "| agent | episodes | success | collision | path ratio (median, successful) |",
+              "|---|---:|---:|---:|---:|"]
+    for label, a in p["agents"].items():
+        q = a.get("pooled")
+        if not q:
+            continue
+        n = max(q["episodes"], 1)
+        med = "-" if q["path_ratio_median"] is None else f"{q['path_ratio_median']:.3f}"
+        lines.append(f"| {label} | {q['episodes']} | {q['successes']} ({100 * q['successes'] / n:.0f}%) | "
+                     f"{q['collisions']} ({100 * q['collisions'] / n:.0f}%) | {med} |")
     lines += ["", "Learning curves: `learning_curves.png`; raw episodes: `raw/`; models: `runs/`.", ""]
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")

@@ -261,26 +261,31 @@ def build_crisp_graph(
 
     # direct every piece towards the goal; a piece off the shortest-path tree is split at
     # its middle and each half flows to its own end (a source, not a junction that stalls)
-    starts, ends, gens = [], [], []
-    for u_node, v_node, data in G.edges(data=True):
-        i = data["piece"]
-        if i < 0 or u_node not in dist or v_node not in dist:
-            continue
-        pu, pv = np.array(u_node), np.array(v_node)
-        if parent.get(u_node) == v_node:
-            starts.append(pu), ends.append(pv), gens.append(i)
-        elif parent.get(v_node) == u_node:
-            starts.append(pv), ends.append(pu), gens.append(i)
-        else:
-            m = 0.5 * (pu + pv)
-            starts += [m, m]
-            ends += [pu, pv]
-            gens += [i, i]
-    if not starts:
+    edges = [(u, v, d["piece"]) for u, v, d in G.edges(data=True)
+             if d["piece"] >= 0 and u in dist and v in dist]
+    if edges:
+        pu = np.array([e[0] for e in edges], dtype=float).reshape(-1, 2)
+        pv = np.array([e[1] for e in edges], dtype=float).reshape(-1, 2)
+        piece = np.array([e[2] for e in edges], dtype=int)
+        u_to_v = np.array([parent.get(u) == v for u, v, _ in edges], dtype=bool)
+        v_to_u = np.array([parent.get(v) == u for u, v, _ in edges], dtype=bool) & ~u_to_v
+        split = ~u_to_v & ~v_to_u
+        # one row per directed piece, in edge order (a split edge gives two halves)
+        reps = np.where(split, 2, 1)
+        row = np.repeat(np.arange(len(edges)), reps)
+        second = np.zeros(len(row), bool)
+        second[np.cumsum(reps)[split] - 1] = True
+        mid_pt = 0.5 * (pu + pv)
+        s_of = np.where(u_to_v[:, None], pu, pv)
+        e_of = np.where(u_to_v[:, None], pv, pu)
+        sp = split[row]
+        starts = np.where(sp[:, None], mid_pt[row], s_of[row])
+        ends = np.where(sp[:, None], np.where(second[:, None], pv[row], pu[row]), e_of[row])
+        gens = piece[row]
+    else:
         empty = np.zeros(0, int)
         return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
                           empty, empty, max_clearance, {"local_update": local is not None}, samples, voronoi)
-    starts, ends, gens = np.array(starts), np.array(ends), np.array(gens)
     d = ends - starts
     rel = q_a[gens] - 0.5 * (starts + ends)
     a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0

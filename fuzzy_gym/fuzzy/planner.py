@@ -118,7 +118,7 @@ class FuzzyPlanner:
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
-                                     cell=cell, tolerance=_SIMPLIFY * self.spacing)
+                                     cell=2 * cell, tolerance=_SIMPLIFY * self.spacing)
 
     @property
     def sigma(self) -> float:

@@ -62,7 +62,14 @@ def test_compare_end_to_end_local(tmp_path, suite):
         for seed in (0, 1):
             raw = json.loads((out / "raw" / f"{label}-s{seed}.json").read_text())
             assert raw["episodes"][0]["scenario"] == "small" and raw["seed"] == seed
+    base = json.loads((out / "raw" / "baselines.json").read_text())
+    oracle = [e for e in base if e["agent"] == "oracle"]
+    pooled = payload["agents"]["oracle"]["pooled"]
+    assert pooled["episodes"] == len(oracle) == 1
+    assert pooled["successes"] == sum(e["success"] for e in oracle)
+    assert payload["agents"]["ppo"]["pooled"]["episodes"] == 2  # 2 seeds x 1 scenario
     md = (out / "results.md").read_text()
+    assert "All episodes pooled" in md and f"| oracle | 1 | {pooled['successes']} (" in md
     for label in labels:
         assert f"| {label} |" in md
     assert (out / "learning_curves.png").stat().st_size > 1000
