@@ -129,25 +129,28 @@ class _LocalUpdate:
 
     Sites (boundary samples) of the new obstacle change the diagram only where they are
     nearer than the old sites. A free point's nearest old site is at most
-    ``reach = max clearance + radius + spacing`` away, so an old edge farther than
+    ``reach = max clearance + radius + 2 spacing`` away (the clearance is measured at ridge
+    midpoints and sites lie a spacing apart: a spacing of slack each), so an old edge farther than
     ``cut = reach + spacing`` from the new obstacle is unchanged at its free points (the
     rest of it is filtered out in both diagrams). Edges within ``cut`` come from the
     diagram of the sites within ``exact + reach``, which is exact at free points within
-    ``exact = cut + reach + spacing``; :func:`build_crisp_graph` checks that every such
-    edge with a free end has both ends in that zone (else it builds the whole diagram).
+    ``exact = cut + reach + spacing``. :func:`build_crisp_graph` checks both sides and
+    builds the whole diagram if either fails: every such edge with a free end has both
+    ends in that zone, and every clearance seen on a kept old edge is below ``reach``.
     """
 
     samples: np.ndarray
     a: np.ndarray
     b: np.ndarray
     from_local: np.ndarray  # (E,) bool: the edge comes from the local diagram
-    far_end: np.ndarray  # (E,) bool: an end lies beyond the exact zone
+    far_end: np.ndarray  # (E,) bool: a local edge with an end beyond the exact zone
+    cut: float
 
     @classmethod
     def compute(cls, previous: CrispGraph, vertices, arena, spacing: float, radius: float) -> _LocalUpdate:
         poly = shapely.Polygon(np.asarray(vertices, dtype=float))
         shapely.prepare(poly)
-        reach = previous.max_clearance + radius + spacing
+        reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
         new = _sample_boundaries([vertices], arena, spacing, walls=False)
@@ -161,7 +164,7 @@ class _LocalUpdate:
         n_old = int(keep.sum())
         return cls(samples, np.r_[oa[keep], la[take]], np.r_[ob[keep], lb[take]],
                    np.r_[np.zeros(n_old, bool), np.ones(int(take.sum()), bool)],
-                   np.r_[np.zeros(n_old, bool), far[take]])
+                   np.r_[np.zeros(n_old, bool), far[take]], cut)
 
 
 def build_crisp_graph(
@@ -193,7 +196,7 @@ def build_crisp_graph(
     goal = np.asarray(goal, dtype=float)
     radius = surfaces.radius
     local = None
-    if previous is not None and added is not None and len(previous.samples):
+    if previous is not None and added is not None and len(previous.samples) and len(previous.pieces):
         local = _LocalUpdate.compute(previous, added, arena, spacing, radius)
         samples, a, b = local.samples, local.a, local.b
     else:
@@ -219,7 +222,11 @@ def build_crisp_graph(
     ends = nearest(np.concatenate([a[keep], b[keep]]))[1].reshape(2, -1)
     if local is not None:
         suspect = local.far_end[keep] & np.any(ends > min_clearance, axis=0)
-        if suspect.any():  # a free end outside the zone where the local diagram is exact
+        old = ~local.from_local[keep]
+        seen = np.concatenate([r_a[keep][old], ends[:, old][ends[:, old] > min_clearance]])
+        if suspect.any() or (seen + radius + spacing >= local.cut).any():
+            # a free end outside the zone where the local diagram is exact, or a clearance
+            # beyond the bound that made the old edges safe to keep
             return build_crisp_graph(surfaces, obstacles, arena, goal, spacing, min_clearance,
                                      clearance_weight, clearance_scale)
     keep = keep[np.all(ends > min_clearance, axis=0)]

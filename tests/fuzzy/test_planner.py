@@ -129,6 +129,13 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     np.testing.assert_array_equal(p.crisp.left, fresh.crisp.left)
     np.testing.assert_array_equal(p.crisp.right, fresh.crisp.right)
 
+    # a local zone too small to be exact (clearance bound lied about) is caught: full build
+    q = FuzzyPlanner.from_scenario(s)
+    q.crisp.max_clearance = 0.0
+    q.add_obstacle(sq)
+    assert not q.crisp.stats["local_update"]
+    assert pieces(q.crisp) == pieces(fresh.crisp)
+
 
 def _integrate(planner, scenario, start, steps=4000, h=0.05):
     free = scenario.free_space()
