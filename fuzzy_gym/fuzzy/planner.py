@@ -261,11 +261,11 @@ class FuzzyPlanner:
             col = col[rows[:, None], resort]
             top_id = np.where(np.isfinite(top_S), top_id[rows[:, None], resort], -1)
         top_S, top_id, col = top_S[:, :_TOP], top_id[:, :_TOP], col[:, :_TOP]
-        if top_S.shape[1] < _TOP:
-            pad = ((0, 0), (0, _TOP - top_S.shape[1]))
-            top_S = np.pad(top_S, pad, constant_values=-np.inf)
-            top_id = np.pad(top_id, pad, constant_values=-1)
-            col = np.pad(col, pad)
+        if top_S.shape[1] < _TOP:  # fewer candidates than ranks: pad (np.pad costs ~50 us a call)
+            pad = (n, _TOP - top_S.shape[1])
+            top_S = np.concatenate([top_S, np.full(pad, -np.inf)], axis=1)
+            top_id = np.concatenate([top_id, np.full(pad, -1, dtype=top_id.dtype)], axis=1)
+            col = np.concatenate([col, np.zeros(pad, dtype=col.dtype)], axis=1)
 
         # goal surface (eq. 9) and the goal's region: Goal^G >= every obstacle surface (eq. 11)
         d_goal = np.linalg.norm(pts - self.goal, axis=1)
