@@ -314,8 +314,9 @@ class FuzzyPlanner:
             bp, br, L, Rs, pair, dist = bp[o], br[o], L[o], Rs[o], pair[o], dist[o]
             first = np.concatenate(([True], (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])))
             bp, br, L, Rs, dist = bp[first], br[first], L[first], Rs[first], dist[first]
-            rl, al = lookup(bp, L)
-            rr_, ar = lookup(bp, Rs)
+            nb = len(bp)
+            r_lr, a_lr = lookup(np.concatenate([bp, bp]), np.concatenate([L, Rs]))
+            rl, al, rr_, ar = r_lr[:nb], a_lr[:nb], r_lr[nb:], a_lr[nb:]
             sl = membership.generalized_surface(rl, sigma)
             sr = membership.generalized_surface(rr_, sigma)
             # a passage only where free space separates the two surfaces: the midpoint of their
