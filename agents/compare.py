@@ -45,7 +45,8 @@ import numpy as np
 
 from agents.evaluate import _THREAD_VARS
 
-__all__ = ["compare", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run"]
+__all__ = ["compare", "rerender", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run",
+           "STATISTIC"]
 
 METRICS = ("success", "collision", "path_ratio", "spl")
 BASELINES = ("fuzzy", "apf", "oracle", "random")
@@ -72,10 +73,25 @@ def iqm(scores: np.ndarray) -> float:
     return float(x[cut : x.size - cut].mean())
 
 
+def _mean(scores: np.ndarray) -> float:
+    x = np.asarray(scores, dtype=float).ravel()
+    x = x[np.isfinite(x)]
+    return float(x.mean()) if x.size else float("nan")
+
+
+_STATS = {"iqm": iqm, "mean": _mean}
+STATISTIC = {"success": "mean", "collision": "mean", "path_ratio": "iqm", "spl": "iqm"}
+"""Point estimate per metric. Success and collision are 0/1 per episode, and the IQM of 0/1
+values is 0 or 1 (it trims the failures away), so they are rates (means); path ratio and SPL
+are continuous scores and get the interquartile mean that Agarwal et al. (2021) recommend."""
+
+
 def stratified_bootstrap_ci(
-    scores: np.ndarray, reps: int = 2000, alpha: float = 0.05, seed: int = 0
+    scores: np.ndarray, reps: int = 2000, alpha: float = 0.05, seed: int = 0, statistic: str = "iqm"
 ) -> tuple[float, float]:
-    """Percentile CI of the IQM of ``scores`` (runs x tasks), resampling runs within each task."""
+    """Percentile CI of ``statistic`` (``iqm`` or ``mean``) of ``scores`` (runs x tasks),
+    resampling runs within each task."""
+    stat = _STATS[statistic]
     s = np.asarray(scores, dtype=float)
     if s.ndim == 1:
         s = s[:, None]
@@ -83,7 +99,7 @@ def stratified_bootstrap_ci(
     n = s.shape[0]
     idx = rng.integers(0, n, size=(reps, n, s.shape[1]))
     cols = np.arange(s.shape[1])
-    stats = np.array([iqm(s[i, cols]) for i in idx])
+    stats = np.array([stat(s[i, cols]) for i in idx])
     stats = stats[np.isfinite(stats)]
     if stats.size == 0:
         return float("nan"), float("nan")
@@ -99,20 +115,26 @@ def _rliable():
     return rly, rmetrics
 
 
-def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0) -> dict[str, Any]:
-    """``{"iqm", "ci": [lo, hi], "method"}`` for a runs x tasks matrix (NaN = undefined)."""
+def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0,
+                       statistic: str = "iqm") -> dict[str, Any]:
+    """``{"statistic", "value", "ci": [lo, hi], "method"}`` for a runs x tasks matrix (NaN =
+    undefined): the IQM or the mean with a stratified-bootstrap 95 % CI, by rliable when it
+    is installed and every entry is defined, else by the numpy bootstrap above."""
+    if statistic not in _STATS:
+        raise ValueError(f"statistic: expected one of {', '.join(_STATS)}, got {statistic!r}")
     s = np.asarray(scores, dtype=float)
     lib = _rliable()
     if lib is not None and np.all(np.isfinite(s)) and s.size:
         rly, rmetrics = lib
+        agg = rmetrics.aggregate_iqm if statistic == "iqm" else rmetrics.aggregate_mean
         point, ci = rly.get_interval_estimates(
-            {"x": s}, lambda x: np.array([rmetrics.aggregate_iqm(x)]), reps=reps,
+            {"x": s}, lambda x: np.array([agg(x)]), reps=reps,
             random_state=np.random.RandomState(seed),  # noqa: NPY002 - rliable's API
         )
-        return {"iqm": float(point["x"][0]), "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])],
-                "method": "rliable"}
-    lo, hi = stratified_bootstrap_ci(s, reps=reps, seed=seed)
-    return {"iqm": iqm(s), "ci": [lo, hi], "method": "numpy"}
+        return {"statistic": statistic, "value": float(point["x"][0]),
+                "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])], "method": "rliable"}
+    lo, hi = stratified_bootstrap_ci(s, reps=reps, seed=seed, statistic=statistic)
+    return {"statistic": statistic, "value": _STATS[statistic](s), "ci": [lo, hi], "method": "numpy"}
 
 
 def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
@@ -349,7 +371,7 @@ def compare(
                     vals = [v for v in vals if v is not None and np.isfinite(v)]
                     if vals:
                         mat[i, j] = float(np.mean(vals))
-            est = interval_estimates(mat, reps=reps)
+            est = interval_estimates(mat, reps=reps, statistic=STATISTIC[metric])
             est["per_run_scenario"] = mat.tolist()
             agg[label][metric] = est
     curves = _curves(results)
@@ -366,9 +388,27 @@ def compare(
     (out / "results.json").write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
     png = plot_curves(curves, out / "learning_curves.png",
-                      reference={b: agg[b]["success"]["iqm"] for b in baselines if b in ("fuzzy",)})
+                      reference={b: agg[b]["success"]["value"] for b in baselines if b in ("fuzzy",)})
     payload["learning_curves"] = str(png) if png else None
     log(f"wrote {out / 'results.md'}, {out / 'learning_curves.png'}, {out / 'results.json'}")
+    return payload
+
+
+def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
+    """Recompute the estimates of a finished ``compare`` run from its ``results.json`` (the
+    per-run, per-scenario matrices kept there) and rewrite ``results.md``/``results.json``
+    and the learning curves; no training or evaluation is repeated."""
+    out = Path(out)
+    payload = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    for a in payload["agents"].values():
+        for metric in METRICS:
+            mat = np.array(a[metric]["per_run_scenario"], dtype=float)
+            a[metric] = {**interval_estimates(mat, reps=reps, statistic=STATISTIC[metric]),
+                         "per_run_scenario": a[metric]["per_run_scenario"]}
+    (out / "results.json").write_text(json.dumps(payload, indent=2) + "\n")
+    (out / "results.md").write_text(format_markdown(payload))
+    ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
+    plot_curves(payload["curves"], out / "learning_curves.png", reference={"fuzzy": ref} if ref is not None else None)
     return payload
 
 
@@ -428,7 +468,7 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
 
 def format_markdown(p: Mapping[str, Any]) -> str:
     def cell(est: Mapping[str, Any], pct: bool) -> str:
-        v, (lo, hi) = est["iqm"], est["ci"]
+        v, (lo, hi) = est["value"], est["ci"]
         if v is None or not np.isfinite(v):
             return "-"
         if pct:
@@ -447,11 +487,12 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         f"{p['episodes']} episode(s) per scenario",
         f"- {p['timesteps']} env steps per run, {p['seeds']} seed(s) per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s ({p['backend']})",
-        "- cells: interquartile mean over runs x scenarios [95% stratified-bootstrap CI] "
-        f"({', '.join(methods)}); learned agents' runs are seeds, scripted agents' runs are episodes; "
-        "path ratio over successful runs only",
+        "- cells: over runs x scenarios, success and collision as rates (means: each episode is 0 or 1, "
+        "and an IQM of 0/1 values is 0 or 1), path ratio and SPL as interquartile means; "
+        f"[95% stratified-bootstrap CI] ({', '.join(methods)}); learned agents' runs are seeds, "
+        "scripted agents' runs are episodes; path ratio over successful runs only",
         "",
-        "| agent | runs | success | collision | path ratio | SPL |",
+        "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) |",
         "|---|---|---|---|---|---|",
     ]
     for label, a in p["agents"].items():

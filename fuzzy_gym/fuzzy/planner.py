@@ -254,8 +254,16 @@ class FuzzyPlanner:
             gap[test] = np.minimum(r_all[:nt], r_all[nt:2 * nt]) + rad
             behind = np.zeros(npair, bool)
             behind[look] = (r_all[2 * nt:].reshape(len(look), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
-            hide = (gap < 0.5 * self.spacing) | behind
+            touching = gap < 0.5 * self.spacing
+            hide = touching | behind
             top_S[rr[hide], pj_[hide]] = -np.inf
+            # Rule I counts one physical stretch of boundary once: a convex part whose nearest
+            # point shares no free space with a stronger part of the same obstacle (a seam, a
+            # shared vertex) adds no second repulsion (else a concave obstacle pushes twice as
+            # hard where two of its parts meet, which can balance the drift and stall the robot)
+            merged = np.flatnonzero(touching & same)
+            absorbed = np.zeros((n, C), bool)
+            absorbed[rr[merged], col[rr[merged], pj_[merged]]] = True
             resort = _rank(top_S, top_id)
             top_S = top_S[rows[:, None], resort]
             col = col[rows[:, None], resort]
@@ -277,6 +285,8 @@ class FuzzyPlanner:
 
         # Rule I (eq. 13): weight Ob_k (eq. 1/6), direction alpha_k
         ob = membership.obstacle_membership(r, sigma, self._f)
+        if m > 1:
+            ob = np.where(absorbed[pi, ci], 0.0, ob)
         if prm.gate_goal_region:
             ob = ob * (1.0 - in_goal_region[pi])
         fired = ob > 0

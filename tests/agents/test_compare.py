@@ -8,7 +8,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from agents.compare import compare, interval_estimates, iqm, stratified_bootstrap_ci  # noqa: E402
+from agents.compare import compare, interval_estimates, iqm, rerender, stratified_bootstrap_ci  # noqa: E402
 from fuzzy_gym.cli import main  # noqa: E402
 
 SMALL = {
@@ -41,9 +41,18 @@ def test_iqm_and_bootstrap():
     assert lo == hi == 1.0
     s = np.random.default_rng(0).random((6, 3))
     est = interval_estimates(s, reps=300)
-    assert est["ci"][0] <= est["iqm"] <= est["ci"][1]
+    assert est["statistic"] == "iqm" and est["ci"][0] <= est["value"] <= est["ci"][1]
     s[0, 0] = np.nan  # undefined entries (path ratio of failed runs) take the numpy path
     assert interval_estimates(s, reps=300)["method"] == "numpy"
+    # success is 0/1 per episode: 3 of 4 scenarios solved by every seed is a 75 % rate, while
+    # the IQM of those 0/1 values trims the failures away and says 100 %
+    wins = np.tile([1.0, 1.0, 1.0, 0.0], (5, 1))
+    assert interval_estimates(wins, reps=200, statistic="mean")["value"] == pytest.approx(0.75)
+    assert interval_estimates(wins, reps=200, statistic="iqm")["value"] == pytest.approx(1.0)
+    wins[0, 3] = np.nan
+    assert interval_estimates(wins, reps=200, statistic="mean")["value"] == pytest.approx(15 / 19)
+    with pytest.raises(ValueError, match="statistic"):
+        interval_estimates(wins, statistic="median")
 
 
 @pytest.mark.slow
@@ -57,7 +66,8 @@ def test_compare_end_to_end_local(tmp_path, suite):
     for label in labels[:4]:
         a = payload["agents"][label]
         assert a["runs"] == 2 and a["runs_are"] == "seeds"
-        assert 0.0 <= a["success"]["iqm"] <= 1.0
+        assert a["success"]["statistic"] == "mean" and a["spl"]["statistic"] == "iqm"
+        assert 0.0 <= a["success"]["value"] <= 1.0
         assert len(payload["curves"][label]["iqm"]) == 2
         for seed in (0, 1):
             raw = json.loads((out / "raw" / f"{label}-s{seed}.json").read_text())
@@ -74,6 +84,9 @@ def test_compare_end_to_end_local(tmp_path, suite):
         assert f"| {label} |" in md
     assert (out / "learning_curves.png").stat().st_size > 1000
     assert json.loads((out / "results.json").read_text())["seeds"] == 2
+    again = rerender(out, reps=200)  # same estimates from the stored matrices
+    assert again["agents"]["ppo"]["success"]["value"] == payload["agents"]["ppo"]["success"]["value"]
+    assert (out / "results.md").read_text() == md
 
 
 def test_compare_bad_input(tmp_path, suite, capsys):
