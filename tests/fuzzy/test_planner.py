@@ -191,3 +191,22 @@ def test_global_convergence_map(planners, name):
 
     report = convergence_map(planners[name], name, spacing=1.0, step=0.1)
     assert report.fraction == 1.0, (report.starts[~report.reached][:5], report.ends[~report.reached][:5])
+
+
+def test_rule_one_counts_a_seam_once():
+    """Two convex parts of one L-shaped obstacle meet at (4, 4) (the seam is its diagonal): a
+    point off that corner is repelled once, with the membership of eq. 6 at its distance, not
+    once per part; a U-trap's two arms (different stretches of boundary) still both repel."""
+    L = [(4, 4), (8, 4), (8, 6), (6, 6), (6, 8), (4, 8)]
+    p = FuzzyPlanner([L], (0, 0, 12, 12), (11, 11), 0.2)
+    x = np.array([[3.8, 3.8]])
+    r = np.hypot(0.2, 0.2) - 0.2
+    assert np.sort(p.obstacle_membership(x)[0])[-2:] == pytest.approx([1 - r, 1 - r])  # both parts
+    assert p.rule_weights(x)["avoid"][0] == pytest.approx(1 - r)
+    # in the bundled U-trap, between its arms: two separate repulsions add up
+    u = FuzzyPlanner.from_scenario(fuzzy_gym.load_scenario("u_trap"))
+    pts = _free_grid(fuzzy_gym.load_scenario("u_trap"), 0.5)
+    ob = u.obstacle_membership(pts)
+    two = (ob > 0).sum(axis=1) >= 2
+    w = u.rule_weights(pts[two])["avoid"]
+    assert (w > ob[two].max(axis=1) + 1e-9).any()  # somewhere two repulsions add up
