@@ -52,6 +52,12 @@ def _run_bench(args) -> int:
         raise UsageError("--steps: not an option of bench convergence")
     if args.steps is not None and args.steps <= 0:
         raise UsageError(f"--steps: must be positive, got {args.steps}")
+    if args.json not in (None, "-"):
+        from pathlib import Path
+
+        folder = Path(args.json).resolve().parent
+        if not folder.is_dir():
+            raise UsageError(f"--json: no such folder {str(folder)!r}")
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
     if args.json is not None:

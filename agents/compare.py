@@ -282,6 +282,8 @@ def compare(
         raise CompareError(f"--reps: must be positive, got {reps}")
     if int(n_envs) < 1:
         raise CompareError(f"--n-envs: must be positive, got {n_envs}")
+    if workers is not None and int(workers) < 1:
+        raise CompareError(f"--workers: must be positive, got {workers}")
     for a in algos:
         if a not in ALGOS:
             raise CompareError(f"--algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
@@ -405,7 +407,9 @@ def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
             mat = np.array(a[metric]["per_run_scenario"], dtype=float)
             a[metric] = {**interval_estimates(mat, reps=reps, statistic=STATISTIC[metric]),
                          "per_run_scenario": a[metric]["per_run_scenario"]}
-    (out / "results.json").write_text(json.dumps(payload, indent=2) + "\n")
+    from agents.evaluate_cli import _jsonable
+
+    (out / "results.json").write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
     ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
     plot_curves(payload["curves"], out / "learning_curves.png", reference={"fuzzy": ref} if ref is not None else None)

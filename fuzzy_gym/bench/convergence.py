@@ -1,7 +1,8 @@
 """Global convergence of the fuzzy field: the share of free grid cells from which it reaches the goal.
 
 For each map, :func:`fuzzy_gym.fuzzy.convergence.convergence_map` integrates
-the reference velocity of eq. 17 for a point robot from the centre of every
+the reference velocity of eq. 17 for the robot's centre (among the obstacles
+inflated by its radius) from the centre of every
 free cell of a ``--spacing`` grid (all starts at once, ``--step`` metres per
 iteration) and sorts the starts into reached, collided (left the free space)
 and stalled. Maps: every bundled scenario, plus ``--generated N`` maps of
@@ -53,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     labels = [m.name for m in maps] + [f"generated_{args.obstacles}-s{seed}" for seed in range(args.generated)]
     maps += [generate_scenario(seed, n_obstacles=args.obstacles) for seed in range(args.generated)]
 
-    print(f"global convergence, point robot, {args.spacing} m grid, {args.step} m steps "
+    print(f"global convergence, robot centre among inflated obstacles, {args.spacing} m grid, {args.step} m steps "
           f"(python {platform.python_version()}, numpy {np.__version__})")
     print(f"{'map':22s} {'starts':>7s} {'reached':>8s} {'collided':>9s} {'stalled':>8s} {'s':>6s}  stall points")
     rows: list[dict[str, Any]] = []
@@ -67,7 +68,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                "stall_points": np.round(stalls, 3).tolist(), "seconds": seconds}
         rows.append(row)
         where = " ".join(f"({x:.2f}, {y:.2f})" for x, y in stalls[:4]) + (" ..." if len(stalls) > 4 else "")
-        print(f"{label:22s} {row['starts']:7d} {100 * report.fraction:7.2f}% {row['collided']:9d} "
+        share = f"{100 * report.fraction:7.2f}%" if row["starts"] else "      -"
+        print(f"{label:22s} {row['starts']:7d} {share} {row['collided']:9d} "
               f"{row['stalled']:8d} {seconds:6.1f}  {where}")
     total = sum(r["starts"] for r in rows)
     reached = sum(r["reached_fraction"] * r["starts"] for r in rows)

@@ -348,8 +348,9 @@ class FuzzyPlanner:
             d_min = np.full(n, np.inf)
             np.minimum.at(d_min, bp[mu > 0], dist[mu > 0])
             mu = T(mu, gr_membership(-(dist - d_min[bp]), prm.gr_width))
-            fired = mu > 0
-            n_ij = drift_direction(al[fired], ar[fired], sigma)
+            n_ij = drift_direction(al, ar, sigma)
+            fired = (mu > 0) & (np.einsum("ij,ij->i", n_ij, n_ij) > 0.25)  # eq. 15 undefined where alpha_i = alpha_j
+            n_ij = n_ij[fired]
             # A drift that opposes the point's strongest one is dropped (ties go to the lower branch
             # index). Where two routes round an obstacle cost the same, the point lies on a saddle of
             # the field; blended, the two drifts cancel along the mirror line and hold the robot on it.

@@ -96,6 +96,7 @@ def test_compare_bad_input(tmp_path, suite, capsys):
         (["--timesteps", "8", "--algos", "dqn"], "--algos"),
         (["--timesteps", "8", "--backend", "slurm"], "--backend"),
         (["--timesteps", "8", "--n-envs", "0"], "--n-envs"),
+        (["--timesteps", "8", "--workers", "-1"], "--workers"),
     ):
         assert main(base + extra) == 2
         assert needle in capsys.readouterr().err

@@ -29,3 +29,6 @@ def test_bench_convergence_bad_input(capsys):
     assert main(["bench", "convergence", "--steps", "10"]) == 2
     err = capsys.readouterr().err
     assert "--steps" in err and len(err.strip().splitlines()) == 1
+    assert main(["bench", "planner", "--json", "/no/such/folder/p.json"]) == 2  # refused before it runs
+    err = capsys.readouterr().err
+    assert "--json" in err and len(err.strip().splitlines()) == 1
