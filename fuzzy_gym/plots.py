@@ -41,6 +41,12 @@ PAPER_POLYGON = ((3, 2), (5, 4), (6, 3), (4, 2))
 # --- helpers -------------------------------------------------------------------------------
 
 
+def _label(ax, text: str, xy) -> None:
+    """A bold letter beside a marker (start, goal), on a white box."""
+    ax.annotate(text, xy, xytext=(6, 6), textcoords="offset points", fontsize=10, weight="bold", zorder=7,
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
+
+
 def new_figure(figsize=(6.4, 6.0)):
     """A pyplot-free Figure on an Agg canvas."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -123,29 +129,11 @@ def draw_map(
     ax.add_patch(
         Circle(tuple(planner.goal), max(tol, 0.2), fc=goal_color, ec="k", lw=0.8, zorder=6)
     )
-    ax.annotate(
-        "G",
-        tuple(planner.goal),
-        xytext=(6, 6),
-        textcoords="offset points",
-        fontsize=10,
-        weight="bold",
-        zorder=7,
-        bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
-    )
+    _label(ax, "G", tuple(planner.goal))
     if start and scenario is not None:
         sx, sy = scenario.start[:2]
         ax.plot(sx, sy, "o", ms=7, mfc="white", mec="k", zorder=6)
-        ax.annotate(
-            "S",
-            (sx, sy),
-            xytext=(6, 6),
-            textcoords="offset points",
-            fontsize=10,
-            weight="bold",
-            zorder=7,
-            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
-        )
+        _label(ax, "S", (sx, sy))
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

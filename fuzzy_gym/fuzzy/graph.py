@@ -25,7 +25,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPoint
 
-from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, grid_pairs
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, grid_pairs, point_segments
 
 __all__ = [
     "eq_membership",
@@ -408,9 +408,6 @@ class BranchIndex:
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
         self.a, self.b = coords[seg], coords[seg + 1]
         self.branch = part_branch[coord_part[seg]]
-        d = self.b - self.a
-        self._d = d
-        self._inv_len2 = 1.0 / np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
         if len(seg):
             cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, self.a[:, None], self.b[:, None],
                                            np.zeros(len(seg), bool), reach)
@@ -444,10 +441,7 @@ class BranchIndex:
         pt = np.repeat(np.arange(n), counts)
         run0 = np.cumsum(counts) - counts  # where each point's run starts in the expanded list
         k = self.segs[np.repeat(self.starts[pos], counts) + np.arange(total) - np.repeat(run0, counts)]
-        ap = points[pt] - self.a[k]
-        t = np.minimum(np.maximum(np.einsum("ij,ij->i", ap, self._d[k]) * self._inv_len2[k], 0.0), 1.0)
-        off = ap - t[:, None] * self._d[k]
-        dist = np.sqrt(np.einsum("ij,ij->i", off, off))
+        dist = point_segments(points[pt], self.a[k][:, None], self.b[k][:, None])
         br = self.branch[k]
         new = np.concatenate(([True], (pt[1:] != pt[:-1]) | (br[1:] != br[:-1])))
         first = np.flatnonzero(new)

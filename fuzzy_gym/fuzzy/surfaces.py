@@ -146,7 +146,7 @@ class SurfaceSet:
         return r, alpha
 
 
-def _point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points ``p (P, 2)`` to the nearest of their segments ``a, b (P, E, 2)``."""
     e = b - a
     ap = p[:, None] - a
@@ -189,7 +189,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
         g = item[sl]
         c = np.c_[ox + (ix[sl] + 0.5) * cell, oy + (iy[sl] + 0.5) * cell]
         a, b = seg_a[g], seg_b[g]
-        d = _point_segments(c, a, b)
+        d = point_segments(c, a, b)
         e = b - a
         inside = closed[g] & (e[..., 0] * (c[:, None, 1] - a[..., 1]) - e[..., 1] * (c[:, None, 0] - a[..., 0])
                               >= 0.0).all(axis=1)
@@ -205,7 +205,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
             d_v = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
             # cell corners to the item's edges
             corners = cb[:, None] + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
-            d_c = _point_segments(corners.reshape(-1, 2), np.repeat(ab, 4, axis=0),
+            d_c = point_segments(corners.reshape(-1, 2), np.repeat(ab, 4, axis=0),
                                   np.repeat(bb, 4, axis=0)).reshape(-1, 4).min(axis=1)
             # a cell this close might overlap the item, where the formula does not hold: keep it
             sure[band] = (np.minimum(d_v, d_c) <= reach) | (d[band] <= h)

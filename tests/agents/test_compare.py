@@ -8,20 +8,12 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+from tiny_setup import SMALL, TINY  # noqa: E402
+
 from agents.compare import compare, interval_estimates, iqm, rerender, stratified_bootstrap_ci  # noqa: E402
 from fuzzy_gym.cli import main  # noqa: E402
 
-SMALL = {
-    "name": "small",
-    "arena": [0, 0, 8, 8],
-    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
-    "goal": [7.0, 4.0],
-    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
-    "max_steps": 50,
-}
-HP = {"ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
-      "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000,
-              "policy_kwargs": "dict(net_arch=[32, 32])"}}
+HP = {k: TINY[k] for k in ("ppo", "sac")}
 
 
 @pytest.fixture

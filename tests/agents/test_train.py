@@ -17,26 +17,13 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
+from tiny_setup import SMALL, TINY  # noqa: E402
+
 import fuzzy_gym  # noqa: F401,E402
 from agents.evaluate import evaluate  # noqa: E402
 from agents.registry import load_sb3_model, make_agent  # noqa: E402
 from agents.train import TrainError, load_hyperparams, resolve_config, train  # noqa: E402
 from fuzzy_gym.cli import main  # noqa: E402
-
-SMALL = {
-    "name": "small",
-    "arena": [0, 0, 8, 8],
-    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
-    "goal": [7.0, 4.0],
-    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
-    "max_steps": 50,
-}
-_SMALL_NET = "dict(net_arch=[32, 32])"
-TINY = {  # hyperparameter overrides so 256 steps do some learning, quickly
-    "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
-    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
-    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
-}
 
 
 @pytest.fixture(autouse=True)
