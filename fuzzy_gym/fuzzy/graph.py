@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 import shapely
-from shapely.geometry import MultiPoint
 
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, grid_pairs, point_segments
 
@@ -112,11 +111,38 @@ def _sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> 
 
 def _voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
-    (the others are far from the samples: inside obstacles or outside)."""
-    box = shapely.box(*arena)
-    edges = shapely.voronoi_polygons(MultiPoint(samples), only_edges=True, extend_to=box)
-    coords = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
-    a, b = coords[:, 0], coords[:, 1]
+    (the others are far from the samples: inside obstacles or outside).
+
+    Computed as the dual of shapely's Delaunay triangulation (the one GEOS builds its
+    Voronoi diagram on): every Delaunay edge shared by two triangles gives the Voronoi
+    edge between their circumcentres; a hull edge gives a ray, which leaves the arena.
+    Same edges as ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise,
+    in a fifth of the time.
+    """
+    if len(samples) < 3:
+        return np.zeros((0, 2)), np.zeros((0, 2))
+    tri = shapely.get_parts(shapely.delaunay_triangles(shapely.multipoints(samples)))
+    xy = shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3]  # closed rings: drop the repeat
+    # triangle corners back to sample ids (GEOS returns the input coordinates exactly)
+    key = samples[:, 0] + 1j * samples[:, 1]
+    order = np.argsort(key)
+    corner = xy[..., 0] + 1j * xy[..., 1]
+    pos = np.minimum(np.searchsorted(key[order], corner), len(key) - 1)
+    if not np.array_equal(key[order][pos], corner):
+        raise RuntimeError("Delaunay corners do not match the boundary samples")
+    ids = order[pos]
+    # circumcentres, relative to the first corner for precision
+    p0, e1, e2 = xy[:, 0], xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
+    det = 2.0 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    n1, n2 = (e1 * e1).sum(axis=1), (e2 * e2).sum(axis=1)
+    centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2, e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
+    # interior Delaunay edges: the two triangles that share each one
+    i, j = ids[:, [0, 1, 2]].ravel(), ids[:, [1, 2, 0]].ravel()
+    edge = np.minimum(i, j) * len(samples) + np.maximum(i, j)
+    by_edge = np.argsort(edge, kind="stable")
+    shared = np.flatnonzero(edge[by_edge][1:] == edge[by_edge][:-1])
+    a = centre[by_edge[shared] // 3]
+    b = centre[by_edge[shared + 1] // 3]
     xmin, ymin, xmax, ymax = arena
     lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
     inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)

@@ -6,7 +6,7 @@ import shapely
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner
-from fuzzy_gym.fuzzy.graph import _Nearest
+from fuzzy_gym.fuzzy.graph import _Nearest, _sample_boundaries, _voronoi_edges
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 
 
@@ -66,3 +66,40 @@ def test_branch_index_distances(world):
         assert want <= set(got)
         for b, db in got.items():
             assert abs(db - d[bounding.tolist().index(b)]) <= tol
+
+
+def _same_edges(a, b, a2, b2, tol=1e-7) -> bool:
+    """The segments ``(a, b)`` and ``(a2, b2)`` are the same set up to ``tol`` (either orientation);
+    zero-length ones (four co-circular sites) are ignored."""
+    keep, keep2 = np.linalg.norm(b - a, axis=1) > tol, np.linalg.norm(b2 - a2, axis=1) > tol
+    a, b, a2, b2 = a[keep], b[keep], a2[keep2], b2[keep2]
+    if len(a) != len(a2):
+        return False
+    tree = shapely.STRtree(shapely.points(0.5 * (a2 + b2)))
+    i, j = tree.query_nearest(shapely.points(0.5 * (a + b)), max_distance=tol)
+    same = (np.maximum(np.abs(a[i] - a2[j]).max(1), np.abs(b[i] - b2[j]).max(1)) <= tol) | (
+        np.maximum(np.abs(a[i] - b2[j]).max(1), np.abs(b[i] - a2[j]).max(1)) <= tol)
+    return len(np.unique(i[same])) == len(a) and len(np.unique(j[same])) == len(a2)
+
+
+@pytest.mark.parametrize("case", ["map", "grid"])
+def test_voronoi_from_delaunay_is_shapely_voronoi(world, case):
+    """The dual of the Delaunay triangulation gives shapely's Voronoi edges inside the arena,
+    also with many co-circular sites (a square lattice: every Delaunay quad is degenerate)."""
+    s, _ = world
+    if case == "map":
+        arena = s.arena
+        samples = _sample_boundaries([np.asarray(o, float) for o in s.obstacles], arena, 0.1)
+    else:
+        arena = (0.0, 0.0, 3.0, 2.0)
+        gx, gy = np.meshgrid(np.linspace(0, 3, 31), np.linspace(0, 2, 21))
+        samples = np.unique(np.c_[gx.ravel(), gy.ravel()], axis=0)
+    a, b = _voronoi_edges(samples, arena)
+    edges = shapely.voronoi_polygons(shapely.multipoints(samples), only_edges=True, extend_to=shapely.box(*arena))
+    ends = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
+    lo, hi = np.array(arena[:2]), np.array(arena[2:])
+    inside = np.all((ends > lo) & (ends < hi), axis=(1, 2))
+    assert inside.sum() > (1000 if case == "grid" else 3000)
+    assert _same_edges(a, b, ends[inside, 0], ends[inside, 1])
+    drop = np.arange(len(a)) != np.argmax(np.linalg.norm(b - a, axis=1))
+    assert not _same_edges(a[drop], b[drop], ends[inside, 0], ends[inside, 1])  # the check can fail
