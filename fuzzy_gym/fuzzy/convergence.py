@@ -35,8 +35,9 @@ class ConvergenceReport:
 
 
 def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, step: float = 0.1,
-                    max_iter: int | None = None) -> ConvergenceReport:
-    """Integrate ``planner.velocity`` from a ``spacing`` grid of free cells (cell centres).
+                    max_iter: int | None = None, starts=None) -> ConvergenceReport:
+    """Integrate ``planner.velocity`` from a ``spacing`` grid of free cells (cell centres), or
+    from given ``starts (n, 2)`` (those outside the free space are dropped).
 
     Each iteration moves every live point ``step`` metres along the field's
     direction (less where the field slows near the goal); a point stops when it
@@ -46,9 +47,11 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     """
     s = load_scenario(scenario)
     x0, y0, x1, y1 = s.arena
-    xs, ys = np.arange(x0 + spacing / 2, x1, spacing), np.arange(y0 + spacing / 2, y1, spacing)
-    X, Y = np.meshgrid(xs, ys)
-    starts = np.c_[X.ravel(), Y.ravel()]
+    if starts is None:
+        xs, ys = np.arange(x0 + spacing / 2, x1, spacing), np.arange(y0 + spacing / 2, y1, spacing)
+        X, Y = np.meshgrid(xs, ys)
+        starts = np.c_[X.ravel(), Y.ravel()]
+    starts = np.asarray(starts, dtype=float).reshape(-1, 2)
     free = s.free_space()
     starts = starts[shapely.contains_xy(free, starts[:, 0], starts[:, 1])]
     if max_iter is None:

@@ -57,6 +57,29 @@ def _behind_line(x: np.ndarray, q: np.ndarray, alpha: np.ndarray, d: np.ndarray)
     return np.where(d > 1e-12, lb, -np.inf)
 
 
+def _downstream_ends(crisp: CrispGraph) -> np.ndarray:
+    """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
+    same branch going on (one, or two for a branch that flows to both ends); ``inf``-padded."""
+    P, pb = crisp.pieces, crisp.piece_branch
+    n_b = len(crisp.left)
+    if len(P) == 0:
+        return np.full((n_b, 1, 2), np.inf)
+    # a piece end is terminal when no piece of its branch starts there
+    key = np.round(np.r_[P[:, :2], P[:, 2:]], 7)
+    _, node = np.unique(key, axis=0, return_inverse=True)
+    node = node.ravel()
+    n_node = int(node.max()) + 1
+    start_key = pb * n_node + node[: len(P)]
+    end_key = pb * n_node + node[len(P):]
+    term = np.flatnonzero(~np.isin(end_key, start_key))
+    term = term[np.argsort(pb[term], kind="stable")]
+    counts = np.bincount(pb[term], minlength=n_b)
+    ends = np.full((n_b, max(int(counts.max(initial=0)), 1), 2), np.inf)
+    slot = np.arange(len(term)) - np.repeat(np.cumsum(counts) - counts, counts)
+    ends[pb[term], slot] = P[term, 2:]
+    return ends
+
+
 class FuzzyPlanner:
     """Reference velocity field of eq. 17 over a map of polygon obstacles.
 
@@ -117,6 +140,7 @@ class FuzzyPlanner:
         )
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
+        self._branch_ends = _downstream_ends(self.crisp)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
                                      cell=2 * cell, tolerance=_SIMPLIFY * self.spacing)
 
@@ -314,6 +338,23 @@ class FuzzyPlanner:
         # surface's Voronoi cell, whose border is made of its crisp edges).
         drift_w = np.zeros(n)
         bp, br, dist = self._branches.query(pts, top_id[:, 0])
+        # Near a junction of three or more cells the way out can be the crisp edge between two
+        # surfaces that are both almost as near as the nearest one (eq. 12: Gr > 0 for both) but
+        # not the nearest itself; the edges bounding the nearest one's cell may all lead into the
+        # junction and hold the point there. Such an edge is a candidate too, within gr_width of
+        # the point and where the point is not beyond its downstream end (there eq. 15 leads on,
+        # away from the junction).
+        close = (top_id >= 0) & (top_S >= top_S[:, :1] - wg)
+        close[:, 0] = False
+        jp, jr = np.nonzero(close & (close.sum(axis=1) >= 2)[:, None])
+        if len(jp):
+            ep, eb, ed = self._branches.query(pts[jp], top_id[jp, jr])
+            ep, ej = jp[ep], top_id[jp[ep], jr[ep]]
+            other = np.where(self.crisp.left[eb] == ej, self.crisp.right[eb], self.crisp.left[eb])
+            d_end = np.sqrt(((pts[ep][:, None] - self._branch_ends[eb]) ** 2).sum(axis=2)).min(axis=1)
+            take = ((close[ep] & (top_id[ep] == other[:, None])).any(axis=1) & (ed <= prm.gr_width)
+                    & (ed < d_end - _SIMPLIFY * self.spacing))
+            bp, br, dist = np.r_[bp, ep[take]], np.r_[br, eb[take]], np.r_[dist, ed[take]]
         near = dist <= self._branch_reach
         bp, br, dist = bp[near], br[near], dist[near]
         if len(bp):

@@ -193,6 +193,25 @@ def test_global_convergence_map(planners, name):
     assert report.fraction == 1.0, (report.starts[~report.reached][:5], report.ends[~report.reached][:5])
 
 
+@pytest.mark.parametrize(("map_", "starts"), [
+    ((1, 10), [[9.25, 0.25], [10.75, 1.25], [11.25, 1.75], [10.25, 2.25], [10.75, 2.25], [11.75, 2.25],
+               [12.25, 2.75], [12.25, 3.75], [13.25, 3.75], [14.75, 3.75], [11.25, 4.75], [14.25, 4.75]]),
+    ("clutter_a", [[11.75, 3.75]]),
+])
+def test_junction_exit_between_two_non_nearest_surfaces(map_, starts):
+    """Where three or more Voronoi cells meet, both crisp edges of the nearest surface's cell
+    can flow into the junction head-on, the way out being the edge between two other surfaces
+    (on generate_scenario(1, 10): the bottom wall's cell at (15.34, 4.09), exit to the north;
+    on clutter_a near (13.7, 8.1)). These grid starts used to stop (or circle) there; the exit
+    edge is a Rule III candidate now, and they reach the goal."""
+    from fuzzy_gym.fuzzy.convergence import convergence_map
+
+    s = fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple) else fuzzy_gym.load_scenario(map_)
+    report = convergence_map(FuzzyPlanner.from_scenario(s), s, starts=starts)
+    assert len(report.starts) == len(starts)
+    assert report.reached.all(), report.ends[~report.reached]
+
+
 def test_rule_one_counts_a_seam_once():
     """Two convex parts of one L-shaped obstacle meet at (4, 4) (the seam is its diagonal): a
     point off that corner is repelled once, with the membership of eq. 6 at its distance, not
