@@ -361,7 +361,7 @@ class FuzzyPlanner:
             L, Rs = self.crisp.left[br], self.crisp.right[br]
             K = len(sf)
             pair = np.minimum(L, Rs) * K + np.maximum(L, Rs)
-            o = np.lexsort((dist, pair, bp))
+            o = np.lexsort((dist, bp * (K * K) + pair))  # by point, surface pair, distance
             bp, br, L, Rs, pair, dist = bp[o], br[o], L[o], Rs[o], pair[o], dist[o]
             first = np.concatenate(([True], (bp[1:] != bp[:-1]) | (pair[1:] != pair[:-1])))
             bp, br, L, Rs, dist = bp[first], br[first], L[first], Rs[first], dist[first]

@@ -148,12 +148,12 @@ class SurfaceSet:
 
 def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Distance from points ``p (P, 2)`` to the nearest of their segments ``a, b (P, E, 2)``."""
-    e = b - a
-    ap = p[:, None] - a
-    t = np.minimum(np.maximum(np.einsum("pej,pej->pe", ap, e) / np.maximum(np.einsum("pej,pej->pe", e, e), 1e-300),
-                              0.0), 1.0)
-    off = ap - t[..., None] * e
-    return np.sqrt(np.einsum("pej,pej->pe", off, off).min(axis=1))
+    ax, ay = a[..., 0], a[..., 1]
+    ex, ey = b[..., 0] - ax, b[..., 1] - ay
+    apx, apy = p[:, 0:1] - ax, p[:, 1:2] - ay
+    t = np.minimum(np.maximum((apx * ex + apy * ey) / np.maximum(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+    dx, dy = apx - t * ex, apy - t * ey
+    return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
 def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray,
