@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 
+from fuzzy_gym.cli import seed_arg
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     for add in (
@@ -46,18 +48,13 @@ def _add_bench(sub) -> None:
 def _run_bench(args) -> int:
     import importlib
 
-    from fuzzy_gym.cli import UsageError
+    from fuzzy_gym.cli import UsageError, check_output_file
 
     if args.steps is not None and args.what == "convergence":
         raise UsageError("--steps: not an option of bench convergence")
     if args.steps is not None and args.steps <= 0:
         raise UsageError(f"--steps: must be positive, got {args.steps}")
-    if args.json not in (None, "-"):
-        from pathlib import Path
-
-        folder = Path(args.json).resolve().parent
-        if not folder.is_dir():
-            raise UsageError(f"--json: no such folder {str(folder)!r}")
+    check_output_file("--json", args.json, allow_stdout=True)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
     if args.json is not None:
@@ -79,7 +76,7 @@ def _add_demo(sub) -> None:
         "--agent", default="fuzzy", metavar="NAME", help="fuzzy, apf, oracle, random or sb3:PATH.zip"
     )
     p.add_argument("--out", default="demo.png", metavar="PATH", help="the PNG to write")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S", help="episode seed")
     p.add_argument(
         "--max-steps", type=int, default=None, metavar="N", help="override the scenario's max_steps"
     )
@@ -197,7 +194,7 @@ def _add_evaluate(sub) -> None:
         "--episodes", type=int, default=1, metavar="N", help="episodes per scenario and agent"
     )
     p.add_argument(
-        "--seed", type=int, default=0, metavar="S", help="seed of episode 0 (and of --generated)"
+        "--seed", type=seed_arg, default=0, metavar="S", help="seed of episode 0 (and of --generated)"
     )
     p.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes")
     p.add_argument(
@@ -238,7 +235,7 @@ def _add_plot(sub) -> None:
         metavar="NAME",
         help="for trajectories: fuzzy, apf, oracle, random or sb3:PATH.zip (repeatable; default fuzzy)",
     )
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="episode seed (trajectories)")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S", help="episode seed (trajectories)")
     p.set_defaults(func=_run_plot)
 
 

@@ -550,8 +550,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from agents.train import TrainError, _parse_overrides
-    from fuzzy_gym.cli import UsageError
+    from fuzzy_gym.cli import UsageError, check_output_dir
 
+    check_output_dir("--out", args.out)
     try:
         hp: dict[str, dict[str, Any]] = {}
         for key, value in _parse_overrides(args.hyperparams).items():

@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from fuzzy_gym.cli import UsageError
+from fuzzy_gym.cli import UsageError, check_output_file
 
 __all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
 
@@ -70,17 +70,6 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def _check_output(option: str, value: str | None, allow_stdout: bool = False) -> None:
-    if value is None or (allow_stdout and value == "-"):
-        return
-    p = Path(value)
-    if p.is_dir():
-        raise UsageError(f"{option}: {value} is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"{option}: directory {parent} does not exist")
 
 
 def _scenarios(args) -> list:
@@ -136,8 +125,8 @@ def run(args) -> int:
         raise UsageError(f"--workers: must be >= 1, got {args.workers}")
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError(f"--max-steps: must be >= 1, got {args.max_steps}")
-    _check_output("--json", args.json, allow_stdout=True)
-    _check_output("--csv", args.csv)
+    check_output_file("--json", args.json, allow_stdout=True)
+    check_output_file("--csv", args.csv)
     if args.plot is not None and Path(args.plot).exists() and not Path(args.plot).is_dir():
         raise UsageError(f"--plot: {args.plot} exists and is not a directory")
     scenarios = _scenarios(args)

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fuzzy_gym.cli import UsageError
+from fuzzy_gym.cli import UsageError, check_output_dir
 
 __all__ = [
     "PLOTS",
@@ -245,9 +245,9 @@ def reproduce(outdir: str | os.PathLike, progress: bool = False, log=None) -> li
 
 
 def run_plot(args) -> int:
-    from agents.evaluate_cli import _check_output
     from agents.registry import check_agent_name
     from fuzzy_gym import plots
+    from fuzzy_gym.cli import check_output_file
     from fuzzy_gym.scenario import load_scenario
 
     if args.scenario is None:
@@ -256,7 +256,7 @@ def run_plot(args) -> int:
         raise UsageError("plot: --out is required")
     if Path(args.out).suffix.lower() != ".png":
         raise UsageError(f"--out: expected a .png file, got {args.out}")
-    _check_output("--out", args.out)
+    check_output_file("--out", args.out)
     scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
     if args.what == "trajectories":
         agents = list(dict.fromkeys(args.agent or ["fuzzy"]))
@@ -281,9 +281,8 @@ def run_plot(args) -> int:
 
 
 def run_reproduce(args) -> int:
+    check_output_dir("reproduce", args.outdir)
     out = Path(args.outdir)
-    if out.exists() and not out.is_dir():
-        raise UsageError(f"reproduce: {out} exists and is not a directory")
     t0 = time.perf_counter()
     reproduce(out, progress=not args.no_progress, log=sys.stderr)
     print(f"reproduce: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)

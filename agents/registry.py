@@ -110,6 +110,8 @@ def _algo_order(path: Path) -> list[str]:
 def load_sb3_model(path: str) -> tuple[Any, Any]:
     """``(model, vecnormalize_or_None)`` for a saved SB3 zip; :class:`AgentError` if it does not load."""
     p = Path(path)
+    if p.is_dir():
+        raise AgentError(f"sb3:{path}: is a directory (expected a model .zip saved by Stable-Baselines3)")
     if not p.is_file():
         raise AgentError(f"sb3:{path}: no such file")
     if not zipfile.is_zipfile(p):

@@ -48,6 +48,8 @@ from typing import Any
 
 import yaml
 
+from fuzzy_gym.cli import seed_arg
+
 __all__ = [
     "ALGOS",
     "ON_TOP",
@@ -501,7 +503,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="override the scenario's max_steps")
     p.add_argument("--timesteps", type=int, default=None, metavar="N",
                    help="env steps (default: the config's n_timesteps)")
-    p.add_argument("--seed", type=int, default=0, metavar="S")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
     p.add_argument("--n-envs", type=int, default=None, metavar="K",
                    help="parallel envs (default: the config's n_envs; >1 uses SubprocVecEnv)")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -530,8 +532,9 @@ def _parse_overrides(items: Sequence[str]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fuzzy_gym.cli import UsageError
+    from fuzzy_gym.cli import UsageError, check_output_dir
 
+    check_output_dir("--out", args.out)
     argv = {k: v for k, v in vars(args).items() if k != "func"}
     try:
         res = train(

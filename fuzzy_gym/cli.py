@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from fuzzy_gym.scenario import ScenarioError, load_scenario
 
@@ -21,6 +22,39 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         raise UsageError(message)
+
+
+def seed_arg(text: str) -> int:
+    """argparse type of every ``--seed``: a non-negative integer (what Gymnasium's reset accepts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def check_output_file(option: str, value: str | None, allow_stdout: bool = False) -> None:
+    """A file the command will write: not a directory, in a directory that exists."""
+    if value is None or (allow_stdout and value == "-"):
+        return
+    p = Path(value)
+    if p.is_dir():
+        raise UsageError(f"{option}: {value} is a directory")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"{option}: directory {parent} does not exist")
+
+
+def check_output_dir(option: str, value: str) -> None:
+    """A directory the command will create if needed: nothing on its way is a file."""
+    p = Path(value).absolute()
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise UsageError(f"{option}: {q} exists and is not a directory")
+            return
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,7 +55,7 @@ class ScenarioError(ValueError):
         self.field = field
         self.reason = reason
         self.source = source
-        prefix = f"{source}: " if source else ""
+        prefix = "" if source is None else f"{source or repr(source)}: "
         super().__init__(f"{prefix}{field}: {reason}")
 
     def with_source(self, source: str) -> ScenarioError:
@@ -134,11 +135,15 @@ class Scenario:
 
 
 def _number(value: Any, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ScenarioError(field, f"expected a number, got {value!r}")
-    if not math.isfinite(value):
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ScenarioError(field, "number is too large for a float") from None
+    if not math.isfinite(x):
         raise ScenarioError(field, f"number is not finite ({value!r})")
-    return float(value)
+    return x
 
 
 def _vector(value: Any, n: int, field: str) -> tuple[float, ...]:
@@ -165,18 +170,19 @@ def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
     if len(set(cleaned)) < 3:
         raise ScenarioError(field, f"polygon has fewer than 3 distinct vertices ({len(set(cleaned))})")
     poly = Polygon(cleaned)
-    if poly.area <= 1e-12:
-        raise ScenarioError(field, "polygon has zero area")
+    if poly.convex_hull.area <= 1e-12:
+        raise ScenarioError(field, "polygon has zero area (its vertices lie on one line)")
     if not poly.is_valid:
         raise ScenarioError(field, "polygon crosses itself (not a simple polygon)")
     return tuple(cleaned)
 
 
 def _check_keys(data: Mapping, allowed: set[str], where: str) -> None:
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted((k for k in data if k not in allowed), key=repr)  # keys of any type
     if unknown:
         prefix = f"{where}." if where else ""
-        raise ScenarioError(f"{prefix}{unknown[0]}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        key = unknown[0] if isinstance(unknown[0], str) else repr(unknown[0])
+        raise ScenarioError(f"{prefix}{key}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
 def _require(data: Mapping, key: str, where: str = "") -> Any:
@@ -193,6 +199,8 @@ def _parse(data: Any) -> Scenario:
     name = _require(data, "name")
     if not isinstance(name, str) or not name.strip():
         raise ScenarioError("name", f"expected a non-empty string, got {name!r}")
+    if not name.strip().isprintable():
+        raise ScenarioError("name", f"must be one line of printable characters, got {name!r}")
     arena = _vector(_require(data, "arena"), 4, "arena")
     if not (arena[2] > arena[0] and arena[3] > arena[1]):
         raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
@@ -215,7 +223,7 @@ def _parse(data: Any) -> Scenario:
         raise ScenarioError("obstacles", f"expected a list of polygons, got {raw_obs!r}")
     obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(raw_obs))
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps <= 0:
+    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
         raise ScenarioError("max_steps", f"expected a positive integer, got {max_steps!r}")
 
     scenario = Scenario(
@@ -226,7 +234,7 @@ def _parse(data: Any) -> Scenario:
         goal=goal,  # type: ignore[arg-type]
         goal_tolerance=tol,
         obstacles=obstacles,
-        max_steps=max_steps,
+        max_steps=int(max_steps),
     )
     _check_placement(scenario)
     return scenario
@@ -267,6 +275,38 @@ def _check_placement(s: Scenario) -> None:
         )
 
 
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, field: str):
+        super().__init__(field)
+        self.field = field
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader, plus: a key given twice in one mapping is an error (YAML says keys
+    are unique; PyYAML keeps the last silently), and floats in YAML 1.2 / JSON form such as
+    ``1e3`` or ``2.5E-1`` are numbers (YAML 1.1 wants a dot and a sign: ``1.0e+3``)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                dup = key in seen
+                seen.add(key)
+            except TypeError:  # an unhashable key: the base class reports it
+                continue
+            if dup:
+                raise _DuplicateKey(str(key))
+        return super().construct_mapping(node, deep=deep)
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scenario:
     """Load and validate a scenario from a YAML path, a dict, or pass a :class:`Scenario` through.
 
@@ -291,7 +331,9 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError("file", f"cannot read ({exc.__class__.__name__}: {exc})", source) from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader)
+    except _DuplicateKey as exc:
+        raise ScenarioError(exc.field, "key given twice", source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from fuzzy_gym.bench import timing, write_json
+from fuzzy_gym.cli import seed_arg
 
 __all__ = ["main", "free_points", "free_square"]
 
@@ -153,7 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="N",
         help=f"largest map of the fixed-density sweep (of {', '.join(map(str, SWEEP))})",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the generated maps")
+    parser.add_argument("--seed", type=seed_arg, default=0, help="seed of the generated maps")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
     for name in ("steps", "repeat", "calls"):

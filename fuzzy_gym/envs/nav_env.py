@@ -271,8 +271,10 @@ class FuzzyNavEnv(gym.Env):
     # --- Gymnasium API ---------------------------------------------------------------------
 
     def step(self, action):
-        a0 = min(max(float(action[0]), -1.0), 1.0)
-        a1 = min(max(float(action[1]), -1.0), 1.0)
+        a0, a1 = float(action[0]), float(action[1])
+        if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
+            raise ValueError(f"action: must be finite, got {[a0, a1]}")
+        a0, a1 = min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)
         # acceleration limits: the motor state (v, w) moves toward the command by at most a*dt
         v, w = self._v, self._w
         v += min(max(a0 * self._max_speed - v, -self._dv), self._dv)

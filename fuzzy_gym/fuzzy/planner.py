@@ -175,26 +175,46 @@ class FuzzyPlanner:
         self._rebuild_graph(added=verts)
 
     # --- the field --------------------------------------------------------------------------
-    def velocity(self, p) -> np.ndarray:
-        """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s)."""
+    def _points(self, p) -> np.ndarray:
+        """``p`` as ``(n, 2)`` points in the arena (one point ``(2,)`` gives ``(1, 2)``); a wrong
+        shape, a non-finite coordinate or a point outside the arena (the field is defined on
+        the arena: its walls are obstacles too) is a ``ValueError``."""
         pts = np.asarray(p, dtype=float)
-        single = pts.ndim == 1
-        if pts.size == 0:
+        if not (pts.shape == (2,) or (pts.ndim == 2 and pts.shape[1] == 2)):
+            raise ValueError(f"p: expected one point (2,) or points (n, 2), got shape {pts.shape}")
+        pts = pts.reshape(-1, 2)
+        bad = ~np.isfinite(pts).all(axis=1)
+        if bad.any():
+            raise ValueError(f"p: point {pts[np.argmax(bad)].tolist()} is not finite")
+        xmin, ymin, xmax, ymax = self.arena
+        out = (pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin) | (pts[:, 1] > ymax)
+        if out.any():
+            raise ValueError(f"p: point {pts[np.argmax(out)].tolist()} is outside the arena {list(self.arena)}")
+        return pts
+
+    def velocity(self, p) -> np.ndarray:
+        """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s), same shape.
+
+        Points must lie in the arena (``ValueError`` otherwise, as for a wrong shape or a
+        non-finite coordinate).
+        """
+        pts = self._points(p)
+        if len(pts) == 0:
             return np.zeros((0, 2))
-        v, _ = self._evaluate(pts.reshape(-1, 2))
-        return v[0] if single else v
+        v, _ = self._evaluate(pts)
+        return v[0] if np.ndim(p) == 1 else v
 
     def total_weight(self, p) -> np.ndarray:
         """The denominator of eq. 17 (sum of all rule weights) at ``(n, 2)`` points."""
-        return self._evaluate(np.asarray(p, dtype=float).reshape(-1, 2))[1]
+        return self._evaluate(self._points(p))[1]
 
     def rule_weights(self, p) -> dict[str, np.ndarray]:
         """Per-point summed weight of each rule family (``avoid``, ``drift``, ``goal``, ``shift``)."""
-        return self._evaluate(np.asarray(p, dtype=float).reshape(-1, 2), detail=True)[2]
+        return self._evaluate(self._points(p), detail=True)[2]
 
     def obstacle_membership(self, p) -> np.ndarray:
         """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)`` points."""
-        pts = np.asarray(p, dtype=float).reshape(-1, 2)
+        pts = self._points(p)
         K = len(self.surfaces)
         idx = np.tile(np.arange(K), len(pts))
         r, _ = self.surfaces.evaluate(np.repeat(pts, K, axis=0), idx)
@@ -202,7 +222,7 @@ class FuzzyPlanner:
 
     def goal_membership(self, p) -> np.ndarray:
         """Fuzzy goal membership, eq. 8."""
-        d = np.linalg.norm(np.asarray(p, dtype=float).reshape(-1, 2) - self.goal, axis=1)
+        d = np.linalg.norm(self._points(p) - self.goal, axis=1)
         return membership.goal_membership(d, self.sigma_goal)
 
     def _evaluate(self, pts: np.ndarray, detail: bool = False):

@@ -117,6 +117,17 @@ def test_add_obstacle_validates(bad):
     assert len(env.unwrapped.obstacles) == len(env.unwrapped.scenario.obstacles)
 
 
+def test_non_finite_action_is_refused_and_state_kept():
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0)
+    pose = env.unwrapped.robot_pose.copy()
+    with pytest.raises(ValueError, match="action: must be finite"):
+        env.step(np.array([np.nan, 0.0], np.float32))
+    np.testing.assert_array_equal(env.unwrapped.robot_pose, pose)
+    obs, reward, *_ = env.step(np.array([0.5, 0.0], np.float32))
+    assert np.isfinite(obs).all() and np.isfinite(reward)
+
+
 def test_sparse_reward():
     env = gym.make("FuzzyNav-v0", reward_type="sparse")
     env.reset(seed=0)

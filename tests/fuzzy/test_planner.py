@@ -45,6 +45,24 @@ def test_velocity_shapes(planners):
     np.testing.assert_allclose(p.velocity(np.array([[2.0, 2.0]]))[0], p.velocity([2.0, 2.0]))
 
 
+@pytest.mark.parametrize(("p", "words"), [
+    (np.zeros((2, 3)), "shape (2, 3)"),  # not read as three points
+    (np.zeros((2, 2, 2)), "shape (2, 2, 2)"),
+    (np.array([3.0, 10.0, 5.0, 5.0]), "shape (4,)"),
+    (np.zeros(0), "shape (0,)"),
+    ([np.nan, 3.0], "not finite"),
+    ([[3.0, 3.0], [np.inf, 3.0]], "not finite"),
+    ([25.0, 10.0], "outside the arena"),
+])
+def test_velocity_refuses_bad_points(planners, p, words):
+    planner = planners["default"]
+    with pytest.raises(ValueError, match=r"^p: ") as info:
+        planner.velocity(p)
+    assert words in str(info.value)
+    x0, y0, x1, y1 = planner.arena
+    assert planner.velocity([[x0, y0], [x1, y1]]).shape == (2, 2)  # the arena is closed
+
+
 def test_crisp_graph_is_directed_towards_the_goal(planners):
     p = planners["u_trap"]
     g = p.crisp

@@ -1,0 +1,30 @@
+"""Command-line misuse: one line ``error: ...`` on stderr and exit status 2, never a traceback."""
+
+import pytest
+
+from fuzzy_gym.cli import main
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["evaluate", "--scenario", "u_trap", "--agent", "fuzzy", "--episodes", "1", "--seed", "-1"], "--seed"),
+        (["demo", "--seed", "-1"], "--seed"),
+        (["plot", "trajectories", "--scenario", "u_trap", "--seed", "x"], "--seed"),
+        (["bench", "env", "--steps", "10", "--json", "{tmp}"], "is a directory"),
+        (["evaluate", "--scenario", "u_trap", "--agent", "fuzzy", "--episodes", "1", "--json", "{tmp}"],
+         "is a directory"),
+        (["compare", "--suite", "traps", "--timesteps", "10", "--out", "{file}"], "not a directory"),
+        (["compare", "--suite", "traps", "--timesteps", "10", "--out", "{file}/sub"], "not a directory"),
+        (["reproduce", "{file}"], "not a directory"),
+        (["evaluate", "--scenario", "u_trap", "--agent", "sb3:{tmp}", "--episodes", "1"], "is a directory"),
+    ],
+)
+def test_bad_arguments_one_line_exit_2(tmp_path, capsys, argv, words):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    argv = [a.replace("{tmp}", str(tmp_path)).replace("{file}", str(a_file)) for a in argv]
+    assert main(argv) == 2
+    out, err = capsys.readouterr()
+    assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
+    assert not (tmp_path / "a_file" / "raw").exists()

@@ -1,0 +1,119 @@
+"""Scenario files: the contract's refusals name the field, and the CLI prints one line, exit 2."""
+
+import numpy as np
+import pytest
+import yaml
+
+import fuzzy_gym
+from fuzzy_gym.cli import main
+from fuzzy_gym.scenario import ScenarioError
+
+BASE = {
+    "name": "t",
+    "arena": [0, 0, 20, 20],
+    "robot": {"radius": 0.2, "start": [3.0, 10.0, 0.0]},
+    "goal": [17.0, 10.0],
+    "obstacles": [[[6, 6], [12, 6], [12, 14], [6, 14]]],
+}
+
+
+def _with(**changes):
+    data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in BASE.items()}
+    for key, value in changes.items():
+        if "__" in key:
+            outer, inner = key.split("__")
+            data[outer][inner] = value
+        elif value is None:
+            data.pop(key)
+        else:
+            data[key] = value
+    return data
+
+
+@pytest.mark.parametrize(
+    ("data", "field", "words"),
+    [
+        (_with(name=None), "name", "required"),
+        (_with(arena=[0, 0, 20]), "arena", "list of 4"),
+        (_with(arena=[5, 0, 5, 20]), "arena", "xmin < xmax"),
+        (_with(robot__radius=-0.1), "robot.radius", "positive"),
+        (_with(robot__radius="0.2"), "robot.radius", "number"),
+        (_with(robot__radius=True), "robot.radius", "number"),
+        (_with(robot__start=[3.0, 10.0]), "robot.start", "list of 3"),
+        (_with(goal=[17.0, float("nan")]), "goal[1]", "not finite"),
+        (_with(goal=[17, 10**400]), "goal[1]", "too large"),
+        (_with(goal_tolerance=0), "goal_tolerance", "positive"),
+        (_with(max_steps=2.5), "max_steps", "positive integer"),
+        (_with(max_steps=0), "max_steps", "positive integer"),
+        (_with(obstacles=[[[1, 1], [2, 2]]]), "obstacles[0]", "fewer than 3"),
+        (_with(obstacles=[[[1, 1], [2, 2], [3, 3]]]), "obstacles[0]", "zero area"),
+        # a bow-tie whose two lobes cancel has signed area 0, but it crosses itself
+        (_with(obstacles=[[[8, 8], [12, 12], [12, 8], [8, 12]]]), "obstacles[0]", "crosses itself"),
+        (_with(goal=[25.0, 10.0]), "goal", "outside the arena"),
+        (_with(robot__start=[6.1, 10.0, 0.0]), "robot.start", ""),
+        (_with(extra=1), "extra", "unknown key"),
+        (_with(**{"zz": 1, "1": 2}), "1", "unknown key"),
+        (_with(robot__wheel=1), "robot.wheel", "unknown key"),
+        (_with(name="two\nlines"), "name", "one line"),
+    ],
+)
+def test_refusals_name_the_field(data, field, words):
+    with pytest.raises(ScenarioError) as info:
+        fuzzy_gym.load_scenario(data)
+    assert info.value.field == field
+    assert words in info.value.reason
+
+
+def test_keys_of_mixed_types_are_reported_not_crashed():
+    data = _with()
+    data[3] = 4
+    data["zz"] = 1
+    with pytest.raises(ScenarioError) as info:
+        fuzzy_gym.load_scenario(data)
+    assert info.value.field in ("3", "zz") and "unknown key" in info.value.reason
+
+
+def test_numpy_numbers_are_numbers():
+    data = _with(max_steps=np.int64(50))
+    data["robot"]["radius"] = np.float32(0.25)
+    data["robot"]["start"] = np.array([3.0, 10.0, 0.0])
+    s = fuzzy_gym.load_scenario(data)
+    assert s.max_steps == 50 and isinstance(s.max_steps, int)
+    assert s.robot_radius == 0.25
+
+
+def _cli(tmp_path, capsys, text: str, name: str = "s.yaml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    code = main(["validate", str(path)])
+    out, err = capsys.readouterr()
+    return code, out, err, str(path)
+
+
+def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
+    """``1e3``-style floats (YAML 1.2, JSON) are numbers, not strings as in PyYAML's YAML 1.1."""
+    text = yaml.safe_dump(_with()).replace("radius: 0.2", "radius: 2e-1").replace("- 17.0", "- 1.7E+1")
+    assert "2e-1" in text
+    code, out, err, _ = _cli(tmp_path, capsys, text)
+    assert (code, out, err) == (0, "ok t\n", "")
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("name: [unclosed\n", "<yaml>"),
+        ("- 1\n- 2\n", "<root>"),
+        (yaml.safe_dump(_with()) + "name: again\n", "name"),  # a key given twice
+        (yaml.safe_dump(_with(goal=[17, 10**400])), "goal[1]"),
+    ],
+)
+def test_validate_prints_one_error_line(tmp_path, capsys, text, field):
+    code, out, err, path = _cli(tmp_path, capsys, text)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith(f"error: {path}: {field}: ")
+
+
+def test_validate_empty_path_names_it(capsys):
+    assert main(["validate", ""]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: '': file: ") and err.count("\n") == 1
