@@ -57,13 +57,14 @@ def _behind_line(x: np.ndarray, q: np.ndarray, alpha: np.ndarray, d: np.ndarray)
     return np.where(d > 1e-12, lb, -np.inf)
 
 
-def _downstream_ends(crisp: CrispGraph) -> np.ndarray:
+def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
-    same branch going on (one, or two for a branch that flows to both ends); ``inf``-padded."""
+    same branch going on (one, or two for a branch that flows to both ends), ``inf``-padded;
+    and ``(B,)`` the branch the way to the goal takes from there (-1: the goal, or none)."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
-        return np.full((n_b, 1, 2), np.inf)
+        return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
     key = np.round(np.r_[P[:, :2], P[:, 2:]], 7)
     _, node = np.unique(key, axis=0, return_inverse=True)
@@ -77,7 +78,18 @@ def _downstream_ends(crisp: CrispGraph) -> np.ndarray:
     ends = np.full((n_b, max(int(counts.max(initial=0)), 1), 2), np.inf)
     slot = np.arange(len(term)) - np.repeat(np.cumsum(counts) - counts, counts)
     ends[pb[term], slot] = P[term, 2:]
-    return ends
+    # the next branch: that of a piece of another branch starting where this one ends (the
+    # first terminal end of a branch that flows to both ends)
+    first = term[slot == 0]
+    nxt = np.full(n_b, -1)
+    starts_at = np.full(n_node, -1)
+    other = np.arange(len(P))[::-1]  # the lowest piece index wins
+    starts_at[node[: len(P)][other]] = other
+    cont = starts_at[node[len(P):][first]]
+    has = cont >= 0
+    nxt[pb[first[has]]] = pb[cont[has]]
+    nxt[nxt == np.arange(n_b)] = -1
+    return ends, nxt
 
 
 class FuzzyPlanner:
@@ -140,7 +152,7 @@ class FuzzyPlanner:
         )
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
-        self._branch_ends = _downstream_ends(self.crisp)
+        self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
                                      cell=2 * cell, tolerance=_SIMPLIFY * self.spacing)
 
@@ -412,10 +424,33 @@ class FuzzyPlanner:
             n_ij = drift_direction(al, ar, sigma)
             fired = (mu > 0) & (np.einsum("ij,ij->i", n_ij, n_ij) > 0.25)  # eq. 15 undefined where alpha_i = alpha_j
             n_ij = n_ij[fired]
+            bpf, muf, brf = bp[fired], mu[fired], br[fired]
+            # Two edges that lead head-on into one junction (the point lies between them, in the
+            # cell of the surface they share) hand over to the junction's outgoing edge: their own
+            # eq. 15 directions there run across the way to the junction and cancel along it.
+            # Drifts are grouped by the edge they lead into; a group whose members oppose its
+            # strongest one is replaced by one drift along that edge, of the strongest's weight.
+            nxt = self._next_branch[brf]
+            g = np.lexsort((brf, -np.round(muf, 9), nxt, bpf))  # strongest first in each group
+            new_g = np.ones(len(g), bool)
+            new_g[1:] = (bpf[g][1:] != bpf[g][:-1]) | (nxt[g][1:] != nxt[g][:-1])
+            head = g[np.flatnonzero(new_g)][np.cumsum(new_g) - 1]  # each member's strongest, in g order
+            head_of = np.empty_like(g)
+            head_of[g] = head
+            clash = (nxt >= 0) & (np.einsum("ij,ij->i", n_ij, n_ij[head_of]) < -0.5)
+            if clash.any():
+                hd = np.unique(head_of[clash])  # the strongest drift of each clashing group
+                hp, exit_b = bpf[hd], nxt[hd]
+                _, a_x = lookup(np.r_[hp, hp], np.r_[self.crisp.left[exit_b], self.crisp.right[exit_b]])
+                n_exit = drift_direction(a_x[: len(hd)], a_x[len(hd):], sigma)
+                ok = np.einsum("ij,ij->i", n_exit, n_exit) > 0.25
+                hd, exit_b, n_exit = hd[ok], exit_b[ok], n_exit[ok]
+                gone = np.isin(head_of, hd)  # the whole group, replaced by its exit drift
+                brf = np.r_[brf[~gone], exit_b]
+                bpf, muf, n_ij = np.r_[bpf[~gone], bpf[hd]], np.r_[muf[~gone], muf[hd]], np.r_[n_ij[~gone], n_exit]
             # A drift that opposes the point's strongest one is dropped (ties go to the lower branch
             # index). Where two routes round an obstacle cost the same, the point lies on a saddle of
             # the field; blended, the two drifts cancel along the mirror line and hold the robot on it.
-            bpf, muf, brf = bp[fired], mu[fired], br[fired]
             o = np.lexsort((brf, -np.round(muf, 9), bpf))  # near-ties (mirror maps) by branch index
             lead = np.full(n, -1)
             lead[bpf[o][::-1]] = o[::-1]  # the first of each point's run in o: its strongest drift

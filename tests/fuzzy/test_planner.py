@@ -230,6 +230,32 @@ def test_junction_exit_between_two_non_nearest_surfaces(map_, starts):
     assert report.reached.all(), report.ends[~report.reached]
 
 
+def test_head_on_junction_hands_over_to_its_exit():
+    """A wall across the arena (x from 9 to 11) with a 0.6 m slit at y = 10; start (3, 10), goal
+    (17, 10). In the left wall's Voronoi cell the two crisp edges around the slit's corners (the
+    parabolas between the wall and each corner) meet head-on at (4.5, 10), where the slit's own
+    edge starts. Their eq. 15 directions run across the axis (+-90 degrees, a 2 cm/s forward
+    part): the field follows the slit's edge instead, and the robot drives straight through."""
+    import gymnasium as gym
+
+    from agents.fuzzy_policy import FuzzyPolicy
+
+    s = {"name": "slit", "arena": [0, 0, 20, 20], "robot": {"radius": 0.2, "start": [3, 10, 0.0]},
+         "goal": [17, 10], "obstacles": [[[9, 0], [11, 0], [11, 9.7], [9, 9.7]],
+                                         [[9, 10.3], [11, 10.3], [11, 20], [9, 20]]]}
+    p = FuzzyPlanner.from_scenario(s)
+    v = p.velocity(np.array([[3.0, 10.05], [3.0, 9.95], [2.0, 10.4], [4.0, 9.6], [4.4, 10.0]]))
+    assert np.all(v[:, 0] > 0.99 * np.linalg.norm(v, axis=1)) and np.all(v[:, 0] > 0.9)
+    env = gym.make("FuzzyNav-v0", scenario=s)
+    policy = FuzzyPolicy(env)
+    obs, _ = env.reset(seed=0)
+    for _ in range(600):  # 14 m at up to 1 m/s and 0.1 s a step: ~260 steps
+        obs, _, terminated, truncated, info = env.step(policy.predict(obs)[0])
+        if terminated or truncated:
+            break
+    assert info["is_success"] and env.unwrapped.step_count < 400, (env.unwrapped.step_count, info)
+
+
 def test_rule_one_counts_a_seam_once():
     """Two convex parts of one L-shaped obstacle meet at (4, 4) (the seam is its diagonal): a
     point off that corner is repelled once, with the membership of eq. 6 at its distance, not
