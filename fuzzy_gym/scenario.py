@@ -198,7 +198,8 @@ def _parse(data: Any) -> Scenario:
     _check_keys(data, _TOP_KEYS, "")
     name = _require(data, "name")
     if not isinstance(name, str) or not name.strip():
-        raise ScenarioError("name", f"expected a non-empty string, got {name!r}")
+        hint = " (quote it to make it a string)" if isinstance(name, (int, float)) else ""
+        raise ScenarioError("name", f"expected a non-empty string, got {name!r}{hint}")
     if not name.strip().isprintable():
         raise ScenarioError("name", f"must be one line of printable characters, got {name!r}")
     arena = _vector(_require(data, "arena"), 4, "arena")
@@ -276,34 +277,46 @@ def _check_placement(s: Scenario) -> None:
 
 
 class _DuplicateKey(yaml.YAMLError):
-    def __init__(self, field: str):
+    def __init__(self, field: str, line: int):
         super().__init__(field)
-        self.field = field
+        self.field, self.line = field, line
 
 
 class _Loader(yaml.SafeLoader):
     """PyYAML's safe loader, plus: a key given twice in one mapping is an error (YAML says keys
     are unique; PyYAML keeps the last silently), and floats in YAML 1.2 / JSON form such as
-    ``1e3`` or ``2.5E-1`` are numbers (YAML 1.1 wants a dot and a sign: ``1.0e+3``)."""
+    ``1e3``, ``2.5E-1`` or ``.5e3`` are numbers (YAML 1.1 wants a dot and a sign: ``1.0e+3``)."""
 
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            try:
-                dup = key in seen
-                seen.add(key)
-            except TypeError:  # an unhashable key: the base class reports it
+    def construct_document(self, node):
+        _check_unique_keys(node, "")
+        return super().construct_document(node)
+
+
+_MERGE = "tag:yaml.org,2002:merge"
+
+
+def _check_unique_keys(node, path: str) -> None:
+    """Raise :class:`_DuplicateKey` with the dotted path of the first key given twice."""
+    if isinstance(node, yaml.MappingNode):
+        seen: set[str] = set()
+        for key_node, value_node in node.value:
+            if key_node.tag == _MERGE:  # ``<<: *anchor`` merges, it is no key of its own
                 continue
-            if dup:
-                raise _DuplicateKey(str(key))
-        return super().construct_mapping(node, deep=deep)
+            key = key_node.value if isinstance(key_node, yaml.ScalarNode) else repr(key_node.value)
+            field = f"{path}.{key}" if path else key
+            if key in seen:
+                raise _DuplicateKey(field, key_node.start_mark.line + 1)
+            seen.add(key)
+            _check_unique_keys(value_node, field)
+    elif isinstance(node, yaml.SequenceNode):
+        for i, item in enumerate(node.value):
+            _check_unique_keys(item, f"{path}[{i}]")
 
 
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
-    list("-+0123456789"),
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+.0123456789"),
 )
 
 
@@ -333,7 +346,7 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader)
     except _DuplicateKey as exc:
-        raise ScenarioError(exc.field, "key given twice", source) from None
+        raise ScenarioError(exc.field, f"key given twice (again at line {exc.line})", source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

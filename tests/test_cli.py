@@ -27,4 +27,4 @@ def test_bad_arguments_one_line_exit_2(tmp_path, capsys, argv, words):
     assert main(argv) == 2
     out, err = capsys.readouterr()
     assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
-    assert not (tmp_path / "a_file" / "raw").exists()
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["a_file"]  # refused before writing anything

@@ -93,7 +93,7 @@ def _cli(tmp_path, capsys, text: str, name: str = "s.yaml"):
 def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
     """``1e3``-style floats (YAML 1.2, JSON) are numbers, not strings as in PyYAML's YAML 1.1."""
     text = yaml.safe_dump(_with()).replace("radius: 0.2", "radius: 2e-1").replace("- 17.0", "- 1.7E+1")
-    assert "2e-1" in text
+    assert "2e-1" in text and "1.7E+1" in text
     code, out, err, _ = _cli(tmp_path, capsys, text)
     assert (code, out, err) == (0, "ok t\n", "")
 
@@ -104,6 +104,7 @@ def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
         ("name: [unclosed\n", "<yaml>"),
         ("- 1\n- 2\n", "<root>"),
         (yaml.safe_dump(_with()) + "name: again\n", "name"),  # a key given twice
+        (yaml.safe_dump(_with()).replace("  radius: 0.2\n", "  radius: 0.2\n  radius: 0.3\n"), "robot.radius"),
         (yaml.safe_dump(_with(goal=[17, 10**400])), "goal[1]"),
     ],
 )
@@ -117,3 +118,11 @@ def test_validate_empty_path_names_it(capsys):
     assert main(["validate", ""]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: '': file: ") and err.count("\n") == 1
+
+
+def test_yaml_merge_keys_still_load(tmp_path, capsys):
+    """``<<:`` merges a mapping in (YAML 1.1, as PyYAML reads it): it is not a key given twice."""
+    text = yaml.safe_dump(_with()).replace("  radius: 0.2", "  <<: {radius: 0.2}")
+    assert "<<:" in text
+    code, out, err, _ = _cli(tmp_path, capsys, text)
+    assert (code, out, err) == (0, "ok t\n", "")

@@ -59,8 +59,9 @@ def _behind_line(x: np.ndarray, q: np.ndarray, alpha: np.ndarray, d: np.ndarray)
 
 def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
-    same branch going on (one, or two for a branch that flows to both ends), ``inf``-padded;
-    and ``(B,)`` the branch the way to the goal takes from there (-1: the goal, or none)."""
+    same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
+    there (-1: the goal, or none). In practice ``m`` is 1: the two halves of a piece split at
+    its middle flow apart, so their (left, right) sides swap and they belong to two branches."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
@@ -192,6 +193,8 @@ class FuzzyPlanner:
         shape, a non-finite coordinate or a point outside the arena (the field is defined on
         the arena: its walls are obstacles too) is a ``ValueError``."""
         pts = np.asarray(p, dtype=float)
+        if pts.size == 0 and pts.ndim <= 2:  # no points: [] or (0, 2)
+            return np.zeros((0, 2))
         if not (pts.shape == (2,) or (pts.ndim == 2 and pts.shape[1] == 2)):
             raise ValueError(f"p: expected one point (2,) or points (n, 2), got shape {pts.shape}")
         pts = pts.reshape(-1, 2)
@@ -430,6 +433,8 @@ class FuzzyPlanner:
             # eq. 15 directions there run across the way to the junction and cancel along it.
             # Drifts are grouped by the edge they lead into; a group whose members oppose its
             # strongest one is replaced by one drift along that edge, of the strongest's weight.
+            # (Grouped by the next edge, not by the junction: two edges that join it at different
+            # nodes count too; if that edge is itself a candidate here, it is kept as well.)
             nxt = self._next_branch[brf]
             g = np.lexsort((brf, -np.round(muf, 9), nxt, bpf))  # strongest first in each group
             new_g = np.ones(len(g), bool)

@@ -41,6 +41,7 @@ def test_velocity_shapes(planners):
     p = planners["default"]
     assert p.velocity([2.0, 2.0]).shape == (2,)
     assert p.velocity(np.zeros((0, 2))).shape == (0, 2)
+    assert p.velocity([]).shape == (0, 2)  # no points
     assert p.velocity(np.array([[2.0, 2.0], [3.0, 3.0]])).shape == (2, 2)
     np.testing.assert_allclose(p.velocity(np.array([[2.0, 2.0]]))[0], p.velocity([2.0, 2.0]))
 
@@ -49,7 +50,6 @@ def test_velocity_shapes(planners):
     (np.zeros((2, 3)), "shape (2, 3)"),  # not read as three points
     (np.zeros((2, 2, 2)), "shape (2, 2, 2)"),
     (np.array([3.0, 10.0, 5.0, 5.0]), "shape (4,)"),
-    (np.zeros(0), "shape (0,)"),
     ([np.nan, 3.0], "not finite"),
     ([[3.0, 3.0], [np.inf, 3.0]], "not finite"),
     ([25.0, 10.0], "outside the arena"),
