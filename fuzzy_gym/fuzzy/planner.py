@@ -459,7 +459,10 @@ class FuzzyPlanner:
             o = np.lexsort((brf, -np.round(muf, 9), bpf))  # near-ties (mirror maps) by branch index
             lead = np.full(n, -1)
             lead[bpf[o][::-1]] = o[::-1]  # the first of each point's run in o: its strongest drift
-            agree = np.einsum("ij,ij->i", n_ij, n_ij[lead[bpf]]) > 1e-9  # perpendicular ones dropped too
+            cos_lead = np.einsum("ij,ij->i", n_ij, n_ij[lead[bpf]])
+            # perpendicular ones are dropped too, except the edge the strongest one leads into (its
+            # continuation past the junction ahead: at a 45-degree junction it is perpendicular)
+            agree = (cos_lead > 1e-9) | ((brf == self._next_branch[brf[lead[bpf]]]) & (cos_lead > -0.5))
             bpf, muf, n_ij = bpf[agree], muf[agree], n_ij[agree]
             terms.append((bpf, muf, prm.drift, n_ij))
             drift_w = np.bincount(bpf, muf, minlength=n)

@@ -215,13 +215,20 @@ def test_global_convergence_map(planners, name):
     ((1, 10), [[9.25, 0.25], [10.75, 1.25], [11.25, 1.75], [10.25, 2.25], [10.75, 2.25], [11.75, 2.25],
                [12.25, 2.75], [12.25, 3.75], [13.25, 3.75], [14.75, 3.75], [11.25, 4.75], [14.25, 4.75]]),
     ("clutter_a", [[11.75, 3.75]]),
+    # a 20 x 8 arena with a 2 x 2 box in the middle: the left, bottom and top walls and the box are
+    # equally near at (4, 4), a 45-degree junction whose way on (below the box) is perpendicular
+    # to the corner's bisector that leads in; starts on that bisector used to flip at (4, 4)
+    ({"name": "box", "arena": [0, 0, 20, 8], "robot": {"radius": 0.2, "start": [2, 4, 0.0]},
+      "goal": [18, 4], "obstacles": [[[8, 3], [10, 3], [10, 5], [8, 5]]]},
+     [[0.75, 0.75], [1.25, 1.25], [2.25, 2.25], [3.25, 3.25], [2.0, 4.0]]),
 ])
 def test_junction_exit_between_two_non_nearest_surfaces(map_, starts):
     """Where three or more Voronoi cells meet, both crisp edges of the nearest surface's cell
     can flow into the junction head-on, the way out being the edge between two other surfaces
     (on generate_scenario(1, 10): the bottom wall's cell at (15.34, 4.09), exit to the north;
     on clutter_a near (13.7, 8.1)). These grid starts used to stop (or circle) there; the exit
-    edge is a Rule III candidate now, and they reach the goal."""
+    edge is a Rule III candidate now, and they reach the goal. At a 45-degree junction the way
+    on can be perpendicular to the edge that leads in: it is kept as that edge's continuation."""
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     s = fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple) else fuzzy_gym.load_scenario(map_)
