@@ -279,6 +279,7 @@ class FuzzyPlanner:
         col = _rank(S, cand)[:, :m]  # (n, m) columns of the top surfaces in the tables
         top_S = S[rows[:, None], col]
         top_id = np.where(np.isfinite(top_S), cand[rows[:, None], col], -1)
+        seen_through = np.zeros(0, np.int64)
         if m > 1:
             # nearest point on each top surface
             r_top = R[rows[:, None], col]
@@ -315,6 +316,7 @@ class FuzzyPlanner:
             behind[look] = (r_all[2 * nt:].reshape(len(look), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             touching = gap < 0.5 * self.spacing
             hide = touching | behind
+            seen_through = rr[behind] * len(sf) + sj_[behind]  # (point, surface) keys, for Rule III
             top_S[rr[hide], pj_[hide]] = -np.inf
             # Rule I counts one physical stretch of boundary once: a convex part whose nearest
             # point shares no free space with a stronger part of the same obstacle (a seam, a
@@ -391,6 +393,12 @@ class FuzzyPlanner:
                     & (ed < d_end - _SIMPLIFY * self.spacing))
             bp, br, dist = np.r_[bp, ep[take]], np.r_[br, eb[take]], np.r_[dist, ed[take]]
         near = dist <= self._branch_reach
+        if len(seen_through):
+            # an edge with a surface seen only through another one (a pocket behind a wall, as in
+            # the ranking above) is no passage from here
+            K = len(sf)
+            near &= ~(np.isin(bp * K + self.crisp.left[br], seen_through)
+                      | np.isin(bp * K + self.crisp.right[br], seen_through))
         bp, br, dist = bp[near], br[near], dist[near]
         if len(bp):
             L, Rs = self.crisp.left[br], self.crisp.right[br]

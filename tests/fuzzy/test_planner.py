@@ -221,14 +221,19 @@ def test_global_convergence_map(planners, name):
     ({"name": "box", "arena": [0, 0, 20, 8], "robot": {"radius": 0.2, "start": [2, 4, 0.0]},
       "goal": [18, 4], "obstacles": [[[8, 3], [10, 3], [10, 5], [8, 5]]]},
      [[0.75, 0.75], [1.25, 1.25], [2.25, 2.25], [3.25, 3.25], [2.0, 4.0]]),
+    # generate_scenario(11, 5): a zigzag obstacle whose pocket opens away from these starts; the
+    # pocket's edge (between two of its parts) led them into the back wall, where its passage
+    # test flipped: an edge with a surface seen only through another one is no passage now
+    ((11, 5), [[7.25, 10.25], [7.75, 11.25], [8.25, 12.25], [8.75, 12.75], [9.25, 13.75], [11.25, 13.25]]),
 ])
-def test_junction_exit_between_two_non_nearest_surfaces(map_, starts):
-    """Where three or more Voronoi cells meet, both crisp edges of the nearest surface's cell
-    can flow into the junction head-on, the way out being the edge between two other surfaces
-    (on generate_scenario(1, 10): the bottom wall's cell at (15.34, 4.09), exit to the north;
-    on clutter_a near (13.7, 8.1)). These grid starts used to stop (or circle) there; the exit
-    edge is a Rule III candidate now, and they reach the goal. At a 45-degree junction the way
-    on can be perpendicular to the edge that leads in: it is kept as that edge's continuation."""
+def test_starts_that_used_to_stall_reach_the_goal(map_, starts):
+    """Grid starts of the convergence benchmark that used to stop (or circle), one case per rule:
+    (1) where three or more Voronoi cells meet, both crisp edges of the nearest surface's cell can
+    flow into the junction head-on, the way out being the edge between two other surfaces
+    (generate_scenario(1, 10): the bottom wall's cell at (15.34, 4.09), exit to the north;
+    clutter_a near (13.7, 8.1)): that edge is a Rule III candidate; (2) at a 45-degree junction
+    the way on can be perpendicular to the edge that leads in: it is kept as its continuation;
+    (3) an edge with a surface seen only through another one is no passage. All reach the goal."""
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     s = fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple) else fuzzy_gym.load_scenario(map_)
