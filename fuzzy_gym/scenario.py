@@ -288,15 +288,19 @@ class _Loader(yaml.SafeLoader):
     ``1e3``, ``2.5E-1`` or ``.5e3`` are numbers (YAML 1.1 wants a dot and a sign: ``1.0e+3``)."""
 
     def construct_document(self, node):
-        _check_unique_keys(node, "")
+        _check_unique_keys(node, "", set())
         return super().construct_document(node)
 
 
 _MERGE = "tag:yaml.org,2002:merge"
 
 
-def _check_unique_keys(node, path: str) -> None:
-    """Raise :class:`_DuplicateKey` with the dotted path of the first key given twice."""
+def _check_unique_keys(node, path: str, seen_nodes: set[int]) -> None:
+    """Raise :class:`_DuplicateKey` with the dotted path of the first key given twice (an
+    aliased node is checked once: anchors can make a document recursive)."""
+    if id(node) in seen_nodes:
+        return
+    seen_nodes.add(id(node))
     if isinstance(node, yaml.MappingNode):
         seen: set[str] = set()
         for key_node, value_node in node.value:
@@ -307,10 +311,10 @@ def _check_unique_keys(node, path: str) -> None:
             if key in seen:
                 raise _DuplicateKey(field, key_node.start_mark.line + 1)
             seen.add(key)
-            _check_unique_keys(value_node, field)
+            _check_unique_keys(value_node, field, seen_nodes)
     elif isinstance(node, yaml.SequenceNode):
         for i, item in enumerate(node.value):
-            _check_unique_keys(item, f"{path}[{i}]")
+            _check_unique_keys(item, f"{path}[{i}]", seen_nodes)
 
 
 _Loader.add_implicit_resolver(

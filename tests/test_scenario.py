@@ -106,6 +106,7 @@ def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
         (yaml.safe_dump(_with()) + "name: again\n", "name"),  # a key given twice
         (yaml.safe_dump(_with()).replace("  radius: 0.2\n", "  radius: 0.2\n  radius: 0.3\n"), "robot.radius"),
         (yaml.safe_dump(_with(goal=[17, 10**400])), "goal[1]"),
+        ("name: r\narena: &x [0, 0, 20, *x]\n", "arena[3]"),  # a recursive anchor
     ],
 )
 def test_validate_prints_one_error_line(tmp_path, capsys, text, field):
