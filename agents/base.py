@@ -38,6 +38,9 @@ class ScriptedPolicy:
     name: str = "scripted"
 
     def __init__(self, env: Any):
+        if hasattr(env, "num_envs") and not hasattr(env, "unwrapped"):
+            raise TypeError(f"env: a scripted policy drives one env, not a VecEnv of {env.num_envs}; "
+                            "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv of one)")
         self.env = env
 
     @property
@@ -68,12 +71,14 @@ class ScriptedPolicy:
         ``(1, 2)`` action back. The policy controls one env, so only batches of
         one make sense.
         """
+        batched = _is_batched(observation, getattr(self.env, "observation_space", None))
+        if batched and len(observation) != 1:
+            raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy drives one "
+                             "env (it reads the state from it), so only batches of one make sense")
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()
         action = np.asarray(self.act(observation), dtype=np.float32)
-        if _is_batched(observation, getattr(self.env, "observation_space", None)):
-            action = action[None]
-        return action, state
+        return (action[None] if batched else action), state
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"

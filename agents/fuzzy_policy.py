@@ -44,21 +44,38 @@ class FuzzyPolicy(ScriptedPolicy):
 
     def __init__(self, env: Any, **params):
         super().__init__(env)
+        if not all(hasattr(env.unwrapped, a) for a in ("scenario", "obstacles", "robot_pose", "max_speed")):
+            raise TypeError(f"env: FuzzyPolicy needs a FuzzyNav env (scenario, obstacles, robot_pose), got {env}")
+        _params({"v_att": 0.5 * env.unwrapped.max_speed, **params})  # bad parameters fail here, by name
         self.params = params
         self.planner: FuzzyPlanner | None = None
         self._scenario = None
+        self._built_from: list = []  # the env's obstacle arrays the planner holds, in order
 
     def reset(self, seed: int | None = None) -> None:
         if self.unwrapped.scenario is not self._scenario:
             self.planner = None
 
+    def in_step(self) -> bool:
+        """Whether the planner holds exactly the env's current obstacles (the same arrays, so
+        a reset that brings new ones, or the same number of other ones, is noticed)."""
+        now, had = self.unwrapped.obstacles, self._built_from
+        return (self.planner is not None and self.unwrapped.scenario is self._scenario and len(now) == len(had)
+                and all(a is b for a, b in zip(now, had, strict=True)))
+
     def _sync(self) -> FuzzyPlanner:
         u = self.unwrapped
-        if self.planner is None or u.scenario is not self._scenario or len(u.obstacles) < len(self.planner.obstacles):
+        now = u.obstacles
+        n = len(self._built_from)
+        extends = (self.planner is not None and u.scenario is self._scenario and len(now) >= n
+                   and all(a is b for a, b in zip(now, self._built_from, strict=False)))
+        if not extends:
             self.planner = planner_for_env(self.env, **self.params)
             self._scenario = u.scenario
-        for verts in u.obstacles[len(self.planner.obstacles):]:
-            self.planner.add_obstacle(verts)
+        else:
+            for verts in now[n:]:
+                self.planner.add_obstacle(verts)
+        self._built_from = list(now)
         return self.planner
 
     def reference_velocity(self) -> np.ndarray:

@@ -9,7 +9,7 @@ from gymnasium import spaces
 __all__ = ["FuzzyActionWrapper"]
 
 
-class FuzzyActionWrapper(gym.Wrapper):
+class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Let an agent act on top of the fuzzy planner.
 
     ``mode="residual"``: the agent's action in ``Box(-1, 1, (2,))`` is scaled by
@@ -26,10 +26,13 @@ class FuzzyActionWrapper(gym.Wrapper):
 
     def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
                  observe_planner: bool = False, **planner_params):
+        gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale, observe_planner=observe_planner,
+                                                 **planner_params)
         super().__init__(env)
         if mode not in ("residual", "observe"):
             raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
-        if not (isinstance(scale, (int, float)) and np.isfinite(scale) and scale >= 0):
+        if (isinstance(scale, (bool, np.bool_)) or not isinstance(scale, (int, float, np.integer, np.floating))
+                or not np.isfinite(scale) or scale < 0):
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
         if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):
             raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, got {env.action_space}")
@@ -70,6 +73,8 @@ class FuzzyActionWrapper(gym.Wrapper):
         a = np.asarray(action, dtype=np.float32).reshape(2)
         if self.mode == "observe":
             return np.clip(a, -1.0, 1.0)
+        if not self.policy.in_step():  # an obstacle was added since the observation
+            self._planner_action = self.policy.act(None)
         return np.clip(self._planner_action + self.scale * a, -1.0, 1.0).astype(np.float32)
 
     def step(self, action):

@@ -85,3 +85,57 @@ def test_obstacle_added_mid_episode_is_avoided():
             break
     assert len(policy.planner.obstacles) == len(env.unwrapped.obstacles)
     assert info["is_success"] and collisions == 0
+
+
+def test_planner_follows_obstacles_across_resets():
+    """An obstacle added in one episode is gone after the reset; one added in the next episode is
+    seen, even when the count of obstacles is the same as before (found by a stress test)."""
+    env = gym.make("FuzzyNav-v0")
+    policy = FuzzyPolicy(env)
+    obs, _ = env.reset(seed=0)
+    policy.predict(obs)
+    first = [[14, 2], [15, 2], [15, 3], [14, 3]]
+    env.unwrapped.add_obstacle(first)
+    policy.predict(obs)
+    assert np.array_equal(policy.planner.obstacles[-1], first)
+    obs, _ = env.reset(seed=1)
+    policy.reset(1)
+    second = [[9, 14], [12, 14], [12, 15], [9, 15]]
+    env.unwrapped.add_obstacle(second)
+    policy.predict(obs)
+    assert np.array_equal(policy.planner.obstacles[-1], second)
+    assert len(policy.planner.obstacles) == len(env.unwrapped.obstacles)
+    obs, _ = env.reset(seed=2)
+    policy.predict(obs)
+    assert len(policy.planner.obstacles) == len(env.unwrapped.scenario.obstacles)
+
+
+def test_zero_residual_matches_the_policy_after_add_obstacle():
+    w = FuzzyActionWrapper(gym.make("FuzzyNav-v0"), mode="residual", scale=0.5)
+    w.reset(seed=0)
+    for _ in range(20):
+        w.step(np.zeros(2))
+    w.unwrapped.add_obstacle([[9, 14], [12, 14], [12, 15], [9, 15]])  # between observation and action
+    np.testing.assert_array_equal(w.action(np.zeros(2)), FuzzyPolicy(w.env).predict(None)[0])
+
+
+def test_scripted_policy_refuses_what_it_cannot_drive():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env("FuzzyNav-v0", n_envs=2, seed=0)
+    with pytest.raises(TypeError, match="VecEnv|FuzzyNav"):
+        FuzzyPolicy(venv)
+    policy = FuzzyPolicy(venv.envs[0])
+    with pytest.raises(ValueError, match="batch of 2"):
+        policy.predict(venv.reset())
+    with pytest.raises(ValueError, match="sigma"):
+        FuzzyActionWrapper(gym.make("FuzzyNav-v0"), sigma=-1.0)  # at construction, not at reset
+
+
+def test_wrapper_records_its_arguments():
+    from gymnasium.utils.env_checker import check_env
+
+    w = FuzzyActionWrapper(gym.make("FuzzyNav-v0"), scale=np.float32(0.3))
+    again = gym.make(w.spec)
+    assert isinstance(again, FuzzyActionWrapper) and again.scale == pytest.approx(0.3)
+    check_env(w)
