@@ -425,10 +425,27 @@ def generate_scenario(
     """
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
-    if n_obstacles < 0:
-        raise ValueError(f"n_obstacles: must be >= 0, got {n_obstacles}")
+    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles < 0:
+        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
+    n_obstacles = int(n_obstacles)
+    concave_fraction = _number(concave_fraction, "concave_fraction")
     if not 0.0 <= concave_fraction <= 1.0:
         raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
+    robot_radius = _number(robot_radius, "robot_radius")
+    if robot_radius <= 0:
+        raise ValueError(f"robot_radius: must be positive, got {robot_radius}")
+    lo, hi = _vector(size_range, 2, "size_range")
+    if not 0 < lo <= hi:
+        raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
+    if min_gap is not None and _number(min_gap, "min_gap") < 0:
+        raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
+    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
+        raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
+    if name is not None and not (isinstance(name, str) and name.strip()):
+        raise ValueError(f"name: must be a non-empty string or None, got {name!r}")
+    arena = _vector(arena, 4, "arena")
+    if not (arena[0] < arena[2] and arena[1] < arena[3]):
+        raise ValueError(f"arena: expected xmin < xmax and ymin < ymax, got {list(arena)}")
     gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
     xmin, ymin, xmax, ymax = arena
     inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
@@ -450,6 +467,10 @@ def generate_scenario(
                 continue
             placed.append(verts)
             grown.append(poly)
+        if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
+            raise ValueError(
+                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} with "
+                f"min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or the sizes")
         scenario_dict = {
             "name": name or f"generated_{n_obstacles}",
             "arena": list(arena),

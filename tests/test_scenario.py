@@ -127,3 +127,24 @@ def test_yaml_merge_keys_still_load(tmp_path, capsys):
     assert "<<:" in text
     code, out, err, _ = _cli(tmp_path, capsys, text)
     assert (code, out, err) == (0, "ok t\n", "")
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"n_obstacles": 400}, "n_obstacles: only"),  # the arena is full: said, not silently fewer
+    ({"n_obstacles": 2.5}, "n_obstacles"),
+    ({"n_obstacles": True}, "n_obstacles"),
+    ({"n_obstacles": "3"}, "n_obstacles"),
+    ({"min_gap": -1.0}, "min_gap"),
+    ({"max_steps": 0}, "max_steps"),
+    ({"robot_radius": 0.0}, "robot_radius"),
+    ({"name": 5}, "name"),
+    ({"size_range": (2.0, 1.0)}, "size_range"),
+])
+def test_generate_scenario_refuses_by_name(kwargs, field):
+    with pytest.raises(ValueError, match=f"^{field}"):
+        fuzzy_gym.generate_scenario(0, **kwargs)
+
+
+def test_generate_scenario_gives_what_it_is_asked():
+    s = fuzzy_gym.generate_scenario(0, np.int64(12))
+    assert len(s.obstacles) == 12 and s == fuzzy_gym.generate_scenario(0, 12)

@@ -12,9 +12,10 @@ import gymnasium as gym
 import numpy as np
 import pymunk
 from gymnasium import spaces
+from shapely.geometry import Point, Polygon
 
 from fuzzy_gym.geometry import SegmentScene, convex_parts
-from fuzzy_gym.scenario import Scenario, _polygon, generate_scenario, load_scenario
+from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, generate_scenario, load_scenario
 
 __all__ = ["FuzzyNavEnv"]
 
@@ -173,6 +174,7 @@ class FuzzyNavEnv(gym.Env):
     TIME_PENALTY = -0.01  # reward every step
     ROBOT_MASS = 1.0  # kg
     _MAX_STEP_TRAVEL = 0.25  # robot radii per physics step (anti-tunnelling bound)
+    _MAX_SUBSTEPS = 1000  # physics steps per env step, beyond which a step would take seconds
 
     def __init__(
         self,
@@ -203,6 +205,8 @@ class FuzzyNavEnv(gym.Env):
         self.max_angular_accel = _positive_float("max_angular_accel", max_angular_accel)
         self._dt = _positive_float("dt", dt)
         self.substeps = _positive_int("substeps", substeps)
+        if self.substeps > self._MAX_SUBSTEPS:
+            raise ValueError(f"substeps: at most {self._MAX_SUBSTEPS}, got {self.substeps}")
         if not isinstance(random_map, (bool, np.bool_)):
             raise TypeError(f"random_map: must be a bool, got {random_map!r}")
         self.random_map = bool(random_map)
@@ -437,10 +441,18 @@ class FuzzyNavEnv(gym.Env):
         """Add a polygon obstacle (concave allowed) to the running episode.
 
         Validated like a scenario polygon (:class:`~fuzzy_gym.ScenarioError`
-        naming field ``obstacle``); pymunk shapes and the lidar geometry are
+        naming field ``obstacle``), and like a scenario's obstacles it must stay a robot
+        radius away from the robot (where it is now) and from the goal; pymunk shapes and the lidar geometry are
         updated at once. It lasts until the next reset.
         """
         verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
+        # as for a scenario's obstacles: clear of the robot (where it is now) and of the goal
+        poly, r = Polygon(verts), self._scenario.robot_radius
+        for what, xy in (("the robot", self.robot_pose[:2]), ("the goal", self._scenario.goal)):
+            d = poly.distance(Point(*xy))
+            if d < r:
+                raise ScenarioError("obstacle", f"{'covers' if d == 0 else f'is {d:.3g} m from'} {what}, "
+                                                f"closer than the robot radius ({r:g})")
         verts.flags.writeable = False
         parts = convex_parts(verts)
         self._add_shapes(parts)
@@ -529,6 +541,10 @@ class FuzzyNavEnv(gym.Env):
         self.step_count = 0
         self._trail = []
         self._n_sub = max(self.substeps, math.ceil(self._max_speed * self._dt / (self._MAX_STEP_TRAVEL * r)))
+        if self._n_sub > self._MAX_SUBSTEPS:
+            raise ValueError(
+                f"max_speed, dt: one step travels up to {self._max_speed * self._dt:.3g} m, {self._n_sub} physics "
+                f"substeps for a {r} m robot (at most {self._MAX_SUBSTEPS}); lower max_speed or dt")
         self._h = self._dt / self._n_sub
         self._dv = self.max_accel * self._dt
         self._dw = self.max_angular_accel * self._dt

@@ -9,6 +9,11 @@ import numpy as np
 __all__ = ["FuzzyParams", "center_of_gravity"]
 
 
+def _is_number(v) -> bool:
+    """A real number (numpy scalars included), not a bool."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+
+
 @dataclass(frozen=True)
 class FuzzyParams:
     """Parameters of the planner, with units.
@@ -48,24 +53,27 @@ class FuzzyParams:
     def __post_init__(self):
         for name in ("v_att", "sigma", "eq_width", "gr_width", "slow_radius", "clearance_scale"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if not (_is_number(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number, got {v!r}")
         for name in ("v_rep", "v_drift", "spacing"):
             v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if v is not None and not (_is_number(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number or None, got {v!r}")
         for name in ("sigma_goal", "edge_width"):
             v = getattr(self, name)
-            if v != "auto" and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+            if not (isinstance(v, str) and v == "auto") and not (_is_number(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number or 'auto', got {v!r}")
+        if not isinstance(self.gate_goal_region, (bool, np.bool_)):
+            raise ValueError(f"gate_goal_region: must be a bool, got {self.gate_goal_region!r}")
         if self.tnorm not in ("min", "product"):
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):
             raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
-        if not (isinstance(self.eq_tail, (int, float)) and 0.0 <= self.eq_tail <= 1.0):
+        if not (_is_number(self.eq_tail) and 0.0 <= self.eq_tail <= 1.0):
             raise ValueError(f"eq_tail: must be in [0, 1], got {self.eq_tail!r}")
-        if not (isinstance(self.clearance_weight, (int, float)) and self.clearance_weight >= 0):
-            raise ValueError(f"clearance_weight: must be >= 0, got {self.clearance_weight!r}")
+        if not (_is_number(self.clearance_weight) and np.isfinite(self.clearance_weight)
+                and self.clearance_weight >= 0):
+            raise ValueError(f"clearance_weight: must be a finite number >= 0, got {self.clearance_weight!r}")
 
     @property
     def rep(self) -> float:

@@ -106,11 +106,22 @@ class FuzzyPlanner:
     """
 
     def __init__(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None = None):
+        if params is not None and not isinstance(params, FuzzyParams):
+            raise TypeError(f"params: expected a FuzzyParams (or use from_scenario(..., **params)), got {params!r}")
         self.params = params or FuzzyParams()
         self.arena = tuple(float(x) for x in arena)
+        if len(self.arena) != 4 or not np.all(np.isfinite(self.arena)) or not (
+                self.arena[0] < self.arena[2] and self.arena[1] < self.arena[3]):
+            raise ValueError(f"arena: expected finite [xmin, ymin, xmax, ymax] with xmin < xmax, ymin < ymax, "
+                             f"got {arena!r}")
         self.goal = np.asarray(goal, dtype=float).reshape(2)
+        if not (np.all(np.isfinite(self.goal)) and self.arena[0] <= self.goal[0] <= self.arena[2]
+                and self.arena[1] <= self.goal[1] <= self.arena[3]):
+            raise ValueError(f"goal: must be a finite point in the arena, got {self.goal.tolist()}")
         self.robot_radius = float(robot_radius)
-        self.obstacles = [np.asarray(v, dtype=float) for v in obstacles]
+        if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
+            raise ValueError(f"robot_radius: must be a positive number, got {robot_radius!r}")
+        self.obstacles = [np.asarray(_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
         self.spacing = self.params.spacing or max(self.robot_radius / 2.0, 0.02)
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)

@@ -128,6 +128,24 @@ def test_non_finite_action_is_refused_and_state_kept():
     assert np.isfinite(obs).all() and np.isfinite(reward)
 
 
+def test_add_obstacle_keeps_clear_of_robot_and_goal():
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0)
+    x, y = env.unwrapped.robot_pose[:2]
+    gx, gy = env.unwrapped.scenario.goal
+    for cx, cy, what in ((x, y, "the robot"), (gx, gy, "the goal"), (x + 1.25, y, "the robot")):
+        with pytest.raises(ScenarioError, match=what):  # covering it, or 0.05 m from it
+            env.unwrapped.add_obstacle([[cx - 1.2, cy - 1], [cx + 1, cy - 1], [cx + 1, cy + 1], [cx - 1.2, cy + 1]])
+    assert len(env.unwrapped.obstacles) == len(env.unwrapped.scenario.obstacles)
+
+
+def test_physics_substeps_are_bounded():
+    with pytest.raises(ValueError, match="substeps"):
+        gym.make("FuzzyNav-v0", substeps=10**6)
+    with pytest.raises(ValueError, match="max_speed, dt"):  # from gym.make or the first reset
+        gym.make("FuzzyNav-v0", max_speed=1e6).reset(seed=0)
+
+
 def test_sparse_reward():
     env = gym.make("FuzzyNav-v0", reward_type="sparse")
     env.reset(seed=0)

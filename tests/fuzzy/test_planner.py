@@ -285,3 +285,28 @@ def test_rule_one_counts_a_seam_once():
     two = (ob > 0).sum(axis=1) >= 2
     w = u.rule_weights(pts[two])["avoid"]
     assert (w > ob[two].max(axis=1) + 1e-9).any()  # somewhere two repulsions add up
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"goal": (np.nan, 5.0)}, "goal"),
+    ({"goal": (30.0, 5.0)}, "goal"),
+    ({"robot_radius": np.nan}, "robot_radius"),
+    ({"robot_radius": -1.0}, "robot_radius"),
+    ({"arena": (0, 0, 0, 20)}, "arena"),
+])
+def test_planner_arguments_are_checked(kwargs, field):
+    args = {"obstacles": [[[6, 6], [8, 6], [8, 8]]], "arena": (0, 0, 20, 20), "goal": (17, 10),
+            "robot_radius": 0.2, **kwargs}
+    with pytest.raises(ValueError, match=f"^{field}"):
+        FuzzyPlanner(**args)
+    with pytest.raises(TypeError, match="params"):
+        FuzzyPlanner(args["obstacles"], (0, 0, 20, 20), (17, 10), 0.2, params={"sigma": 2})
+
+
+def test_fuzzy_params_numbers():
+    from fuzzy_gym.fuzzy.control_law import FuzzyParams
+
+    assert FuzzyParams(sigma=np.float32(1.5), v_att=np.int64(1)).sigma == 1.5
+    for bad in ({"sigma": True}, {"clearance_weight": np.inf}, {"gate_goal_region": "x"}):
+        with pytest.raises(ValueError, match=f"^{next(iter(bad))}"):
+            FuzzyParams(**bad)
