@@ -441,9 +441,9 @@ class FuzzyNavEnv(gym.Env):
         """Add a polygon obstacle (concave allowed) to the running episode.
 
         Validated like a scenario polygon (:class:`~fuzzy_gym.ScenarioError`
-        naming field ``obstacle``), and like a scenario's obstacles it must stay a robot
-        radius away from the robot (where it is now) and from the goal; pymunk shapes and the lidar geometry are
-        updated at once. It lasts until the next reset.
+        naming field ``obstacle``); like a scenario's obstacles it must stay a robot
+        radius away from the robot (where it is now) and from the goal. The pymunk
+        shapes and the lidar geometry are updated at once. It lasts until the next reset.
         """
         verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
         # as for a scenario's obstacles: clear of the robot (where it is now) and of the goal
