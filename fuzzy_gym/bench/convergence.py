@@ -52,7 +52,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ScenarioError as exc:
         parser.error(f"--scenario: {exc}")
     labels = [m.name for m in maps] + [f"generated_{args.obstacles}-s{seed}" for seed in range(args.generated)]
-    maps += [generate_scenario(seed, n_obstacles=args.obstacles) for seed in range(args.generated)]
+    try:
+        maps += [generate_scenario(seed, n_obstacles=args.obstacles) for seed in range(args.generated)]
+    except ValueError as exc:  # e.g. more obstacles than fit in the arena
+        parser.error(f"--obstacles: {exc}")
 
     print(f"global convergence, robot centre among inflated obstacles, {args.spacing} m grid, {args.step} m steps "
           f"(python {platform.python_version()}, numpy {np.__version__})")

@@ -327,7 +327,7 @@ class FuzzyPlanner:
             behind[look] = (r_all[2 * nt:].reshape(len(look), len(_SIGHT)) + rad < -0.25 * self.spacing).any(1)
             touching = gap < 0.5 * self.spacing
             hide = touching | behind
-            seen_through = rr[behind] * len(sf) + sj_[behind]  # (point, surface) keys, for Rule III
+            seen_through = rr[behind] * len(sf) + sj_[behind]  # (point, surface) keys for Rule III
             top_S[rr[hide], pj_[hide]] = -np.inf
             # Rule I counts one physical stretch of boundary once: a convex part whose nearest
             # point shares no free space with a stronger part of the same obstacle (a seam, a
@@ -404,16 +404,15 @@ class FuzzyPlanner:
                     & (ed < d_end - _SIMPLIFY * self.spacing))
             bp, br, dist = np.r_[bp, ep[take]], np.r_[br, eb[take]], np.r_[dist, ed[take]]
         near = dist <= self._branch_reach
+        K = len(sf)
         if len(seen_through):
             # an edge with a surface seen only through another one (a pocket behind a wall, as in
             # the ranking above) is no passage from here
-            K = len(sf)
             near &= ~(np.isin(bp * K + self.crisp.left[br], seen_through)
                       | np.isin(bp * K + self.crisp.right[br], seen_through))
         bp, br, dist = bp[near], br[near], dist[near]
         if len(bp):
             L, Rs = self.crisp.left[br], self.crisp.right[br]
-            K = len(sf)
             pair = np.minimum(L, Rs) * K + np.maximum(L, Rs)
             o = np.lexsort((dist, bp * (K * K) + pair))  # by point, surface pair, distance
             bp, br, L, Rs, pair, dist = bp[o], br[o], L[o], Rs[o], pair[o], dist[o]
