@@ -5,8 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-__all__ = ["FuzzyParams", "center_of_gravity"]
+__all__ = ["FuzzyParams", "center_of_gravity", "AVOID", "GOAL", "DRIFT", "SHIFT", "add_rule",
+           "center_of_gravity_at"]
+
+# the rule families, in the order of their weights in eq. 17's sums (see add_rule)
+AVOID, GOAL, DRIFT, SHIFT = 0, 1, 2, 3
 
 
 def _is_number(v) -> bool:
@@ -99,3 +104,23 @@ def center_of_gravity(n: int, terms) -> tuple[np.ndarray, np.ndarray]:
     num = np.stack([np.bincount(idx, wv[:, 0], minlength=n), np.bincount(idx, wv[:, 1], minlength=n)], 1)
     v = np.divide(num, den[:, None], out=np.zeros_like(num), where=den[:, None] > 0)
     return v, den
+
+
+@njit(cache=True)
+def add_rule(acc: np.ndarray, family: int, weight: float, speed: float, ux: float, uy: float) -> None:
+    """One fired rule instance into eq. 17's sums at a point: ``acc[0:2] += w v n``,
+    ``acc[2] += w`` (the denominator) and ``acc[3 + family] += w`` (the family's weight)."""
+    wv = weight * speed
+    acc[0] += wv * ux
+    acc[1] += wv * uy
+    acc[2] += weight
+    acc[3 + family] += weight
+
+
+@njit(cache=True)
+def center_of_gravity_at(acc: np.ndarray) -> tuple[float, float]:
+    """Eq. 17 at one point from the sums of :func:`add_rule`: ``sum w v n / sum w`` (zero where
+    no rule fired)."""
+    if acc[2] > 0.0:
+        return acc[0] / acc[2], acc[1] / acc[2]
+    return 0.0, 0.0

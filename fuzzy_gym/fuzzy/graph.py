@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 import shapely
+from numba import njit
 
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, grid_pairs, point_segments
 
@@ -31,6 +32,10 @@ __all__ = [
     "gr_membership",
     "tnorm",
     "fuzzy_edge_membership",
+    "eq_at",
+    "gr_at",
+    "t_norm_at",
+    "edge_membership_at",
     "CrispGraph",
     "build_crisp_graph",
 ]
@@ -74,6 +79,41 @@ def fuzzy_edge_membership(s_i, s_j, s_other, width: float, t: str = "min") -> np
     T = tnorm(t)
     return T(T(eq_membership(s_i - s_j, width), gr_membership(s_i - s_other, width)),
              gr_membership(s_j - s_other, width))
+
+
+@njit(cache=True)
+def eq_at(x: float, width: float, tail_width: float, tail: float) -> float:
+    """:func:`eq_membership` (Fig. 7) at one surface difference ``x``."""
+    core = max(1.0 - abs(x) / width, 0.0)
+    if tail <= 0.0:
+        return core
+    return max(core, tail * (1.0 - abs(x) / tail_width))
+
+
+@njit(cache=True)
+def gr_at(x: float, width: float) -> float:
+    """:func:`gr_membership` (Fig. 7) at one difference ``x``: 1 for ``x >= 0``, 0 at ``-width``."""
+    return min(max(1.0 + x / width, 0.0), 1.0)
+
+
+@njit(cache=True)
+def t_norm_at(a: float, b: float, product: bool) -> float:
+    """The fuzzy intersection of eq. 12: ``min(a, b)``, or ``a * b`` with ``product``."""
+    return a * b if product else min(a, b)
+
+
+@njit(cache=True)
+def edge_membership_at(s_i: float, s_j: float, gr_i: float, gr_j: float, eq_width: float, eq_tail_width: float,
+                       eq_tail: float, product: bool) -> float:
+    """Fuzzy edge between surfaces i and j, eq. 12, at one point: ``Eq_ij ∩ Gr_i ∩ Gr_j``.
+
+    ``s_i, s_j`` are the two surfaces' values (generalized, eqs. 5 and 9); ``gr_i, gr_j`` the
+    memberships of "i (and j) greater than or almost equal to the others", which the caller
+    measures: Rule IV against the strongest other surface, Rule III along the crisp graph
+    (see :func:`fuzzy_gym.fuzzy.rules.drift_along_edges`).
+    """
+    eq = eq_at(s_i - s_j, eq_width, eq_tail_width, eq_tail)
+    return t_norm_at(t_norm_at(eq, gr_i, product), gr_j, product)
 
 
 @dataclass

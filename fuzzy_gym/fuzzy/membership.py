@@ -8,9 +8,11 @@ vector from the nearest obstacle point towards the robot.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
+from numba import njit
 
 __all__ = [
     "triangular",
@@ -24,6 +26,9 @@ __all__ = [
     "goal_membership",
     "generalized_goal_surface",
     "goal_gradient",
+    "generalized_surface_at",
+    "obstacle_membership_at",
+    "goal_membership_at",
 ]
 
 ReferenceFunction = Callable[[np.ndarray], np.ndarray]
@@ -120,3 +125,28 @@ def goal_gradient(points: np.ndarray, goal: np.ndarray, sigma: float) -> np.ndar
     diff = np.asarray(goal, dtype=float) - np.asarray(points, dtype=float)
     n = np.linalg.norm(diff, axis=-1, keepdims=True)
     return np.divide(diff, n * sigma, out=np.zeros_like(diff), where=n > 1e-12)
+
+
+# --- the same memberships at one point, for the compiled field (fuzzy_gym.fuzzy.field) ---------
+
+
+@njit(cache=True)
+def generalized_surface_at(r: float, sigma: float) -> float:
+    """Generalized obstacle surface, eq. 5, at one distance ``r``: ``1 - r/sigma`` outside, 1 inside."""
+    return 1.0 if r <= 0.0 else 1.0 - r / sigma
+
+
+@njit(cache=True)
+def obstacle_membership_at(r: float, sigma: float, exponential: bool) -> float:
+    """Fuzzy obstacle membership, eqs. 1-2, at one distance: 1 inside, ``f(r / sigma)`` outside,
+    with the triangular reference function of eq. 4 or ``exp(-r)``."""
+    if r <= 0.0:
+        return 1.0
+    x = r / sigma
+    return math.exp(-x) if exponential else min(max(1.0 - x, 0.0), 1.0)
+
+
+@njit(cache=True)
+def goal_membership_at(d: float, sigma_goal: float) -> float:
+    """Fuzzy goal, eq. 8, at distance ``d`` from the goal: ``(1 - d/sigma) u(1 - d/sigma)``."""
+    return min(max(1.0 - d / sigma_goal, 0.0), 1.0)

@@ -1,16 +1,38 @@
-"""The four fuzzy rules' output directions (paper, Section 4.2: equations 13-16).
+"""The four fuzzy rules (paper, Section 4.2: equations 13-16).
 
-All functions are vectorised over a leading axis of points; ``alpha`` is an
-obstacle's outward unit normal at each point (so the obstacle gradient of
-eq. 7 is ``-alpha / sigma``).
+Two forms of the same equations:
+
+- the rules' output directions vectorised over a leading axis of points
+  (``avoid_direction`` ... ``shift_direction``), for plots and tests;
+- the rules as compiled per-point functions, in the paper's order, that the
+  field kernel (:mod:`fuzzy_gym.fuzzy.field`) calls: :func:`avoid_obstacles`
+  (Rule I), :func:`attract_to_goal` (Rule II), :func:`drift_along_edges`
+  (Rule III, with its edge selection in named stages) and :func:`shift_to_goal`
+  (Rule IV). Each adds its fired instances to the sums of eq. 17
+  (:func:`fuzzy_gym.fuzzy.control_law.add_rule`).
+
+``alpha`` is an obstacle's outward unit normal at a point (so the obstacle
+gradient of eq. 7 is ``-alpha / sigma``). The per-point functions read the
+point's surfaces from a :class:`~fuzzy_gym.fuzzy.tables.Scratch` that
+:func:`fuzzy_gym.fuzzy.field.near_surfaces` filled: ``cand_*`` are the surfaces
+near the point, ``top[:n_top]`` the strongest of them (positions in ``cand_*``).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
+
+from fuzzy_gym.fuzzy.control_law import AVOID, DRIFT, GOAL, SHIFT, add_rule
+from fuzzy_gym.fuzzy.graph import edge_membership_at, gr_at, t_norm_at
+from fuzzy_gym.fuzzy.membership import generalized_surface_at, goal_membership_at, obstacle_membership_at
+from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["R_MINUS_90", "unit", "avoid_direction", "attract_direction", "drift_direction",
-           "shift_direction"]
+           "shift_direction", "unit_at", "drift_direction_at", "avoid_obstacles", "attract_to_goal",
+           "drift_along_edges", "shift_to_goal"]
 
 R_MINUS_90 = np.array([[0.0, 1.0], [-1.0, 0.0]])
 """The rotation of eq. 15, ``[[0, 1], [-1, 0]]`` (clockwise by 90 degrees)."""
@@ -49,3 +71,365 @@ def shift_direction(n_goal: np.ndarray, alpha_k: np.ndarray, sigma_goal: float, 
     With eqs. 7 and 10, ``grad(Goal - Ob_k) = n_g / sigma_goal + alpha_k / sigma``.
     """
     return unit(np.asarray(n_goal) / sigma_goal + np.asarray(alpha_k) / sigma)
+
+
+# --- the rules at one point (compiled) ----------------------------------------------------------
+
+
+@njit(cache=True)
+def unit_at(x: float, y: float) -> tuple[float, float]:
+    """``(x, y) / |(x, y)|``; the zero vector stays zero."""
+    n = math.sqrt(x * x + y * y)
+    s = 1.0 / max(n, 1e-12) if n > 1e-12 else 0.0
+    return x * s, y * s
+
+
+@njit(cache=True)
+def drift_direction_at(alx: float, aly: float, arx: float, ary: float, sigma: float) -> tuple[float, float]:
+    """Eq. 15 at one point: ``R_-90 (alpha_j - alpha_i) / sigma``, normalised (:func:`drift_direction`)."""
+    gx, gy = (arx - alx) / sigma, (ary - aly) / sigma
+    return unit_at(gy, -gx)
+
+
+@njit(cache=True)
+def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
+    """Rule I, eq. 13, for every surface near the point: weight ``Ob_k`` (eqs. 1-2, 4), speed
+    ``v_rep``, direction ``n_k = alpha_k``.
+
+    Project's extensions: with ``gate_goal_region`` the weight fades by ``1 - in_goal_region``
+    (in the goal's region Rules II and IV lead); a convex part whose nearest point shares no
+    free space with a stronger part of the same obstacle (``absorbed``: a seam or a shared
+    vertex, see :func:`fuzzy_gym.fuzzy.field.drop_hidden_rivals`) adds no second repulsion.
+    """
+    for c in range(n_cand):
+        if sc.absorbed[c]:
+            continue
+        ob = obstacle_membership_at(sc.cand_r[c], prm.sigma, prm.exponential_reference)
+        if prm.gate_goal_region:
+            ob = ob * (1.0 - in_goal_region)
+        if ob > 0.0:
+            ux, uy = unit_at(sc.cand_ax[c], sc.cand_ay[c])
+            add_rule(sc.acc, AVOID, ob, prm.v_rep, ux, uy)
+
+
+@njit(cache=True)
+def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: float, prm) -> None:
+    """Rule II, eq. 14: weight ``Goal`` (eq. 8), speed ``v_att``, direction ``n_g`` to the goal.
+
+    Project's extension: with ``gate_goal_region`` the weight is ``Goal ∩ in_goal_region``
+    (the paper's "when it is close to the goal"; everywhere, it would pull the robot into a
+    trap whose back faces the goal).
+    """
+    w = goal_membership_at(d_goal, prm.sigma_goal)
+    if prm.gate_goal_region:
+        w = t_norm_at(w, in_goal_region, prm.product_tnorm)
+    add_rule(sc.acc, GOAL, w, prm.v_att, ngx, ngy)
+
+
+@njit(cache=True)
+def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, prm) -> None:
+    """Rule IV, eq. 16, for the three strongest surfaces ``k``: weight ``Edge_gk`` (eq. 12 between
+    the goal surface of eq. 9 and surface ``k``, the strongest other surface as the rest),
+    speed ``v_att``, direction ``n_gk = grad(Goal - Ob_k)`` normalised (eqs. 7, 10)."""
+    s_top = sc.cand_s[sc.top[0]]
+    s_second = sc.cand_s[sc.top[1]] if n_top > 1 else -math.inf
+    for j in range(min(3, n_top)):
+        c = sc.top[j]
+        s_k, s_other = sc.cand_s[c], (s_second if j == 0 else s_top)
+        mu = edge_membership_at(goal_surface, s_k, gr_at(goal_surface - s_other, prm.gr_width),
+                                gr_at(s_k - s_other, prm.gr_width), prm.eq_width, prm.eq_tail_width, prm.eq_tail,
+                                prm.product_tnorm)
+        if mu > 0.0:
+            ux, uy = unit_at(ngx / prm.sigma + sc.cand_ax[c] / prm.sigma, ngy / prm.sigma + sc.cand_ay[c] / prm.sigma)
+            add_rule(sc.acc, SHIFT, mu, prm.v_att, ux, uy)
+
+
+# Rule III's edge selection, stage by stage. Its candidate edges live in sc.branch/dist/mu/nx/ny
+# [0:n]; each stage returns the new n.
+
+
+@njit(cache=True)
+def surface_at(sc, n_cand: int, surf, k: int, x: float, y: float) -> tuple[float, float, float]:
+    """``(r, alpha_x, alpha_y)`` of surface ``k`` at the point: from the point's candidate list
+    when it is there, else computed."""
+    for c in range(n_cand):
+        if sc.cand_id[c] == k:
+            return sc.cand_r[c], sc.cand_ax[c], sc.cand_ay[c]
+    return surface_distance(surf, k, x, y)
+
+
+@njit(cache=True)
+def point_segment(x: float, y: float, br, s: int) -> float:
+    """Distance from ``(x, y)`` to segment ``s`` of the branch index."""
+    apx, apy = x - br.ax[s], y - br.ay[s]
+    t = min(max((apx * br.ex[s] + apy * br.ey[s]) / br.len2[s], 0.0), 1.0)
+    dx, dy = apx - t * br.ex[s], apy - t * br.ey[s]
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True)
+def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
+    """The crisp edges bounding ``surface``'s Voronoi cell near the point (the cell's border is
+    made of the branches with ``surface`` on one side), each once, with the distance to it."""
+    i = min(max(int(math.floor((x - br.x0) / br.cell)), 0), br.nx - 1)
+    j = min(max(int(math.floor((y - br.y0) / br.cell)), 0), br.ny - 1)
+    key = (i * br.ny + j) * br.n_surfaces + surface
+    pos = np.searchsorted(br.keys, key)
+    if surface < 0 or pos >= len(br.keys) or br.keys[pos] != key:
+        return n
+    first = br.key_start[pos]
+    last = first + br.key_count[pos]
+    for e in range(first, last):  # runs of one branch: keep each run's nearest segment
+        s = br.segs[e]
+        d = point_segment(x, y, br, s)
+        if e == first or br.seg_branch[s] != sc.branch[n - 1]:
+            sc.branch[n], sc.dist[n] = br.seg_branch[s], d
+            n += 1
+        elif d < sc.dist[n - 1]:
+            sc.dist[n - 1] = d
+    return n
+
+
+@njit(cache=True)
+def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
+    """Near a junction of three or more cells, the crisp edge between two surfaces that are both
+    almost as near as the nearest one (Gr > 0 for both, eq. 12), but not the nearest itself.
+
+    The edges bounding the nearest surface's cell may all lead into the junction and hold the
+    point there. Such an edge counts within ``gr_width`` of the point and where the point is
+    not beyond its downstream end (there eq. 15 would lead on, away from the junction).
+    """
+    s_top = sc.cand_s[sc.top[0]]
+    close = 0
+    for j in range(1, n_top):
+        close += sc.cand_s[sc.top[j]] >= s_top - prm.gr_width
+    if close < 2:
+        return n
+    for j in range(1, n_top):
+        c = sc.top[j]
+        if not sc.cand_s[c] >= s_top - prm.gr_width:
+            continue
+        first = n
+        last = edges_of_cell(sc, n, br, x, y, sc.cand_id[c])
+        for e in range(first, last):
+            b = sc.branch[e]
+            other = br.right[b] if br.left[b] == sc.cand_id[c] else br.left[b]
+            other_close = False
+            for jj in range(1, n_top):
+                cc = sc.top[jj]
+                other_close |= sc.cand_id[cc] == other and sc.cand_s[cc] >= s_top - prm.gr_width
+            d_end = math.inf
+            for m in range(br.ends.shape[1]):
+                dx, dy = x - br.ends[b, m, 0], y - br.ends[b, m, 1]
+                d_end = min(d_end, math.sqrt(dx * dx + dy * dy))
+            if other_close and sc.dist[e] <= prm.gr_width_m and sc.dist[e] < d_end - prm.simplify:
+                sc.branch[n], sc.dist[n] = b, sc.dist[e]
+                n += 1
+    return n
+
+
+@njit(cache=True)
+def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
+    """Keep the edges within reach whose surfaces the point sees: an edge with a surface seen
+    only through another one (a pocket behind a wall) is no passage from here."""
+    kept = 0
+    for e in range(n):
+        ok = sc.dist[e] <= prm.branch_reach
+        for s in range(n_seen):
+            ok &= br.left[sc.branch[e]] != sc.seen[s] and br.right[sc.branch[e]] != sc.seen[s]
+        if ok:
+            sc.branch[kept], sc.dist[kept] = sc.branch[e], sc.dist[e]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def one_edge_per_pair(sc, n: int, br) -> int:
+    """Two surfaces can meet along several branches: the nearest one counts (first among ties)."""
+    kept = 0
+    for e in range(n):
+        lo = min(br.left[sc.branch[e]], br.right[sc.branch[e]])
+        hi = max(br.left[sc.branch[e]], br.right[sc.branch[e]])
+        best = True
+        for f in range(n):
+            same = min(br.left[sc.branch[f]], br.right[sc.branch[f]]) == lo and \
+                max(br.left[sc.branch[f]], br.right[sc.branch[f]]) == hi
+            if same and (sc.dist[f] < sc.dist[e] or (sc.dist[f] == sc.dist[e] and f < e)):
+                best = False
+        sc.keep[e] = best
+    for e in range(n):
+        if sc.keep[e]:
+            sc.branch[kept], sc.dist[kept] = sc.branch[e], sc.dist[e]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: float, k_j: int, r_j: float,
+            ajx: float, ajy: float, bound: float) -> float:
+    """The free space between surfaces i and j at the point: the clearance (m, ``inf`` when
+    certainly above ``bound``) at the midpoint of their nearest points.
+
+    On a decomposition seam, at a shared vertex or between two stretches of one straight line
+    that midpoint lies on an obstacle: the locus of eq. 11 there is no path. A convex surface
+    seen from outside lies behind the line through its nearest point ``q`` normal to ``alpha``,
+    so ``(x - q) . alpha`` bounds the distance from ``x`` to it below: the midpoint is evaluated
+    only where the bounds leave the test open.
+    """
+    rad = surf.radius
+    qix, qiy = x - (r_i + rad) * aix, y - (r_i + rad) * aiy
+    qjx, qjy = x - (r_j + rad) * ajx, y - (r_j + rad) * ajy
+    mx, my = 0.5 * (qix + qjx), 0.5 * (qiy + qjy)
+    lb_i = (mx - qix) * aix + (my - qiy) * aiy if r_i + rad > 1e-12 else -math.inf
+    lb_j = (mx - qjx) * ajx + (my - qjy) * ajy if r_j + rad > 1e-12 else -math.inf
+    if not min(lb_i, lb_j) < bound + 1e-9:
+        return math.inf
+    return min(surface_distance(surf, k_i, mx, my)[0], surface_distance(surf, k_j, mx, my)[0]) + rad
+
+
+@njit(cache=True)
+def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goal_region: float, prm) -> int:
+    """Eq. 12 for each candidate edge, and its eq. 15 direction; keeps the fired ones.
+
+    ``Eq`` of the edge's two surfaces at the point; its ``Gr`` part ("both above the others")
+    is measured along the crisp graph: the nearest edge that passes the passage test has
+    ``Gr = 1``, others fade within ``gr_width`` metres. Faded out in the goal's region (Rules
+    II and IV lead there). Eq. 15 is undefined where ``alpha_i = alpha_j``: no drift.
+    """
+    rad = surf.radius
+    d_min = math.inf
+    for e in range(n):
+        k_l, k_r = br.left[sc.branch[e]], br.right[sc.branch[e]]
+        r_l, alx, aly = surface_at(sc, n_cand, surf, k_l, x, y)
+        r_r, arx, ary = surface_at(sc, n_cand, surf, k_r, x, y)
+        gap = passage(surf, x, y, k_l, r_l, alx, aly, k_r, r_r, arx, ary, 0.5 * rad)
+        s_l, s_r = generalized_surface_at(r_l, prm.sigma), generalized_surface_at(r_r, prm.sigma)  # eq. 5
+        sc.mu[e] = edge_membership_at(s_l, s_r, min(max(gap / (0.5 * rad), 0.0), 1.0), 1.0 - in_goal_region,
+                                      prm.eq_width, prm.eq_tail_width, prm.eq_tail, prm.product_tnorm)
+        sc.nx[e], sc.ny[e] = drift_direction_at(alx, aly, arx, ary, prm.sigma)
+        if sc.mu[e] > 0.0:
+            d_min = min(d_min, sc.dist[e])
+    kept = 0
+    for e in range(n):
+        mu = t_norm_at(sc.mu[e], gr_at(-(sc.dist[e] - d_min), prm.gr_width_m), prm.product_tnorm)
+        if mu > 0.0 and sc.nx[e] * sc.nx[e] + sc.ny[e] * sc.ny[e] > 0.25:
+            sc.branch[kept], sc.dist[kept], sc.mu[kept] = sc.branch[e], sc.dist[e], mu
+            sc.nx[kept], sc.ny[kept] = sc.nx[e], sc.ny[e]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def round9(x: float) -> float:
+    """``np.round(x, 9)``: firing strengths equal up to rounding count as a tie."""
+    return np.rint(x * 1e9) / 1e9
+
+
+@njit(cache=True)
+def stronger(sc, e: int, f: int) -> bool:
+    """Whether drift ``e`` ranks before drift ``f``: a larger (rounded) weight, then the lower
+    branch index, then the earlier entry."""
+    me, mf = round9(sc.mu[e]), round9(sc.mu[f])
+    if me != mf:
+        return me > mf
+    if sc.branch[e] != sc.branch[f]:
+        return sc.branch[e] < sc.branch[f]
+    return e < f
+
+
+@njit(cache=True)
+def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm) -> int:
+    """Two edges that lead head-on into one junction (the point between them, in front of a gap
+    or a channel) hand over to the junction's outgoing edge.
+
+    Their own eq. 15 directions there run across the way to the junction and cancel along it.
+    Drifts are grouped by the branch they lead into; a group whose members oppose its
+    strongest one (cos < -0.5) is replaced by one drift along that branch, of the strongest's
+    weight. (If that branch is itself a candidate here, it is kept as well.)
+    """
+    n_out = n
+    for e in range(n):
+        sc.keep[e] = True
+    for e in range(n):
+        nxt = br.next_branch[sc.branch[e]]
+        if nxt < 0:
+            continue
+        head = e
+        for f in range(n):
+            if br.next_branch[sc.branch[f]] == nxt and stronger(sc, f, head):
+                head = f
+        if head != e:
+            continue  # each group is handled once, by its strongest member
+        clash = False
+        for f in range(n):
+            if br.next_branch[sc.branch[f]] == nxt:
+                clash |= sc.nx[f] * sc.nx[head] + sc.ny[f] * sc.ny[head] < -0.5
+        if not clash:
+            continue
+        _, alx, aly = surface_at(sc, n_cand, surf, br.left[nxt], x, y)
+        _, arx, ary = surface_at(sc, n_cand, surf, br.right[nxt], x, y)
+        ux, uy = drift_direction_at(alx, aly, arx, ary, prm.sigma)
+        if ux * ux + uy * uy <= 0.25:
+            continue
+        for f in range(n):
+            if br.next_branch[sc.branch[f]] == nxt:
+                sc.keep[f] = False
+        sc.branch[n_out], sc.dist[n_out], sc.mu[n_out] = nxt, sc.dist[head], sc.mu[head]
+        sc.nx[n_out], sc.ny[n_out], sc.keep[n_out] = ux, uy, True
+        n_out += 1
+    kept = 0
+    for e in range(n_out):
+        if sc.keep[e]:
+            sc.branch[kept], sc.dist[kept], sc.mu[kept] = sc.branch[e], sc.dist[e], sc.mu[e]
+            sc.nx[kept], sc.ny[kept] = sc.nx[e], sc.ny[e]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def drop_opposing(sc, n: int, br) -> int:
+    """A drift that opposes the point's strongest one, or runs perpendicular to it, is dropped,
+    except the edge the strongest leads into (its continuation past the junction ahead: at a
+    45-degree junction it is perpendicular).
+
+    Where two routes round an obstacle cost the same the point lies on a saddle of the field;
+    blended, the two drifts would cancel along the mirror line and hold the robot on it.
+    """
+    if n == 0:
+        return 0
+    lead = 0
+    for e in range(1, n):
+        if stronger(sc, e, lead):
+            lead = e
+    lx, ly = sc.nx[lead], sc.ny[lead]
+    ahead = br.next_branch[sc.branch[lead]]
+    kept = 0
+    for e in range(n):
+        cos = sc.nx[e] * lx + sc.ny[e] * ly
+        if cos > 1e-9 or (sc.branch[e] == ahead and cos > -0.5):
+            sc.branch[kept], sc.mu[kept], sc.nx[kept], sc.ny[kept] = sc.branch[e], sc.mu[e], sc.nx[e], sc.ny[e]
+            kept += 1
+    return kept
+
+
+@njit(cache=True)
+def drift_along_edges(sc, n_cand: int, n_top: int, n_seen: int, surf, br, x: float, y: float,
+                      in_goal_region: float, prm) -> None:
+    """Rule III, eq. 15: drift along the directed crisp edges near the point, speed ``v_drift``.
+
+    The candidate edges are those bounding the nearest surface's Voronoi cell (the point lies
+    in it) plus the junction edges (:func:`junction_edges`); then :func:`reachable_edges`,
+    :func:`one_edge_per_pair`, the firing strengths of eq. 12 (:func:`edge_strengths`), the
+    hand-over at head-on junctions (:func:`hand_over_head_on`) and :func:`drop_opposing`.
+    """
+    if n_top == 0:
+        return
+    n = edges_of_cell(sc, 0, br, x, y, sc.cand_id[sc.top[0]])
+    n = junction_edges(sc, n, n_top, br, x, y, prm)
+    n = reachable_edges(sc, n, n_seen, br, prm)
+    n = one_edge_per_pair(sc, n, br)
+    n = edge_strengths(sc, n, n_cand, surf, br, x, y, in_goal_region, prm)
+    n = hand_over_head_on(sc, n, n_cand, surf, br, x, y, prm)
+    n = drop_opposing(sc, n, br)
+    for e in range(n):
+        add_rule(sc.acc, DRIFT, sc.mu[e], prm.v_drift, sc.nx[e], sc.ny[e])

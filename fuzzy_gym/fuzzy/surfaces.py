@@ -11,16 +11,77 @@ matter there, so a query costs the same with 10 or 1,000 obstacles.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 from shapely.geometry import LineString, Polygon
 
 from fuzzy_gym.geometry import arena_segments, convex_parts
 
-__all__ = ["SurfaceSet", "CandidateGrid", "grid_pairs"]
+__all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance", "surface_distances"]
 
-_CHUNK = 4096  # (point, surface) pairs evaluated per numpy pass
+_CHUNK = 4096  # (point, item) pairs per numpy pass in grid_pairs
+
+
+class SurfaceArrays(NamedTuple):
+    """A :class:`SurfaceSet` as flat arrays for compiled code: surface ``k``'s edges are
+    ``edge_start[k]:edge_start[k + 1]`` (its real edges only, no padding)."""
+
+    edge_start: np.ndarray  # (K + 1,) int64
+    ax: np.ndarray  # (E,) edge start x (m)
+    ay: np.ndarray  # (E,) edge start y
+    ex: np.ndarray  # (E,) edge vector x
+    ey: np.ndarray  # (E,) edge vector y
+    inv_len2: np.ndarray  # (E,) 1 / |edge|^2
+    is_polygon: np.ndarray  # (K,) bool; walls are single segments
+    centroid_x: np.ndarray  # (K,)
+    centroid_y: np.ndarray  # (K,)
+    owner: np.ndarray  # (K,) int64 obstacle index, -1 for walls
+    radius: float  # robot radius added to every surface (m)
+
+
+@njit(cache=True)
+def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[float, float, float]:
+    """Distance ``r`` from ``(x, y)`` to surface ``k`` inflated by the robot radius (eq. 2) and the
+    outward unit normal ``alpha`` (Fig. 1): ``(r, alpha_x, alpha_y)``.
+
+    ``r`` is negative inside the inflation and ``-radius`` or less inside a polygon; there
+    ``alpha`` points away from the polygon's centroid, so a point that got inside is still
+    pushed outward. Among edges at the same distance the first one counts.
+    """
+    best, bx, by = math.inf, 0.0, 0.0
+    inside = surf.is_polygon[k]
+    for e in range(surf.edge_start[k], surf.edge_start[k + 1]):
+        apx, apy = x - surf.ax[e], y - surf.ay[e]
+        ex, ey = surf.ex[e], surf.ey[e]
+        t = min(max((apx * ex + apy * ey) * surf.inv_len2[e], 0.0), 1.0)
+        dx, dy = apx - t * ex, apy - t * ey  # from the nearest point on the edge to the point
+        d2 = dx * dx + dy * dy
+        if d2 < best:
+            best, bx, by = d2, dx, dy
+        if ex * apy - ey * apx < 0.0:  # right of a CCW edge: outside
+            inside = False
+    dist = math.sqrt(best)
+    if inside:
+        bx, by = x - surf.centroid_x[k], y - surf.centroid_y[k]
+    norm = math.sqrt(bx * bx + by * by)
+    scale = 1.0 / max(norm, 1e-12) if norm > 1e-12 else 0.0
+    r = -surf.radius - dist if inside else dist - surf.radius
+    return r, bx * scale, by * scale
+
+
+@njit(cache=True)
+def surface_distances(surf: SurfaceArrays, points: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`surface_distance` for every pair ``(points[i], idx[i])``: ``r (P,)``, ``alpha (P, 2)``."""
+    n = len(idx)
+    r = np.empty(n)
+    alpha = np.empty((n, 2))
+    for i in range(n):
+        r[i], alpha[i, 0], alpha[i, 1] = surface_distance(surf, idx[i], points[i, 0], points[i, 1])
+    return r, alpha
 
 
 @dataclass
@@ -61,11 +122,22 @@ class SurfaceSet:
         return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)], radius)
 
     def __post_init__(self) -> None:
-        # per-edge constants of the distance computation, split by coordinate
-        ab = self.seg_b - self.seg_a
-        self._ax, self._ay = self.seg_a[..., 0].copy(), self.seg_a[..., 1].copy()
-        self._ex, self._ey = ab[..., 0].copy(), ab[..., 1].copy()
-        self._inv_len2 = 1.0 / np.maximum(self._ex ** 2 + self._ey ** 2, 1e-300)
+        # the real edges of each surface (the padding repeats edge 0), flat, with the
+        # per-edge constants of the distance computation
+        K, E = self.seg_a.shape[:2]
+        repeat = np.all(self.seg_a == self.seg_a[:, :1], axis=2) & np.all(self.seg_b == self.seg_b[:, :1], axis=2)
+        repeat[:, 0] = False
+        n_edges = np.where(repeat.any(axis=1), np.argmax(repeat, axis=1), E)
+        real = np.arange(E)[None, :] < n_edges[:, None]
+        a, ab = self.seg_a[real], (self.seg_b - self.seg_a)[real]
+        self.arrays = SurfaceArrays(
+            np.r_[0, np.cumsum(n_edges)].astype(np.int64),
+            a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
+            1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
+            np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
+            self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
+            np.asarray(self.owner, dtype=np.int64), float(self.radius),
+        )
 
     def extend(self, vertices, owner: int) -> SurfaceSet:
         """A new set with the convex parts of one more obstacle (walls stay last)."""
@@ -119,31 +191,8 @@ class SurfaceSet:
         the unit vector from its centroid (so a point that got inside is still
         pushed outward).
         """
-        p = np.asarray(points, dtype=float)
-        if len(p) == 0:
-            return np.zeros(0), np.zeros((0, 2))
-        if len(p) > _CHUNK:  # keep the (P, E, 2) temporaries in cache
-            parts = [self.evaluate(p[i:i + _CHUNK], idx[i:i + _CHUNK]) for i in range(0, len(p), _CHUNK)]
-            return np.concatenate([r for r, _ in parts]), np.concatenate([a for _, a in parts])
-        ax, ay = self._ax[idx], self._ay[idx]  # (P, E) edge starts
-        ex, ey, inv_len2 = self._ex[idx], self._ey[idx], self._inv_len2[idx]
-        px, py = p[:, 0:1], p[:, 1:2]
-        apx, apy = px - ax, py - ay
-        t = np.minimum(np.maximum((apx * ex + apy * ey) * inv_len2, 0.0), 1.0)
-        dx, dy = apx - t * ex, apy - t * ey  # from the nearest point on each edge to the point
-        d2 = dx * dx + dy * dy
-        rows = np.arange(len(p))
-        j = np.argmin(d2, axis=1)
-        dist = np.sqrt(d2[rows, j])
-        vec = np.empty((len(p), 2))
-        vec[:, 0], vec[:, 1] = dx[rows, j], dy[rows, j]
-        inside = self.is_polygon[idx] & (ex * apy - ey * apx >= 0.0).all(axis=1)
-        if inside.any():
-            vec[inside] = p[inside] - self.centroid[idx[inside]]
-        norm = np.sqrt(vec[:, 0] ** 2 + vec[:, 1] ** 2)[:, None]
-        alpha = vec * np.where(norm > 1e-12, 1.0 / np.maximum(norm, 1e-12), 0.0)
-        r = np.where(inside, -self.radius - dist, dist - self.radius)
-        return r, alpha
+        p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        return surface_distances(self.arrays, p, np.ascontiguousarray(idx, dtype=np.int64))
 
 
 def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

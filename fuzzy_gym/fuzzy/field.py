@@ -1,0 +1,225 @@
+"""The reference velocity of eq. 17 at a batch of points: one compiled kernel.
+
+Per point, in the paper's order: the surfaces near the point and their
+generalized values (eqs. 2, 5), the surfaces that compete in eq. 12 (ranked,
+rivals that no free space separates dropped), the goal surface (eq. 9) and the
+goal's region, Rules I-IV (:mod:`fuzzy_gym.fuzzy.rules`), the centre of
+gravity (eq. 17), the contact band and the slow-down near the goal (Section 4.4).
+
+The kernel reads :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (built once by the
+planner) and writes, per point, ``out[i] = (v_x, v_y, den, avoid, goal, drift,
+shift)``: the velocity, eq. 17's denominator and each rule family's weight.
+
+Compilation: every function is ``@njit(cache=True)``. ``import fuzzy_gym``
+compiles nothing; the first call compiles and writes numba's on-disk cache
+(``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR``), which later
+processes load. numba invalidates a cached function when *its own* file
+changes, not when a function it calls in another file does: after editing a
+kernel module, delete the ``*.nbi``/``*.nbc`` files under ``fuzzy_gym/fuzzy``
+(``find fuzzy_gym -name '*.nb[ic]' -delete``).
+
+Threads: :func:`field_batch` runs in the calling thread and starts no thread
+pool, so processes (SB3's ``SubprocVecEnv`` workers, the evaluation pool) never
+oversubscribe the cores; :func:`field_batch_parallel` splits a batch over
+numba's threads and is used only when a caller asks for ``threads > 1``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from fuzzy_gym.fuzzy.graph import gr_at
+from fuzzy_gym.fuzzy.membership import generalized_surface_at
+from fuzzy_gym.fuzzy.rules import (
+    attract_to_goal,
+    avoid_obstacles,
+    drift_along_edges,
+    passage,
+    round9,
+    shift_to_goal,
+    unit_at,
+)
+from fuzzy_gym.fuzzy.surfaces import surface_distance
+from fuzzy_gym.fuzzy.tables import RIVALS, SIGHT, TOP, FieldTables, Scratch
+
+__all__ = ["field_batch", "field_batch_parallel", "point_field", "new_scratch", "OUT_COLUMNS"]
+
+OUT_COLUMNS = ("v_x", "v_y", "den", "avoid", "goal", "drift", "shift")
+
+
+@njit(cache=True)
+def new_scratch(t: FieldTables) -> Scratch:
+    """Working arrays for one point at a time, sized for the map's longest lists."""
+    c, m = t.max_candidates, t.max_entries
+    return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c), np.empty(c, np.bool_),
+                   np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
+                   np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
+                   np.zeros(7))
+
+
+@njit(cache=True)
+def near_surfaces(t: FieldTables, sc: Scratch, x: float, y: float) -> int:
+    """The surfaces listed in the point's grid cell, with ``r`` and ``alpha`` (eq. 2) and the
+    generalized surface (eq. 5) of each; returns how many."""
+    g = t.grid
+    i = min(max(int(math.floor((x - g.x0) / g.cell)), 0), g.nx - 1)
+    j = min(max(int(math.floor((y - g.y0) / g.cell)), 0), g.ny - 1)
+    cell = i * g.ny + j
+    n = 0
+    for e in range(g.start[cell], g.start[cell + 1]):
+        k = g.items[e]
+        r, ax, ay = surface_distance(t.surfaces, k, x, y)
+        sc.cand_id[n], sc.cand_r[n], sc.cand_ax[n], sc.cand_ay[n] = k, r, ax, ay
+        sc.cand_s[n] = generalized_surface_at(r, t.params.sigma)
+        sc.absorbed[n] = False
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def rank_surfaces(sc: Scratch, n_cand: int) -> int:
+    """The ``RIVALS`` strongest surfaces into ``sc.top``, by decreasing value (equal up to
+    rounding: the lower id first, as in the crisp graph, so both name a ridge's surfaces alike)."""
+    n_top = 0
+    for c in range(n_cand):  # ids ascending: among equal values the earlier stays ahead
+        key = round9(sc.cand_s[c])
+        pos = n_top
+        while pos > 0 and round9(sc.cand_s[sc.top[pos - 1]]) < key:
+            pos -= 1
+        if pos >= RIVALS:
+            continue
+        for q in range(min(n_top, RIVALS - 1), pos, -1):
+            sc.top[q] = sc.top[q - 1]
+        sc.top[pos] = c
+        n_top = min(n_top + 1, RIVALS)
+    return n_top
+
+
+@njit(cache=True)
+def seen_only_through(t: FieldTables, x: float, y: float, k_i: int, qjx: float, qjy: float) -> bool:
+    """Whether the way from the point to ``q_j`` (a rival's nearest point) crosses surface ``i``."""
+    for f in SIGHT:
+        r, _, _ = surface_distance(t.surfaces, k_i, x + f * (qjx - x), y + f * (qjy - y))
+        if r + t.surfaces.radius < -0.25 * t.params.spacing:
+            return True
+    return False
+
+
+@njit(cache=True)
+def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: float) -> tuple[int, int]:
+    """Drop from the ranking the surfaces that are no rival of a stronger one in eq. 12.
+
+    A surface is no rival when the midpoint of the two surfaces' nearest points lies on an
+    obstacle (a shared vertex, a decomposition seam, two stretches of one straight line: no
+    free space separates them, so the locus of eq. 11 between them is not a path), or when
+    it is a part of the same obstacle seen only through the stronger one (a pocket behind a
+    wall; it is listed in ``sc.seen`` for Rule III). A part of the same obstacle that touches
+    a stronger part is ``absorbed``: Rule I counts one stretch of boundary once. Keeps the
+    ``TOP`` strongest; returns ``(n_top, n_seen)``.
+    """
+    rad, spacing = t.surfaces.radius, t.params.spacing
+    n_seen = 0
+    for b in range(n_top):
+        sc.hidden[b] = False
+    for a in range(n_top):
+        for b in range(a + 1, n_top):
+            ci, cj = sc.top[a], sc.top[b]
+            k_i, k_j = sc.cand_id[ci], sc.cand_id[cj]
+            r_i, aix, aiy = sc.cand_r[ci], sc.cand_ax[ci], sc.cand_ay[ci]
+            r_j, ajx, ajy = sc.cand_r[cj], sc.cand_ax[cj], sc.cand_ay[cj]
+            gap = passage(t.surfaces, x, y, k_i, r_i, aix, aiy, k_j, r_j, ajx, ajy, 0.5 * spacing)
+            same = t.surfaces.owner[k_i] == t.surfaces.owner[k_j] and t.surfaces.owner[k_i] >= 0
+            behind = False
+            if same:
+                qix, qiy = x - (r_i + rad) * aix, y - (r_i + rad) * aiy
+                qjx, qjy = x - (r_j + rad) * ajx, y - (r_j + rad) * ajy
+                # q_j behind the line through q_i normal to alpha_i: the sight line may cross i
+                lb = (qjx - qix) * aix + (qjy - qiy) * aiy if r_i + rad > 1e-12 else -math.inf
+                if lb < 1e-9:
+                    behind = seen_only_through(t, x, y, k_i, qjx, qjy)
+            touching = gap < 0.5 * spacing
+            if touching or behind:
+                sc.hidden[b] = True
+            if behind:
+                sc.seen[n_seen] = k_j
+                n_seen += 1
+            if touching and same:
+                sc.absorbed[cj] = True
+    kept = 0
+    for b in range(n_top):
+        if not sc.hidden[b] and kept < TOP:
+            sc.top[kept] = sc.top[b]
+            kept += 1
+    return kept, n_seen
+
+
+@njit(cache=True)
+def contact_band(sc: Scratch, n_top: int, vx: float, vy: float, sigma: float) -> tuple[float, float]:
+    """Rule I's rationale, enforced: close to the two nearest surfaces the velocity keeps no part
+    that points into them.
+
+    Off a ridge, eq. 15's level curves can bend into a near obstacle, and several weaker
+    repulsions can add up to more than the nearest one's; within a band of a quarter of
+    sigma the inward part is removed progressively, all of it at contact (the nearest last:
+    it is exact there).
+    """
+    for j in range(min(2, n_top) - 1, -1, -1):
+        c = sc.top[j]
+        ax, ay = sc.cand_ax[c], sc.cand_ay[c]
+        inward = min(vx * ax + vy * ay, 0.0)
+        f = min(max(1.0 - sc.cand_r[c] / (0.25 * sigma), 0.0), 1.0) * inward
+        vx, vy = vx - f * ax, vy - f * ay
+    return vx, vy
+
+
+@njit(cache=True)
+def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float, float]:
+    """Eq. 17 at one point, with the contact band and the slow-down near the goal; the sums of
+    eq. 17 (denominator, the weight of each rule family) are left in ``sc.acc``."""
+    prm = t.params
+    sc.acc[:] = 0.0
+    n_cand = near_surfaces(t, sc, x, y)
+    n_top = rank_surfaces(sc, n_cand)
+    n_top, n_seen = drop_hidden_rivals(t, sc, n_top, x, y)
+    # the goal surface (eq. 9) on the obstacles' scale, so the goal's region (Goal^G above every
+    # obstacle surface, eq. 11) is its Voronoi cell
+    gx, gy = prm.goal_x - x, prm.goal_y - y
+    d_goal = math.sqrt(gx * gx + gy * gy)
+    goal_surface = 1.0 - d_goal / prm.sigma
+    s_top = sc.cand_s[sc.top[0]] if n_top > 0 else -math.inf
+    in_goal_region = gr_at(goal_surface - s_top, prm.gr_width)
+    ngx, ngy = unit_at(gx, gy)  # eq. 14's n_g
+    avoid_obstacles(sc, n_cand, in_goal_region, prm)  # Rule I
+    attract_to_goal(sc, d_goal, in_goal_region, ngx, ngy, prm)  # Rule II
+    drift_along_edges(sc, n_cand, n_top, n_seen, t.surfaces, t.branches, x, y, in_goal_region, prm)  # Rule III
+    shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
+    vx, vy = sc.acc[0] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0, sc.acc[1] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0
+    vx, vy = contact_band(sc, n_top, vx, vy, prm.sigma)
+    slow = min(1.0, d_goal / prm.slow_radius)  # Section 4.4: all speeds converge to zero at the goal
+    return vx * slow, vy * slow
+
+
+@njit(cache=True)
+def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, hi: int) -> None:
+    sc = new_scratch(t)
+    for i in range(lo, hi):
+        out[i, 0], out[i, 1] = point_field(t, sc, points[i, 0], points[i, 1])
+        out[i, 2:] = sc.acc[2:]
+
+
+@njit(cache=True)
+def field_batch(t: FieldTables, points: np.ndarray, out: np.ndarray) -> None:
+    """The field at ``points (n, 2)`` into ``out (n, 7)`` (:data:`OUT_COLUMNS`), in this thread."""
+    _field_range(t, points, out, 0, len(points))
+
+
+@njit(cache=True, parallel=True)
+def field_batch_parallel(t: FieldTables, points: np.ndarray, out: np.ndarray, chunks: int) -> None:
+    """:func:`field_batch` split into ``chunks`` ranges over numba's threads
+    (``numba.set_num_threads`` bounds how many run at once)."""
+    n = len(points)
+    for c in prange(chunks):
+        _field_range(t, points, out, c * n // chunks, (c + 1) * n // chunks)

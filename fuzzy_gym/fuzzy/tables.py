@@ -1,0 +1,157 @@
+"""What construction builds, as the flat arrays the compiled field reads.
+
+The planner builds its surfaces, candidate grid, crisp graph and branch index
+with shapely, networkx and numpy (:mod:`~fuzzy_gym.fuzzy.surfaces`,
+:mod:`~fuzzy_gym.fuzzy.graph`). The field of eq. 17 is evaluated by compiled
+per-point code (:mod:`~fuzzy_gym.fuzzy.field`, :mod:`~fuzzy_gym.fuzzy.rules`)
+that reads them as the named tuples below: plain arrays (compressed rows where a
+list per cell or per key is ragged) and the parameters as numbers. Nothing here
+is mutated after :func:`field_tables` returns.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from fuzzy_gym.fuzzy.surfaces import SurfaceArrays
+
+__all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch", "field_tables",
+           "SIGHT", "TOP", "RIVALS"]
+
+TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
+RIVALS = TOP + 2  # surfaces ranked before the rival tests drop some (a wall seen through a wall)
+SIGHT = np.linspace(0.05, 0.95, 8)  # fractions of the way to a rival's nearest point probed for sight
+SIGHT.flags.writeable = False
+
+
+class FieldParams(NamedTuple):
+    """Numbers of the field, in the units the kernel uses (see :class:`~fuzzy_gym.FuzzyParams`)."""
+
+    sigma: float  # m, obstacle width (eq. 1)
+    sigma_goal: float  # m, goal width (eq. 8)
+    eq_width: float  # Eq's triangle (Fig. 7), in units of the generalized surfaces (eq_width / sigma)
+    eq_tail_width: float  # reach of Eq's tail, same units (edge_width / sigma)
+    eq_tail: float  # height of Eq's tail
+    gr_width: float  # Gr's "almost" (Fig. 7), in surface units (gr_width / sigma)
+    gr_width_m: float  # the same in metres (Rule III's Gr along the crisp graph)
+    spacing: float  # m, boundary sampling of the crisp graph
+    radius: float  # m, robot radius
+    branch_reach: float  # m, the farthest crisp edge a point can face
+    simplify: float  # m, tolerance of the simplified branch lines
+    v_rep: float  # m/s, Rule I
+    v_att: float  # m/s, Rules II and IV
+    v_drift: float  # m/s, Rule III
+    slow_radius: float  # m, speeds scale by min(1, d_goal / slow_radius)
+    goal_x: float
+    goal_y: float
+    product_tnorm: bool  # eq. 12's t-norm: product (else min)
+    exponential_reference: bool  # Rule I's reference function: exp(-r) (else triangular, eq. 4)
+    gate_goal_region: bool  # Rule II acts in the goal's region only (Rule I faded there)
+
+
+class SurfaceGrid(NamedTuple):
+    """Per cell of a uniform grid, the surfaces that can matter there (ascending ids)."""
+
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+    start: np.ndarray  # (nx * ny + 1,) int64: cell c lists items[start[c]:start[c + 1]]
+    items: np.ndarray  # int64 surface ids
+
+
+class BranchArrays(NamedTuple):
+    """The directed crisp graph as Rule III reads it (see :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`).
+
+    Per (grid cell, surface) key, sorted: the segments of the branches that bound the
+    surface's Voronoi cell within reach of the cell, in runs of one branch each.
+    """
+
+    x0: float
+    y0: float
+    cell: float
+    nx: int
+    ny: int
+    n_surfaces: int
+    keys: np.ndarray  # (n_keys,) int64 sorted: cell * n_surfaces + surface
+    key_start: np.ndarray  # (n_keys,) int64: first entry in segs
+    key_count: np.ndarray  # (n_keys,) int64
+    segs: np.ndarray  # int64 segment ids, by key then branch
+    ax: np.ndarray  # (S,) segment start x
+    ay: np.ndarray
+    ex: np.ndarray  # (S,) segment vector
+    ey: np.ndarray
+    len2: np.ndarray  # (S,) max(|segment|^2, 1e-300)
+    seg_branch: np.ndarray  # (S,) int64
+    left: np.ndarray  # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
+    right: np.ndarray  # (B,) int64
+    next_branch: np.ndarray  # (B,) int64: the branch the way to the goal takes after b (-1: none)
+    ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
+
+
+class FieldTables(NamedTuple):
+    """Everything the compiled field reads."""
+
+    surfaces: SurfaceArrays
+    grid: SurfaceGrid
+    branches: BranchArrays
+    params: FieldParams
+    max_candidates: int  # the longest candidate list of a grid cell
+    max_entries: int  # room for Rule III's candidate edges of one point
+
+
+class Scratch(NamedTuple):
+    """Per-point working arrays, allocated once per batch (per thread)."""
+
+    cand_id: np.ndarray  # (C,) surfaces near the point, ascending
+    cand_r: np.ndarray  # (C,) distance to each (eq. 2)
+    cand_ax: np.ndarray  # (C,) outward normal
+    cand_ay: np.ndarray
+    cand_s: np.ndarray  # (C,) generalized surface (eq. 5)
+    absorbed: np.ndarray  # (C,) bool: adds no Rule I repulsion (a seam of a stronger part)
+    top: np.ndarray  # (RIVALS,) positions in the candidate arrays, strongest surface first
+    hidden: np.ndarray  # (RIVALS,) bool
+    seen: np.ndarray  # (RIVALS * RIVALS,) surfaces seen only through another one
+    branch: np.ndarray  # (M,) Rule III's candidate edges: branch id
+    dist: np.ndarray  # (M,) distance from the point to the branch (m)
+    mu: np.ndarray  # (M,) firing strength
+    nx: np.ndarray  # (M,) drift direction (eq. 15)
+    ny: np.ndarray
+    keep: np.ndarray  # (M,) bool
+    acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+
+
+def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, next_branch: np.ndarray,
+                 params: FieldParams) -> FieldTables:
+    """Pack the planner's construction products into :class:`FieldTables`.
+
+    ``grid`` is the :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid` of the surfaces,
+    ``branch_index`` the :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`, ``crisp`` the
+    :class:`~fuzzy_gym.fuzzy.graph.CrispGraph`; ``branch_ends (B, m, 2)`` and
+    ``next_branch (B,)`` as from the planner's downstream-end table.
+    """
+    counts = grid.counts.astype(np.int64)
+    start = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
+    surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell, int(grid.shape[0]),
+                               int(grid.shape[1]), start, np.ascontiguousarray(grid.table[valid], dtype=np.int64))
+    bi = branch_index
+    e = bi.b - bi.a
+    i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
+    f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
+    branches = BranchArrays(
+        float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]), bi.n_surfaces,
+        i64(bi.keys), i64(bi.starts), i64(bi.counts), i64(bi.segs),
+        f64(bi.a[:, 0]), f64(bi.a[:, 1]), f64(e[:, 0]), f64(e[:, 1]),
+        f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch),
+        i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
+    )
+    per_key = int(bi.counts.max()) if len(bi.counts) else 0
+    # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1
+    # junction queries, then one hand-over edge per entry at most
+    max_entries = 2 * TOP * max(per_key, 1) + 8
+    return FieldTables(surfaces.arrays, surface_grid, branches, params, max(int(counts.max(initial=0)), 1),
+                       max_entries)
