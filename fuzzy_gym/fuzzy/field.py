@@ -54,7 +54,8 @@ OUT_COLUMNS = ("v_x", "v_y", "den", "avoid", "goal", "drift", "shift")
 def new_scratch(t: FieldTables) -> Scratch:
     """Working arrays for one point at a time, sized for the map's longest lists."""
     c, m = t.max_candidates, t.max_entries
-    return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c), np.empty(c, np.bool_),
+    return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c), np.empty(c),
+                   np.empty(c, np.bool_),
                    np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
                    np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
                    np.zeros(7))
@@ -74,6 +75,7 @@ def near_surfaces(t: FieldTables, sc: Scratch, x: float, y: float) -> int:
         r, ax, ay = surface_distance(t.surfaces, k, x, y)
         sc.cand_id[n], sc.cand_r[n], sc.cand_ax[n], sc.cand_ay[n] = k, r, ax, ay
         sc.cand_s[n] = generalized_surface_at(r, t.params.sigma)
+        sc.cand_key[n] = round9(sc.cand_s[n])
         sc.absorbed[n] = False
         n += 1
     return n
@@ -85,9 +87,9 @@ def rank_surfaces(sc: Scratch, n_cand: int) -> int:
     rounding: the lower id first, as in the crisp graph, so both name a ridge's surfaces alike)."""
     n_top = 0
     for c in range(n_cand):  # ids ascending: among equal values the earlier stays ahead
-        key = round9(sc.cand_s[c])
+        key = sc.cand_key[c]
         pos = n_top
-        while pos > 0 and round9(sc.cand_s[sc.top[pos - 1]]) < key:
+        while pos > 0 and sc.cand_key[sc.top[pos - 1]] < key:
             pos -= 1
         if pos >= RIVALS:
             continue

@@ -135,6 +135,15 @@ class FuzzyPlanner:
         self._tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
                                     self._branch_ends, self._next_branch, self._field_params())
 
+    def __getstate__(self) -> dict:
+        # the compiled tables are a numba reference: rebuilt from what they were packed from
+        return {k: v for k, v in self.__dict__.items() if k != "_tables"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
+                                    self._branch_ends, self._next_branch, self._field_params())
+
     def _field_params(self) -> FieldParams:
         p, (sigma, sigma_goal, width) = self.params, self._widths
         return FieldParams(

@@ -27,7 +27,11 @@ from numba import njit
 
 from fuzzy_gym.fuzzy.control_law import AVOID, DRIFT, GOAL, SHIFT, add_rule
 from fuzzy_gym.fuzzy.graph import edge_membership_at, gr_at, t_norm_at
-from fuzzy_gym.fuzzy.membership import generalized_surface_at, goal_membership_at, obstacle_membership_at
+from fuzzy_gym.fuzzy.membership import (
+    generalized_surface_at,
+    goal_membership_at,
+    obstacle_membership_at,
+)
 from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["R_MINUS_90", "unit", "avoid_direction", "attract_direction", "drift_direction",
@@ -159,34 +163,40 @@ def surface_at(sc, n_cand: int, surf, k: int, x: float, y: float) -> tuple[float
 
 
 @njit(cache=True)
-def point_segment(x: float, y: float, br, s: int) -> float:
-    """Distance from ``(x, y)`` to segment ``s`` of the branch index."""
+def point_segment2(x: float, y: float, br, s: int) -> float:
+    """Squared distance from ``(x, y)`` to segment ``s`` of the branch index."""
     apx, apy = x - br.ax[s], y - br.ay[s]
     t = min(max((apx * br.ex[s] + apy * br.ey[s]) / br.len2[s], 0.0), 1.0)
     dx, dy = apx - t * br.ex[s], apy - t * br.ey[s]
-    return math.sqrt(dx * dx + dy * dy)
+    return dx * dx + dy * dy
 
 
 @njit(cache=True)
 def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
     """The crisp edges bounding ``surface``'s Voronoi cell near the point (the cell's border is
     made of the branches with ``surface`` on one side), each once, with the distance to it."""
+    if surface < 0:
+        return n
     i = min(max(int(math.floor((x - br.x0) / br.cell)), 0), br.nx - 1)
     j = min(max(int(math.floor((y - br.y0) / br.cell)), 0), br.ny - 1)
-    key = (i * br.ny + j) * br.n_surfaces + surface
-    pos = np.searchsorted(br.keys, key)
-    if surface < 0 or pos >= len(br.keys) or br.keys[pos] != key:
+    cell = i * br.ny + j
+    lo, hi = br.cell_start[cell], br.cell_start[cell + 1]  # the cell's keys are contiguous
+    pos = lo + np.searchsorted(br.keys[lo:hi], cell * br.n_surfaces + surface)
+    if pos >= hi or br.keys[pos] != cell * br.n_surfaces + surface:
         return n
     first = br.key_start[pos]
     last = first + br.key_count[pos]
     for e in range(first, last):  # runs of one branch: keep each run's nearest segment
         s = br.segs[e]
-        d = point_segment(x, y, br, s)
+        d2 = point_segment2(x, y, br, s)
         if e == first or br.seg_branch[s] != sc.branch[n - 1]:
-            sc.branch[n], sc.dist[n] = br.seg_branch[s], d
+            if e > first:
+                sc.dist[n - 1] = math.sqrt(sc.dist[n - 1])
+            sc.branch[n], sc.dist[n] = br.seg_branch[s], d2
             n += 1
-        elif d < sc.dist[n - 1]:
-            sc.dist[n - 1] = d
+        elif d2 < sc.dist[n - 1]:
+            sc.dist[n - 1] = d2
+    sc.dist[n - 1] = math.sqrt(sc.dist[n - 1])
     return n
 
 
@@ -267,8 +277,8 @@ def one_edge_per_pair(sc, n: int, br) -> int:
 @njit(cache=True)
 def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: float, k_j: int, r_j: float,
             ajx: float, ajy: float, bound: float) -> float:
-    """The free space between surfaces i and j at the point: the clearance (m, ``inf`` when
-    certainly above ``bound``) at the midpoint of their nearest points.
+    """The free space between surfaces i and j at the point: the clearance (m) at the midpoint of
+    their nearest points (``inf`` where it is certainly above ``bound``).
 
     On a decomposition seam, at a shared vertex or between two stretches of one straight line
     that midpoint lies on an obstacle: the locus of eq. 11 there is no path. A convex surface

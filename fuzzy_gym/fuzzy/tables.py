@@ -14,6 +14,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit, types
+from numba.experimental import structref
 
 from fuzzy_gym.fuzzy.surfaces import SurfaceArrays
 
@@ -77,6 +79,7 @@ class BranchArrays(NamedTuple):
     ny: int
     n_surfaces: int
     keys: np.ndarray  # (n_keys,) int64 sorted: cell * n_surfaces + surface
+    cell_start: np.ndarray  # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
     key_start: np.ndarray  # (n_keys,) int64: first entry in segs
     key_count: np.ndarray  # (n_keys,) int64
     segs: np.ndarray  # int64 segment ids, by key then branch
@@ -92,15 +95,34 @@ class BranchArrays(NamedTuple):
     ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
 
 
-class FieldTables(NamedTuple):
-    """Everything the compiled field reads."""
+@structref.register
+class FieldTablesType(types.StructRef):
+    """numba's type of :class:`FieldTables`."""
 
-    surfaces: SurfaceArrays
-    grid: SurfaceGrid
-    branches: BranchArrays
-    params: FieldParams
-    max_candidates: int  # the longest candidate list of a grid cell
-    max_entries: int  # room for Rule III's candidate edges of one point
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class FieldTables(structref.StructRefProxy):
+    """Everything the compiled field reads, behind one reference.
+
+    A numba StructRef rather than a tuple: a call into the kernel then unboxes one pointer
+    (under 1 us) instead of some forty arrays (about 7 us). Fields: ``surfaces``
+    (:class:`~fuzzy_gym.fuzzy.surfaces.SurfaceArrays`), ``grid`` (:class:`SurfaceGrid`),
+    ``branches`` (:class:`BranchArrays`), ``params`` (:class:`FieldParams`),
+    ``max_candidates`` (the longest candidate list of a grid cell) and ``max_entries``
+    (room for Rule III's candidate edges of one point). Built by :func:`field_tables`;
+    read in compiled code only.
+    """
+
+
+structref.define_proxy(FieldTables, FieldTablesType,
+                       ["surfaces", "grid", "branches", "params", "max_candidates", "max_entries"])
+
+
+@njit(cache=True)
+def _new_field_tables(surfaces, grid, branches, params, max_candidates, max_entries):
+    return FieldTables(surfaces, grid, branches, params, max_candidates, max_entries)
 
 
 class Scratch(NamedTuple):
@@ -111,6 +133,7 @@ class Scratch(NamedTuple):
     cand_ax: np.ndarray  # (C,) outward normal
     cand_ay: np.ndarray
     cand_s: np.ndarray  # (C,) generalized surface (eq. 5)
+    cand_key: np.ndarray  # (C,) cand_s rounded to 1e-9 (the ranking's key)
     absorbed: np.ndarray  # (C,) bool: adds no Rule I repulsion (a seam of a stronger part)
     top: np.ndarray  # (RIVALS,) positions in the candidate arrays, strongest surface first
     hidden: np.ndarray  # (RIVALS,) bool
@@ -144,7 +167,8 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
     branches = BranchArrays(
         float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]), bi.n_surfaces,
-        i64(bi.keys), i64(bi.starts), i64(bi.counts), i64(bi.segs),
+        i64(bi.keys), i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
+        i64(bi.starts), i64(bi.counts), i64(bi.segs),
         f64(bi.a[:, 0]), f64(bi.a[:, 1]), f64(e[:, 0]), f64(e[:, 1]),
         f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch),
         i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
@@ -153,5 +177,5 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1
     # junction queries, then one hand-over edge per entry at most
     max_entries = 2 * TOP * max(per_key, 1) + 8
-    return FieldTables(surfaces.arrays, surface_grid, branches, params, max(int(counts.max(initial=0)), 1),
-                       max_entries)
+    return _new_field_tables(surfaces.arrays, surface_grid, branches, params, max(int(counts.max(initial=0)), 1),
+                             max_entries)
