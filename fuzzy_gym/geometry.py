@@ -13,6 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import shapely
+from numba import njit
 from shapely.geometry import Polygon
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "ray_cast",
     "ccw",
     "SegmentScene",
+    "scan_segments",
 ]
 
 
@@ -154,14 +156,48 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> np.ndarray:
     return edges[np.asarray(keep, dtype=bool)]
 
 
-class SegmentScene:
-    """Lidar and clearance queries against a fixed set of segments, precomputed.
+@njit(cache=True)
+def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam_cos: np.ndarray,
+                  beam_sin: np.ndarray, max_range: float, ranges: np.ndarray) -> float:
+    """Lidar ranges from ``(x, y)`` into ``ranges (n,)`` and the distance to the nearest segment.
 
-    The environment's hot path: one call of :meth:`scan` gives the range of
-    every beam and the distance from the sensor to the nearest segment, with
-    two small matrix products and a handful of numpy ufuncs (no Python loop
-    over beams or segments). Everything that does not depend on the pose is
-    folded into one ``(10, 8m)`` matrix at construction.
+    ``segments (m, 4)`` are oriented with free space on their right. A beam can hit a
+    segment first only when it crosses it from its right to its left, so a segment is
+    tested only when the sensor is on its right (its front face) and within ``max_range``
+    of it. Beam ``b`` points along ``heading`` plus the angle whose cosine and sine are
+    ``beam_cos[b]``, ``beam_sin[b]``; ranges are capped at ``max_range`` (m).
+    """
+    c, s = math.cos(heading), math.sin(heading)
+    n = len(beam_cos)
+    for b in range(n):
+        ranges[b] = max_range
+    nearest2 = math.inf
+    for k in range(len(segments)):
+        ax, ay = segments[k, 0] - x, segments[k, 1] - y  # A - o
+        ex, ey = segments[k, 2] - segments[k, 0], segments[k, 3] - segments[k, 1]
+        t = min(max(-(ax * ex + ay * ey) / max(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+        dx, dy = ax + t * ex, ay + t * ey  # from the sensor to the segment's nearest point
+        d2 = dx * dx + dy * dy
+        nearest2 = min(nearest2, d2)
+        front = ex * ay - ey * ax  # cross(e, A - o) > 0: the sensor is on the segment's right
+        if front <= 0.0 or d2 > max_range * max_range:
+            continue
+        for b in range(n):
+            ux, uy = c * beam_cos[b] - s * beam_sin[b], s * beam_cos[b] + c * beam_sin[b]
+            denom = ux * ey - uy * ex  # cross(d, e) < 0: the beam crosses from right to left
+            cross_u = ax * uy - ay * ux  # u = cross(A - o, d) / denom in [0, 1]
+            if denom < 0.0 and denom <= cross_u <= 0.0:
+                ranges[b] = min(ranges[b], -front / denom)  # t = cross(A - o, e) / denom
+    return math.sqrt(nearest2)
+
+
+class SegmentScene:
+    """Lidar and clearance queries against a fixed set of segments.
+
+    The environment's hot path: :meth:`scan` gives the range of every beam and the
+    distance from the sensor to the nearest segment in one compiled pass
+    (:func:`scan_segments`) over the segments, each tested against the beams only where
+    it can be hit first.
 
     Segments are oriented with free space on their right: obstacle parts are
     CCW (interior on the left), the arena walls CW. A ray can then hit a
@@ -177,8 +213,6 @@ class SegmentScene:
     max_range : ranges are capped here (m).
     """
 
-    _CULL_ABOVE = 48  # segments; above this, beams are cast only at segments within range
-
     def __init__(
         self,
         parts: Sequence[np.ndarray],
@@ -192,76 +226,13 @@ class SegmentScene:
         self.segments.flags.writeable = False
         self.max_range = float(max_range)
         self.beam_angles = np.asarray(beam_angles, dtype=float)
-        self._dirs = np.ascontiguousarray(np.stack([np.cos(self.beam_angles), np.sin(self.beam_angles)]))
-        # Work in coordinates centred on the arena to keep |o - A|^2 well conditioned.
-        self._centre = (0.5 * (arena[0] + arena[2]), 0.5 * (arena[1] + arena[3]))
-        seg = self.segments - np.array(self._centre * 2)
-        m = len(seg)
-        self._m = m
-        ax, ay = seg[:, 0], seg[:, 1]
-        ex, ey = seg[:, 2] - ax, seg[:, 3] - ay
-        e2 = ex * ex + ey * ey
-        self._e2 = e2
-        # features f = [c, s, c*ox, c*oy, s*ox, s*oy, ox, oy, ox^2 + oy^2, 1]
-        w = np.zeros((10, 8 * m))
-        lq = w[:, : 2 * m].reshape(10, m, 2)  # Q_ij = Lq_i . d0_j (sensor-frame cross(e, d))
-        lq[0, :, 0], lq[1, :, 0] = -ey, ex
-        lq[0, :, 1], lq[1, :, 1] = ex, ey
-        lu = w[:, 2 * m : 4 * m].reshape(10, m, 2)  # U_ij = Lu_i . d0_j (cross(d, A - o))
-        lu[0, :, 0], lu[1, :, 0], lu[4, :, 0], lu[3, :, 0] = ay, -ax, 1.0, -1.0
-        lu[0, :, 1], lu[1, :, 1], lu[2, :, 1], lu[5, :, 1] = -ax, -ay, 1.0, 1.0
-        p = w[:, 4 * m : 5 * m]  # P_i = cross(e, A - o): > 0 when o is on the right (front face)
-        p[9], p[7], p[6] = ex * ay - ey * ax, -ex, ey
-        s = w[:, 5 * m : 6 * m]  # projection parameter of o on the segment
-        s[6], s[7], s[9] = ex / e2, ey / e2, -(ax * ex + ay * ey) / e2
-        p2 = w[:, 6 * m : 7 * m]  # 2 (o - A) . e
-        p2[6], p2[7], p2[9] = 2 * ex, 2 * ey, -2 * (ax * ex + ay * ey)
-        q = w[:, 7 * m : 8 * m]  # |o - A|^2
-        q[8], q[6], q[7], q[9] = 1.0, -2 * ax, -2 * ay, ax * ax + ay * ay
-        lu -= 0.5 * lq  # store Lv = 2 Lu - Lq: then 0 <= U <= Q  <=>  |V| <= Q
-        lu *= 2.0
-        self._w = w
-        self._out = np.empty(8 * m)
-        self._make_views()
-        self._big = 4.0 * self.max_range * float(np.sqrt(e2.max())) + 1.0
-        self._inv_range = 1.0 / self.max_range
-        self._cull = m > self._CULL_ABOVE
+        self._cos = np.ascontiguousarray(np.cos(self.beam_angles))
+        self._sin = np.ascontiguousarray(np.sin(self.beam_angles))
 
-    def _make_views(self) -> None:
-        o, m = self._out, self._m  # persistent views into the product, by block
-        self._lines, self._pq = o[: 4 * m].reshape(2 * m, 2), o[4 * m : 5 * m]
-        self._s, self._p2, self._q = o[5 * m : 6 * m], o[6 * m : 7 * m], o[7 * m :]
-
-    def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k not in ("_lines", "_pq", "_s", "_p2", "_q")}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)  # views do not survive pickling: rebuild them on the copy
-        self._make_views()
-
-    def scan(self, x: float, y: float, heading: float) -> tuple[np.ndarray, float]:
-        """Beam ranges ``(n,)`` in metres (capped at ``max_range``) and the distance (m) to the nearest segment."""
-        ox, oy = x - self._centre[0], y - self._centre[1]
-        c, s = math.cos(heading), math.sin(heading)
-        f = np.array([c, s, c * ox, c * oy, s * ox, s * oy, ox, oy, ox * ox + oy * oy, 1.0])
-        np.matmul(f, self._w, out=self._out)
-        # nearest-segment distance: |o - A - clip(s) e|^2 = q - s (p2 - s e2)
-        sc = np.minimum(np.maximum(self._s, 0.0), 1.0)
-        d2 = self._q - sc * (self._p2 - sc * self._e2)
-        nearest = math.sqrt(max(float(d2.min()), 0.0))
-        pq, lines = self._pq, self._lines.reshape(2, self._m, 2)
-        if self._cull:  # only front faces within range can be hit first
-            idx = np.flatnonzero((d2 <= self.max_range * self.max_range) & (pq > 0.0))
-            if len(idx) == 0:
-                return np.full(self._dirs.shape[1], self.max_range), nearest
-            lines, pq = lines[:, idx], pq[idx]
-        k = len(pq)
-        # Scale segment i by 1/P_i (P > 0 in front; back faces get a huge P and so
-        # never win): Q'_ij = Q_ij / P_i is the inverse range of a hit, no division
-        # by a ray-dependent number anywhere.
-        inv_p = 1.0 / np.where(pq > 0.0, pq, self._big)
-        qv = (lines * inv_p[None, :, None]).reshape(2 * k, 2) @ self._dirs  # rows: Q' (k), V' (k)
-        q = qv[:k]
-        hit = np.abs(qv[k:]) <= q  # 0 <= U <= Q: the ray crosses the segment, right to left
-        inv_r = np.maximum.reduce(np.multiply(q, hit), axis=0, initial=self._inv_range)
-        return np.divide(1.0, inv_r, out=inv_r), nearest
+    def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+        """Beam ranges ``(n,)`` in metres (capped at ``max_range``) and the distance (m) to the
+        nearest segment. The ranges are written into ``out`` (float64, ``(n,)``) when given."""
+        ranges = np.empty(len(self._cos)) if out is None else out
+        nearest = scan_segments(self.segments, float(x), float(y), float(heading), self._cos, self._sin,
+                                self.max_range, ranges)
+        return ranges, nearest

@@ -266,6 +266,7 @@ class FuzzyNavEnv(gym.Env):
         self._beam_angles = 2.0 * np.pi * np.arange(n) / n
         self._beam_angles.flags.writeable = False
         self._obs_buf = np.zeros(n + 5, dtype=np.float32)
+        self._ranges = np.full(n, self.lidar_range)  # the lidar writes each scan here (m)
         self._renderer = None
         self._trail: list[tuple[float, float]] = []
         self._space: pymunk.Space | None = None
@@ -530,7 +531,7 @@ class FuzzyNavEnv(gym.Env):
         angle = body.angle
         self._x, self._y, self._angle = x, y, angle
         self._heading = (angle + math.pi) % (2.0 * math.pi) - math.pi
-        self._ranges, nearest = self._scene.scan(x, y, angle)
+        _, nearest = self._scene.scan(x, y, angle, out=self._ranges)
         self._clearance = max(nearest - self._radius, 0.0)
 
     def _build_world(self, scenario: Scenario) -> None:
