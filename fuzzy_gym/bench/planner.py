@@ -140,6 +140,43 @@ def _policy_steps_per_s(steps: int, warmup: int, seed: int, repeat: int) -> dict
     return timing(steps, runs, resets=resets)
 
 
+_FIRST_CALLS = """
+import time
+t0 = time.perf_counter()
+import gymnasium as gym
+import fuzzy_gym
+from fuzzy_gym.fuzzy import field
+assert not field.field_batch.signatures, "import fuzzy_gym compiled a kernel"
+t1 = time.perf_counter()
+planner = fuzzy_gym.FuzzyPlanner.from_scenario("default")
+planner.velocity([3.0, 3.0])
+env = gym.make("FuzzyNav-v0")
+env.reset(seed=0)
+env.step(env.action_space.sample())
+print(t1 - t0, time.perf_counter() - t1)
+"""
+
+
+def compile_times() -> dict[str, float]:
+    """Seconds of ``import fuzzy_gym`` and of the first planner build, ``velocity`` call and env
+    step in a fresh process: once with an empty numba cache (everything compiles) and once
+    more in a second process that loads what the first one cached."""
+    import subprocess
+    import tempfile
+
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for label in ("cold", "cached"):
+            t0 = time.perf_counter()
+            res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], env=env, capture_output=True, text=True,
+                                 check=True)
+            imp, first = (float(x) for x in res.stdout.split())
+            out[f"{label}_import_s"], out[f"{label}_first_calls_s"] = imp, first
+            out[f"{label}_process_s"] = time.perf_counter() - t0
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="bench planner", description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -173,6 +210,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     out["load_average_at_start"] = load
     print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
           f"{os.cpu_count()} CPUs" + ("" if load is None else f", load average {load[0]:.2f} at start"))
+    print()
+
+    # --- compilation ------------------------------------------------------------------------
+    ct = compile_times()
+    out["compile"] = ct
+    print("first calls in a fresh process (planner build + velocity + env step), import excluded:")
+    print(f"{'  empty numba cache (compiles)':40s} {ct['cold_first_calls_s']:10.2f} s")
+    print(f"{'  second process (loads the cache)':40s} {ct['cached_first_calls_s']:10.2f} s")
+    print(f"{'  import fuzzy_gym (compiles nothing)':40s} {ct['cached_import_s']:10.2f} s")
     print()
 
     # --- construction -----------------------------------------------------------------------

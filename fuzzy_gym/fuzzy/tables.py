@@ -17,8 +17,6 @@ import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
-from fuzzy_gym.fuzzy.surfaces import SurfaceArrays
-
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch", "field_tables",
            "SIGHT", "TOP", "RIVALS"]
 

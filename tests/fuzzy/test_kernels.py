@@ -1,0 +1,95 @@
+"""The compiled parts of the planner: their scalar equations, their tables and their threads."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from numba import njit
+
+from fuzzy_gym import FuzzyPlanner, generate_scenario
+from fuzzy_gym.fuzzy import graph, membership, rules
+from fuzzy_gym.fuzzy.field import new_scratch
+
+
+def test_import_compiles_nothing():
+    code = ("import fuzzy_gym\nfrom fuzzy_gym.fuzzy import field, rules\nfrom fuzzy_gym import geometry\n"
+            "assert not field.field_batch.signatures and not rules.drift_along_edges.signatures\n"
+            "assert not geometry.scan_segments.signatures\nprint('clean')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "clean"
+
+
+X = np.linspace(-3.0, 3.0, 601)
+
+
+def test_scalar_memberships_equal_the_array_ones():
+    sigma = 0.8
+    assert [membership.generalized_surface_at(x, sigma) for x in X] == list(membership.generalized_surface(X, sigma))
+    assert [membership.obstacle_membership_at(x, sigma, False) for x in X] == list(
+        membership.obstacle_membership(X, sigma))
+    # exp(-r): numpy's vectorised exp and libm's may differ in the last bit
+    np.testing.assert_allclose([membership.obstacle_membership_at(x, sigma, True) for x in X],
+                               membership.obstacle_membership(X, sigma, membership.exponential), rtol=1e-14)
+    assert [membership.goal_membership_at(abs(x), sigma) for x in X] == list(membership.goal_membership(np.abs(X), sigma))
+    assert [graph.eq_at(x, 1.0, 2.5, 0.1) for x in X] == list(graph.eq_membership(X, 1.0, 2.5, 0.1))
+    assert [graph.eq_at(x, 1.0, 2.5, 0.0) for x in X] == list(graph.eq_membership(X, 1.0))
+    assert [graph.gr_at(x, 0.5) for x in X] == list(graph.gr_membership(X, 0.5))
+    # values the paper gives: Eq = 1 at equal surfaces, Gr = 1 above, 0 at -width
+    assert graph.eq_at(0.0, 1.0, 2.5, 0.1) == 1.0 and graph.gr_at(-0.5, 0.5) == 0.0 and graph.gr_at(0.2, 0.5) == 1.0
+
+
+def test_scalar_directions_equal_the_array_ones():
+    rng = np.random.default_rng(0)
+    a_i, a_j = rng.normal(size=(200, 2)), rng.normal(size=(200, 2))
+    a_i /= np.linalg.norm(a_i, axis=1, keepdims=True)
+    a_j /= np.linalg.norm(a_j, axis=1, keepdims=True)
+    want = rules.drift_direction(a_i, a_j, 0.7)
+    got = np.array([rules.drift_direction_at(*a, *b, 0.7) for a, b in zip(a_i, a_j, strict=True)])
+    np.testing.assert_array_equal(got, want)
+    # eq. 15 keeps surface i on the left: i below (alpha_i up), j above (alpha_j down): moving
+    # along -x, the left-hand side is -y, where i is
+    assert rules.drift_direction_at(0.0, 1.0, 0.0, -1.0, 1.0) == (-1.0, 0.0)
+    assert rules.unit_at(0.0, 0.0) == (0.0, 0.0) and rules.unit_at(3.0, 4.0) == pytest.approx((0.6, 0.8), abs=1e-15)
+
+
+@njit
+def _cell_edges(t, pts, surface):
+    sc = new_scratch(t)
+    rows, branches, dists = [], [], []
+    for i in range(len(pts)):
+        n = rules.edges_of_cell(sc, 0, t.branches, pts[i, 0], pts[i, 1], surface[i])
+        for e in range(n):
+            rows.append(i)
+            branches.append(sc.branch[e])
+            dists.append(sc.dist[e])
+    return np.array(rows), np.array(branches), np.array(dists)
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_kernel_branch_lookup_equals_the_index(seed):
+    """The kernel reads the packed branch index (cells, keys, runs) as BranchIndex.query does."""
+    s = generate_scenario(seed, n_obstacles=20)
+    p = FuzzyPlanner.from_scenario(s)
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(s.arena[:2], s.arena[2:], size=(400, 2))
+    surface = rng.integers(len(p.surfaces), size=len(pts))
+    want = p._branches.query(pts, surface)
+    got = _cell_edges(p._tables, pts, surface)
+    assert len(want[0]) > 400  # most points face several branches of a random surface's cell... or none
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_array_equal(g, w)
+
+
+def test_threads_give_the_same_field():
+    p = FuzzyPlanner.from_scenario("clutter_a")
+    pts = np.random.default_rng(3).uniform(p.arena[:2], p.arena[2:], size=(3000, 2))
+    one = p.velocity(pts)
+    np.testing.assert_array_equal(p.velocity(pts, threads=2), one)
+    np.testing.assert_array_equal(p.rule_weights(pts, threads=2)["drift"], p.rule_weights(pts)["drift"])
+    with pytest.raises(ValueError, match="threads: must be an integer >= 1"):
+        p.velocity(pts, threads=0)
+    with pytest.raises(ValueError, match="threads"):
+        p.velocity(pts, threads=True)
