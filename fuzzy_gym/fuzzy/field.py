@@ -58,23 +58,23 @@ def new_scratch(t: FieldTables) -> Scratch:
                    np.empty(c, np.bool_),
                    np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
                    np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
-                   np.zeros(7))
+                   np.empty(m, np.int64), np.empty(m, np.int64), np.zeros(7))
 
 
 @njit(cache=True)
 def near_surfaces(t: FieldTables, sc: Scratch, x: float, y: float) -> int:
     """The surfaces listed in the point's grid cell, with ``r`` and ``alpha`` (eq. 2) and the
     generalized surface (eq. 5) of each; returns how many."""
-    g = t.grid
+    g, surf, sigma = t.grid, t.surfaces, t.params.sigma  # read off the reference once, not per surface
     i = min(max(int(math.floor((x - g.x0) / g.cell)), 0), g.nx - 1)
     j = min(max(int(math.floor((y - g.y0) / g.cell)), 0), g.ny - 1)
     cell = i * g.ny + j
     n = 0
     for e in range(g.start[cell], g.start[cell + 1]):
         k = g.items[e]
-        r, ax, ay = surface_distance(t.surfaces, k, x, y)
+        r, ax, ay = surface_distance(surf, k, x, y)
         sc.cand_id[n], sc.cand_r[n], sc.cand_ax[n], sc.cand_ay[n] = k, r, ax, ay
-        sc.cand_s[n] = generalized_surface_at(r, t.params.sigma)
+        sc.cand_s[n] = generalized_surface_at(r, sigma)
         sc.cand_key[n] = round9(sc.cand_s[n])
         sc.absorbed[n] = False
         n += 1
@@ -101,11 +101,11 @@ def rank_surfaces(sc: Scratch, n_cand: int) -> int:
 
 
 @njit(cache=True)
-def seen_only_through(t: FieldTables, x: float, y: float, k_i: int, qjx: float, qjy: float) -> bool:
+def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: float, qjy: float) -> bool:
     """Whether the way from the point to ``q_j`` (a rival's nearest point) crosses surface ``i``."""
     for f in SIGHT:
-        r, _, _ = surface_distance(t.surfaces, k_i, x + f * (qjx - x), y + f * (qjy - y))
-        if r + t.surfaces.radius < -0.25 * t.params.spacing:
+        r, _, _ = surface_distance(surf, k_i, x + f * (qjx - x), y + f * (qjy - y))
+        if r + surf.radius < -0.25 * spacing:
             return True
     return False
 
@@ -122,7 +122,8 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
     a stronger part is ``absorbed``: Rule I counts one stretch of boundary once. Keeps the
     ``TOP`` strongest; returns ``(n_top, n_seen)``.
     """
-    rad, spacing = t.surfaces.radius, t.params.spacing
+    surf, spacing = t.surfaces, t.params.spacing  # read off the reference once, not per pair
+    rad, owner = surf.radius, surf.owner
     n_seen = 0
     for b in range(n_top):
         sc.hidden[b] = False
@@ -132,8 +133,8 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
             k_i, k_j = sc.cand_id[ci], sc.cand_id[cj]
             r_i, aix, aiy = sc.cand_r[ci], sc.cand_ax[ci], sc.cand_ay[ci]
             r_j, ajx, ajy = sc.cand_r[cj], sc.cand_ax[cj], sc.cand_ay[cj]
-            gap = passage(t.surfaces, x, y, k_i, r_i, aix, aiy, k_j, r_j, ajx, ajy, 0.5 * spacing)
-            same = t.surfaces.owner[k_i] == t.surfaces.owner[k_j] and t.surfaces.owner[k_i] >= 0
+            gap = passage(surf, x, y, k_i, r_i, aix, aiy, k_j, r_j, ajx, ajy, 0.5 * spacing)
+            same = owner[k_i] == owner[k_j] and owner[k_i] >= 0
             behind = False
             if same:
                 qix, qiy = x - (r_i + rad) * aix, y - (r_i + rad) * aiy
@@ -141,7 +142,7 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
                 # q_j behind the line through q_i normal to alpha_i: the sight line may cross i
                 lb = (qjx - qix) * aix + (qjy - qiy) * aiy if r_i + rad > 1e-12 else -math.inf
                 if lb < 1e-9:
-                    behind = seen_only_through(t, x, y, k_i, qjx, qjy)
+                    behind = seen_only_through(surf, spacing, x, y, k_i, qjx, qjy)
             touching = gap < 0.5 * spacing
             if touching or behind:
                 sc.hidden[b] = True
@@ -196,7 +197,8 @@ def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float,
     ngx, ngy = unit_at(gx, gy)  # eq. 14's n_g
     avoid_obstacles(sc, n_cand, in_goal_region, prm)  # Rule I
     attract_to_goal(sc, d_goal, in_goal_region, ngx, ngy, prm)  # Rule II
-    drift_along_edges(sc, n_cand, n_top, n_seen, t.surfaces, t.branches, x, y, in_goal_region, prm)  # Rule III
+    surf, branches = t.surfaces, t.branches
+    drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)  # Rule III
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
     vx, vy = sc.acc[0] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0, sc.acc[1] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0
     vx, vy = contact_band(sc, n_top, vx, vy, prm.sigma)

@@ -186,17 +186,18 @@ def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
         return n
     first = br.key_start[pos]
     last = first + br.key_count[pos]
+    segs, seg_branch, branch, dist = br.segs, br.seg_branch, sc.branch, sc.dist  # local views
     for e in range(first, last):  # runs of one branch: keep each run's nearest segment
-        s = br.segs[e]
+        s = segs[e]
         d2 = point_segment2(x, y, br, s)
-        if e == first or br.seg_branch[s] != sc.branch[n - 1]:
+        if e == first or seg_branch[s] != branch[n - 1]:
             if e > first:
-                sc.dist[n - 1] = math.sqrt(sc.dist[n - 1])
-            sc.branch[n], sc.dist[n] = br.seg_branch[s], d2
+                dist[n - 1] = math.sqrt(dist[n - 1])
+            branch[n], dist[n] = seg_branch[s], d2
             n += 1
-        elif d2 < sc.dist[n - 1]:
-            sc.dist[n - 1] = d2
-    sc.dist[n - 1] = math.sqrt(sc.dist[n - 1])
+        elif d2 < dist[n - 1]:
+            dist[n - 1] = d2
+    dist[n - 1] = math.sqrt(dist[n - 1])
     return n
 
 
@@ -255,18 +256,29 @@ def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
 
 @njit(cache=True)
 def one_edge_per_pair(sc, n: int, br) -> int:
-    """Two surfaces can meet along several branches: the nearest one counts (first among ties)."""
-    kept = 0
+    """Two surfaces can meet along several branches: the nearest one counts (first among ties).
+
+    One pass over the entries, with the distinct pairs seen so far in ``sc.pair`` and the best
+    entry of each in ``sc.best`` (a point faces a few pairs, along many short branches where
+    two walls meet)."""
+    n_pairs = 0
+    best = sc.best
     for e in range(n):
-        lo = min(br.left[sc.branch[e]], br.right[sc.branch[e]])
-        hi = max(br.left[sc.branch[e]], br.right[sc.branch[e]])
-        best = True
-        for f in range(n):
-            same = min(br.left[sc.branch[f]], br.right[sc.branch[f]]) == lo and \
-                max(br.left[sc.branch[f]], br.right[sc.branch[f]]) == hi
-            if same and (sc.dist[f] < sc.dist[e] or (sc.dist[f] == sc.dist[e] and f < e)):
-                best = False
-        sc.keep[e] = best
+        b = sc.branch[e]
+        key = min(br.left[b], br.right[b]) * br.n_surfaces + max(br.left[b], br.right[b])
+        sc.keep[e] = False
+        for q in range(n_pairs + 1):
+            if q == n_pairs:  # a new pair
+                sc.pair[q], best[q] = key, e
+                sc.keep[e] = True
+                n_pairs += 1
+                break
+            if sc.pair[q] == key:
+                if sc.dist[e] < sc.dist[best[q]]:
+                    sc.keep[best[q]], sc.keep[e] = False, True
+                    best[q] = e
+                break
+    kept = 0
     for e in range(n):
         if sc.keep[e]:
             sc.branch[kept], sc.dist[kept] = sc.branch[e], sc.dist[e]
@@ -357,23 +369,25 @@ def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm
     strongest one (cos < -0.5) is replaced by one drift along that branch, of the strongest's
     weight. (If that branch is itself a candidate here, it is kept as well.)
     """
+    branch, nx_, ny_, keep, nxt_of = sc.branch, sc.nx, sc.ny, sc.keep, sc.pair  # local views of the scratch
     n_out = n
     for e in range(n):
-        sc.keep[e] = True
+        keep[e] = True
+        nxt_of[e] = br.next_branch[branch[e]]
     for e in range(n):
-        nxt = br.next_branch[sc.branch[e]]
+        nxt = nxt_of[e]
         if nxt < 0:
             continue
         head = e
         for f in range(n):
-            if br.next_branch[sc.branch[f]] == nxt and stronger(sc, f, head):
+            if nxt_of[f] == nxt and stronger(sc, f, head):
                 head = f
         if head != e:
             continue  # each group is handled once, by its strongest member
         clash = False
         for f in range(n):
-            if br.next_branch[sc.branch[f]] == nxt:
-                clash |= sc.nx[f] * sc.nx[head] + sc.ny[f] * sc.ny[head] < -0.5
+            if nxt_of[f] == nxt:
+                clash |= nx_[f] * nx_[head] + ny_[f] * ny_[head] < -0.5
         if not clash:
             continue
         _, alx, aly = surface_at(sc, n_cand, surf, br.left[nxt], x, y)
@@ -382,16 +396,16 @@ def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm
         if ux * ux + uy * uy <= 0.25:
             continue
         for f in range(n):
-            if br.next_branch[sc.branch[f]] == nxt:
-                sc.keep[f] = False
-        sc.branch[n_out], sc.dist[n_out], sc.mu[n_out] = nxt, sc.dist[head], sc.mu[head]
-        sc.nx[n_out], sc.ny[n_out], sc.keep[n_out] = ux, uy, True
+            if nxt_of[f] == nxt:
+                keep[f] = False
+        branch[n_out], sc.dist[n_out], sc.mu[n_out] = nxt, sc.dist[head], sc.mu[head]
+        nx_[n_out], ny_[n_out], keep[n_out] = ux, uy, True
         n_out += 1
     kept = 0
     for e in range(n_out):
-        if sc.keep[e]:
-            sc.branch[kept], sc.dist[kept], sc.mu[kept] = sc.branch[e], sc.dist[e], sc.mu[e]
-            sc.nx[kept], sc.ny[kept] = sc.nx[e], sc.ny[e]
+        if keep[e]:
+            branch[kept], sc.dist[kept], sc.mu[kept] = branch[e], sc.dist[e], sc.mu[e]
+            nx_[kept], ny_[kept] = nx_[e], ny_[e]
             kept += 1
     return kept
 

@@ -142,6 +142,8 @@ class Scratch(NamedTuple):
     nx: np.ndarray  # (M,) drift direction (eq. 15)
     ny: np.ndarray
     keep: np.ndarray  # (M,) bool
+    pair: np.ndarray  # (M,) int64: a surface pair's key (one_edge_per_pair)
+    best: np.ndarray  # (M,) int64: the entry kept for each pair
     acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
 
 
