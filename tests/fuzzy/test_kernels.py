@@ -78,7 +78,7 @@ def test_kernel_branch_lookup_equals_the_index(seed):
     surface = rng.integers(len(p.surfaces), size=len(pts))
     want = p._branches.query(pts, surface)
     got = _cell_edges(p._tables, pts, surface)
-    assert len(want[0]) > 400  # most points face several branches of a random surface's cell... or none
+    assert len(want[0]) > 400  # hundreds of (point, branch) pairs: the comparison is not empty
     for w, g in zip(want, got, strict=True):
         np.testing.assert_array_equal(g, w)
 
