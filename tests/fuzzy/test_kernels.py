@@ -93,3 +93,17 @@ def test_threads_give_the_same_field():
         p.velocity(pts, threads=0)
     with pytest.raises(ValueError, match="threads"):
         p.velocity(pts, threads=True)
+
+
+def test_planner_pickles_and_copies_with_its_compiled_tables():
+    """The compiled tables are a numba reference: a pickled or copied planner rebuilds them and
+    gives the same field (FuzzyPolicy inside an env or wrapper is pickled and copied)."""
+    import copy
+    import pickle
+
+    p = FuzzyPlanner.from_scenario("u_trap")
+    pts = np.random.default_rng(5).uniform(p.arena[:2], p.arena[2:], size=(500, 2))
+    want = p.velocity(pts)
+    for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
+        assert q._tables is not p._tables
+        np.testing.assert_array_equal(q.velocity(pts), want)
