@@ -177,6 +177,16 @@ def compile_times() -> dict[str, float]:
     return out
 
 
+def _report_compile_times() -> dict[str, float]:
+    ct = compile_times()
+    print("first calls in a fresh process (planner build + velocity + env step), import excluded:")
+    print(f"{'  empty numba cache (compiles)':40s} {ct['cold_first_calls_s']:10.2f} s")
+    print(f"{'  second process (loads the cache)':40s} {ct['cached_first_calls_s']:10.2f} s")
+    print(f"{'  import fuzzy_gym (compiles nothing)':40s} {ct['cached_import_s']:10.2f} s")
+    print()
+    return ct
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="bench planner", description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -213,13 +223,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print()
 
     # --- compilation ------------------------------------------------------------------------
-    ct = compile_times()
-    out["compile"] = ct
-    print("first calls in a fresh process (planner build + velocity + env step), import excluded:")
-    print(f"{'  empty numba cache (compiles)':40s} {ct['cold_first_calls_s']:10.2f} s")
-    print(f"{'  second process (loads the cache)':40s} {ct['cached_first_calls_s']:10.2f} s")
-    print(f"{'  import fuzzy_gym (compiles nothing)':40s} {ct['cached_import_s']:10.2f} s")
-    print()
+    out["compile"] = _report_compile_times()
 
     # --- construction -----------------------------------------------------------------------
     print(f"{'FuzzyPlanner.from_scenario (20x20 m)':40s} {'ms':>10s} {'surfaces':>9s} {'branches':>9s}")

@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from fuzzy_gym.fuzzy.control_law import center_of_gravity_at
 from fuzzy_gym.fuzzy.graph import gr_at
 from fuzzy_gym.fuzzy.membership import generalized_surface_at
 from fuzzy_gym.fuzzy.rules import (
@@ -200,7 +201,7 @@ def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float,
     surf, branches = t.surfaces, t.branches
     drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)  # Rule III
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
-    vx, vy = sc.acc[0] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0, sc.acc[1] / sc.acc[2] if sc.acc[2] > 0.0 else 0.0
+    vx, vy = center_of_gravity_at(sc.acc)  # eq. 17
     vx, vy = contact_band(sc, n_top, vx, vy, prm.sigma)
     slow = min(1.0, d_goal / prm.slow_radius)  # Section 4.4: all speeds converge to zero at the goal
     return vx * slow, vy * slow

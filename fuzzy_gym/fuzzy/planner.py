@@ -132,8 +132,7 @@ class FuzzyPlanner:
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
                                      cell=2 * cell, tolerance=_SIMPLIFY * self.spacing)
-        self._tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
-                                    self._branch_ends, self._next_branch, self._field_params())
+        self._tables = self._pack_tables()
 
     def __getstate__(self) -> dict:
         # the compiled tables are a numba reference: rebuilt from what they were packed from
@@ -141,8 +140,12 @@ class FuzzyPlanner:
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
-        self._tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
-                                    self._branch_ends, self._next_branch, self._field_params())
+        self._tables = self._pack_tables()
+
+    def _pack_tables(self):
+        """The construction products as the compiled field's tables (:mod:`fuzzy_gym.fuzzy.tables`)."""
+        return field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
+                            self._branch_ends, self._next_branch, self._field_params())
 
     def _field_params(self) -> FieldParams:
         p, (sigma, sigma_goal, width) = self.params, self._widths
