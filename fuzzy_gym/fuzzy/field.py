@@ -63,20 +63,20 @@ def new_scratch(t: FieldTables) -> Scratch:
 
 
 @njit(cache=True)
-def near_surfaces(t: FieldTables, sc: Scratch, x: float, y: float) -> int:
+def near_surfaces(g, surf, sigma: float, sc: Scratch, x: float, y: float) -> int:
     """The surfaces listed in the point's grid cell, with ``r`` and ``alpha`` (eq. 2) and the
     generalized surface (eq. 5) of each; returns how many."""
-    g, surf, sigma = t.grid, t.surfaces, t.params.sigma  # read off the reference once, not per surface
     i = min(max(int(math.floor((x - g.x0) / g.cell)), 0), g.nx - 1)
     j = min(max(int(math.floor((y - g.y0) / g.cell)), 0), g.ny - 1)
     cell = i * g.ny + j
+    cand_id, cand_r, cand_ax, cand_ay, cand_s, cand_key = sc.cand_id, sc.cand_r, sc.cand_ax, sc.cand_ay, sc.cand_s, sc.cand_key
     n = 0
     for e in range(g.start[cell], g.start[cell + 1]):
         k = g.items[e]
         r, ax, ay = surface_distance(surf, k, x, y)
-        sc.cand_id[n], sc.cand_r[n], sc.cand_ax[n], sc.cand_ay[n] = k, r, ax, ay
-        sc.cand_s[n] = generalized_surface_at(r, sigma)
-        sc.cand_key[n] = round9(sc.cand_s[n])
+        cand_id[n], cand_r[n], cand_ax[n], cand_ay[n] = k, r, ax, ay
+        cand_s[n] = generalized_surface_at(r, sigma)
+        cand_key[n] = round9(cand_s[n])
         sc.absorbed[n] = False
         n += 1
     return n
@@ -112,7 +112,7 @@ def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: f
 
 
 @njit(cache=True)
-def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: float) -> tuple[int, int]:
+def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, y: float) -> tuple[int, int]:
     """Drop from the ranking the surfaces that are no rival of a stronger one in eq. 12.
 
     A surface is no rival when the midpoint of the two surfaces' nearest points lies on an
@@ -123,17 +123,17 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
     a stronger part is ``absorbed``: Rule I counts one stretch of boundary once. Keeps the
     ``TOP`` strongest; returns ``(n_top, n_seen)``.
     """
-    surf, spacing = t.surfaces, t.params.spacing  # read off the reference once, not per pair
     rad, owner = surf.radius, surf.owner
+    top, hidden, cand_id, cand_r, cand_ax, cand_ay = sc.top, sc.hidden, sc.cand_id, sc.cand_r, sc.cand_ax, sc.cand_ay
     n_seen = 0
     for b in range(n_top):
-        sc.hidden[b] = False
+        hidden[b] = False
     for a in range(n_top):
         for b in range(a + 1, n_top):
-            ci, cj = sc.top[a], sc.top[b]
-            k_i, k_j = sc.cand_id[ci], sc.cand_id[cj]
-            r_i, aix, aiy = sc.cand_r[ci], sc.cand_ax[ci], sc.cand_ay[ci]
-            r_j, ajx, ajy = sc.cand_r[cj], sc.cand_ax[cj], sc.cand_ay[cj]
+            ci, cj = top[a], top[b]
+            k_i, k_j = cand_id[ci], cand_id[cj]
+            r_i, aix, aiy = cand_r[ci], cand_ax[ci], cand_ay[ci]
+            r_j, ajx, ajy = cand_r[cj], cand_ax[cj], cand_ay[cj]
             gap = passage(surf, x, y, k_i, r_i, aix, aiy, k_j, r_j, ajx, ajy, 0.5 * spacing)
             same = owner[k_i] == owner[k_j] and owner[k_i] >= 0
             behind = False
@@ -146,7 +146,7 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
                     behind = seen_only_through(surf, spacing, x, y, k_i, qjx, qjy)
             touching = gap < 0.5 * spacing
             if touching or behind:
-                sc.hidden[b] = True
+                hidden[b] = True
             if behind:
                 sc.seen[n_seen] = k_j
                 n_seen += 1
@@ -154,8 +154,8 @@ def drop_hidden_rivals(t: FieldTables, sc: Scratch, n_top: int, x: float, y: flo
                 sc.absorbed[cj] = True
     kept = 0
     for b in range(n_top):
-        if not sc.hidden[b] and kept < TOP:
-            sc.top[kept] = sc.top[b]
+        if not hidden[b] and kept < TOP:
+            top[kept] = top[b]
             kept += 1
     return kept, n_seen
 
@@ -180,14 +180,13 @@ def contact_band(sc: Scratch, n_top: int, vx: float, vy: float, sigma: float) ->
 
 
 @njit(cache=True)
-def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float, float]:
+def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> tuple[float, float]:
     """Eq. 17 at one point, with the contact band and the slow-down near the goal; the sums of
     eq. 17 (denominator, the weight of each rule family) are left in ``sc.acc``."""
-    prm = t.params
     sc.acc[:] = 0.0
-    n_cand = near_surfaces(t, sc, x, y)
+    n_cand = near_surfaces(grid, surf, prm.sigma, sc, x, y)
     n_top = rank_surfaces(sc, n_cand)
-    n_top, n_seen = drop_hidden_rivals(t, sc, n_top, x, y)
+    n_top, n_seen = drop_hidden_rivals(surf, prm.spacing, sc, n_top, x, y)
     # the goal surface (eq. 9) on the obstacles' scale, so the goal's region (Goal^G above every
     # obstacle surface, eq. 11) is its Voronoi cell
     gx, gy = prm.goal_x - x, prm.goal_y - y
@@ -198,7 +197,6 @@ def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float,
     ngx, ngy = unit_at(gx, gy)  # eq. 14's n_g
     avoid_obstacles(sc, n_cand, in_goal_region, prm)  # Rule I
     attract_to_goal(sc, d_goal, in_goal_region, ngx, ngy, prm)  # Rule II
-    surf, branches = t.surfaces, t.branches
     drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)  # Rule III
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
     vx, vy = center_of_gravity_at(sc.acc)  # eq. 17
@@ -210,8 +208,10 @@ def point_field(t: FieldTables, sc: Scratch, x: float, y: float) -> tuple[float,
 @njit(cache=True)
 def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, hi: int) -> None:
     sc = new_scratch(t)
+    # the tables' parts read off the reference once per batch: each read increfs every array in them
+    surf, grid, branches, prm = t.surfaces, t.grid, t.branches, t.params
     for i in range(lo, hi):
-        out[i, 0], out[i, 1] = point_field(t, sc, points[i, 0], points[i, 1])
+        out[i, 0], out[i, 1] = point_field(surf, grid, branches, prm, sc, points[i, 0], points[i, 1])
         out[i, 2:] = sc.acc[2:]
 
 

@@ -54,10 +54,11 @@ def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[f
     """
     best, bx, by = math.inf, 0.0, 0.0
     inside = surf.is_polygon[k]
+    ax, ay, edge_x, edge_y, inv_len2 = surf.ax, surf.ay, surf.ex, surf.ey, surf.inv_len2  # once, not per edge
     for e in range(surf.edge_start[k], surf.edge_start[k + 1]):
-        apx, apy = x - surf.ax[e], y - surf.ay[e]
-        ex, ey = surf.ex[e], surf.ey[e]
-        t = min(max((apx * ex + apy * ey) * surf.inv_len2[e], 0.0), 1.0)
+        apx, apy = x - ax[e], y - ay[e]
+        ex, ey = edge_x[e], edge_y[e]
+        t = min(max((apx * ex + apy * ey) * inv_len2[e], 0.0), 1.0)
         dx, dy = apx - t * ex, apy - t * ey  # from the nearest point on the edge to the point
         d2 = dx * dx + dy * dy
         if d2 < best:

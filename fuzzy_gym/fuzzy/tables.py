@@ -63,42 +63,63 @@ class SurfaceGrid(NamedTuple):
     items: np.ndarray  # int64 surface ids
 
 
-class BranchArrays(NamedTuple):
-    """The directed crisp graph as Rule III reads it (see :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`).
-
-    Per (grid cell, surface) key, sorted: the segments of the branches that bound the
-    surface's Voronoi cell within reach of the cell, in runs of one branch each.
-    """
-
-    x0: float
-    y0: float
-    cell: float
-    nx: int
-    ny: int
-    n_surfaces: int
-    keys: np.ndarray  # (n_keys,) int64 sorted: cell * n_surfaces + surface
-    cell_start: np.ndarray  # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
-    key_start: np.ndarray  # (n_keys,) int64: first entry in segs
-    key_count: np.ndarray  # (n_keys,) int64
-    segs: np.ndarray  # int64 segment ids, by key then branch
-    ax: np.ndarray  # (S,) segment start x
-    ay: np.ndarray
-    ex: np.ndarray  # (S,) segment vector
-    ey: np.ndarray
-    len2: np.ndarray  # (S,) max(|segment|^2, 1e-300)
-    seg_branch: np.ndarray  # (S,) int64
-    left: np.ndarray  # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
-    right: np.ndarray  # (B,) int64
-    next_branch: np.ndarray  # (B,) int64: the branch the way to the goal takes after b (-1: none)
-    ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
-
-
-@structref.register
-class FieldTablesType(types.StructRef):
-    """numba's type of :class:`FieldTables`."""
+class _Type(types.StructRef):
+    """numba's type of a StructRef below: fields typed as their values (no literals)."""
 
     def preprocess_fields(self, fields):
         return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+# Containers of many arrays that compiled functions pass to each other are StructRefs, not named
+# tuples: passing a tuple increfs every array in it, a StructRef is one reference.
+
+
+@structref.register
+class BranchArraysType(_Type):
+    pass
+
+
+class BranchArrays(structref.StructRefProxy):
+    """The directed crisp graph as Rule III reads it (see :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`).
+
+    Per (grid cell, surface) key, sorted: the segments of the branches that bound the
+    surface's Voronoi cell within reach of the cell, in runs of one branch each. Fields::
+
+        x0: float
+        y0: float
+        cell: float
+        nx: int
+        ny: int
+        n_surfaces: int
+        keys: np.ndarray  # (n_keys,) int64 sorted: cell * n_surfaces + surface
+        cell_start: np.ndarray  # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
+        key_start: np.ndarray  # (n_keys,) int64: first entry in segs
+        key_count: np.ndarray  # (n_keys,) int64
+        segs: np.ndarray  # int64 segment ids, by key then branch
+        ax: np.ndarray  # (S,) segment start x
+        ay: np.ndarray
+        ex: np.ndarray  # (S,) segment vector
+        ey: np.ndarray
+        len2: np.ndarray  # (S,) max(|segment|^2, 1e-300)
+        seg_branch: np.ndarray  # (S,) int64
+        left: np.ndarray  # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
+        right: np.ndarray  # (B,) int64
+        next_branch: np.ndarray  # (B,) int64: the branch the way to the goal takes after b (-1: none)
+        ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
+    """
+
+
+structref.define_proxy(BranchArrays, BranchArraysType, ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start', 'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2', 'seg_branch', 'left', 'right', 'next_branch', 'ends'])
+
+
+@njit(cache=True)
+def _new_branch_arrays(*fields):
+    return BranchArrays(*fields)
+
+
+@structref.register
+class FieldTablesType(_Type):
+    pass
 
 
 class FieldTables(structref.StructRefProxy):
@@ -123,28 +144,37 @@ def _new_field_tables(surfaces, grid, branches, params, max_candidates, max_entr
     return FieldTables(surfaces, grid, branches, params, max_candidates, max_entries)
 
 
-class Scratch(NamedTuple):
-    """Per-point working arrays, allocated once per batch (per thread)."""
+@structref.register
+class ScratchType(_Type):
+    pass
 
-    cand_id: np.ndarray  # (C,) surfaces near the point, ascending
-    cand_r: np.ndarray  # (C,) distance to each (eq. 2)
-    cand_ax: np.ndarray  # (C,) outward normal
-    cand_ay: np.ndarray
-    cand_s: np.ndarray  # (C,) generalized surface (eq. 5)
-    cand_key: np.ndarray  # (C,) cand_s rounded to 1e-9 (the ranking's key)
-    absorbed: np.ndarray  # (C,) bool: adds no Rule I repulsion (a seam of a stronger part)
-    top: np.ndarray  # (RIVALS,) positions in the candidate arrays, strongest surface first
-    hidden: np.ndarray  # (RIVALS,) bool
-    seen: np.ndarray  # (RIVALS * RIVALS,) surfaces seen only through another one
-    branch: np.ndarray  # (M,) Rule III's candidate edges: branch id
-    dist: np.ndarray  # (M,) distance from the point to the branch (m)
-    mu: np.ndarray  # (M,) firing strength
-    nx: np.ndarray  # (M,) drift direction (eq. 15)
-    ny: np.ndarray
-    keep: np.ndarray  # (M,) bool
-    pair: np.ndarray  # (M,) int64: a surface pair's key (one_edge_per_pair)
-    best: np.ndarray  # (M,) int64: the entry kept for each pair
-    acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+
+class Scratch(structref.StructRefProxy):
+    """Per-point working arrays, allocated once per batch (per thread) in compiled code. Fields::
+
+        cand_id: np.ndarray  # (C,) surfaces near the point, ascending
+        cand_r: np.ndarray  # (C,) distance to each (eq. 2)
+        cand_ax: np.ndarray  # (C,) outward normal
+        cand_ay: np.ndarray
+        cand_s: np.ndarray  # (C,) generalized surface (eq. 5)
+        cand_key: np.ndarray  # (C,) cand_s rounded to 1e-9 (the ranking's key)
+        absorbed: np.ndarray  # (C,) bool: adds no Rule I repulsion (a seam of a stronger part)
+        top: np.ndarray  # (RIVALS,) positions in the candidate arrays, strongest surface first
+        hidden: np.ndarray  # (RIVALS,) bool
+        seen: np.ndarray  # (RIVALS * RIVALS,) surfaces seen only through another one
+        branch: np.ndarray  # (M,) Rule III's candidate edges: branch id
+        dist: np.ndarray  # (M,) distance from the point to the branch (m)
+        mu: np.ndarray  # (M,) firing strength
+        nx: np.ndarray  # (M,) drift direction (eq. 15)
+        ny: np.ndarray
+        keep: np.ndarray  # (M,) bool
+        pair: np.ndarray  # (M,) int64: a surface pair's key (one_edge_per_pair)
+        best: np.ndarray  # (M,) int64: the entry kept for each pair
+        acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+    """
+
+
+structref.define_proxy(Scratch, ScratchType, ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed', 'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair', 'best', 'acc'])
 
 
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, next_branch: np.ndarray,
@@ -165,7 +195,7 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     e = bi.b - bi.a
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
     f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
-    branches = BranchArrays(
+    branches = _new_branch_arrays(
         float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]), bi.n_surfaces,
         i64(bi.keys), i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
         i64(bi.starts), i64(bi.counts), i64(bi.segs),
