@@ -152,7 +152,7 @@ def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, p
 # [0:n]; each stage returns the new n.
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def surface_at(sc, n_cand: int, surf, k: int, x: float, y: float) -> tuple[float, float, float]:
     """``(r, alpha_x, alpha_y)`` of surface ``k`` at the point: from the point's candidate list
     when it is there, else computed."""
@@ -162,7 +162,7 @@ def surface_at(sc, n_cand: int, surf, k: int, x: float, y: float) -> tuple[float
     return surface_distance(surf, k, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_segment2(x: float, y: float, br, s: int) -> float:
     """Squared distance from ``(x, y)`` to segment ``s`` of the branch index."""
     apx, apy = x - br.ax[s], y - br.ay[s]
@@ -286,7 +286,7 @@ def one_edge_per_pair(sc, n: int, br) -> int:
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: float, k_j: int, r_j: float,
             ajx: float, ajy: float, bound: float) -> float:
     """The free space between surfaces i and j at the point: the clearance (m) at the midpoint of
@@ -347,7 +347,7 @@ def round9(x: float) -> float:
     return np.rint(x * 1e9) / 1e9
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stronger(sc, e: int, f: int) -> bool:
     """Whether drift ``e`` ranks before drift ``f``: a larger (rounded) weight, then the lower
     branch index, then the earlier entry."""

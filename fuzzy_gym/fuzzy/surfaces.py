@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+from numba.experimental import structref
 from shapely.geometry import LineString, Polygon
 
+from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.geometry import arena_segments, convex_parts
 
 __all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance", "surface_distances"]
@@ -26,24 +27,36 @@ __all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surfac
 _CHUNK = 4096  # (point, item) pairs per numpy pass in grid_pairs
 
 
-class SurfaceArrays(NamedTuple):
-    """A :class:`SurfaceSet` as flat arrays for compiled code: surface ``k``'s edges are
-    ``edge_start[k]:edge_start[k + 1]`` (its real edges only, no padding)."""
+@structref.register
+class SurfaceArraysType(StructType):
+    pass
 
-    edge_start: np.ndarray  # (K + 1,) int64
-    ax: np.ndarray  # (E,) edge start x (m)
-    ay: np.ndarray  # (E,) edge start y
-    ex: np.ndarray  # (E,) edge vector x
-    ey: np.ndarray  # (E,) edge vector y
-    inv_len2: np.ndarray  # (E,) 1 / |edge|^2
-    is_polygon: np.ndarray  # (K,) bool; walls are single segments
-    centroid_x: np.ndarray  # (K,)
-    centroid_y: np.ndarray  # (K,)
-    owner: np.ndarray  # (K,) int64 obstacle index, -1 for walls
-    radius: float  # robot radius added to every surface (m)
+
+class SurfaceArrays(structref.StructRefProxy):
+    """A :class:`SurfaceSet` as flat arrays for compiled code: surface ``k``'s edges are
+    ``edge_start[k]:edge_start[k + 1]`` (its real edges only, no padding). Fields::
+
+        edge_start  (K + 1,) int64
+        ax, ay      (E,) edge starts (m)
+        ex, ey      (E,) edge vectors
+        inv_len2    (E,) 1 / |edge|^2
+        is_polygon  (K,) bool; walls are single segments
+        centroid_x, centroid_y  (K,)
+        owner       (K,) int64 obstacle index, -1 for walls
+        radius      robot radius added to every surface (m)
+    """
+
+
+structref.define_proxy(SurfaceArrays, SurfaceArraysType, ["edge_start", "ax", "ay", "ex", "ey", "inv_len2", "is_polygon",
+                                                          "centroid_x", "centroid_y", "owner", "radius"])
 
 
 @njit(cache=True)
+def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, owner, radius):
+    return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, owner, radius)
+
+
+@njit(cache=True, inline="always")
 def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[float, float, float]:
     """Distance ``r`` from ``(x, y)`` to surface ``k`` inflated by the robot radius (eq. 2) and the
     outward unit normal ``alpha`` (Fig. 1): ``(r, alpha_x, alpha_y)``.
@@ -131,7 +144,7 @@ class SurfaceSet:
         n_edges = np.where(repeat.any(axis=1), np.argmax(repeat, axis=1), E)
         real = np.arange(E)[None, :] < n_edges[:, None]
         a, ab = self.seg_a[real], (self.seg_b - self.seg_a)[real]
-        self.arrays = SurfaceArrays(
+        self.arrays = _new_surface_arrays(
             np.r_[0, np.cumsum(n_edges)].astype(np.int64),
             a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
@@ -139,6 +152,14 @@ class SurfaceSet:
             self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
+
+    def __getstate__(self) -> dict:
+        # the compiled arrays are a numba reference: rebuilt from the padded arrays
+        return {k: v for k, v in self.__dict__.items() if k != "arrays"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self.__post_init__()
 
     def extend(self, vertices, owner: int) -> SurfaceSet:
         """A new set with the convex parts of one more obstacle (walls stay last)."""

@@ -14,8 +14,10 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import njit
 from numba.experimental import structref
+
+from fuzzy_gym.fuzzy.structs import StructType
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch", "field_tables",
            "SIGHT", "TOP", "RIVALS"]
@@ -63,19 +65,8 @@ class SurfaceGrid(NamedTuple):
     items: np.ndarray  # int64 surface ids
 
 
-class _Type(types.StructRef):
-    """numba's type of a StructRef below: fields typed as their values (no literals)."""
-
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
-
-
-# Containers of many arrays that compiled functions pass to each other are StructRefs, not named
-# tuples: passing a tuple increfs every array in it, a StructRef is one reference.
-
-
 @structref.register
-class BranchArraysType(_Type):
+class BranchArraysType(StructType):
     pass
 
 
@@ -118,7 +109,7 @@ def _new_branch_arrays(*fields):
 
 
 @structref.register
-class FieldTablesType(_Type):
+class FieldTablesType(StructType):
     pass
 
 
@@ -145,7 +136,7 @@ def _new_field_tables(surfaces, grid, branches, params, max_candidates, max_entr
 
 
 @structref.register
-class ScratchType(_Type):
+class ScratchType(StructType):
     pass
 
 
