@@ -475,8 +475,9 @@ class BranchIndex:
         self.a, self.b = coords[seg], coords[seg + 1]
         self.branch = part_branch[coord_part[seg]]
         if len(seg):
-            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, self.a[:, None], self.b[:, None],
-                                           np.zeros(len(seg), bool), reach)
+            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(self.a[:, None]),
+                                           np.ascontiguousarray(self.b[:, None]), np.zeros(len(seg), np.bool_),
+                                           float(reach))
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch

@@ -24,7 +24,6 @@ from fuzzy_gym.geometry import arena_segments, convex_parts
 
 __all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance", "surface_distances"]
 
-_CHUNK = 4096  # (point, item) pairs per numpy pass in grid_pairs
 
 
 @structref.register
@@ -227,61 +226,86 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
+@njit(cache=True)
+def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance from ``(x, y)`` to the nearest of the segments ``a[e] -> b[e]`` (as :func:`point_segments`)."""
+    best = math.inf
+    for e in range(len(a)):
+        ex, ey = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
+        apx, apy = x - a[e, 0], y - a[e, 1]
+        t = min(max((apx * ex + apy * ey) / max(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+        dx, dy = apx - t * ex, apy - t * ey
+        best = min(best, dx * dx + dy * dy)
+    return math.sqrt(best)
+
+
+@njit(cache=True)
+def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, closed: bool,
+                    reach: float) -> bool:
+    """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of the item."""
+    d = _distance_to_item(cx, cy, a, b)
+    if closed:
+        inside = True
+        for e in range(len(a)):
+            ex, ey = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
+            inside &= ex * (cy - a[e, 1]) - ey * (cx - a[e, 0]) >= 0.0
+        if inside:
+            d = 0.0
+    h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
+    if d <= reach - h:
+        return True
+    if d > reach + h:
+        return False
+    if d <= h:  # the cell might overlap the item, where the vertex-edge formula does not hold
+        return True
+    # disjoint: the distance is attained at a vertex of one and an edge of the other
+    best = math.inf
+    for e in range(len(a)):  # item vertices to the cell box
+        for vx, vy in ((a[e, 0], a[e, 1]), (b[e, 0], b[e, 1])):
+            gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
+            best = min(best, math.sqrt(gx * gx + gy * gy))
+    for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # cell corners to the item
+        best = min(best, _distance_to_item(cx + half * sx, cy + half * sy, a, b))
+    return best <= reach
+
+
+@njit(cache=True)
 def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray,
                reach: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(cell_index, item_index)`` of every grid cell within ``reach`` of an item, in numpy.
+    """``(cell_index, item_index)`` of every grid cell within ``reach`` of an item.
 
     Item ``g`` is the segments ``seg_a[g], seg_b[g] (E, 2)`` (padded with repeats); a
     ``closed`` item is a convex polygon (counter-clockwise), the others are polylines.
-    Cells are indexed ``ix * ny + iy``. Pairs come from the cells overlapping each item's
-    bounding box grown by ``reach``; a cell whose centre lies within ``reach - h`` of the
-    item (``h`` the half diagonal) is in, one beyond ``reach + h`` is out, and in between
-    the exact distance between the cell and the item decides: there the two are disjoint
-    and it is attained at a vertex of one and an edge of the other.
+    Cells are indexed ``ix * ny + iy``; pairs come by item, then cell. The cells are those
+    overlapping each item's bounding box grown by ``reach``; a cell whose centre lies within
+    ``reach - h`` of the item (``h`` the half diagonal) is in, one beyond ``reach + h`` is
+    out, and in between the exact distance between the cell and the item decides.
     """
     nx_, ny_ = shape
-    ox, oy = origin
-    lo = np.minimum(seg_a.min(axis=1), seg_b.min(axis=1)) - reach
-    hi = np.maximum(seg_a.max(axis=1), seg_b.max(axis=1)) + reach
-    i0 = np.clip(np.floor((lo[:, 0] - ox) / cell).astype(np.int64), 0, nx_ - 1)
-    i1 = np.clip(np.floor((hi[:, 0] - ox) / cell).astype(np.int64), 0, nx_ - 1)
-    j0 = np.clip(np.floor((lo[:, 1] - oy) / cell).astype(np.int64), 0, ny_ - 1)
-    j1 = np.clip(np.floor((hi[:, 1] - oy) / cell).astype(np.int64), 0, ny_ - 1)
-    wx, wy = i1 - i0 + 1, j1 - j0 + 1
-    count = wx * wy
-    item = np.repeat(np.arange(len(seg_a)), count)
-    k = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)
-    ix = i0[item] + k // wy[item]
-    iy = j0[item] + k % wy[item]
-    h = cell * np.sqrt(0.5)
-    keep = np.zeros(len(item), bool)
-    for s0 in range(0, len(item), _CHUNK):
-        sl = slice(s0, s0 + _CHUNK)
-        g = item[sl]
-        c = np.c_[ox + (ix[sl] + 0.5) * cell, oy + (iy[sl] + 0.5) * cell]
-        a, b = seg_a[g], seg_b[g]
-        d = point_segments(c, a, b)
-        e = b - a
-        inside = closed[g] & (e[..., 0] * (c[:, None, 1] - a[..., 1]) - e[..., 1] * (c[:, None, 0] - a[..., 0])
-                              >= 0.0).all(axis=1)
-        d = np.where(inside, 0.0, d)
-        sure = d <= reach - h
-        band = np.flatnonzero(~sure & (d <= reach + h))
-        if len(band):
-            cb, ab, bb = c[band], a[band], b[band]
-            half = 0.5 * cell
-            # item vertices to the cell box
-            verts = np.concatenate([ab, bb], axis=1)
-            gap = np.maximum(np.abs(verts - cb[:, None]) - half, 0.0)
-            d_v = np.sqrt((gap ** 2).sum(axis=2)).min(axis=1)
-            # cell corners to the item's edges
-            corners = cb[:, None] + half * np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]])
-            d_c = point_segments(corners.reshape(-1, 2), np.repeat(ab, 4, axis=0),
-                                  np.repeat(bb, 4, axis=0)).reshape(-1, 4).min(axis=1)
-            # a cell this close might overlap the item, where the formula does not hold: keep it
-            sure[band] = (np.minimum(d_v, d_c) <= reach) | (d[band] <= h)
-        keep[sl] = sure
-    return ix[keep] * ny_ + iy[keep], item[keep]
+    ox, oy = origin[0], origin[1]
+    n = 0
+    box = np.empty((len(seg_a), 4), np.int64)
+    for g in range(len(seg_a)):
+        lo_x = min(seg_a[g, :, 0].min(), seg_b[g, :, 0].min()) - reach
+        lo_y = min(seg_a[g, :, 1].min(), seg_b[g, :, 1].min()) - reach
+        hi_x = max(seg_a[g, :, 0].max(), seg_b[g, :, 0].max()) + reach
+        hi_y = max(seg_a[g, :, 1].max(), seg_b[g, :, 1].max()) + reach
+        box[g, 0] = min(max(int(math.floor((lo_x - ox) / cell)), 0), nx_ - 1)
+        box[g, 1] = min(max(int(math.floor((hi_x - ox) / cell)), 0), nx_ - 1)
+        box[g, 2] = min(max(int(math.floor((lo_y - oy) / cell)), 0), ny_ - 1)
+        box[g, 3] = min(max(int(math.floor((hi_y - oy) / cell)), 0), ny_ - 1)
+        n += (box[g, 1] - box[g, 0] + 1) * (box[g, 3] - box[g, 2] + 1)
+    cells = np.empty(n, np.int64)
+    items = np.empty(n, np.int64)
+    k = 0
+    for g in range(len(seg_a)):
+        for ix in range(box[g, 0], box[g, 1] + 1):
+            for iy in range(box[g, 2], box[g, 3] + 1):
+                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell, seg_a[g], seg_b[g],
+                                   closed[g], reach):
+                    cells[k], items[k] = ix * ny_ + iy, g
+                    k += 1
+    return cells[:k], items[:k]
 
 
 class CandidateGrid:
@@ -299,7 +323,9 @@ class CandidateGrid:
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
         nx, ny = self.shape
         if len(seg_a):
-            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell, seg_a, seg_b, closed, reach)
+            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(seg_a, float),
+                                            np.ascontiguousarray(seg_b, float), np.ascontiguousarray(closed, bool),
+                                            float(reach))
         else:
             cell_idx = geom_idx = np.zeros(0, int)
         counts = np.bincount(cell_idx, minlength=nx * ny)
