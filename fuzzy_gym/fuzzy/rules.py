@@ -95,7 +95,7 @@ def drift_direction_at(alx: float, aly: float, arx: float, ary: float, sigma: fl
     return unit_at(gy, -gx)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
     """Rule I, eq. 13, for every surface near the point: weight ``Ob_k`` (eqs. 1-2, 4), speed
     ``v_rep``, direction ``n_k = alpha_k``.
@@ -116,7 +116,7 @@ def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
             add_rule(sc.acc, AVOID, ob, prm.v_rep, ux, uy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: float, prm) -> None:
     """Rule II, eq. 14: weight ``Goal`` (eq. 8), speed ``v_att``, direction ``n_g`` to the goal.
 
@@ -130,7 +130,7 @@ def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: f
     add_rule(sc.acc, GOAL, w, prm.v_att, ngx, ngy)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, prm) -> None:
     """Rule IV, eq. 16, for the three strongest surfaces ``k``: weight ``Edge_gk`` (eq. 12 between
     the goal surface of eq. 9 and surface ``k``, the strongest other surface as the rest),
@@ -171,7 +171,7 @@ def point_segment2(x: float, y: float, br, s: int) -> float:
     return dx * dx + dy * dy
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
     """The crisp edges bounding ``surface``'s Voronoi cell near the point (the cell's border is
     made of the branches with ``surface`` on one side), each once, with the distance to it."""
@@ -201,7 +201,7 @@ def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
     """Near a junction of three or more cells, the crisp edge between two surfaces that are both
     almost as near as the nearest one (Gr > 0 for both, eq. 12), but not the nearest itself.
@@ -239,7 +239,7 @@ def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
     """Keep the edges within reach whose surfaces the point sees: an edge with a surface seen
     only through another one (a pocket behind a wall) is no passage from here."""
@@ -254,7 +254,7 @@ def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def one_edge_per_pair(sc, n: int, br) -> int:
     """Two surfaces can meet along several branches: the nearest one counts (first among ties).
 
@@ -309,7 +309,7 @@ def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: flo
     return min(surface_distance(surf, k_i, mx, my)[0], surface_distance(surf, k_j, mx, my)[0]) + rad
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goal_region: float, prm) -> int:
     """Eq. 12 for each candidate edge, and its eq. 15 direction; keeps the fired ones.
 
@@ -359,7 +359,7 @@ def stronger(sc, e: int, f: int) -> bool:
     return e < f
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm) -> int:
     """Two edges that lead head-on into one junction (the point between them, in front of a gap
     or a channel) hand over to the junction's outgoing edge.
@@ -410,7 +410,7 @@ def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drop_opposing(sc, n: int, br) -> int:
     """A drift that opposes the point's strongest one, or runs perpendicular to it, is dropped,
     except the edge the strongest leads into (its continuation past the junction ahead: at a
@@ -436,7 +436,7 @@ def drop_opposing(sc, n: int, br) -> int:
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drift_along_edges(sc, n_cand: int, n_top: int, n_seen: int, surf, br, x: float, y: float,
                       in_goal_region: float, prm) -> None:
     """Rule III, eq. 15: drift along the directed crisp edges near the point, speed ``v_drift``.
