@@ -41,6 +41,8 @@ def _add_bench(sub) -> None:
         help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000; "
         "train: env steps per case, default 8192; not for convergence)",
     )
+    p.add_argument("--threads", type=int, default=None,
+                   help="threads of the field kernel (convergence only; default 1: the calling thread)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
     p.set_defaults(func=_run_bench)
 
@@ -54,9 +56,15 @@ def _run_bench(args) -> int:
         raise UsageError("--steps: not an option of bench convergence")
     if args.steps is not None and args.steps <= 0:
         raise UsageError(f"--steps: must be positive, got {args.steps}")
+    if args.threads is not None and args.what != "convergence":
+        raise UsageError(f"--threads: not an option of bench {args.what}")
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads: must be >= 1, got {args.threads}")
     check_output_file("--json", args.json, allow_stdout=True)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
+    if args.threads is not None:
+        argv += ["--threads", str(args.threads)]
     if args.json is not None:
         argv += ["--json", args.json]
     return int(mod.main(argv) or 0)

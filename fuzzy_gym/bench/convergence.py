@@ -35,8 +35,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="a bundled name or a file (repeatable; default: every bundled scenario)")
     parser.add_argument("--generated", type=int, default=0, metavar="N", help="also N generated maps")
     parser.add_argument("--obstacles", type=int, default=10, help="obstacles per generated map (default 10)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="threads of the field kernel (default 1: the calling thread only)")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
+    if args.threads < 1:
+        parser.error(f"--threads: must be >= 1, got {args.threads}")
     for name in ("spacing", "step"):
         if not getattr(args, name) > 0:
             parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
@@ -63,7 +67,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows: list[dict[str, Any]] = []
     for label, s in zip(labels, maps, strict=True):
         t0 = time.perf_counter()
-        report = convergence_map(FuzzyPlanner.from_scenario(s), s, spacing=args.spacing, step=args.step)
+        report = convergence_map(FuzzyPlanner.from_scenario(s), s, spacing=args.spacing, step=args.step,
+                                 threads=args.threads)
         seconds = time.perf_counter() - t0
         stalls = report.ends[report.stalled]
         row = {"map": label, "starts": len(report.starts), "reached_fraction": report.fraction,
@@ -79,6 +84,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%")
     if args.json:
         write_json(args.json, {"benchmark": "convergence", "spacing": args.spacing, "step": args.step,
+                               "threads": args.threads,
                                "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
     return 0
 

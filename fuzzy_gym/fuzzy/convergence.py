@@ -35,7 +35,7 @@ class ConvergenceReport:
 
 
 def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, step: float = 0.1,
-                    max_iter: int | None = None, starts=None) -> ConvergenceReport:
+                    max_iter: int | None = None, starts=None, threads: int = 1) -> ConvergenceReport:
     """Integrate ``planner.velocity`` from a ``spacing`` grid of free cells (cell centres), or
     from given ``starts (n, 2)`` (those outside the free space are dropped).
 
@@ -43,7 +43,8 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     direction (less where the field slows near the goal); a point stops when it
     is within the goal tolerance, leaves the free space of the inflated
     obstacles, or when ``max_iter`` (default: room for 3 times the arena's
-    perimeter) runs out, which counts as a stall.
+    perimeter) runs out, which counts as a stall. ``threads`` is passed to
+    :meth:`~fuzzy_gym.FuzzyPlanner.velocity`.
     """
     s = load_scenario(scenario)
     x0, y0, x1, y1 = s.arena
@@ -65,7 +66,7 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
         idx = np.flatnonzero(alive)
         if not len(idx):
             break
-        v = planner.velocity(p[idx])
+        v = planner.velocity(p[idx], threads=threads)
         speed = np.linalg.norm(v, axis=1, keepdims=True)
         move = np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-12) * np.minimum(1.0, speed / v_ref)
         p[idx] += step * move

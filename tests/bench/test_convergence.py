@@ -32,3 +32,21 @@ def test_bench_convergence_bad_input(capsys):
     assert main(["bench", "planner", "--json", "/no/such/folder/p.json"]) == 2  # refused before it runs
     err = capsys.readouterr().err
     assert "--json" in err and len(err.strip().splitlines()) == 1
+
+
+def test_bench_convergence_threads(tmp_path, capsys):
+    # two threads of the field kernel give the same map as one
+    runs = {}
+    for threads in (1, 2):
+        path = tmp_path / f"t{threads}.json"
+        argv = ["--scenario", "u_trap", "--spacing", "3.0", "--threads", str(threads), "--json", str(path)]
+        assert bench_convergence.main(argv) == 0
+        runs[threads] = json.loads(path.read_text())
+    assert runs[1]["threads"] == 1 and runs[2]["threads"] == 2
+    one, two = runs[1]["maps"][0], runs[2]["maps"][0]
+    assert two["starts"] == one["starts"] > 20 and two["reached_fraction"] == one["reached_fraction"] == 1.0
+    capsys.readouterr()
+    for argv in (["bench", "convergence", "--threads", "0"], ["bench", "env", "--threads", "2"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "--threads" in err and len(err.strip().splitlines()) == 1
