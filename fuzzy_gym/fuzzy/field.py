@@ -10,7 +10,10 @@ The kernel reads :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (built once by the
 planner) and writes, per point, ``out[i] = (v_x, v_y, den, avoid, goal, drift,
 shift)``: the velocity, eq. 17's denominator and each rule family's weight.
 
-Compilation: every function is ``@njit(cache=True)``. ``import fuzzy_gym``
+Compilation: every function is ``@njit(cache=True)``; the rules and the small
+helpers called in loops are also ``inline="always"`` (a call's arguments cost
+reference counting; inlined, most of it is pruned), and the containers passed
+between functions are StructRefs (:mod:`fuzzy_gym.fuzzy.structs`). ``import fuzzy_gym``
 compiles nothing; the first call compiles and writes numba's on-disk cache
 (``__pycache__`` beside the sources, or ``NUMBA_CACHE_DIR``), which later
 processes load. numba invalidates a cached function when *its own* file
