@@ -43,6 +43,8 @@ def _add_bench(sub) -> None:
     )
     p.add_argument("--threads", type=int, default=None,
                    help="threads of the field kernel (convergence only; default 1: the calling thread)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes the maps are spread over (convergence only; default 1)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
     p.set_defaults(func=_run_bench)
 
@@ -56,15 +58,18 @@ def _run_bench(args) -> int:
         raise UsageError("--steps: not an option of bench convergence")
     if args.steps is not None and args.steps <= 0:
         raise UsageError(f"--steps: must be positive, got {args.steps}")
-    if args.threads is not None and args.what != "convergence":
-        raise UsageError(f"--threads: not an option of bench {args.what}")
-    if args.threads is not None and args.threads < 1:
-        raise UsageError(f"--threads: must be >= 1, got {args.threads}")
+    for name in ("threads", "workers"):
+        value = getattr(args, name)
+        if value is not None and args.what != "convergence":
+            raise UsageError(f"--{name}: not an option of bench {args.what}")
+        if value is not None and value < 1:
+            raise UsageError(f"--{name}: must be >= 1, got {value}")
     check_output_file("--json", args.json, allow_stdout=True)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
-    if args.threads is not None:
-        argv += ["--threads", str(args.threads)]
+    for name in ("threads", "workers"):
+        if getattr(args, name) is not None:
+            argv += [f"--{name}", str(getattr(args, name))]
     if args.json is not None:
         argv += ["--json", args.json]
     return int(mod.main(argv) or 0)

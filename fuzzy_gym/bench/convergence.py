@@ -8,23 +8,47 @@ iteration) and sorts the starts into reached, collided (left the free space)
 and stalled. Maps: every bundled scenario, plus ``--generated N`` maps of
 :func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``--obstacles`` each).
 
-    fuzzy-gym bench convergence [--spacing 0.5] [--generated 10] [--json PATH]
+``--workers W`` spreads the maps over W processes; ``--threads N`` gives the field kernel N
+threads in each.
+
+    fuzzy-gym bench convergence [--spacing 0.5] [--generated 10] [--workers 2] [--json PATH]
     python benchmarks/bench_convergence.py
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import platform
 import time
 from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
 from fuzzy_gym.bench import write_json
 
-__all__ = ["main"]
+__all__ = ["main", "map_row"]
+
+
+def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1) -> dict[str, Any]:
+    """The convergence figures of one map (its planner built here), as one JSON row."""
+    from fuzzy_gym import FuzzyPlanner
+    from fuzzy_gym.fuzzy.convergence import convergence_map
+
+    t0 = time.perf_counter()
+    report = convergence_map(FuzzyPlanner.from_scenario(scenario), scenario, spacing=spacing, step=step,
+                             threads=threads)
+    seconds = time.perf_counter() - t0
+    stalls = report.ends[report.stalled]
+    return {"map": label, "starts": len(report.starts), "reached_fraction": report.fraction,
+            "collided": int(report.collided.sum()), "stalled": int(report.stalled.sum()),
+            "stall_points": np.round(stalls, 3).tolist(), "seconds": seconds}
+
+
+def _map_row(args) -> dict[str, Any]:
+    return map_row(*args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -37,18 +61,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--obstacles", type=int, default=10, help="obstacles per generated map (default 10)")
     parser.add_argument("--threads", type=int, default=1,
                         help="threads of the field kernel (default 1: the calling thread only)")
+    parser.add_argument("--workers", type=int, default=1, help="processes the maps are spread over (default 1)")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
-    if args.threads < 1:
-        parser.error(f"--threads: must be >= 1, got {args.threads}")
+    for name in ("threads", "workers"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name}: must be >= 1, got {getattr(args, name)}")
     for name in ("spacing", "step"):
         if not getattr(args, name) > 0:
             parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
     if args.generated < 0 or args.obstacles < 0:
         parser.error("--generated and --obstacles: must be >= 0")
 
-    from fuzzy_gym import FuzzyPlanner, generate_scenario, load_scenario
-    from fuzzy_gym.fuzzy.convergence import convergence_map
+    from fuzzy_gym import generate_scenario, load_scenario
     from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
 
     try:
@@ -65,26 +90,31 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"(python {platform.python_version()}, numpy {np.__version__})")
     print(f"{'map':22s} {'starts':>7s} {'reached':>8s} {'collided':>9s} {'stalled':>8s} {'s':>6s}  stall points")
     rows: list[dict[str, Any]] = []
-    for label, s in zip(labels, maps, strict=True):
-        t0 = time.perf_counter()
-        report = convergence_map(FuzzyPlanner.from_scenario(s), s, spacing=args.spacing, step=args.step,
-                                 threads=args.threads)
-        seconds = time.perf_counter() - t0
-        stalls = report.ends[report.stalled]
-        row = {"map": label, "starts": len(report.starts), "reached_fraction": report.fraction,
-               "collided": int(report.collided.sum()), "stalled": int(report.stalled.sum()),
-               "stall_points": np.round(stalls, 3).tolist(), "seconds": seconds}
+    jobs = [(label, s, args.spacing, args.step, args.threads) for label, s in zip(labels, maps, strict=True)]
+    t_start = time.perf_counter()
+    if args.workers == 1:
+        results = map(_map_row, jobs)
+    else:  # forked before any kernel runs, so no thread pool is copied into the workers
+        ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+        pool = ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx)
+        results = pool.map(_map_row, jobs)
+    for row in results:
         rows.append(row)
+        stalls = row["stall_points"]
         where = " ".join(f"({x:.2f}, {y:.2f})" for x, y in stalls[:4]) + (" ..." if len(stalls) > 4 else "")
-        share = f"{100 * report.fraction:7.2f}%" if row["starts"] else "      -"
-        print(f"{label:22s} {row['starts']:7d} {share} {row['collided']:9d} "
-              f"{row['stalled']:8d} {seconds:6.1f}  {where}")
+        share = f"{100 * row['reached_fraction']:7.2f}%" if row["starts"] else "      -"
+        print(f"{row['map']:22s} {row['starts']:7d} {share} {row['collided']:9d} "
+              f"{row['stalled']:8d} {row['seconds']:6.1f}  {where}", flush=True)
+    if args.workers > 1:
+        pool.shutdown()
+    wall = time.perf_counter() - t_start
     total = sum(r["starts"] for r in rows)
     reached = sum(r["reached_fraction"] * r["starts"] for r in rows)
-    print(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%")
+    print(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%  ({wall:.1f} s wall, "
+          f"{args.workers} worker{'s' if args.workers > 1 else ''})")
     if args.json:
         write_json(args.json, {"benchmark": "convergence", "spacing": args.spacing, "step": args.step,
-                               "threads": args.threads,
+                               "threads": args.threads, "workers": args.workers, "wall_s": wall,
                                "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
     return 0
 

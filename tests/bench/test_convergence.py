@@ -34,19 +34,22 @@ def test_bench_convergence_bad_input(capsys):
     assert "--json" in err and len(err.strip().splitlines()) == 1
 
 
-def test_bench_convergence_threads(tmp_path, capsys):
-    # two threads of the field kernel give the same map as one
+@pytest.mark.parametrize("option", ["--threads", "--workers"])
+def test_bench_convergence_in_parallel(tmp_path, capsys, option):
+    # two kernel threads, or two worker processes, give the same maps as one, in the same order
     runs = {}
-    for threads in (1, 2):
-        path = tmp_path / f"t{threads}.json"
-        argv = ["--scenario", "u_trap", "--spacing", "3.0", "--threads", str(threads), "--json", str(path)]
+    for n in (1, 2):
+        path = tmp_path / f"{n}.json"
+        argv = ["--scenario", "u_trap", "--scenario", "corridor", "--spacing", "3.0", option, str(n),
+                "--json", str(path)]
         assert bench_convergence.main(argv) == 0
-        runs[threads] = json.loads(path.read_text())
-    assert runs[1]["threads"] == 1 and runs[2]["threads"] == 2
-    one, two = runs[1]["maps"][0], runs[2]["maps"][0]
-    assert two["starts"] == one["starts"] > 20 and two["reached_fraction"] == one["reached_fraction"] == 1.0
+        runs[n] = json.loads(path.read_text())
+    assert runs[2][option[2:]] == 2 and runs[1][option[2:]] == 1
+    for one, two in zip(runs[1]["maps"], runs[2]["maps"], strict=True):
+        assert two["map"] == one["map"] and two["starts"] == one["starts"] > 5
+        assert two["reached_fraction"] == one["reached_fraction"] == 1.0
     capsys.readouterr()
-    for argv in (["bench", "convergence", "--threads", "0"], ["bench", "env", "--threads", "2"]):
+    for argv in (["bench", "convergence", option, "0"], ["bench", "env", option, "2"]):
         assert main(argv) == 2
         err = capsys.readouterr().err
-        assert "--threads" in err and len(err.strip().splitlines()) == 1
+        assert option in err and len(err.strip().splitlines()) == 1
