@@ -131,14 +131,18 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, 
     n_seen = 0
     for b in range(n_top):
         hidden[b] = False
-    for a in range(n_top):
-        for b in range(a + 1, n_top):
+    hidden_before = 0  # among the surfaces ranked above b
+    for b in range(1, n_top):  # column by column: a pair's outcome for b is known before b's rank is
+        ranked = b - hidden_before < TOP  # b stays among the TOP strongest unless hidden itself
+        for a in range(b):
             ci, cj = top[a], top[b]
             k_i, k_j = cand_id[ci], cand_id[cj]
+            same = owner[k_i] == owner[k_j] and owner[k_i] >= 0
+            if not same and (hidden[b] or not ranked):
+                continue  # such a pair can only hide b, which changes nothing here
             r_i, aix, aiy = cand_r[ci], cand_ax[ci], cand_ay[ci]
             r_j, ajx, ajy = cand_r[cj], cand_ax[cj], cand_ay[cj]
             gap = passage(surf, x, y, k_i, r_i, aix, aiy, k_j, r_j, ajx, ajy, 0.5 * spacing)
-            same = owner[k_i] == owner[k_j] and owner[k_i] >= 0
             behind = False
             if same:
                 qix, qiy = x - (r_i + rad) * aix, y - (r_i + rad) * aiy
@@ -155,6 +159,7 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, 
                 n_seen += 1
             if touching and same:
                 sc.absorbed[cj] = True
+        hidden_before += hidden[b]
     kept = 0
     for b in range(n_top):
         if not hidden[b] and kept < TOP:

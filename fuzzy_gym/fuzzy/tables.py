@@ -11,6 +11,7 @@ is mutated after :func:`field_tables` returns.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -18,6 +19,7 @@ from numba import njit
 from numba.experimental import structref
 
 from fuzzy_gym.fuzzy.structs import StructType
+from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch", "field_tables",
            "SIGHT", "TOP", "RIVALS"]
@@ -168,6 +170,42 @@ class Scratch(structref.StructRefProxy):
 structref.define_proxy(Scratch, ScratchType, ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed', 'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair', 'best', 'acc'])
 
 
+@njit(cache=True)
+def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float, ny: int,
+                     rank: int, within: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the listed surfaces that can matter at some point of the cell.
+
+    The field ranks a point's ``rank`` nearest listed surfaces and gives Rule I weight only
+    within ``within`` metres (sigma plus the robot radius, triangular reference). With ``c`` the
+    cell's centre, ``h`` its half diagonal and ``d_rank`` the distance from ``c`` to its
+    ``rank``-th nearest listed surface, every point of the cell has ``rank`` listed surfaces
+    within ``d_rank + h``; a surface farther than ``max(d_rank + h, within)`` from every point of
+    the cell (its distance from ``c`` minus ``h``) is never ranked and weighs nothing there, so it
+    is dropped. The result is the same field with shorter lists where the map's largest
+    clearance set a wide reach (big, open maps).
+    """
+    h = cell * math.sqrt(0.5)
+    n_cells = len(start) - 1
+    new_start = np.zeros(n_cells + 1, np.int64)
+    new_items = np.empty(len(items), np.int64)
+    dist = np.empty(max(int((start[1:] - start[:-1]).max()), 1) if n_cells else 1)
+    k = 0
+    for c in range(n_cells):
+        lo, hi = start[c], start[c + 1]
+        cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
+        for e in range(lo, hi):
+            dist[e - lo] = max(surface_distance(surf, items[e], cx, cy)[0] + surf.radius, 0.0)
+        bound = math.inf
+        if hi - lo > rank:
+            bound = max(np.sort(dist[: hi - lo])[rank - 1] + h, within) + 1e-6
+        for e in range(lo, hi):
+            if dist[e - lo] - h <= bound:
+                new_items[k] = items[e]
+                k += 1
+        new_start[c + 1] = k
+    return new_start, new_items[:k]
+
+
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, next_branch: np.ndarray,
                  params: FieldParams) -> FieldTables:
     """Pack the planner's construction products into :class:`FieldTables`.
@@ -180,8 +218,13 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     counts = grid.counts.astype(np.int64)
     start = np.r_[0, np.cumsum(counts)].astype(np.int64)
     valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
+    items = np.ascontiguousarray(grid.table[valid], dtype=np.int64)
+    if not params.exponential_reference:  # exp(-r) weighs every listed surface: keep them all
+        start, items = prune_candidates(surfaces.arrays, start, items, float(grid.origin[0]), float(grid.origin[1]),
+                                        grid.cell, int(grid.shape[1]), RIVALS, params.sigma + params.radius)
+        counts = np.diff(start)
     surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell, int(grid.shape[0]),
-                               int(grid.shape[1]), start, np.ascontiguousarray(grid.table[valid], dtype=np.int64))
+                               int(grid.shape[1]), start, items)
     bi = branch_index
     e = bi.b - bi.a
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
