@@ -88,7 +88,7 @@ class BranchArrays(structref.StructRefProxy):
         cell_start: np.ndarray  # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
         key_start: np.ndarray  # (n_keys,) int64: first entry in segs
         key_count: np.ndarray  # (n_keys,) int64
-        segs: np.ndarray  # int64 segment ids, by key then branch
+        segs: np.ndarray  # int32 segment ids (the largest table of a big map), by key then branch
         ax: np.ndarray  # (S,) segment start x
         ay: np.ndarray
         ex: np.ndarray  # (S,) segment vector
@@ -226,13 +226,15 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell, int(grid.shape[0]),
                                int(grid.shape[1]), start, items)
     bi = branch_index
+    if len(bi.a) >= 2**31:
+        raise ValueError(f"crisp graph: {len(bi.a)} branch segments, more than the field's tables hold (2**31)")
     e = bi.b - bi.a
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
     f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
     branches = _new_branch_arrays(
         float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]), bi.n_surfaces,
         i64(bi.keys), i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
-        i64(bi.starts), i64(bi.counts), i64(bi.segs),
+        i64(bi.starts), i64(bi.counts), np.ascontiguousarray(bi.segs, dtype=np.int32),
         f64(bi.a[:, 0]), f64(bi.a[:, 1]), f64(e[:, 0]), f64(e[:, 1]),
         f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch),
         i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
