@@ -197,7 +197,9 @@ def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
             dist[e - lo] = max(surface_distance(surf, items[e], cx, cy)[0] + surf.radius, 0.0)
         bound = math.inf
         if hi - lo > rank:
-            bound = max(np.sort(dist[: hi - lo])[rank - 1] + h, within) + 1e-6
+            # margin: an excluded surface's generalized value differs from the rank-th one's by
+            # more than the ranking's rounding (1e-9 in units of sigma <= within)
+            bound = max(np.sort(dist[: hi - lo])[rank - 1] + h, within) + 1e-6 * max(1.0, within)
         for e in range(lo, hi):
             if dist[e - lo] - h <= bound:
                 new_items[k] = items[e]

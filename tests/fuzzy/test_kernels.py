@@ -107,3 +107,28 @@ def test_planner_pickles_and_copies_with_its_compiled_tables():
     for q in (pickle.loads(pickle.dumps(p)), copy.deepcopy(p)):
         assert q._tables is not p._tables
         np.testing.assert_array_equal(q.velocity(pts), want)
+
+
+@pytest.mark.parametrize("sigma", [1.0, 3.0])
+def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
+    """At any point of a cell, its six nearest listed surfaces and every surface within sigma
+    stay in the cell's pruned list (the rest can neither be ranked nor weigh in Rule I)."""
+    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates
+
+    s = generate_scenario(2, n_obstacles=300, arena=(0.0, 0.0, 63.0, 63.0))
+    p = FuzzyPlanner.from_scenario(s, sigma=sigma)
+    g = p._surface_grid
+    start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
+    items = g.table[g.table >= 0].astype(np.int64)
+    new_start, new_items = prune_candidates(p.surfaces.arrays, start, items, 0.0, 0.0, g.cell, g.shape[1], RIVALS,
+                                            sigma + p.robot_radius)
+    assert len(new_items) < 0.9 * len(items)  # it does prune on a big open map
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(0.0, 63.0, size=(3000, 2))
+    ij = np.minimum(np.floor(pts / g.cell).astype(int), np.array(g.shape) - 1)
+    for (x, y), (i, j) in zip(pts, ij, strict=True):
+        c = i * g.shape[1] + j
+        full, kept = items[start[c]:start[c + 1]], set(new_items[new_start[c]:new_start[c + 1]].tolist())
+        r, _ = p.surfaces.evaluate(np.tile([x, y], (len(full), 1)), full)
+        must = set(full[np.argsort(r, kind="stable")[:RIVALS]].tolist()) | set(full[r < sigma].tolist())
+        assert must <= kept
