@@ -127,7 +127,10 @@ def _run_demo(args) -> int:
     from agents.evaluate_cli import plot_episodes
     from agents.registry import make_agent
 
-    env = gym.make("FuzzyNav-v0", scenario=scenario)
+    try:
+        env = gym.make("FuzzyNav-v0", scenario=scenario)
+    except ValueError as exc:  # a scenario the env refuses (e.g. a robot too small for its physics)
+        raise UsageError(str(exc)) from None
     try:
         env.reset(seed=args.seed)
         try:

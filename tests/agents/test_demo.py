@@ -58,3 +58,15 @@ def test_demo_user_errors(tmp_path, small_file, capsys, extra, message):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and message in err and err.count("\n") == 1
     assert not (tmp_path / "d.png").exists()
+
+
+def test_demo_refuses_a_robot_too_small_for_its_physics(tmp_path, capsys):
+    # validate accepts a 0.1 mm robot; the env refuses it (too many physics substeps): one line
+    import yaml
+
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump({**SMALL, "robot": {"radius": 1e-4, "start": [1.0, 4.0, 0.0]}}))
+    assert main(["demo", "--scenario", str(path), "--out", str(tmp_path / "d.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "substeps" in err and err.count("\n") == 1
+    assert not (tmp_path / "d.png").exists()
