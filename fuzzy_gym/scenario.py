@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import reprlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +48,13 @@ _TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "m
 _ROBOT_KEYS = {"radius", "start"}
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
+
+
+def _shown(value) -> str:
+    """``repr(value)`` shortened for an error message (a deeply nested or long value)."""
+    short = reprlib.Repr()
+    short.maxlevel, short.maxlist, short.maxtuple, short.maxdict, short.maxstring, short.maxother = 4, 8, 8, 8, 60, 60
+    return short.repr(value)
 
 class ScenarioError(ValueError):
     """A scenario that cannot be used; ``str()`` is ``"SOURCE: FIELD: reason"``."""
@@ -136,7 +144,7 @@ class Scenario:
 
 def _number(value: Any, field: str) -> float:
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ScenarioError(field, f"expected a number, got {value!r}")
+        raise ScenarioError(field, f"expected a number, got {_shown(value)}")
     try:
         x = float(value)
     except OverflowError:
@@ -150,7 +158,7 @@ def _vector(value: Any, n: int, field: str) -> tuple[float, ...]:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise ScenarioError(field, f"expected a list of {n} numbers, got {value!r}")
+        raise ScenarioError(field, f"expected a list of {n} numbers, got {_shown(value)}")
     return tuple(_number(v, f"{field}[{i}]") for i, v in enumerate(value))
 
 
@@ -158,7 +166,7 @@ def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
-        raise ScenarioError(field, f"expected a list of [x, y] vertices, got {value!r}")
+        raise ScenarioError(field, f"expected a list of [x, y] vertices, got {_shown(value)}")
     verts = [_vector(v, 2, f"{field}[{i}]") for i, v in enumerate(value)]
     # drop a repeated closing vertex and consecutive duplicates
     cleaned: list[tuple[float, float]] = []
@@ -207,7 +215,7 @@ def _parse(data: Any) -> Scenario:
         raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
     robot = _require(data, "robot")
     if not isinstance(robot, Mapping):
-        raise ScenarioError("robot", f"expected a mapping with radius and start, got {robot!r}")
+        raise ScenarioError("robot", f"expected a mapping with radius and start, got {_shown(robot)}")
     _check_keys(robot, _ROBOT_KEYS, "robot")
     radius = _number(_require(robot, "radius", "robot"), "robot.radius")
     if radius <= 0:
@@ -221,11 +229,11 @@ def _parse(data: Any) -> Scenario:
     if raw_obs is None:
         raw_obs = []
     if not isinstance(raw_obs, (list, tuple)):
-        raise ScenarioError("obstacles", f"expected a list of polygons, got {raw_obs!r}")
+        raise ScenarioError("obstacles", f"expected a list of polygons, got {_shown(raw_obs)}")
     obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(raw_obs))
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
     if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
-        raise ScenarioError("max_steps", f"expected a positive integer, got {max_steps!r}")
+        raise ScenarioError("max_steps", f"expected a positive integer, got {_shown(max_steps)}")
 
     scenario = Scenario(
         name=name.strip(),
@@ -356,6 +364,11 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ScenarioError("<yaml>", f"not valid YAML{where}: {problem}", source) from None
+    except RecursionError:  # PyYAML composes nested nodes recursively
+        raise ScenarioError("<yaml>", "nested too deeply to read", source) from None
+    except ValueError as exc:  # Python refuses to convert an integer of more than 4,300 digits
+        reason = str(exc).split(";")[0]
+        raise ScenarioError("<yaml>", f"a value cannot be read ({reason})", source) from None
     try:
         scenario = _parse(data)
     except ScenarioError as exc:

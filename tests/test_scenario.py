@@ -148,3 +148,24 @@ def test_generate_scenario_refuses_by_name(kwargs, field):
 def test_generate_scenario_gives_what_it_is_asked():
     s = fuzzy_gym.generate_scenario(0, np.int64(12))
     assert len(s.obstacles) == 12 and s == fuzzy_gym.generate_scenario(0, 12)
+
+
+HEAD = "name: x\narena: [0, 0, 20, 20]\nrobot: {radius: 0.2, start: [3, 3, 0]}\ngoal: [17, 17]\n"
+
+
+@pytest.mark.parametrize(
+    "body, words",
+    [
+        ("obstacles: " + "[" * 700 + "]" * 700 + "\n", "<yaml>: nested too deeply"),  # RecursionError before
+        ("max_steps: " + "9" * 5000 + "\n", "<yaml>: a value cannot be read (Exceeds the limit"),
+        ("obstacles: " + "[" * 200 + "]" * 200 + "\n", "obstacles[0][0]: expected a list of 2 numbers, got [[[[[...]]]]]"),
+    ],
+)
+def test_validate_refuses_extreme_yaml_in_one_short_line(tmp_path, capsys, body, words):
+    path = tmp_path / "extreme.yaml"
+    path.write_text(HEAD + body)
+    with pytest.raises(ScenarioError):
+        fuzzy_gym.load_scenario(path)
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and len(err) < 300
