@@ -57,6 +57,9 @@ class FuzzyNavEnv(gym.Env):
     | 0     | forward speed command | ``a[0] * max_speed`` m/s (negative: reverse) |
     | 1     | turn rate command     | ``a[1] * max_turn_rate`` rad/s (CCW > 0)     |
 
+    Values beyond ``[-1, 1]`` are clipped; anything but two finite real numbers (a third
+    entry, strings, bools, a ``(1, 2)`` array, NaN) is a ``ValueError`` naming ``action``.
+
     The commands pass through acceleration limits (``max_accel``,
     ``max_angular_accel``): the speed and turn rate move toward them by at most
     ``max_accel * dt`` and ``max_angular_accel * dt`` per step, then hold for
@@ -276,9 +279,7 @@ class FuzzyNavEnv(gym.Env):
     # --- Gymnasium API ---------------------------------------------------------------------
 
     def step(self, action):
-        a0, a1 = float(action[0]), float(action[1])
-        if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
-            raise ValueError(f"action: must be finite, got {[a0, a1]}")
+        a0, a1 = _action(action)
         a0, a1 = min(max(a0, -1.0), 1.0), min(max(a1, -1.0), 1.0)
         # acceleration limits: the motor state (v, w) moves toward the command by at most a*dt
         v, w = self._v, self._w
@@ -310,7 +311,8 @@ class FuzzyNavEnv(gym.Env):
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
         success = self._is_success()
         contact = self._contact
-        rewards = self._reward(prev, success, contact)
+        rewards = self._reward(prev, success, contact, arrived=success and not self._reached)
+        self._reached = self._reached or success
         terminated = self._is_terminated(success, contact)
         truncated = self.step_count >= self._scenario.max_steps
         if self.render_mode is not None:
@@ -464,12 +466,14 @@ class FuzzyNavEnv(gym.Env):
 
     # --- private hooks ----------------------------------------------------------------------
 
-    def _reward(self, prev_distance: float, success: bool, contact: bool) -> dict[str, float]:
+    def _reward(self, prev_distance: float, success: bool, contact: bool, arrived: bool) -> dict[str, float]:
+        """Named reward terms of one step; ``arrived``: the goal is reached on this step (the
+        bonus is paid once, also when the caller steps on after termination)."""
         if self.reward_type == "sparse":
             return {"sparse": 0.0 if success else -1.0}
         return {
             "progress": self.PROGRESS_COEF * (prev_distance - self._distance),
-            "success": self.SUCCESS_BONUS if success else 0.0,
+            "success": self.SUCCESS_BONUS if arrived else 0.0,
             "collision": self.COLLISION_PENALTY if contact else 0.0,
             "time": self.TIME_PENALTY,
         }
@@ -608,6 +612,7 @@ class FuzzyNavEnv(gym.Env):
         self._reward_keys = ("sparse",) if self.reward_type == "sparse" else ("progress", "success", "collision", "time")
         self._sense()
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
+        self._reached = self._is_success()  # the success bonus is paid on arrival only
         if self.render_mode is not None:
             self._trail.append((self._x, self._y))
             if self._renderer is not None:
@@ -631,6 +636,25 @@ class FuzzyNavEnv(gym.Env):
 
 
 # --- argument validation ------------------------------------------------------------------------
+
+
+def _action(action: Any) -> tuple[float, float]:
+    """The two entries of an action (speed, turn) as floats; anything but two finite real
+    numbers is a ``ValueError`` naming ``action``."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":  # the usual case
+        a0, a1 = action[0], action[1]
+    else:
+        try:
+            a0, a1 = action
+        except (TypeError, ValueError):
+            raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}") from None
+        for a in (a0, a1):
+            if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, float, np.integer, np.floating)):
+                raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}")
+    a0, a1 = float(a0), float(a1)
+    if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
+        raise ValueError(f"action: must be finite, got {[a0, a1]}")
+    return a0, a1
 
 
 def _positive_int(name: str, value: Any) -> int:

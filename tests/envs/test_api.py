@@ -209,3 +209,44 @@ def test_her_replay_buffer_smoke():
                 policy_kwargs={"net_arch": [16]}, seed=0, device="cpu")
     model.learn(total_timesteps=80)
     assert model.replay_buffer.size() > 0
+
+
+@pytest.mark.parametrize("action", [[1.0, 0.0, 0.5], ["1", "0"], np.zeros((1, 2)), 0.5, [True, False], None])
+def test_malformed_actions_are_refused_by_name(action):
+    env = FuzzyNavEnv()
+    env.reset(seed=0)
+    before = env.robot_pose
+    with pytest.raises(ValueError, match="action: expected 2 numbers"):
+        env.step(action)
+    np.testing.assert_array_equal(env.robot_pose, before)
+    env.step(np.array([0.5, 0.0], np.float32))  # a well-formed action still steps
+    env.step((1, 0))
+
+
+def test_success_bonus_is_paid_once():
+    # a start within the goal's tolerance after one step: stepping on after termination pays no bonus again
+    scenario = dict(name="near", arena=[0, 0, 10, 10], robot=dict(radius=0.2, start=[5.0, 5.0, 0.0]),
+                    goal=[5.05, 5.0], goal_tolerance=0.3)
+    env = FuzzyNavEnv(scenario=scenario)
+    env.reset(seed=0)
+    _, reward, terminated, _, info = env.step([0.0, 0.0])
+    assert terminated and info["is_success"]
+    bonuses = [info["rewards"]["success"]]
+    for _ in range(3):
+        _, _, _, _, info = env.step([0.0, 0.0])
+        bonuses.append(info["rewards"]["success"])
+    assert bonuses == [0.0, 0.0, 0.0, 0.0]  # already at the goal at reset: reached, not arrived
+    far = dict(scenario, robot=dict(radius=0.2, start=[4.0, 5.0, 0.0]))
+    env = FuzzyNavEnv(scenario=far)
+    env.reset(seed=0)
+    paid, steps = [], 0
+    while not paid or not info["is_success"]:
+        _, _, terminated, _, info = env.step([0.5, 0.0])
+        paid.append(info["rewards"]["success"])
+        steps += 1
+        assert steps < 100
+    assert terminated and paid[-1] == FuzzyNavEnv.SUCCESS_BONUS
+    for _ in range(3):  # stepping on after termination, still at the goal: no second bonus
+        _, _, _, _, info = env.step([0.0, 0.0])
+        paid.append(info["rewards"]["success"])
+    assert paid.count(FuzzyNavEnv.SUCCESS_BONUS) == 1
