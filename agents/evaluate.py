@@ -45,7 +45,7 @@ from agents import metrics
 from agents.oracle import optimal_length
 from fuzzy_gym.scenario import Scenario, load_scenario
 
-__all__ = ["run_episode", "evaluate", "summarize", "format_table", "EPISODE_FIELDS"]
+__all__ = ["run_episode", "evaluate", "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
 
 EPISODE_FIELDS = (
     "scenario",
@@ -222,6 +222,18 @@ class _Progress:
             print(file=sys.stderr)
 
 
+def check_unique_names(scenarios: Sequence[Scenario]) -> None:
+    """Refuse two scenarios of one name: the results are keyed by the scenario's name, so their
+    episodes would be pooled into one row and could not be told apart (``ValueError``)."""
+    first: dict[str, Scenario] = {}
+    for s in scenarios:
+        if s.name in first:
+            where = [str(x.source) if x.source else "a dict" for x in (first[s.name], s)]
+            how = f"{where[0]} given twice" if where[0] == where[1] else f"{where[0]} and {where[1]}"
+            raise ValueError(f"scenarios: two are named {s.name!r} ({how}); names must be unique in one run")
+        first[s.name] = s
+
+
 def evaluate(
     scenarios: Iterable[Scenario | str | os.PathLike | Mapping],
     agents: Sequence[str],
@@ -256,6 +268,7 @@ def evaluate(
     if int(workers) < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     scen = [load_scenario(s) for s in scenarios]
+    check_unique_names(scen)
     if max_steps is not None:
         if int(max_steps) < 1:
             raise ValueError(f"max_steps: must be >= 1, got {max_steps}")

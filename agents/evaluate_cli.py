@@ -91,6 +91,12 @@ def _scenarios(args) -> list:
             raise UsageError(f"--generated: {exc}") from None
     if not out:
         raise UsageError("evaluate: give at least one --scenario, --suite or --generated")
+    from agents.evaluate import check_unique_names
+
+    try:
+        check_unique_names(out)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     return out
 
 

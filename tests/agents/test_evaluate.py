@@ -308,3 +308,18 @@ def test_traps_stall_apf_but_not_the_oracle():
     assert by["oracle"]["success_rate"] == 1.0 and by["oracle"]["collision_rate"] == 0.0
     assert by["apf"]["success_rate"] == 0.0
     assert all(math.isfinite(e["optimal_length"]) for e in r["episodes"])
+
+
+def test_two_scenarios_of_one_name_are_refused(tmp_path, capsys):
+    """Results are keyed by the scenario's name: two maps of one name would be pooled into one row."""
+    import shutil
+
+    copy = tmp_path / "copy.yaml"
+    shutil.copy(bundled_scenario_path("u_trap"), copy)
+    with pytest.raises(ValueError, match="scenarios: two are named 'u_trap'"):
+        evaluate(["u_trap", str(copy)], ["random"], progress=False)
+    assert main(["evaluate", "--scenario", "u_trap", "--scenario", str(copy), "--agent", "random",
+                 "--json", str(tmp_path / "r.json")]) == 2
+    err = capsys.readouterr().err
+    assert "two are named 'u_trap'" in err and str(copy) in err and err.count("\n") == 1
+    assert not (tmp_path / "r.json").exists()
