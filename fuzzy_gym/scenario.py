@@ -225,6 +225,9 @@ def _parse(data: Any) -> Scenario:
     tol = _number(data.get("goal_tolerance", DEFAULT_GOAL_TOLERANCE), "goal_tolerance")
     if tol <= 0:
         raise ScenarioError("goal_tolerance", f"must be positive, got {tol}")
+    d_start = math.hypot(start[0] - goal[0], start[1] - goal[1])
+    if d_start <= tol:  # the episode would end in success at reset
+        raise ScenarioError("goal_tolerance", f"{tol:g} m reaches the start ({d_start:.3g} m from the goal)")
     raw_obs = data.get("obstacles", [])
     if raw_obs is None:
         raw_obs = []

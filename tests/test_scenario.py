@@ -169,3 +169,11 @@ def test_validate_refuses_extreme_yaml_in_one_short_line(tmp_path, capsys, body,
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1 and len(err) < 300
+
+
+def test_goal_tolerance_that_reaches_the_start_is_refused():
+    data = {"name": "near", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [5.0, 5.0, 0.0]},
+            "goal": [5.25, 5.0], "goal_tolerance": 0.3}
+    with pytest.raises(ScenarioError, match="goal_tolerance: 0.3 m reaches the start"):
+        fuzzy_gym.load_scenario(data)
+    fuzzy_gym.load_scenario({**data, "goal_tolerance": 0.2})  # 0.25 m away: fine

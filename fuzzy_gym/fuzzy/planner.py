@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import shapely
 
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
@@ -90,6 +91,8 @@ class FuzzyPlanner:
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, got {robot_radius!r}")
         self.obstacles = [np.asarray(_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
+        for i, verts in enumerate(self.obstacles):
+            self._check_clear_of_goal(verts, f"obstacles[{i}]")
         self.spacing = self.params.spacing or max(self.robot_radius / 2.0, 0.02)
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
@@ -181,13 +184,19 @@ class FuzzyPlanner:
         the crisp graph of a planner built with the obstacle; ``sigma`` and the
         edge widths are kept (a new obstacle only lowers clearances).
         """
-        try:
-            verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
-        except ScenarioError:
-            raise
+        verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
+        self._check_clear_of_goal(verts, "obstacle")
         self.obstacles.append(verts)
         self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
         self._rebuild_graph(added=verts)
+
+    def _check_clear_of_goal(self, verts: np.ndarray, field: str) -> None:
+        """An obstacle within the robot radius of the goal makes it unreachable: the field would
+        hold the robot short of it (``ScenarioError`` naming the obstacle)."""
+        d = shapely.Polygon(verts).distance(shapely.Point(*self.goal))
+        if d < self.robot_radius:
+            where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
+            raise ScenarioError(field, f"{where}, closer than the robot radius ({self.robot_radius:g})")
 
     # --- the field --------------------------------------------------------------------------
     def _points(self, p) -> np.ndarray:

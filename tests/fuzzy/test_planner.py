@@ -310,3 +310,16 @@ def test_fuzzy_params_numbers():
     for bad in ({"sigma": True}, {"clearance_weight": np.inf}, {"gate_goal_region": "x"}):
         with pytest.raises(ValueError, match=f"^{next(iter(bad))}"):
             FuzzyParams(**bad)
+
+
+def test_planner_refuses_an_obstacle_at_the_goal():
+    """Only the scenario loader refused these before: the field then stalled short of the goal."""
+    box = [[9.0, 9.0], [11.0, 9.0], [11.0, 11.0], [9.0, 11.0]]
+    with pytest.raises(ScenarioError, match=r"obstacles\[1\]: covers the goal"):
+        FuzzyPlanner([[[1, 1], [2, 1], [2, 2]], box], (0, 0, 20, 20), (10, 10), 0.2)
+    p = FuzzyPlanner([], (0, 0, 20, 20), (10, 10), 0.2)
+    with pytest.raises(ScenarioError, match=r"obstacle: is 0.1 m from the goal, closer than the robot radius"):
+        p.add_obstacle([[10.1, 9.0], [11.0, 9.0], [11.0, 11.0], [10.1, 11.0]])
+    assert len(p.obstacles) == 0  # refused before anything changed
+    p.add_obstacle([[10.3, 9.0], [11.0, 9.0], [11.0, 11.0], [10.3, 11.0]])  # 0.3 m away: fine
+    assert len(p.obstacles) == 1
