@@ -103,16 +103,13 @@ def _run_demo(args) -> int:
     import tempfile
     from pathlib import Path
 
-    from fuzzy_gym.cli import UsageError
+    from fuzzy_gym.cli import UsageError, check_output_file
     from fuzzy_gym.scenario import load_scenario
 
-    out = Path(args.out)
-    if out.is_dir():
-        raise UsageError(f"--out: {args.out} is a directory")
-    parent = out.parent if str(out.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"--out: directory {parent} does not exist")
-    if out.suffix.lower() != ".png":
+    check_output_file("--out", args.out)
+    out = Path(os.path.realpath(args.out))  # a symlink is written through
+    parent = out.parent
+    if Path(args.out).suffix.lower() != ".png":
         raise UsageError(f"--out: expected a .png file, got {args.out}")
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError(f"--max-steps: must be >= 1, got {args.max_steps}")

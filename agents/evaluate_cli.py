@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from fuzzy_gym.cli import UsageError, check_output_file
+from fuzzy_gym.cli import UsageError, check_output_dir, check_output_file
 
 __all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
 
@@ -60,12 +60,29 @@ def _to_csv(episodes: list[dict[str, Any]]) -> str:
 
 
 def write_atomic(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to a temporary file in the target's directory, then rename it into place."""
-    path = Path(path)
+    """Write ``text`` to ``path`` so that a reader never sees half a file.
+
+    A regular file (new, or replaced) is written to a temporary file in its directory and
+    renamed into place, with the mode a new file gets from the umask (a replaced file keeps
+    its own). A symlink is followed (its target is replaced; the link stays). A FIFO or a
+    device (``/dev/stdout``) is written in place.
+    """
+    if os.path.exists(path) and not os.path.isfile(path):  # also /proc/self/fd/1 on a pipe
+        with open(path, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        return
+    path = Path(os.path.realpath(path))
+    if path.exists():
+        mode = path.stat().st_mode & 0o7777
+    else:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
             fh.write(text)
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -133,8 +150,8 @@ def run(args) -> int:
         raise UsageError(f"--max-steps: must be >= 1, got {args.max_steps}")
     check_output_file("--json", args.json, allow_stdout=True)
     check_output_file("--csv", args.csv)
-    if args.plot is not None and Path(args.plot).exists() and not Path(args.plot).is_dir():
-        raise UsageError(f"--plot: {args.plot} exists and is not a directory")
+    if args.plot is not None:
+        check_output_dir("--plot", args.plot)
     scenarios = _scenarios(args)
     agents = list(dict.fromkeys(args.agent))
     _check_agents(agents, scenarios[0])

@@ -8,7 +8,9 @@ traceback reaches the user.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -35,25 +37,44 @@ def seed_arg(text: str) -> int:
     return value
 
 
+def _check_writable_dir(option: str, directory: Path) -> None:
+    """Create and remove a file in ``directory``: the only test that holds for every file system
+    (permission bits say nothing of /proc, read-only mounts or root)."""
+    try:
+        fd, probe = tempfile.mkstemp(dir=directory, prefix=".fuzzy-gym-probe.")
+    except OSError as exc:
+        raise UsageError(f"{option}: cannot write in {directory} ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
 def check_output_file(option: str, value: str | None, allow_stdout: bool = False) -> None:
-    """A file the command will write: not a directory, in a directory that exists."""
+    """A file the command will write, checked before any work: not a directory, and writable
+    (an existing file or FIFO opened for writing; a new file in a directory that exists and
+    takes new files). Symlinks are followed."""
     if value is None or (allow_stdout and value == "-"):
         return
-    p = Path(value)
-    if p.is_dir():
+    if os.path.isdir(value):
         raise UsageError(f"{option}: {value} is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
+    if os.path.exists(value) and not os.path.isfile(value):  # a FIFO or a device: written in place
+        if not os.access(value, os.W_OK):
+            raise UsageError(f"{option}: {value} is not writable")
+        return
+    parent = Path(os.path.realpath(value)).parent
     if not parent.is_dir():
-        raise UsageError(f"{option}: directory {parent} does not exist")
+        raise UsageError(f"{option}: directory {Path(value).parent} does not exist")
+    _check_writable_dir(option, parent)  # the file is written next to itself, then renamed
 
 
 def check_output_dir(option: str, value: str) -> None:
-    """A directory the command will create if needed: nothing on its way is a file."""
+    """A directory the command will create if needed, checked before any work: nothing on its
+    way is a file, and its nearest existing ancestor takes new files."""
     p = Path(value).absolute()
     for q in (p, *p.parents):
         if q.exists():
             if not q.is_dir():
                 raise UsageError(f"{option}: {q} exists and is not a directory")
+            _check_writable_dir(option, q)
             return
 
 

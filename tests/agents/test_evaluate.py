@@ -323,3 +323,44 @@ def test_two_scenarios_of_one_name_are_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "two are named 'u_trap'" in err and str(copy) in err and err.count("\n") == 1
     assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("option", ["--json", "--csv", "--plot"])
+def test_unwritable_outputs_are_refused_before_any_work(tmp_path, capsys, option):
+    # /proc takes no new files: refused in one line before the evaluation runs (it used to run,
+    # then end in a traceback with the results lost)
+    target = "/proc/fuzzy-gym-out" + ("" if option == "--plot" else ".json")
+    argv = ["evaluate", "--scenario", "u_trap", "--agent", "random", "--episodes", "1", option, target]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {option}: cannot write in /proc") and err.count("\n") == 1
+
+
+def test_write_atomic_writes_through_links_and_fifos_with_the_umask(tmp_path):
+    import os
+    import stat
+    import threading
+
+    from agents.evaluate_cli import write_atomic
+
+    real, link = tmp_path / "real.json", tmp_path / "link.json"
+    real.write_text("old")
+    real.chmod(0o640)
+    link.symlink_to(real)
+    write_atomic(link, "new")
+    assert link.is_symlink() and real.read_text() == "new"  # the link stays, its target is replaced
+    assert stat.S_IMODE(real.stat().st_mode) == 0o640  # a replaced file keeps its mode
+    old = os.umask(0o027)
+    try:
+        write_atomic(tmp_path / "fresh.json", "x")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "fresh.json").stat().st_mode) == 0o640  # 0o666 & ~umask, not 0o600
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    got = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_text()), daemon=True)
+    reader.start()
+    write_atomic(fifo, "through the fifo")
+    reader.join(timeout=10)
+    assert got == ["through the fifo"] and stat.S_ISFIFO(fifo.stat().st_mode)  # still a FIFO
