@@ -32,7 +32,8 @@ def _add_bench(sub) -> None:
         choices=["env", "planner", "train", "convergence"],
         help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings; "
         "train: env steps/s of PPO training with 4 envs, pure and residual; convergence: share of "
-        "a 0.5 m grid of free starts from which the fuzzy field reaches the goal, per bundled map",
+        "a 0.5 m grid of free starts from which the fuzzy field reaches the goal, per bundled map "
+        "(or per hunted map with --hunt)",
     )
     p.add_argument(
         "--steps",
@@ -45,6 +46,11 @@ def _add_bench(sub) -> None:
                    help="threads of the field kernel (convergence only; default 1: the calling thread)")
     p.add_argument("--workers", type=int, default=None,
                    help="processes the maps are spread over (convergence only; default 1)")
+    p.add_argument("--hunt", type=int, default=None, metavar="N",
+                   help="convergence only: the stall hunter on N maps of adversarial families "
+                        "(pockets, rooms, walls, slits, combs, clutter, generated) instead of the bundled maps")
+    p.add_argument("--plot", metavar="PATH", default=None,
+                   help="with --hunt: draw the worst hunted map, its field and its stalls")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
     p.set_defaults(func=_run_bench)
 
@@ -58,16 +64,19 @@ def _run_bench(args) -> int:
         raise UsageError("--steps: not an option of bench convergence")
     if args.steps is not None and args.steps <= 0:
         raise UsageError(f"--steps: must be positive, got {args.steps}")
-    for name in ("threads", "workers"):
+    for name in ("threads", "workers", "hunt"):
         value = getattr(args, name)
         if value is not None and args.what != "convergence":
             raise UsageError(f"--{name}: not an option of bench {args.what}")
         if value is not None and value < 1:
             raise UsageError(f"--{name}: must be >= 1, got {value}")
+    if args.plot is not None and args.hunt is None:
+        raise UsageError("--plot: only with bench convergence --hunt")
     check_output_file("--json", args.json, allow_stdout=True)
+    check_output_file("--plot", args.plot)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
-    for name in ("threads", "workers"):
+    for name in ("threads", "workers", "hunt", "plot"):
         if getattr(args, name) is not None:
             argv += [f"--{name}", str(getattr(args, name))]
     if args.json is not None:

@@ -51,6 +51,63 @@ def _map_row(args) -> dict[str, Any]:
     return map_row(*args)
 
 
+def _hunt_row(args) -> dict[str, Any]:
+    from fuzzy_gym.bench.hunt import hunt_row
+
+    return hunt_row(*args)
+
+
+def _results(fn, jobs, workers: int):
+    """``fn`` over ``jobs`` in order, in this process or in ``workers`` forked ones."""
+    if workers == 1:
+        yield from map(fn, jobs)
+        return
+    # forked before any kernel runs, so no thread pool is copied into the workers
+    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        yield from pool.map(fn, jobs)
+
+
+def _hunt(args) -> int:
+    from fuzzy_gym.bench.families import FAMILIES
+
+    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), args.spacing, args.step, args.threads)
+            for i in range(args.hunt)]
+    print(f"stall hunt: {args.hunt} maps of {len(FAMILIES)} families, {args.spacing} m grid, {args.step} m steps")
+    t_start = time.perf_counter()
+    rows = []
+    for row in _results(_hunt_row, jobs, args.workers):
+        rows.append(row)
+        for f in row["failures"][:3]:
+            w = " ".join(f"{k} {v:.3f}" for k, v in f["weights"].items())
+            print(f"  {row['map']:18s} {f['kind']:8s} start ({f['start'][0]:.2f}, {f['start'][1]:.2f}) "
+                  f"end ({f['end'][0]:.2f}, {f['end'][1]:.2f}) |v| {f['speed']:.3f}  {w}", flush=True)
+        if len(row["failures"]) > 3:
+            print(f"  {row['map']:18s} ... {len(row['failures']) - 3} more", flush=True)
+    wall = time.perf_counter() - t_start
+    print(f"{'family':16s} {'maps':>5s} {'starts':>8s} {'reached':>8s} {'sink':>5s} {'cycle':>6s} "
+          f"{'collided':>9s} {'s/map':>6s}")
+    for fam in [*FAMILIES, "all"]:
+        fr = [r for r in rows if fam in ("all", r["family"])]
+        if not fr:
+            continue
+        starts = sum(r["starts"] for r in fr)
+        reached = sum(r["reached_fraction"] * r["starts"] for r in fr)
+        print(f"{fam:16s} {len(fr):5d} {starts:8d} {100 * reached / max(starts, 1):7.2f}% "
+              f"{sum(r['sink'] for r in fr):5d} {sum(r['cycle'] for r in fr):6d} "
+              f"{sum(r['collided'] for r in fr):9d} {np.mean([r['seconds'] for r in fr]):6.2f}")
+    print(f"({wall:.1f} s wall, {args.workers} worker{'s' if args.workers > 1 else ''})")
+    if args.plot:
+        from fuzzy_gym.bench.hunt import plot_worst
+
+        plot_worst(rows, args.plot)
+    if args.json:
+        write_json(args.json, {"benchmark": "convergence-hunt", "spacing": args.spacing, "step": args.step,
+                               "threads": args.threads, "workers": args.workers, "wall_s": wall,
+                               "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="bench convergence", description=__doc__.splitlines()[0])
     parser.add_argument("--spacing", type=float, default=0.5, help="grid spacing of the starts (m, default 0.5)")
@@ -62,6 +119,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1,
                         help="threads of the field kernel (default 1: the calling thread only)")
     parser.add_argument("--workers", type=int, default=1, help="processes the maps are spread over (default 1)")
+    parser.add_argument("--hunt", type=int, default=0, metavar="N",
+                        help="instead: the stall hunter on N maps of the adversarial families "
+                             "(fuzzy_gym.bench.families), in turn, seeds from 0")
+    parser.add_argument("--plot", metavar="PATH", help="with --hunt: draw the worst map and its stalls")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
     for name in ("threads", "workers"):
@@ -72,6 +133,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
     if args.generated < 0 or args.obstacles < 0:
         parser.error("--generated and --obstacles: must be >= 0")
+    if args.hunt < 0:
+        parser.error(f"--hunt: must be >= 0, got {args.hunt}")
+    if args.plot and not args.hunt:
+        parser.error("--plot: only with --hunt")
+    if args.hunt and (args.scenario or args.generated):
+        parser.error("--hunt: runs the hunted maps only (leave out --scenario and --generated)")
+    if args.hunt:
+        return _hunt(args)
 
     from fuzzy_gym import generate_scenario, load_scenario
     from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
@@ -92,21 +161,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows: list[dict[str, Any]] = []
     jobs = [(label, s, args.spacing, args.step, args.threads) for label, s in zip(labels, maps, strict=True)]
     t_start = time.perf_counter()
-    if args.workers == 1:
-        results = map(_map_row, jobs)
-    else:  # forked before any kernel runs, so no thread pool is copied into the workers
-        ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-        pool = ProcessPoolExecutor(max_workers=args.workers, mp_context=ctx)
-        results = pool.map(_map_row, jobs)
-    for row in results:
+    for row in _results(_map_row, jobs, args.workers):
         rows.append(row)
         stalls = row["stall_points"]
         where = " ".join(f"({x:.2f}, {y:.2f})" for x, y in stalls[:4]) + (" ..." if len(stalls) > 4 else "")
         share = f"{100 * row['reached_fraction']:7.2f}%" if row["starts"] else "      -"
         print(f"{row['map']:22s} {row['starts']:7d} {share} {row['collided']:9d} "
               f"{row['stalled']:8d} {row['seconds']:6.1f}  {where}", flush=True)
-    if args.workers > 1:
-        pool.shutdown()
     wall = time.perf_counter() - t_start
     total = sum(r["starts"] for r in rows)
     reached = sum(r["reached_fraction"] * r["starts"] for r in rows)

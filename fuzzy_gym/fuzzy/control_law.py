@@ -54,6 +54,8 @@ class FuzzyParams:
     clearance_weight: float = 1.0  # crisp-graph cost: length * (1 + w exp(-clearance / scale))
     clearance_scale: float = 0.5  # m
     gate_goal_region: bool = True  # Rule II acts in the goal's region of the fuzzy graph only
+    guide_floor: float = 0.2  # of v_att: the least speed toward the crisp graph's cost-to-go guide
+    # (fuzzy_gym.fuzzy.guide; 0: the rules' field alone, which can hold the robot where they cancel)
 
     def __post_init__(self):
         for name in ("v_att", "sigma", "eq_width", "gr_width", "slow_radius", "clearance_scale"):
@@ -74,6 +76,8 @@ class FuzzyParams:
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):
             raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
+        if not (_is_number(self.guide_floor) and 0.0 <= self.guide_floor <= 1.0):
+            raise ValueError(f"guide_floor: must be a number in [0, 1] (a fraction of v_att), got {self.guide_floor!r}")
         if not (_is_number(self.eq_tail) and 0.0 <= self.eq_tail <= 1.0):
             raise ValueError(f"eq_tail: must be in [0, 1], got {self.eq_tail!r}")
         if not (_is_number(self.clearance_weight) and np.isfinite(self.clearance_weight)

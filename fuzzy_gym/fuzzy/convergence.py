@@ -14,7 +14,10 @@ import shapely
 
 from fuzzy_gym.scenario import Scenario, load_scenario
 
-__all__ = ["ConvergenceReport", "convergence_map"]
+__all__ = ["ConvergenceReport", "convergence_map", "STILL_WINDOW", "STILL_DISTANCE"]
+
+STILL_WINDOW = 100  # iterations
+STILL_DISTANCE = 0.05  # steps: a point that moves less than this in a window is stalled at once
 
 
 @dataclass
@@ -39,12 +42,14 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     """Integrate ``planner.velocity`` from a ``spacing`` grid of free cells (cell centres), or
     from given ``starts (n, 2)`` (those outside the free space are dropped).
 
-    Each iteration moves every live point ``step`` metres along the field's
-    direction (less where the field slows near the goal); a point stops when it
+    Starts in a component of the free space other than the goal's are dropped too (no path
+    joins them to the goal). Each iteration moves every live point ``step`` metres along the
+    field's direction (less where the field slows near the goal); a point stops when it
     is within the goal tolerance, leaves the free space of the inflated
     obstacles, or when ``max_iter`` (default: room for 3 times the arena's
-    perimeter) runs out, which counts as a stall. ``threads`` is passed to
-    :meth:`~fuzzy_gym.FuzzyPlanner.velocity`.
+    perimeter) runs out, which counts as a stall; so does moving less than
+    ``STILL_DISTANCE`` steps in ``STILL_WINDOW`` iterations (a sink: it is stopped
+    there). ``threads`` is passed to :meth:`~fuzzy_gym.FuzzyPlanner.velocity`.
     """
     s = load_scenario(scenario)
     x0, y0, x1, y1 = s.arena
@@ -55,6 +60,11 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     starts = np.asarray(starts, dtype=float).reshape(-1, 2)
     free = s.free_space()
     starts = starts[shapely.contains_xy(free, starts[:, 0], starts[:, 1])]
+    parts = list(getattr(free, "geoms", [free]))
+    if len(parts) > 1:  # starts that no path joins to the goal are no test of the field
+        goal = shapely.Point(s.goal)
+        home = min(parts, key=lambda g: g.distance(goal))
+        starts = starts[shapely.contains_xy(home, starts[:, 0], starts[:, 1])]
     if max_iter is None:
         max_iter = int(3 * 2 * ((x1 - x0) + (y1 - y0)) / step)
     p = starts.copy()
@@ -62,7 +72,12 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     reached = np.zeros(len(p), bool)
     collided = np.zeros(len(p), bool)
     v_ref = planner.params.v_att
-    for _ in range(max_iter):
+    checkpoint = p.copy()
+    for it in range(max_iter):
+        if it % STILL_WINDOW == 0 and it:  # a point that has not moved for a window is held in a sink
+            still = alive & (np.linalg.norm(p - checkpoint, axis=1) < STILL_DISTANCE * step)
+            alive &= ~still
+            checkpoint = p.copy()
         idx = np.flatnonzero(alive)
         if not len(idx):
             break

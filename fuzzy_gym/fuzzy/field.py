@@ -4,11 +4,12 @@ Per point, in the paper's order: the surfaces near the point and their
 generalized values (eqs. 2, 5), the surfaces that compete in eq. 12 (ranked,
 rivals that no free space separates dropped), the goal surface (eq. 9) and the
 goal's region, Rules I-IV (:mod:`fuzzy_gym.fuzzy.rules`), the centre of
-gravity (eq. 17), the contact band and the slow-down near the goal (Section 4.4).
+gravity (eq. 17), the floor of the crisp graph's cost to go
+(:mod:`fuzzy_gym.fuzzy.guide`), the contact band and the slow-down near the goal (Section 4.4).
 
 The kernel reads :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (built once by the
-planner) and writes, per point, ``out[i] = (v_x, v_y, den, avoid, goal, drift,
-shift)``: the velocity, eq. 17's denominator and each rule family's weight.
+planner) and writes, per point, the :data:`OUT_COLUMNS`: the velocity, eq. 17's
+denominator, each rule family's weight, the guide direction and the floor's lift.
 
 Compilation: every function is ``@njit(cache=True)``; the rules and the small
 helpers called in loops are also ``inline="always"`` (a call's arguments cost
@@ -36,6 +37,7 @@ from numba import njit, prange
 
 from fuzzy_gym.fuzzy.control_law import center_of_gravity_at
 from fuzzy_gym.fuzzy.graph import gr_at
+from fuzzy_gym.fuzzy.guide import guide_target, progress_floor
 from fuzzy_gym.fuzzy.membership import generalized_surface_at
 from fuzzy_gym.fuzzy.rules import (
     attract_to_goal,
@@ -51,7 +53,9 @@ from fuzzy_gym.fuzzy.tables import RIVALS, SIGHT, TOP, FieldTables, Scratch
 
 __all__ = ["field_batch", "field_batch_parallel", "point_field", "new_scratch", "OUT_COLUMNS"]
 
-OUT_COLUMNS = ("v_x", "v_y", "den", "avoid", "goal", "drift", "shift")
+OUT_COLUMNS = ("v_x", "v_y", "den", "avoid", "goal", "drift", "shift", "guide_x", "guide_y", "lift")
+"""Per point: the velocity, eq. 17's denominator, each rule family's weight, the guide direction
+(:mod:`fuzzy_gym.fuzzy.guide`; zero where there is none) and the speed the floor added along it."""
 
 
 @njit(cache=True)
@@ -62,7 +66,9 @@ def new_scratch(t: FieldTables) -> Scratch:
                    np.empty(c, np.bool_),
                    np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
                    np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
-                   np.empty(m, np.int64), np.empty(m, np.int64), np.zeros(7))
+                   np.empty(m, np.int64), np.empty(m, np.int64), np.zeros(len(OUT_COLUMNS)),
+                   np.empty(2 * m), np.empty(2 * m), np.empty(2 * m), np.zeros(len(t.surfaces.owner), np.int64),
+                   np.zeros(1, np.int64))
 
 
 @njit(cache=True)
@@ -189,8 +195,10 @@ def contact_band(sc: Scratch, n_top: int, vx: float, vy: float, sigma: float) ->
 
 @njit(cache=True)
 def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> tuple[float, float]:
-    """Eq. 17 at one point, with the contact band and the slow-down near the goal; the sums of
-    eq. 17 (denominator, the weight of each rule family) are left in ``sc.acc``."""
+    """Eq. 17 at one point, with the guide's floor (:mod:`fuzzy_gym.fuzzy.guide`), the contact
+    band and the slow-down near the goal; the sums of eq. 17 (denominator, the weight of each
+    rule family), the guide direction and the floor's lift are left in ``sc.acc``
+    (:data:`OUT_COLUMNS` from the third on)."""
     sc.acc[:] = 0.0
     n_cand = near_surfaces(grid, surf, prm.sigma, sc, x, y)
     n_top = rank_surfaces(sc, n_cand)
@@ -208,6 +216,11 @@ def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> t
     drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)  # Rule III
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
     vx, vy = center_of_gravity_at(sc.acc)  # eq. 17
+    if prm.guide_floor > 0.0:  # the crisp graph's cost to go leads on where the rules cancel
+        ux, uy, found = guide_target(sc, n_cand, n_top, surf, grid, branches, x, y, prm)
+        if found:
+            vx, vy, sc.acc[9] = progress_floor(vx, vy, ux, uy, prm.guide_floor)
+            sc.acc[7], sc.acc[8] = ux, uy
     vx, vy = contact_band(sc, n_top, vx, vy, prm.sigma)
     slow = min(1.0, d_goal / prm.slow_radius)  # Section 4.4: all speeds converge to zero at the goal
     return vx * slow, vy * slow
@@ -225,7 +238,7 @@ def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, h
 
 @njit(cache=True)
 def field_batch(t: FieldTables, points: np.ndarray, out: np.ndarray) -> None:
-    """The field at ``points (n, 2)`` into ``out (n, 7)`` (:data:`OUT_COLUMNS`), in this thread."""
+    """The field at ``points (n, 2)`` into ``out (n, 10)`` (:data:`OUT_COLUMNS`), in this thread."""
     _field_range(t, points, out, 0, len(points))
 
 

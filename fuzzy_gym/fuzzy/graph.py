@@ -138,6 +138,9 @@ class CrispGraph:
     # kept for :func:`build_crisp_graph`'s local update: boundary samples and Voronoi edges
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     voronoi: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (np.zeros((0, 2)), np.zeros((0, 2))))
+    # (P, 2): the cost to the goal at each directed piece's start and end (the Dijkstra cost of
+    # its end node, plus the piece's own cost at the start); the guide of the field reads it
+    piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
 def _sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
@@ -399,8 +402,10 @@ def build_crisp_graph(
     b_left[branch], b_right[branch] = left, right
     stats = {"samples": len(samples), "ridge_pieces": len(a), "branches": n_branch,
              "nodes": G.number_of_nodes(), "local_update": local is not None}
+    end_cost = np.array([dist[k] for k in map(tuple, ends.tolist())], dtype=float)
+    piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
-                      max_clearance, stats, samples, voronoi)
+                      max_clearance, stats, samples, voronoi, np.c_[end_cost + piece_cost, end_cost])
 
 
 class _Nearest:
@@ -474,6 +479,14 @@ class BranchIndex:
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
         self.a, self.b = coords[seg], coords[seg + 1]
         self.branch = part_branch[coord_part[seg]]
+        # the cost to the goal at each segment end: simplification keeps vertices of the pieces
+        cost_at: dict = {}
+        ends = np.round(np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]], 7).tolist()
+        for key, c in zip(map(tuple, ends), np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]].tolist(),
+                          strict=True):
+            cost_at[key] = min(c, cost_at.get(key, np.inf))
+        self.cost_a = np.array([cost_at.get(k, np.inf) for k in map(tuple, np.round(self.a, 7).tolist())])
+        self.cost_b = np.array([cost_at.get(k, np.inf) for k in map(tuple, np.round(self.b, 7).tolist())])
         if len(seg):
             cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(self.a[:, None]),
                                            np.ascontiguousarray(self.b[:, None]), np.zeros(len(seg), np.bool_),

@@ -15,7 +15,7 @@ import shapely
 
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
-from fuzzy_gym.fuzzy.field import field_batch, field_batch_parallel
+from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
 from fuzzy_gym.fuzzy.graph import BranchIndex, CrispGraph, build_crisp_graph
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
@@ -159,7 +159,8 @@ class FuzzyPlanner:
             simplify=_SIMPLIFY * self.spacing, v_rep=float(p.rep), v_att=float(p.v_att), v_drift=float(p.drift),
             slow_radius=float(p.slow_radius), goal_x=float(self.goal[0]), goal_y=float(self.goal[1]),
             product_tnorm=p.tnorm == "product", exponential_reference=p.reference == "exponential",
-            gate_goal_region=bool(p.gate_goal_region),
+            gate_goal_region=bool(p.gate_goal_region), guide_floor=float(p.guide_floor * p.v_att),
+            sight_slack=0.05 * float(self.spacing),
         )
 
     @property
@@ -219,10 +220,10 @@ class FuzzyPlanner:
         return pts
 
     def _field(self, pts: np.ndarray, threads: int) -> np.ndarray:
-        """``(n, 7)``: the compiled field (:mod:`fuzzy_gym.fuzzy.field`) at checked points."""
+        """``(n, 10)``: the compiled field (:mod:`fuzzy_gym.fuzzy.field`) at checked points."""
         if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
             raise ValueError(f"threads: must be an integer >= 1, got {threads!r}")
-        out = np.empty((len(pts), 7))
+        out = np.empty((len(pts), len(OUT_COLUMNS)))
         if threads == 1 or len(pts) < 2:
             field_batch(self._tables, pts, out)
         else:
@@ -254,6 +255,14 @@ class FuzzyPlanner:
         """Per-point summed weight of each rule family (``avoid``, ``drift``, ``goal``, ``shift``)."""
         out = self._field(self._points(p), threads)
         return {name: out[:, 3 + i].copy() for i, name in enumerate(("avoid", "goal", "drift", "shift"))}
+
+    def guide(self, p, threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """The cost-to-go guide at ``(n, 2)`` points (:mod:`fuzzy_gym.fuzzy.guide`): its unit
+        direction ``(n, 2)`` (zero where no node of the crisp graph is in sight, or with
+        ``guide_floor=0``) and the speed ``(n,)`` the floor added along it (0 where the rules
+        alone make ``guide_floor * v_att`` of progress), before the slow-down near the goal."""
+        out = self._field(self._points(p), threads)
+        return out[:, 7:9].copy(), out[:, 9].copy()
 
     def obstacle_membership(self, p) -> np.ndarray:
         """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)`` points."""

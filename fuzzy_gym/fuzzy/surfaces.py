@@ -41,18 +41,21 @@ class SurfaceArrays(structref.StructRefProxy):
         inv_len2    (E,) 1 / |edge|^2
         is_polygon  (K,) bool; walls are single segments
         centroid_x, centroid_y  (K,)
+        extent      (K,) the largest distance from the centroid to the surface's edges (m)
         owner       (K,) int64 obstacle index, -1 for walls
         radius      robot radius added to every surface (m)
     """
 
 
 structref.define_proxy(SurfaceArrays, SurfaceArraysType, ["edge_start", "ax", "ay", "ex", "ey", "inv_len2", "is_polygon",
-                                                          "centroid_x", "centroid_y", "owner", "radius"])
+                                                          "centroid_x", "centroid_y", "extent", "owner", "radius"])
 
 
 @njit(cache=True)
-def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, owner, radius):
-    return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, owner, radius)
+def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, extent, owner,
+                        radius):
+    return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, extent, owner,
+                         radius)
 
 
 @njit(cache=True, inline="always")
@@ -149,6 +152,7 @@ class SurfaceSet:
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
             self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
+            np.linalg.norm(np.r_["1", self.seg_a, self.seg_b] - self.centroid[:, None], axis=2).max(axis=1),
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 

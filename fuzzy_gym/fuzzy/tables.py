@@ -53,6 +53,8 @@ class FieldParams(NamedTuple):
     product_tnorm: bool  # eq. 12's t-norm: product (else min)
     exponential_reference: bool  # Rule I's reference function: exp(-r) (else triangular, eq. 4)
     gate_goal_region: bool  # Rule II acts in the goal's region only (Rule I faded there)
+    guide_floor: float  # m/s, the least speed toward the cost-to-go guide (0: no floor)
+    sight_slack: float  # m, how far a sight line may come inside the inflated obstacles
 
 
 class SurfaceGrid(NamedTuple):
@@ -95,6 +97,8 @@ class BranchArrays(structref.StructRefProxy):
         ey: np.ndarray
         len2: np.ndarray  # (S,) max(|segment|^2, 1e-300)
         seg_branch: np.ndarray  # (S,) int64
+        cost_a: np.ndarray  # (S,) the crisp graph's cost to the goal at the segment's start (inf: none)
+        cost_b: np.ndarray  # (S,) the same at its end
         left: np.ndarray  # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
         right: np.ndarray  # (B,) int64
         next_branch: np.ndarray  # (B,) int64: the branch the way to the goal takes after b (-1: none)
@@ -102,7 +106,7 @@ class BranchArrays(structref.StructRefProxy):
     """
 
 
-structref.define_proxy(BranchArrays, BranchArraysType, ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start', 'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2', 'seg_branch', 'left', 'right', 'next_branch', 'ends'])
+structref.define_proxy(BranchArrays, BranchArraysType, ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start', 'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2', 'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends'])
 
 
 @njit(cache=True)
@@ -164,10 +168,16 @@ class Scratch(structref.StructRefProxy):
         pair: np.ndarray  # (M,) int64: a surface pair's key (one_edge_per_pair)
         best: np.ndarray  # (M,) int64: the entry kept for each pair
         acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+        guide_f: np.ndarray  # (G,) the guide's candidate nodes: distance + cost to go
+        guide_x: np.ndarray  # (G,)
+        guide_y: np.ndarray
+        stamp: np.ndarray  # (K,) int64: the last sight test that looked at each surface
+        sight: np.ndarray  # (1,) int64: sight tests so far
     """
 
 
-structref.define_proxy(Scratch, ScratchType, ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed', 'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair', 'best', 'acc'])
+structref.define_proxy(Scratch, ScratchType, ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed', 'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair', 'best', 'acc', 'guide_f', 'guide_x',
+                                              'guide_y', 'stamp', 'sight'])
 
 
 @njit(cache=True)
@@ -238,7 +248,7 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
         i64(bi.keys), i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
         i64(bi.starts), i64(bi.counts), np.ascontiguousarray(bi.segs, dtype=np.int32),
         f64(bi.a[:, 0]), f64(bi.a[:, 1]), f64(e[:, 0]), f64(e[:, 1]),
-        f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch),
+        f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch), f64(bi.cost_a), f64(bi.cost_b),
         i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
     )
     per_key = int(bi.counts.max()) if len(bi.counts) else 0

@@ -2,12 +2,15 @@
 
     python tests/data/regenerate_field.py
 
-The fixture pins the reference velocity of eq. 17 and the four rule weights
-(``avoid``, ``goal``, ``drift``, ``shift``) at about 2,000 points per map on the
+The fixture pins the reference velocity of eq. 17 (with the guide's floor,
+:mod:`fuzzy_gym.fuzzy.guide`) and the four rule weights (``avoid``, ``goal``,
+``drift``, ``shift``) at about 2,000 points per map on the
 12 bundled maps and on 10 generated maps (seeds 0-4 with 10 obstacles, seeds
 5-9 with 30), so a rewrite of the field can be checked against the field it
-replaces (``tests/fuzzy/test_field_golden.py``). Regenerate it only for a
-deliberate change of the field, and say so in the commit.
+replaces (``tests/fuzzy/test_field_golden.py``). Where the floor changes the
+velocity, the rules' own (``guide_floor=0``) is recorded too (``floored``: the
+points, ``velocity_rules``). Regenerate it only for a deliberate change of the
+field, and say so in the commit.
 
 Points: 1,400 uniform in the arena (inside obstacles too), 600 within 0.6 m of a
 crisp-graph piece (where Rule III and the junction rules act). Coordinates are
@@ -59,19 +62,27 @@ def sample_points(planner: FuzzyPlanner, seed: int) -> np.ndarray:
 
 def main() -> None:
     labels, points, velocity, weights, offsets = [], [], [], [], [0]
+    floored, velocity_rules = [], []
     for i, (label, scenario) in enumerate(maps()):
         planner = FuzzyPlanner.from_scenario(scenario)
         pts = sample_points(planner, seed=1000 + i)
         w = planner.rule_weights(pts)
         labels.append(label)
         points.append(pts.astype(np.float32))
-        velocity.append(planner.velocity(pts))
+        v = planner.velocity(pts)
+        velocity.append(v)
         weights.append(np.stack([w["avoid"], w["goal"], w["drift"], w["shift"]], axis=1))
+        # the rules' field alone (guide_floor=0) where the guide's floor changed it
+        v_rules = planner.replace(guide_floor=0.0).velocity(pts)
+        changed = np.flatnonzero(np.any(v_rules != v, axis=1))
+        floored.append(offsets[-1] + changed)
+        velocity_rules.append(v_rules[changed])
         offsets.append(offsets[-1] + len(pts))
-        print(f"{label}: {len(pts)} points")
+        print(f"{label}: {len(pts)} points, the floor changes {len(changed)}")
     np.savez_compressed(OUT, labels=np.array(labels), offsets=np.array(offsets), points=np.concatenate(points),
                         velocity=np.concatenate(velocity), weights=np.concatenate(weights),
-                        weight_names=np.array(["avoid", "goal", "drift", "shift"]))
+                        weight_names=np.array(["avoid", "goal", "drift", "shift"]),
+                        floored=np.concatenate(floored), velocity_rules=np.concatenate(velocity_rules))
     print(f"wrote {OUT} ({OUT.stat().st_size / 1e6:.2f} MB)")
 
 

@@ -1,5 +1,7 @@
-"""The compiled field against the numpy field it replaced, recorded in ``tests/data/field_golden.npz``
-(``python tests/data/regenerate_field.py`` rewrites it, for a deliberate change of the field)."""
+"""The compiled field against its recording in ``tests/data/field_golden.npz`` (first recorded
+from the numpy field the kernel replaced; regenerated when the guide's floor was added, the
+rules' own field kept where the floor changes it; ``python tests/data/regenerate_field.py``
+rewrites it, for a deliberate change of the field)."""
 
 from __future__ import annotations
 
@@ -38,3 +40,19 @@ def test_field_matches_the_recorded_field(i):
     assert not unexpected, (f"{label}: {len(unexpected)} of {len(pts)} points differ, first {unexpected[:5]}: "
                             f"got {got[unexpected[0]].tolist()}, recorded {want[unexpected[0]].tolist()}")
     assert len(pts) >= 1500
+
+
+@pytest.mark.parametrize("i", range(len(GOLDEN["labels"])), ids=list(GOLDEN["labels"]))
+def test_rules_alone_match_the_recorded_rules_field(i):
+    # guide_floor=0 is the field of eqs. 13-17 alone: the recording where the floor did not act,
+    # the recorded rules' velocity where it did
+    label = str(GOLDEN["labels"][i])
+    lo, hi = GOLDEN["offsets"][i], GOLDEN["offsets"][i + 1]
+    pts = GOLDEN["points"][lo:hi].astype(np.float64)
+    planner = FuzzyPlanner.from_scenario(regenerate_field.scenario_for(label), guide_floor=0.0)
+    want = GOLDEN["velocity"][lo:hi].copy()
+    floored = GOLDEN["floored"][(GOLDEN["floored"] >= lo) & (GOLDEN["floored"] < hi)]
+    want[floored - lo] = GOLDEN["velocity_rules"][np.searchsorted(GOLDEN["floored"], floored)]
+    bad = np.flatnonzero(np.abs(planner.velocity(pts) - want).max(axis=1) > 1e-9)
+    assert not len(bad), f"{label}: {len(bad)} of {len(pts)} points differ, first {bad[:5].tolist()}"
+    assert 0 < len(floored) < 0.2 * len(pts)  # the floor acts at some points, not most

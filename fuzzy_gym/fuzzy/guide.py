@@ -1,0 +1,273 @@
+"""The crisp graph's cost to go as a guide, and the floor it puts under the field (compiled).
+
+The paper's claim is that the field "does not fall into local minima": the fuzzy
+graph leads every point to the goal. The rules of eqs. 13-16 blend directions,
+and a blend can cancel: Rule IV pulling toward a goal behind a wall against Rule
+I's push off it, a weak Eq-tail drift against a repulsion, two drifts of a saddle.
+The guide restates what the crisp graph already knows as a potential whose only
+minimum is the goal:
+
+    Phi(p) = min over the points u of the crisp graph near p, and the goal,
+             that p sees within ``branch_reach``:   |p - u| + C(u)
+
+- ``C(u)``: the cost to the goal along the directed crisp graph, the Dijkstra cost
+  the paper's sub-optimal path is built from (0 at the goal; linear along a crisp
+  segment between its ends' costs; never less than the length of the way left, as
+  each edge costs its length times ``1 + clearance_weight exp(-clearance / scale)``,
+  so the goal, when it is in sight and in reach, is the best point).
+- "Sees": the sight line ``p-u`` keeps the robot radius from every obstacle
+  (:func:`in_sight`: exact, up to ``sight_slack``, 5 % of the boundary sampling).
+- The points ``u``: on the crisp segments bounding the nearest surface's Voronoi
+  cell near the point (the branch index Rule III reads; the retraction from the
+  nearest obstacle leads to that border), and those of up to three surfaces almost
+  as near (Gr's ``gr_width``: across a ridge or a decomposition seam the nearest
+  surface flips from point to point); per segment its best point within reach (the
+  farthest downstream) and stops back to the point nearest ``p`` (:func:`_candidates`).
+
+The guide direction ``g`` points from ``p`` to the best ``u``. A step toward ``u``
+keeps ``u`` in reach and in sight (the new sight line is part of the old one), so
+``Phi`` falls by the step's length: along ``g``, ``Phi`` has no minimum but the goal.
+The floor (:func:`progress_floor`) gives eq. 17's velocity a component of at least
+``guide_floor * v_att`` along ``g`` where the rules lack it, fading out their part
+across ``g`` as their progress falls to none; where the rules already make that
+progress it changes nothing. Not proved: a velocity with a part across ``g`` can
+carry the point until ``u`` passes out of sight behind a corner (``Phi`` then jumps
+up to the next point's value), and the candidate set changes where the nearest
+surfaces do. The stall hunter (``fuzzy-gym bench convergence --hunt``) checks the
+result on adversarial maps.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+__all__ = ["in_sight", "guide_target", "progress_floor", "MAX_SIGHT_TESTS", "GUIDE_SURFACES"]
+
+GUIDE_SURFACES = 4  # cell borders searched per point: the nearest surface's and up to 3 almost as near
+STOPS = 4  # candidate points per crisp segment at most, from its best point in reach back to its foot
+STOP_SPACING = 0.5  # m between them
+FADE = 0.25  # of the floor: the rules' part across g is gone once they lack this much progress
+MAX_SIGHT_TESTS = 16  # sight lines tried per point, best first (each failure drops the points its
+# blocking obstacle part hides too: behind a wall the best are hidden)
+
+
+@njit(cache=True, inline="always")
+def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
+    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+
+
+@njit(cache=True, inline="always")
+def _point_segment2(px: float, py: float, ax: float, ay: float, ex: float, ey: float, inv_len2: float) -> float:
+    t = min(max(((px - ax) * ex + (py - ay) * ey) * inv_len2, 0.0), 1.0)
+    dx, dy = px - ax - t * ex, py - ay - t * ey
+    return dx * dx + dy * dy
+
+
+@njit(cache=True, inline="always")
+def segment_to_edge2(px: float, py: float, ux: float, uy: float, ax: float, ay: float, ex: float, ey: float,
+                     inv_len2: float) -> float:
+    """Squared distance between segment ``p-u`` and edge ``a-(a+e)`` (0 where they cross)."""
+    bx, by = ax + ex, ay + ey
+    o1, o2 = _orient(px, py, ux, uy, ax, ay), _orient(px, py, ux, uy, bx, by)
+    o3, o4 = _orient(ax, ay, bx, by, px, py), _orient(ax, ay, bx, by, ux, uy)
+    if o1 * o2 < 0.0 and o3 * o4 < 0.0:
+        return 0.0
+    dx, dy = ux - px, uy - py
+    l2 = dx * dx + dy * dy
+    inv = 1.0 / l2 if l2 > 1e-300 else 0.0
+    return min(_point_segment2(px, py, ax, ay, ex, ey, inv_len2), _point_segment2(ux, uy, ax, ay, ex, ey, inv_len2),
+               _point_segment2(ax, ay, px, py, dx, dy, inv), _point_segment2(bx, by, px, py, dx, dy, inv))
+
+
+@njit(cache=True, inline="always")
+def segment_distance2(surf, k: int, px: float, py: float, ux: float, uy: float) -> float:
+    """Squared distance between segment ``p-u`` and convex part ``k`` (its polygon: a segment
+    that enters it crosses its border, as ``p`` lies outside)."""
+    d2 = math.inf
+    for e in range(surf.edge_start[k], surf.edge_start[k + 1]):
+        d2 = min(d2, segment_to_edge2(px, py, ux, uy, surf.ax[e], surf.ay[e], surf.ex[e], surf.ey[e],
+                                      surf.inv_len2[e]))
+    return d2
+
+
+@njit(cache=True)
+def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: float) -> int:
+    """Whether the sight line ``p-u`` keeps the robot radius, less ``slack``, from every obstacle:
+    -1 if it does, else the first obstacle part found in its way.
+
+    Walks the cells of the surface grid the line crosses (Amanatides-Woo) and measures each
+    obstacle part listed there once (a lower bound first: the distance from the part's
+    centroid to the line less its extent). Exact: a part that comes within the robot radius
+    of a point of the line is listed in that point's cell (the grid lists, per cell, every
+    part within sigma plus the radius of one of its points, the ranked ones at least). The
+    arena walls need no test: both ends keep the radius from them, and they are straight.
+    """
+    sc.sight[0] += 1
+    query = sc.sight[0]
+    near2 = max(surf.radius - slack, 0.0) ** 2
+    i = min(max(int(math.floor((px - grid.x0) / grid.cell)), 0), grid.nx - 1)
+    j = min(max(int(math.floor((py - grid.y0) / grid.cell)), 0), grid.ny - 1)
+    i_end = min(max(int(math.floor((ux - grid.x0) / grid.cell)), 0), grid.nx - 1)
+    j_end = min(max(int(math.floor((uy - grid.y0) / grid.cell)), 0), grid.ny - 1)
+    dx, dy = ux - px, uy - py
+    inv = 1.0 / max(dx * dx + dy * dy, 1e-300)
+    step_i = 1 if dx > 0 else -1
+    step_j = 1 if dy > 0 else -1
+    # the line's parameter where it crosses the next cell border in x and in y, and per cell
+    t_dx = grid.cell / abs(dx) if dx != 0.0 else math.inf
+    t_dy = grid.cell / abs(dy) if dy != 0.0 else math.inf
+    t_x = (grid.x0 + (i + (1 if dx > 0 else 0)) * grid.cell - px) / dx if dx != 0.0 else math.inf
+    t_y = (grid.y0 + (j + (1 if dy > 0 else 0)) * grid.cell - py) / dy if dy != 0.0 else math.inf
+    for _ in range(grid.nx + grid.ny + 2):
+        cell = i * grid.ny + j
+        for e in range(grid.start[cell], grid.start[cell + 1]):
+            k = grid.items[e]
+            if sc.stamp[k] == query or not surf.is_polygon[k]:
+                continue
+            sc.stamp[k] = query
+            reach = surf.extent[k] + surf.radius - slack
+            if _point_segment2(surf.centroid_x[k], surf.centroid_y[k], px, py, dx, dy, inv) >= reach * reach:
+                continue
+            if segment_distance2(surf, k, px, py, ux, uy) < near2:
+                return k
+        if i == i_end and j == j_end:
+            break
+        if t_x < t_y:
+            t_x += t_dx
+            i += step_i
+        else:
+            t_y += t_dy
+            j += step_j
+        if not (0 <= i < grid.nx and 0 <= j < grid.ny):
+            break
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _add(sc, n: int, x: float, y: float, ux: float, uy: float, cost: float) -> int:
+    d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
+    if d > 1e-9 and n < len(sc.guide_f):
+        sc.guide_f[n], sc.guide_x[n], sc.guide_y[n] = d + cost, ux, uy
+        n += 1
+    return n
+
+
+@njit(cache=True)
+def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) -> int:
+    """Candidate guide points on the crisp segments listed for the point's cell and ``surface``,
+    each with ``|p - q| + C(q)`` (``C`` linear along a segment).
+
+    Along a segment ``C`` falls by at least the length travelled (the graph's costs are
+    lengths times a factor >= 1), so the segment's best point within ``reach`` is the one
+    farthest downstream; stops back to the point nearest to ``p`` are listed too, one every
+    ``STOP_SPACING`` metres and ``STOPS`` in all at most (when the far one is out of sight, a
+    nearer one may not be). Appends to the ``n`` already listed; returns the new count.
+    """
+    if surface < 0:
+        return n
+    i = min(max(int(math.floor((x - br.x0) / br.cell)), 0), br.nx - 1)
+    j = min(max(int(math.floor((y - br.y0) / br.cell)), 0), br.ny - 1)
+    cell = i * br.ny + j
+    lo, hi = br.cell_start[cell], br.cell_start[cell + 1]
+    key = cell * br.n_surfaces + surface
+    pos = lo
+    while pos < hi and br.keys[pos] < key:  # few keys per cell
+        pos += 1
+    if pos >= hi or br.keys[pos] != key:
+        return n
+    r2 = reach * reach
+    for e in range(br.key_start[pos], br.key_start[pos] + br.key_count[pos]):
+        s = br.segs[e]
+        ca, cb = br.cost_a[s], br.cost_b[s]
+        if not (ca < math.inf and cb < math.inf):
+            continue
+        # parametrise from the upstream end u0 (t = 0) to the downstream end (t = 1)
+        if cb <= ca:
+            ox, oy, dx, dy, c0, c1 = br.ax[s], br.ay[s], br.ex[s], br.ey[s], ca, cb
+        else:
+            ox, oy, dx, dy, c0, c1 = br.ax[s] + br.ex[s], br.ay[s] + br.ey[s], -br.ex[s], -br.ey[s], cb, ca
+        wx, wy = ox - x, oy - y
+        a2 = br.len2[s]
+        t_foot = min(max(-(wx * dx + wy * dy) / a2, 0.0), 1.0)
+        fx, fy = wx + t_foot * dx, wy + t_foot * dy
+        if fx * fx + fy * fy > r2:
+            continue  # the segment stays out of reach
+        # the largest t with |w + t d| <= reach: the larger root of a2 t^2 + 2 b t + (|w|^2 - r^2)
+        b = wx * dx + wy * dy
+        disc = max(b * b - a2 * (wx * wx + wy * wy - r2), 0.0)
+        t_far = min((-b + math.sqrt(disc)) / a2, 1.0)
+        # from the far point back to the foot, a stop every STOP_SPACING metres, STOPS at most
+        stops = min(STOPS, 1 + int((t_far - t_foot) * math.sqrt(a2) / STOP_SPACING))
+        for q in range(stops):
+            t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
+            n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c0 + t * (c1 - c0))
+    return n
+
+
+@njit(cache=True)
+def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float,
+                 prm) -> tuple[float, float, bool]:
+    """The guide direction ``g`` at the point (module doc): toward the goal when it is within
+    reach and in sight (no point of the graph costs less), else toward the candidate in sight
+    of least ``|p - u| + C(u)``; ``found`` is False where none is in sight (no floor there).
+
+    Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a line that
+    fails drops every candidate its blocking obstacle part hides as well (one test each).
+    """
+    gx, gy = prm.goal_x - x, prm.goal_y - y
+    d_goal = math.sqrt(gx * gx + gy * gy)
+    if d_goal <= 1e-9:
+        return 0.0, 0.0, False
+    if d_goal <= prm.branch_reach and in_sight(grid, surf, sc, x, y, prm.goal_x, prm.goal_y, prm.sight_slack) < 0:
+        return gx / d_goal, gy / d_goal, True
+    if n_top == 0:
+        return 0.0, 0.0, False
+    # the nearest surface's cell border, and those of the surfaces almost as near (Gr's gr_width:
+    # across a ridge or a decomposition seam the nearest surface flips from point to point)
+    n = _candidates(sc, 0, br, x, y, sc.cand_id[sc.top[0]], prm.branch_reach)
+    s_top, searched = sc.cand_s[sc.top[0]], 1
+    for c in range(n_cand):
+        if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
+            n = _candidates(sc, n, br, x, y, sc.cand_id[c], prm.branch_reach)
+            searched += 1
+    hidden2 = (surf.radius - prm.sight_slack) ** 2
+    for _ in range(min(n, MAX_SIGHT_TESTS)):
+        pick = 0
+        for c in range(1, n):
+            if sc.guide_f[c] < sc.guide_f[pick]:
+                pick = c
+        if not sc.guide_f[pick] < math.inf:
+            break
+        ux, uy = sc.guide_x[pick], sc.guide_y[pick]
+        sc.guide_f[pick] = math.inf
+        blocker = in_sight(grid, surf, sc, x, y, ux, uy, prm.sight_slack)
+        if blocker < 0:
+            d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
+            return (ux - x) / d, (uy - y) / d, True
+        for c in range(n):
+            if sc.guide_f[c] < math.inf and segment_distance2(surf, blocker, x, y, sc.guide_x[c],
+                                                              sc.guide_y[c]) < hidden2:
+                sc.guide_f[c] = math.inf
+    return 0.0, 0.0, False
+
+
+@njit(cache=True, inline="always")
+def progress_floor(vx: float, vy: float, gx: float, gy: float, floor: float) -> tuple[float, float, float]:
+    """Eq. 17's velocity given a component of at least ``floor`` m/s along the guide ``g``; and the
+    speed added along ``g`` (0 where the rules already make that progress).
+
+    With ``lack = floor - v . g > 0`` the velocity becomes ``v + lack g - lam v_perp``, where
+    ``v_perp`` is its part across ``g`` and ``lam = min(1, lack / floor)``: the part across is
+    faded out as the rules' progress falls from ``floor`` to none, and where the rules lead
+    away from the guide the velocity is ``floor g``. (Kept, that part would carry the point
+    sideways until the guide's node passes out of sight behind the obstacle it slides along.)
+    """
+    along = vx * gx + vy * gy
+    lack = floor - along
+    if lack <= 0.0:
+        return vx, vy, 0.0
+    keep = 1.0 - min(1.0, lack / (FADE * floor))
+    px, py = vx - along * gx, vy - along * gy
+    return floor * gx + keep * px, floor * gy + keep * py, lack

@@ -1,0 +1,91 @@
+"""The stall hunter: its map families and ``fuzzy-gym bench convergence --hunt``."""
+
+import json
+
+import numpy as np
+import pytest
+import shapely
+
+from fuzzy_gym.bench import convergence as bench_convergence
+from fuzzy_gym.bench.families import FAMILIES, family_map, hunt_maps
+from fuzzy_gym.cli import main
+from fuzzy_gym.scenario import load_scenario
+
+
+@pytest.mark.parametrize("family", FAMILIES)
+def test_family_maps_are_valid_and_reproducible(family):
+    a, b = family_map(family, 3), family_map(family, 3)
+    assert a == b and a.name == f"{family}-s3"
+    assert load_scenario(a.to_dict()) == a  # a valid scenario (start and goal in one free component)
+    assert family_map(family, 4) != a
+
+
+@pytest.mark.parametrize("family", ["pocket_c", "pocket_u", "pocket_nested", "pocket_spiral", "room_door"])
+def test_pocket_goals_lie_inside_their_pocket(family):
+    # inside the convex hull of the walls around it, yet in the free space
+    for seed in range(5):
+        s = family_map(family, seed)
+        hull = shapely.MultiPolygon([shapely.Polygon(o) for o in s.obstacles]).convex_hull
+        goal = shapely.Point(s.goal)
+        assert hull.contains(goal), f"{s.name}: goal {s.goal} outside its pocket"
+        assert s.free_space().contains(goal)
+
+
+def test_hunt_maps_cycle_through_the_families():
+    maps = hunt_maps(len(FAMILIES) + 1)
+    assert [m.name for m in maps[: len(FAMILIES)]] == [f"{f}-s0" for f in FAMILIES]
+    assert maps[-1].name == f"{FAMILIES[0]}-s1"
+
+
+def test_family_map_bad_input():
+    with pytest.raises(ValueError, match="family"):
+        family_map("moebius", 0)
+    with pytest.raises(ValueError, match="seed"):
+        family_map("comb", -1)
+
+
+@pytest.mark.slow
+def test_small_hunt_finds_no_stall(tmp_path, capsys):
+    # one map per family on a 1 m grid: every start reaches the goal, none collides
+    path, picture = tmp_path / "hunt.json", tmp_path / "worst.png"
+    argv = ["--hunt", str(len(FAMILIES)), "--spacing", "1.0", "--workers", "2", "--json", str(path),
+            "--plot", str(picture)]
+    assert bench_convergence.main(argv) == 0
+    data = json.loads(path.read_text())
+    assert data["benchmark"] == "convergence-hunt" and len(data["maps"]) == len(FAMILIES)
+    assert {m["family"] for m in data["maps"]} == set(FAMILIES)
+    for m in data["maps"]:
+        assert m["starts"] > 100 and m["reached_fraction"] == 1.0, (m["map"], m["failures"][:3])
+        assert m["sink"] == m["cycle"] == m["collided"] == 0
+    assert picture.stat().st_size > 10_000
+    assert "all" in capsys.readouterr().out
+
+
+def test_hunt_bad_input(capsys):
+    for argv, option in ((["--hunt", "-1"], "--hunt"), (["--plot", "x.png"], "--plot"),
+                         (["--hunt", "2", "--scenario", "u_trap"], "--hunt")):
+        with pytest.raises(SystemExit) as exc:
+            bench_convergence.main(argv)
+        assert exc.value.code == 2 and option in capsys.readouterr().err
+    for argv, option in ((["bench", "env", "--hunt", "3"], "--hunt"), (["bench", "convergence", "--hunt", "0"], "--hunt"),
+                         (["bench", "convergence", "--plot", "w.png"], "--plot"),
+                         (["bench", "convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert option in err and len(err.strip().splitlines()) == 1
+
+
+def test_classify_names_the_rules_at_a_stall():
+    # with the floor off, the C pocket's back holds a start: the record says where and why
+    from fuzzy_gym import FuzzyPlanner
+    from fuzzy_gym.bench.hunt import classify
+    from fuzzy_gym.fuzzy.convergence import convergence_map
+
+    s = family_map("behind_wall", 1)
+    planner = FuzzyPlanner.from_scenario(s, guide_floor=0.0)
+    report = convergence_map(planner, s, spacing=1.0)
+    failures = classify(planner, report)
+    assert failures, "the rules alone no longer stall behind this wall: pick another witness"
+    f = failures[0]
+    assert f["kind"] in ("sink", "cycle") and set(f["weights"]) == {"avoid", "goal", "drift", "shift"}
+    assert np.isfinite(f["speed"]) and len(f["start"]) == len(f["end"]) == 2
