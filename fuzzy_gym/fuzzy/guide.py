@@ -11,10 +11,11 @@ minimum is the goal:
              that p sees within ``branch_reach``:   |p - u| + C(u)
 
 - ``C(u)``: the cost to the goal along the directed crisp graph, the Dijkstra cost
-  the paper's sub-optimal path is built from (0 at the goal; linear along a crisp
-  segment between its ends' costs; never less than the length of the way left, as
-  each edge costs its length times ``1 + clearance_weight exp(-clearance / scale)``,
-  so the goal, when it is in sight and in reach, is the best point).
+  the paper's sub-optimal path is built from: 0 at the goal, exact at the ends of the
+  crisp segments, and inside a segment the cheaper way through one of its ends (the
+  end's cost plus the length to it). Never less than the length of the way left (an
+  edge costs its length times ``1 + clearance_weight exp(-clearance / scale)``), so
+  the goal, when it is in sight and in reach, is the best point.
 - "Sees": the sight line ``p-u`` keeps the robot radius from every obstacle
   (:func:`in_sight`: exact, up to ``sight_slack``, 5 % of the boundary sampling).
 - The points ``u``: on the crisp segments bounding the nearest surface's Voronoi
@@ -22,7 +23,8 @@ minimum is the goal:
   nearest obstacle leads to that border), and those of up to three surfaces almost
   as near (Gr's ``gr_width``: across a ridge or a decomposition seam the nearest
   surface flips from point to point); per segment its best point within reach (the
-  farthest downstream) and stops back to the point nearest ``p`` (:func:`_candidates`).
+  farthest toward its cheaper end) and stops back to the point nearest ``p``
+  (:func:`_candidates`).
 
 The guide direction ``g`` points from ``p`` to the best ``u``. A step toward ``u``
 keeps ``u`` in reach and in sight (the new sight line is part of the old one), so
@@ -157,12 +159,14 @@ def _add(sc, n: int, x: float, y: float, ux: float, uy: float, cost: float) -> i
 @njit(cache=True)
 def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) -> int:
     """Candidate guide points on the crisp segments listed for the point's cell and ``surface``,
-    each with ``|p - q| + C(q)`` (``C`` linear along a segment).
+    each with ``|p - q| + C(q)``.
 
-    Along a segment ``C`` falls by at least the length travelled (the graph's costs are
-    lengths times a factor >= 1), so the segment's best point within ``reach`` is the one
-    farthest downstream; stops back to the point nearest to ``p`` are listed too, one every
-    ``STOP_SPACING`` metres and ``STOPS`` in all at most (when the far one is out of sight, a
+    On a segment, ``C(q)`` is the cost of an end plus the length from ``q`` to it (the way
+    through that end; a graph edge costs at least its length): toward that end ``|p - q| + C(q)``
+    never rises, so the best point within ``reach`` is the one farthest toward it. Both ends
+    count where each is a shortcut from the other (a piece split in two whose halves flow
+    apart); listed per end: that farthest point and stops back to the point nearest to ``p``,
+    one every ``STOP_SPACING`` metres, ``STOPS`` at most (when the far one is out of sight, a
     nearer one may not be). Appends to the ``n`` already listed; returns the new count.
     """
     if surface < 0:
@@ -180,29 +184,30 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) 
     r2 = reach * reach
     for e in range(br.key_start[pos], br.key_start[pos] + br.key_count[pos]):
         s = br.segs[e]
-        ca, cb = br.cost_a[s], br.cost_b[s]
-        if not (ca < math.inf and cb < math.inf):
-            continue
-        # parametrise from the upstream end u0 (t = 0) to the downstream end (t = 1)
-        if cb <= ca:
-            ox, oy, dx, dy, c0, c1 = br.ax[s], br.ay[s], br.ex[s], br.ey[s], ca, cb
-        else:
-            ox, oy, dx, dy, c0, c1 = br.ax[s] + br.ex[s], br.ay[s] + br.ey[s], -br.ex[s], -br.ey[s], cb, ca
-        wx, wy = ox - x, oy - y
         a2 = br.len2[s]
-        t_foot = min(max(-(wx * dx + wy * dy) / a2, 0.0), 1.0)
-        fx, fy = wx + t_foot * dx, wy + t_foot * dy
-        if fx * fx + fy * fy > r2:
-            continue  # the segment stays out of reach
-        # the largest t with |w + t d| <= reach: the larger root of a2 t^2 + 2 b t + (|w|^2 - r^2)
-        b = wx * dx + wy * dy
-        disc = max(b * b - a2 * (wx * wx + wy * wy - r2), 0.0)
-        t_far = min((-b + math.sqrt(disc)) / a2, 1.0)
-        # from the far point back to the foot, a stop every STOP_SPACING metres, STOPS at most
-        stops = min(STOPS, 1 + int((t_far - t_foot) * math.sqrt(a2) / STOP_SPACING))
-        for q in range(stops):
-            t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
-            n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c0 + t * (c1 - c0))
+        length = math.sqrt(a2)
+        for toward_a in range(2):
+            # from the other end (t = 0) to the end aimed at (t = 1), whose cost is c_end
+            if toward_a:
+                ox, oy, dx, dy = br.ax[s] + br.ex[s], br.ay[s] + br.ey[s], -br.ex[s], -br.ey[s]
+                c_end, c_other = br.cost_a[s], br.cost_b[s]
+            else:
+                ox, oy, dx, dy = br.ax[s], br.ay[s], br.ex[s], br.ey[s]
+                c_end, c_other = br.cost_b[s], br.cost_a[s]
+            if not c_end < min(c_other + length, math.inf):
+                continue  # no shortcut: the way from this segment goes through its other end
+            wx, wy = ox - x, oy - y
+            t_foot = min(max(-(wx * dx + wy * dy) / a2, 0.0), 1.0)
+            fx, fy = wx + t_foot * dx, wy + t_foot * dy
+            if fx * fx + fy * fy > r2:
+                break  # the segment stays out of reach
+            # the largest t with |w + t d| <= reach: the larger root of a2 t^2 + 2 b t + |w|^2 - r^2
+            b = wx * dx + wy * dy
+            t_far = min((-b + math.sqrt(max(b * b - a2 * (wx * wx + wy * wy - r2), 0.0))) / a2, 1.0)
+            stops = min(STOPS, 1 + int((t_far - t_foot) * length / STOP_SPACING))
+            for q in range(stops):
+                t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
+                n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c_end + (1.0 - t) * length)
     return n
 
 

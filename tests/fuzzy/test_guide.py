@@ -97,6 +97,9 @@ GUIDE_STALLS = {
     "narrowing_corridor": (lambda: family_map("pocket_spiral", 1), [17.75, 14.25]),
     # two routes of about the same cost: the guide flipped between them with the nearest surface
     "saddle": (lambda: generate_scenario(12, n_obstacles=30), [11.75, 14.75]),
+    # a crisp piece split in two whose halves flow apart, above a slit: its cost taken as linear
+    # between its ends fell by less than the length travelled, a minimum on the ridge
+    "split_piece": (lambda: family_map("slits", 15), [15.25, 13.75]),
 }
 
 
