@@ -51,6 +51,8 @@ def _add_bench(sub) -> None:
                         "(pockets, rooms, walls, slits, combs, clutter, generated) instead of the bundled maps")
     p.add_argument("--plot", metavar="PATH", default=None,
                    help="with --hunt: draw the worst hunted map, its field and its stalls")
+    p.add_argument("--guide-floor", type=float, default=None, metavar="F",
+                   help="convergence only: the planner's guide_floor (0: the rules' field alone, no floor)")
     p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
     p.set_defaults(func=_run_bench)
 
@@ -70,15 +72,24 @@ def _run_bench(args) -> int:
             raise UsageError(f"--{name}: not an option of bench {args.what}")
         if value is not None and value < 1:
             raise UsageError(f"--{name}: must be >= 1, got {value}")
+    if args.guide_floor is not None and args.what != "convergence":
+        raise UsageError(f"--guide-floor: not an option of bench {args.what}")
+    if args.guide_floor is not None:
+        from fuzzy_gym import FuzzyParams
+
+        try:
+            FuzzyParams(guide_floor=args.guide_floor)
+        except ValueError as exc:
+            raise UsageError(f"--guide-floor: {exc}") from None
     if args.plot is not None and args.hunt is None:
         raise UsageError("--plot: only with bench convergence --hunt")
     check_output_file("--json", args.json, allow_stdout=True)
     check_output_file("--plot", args.plot)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
     argv = [] if args.steps is None else ["--steps", str(args.steps)]
-    for name in ("threads", "workers", "hunt", "plot"):
+    for name in ("threads", "workers", "hunt", "plot", "guide_floor"):
         if getattr(args, name) is not None:
-            argv += [f"--{name}", str(getattr(args, name))]
+            argv += [f"--{name.replace('_', '-')}", str(getattr(args, name))]
     if args.json is not None:
         argv += ["--json", args.json]
     return int(mod.main(argv) or 0)

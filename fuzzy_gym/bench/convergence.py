@@ -6,7 +6,10 @@ inflated by its radius) from the centre of every
 free cell of a ``--spacing`` grid (all starts at once, ``--step`` metres per
 iteration) and sorts the starts into reached, collided (left the free space)
 and stalled. Maps: every bundled scenario, plus ``--generated N`` maps of
-:func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``--obstacles`` each).
+:func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``--obstacles`` each); or, with
+``--hunt N``, the stall hunter's N maps of adversarial families
+(:mod:`fuzzy_gym.bench.hunt`, :mod:`fuzzy_gym.bench.families`). ``--guide-floor 0``
+runs the rules' field alone, without the guide's floor.
 
 ``--workers W`` spreads the maps over W processes; ``--threads N`` gives the field kernel N
 threads in each.
@@ -32,13 +35,15 @@ from fuzzy_gym.bench import write_json
 __all__ = ["main", "map_row"]
 
 
-def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1) -> dict[str, Any]:
-    """The convergence figures of one map (its planner built here), as one JSON row."""
+def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1,
+            params: dict | None = None) -> dict[str, Any]:
+    """The convergence figures of one map (its planner built here with keywords ``params``), as
+    one JSON row."""
     from fuzzy_gym import FuzzyPlanner
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     t0 = time.perf_counter()
-    report = convergence_map(FuzzyPlanner.from_scenario(scenario), scenario, spacing=spacing, step=step,
+    report = convergence_map(FuzzyPlanner.from_scenario(scenario, **(params or {})), scenario, spacing=spacing, step=step,
                              threads=threads)
     seconds = time.perf_counter() - t0
     stalls = report.ends[report.stalled]
@@ -71,7 +76,7 @@ def _results(fn, jobs, workers: int):
 def _hunt(args) -> int:
     from fuzzy_gym.bench.families import FAMILIES
 
-    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), args.spacing, args.step, args.threads)
+    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), args.spacing, args.step, args.threads, args.params)
             for i in range(args.hunt)]
     print(f"stall hunt: {args.hunt} maps of {len(FAMILIES)} families, {args.spacing} m grid, {args.step} m steps")
     t_start = time.perf_counter()
@@ -100,9 +105,10 @@ def _hunt(args) -> int:
     if args.plot:
         from fuzzy_gym.bench.hunt import plot_worst
 
-        plot_worst(rows, args.plot)
+        plot_worst(rows, args.plot, args.params)
     if args.json:
         write_json(args.json, {"benchmark": "convergence-hunt", "spacing": args.spacing, "step": args.step,
+                               "planner_params": args.params,
                                "threads": args.threads, "workers": args.workers, "wall_s": wall,
                                "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
     return 0
@@ -123,6 +129,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="instead: the stall hunter on N maps of the adversarial families "
                              "(fuzzy_gym.bench.families), in turn, seeds from 0")
     parser.add_argument("--plot", metavar="PATH", help="with --hunt: draw the worst map and its stalls")
+    parser.add_argument("--guide-floor", type=float, default=None, metavar="F",
+                        help="the planner's guide_floor (default: its default; 0: the rules' field alone)")
     parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
     args = parser.parse_args(argv)
     for name in ("threads", "workers"):
@@ -133,6 +141,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
     if args.generated < 0 or args.obstacles < 0:
         parser.error("--generated and --obstacles: must be >= 0")
+    params = {}
+    if args.guide_floor is not None:
+        from fuzzy_gym.fuzzy.control_law import FuzzyParams
+
+        try:
+            FuzzyParams(guide_floor=args.guide_floor)
+        except ValueError as exc:
+            parser.error(f"--guide-floor: {exc}")
+        params["guide_floor"] = args.guide_floor
+    args.params = params
     if args.hunt < 0:
         parser.error(f"--hunt: must be >= 0, got {args.hunt}")
     if args.plot and not args.hunt:
@@ -159,7 +177,8 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"(python {platform.python_version()}, numpy {np.__version__})")
     print(f"{'map':22s} {'starts':>7s} {'reached':>8s} {'collided':>9s} {'stalled':>8s} {'s':>6s}  stall points")
     rows: list[dict[str, Any]] = []
-    jobs = [(label, s, args.spacing, args.step, args.threads) for label, s in zip(labels, maps, strict=True)]
+    jobs = [(label, s, args.spacing, args.step, args.threads, args.params)
+            for label, s in zip(labels, maps, strict=True)]
     t_start = time.perf_counter()
     for row in _results(_map_row, jobs, args.workers):
         rows.append(row)
@@ -175,6 +194,7 @@ def main(argv: Sequence[str] | None = None) -> int:
           f"{args.workers} worker{'s' if args.workers > 1 else ''})")
     if args.json:
         write_json(args.json, {"benchmark": "convergence", "spacing": args.spacing, "step": args.step,
+                               "planner_params": args.params,
                                "threads": args.threads, "workers": args.workers, "wall_s": wall,
                                "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
     return 0

@@ -46,15 +46,16 @@ def classify(planner, report) -> list[dict[str, Any]]:
     return out
 
 
-def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int = 1) -> dict[str, Any]:
-    """The hunt on map ``seed`` of ``family``: one JSON row."""
+def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int = 1,
+             params: dict | None = None) -> dict[str, Any]:
+    """The hunt on map ``seed`` of ``family`` (planner keywords ``params``): one JSON row."""
     from fuzzy_gym import FuzzyPlanner
     from fuzzy_gym.bench.families import family_map
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     t0 = time.perf_counter()
     scenario = family_map(family, seed)
-    planner = FuzzyPlanner.from_scenario(scenario)
+    planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))
     report = convergence_map(planner, scenario, spacing=spacing, step=step, threads=threads)
     failures = classify(planner, report)
     return {"map": scenario.name, "family": family, "seed": seed, "starts": len(report.starts),
@@ -63,14 +64,14 @@ def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int =
             "seconds": time.perf_counter() - t0}
 
 
-def plot_worst(rows: list[dict[str, Any]], path: str) -> None:
+def plot_worst(rows: list[dict[str, Any]], path: str, params: dict | None = None) -> None:
     """The map with the most failures, its field's streamlines and its failures' starts and ends."""
     from fuzzy_gym import FuzzyPlanner, plots
     from fuzzy_gym.bench.families import family_map
 
     worst = max(rows, key=lambda r: (len(r["failures"]), -r["reached_fraction"]))
     scenario = family_map(worst["family"], worst["seed"])
-    fig = plots.plot_field(FuzzyPlanner.from_scenario(scenario), scenario=scenario)
+    fig = plots.plot_field(FuzzyPlanner.from_scenario(scenario, **(params or {})), scenario=scenario)
     ax = fig.axes[0]
     marks = {"sink": ("x", "red"), "cycle": ("o", "orange"), "collided": ("s", "black")}
     for kind, (marker, colour) in marks.items():

@@ -69,10 +69,22 @@ def test_hunt_bad_input(capsys):
         assert exc.value.code == 2 and option in capsys.readouterr().err
     for argv, option in ((["bench", "env", "--hunt", "3"], "--hunt"), (["bench", "convergence", "--hunt", "0"], "--hunt"),
                          (["bench", "convergence", "--plot", "w.png"], "--plot"),
-                         (["bench", "convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot")):
+                         (["bench", "convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot"),
+                         (["bench", "convergence", "--guide-floor", "2"], "--guide-floor"),
+                         (["bench", "planner", "--guide-floor", "0"], "--guide-floor")):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert option in err and len(err.strip().splitlines()) == 1
+
+
+def test_hunt_of_the_rules_alone_finds_their_stalls(tmp_path):
+    # --guide-floor 0: the rules' field, which the C pocket's back and the channel still hold
+    path = tmp_path / "rules.json"
+    argv = ["--hunt", "8", "--spacing", "1.0", "--guide-floor", "0", "--json", str(path)]
+    assert bench_convergence.main(argv) == 0
+    data = json.loads(path.read_text())
+    assert data["planner_params"] == {"guide_floor": 0.0}
+    assert sum(m["sink"] + m["cycle"] for m in data["maps"]) > 0
 
 
 def test_classify_names_the_rules_at_a_stall():
