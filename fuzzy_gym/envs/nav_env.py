@@ -44,7 +44,13 @@ class FuzzyNavEnv(gym.Env):
     ``pymunk.Poly`` pieces (concave polygons split by
     ``geometry.convex_parts``: ``Poly`` alone would take the hull); the arena
     border is four static segments; ``collision_slop`` is 0.1 mm. Contacts are
-    seen by ``space.on_collision`` callbacks. The lidar casts against exactly
+    seen by ``space.on_collision`` callbacks. The motor's force is ten times what
+    the largest velocity change of one step needs (the speed swings by at most
+    ``min(max_accel dt, 2 max_speed)``), so no acceleration or turn limit makes it
+    outforce a contact, and after a physics step with a contact the disc is moved
+    out of what it overlaps (beyond the slop) and loses its velocity into it: with a
+    physics step travelling at most a quarter radius, the disc never goes more than
+    that into a wall, its centre never into one. The lidar casts against exactly
     the boundary edges of those shapes (``geometry.SegmentScene``). Lengths
     are metres, angles radians, time seconds.
 
@@ -305,6 +311,8 @@ class FuzzyNavEnv(gym.Env):
         step, h = self._space.step, self._h
         for _ in range(self._n_sub):
             step(h)
+            if self._contact:
+                self._push_out()
         self.step_count += 1
         self._sense()
         prev = self._distance
@@ -593,16 +601,20 @@ class FuzzyNavEnv(gym.Env):
         ctrl.position, ctrl.angle = (sx, sy), sh
         pivot = pymunk.PivotJoint(ctrl, body, (0.0, 0.0), (0.0, 0.0))
         pivot.max_bias = 0.0  # velocity matching only, no position correction
-        # motor force: ten times what a velocity change of one env step needs within one
-        # physics step; finite, so contacts (unbounded) win over it
-        pivot.max_force = 10.0 * m * (self.max_accel + self._max_speed * self._max_turn_rate) * self._n_sub
+        # motor force: ten times what the largest velocity change of one env step needs within
+        # one physics step, and no more, so that contacts win over it at any setting: the speed
+        # swings by min(max_accel dt, 2 max_speed) at most, its direction turns by the step's
+        # heading change (a unit vector moves by 2 at most)
+        dv = min(self.max_accel * self._dt, 2.0 * self._max_speed) + self._max_speed * min(
+            self._max_turn_rate * self._dt, 2.0)
+        pivot.max_force = 10.0 * m * dv / self._h
         gear = pymunk.GearJoint(ctrl, body, 0.0, 1.0)
         gear.max_bias = 0.0
         gear.error_bias = 0.0
-        gear.max_force = 10.0 * body.moment * self.max_angular_accel * self._n_sub
+        gear.max_force = 10.0 * body.moment * min(self.max_angular_accel * self._dt, 2.0 * self._max_turn_rate) / self._h
         space.add(body, disc, ctrl, pivot, gear)
         space.on_collision(_ROBOT, _OBSTACLE, begin=self._on_contact, pre_solve=self._on_contact)
-        self._body, self._ctrl = body, ctrl
+        self._body, self._ctrl, self._disc = body, ctrl, disc
         self._contact = False
 
         self._goal_x, self._goal_y = scenario.goal
@@ -625,6 +637,25 @@ class FuzzyNavEnv(gym.Env):
             poly.friction, poly.elasticity, poly.collision_type = 0.0, 0.0, _OBSTACLE
             shapes.append(poly)
         self._space.add(*shapes)
+
+    def _push_out(self) -> None:
+        """Move the disc out of what it overlaps and drop its velocity into it (after a physics
+        step with a contact). Chipmunk resolves overlap over several steps, and a motor at
+        full force can hold the disc inside meanwhile; this bounds the overlap after every
+        physics step by the collision slop, whatever the speed and acceleration limits."""
+        body = self._body
+        for info in self._space.shape_query(self._disc):
+            cps = info.contact_point_set
+            depth = max((-p.distance for p in cps.points), default=0.0) - self._space.collision_slop
+            if depth <= 0.0:
+                continue
+            nx, ny = cps.normal  # from the disc toward the obstacle
+            px, py = body.position
+            body.position = (px - nx * depth, py - ny * depth)
+            vx, vy = body.velocity
+            into = vx * nx + vy * ny
+            if into > 0.0:
+                body.velocity = (vx - into * nx, vy - into * ny)
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         self._contact = True  # process_collision stays True: the contact is solved

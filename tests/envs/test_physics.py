@@ -133,3 +133,73 @@ def test_add_obstacle_collides(make_world):
     assert env.unwrapped.obstacles == []
     results = drive(env, steps=30)
     assert not any(r[4]["collision"] for r in results)  # gone after reset
+
+
+def _penetration(x, y, polygons, arena, radius):
+    """How far the disc at (x, y) reaches into the obstacles or the arena walls (m), and whether
+    its centre is inside an obstacle or outside the arena."""
+    import shapely
+
+    p = shapely.Point(x, y)
+    x0, y0, x1, y1 = arena
+    inside = any(poly.covers(p) for poly in polygons) or not (x0 < x < x1 and y0 < y < y1)
+    d = min([poly.exterior.distance(p) for poly in polygons] + [x - x0, x1 - x, y - y0, y1 - y])
+    return (radius if inside else max(0.0, radius - d)), inside
+
+
+def test_extreme_limits_do_not_push_the_robot_through_a_wall(make_world):
+    # the reproduction of the reliability issue: max_accel 1000 drove the robot out of the arena
+    # (x = 29.96 after 100 steps, no contact flagged); the motor now never outforces a contact
+    for accel in (1000.0, 1e4):
+        env = gym.make("FuzzyNav-v0", scenario=make_world(arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
+                       max_speed=2.0, max_accel=accel, collision="penalize")
+        env.reset(seed=0)
+        flagged = False
+        for _ in range(100):
+            *_, info = env.step(FORWARD)
+            flagged |= info["collision"]
+            x = env.unwrapped.robot_pose[0]
+            assert x <= 20.0 - 0.2 + 1e-3, f"max_accel {accel}: centre at x = {x}"
+        assert flagged and x == pytest.approx(19.8, abs=1e-2)
+
+
+try:
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+except ImportError:  # hypothesis is a dev extra
+    given = None
+
+if given is not None:
+
+    @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(max_speed=st.floats(0.05, 10.0), max_accel=st.floats(0.05, 1e5), max_turn_rate=st.floats(0.05, 500.0),
+           max_angular_accel=st.floats(0.05, 1e5), dt=st.floats(0.01, 0.5), turn=st.floats(-1.0, 1.0),
+           thickness=st.floats(0.02, 0.5), corner=st.booleans())
+    def test_no_setting_lets_the_robot_into_a_wall(make_world, max_speed, max_accel, max_turn_rate,
+                                                    max_angular_accel, dt, turn, thickness, corner):
+        import shapely
+
+        # a thin wall 1 m ahead of the robot (an L corner with it, when corner), full command
+        wall = [[11.0, 5.0], [11.0 + thickness, 5.0], [11.0 + thickness, 15.0], [11.0, 15.0]]
+        obstacles = [wall]
+        if corner:
+            obstacles.append([[6.0, 11.0], [11.0, 11.0], [11.0, 11.0 + thickness], [6.0, 11.0 + thickness]])
+        arena = (0.0, 0.0, 20.0, 20.0)
+        try:
+            env = gym.make("FuzzyNav-v0", scenario=make_world(obstacles, arena=arena, start=(10, 10, 0), goal=(3, 3)),
+                           max_speed=max_speed, max_accel=max_accel, max_turn_rate=max_turn_rate,
+                           max_angular_accel=max_angular_accel, dt=dt, collision="penalize")
+            env.reset(seed=0)
+        except ValueError as exc:  # a setting refused up front, with the reason
+            assert "max_speed" in str(exc) or "dt" in str(exc)
+            return
+        polygons = [shapely.Polygon(o) for o in obstacles]
+        flagged = False
+        for _ in range(40):
+            *_, info = env.step(np.array([1.0, turn]))
+            flagged |= info["collision"]
+            x, y, _ = env.unwrapped.robot_pose
+            depth, inside = _penetration(x, y, polygons, arena, 0.2)
+            assert not inside, f"centre at ({x:.3f}, {y:.3f}) inside an obstacle or outside the arena"
+            assert depth <= 0.1 * 0.2 or flagged, f"{depth:.3f} m into a wall with no contact flagged"
+            assert depth <= 0.1 * 0.2, f"{depth:.3f} m into a wall"
