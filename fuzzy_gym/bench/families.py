@@ -119,7 +119,6 @@ def _place(rng, shapes: list[Polygon], goal: np.ndarray) -> tuple[list[Polygon],
     """Turn and move a local-frame obstacle group (mouth along +x) into the arena: in half of
     the maps the mouth faces the nearest wall, ``U(0.6, 2.5)`` from it."""
     x0, y0, x1, y1 = ARENA
-    union = unary_union(shapes)
     if rng.random() < 0.5:
         side = int(rng.integers(4))  # the wall the mouth faces: +x, +y, -x, -y
         theta = side * np.pi / 2 + rng.uniform(-0.35, 0.35)
@@ -129,7 +128,6 @@ def _place(rng, shapes: list[Polygon], goal: np.ndarray) -> tuple[list[Polygon],
     moved = [shapely.transform(s, lambda p, rot=rot: p @ rot.T) for s in shapes]
     g = rot @ goal
     minx, miny, maxx, maxy = unary_union(moved).bounds
-    del union
     lo = np.array([x0 + 0.6 - minx, y0 + 0.6 - miny])
     hi = np.array([x1 - 0.6 - maxx, y1 - 0.6 - maxy])
     if np.any(lo > hi):
