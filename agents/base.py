@@ -38,9 +38,11 @@ class ScriptedPolicy:
     name: str = "scripted"
 
     def __init__(self, env: Any):
-        if hasattr(env, "num_envs") and not hasattr(env, "unwrapped"):
-            raise TypeError(f"env: a scripted policy drives one env, not a VecEnv of {env.num_envs}; "
-                            "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv of one)")
+        # SB3's VecEnvs (step_async) and Gymnasium's vector envs (single_observation_space) have
+        # num_envs; since SB3 2.x they have an `unwrapped` too, so that is no test
+        if hasattr(env, "num_envs") and (hasattr(env, "step_async") or hasattr(env, "single_observation_space")):
+            raise TypeError(f"env: a scripted policy drives one env, not a vector env of {env.num_envs}; "
+                            "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv)")
         self.env = env
 
     @property

@@ -37,6 +37,7 @@ import argparse
 import json
 import os
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -127,10 +128,14 @@ def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0,
     if lib is not None and np.all(np.isfinite(s)) and s.size:
         rly, rmetrics = lib
         agg = rmetrics.aggregate_iqm if statistic == "iqm" else rmetrics.aggregate_mean
-        point, ci = rly.get_interval_estimates(
-            {"x": s}, lambda x: np.array([agg(x)]), reps=reps,
-            random_state=np.random.RandomState(seed),  # noqa: NPY002 - rliable's API
-        )
+        with warnings.catch_warnings():
+            # rliable hands its RandomState on to arch, which deprecates it (a FutureWarning on
+            # every call that is rliable's to fix, not the caller's)
+            warnings.filterwarnings("ignore", category=FutureWarning, module=r"arch(\.|$)")
+            point, ci = rly.get_interval_estimates(
+                {"x": s}, lambda x: np.array([agg(x)]), reps=reps,
+                random_state=np.random.RandomState(seed),  # noqa: NPY002 - rliable's API
+            )
         return {"statistic": statistic, "value": float(point["x"][0]),
                 "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])], "method": "rliable"}
     lo, hi = stratified_bootstrap_ci(s, reps=reps, seed=seed, statistic=statistic)
@@ -499,9 +504,12 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) |",
         "|---|---|---|---|---|---|",
     ]
+    n_scen = len(names)
     for label, a in p["agents"].items():
+        unit = a["runs_are"][:-1] if a["runs"] == 1 and a["runs_are"].endswith("s") else a["runs_are"]
+        runs = f"{a['runs']} {unit} x {n_scen} scenario{'s' if n_scen != 1 else ''}"
         lines.append(
-            f"| {label} | {a['runs']} {a['runs_are']} | {cell(a['success'], True)} | "
+            f"| {label} | {runs} | {cell(a['success'], True)} | "
             f"{cell(a['collision'], True)} | {cell(a['path_ratio'], False)} | {cell(a['spl'], False)} |"
         )
     lines += ["", "All episodes pooled (every seed and scenario):", "",

@@ -47,6 +47,16 @@ def test_iqm_and_bootstrap():
         interval_estimates(wins, statistic="median")
 
 
+def test_interval_estimates_print_no_deprecation_noise():
+    import warnings
+
+    pytest.importorskip("rliable")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # rliable's RandomState used to reach arch: a FutureWarning per call
+        est = interval_estimates(np.random.default_rng(0).random((5, 3)), reps=100)
+    assert est["method"] == "rliable"
+
+
 @pytest.mark.slow
 def test_compare_end_to_end_local(tmp_path, suite):
     out = tmp_path / "cmp"
@@ -72,6 +82,7 @@ def test_compare_end_to_end_local(tmp_path, suite):
     assert payload["agents"]["ppo"]["pooled"]["episodes"] == 2  # 2 seeds x 1 scenario
     md = (out / "results.md").read_text()
     assert "All episodes pooled" in md and f"| oracle | 1 | {pooled['successes']} (" in md
+    assert "| oracle | 1 episode x 1 scenario |" in md and "| ppo | 2 seeds x 1 scenario |" in md
     for label in labels:
         assert f"| {label} |" in md
     assert (out / "learning_curves.png").stat().st_size > 1000

@@ -123,8 +123,11 @@ def test_scripted_policy_refuses_what_it_cannot_drive():
     from stable_baselines3.common.env_util import make_vec_env
 
     venv = make_vec_env("FuzzyNav-v0", n_envs=2, seed=0)
-    with pytest.raises(TypeError, match="VecEnv|FuzzyNav"):
+    # SB3's VecEnvs have an `unwrapped` since 2.x: the hint, not a TypeError from deep inside
+    with pytest.raises(TypeError, match="drives one env, not a vector env of 2.*venv.envs|vec_env.envs"):
         FuzzyPolicy(venv)
+    with pytest.raises(TypeError, match="not a vector env of 2"):
+        FuzzyPolicy(gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="sync"))
     policy = FuzzyPolicy(venv.envs[0])
     with pytest.raises(ValueError, match="batch of 2"):
         policy.predict(venv.reset())
