@@ -44,6 +44,7 @@ class ScriptedPolicy:
             raise TypeError(f"env: a scripted policy drives one env, not a vector env of {env.num_envs}; "
                             "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv)")
         self.env = env
+        self._last_call: tuple | None = None  # (step_count, pose, observation) at the last predict
 
     @property
     def unwrapped(self) -> Any:
@@ -79,8 +80,30 @@ class ScriptedPolicy:
                              "env (it reads the state from it), so only batches of one make sense")
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()
+        self._check_same_env(observation[0] if batched else observation)
         action = np.asarray(self.act(observation), dtype=np.float32)
         return (action[None] if batched else action), state
+
+    def _check_same_env(self, observation: Any) -> None:
+        """Refuse observations from another env: the policy acts on the state of its own env,
+        so an observation that changed while that env did not step (same step count, same
+        pose) comes from an env the caller steps instead (``evaluate_policy(FuzzyPolicy(a), b)``)."""
+        env = self.unwrapped
+        step, pose = getattr(env, "step_count", None), getattr(env, "robot_pose", None)
+        if step is None or pose is None or observation is None:
+            return
+        pose = np.array(pose, dtype=float)
+        last, self._last_call = self._last_call, (step, pose, observation)
+        if last is None or last[0] != step or not np.array_equal(last[1], pose):
+            return
+        same = (all(np.array_equal(last[2][k], observation[k]) for k in observation)
+                if isinstance(observation, dict) and isinstance(last[2], dict)
+                else np.array_equal(np.asarray(last[2]), np.asarray(observation)))
+        if not same:
+            raise ValueError(
+                f"observation: changed while the env this {type(self).__name__} drives did not step "
+                f"(still at step {step}): a scripted policy acts on the state of the env it was built "
+                "on, so build it on the env you step (evaluate_policy(FuzzyPolicy(env), env))")
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"

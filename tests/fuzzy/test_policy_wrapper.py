@@ -135,6 +135,23 @@ def test_scripted_policy_refuses_what_it_cannot_drive():
         FuzzyActionWrapper(gym.make("FuzzyNav-v0"), sigma=-1.0)  # at construction, not at reset
 
 
+def test_scripted_policy_refuses_observations_of_another_env():
+    from stable_baselines3.common.evaluation import evaluate_policy
+    from stable_baselines3.common.monitor import Monitor
+
+    env_a, env_b = Monitor(gym.make("FuzzyNav-v0")), Monitor(gym.make("FuzzyNav-v0"))
+    env_a.reset(seed=0)
+    # it used to act on env_a's frozen state while env_b drove on: -19.8 over 2,000 steps
+    with pytest.raises(ValueError, match="did not step"):
+        evaluate_policy(FuzzyPolicy(env_a), env_b, n_eval_episodes=1)
+    # its own env, and predict asked twice for one state, are fine
+    policy = FuzzyPolicy(env_a)
+    obs, _ = env_a.reset(seed=1)
+    assert np.array_equal(policy.predict(obs)[0], policy.predict(obs)[0])
+    mean, _ = evaluate_policy(FuzzyPolicy(env_b), env_b, n_eval_episodes=1)
+    assert mean > 10  # reaches the goal (success bonus 10, plus progress)
+
+
 def test_wrapper_records_its_arguments():
     from gymnasium.utils.env_checker import check_env
 
