@@ -83,15 +83,18 @@ def _run_bench(args) -> int:
             raise UsageError(f"--guide-floor: {exc}") from None
     if args.plot is not None and args.hunt is None:
         raise UsageError("--plot: only with bench convergence --hunt")
+    if args.plot is not None and not args.plot.lower().endswith(".png"):
+        raise UsageError(f"--plot: expected a .png path, got {args.plot}")
     check_output_file("--json", args.json, allow_stdout=True)
     check_output_file("--plot", args.plot)
     mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
-    argv = [] if args.steps is None else ["--steps", str(args.steps)]
+    # "--option=value": a value that starts with "-" stays a value
+    argv = [] if args.steps is None else [f"--steps={args.steps}"]
     for name in ("threads", "workers", "hunt", "plot", "guide_floor"):
         if getattr(args, name) is not None:
-            argv += [f"--{name.replace('_', '-')}", str(getattr(args, name))]
+            argv.append(f"--{name.replace('_', '-')}={getattr(args, name)}")
     if args.json is not None:
-        argv += ["--json", args.json]
+        argv.append(f"--json={args.json}")
     return int(mod.main(argv) or 0)
 
 

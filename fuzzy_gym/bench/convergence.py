@@ -155,6 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--hunt: must be >= 0, got {args.hunt}")
     if args.plot and not args.hunt:
         parser.error("--plot: only with --hunt")
+    if args.plot and not args.plot.lower().endswith(".png"):
+        parser.error(f"--plot: expected a .png path, got {args.plot}")
     if args.hunt and (args.scenario or args.generated):
         parser.error("--hunt: runs the hunted maps only (leave out --scenario and --generated)")
     if args.hunt:

@@ -642,20 +642,31 @@ class FuzzyNavEnv(gym.Env):
         """Move the disc out of what it overlaps and drop its velocity into it (after a physics
         step with a contact). Chipmunk resolves overlap over several steps, and a motor at
         full force can hold the disc inside meanwhile; this bounds the overlap after every
-        physics step by the collision slop, whatever the speed and acceleration limits."""
-        body = self._body
-        for info in self._space.shape_query(self._disc):
-            cps = info.contact_point_set
-            depth = max((-p.distance for p in cps.points), default=0.0) - self._space.collision_slop
-            if depth <= 0.0:
-                continue
-            nx, ny = cps.normal  # from the disc toward the obstacle
+        physics step by the collision slop, whatever the speed and acceleration limits.
+
+        Depth and direction come from each obstacle's exact distance to the disc's centre
+        (``point_query``; Chipmunk's contact normal is wrong for a centre on the line of an
+        edge next to its corner), the deepest overlap first, re-measured after each move (a
+        seam of two convex parts is not pushed twice)."""
+        body, r, slop = self._body, self._radius, self._space.collision_slop
+        for _ in range(4):
+            deepest, away = 0.0, None
+            for info in self._space.shape_query(self._disc):
+                shape = info.shape
+                if shape is None or shape.sensor or shape.collision_type != _OBSTACLE:
+                    continue
+                near = shape.point_query(body.position)
+                depth = r - near.distance - slop
+                if depth > deepest:
+                    deepest, away = depth, near.gradient  # unit, out of the obstacle
+            if away is None:
+                return
             px, py = body.position
-            body.position = (px - nx * depth, py - ny * depth)
+            body.position = (px + away.x * deepest, py + away.y * deepest)
             vx, vy = body.velocity
-            into = vx * nx + vy * ny
+            into = -(vx * away.x + vy * away.y)
             if into > 0.0:
-                body.velocity = (vx - into * nx, vy - into * ny)
+                body.velocity = (vx + into * away.x, vy + into * away.y)
 
     def _on_contact(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: Any) -> None:
         self._contact = True  # process_collision stays True: the contact is solved

@@ -37,7 +37,7 @@ from numba import njit, prange
 
 from fuzzy_gym.fuzzy.control_law import center_of_gravity_at
 from fuzzy_gym.fuzzy.graph import gr_at
-from fuzzy_gym.fuzzy.guide import guide_target, progress_floor
+from fuzzy_gym.fuzzy.guide import GUIDE_SURFACES, STOPS, guide_target, progress_floor
 from fuzzy_gym.fuzzy.membership import generalized_surface_at
 from fuzzy_gym.fuzzy.rules import (
     attract_to_goal,
@@ -62,12 +62,15 @@ OUT_COLUMNS = ("v_x", "v_y", "den", "avoid", "goal", "drift", "shift", "guide_x"
 def new_scratch(t: FieldTables) -> Scratch:
     """Working arrays for one point at a time, sized for the map's longest lists."""
     c, m = t.max_candidates, t.max_entries
+    # the guide's candidates: per searched surface, per segment listed for it, both ends' stops
+    per_key = max((m - 8) // (2 * TOP), 1)  # tables.field_tables: m = 2 TOP per_key + 8
+    g = GUIDE_SURFACES * 2 * STOPS * per_key + 8
     return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c), np.empty(c),
                    np.empty(c, np.bool_),
                    np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
                    np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
                    np.empty(m, np.int64), np.empty(m, np.int64), np.zeros(len(OUT_COLUMNS)),
-                   np.empty(2 * m), np.empty(2 * m), np.empty(2 * m), np.zeros(len(t.surfaces.owner), np.int64),
+                   np.empty(g), np.empty(g), np.empty(g), np.zeros(len(t.surfaces.owner), np.int64),
                    np.zeros(1, np.int64))
 
 

@@ -31,8 +31,11 @@ keeps ``u`` in reach and in sight (the new sight line is part of the old one), s
 ``Phi`` falls by the step's length: along ``g``, ``Phi`` has no minimum but the goal.
 The floor (:func:`progress_floor`) gives eq. 17's velocity a component of at least
 ``guide_floor * v_att`` along ``g`` where the rules lack it, fading out their part
-across ``g`` as their progress falls to none; where the rules already make that
-progress it changes nothing. Not proved: a velocity with a part across ``g`` can
+across ``g`` (all of it once they lack a quarter of the floor); where the rules
+already make that progress it changes nothing. The contact band and the slow-down
+near the goal come after it: within a quarter of sigma of the two nearest surfaces
+the part into them is removed, and within ``slow_radius`` of the goal every speed
+scales down. Not proved: a velocity with a part across ``g`` can
 carry the point until ``u`` passes out of sight behind a corner (``Phi`` then jumps
 up to the next point's value), and the candidate set changes where the nearest
 surfaces do. The stall hunter (``fuzzy-gym bench convergence --hunt``) checks the
@@ -132,7 +135,8 @@ def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: 
             reach = surf.extent[k] + surf.radius - slack
             if _point_segment2(surf.centroid_x[k], surf.centroid_y[k], px, py, dx, dy, inv) >= reach * reach:
                 continue
-            if segment_distance2(surf, k, px, py, ux, uy) < near2:
+            d2 = segment_distance2(surf, k, px, py, ux, uy)
+            if d2 < near2 or d2 == 0.0:
                 return k
         if i == i_end and j == j_end:
             break
@@ -237,7 +241,7 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
         if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
             n = _candidates(sc, n, br, x, y, sc.cand_id[c], prm.branch_reach)
             searched += 1
-    hidden2 = (surf.radius - prm.sight_slack) ** 2
+    hidden2 = max(surf.radius - prm.sight_slack, 0.0) ** 2
     for _ in range(min(n, MAX_SIGHT_TESTS)):
         pick = 0
         for c in range(1, n):
@@ -252,9 +256,10 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
             d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
             return (ux - x) / d, (uy - y) / d, True
         for c in range(n):
-            if sc.guide_f[c] < math.inf and segment_distance2(surf, blocker, x, y, sc.guide_x[c],
-                                                              sc.guide_y[c]) < hidden2:
-                sc.guide_f[c] = math.inf
+            if sc.guide_f[c] < math.inf:
+                d2 = segment_distance2(surf, blocker, x, y, sc.guide_x[c], sc.guide_y[c])
+                if d2 < hidden2 or d2 == 0.0:
+                    sc.guide_f[c] = math.inf
     return 0.0, 0.0, False
 
 
@@ -263,11 +268,11 @@ def progress_floor(vx: float, vy: float, gx: float, gy: float, floor: float) -> 
     """Eq. 17's velocity given a component of at least ``floor`` m/s along the guide ``g``; and the
     speed added along ``g`` (0 where the rules already make that progress).
 
-    With ``lack = floor - v . g > 0`` the velocity becomes ``v + lack g - lam v_perp``, where
-    ``v_perp`` is its part across ``g`` and ``lam = min(1, lack / floor)``: the part across is
-    faded out as the rules' progress falls from ``floor`` to none, and where the rules lead
-    away from the guide the velocity is ``floor g``. (Kept, that part would carry the point
-    sideways until the guide's node passes out of sight behind the obstacle it slides along.)
+    With ``lack = floor - v . g > 0`` the velocity becomes ``floor g + (1 - lam) v_perp``, where
+    ``v_perp`` is its part across ``g`` and ``lam = min(1, lack / (FADE floor))``: the part across
+    is faded out as the rules' progress falls from ``floor`` to ``(1 - FADE) floor``, and below
+    that the velocity is ``floor g``. (Kept, that part would carry the point sideways until
+    the guide's point passes out of sight behind the obstacle it slides along.)
     """
     along = vx * gx + vy * gy
     lack = floor - along

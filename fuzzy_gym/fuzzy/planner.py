@@ -160,7 +160,7 @@ class FuzzyPlanner:
             slow_radius=float(p.slow_radius), goal_x=float(self.goal[0]), goal_y=float(self.goal[1]),
             product_tnorm=p.tnorm == "product", exponential_reference=p.reference == "exponential",
             gate_goal_region=bool(p.gate_goal_region), guide_floor=float(p.guide_floor * p.v_att),
-            sight_slack=0.05 * float(self.spacing),
+            sight_slack=min(0.05 * float(self.spacing), 0.5 * self.robot_radius),
         )
 
     @property

@@ -71,10 +71,20 @@ def test_hunt_bad_input(capsys):
                          (["bench", "convergence", "--plot", "w.png"], "--plot"),
                          (["bench", "convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot"),
                          (["bench", "convergence", "--guide-floor", "2"], "--guide-floor"),
+                         (["bench", "convergence", "--hunt", "2", "--plot", "worst.xyz"], "--plot"),
                          (["bench", "planner", "--guide-floor", "0"], "--guide-floor")):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert option in err and len(err.strip().splitlines()) == 1
+
+
+def test_hunt_paths_that_start_with_a_dash(tmp_path, monkeypatch, capsys):
+    # the command line hands its options on as --option=value: a value "-a.png" stays a value
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "convergence", "--hunt", "1", "--plot=-a.png", "--json=-h.json"]) == 0
+    assert (tmp_path / "-a.png").stat().st_size > 10_000
+    assert json.loads((tmp_path / "-h.json").read_text())["maps"][0]["map"] == "pocket_c-s0"
+    capsys.readouterr()
 
 
 def test_hunt_of_the_rules_alone_finds_their_stalls(tmp_path):

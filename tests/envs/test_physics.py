@@ -201,5 +201,34 @@ if given is not None:
             x, y, _ = env.unwrapped.robot_pose
             depth, inside = _penetration(x, y, polygons, arena, 0.2)
             assert not inside, f"centre at ({x:.3f}, {y:.3f}) inside an obstacle or outside the arena"
-            assert depth <= 0.1 * 0.2 or flagged, f"{depth:.3f} m into a wall with no contact flagged"
-            assert depth <= 0.1 * 0.2, f"{depth:.3f} m into a wall"
+            assert depth <= 0.1 * 0.2, f"{depth:.3f} m into a wall (contact flagged: {flagged})"
+
+
+def test_push_out_at_a_corner_on_the_line_of_an_edge(make_world):
+    # the centre runs exactly along the line of the box's top edge into its corner: Chipmunk's
+    # contact normal is wrong there (a full radius sideways); the push-out measures the corner
+    box = [[11.0, 5.0], [12.0, 5.0], [12.0, 10.0], [11.0, 10.0]]
+    env = gym.make("FuzzyNav-v0", scenario=make_world([box], arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
+                   collision="penalize")
+    env.reset(seed=0)
+    import shapely
+
+    poly, ys = shapely.Polygon(box), []
+    for _ in range(30):
+        env.step(FORWARD)
+        x, y, _ = env.unwrapped.robot_pose
+        ys.append(y)
+        assert poly.exterior.distance(shapely.Point(x, y)) >= 0.2 - 2e-3 and not poly.covers(shapely.Point(x, y))
+    # no jump sideways (it was a full radius in one physics step); round the corner, frictionless
+    assert max(abs(np.diff([10.0, *ys]))) < 0.05
+
+
+def test_push_out_at_a_seam_pushes_once(make_world):
+    # two boxes sharing the edge x = 10: the disc driven down onto the seam rests on their top
+    left, right = [[9.0, 5.0], [10.0, 5.0], [10.0, 9.0], [9.0, 9.0]], [[10.0, 5.0], [11.0, 5.0], [11.0, 9.0], [10.0, 9.0]]
+    env = gym.make("FuzzyNav-v0", scenario=make_world([left, right], arena=(0, 0, 20, 20), start=(10, 10.5, -np.pi / 2),
+                                                      goal=(3, 3)), collision="penalize", max_accel=50.0)
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(FORWARD)
+    assert env.unwrapped.robot_pose[1] == pytest.approx(9.0 + 0.2, abs=5e-3)  # not pushed out twice (0.04 m)

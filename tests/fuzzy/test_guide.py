@@ -150,3 +150,12 @@ def test_guide_floor_validation():
         with pytest.raises(ValueError, match="guide_floor"):
             FuzzyParams(guide_floor=bad)
     assert FuzzyParams(guide_floor=0).guide_floor == 0
+
+
+def test_sight_lines_are_blocked_for_a_robot_smaller_than_the_slack():
+    # radius 0.04 with a 1 m sampling: a 5 % slack of the sampling would exceed the radius, and
+    # a line through the wall would pass; the slack is at most half the radius
+    s = load_scenario({"name": "tiny", "arena": [0, 0, 20, 20], "robot": {"radius": 0.04, "start": [10, 5, 0]},
+                       "goal": [10, 13], "obstacles": [_rect(5, 9.8, 15, 10.2)]})
+    g, _ = FuzzyPlanner.from_scenario(s, spacing=1.0).guide(np.array([[10.0, 7.0]]))
+    assert g[0, 1] < 0.9  # not straight up through the wall
