@@ -121,7 +121,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scenario", action="append", metavar="NAME",
                         help="a bundled name or a file (repeatable; default: every bundled scenario)")
     parser.add_argument("--generated", type=int, default=0, metavar="N", help="also N generated maps")
-    parser.add_argument("--obstacles", type=int, default=10, help="obstacles per generated map (default 10)")
+    parser.add_argument("--obstacles", type=int, default=None, help="obstacles per generated map (default 10)")
     parser.add_argument("--threads", type=int, default=1,
                         help="threads of the field kernel (default 1: the calling thread only)")
     parser.add_argument("--workers", type=int, default=1, help="processes the maps are spread over (default 1)")
@@ -139,6 +139,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for name in ("spacing", "step"):
         if not getattr(args, name) > 0:
             parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
+    if args.hunt and args.obstacles is not None:
+        parser.error("--obstacles: not with --hunt (each family draws its own)")
+    args.obstacles = 10 if args.obstacles is None else args.obstacles
     if args.generated < 0 or args.obstacles < 0:
         parser.error("--generated and --obstacles: must be >= 0")
     params = {}

@@ -63,6 +63,7 @@ def test_small_hunt_finds_no_stall(tmp_path, capsys):
 
 def test_hunt_bad_input(capsys):
     for argv, option in ((["--hunt", "-1"], "--hunt"), (["--plot", "x.png"], "--plot"),
+                         (["--hunt", "2", "--obstacles", "30"], "--obstacles"),
                          (["--hunt", "2", "--scenario", "u_trap"], "--hunt")):
         with pytest.raises(SystemExit) as exc:
             bench_convergence.main(argv)
