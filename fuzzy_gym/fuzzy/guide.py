@@ -17,7 +17,7 @@ minimum is the goal:
   edge costs its length times ``1 + clearance_weight exp(-clearance / scale)``), so
   the goal, when it is in sight and in reach, is the best point.
 - "Sees": the sight line ``p-u`` keeps the robot radius from every obstacle
-  (:func:`in_sight`: exact, up to ``sight_slack``, 5 % of the boundary sampling).
+  (:func:`in_sight`: exact, up to ``sight_slack``: 5 % of the boundary sampling, at most half the radius).
 - The points ``u``: on the crisp segments bounding the nearest surface's Voronoi
   cell near the point (the branch index Rule III reads; the retraction from the
   nearest obstacle leads to that border), and those of up to three surfaces almost
