@@ -89,12 +89,19 @@ class ScriptedPolicy:
         so an observation that changed while that env did not step (same step count, same
         pose) comes from an env the caller steps instead (``evaluate_policy(FuzzyPolicy(a), b)``)."""
         env = self.unwrapped
-        step, pose = getattr(env, "step_count", None), getattr(env, "robot_pose", None)
-        if step is None or pose is None or observation is None:
+        step = getattr(env, "step_count", None)
+        if step is None or observation is None:
+            return
+        last = self._last_call
+        if last is not None and last[0] != step:  # the usual case, one predict per step: no pose read
+            self._last_call = (step, None, observation)
+            return
+        pose = getattr(env, "robot_pose", None)
+        if pose is None:
             return
         pose = np.array(pose, dtype=float)
-        last, self._last_call = self._last_call, (step, pose, observation)
-        if last is None or last[0] != step or not np.array_equal(last[1], pose):
+        self._last_call = (step, pose, observation)
+        if last is None or last[1] is None or not np.array_equal(last[1], pose):
             return
         same = (all(np.array_equal(last[2][k], observation[k]) for k in observation)
                 if isinstance(observation, dict) and isinstance(last[2], dict)

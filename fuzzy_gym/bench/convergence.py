@@ -73,6 +73,15 @@ def _results(fn, jobs, workers: int):
         yield from pool.map(fn, jobs)
 
 
+def _write_figures(args, benchmark: str, wall: float, rows: list[dict[str, Any]]) -> None:
+    """The run's settings and per-map rows as JSON, where ``--json`` asks for them."""
+    if args.json:
+        write_json(args.json, {"benchmark": benchmark, "spacing": args.spacing, "step": args.step,
+                               "planner_params": args.params, "threads": args.threads, "workers": args.workers,
+                               "wall_s": wall, "python": platform.python_version(), "numpy": np.__version__,
+                               "maps": rows})
+
+
 def _hunt(args) -> int:
     from fuzzy_gym.bench.families import FAMILIES
 
@@ -106,11 +115,7 @@ def _hunt(args) -> int:
         from fuzzy_gym.bench.hunt import plot_worst
 
         plot_worst(rows, args.plot, args.params)
-    if args.json:
-        write_json(args.json, {"benchmark": "convergence-hunt", "spacing": args.spacing, "step": args.step,
-                               "planner_params": args.params,
-                               "threads": args.threads, "workers": args.workers, "wall_s": wall,
-                               "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
+    _write_figures(args, "convergence-hunt", wall, rows)
     return 0
 
 
@@ -197,11 +202,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     reached = sum(r["reached_fraction"] * r["starts"] for r in rows)
     print(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%  ({wall:.1f} s wall, "
           f"{args.workers} worker{'s' if args.workers > 1 else ''})")
-    if args.json:
-        write_json(args.json, {"benchmark": "convergence", "spacing": args.spacing, "step": args.step,
-                               "planner_params": args.params,
-                               "threads": args.threads, "workers": args.workers, "wall_s": wall,
-                               "python": platform.python_version(), "numpy": np.__version__, "maps": rows})
+    _write_figures(args, "convergence", wall, rows)
     return 0
 
 

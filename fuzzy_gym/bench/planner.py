@@ -270,26 +270,28 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     # --- velocity ---------------------------------------------------------------------------
     sc30 = maps[30]
-    p30 = FuzzyPlanner.from_scenario(sc30)
     pts = free_points(sc30, 10_000, seed=args.seed)
     singles = pts[: min(args.calls, len(pts))]
-    for q in singles[:50]:
-        p30.velocity(q)  # warm up
-    one = []
-    for q in singles:
-        t0 = time.perf_counter_ns()
-        p30.velocity(q)
-        one.append(time.perf_counter_ns() - t0)
-    one_us = statistics.median(one) / 1e3
-    p30.velocity(pts)
-    batch_s, batch_runs = _time(lambda: p30.velocity(pts), args.repeat)
-    out["velocity"] = {"obstacles": 30, "one_point_us_median": one_us,
-                       "one_point_us_p90": float(np.percentile(one, 90)) / 1e3, "calls": len(one),
-                       "points_10000_ms": 1e3 * batch_s, "runs_ms": [1e3 * r for r in batch_runs]}
-    print(f"{'planner.velocity, 30 obstacles':40s}")
-    label = f"  one point (median of {len(one)} calls)"
-    print(f"{label:40s} {one_us:10.1f} us")
-    print(f"{'  10,000 points in one call':40s} {1e3 * batch_s:10.1f} ms")
+    print(f"{'planner.velocity, 30 obstacles':40s} {'floor':>10s} {'guide_floor=0':>14s}")
+    rows = {}
+    for key, floor in (("velocity", None), ("velocity_rules_only", 0.0)):  # the guide's floor, then without
+        p30 = FuzzyPlanner.from_scenario(sc30) if floor is None else FuzzyPlanner.from_scenario(sc30, guide_floor=floor)
+        for q in singles[:50]:
+            p30.velocity(q)  # warm up
+        one = []
+        for q in singles:
+            t0 = time.perf_counter_ns()
+            p30.velocity(q)
+            one.append(time.perf_counter_ns() - t0)
+        p30.velocity(pts)
+        batch_s, batch_runs = _time(lambda p=p30: p.velocity(pts), args.repeat)
+        rows[key] = (statistics.median(one) / 1e3, 1e3 * batch_s)
+        out[key] = {"obstacles": 30, "one_point_us_median": rows[key][0],
+                    "one_point_us_p90": float(np.percentile(one, 90)) / 1e3, "calls": len(one),
+                    "points_10000_ms": rows[key][1], "runs_ms": [1e3 * r for r in batch_runs]}
+    label = f"  one point (median of {len(singles)} calls)"
+    print(f"{label:40s} {rows['velocity'][0]:7.1f} us {rows['velocity_rules_only'][0]:11.1f} us")
+    print(f"{'  10,000 points in one call':40s} {rows['velocity'][1]:7.1f} ms {rows['velocity_rules_only'][1]:11.1f} ms")
     print()
 
     # --- per-point cost at fixed density ----------------------------------------------------
