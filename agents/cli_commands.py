@@ -29,11 +29,11 @@ def _add_bench(sub) -> None:
     p = sub.add_parser("bench", help="run a benchmark and print its figures")
     p.add_argument(
         "what",
-        choices=["env", "planner", "train", "convergence"],
+        choices=["env", "planner", "train", "convergence", "limits"],
         help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings; "
         "train: env steps/s of PPO training with 4 envs, pure and residual; convergence: share of "
         "a 0.5 m grid of free starts from which the fuzzy field reaches the goal, per bundled map "
-        "(or per hunted map with --hunt)",
+        "(or per hunted map with --hunt); limits: time and memory of the planner and the oracle on large maps",
     )
     p.add_argument(
         "--steps",

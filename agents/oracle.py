@@ -25,11 +25,11 @@ margin); ``join="mitre"`` gives sharp corners, exact for axis-aligned boxes.
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
-import networkx as nx
 import numpy as np
 import shapely
 from shapely.geometry import Point, Polygon, box
@@ -93,10 +93,16 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class VisibilityGraph:
-    """Reflex vertices of the free space and the bitangent edges between them.
+    """Reflex vertices of the free space, searched by A* over their bitangent edges.
 
-    Build once per obstacle set (:func:`visibility_graph` caches it); then
-    :meth:`shortest_path` connects any start and goal in ``O(n)`` cover tests.
+    The edges are not built up front (all pairs of ``n`` vertices is ``n^2 / 2`` tests: 7.7 GB
+    and 53 s for 500 squares): :meth:`shortest_path` runs A* from the start with the straight
+    distance to the goal as heuristic (admissible and consistent, so the first time the goal
+    is reached is the shortest path), and when it expands a vertex it tests the bitangent
+    condition against every vertex in one numpy call, then the cover test only for the
+    neighbours that would improve their best cost and can still beat the best route to the
+    goal found so far (one vectorised shapely call). The result is the Dijkstra path on the
+    full visibility graph: same edges, same weights.
     """
 
     def __init__(self, arena, obstacles, clearance: float, join: str = "round", quad_segs: int = 4):
@@ -106,8 +112,9 @@ class VisibilityGraph:
             arena, obstacles, max(clearance - _EPS, 0.0), join, quad_segs
         )
         shapely.prepare(self.free_test)
-        nodes, prev, nxt = [], [], []
-        for part in getattr(self.free, "geoms", [self.free]):
+        self.parts = np.asarray(shapely.get_parts(self.free), dtype=object)
+        nodes, prev, nxt, part_of = [], [], [], []
+        for k, part in enumerate(self.parts):
             if part.is_empty:
                 continue
             part = _orient_left(part)
@@ -122,20 +129,11 @@ class VisibilityGraph:
                 nodes.append(v[reflex])
                 prev.append(p[reflex])
                 nxt.append(n[reflex])
+                part_of.append(np.full(int(reflex.sum()), k))
         self.nodes = np.concatenate(nodes) if nodes else np.zeros((0, 2))
         self._prev = np.concatenate(prev) if prev else np.zeros((0, 2))
         self._next = np.concatenate(nxt) if nxt else np.zeros((0, 2))
-        self.graph = nx.Graph()
-        self.graph.add_nodes_from(range(len(self.nodes)))
-        n = len(self.nodes)
-        if n >= 2:
-            i, j = np.triu_indices(n, k=1)
-            keep = self._tangent(i, self.nodes[j]) & self._tangent(j, self.nodes[i])
-            i, j = i[keep], j[keep]
-            ok = self._visible(self.nodes[i], self.nodes[j])
-            i, j = i[ok], j[ok]
-            w = np.linalg.norm(self.nodes[i] - self.nodes[j], axis=1)
-            self.graph.add_weighted_edges_from(zip(i.tolist(), j.tolist(), w.tolist(), strict=True))
+        self.node_part = np.concatenate(part_of) if part_of else np.zeros(0, int)
 
     def _tangent(self, idx: np.ndarray, towards: np.ndarray) -> np.ndarray:
         """Whether the segment from node ``idx`` to ``towards`` leaves both neighbours on one side."""
@@ -151,7 +149,7 @@ class VisibilityGraph:
     def _visible(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         if len(a) == 0:
             return np.zeros(0, dtype=bool)
-        lines = shapely.linestrings(np.stack([a, b], axis=1))
+        lines = shapely.linestrings(np.stack(np.broadcast_arrays(a, b), axis=1))
         return shapely.covers(self.free_test, lines)
 
     def _entry(self, xy: np.ndarray) -> tuple[np.ndarray, float]:
@@ -163,6 +161,10 @@ class VisibilityGraph:
         q = np.array([q.x, q.y])
         return q, float(np.linalg.norm(q - xy))
 
+    def _part(self, xy: np.ndarray) -> int:
+        """The free-space component holding ``xy`` (a point of the free space)."""
+        return int(np.argmin(shapely.distance(self.parts, Point(xy))))
+
     def shortest_path(self, start, goal) -> np.ndarray | None:
         """Shortest polyline ``(k, 2)`` from ``start`` to ``goal``, or ``None`` if there is none."""
         s0, g0 = np.asarray(start, dtype=float)[:2], np.asarray(goal, dtype=float)[:2]
@@ -173,30 +175,64 @@ class VisibilityGraph:
         if self._visible(s[None], g[None])[0]:
             pts = [s0, s, g, g0]
         else:
-            graph = self.graph.copy()
-            n = len(self.nodes)
-            idx = np.arange(n)
-            for label, xy in (("s", s), ("g", g)):
-                if n == 0:
-                    break
-                cand = idx[self._tangent(idx, np.broadcast_to(xy, (n, 2)))]
-                vis = cand[self._visible(np.broadcast_to(xy, (len(cand), 2)), self.nodes[cand])]
-                w = np.linalg.norm(self.nodes[vis] - xy, axis=1)
-                graph.add_weighted_edges_from(
-                    (label, int(k), float(d)) for k, d in zip(vis, w, strict=True)
-                )
-            if "s" not in graph or "g" not in graph:
+            route = self._search(s, g)
+            if route is None:
                 return None
-            try:
-                route = nx.dijkstra_path(graph, "s", "g")
-            except nx.NetworkXNoPath:
-                return None
-            pts = [s0, s, *(self.nodes[k] for k in route[1:-1]), g, g0]
+            pts = [s0, s, *self.nodes[route], g, g0]
         out = [pts[0]]
         for q in pts[1:]:
             if np.linalg.norm(q - out[-1]) > 1e-12:
                 out.append(q)
         return np.asarray(out, dtype=float)
+
+    def _search(self, s: np.ndarray, g: np.ndarray) -> list[int] | None:
+        """A* from ``s`` to ``g`` (``g`` not in sight of ``s``): the inner vertices, or ``None``."""
+        part = self._part(s)
+        if part != self._part(g):
+            return None
+        idx = np.flatnonzero(self.node_part == part)  # the vertices of the start's component
+        if len(idx) == 0:
+            return None
+        pos = self.nodes[idx]
+        h = np.linalg.norm(pos - g, axis=1)  # the heuristic: straight to the goal
+        best = np.full(len(idx), np.inf)
+        parent = np.full(len(idx), -1)
+        closed = np.zeros(len(idx), bool)
+        to_goal = self._tangent(idx, np.broadcast_to(g, (len(idx), 2)))
+        bound, last = np.inf, -1  # the best route to the goal found so far, via vertex `last`
+        heap: list[tuple[float, float, int]] = []
+
+        def relax(v: int, xy: np.ndarray, cost: float, cand: np.ndarray) -> None:
+            d = np.linalg.norm(pos[cand] - xy, axis=1)
+            new = cost + d
+            better = (new < best[cand]) & (new + h[cand] < bound)
+            cand, new = cand[better], new[better]
+            cand_ok = self._visible(xy[None], pos[cand])
+            for w, c in zip(cand[cand_ok].tolist(), new[cand_ok].tolist(), strict=True):
+                if c < best[w]:
+                    best[w], parent[w] = c, v
+                    heapq.heappush(heap, (c + h[w], c, w))
+
+        relax(-1, s, 0.0, np.flatnonzero(self._tangent(idx, np.broadcast_to(s, (len(idx), 2)))))
+        while heap:
+            f, cost, v = heapq.heappop(heap)
+            if f >= bound:
+                break
+            if closed[v] or cost > best[v]:
+                continue
+            closed[v] = True
+            if to_goal[v] and cost + h[v] < bound and self._visible(pos[v][None], g[None])[0]:
+                bound, last = cost + h[v], v
+            cand = np.flatnonzero(~closed)
+            at_v = np.full(len(cand), idx[v])
+            cand = cand[self._tangent(at_v, pos[cand]) & self._tangent(idx[cand], np.broadcast_to(pos[v], (len(cand), 2)))]
+            relax(v, pos[v], cost, cand)
+        if last < 0:
+            return None
+        route = [last]
+        while parent[route[-1]] >= 0:
+            route.append(int(parent[route[-1]]))
+        return idx[route[::-1]].tolist()
 
 
 @lru_cache(maxsize=32)

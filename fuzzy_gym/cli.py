@@ -14,6 +14,7 @@ import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
+from fuzzy_gym.fuzzy.limits import check_planner_size, sample_spacing
 from fuzzy_gym.scenario import ScenarioError, load_scenario
 
 
@@ -88,6 +89,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             status = 2
         else:
             print(f"ok {s.name}")
+            try:  # valid for the env; the planner's caps are said, not an error
+                check_planner_size(s.arena, s.obstacles, sample_spacing(s.robot_radius))
+            except ScenarioError as exc:
+                print(f"warning: {path}: {exc} (the env runs this map; the fuzzy planner refuses it)",
+                      file=sys.stderr)
     return status
 
 

@@ -34,6 +34,8 @@ from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 __all__ = [
+    "free_space",
+    "connected",
     "Scenario",
     "ScenarioError",
     "load_scenario",
@@ -102,12 +104,7 @@ class Scenario:
         The arena shrunk by ``radius + margin`` minus every obstacle inflated
         by ``radius + margin`` (the paper's note: robot size added to obstacles).
         """
-        r = self.robot_radius + margin
-        inner = self.arena_box().buffer(-r, join_style="mitre")
-        if not self.obstacles:
-            return inner
-        inflated = unary_union([p.buffer(r) for p in self.obstacle_polygons()])
-        return inner.difference(inflated)
+        return free_space(self.arena, self.obstacles, self.robot_radius + margin)
 
     @property
     def start_xy(self) -> np.ndarray:
@@ -252,6 +249,22 @@ def _parse(data: Any) -> Scenario:
     return scenario
 
 
+def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:
+    """The points a disc of radius ``clearance`` may centre on: the arena shrunk by it minus
+    every obstacle (a vertex list) grown by it."""
+    inner = box(*arena).buffer(-clearance, join_style="mitre")
+    if len(obstacles) == 0:
+        return inner
+    inflated = unary_union([Polygon(np.asarray(v, dtype=float)).buffer(clearance) for v in obstacles])
+    return inner.difference(inflated)
+
+
+def connected(free: shapely.Geometry, a, b, tol: float = 1e-9) -> bool:
+    """Whether points ``a`` and ``b`` lie in one component of the free space ``free``."""
+    pa, pb = Point(float(a[0]), float(a[1])), Point(float(b[0]), float(b[1]))
+    return any(part.distance(pa) <= tol and part.distance(pb) <= tol for part in getattr(free, "geoms", [free]))
+
+
 def _check_placement(s: Scenario) -> None:
     """Start and goal inside the arena, clear of obstacles, in one free component."""
     xmin, ymin, xmax, ymax = s.arena
@@ -274,12 +287,7 @@ def _check_placement(s: Scenario) -> None:
                     field_name,
                     f"{where} obstacles[{i}], closer than the robot radius ({s.robot_radius:g})",
                 )
-    free = s.free_space()
-    parts = list(getattr(free, "geoms", [free]))
-    start_p, goal_p = Point(s.start[:2]), Point(s.goal)
-    tol = 1e-9
-    comp = [i for i, g in enumerate(parts) if g.distance(start_p) <= tol]
-    if not comp or parts[comp[0]].distance(goal_p) > tol:
+    if not connected(s.free_space(), s.start[:2], s.goal):
         raise ScenarioError(
             "goal",
             "cannot be reached from the start: start and goal lie in different components of the "

@@ -28,3 +28,15 @@ def test_bad_arguments_one_line_exit_2(tmp_path, capsys, argv, words):
     out, err = capsys.readouterr()
     assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
     assert sorted(q.name for q in tmp_path.iterdir()) == ["a_file"]  # refused before writing anything
+
+
+def test_validate_warns_of_a_map_the_planner_refuses(tmp_path, capsys):
+    big = tmp_path / "big.yaml"
+    big.write_text("name: big\narena: [0, 0, 1000, 1000]\nrobot: {radius: 0.2, start: [10, 10, 0]}\ngoal: [20, 20]\n")
+    small = tmp_path / "small.yaml"
+    small.write_text("name: small\narena: [0, 0, 100, 100]\nrobot: {radius: 0.2, start: [10, 10, 0]}\ngoal: [20, 20]\n")
+    assert main(["validate", str(big), str(small)]) == 0  # valid for the env
+    out, err = capsys.readouterr()
+    assert out == "ok big\nok small\n"
+    assert err.count("\n") == 1 and err.startswith(f"warning: {big}: arena: 1,000,000 m^2 is more than the fuzzy "
+                                                   "planner's limit")

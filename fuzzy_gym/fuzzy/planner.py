@@ -17,12 +17,21 @@ from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
 from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
 from fuzzy_gym.fuzzy.graph import BranchIndex, CrispGraph, build_crisp_graph
+from fuzzy_gym.fuzzy.limits import GRID_CELL, check_planner_size, sample_spacing
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
-from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, load_scenario
+from fuzzy_gym.scenario import (
+    Scenario,
+    ScenarioError,
+    _polygon,
+    connected,
+    free_space,
+    load_scenario,
+)
 
 __all__ = ["FuzzyPlanner"]
 
+REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
 _SIMPLIFY = 0.05  # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 
 
@@ -71,10 +80,12 @@ class FuzzyPlanner:
     of the crisp graph (eq. 15) and one Rule IV per surface bordering the
     goal's region (eq. 16), combined by centre of gravity (eq. 17).
 
-    Parameters are those of :class:`FuzzyParams`, passed as keywords.
+    Parameters are those of :class:`FuzzyParams`, passed as keywords. With ``start`` (a point),
+    a goal that cannot be reached from it (the obstacles enclose one of them) is refused.
     """
 
-    def __init__(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None = None):
+    def __init__(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None = None,
+                 start=None):
         if params is not None and not isinstance(params, FuzzyParams):
             raise TypeError(f"params: expected a FuzzyParams (or use from_scenario(..., **params)), got {params!r}")
         self.params = params or FuzzyParams()
@@ -93,7 +104,10 @@ class FuzzyPlanner:
         self.obstacles = [np.asarray(_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
         for i, verts in enumerate(self.obstacles):
             self._check_clear_of_goal(verts, f"obstacles[{i}]")
-        self.spacing = self.params.spacing or max(self.robot_radius / 2.0, 0.02)
+        if start is not None:
+            self._check_reachable(self.obstacles, start, "start")
+        self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
+        check_planner_size(self.arena, self.obstacles, self.spacing)
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
         self._widths: tuple[float, float, float] | None = None
@@ -122,7 +136,7 @@ class FuzzyPlanner:
             )
         sigma = self._widths[0]
         self.sigma_goal = self._widths[1]
-        cell = 0.5
+        cell = GRID_CELL
         self._surface_grid = CandidateGrid.for_surfaces(
             self.surfaces, self.arena,
             # Rule I acts within sigma; the nearest surface of a free point is at most the largest
@@ -133,8 +147,13 @@ class FuzzyPlanner:
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
+        # cells grow with the reach: a segment is listed in about (2 reach / cell)^2 cells, so a
+        # fixed cell made the index grow with the square of the largest clearance (open arenas);
+        # a cell lists every segment within reach of any of its points, so a larger one only adds
+        # segments that the field skips as out of reach (the same field)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
-                                     cell=2 * cell, tolerance=_SIMPLIFY * self.spacing)
+                                     cell=max(2 * cell, self._branch_reach / REACH_CELLS),
+                                     tolerance=_SIMPLIFY * self.spacing)
         self._tables = self._pack_tables()
 
     def __getstate__(self) -> dict:
@@ -173,8 +192,11 @@ class FuzzyPlanner:
         """Reach of the tail of Eq (Fig. 7), in metres of surface-distance difference."""
         return self._widths[2]
 
-    def add_obstacle(self, vertices) -> None:
+    def add_obstacle(self, vertices, robot=None) -> None:
         """Add an obstacle at any time: its Rule I surfaces, the graph and the edge directions.
+
+        With ``robot`` (the robot's position), an obstacle that closes every way from there to
+        the goal is refused (``ScenarioError``), as is one within the robot radius of the goal.
 
         The obstacle's convex parts are appended to the surfaces (the others
         are kept, not decomposed again). The Voronoi diagram behind the crisp
@@ -187,9 +209,34 @@ class FuzzyPlanner:
         """
         verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
         self._check_clear_of_goal(verts, "obstacle")
+        check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
+        if robot is not None:
+            self._check_reachable([*self.obstacles, verts], robot, "obstacle")
         self.obstacles.append(verts)
         self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
         self._rebuild_graph(added=verts)
+
+    def reachable(self, points) -> np.ndarray:
+        """``(n,)`` bool: whether the robot's disc can go from each of ``(n, 2)`` points to the goal
+        (one component of the free space: the arena shrunk and the obstacles grown by the radius)."""
+        free = free_space(self.arena, self.obstacles, self.robot_radius)
+        goal_part = [g for g in getattr(free, "geoms", [free]) if g.distance(shapely.Point(*self.goal)) <= 1e-9]
+        pts = shapely.points(self._points(points))
+        if not goal_part:
+            return np.zeros(len(pts), bool)
+        return shapely.distance(goal_part[0], pts) <= 1e-9
+
+    def _check_reachable(self, obstacles: list, point, field: str) -> None:
+        """``ScenarioError`` on ``field`` when ``point`` and the goal lie in different components of
+        the free space of ``obstacles``."""
+        xy = np.asarray(point, dtype=float).reshape(-1)[:2]
+        if not (len(xy) == 2 and np.all(np.isfinite(xy))):
+            raise ValueError(f"{field}: expected a finite point (x, y), got {point!r}")
+        if not connected(free_space(self.arena, obstacles, self.robot_radius), xy, self.goal):
+            if field == "obstacle":
+                raise ScenarioError(field, f"closes every way from the robot at ({xy[0]:g}, {xy[1]:g}) to the goal")
+            raise ScenarioError(field, f"cannot reach the goal from ({xy[0]:g}, {xy[1]:g}): they lie in different "
+                                       f"components of the free space (the obstacles enclose one of them)")
 
     def _check_clear_of_goal(self, verts: np.ndarray, field: str) -> None:
         """An obstacle within the robot radius of the goal makes it unreachable: the field would

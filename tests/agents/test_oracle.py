@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString, Point, Polygon
 
 from agents.oracle import OracleParams, OraclePolicy, optimal_length, shortest_path
 from fuzzy_gym import load_scenario
@@ -151,3 +151,60 @@ def test_oracle_replans_when_an_obstacle_is_added():
             break
     assert info["is_success"] and contacts == 0
     assert np.max(np.abs(agent.path[:, 1] - 10.0)) > 5.0  # the new path goes round the wall
+
+
+def _dijkstra_on_every_visible_pair(vg, start, goal):
+    """The reference: Dijkstra over every pair of free-space vertices (and start and goal) whose
+    segment the free space covers, no bitangent filter, no A*."""
+    import networkx as nx
+    import shapely
+
+    pts = np.r_[vg.nodes, [start], [goal]]
+    i, j = np.triu_indices(len(pts), k=1)
+    ok = shapely.covers(vg.free_test, shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)))
+    g = nx.Graph()
+    g.add_weighted_edges_from(zip(i[ok].tolist(), j[ok].tolist(),
+                                  np.linalg.norm(pts[i[ok]] - pts[j[ok]], axis=1).tolist(), strict=True))
+    try:
+        return nx.dijkstra_path_length(g, len(pts) - 2, len(pts) - 1)
+    except (nx.NetworkXNoPath, nx.NodeNotFound):
+        return None
+
+
+@pytest.mark.parametrize("name", ["u_trap", "nested_trap", "clutter_b", "goal_in_pocket"])
+def test_a_star_finds_the_shortest_path_of_the_full_visibility_graph(name):
+    from agents.oracle import VisibilityGraph
+
+    s = load_scenario(name)
+    vg = VisibilityGraph(s.arena, s.obstacles, s.robot_radius + OracleParams().margin)
+    rng = np.random.default_rng(1)
+    starts = [s.start[:2], *rng.uniform(s.arena[:2], s.arena[2:], (6, 2))]
+    checked = 0
+    for start in starts:
+        if not vg.free_test.covers(Point(start)):
+            continue
+        path = vg.shortest_path(start, s.goal)
+        want = _dijkstra_on_every_visible_pair(vg, start, s.goal)
+        got = None if path is None else float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        assert (got is None) == (want is None)
+        if want is not None:
+            assert got == pytest.approx(want, abs=1e-9)
+            checked += 1
+    assert checked >= 3
+
+
+def test_oracle_memory_on_500_squares_is_bounded():
+    """All pairs of its 10,000 vertices took 7.7 GB and 53 s; A* expands a few hundred."""
+    import tracemalloc
+
+    from fuzzy_gym.bench.limits import squares_map
+
+    s = squares_map(500, seed=0)
+    tracemalloc.start()
+    try:
+        length = optimal_length(s)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert length == pytest.approx(141.294, abs=1e-3)  # the straight diagonal is 141.14 m
+    assert peak < 100e6

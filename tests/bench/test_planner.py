@@ -33,3 +33,11 @@ def test_bench_planner_main_writes_json(tmp_path, capsys):
     assert np.isclose(data["fixed_density"][0]["arena_side_m"], 20 * np.sqrt(10 / 30))
     assert data["add_obstacle"]["add_ms"] > 0 and data["velocity"]["points_10000_ms"] > 0
     assert data["policy_env"]["steps"] == 20
+
+
+def test_bench_limits_case_runs_in_its_own_process():
+    from fuzzy_gym.bench.limits import CASES, run_case
+
+    r = run_case(CASES["planner, empty 1 km x 1 km arena"])
+    assert r["refused"].startswith("arena: 1,000,000 m^2")
+    assert r["peak_rss_mb"] > 50 and r["seconds"] >= 0

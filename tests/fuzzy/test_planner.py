@@ -323,3 +323,21 @@ def test_planner_refuses_an_obstacle_at_the_goal():
     assert len(p.obstacles) == 0  # refused before anything changed
     p.add_obstacle([[10.3, 9.0], [11.0, 9.0], [11.0, 11.0], [10.3, 11.0]])  # 0.3 m away: fine
     assert len(p.obstacles) == 1
+
+
+def test_planner_refuses_an_enclosed_goal_given_the_start_or_the_robot():
+    """The field stalled (v = 0) in an enclosed goal's pocket; with the start or the robot's
+    position the planner can tell, and refuses before anything changes."""
+    # a room around the goal in two halves, 0.2 m apart (narrower than the robot's 0.4 m)
+    parts = [[[8, 8], [9.9, 8], [9.9, 8.6], [8.6, 8.6], [8.6, 11.4], [9.9, 11.4], [9.9, 12], [8, 12]],
+             [[10.1, 8], [12, 8], [12, 12], [10.1, 12], [10.1, 11.4], [11.4, 11.4], [11.4, 8.6], [10.1, 8.6]]]
+    with pytest.raises(ScenarioError, match=r"^start: cannot reach the goal from \(2, 2\)"):
+        FuzzyPlanner(parts, (0, 0, 20, 20), (10, 10), 0.2, start=(2, 2))
+    FuzzyPlanner(parts, (0, 0, 20, 20), (10, 10), 0.2, start=(9.5, 9.5))  # inside the room: fine
+    p = FuzzyPlanner(parts[:1], (0, 0, 20, 20), (10, 10), 0.2)  # the room's left half: open
+    assert p.reachable([[2.0, 2.0], [9.5, 9.5]]).tolist() == [True, True]
+    with pytest.raises(ScenarioError, match=r"^obstacle: closes every way from the robot at \(2, 2\) to the goal"):
+        p.add_obstacle(parts[1], robot=(2, 2))
+    assert len(p.obstacles) == 1  # refused before anything changed
+    p.add_obstacle(parts[1])  # without the robot's position nothing can be told
+    assert p.reachable([[2.0, 2.0], [9.5, 9.5]]).tolist() == [False, True]

@@ -1,0 +1,64 @@
+"""How large a map the fuzzy planner takes: its work is bounded up front.
+
+The planner's construction samples every boundary (arena walls and obstacles) every
+``spacing`` metres (the crisp graph is the Voronoi diagram of those samples) and lays grids
+of 0.5 m cells over the arena (the surfaces each point can face). Time and memory grow with
+the number of samples and of cells, so both are capped; a map beyond a cap is refused before
+any work, with the field, the count and the cap (:func:`check_planner_size`).
+
+Measured on a 2-core VM (README, "Reliability"): an empty 500 m x 500 m arena (the area
+cap, 20,000 samples) builds in about 2.5 s and 0.4 GB; 300 obstacles in 200 m x 200 m
+(33,000 samples) in about 4 s and 0.5 GB.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fuzzy_gym.scenario import ScenarioError
+
+__all__ = ["sample_spacing", "MAX_ARENA_AREA", "MAX_BOUNDARY_SAMPLES", "GRID_CELL", "boundary_samples", "check_planner_size"]
+
+GRID_CELL = 0.5  # m, the cell of the planner's surface grids
+MAX_ARENA_AREA = 250_000.0  # m^2 (500 m x 500 m): 1,000,000 cells of GRID_CELL
+MAX_BOUNDARY_SAMPLES = 100_000  # boundary samples of the crisp graph's Voronoi diagram
+
+
+def sample_spacing(robot_radius: float, spacing: float | None = None) -> float:
+    """The boundary sampling of the crisp graph: ``spacing`` if given, else half the robot
+    radius, and not below 2 cm (:class:`~fuzzy_gym.FuzzyParams`' ``spacing``)."""
+    return float(spacing) if spacing else max(float(robot_radius) / 2.0, 0.02)
+
+
+def _perimeter(vertices: np.ndarray) -> float:
+    v = np.asarray(vertices, dtype=float)
+    return float(np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1).sum())
+
+
+def boundary_samples(arena, obstacles, spacing: float) -> int:
+    """About how many boundary samples the crisp graph needs: the walls' and the obstacles'
+    perimeters over ``spacing`` (one sample per ``spacing`` metres, each vertex one more)."""
+    xmin, ymin, xmax, ymax = (float(x) for x in arena)
+    total = 2.0 * ((xmax - xmin) + (ymax - ymin)) / spacing + 4
+    for v in obstacles:
+        total += _perimeter(v) / spacing + len(v)
+    return int(math.ceil(total))
+
+
+def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None:
+    """Refuse a map the planner cannot build within its caps (``ScenarioError`` naming ``arena``
+    or ``obstacles``, with the count and the cap); ``added`` names the obstacle being added
+    (``obstacle``) rather than the map."""
+    xmin, ymin, xmax, ymax = (float(x) for x in arena)
+    area = (xmax - xmin) * (ymax - ymin)
+    if area > MAX_ARENA_AREA:
+        raise ScenarioError("arena", f"{area:,.0f} m^2 is more than the fuzzy planner's limit of "
+                                     f"{MAX_ARENA_AREA:,.0f} m^2 (500 m x 500 m: its grids of {GRID_CELL} m "
+                                     f"cells would need {math.ceil(area / GRID_CELL ** 2):,} cells)")
+    n = boundary_samples(arena, obstacles, spacing)
+    if n > MAX_BOUNDARY_SAMPLES:
+        field = "obstacle" if added else "obstacles"
+        raise ScenarioError(field, f"the walls and obstacles need {n:,} boundary samples at {spacing:g} m "
+                                   f"spacing, more than the fuzzy planner's limit of {MAX_BOUNDARY_SAMPLES:,}")

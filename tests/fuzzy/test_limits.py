@@ -1,0 +1,59 @@
+"""The planner's size limits, and its memory bounded by the map's content, not its area."""
+
+import numpy as np
+import pytest
+
+import fuzzy_gym.fuzzy.planner as planner_module
+from fuzzy_gym import FuzzyParams, FuzzyPlanner, ScenarioError, generate_scenario, load_scenario
+from fuzzy_gym.fuzzy.limits import MAX_BOUNDARY_SAMPLES, boundary_samples, check_planner_size
+
+
+def test_an_arena_beyond_the_area_limit_is_refused_before_any_work():
+    # this arena took 33 s and 7.3 GB before it was refused
+    with pytest.raises(ScenarioError, match=r"^arena: 1,000,000 m\^2 is more than the fuzzy planner's limit "
+                                            r"of 250,000 m\^2 .*4,000,000 cells"):
+        FuzzyPlanner([], (0, 0, 1000, 1000), (990, 990), 0.2)
+    check_planner_size((0, 0, 500, 500), [], 0.1)  # the limit itself is accepted
+    with pytest.raises(ScenarioError, match="^arena"):
+        check_planner_size((0, 0, 500, 500.01), [], 0.1)
+
+
+def test_boundary_samples_count_the_walls_and_the_obstacles():
+    square = [[1, 1], [3, 1], [3, 3], [1, 3]]  # perimeter 8 m
+    assert boundary_samples((0, 0, 20, 10), [], 0.1) == 600 + 4
+    assert boundary_samples((0, 0, 20, 10), [square], 0.1) == 600 + 4 + 80 + 4
+
+
+def test_too_many_boundary_samples_are_refused_by_the_planner_and_by_add_obstacle():
+    with pytest.raises(ScenarioError, match=r"^obstacles: the walls and obstacles need 120,004 boundary samples "
+                                            r"at 0.01 m spacing, more than the fuzzy planner's limit of 100,000"):
+        FuzzyPlanner([], (0, 0, 300, 300), (150, 150), 0.2, FuzzyParams(spacing=0.01))
+    p = FuzzyPlanner([], (0, 0, 20, 20), (19.5, 19.5), 0.04)  # spacing 0.02 m: 4,004 samples
+    # a comb of 70 teeth 16.8 m tall: about 2,350 m of boundary, 117,000 samples
+    comb = [[1.0, 1.0], [15.0, 1.0]]
+    for k in reversed(range(70)):
+        x = 1.0 + 0.2 * k
+        comb += [[x + 0.1, 18.0], [x, 18.0]] if k == 69 else [[x + 0.2, 1.2], [x + 0.1, 1.2], [x + 0.1, 18.0],
+                                                               [x, 18.0]]
+    comb[2:4] = [[15.0, 1.2], [14.9, 1.2]]  # the base's right end
+    assert boundary_samples(p.arena, [comb], p.spacing) > MAX_BOUNDARY_SAMPLES
+    with pytest.raises(ScenarioError, match=r"^obstacle: the walls and obstacles need"):
+        p.add_obstacle(comb)
+    assert p.obstacles == []  # refused before anything changed
+
+
+@pytest.mark.parametrize("scenario", ["indoor", "clutter_a", 3])
+def test_the_branch_index_cell_does_not_change_the_field(monkeypatch, scenario):
+    """A cell lists every crisp segment within reach of any of its points, so a larger cell (the
+    bound on memory for open maps) only adds segments the field skips: the same field bit for bit."""
+    s = load_scenario(scenario) if isinstance(scenario, str) else generate_scenario(scenario, n_obstacles=30)
+    rng = np.random.default_rng(0)
+    points = rng.uniform(s.arena[:2], s.arena[2:], (3000, 2))
+    default = FuzzyPlanner.from_scenario(s)
+    monkeypatch.setattr(planner_module, "REACH_CELLS", 0.5)  # cells of twice the reach
+    coarse = FuzzyPlanner.from_scenario(s)
+    np.testing.assert_array_equal(coarse.velocity(points), default.velocity(points))
+    want = default.rule_weights(points)
+    for rule, got in coarse.rule_weights(points).items():
+        np.testing.assert_array_equal(got, want[rule])
+    assert coarse.guide(points[:500])[0].tolist() == default.guide(points[:500])[0].tolist()
