@@ -59,6 +59,13 @@ p = FuzzyPlanner.from_scenario(s)
 p.velocity([100.0, 100.0])
 out = {"seconds": time.perf_counter() - t, "samples": p.crisp.stats["samples"]}
 """,
+    "planner, 100 obstacles in a 60 m corner of 200 m": """
+s = generate_scenario(0, n_obstacles=100, arena=(0, 0, 60, 60))
+t = time.perf_counter()
+p = FuzzyPlanner(s.obstacles, (0, 0, 200, 200), (190, 190), 0.2)
+p.velocity([100.0, 100.0])
+out = {"seconds": time.perf_counter() - t}
+""",
     "oracle, 500 squares in 100 m x 100 m": """
 from agents.oracle import optimal_length
 s = squares_map(500, seed=0)
@@ -116,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         r["name"] = name
         results.append(r)
         extra = {k: v for k, v in r.items() if k not in ("name", "seconds", "peak_rss_mb")}
-        print(f"{name:42s} {r['seconds']:8.2f} {r['peak_rss_mb']:6.0f} MB  "
+        print(f"{name:50s} {r['seconds']:8.2f} {r['peak_rss_mb']:6.0f} MB  "
               + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in extra.items()))
     if args.json:
         write_json(args.json, {"cases": results, "python": platform.python_version(), "cores": os.cpu_count()})

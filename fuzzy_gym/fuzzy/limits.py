@@ -4,7 +4,10 @@ The planner's construction samples every boundary (arena walls and obstacles) ev
 ``spacing`` metres (the crisp graph is the Voronoi diagram of those samples) and lays grids
 of 0.5 m cells over the arena (the surfaces each point can face). Time and memory grow with
 the number of samples and of cells, so both are capped; a map beyond a cap is refused before
-any work, with the field, the count and the cap (:func:`check_planner_size`).
+any work, with the field, the count and the cap (:func:`check_planner_size`). The grids'
+reach is set by the map's largest clearance (known once the crisp graph is built), so the
+(cell, surface) pairs are capped there (:func:`check_grid_pairs`): obstacles clustered in a
+large open arena each reach most of it.
 
 Measured on a 2-core VM (README, "Reliability"): an empty 500 m x 500 m arena (the area
 cap, 20,000 samples) builds in about 2.5 s and 0.4 GB; 300 obstacles in 200 m x 200 m
@@ -19,11 +22,13 @@ import numpy as np
 
 from fuzzy_gym.scenario import ScenarioError
 
-__all__ = ["sample_spacing", "MAX_ARENA_AREA", "MAX_BOUNDARY_SAMPLES", "GRID_CELL", "boundary_samples", "check_planner_size"]
+__all__ = ["sample_spacing", "MAX_ARENA_AREA", "MAX_BOUNDARY_SAMPLES", "MAX_GRID_PAIRS", "GRID_CELL",
+           "boundary_samples", "check_planner_size", "grid_pairs_bound", "check_grid_pairs"]
 
 GRID_CELL = 0.5  # m, the cell of the planner's surface grids
 MAX_ARENA_AREA = 250_000.0  # m^2 (500 m x 500 m): 1,000,000 cells of GRID_CELL
 MAX_BOUNDARY_SAMPLES = 100_000  # boundary samples of the crisp graph's Voronoi diagram
+MAX_GRID_PAIRS = 10_000_000  # (cell, surface) pairs the surface grid may weigh (about 80 bytes each at its peak)
 
 
 def sample_spacing(robot_radius: float, spacing: float | None = None) -> float:
@@ -62,3 +67,28 @@ def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None
         field = "obstacle" if added else "obstacles"
         raise ScenarioError(field, f"the walls and obstacles need {n:,} boundary samples at {spacing:g} m "
                                    f"spacing, more than the fuzzy planner's limit of {MAX_BOUNDARY_SAMPLES:,}")
+
+
+def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float, cell: float = GRID_CELL) -> int:
+    """The (cell, surface) pairs the surface grid weighs: for each surface (padded segment
+    arrays ``(K, E, 2)``), the cells of its bounding box grown by ``reach``, clipped to the
+    arena. The reach is set by the largest clearance of the map, so obstacles clustered in a
+    corner of a large open arena make every surface reach most of the arena."""
+    if len(seg_a) == 0:
+        return 0
+    xmin, ymin, xmax, ymax = (float(x) for x in arena)
+    nx, ny = max(1, math.ceil((xmax - xmin) / cell)), max(1, math.ceil((ymax - ymin) / cell))
+    lo = np.minimum(seg_a.min(axis=1), seg_b.min(axis=1)) - reach
+    hi = np.maximum(seg_a.max(axis=1), seg_b.max(axis=1)) + reach
+    ix = np.clip(np.floor((np.c_[lo[:, 0], hi[:, 0]] - xmin) / cell), 0, nx - 1)
+    iy = np.clip(np.floor((np.c_[lo[:, 1], hi[:, 1]] - ymin) / cell), 0, ny - 1)
+    return int(((ix[:, 1] - ix[:, 0] + 1) * (iy[:, 1] - iy[:, 0] + 1)).sum())
+
+
+def check_grid_pairs(n: int, reach: float, field: str = "obstacles") -> None:
+    """Refuse a surface grid of more than :data:`MAX_GRID_PAIRS` pairs (``ScenarioError``)."""
+    if n > MAX_GRID_PAIRS:
+        raise ScenarioError(field, f"the planner's surface grid would weigh {n:,} (cell, surface) pairs, more than "
+                                   f"its limit of {MAX_GRID_PAIRS:,}: the largest free space sets a reach of "
+                                   f"{reach:.3g} m for every surface (obstacles spread over the arena, or a "
+                                   f"smaller arena, fit)")

@@ -17,7 +17,13 @@ from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
 from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
 from fuzzy_gym.fuzzy.graph import BranchIndex, CrispGraph, build_crisp_graph
-from fuzzy_gym.fuzzy.limits import GRID_CELL, check_planner_size, sample_spacing
+from fuzzy_gym.fuzzy.limits import (
+    GRID_CELL,
+    check_grid_pairs,
+    check_planner_size,
+    grid_pairs_bound,
+    sample_spacing,
+)
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
 from fuzzy_gym.scenario import (
@@ -137,13 +143,13 @@ class FuzzyPlanner:
         sigma = self._widths[0]
         self.sigma_goal = self._widths[1]
         cell = GRID_CELL
-        self._surface_grid = CandidateGrid.for_surfaces(
-            self.surfaces, self.arena,
-            # Rule I acts within sigma; the nearest surface of a free point is at most the largest
-            # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule
-            # IV's "goal above all others" sees every surface listed, so the reach is one for all)
-            reach=max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6, cell=cell,
-        )
+        # Rule I acts within sigma; the nearest surface of a free point is at most the largest
+        # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule IV's
+        # "goal above all others" sees every surface listed, so the reach is one for all)
+        reach = max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6
+        check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena, reach, cell), reach,
+                         "obstacles" if added is None else "obstacle")
+        self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach, cell=cell)
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
@@ -212,9 +218,15 @@ class FuzzyPlanner:
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
             self._check_reachable([*self.obstacles, verts], robot, "obstacle")
-        self.obstacles.append(verts)
-        self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
-        self._rebuild_graph(added=verts)
+        before = dict(self.__dict__, obstacles=list(self.obstacles))
+        try:
+            self.obstacles.append(verts)
+            self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
+            self._rebuild_graph(added=verts)
+        except BaseException:  # a refusal (or an interrupt) while rebuilding leaves the planner as it was
+            self.__dict__.clear()
+            self.__dict__.update(before)
+            raise
 
     def reachable(self, points) -> np.ndarray:
         """``(n,)`` bool: whether the robot's disc can go from each of ``(n, 2)`` points to the goal

@@ -57,3 +57,30 @@ def test_the_branch_index_cell_does_not_change_the_field(monkeypatch, scenario):
     for rule, got in coarse.rule_weights(points).items():
         np.testing.assert_array_equal(got, want[rule])
     assert coarse.guide(points[:500])[0].tolist() == default.guide(points[:500])[0].tolist()
+
+
+def _squares(n, at=2.0, spacing=2.0):
+    return [[[x, y], [x + 0.5, y], [x + 0.5, y + 0.5], [x, y + 0.5]]
+            for x, y in ((at + spacing * (k % 8), at + spacing * (k // 8)) for k in range(n))]
+
+
+def test_obstacles_clustered_in_a_large_open_arena_are_refused():
+    """The largest clearance (85 m) sets the surface grid's reach: 80 squares in the middle of a
+    300 m arena each reach about 147,000 of its 360,000 cells (22.6 million pairs, from 100
+    obstacles in a corner, took 8.7 s and 1.7 GB)."""
+    with pytest.raises(ScenarioError, match=r"^obstacles: the planner's surface grid would weigh [\d,]+ \(cell, "
+                                            r"surface\) pairs, more than its limit of 10,000,000"):
+        FuzzyPlanner(_squares(80, at=140.0), (0, 0, 300, 300), (290, 290), 0.2)
+
+
+def test_a_refused_add_obstacle_leaves_the_planner_as_it_was(monkeypatch):
+    import fuzzy_gym.fuzzy.limits as limits
+
+    p = FuzzyPlanner(_squares(4), (0, 0, 20, 20), (18, 18), 0.2)
+    points = np.random.default_rng(0).uniform(0.5, 19.5, (500, 2))
+    before = p.velocity(points)
+    monkeypatch.setattr(limits, "MAX_GRID_PAIRS", 1000)  # refused after the crisp graph is rebuilt
+    with pytest.raises(ScenarioError, match=r"^obstacle: the planner's surface grid"):
+        p.add_obstacle([[10, 10], [12, 10], [12, 12], [10, 12]])
+    assert len(p.obstacles) == 4 and len(p.surfaces) == 8
+    np.testing.assert_array_equal(p.velocity(points), before)
