@@ -112,6 +112,7 @@ class APFPolicy(ScriptedPolicy):
     """Potential-field agent; ``APFPolicy(env, eta=1.0, ...)`` overrides :class:`APFParams`."""
 
     name = "apf"
+    uses_map = True  # reads the env's obstacles (evaluation reports its update time)
 
     def __init__(self, env: Any, seed: int | None = 0, **params: Any):
         super().__init__(env)

@@ -25,6 +25,16 @@ mean_abs_turn_rate     mean ``|omega|``, rad/s
 jerk                   mean squared jerk of the position, (m/s^3)^2
 planner_us_per_step    wall time of ``agent.predict`` per step, microseconds
 return                 sum of rewards
+obstacles_added        obstacles the map gained during the episode (scenario events); ``None``
+                       for a map without events
+replan_ms_max          the longest ``agent.predict`` on a step after the map changed (the
+                       policy's update to the new map), milliseconds; ``None`` for agents
+                       that do not read the map (``uses_map``) or when nothing changed
+=====================  ==================================================================
+
+For a scenario with events, ``optimal_length`` is that of the initial map from the start
+(no agent knows the events in advance), so ``path_ratio`` includes the detours they force.
+
 =====================  ==================================================================
 """
 
@@ -67,8 +77,10 @@ EPISODE_FIELDS = (
     "collisions",
     "return",
     "planner_us_per_step",
+    "obstacles_added",
+    "replan_ms_max",
 )
-TIMING_FIELDS = ("planner_us_per_step",)
+TIMING_FIELDS = ("planner_us_per_step", "replan_ms_max")
 _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
@@ -100,6 +112,8 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     ret = 0.0
     predict_ns = 0
     steps = 0
+    n_start = n_seen = len(u.obstacles)
+    replan_ns: int | None = None
     terminated = truncated = False
     hard_cap = (
         10 * int(scenario.max_steps) + 1000
@@ -107,7 +121,11 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     while not (terminated or truncated) and steps < hard_cap:
         t0 = time.perf_counter_ns()
         action, _ = agent.predict(obs, deterministic=True)
-        predict_ns += time.perf_counter_ns() - t0
+        spent = time.perf_counter_ns() - t0
+        predict_ns += spent
+        if len(u.obstacles) != n_seen:  # the map changed since the last predict: this one updated
+            n_seen = len(u.obstacles)
+            replan_ns = spent if replan_ns is None else max(replan_ns, spent)
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         ret += float(reward)
@@ -139,6 +157,8 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         "collisions": int(collisions),
         "return": _num(ret),
         "planner_us_per_step": predict_ns / 1e3 / max(steps, 1),
+        "obstacles_added": len(u.obstacles) - n_start if scenario.events or len(u.obstacles) != n_start else None,
+        "replan_ms_max": replan_ns / 1e6 if replan_ns is not None and getattr(agent, "uses_map", False) else None,
     }
     if keep_trajectory:
         record["trajectory"] = traj

@@ -41,6 +41,7 @@ class FuzzyPolicy(ScriptedPolicy):
     """
 
     name = "fuzzy"
+    uses_map = True  # reads the env's obstacles (evaluation reports its update time)
 
     def __init__(self, env: Any, **params):
         super().__init__(env)

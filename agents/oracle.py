@@ -328,6 +328,7 @@ class OraclePolicy(ScriptedPolicy):
     """
 
     name = "oracle"
+    uses_map = True  # reads the env's obstacles (evaluation reports its update time)
     _FRACTIONS = np.array([1.0, 0.75, 0.5, 0.35, 0.25, 0.15])
 
     def __init__(self, env: Any, **params: Any):

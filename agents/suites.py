@@ -19,7 +19,8 @@ from typing import Any
 
 import yaml
 
-from fuzzy_gym.scenario import Scenario, generate_scenario, load_scenario
+from fuzzy_gym.generate import generate_scenario
+from fuzzy_gym.scenario import Scenario, load_scenario
 
 __all__ = [
     "SUITE_DIR",
@@ -33,7 +34,7 @@ __all__ = [
 REPO_ROOT = Path(__file__).resolve().parent.parent
 SUITE_DIR = REPO_ROOT / "configs" / "suites"
 _KEYS = {"description", "scenarios", "generated"}
-_GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps"}
+_GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps", "n_events"}
 
 
 class SuiteError(ValueError):
@@ -45,14 +46,18 @@ def available_suites() -> list[str]:
 
 
 def generated_scenarios(n: int, seed: int = 0, **kw: Any) -> list[Scenario]:
-    """``n`` procedural maps, map ``i`` from seed ``seed + i`` (named ``generated_<seed+i>``)."""
+    """``n`` procedural maps, map ``i`` from seed ``seed + i`` (named ``generated_<seed+i>``, or
+    ``dynamic_<seed+i>`` with ``n_events``: the same map with events)."""
     if int(n) < 1:
         raise SuiteError(f"generated: n must be >= 1, got {n}")
     if "size_range" in kw:
         kw["size_range"] = tuple(kw["size_range"])
+    if isinstance(kw.get("n_events"), list):
+        kw["n_events"] = tuple(kw["n_events"])
+    prefix = "dynamic" if kw.get("n_events") else "generated"
     try:
         return [
-            generate_scenario(int(seed) + i, name=f"generated_{int(seed) + i}", **kw)
+            generate_scenario(int(seed) + i, name=f"{prefix}_{int(seed) + i}", **kw)
             for i in range(int(n))
         ]
     except (TypeError, ValueError) as exc:

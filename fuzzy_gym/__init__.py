@@ -2,12 +2,13 @@
 
 from fuzzy_gym.envs import register_envs as _register_envs
 from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
+from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.scenario import (
+    Event,
     Scenario,
     ScenarioError,
     bundled_scenario_path,
     bundled_scenarios,
-    generate_scenario,
     load_scenario,
 )
 
@@ -15,6 +16,7 @@ __all__ = [
     "FuzzyParams",
     "FuzzyPlanner",
     "Scenario",
+    "Event",
     "ScenarioError",
     "load_scenario",
     "generate_scenario",

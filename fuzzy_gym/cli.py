@@ -90,7 +90,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         else:
             print(f"ok {s.name}")
             try:  # valid for the env; the planner's caps are said, not an error
-                check_planner_size(s.arena, s.obstacles, sample_spacing(s.robot_radius))
+                check_planner_size(s.arena, [*s.obstacles, *(e.add for e in s.events)], sample_spacing(s.robot_radius))
             except ScenarioError as exc:
                 print(f"warning: {path}: {exc} (the env runs this map; the fuzzy planner refuses it)",
                       file=sys.stderr)

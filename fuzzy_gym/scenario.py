@@ -34,6 +34,7 @@ from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
 __all__ = [
+    "Event",
     "free_space",
     "connected",
     "Scenario",
@@ -41,12 +42,15 @@ __all__ = [
     "load_scenario",
     "bundled_scenarios",
     "bundled_scenario_path",
-    "generate_scenario",
+    "check_number",
+    "check_vector",
+    "check_polygon",
 ]
 
 DEFAULT_GOAL_TOLERANCE = 0.3  # metres
 DEFAULT_MAX_STEPS = 3000
-_TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "max_steps"}
+_TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "max_steps", "events"}
+_EVENT_KEYS = {"add", "at_step", "when_near"}
 _ROBOT_KEYS = {"radius", "start"}
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -73,6 +77,21 @@ class ScenarioError(ValueError):
 
 
 @dataclass(frozen=True)
+class Event:
+    """An obstacle that appears during an episode: polygon ``add`` (vertices as for
+    ``obstacles``), at one trigger: ``at_step`` (fires once ``step_count >= at_step``; 0: at
+    reset) or ``when_near`` (the robot's centre within ``when_near`` metres of the polygon)."""
+
+    add: tuple[tuple[float, float], ...]
+    at_step: int | None = None
+    when_near: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        trigger = {"at_step": self.at_step} if self.at_step is not None else {"when_near": self.when_near}
+        return {"add": [list(v) for v in self.add], **trigger}
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated navigation problem. Lengths in metres, angles in radians.
 
@@ -89,6 +108,7 @@ class Scenario:
     obstacles: tuple[tuple[tuple[float, float], ...], ...] = ()
     max_steps: int = DEFAULT_MAX_STEPS
     source: str | None = field(default=None, compare=False)
+    events: tuple[Event, ...] = ()
 
     # --- derived geometry -------------------------------------------------
     def obstacle_polygons(self) -> list[Polygon]:
@@ -123,6 +143,12 @@ class Scenario:
         d["obstacles"] = [list(map(list, o)) for o in self.obstacles + extra]
         return load_scenario(d)
 
+    def with_events(self, events: Sequence[Event | Mapping]) -> Scenario:
+        """A copy with ``events`` appended (:class:`Event` or their file form, validated)."""
+        d = self.to_dict()
+        d["events"] = d.get("events", []) + [e.to_dict() if isinstance(e, Event) else dict(e) for e in events]
+        return load_scenario(d)
+
     def to_dict(self) -> dict[str, Any]:
         """The scenario in the file format (round-trips through :func:`load_scenario`)."""
         return {
@@ -133,10 +159,27 @@ class Scenario:
             "goal_tolerance": self.goal_tolerance,
             "obstacles": [[list(v) for v in poly] for poly in self.obstacles],
             "max_steps": self.max_steps,
+            **({"events": [e.to_dict() for e in self.events]} if self.events else {}),
         }
 
 
 # --- validation helpers ---------------------------------------------------------------------
+
+
+def check_number(value: Any, field: str) -> float:
+    """A finite real number (not a bool) as a float, else a ``ScenarioError`` naming ``field``."""
+    return _number(value, field)
+
+
+def check_vector(value: Any, n: int, field: str) -> tuple[float, ...]:
+    """A list of ``n`` finite numbers as a tuple, else a ``ScenarioError`` naming ``field``."""
+    return _vector(value, n, field)
+
+
+def check_polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
+    """A simple polygon (the scenario rules for ``obstacles``: at least 3 distinct vertices,
+    non-zero area, not crossing itself) as a tuple of vertices, else a ``ScenarioError``."""
+    return _polygon(value, field)
 
 
 def _number(value: Any, field: str) -> float:
@@ -244,9 +287,53 @@ def _parse(data: Any) -> Scenario:
         goal_tolerance=tol,
         obstacles=obstacles,
         max_steps=int(max_steps),
+        events=_parse_events(data.get("events", [])),
     )
     _check_placement(scenario)
+    _check_events(scenario)
     return scenario
+
+
+def _parse_events(raw: Any) -> tuple[Event, ...]:
+    if raw is None:
+        return ()
+    if not isinstance(raw, (list, tuple)):
+        raise ScenarioError("events", f"expected a list of events, got {_shown(raw)}")
+    events = []
+    for i, e in enumerate(raw):
+        where = f"events[{i}]"
+        if not isinstance(e, Mapping):
+            raise ScenarioError(where, f"expected a mapping with add and at_step or when_near, got {_shown(e)}")
+        _check_keys(e, _EVENT_KEYS, where)
+        add = _polygon(_require(e, "add", where), f"{where}.add")
+        given = [k for k in ("at_step", "when_near") if k in e]
+        if not given:
+            raise ScenarioError(where, "needs a trigger: at_step or when_near")
+        if len(given) == 2:
+            raise ScenarioError(f"{where}.when_near", "one trigger per event (at_step is given too)")
+        if "at_step" in e:
+            n = e["at_step"]
+            if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
+                raise ScenarioError(f"{where}.at_step", f"expected an integer >= 0, got {_shown(n)}")
+            events.append(Event(add, at_step=int(n)))
+        else:
+            d = _number(e["when_near"], f"{where}.when_near")
+            if d < 0:
+                raise ScenarioError(f"{where}.when_near", f"must be >= 0, got {d}")
+            events.append(Event(add, when_near=d))
+    return tuple(events)
+
+
+def _check_events(s: Scenario) -> None:
+    """What can be known at load time: an event's polygon must stay a robot radius from the goal
+    (the goal could never be reached). Whether an event would close every way from the robot to
+    the goal depends on where the robot is when it fires: the env decides then."""
+    goal = Point(*s.goal)
+    for i, e in enumerate(s.events):
+        d = Polygon(e.add).distance(goal)
+        if d < s.robot_radius:
+            where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
+            raise ScenarioError(f"events[{i}].add", f"{where}, closer than the robot radius ({s.robot_radius:g})")
 
 
 def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:
@@ -260,7 +347,8 @@ def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:
 
 
 def connected(free: shapely.Geometry, a, b, tol: float = 1e-9) -> bool:
-    """Whether points ``a`` and ``b`` lie in one component of the free space ``free``."""
+    """Whether points ``a`` and ``b`` lie in one component of the free space ``free`` (within
+    ``tol`` of it: a robot in contact sits a collision slop inside an obstacle's inflation)."""
     pa, pb = Point(float(a[0]), float(a[1])), Point(float(b[0]), float(b[1]))
     return any(part.distance(pa) <= tol and part.distance(pb) <= tol for part in getattr(free, "geoms", [free]))
 
@@ -399,145 +487,3 @@ def bundled_scenario_path(name: str) -> Path:
     return path
 
 
-# --- procedural generator -------------------------------------------------------------------
-
-
-def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
-    k = int(rng.integers(3, 8))
-    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
-    radii = size * rng.uniform(0.55, 1.0, k)
-    pts = centre + np.c_[radii * np.cos(angles), radii * np.sin(angles)]
-    hull = Polygon(pts).convex_hull
-    return np.asarray(hull.exterior.coords[:-1])
-
-
-def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
-    """A U, L or C shape of outer size ``size`` with wall thickness ~size/4, randomly rotated."""
-    kind = rng.choice(["U", "L", "C"])
-    s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
-    if kind == "U":
-        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
-    elif kind == "L":
-        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
-    else:  # C: a U with its arms turned inward
-        a = s * 0.45
-        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t), (s, s),
-               (-s, s)]
-        pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
-    theta = rng.uniform(0, 2 * np.pi)
-    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
-    return centre + np.asarray(pts, dtype=float) @ rot.T
-
-
-def generate_scenario(
-    rng: np.random.Generator | int | None = None,
-    n_obstacles: int = 10,
-    concave_fraction: float = 0.3,
-    arena: tuple[float, float, float, float] = (0.0, 0.0, 20.0, 20.0),
-    robot_radius: float = 0.2,
-    size_range: tuple[float, float] = (0.6, 2.0),
-    min_gap: float | None = None,
-    max_steps: int = DEFAULT_MAX_STEPS,
-    name: str | None = None,
-) -> Scenario:
-    """A seeded random map: ``n_obstacles`` polygons, ``concave_fraction`` of them U/L/C shapes.
-
-    Obstacles keep at least ``min_gap`` metres between each other and from the
-    walls (default ``2.5 * robot_radius``, so every gap is passable). Start and
-    goal are drawn in the free space with clearance, far apart, in one
-    connected component; the result always passes :func:`load_scenario`.
-    """
-    if not isinstance(rng, np.random.Generator):
-        rng = np.random.default_rng(rng)
-    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles < 0:
-        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
-    n_obstacles = int(n_obstacles)
-    concave_fraction = _number(concave_fraction, "concave_fraction")
-    if not 0.0 <= concave_fraction <= 1.0:
-        raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
-    robot_radius = _number(robot_radius, "robot_radius")
-    if robot_radius <= 0:
-        raise ValueError(f"robot_radius: must be positive, got {robot_radius}")
-    lo, hi = _vector(size_range, 2, "size_range")
-    if not 0 < lo <= hi:
-        raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
-    if min_gap is not None and _number(min_gap, "min_gap") < 0:
-        raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
-    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
-        raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
-    if name is not None and not (isinstance(name, str) and name.strip()):
-        raise ValueError(f"name: must be a non-empty string or None, got {name!r}")
-    arena = _vector(arena, 4, "arena")
-    if not (arena[0] < arena[2] and arena[1] < arena[3]):
-        raise ValueError(f"arena: expected xmin < xmax and ymin < ymax, got {list(arena)}")
-    gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
-    xmin, ymin, xmax, ymax = arena
-    inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
-    for _attempt in range(50):
-        placed: list[np.ndarray] = []
-        grown: list[Polygon] = []
-        n_concave = int(round(n_obstacles * concave_fraction))
-        tries = 0
-        while len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1):
-            tries += 1
-            size = rng.uniform(*size_range)
-            centre = rng.uniform([xmin, ymin], [xmax, ymax])
-            maker = _random_concave if len(placed) < n_concave else _random_convex
-            verts = np.round(maker(rng, centre, size), 3)
-            poly = Polygon(verts)
-            if not poly.is_valid or not inner.contains(poly):
-                continue
-            if any(poly.distance(g) < gap for g in grown):
-                continue
-            placed.append(verts)
-            grown.append(poly)
-        if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
-            raise ValueError(
-                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} with "
-                f"min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or the sizes")
-        scenario_dict = {
-            "name": name or f"generated_{n_obstacles}",
-            "arena": list(arena),
-            "robot": {"radius": robot_radius, "start": [0.0, 0.0, 0.0]},
-            "goal": [0.0, 0.0],
-            "obstacles": [v.tolist() for v in placed],
-            "max_steps": max_steps,
-        }
-        probe = Scenario(
-            name="probe", arena=tuple(arena), robot_radius=robot_radius, start=(0.0, 0.0, 0.0),
-            goal=(0.0, 0.0), obstacles=tuple(tuple(map(tuple, v)) for v in placed),
-        )
-        free = probe.free_space(margin=robot_radius)
-        comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
-        if not comps or comps[0].is_empty:
-            continue
-        region = comps[0]
-        pts = _sample_in(rng, region, 64)
-        if len(pts) < 2:
-            continue
-        dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-        # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
-        far = np.argwhere(dists >= np.quantile(dists, 0.9))
-        i, j = far[rng.integers(len(far))]
-        if i == j:
-            continue
-        heading = float(rng.uniform(-np.pi, np.pi))
-        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
-        scenario_dict["goal"] = [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
-        try:
-            return load_scenario(scenario_dict)
-        except ScenarioError:
-            continue
-    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or size_range")
-
-
-def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
-    minx, miny, maxx, maxy = region.bounds
-    out: list[np.ndarray] = []
-    for _ in range(50):
-        cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
-        inside = shapely.contains_xy(region, cand[:, 0], cand[:, 1])
-        out.extend(cand[inside])
-        if len(out) >= n:
-            break
-    return np.asarray(out[:n])

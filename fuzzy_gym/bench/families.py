@@ -44,7 +44,8 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import unary_union
 
-from fuzzy_gym.scenario import Scenario, ScenarioError, generate_scenario, load_scenario
+from fuzzy_gym.generate import generate_scenario
+from fuzzy_gym.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["FAMILIES", "family_map", "hunt_maps"]
 

@@ -116,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     print(f"construction on large maps, one fresh process per case; python {platform.python_version()}, "
           f"{platform.machine()}, {os.cpu_count()} cores")
-    print(f"{'case':42s} {'seconds':>8s} {'peak RSS':>9s}  result")
+    print(f"{'case':50s} {'seconds':>8s} {'peak RSS':>9s}  result")
     results = []
     for name, code in CASES.items():
         r = run_case(code)

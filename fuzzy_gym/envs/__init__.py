@@ -30,6 +30,8 @@ def _specs() -> dict[str, dict[str, Any]]:
     specs: dict[str, dict[str, Any]] = {
         "FuzzyNav-v0": {},
         "FuzzyNav-Random-v0": {"random_map": True},
+        # a generated map with 1-3 events (walls across the route) at every reset
+        "FuzzyNav-Dynamic-v0": {"random_map": True, "map_kwargs": {"n_events": (1, 3)}},
         # goal-conditioned for HER: compute_reward matches the sparse step reward
         "FuzzyNavGoal-v0": {"obs_type": "goal", "reward_type": "sparse"},
     }

@@ -14,8 +14,16 @@ import pymunk
 from gymnasium import spaces
 from shapely.geometry import Point, Polygon
 
+from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.geometry import SegmentScene, convex_parts
-from fuzzy_gym.scenario import Scenario, ScenarioError, _polygon, generate_scenario, load_scenario
+from fuzzy_gym.scenario import (
+    Scenario,
+    ScenarioError,
+    _polygon,
+    connected,
+    free_space,
+    load_scenario,
+)
 
 __all__ = ["FuzzyNavEnv"]
 
@@ -123,7 +131,9 @@ class FuzzyNavEnv(gym.Env):
        (``info["is_success"]``).
     2. Termination: the robot touched an obstacle or a wall during the step
        and ``collision="terminate"`` (``collision="penalize"`` goes on).
-    3. Truncation: ``step_count`` reaches the scenario's ``max_steps``. The
+    3. Truncation: an event of the scenario would close every way from the robot to the
+       goal when it fires (it is not applied; ``info["event_refused"]`` says which and why).
+    4. Truncation: ``step_count`` reaches the scenario's ``max_steps``. The
        env truncates by itself, because the limit belongs to the scenario,
        which is a constructor argument; the registered ids therefore set no
        ``max_episode_steps`` (``gym.make(..., max_episode_steps=N)`` still adds
@@ -132,7 +142,23 @@ class FuzzyNavEnv(gym.Env):
     ``info`` at reset and at every step: ``is_success`` (bool), ``collision``
     (bool, contact during this step), ``cost`` (1.0 on contact else 0.0),
     ``distance_to_goal`` (m, centre to goal), ``clearance`` (m, robot edge to
-    the nearest obstacle or wall, clipped at 0), ``rewards`` (dict of floats).
+    the nearest obstacle or wall, clipped at 0), ``rewards`` (dict of floats),
+    ``events`` (tuple of the indices of the scenario's events that fired on this step).
+
+    ## Events
+
+    A scenario's ``events`` add obstacles during the episode (``at_step: N``: once
+    ``step_count >= N``, 0 at reset; ``when_near: D``: once the robot's centre is within D
+    metres of the polygon). They are checked after the physics of each step (and at reset)
+    and applied before the step's observation, so the lidar sees a new obstacle at once: the
+    physics shapes, the lidar's segments and :attr:`obstacles` change; ``reset`` restores
+    the scenario's initial map. The rule for an event that cannot fire as it is:
+
+    - its polygon would come within the robot radius of the robot: it waits, step after step,
+      until the robot is clear (``info["events_waiting"]`` lists it meanwhile);
+    - it would come within the robot radius of the goal: refused when the scenario loads;
+    - it would close every way from the robot (where it is when the event fires) to the goal:
+      not applied, and the episode ends truncated (``info["event_refused"]``).
 
     ## Arguments
 
@@ -280,6 +306,7 @@ class FuzzyNavEnv(gym.Env):
         self._trail: list[tuple[float, float]] = []
         self._space: pymunk.Space | None = None
         self._cache: tuple | None = None
+        self._event_cache: tuple | None = None
         self._build_world(self._scenario)
 
     # --- Gymnasium API ---------------------------------------------------------------------
@@ -315,6 +342,10 @@ class FuzzyNavEnv(gym.Env):
                 self._push_out()
         self.step_count += 1
         self._sense()
+        if self._pending:
+            self._fire_events()
+        elif self._fired or self._waiting:
+            self._fired = self._waiting = ()
         prev = self._distance
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
         success = self._is_success()
@@ -322,7 +353,7 @@ class FuzzyNavEnv(gym.Env):
         rewards = self._reward(prev, success, contact, arrived=success and not self._reached)
         self._reached = self._reached or success
         terminated = self._is_terminated(success, contact)
-        truncated = self.step_count >= self._scenario.max_steps
+        truncated = self.step_count >= self._scenario.max_steps or self._event_refused is not None
         if self.render_mode is not None:
             self._trail.append((self._x, self._y))
             if self.render_mode == "human":
@@ -464,6 +495,12 @@ class FuzzyNavEnv(gym.Env):
             if d < r:
                 raise ScenarioError("obstacle", f"{'covers' if d == 0 else f'is {d:.3g} m from'} {what}, "
                                                 f"closer than the robot radius ({r:g})")
+        self._insert_obstacle(verts)
+
+    # --- events -----------------------------------------------------------------------------
+
+    def _insert_obstacle(self, verts: np.ndarray) -> None:
+        """Put a validated polygon into the physics, the lidar and :attr:`obstacles`."""
         verts.flags.writeable = False
         parts = convex_parts(verts)
         self._add_shapes(parts)
@@ -471,6 +508,42 @@ class FuzzyNavEnv(gym.Env):
         self._parts.extend(parts)
         self._scene = SegmentScene(self._parts, self._scenario.arena, self._beam_angles, self.lidar_range)
         self._sense()
+
+    def _fire_events(self) -> None:
+        """Apply the pending events whose trigger is met (class doc, "Events")."""
+        x, y, r = self._x, self._y, self._radius
+        fired, waiting = [], []
+        for i in list(self._pending):
+            event, poly = self._scenario.events[i], self._event_polygons()[i]
+            if event.at_step is not None or i in self._waiting:  # a waiting event stays due
+                due = event.at_step is None or self.step_count >= event.at_step
+            else:
+                x0, y0, x1, y1 = poly.bounds  # the box first: most steps are far from every event
+                gap = math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
+                due = gap <= event.when_near and poly.distance(Point(x, y)) <= event.when_near
+            if not due:
+                continue
+            if poly.distance(Point(x, y)) < r:
+                waiting.append(i)
+                continue
+            self._pending.remove(i)
+            verts = np.asarray(event.add, dtype=float)
+            # a disc a millimetre smaller: a robot touching an obstacle is still in the free space
+            free = free_space(self._scenario.arena, [*self._obstacles, verts], max(r - 1e-3, 0.5 * r))
+            if not connected(free, (x, y), self._scenario.goal):
+                self._event_refused = (f"events[{i}]: would close every way from the robot at ({x:.3g}, {y:.3g}) "
+                                       f"to the goal; not applied")
+                continue
+            self._insert_obstacle(verts)
+            fired.append(i)
+        self._fired, self._waiting = tuple(fired), tuple(waiting)
+
+    def _event_polygons(self) -> list[Polygon]:
+        """The events' polygons of the current scenario (built once per scenario)."""
+        cached = self._event_cache
+        if cached is None or cached[0] is not self._scenario:
+            cached = self._event_cache = (self._scenario, [Polygon(e.add) for e in self._scenario.events])
+        return cached[1]
 
     # --- private hooks ----------------------------------------------------------------------
 
@@ -506,6 +579,9 @@ class FuzzyNavEnv(gym.Env):
             "distance_to_goal": self._distance,
             "clearance": self._clearance,
             "rewards": rewards,
+            "events": self._fired,
+            **({"events_waiting": self._waiting} if self._waiting else {}),
+            **({"event_refused": self._event_refused} if self._event_refused is not None else {}),
         }
 
     def _observe(self):
@@ -589,6 +665,10 @@ class FuzzyNavEnv(gym.Env):
         self._obstacles = list(verts)
         self._parts = list(parts)
         self._add_shapes(parts)
+        self._pending = list(range(len(scenario.events)))  # events not fired yet
+        self._fired: tuple[int, ...] = ()  # fired on the last step
+        self._waiting: tuple[int, ...] = ()
+        self._event_refused: str | None = None
 
         m = self.ROBOT_MASS
         body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
@@ -625,6 +705,8 @@ class FuzzyNavEnv(gym.Env):
         self._sense()
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
         self._reached = self._is_success()  # the success bonus is paid on arrival only
+        if self._pending:
+            self._fire_events()
         if self.render_mode is not None:
             self._trail.append((self._x, self._y))
             if self._renderer is not None:

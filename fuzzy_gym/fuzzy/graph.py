@@ -178,7 +178,9 @@ def _voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     p0, e1, e2 = xy[:, 0], xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
     det = 2.0 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     n1, n2 = (e1 * e1).sum(axis=1), (e2 * e2).sum(axis=1)
-    centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2, e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
+    with np.errstate(divide="ignore", invalid="ignore"):  # a flat triangle (collinear samples): its
+        # centre is not finite, and the arena test below drops its edges
+        centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2, e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
     # interior Delaunay edges: the two triangles that share each one
     i, j = ids[:, [0, 1, 2]].ravel(), ids[:, [1, 2, 0]].ravel()
     edge = np.minimum(i, j) * len(samples) + np.maximum(i, j)

@@ -37,6 +37,7 @@ from fuzzy_gym.scenario import (
 
 __all__ = ["FuzzyPlanner"]
 
+REACH_TOLERANCE = 1e-3  # m: a point this close to the free space counts as in it (a robot in contact)
 REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
 _SIMPLIFY = 0.05  # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 
@@ -110,10 +111,15 @@ class FuzzyPlanner:
         self.obstacles = [np.asarray(_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
         for i, verts in enumerate(self.obstacles):
             self._check_clear_of_goal(verts, f"obstacles[{i}]")
-        if start is not None:
-            self._check_reachable(self.obstacles, start, "start")
+        wall = min(self.goal[0] - self.arena[0], self.arena[2] - self.goal[0], self.goal[1] - self.arena[1],
+                   self.arena[3] - self.goal[1])
+        if wall < self.robot_radius:  # as the scenario loader: the disc cannot centre there
+            raise ScenarioError("goal", f"within the robot radius ({self.robot_radius:g}) of the arena wall "
+                                        f"({wall:.3g} m)")
         self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
         check_planner_size(self.arena, self.obstacles, self.spacing)
+        if start is not None:
+            self._check_reachable(self.obstacles, start, "start")
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
         self._widths: tuple[float, float, float] | None = None
@@ -217,7 +223,7 @@ class FuzzyPlanner:
         self._check_clear_of_goal(verts, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
-            self._check_reachable([*self.obstacles, verts], robot, "obstacle")
+            self._check_reachable([*self.obstacles, verts], robot, "obstacle", "robot")
         before = dict(self.__dict__, obstacles=list(self.obstacles))
         try:
             self.obstacles.append(verts)
@@ -230,21 +236,23 @@ class FuzzyPlanner:
 
     def reachable(self, points) -> np.ndarray:
         """``(n,)`` bool: whether the robot's disc can go from each of ``(n, 2)`` points to the goal
-        (one component of the free space: the arena shrunk and the obstacles grown by the radius)."""
+        (one component of the free space: the arena shrunk and the obstacles grown by the radius;
+        a point within ``REACH_TOLERANCE`` of it counts, as a robot touching an obstacle)."""
         free = free_space(self.arena, self.obstacles, self.robot_radius)
         goal_part = [g for g in getattr(free, "geoms", [free]) if g.distance(shapely.Point(*self.goal)) <= 1e-9]
         pts = shapely.points(self._points(points))
         if not goal_part:
             return np.zeros(len(pts), bool)
-        return shapely.distance(goal_part[0], pts) <= 1e-9
+        return shapely.distance(goal_part[0], pts) <= REACH_TOLERANCE
 
-    def _check_reachable(self, obstacles: list, point, field: str) -> None:
-        """``ScenarioError`` on ``field`` when ``point`` and the goal lie in different components of
-        the free space of ``obstacles``."""
-        xy = np.asarray(point, dtype=float).reshape(-1)[:2]
-        if not (len(xy) == 2 and np.all(np.isfinite(xy))):
-            raise ValueError(f"{field}: expected a finite point (x, y), got {point!r}")
-        if not connected(free_space(self.arena, obstacles, self.robot_radius), xy, self.goal):
+    def _check_reachable(self, obstacles: list, point, field: str, point_field: str | None = None) -> None:
+        """``ScenarioError`` on ``field`` when ``point`` (argument ``point_field``, default ``field``)
+        and the goal lie in different components of the free space of ``obstacles``."""
+        xy = np.asarray(point, dtype=float).reshape(-1)
+        if not (len(xy) in (2, 3) and np.all(np.isfinite(xy))):
+            raise ValueError(f"{point_field or field}: expected a finite point (x, y), got {point!r}")
+        xy = xy[:2]
+        if not connected(free_space(self.arena, obstacles, self.robot_radius), xy, self.goal, tol=REACH_TOLERANCE):
             if field == "obstacle":
                 raise ScenarioError(field, f"closes every way from the robot at ({xy[0]:g}, {xy[1]:g}) to the goal")
             raise ScenarioError(field, f"cannot reach the goal from ({xy[0]:g}, {xy[1]:g}): they lie in different "

@@ -10,7 +10,7 @@ import fuzzy_gym
 from fuzzy_gym import ScenarioError
 from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
-INFO_KEYS = {"is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards"}
+INFO_KEYS = {"is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards", "events"}
 
 
 @pytest.mark.parametrize(

@@ -341,3 +341,15 @@ def test_planner_refuses_an_enclosed_goal_given_the_start_or_the_robot():
     assert len(p.obstacles) == 1  # refused before anything changed
     p.add_obstacle(parts[1])  # without the robot's position nothing can be told
     assert p.reachable([[2.0, 2.0], [9.5, 9.5]]).tolist() == [False, True]
+
+
+def test_reachability_checks_name_their_argument_and_accept_a_robot_in_contact():
+    square = [[4, 6], [6, 6], [6, 4], [4, 4]]
+    p = FuzzyPlanner([square], (0, 0, 20, 20), (18, 18), 0.2)
+    # the env lets the disc sit a collision slop (0.1 mm) inside the obstacle's inflation
+    assert p.reachable([[3.8001, 5.0]]).tolist() == [True]
+    p.add_obstacle([[8, 1], [9, 1], [9, 2], [8, 2]], robot=(3.8001, 5.0))  # far away: accepted
+    with pytest.raises(ValueError, match=r"^robot: expected a finite point"):
+        p.add_obstacle([[12, 1], [13, 1], [13, 2], [12, 2]], robot=[np.nan, 1.0])
+    with pytest.raises(ScenarioError, match=r"^goal: within the robot radius \(0.2\) of the arena wall"):
+        FuzzyPlanner([], (0, 0, 20, 20), (19.9, 10), 0.2)

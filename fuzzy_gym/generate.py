@@ -1,0 +1,329 @@
+"""Procedural maps: random obstacles, start and goal, and events that block the route.
+
+:func:`generate_scenario` draws a map from a seed (``FuzzyNav-Random-v0``, the
+``generated-N`` suites); with ``n_events`` it adds walls that appear across the route the
+robot takes at the start, a few metres before it gets there (``FuzzyNav-Dynamic-v0``), by
+:func:`blocking_events`.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon, box
+
+from fuzzy_gym.scenario import (
+    DEFAULT_MAX_STEPS,
+    Event,
+    Scenario,
+    ScenarioError,
+    check_number,
+    check_polygon,
+    check_vector,
+    connected,
+    free_space,
+    load_scenario,
+)
+
+__all__ = ["generate_scenario", "blocking_events", "grid_route"]
+
+EVENT_TRIGGER = 3.0  # m: a blocking wall appears when the robot's centre comes this close
+WALL_THICKNESS = 0.2  # m
+WALL_HALF_LENGTH = 4.0  # m at most on each side of the route
+ROUTE_CELL = 0.25  # m, the raster of grid_route (coarser on large arenas: 200 cells a side at most)
+
+
+def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+    k = int(rng.integers(3, 8))
+    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
+    radii = size * rng.uniform(0.55, 1.0, k)
+    pts = centre + np.c_[radii * np.cos(angles), radii * np.sin(angles)]
+    hull = Polygon(pts).convex_hull
+    return np.asarray(hull.exterior.coords[:-1])
+
+
+def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+    """A U, L or C shape of outer size ``size`` with wall thickness ~size/4, randomly rotated."""
+    kind = rng.choice(["U", "L", "C"])
+    s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
+    if kind == "U":
+        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
+    elif kind == "L":
+        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
+    else:  # C: a U with its arms turned inward
+        a = s * 0.45
+        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t), (s, s),
+               (-s, s)]
+        pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
+    theta = rng.uniform(0, 2 * np.pi)
+    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    return centre + np.asarray(pts, dtype=float) @ rot.T
+
+
+def generate_scenario(
+    rng: np.random.Generator | int | None = None,
+    n_obstacles: int = 10,
+    concave_fraction: float = 0.3,
+    arena: tuple[float, float, float, float] = (0.0, 0.0, 20.0, 20.0),
+    robot_radius: float = 0.2,
+    size_range: tuple[float, float] = (0.6, 2.0),
+    min_gap: float | None = None,
+    max_steps: int = DEFAULT_MAX_STEPS,
+    name: str | None = None,
+    n_events: int | tuple[int, int] = 0,
+) -> Scenario:
+    """A seeded random map: ``n_obstacles`` polygons, ``concave_fraction`` of them U/L/C shapes.
+
+    Obstacles keep at least ``min_gap`` metres between each other and from the
+    walls (default ``2.5 * robot_radius``, so every gap is passable). Start and
+    goal are drawn in the free space with clearance, far apart, in one
+    connected component; the result always passes :func:`load_scenario`.
+
+    ``n_events`` (an integer, or ``(lo, hi)`` for a count drawn in that range) adds events
+    that block the route at the start (:func:`blocking_events`); the map itself is the one the
+    same seed gives without events.
+    """
+    if not isinstance(rng, np.random.Generator):
+        rng = np.random.default_rng(rng)
+    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles < 0:
+        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
+    n_obstacles = int(n_obstacles)
+    concave_fraction = check_number(concave_fraction, "concave_fraction")
+    if not 0.0 <= concave_fraction <= 1.0:
+        raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
+    robot_radius = check_number(robot_radius, "robot_radius")
+    if robot_radius <= 0:
+        raise ValueError(f"robot_radius: must be positive, got {robot_radius}")
+    lo, hi = check_vector(size_range, 2, "size_range")
+    if not 0 < lo <= hi:
+        raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
+    if min_gap is not None and check_number(min_gap, "min_gap") < 0:
+        raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
+    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
+        raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
+    events_lo, events_hi = _event_range(n_events)
+    if name is not None and not (isinstance(name, str) and name.strip()):
+        raise ValueError(f"name: must be a non-empty string or None, got {name!r}")
+    arena = check_vector(arena, 4, "arena")
+    if not (arena[0] < arena[2] and arena[1] < arena[3]):
+        raise ValueError(f"arena: expected xmin < xmax and ymin < ymax, got {list(arena)}")
+    gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
+    xmin, ymin, xmax, ymax = arena
+    inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
+    for _attempt in range(50):
+        placed: list[np.ndarray] = []
+        grown: list[Polygon] = []
+        n_concave = int(round(n_obstacles * concave_fraction))
+        tries = 0
+        while len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1):
+            tries += 1
+            size = rng.uniform(*size_range)
+            centre = rng.uniform([xmin, ymin], [xmax, ymax])
+            maker = _random_concave if len(placed) < n_concave else _random_convex
+            verts = np.round(maker(rng, centre, size), 3)
+            poly = Polygon(verts)
+            if not poly.is_valid or not inner.contains(poly):
+                continue
+            if any(poly.distance(g) < gap for g in grown):
+                continue
+            placed.append(verts)
+            grown.append(poly)
+        if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
+            raise ValueError(
+                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} with "
+                f"min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or the sizes")
+        scenario_dict = {
+            "name": name or f"generated_{n_obstacles}",
+            "arena": list(arena),
+            "robot": {"radius": robot_radius, "start": [0.0, 0.0, 0.0]},
+            "goal": [0.0, 0.0],
+            "obstacles": [v.tolist() for v in placed],
+            "max_steps": max_steps,
+        }
+        probe = Scenario(
+            name="probe", arena=tuple(arena), robot_radius=robot_radius, start=(0.0, 0.0, 0.0),
+            goal=(0.0, 0.0), obstacles=tuple(tuple(map(tuple, v)) for v in placed),
+        )
+        free = probe.free_space(margin=robot_radius)
+        comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
+        if not comps or comps[0].is_empty:
+            continue
+        region = comps[0]
+        pts = _sample_in(rng, region, 64)
+        if len(pts) < 2:
+            continue
+        dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+        # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
+        far = np.argwhere(dists >= np.quantile(dists, 0.9))
+        i, j = far[rng.integers(len(far))]
+        if i == j:
+            continue
+        heading = float(rng.uniform(-np.pi, np.pi))
+        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
+        scenario_dict["goal"] = [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
+        try:
+            scenario = load_scenario(scenario_dict)
+        except ScenarioError:
+            continue
+        if events_hi == 0:
+            return scenario
+        events = blocking_events(scenario, rng, int(rng.integers(events_lo, events_hi + 1)), min_gap=gap)
+        if events is not None:
+            return scenario.with_events(events)
+    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or size_range")
+
+
+def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
+    minx, miny, maxx, maxy = region.bounds
+    out: list[np.ndarray] = []
+    for _ in range(50):
+        cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
+        inside = shapely.contains_xy(region, cand[:, 0], cand[:, 1])
+        out.extend(cand[inside])
+        if len(out) >= n:
+            break
+    return np.asarray(out[:n])
+
+
+def _event_range(n_events) -> tuple[int, int]:
+    def count(v) -> int:
+        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
+            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, got {n_events!r}")
+        return int(v)
+
+    if isinstance(n_events, (tuple, list)):
+        if len(n_events) != 2:
+            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, got {n_events!r}")
+        lo, hi = count(n_events[0]), count(n_events[1])
+        if lo > hi:
+            raise ValueError(f"n_events: expected lo <= hi, got {n_events!r}")
+        return lo, hi
+    n = count(n_events)
+    return n, n
+
+
+def grid_route(free, start, goal, cell: float = ROUTE_CELL) -> np.ndarray | None:
+    """A shortest 8-connected route ``(k, 2)`` from ``start`` to ``goal`` over the cells of a
+    raster whose centres lie in ``free`` (a shapely region), or ``None`` if there is none."""
+    x0, y0, x1, y1 = free.bounds
+    cell = max(cell, (x1 - x0) / 200, (y1 - y0) / 200)
+    nx, ny = max(int(np.ceil((x1 - x0) / cell)), 1), max(int(np.ceil((y1 - y0) / cell)), 1)
+    xs, ys = x0 + (np.arange(nx) + 0.5) * cell, y0 + (np.arange(ny) + 0.5) * cell
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    ok = shapely.contains_xy(free, gx, gy)
+
+    def nearest_cell(p) -> tuple[int, int] | None:
+        d = np.where(ok, (gx - p[0]) ** 2 + (gy - p[1]) ** 2, np.inf)
+        k = int(np.argmin(d))
+        return None if not np.isfinite(d.flat[k]) else (k // ny, k % ny)
+
+    s, g = nearest_cell(start), nearest_cell(goal)
+    if s is None or g is None:
+        return None
+    parent = {s: s}
+    queue = deque([s])
+    steps = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+    while queue and g not in parent:
+        i, j = queue.popleft()
+        for di, dj in steps:
+            q = (i + di, j + dj)
+            if 0 <= q[0] < nx and 0 <= q[1] < ny and ok[q] and q not in parent:
+                parent[q] = (i, j)
+                queue.append(q)
+    if g not in parent:
+        return None
+    cells = [g]
+    while cells[-1] != s:
+        cells.append(parent[cells[-1]])
+    pts = np.array([[xs[i], ys[j]] for i, j in reversed(cells)])
+    return np.r_[[np.asarray(start, float)[:2]], pts, [np.asarray(goal, float)]]
+
+
+def blocking_events(scenario: Scenario, rng: np.random.Generator, k: int, tries: int = 20,
+                    min_gap: float | None = None) -> tuple[Event, ...] | None:
+    """``k`` events, each a wall across the route from the start to the goal on the map with
+    the events before it, a few metres from the robot when it appears
+    (``when_near: EVENT_TRIGGER``), and always leaving the goal reachable from the start.
+
+    The route is :func:`grid_route` on the free space (a stand-in for the way the planner
+    takes: through the same corridors). Each wall crosses it at a random point of its middle
+    part (30-70 % of its length), perpendicular to it, as far as the nearest obstacles (2 cm
+    short of them) or ``WALL_HALF_LENGTH`` on each side; a free end keeps ``min_gap`` (default
+    ``2.5 * robot_radius``, as :func:`generate_scenario`'s obstacles) from everything else, so
+    every gap a wall leaves is either closed or passable. ``None`` when no such wall fits (a
+    map with one way through).
+    """
+    r = scenario.robot_radius
+    gap = 2.5 * r if min_gap is None else float(min_gap)
+    arena = box(*scenario.arena)
+    obstacles = [np.asarray(o, float) for o in scenario.obstacles]
+    start, goal = np.asarray(scenario.start[:2]), np.asarray(scenario.goal)
+    events: list[Event] = []
+    for _ in range(k):
+        route = grid_route(free_space(scenario.arena, obstacles, r), start, goal)
+        if route is None:
+            return None
+        wall = None
+        for _attempt in range(tries):
+            wall = _wall_across(route, rng, arena, obstacles, r)
+            if wall is None:
+                continue
+            poly = Polygon(wall)
+            if (poly.distance(Point(*goal)) < r + 0.5 or poly.distance(Point(*start)) < EVENT_TRIGGER + r + 0.5
+                    or _tight(poly, obstacles, arena, gap)
+                    or not connected(free_space(scenario.arena, [*obstacles, wall], r), start, goal)):
+                wall = None
+                continue
+            break
+        if wall is None:
+            return None
+        obstacles.append(wall)
+        events.append(Event(check_polygon(wall.tolist(), "events"), when_near=EVENT_TRIGGER))
+    return tuple(events)
+
+
+def _tight(wall: Polygon, obstacles: list, arena, gap: float) -> bool:
+    """Whether ``wall`` leaves a gap to an obstacle or the arena's walls that is neither closed
+    (within 5 cm) nor ``gap`` wide."""
+    others = [arena.exterior, *(Polygon(o) for o in obstacles)]
+    return any(0.05 < wall.distance(g) < gap for g in others)
+
+
+def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, obstacles: list, r: float) -> np.ndarray | None:
+    """A thin rectangle across ``route`` at a random point of its middle part (see
+    :func:`blocking_events`), or ``None`` where the point has no room."""
+    seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
+    arc = np.r_[0.0, np.cumsum(seg)]
+    if arc[-1] < 4 * EVENT_TRIGGER:
+        return None
+    line = LineString(route)
+    s = rng.uniform(0.3, 0.7) * arc[-1]
+    p = np.array(line.interpolate(s).coords[0])
+    a, b = np.array(line.interpolate(s - 0.5).coords[0]), np.array(line.interpolate(s + 0.5).coords[0])
+    t = b - a
+    if np.linalg.norm(t) < 1e-9:
+        return None
+    t /= np.linalg.norm(t)
+    n = np.array([-t[1], t[0]])
+    room = arena.difference(shapely.union_all([Polygon(o) for o in obstacles])) if obstacles else arena
+    across = LineString([p - WALL_HALF_LENGTH * n, p + WALL_HALF_LENGTH * n]).intersection(room)
+    pieces = [g for g in shapely.get_parts(across) if g.distance(Point(*p)) < 1e-9 and g.length > 0]
+    if not pieces:
+        return None
+    (qa, qb) = np.asarray(pieces[0].coords)[[0, -1]]
+    u = (qb - qa) / np.linalg.norm(qb - qa)
+    qa, qb = qa + 0.02 * u, qb - 0.02 * u  # 2 cm short of what it meets: no overlap, no gap a robot fits
+    if np.linalg.norm(qb - qa) < 2 * r:
+        return None
+    h = 0.5 * WALL_THICKNESS * t
+    # the rectangle's corners cut 2 cm clear of the obstacles and 1 cm inside the walls
+    rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(arena.buffer(-0.01, join_style="mitre"))
+    if obstacles:
+        rect = rect.difference(shapely.union_all([Polygon(o) for o in obstacles]).buffer(0.02))
+    parts = [g for g in shapely.get_parts(rect) if isinstance(g, Polygon) and g.distance(Point(*p)) < 1e-9]
+    if not parts:
+        return None
+    wall = shapely.simplify(parts[0], 1e-4)
+    return np.round(np.asarray(wall.exterior.coords[:-1]), 3)
