@@ -114,8 +114,8 @@ class APFPolicy(ScriptedPolicy):
     name = "apf"
     uses_map = True  # reads the env's obstacles (evaluation reports its update time)
 
-    def __init__(self, env: Any, seed: int | None = 0, **params: Any):
-        super().__init__(env)
+    def __init__(self, env: Any, seed: int | None = 0, knowledge: str = "full", **params: Any):
+        super().__init__(env, knowledge)
         self.params = replace(APFParams(), **params)
         self.rng = np.random.default_rng(seed)
         self._n_obstacles = -1
@@ -124,6 +124,7 @@ class APFPolicy(ScriptedPolicy):
         self._escape_dir = np.zeros(2)
 
     def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
         self._n_obstacles = -1
         self._stalled = 0
         self._escape_left = 0
@@ -132,7 +133,7 @@ class APFPolicy(ScriptedPolicy):
 
     def _build(self) -> None:
         u = self.unwrapped
-        obstacles = [np.asarray(o, dtype=float) for o in u.obstacles]
+        obstacles = [np.asarray(o, dtype=float) for o in self.known_obstacles()]
         segs = [polygon_segments([o]) for o in obstacles]
         owner = [np.full(len(s), i) for i, s in enumerate(segs)]
         walls = arena_segments(u.scenario.arena)
@@ -140,12 +141,12 @@ class APFPolicy(ScriptedPolicy):
         self._segments = np.concatenate([*segs, walls]) if segs else walls
         self._owner = np.concatenate([*owner, np.arange(n, n + 4)]).astype(int)
         self._n_owners = n + 4
-        self._n_obstacles = len(u.obstacles)
+        self._n_obstacles = len(obstacles)
 
     def velocity(self, q: np.ndarray) -> np.ndarray:
         """The field's reference velocity at ``q`` (2,), clipped to ``max_speed``, m/s."""
         u = self.unwrapped
-        if self._n_obstacles != len(u.obstacles):
+        if self._n_obstacles != len(self.known_obstacles()):
             self._build()
         v = apf_velocity(
             q,

@@ -116,6 +116,7 @@ def _add_demo(sub) -> None:
     p.add_argument(
         "--max-steps", type=int, default=None, metavar="N", help="override the scenario's max_steps"
     )
+    _add_knowledge(p)
     p.set_defaults(func=_run_demo)
 
 
@@ -145,7 +146,7 @@ def _run_demo(args) -> int:
     import fuzzy_gym  # noqa: F401  (registers the ids)
     from agents.evaluate import run_episode
     from agents.evaluate_cli import plot_episodes
-    from agents.registry import make_agent
+    from agents.registry import agent_reads_map, make_agent
 
     try:
         env = gym.make("FuzzyNav-v0", scenario=scenario)
@@ -154,18 +155,20 @@ def _run_demo(args) -> int:
     try:
         env.reset(seed=args.seed)
         try:
-            agent = make_agent(args.agent, env)
+            kw = {"knowledge": args.knowledge} if agent_reads_map(args.agent) else {}
+            agent = make_agent(args.agent, env, **kw)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         record = run_episode(env, agent, args.seed, keep_trajectory=True)
     finally:
         env.close()
     traj = record.pop("trajectory")
+    found = record.pop("discoveries")
     record["agent"] = args.agent
 
     tmp = tempfile.mkdtemp(dir=parent, prefix=f".{out.name}.")
     try:
-        result = {"episodes": [record], "trajectories": [traj]}
+        result = {"episodes": [record], "trajectories": [traj], "discoveries": [found]}
         (png,) = plot_episodes(result, [scenario], [args.agent], 1, tmp)
         os.replace(png, out)
     finally:
@@ -188,6 +191,10 @@ def _run_demo(args) -> int:
     print(f"steps           {record['steps']} ({fmt(record['time_s'], '.1f', ' s')} simulated)")
     print(f"min clearance   {fmt(record['min_clearance'], '.3f', ' m')}")
     print(f"planner         {fmt(record['planner_us_per_step'], '.0f', ' us/step')}")
+    if record["obstacles_added"] is not None:
+        how = "became known (lidar)" if record["knowledge"] == "seen" else "appeared (events)"
+        print(f"obstacles added {record['obstacles_added']} {how}, longest update "
+              f"{fmt(record['replan_ms_max'], '.1f', ' ms')}")
     print(f"wrote {out}")
     return 0
 
@@ -244,7 +251,14 @@ def _add_evaluate(sub) -> None:
         "--max-steps", type=int, default=None, metavar="N", help="override the scenarios' max_steps"
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_knowledge(p)
     p.set_defaults(func=_run_evaluate)
+
+
+def _add_knowledge(p) -> None:
+    p.add_argument("--knowledge", choices=["full", "seen"], default="full",
+                   help="what fuzzy, apf and oracle plan with: every obstacle present now (full, the "
+                        "default), or only those their lidar has hit so far (seen)")
 
 
 def _run_evaluate(args) -> int:

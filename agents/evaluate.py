@@ -25,11 +25,13 @@ mean_abs_turn_rate     mean ``|omega|``, rad/s
 jerk                   mean squared jerk of the position, (m/s^3)^2
 planner_us_per_step    wall time of ``agent.predict`` per step, microseconds
 return                 sum of rewards
-obstacles_added        obstacles the map gained during the episode (scenario events); ``None``
-                       for a map without events
-replan_ms_max          the longest ``agent.predict`` on a step after the map changed (the
-                       policy's update to the new map), milliseconds; ``None`` for agents
-                       that do not read the map (``uses_map``) or when nothing changed
+obstacles_added        obstacles the agent's map gained during the episode: with
+                       ``knowledge="seen"`` those its lidar hit (the walls excepted), else those
+                       scenario events added; ``None`` for a map without events in full mode
+replan_ms_max          the longest ``agent.predict`` on a step after the agent's map changed
+                       (its update to the new map), milliseconds; ``None`` for agents that do
+                       not read the map (``uses_map``) or when nothing changed
+knowledge              ``"full"`` or ``"seen"`` for agents that read the map, else ``None``
 =====================  ==================================================================
 
 For a scenario with events, ``optimal_length`` is that of the initial map from the start
@@ -52,7 +54,9 @@ from typing import Any
 import numpy as np
 
 from agents import metrics
+from agents.base import KNOWLEDGE
 from agents.oracle import optimal_length
+from agents.registry import agent_reads_map, make_agent
 from fuzzy_gym.scenario import Scenario, load_scenario
 
 __all__ = ["run_episode", "evaluate", "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
@@ -79,6 +83,7 @@ EPISODE_FIELDS = (
     "planner_us_per_step",
     "obstacles_added",
     "replan_ms_max",
+    "knowledge",
 )
 TIMING_FIELDS = ("planner_us_per_step", "replan_ms_max")
 _THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
@@ -112,7 +117,13 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     ret = 0.0
     predict_ns = 0
     steps = 0
-    n_start = n_seen = len(u.obstacles)
+    known = getattr(agent, "known_obstacles", None) if getattr(agent, "uses_map", False) else None
+
+    def map_size() -> int:  # what the agent plans with (the env's map for agents that do not read it)
+        return len(known()) if known is not None else len(u.obstacles)
+
+    n_start = len(u.obstacles)
+    n_seen = 0 if getattr(agent, "knowledge", "full") == "seen" else map_size()
     replan_ns: int | None = None
     terminated = truncated = False
     hard_cap = (
@@ -123,9 +134,9 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         action, _ = agent.predict(obs, deterministic=True)
         spent = time.perf_counter_ns() - t0
         predict_ns += spent
-        if len(u.obstacles) != n_seen:  # the map changed since the last predict: this one updated
-            n_seen = len(u.obstacles)
+        if steps > 0 and map_size() != n_seen:  # the map changed since the last predict: this one updated
             replan_ns = spent if replan_ns is None else max(replan_ns, spent)
+        n_seen = map_size()
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         ret += float(reward)
@@ -135,6 +146,7 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
             clearances.append(float(info["clearance"]))
         collisions += int(bool(info.get("collision", False)))
     success = bool(info.get("is_success", False))
+    seen = known is not None and getattr(agent, "knowledge", "full") == "seen"
     traj = np.asarray(positions)
     length = metrics.path_length(traj)
     dt = float(u.dt)
@@ -157,11 +169,15 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         "collisions": int(collisions),
         "return": _num(ret),
         "planner_us_per_step": predict_ns / 1e3 / max(steps, 1),
-        "obstacles_added": len(u.obstacles) - n_start if scenario.events or len(u.obstacles) != n_start else None,
-        "replan_ms_max": replan_ns / 1e6 if replan_ns is not None and getattr(agent, "uses_map", False) else None,
+        "obstacles_added": (len(agent.discoveries) if seen
+                            else len(u.obstacles) - n_start if scenario.events or len(u.obstacles) != n_start
+                            else None),
+        "replan_ms_max": replan_ns / 1e6 if replan_ns is not None and known is not None else None,
+        "knowledge": getattr(agent, "knowledge", None) if known is not None else None,
     }
     if keep_trajectory:
         record["trajectory"] = traj
+        record["discoveries"] = agent.discoveries if seen else []
     return record
 
 
@@ -186,8 +202,6 @@ def _make_env(scenario: Scenario, env_kwargs: Mapping[str, Any]):
 
 
 def _run_task(task: _Task) -> dict[str, Any]:
-    from agents.registry import make_agent
-
     env = _make_env(task.scenario, dict(task.env_kwargs))
     try:
         agent = make_agent(task.agent, env, **dict(task.agent_kwargs))
@@ -265,6 +279,7 @@ def evaluate(
     agent_kwargs: Mapping[str, Mapping[str, Any]] | None = None,
     max_steps: int | None = None,
     keep_trajectories: bool = False,
+    knowledge: str = "full",
 ) -> dict[str, Any]:
     """Every agent on every scenario for ``episodes`` episodes (seeds ``seed + i``).
 
@@ -279,7 +294,10 @@ def evaluate(
     agent_kwargs : ``{agent_name: {param: value}}`` for the agents' constructors.
     max_steps : overrides every scenario's ``max_steps``.
     keep_trajectories : also return ``"trajectories"``, the ``(T, 2)`` arrays
-        of the episodes in order (not JSON; used for plots).
+        of the episodes in order, and ``"discoveries"`` (seen mode: where each obstacle
+        became known; not JSON, used for plots).
+    knowledge : ``"full"`` (every obstacle present now) or ``"seen"`` (those the lidar has hit)
+        for the agents that read the map (:func:`agents.registry.agent_reads_map`).
 
     Episodes come back ordered by scenario, then agent, then episode index.
     """
@@ -287,6 +305,8 @@ def evaluate(
         raise ValueError(f"episodes: must be >= 1, got {episodes}")
     if int(workers) < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
+    if knowledge not in KNOWLEDGE:
+        raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, got {knowledge!r}")
     scen = [load_scenario(s) for s in scenarios]
     check_unique_names(scen)
     if max_steps is not None:
@@ -294,6 +314,8 @@ def evaluate(
             raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
         scen = [dataclasses.replace(s, max_steps=int(max_steps)) for s in scen]
     env_kw = tuple(sorted((env_kwargs or {}).items()))
+    agent_kw = {a: {**({"knowledge": knowledge} if agent_reads_map(a) else {}), **((agent_kwargs or {}).get(a) or {})}
+                for a in agents}
     tasks = [
         _Task(
             s,
@@ -301,7 +323,7 @@ def evaluate(
             int(seed) + i,
             i,
             env_kw,
-            tuple(sorted(((agent_kwargs or {}).get(a) or {}).items())),
+            tuple(sorted(agent_kw[a].items())),
             keep_trajectories,
         )
         for s in scen
@@ -320,10 +342,12 @@ def evaluate(
     finally:
         bar.close()
     trajectories = [r.pop("trajectory", None) for r in records]
+    discoveries = [r.pop("discoveries", []) for r in records]
     ordered = [{k: r[k] for k in EPISODE_FIELDS if k in r} for r in records]
     out: dict[str, Any] = {"episodes": ordered, "summary": summarize(ordered, agents)}
     if keep_trajectories:
         out["trajectories"] = trajectories
+        out["discoveries"] = discoveries
     return out
 
 

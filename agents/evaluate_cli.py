@@ -167,6 +167,7 @@ def run(args) -> int:
         progress=not args.no_progress,
         max_steps=args.max_steps,
         keep_trajectories=args.plot is not None,
+        knowledge=args.knowledge,
     )
     table_out = sys.stderr if args.json == "-" else sys.stdout
     print(format_table(result["summary"]), file=table_out)
@@ -199,6 +200,7 @@ def plot_episodes(
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
     eps, trajs = result["episodes"], result["trajectories"]
+    found = result.get("discoveries") or [[] for _ in eps]
     files: list[Path] = []
     per_scenario = len(agents) * episodes
     seen: dict[str, int] = {}
@@ -211,7 +213,7 @@ def plot_episodes(
             runs = []
             for ai, name in enumerate(agents):
                 idx = si * per_scenario + ai * episodes + ei
-                runs.append((name, eps[idx], trajs[idx]))
+                runs.append((name, eps[idx], trajs[idx], found[idx]))
             draw_runs(ax, sc, runs)
             ax.set_title(f"{sc.name}, episode {ei} (seed {eps[si * per_scenario + ei]['seed']})")
             path = out_dir / f"{stem}_ep{ei:03d}.png"
@@ -222,9 +224,12 @@ def plot_episodes(
 
 
 def draw_runs(ax, scenario, runs, starts=None) -> None:
-    """Draw the map of ``scenario`` and trajectories ``runs`` = ``[(label, episode, (T, 2)), ...]``.
+    """Draw the map of ``scenario`` and trajectories ``runs`` = ``[(label, episode, (T, 2)), ...]``
+    (a fourth item, a seen-mode run's discoveries ``[(obstacle, step, x, y, cx, cy), ...]``, marks
+    where the robot was when each obstacle became known, with a line to it).
 
-    ``starts`` are the start points to mark (default: the scenario's start).
+    ``starts`` are the start points to mark (default: the scenario's start). A scenario's
+    events are drawn hatched (obstacles that appear during the episode).
     """
     from matplotlib.patches import Circle
     from matplotlib.patches import Polygon as MplPolygon
@@ -236,12 +241,17 @@ def draw_runs(ax, scenario, runs, starts=None) -> None:
     )
     for o in sc.obstacles:
         ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
+    for e in sc.events:
+        ax.add_patch(MplPolygon(e.add, closed=True, facecolor="none", edgecolor="0.35", hatch="///", lw=0.8))
     ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
     for st in starts if starts is not None else [sc.start[:2]]:
         ax.plot(st[0], st[1], "ko", ms=5)
-    for label, e, t in runs:
+    for label, e, t, *rest in runs:
         tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
-        ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{label} ({tag}, {e['path_length']:.1f} m)")
+        (line,) = ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{label} ({tag}, {e['path_length']:.1f} m)")
+        for _i, _step, x, y, cx, cy in (rest[0] if rest else []):
+            ax.plot([x, cx], [y, cy], ":", color=line.get_color(), lw=0.8)
+            ax.plot(x, y, "x", color=line.get_color(), ms=5)
     ax.set_xlim(x0, x1)
     ax.set_ylim(y0, y1)
     ax.set_aspect("equal")

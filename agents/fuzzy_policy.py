@@ -13,8 +13,9 @@ from fuzzy_gym.fuzzy import FuzzyPlanner
 __all__ = ["FuzzyPolicy", "planner_for_env"]
 
 
-def planner_for_env(env: Any, **params) -> FuzzyPlanner:
-    """A :class:`FuzzyPlanner` for the env's current map (scenario plus added obstacles).
+def planner_for_env(env: Any, obstacles: list | None = None, **params) -> FuzzyPlanner:
+    """A :class:`FuzzyPlanner` for the env's current map (scenario plus added obstacles), or for
+    ``obstacles`` in its arena.
 
     ``v_att`` defaults to half the env's top speed, so the drift of eq. 18
     (``2 v_att``) runs at top speed.
@@ -22,7 +23,8 @@ def planner_for_env(env: Any, **params) -> FuzzyPlanner:
     u = env.unwrapped
     s = u.scenario
     params.setdefault("v_att", 0.5 * u.max_speed)
-    return FuzzyPlanner([np.asarray(o) for o in u.obstacles], s.arena, s.goal, s.robot_radius, _params(params))
+    obstacles = u.obstacles if obstacles is None else obstacles
+    return FuzzyPlanner([np.asarray(o) for o in obstacles], s.arena, s.goal, s.robot_radius, _params(params))
 
 
 def _params(params):
@@ -35,16 +37,18 @@ class FuzzyPolicy(ScriptedPolicy):
     """Follow the reference velocity of eq. 17 with the unicycle conversion of :mod:`fuzzy_gym.control`.
 
     The planner is global: built from the env's map at the first step of each
-    map, it learns of obstacles added at run time (``env.unwrapped.add_obstacle``)
-    through :meth:`FuzzyPlanner.add_obstacle`. Keyword arguments are
-    :class:`fuzzy_gym.fuzzy.FuzzyParams`.
+    map, it learns of obstacles added at run time (scenario events,
+    ``env.unwrapped.add_obstacle``) through :meth:`FuzzyPlanner.add_obstacle`.
+    ``knowledge="seen"`` starts it with the arena walls only and adds each obstacle
+    the first time a lidar beam hits it (:meth:`~agents.base.ScriptedPolicy.known_obstacles`).
+    Other keyword arguments are :class:`fuzzy_gym.fuzzy.FuzzyParams`.
     """
 
     name = "fuzzy"
     uses_map = True  # reads the env's obstacles (evaluation reports its update time)
 
-    def __init__(self, env: Any, **params):
-        super().__init__(env)
+    def __init__(self, env: Any, knowledge: str = "full", **params):
+        super().__init__(env, knowledge)
         if not all(hasattr(env.unwrapped, a) for a in ("scenario", "obstacles", "robot_pose", "max_speed")):
             raise TypeError(f"env: FuzzyPolicy needs a FuzzyNav env (scenario, obstacles, robot_pose), got {env}")
         _params({"v_att": 0.5 * env.unwrapped.max_speed, **params})  # bad parameters fail here, by name
@@ -54,24 +58,25 @@ class FuzzyPolicy(ScriptedPolicy):
         self._built_from: list = []  # the env's obstacle arrays the planner holds, in order
 
     def reset(self, seed: int | None = None) -> None:
-        if self.unwrapped.scenario is not self._scenario:
+        super().reset(seed)
+        if self.unwrapped.scenario is not self._scenario or self.knowledge == "seen":
             self.planner = None
 
     def in_step(self) -> bool:
         """Whether the planner holds exactly the env's current obstacles (the same arrays, so
         a reset that brings new ones, or the same number of other ones, is noticed)."""
-        now, had = self.unwrapped.obstacles, self._built_from
+        now, had = self.known_obstacles(), self._built_from
         return (self.planner is not None and self.unwrapped.scenario is self._scenario and len(now) == len(had)
                 and all(a is b for a, b in zip(now, had, strict=True)))
 
     def _sync(self) -> FuzzyPlanner:
         u = self.unwrapped
-        now = u.obstacles
+        now = self.known_obstacles()
         n = len(self._built_from)
         extends = (self.planner is not None and u.scenario is self._scenario and len(now) >= n
                    and all(a is b for a, b in zip(now, self._built_from, strict=False)))
         if not extends:
-            self.planner = planner_for_env(self.env, **self.params)
+            self.planner = planner_for_env(self.env, now, **self.params)
             self._scenario = u.scenario
         else:
             for verts in now[n:]:

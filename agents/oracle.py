@@ -324,26 +324,28 @@ class OraclePolicy(ScriptedPolicy):
     the inflation, which are only ``margin`` away from contact. The speed is
     limited where the path turns sharply within the lookahead (so the turn rate
     can keep up) and near obstacles (clearance below ``slow_clearance``). The
-    path is replanned from the current pose when the env's obstacle list changes.
+    path is replanned from the current pose when the env's obstacle list changes
+    (with ``knowledge="seen"``: when the lidar hits an obstacle it did not know).
     """
 
     name = "oracle"
     uses_map = True  # reads the env's obstacles (evaluation reports its update time)
     _FRACTIONS = np.array([1.0, 0.75, 0.5, 0.35, 0.25, 0.15])
 
-    def __init__(self, env: Any, **params: Any):
-        super().__init__(env)
+    def __init__(self, env: Any, knowledge: str = "full", **params: Any):
+        super().__init__(env, knowledge)
         self.params = replace(OracleParams(), **params)
         self.path: np.ndarray | None = None
         self._n_obstacles = -1
 
     def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
         self.path = None
         self._n_obstacles = -1
 
     def _plan(self) -> None:
         u = self.unwrapped
-        obstacles = list(u.obstacles)
+        obstacles = list(self.known_obstacles())
         pose = np.asarray(u.robot_pose, dtype=float)
         path = shortest_path(u.scenario, pose[:2], obstacles, self.params)
         if path is None:  # no way through: head straight for the goal
@@ -407,7 +409,7 @@ class OraclePolicy(ScriptedPolicy):
 
     def act(self, observation: np.ndarray | None) -> np.ndarray:
         u = self.unwrapped
-        if self.path is None or len(u.obstacles) != self._n_obstacles:
+        if self.path is None or len(self.known_obstacles()) != self._n_obstacles:
             self._plan()
         pose = np.asarray(u.robot_pose, dtype=float)
         target = self.carrot(pose[:2])

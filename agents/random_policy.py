@@ -31,6 +31,7 @@ class RandomPolicy(ScriptedPolicy):
         self._shape = tuple(getattr(space, "shape", None) or (2,))
 
     def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
         if seed is not None:
             self.rng = np.random.default_rng(seed)
 

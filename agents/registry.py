@@ -23,7 +23,7 @@ import numpy as np
 
 from agents.base import ScriptedPolicy
 
-__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "SB3Agent", "load_sb3_model", "sb3_on_top"]
+__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent", "load_sb3_model", "sb3_on_top"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
 AGENTS: dict[str, str] = {
@@ -63,6 +63,12 @@ def check_agent_name(name: str) -> None:
         _agent_class(name)
     else:
         raise AgentError(f"unknown agent {name!r} (valid: {_valid_names()})")
+
+
+def agent_reads_map(name: str) -> bool:
+    """Whether agent ``name`` plans with the map (``uses_map``: fuzzy, apf, oracle), so that its
+    ``knowledge`` ("full" or "seen") applies; False for ``random`` and SB3 models."""
+    return name in AGENTS and bool(getattr(_agent_class(name), "uses_map", False))
 
 
 def make_agent(name: str, env: Any, **kw: Any) -> ScriptedPolicy:

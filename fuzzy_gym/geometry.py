@@ -140,26 +140,29 @@ def ray_cast(
     return np.minimum(t.min(axis=1), max_range)
 
 
-def _boundary_edges(parts: Sequence[np.ndarray]) -> np.ndarray:
-    """Edges of CCW convex parts, without the diagonals two parts of one polygon share.
+def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, and
+    the part each edge belongs to.
 
     A shared diagonal lies inside the polygon: no ray from outside reaches it
     before the outer boundary, and it is never the nearest segment to an
     outside point, so dropping it changes neither ranges nor distances.
     """
     edges = polygon_segments(parts)
+    part = np.repeat(np.arange(len(parts)), [len(p) for p in parts]).astype(np.int64)
     if len(edges) == 0:
-        return edges
+        return edges, part
     key = np.round(edges, 9)
     fwd = {tuple(k) for k in key}
-    keep = [(k[2], k[3], k[0], k[1]) not in fwd for k in key]
-    return edges[np.asarray(keep, dtype=bool)]
+    keep = np.asarray([(k[2], k[3], k[0], k[1]) not in fwd for k in key], dtype=bool)
+    return edges[keep], part[keep]
 
 
 @njit(cache=True)
 def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam_cos: np.ndarray,
-                  beam_sin: np.ndarray, max_range: float, ranges: np.ndarray) -> float:
-    """Lidar ranges from ``(x, y)`` into ``ranges (n,)`` and the distance to the nearest segment.
+                  beam_sin: np.ndarray, max_range: float, ranges: np.ndarray, hits: np.ndarray) -> float:
+    """Lidar ranges from ``(x, y)`` into ``ranges (n,)`` and the distance to the nearest segment;
+    ``hits (n,)`` gets the segment each beam hit first (-1: none within ``max_range``).
 
     ``segments (m, 4)`` are oriented with free space on their right. A beam can hit a
     segment first only when it crosses it from its right to its left, so a segment is
@@ -171,6 +174,7 @@ def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam
     n = len(beam_cos)
     for b in range(n):
         ranges[b] = max_range
+        hits[b] = -1
     nearest2 = math.inf
     for k in range(len(segments)):
         ax, ay = segments[k, 0] - x, segments[k, 1] - y  # A - o
@@ -187,7 +191,9 @@ def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam
             denom = ux * ey - uy * ex  # cross(d, e) < 0: the beam crosses from right to left
             cross_u = ax * uy - ay * ux  # u = cross(A - o, d) / denom in [0, 1]
             if denom < 0.0 and denom <= cross_u <= 0.0:
-                ranges[b] = min(ranges[b], -front / denom)  # t = cross(A - o, e) / denom
+                r = -front / denom  # t = cross(A - o, e) / denom
+                if r < ranges[b]:
+                    ranges[b], hits[b] = r, k
     return math.sqrt(nearest2)
 
 
@@ -211,6 +217,8 @@ class SegmentScene:
     arena : ``[xmin, ymin, xmax, ymax]`` in metres (walls on its border).
     beam_angles : ``(n,)`` beam directions in the sensor frame (rad).
     max_range : ranges are capped here (m).
+    owners : ``(k,)`` the obstacle each part belongs to (default: its own index); ``owner``
+        then gives it per segment (-1: an arena wall), for :meth:`scan`'s ``hits``.
     """
 
     def __init__(
@@ -219,20 +227,28 @@ class SegmentScene:
         arena: Sequence[float],
         beam_angles: np.ndarray,
         max_range: float,
+        owners: Sequence[int] | None = None,
     ):
         walls = arena_segments(arena)[::-1][:, [2, 3, 0, 1]]  # CW: free space on the right
-        obst = _boundary_edges([ccw(np.asarray(p, dtype=float)) for p in parts])
+        obst, part = _boundary_edges([ccw(np.asarray(p, dtype=float)) for p in parts])
+        owners = np.arange(len(parts)) if owners is None else np.asarray(owners, dtype=np.int64)
         self.segments = np.ascontiguousarray(np.concatenate([obst, walls]))
         self.segments.flags.writeable = False
+        self.owner = np.r_[owners[part] if len(part) else np.zeros(0, np.int64), np.full(len(walls), -1)].astype(np.int64)
+        self.owner.flags.writeable = False
         self.max_range = float(max_range)
         self.beam_angles = np.asarray(beam_angles, dtype=float)
         self._cos = np.ascontiguousarray(np.cos(self.beam_angles))
         self._sin = np.ascontiguousarray(np.sin(self.beam_angles))
 
-    def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None,
+             hits: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         """Beam ranges ``(n,)`` in metres (capped at ``max_range``) and the distance (m) to the
-        nearest segment. The ranges are written into ``out`` (float64, ``(n,)``) when given."""
+        nearest segment. The ranges are written into ``out`` (float64, ``(n,)``) when given,
+        the segment each beam hit into ``hits`` (int64, ``(n,)``, -1: none; ``owner[hits]`` is
+        its obstacle)."""
         ranges = np.empty(len(self._cos)) if out is None else out
+        hits = np.empty(len(self._cos), np.int64) if hits is None else hits
         nearest = scan_segments(self.segments, float(x), float(y), float(heading), self._cos, self._sin,
-                                self.max_range, ranges)
+                                self.max_range, ranges, hits)
         return ranges, nearest

@@ -194,7 +194,8 @@ class FuzzyNavEnv(gym.Env):
     Public read-only state for planners: ``scenario``, ``obstacles``,
     ``robot_pose``, ``robot_velocity``, ``robot_radius``, ``goal``,
     ``max_speed``, ``max_turn_rate``, ``dt``, ``step_count``,
-    ``lidar_ranges``, ``beam_angles``; and :meth:`add_obstacle`.
+    ``lidar_ranges``, ``lidar_hits`` (which obstacle each beam hit), ``beam_angles``; and
+    :meth:`add_obstacle`.
 
     ## Version History
 
@@ -302,6 +303,7 @@ class FuzzyNavEnv(gym.Env):
         self._beam_angles.flags.writeable = False
         self._obs_buf = np.zeros(n + 5, dtype=np.float32)
         self._ranges = np.full(n, self.lidar_range)  # the lidar writes each scan here (m)
+        self._hits = np.full(n, -1, dtype=np.int64)  # and the segment each beam hit
         self._renderer = None
         self._trail: list[tuple[float, float]] = []
         self._space: pymunk.Space | None = None
@@ -475,6 +477,13 @@ class FuzzyNavEnv(gym.Env):
         return r
 
     @property
+    def lidar_hits(self) -> np.ndarray:
+        """``(n_beams,)`` int: the index in :attr:`obstacles` of the obstacle each beam of the last
+        scan hit first (-1: an arena wall, or nothing within ``lidar_range``)."""
+        hits = self._hits
+        return np.where(hits >= 0, self._scene.owner[np.maximum(hits, 0)], -1)
+
+    @property
     def beam_angles(self) -> np.ndarray:
         """``(n_beams,)`` beam directions in the robot frame (rad, CCW from the heading)."""
         return self._beam_angles
@@ -506,7 +515,9 @@ class FuzzyNavEnv(gym.Env):
         self._add_shapes(parts)
         self._obstacles.append(verts)
         self._parts.extend(parts)
-        self._scene = SegmentScene(self._parts, self._scenario.arena, self._beam_angles, self.lidar_range)
+        self._part_owner.extend([len(self._obstacles) - 1] * len(parts))
+        self._scene = SegmentScene(self._parts, self._scenario.arena, self._beam_angles, self.lidar_range,
+                                   self._part_owner)
         self._sense()
 
     def _fire_events(self) -> None:
@@ -619,7 +630,7 @@ class FuzzyNavEnv(gym.Env):
         angle = body.angle
         self._x, self._y, self._angle = x, y, angle
         self._heading = (angle + math.pi) % (2.0 * math.pi) - math.pi
-        _, nearest = self._scene.scan(x, y, angle, out=self._ranges)
+        _, nearest = self._scene.scan(x, y, angle, out=self._ranges, hits=self._hits)
         self._clearance = max(nearest - self._radius, 0.0)
 
     def _build_world(self, scenario: Scenario) -> None:
@@ -658,12 +669,15 @@ class FuzzyNavEnv(gym.Env):
             verts = [np.asarray(poly, dtype=float) for poly in scenario.obstacles]
             for v in verts:
                 v.flags.writeable = False
-            parts = [p for v in verts for p in convex_parts(v)]
-            scene = SegmentScene(parts, scenario.arena, self._beam_angles, self.lidar_range)
-            cache = self._cache = (scenario, verts, parts, scene)
-        _, verts, parts, self._scene = cache
+            split = [convex_parts(v) for v in verts]
+            parts = [p for ps in split for p in ps]
+            owners = [i for i, ps in enumerate(split) for _ in ps]
+            scene = SegmentScene(parts, scenario.arena, self._beam_angles, self.lidar_range, owners)
+            cache = self._cache = (scenario, verts, parts, owners, scene)
+        _, verts, parts, owners, self._scene = cache
         self._obstacles = list(verts)
         self._parts = list(parts)
+        self._part_owner = list(owners)
         self._add_shapes(parts)
         self._pending = list(range(len(scenario.events)))  # events not fired yet
         self._fired: tuple[int, ...] = ()  # fired on the last step

@@ -122,7 +122,7 @@ class FuzzyPlanner:
             self._check_reachable(self.obstacles, start, "start")
         self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
-        self._widths: tuple[float, float, float] | None = None
+        self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (sigma, sigma_goal, edge_width): set by the build
         self._rebuild_graph()
 
     # --- construction -----------------------------------------------------------------------
@@ -139,13 +139,15 @@ class FuzzyPlanner:
             clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
             previous=getattr(self, "crisp", None) if added is not None else None, added=added,
         )
-        if self._widths is None:  # fixed at construction: a new obstacle only lowers clearances
-            clear = max(self.crisp.max_clearance, 2 * self.spacing)
-            self._widths = (
-                float(p.sigma),
-                1.05 * clear if p.sigma_goal == "auto" else float(p.sigma_goal),
-                2.1 * clear if p.edge_width == "auto" else float(p.edge_width),
-            )
+        # the "auto" widths follow the map's largest clearance, after an added obstacle too: the
+        # field is then the one a planner built on the map of now gives (a map the robot
+        # discovers starts from an empty arena, whose clearance is half its width)
+        clear = max(self.crisp.max_clearance, 2 * self.spacing)
+        self._widths = (
+            float(p.sigma),
+            1.05 * clear if p.sigma_goal == "auto" else float(p.sigma_goal),
+            2.1 * clear if p.edge_width == "auto" else float(p.edge_width),
+        )
         sigma = self._widths[0]
         self.sigma_goal = self._widths[1]
         cell = GRID_CELL
@@ -216,8 +218,8 @@ class FuzzyPlanner:
         change; see ``graph._LocalUpdate``), then the ridges are filtered, the
         graph re-weighted and every edge re-directed by a new Dijkstra from the
         goal: a new obstacle can change the best route anywhere. The result is
-        the crisp graph of a planner built with the obstacle; ``sigma`` and the
-        edge widths are kept (a new obstacle only lowers clearances).
+        the crisp graph, and the field, of a planner built with the obstacle (the
+        "auto" goal and edge widths follow the new largest clearance).
         """
         verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
         self._check_clear_of_goal(verts, "obstacle")
