@@ -10,9 +10,13 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "register_envs", "env_ids", "scenario_env_id"]
+__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "register_envs", "env_ids", "scenario_env_id"]
 
 ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
+#: the goal id's time limit (a TimeLimit wrapper): the fuzzy planner takes 313 steps on the
+#: default map, the oracle 243; HER relabels only finished episodes, so the first one must end
+#: before ``learning_starts`` (SAC + HerReplayBuffer with learning_starts >= 500 works)
+GOAL_EPISODE_STEPS = 500
 
 
 def scenario_env_id(name: str) -> str:
@@ -32,7 +36,8 @@ def _specs() -> dict[str, dict[str, Any]]:
         "FuzzyNav-Random-v0": {"random_map": True},
         # a generated map with 1-3 events (walls across the route) at every reset
         "FuzzyNav-Dynamic-v0": {"random_map": True, "map_kwargs": {"n_events": (1, 3)}},
-        # goal-conditioned for HER: compute_reward matches the sparse step reward
+        # goal-conditioned for HER: compute_reward matches the sparse step reward; episodes of
+        # GOAL_EPISODE_STEPS (HER samples from finished episodes only)
         "FuzzyNavGoal-v0": {"obs_type": "goal", "reward_type": "sparse"},
     }
     for name in bundled_scenarios():
@@ -50,15 +55,17 @@ def env_ids() -> list[str]:
 def register_envs() -> None:
     """Register every fuzzy_gym id with Gymnasium; calling it again is a no-op.
 
-    No ``max_episode_steps``: the time limit belongs to the scenario
-    (``max_steps``), and the env truncates by itself.
+    No ``max_episode_steps`` but for the goal id: the time limit belongs to the scenario
+    (``max_steps``), and the env truncates by itself; ``FuzzyNavGoal-v0`` adds a TimeLimit of
+    :data:`GOAL_EPISODE_STEPS` (episodes short enough for HER).
     """
     import gymnasium
 
     for env_id, kwargs in _specs().items():
         if env_id in gymnasium.envs.registry:
             continue
-        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs)
+        limit = GOAL_EPISODE_STEPS if kwargs.get("obs_type") == "goal" else None
+        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs, max_episode_steps=limit)
 
 
 def __getattr__(name: str):

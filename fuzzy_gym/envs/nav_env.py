@@ -97,12 +97,14 @@ class FuzzyNavEnv(gym.Env):
     |                | limits; ``robot_velocity[0]``)                        |     |     |
     | n+4            | turn rate / ``max_turn_rate`` (``robot_velocity[1]``) | -1  | 1   |
 
-    ``obs_type="goal"``: ``Dict(observation=<the vector above>,
-    achieved_goal=Box(arena, (2,)), desired_goal=Box(arena, (2,)))`` with the
-    robot's and the goal's ``x, y`` (float32), and a batched
-    ``compute_reward(achieved_goal, desired_goal, info)`` for hindsight
-    relabelling (SB3 ``HerReplayBuffer``); only goal instances have it, since
-    SB3 takes its presence to mean a goal env.
+    ``obs_type="goal"``: ``Dict(observation=Box((n_beams + 4,)), achieved_goal=Box(arena, (2,)),
+    desired_goal=Box(arena, (2,)))`` with the robot's and the goal's ``x, y`` (float32), and a
+    batched ``compute_reward(achieved_goal, desired_goal, info)`` for hindsight relabelling
+    (SB3 ``HerReplayBuffer``); only goal instances have it, since SB3 takes its presence to mean
+    a goal env. As in Gymnasium-Robotics, ``observation`` holds nothing derived from the goal
+    (a relabelled transition stays consistent): the lidar (0 .. n-1 as above), then the cos and
+    sin of the heading in the world frame (n, n+1; the policy relates ``achieved_goal`` and
+    ``desired_goal`` through them), the forward speed and the turn rate (n+2, n+3, as above).
 
     ## Rewards
 
@@ -200,6 +202,9 @@ class FuzzyNavEnv(gym.Env):
     ## Version History
 
     - v0: initial version (pymunk 7 physics, numpy lidar).
+    - v0, 16 Dec 2026: ``obs_type="goal"``'s ``observation`` no longer holds the goal's distance and
+      bearing (they made HER's relabelled transitions inconsistent); ``FuzzyNavGoal-v0`` episodes
+      end at 500 steps; scenario events; ``lidar_hits``; ``info["events"]``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -287,9 +292,10 @@ class FuzzyNavEnv(gym.Env):
         else:
             x0, y0, x1, y1 = self._obs_arena
             lo, hi = np.array([x0, y0], np.float32), np.array([x1, y1], np.float32)
+            robot_low = np.concatenate([np.zeros(n), -np.ones(4)]).astype(np.float32)
             self.observation_space = spaces.Dict(
                 {
-                    "observation": vector_space,
+                    "observation": spaces.Box(robot_low, np.ones(n + 4, np.float32), dtype=np.float32),
                     "achieved_goal": spaces.Box(lo, hi, dtype=np.float32),
                     "desired_goal": spaces.Box(lo, hi, dtype=np.float32),
                 }
@@ -615,8 +621,12 @@ class FuzzyNavEnv(gym.Env):
         )
         if self.obs_type == "vector":
             return buf.copy()
+        # the goal env: nothing derived from the goal (lidar, heading, speed, turn rate)
+        robot = np.empty(n + 4, dtype=np.float32)
+        robot[:n] = buf[:n]
+        robot[n:] = (math.cos(self._heading), math.sin(self._heading), buf[n + 3], buf[n + 4])
         return {
-            "observation": buf.copy(),
+            "observation": robot,
             "achieved_goal": np.array([self._x, self._y], dtype=np.float32),
             "desired_goal": np.array(self._goal32, dtype=np.float32),
         }

@@ -241,3 +241,44 @@ def test_success_bonus_is_paid_once():
         _, _, _, _, info = env.step([0.0, 0.0])
         paid.append(info["rewards"]["success"])
     assert paid.count(FuzzyNavEnv.SUCCESS_BONUS) == 1
+
+
+def test_goal_env_observation_holds_nothing_of_the_goal_so_hindsight_relabelling_is_consistent():
+    """A transition relabelled with another desired goal (HER) must be one the env gives for that
+    goal: the same observation, and compute_reward's reward equal to the env's."""
+    world = {"name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0.0]},
+             "obstacles": [[[6, 1], [7, 1], [7, 3], [6, 3]]]}
+    env_a = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [8, 8]})
+    env_b = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [4.0, 5.1]})  # a goal passed on the way
+    obs_a, _ = env_a.reset(seed=0)
+    obs_b, _ = env_b.reset(seed=0)
+    assert obs_a["observation"].shape == (env_a.unwrapped.n_beams + 4,)
+    assert env_a.observation_space["observation"].contains(obs_a["observation"])
+    compute = env_a.unwrapped.compute_reward
+    rng = np.random.default_rng(0)
+    agreed = 0
+    for _ in range(40):
+        action = np.array([1.0, rng.uniform(-0.05, 0.05)], np.float32)
+        obs_a, _, term_a, _, info_a = env_a.step(action)
+        obs_b, reward_b, term_b, _, _ = env_b.step(action)
+        np.testing.assert_array_equal(obs_a["observation"], obs_b["observation"])
+        np.testing.assert_array_equal(obs_a["achieved_goal"], obs_b["achieved_goal"])
+        # env_a's transition relabelled with env_b's goal: the reward env_b paid
+        assert compute(obs_a["achieved_goal"], obs_b["desired_goal"], info_a) == reward_b
+        agreed += reward_b == 0.0
+        if term_a or term_b:
+            break
+    assert agreed == 1  # the relabelled goal was reached on the way (the case HER learns from)
+
+
+def test_goal_id_has_an_episode_length_for_her():
+    from fuzzy_gym.envs import GOAL_EPISODE_STEPS
+
+    env = gym.make("FuzzyNavGoal-v0", collision="penalize")
+    env.reset(seed=0)
+    steps = 0
+    term = trunc = False
+    while not (term or trunc):
+        _, _, term, trunc, _ = env.step(np.zeros(2, np.float32))
+        steps += 1
+    assert (steps, trunc, term) == (GOAL_EPISODE_STEPS, True, False)

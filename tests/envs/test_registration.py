@@ -16,7 +16,8 @@ def test_core_ids_registered():
     for env_id in ("FuzzyNav-v0", "FuzzyNav-Random-v0", "FuzzyNavGoal-v0", "FuzzyNav-UTrap-v0", "FuzzyNav-Indoor-v0"):
         assert env_id in gym.envs.registry
         assert gym.spec(env_id).entry_point == ENTRY_POINT
-        assert gym.spec(env_id).max_episode_steps is None  # the scenario's max_steps rules
+        # the scenario's max_steps rules, but for the goal id's episodes for HER
+        assert gym.spec(env_id).max_episode_steps == (500 if env_id == "FuzzyNavGoal-v0" else None)
 
 
 def test_one_id_per_bundled_scenario():
@@ -53,7 +54,7 @@ def test_kwargs_pass_through_make():
     env = gym.make("FuzzyNav-v0", scenario="u_trap", n_beams=8, reward_type="sparse", obs_type="goal")
     u = env.unwrapped
     assert u.scenario.name == "u_trap" and u.n_beams == 8 and u.reward_type == "sparse"
-    assert env.observation_space["observation"].shape == (13,)
+    assert env.observation_space["observation"].shape == (12,)  # 8 beams, heading cos/sin, v, w
     env.close()
 
 
