@@ -14,6 +14,7 @@ a bundled scenario name. Generated map ``i`` is
 
 from __future__ import annotations
 
+import importlib.resources
 from pathlib import Path
 from typing import Any
 
@@ -31,8 +32,10 @@ __all__ = [
     "generated_scenarios",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-SUITE_DIR = REPO_ROOT / "configs" / "suites"
+REPO_ROOT = Path(__file__).resolve().parent.parent  # a checkout's root (suites may name its files)
+# shipped with the package (configs/suites in the repo is a link to it), so a non-editable
+# install has them too
+SUITE_DIR = Path(str(importlib.resources.files("agents") / "configs" / "suites"))
 _KEYS = {"description", "scenarios", "generated"}
 _GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps", "n_events"}
 

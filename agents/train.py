@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.resources
 import json
 import math
 import os
@@ -65,7 +66,8 @@ __all__ = [
 
 ALGOS = {"ppo": "PPO", "sac": "SAC", "td3": "TD3"}
 ON_TOP = ("none", "residual", "observe")
-CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs" / "agents"
+# rl-zoo3-style hyperparameters, shipped with the package (configs/agents in the repo links here)
+CONFIG_DIR = Path(str(importlib.resources.files("agents") / "configs" / "agents"))
 _CONFIG_NAME = "config.yml"
 # keys of an rl-zoo3 section that are not keyword arguments of the algorithm
 _SPECIAL = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "noise_type", "noise_std"}

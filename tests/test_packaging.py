@@ -1,0 +1,34 @@
+"""A non-editable install ships what the code looks up: suites, agent configs, scenarios."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.slow
+def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path):
+    wheels = tmp_path / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(ROOT),
+                    "-w", str(wheels)], check=True, capture_output=True, cwd=tmp_path)
+    target = tmp_path / "site"
+    (wheel,) = wheels.glob("fuzzy_gym-*.whl")
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],
+                   check=True, capture_output=True, cwd=tmp_path)
+    code = ("import agents, fuzzy_gym\n"
+            "from agents.suites import available_suites, load_suite\n"
+            "from agents.train import CONFIG_DIR\n"
+            f"assert agents.__file__.startswith({str(target)!r}), agents.__file__\n"
+            "print(sorted(available_suites()), len(load_suite('traps')), sorted(p.name for p in CONFIG_DIR.iterdir()),"
+            " len(fuzzy_gym.bundled_scenarios()))\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = {**os.environ, "PYTHONPATH": str(target)}
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=elsewhere,
+                         env=env).stdout
+    assert out.split() == ["['clutter',", "'dynamic',", "'dynamic-100',", "'generated-100',", "'paper',",
+                           "'traps']", "4", "['ppo.yml',", "'sac.yml',", "'td3.yml']", "15"]
