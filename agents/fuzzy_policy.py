@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from agents.base import ScriptedPolicy
-from fuzzy_gym.control import velocity_to_action
+from fuzzy_gym.control import limit_inward, velocity_to_action
 from fuzzy_gym.fuzzy import FuzzyPlanner
 
 __all__ = ["FuzzyPolicy", "planner_for_env"]
@@ -87,6 +87,15 @@ class FuzzyPolicy(ScriptedPolicy):
     def reference_velocity(self) -> np.ndarray:
         """Eq. 17 at the robot's position (m/s, world frame)."""
         return self._sync().velocity(self.unwrapped.robot_pose[:2])
+
+    def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
+        """``action`` with what it adds to ``planner_action`` toward the two nearest surfaces
+        limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`)."""
+        u = self.unwrapped
+        planner = self._sync()
+        pose = u.robot_pose
+        r, alpha = planner.nearest_surfaces(pose[:2])
+        return limit_inward(planner_action, action, float(pose[2]), r, alpha, 0.25 * planner.sigma)
 
     def act(self, observation=None) -> np.ndarray:
         u = self.unwrapped

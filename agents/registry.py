@@ -23,7 +23,8 @@ import numpy as np
 
 from agents.base import ScriptedPolicy
 
-__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent", "load_sb3_model", "sb3_on_top"]
+__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent", "load_sb3_model", "sb3_on_top",
+           "sb3_on_top_safety"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
 AGENTS: dict[str, str] = {
@@ -172,6 +173,21 @@ def sb3_on_top(path: str) -> tuple[str, float]:
     return mode, float(data.get("on_top_scale", 0.5))
 
 
+def sb3_on_top_safety(path: str) -> bool:
+    """Whether the residual model beside ``config.yml`` was trained with the wrapper's safety
+    (``on_top_safety``; False for models trained before it existed)."""
+    cfg = Path(path).with_name("config.yml")
+    if not cfg.is_file():
+        return False
+    import yaml
+
+    try:
+        data = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
+    except (OSError, yaml.YAMLError):
+        return False
+    return bool(data.get("on_top_safety", False)) if isinstance(data, dict) else False
+
+
 class SB3Agent(ScriptedPolicy):
     """A saved SB3 model behind the :class:`ScriptedPolicy` interface.
 
@@ -179,7 +195,8 @@ class SB3Agent(ScriptedPolicy):
     ``vecnormalize.pkl`` beside the zip, if any); recurrent state is kept
     between steps and cleared by :meth:`reset`. With ``on_top`` ``residual``
     (from the ``config.yml`` beside the zip) the action sent is
-    ``clip(planner + scale * model_action, -1, 1)``; with ``observe`` the
+    ``clip(planner + scale * model_action, -1, 1)`` (with the wrapper's contact band when the
+    config says ``on_top_safety``); with ``observe`` the
     planner's action is appended to the observation: the same arithmetic as
     :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`, so the harness can drive
     the bare env.
@@ -192,6 +209,7 @@ class SB3Agent(ScriptedPolicy):
         self.model, self.norm = load_sb3_model(self.path)
         self.deterministic = deterministic
         self.on_top, self.scale = sb3_on_top(self.path)
+        self.safety = self.on_top == "residual" and sb3_on_top_safety(self.path)
         self.fuzzy = None
         if self.on_top != "none":
             from agents.fuzzy_policy import FuzzyPolicy
@@ -237,5 +255,6 @@ class SB3Agent(ScriptedPolicy):
         self._start = False
         a = np.asarray(action, dtype=np.float32).reshape(-1)
         if self.on_top == "residual":
-            a = planner + self.scale * a
+            a = np.clip(planner + self.scale * a, -1.0, 1.0).astype(np.float32)
+            return self.fuzzy.safe(planner, a) if self.safety else a
         return np.clip(a, -1.0, 1.0).astype(np.float32)

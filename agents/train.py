@@ -236,6 +236,7 @@ def resolve_config(
         "env_id": bare,
         "on_top": mode,
         "on_top_scale": float(scale),
+        "on_top_safety": mode == "residual",  # FuzzyActionWrapper's contact band on the residual
         "residual_zero_init": mode == "residual" and algo_key in ("sac", "td3"),
         "timesteps": timesteps,
         "seed": int(seed),
@@ -253,8 +254,10 @@ def resolve_config(
 # --- environments --------------------------------------------------------------------------
 
 
-def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 0.5):
-    """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top``, ``Monitor``."""
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 0.5,
+             safety: bool = True):
+    """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top`` (with its
+    ``safety`` for residuals), ``Monitor``."""
     import gymnasium as gym
     from stable_baselines3.common.monitor import Monitor
 
@@ -262,7 +265,7 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", s
     if on_top != "none":
         from fuzzy_gym.wrappers import FuzzyActionWrapper
 
-        env = FuzzyActionWrapper(env, mode=on_top, scale=scale)
+        env = FuzzyActionWrapper(env, mode=on_top, scale=scale, safety=safety)
     return Monitor(env, info_keywords=("is_success",))
 
 
@@ -270,7 +273,8 @@ def _vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto")
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     fns = [
-        partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"])
+        partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"],
+                cfg.get("on_top_safety", True))
         for _ in range(n_envs)
     ]
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)

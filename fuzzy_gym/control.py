@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["velocity_to_action", "wrap_angle"]
+__all__ = ["velocity_to_action", "wrap_angle", "limit_inward"]
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -51,3 +51,28 @@ def velocity_to_action(
     forward = speed * max(np.cos(err), 0.0) if abs(err) < turn_in_place else 0.0
     forward = min(forward, max_speed)
     return np.array([forward / max_speed, omega / max_turn_rate], dtype=np.float32)
+
+
+def limit_inward(planner_action: np.ndarray, action: np.ndarray, heading: float, r: np.ndarray,
+                 alpha: np.ndarray, band: float) -> np.ndarray:
+    """The planner's contact band (``fuzzy_gym.fuzzy.field.contact_band``) applied to what a
+    residual adds to the planner's command.
+
+    Within ``band`` metres of a surface (``r`` its distance, ``alpha (k, 2)`` its outward
+    normal at the robot, the two nearest), the part of the forward command that ``action``
+    adds to ``planner_action`` and that drives into the surface is scaled by ``1 - f``, with
+    ``f = clip(1 - r / band, 0, 1)`` the band's strength: all of it removed at contact, where
+    the command is the planner's own. The turn command is untouched, and so is an action equal
+    to the planner's (a zero residual). Returns the normalised ``(2,)`` action.
+    """
+    out = np.array(action, dtype=np.float32).reshape(2)
+    p = float(planner_action[0])
+    hx, hy = np.cos(heading), np.sin(heading)
+    forward = float(out[0])
+    for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float), strict=True):
+        into = -(hx * ax + hy * ay)  # > 0: driving forward goes into the surface
+        f = min(max(1.0 - rj / band, 0.0), 1.0)
+        if f > 0.0 and (forward - p) * into > 0.0:
+            forward = p + (1.0 - f) * (forward - p)
+    out[0] = forward
+    return out

@@ -83,7 +83,9 @@ def generate_scenario(
 
     ``n_events`` (an integer, or ``(lo, hi)`` for a count drawn in that range) adds events
     that block the route at the start (:func:`blocking_events`); the map itself is the one the
-    same seed gives without events.
+    same seed gives without events, unless no such wall fits on it (its route is shorter than
+    ``4 * EVENT_TRIGGER``, or it has one way through): then the next map drawn is used (never
+    on the default 20 m arena in 200 seeds; in a 12 m arena 11 seeds of 40 move on).
     """
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
@@ -112,6 +114,7 @@ def generate_scenario(
     gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
     xmin, ymin, xmax, ymax = arena
     inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
+    no_room_for_events = False
     for _attempt in range(50):
         placed: list[np.ndarray] = []
         grown: list[Polygon] = []
@@ -172,6 +175,11 @@ def generate_scenario(
         events = blocking_events(scenario, rng, int(rng.integers(events_lo, events_hi + 1)), min_gap=gap)
         if events is not None:
             return scenario.with_events(events)
+        no_room_for_events = True
+    if no_room_for_events:
+        raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-{events_hi} walls across "
+                         f"its route (routes shorter than {4 * EVENT_TRIGGER:g} m, or one way through); lower "
+                         f"n_events or enlarge the arena")
     raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or size_range")
 
 

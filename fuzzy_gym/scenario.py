@@ -334,6 +334,13 @@ def _check_events(s: Scenario) -> None:
         if d < s.robot_radius:
             where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
             raise ScenarioError(f"events[{i}].add", f"{where}, closer than the robot radius ({s.robot_radius:g})")
+    # the events that fire at reset, where the robot is known to be: the start (one that waits
+    # for the robot to clear it does not fire there)
+    at_reset = [np.asarray(e.add, dtype=float) for e in s.events
+                if e.at_step == 0 and Polygon(e.add).distance(Point(*s.start[:2])) >= s.robot_radius]
+    if at_reset and not connected(free_space(s.arena, [*s.obstacles, *at_reset], s.robot_radius), s.start[:2], s.goal):
+        first = next(i for i, e in enumerate(s.events) if e.at_step == 0)
+        raise ScenarioError(f"events[{first}].add", "the events at step 0 close every way from the start to the goal")
 
 
 def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:

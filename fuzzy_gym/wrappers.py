@@ -17,6 +17,13 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     conversion), then clipped to ``[-1, 1]``. A zero action reproduces the
     scripted :class:`agents.FuzzyPolicy` exactly.
 
+    ``safety=True`` (the default) keeps the combined command from driving into the two
+    nearest surfaces within the planner's contact band (``0.25 * sigma``), the rule the planner
+    applies to its own field: the part of the forward command the residual adds toward such a
+    surface is scaled down, all of it at contact (:func:`fuzzy_gym.control.limit_inward`). The
+    residual is otherwise untouched, and a zero residual still reproduces the policy exactly.
+    ``knowledge="seen"`` gives the planner only the obstacles the lidar has hit.
+
     ``mode="observe"``: the agent's action goes to the env unchanged and the
     planner's action is appended to the observation (2 more entries), so the
     learner can see it. ``observe_planner=True`` appends it in residual mode too.
@@ -25,12 +32,15 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
-                 observe_planner: bool = False, **planner_params):
+                 observe_planner: bool = False, safety: bool = True, **planner_params):
         gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale, observe_planner=observe_planner,
-                                                 **planner_params)
+                                                 safety=safety, **planner_params)
         super().__init__(env)
         if mode not in ("residual", "observe"):
             raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
+        if not isinstance(safety, (bool, np.bool_)):
+            raise ValueError(f"safety: expected a bool, got {safety!r}")
+        self.safety = bool(safety)
         if (isinstance(scale, (bool, np.bool_)) or not isinstance(scale, (int, float, np.integer, np.floating))
                 or not np.isfinite(scale) or scale < 0):
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
@@ -75,7 +85,8 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             return np.clip(a, -1.0, 1.0)
         if not self.policy.in_step():  # an obstacle was added since the observation
             self._planner_action = self.policy.act(None)
-        return np.clip(self._planner_action + self.scale * a, -1.0, 1.0).astype(np.float32)
+        combined = np.clip(self._planner_action + self.scale * a, -1.0, 1.0).astype(np.float32)
+        return self.policy.safe(self._planner_action, combined) if self.safety else combined
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(self.action(action))

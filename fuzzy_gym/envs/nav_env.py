@@ -545,9 +545,10 @@ class FuzzyNavEnv(gym.Env):
                 continue
             self._pending.remove(i)
             verts = np.asarray(event.add, dtype=float)
-            # a disc a millimetre smaller: a robot touching an obstacle is still in the free space
-            free = free_space(self._scenario.arena, [*self._obstacles, verts], max(r - 1e-3, 0.5 * r))
-            if not connected(free, (x, y), self._scenario.goal):
+            # the robot's disc exactly (a gap narrower than it is closed); its centre within a
+            # millimetre of the free space counts: a robot touching an obstacle sits a slop inside
+            free = free_space(self._scenario.arena, [*self._obstacles, verts], r)
+            if not connected(free, (x, y), self._scenario.goal, tol=1e-3):
                 self._event_refused = (f"events[{i}]: would close every way from the robot at ({x:.3g}, {y:.3g}) "
                                        f"to the goal; not applied")
                 continue

@@ -333,6 +333,20 @@ class FuzzyPlanner:
         out = self._field(self._points(p), threads)
         return out[:, 7:9].copy(), out[:, 9].copy()
 
+    def nearest_surfaces(self, p, k: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """The ``k`` nearest surfaces at one point ``(2,)``: ``r (k,)``, the distance to each (m,
+        eq. 2: negative inside the inflation) and ``alpha (k, 2)``, its outward normal (fewer
+        rows where fewer surfaces are listed there). The contact band of the field acts on
+        these two, within ``0.25 * sigma``."""
+        pts = self._points(p)
+        if len(pts) != 1:
+            raise ValueError(f"p: expected one point (2,), got {len(pts)}")
+        idx = self._surface_grid.candidates(pts)[0]
+        idx = idx[idx >= 0]
+        r, alpha = self.surfaces.evaluate(np.repeat(pts, len(idx), axis=0), idx)
+        order = np.argsort(r, kind="stable")[:k]
+        return r[order], alpha[order]
+
     def obstacle_membership(self, p) -> np.ndarray:
         """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)`` points."""
         pts = self._points(p)

@@ -174,3 +174,15 @@ def test_fuzzy_planner_reaches_the_goal_when_obstacles_appear(name):
     assert ep["obstacles_added"] == len(load_scenario(name).events)
     assert ep["replan_ms_max"] > 0
     assert fuzzy_gym.load_scenario(name).name in {s.name for s in load_suite("dynamic")}
+
+
+def test_events_at_reset_that_close_every_way_are_refused_at_load():
+    wall = [[10, 0.01], [10.4, 0.01], [10.4, 19.99], [10, 19.99]]  # 1 cm from the walls: closed
+    with pytest.raises(ScenarioError, match=r"^events\[0\].add: the events at step 0 close every way"):
+        load_scenario(_scenario([{"add": wall, "at_step": 0}]))
+    load_scenario(_scenario([{"add": wall, "at_step": 1}]))  # later: the robot's place decides then
+
+
+def test_generated_events_that_cannot_fit_name_n_events():
+    with pytest.raises(ValueError, match=r"^n_events: none of the maps drawn had room"):
+        generate_scenario(0, n_obstacles=1, arena=(0, 0, 6, 6), n_events=1)

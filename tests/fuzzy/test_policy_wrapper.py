@@ -3,6 +3,7 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+import shapely
 
 import fuzzy_gym
 from agents import FuzzyPolicy
@@ -159,3 +160,77 @@ def test_wrapper_records_its_arguments():
     again = gym.make(w.spec)
     assert isinstance(again, FuzzyActionWrapper) and again.scale == pytest.approx(0.3)
     check_env(w)
+
+
+def test_safe_residual_never_drives_further_into_a_surface_than_the_planner():
+    """Hypothesis over poses near the walls and obstacles and random residuals: within the
+    contact band the combined command's forward motion into each of the two nearest surfaces
+    exceeds the planner's own by at most (1 - f) of what the residual added; at contact, not at
+    all; outside the band and for a zero residual the command is untouched."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from agents.fuzzy_policy import planner_for_env
+    from fuzzy_gym.control import limit_inward
+
+    env = gym.make("FuzzyNav-v0", scenario="clutter_a")
+    env.reset(seed=0)
+    planner = planner_for_env(env)
+    band = 0.25 * planner.sigma
+    free = fuzzy_gym.load_scenario("clutter_a").free_space(margin=0.0)
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.floats(0.3, 19.7), st.floats(0.3, 19.7), st.floats(-np.pi, np.pi),
+           st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1))
+    def check(x, y, heading, p0, p1, a0, a1):
+        if not free.covers(shapely.Point(x, y)):
+            return
+        r, alpha = planner.nearest_surfaces([x, y])
+        p = np.array([p0, p1], np.float32)
+        combined = np.clip(p + np.array([a0, a1], np.float32), -1, 1)
+        out = limit_inward(p, combined, heading, r, alpha, band)
+        assert out[1] == combined[1]
+        np.testing.assert_array_equal(limit_inward(p, p, heading, r, alpha, band), p)
+        h = np.array([np.cos(heading), np.sin(heading)])
+        for rj, aj in zip(r, alpha, strict=True):
+            into = -float(h @ aj)
+            f = min(max(1 - rj / band, 0.0), 1.0)
+            added, kept = (combined[0] - p0) * into, (out[0] - p0) * into
+            if f == 0.0:
+                continue
+            assert kept <= (1.0 - f) * max(added, 0.0) + 1e-6  # the band's share of what it asked, at most
+        if all(rj >= band for rj in r):
+            assert out[0] == combined[0]
+
+    check()
+
+
+def test_safe_residual_at_contact_keeps_the_planners_command():
+    from fuzzy_gym.control import limit_inward
+
+    # a wall at x = 0 (outward normal +x), the robot touching it, heading into it
+    out = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), np.pi, np.array([0.0]), np.array([[1.0, 0.0]]),
+                       0.25)
+    assert out.tolist() == pytest.approx([0.1, 0.3])
+    half = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), np.pi, np.array([0.125]),
+                        np.array([[1.0, 0.0]]), 0.25)
+    assert half[0] == pytest.approx(0.1 + 0.5 * 0.9)  # half-way through the band: half of the added part
+    away = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), 0.0, np.array([0.0]), np.array([[1.0, 0.0]]),
+                        0.25)
+    assert away[0] == pytest.approx(1.0)  # driving away from the wall: untouched
+
+
+@pytest.mark.parametrize("safety", [True, False])
+def test_zero_residual_reproduces_the_policy_with_or_without_safety(safety):
+    wrapped = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario="u_trap"), safety=safety)
+    plain = gym.make("FuzzyNav-v0", scenario="u_trap")
+    policy = FuzzyPolicy(plain)
+    wrapped.reset(seed=0)
+    obs, _ = plain.reset(seed=0)
+    for _ in range(200):
+        action, _ = policy.predict(obs)
+        obs, _, term, trunc, _ = plain.step(action)
+        wrapped.step(np.zeros(2, np.float32))
+        np.testing.assert_array_equal(wrapped.unwrapped.robot_pose, plain.unwrapped.robot_pose)
+        if term or trunc:
+            break
