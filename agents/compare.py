@@ -448,7 +448,11 @@ def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
 
 def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
                 reference: Mapping[str, float] | None = None) -> Path | None:
-    """Success rate vs env steps, IQM line and 95% CI band per agent; PNG at ``path``."""
+    """Success rate vs env steps, IQM line and 95% CI band per agent; PNG at ``path``.
+
+    The scripted agents' success (``reference``) are horizontal lines drawn above the curves
+    (a learned curve at 1.0 does not hide the planner's line there), each in its own colour
+    and dash, with its value written at the right edge."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -459,12 +463,16 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
         x = np.asarray(c["timesteps"])
         (line,) = ax.plot(x, c["iqm"], label=label, marker="o", ms=3)
         ax.fill_between(x, c["lo"], c["hi"], color=line.get_color(), alpha=0.2)
-    for name, value in (reference or {}).items():
-        if value is not None and np.isfinite(value):
-            ax.axhline(value, ls="--", lw=1, color="k", alpha=0.6, label=f"{name} (scripted)")
+    dashes = ["--", ":", "-.", (0, (5, 1, 1, 1))]
+    shown = [(n, v) for n, v in (reference or {}).items() if v is not None and np.isfinite(v)]
+    for k, (name, value) in enumerate(shown):
+        colour = f"C{(len(curves) + k) % 10}"
+        ax.axhline(value, ls=dashes[k % len(dashes)], lw=1.8, color=colour, zorder=5, label=f"{name} (scripted)")
+        ax.annotate(f"{name} {value:.2f}", xy=(1.0, value), xycoords=("axes fraction", "data"), xytext=(4, 0),
+                    textcoords="offset points", va="center", fontsize=7, color=colour, annotation_clip=False)
     ax.set_xlabel("env steps")
     ax.set_ylabel("eval success rate (IQM over seeds)")
-    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylim(-0.05, 1.1)
     ax.grid(alpha=0.3)
     if curves or reference:
         ax.legend(loc="best", fontsize=8)
