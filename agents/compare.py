@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluate import _THREAD_VARS
+from agents.evaluate import THREAD_VARS
 
 __all__ = ["compare", "rerender", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run",
            "STATISTIC"]
@@ -158,10 +158,10 @@ def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
 
 def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     """Train one (algo, mode, seed), then evaluate its final model on the suite's scenarios."""
-    from agents.evaluate import _init_worker, evaluate
+    from agents.evaluate import evaluate, init_worker
     from agents.train import train
 
-    _init_worker()  # one thread per trial, in a pool worker or a Ray task alike
+    init_worker()  # one thread per trial, in a pool worker or a Ray task alike
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
         on_top=trial["on_top"], timesteps=trial["timesteps"], seed=trial["seed"],
@@ -211,7 +211,7 @@ def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int, lo
     if started:
         kwargs: dict[str, Any] = {"num_cpus": workers} if address is None else {}
         ray.init(address=address, log_to_driver=False, include_dashboard=False,
-                 runtime_env={"env_vars": {v: "1" for v in _THREAD_VARS}}, **kwargs)
+                 runtime_env={"env_vars": {v: "1" for v in THREAD_VARS}}, **kwargs)
     try:
         task = ray.remote(num_cpus=1)(_run_trial)
         pending = {task.remote(t): i for i, t in enumerate(trials)}
@@ -344,12 +344,12 @@ def compare(
                     workers=max(1, min(workers, len(baselines))), progress=False,
                     max_steps=max_steps) if baselines else {"episodes": []}
 
-    from agents.evaluate_cli import _jsonable
+    from agents.evaluate import jsonable
 
     for r in results:
         name = f"{r['label']}-s{r['seed']}.json"
-        (out / "raw" / name).write_text(json.dumps(_jsonable(r), indent=2) + "\n")
-    (out / "raw" / "baselines.json").write_text(json.dumps(_jsonable(base["episodes"]), indent=2) + "\n")
+        (out / "raw" / name).write_text(json.dumps(jsonable(r), indent=2) + "\n")
+    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base["episodes"]), indent=2) + "\n")
 
     names = [s.name for s in scenarios]
     labels = list(dict.fromkeys(r["label"] for r in results)) + list(baselines)
@@ -392,7 +392,7 @@ def compare(
     from agents.train import package_versions
 
     payload["versions"] = package_versions()
-    (out / "results.json").write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
+    (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
     png = plot_curves(curves, out / "learning_curves.png",
                       reference={b: agg[b]["success"]["value"] for b in baselines if b in ("fuzzy",)})
@@ -412,9 +412,9 @@ def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
             mat = np.array(a[metric]["per_run_scenario"], dtype=float)
             a[metric] = {**interval_estimates(mat, reps=reps, statistic=STATISTIC[metric]),
                          "per_run_scenario": a[metric]["per_run_scenario"]}
-    from agents.evaluate_cli import _jsonable
+    from agents.evaluate import jsonable
 
-    (out / "results.json").write_text(json.dumps(_jsonable(payload), indent=2) + "\n")
+    (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
     ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
     plot_curves(payload["curves"], out / "learning_curves.png", reference={"fuzzy": ref} if ref is not None else None)
@@ -565,13 +565,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.train import TrainError, _parse_overrides
+    from agents.train import TrainError, parse_overrides
     from fuzzy_gym.cli import UsageError, check_output_dir
 
     check_output_dir("--out", args.out)
     try:
         hp: dict[str, dict[str, Any]] = {}
-        for key, value in _parse_overrides(args.hyperparams).items():
+        for key, value in parse_overrides(args.hyperparams).items():
             algo, sep, name = key.partition(".")
             if not sep:
                 raise CompareError(f"--hyperparams: expected ALGO.KEY=VALUE, got {key!r}")

@@ -59,7 +59,7 @@ from agents.oracle import optimal_length
 from agents.registry import agent_reads_map, make_agent
 from fuzzy_gym.scenario import Scenario, load_scenario
 
-__all__ = ["run_episode", "evaluate", "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
+__all__ = ["run_episode", "evaluate", "jsonable", "make_env", "init_worker", "THREAD_VARS", "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
 
 EPISODE_FIELDS = (
     "scenario",
@@ -86,7 +86,8 @@ EPISODE_FIELDS = (
     "knowledge",
 )
 TIMING_FIELDS = ("planner_us_per_step", "replan_ms_max")
-_THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+#: thread-count variables set to 1 in worker processes (one BLAS/OpenMP thread each)
+THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
 def _num(x: Any) -> float | None:
@@ -181,6 +182,26 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     return record
 
 
+def jsonable(x: Any) -> Any:
+    """The episode JSON's encoding: a Python-native copy (numpy scalars to int/float/bool,
+    NaN/inf to None, tuples to lists), so ``json.dumps(..., allow_nan=False)`` takes it."""
+    if isinstance(x, dict):
+        return {str(k): jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    return x
+
+
+
 # --- tasks and workers ---------------------------------------------------------------------
 
 
@@ -195,14 +216,16 @@ class _Task:
     keep_trajectory: bool = False
 
 
-def _make_env(scenario: Scenario, env_kwargs: Mapping[str, Any]):
+def make_env(scenario: Scenario, env_kwargs: Mapping[str, Any]):
+    """The bare env an evaluation episode runs in (no Gymnasium wrappers: the harness checks
+    actions itself)."""
     from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
     return FuzzyNavEnv(scenario=scenario, **dict(env_kwargs))
 
 
 def _run_task(task: _Task) -> dict[str, Any]:
-    env = _make_env(task.scenario, dict(task.env_kwargs))
+    env = make_env(task.scenario, dict(task.env_kwargs))
     try:
         agent = make_agent(task.agent, env, **dict(task.agent_kwargs))
         record = run_episode(env, agent, task.seed, keep_trajectory=task.keep_trajectory)
@@ -213,8 +236,10 @@ def _run_task(task: _Task) -> dict[str, Any]:
     return record
 
 
-def _init_worker() -> None:
-    for var in _THREAD_VARS:
+def init_worker() -> None:
+    """Initialise a worker process: one BLAS/OpenMP thread and one torch thread, so that
+    ``workers`` processes do not fight over the cores."""
+    for var in THREAD_VARS:
         os.environ[var] = "1"
     try:
         import torch
@@ -361,11 +386,11 @@ def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    saved = {v: os.environ.get(v) for v in _THREAD_VARS}
-    os.environ.update({v: "1" for v in _THREAD_VARS})  # inherited by the spawned workers
+    saved = {v: os.environ.get(v) for v in THREAD_VARS}
+    os.environ.update({v: "1" for v in THREAD_VARS})  # inherited by the spawned workers
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"),
-                                 initializer=_init_worker) as pool:
+                                 initializer=init_worker) as pool:
             futures = [pool.submit(fn, item) for item in items]
             out = []
             for item, f in zip(items, futures, strict=True):

@@ -11,41 +11,21 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import sys
 import tempfile
 from pathlib import Path
 from typing import Any
 
+from agents.evaluate import jsonable
 from fuzzy_gym.cli import UsageError, check_output_dir, check_output_file
 
 __all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
 
 
-def _jsonable(x: Any) -> Any:
-    """Python-native copy: numpy scalars to int/float/bool, NaN/inf to None, tuples to lists."""
-    import numpy as np
-
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (bool, np.bool_)):
-        return bool(x)
-    if isinstance(x, (int, np.integer)):
-        return int(x)
-    if isinstance(x, (float, np.floating)):
-        x = float(x)
-        return x if math.isfinite(x) else None
-    if isinstance(x, np.ndarray):
-        return _jsonable(x.tolist())
-    return x
-
-
 def to_json(result: dict[str, Any]) -> str:
     data = {"episodes": result["episodes"], "summary": result["summary"]}
-    return json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+    return json.dumps(jsonable(data), indent=2, allow_nan=False) + "\n"
 
 
 def _to_csv(episodes: list[dict[str, Any]]) -> str:
@@ -118,7 +98,7 @@ def _scenarios(args) -> list:
 
 
 def _check_agents(names: list[str], scenario) -> None:
-    from agents.evaluate import _make_env
+    from agents.evaluate import make_env
     from agents.registry import check_agent_name, make_agent
 
     if not names:
@@ -131,7 +111,7 @@ def _check_agents(names: list[str], scenario) -> None:
             try:
                 check_agent_name(name)
                 if env is None:
-                    env = _make_env(scenario, {})
+                    env = make_env(scenario, {})
                     env.reset(seed=0)
                 make_agent(name, env)  # e.g. an SB3 model whose observations do not fit the env
             except ValueError as exc:

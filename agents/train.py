@@ -269,7 +269,9 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", s
     return Monitor(env, info_keywords=("is_success",))
 
 
-def _vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
+def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
+    """``n_envs`` envs of a resolved run config (``make_env`` each), in a ``SubprocVecEnv`` or a
+    ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), seeded from ``seed``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     fns = [
@@ -310,7 +312,7 @@ def _write_config(path: Path, record: dict[str, Any]) -> None:
     path.write_text(yaml.safe_dump(native, sort_keys=False), encoding="utf-8")
 
 
-def _zero_actor_mean(model: Any) -> None:
+def zero_actor_mean(model: Any) -> None:
     """SAC/TD3 residual: zero the actor's last (mean) layer so the first residual is 0."""
     import torch
 
@@ -360,7 +362,7 @@ def train(
     from stable_baselines3.common.vec_env import VecNormalize
 
     record = {**cfg, "args": dict(args or {}), "versions": package_versions()}
-    venv = _vec_env(cfg, cfg["n_envs"], cfg["seed"], vec_env)
+    venv = build_vec_env(cfg, cfg["n_envs"], cfg["seed"], vec_env)
     eval_env = None
     try:
         norm = cfg["normalize"]
@@ -392,12 +394,12 @@ def train(
         except (TypeError, ValueError, KeyError) as exc:
             raise TrainError(f"hyperparameters for {cfg['algo']}: {exc}") from None
         if cfg["residual_zero_init"]:
-            _zero_actor_mean(model)
+            zero_actor_mean(model)
 
         callbacks = []
         best_dir = out / "best"
         if cfg["eval_freq"] > 0:
-            eval_env = _vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
+            eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
             if norm:
                 eval_env = VecNormalize(eval_env, training=False, norm_obs=norm.get("norm_obs", True),
                                         norm_reward=False, gamma=gamma)
@@ -524,7 +526,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-v", "--verbose", type=int, default=0)
 
 
-def _parse_overrides(items: Sequence[str]) -> dict[str, Any]:
+def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
+    """``key=value`` hyperparameter overrides (``--hyperparams``), values read as YAML."""
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -547,7 +550,7 @@ def run(args: argparse.Namespace) -> int:
             args.algo, args.env, args.out,
             on_top=args.on_top, scale=args.scale, scenario=args.scenario, max_steps=args.max_steps,
             timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
-            hyperparams=_parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
+            hyperparams=parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes, progress_bar=False if args.no_progress else None,
             verbose=args.verbose, args=argv,
         )

@@ -19,7 +19,7 @@ from fuzzy_gym.geometry import SegmentScene, convex_parts
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
-    _polygon,
+    check_polygon,
     connected,
     free_space,
     load_scenario,
@@ -502,7 +502,7 @@ class FuzzyNavEnv(gym.Env):
         radius away from the robot (where it is now) and from the goal. The pymunk
         shapes and the lidar geometry are updated at once. It lasts until the next reset.
         """
-        verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
+        verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
         # as for a scenario's obstacles: clear of the robot (where it is now) and of the goal
         poly, r = Polygon(verts), self._scenario.robot_radius
         for what, xy in (("the robot", self.robot_pose[:2]), ("the goal", self._scenario.goal)):

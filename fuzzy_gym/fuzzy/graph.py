@@ -143,7 +143,9 @@ class CrispGraph:
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
-def _sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
+def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
+    """Points every ``spacing`` metres along the obstacles' boundaries (and the arena's walls),
+    deduplicated: the generators of the Voronoi diagram behind the crisp graph."""
     xmin, ymin, xmax, ymax = arena
     geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior] if walls else []
     geoms += [shapely.Polygon(v).exterior for v in obstacles]
@@ -152,7 +154,7 @@ def _sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> 
     return np.unique(np.round(pts, 9), axis=0)
 
 
-def _voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
+def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
     (the others are far from the samples: inside obstacles or outside).
 
@@ -224,12 +226,12 @@ class _LocalUpdate:
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
-        new = _sample_boundaries([vertices], arena, spacing, walls=False)
+        new = sample_boundaries([vertices], arena, spacing, walls=False)
         samples = np.unique(np.r_[previous.samples, new], axis=0)
         oa, ob = previous.voronoi
         keep = shapely.distance(poly, shapely.linestrings(np.stack([oa, ob], 1))) >= cut
         window = samples[shapely.distance(poly, shapely.points(samples)) <= exact + reach]
-        la, lb = _voronoi_edges(window, arena)
+        la, lb = voronoi_edges(window, arena)
         take = shapely.distance(poly, shapely.linestrings(np.stack([la, lb], 1))) < cut
         far = (shapely.distance(poly, shapely.points(la)) > exact) | (shapely.distance(poly, shapely.points(lb)) > exact)
         n_old = int(keep.sum())
@@ -271,13 +273,13 @@ def build_crisp_graph(
         local = _LocalUpdate.compute(previous, added, arena, spacing, radius)
         samples, a, b = local.samples, local.a, local.b
     else:
-        samples = _sample_boundaries(obstacles, arena, spacing)
-        a, b = _voronoi_edges(samples, arena)
+        samples = sample_boundaries(obstacles, arena, spacing)
+        a, b = voronoi_edges(samples, arena)
     voronoi = (a, b)
     mid = 0.5 * (a + b)
 
     # exact nearest surface and point at each ridge midpoint
-    nearest = _Nearest(surfaces, arena, reach=10 * radius + 2 * spacing)
+    nearest = NearestSurface(surfaces, arena, reach=10 * radius + 2 * spacing)
     near_a, _ = nearest(mid)
     r_a, alpha_a = surfaces.evaluate(mid, near_a)
     q_a = mid - (r_a + radius)[:, None] * alpha_a
@@ -410,7 +412,7 @@ def build_crisp_graph(
                       max_clearance, stats, samples, voronoi, np.c_[end_cost + piece_cost, end_cost])
 
 
-class _Nearest:
+class NearestSurface:
     """Nearest surface to points (lowest index among ties), numpy first, shapely for the rest.
 
     A grid lists the surfaces within ``reach`` of each cell; a point whose nearest listed

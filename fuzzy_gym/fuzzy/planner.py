@@ -29,7 +29,7 @@ from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
-    _polygon,
+    check_polygon,
     connected,
     free_space,
     load_scenario,
@@ -108,7 +108,7 @@ class FuzzyPlanner:
         self.robot_radius = float(robot_radius)
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, got {robot_radius!r}")
-        self.obstacles = [np.asarray(_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
+        self.obstacles = [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
         for i, verts in enumerate(self.obstacles):
             self._check_clear_of_goal(verts, f"obstacles[{i}]")
         wall = min(self.goal[0] - self.arena[0], self.arena[2] - self.goal[0], self.goal[1] - self.arena[1],
@@ -221,7 +221,7 @@ class FuzzyPlanner:
         the crisp graph, and the field, of a planner built with the obstacle (the
         "auto" goal and edge widths follow the new largest clearance).
         """
-        verts = np.asarray(_polygon(vertices, "obstacle"), dtype=float)
+        verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
         self._check_clear_of_goal(verts, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:

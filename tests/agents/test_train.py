@@ -93,13 +93,13 @@ def test_residual_model_with_zero_output_follows_the_planner_exactly(tmp_path):
 def test_sac_td3_residual_start_with_zero_mean(algo, tmp_path):
     import stable_baselines3 as sb3
 
-    from agents.train import _vec_env, _zero_actor_mean
+    from agents.train import build_vec_env, zero_actor_mean
 
     cfg = resolve_config(algo, "FuzzyNav-v0", on_top="residual", scenario=SMALL, timesteps=10)
     assert cfg["residual_zero_init"]
-    venv = _vec_env(cfg, 1, 0, "dummy")
+    venv = build_vec_env(cfg, 1, 0, "dummy")
     model = getattr(sb3, algo.upper())("MlpPolicy", venv, device="cpu", learning_starts=10)
-    _zero_actor_mean(model)
+    zero_actor_mean(model)
     obs = venv.reset()
     np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], 0.0, atol=1e-6)
     venv.close()

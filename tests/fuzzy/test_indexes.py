@@ -6,7 +6,7 @@ import shapely
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner
-from fuzzy_gym.fuzzy.graph import _Nearest, _sample_boundaries, _voronoi_edges
+from fuzzy_gym.fuzzy.graph import NearestSurface, sample_boundaries, voronoi_edges
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 
 
@@ -35,7 +35,7 @@ def test_candidate_grid_is_shapely_dwithin(world, reach):
 def test_nearest_surface_matches_strtree(world):
     s, surfaces = world
     xy = np.random.default_rng(0).uniform(s.arena[:2], s.arena[2:], size=(4000, 2))
-    idx, r = _Nearest(surfaces, s.arena, reach=1.0)(xy)  # reach small: many points take the fallback
+    idx, r = NearestSurface(surfaces, s.arena, reach=1.0)(xy)  # reach small: many points take the fallback
     inp, found = shapely.STRtree(surfaces.geometries()).query_nearest(shapely.points(xy))
     best = np.full(len(xy), np.iinfo(np.int64).max)
     np.minimum.at(best, inp, found)
@@ -89,12 +89,12 @@ def test_voronoi_from_delaunay_is_shapely_voronoi(world, case):
     s, _ = world
     if case == "map":
         arena = s.arena
-        samples = _sample_boundaries([np.asarray(o, float) for o in s.obstacles], arena, 0.1)
+        samples = sample_boundaries([np.asarray(o, float) for o in s.obstacles], arena, 0.1)
     else:
         arena = (0.0, 0.0, 3.0, 2.0)
         gx, gy = np.meshgrid(np.linspace(0, 3, 31), np.linspace(0, 2, 21))
         samples = np.unique(np.c_[gx.ravel(), gy.ravel()], axis=0)
-    a, b = _voronoi_edges(samples, arena)
+    a, b = voronoi_edges(samples, arena)
     edges = shapely.voronoi_polygons(shapely.multipoints(samples), only_edges=True, extend_to=shapely.box(*arena))
     ends = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
     lo, hi = np.array(arena[:2]), np.array(arena[2:])
