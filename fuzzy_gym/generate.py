@@ -14,6 +14,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 
+from fuzzy_gym.checks import is_integer
 from fuzzy_gym.scenario import (
     DEFAULT_MAX_STEPS,
     Event,
@@ -89,7 +90,7 @@ def generate_scenario(
     """
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
-    if isinstance(n_obstacles, (bool, np.bool_)) or not isinstance(n_obstacles, (int, np.integer)) or n_obstacles < 0:
+    if not is_integer(n_obstacles) or n_obstacles < 0:
         raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
     n_obstacles = int(n_obstacles)
     concave_fraction = check_number(concave_fraction, "concave_fraction")
@@ -103,7 +104,7 @@ def generate_scenario(
         raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
     if min_gap is not None and check_number(min_gap, "min_gap") < 0:
         raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
-    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
+    if not is_integer(max_steps) or max_steps <= 0:
         raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
     events_lo, events_hi = _event_range(n_events)
     if name is not None and not (isinstance(name, str) and name.strip()):
@@ -197,7 +198,7 @@ def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
 
 def _event_range(n_events) -> tuple[int, int]:
     def count(v) -> int:
-        if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
+        if not is_integer(v) or v < 0:
             raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, got {n_events!r}")
         return int(v)
 

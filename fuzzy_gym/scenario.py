@@ -33,6 +33,8 @@ import yaml
 from shapely.geometry import Point, Polygon, box
 from shapely.ops import unary_union
 
+from fuzzy_gym.checks import is_integer, is_real
+
 __all__ = [
     "Event",
     "free_space",
@@ -183,7 +185,7 @@ def check_polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
 
 
 def _number(value: Any, field: str) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_real(value):
         raise ScenarioError(field, f"expected a number, got {_shown(value)}")
     try:
         x = float(value)
@@ -275,7 +277,7 @@ def _parse(data: Any) -> Scenario:
         raise ScenarioError("obstacles", f"expected a list of polygons, got {_shown(raw_obs)}")
     obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(raw_obs))
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
-    if isinstance(max_steps, (bool, np.bool_)) or not isinstance(max_steps, (int, np.integer)) or max_steps <= 0:
+    if not is_integer(max_steps) or max_steps <= 0:
         raise ScenarioError("max_steps", f"expected a positive integer, got {_shown(max_steps)}")
 
     scenario = Scenario(
@@ -313,7 +315,7 @@ def _parse_events(raw: Any) -> tuple[Event, ...]:
             raise ScenarioError(f"{where}.when_near", "one trigger per event (at_step is given too)")
         if "at_step" in e:
             n = e["at_step"]
-            if isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) or n < 0:
+            if not is_integer(n) or n < 0:
                 raise ScenarioError(f"{where}.at_step", f"expected an integer >= 0, got {_shown(n)}")
             events.append(Event(add, at_step=int(n)))
         else:

@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from fuzzy_gym.checks import is_real
+
 __all__ = ["FuzzyActionWrapper"]
 
 
@@ -41,7 +43,7 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if not isinstance(safety, (bool, np.bool_)):
             raise ValueError(f"safety: expected a bool, got {safety!r}")
         self.safety = bool(safety)
-        if (isinstance(scale, (bool, np.bool_)) or not isinstance(scale, (int, float, np.integer, np.floating))
+        if (not is_real(scale)
                 or not np.isfinite(scale) or scale < 0):
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
         if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):

@@ -44,6 +44,7 @@ import shapely
 from shapely.geometry import LineString, Polygon, box
 from shapely.ops import unary_union
 
+from fuzzy_gym.checks import is_integer
 from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.scenario import Scenario, ScenarioError, load_scenario
 
@@ -251,7 +252,7 @@ def family_map(family: str, seed: int) -> Scenario:
     """
     if family not in FAMILIES:
         raise ValueError(f"family: expected one of {', '.join(FAMILIES)}, got {family!r}")
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+    if not is_integer(seed) or seed < 0:
         raise ValueError(f"seed: must be an integer >= 0, got {seed!r}")
     name = f"{family}-s{seed}"
     rng = np.random.default_rng([int(seed), FAMILIES.index(family)])

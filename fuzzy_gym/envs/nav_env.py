@@ -14,6 +14,7 @@ import pymunk
 from gymnasium import spaces
 from shapely.geometry import Point, Polygon
 
+from fuzzy_gym.checks import is_integer, is_real
 from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.geometry import SegmentScene, convex_parts
 from fuzzy_gym.scenario import (
@@ -798,7 +799,7 @@ def _action(action: Any) -> tuple[float, float]:
         except (TypeError, ValueError):
             raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}") from None
         for a in (a0, a1):
-            if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, float, np.integer, np.floating)):
+            if not is_real(a):
                 raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}")
     a0, a1 = float(a0), float(a1)
     if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
@@ -807,7 +808,7 @@ def _action(action: Any) -> tuple[float, float]:
 
 
 def _positive_int(name: str, value: Any) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+    if not is_integer(value):
         raise TypeError(f"{name}: must be a positive int, got {value!r}")
     if value <= 0:
         raise ValueError(f"{name}: must be a positive int, got {value!r}")
@@ -815,7 +816,7 @@ def _positive_int(name: str, value: Any) -> int:
 
 
 def _positive_float(name: str, value: Any) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+    if not is_real(value):
         raise TypeError(f"{name}: must be a positive finite number, got {value!r}")
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name}: must be a positive finite number, got {value!r}")

@@ -7,16 +7,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from fuzzy_gym.checks import is_real
+
 __all__ = ["FuzzyParams", "center_of_gravity", "AVOID", "GOAL", "DRIFT", "SHIFT", "add_rule",
            "center_of_gravity_at"]
 
 # the rule families, in the order of their weights in eq. 17's sums (see add_rule)
 AVOID, GOAL, DRIFT, SHIFT = 0, 1, 2, 3
-
-
-def _is_number(v) -> bool:
-    """A real number (numpy scalars included), not a bool."""
-    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
@@ -60,15 +57,15 @@ class FuzzyParams:
     def __post_init__(self):
         for name in ("v_att", "sigma", "eq_width", "gr_width", "slow_radius", "clearance_scale"):
             v = getattr(self, name)
-            if not (_is_number(v) and np.isfinite(v) and v > 0):
+            if not (is_real(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number, got {v!r}")
         for name in ("v_rep", "v_drift", "spacing"):
             v = getattr(self, name)
-            if v is not None and not (_is_number(v) and np.isfinite(v) and v > 0):
+            if v is not None and not (is_real(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number or None, got {v!r}")
         for name in ("sigma_goal", "edge_width"):
             v = getattr(self, name)
-            if not (isinstance(v, str) and v == "auto") and not (_is_number(v) and np.isfinite(v) and v > 0):
+            if not (isinstance(v, str) and v == "auto") and not (is_real(v) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a positive number or 'auto', got {v!r}")
         if not isinstance(self.gate_goal_region, (bool, np.bool_)):
             raise ValueError(f"gate_goal_region: must be a bool, got {self.gate_goal_region!r}")
@@ -76,11 +73,11 @@ class FuzzyParams:
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):
             raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
-        if not (_is_number(self.guide_floor) and 0.0 <= self.guide_floor <= 1.0):
+        if not (is_real(self.guide_floor) and 0.0 <= self.guide_floor <= 1.0):
             raise ValueError(f"guide_floor: must be a number in [0, 1] (a fraction of v_att), got {self.guide_floor!r}")
-        if not (_is_number(self.eq_tail) and 0.0 <= self.eq_tail <= 1.0):
+        if not (is_real(self.eq_tail) and 0.0 <= self.eq_tail <= 1.0):
             raise ValueError(f"eq_tail: must be in [0, 1], got {self.eq_tail!r}")
-        if not (_is_number(self.clearance_weight) and np.isfinite(self.clearance_weight)
+        if not (is_real(self.clearance_weight) and np.isfinite(self.clearance_weight)
                 and self.clearance_weight >= 0):
             raise ValueError(f"clearance_weight: must be a finite number >= 0, got {self.clearance_weight!r}")
 

@@ -13,6 +13,7 @@ import dataclasses
 import numpy as np
 import shapely
 
+from fuzzy_gym.checks import is_integer
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
 from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
@@ -290,7 +291,7 @@ class FuzzyPlanner:
 
     def _field(self, pts: np.ndarray, threads: int) -> np.ndarray:
         """``(n, 10)``: the compiled field (:mod:`fuzzy_gym.fuzzy.field`) at checked points."""
-        if isinstance(threads, (bool, np.bool_)) or not isinstance(threads, (int, np.integer)) or threads < 1:
+        if not is_integer(threads) or threads < 1:
             raise ValueError(f"threads: must be an integer >= 1, got {threads!r}")
         out = np.empty((len(pts), len(OUT_COLUMNS)))
         if threads == 1 or len(pts) < 2:
