@@ -87,7 +87,7 @@ def _run_bench(args) -> int:
         raise UsageError(f"--plot: expected a .png path, got {args.plot}")
     check_output_file("--json", args.json, allow_stdout=True)
     check_output_file("--plot", args.plot)
-    mod = importlib.import_module(f"fuzzy_gym.bench.{args.what}")
+    mod = importlib.import_module(f"agents.bench.{args.what}")
     # "--option=value": a value that starts with "-" stays a value
     argv = [] if args.steps is None else [f"--steps={args.steps}"]
     for name in ("threads", "workers", "hunt", "plot", "guide_floor"):

@@ -1,4 +1,4 @@
 """Env throughput benchmark: ``python benchmarks/bench_env.py [--steps N] [--json PATH]``."""
-from fuzzy_gym.bench.env import main
+from agents.bench.env import main
 
 raise SystemExit(main())

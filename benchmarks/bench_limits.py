@@ -1,4 +1,4 @@
 """Large-map benchmark: ``python benchmarks/bench_limits.py [--json PATH]``."""
-from fuzzy_gym.bench.limits import main
+from agents.bench.limits import main
 
 raise SystemExit(main())

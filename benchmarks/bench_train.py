@@ -1,4 +1,4 @@
 """PPO training throughput, pure and residual: ``python benchmarks/bench_train.py [--steps N]``."""
-from fuzzy_gym.bench.train import main
+from agents.bench.train import main
 
 raise SystemExit(main())

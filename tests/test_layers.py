@@ -16,3 +16,20 @@ def test_no_module_imports_a_private_name_from_another():
                 found += [f"{path.relative_to(ROOT)}:{node.lineno}: {node.module}.{a.name}" for a in node.names
                           if a.name.startswith("_") and not a.name.startswith("__")]
     assert found == []
+
+
+# the two places the library still reaches up, until the command line is a layer of its own and
+# the wrapper that needs a policy moves beside the policies (issue "One direction of imports")
+KNOWN_UPWARD = {"fuzzy_gym/cli.py": {"agents"}, "fuzzy_gym/wrappers.py": {"agents.fuzzy_policy"}}
+
+
+def test_the_library_does_not_import_the_agents_layer():
+    upward = {}
+    for path in sorted(ROOT.glob("fuzzy_gym/**/*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
+        mods |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+        up = {m for m in mods if m == "agents" or m.startswith("agents.")}
+        if up:
+            upward[str(path.relative_to(ROOT))] = up
+    assert upward == KNOWN_UPWARD

@@ -1,6 +1,7 @@
 """A non-editable install ships what the code looks up: suites, agent configs, scenarios."""
 
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +14,10 @@ ROOT = Path(__file__).resolve().parent.parent
 @pytest.mark.slow
 def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path):
     wheels = tmp_path / "wheels"
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(ROOT),
+    src = tmp_path / "src"  # a copy: setuptools writes build/ beside the sources
+    shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "*.egg-info", "__pycache__", "*.nbi", "*.nbc", "docs", "runs", ".hypothesis"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(src),
                     "-w", str(wheels)], check=True, capture_output=True, cwd=tmp_path)
     target = tmp_path / "site"
     (wheel,) = wheels.glob("fuzzy_gym-*.whl")

@@ -197,7 +197,7 @@ def test_oracle_memory_on_500_squares_is_bounded():
     """All pairs of its 10,000 vertices took 7.7 GB and 53 s; A* expands a few hundred."""
     import tracemalloc
 
-    from fuzzy_gym.bench.limits import squares_map
+    from agents.bench.limits import squares_map
 
     s = squares_map(500, seed=0)
     tracemalloc.start()

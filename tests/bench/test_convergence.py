@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from fuzzy_gym.bench import convergence as bench_convergence
+from agents.bench import convergence as bench_convergence
 from fuzzy_gym.cli import main
 
 

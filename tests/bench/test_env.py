@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from fuzzy_gym.bench import env as bench_env
+from agents.bench import env as bench_env
 
 
 def test_bench_env_main_writes_json(tmp_path, capsys):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import shapely
 
-from fuzzy_gym.bench import convergence as bench_convergence
-from fuzzy_gym.bench.families import FAMILIES, family_map, hunt_maps
+from agents.bench import convergence as bench_convergence
+from agents.bench.families import FAMILIES, family_map, hunt_maps
 from fuzzy_gym.cli import main
 from fuzzy_gym.scenario import load_scenario
 
@@ -100,8 +100,8 @@ def test_hunt_of_the_rules_alone_finds_their_stalls(tmp_path):
 
 def test_classify_names_the_rules_at_a_stall():
     # with the floor off, the C pocket's back holds a start: the record says where and why
+    from agents.bench.hunt import classify
     from fuzzy_gym import FuzzyPlanner
-    from fuzzy_gym.bench.hunt import classify
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     s = family_map("behind_wall", 1)

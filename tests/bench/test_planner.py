@@ -7,8 +7,8 @@ import json
 import numpy as np
 import shapely
 
+from agents.bench import planner as bench_planner
 from fuzzy_gym import generate_scenario
-from fuzzy_gym.bench import planner as bench_planner
 
 
 def test_free_points_and_square_are_in_free_space():
@@ -36,7 +36,7 @@ def test_bench_planner_main_writes_json(tmp_path, capsys):
 
 
 def test_bench_limits_case_runs_in_its_own_process():
-    from fuzzy_gym.bench.limits import CASES, run_case
+    from agents.bench.limits import CASES, run_case
 
     r = run_case(CASES["planner, empty 1 km x 1 km arena"])
     assert r["refused"].startswith("arena: 1,000,000 m^2")

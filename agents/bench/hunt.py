@@ -1,7 +1,7 @@
 """The stall hunter: the field integrated from a dense grid of starts on adversarial maps.
 
 ``fuzzy-gym bench convergence --hunt N`` draws ``N`` maps from the families of
-:mod:`fuzzy_gym.bench.families` (in turn, seeds from 0), runs
+:mod:`agents.bench.families` (in turn, seeds from 0), runs
 :func:`~fuzzy_gym.fuzzy.convergence.convergence_map` on each (0.5 m grid by
 default) and reports every start that does not reach the goal:
 
@@ -49,8 +49,8 @@ def classify(planner, report) -> list[dict[str, Any]]:
 def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int = 1,
              params: dict | None = None) -> dict[str, Any]:
     """The hunt on map ``seed`` of ``family`` (planner keywords ``params``): one JSON row."""
+    from agents.bench.families import family_map
     from fuzzy_gym import FuzzyPlanner
-    from fuzzy_gym.bench.families import family_map
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     t0 = time.perf_counter()
@@ -66,8 +66,8 @@ def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int =
 
 def plot_worst(rows: list[dict[str, Any]], path: str, params: dict | None = None) -> None:
     """The map with the most failures, its field's streamlines and its failures' starts and ends."""
+    from agents.bench.families import family_map
     from fuzzy_gym import FuzzyPlanner, plots
-    from fuzzy_gym.bench.families import family_map
 
     worst = max(rows, key=lambda r: (len(r["failures"]), -r["reached_fraction"]))
     scenario = family_map(worst["family"], worst["seed"])

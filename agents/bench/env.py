@@ -23,7 +23,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from fuzzy_gym.bench import timing, write_json
+from agents.bench import timing, write_json
 
 __all__ = ["main", "measure", "cases"]
 

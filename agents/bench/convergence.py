@@ -8,7 +8,7 @@ iteration) and sorts the starts into reached, collided (left the free space)
 and stalled. Maps: every bundled scenario, plus ``--generated N`` maps of
 :func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``--obstacles`` each); or, with
 ``--hunt N``, the stall hunter's N maps of adversarial families
-(:mod:`fuzzy_gym.bench.hunt`, :mod:`fuzzy_gym.bench.families`). ``--guide-floor 0``
+(:mod:`agents.bench.hunt`, :mod:`agents.bench.families`). ``--guide-floor 0``
 runs the rules' field alone, without the guide's floor.
 
 ``--workers W`` spreads the maps over W processes; ``--threads N`` gives the field kernel N
@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from fuzzy_gym.bench import write_json
+from agents.bench import write_json
 
 __all__ = ["main", "map_row"]
 
@@ -57,7 +57,7 @@ def _map_row(args) -> dict[str, Any]:
 
 
 def _hunt_row(args) -> dict[str, Any]:
-    from fuzzy_gym.bench.hunt import hunt_row
+    from agents.bench.hunt import hunt_row
 
     return hunt_row(*args)
 
@@ -83,7 +83,7 @@ def _write_figures(args, benchmark: str, wall: float, rows: list[dict[str, Any]]
 
 
 def _hunt(args) -> int:
-    from fuzzy_gym.bench.families import FAMILIES
+    from agents.bench.families import FAMILIES
 
     jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), args.spacing, args.step, args.threads, args.params)
             for i in range(args.hunt)]
@@ -112,7 +112,7 @@ def _hunt(args) -> int:
               f"{sum(r['collided'] for r in fr):9d} {np.mean([r['seconds'] for r in fr]):6.2f}")
     print(f"({wall:.1f} s wall, {args.workers} worker{'s' if args.workers > 1 else ''})")
     if args.plot:
-        from fuzzy_gym.bench.hunt import plot_worst
+        from agents.bench.hunt import plot_worst
 
         plot_worst(rows, args.plot, args.params)
     _write_figures(args, "convergence-hunt", wall, rows)
@@ -132,7 +132,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=1, help="processes the maps are spread over (default 1)")
     parser.add_argument("--hunt", type=int, default=0, metavar="N",
                         help="instead: the stall hunter on N maps of the adversarial families "
-                             "(fuzzy_gym.bench.families), in turn, seeds from 0")
+                             "(agents.bench.families), in turn, seeds from 0")
     parser.add_argument("--plot", metavar="PATH", help="with --hunt: draw the worst map and its stalls")
     parser.add_argument("--guide-floor", type=float, default=None, metavar="F",
                         help="the planner's guide_floor (default: its default; 0: the rules' field alone)")

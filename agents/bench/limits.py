@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from fuzzy_gym.bench import write_json
+from agents.bench import write_json
 
 __all__ = ["main", "squares_map", "CASES"]
 
@@ -32,7 +32,7 @@ import json, time
 import numpy as np
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner, ScenarioError, generate_scenario
-from fuzzy_gym.bench.limits import squares_map
+from agents.bench.limits import squares_map
 FuzzyPlanner([], (0, 0, 10, 10), (5, 5), 0.2).velocity([1.0, 1.0])  # load the compiled field
 """
 

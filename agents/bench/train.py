@@ -14,7 +14,7 @@ import os
 import platform
 from collections.abc import Sequence
 
-from fuzzy_gym.bench import write_json
+from agents.bench import write_json
 
 __all__ = ["main"]
 
