@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from fuzzy_gym.knowledge import KNOWLEDGE, MapKnowledge
+
 __all__ = ["KNOWLEDGE", "ScriptedPolicy"]
 
-#: what a scripted policy plans with: every obstacle present ("full"), or those its lidar has hit ("seen")
-KNOWLEDGE = ("full", "seen")
 
 
 class ScriptedPolicy:
@@ -46,14 +46,9 @@ class ScriptedPolicy:
         if hasattr(env, "num_envs") and (hasattr(env, "step_async") or hasattr(env, "single_observation_space")):
             raise TypeError(f"env: a scripted policy drives one env, not a vector env of {env.num_envs}; "
                             "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv)")
-        if knowledge not in KNOWLEDGE:
-            raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, got {knowledge!r}")
+        self.map = MapKnowledge(knowledge)  # what the policy knows of the env's obstacles
         self.env = env
-        self.knowledge = knowledge
         self._last_call: tuple | None = None  # (step_count, pose, observation) at the last predict
-        self._known: list[int] = []  # seen mode: indices in env.obstacles, in the order the lidar hit them
-        self._discoveries: list[tuple] = []  # (obstacle, step, x, y, centroid x, centroid y)
-        self._known_episode: tuple = (None, -1)  # (scenario, step_count) of the last look
 
     @property
     def unwrapped(self) -> Any:
@@ -61,38 +56,28 @@ class ScriptedPolicy:
         return self.env.unwrapped
 
     # --- what the policy knows of the map -------------------------------------------------
+    @property
+    def knowledge(self) -> str:
+        """``"full"`` or ``"seen"`` (:mod:`fuzzy_gym.knowledge`)."""
+        return self.map.knowledge
+
     def known_obstacles(self) -> list[np.ndarray]:
         """The obstacles the policy plans with: with ``knowledge="full"`` every obstacle of the
         env now (the scenario's and any added since reset); with ``"seen"`` only those a lidar
         beam has hit since the episode began (``env.lidar_hits``), in the order they were hit."""
-        u = self.unwrapped
-        obstacles = u.obstacles
-        if self.knowledge == "full":
-            return obstacles
-        scenario, step = u.scenario, int(u.step_count)
-        if scenario is not self._known_episode[0] or step < self._known_episode[1]:  # a new episode
-            self._known, self._discoveries = [], []
-        self._known_episode = (scenario, step)
-        hits = u.lidar_hits
-        fresh = [i for i in dict.fromkeys(hits[hits >= 0].tolist()) if i not in self._known]
-        if fresh:
-            x, y = (float(v) for v in u.robot_pose[:2])
-            self._known.extend(fresh)
-            self._discoveries.extend((i, step, x, y, *(float(c) for c in obstacles[i].mean(axis=0))) for i in fresh)
-        return [obstacles[i] for i in self._known]
+        return self.map.obstacles(self.unwrapped)
 
     @property
     def discoveries(self) -> list[tuple]:
-        """Seen mode: ``(obstacle index, step, x, y, cx, cy)`` for each obstacle of this episode:
-        where the robot was when the lidar first hit it, and the mean of the obstacle's vertices
-        (empty with ``knowledge="full"``)."""
-        return list(self._discoveries)
+        """Seen mode: ``(obstacle index, step, x, y, cx, cy)`` for each obstacle of this episode
+        (:attr:`fuzzy_gym.knowledge.MapKnowledge.discoveries`)."""
+        return self.map.discoveries
 
     # --- hooks for subclasses -------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
         """Start of an episode (after ``env.reset``). ``seed`` reseeds stochastic policies.
         Subclasses call it: a seen-mode policy forgets the obstacles it knew."""
-        self._known, self._discoveries, self._known_episode = [], [], (None, -1)
+        self.map.forget()
 
     def act(self, observation: np.ndarray | None) -> np.ndarray:
         """The normalised action ``(2,)`` float32 in ``[-1, 1]`` for the env's current state."""

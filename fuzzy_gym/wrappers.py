@@ -7,6 +7,7 @@ import numpy as np
 from gymnasium import spaces
 
 from fuzzy_gym.checks import is_real
+from fuzzy_gym.follower import PlannerFollower
 
 __all__ = ["FuzzyActionWrapper"]
 
@@ -17,7 +18,8 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ``mode="residual"``: the agent's action in ``Box(-1, 1, (2,))`` is scaled by
     ``scale`` and added to the planner's action (eq. 17 through the unicycle
     conversion), then clipped to ``[-1, 1]``. A zero action reproduces the
-    scripted :class:`agents.FuzzyPolicy` exactly.
+    scripted ``agents.FuzzyPolicy`` exactly (both drive the env through
+    :class:`fuzzy_gym.follower.PlannerFollower`).
 
     ``safety=True`` (the default) keeps the combined command from driving into the two
     nearest surfaces within the planner's contact band (``0.25 * sigma``), the rule the planner
@@ -34,9 +36,9 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
-                 observe_planner: bool = False, safety: bool = True, **planner_params):
+                 observe_planner: bool = False, safety: bool = True, knowledge: str = "full", **planner_params):
         gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale, observe_planner=observe_planner,
-                                                 safety=safety, **planner_params)
+                                                 safety=safety, knowledge=knowledge, **planner_params)
         super().__init__(env)
         if mode not in ("residual", "observe"):
             raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
@@ -48,11 +50,9 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
         if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):
             raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, got {env.action_space}")
-        from agents.fuzzy_policy import FuzzyPolicy
-
         self.mode = mode
         self.scale = float(scale)
-        self.policy = FuzzyPolicy(env, **planner_params)
+        self.follower = PlannerFollower(env, knowledge, **planner_params)
         self.observe_planner = observe_planner or mode == "observe"
         self._planner_action = np.zeros(2, dtype=np.float32)
         if self.observe_planner:
@@ -70,14 +70,15 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._planner_action.copy()
 
     def _observe(self, obs):
-        self._planner_action = self.policy.act(None)
+        self._planner_action = self.follower.act()
         if self.observe_planner:
             obs = np.concatenate([obs, self._planner_action]).astype(np.float32)
         return obs
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
-        self.policy.reset(seed)
+        self.follower.map.forget()
+        self.follower.reset()
         return self._observe(obs), info
 
     def action(self, action) -> np.ndarray:
@@ -85,10 +86,10 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         a = np.asarray(action, dtype=np.float32).reshape(2)
         if self.mode == "observe":
             return np.clip(a, -1.0, 1.0)
-        if not self.policy.in_step():  # an obstacle was added since the observation
-            self._planner_action = self.policy.act(None)
+        if not self.follower.in_step():  # an obstacle was added since the observation
+            self._planner_action = self.follower.act()
         combined = np.clip(self._planner_action + self.scale * a, -1.0, 1.0).astype(np.float32)
-        return self.policy.safe(self._planner_action, combined) if self.safety else combined
+        return self.follower.safe(self._planner_action, combined) if self.safety else combined
 
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(self.action(action))

@@ -18,9 +18,9 @@ def test_no_module_imports_a_private_name_from_another():
     assert found == []
 
 
-# the two places the library still reaches up, until the command line is a layer of its own and
-# the wrapper that needs a policy moves beside the policies (issue "One direction of imports")
-KNOWN_UPWARD = {"fuzzy_gym/cli.py": {"agents"}, "fuzzy_gym/wrappers.py": {"agents.fuzzy_policy"}}
+# the place the library still reaches up, until the command line is a layer of its own (issue
+# "One direction of imports")
+KNOWN_UPWARD = {"fuzzy_gym/cli.py": {"agents"}}
 
 
 def test_the_library_does_not_import_the_agents_layer():
