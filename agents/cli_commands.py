@@ -2,14 +2,14 @@
 
 Each ``_add_*`` function adds one subparser; the work is imported lazily in
 the handler so ``fuzzy-gym validate`` stays fast. Handlers raise
-``fuzzy_gym.cli.UsageError`` (or ``ScenarioError``) for user errors.
+``agents.cli.UsageError`` (or ``ScenarioError``) for user errors.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from fuzzy_gym.cli import seed_arg
+from agents.cli import seed_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -60,7 +60,7 @@ def _add_bench(sub) -> None:
 def _run_bench(args) -> int:
     import importlib
 
-    from fuzzy_gym.cli import UsageError, check_output_file
+    from agents.cli import UsageError, check_output_file
 
     if args.steps is not None and args.what == "convergence":
         raise UsageError("--steps: not an option of bench convergence")
@@ -127,7 +127,7 @@ def _run_demo(args) -> int:
     import tempfile
     from pathlib import Path
 
-    from fuzzy_gym.cli import UsageError, check_output_file
+    from agents.cli import UsageError, check_output_file
     from fuzzy_gym.scenario import load_scenario
 
     check_output_file("--out", args.out)

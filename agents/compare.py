@@ -565,8 +565,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from agents.cli import UsageError, check_output_dir
     from agents.train import TrainError, parse_overrides
-    from fuzzy_gym.cli import UsageError, check_output_dir
 
     check_output_dir("--out", args.out)
     try:

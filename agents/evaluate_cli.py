@@ -17,8 +17,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from agents.cli import UsageError, check_output_dir, check_output_file
 from agents.evaluate import jsonable
-from fuzzy_gym.cli import UsageError, check_output_dir, check_output_file
 
 __all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
 

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fuzzy_gym.cli import UsageError, check_output_dir
+from agents.cli import UsageError, check_output_dir
 
 __all__ = [
     "PLOTS",
@@ -245,9 +245,9 @@ def reproduce(outdir: str | os.PathLike, progress: bool = False, log=None) -> li
 
 
 def run_plot(args) -> int:
+    from agents.cli import check_output_file
     from agents.registry import check_agent_name
     from fuzzy_gym import plots
-    from fuzzy_gym.cli import check_output_file
     from fuzzy_gym.scenario import load_scenario
 
     if args.scenario is None:

@@ -49,7 +49,7 @@ from typing import Any
 
 import yaml
 
-from fuzzy_gym.cli import seed_arg
+from agents.cli import seed_arg
 
 __all__ = [
     "ALGOS",
@@ -541,7 +541,7 @@ def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from fuzzy_gym.cli import UsageError, check_output_dir
+    from agents.cli import UsageError, check_output_dir
 
     check_output_dir("--out", args.out)
     argv = {k: v for k, v in vars(args).items() if k != "func"}

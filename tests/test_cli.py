@@ -2,7 +2,7 @@
 
 import pytest
 
-from fuzzy_gym.cli import main
+from agents.cli import main
 
 
 @pytest.mark.parametrize(

@@ -18,11 +18,6 @@ def test_no_module_imports_a_private_name_from_another():
     assert found == []
 
 
-# the place the library still reaches up, until the command line is a layer of its own (issue
-# "One direction of imports")
-KNOWN_UPWARD = {"fuzzy_gym/cli.py": {"agents"}}
-
-
 def test_the_library_does_not_import_the_agents_layer():
     upward = {}
     for path in sorted(ROOT.glob("fuzzy_gym/**/*.py")):
@@ -32,4 +27,4 @@ def test_the_library_does_not_import_the_agents_layer():
         up = {m for m in mods if m == "agents" or m.startswith("agents.")}
         if up:
             upward[str(path.relative_to(ROOT))] = up
-    assert upward == KNOWN_UPWARD
+    assert upward == {}

@@ -9,8 +9,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 import pytest
 import yaml
 
+from agents.cli import main
 from fuzzy_gym import plots
-from fuzzy_gym.cli import main
 
 SMALL = {
     "name": "small",

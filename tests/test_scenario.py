@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 import fuzzy_gym
-from fuzzy_gym.cli import main
+from agents.cli import main
 from fuzzy_gym.scenario import ScenarioError
 
 BASE = {

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from agents.bench import timing, write_json
-from fuzzy_gym.cli import seed_arg
+from agents.cli import seed_arg
 
 __all__ = ["main", "free_points", "free_square"]
 

@@ -10,8 +10,8 @@ pytest.importorskip("stable_baselines3")
 
 from tiny_setup import SMALL, TINY  # noqa: E402
 
+from agents.cli import main  # noqa: E402
 from agents.compare import compare, interval_estimates, iqm, rerender, stratified_bootstrap_ci  # noqa: E402
-from fuzzy_gym.cli import main  # noqa: E402
 
 HP = {k: TINY[k] for k in ("ppo", "sac")}
 

@@ -5,10 +5,10 @@ import math
 
 import pytest
 
+from agents.cli import main
 from agents.evaluate import EPISODE_FIELDS, TIMING_FIELDS, evaluate
 from agents.suites import available_suites, load_suite
 from fuzzy_gym import bundled_scenario_path, bundled_scenarios, load_scenario
-from fuzzy_gym.cli import main
 
 SMALL = {  # a short map with one box between start and goal
     "name": "small",

@@ -7,10 +7,10 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 import fuzzy_gym  # noqa: F401  (registers the ids)
+from agents.cli import main
 from agents.evaluate import evaluate, run_episode
 from agents.fuzzy_policy import FuzzyPolicy
 from agents.oracle import OraclePolicy
-from fuzzy_gym.cli import main
 from fuzzy_gym.wrappers import FuzzyActionWrapper
 
 

@@ -20,10 +20,10 @@ pytest.importorskip("stable_baselines3")
 from tiny_setup import SMALL, TINY  # noqa: E402
 
 import fuzzy_gym  # noqa: F401,E402
+from agents.cli import main  # noqa: E402
 from agents.evaluate import evaluate  # noqa: E402
 from agents.registry import load_sb3_model, make_agent  # noqa: E402
 from agents.train import TrainError, load_hyperparams, resolve_config, train  # noqa: E402
-from fuzzy_gym.cli import main  # noqa: E402
 
 
 @pytest.fixture(autouse=True)

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from agents.bench import convergence as bench_convergence
-from fuzzy_gym.cli import main
+from agents.cli import main
 
 
 def test_bench_convergence_writes_json(tmp_path, capsys):

@@ -8,7 +8,7 @@ import shapely
 
 from agents.bench import convergence as bench_convergence
 from agents.bench.families import FAMILIES, family_map, hunt_maps
-from fuzzy_gym.cli import main
+from agents.cli import main
 from fuzzy_gym.scenario import load_scenario
 
 

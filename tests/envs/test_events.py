@@ -9,11 +9,11 @@ import pytest
 from shapely.geometry import Point, Polygon
 
 import fuzzy_gym
+from agents.cli import main
 from agents.evaluate import run_episode
 from agents.fuzzy_policy import FuzzyPolicy
 from agents.suites import load_suite
 from fuzzy_gym import ScenarioError, generate_scenario, load_scenario
-from fuzzy_gym.cli import main
 from fuzzy_gym.scenario import connected, free_space
 
 WALL = [[10, 4], [10.4, 4], [10.4, 16], [10, 16]]  # across the way from (2, 10) to (18, 10)

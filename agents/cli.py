@@ -1,4 +1,4 @@
-"""The ``fuzzy-gym`` command line.
+"""The ``fuzzy-gym`` command line: the top layer (console script ``fuzzy-gym = agents.cli:main``).
 
 Every user error (bad scenario, missing file, unknown agent, bad argument)
 prints one line ``error: ...`` to stderr and exits with status 2; no
@@ -105,7 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("files", nargs="+", metavar="FILE")
     p.set_defaults(func=_cmd_validate)
 
-    # Subcommands living in other modules register themselves here.
+    # Subcommands living in other modules register themselves here (deferred: they import this
+    # module's helpers, and `validate` needs none of them)
     from agents import cli_commands
 
     cli_commands.register(sub)
