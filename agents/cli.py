@@ -22,6 +22,19 @@ class UsageError(Exception):
     """A user error the CLI reports as one line and exit status 2."""
 
 
+#: library parameters whose command-line option is not ``--`` plus the name with dashes
+_FLAG_OF = {"env_id": "--env"}
+
+
+def as_flag(message: str) -> str:
+    """A library error (``"timesteps: must be positive"``) in the command line's words
+    (``"--timesteps: must be positive"``): its leading field named as the option that sets it."""
+    field, sep, rest = message.partition(": ")
+    if sep and field.isidentifier() and field.islower():
+        return f"{_FLAG_OF.get(field, '--' + field.replace('_', '-'))}: {rest}"
+    return message
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2, no usage dump
         raise UsageError(message)

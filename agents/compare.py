@@ -206,7 +206,7 @@ def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int, lo
     try:
         import ray
     except ImportError:
-        raise CompareError("--backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+        raise CompareError("backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
     started = not ray.is_initialized()
     if started:
         kwargs: dict[str, Any] = {"num_cpus": workers} if address is None else {}
@@ -278,34 +278,34 @@ def compare(
     from agents.train import ALGOS, CONFIG_DIR, ON_TOP
 
     if int(timesteps) < 1:
-        raise CompareError(f"--timesteps: must be positive, got {timesteps}")
+        raise CompareError(f"timesteps: must be positive, got {timesteps}")
     if int(seeds) < 1:
-        raise CompareError(f"--seeds: must be positive, got {seeds}")
+        raise CompareError(f"seeds: must be positive, got {seeds}")
     if int(episodes) < 1:
-        raise CompareError(f"--episodes: must be positive, got {episodes}")
+        raise CompareError(f"episodes: must be positive, got {episodes}")
     if int(reps) < 1:
-        raise CompareError(f"--reps: must be positive, got {reps}")
+        raise CompareError(f"reps: must be positive, got {reps}")
     if int(n_envs) < 1:
-        raise CompareError(f"--n-envs: must be positive, got {n_envs}")
+        raise CompareError(f"n_envs: must be positive, got {n_envs}")
     if workers is not None and int(workers) < 1:
-        raise CompareError(f"--workers: must be positive, got {workers}")
+        raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
         if a not in ALGOS:
-            raise CompareError(f"--algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
+            raise CompareError(f"algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
     for m in modes:
         if m not in ON_TOP:
-            raise CompareError(f"--modes: unknown mode {m!r} (valid: {', '.join(ON_TOP)})")
+            raise CompareError(f"modes: unknown mode {m!r} (valid: {', '.join(ON_TOP)})")
     if backend not in ("local", "ray"):
-        raise CompareError(f"--backend: expected local or ray, got {backend!r}")
+        raise CompareError(f"backend: expected local or ray, got {backend!r}")
     if backend == "ray":
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise CompareError("--backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+            raise CompareError("backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
     try:
         scenarios = load_suite(suite)
     except SuiteError as exc:
-        raise CompareError(f"--suite: {exc}") from None
+        raise CompareError(f"suite: {exc}") from None
     env_id, env_kwargs = _training_env(suite, scenarios)
     train_max_steps = max_steps
     if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
@@ -565,7 +565,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from agents.cli import UsageError, check_output_dir
+    from agents.cli import UsageError, as_flag, check_output_dir
     from agents.train import TrainError, parse_overrides
 
     check_output_dir("--out", args.out)
@@ -589,5 +589,5 @@ def run(args: argparse.Namespace) -> int:
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
         )
     except (CompareError, TrainError) as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(as_flag(str(exc))) from None
     return 0

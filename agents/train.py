@@ -49,7 +49,7 @@ from typing import Any
 
 import yaml
 
-from agents.cli import seed_arg
+from agents.cli import as_flag, seed_arg
 
 __all__ = [
     "ALGOS",
@@ -97,18 +97,18 @@ def load_hyperparams(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
     try:
         data = yaml.safe_load(p.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise TrainError(f"--config: cannot read {path} ({exc.strerror or exc})") from None
+        raise TrainError(f"config: cannot read {path} ({exc.strerror or exc})") from None
     except yaml.YAMLError as exc:
-        raise TrainError(f"--config: {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+        raise TrainError(f"config: {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(data, dict):
-        raise TrainError(f"--config: {path}: expected a mapping of env ids to hyperparameters")
+        raise TrainError(f"config: {path}: expected a mapping of env ids to hyperparameters")
     env_id = _bare_id(env_id)
     section = data.get(env_id, data.get(f"fuzzy_gym:{env_id}", data.get("default")))
     if section is None:
         have = ", ".join(map(str, data)) or "none"
-        raise TrainError(f"--config: {path}: no section for {env_id} and no 'default' (have: {have})")
+        raise TrainError(f"config: {path}: no section for {env_id} and no 'default' (have: {have})")
     if not isinstance(section, dict):
-        raise TrainError(f"--config: {path}: {env_id}: expected a mapping of hyperparameters")
+        raise TrainError(f"config: {path}: {env_id}: expected a mapping of hyperparameters")
     bad = sorted(set(section) & _UNSUPPORTED)
     if bad:
         raise TrainError(
@@ -167,13 +167,13 @@ def resolve_config(
     """
     algo_key = str(algo).lower()
     if algo_key not in ALGOS:
-        raise TrainError(f"--algo: unknown algorithm {algo!r} (valid: {', '.join(ALGOS)})")
+        raise TrainError(f"algo: unknown algorithm {algo!r} (valid: {', '.join(ALGOS)})")
     bare = _bare_id(str(env_id))
     if bare not in _env_ids():
-        raise TrainError(f"--env: unknown env id {env_id!r} (valid: {', '.join(_env_ids())})")
+        raise TrainError(f"env_id: unknown env id {env_id!r} (valid: {', '.join(_env_ids())})")
     mode = "none" if on_top in (None, "none") else str(on_top)
     if mode not in ON_TOP:
-        raise TrainError(f"--on-top: expected residual or observe, got {on_top!r}")
+        raise TrainError(f"on_top: expected residual or observe, got {on_top!r}")
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
         raise TrainError(f"scale: must be a finite number >= 0, got {scale!r}")
     cfg_path = Path(config) if config is not None else CONFIG_DIR / f"{algo_key}.yml"
@@ -182,24 +182,24 @@ def resolve_config(
     if timesteps is None:
         timesteps = section.get("n_timesteps")
         if timesteps is None:
-            raise TrainError("--timesteps: not given and the config has no n_timesteps")
+            raise TrainError("timesteps: not given and the config has no n_timesteps")
     try:
         timesteps = int(float(timesteps))
     except (TypeError, ValueError):
-        raise TrainError(f"--timesteps: expected an integer, got {timesteps!r}") from None
+        raise TrainError(f"timesteps: expected an integer, got {timesteps!r}") from None
     if timesteps < 1:
-        raise TrainError(f"--timesteps: must be positive, got {timesteps}")
+        raise TrainError(f"timesteps: must be positive, got {timesteps}")
     n_envs = int(n_envs if n_envs is not None else section.get("n_envs", 1))
     if n_envs < 1:
-        raise TrainError(f"--n-envs: must be positive, got {n_envs}")
+        raise TrainError(f"n_envs: must be positive, got {n_envs}")
     if eval_freq is None:
         eval_freq = max(timesteps // 10, 1)
     if int(eval_freq) < 0:
-        raise TrainError(f"--eval-freq: must be >= 0 (0: no evaluation), got {eval_freq}")
+        raise TrainError(f"eval_freq: must be >= 0 (0: no evaluation), got {eval_freq}")
     if int(eval_episodes) < 1:
-        raise TrainError(f"--eval-episodes: must be positive, got {eval_episodes}")
+        raise TrainError(f"eval_episodes: must be positive, got {eval_episodes}")
     if max_steps is not None and int(max_steps) < 1:
-        raise TrainError(f"--max-steps: must be positive, got {max_steps}")
+        raise TrainError(f"max_steps: must be positive, got {max_steps}")
 
     kw = dict(section.pop("env_kwargs", None) or {})
     kw.update(dict(env_kwargs or {}))
@@ -209,7 +209,7 @@ def resolve_config(
         from fuzzy_gym.scenario import load_scenario
 
         if "scenario" not in kw and bare == "FuzzyNav-Random-v0":
-            raise TrainError("--max-steps: use map_kwargs.max_steps with FuzzyNav-Random-v0")
+            raise TrainError("max_steps: use map_kwargs.max_steps with FuzzyNav-Random-v0")
         if "scenario" not in kw:
             import gymnasium as gym
 
@@ -354,7 +354,7 @@ def train(
     cfg = resolve_config(algo, env_id, **config_kw)
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise TrainError(f"--out: {out} exists and is not a directory")
+        raise TrainError(f"out: {out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
 
     import stable_baselines3 as sb3
@@ -555,6 +555,6 @@ def run(args: argparse.Namespace) -> int:
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(as_flag(str(exc))) from None
     print(json.dumps(res, indent=2))
     return 0

@@ -40,3 +40,19 @@ def test_validate_warns_of_a_map_the_planner_refuses(tmp_path, capsys):
     assert out == "ok big\nok small\n"
     assert err.count("\n") == 1 and err.startswith(f"warning: {big}: arena: 1,000,000 m^2 is more than the fuzzy "
                                                    "planner's limit")
+
+
+def test_library_errors_name_the_parameter_and_the_cli_names_the_option(tmp_path, capsys):
+    from agents.cli import as_flag
+    from agents.compare import CompareError, compare
+    from agents.train import TrainError, resolve_config
+
+    with pytest.raises(CompareError, match=r"^timesteps: must be positive"):
+        compare("traps", tmp_path / "out", 0)
+    with pytest.raises(TrainError, match=r"^env_id: unknown env id"):
+        resolve_config("ppo", "NoSuchEnv-v0")
+    assert as_flag("n_envs: must be positive, got 0") == "--n-envs: must be positive, got 0"
+    assert as_flag("env_id: unknown env id 'x'") == "--env: unknown env id 'x'"
+    assert as_flag("traps.yaml: not valid YAML") == "traps.yaml: not valid YAML"
+    assert main(["compare", "--suite", "traps", "--timesteps", "0", "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.startswith("error: --timesteps: must be positive")
