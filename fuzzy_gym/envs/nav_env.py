@@ -362,7 +362,7 @@ class FuzzyNavEnv(gym.Env):
         rewards = self._reward(prev, success, contact, arrived=success and not self._reached)
         self._reached = self._reached or success
         terminated = self._is_terminated(success, contact)
-        truncated = self.step_count >= self._scenario.max_steps or self._event_refused is not None
+        truncated = self._is_truncated()
         if self.render_mode is not None:
             self._trail.append((self._x, self._y))
             if self.render_mode == "human":
@@ -588,7 +588,13 @@ class FuzzyNavEnv(gym.Env):
         return dx * dx + dy * dy <= self._tol2
 
     def _is_terminated(self, success: bool, contact: bool) -> bool:
+        """Episode End 1 and 2: the goal reached, or a contact with ``collision="terminate"``."""
         return success or (contact and self.collision == "terminate")
+
+    def _is_truncated(self) -> bool:
+        """Episode End 3 and 4: an event that would close every way to the goal, or the
+        scenario's ``max_steps`` reached."""
+        return self.step_count >= self._scenario.max_steps or self._event_refused is not None
 
     def _info(self, success: bool, contact: bool, rewards: dict[str, float]) -> dict[str, Any]:
         return {
