@@ -11,7 +11,7 @@ import argparse
 import os
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from fuzzy_gym.fuzzy.limits import check_planner_size, sample_spacing
@@ -22,17 +22,13 @@ class UsageError(Exception):
     """A user error the CLI reports as one line and exit status 2."""
 
 
-#: library parameters whose command-line option is not ``--`` plus the name with dashes
-_FLAG_OF = {"env_id": "--env"}
-
-
-def as_flag(message: str) -> str:
+def as_flag(message: str, options: Mapping[str, str]) -> str:
     """A library error (``"timesteps: must be positive"``) in the command line's words
-    (``"--timesteps: must be positive"``): its leading field named as the option that sets it."""
+    (``"--timesteps: must be positive"``): its leading field, when it is a parameter the command
+    sets (``options``: parameter name -> option), named as that option; any other message (a
+    hyperparameter key, a file) unchanged."""
     field, sep, rest = message.partition(": ")
-    if sep and field.isidentifier() and field.islower():
-        return f"{_FLAG_OF.get(field, '--' + field.replace('_', '-'))}: {rest}"
-    return message
+    return f"{options[field]}: {rest}" if sep and field in options else message
 
 
 class _Parser(argparse.ArgumentParser):

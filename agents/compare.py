@@ -206,7 +206,7 @@ def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int, lo
     try:
         import ray
     except ImportError:
-        raise CompareError("backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+        raise CompareError("backend: ray is not installed (pip install fuzzy_gym[ray])") from None
     started = not ray.is_initialized()
     if started:
         kwargs: dict[str, Any] = {"num_cpus": workers} if address is None else {}
@@ -301,7 +301,7 @@ def compare(
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise CompareError("backend ray: ray is not installed (pip install fuzzy_gym[ray])") from None
+            raise CompareError("backend: ray is not installed (pip install fuzzy_gym[ray])") from None
     try:
         scenarios = load_suite(suite)
     except SuiteError as exc:
@@ -540,6 +540,12 @@ def format_markdown(p: Mapping[str, Any]) -> str:
 # --- command line --------------------------------------------------------------------------
 
 
+#: the parameters of :func:`compare` that ``fuzzy-gym compare`` sets, and their options
+CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
+    "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes", "n_envs", "episodes",
+    "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams")}
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--suite", required=True, metavar="NAME", help="configs/suites/NAME.yaml or a suite file")
     p.add_argument("--timesteps", type=int, required=True, metavar="N", help="env steps per run")
@@ -589,5 +595,5 @@ def run(args: argparse.Namespace) -> int:
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
         )
     except (CompareError, TrainError) as exc:
-        raise UsageError(as_flag(str(exc))) from None
+        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
     return 0

@@ -112,7 +112,7 @@ def load_hyperparams(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
     bad = sorted(set(section) & _UNSUPPORTED)
     if bad:
         raise TrainError(
-            f"--config: {path}: {env_id}.{bad[0]}: not supported by fuzzy-gym train "
+            f"config: {path}: {env_id}.{bad[0]}: not supported by fuzzy-gym train "
             "(use --on-top for the planner wrapper)"
         )
     return dict(section)
@@ -500,6 +500,12 @@ def throughput(
 # --- command line --------------------------------------------------------------------------
 
 
+#: the parameters of :func:`train` that ``fuzzy-gym train`` sets, and their options
+CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
+    "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config", "hyperparams", "out",
+    "eval_freq", "eval_episodes")} | {"env_id": "--env"}
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--algo", required=True, metavar="ALGO", help="ppo, sac or td3")
     p.add_argument("--env", default="FuzzyNav-v0", metavar="ID", help="a fuzzy_gym env id")
@@ -555,6 +561,6 @@ def run(args: argparse.Namespace) -> int:
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:
-        raise UsageError(as_flag(str(exc))) from None
+        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
     print(json.dumps(res, indent=2))
     return 0

@@ -51,8 +51,12 @@ def test_library_errors_name_the_parameter_and_the_cli_names_the_option(tmp_path
         compare("traps", tmp_path / "out", 0)
     with pytest.raises(TrainError, match=r"^env_id: unknown env id"):
         resolve_config("ppo", "NoSuchEnv-v0")
-    assert as_flag("n_envs: must be positive, got 0") == "--n-envs: must be positive, got 0"
-    assert as_flag("env_id: unknown env id 'x'") == "--env: unknown env id 'x'"
-    assert as_flag("traps.yaml: not valid YAML") == "traps.yaml: not valid YAML"
+    from agents.train import CLI_OPTIONS
+
+    assert as_flag("n_envs: must be positive, got 0", CLI_OPTIONS) == "--n-envs: must be positive, got 0"
+    assert as_flag("env_id: unknown env id 'x'", CLI_OPTIONS) == "--env: unknown env id 'x'"
+    assert as_flag("traps.yaml: not valid YAML", CLI_OPTIONS) == "traps.yaml: not valid YAML"
+    # a hyperparameter's key is no option of the command: left as it is
+    assert as_flag("learning_rate: only linear schedules", CLI_OPTIONS) == "learning_rate: only linear schedules"
     assert main(["compare", "--suite", "traps", "--timesteps", "0", "--out", str(tmp_path / "o")]) == 2
     assert capsys.readouterr().err.startswith("error: --timesteps: must be positive")
