@@ -135,9 +135,10 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         action, _ = agent.predict(obs, deterministic=True)
         spent = time.perf_counter_ns() - t0
         predict_ns += spent
-        if steps > 0 and map_size() != n_seen:  # the map changed since the last predict: this one updated
+        now = map_size()
+        if steps > 0 and now != n_seen:  # the map changed since the last predict: this one updated
             replan_ns = spent if replan_ns is None else max(replan_ns, spent)
-        n_seen = map_size()
+        n_seen = now
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         ret += float(reward)

@@ -274,14 +274,16 @@ def blocking_events(scenario: Scenario, rng: np.random.Generator, k: int, tries:
         route = grid_route(free_space(scenario.arena, obstacles, r), start, goal)
         if route is None:
             return None
+        polys = [Polygon(o) for o in obstacles]
+        blocked = shapely.union_all(polys) if polys else None
         wall = None
         for _attempt in range(tries):
-            wall = _wall_across(route, rng, arena, obstacles, r)
+            wall = _wall_across(route, rng, arena, blocked, r)
             if wall is None:
                 continue
             poly = Polygon(wall)
             if (poly.distance(Point(*goal)) < r + 0.5 or poly.distance(Point(*start)) < EVENT_TRIGGER + r + 0.5
-                    or _tight(poly, obstacles, arena, gap)
+                    or _tight(poly, polys, arena, gap)
                     or not connected(free_space(scenario.arena, [*obstacles, wall], r), start, goal)):
                 wall = None
                 continue
@@ -293,16 +295,17 @@ def blocking_events(scenario: Scenario, rng: np.random.Generator, k: int, tries:
     return tuple(events)
 
 
-def _tight(wall: Polygon, obstacles: list, arena, gap: float) -> bool:
-    """Whether ``wall`` leaves a gap to an obstacle or the arena's walls that is neither closed
-    (within 5 cm) nor ``gap`` wide."""
-    others = [arena.exterior, *(Polygon(o) for o in obstacles)]
-    return any(0.05 < wall.distance(g) < gap for g in others)
+def _tight(wall: Polygon, polys: list, arena, gap: float) -> bool:
+    """Whether ``wall`` leaves a gap to an obstacle (``polys``) or the arena's walls that is
+    neither closed (within 5 cm) nor ``gap`` wide."""
+    d = shapely.distance(wall, np.array([arena.exterior, *polys], dtype=object))
+    return bool(np.any((d > 0.05) & (d < gap)))
 
 
-def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, obstacles: list, r: float) -> np.ndarray | None:
+def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked, r: float) -> np.ndarray | None:
     """A thin rectangle across ``route`` at a random point of its middle part (see
-    :func:`blocking_events`), or ``None`` where the point has no room."""
+    :func:`blocking_events`), clear of ``blocked`` (the obstacles' union, or None), or ``None``
+    where the point has no room."""
     seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
     arc = np.r_[0.0, np.cumsum(seg)]
     if arc[-1] < 4 * EVENT_TRIGGER:
@@ -316,7 +319,7 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, obstacles: 
         return None
     t /= np.linalg.norm(t)
     n = np.array([-t[1], t[0]])
-    room = arena.difference(shapely.union_all([Polygon(o) for o in obstacles])) if obstacles else arena
+    room = arena.difference(blocked) if blocked is not None else arena
     across = LineString([p - WALL_HALF_LENGTH * n, p + WALL_HALF_LENGTH * n]).intersection(room)
     pieces = [g for g in shapely.get_parts(across) if g.distance(Point(*p)) < 1e-9 and g.length > 0]
     if not pieces:
@@ -329,8 +332,8 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, obstacles: 
     h = 0.5 * WALL_THICKNESS * t
     # the rectangle's corners cut 2 cm clear of the obstacles and 1 cm inside the walls
     rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(arena.buffer(-0.01, join_style="mitre"))
-    if obstacles:
-        rect = rect.difference(shapely.union_all([Polygon(o) for o in obstacles]).buffer(0.02))
+    if blocked is not None:
+        rect = rect.difference(blocked.buffer(0.02))
     parts = [g for g in shapely.get_parts(rect) if isinstance(g, Polygon) and g.distance(Point(*p)) < 1e-9]
     if not parts:
         return None

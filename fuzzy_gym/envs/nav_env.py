@@ -534,14 +534,16 @@ class FuzzyNavEnv(gym.Env):
         for i in list(self._pending):
             event, poly = self._scenario.events[i], self._event_polygons()[i]
             if event.at_step is not None or i in self._waiting:  # a waiting event stays due
-                due = event.at_step is None or self.step_count >= event.at_step
+                if event.at_step is not None and self.step_count < event.at_step:
+                    continue
             else:
                 x0, y0, x1, y1 = poly.bounds  # the box first: most steps are far from every event
-                gap = math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1))
-                due = gap <= event.when_near and poly.distance(Point(x, y)) <= event.when_near
-            if not due:
+                if math.hypot(max(x0 - x, 0.0, x - x1), max(y0 - y, 0.0, y - y1)) > event.when_near:
+                    continue
+            d = poly.distance(Point(x, y))
+            if event.at_step is None and i not in self._waiting and d > event.when_near:
                 continue
-            if poly.distance(Point(x, y)) < r:
+            if d < r:
                 waiting.append(i)
                 continue
             self._pending.remove(i)
