@@ -21,6 +21,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         _add_reproduce,
         _add_train,
         _add_compare,
+        _add_study,
     ):
         add(sub)
 
@@ -348,5 +349,26 @@ def _add_compare(sub) -> None:
 
 def _run_compare(args) -> int:
     from agents.compare import run
+
+    return run(args)
+
+
+def _add_study(sub) -> None:
+    p = sub.add_parser(
+        "study",
+        help="the training study: PPO (pure, residual, BC warm start) and SAC (pure, residual) over seeds",
+        description="Train on FuzzyNav-Random-v0 over --seeds seeds, evaluate every model and the scripted "
+        "baselines on generated-100 and the held-out traps, paper and clutter suites, write the merged "
+        "results.md, learning_curves.png, raw JSON and the models into --out (parts already done are "
+        "not run again).",
+    )
+    from agents.study import add_arguments
+
+    add_arguments(p)
+    p.set_defaults(func=_run_study)
+
+
+def _run_study(args) -> int:
+    from agents.study import run
 
     return run(args)

@@ -45,11 +45,14 @@ from typing import Any
 import numpy as np
 
 from agents.evaluate import THREAD_VARS
+from agents.train import ON_TOP
 
 __all__ = ["compare", "rerender", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run",
            "STATISTIC"]
 
-METRICS = ("success", "collision", "path_ratio", "spl")
+MODES = (*ON_TOP, "bc")
+"""Comparison modes: the planner wrapper's (:data:`agents.train.ON_TOP`) and ``bc``."""
+METRICS = ("success", "collision", "path_ratio", "spl", "time_to_goal")
 BASELINES = ("fuzzy", "apf", "oracle", "random")
 
 
@@ -57,8 +60,15 @@ class CompareError(ValueError):
     """Bad comparison input (one-line message)."""
 
 
-def label_of(algo: str, on_top: str) -> str:
-    return algo if on_top == "none" else f"{algo}+{on_top}"
+def label_of(algo: str, mode: str) -> str:
+    """``ppo``, ``ppo+residual``, ``ppo+bc``: the algorithm and its mode (``none`` left out)."""
+    return algo if mode == "none" else f"{algo}+{mode}"
+
+
+def _mode_args(mode: str) -> tuple[str, str]:
+    """``(on_top, warm_start)`` of a comparison mode: ``bc`` is a pure policy warm-started by
+    behaviour cloning of the planner, the others are :data:`agents.train.ON_TOP` modes."""
+    return ("none", "bc") if mode == "bc" else (mode, "none")
 
 
 # --- statistics ----------------------------------------------------------------------------
@@ -81,10 +91,11 @@ def _mean(scores: np.ndarray) -> float:
 
 
 _STATS = {"iqm": iqm, "mean": _mean}
-STATISTIC = {"success": "mean", "collision": "mean", "path_ratio": "iqm", "spl": "iqm"}
+STATISTIC = {"success": "mean", "collision": "mean", "path_ratio": "iqm", "spl": "iqm", "time_to_goal": "iqm"}
 """Point estimate per metric. Success and collision are 0/1 per episode, and the IQM of 0/1
-values is 0 or 1 (it trims the failures away), so they are rates (means); path ratio and SPL
-are continuous scores and get the interquartile mean that Agarwal et al. (2021) recommend."""
+values is 0 or 1 (it trims the failures away), so they are rates (means); path ratio, SPL
+and time to goal (env steps of a successful episode) are continuous scores and get the
+interquartile mean that Agarwal et al. (2021) recommend."""
 
 
 def stratified_bootstrap_ci(
@@ -162,20 +173,23 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     from agents.train import train
 
     init_worker()  # one thread per trial, in a pool worker or a Ray task alike
+    on_top, warm_start = _mode_args(trial["mode"])
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
-        on_top=trial["on_top"], timesteps=trial["timesteps"], seed=trial["seed"],
+        on_top=on_top, warm_start=warm_start, timesteps=trial["timesteps"], seed=trial["seed"],
         n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
         env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
         eval_freq=trial["eval_freq"], eval_episodes=trial["eval_episodes"],
         progress_bar=False, vec_env="dummy", args={"compare_trial": trial["label"]},
     )
     t0 = time.perf_counter()
-    ev = evaluate(trial["scenarios"], [f"sb3:{res['model']}"], episodes=trial["episodes"], seed=0,
-                  workers=1, progress=False, max_steps=trial["max_steps"])
-    for e in ev["episodes"]:
-        e["agent"] = trial["label"]
-        e["train_seed"] = trial["seed"]
+    episodes = []
+    for suite, scenarios in trial["suites"].items():
+        ev = evaluate(scenarios, [f"sb3:{res['model']}"], episodes=trial["episodes"], seed=0,
+                      workers=1, progress=False, max_steps=trial["max_steps"])
+        for e in ev["episodes"]:
+            e.update(agent=trial["label"], train_seed=trial["seed"], suite=suite)
+        episodes += ev["episodes"]
     curve = None
     if res.get("evaluations"):
         data = np.load(res["evaluations"])
@@ -183,9 +197,9 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
         if "successes" in data and data["successes"].size:
             curve["success"] = data["successes"].mean(axis=1).tolist()
         curve["mean_reward"] = data["results"].mean(axis=1).tolist()
-    return {"label": trial["label"], "algo": trial["algo"], "on_top": trial["on_top"],
-            "seed": trial["seed"], "train": res, "eval_seconds": time.perf_counter() - t0,
-            "episodes": ev["episodes"], "curve": curve}
+    return {"label": trial["label"], "algo": trial["algo"], "mode": trial["mode"], "on_top": on_top,
+            "seed": trial["seed"], "timesteps": trial["timesteps"], "train": res,
+            "eval_seconds": time.perf_counter() - t0, "episodes": episodes, "curve": curve}
 
 
 def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str, Any]]:
@@ -266,35 +280,29 @@ def compare(
     n_envs: int = 1,
     baselines: Sequence[str] = BASELINES,
     reps: int = 2000,
+    also: Sequence[str] = (),
     log=print,
 ) -> dict[str, Any]:
     """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
 
-    ``hyperparams`` maps an algo to overrides of its config section;
-    ``max_steps`` caps training and evaluation episodes.
+    ``modes``: ``none``, ``residual``, ``observe`` (:data:`agents.train.ON_TOP`) and ``bc`` (a
+    pure policy warm-started by behaviour cloning of the planner); ``hyperparams`` maps an
+    algo to overrides of its config section; ``max_steps`` caps training and evaluation
+    episodes; ``also`` names more suites every model and baseline is evaluated on (maps it
+    never trained on), each with its own table.
     """
     from agents.evaluate import evaluate
-    from agents.suites import SuiteError, load_suite
-    from agents.train import ALGOS, CONFIG_DIR, ON_TOP
+    from agents.train import ALGOS, CONFIG_DIR
 
-    if int(timesteps) < 1:
-        raise CompareError(f"timesteps: must be positive, got {timesteps}")
-    if int(seeds) < 1:
-        raise CompareError(f"seeds: must be positive, got {seeds}")
-    if int(episodes) < 1:
-        raise CompareError(f"episodes: must be positive, got {episodes}")
-    if int(reps) < 1:
-        raise CompareError(f"reps: must be positive, got {reps}")
-    if int(n_envs) < 1:
-        raise CompareError(f"n_envs: must be positive, got {n_envs}")
+    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps, n_envs=n_envs)
     if workers is not None and int(workers) < 1:
         raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
         if a not in ALGOS:
             raise CompareError(f"algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
     for m in modes:
-        if m not in ON_TOP:
-            raise CompareError(f"modes: unknown mode {m!r} (valid: {', '.join(ON_TOP)})")
+        if m not in MODES:
+            raise CompareError(f"modes: unknown mode {m!r} (valid: {', '.join(MODES)})")
     if backend not in ("local", "ray"):
         raise CompareError(f"backend: expected local or ray, got {backend!r}")
     if backend == "ray":
@@ -302,10 +310,8 @@ def compare(
             import ray  # noqa: F401
         except ImportError:
             raise CompareError("backend: ray is not installed (pip install fuzzy_gym[ray])") from None
-    try:
-        scenarios = load_suite(suite)
-    except SuiteError as exc:
-        raise CompareError(f"suite: {exc}") from None
+    scenarios = _load("suite", suite)
+    extra = {name: _load("also", name) for name in also if name != suite}
     env_id, env_kwargs = _training_env(suite, scenarios)
     train_max_steps = max_steps
     if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
@@ -314,14 +320,15 @@ def compare(
 
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    scen_dicts = [s.to_dict() for s in scenarios]
+    suites = {suite: scenarios, **extra}
+    suite_dicts = {k: [s.to_dict() for s in v] for k, v in suites.items()}
     trials = []
     for algo in algos:
         for mode in modes:
             for seed in range(int(seeds)):
                 label = label_of(algo, mode)
                 trials.append({
-                    "label": label, "algo": algo, "on_top": mode, "seed": seed,
+                    "label": label, "algo": algo, "mode": mode, "seed": seed,
                     "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
                     "timesteps": int(timesteps), "n_envs": int(n_envs),
                     "config": str(CONFIG_DIR / f"{algo}.yml"),
@@ -329,46 +336,96 @@ def compare(
                     "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
                     "eval_episodes": int(eval_episodes),
                     "out": str((out / "runs" / f"{label}-s{seed}").resolve()),
-                    "scenarios": scen_dicts, "episodes": int(episodes), "max_steps": max_steps,
+                    "suites": suite_dicts, "episodes": int(episodes), "max_steps": max_steps,
                 })
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
-    log(f"{len(trials)} trials on {env_id} ({scenarios[0].name if env_id == 'FuzzyNav-v0' else 'random maps'}), "
-        f"{timesteps} steps each, backend {backend}, {workers if backend == 'local' or address is None else 'cluster'} workers")
+    where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
+    log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
+        f"{workers if backend == 'local' or address is None else 'cluster'} workers")
     t0 = time.perf_counter()
     if backend == "ray":
         results = _run_ray(trials, address, workers, log)
     else:
         results = _run_local(trials, workers, log)
     train_wall = time.perf_counter() - t0
-    base = evaluate(scenarios, list(baselines), episodes=int(episodes), seed=0,
-                    workers=max(1, min(workers, len(baselines))), progress=False,
-                    max_steps=max_steps) if baselines else {"episodes": []}
+    base_eps = []
+    for name, scens in suites.items():
+        if not baselines:
+            break
+        ev = evaluate(scens, list(baselines), episodes=int(episodes), seed=0,
+                      workers=max(1, min(workers, len(baselines))), progress=False, max_steps=max_steps)
+        for e in ev["episodes"]:
+            e["suite"] = name
+        base_eps += ev["episodes"]
 
     from agents.evaluate import jsonable
 
     for r in results:
         name = f"{r['label']}-s{r['seed']}.json"
         (out / "raw" / name).write_text(json.dumps(jsonable(r), indent=2) + "\n")
-    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base["episodes"]), indent=2) + "\n")
+    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
 
-    names = [s.name for s in scenarios]
-    labels = list(dict.fromkeys(r["label"] for r in results)) + list(baselines)
+    tables = {name: {"scenarios": [s.name for s in scens],
+                     "agents": aggregate(results, base_eps, baselines, name, [s.name for s in scens], reps)}
+              for name, scens in suites.items()}
+    payload = {
+        "suite": suite, "train_env": env_id, "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
+        "scenarios": tables[suite]["scenarios"], "timesteps": int(timesteps), "seeds": int(seeds),
+        "episodes": int(episodes), "algos": list(algos), "modes": list(modes), "backend": backend,
+        "wall_s": train_wall, "max_steps": max_steps, "agents": tables[suite]["agents"],
+        "also": {k: v for k, v in tables.items() if k != suite}, "curves": _curves(results),
+        "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+    }
+    from agents.train import package_versions
+
+    payload["versions"] = package_versions()
+    return _write_results(out, payload, log)
+
+
+def _check_counts(**counts: Any) -> None:
+    for name, value in counts.items():
+        if int(value) < 1:
+            raise CompareError(f"{name}: must be positive, got {value}")
+
+
+def _load(field: str, suite: str) -> list[Any]:
+    from agents.suites import SuiteError, load_suite
+
+    try:
+        return load_suite(suite)
+    except SuiteError as exc:
+        raise CompareError(f"{field}: {exc}") from None
+
+
+def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[str, Any]],
+              baselines: Sequence[str], suite: str, names: Sequence[str], reps: int = 2000) -> dict[str, Any]:
+    """Per agent on ``suite``'s scenarios ``names``: the runs, the pooled counts and, per metric,
+    the estimate over a runs x scenarios matrix (:func:`interval_estimates`, the matrix kept as
+    ``per_run_scenario`` so that :func:`rerender` can recompute it). Episodes without a
+    ``suite`` tag belong to every suite (raw files of runs before ``also`` existed)."""
+    def here(e: Mapping[str, Any]) -> bool:
+        return e.get("suite", suite) == suite
+
     agg: dict[str, Any] = {}
-    for label in labels:
+    for label in [*dict.fromkeys(r["label"] for r in results), *baselines]:
         if label in baselines:
-            eps = [e for e in base["episodes"] if e["agent"] == label]
-            runs = sorted({e["episode"] for e in eps})
-            key = "episode"
+            eps = [e for e in base_eps if e["agent"] == label and here(e)]
+            key, timesteps = "episode", None
         else:
-            eps = [e for r in results if r["label"] == label for e in r["episodes"]]
-            runs = sorted({e["train_seed"] for e in eps})
-            key = "train_seed"
-        agg[label] = {"runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds"}
+            mine = [r for r in results if r["label"] == label]
+            eps = [e for r in mine for e in r["episodes"] if here(e)]
+            key, timesteps = "train_seed", mine[0].get("timesteps")
+        runs = sorted({e[key] for e in eps})
         ratios = [e["path_ratio"] for e in eps if e["success"] and e.get("path_ratio") is not None]
-        agg[label]["pooled"] = {
-            "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
-            "collisions": sum(bool(e["collision"]) for e in eps),
-            "path_ratio_median": float(np.median(ratios)) if ratios else None,
+        steps = [e["steps"] for e in eps if e["success"]]
+        a: dict[str, Any] = {
+            "runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds", "timesteps": timesteps,
+            "pooled": {
+                "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
+                "collisions": sum(bool(e["collision"]) for e in eps),
+                "path_ratio_median": float(np.median(ratios)) if ratios else None,
+                "time_to_goal_median": float(np.median(steps)) if steps else None,
+            },
         }
         for metric in METRICS:
             mat = np.full((len(runs), len(names)), np.nan)
@@ -380,22 +437,19 @@ def compare(
                         mat[i, j] = float(np.mean(vals))
             est = interval_estimates(mat, reps=reps, statistic=STATISTIC[metric])
             est["per_run_scenario"] = mat.tolist()
-            agg[label][metric] = est
-    curves = _curves(results)
-    payload = {
-        "suite": suite, "train_env": env_id, "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
-        "scenarios": names, "timesteps": int(timesteps), "seeds": int(seeds), "episodes": int(episodes),
-        "algos": list(algos), "modes": list(modes), "backend": backend, "wall_s": train_wall,
-        "max_steps": max_steps, "agents": agg, "curves": curves,
-        "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
-    }
-    from agents.train import package_versions
+            a[metric] = est
+        agg[label] = a
+    return agg
 
-    payload["versions"] = package_versions()
+
+def _write_results(out: Path, payload: dict[str, Any], log) -> dict[str, Any]:
+    from agents.evaluate import jsonable
+
     (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
-    png = plot_curves(curves, out / "learning_curves.png",
-                      reference={b: agg[b]["success"]["value"] for b in baselines if b in ("fuzzy",)})
+    ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
+    png = plot_curves(payload["curves"], out / "learning_curves.png",
+                      reference={"fuzzy": ref} if ref is not None else None)
     payload["learning_curves"] = str(png) if png else None
     log(f"wrote {out / 'results.md'}, {out / 'learning_curves.png'}, {out / 'results.json'}")
     return payload
@@ -407,18 +461,77 @@ def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
     and the learning curves; no training or evaluation is repeated."""
     out = Path(out)
     payload = json.loads((out / "results.json").read_text(encoding="utf-8"))
-    for a in payload["agents"].values():
-        for metric in METRICS:
-            mat = np.array(a[metric]["per_run_scenario"], dtype=float)
-            a[metric] = {**interval_estimates(mat, reps=reps, statistic=STATISTIC[metric]),
-                         "per_run_scenario": a[metric]["per_run_scenario"]}
+    for agents in [payload["agents"], *(t["agents"] for t in payload.get("also", {}).values())]:
+        for a in agents.values():
+            for metric in METRICS:
+                if metric not in a:  # a results.json from before the metric existed
+                    continue
+                mat = np.array(a[metric]["per_run_scenario"], dtype=float)
+                a[metric] = {**interval_estimates(mat, reps=reps, statistic=STATISTIC[metric]),
+                             "per_run_scenario": a[metric]["per_run_scenario"]}
+    return _write_results(out, payload, lambda *_: None)
+
+
+def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: int = 2000, log=print) -> dict[str, Any]:
+    """One comparison from several ``compare`` runs on the same suite (a study split by
+    algorithm, budget or seed): the learned agents' runs of every source, the scripted
+    agents of the first source that has them, the curves and training records of all.
+    The estimates are recomputed from the sources' ``raw/`` episodes (seeds of one agent in
+    several sources are pooled; the same seed twice is refused). ``wall_s`` is the sum."""
+    srcs = [Path(p) for p in sources]
+    if not srcs:
+        raise CompareError("sources: none given")
+    payloads = []
+    for p in srcs:
+        try:
+            payloads.append(json.loads((p / "results.json").read_text(encoding="utf-8")))
+        except OSError as exc:
+            raise CompareError(f"sources: cannot read {p / 'results.json'} ({exc.strerror or exc})") from None
+    first = payloads[0]
+    suites = {first["suite"]: first["scenarios"], **{k: v["scenarios"] for k, v in first.get("also", {}).items()}}
+    results, base_eps, baselines, seen = [], [], [], set()
+    for p, pl in zip(srcs, payloads, strict=True):
+        if pl["suite"] != first["suite"] or set(pl.get("also", {})) != set(suites) - {first["suite"]}:
+            raise CompareError(f"sources: {p} compares on other suites than {srcs[0]}")
+        for f in sorted((p / "raw").glob("*.json")):
+            if f.name == "baselines.json":
+                if not baselines:
+                    base_eps = json.loads(f.read_text(encoding="utf-8"))
+                    baselines = list(dict.fromkeys(e["agent"] for e in base_eps))
+                continue
+            r = json.loads(f.read_text(encoding="utf-8"))
+            if (r["label"], r["seed"]) in seen:
+                raise CompareError(f"sources: {r['label']} seed {r['seed']} is in more than one source")
+            seen.add((r["label"], r["seed"]))
+            r.setdefault("timesteps", pl["timesteps"])
+            results.append(r)
+    order = {label: i for i, label in enumerate(dict.fromkeys(a for pl in payloads for a in pl["agents"]))}
+    results.sort(key=lambda r: (order.get(r["label"], len(order)), r["seed"]))
+    out = Path(out)
+    (out / "raw").mkdir(parents=True, exist_ok=True)
     from agents.evaluate import jsonable
 
-    (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
-    (out / "results.md").write_text(format_markdown(payload))
-    ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
-    plot_curves(payload["curves"], out / "learning_curves.png", reference={"fuzzy": ref} if ref is not None else None)
-    return payload
+    for r in results:
+        (out / "raw" / f"{r['label']}-s{r['seed']}.json").write_text(json.dumps(jsonable(r), indent=2) + "\n")
+    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
+    tables = {k: {"scenarios": v, "agents": aggregate(results, base_eps, baselines, k, v, reps)}
+              for k, v in suites.items()}
+    payload = {
+        **{k: first[k] for k in ("suite", "train_env", "train_scenario", "episodes", "backend", "max_steps")},
+        "scenarios": suites[first["suite"]],
+        "timesteps": sorted({int(r["timesteps"]) for r in results}) or first["timesteps"],
+        "seeds": max((pl["seeds"] for pl in payloads), default=0),
+        "algos": list(dict.fromkeys(a for pl in payloads for a in pl["algos"])),
+        "modes": list(dict.fromkeys(m for pl in payloads for m in pl["modes"])),
+        "wall_s": float(sum(pl["wall_s"] for pl in payloads)),
+        "agents": tables[first["suite"]]["agents"],
+        "also": {k: v for k, v in tables.items() if k != first["suite"]},
+        "curves": _curves(results),
+        "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+        "merged_from": [str(p) for p in srcs],
+        "versions": first.get("versions", {}),
+    }
+    return _write_results(out, payload, log)
 
 
 def _metric(e: Mapping[str, Any], metric: str) -> float | None:
@@ -426,6 +539,8 @@ def _metric(e: Mapping[str, Any], metric: str) -> float | None:
         return float(bool(e[metric]))
     if metric == "path_ratio":
         return e.get("path_ratio") if e["success"] else None
+    if metric == "time_to_goal":
+        return float(e["steps"]) if e["success"] else None
     v = e.get(metric)
     return None if v is None else float(v)
 
@@ -448,7 +563,8 @@ def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
 
 def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
                 reference: Mapping[str, float] | None = None) -> Path | None:
-    """Success rate vs env steps, IQM line and 95% CI band per agent; PNG at ``path``.
+    """Success rate vs env steps, IQM line and 95% CI band per agent, one panel per algorithm
+    (``ppo``, ``ppo+residual`` and ``ppo+bc`` share one); PNG at ``path``.
 
     The scripted agents' success (``reference``) are horizontal lines drawn above the curves
     (a learned curve at 1.0 does not hide the planner's line there), each in its own colour
@@ -458,25 +574,34 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
-    for label, c in curves.items():
-        x = np.asarray(c["timesteps"])
-        (line,) = ax.plot(x, c["iqm"], label=label, marker="o", ms=3)
-        ax.fill_between(x, c["lo"], c["hi"], color=line.get_color(), alpha=0.2)
+    groups: dict[str, list[str]] = {}
+    for label in curves:
+        groups.setdefault(label.split("+")[0], []).append(label)
+    groups = groups or {"": []}
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.4 * len(groups), 4.0), dpi=120, squeeze=False)
     dashes = ["--", ":", "-.", (0, (5, 1, 1, 1))]
     shown = [(n, v) for n, v in (reference or {}).items() if v is not None and np.isfinite(v)]
-    for k, (name, value) in enumerate(shown):
-        colour = f"C{(len(curves) + k) % 10}"
-        ax.axhline(value, ls=dashes[k % len(dashes)], lw=1.8, color=colour, zorder=5, label=f"{name} (scripted)")
-        ax.annotate(f"{name} {value:.2f}", xy=(1.0, value), xycoords=("axes fraction", "data"), xytext=(4, 0),
-                    textcoords="offset points", va="center", fontsize=7, color=colour, annotation_clip=False)
-    ax.set_xlabel("env steps")
-    ax.set_ylabel("eval success rate (IQM over seeds)")
-    ax.set_ylim(-0.05, 1.1)
-    ax.grid(alpha=0.3)
-    if curves or reference:
-        ax.legend(loc="best", fontsize=8)
-    ax.set_title("learning curves (95% stratified-bootstrap CI)")
+    for ax, (algo, labels) in zip(axes[0], groups.items(), strict=True):
+        for label in labels:
+            c = curves[label]
+            x = np.asarray(c["timesteps"])
+            (line,) = ax.plot(x, c["iqm"], label=label, marker="o", ms=3)
+            ax.fill_between(x, c["lo"], c["hi"], color=line.get_color(), alpha=0.2)
+        for k, (name, value) in enumerate(shown):
+            colour = f"C{(len(labels) + k) % 10}"
+            ax.axhline(value, ls=dashes[k % len(dashes)], lw=1.8, color=colour, zorder=5,
+                       label=f"{name} (scripted)")
+            ax.annotate(f"{name} {value:.2f}", xy=(1.0, value), xycoords=("axes fraction", "data"),
+                        xytext=(4, 0), textcoords="offset points", va="center", fontsize=7, color=colour,
+                        annotation_clip=False)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("eval success rate (IQM over seeds)")
+        ax.set_ylim(-0.05, 1.1)
+        ax.grid(alpha=0.3)
+        if labels or shown:
+            ax.legend(loc="best", fontsize=8)
+        ax.set_title(f"{algo.upper() + ': ' if algo else ''}learning curves (95% stratified-bootstrap CI)",
+                     fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -484,57 +609,82 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
 
 
 def format_markdown(p: Mapping[str, Any]) -> str:
-    def cell(est: Mapping[str, Any], pct: bool) -> str:
-        v, (lo, hi) = est["value"], est["ci"]
-        if v is None or not np.isfinite(v):
-            return "-"
-        if pct:
-            return f"{100 * v:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
-        return f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
-
-    methods = sorted({p["agents"][a][m]["method"] for a in p["agents"] for m in METRICS})
-    names = list(p["scenarios"])
-    shown = names if len(names) <= 8 else [*names[:3], "...", names[-1]]
+    """``results.md``: the header, one table per suite (the trained-on suite's first), the
+    pooled counts, the versions."""
+    tables = {p["suite"]: {"scenarios": p["scenarios"], "agents": p["agents"]}, **p.get("also", {})}
+    methods = sorted({a[m]["method"] for t in tables.values() for a in t["agents"].values()
+                      for m in METRICS if m in a})
+    budgets = p["timesteps"] if isinstance(p["timesteps"], list) else [p["timesteps"]]
     lines = [
-        f"# Comparison on suite `{p['suite']}`",
+        f"# Comparison on suite `{p['suite']}`" + (f" (and {', '.join(f'`{k}`' for k in p['also'])})"
+                                                   if p.get("also") else ""),
         "",
         f"- training env: `{p['train_env']}`"
         + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario") else " (a new random map every reset)"),
-        f"- evaluated on {len(names)} scenario(s): {', '.join(x if x == '...' else f'`{x}`' for x in shown)}; "
-        f"{p['episodes']} episode(s) per scenario",
-        f"- {p['timesteps']} env steps per run, {p['seeds']} seed(s) per learned agent; "
+        f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps per run "
+        f"(the runs column says which), {p['seeds']} seed(s) per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s ({p['backend']})",
         "- cells: over runs x scenarios, success and collision as rates (means: each episode is 0 or 1, "
-        "and an IQM of 0/1 values is 0 or 1), path ratio and SPL as interquartile means; "
-        f"[95% stratified-bootstrap CI] ({', '.join(methods)}); learned agents' runs are seeds, "
-        "scripted agents' runs are episodes; path ratio over successful runs only",
-        "",
-        "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) |",
-        "|---|---|---|---|---|---|",
+        "and an IQM of 0/1 values is 0 or 1), path ratio, SPL and time to goal (env steps) as "
+        f"interquartile means; [95% stratified-bootstrap CI] ({', '.join(methods)}); learned agents' runs "
+        "are seeds, scripted agents' runs are episodes; path ratio and time to goal over successful "
+        "runs only",
     ]
-    n_scen = len(names)
-    for label, a in p["agents"].items():
-        unit = a["runs_are"][:-1] if a["runs"] == 1 and a["runs_are"].endswith("s") else a["runs_are"]
-        runs = f"{a['runs']} {unit} x {n_scen} scenario{'s' if n_scen != 1 else ''}"
-        lines.append(
-            f"| {label} | {runs} | {cell(a['success'], True)} | "
-            f"{cell(a['collision'], True)} | {cell(a['path_ratio'], False)} | {cell(a['spl'], False)} |"
-        )
-    lines += ["", "All episodes pooled (every seed and scenario):", "",
-              "| agent | episodes | success | collision | path ratio (median, successful) |",
-              "|---|---:|---:|---:|---:|"]
+    for name, t in tables.items():
+        lines += ["", *_suite_table(name, t["scenarios"], t["agents"], trained=name == p["suite"])]
+    lines += ["", f"All episodes pooled (every seed and scenario of `{p['suite']}`):", "",
+              "| agent | episodes | success | collision | path ratio (median, successful) | "
+              "time to goal (median steps) |",
+              "|---|---:|---:|---:|---:|---:|"]
     for label, a in p["agents"].items():
         q = a.get("pooled")
         if not q:
             continue
         n = max(q["episodes"], 1)
         med = "-" if q["path_ratio_median"] is None else f"{q['path_ratio_median']:.3f}"
+        ttg = q.get("time_to_goal_median")
         lines.append(f"| {label} | {q['episodes']} | {q['successes']} ({100 * q['successes'] / n:.0f}%) | "
-                     f"{q['collisions']} ({100 * q['collisions'] / n:.0f}%) | {med} |")
-    lines += ["", "Learning curves: `learning_curves.png`; raw episodes: `raw/`; models: `runs/`.", ""]
+                     f"{q['collisions']} ({100 * q['collisions'] / n:.0f}%) | {med} | "
+                     f"{'-' if ttg is None else f'{ttg:.0f}'} |")
+    models = "`models/`" if p.get("merged_from") else "`runs/`"
+    lines += ["", f"Learning curves: `learning_curves.png`; raw episodes: `raw/`; models: {models}.", ""]
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
     return "\n".join(lines) + "\n"
+
+
+def _cell(est: Mapping[str, Any] | None, kind: str) -> str:
+    if not est or est["value"] is None or not np.isfinite(est["value"]):
+        return "-"
+    v, (lo, hi) = est["value"], est["ci"]
+    if kind == "pct":
+        return f"{100 * v:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
+    if kind == "steps":
+        return f"{v:.0f} [{lo:.0f}, {hi:.0f}]"
+    return f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
+
+
+def _suite_table(name: str, names: Sequence[str], agents: Mapping[str, Any], trained: bool) -> list[str]:
+    shown = names if len(names) <= 8 else [*names[:3], "...", names[-1]]
+    lines = [
+        f"## `{name}`" + ("" if trained else " (held out)"),
+        "",
+        f"{len(names)} scenario(s): {', '.join(x if x == '...' else f'`{x}`' for x in shown)}",
+        "",
+        "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) | time to goal (IQM) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    n_scen = len(names)
+    for label, a in agents.items():
+        unit = a["runs_are"][:-1] if a["runs"] == 1 and a["runs_are"].endswith("s") else a["runs_are"]
+        runs = f"{a['runs']} {unit} x {n_scen} scenario{'s' if n_scen != 1 else ''}"
+        if a.get("timesteps"):
+            runs += f", {a['timesteps'] // 1000}k steps" if a["timesteps"] >= 1000 else f", {a['timesteps']} steps"
+        lines.append(
+            f"| {label} | {runs} | {_cell(a['success'], 'pct')} | {_cell(a['collision'], 'pct')} | "
+            f"{_cell(a['path_ratio'], 'x')} | {_cell(a['spl'], 'x')} | {_cell(a.get('time_to_goal'), 'steps')} |"
+        )
+    return lines
 
 
 # --- command line --------------------------------------------------------------------------
@@ -543,7 +693,7 @@ def format_markdown(p: Mapping[str, Any]) -> str:
 #: the parameters of :func:`compare` that ``fuzzy-gym compare`` sets, and their options
 CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes", "n_envs", "episodes",
-    "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams")}
+    "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams", "also")}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -557,7 +707,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
     p.add_argument("--algos", default="ppo,sac", metavar="LIST", help="comma-separated (default ppo,sac)")
     p.add_argument("--modes", default="none,residual", metavar="LIST",
-                   help="comma-separated of none, residual, observe (default none,residual)")
+                   help="comma-separated of none, residual, observe, bc (BC warm start; default none,residual)")
+    p.add_argument("--also", default="", metavar="LIST",
+                   help="more suites to evaluate every agent on, comma-separated (maps never trained on)")
     p.add_argument("--n-envs", type=int, default=1, metavar="K",
                    help="envs per trial, stepped in the trial's own process (default 1)")
     p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
@@ -593,6 +745,7 @@ def run(args: argparse.Namespace) -> int:
             episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
+            also=[x.strip() for x in args.also.split(",") if x.strip()],
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None

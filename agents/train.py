@@ -50,6 +50,8 @@ from typing import Any
 import yaml
 
 from agents.cli import as_flag, seed_arg
+from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
+from fuzzy_gym.checks import is_integer
 
 __all__ = [
     "ALGOS",
@@ -157,8 +159,13 @@ def resolve_config(
     eval_freq: int | None = None,
     eval_episodes: int = 5,
     env_kwargs: Mapping[str, Any] | None = None,
+    warm_start: str = "none",
+    warm_start_steps: int = 20_000,
 ) -> dict[str, Any]:
     """Check the inputs and return the JSON/YAML-native config :func:`train` runs and records.
+
+    ``warm_start="bc"`` behaviour-clones the fuzzy planner into the policy before RL
+    (:mod:`agents.warm_start`, ``warm_start_steps`` demonstration steps); pure policies only.
 
     ``config`` defaults to ``configs/agents/ALGO.yml``; ``hyperparams``
     overrides entries of its section (rl-zoo3's ``--hyperparams``).
@@ -200,6 +207,13 @@ def resolve_config(
         raise TrainError(f"eval_episodes: must be positive, got {eval_episodes}")
     if max_steps is not None and int(max_steps) < 1:
         raise TrainError(f"max_steps: must be positive, got {max_steps}")
+    if warm_start not in WARM_STARTS:
+        raise TrainError(f"warm_start: expected one of {', '.join(WARM_STARTS)}, got {warm_start!r}")
+    if warm_start != "none" and mode != "none":
+        raise TrainError(f"warm_start: {warm_start} clones the planner into a pure policy; on top of the "
+                         f"planner ({mode}) the untrained policy already starts from the planner's action")
+    if not is_integer(warm_start_steps) or int(warm_start_steps) < 1:
+        raise TrainError(f"warm_start_steps: must be a positive integer, got {warm_start_steps!r}")
 
     kw = dict(section.pop("env_kwargs", None) or {})
     kw.update(dict(env_kwargs or {}))
@@ -247,6 +261,8 @@ def resolve_config(
         "action_noise": noise or None,
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
+        "warm_start": warm_start,
+        "warm_start_steps": int(warm_start_steps) if warm_start != "none" else 0,
         "config_file": str(cfg_path),
     }
 
@@ -349,7 +365,8 @@ def train(
     ``auto`` (SubprocVecEnv when ``n_envs > 1``), ``dummy`` or ``subproc``.
     ``progress_bar=None`` shows SB3's bar when tqdm and rich are installed and
     stderr is a terminal. Returns ``{"model", "best_model", "config",
-    "evaluations", "seconds", "steps_per_s"}`` (paths as strings).
+    "evaluations", "seconds", "env_steps", "steps_per_s", "warm_start"}`` (paths as strings;
+    ``warm_start``: the BC figures, None without a warm start).
     """
     cfg = resolve_config(algo, env_id, **config_kw)
     out = Path(out)
@@ -395,6 +412,8 @@ def train(
             raise TrainError(f"hyperparameters for {cfg['algo']}: {exc}") from None
         if cfg["residual_zero_init"]:
             zero_actor_mean(model)
+        if cfg["warm_start"] == "bc":
+            record["warm_start_result"] = _clone_planner(model, cfg)
 
         callbacks = []
         best_dir = out / "best"
@@ -458,7 +477,21 @@ def train(
         "config": str(out / _CONFIG_NAME),
         "evaluations": str(evals) if evals.is_file() else None,
         **record["result"],
+        "warm_start": record.get("warm_start_result"),
     }
+
+
+def _clone_planner(model: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:
+    """The BC warm start (:mod:`agents.warm_start`): demonstrations on the training env's maps
+    (a seed of their own), cloned into ``model``; returns the figures ``config.yml`` records."""
+    env = make_env(cfg["env_id"], cfg["env_kwargs"])
+    try:
+        demos = collect_demonstrations(env, cfg["warm_start_steps"], seed=cfg["seed"] + 20_000)
+    finally:
+        env.close()
+    fit = behaviour_clone(model, demos, seed=cfg["seed"])
+    return {"method": "bc", "demo_steps": len(demos), "demo_episodes": demos.episodes,
+            "demo_successes": demos.successes, "demo_seconds": demos.seconds, **fit}
 
 
 def _action_noise(spec: Mapping[str, Any], n: int):
@@ -503,7 +536,7 @@ def throughput(
 #: the parameters of :func:`train` that ``fuzzy-gym train`` sets, and their options
 CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config", "hyperparams", "out",
-    "eval_freq", "eval_episodes")} | {"env_id": "--env"}
+    "eval_freq", "eval_episodes", "warm_start", "warm_start_steps")} | {"env_id": "--env"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -528,6 +561,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-freq", type=int, default=None, metavar="F",
                    help="evaluate every F env steps (default: a tenth of --timesteps; 0: never)")
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E")
+    p.add_argument("--warm-start", default="none", metavar="HOW",
+                   help="bc: behaviour-clone the fuzzy planner before RL (pure policies; default none)")
+    p.add_argument("--warm-start-steps", type=int, default=20_000, metavar="N",
+                   help="demonstration env steps for --warm-start bc (default 20000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-v", "--verbose", type=int, default=0)
 
@@ -557,7 +594,8 @@ def run(args: argparse.Namespace) -> int:
             on_top=args.on_top, scale=args.scale, scenario=args.scenario, max_steps=args.max_steps,
             timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
             hyperparams=parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes, progress_bar=False if args.no_progress else None,
+            eval_episodes=args.eval_episodes, warm_start=args.warm_start,
+            warm_start_steps=args.warm_start_steps, progress_bar=False if args.no_progress else None,
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:

@@ -1,0 +1,146 @@
+"""The training study: does RL on top of the paper's planner beat the planner, and at what cost?
+
+``fuzzy-gym study --out docs/study`` (``study("docs/study")``) trains on
+``FuzzyNav-Random-v0`` (a new generated map at every reset), ``seeds`` seeds each:
+
+- ``ppo`` (pure), ``ppo+residual`` (on top of the planner, with its contact-band safety),
+  ``ppo+bc`` (pure, warm-started by behaviour cloning of the planner), ``timesteps`` env
+  steps each;
+- ``sac`` and ``sac+residual``, ``sac_timesteps`` env steps each (SAC costs far more per
+  env step on a CPU; the table says which budget each agent had);
+
+then evaluates every final model, and the scripted ``fuzzy``, ``apf``, ``oracle`` and
+``random``, on ``generated-100`` and on the ``traps``, ``paper`` and ``clutter`` suites
+(maps no agent trained on), with the statistics of :mod:`agents.compare`.
+
+The work is split in parts, one :func:`agents.compare.compare` run each (``out/ppo``,
+``out/sac``), merged into ``out`` by :func:`agents.compare.merge`. A part whose
+``results.json`` exists is not run again, so a study stopped between parts resumes where
+it stopped; ``parts`` runs some of them only. The residual and warm-started models of every
+seed are copied to ``out/models/ALGO-MODE-sSEED/`` (``model.zip``, ``vecnormalize.pkl``, ``config.yml``),
+for ``fuzzy-gym evaluate --agent sb3:out/models/ppo-residual-s0/model.zip`` on maps of
+one's own; ``out/PART/runs/`` holds the rest (TensorBoard logs, best models) and is not
+meant for committing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from agents.compare import BASELINES, CompareError, compare, merge
+
+__all__ = ["study", "PARTS", "HELD_OUT", "MODELS", "CLI_OPTIONS", "add_arguments", "run"]
+
+#: part name -> (algorithm, modes)
+PARTS = {"ppo": ("ppo", ("none", "residual", "bc")), "sac": ("sac", ("none", "residual"))}
+HELD_OUT = ("traps", "paper", "clutter")
+#: the modes whose models are copied to ``out/models`` (the pure ones stay in ``out/PART/runs``)
+MODELS = ("residual", "bc")
+
+
+def study(
+    out: str | os.PathLike,
+    timesteps: int = 200_000,
+    sac_timesteps: int | None = 100_000,
+    seeds: int = 5,
+    suite: str = "generated-100",
+    also: Sequence[str] = HELD_OUT,
+    parts: Sequence[str] = tuple(PARTS),
+    workers: int | None = None,
+    backend: str = "local",
+    address: str | None = None,
+    eval_episodes: int = 5,
+    max_steps: int | None = None,
+    reps: int = 2000,
+    log=print,
+) -> dict[str, Any]:
+    """Run the study's missing parts, merge them all into ``out``; returns the merged
+    aggregates (``out/results.json``). ``sac_timesteps=None`` gives SAC ``timesteps`` too.
+    ``max_steps`` caps every episode (a quick run); ``eval_episodes`` per learning-curve point."""
+    for p in parts:
+        if p not in PARTS:
+            raise CompareError(f"parts: unknown part {p!r} (valid: {', '.join(PARTS)})")
+    if not parts:
+        raise CompareError("parts: none given")
+    out = Path(out)
+    budgets = {"ppo": timesteps, "sac": timesteps if sac_timesteps is None else sac_timesteps}
+    done = []
+    for i, part in enumerate(parts):
+        algo, modes = PARTS[part]
+        where = out / part
+        if (where / "results.json").is_file():
+            log(f"{part}: {where / 'results.json'} exists, not run again")
+        else:
+            compare(suite, where, budgets[part], seeds=seeds, algos=[algo], modes=list(modes),
+                    workers=workers, backend=backend, address=address, max_steps=max_steps,
+                    eval_episodes=eval_episodes, reps=reps, also=also,
+                    baselines=BASELINES if i == 0 else (), log=log)
+        done.append(where)
+    payload = merge(done, out, reps=reps, log=log)
+    _copy_models(done, out / "models")
+    return payload
+
+
+def _copy_models(parts: Sequence[Path], dest: Path) -> None:
+    for part in parts:
+        for run in sorted((part / "runs").glob("*-s*")):
+            label, _, seed = run.name.rpartition("-s")
+            mode = label.partition("+")[2] or "none"
+            if mode not in MODELS or not (run / "model.zip").is_file():
+                continue
+            target = dest / f"{label.replace('+', '-')}-s{seed}"
+            target.mkdir(parents=True, exist_ok=True)
+            for name in ("model.zip", "vecnormalize.pkl", "config.yml"):
+                if (run / name).is_file():
+                    shutil.copy2(run / name, target / name)
+
+
+# --- command line --------------------------------------------------------------------------
+
+
+#: the parameters of :func:`study` that ``fuzzy-gym study`` sets, and their options
+CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
+    "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend", "address",
+    "eval_episodes", "max_steps", "reps")}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR")
+    p.add_argument("--timesteps", type=int, default=200_000, metavar="N", help="PPO env steps per run")
+    p.add_argument("--sac-timesteps", type=int, default=100_000, metavar="N", help="SAC env steps per run")
+    p.add_argument("--seeds", type=int, default=5, metavar="K", help="seeds per learned agent")
+    p.add_argument("--suite", default="generated-100", metavar="NAME",
+                   help="the suite of generated maps trained for (default generated-100)")
+    p.add_argument("--also", default=",".join(HELD_OUT), metavar="LIST",
+                   help="held-out suites, comma-separated (default traps,paper,clutter)")
+    p.add_argument("--parts", default=",".join(PARTS), metavar="LIST", help="comma-separated (default ppo,sac)")
+    p.add_argument("--workers", type=int, default=None, metavar="W", help="processes (default: CPUs)")
+    p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
+    p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
+    p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="episodes per curve point")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N", help="cap every episode (quick runs)")
+    p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
+
+
+def _items(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def run(args: argparse.Namespace) -> int:
+    from agents.cli import UsageError, as_flag, check_output_dir
+    from agents.train import TrainError
+
+    check_output_dir("--out", args.out)
+    try:
+        study(args.out, timesteps=args.timesteps, sac_timesteps=args.sac_timesteps, seeds=args.seeds,
+              suite=args.suite, also=_items(args.also), parts=_items(args.parts), workers=args.workers,
+              backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
+              max_steps=args.max_steps, reps=args.reps)
+    except (CompareError, TrainError) as exc:
+        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
+    return 0
