@@ -160,7 +160,7 @@ def resolve_config(
     eval_episodes: int = 5,
     env_kwargs: Mapping[str, Any] | None = None,
     warm_start: str = "none",
-    warm_start_steps: int = 20_000,
+    warm_start_steps: int = 50_000,
 ) -> dict[str, Any]:
     """Check the inputs and return the JSON/YAML-native config :func:`train` runs and records.
 
@@ -563,8 +563,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E")
     p.add_argument("--warm-start", default="none", metavar="HOW",
                    help="bc: behaviour-clone the fuzzy planner before RL (pure policies; default none)")
-    p.add_argument("--warm-start-steps", type=int, default=20_000, metavar="N",
-                   help="demonstration env steps for --warm-start bc (default 20000)")
+    p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
+                   help="demonstration env steps for --warm-start bc (default 50000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-v", "--verbose", type=int, default=0)
 
