@@ -176,7 +176,8 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     on_top, warm_start = _mode_args(trial["mode"])
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
-        on_top=on_top, warm_start=warm_start, timesteps=trial["timesteps"], seed=trial["seed"],
+        on_top=on_top, warm_start=warm_start, warm_start_steps=trial.get("warm_start_steps", 50_000),
+        timesteps=trial["timesteps"], seed=trial["seed"],
         n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
         env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
         eval_freq=trial["eval_freq"], eval_episodes=trial["eval_episodes"],
@@ -281,6 +282,7 @@ def compare(
     baselines: Sequence[str] = BASELINES,
     reps: int = 2000,
     also: Sequence[str] = (),
+    warm_start_steps: int = 50_000,
     log=print,
 ) -> dict[str, Any]:
     """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
@@ -289,12 +291,14 @@ def compare(
     pure policy warm-started by behaviour cloning of the planner); ``hyperparams`` maps an
     algo to overrides of its config section; ``max_steps`` caps training and evaluation
     episodes; ``also`` names more suites every model and baseline is evaluated on (maps it
-    never trained on), each with its own table.
+    never trained on), each with its own table; ``warm_start_steps``: the demonstration
+    steps of mode ``bc``.
     """
     from agents.evaluate import evaluate
     from agents.train import ALGOS, CONFIG_DIR
 
-    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps, n_envs=n_envs)
+    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps, n_envs=n_envs,
+                  warm_start_steps=warm_start_steps)
     if workers is not None and int(workers) < 1:
         raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
@@ -337,6 +341,7 @@ def compare(
                     "eval_episodes": int(eval_episodes),
                     "out": str((out / "runs" / f"{label}-s{seed}").resolve()),
                     "suites": suite_dicts, "episodes": int(episodes), "max_steps": max_steps,
+                    "warm_start_steps": int(warm_start_steps),
                 })
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"

@@ -57,11 +57,13 @@ def study(
     eval_episodes: int = 5,
     max_steps: int | None = None,
     reps: int = 2000,
+    warm_start_steps: int = 50_000,
     log=print,
 ) -> dict[str, Any]:
     """Run the study's missing parts, merge them all into ``out``; returns the merged
     aggregates (``out/results.json``). ``sac_timesteps=None`` gives SAC ``timesteps`` too.
-    ``max_steps`` caps every episode (a quick run); ``eval_episodes`` per learning-curve point."""
+    ``max_steps`` caps every episode (a quick run); ``eval_episodes`` per learning-curve point;
+    ``warm_start_steps``: the planner's demonstration steps for ``ppo+bc``."""
     for p in parts:
         if p not in PARTS:
             raise CompareError(f"parts: unknown part {p!r} (valid: {', '.join(PARTS)})")
@@ -78,7 +80,7 @@ def study(
         else:
             compare(suite, where, budgets[part], seeds=seeds, algos=[algo], modes=list(modes),
                     workers=workers, backend=backend, address=address, max_steps=max_steps,
-                    eval_episodes=eval_episodes, reps=reps, also=also,
+                    eval_episodes=eval_episodes, reps=reps, also=also, warm_start_steps=warm_start_steps,
                     baselines=BASELINES if i == 0 else (), log=log)
         done.append(where)
     payload = merge(done, out, reps=reps, log=log)
@@ -106,7 +108,7 @@ def _copy_models(parts: Sequence[Path], dest: Path) -> None:
 #: the parameters of :func:`study` that ``fuzzy-gym study`` sets, and their options
 CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend", "address",
-    "eval_episodes", "max_steps", "reps")}
+    "eval_episodes", "max_steps", "reps", "warm_start_steps")}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -125,6 +127,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="episodes per curve point")
     p.add_argument("--max-steps", type=int, default=None, metavar="N", help="cap every episode (quick runs)")
     p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
+    p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
+                   help="demonstration env steps of ppo+bc (default 50000)")
 
 
 def _items(text: str) -> list[str]:
@@ -140,7 +144,7 @@ def run(args: argparse.Namespace) -> int:
         study(args.out, timesteps=args.timesteps, sac_timesteps=args.sac_timesteps, seeds=args.seeds,
               suite=args.suite, also=_items(args.also), parts=_items(args.parts), workers=args.workers,
               backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
-              max_steps=args.max_steps, reps=args.reps)
+              max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps)
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
     return 0

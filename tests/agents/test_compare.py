@@ -82,7 +82,7 @@ def test_compare_end_to_end_local(tmp_path, suite):
     assert payload["agents"]["ppo"]["pooled"]["episodes"] == 2  # 2 seeds x 1 scenario
     md = (out / "results.md").read_text()
     assert "All episodes pooled" in md and f"| oracle | 1 | {pooled['successes']} (" in md
-    assert "| oracle | 1 episode x 1 scenario |" in md and "| ppo | 2 seeds x 1 scenario |" in md
+    assert "| oracle | 1 episode x 1 scenario |" in md and "| ppo | 2 seeds x 1 scenario, 256 steps |" in md
     for label in labels:
         assert f"| {label} |" in md
     assert (out / "learning_curves.png").stat().st_size > 1000
@@ -157,3 +157,55 @@ def test_scripted_reference_lines_are_drawn_above_the_learned_curves(tmp_path, m
     assert len({r.get_color() for r in refs} | {learned.get_color()}) == 3
     assert {t.get_text() for t in ax.texts} == {"fuzzy 1.00", "apf 0.25"}
     assert ax.get_ylim()[1] > 1.05  # a line at 1.0 is not on the frame
+
+
+def _episode(agent, scenario, success, steps, seed=None, suite=None, ratio=1.2):
+    e = {"agent": agent, "scenario": scenario, "success": success, "collision": not success,
+         "steps": steps, "path_ratio": ratio if success else None, "spl": 0.8 if success else 0.0, "episode": 0}
+    if seed is not None:
+        e["train_seed"] = seed
+    if suite is not None:
+        e["suite"] = suite
+    return e
+
+
+def test_aggregate_time_to_goal_and_suites():
+    """Time to goal is the IQM of successful episodes' steps; each suite counts its own episodes."""
+    from agents.compare import aggregate
+
+    results = [{"label": "ppo", "seed": s, "timesteps": 1000, "episodes": [
+        _episode("ppo", "a", True, 100 + 10 * s, s, "gen"), _episode("ppo", "b", False, 500, s, "gen"),
+        _episode("ppo", "a", True, 300, s, "held")]} for s in range(4)]
+    base = [_episode("fuzzy", "a", True, 120, suite="gen"), _episode("fuzzy", "b", True, 140, suite="gen")]
+    agg = aggregate(results, base, ["fuzzy"], "gen", ["a", "b"], reps=100)
+    ppo = agg["ppo"]
+    assert ppo["timesteps"] == 1000 and ppo["runs"] == 4
+    mat = np.array(ppo["time_to_goal"]["per_run_scenario"], dtype=float)
+    assert mat[:, 0].tolist() == [100.0, 110.0, 120.0, 130.0] and np.isnan(mat[:, 1]).all()  # b: no success
+    assert ppo["time_to_goal"]["value"] == pytest.approx(115.0)  # IQM of 100, 110, 120, 130
+    assert ppo["success"]["value"] == pytest.approx(0.5)
+    assert ppo["pooled"]["time_to_goal_median"] == pytest.approx(115.0)
+    assert agg["fuzzy"]["time_to_goal"]["value"] == pytest.approx(130.0)
+    held = aggregate(results, base, ["fuzzy"], "held", ["a"], reps=100)
+    assert held["ppo"]["time_to_goal"]["value"] == pytest.approx(300.0)
+    assert held["fuzzy"]["runs"] == 0
+
+
+def test_merge_pools_sources_and_refuses_a_seed_twice(tmp_path, suite):
+    """A comparison split in two runs merges into the tables one run would give."""
+    from agents.compare import CompareError, merge
+
+    kw = dict(timesteps=128, algos=["ppo"], eval_freq=64, hyperparams=HP, reps=50, workers=1,
+              log=lambda *_: None)
+    a = compare(str(suite), tmp_path / "a", seeds=1, modes=["none"], baselines=["fuzzy"], **kw)
+    compare(str(suite), tmp_path / "b", seeds=1, modes=["residual"], baselines=(), **kw)
+    merged = merge([tmp_path / "a", tmp_path / "b"], tmp_path / "m", reps=50, log=lambda *_: None)
+    assert list(merged["agents"]) == ["ppo", "ppo+residual", "fuzzy"]
+    assert merged["agents"]["ppo"]["success"]["per_run_scenario"] == a["agents"]["ppo"]["success"]["per_run_scenario"]
+    assert merged["agents"]["fuzzy"]["pooled"] == a["agents"]["fuzzy"]["pooled"]
+    assert sorted(p.name for p in (tmp_path / "m" / "raw").glob("*.json")) == [
+        "baselines.json", "ppo+residual-s0.json", "ppo-s0.json"]
+    with pytest.raises(CompareError, match="ppo seed 0 is in more than one source"):
+        merge([tmp_path / "a", tmp_path / "a"], tmp_path / "m2", log=lambda *_: None)
+    with pytest.raises(CompareError, match="sources: cannot read"):
+        merge([tmp_path / "nope"], tmp_path / "m3", log=lambda *_: None)
