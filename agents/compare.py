@@ -278,7 +278,7 @@ def compare(
     eval_freq: int | None = None,
     eval_episodes: int = 1,
     hyperparams: Mapping[str, Mapping[str, Any]] | None = None,
-    n_envs: int = 1,
+    n_envs: int | None = None,
     baselines: Sequence[str] = BASELINES,
     reps: int = 2000,
     also: Sequence[str] = (),
@@ -289,7 +289,8 @@ def compare(
 
     ``modes``: ``none``, ``residual``, ``observe`` (:data:`agents.train.ON_TOP`) and ``bc`` (a
     pure policy warm-started by behaviour cloning of the planner); ``hyperparams`` maps an
-    algo to overrides of its config section; ``max_steps`` caps training and evaluation
+    algo to overrides of its config section; ``n_envs`` (envs per trial, stepped in its own
+    process) defaults to each config's ``n_envs``; ``max_steps`` caps training and evaluation
     episodes; ``also`` names more suites every model and baseline is evaluated on (maps it
     never trained on), each with its own table; ``warm_start_steps``: the demonstration
     steps of mode ``bc``.
@@ -297,8 +298,8 @@ def compare(
     from agents.evaluate import evaluate
     from agents.train import ALGOS, CONFIG_DIR
 
-    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps, n_envs=n_envs,
-                  warm_start_steps=warm_start_steps)
+    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
+                  warm_start_steps=warm_start_steps, **({} if n_envs is None else {"n_envs": n_envs}))
     if workers is not None and int(workers) < 1:
         raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
@@ -334,7 +335,7 @@ def compare(
                 trials.append({
                     "label": label, "algo": algo, "mode": mode, "seed": seed,
                     "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
-                    "timesteps": int(timesteps), "n_envs": int(n_envs),
+                    "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
                     "config": str(CONFIG_DIR / f"{algo}.yml"),
                     "hyperparams": dict((hyperparams or {}).get(algo) or {}),
                     "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
@@ -715,8 +716,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated of none, residual, observe, bc (BC warm start; default none,residual)")
     p.add_argument("--also", default="", metavar="LIST",
                    help="more suites to evaluate every agent on, comma-separated (maps never trained on)")
-    p.add_argument("--n-envs", type=int, default=1, metavar="K",
-                   help="envs per trial, stepped in the trial's own process (default 1)")
+
+
     p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
     p.add_argument("--eval-freq", type=int, default=None, metavar="F",
                    help="learning-curve point every F env steps (default: a tenth of --timesteps)")
