@@ -716,8 +716,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated of none, residual, observe, bc (BC warm start; default none,residual)")
     p.add_argument("--also", default="", metavar="LIST",
                    help="more suites to evaluate every agent on, comma-separated (maps never trained on)")
-
-
+    p.add_argument("--n-envs", type=int, default=None, metavar="K",
+                   help="envs per trial, stepped in the trial's own process (default: the config's n_envs)")
     p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
     p.add_argument("--eval-freq", type=int, default=None, metavar="F",
                    help="learning-curve point every F env steps (default: a tenth of --timesteps)")
