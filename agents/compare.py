@@ -33,7 +33,6 @@ each) or, with ``backend="ray"``, as Ray tasks (``pip install fuzzy_gym[ray]``).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import time
@@ -47,8 +46,8 @@ import numpy as np
 from agents.evaluate import THREAD_VARS
 from agents.train import ON_TOP
 
-__all__ = ["compare", "rerender", "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of", "run",
-           "STATISTIC"]
+__all__ = ["compare", "rerender", "merge", "aggregate", "iqm", "stratified_bootstrap_ci", "interval_estimates",
+           "label_of", "CompareError", "STATISTIC", "METRICS", "MODES", "BASELINES"]
 
 MODES = (*ON_TOP, "bc")
 """Comparison modes: the planner wrapper's (:data:`agents.train.ON_TOP`) and ``bc``."""
@@ -691,68 +690,3 @@ def _suite_table(name: str, names: Sequence[str], agents: Mapping[str, Any], tra
             f"{_cell(a['path_ratio'], 'x')} | {_cell(a['spl'], 'x')} | {_cell(a.get('time_to_goal'), 'steps')} |"
         )
     return lines
-
-
-# --- command line --------------------------------------------------------------------------
-
-
-#: the parameters of :func:`compare` that ``fuzzy-gym compare`` sets, and their options
-CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes", "n_envs", "episodes",
-    "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams", "also")}
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", required=True, metavar="NAME", help="configs/suites/NAME.yaml or a suite file")
-    p.add_argument("--timesteps", type=int, required=True, metavar="N", help="env steps per run")
-    p.add_argument("--seeds", type=int, default=3, metavar="K", help="seeds per learned agent")
-    p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--workers", type=int, default=None, metavar="W",
-                   help="processes (default: min(trials, CPUs))")
-    p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
-    p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
-    p.add_argument("--algos", default="ppo,sac", metavar="LIST", help="comma-separated (default ppo,sac)")
-    p.add_argument("--modes", default="none,residual", metavar="LIST",
-                   help="comma-separated of none, residual, observe, bc (BC warm start; default none,residual)")
-    p.add_argument("--also", default="", metavar="LIST",
-                   help="more suites to evaluate every agent on, comma-separated (maps never trained on)")
-    p.add_argument("--n-envs", type=int, default=None, metavar="K",
-                   help="envs per trial, stepped in the trial's own process (default: the config's n_envs)")
-    p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
-    p.add_argument("--eval-freq", type=int, default=None, metavar="F",
-                   help="learning-curve point every F env steps (default: a tenth of --timesteps)")
-    p.add_argument("--eval-episodes", type=int, default=1, metavar="E", help="episodes per curve point")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N", help="override max_steps")
-    p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
-    p.add_argument("--hyperparams", nargs="*", default=[], metavar="ALGO.KEY=VALUE",
-                   help="overrides, e.g. ppo.n_steps=256 sac.learning_starts=100")
-
-
-def run(args: argparse.Namespace) -> int:
-    from agents.cli import UsageError, as_flag, check_output_dir
-    from agents.train import TrainError, parse_overrides
-
-    check_output_dir("--out", args.out)
-    try:
-        hp: dict[str, dict[str, Any]] = {}
-        for key, value in parse_overrides(args.hyperparams).items():
-            algo, sep, name = key.partition(".")
-            if not sep:
-                raise CompareError(f"--hyperparams: expected ALGO.KEY=VALUE, got {key!r}")
-            hp.setdefault(algo, {})[name] = value
-        if args.max_steps is not None and args.max_steps < 1:
-            raise CompareError(f"--max-steps: must be positive, got {args.max_steps}")
-        if args.workers is not None and args.workers < 1:
-            raise CompareError(f"--workers: must be positive, got {args.workers}")
-        compare(
-            args.suite, args.out, args.timesteps, seeds=args.seeds,
-            algos=[a.strip().lower() for a in args.algos.split(",") if a.strip()],
-            modes=[m.strip().lower() for m in args.modes.split(",") if m.strip()],
-            episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
-            max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-            hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
-            also=[x.strip() for x in args.also.split(",") if x.strip()],
-        )
-    except (CompareError, TrainError) as exc:
-        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
-    return 0

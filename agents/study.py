@@ -25,7 +25,6 @@ meant for committing.
 
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 from collections.abc import Sequence
@@ -34,7 +33,7 @@ from typing import Any
 
 from agents.compare import BASELINES, CompareError, compare, merge
 
-__all__ = ["study", "PARTS", "HELD_OUT", "MODELS", "CLI_OPTIONS", "add_arguments", "run"]
+__all__ = ["study", "PARTS", "HELD_OUT", "MODELS"]
 
 #: part name -> (algorithm, modes)
 PARTS = {"ppo": ("ppo", ("none", "residual", "bc")), "sac": ("sac", ("none", "residual"))}
@@ -100,51 +99,3 @@ def _copy_models(parts: Sequence[Path], dest: Path) -> None:
             for name in ("model.zip", "vecnormalize.pkl", "config.yml"):
                 if (run / name).is_file():
                     shutil.copy2(run / name, target / name)
-
-
-# --- command line --------------------------------------------------------------------------
-
-
-#: the parameters of :func:`study` that ``fuzzy-gym study`` sets, and their options
-CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend", "address",
-    "eval_episodes", "max_steps", "reps", "warm_start_steps")}
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--timesteps", type=int, default=200_000, metavar="N", help="PPO env steps per run")
-    p.add_argument("--sac-timesteps", type=int, default=100_000, metavar="N", help="SAC env steps per run")
-    p.add_argument("--seeds", type=int, default=5, metavar="K", help="seeds per learned agent")
-    p.add_argument("--suite", default="generated-100", metavar="NAME",
-                   help="the suite of generated maps trained for (default generated-100)")
-    p.add_argument("--also", default=",".join(HELD_OUT), metavar="LIST",
-                   help="held-out suites, comma-separated (default traps,paper,clutter)")
-    p.add_argument("--parts", default=",".join(PARTS), metavar="LIST", help="comma-separated (default ppo,sac)")
-    p.add_argument("--workers", type=int, default=None, metavar="W", help="processes (default: CPUs)")
-    p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
-    p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
-    p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="episodes per curve point")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N", help="cap every episode (quick runs)")
-    p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
-    p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
-                   help="demonstration env steps of ppo+bc (default 50000)")
-
-
-def _items(text: str) -> list[str]:
-    return [x.strip() for x in text.split(",") if x.strip()]
-
-
-def run(args: argparse.Namespace) -> int:
-    from agents.cli import UsageError, as_flag, check_output_dir
-    from agents.train import TrainError
-
-    check_output_dir("--out", args.out)
-    try:
-        study(args.out, timesteps=args.timesteps, sac_timesteps=args.sac_timesteps, seeds=args.seeds,
-              suite=args.suite, also=_items(args.also), parts=_items(args.parts), workers=args.workers,
-              backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
-              max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps)
-    except (CompareError, TrainError) as exc:
-        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
-    return 0

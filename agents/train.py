@@ -33,7 +33,6 @@ first actions are the planner's plus exploration noise only
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import importlib.resources
 import json
@@ -42,14 +41,13 @@ import os
 import platform
 import sys
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from functools import partial
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from agents.cli import as_flag, seed_arg
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
 from fuzzy_gym.checks import is_integer
 
@@ -528,77 +526,3 @@ def throughput(
         )
     return {"on_top": on_top, "n_envs": n_envs, "env_steps": res["env_steps"],
             "seconds": res["seconds"], "steps_per_s": res["steps_per_s"]}
-
-
-# --- command line --------------------------------------------------------------------------
-
-
-#: the parameters of :func:`train` that ``fuzzy-gym train`` sets, and their options
-CLI_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config", "hyperparams", "out",
-    "eval_freq", "eval_episodes", "warm_start", "warm_start_steps")} | {"env_id": "--env"}
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--algo", required=True, metavar="ALGO", help="ppo, sac or td3")
-    p.add_argument("--env", default="FuzzyNav-v0", metavar="ID", help="a fuzzy_gym env id")
-    p.add_argument("--on-top", default="none", metavar="MODE",
-                   help="residual or observe: act on top of the fuzzy planner (default: none)")
-    p.add_argument("--scale", type=float, default=0.5, help="residual scale (default 0.5)")
-    p.add_argument("--scenario", default=None, metavar="FILE", help="scenario file or bundled name")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help="override the scenario's max_steps")
-    p.add_argument("--timesteps", type=int, default=None, metavar="N",
-                   help="env steps (default: the config's n_timesteps)")
-    p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
-    p.add_argument("--n-envs", type=int, default=None, metavar="K",
-                   help="parallel envs (default: the config's n_envs; >1 uses SubprocVecEnv)")
-    p.add_argument("--config", default=None, metavar="FILE",
-                   help="rl-zoo3-style hyperparameter YAML (default configs/agents/ALGO.yml)")
-    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
-                   help="override hyperparameters (values parsed as YAML)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--eval-freq", type=int, default=None, metavar="F",
-                   help="evaluate every F env steps (default: a tenth of --timesteps; 0: never)")
-    p.add_argument("--eval-episodes", type=int, default=5, metavar="E")
-    p.add_argument("--warm-start", default="none", metavar="HOW",
-                   help="bc: behaviour-clone the fuzzy planner before RL (pure policies; default none)")
-    p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
-                   help="demonstration env steps for --warm-start bc (default 50000)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("-v", "--verbose", type=int, default=0)
-
-
-def parse_overrides(items: Sequence[str]) -> dict[str, Any]:
-    """``key=value`` hyperparameter overrides (``--hyperparams``), values read as YAML."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise TrainError(f"--hyperparams: expected KEY=VALUE, got {item!r}")
-        try:
-            out[key] = yaml.safe_load(value)
-        except yaml.YAMLError:
-            raise TrainError(f"--hyperparams: {key}: not a YAML value: {value!r}") from None
-    return out
-
-
-def run(args: argparse.Namespace) -> int:
-    from agents.cli import UsageError, check_output_dir
-
-    check_output_dir("--out", args.out)
-    argv = {k: v for k, v in vars(args).items() if k != "func"}
-    try:
-        res = train(
-            args.algo, args.env, args.out,
-            on_top=args.on_top, scale=args.scale, scenario=args.scenario, max_steps=args.max_steps,
-            timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
-            hyperparams=parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes, warm_start=args.warm_start,
-            warm_start_steps=args.warm_start_steps, progress_bar=False if args.no_progress else None,
-            verbose=args.verbose, args=argv,
-        )
-    except TrainError as exc:
-        raise UsageError(as_flag(str(exc), CLI_OPTIONS)) from None
-    print(json.dumps(res, indent=2))
-    return 0

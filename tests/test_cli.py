@@ -51,7 +51,7 @@ def test_library_errors_name_the_parameter_and_the_cli_names_the_option(tmp_path
         compare("traps", tmp_path / "out", 0)
     with pytest.raises(TrainError, match=r"^env_id: unknown env id"):
         resolve_config("ppo", "NoSuchEnv-v0")
-    from agents.train import CLI_OPTIONS
+    from agents.cli.train import TRAIN_OPTIONS as CLI_OPTIONS
 
     assert as_flag("n_envs: must be positive, got 0", CLI_OPTIONS) == "--n-envs: must be positive, got 0"
     assert as_flag("env_id: unknown env id 'x'", CLI_OPTIONS) == "--env: unknown env id 'x'"

@@ -74,7 +74,7 @@ def test_polygon_membership_fig2(tmp_path):
 
 
 def test_plot_trajectories_shared_map(tmp_path):
-    from agents.plot_cli import plot_trajectories
+    from agents.plots import plot_trajectories
 
     other = dict(SMALL, name="small_b", robot={"radius": 0.2, "start": [1.0, 1.0, 0.0]})
     out = tmp_path / "traj.png"

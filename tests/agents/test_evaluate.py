@@ -341,7 +341,7 @@ def test_write_atomic_writes_through_links_and_fifos_with_the_umask(tmp_path):
     import stat
     import threading
 
-    from agents.evaluate_cli import write_atomic
+    from agents.cli.evaluate import write_atomic
 
     real, link = tmp_path / "real.json", tmp_path / "link.json"
     real.write_text("old")

@@ -116,9 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     # Subcommands living in other modules register themselves here (deferred: they import this
     # module's helpers, and `validate` needs none of them)
-    from agents import cli_commands
+    from agents.cli import commands
 
-    cli_commands.register(sub)
+    commands.register(sub)
     return parser
 
 

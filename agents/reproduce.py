@@ -1,117 +1,24 @@
-"""``fuzzy-gym plot`` and ``fuzzy-gym reproduce``: the paper's figures and a comparison table.
+"""The paper's figures and a comparison table (``fuzzy-gym reproduce OUTDIR``).
 
-``plot WHAT --scenario S --out PNG`` draws one figure of :mod:`fuzzy_gym.plots`
-(``membership``, ``surfaces``, ``graph``, ``field``) or, for ``trajectories``,
-runs each ``--agent`` once and draws the paths over the map.
-
-``reproduce OUTDIR`` writes the figures of the paper (2, 5, 8, 9), the field
-of the U trap, and ``results.md``: fuzzy vs APF vs the oracle on the suites
-``paper`` and ``traps`` (one episode each: all three agents are deterministic).
+:func:`reproduce` writes the figures of the paper (2, 5, 8, 9), the field of the U trap,
+and ``results.md``: fuzzy vs APF vs the oracle on the suites ``paper`` and ``traps`` (one
+episode each: all three agents are deterministic).
 """
 
 from __future__ import annotations
 
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from agents.cli import UsageError, check_output_dir
+from agents.plots import plot_trajectories
 
-__all__ = [
-    "PLOTS",
-    "plot_trajectories",
-    "results_markdown",
-    "reproduce",
-    "run_plot",
-    "run_reproduce",
-]
+__all__ = ["PLOTS", "REPRODUCE_AGENTS", "REPRODUCE_SUITES", "results_markdown", "reproduce"]
 
 PLOTS = ("membership", "surfaces", "graph", "field", "trajectories")
 REPRODUCE_AGENTS = ("fuzzy", "apf", "oracle")
 REPRODUCE_SUITES = ("paper", "traps")
-
-
-def _same_map(a, b) -> bool:
-    return a.arena == b.arena and a.obstacles == b.obstacles and a.goal == b.goal
-
-
-def plot_trajectories(
-    scenarios,
-    agents=("fuzzy",),
-    seed: int = 0,
-    *,
-    result=None,
-    ax=None,
-    path=None,
-    title: str | None = None,
-):
-    """Run every agent once on every scenario and draw all paths over their (shared) map.
-
-    ``scenarios`` must share the arena, the obstacles and the goal (e.g.
-    ``fig9_s1`` and ``fig9_s2``); each start is marked ``S1``, ``S2``, ...
-    ``result`` reuses an :func:`agents.evaluate.evaluate` result made with
-    ``keep_trajectories=True`` instead of running the episodes again.
-    """
-    from agents.evaluate import evaluate
-    from agents.evaluate_cli import draw_runs
-    from fuzzy_gym import plots
-    from fuzzy_gym.scenario import load_scenario
-
-    scen = [
-        load_scenario(s)
-        for s in (
-            [scenarios]
-            if isinstance(scenarios, (str, dict)) or hasattr(scenarios, "arena")
-            else scenarios
-        )
-    ]
-    if not scen:
-        raise ValueError("plot_trajectories: no scenario given")
-    for s in scen[1:]:
-        if not _same_map(scen[0], s):
-            raise ValueError(
-                f"plot_trajectories: {s.name} does not share the map of {scen[0].name}"
-            )
-    agents = list(dict.fromkeys(agents))
-    if result is None:
-        result = evaluate(
-            scen, agents, episodes=1, seed=seed, progress=False, keep_trajectories=True
-        )
-    lookup = {
-        (e["scenario"], e["agent"]): (e, t)
-        for e, t in zip(result["episodes"], result["trajectories"], strict=True)
-    }
-    runs = []
-    for i, s in enumerate(scen):
-        for a in agents:
-            e, t = lookup[(s.name, a)]
-            label = a if len(scen) == 1 else f"{a} from S{i + 1}"
-            runs.append((label, e, t))
-    if ax is None:
-        fig = plots.new_figure((6.4, 6.4))
-        ax = fig.add_subplot(1, 1, 1)
-    else:
-        fig = ax.figure
-    draw_runs(ax, scen[0], runs, starts=[s.start[:2] for s in scen])
-    for i, s in enumerate(scen):
-        ax.annotate(
-            f"S{i + 1}" if len(scen) > 1 else "S",
-            s.start[:2],
-            xytext=(5, 5),
-            textcoords="offset points",
-            fontsize=10,
-            weight="bold",
-        )
-    ax.annotate(
-        "G", scen[0].goal, xytext=(6, 6), textcoords="offset points", fontsize=10, weight="bold"
-    )
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(title or f"Trajectories: {', '.join(s.name for s in scen)}")
-    plots.save(fig, path)
-    return fig
 
 
 # --- results table -------------------------------------------------------------------------
@@ -241,49 +148,3 @@ def reproduce(outdir: str | os.PathLike, progress: bool = False, log=None) -> li
     return written
 
 
-# --- command-line handlers -----------------------------------------------------------------
-
-
-def run_plot(args) -> int:
-    from agents.cli import check_output_file
-    from agents.registry import check_agent_name
-    from fuzzy_gym import plots
-    from fuzzy_gym.scenario import load_scenario
-
-    if args.scenario is None:
-        raise UsageError("plot: --scenario is required")
-    if args.out is None:
-        raise UsageError("plot: --out is required")
-    if Path(args.out).suffix.lower() != ".png":
-        raise UsageError(f"--out: expected a .png file, got {args.out}")
-    check_output_file("--out", args.out)
-    scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
-    if args.what == "trajectories":
-        agents = list(dict.fromkeys(args.agent or ["fuzzy"]))
-        for name in agents:
-            try:
-                check_agent_name(name)
-            except ValueError as exc:
-                raise UsageError(str(exc)) from None
-        plot_trajectories(scenario, agents, seed=args.seed, path=args.out)
-    else:
-        if args.agent:
-            raise UsageError(f"--agent: only for 'plot trajectories', not {args.what!r}")
-        fn = {
-            "membership": plots.plot_membership,
-            "surfaces": plots.plot_surfaces,
-            "graph": plots.plot_graph,
-            "field": plots.plot_field,
-        }[args.what]
-        fn(scenario, path=args.out)
-    print(f"wrote {args.out}", file=sys.stderr)
-    return 0
-
-
-def run_reproduce(args) -> int:
-    check_output_dir("reproduce", args.outdir)
-    out = Path(args.outdir)
-    t0 = time.perf_counter()
-    reproduce(out, progress=not args.no_progress, log=sys.stderr)
-    print(f"reproduce: done in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return 0

@@ -146,7 +146,7 @@ def _run_demo(args) -> int:
 
     import fuzzy_gym  # noqa: F401  (registers the ids)
     from agents.evaluate import run_episode
-    from agents.evaluate_cli import plot_episodes
+    from agents.plots import plot_episodes
     from agents.registry import agent_reads_map, make_agent
 
     try:
@@ -263,13 +263,13 @@ def _add_knowledge(p) -> None:
 
 
 def _run_evaluate(args) -> int:
-    from agents.evaluate_cli import run
+    from agents.cli.evaluate import run
 
     return run(args)
 
 
 def _add_plot(sub) -> None:
-    from agents.plot_cli import PLOTS
+    from agents.reproduce import PLOTS
 
     p = sub.add_parser(
         "plot",
@@ -291,7 +291,7 @@ def _add_plot(sub) -> None:
 
 
 def _run_plot(args) -> int:
-    from agents.plot_cli import run_plot
+    from agents.cli.plot import run_plot
 
     return run_plot(args)
 
@@ -309,7 +309,7 @@ def _add_reproduce(sub) -> None:
 
 
 def _run_reproduce(args) -> int:
-    from agents.plot_cli import run_reproduce
+    from agents.cli.plot import run_reproduce
 
     return run_reproduce(args)
 
@@ -321,16 +321,16 @@ def _add_train(sub) -> None:
         description="Train with SB3 (hyperparameters from configs/agents/ALGO.yml, rl-zoo3 layout); "
         "writes model.zip, vecnormalize.pkl, config.yml, best/, evaluations.npz and tb/ into --out.",
     )
-    from agents.train import add_arguments
+    from agents.cli.train import add_train_arguments
 
-    add_arguments(p)
+    add_train_arguments(p)
     p.set_defaults(func=_run_train)
 
 
 def _run_train(args) -> int:
-    from agents.train import run
+    from agents.cli.train import run_train
 
-    return run(args)
+    return run_train(args)
 
 
 def _add_compare(sub) -> None:
@@ -341,16 +341,16 @@ def _add_compare(sub) -> None:
         "evaluate all of them and the scripted baselines on the suite, write results.md (IQM and "
         "stratified-bootstrap 95%% CIs), learning_curves.png and raw JSON into --out.",
     )
-    from agents.compare import add_arguments
+    from agents.cli.train import add_compare_arguments
 
-    add_arguments(p)
+    add_compare_arguments(p)
     p.set_defaults(func=_run_compare)
 
 
 def _run_compare(args) -> int:
-    from agents.compare import run
+    from agents.cli.train import run_compare
 
-    return run(args)
+    return run_compare(args)
 
 
 def _add_study(sub) -> None:
@@ -362,13 +362,13 @@ def _add_study(sub) -> None:
         "results.md, learning_curves.png, raw JSON and the models into --out (parts already done are "
         "not run again).",
     )
-    from agents.study import add_arguments
+    from agents.cli.train import add_study_arguments
 
-    add_arguments(p)
+    add_study_arguments(p)
     p.set_defaults(func=_run_study)
 
 
 def _run_study(args) -> int:
-    from agents.study import run
+    from agents.cli.train import run_study
 
-    return run(args)
+    return run_study(args)

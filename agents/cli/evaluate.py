@@ -19,8 +19,9 @@ from typing import Any
 
 from agents.cli import UsageError, check_output_dir, check_output_file
 from agents.evaluate import jsonable
+from agents.plots import plot_episodes
 
-__all__ = ["run", "to_json", "write_atomic", "plot_episodes", "draw_runs"]
+__all__ = ["run", "to_json", "write_atomic"]
 
 
 def to_json(result: dict[str, Any]) -> str:
@@ -162,77 +163,3 @@ def run(args) -> int:
         files = plot_episodes(result, scenarios, agents, args.episodes, args.plot)
         print(f"wrote {len(files)} plots to {args.plot}", file=sys.stderr)
     return 0
-
-
-def plot_episodes(
-    result: dict[str, Any],
-    scenarios: list,
-    agents: list[str],
-    episodes: int,
-    directory: str | os.PathLike,
-) -> list[Path]:
-    """One PNG per (scenario, episode): the map and every agent's trajectory over it."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(directory)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    eps, trajs = result["episodes"], result["trajectories"]
-    found = result.get("discoveries") or [[] for _ in eps]
-    files: list[Path] = []
-    per_scenario = len(agents) * episodes
-    seen: dict[str, int] = {}
-    for si, sc in enumerate(scenarios):
-        k = seen.get(sc.name, 0)
-        seen[sc.name] = k + 1
-        stem = sc.name if k == 0 else f"{sc.name}_{k}"
-        for ei in range(episodes):
-            fig, ax = plt.subplots(figsize=(6, 6))
-            runs = []
-            for ai, name in enumerate(agents):
-                idx = si * per_scenario + ai * episodes + ei
-                runs.append((name, eps[idx], trajs[idx], found[idx]))
-            draw_runs(ax, sc, runs)
-            ax.set_title(f"{sc.name}, episode {ei} (seed {eps[si * per_scenario + ei]['seed']})")
-            path = out_dir / f"{stem}_ep{ei:03d}.png"
-            fig.savefig(path, dpi=90, bbox_inches="tight")
-            plt.close(fig)
-            files.append(path)
-    return files
-
-
-def draw_runs(ax, scenario, runs, starts=None) -> None:
-    """Draw the map of ``scenario`` and trajectories ``runs`` = ``[(label, episode, (T, 2)), ...]``
-    (a fourth item, a seen-mode run's discoveries ``[(obstacle, step, x, y, cx, cy), ...]``, marks
-    where the robot was when each obstacle became known, with a line to it).
-
-    ``starts`` are the start points to mark (default: the scenario's start). A scenario's
-    events are drawn hatched (obstacles that appear during the episode).
-    """
-    from matplotlib.patches import Circle
-    from matplotlib.patches import Polygon as MplPolygon
-
-    sc = scenario
-    x0, y0, x1, y1 = sc.arena
-    ax.add_patch(
-        MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False, lw=2)
-    )
-    for o in sc.obstacles:
-        ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
-    for e in sc.events:
-        ax.add_patch(MplPolygon(e.add, closed=True, facecolor="none", edgecolor="0.35", hatch="///", lw=0.8))
-    ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
-    for st in starts if starts is not None else [sc.start[:2]]:
-        ax.plot(st[0], st[1], "ko", ms=5)
-    for label, e, t, *rest in runs:
-        tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
-        (line,) = ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{label} ({tag}, {e['path_length']:.1f} m)")
-        for _i, _step, x, y, cx, cy in (rest[0] if rest else []):
-            ax.plot([x, cx], [y, cy], ":", color=line.get_color(), lw=0.8)
-            ax.plot(x, y, "x", color=line.get_color(), ms=5)
-    ax.set_xlim(x0, x1)
-    ax.set_ylim(y0, y1)
-    ax.set_aspect("equal")
-    ax.legend(loc="upper left", fontsize=8)
