@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 
 from agents.cli import seed_arg
+from agents.cli import train as training
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,11 +20,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         _add_evaluate,
         _add_plot,
         _add_reproduce,
-        _add_train,
-        _add_compare,
-        _add_study,
     ):
         add(sub)
+    training.register(sub)  # train, compare, study
 
 
 def _add_bench(sub) -> None:
@@ -312,63 +311,3 @@ def _run_reproduce(args) -> int:
     from agents.cli.plot import run_reproduce
 
     return run_reproduce(args)
-
-
-def _add_train(sub) -> None:
-    p = sub.add_parser(
-        "train",
-        help="train a Stable-Baselines3 agent (PPO, SAC, TD3), pure or on top of the fuzzy planner",
-        description="Train with SB3 (hyperparameters from configs/agents/ALGO.yml, rl-zoo3 layout); "
-        "writes model.zip, vecnormalize.pkl, config.yml, best/, evaluations.npz and tb/ into --out.",
-    )
-    from agents.cli.train import add_train_arguments
-
-    add_train_arguments(p)
-    p.set_defaults(func=_run_train)
-
-
-def _run_train(args) -> int:
-    from agents.cli.train import run_train
-
-    return run_train(args)
-
-
-def _add_compare(sub) -> None:
-    p = sub.add_parser(
-        "compare",
-        help="train pure and residual PPO/SAC over seeds, evaluate them with fuzzy/apf/oracle/random",
-        description="Train every algorithm pure and on top of the fuzzy planner (--seeds seeds each), "
-        "evaluate all of them and the scripted baselines on the suite, write results.md (IQM and "
-        "stratified-bootstrap 95%% CIs), learning_curves.png and raw JSON into --out.",
-    )
-    from agents.cli.train import add_compare_arguments
-
-    add_compare_arguments(p)
-    p.set_defaults(func=_run_compare)
-
-
-def _run_compare(args) -> int:
-    from agents.cli.train import run_compare
-
-    return run_compare(args)
-
-
-def _add_study(sub) -> None:
-    p = sub.add_parser(
-        "study",
-        help="the training study: PPO (pure, residual, BC warm start) and SAC (pure, residual) over seeds",
-        description="Train on FuzzyNav-Random-v0 over --seeds seeds, evaluate every model and the scripted "
-        "baselines on generated-100 and the held-out traps, paper and clutter suites, write the merged "
-        "results.md, learning_curves.png, raw JSON and the models into --out (parts already done are "
-        "not run again).",
-    )
-    from agents.cli.train import add_study_arguments
-
-    add_study_arguments(p)
-    p.set_defaults(func=_run_study)
-
-
-def _run_study(args) -> int:
-    from agents.cli.train import run_study
-
-    return run_study(args)

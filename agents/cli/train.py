@@ -23,7 +23,7 @@ from agents.train import TrainError, train
 __all__ = [
     "TRAIN_OPTIONS", "COMPARE_OPTIONS", "STUDY_OPTIONS", "parse_overrides",
     "add_train_arguments", "run_train", "add_compare_arguments", "run_compare",
-    "add_study_arguments", "run_study",
+    "add_study_arguments", "run_study", "register",
 ]
 
 
@@ -203,3 +203,33 @@ def run_study(args: argparse.Namespace) -> int:
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), STUDY_OPTIONS)) from None
     return 0
+
+
+# --- registration -----------------------------------------------------------------------------
+
+
+_COMMANDS = (
+    ("train", add_train_arguments, run_train,
+     "train a Stable-Baselines3 agent (PPO, SAC, TD3), pure or on top of the fuzzy planner",
+     "Train with SB3 (hyperparameters from configs/agents/ALGO.yml, rl-zoo3 layout); writes "
+     "model.zip, vecnormalize.pkl, config.yml, best/, evaluations.npz and tb/ into --out."),
+    ("compare", add_compare_arguments, run_compare,
+     "train pure and residual PPO/SAC over seeds, evaluate them with fuzzy/apf/oracle/random",
+     "Train every algorithm in every mode (--seeds seeds each), evaluate all of them and the "
+     "scripted baselines on the suite (and the --also suites), write results.md (IQM and "
+     "stratified-bootstrap 95%% CIs), learning_curves.png and raw JSON into --out."),
+    ("study", add_study_arguments, run_study,
+     "the training study: PPO (pure, residual, BC warm start) and SAC (pure, residual) over seeds",
+     "Train on FuzzyNav-Random-v0 over --seeds seeds, evaluate every model and the scripted "
+     "baselines on generated-100 and the held-out traps, paper and clutter suites, write the "
+     "merged results.md, learning_curves.png, raw JSON and the models into --out (parts already "
+     "done are not run again)."),
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``train``, ``compare`` and ``study`` to the ``fuzzy-gym`` subcommands."""
+    for name, add_arguments, run, help_text, description in _COMMANDS:
+        p = sub.add_parser(name, help=help_text, description=description)
+        add_arguments(p)
+        p.set_defaults(func=run)
