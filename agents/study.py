@@ -77,10 +77,24 @@ def study(
         if (where / "results.json").is_file():
             log(f"{part}: {where / 'results.json'} exists, not run again")
         else:
-            compare(suite, where, budgets[part], seeds=seeds, algos=[algo], modes=list(modes),
-                    workers=workers, backend=backend, address=address, max_steps=max_steps,
-                    eval_episodes=eval_episodes, reps=reps, also=also, warm_start_steps=warm_start_steps,
-                    baselines=BASELINES if i == 0 else (), log=log)
+            compare(
+                suite,
+                where,
+                budgets[part],
+                seeds=seeds,
+                algos=[algo],
+                modes=list(modes),
+                workers=workers,
+                backend=backend,
+                address=address,
+                max_steps=max_steps,
+                eval_episodes=eval_episodes,
+                reps=reps,
+                also=also,
+                warm_start_steps=warm_start_steps,
+                baselines=BASELINES if i == 0 else (),
+                log=log,
+            )
         done.append(where)
     payload = merge(done, out, reps=reps, log=log)
     _copy_models(done, out / "models")

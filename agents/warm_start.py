@@ -30,7 +30,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Demonstrations", "collect_demonstrations", "behaviour_clone", "WARM_STARTS", "DART_NOISE"]
+__all__ = [
+    "Demonstrations",
+    "collect_demonstrations",
+    "behaviour_clone",
+    "WARM_STARTS",
+    "DART_NOISE",
+]
 
 WARM_STARTS = ("none", "bc")
 DART_NOISE = 0.3  # std of the noise on the executed action while demonstrating (actions in [-1, 1])
@@ -72,7 +78,9 @@ class Demonstrations:
         return out
 
 
-def collect_demonstrations(env: Any, steps: int, seed: int = 0, noise: float = DART_NOISE) -> Demonstrations:
+def collect_demonstrations(
+    env: Any, steps: int, seed: int = 0, noise: float = DART_NOISE
+) -> Demonstrations:
     """``steps`` env steps of :class:`FuzzyPolicy` driving ``env`` (a Gymnasium env, reset
     with ``seed`` then unseeded, as a training env is).
 
@@ -106,7 +114,9 @@ def collect_demonstrations(env: Any, steps: int, seed: int = 0, noise: float = D
         obs_buf[i] = obs
         act_buf[i] = action
         if noise > 0:
-            action = np.clip(action + rng.normal(0.0, noise, size=action.shape), low, high).astype(np.float32)
+            action = np.clip(action + rng.normal(0.0, noise, size=action.shape), low, high).astype(
+                np.float32
+            )
         obs, reward, terminated, truncated, info = env.step(action)
         rew[i] = reward
         if terminated or truncated:
@@ -115,7 +125,9 @@ def collect_demonstrations(env: Any, steps: int, seed: int = 0, noise: float = D
             successes += int(bool(info.get("is_success")))
             obs, _ = env.reset()
             policy.reset()
-    return Demonstrations(obs_buf, act_buf, rew, ends, term, episodes, successes, time.perf_counter() - t0)
+    return Demonstrations(
+        obs_buf, act_buf, rew, ends, term, episodes, successes, time.perf_counter() - t0
+    )
 
 
 def _normalised(model: Any, demos: Demonstrations, gamma: float) -> tuple[np.ndarray, np.ndarray]:
@@ -185,12 +197,17 @@ def behaviour_clone(
             if actor_critic:
                 pred = policy.get_distribution(obs_t[idx]).mode()
                 a_loss = torch.nn.functional.mse_loss(pred, act_t[idx])
-                v_loss = torch.nn.functional.mse_loss(policy.predict_values(obs_t[idx]).flatten(), ret_t[idx])
+                v_loss = torch.nn.functional.mse_loss(
+                    policy.predict_values(obs_t[idx]).flatten(), ret_t[idx]
+                )
                 loss = a_loss + 0.5 * v_loss
                 v_sum += float(v_loss.detach()) * len(idx)
             else:
-                pred = policy.actor(obs_t[idx], deterministic=True) if hasattr(policy.actor, "action_dist") \
+                pred = (
+                    policy.actor(obs_t[idx], deterministic=True)
+                    if hasattr(policy.actor, "action_dist")
                     else policy.actor(obs_t[idx])
+                )
                 loss = a_loss = torch.nn.functional.mse_loss(pred, act_t[idx])
             opt.zero_grad()
             loss.backward()
@@ -202,5 +219,10 @@ def behaviour_clone(
     policy.set_training_mode(False)
     if hasattr(policy, "actor_target"):  # TD3: the target actor starts where the actor is
         policy.actor_target.load_state_dict(policy.actor.state_dict())
-    return {"epochs": int(epochs), "updates": updates, "action_mse": action_loss, "value_mse": value_loss,
-            "seconds": time.perf_counter() - t0}
+    return {
+        "epochs": int(epochs),
+        "updates": updates,
+        "action_mse": action_loss,
+        "value_mse": value_loss,
+        "seconds": time.perf_counter() - t0,
+    }
