@@ -43,9 +43,11 @@ class ScriptedPolicy:
     def __init__(self, env: Any, knowledge: str = "full"):
         # SB3's VecEnvs (step_async) and Gymnasium's vector envs (single_observation_space) have
         # num_envs; since SB3 2.x they have an `unwrapped` too, so that is no test
-        if hasattr(env, "num_envs") and (hasattr(env, "step_async") or hasattr(env, "single_observation_space")):
-            raise TypeError(f"env: a scripted policy drives one env, not a vector env of {env.num_envs}; "
-                            "give it one of them (e.g. vec_env.envs[0] for a DummyVecEnv)")
+        if hasattr(env, "num_envs") and (hasattr(env, "step_async")
+                                         or hasattr(env, "single_observation_space")):
+            raise TypeError("env: a scripted policy drives one env, not a vector env of "
+                            f"{env.num_envs}; give it one of them (e.g. vec_env.envs[0] for a "
+                            "DummyVecEnv)")
         self.map = MapKnowledge(knowledge)  # what the policy knows of the env's obstacles
         self.env = env
         self._last_call: tuple | None = None  # (step_count, pose, observation) at the last predict
@@ -100,8 +102,9 @@ class ScriptedPolicy:
         """
         batched = _is_batched(observation, getattr(self.env, "observation_space", None))
         if batched and len(observation) != 1:
-            raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy drives one "
-                             "env (it reads the state from it), so only batches of one make sense")
+            raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy "
+                             "drives one env (it reads the state from it), so only batches of "
+                             "one make sense")
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()
         self._check_same_env(observation[0] if batched else observation)
@@ -111,13 +114,15 @@ class ScriptedPolicy:
     def _check_same_env(self, observation: Any) -> None:
         """Refuse observations from another env: the policy acts on the state of its own env,
         so an observation that changed while that env did not step (same step count, same
-        pose) comes from an env the caller steps instead (``evaluate_policy(FuzzyPolicy(a), b)``)."""
+        pose) comes from an env the caller steps instead
+        (``evaluate_policy(FuzzyPolicy(a), b)``)."""
         env = self.unwrapped
         step = getattr(env, "step_count", None)
         if step is None or observation is None:
             return
         last = self._last_call
-        if last is not None and last[0] != step:  # the usual case, one predict per step: no pose read
+        # the usual case, one predict per step: no pose read
+        if last is not None and last[0] != step:
             self._last_call = (step, None, observation)
             return
         pose = getattr(env, "robot_pose", None)
@@ -132,9 +137,10 @@ class ScriptedPolicy:
                 else np.array_equal(np.asarray(last[2]), np.asarray(observation)))
         if not same:
             raise ValueError(
-                f"observation: changed while the env this {type(self).__name__} drives did not step "
-                f"(still at step {step}): a scripted policy acts on the state of the env it was built "
-                "on, so build it on the env you step (evaluate_policy(FuzzyPolicy(env), env))")
+                f"observation: changed while the env this {type(self).__name__} drives did not "
+                f"step (still at step {step}): a scripted policy acts on the state of the env it "
+                "was built on, so build it on the env you step "
+                "(evaluate_policy(FuzzyPolicy(env), env))")
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"

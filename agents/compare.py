@@ -46,8 +46,9 @@ import numpy as np
 from agents.evaluate import THREAD_VARS
 from agents.train import ON_TOP
 
-__all__ = ["compare", "rerender", "merge", "aggregate", "iqm", "stratified_bootstrap_ci", "interval_estimates",
-           "label_of", "CompareError", "STATISTIC", "METRICS", "MODES", "BASELINES"]
+__all__ = ["compare", "rerender", "merge", "aggregate", "iqm", "stratified_bootstrap_ci",
+           "interval_estimates", "label_of", "CompareError", "STATISTIC", "METRICS", "MODES",
+           "BASELINES"]
 
 MODES = (*ON_TOP, "bc")
 """Comparison modes: the planner wrapper's (:data:`agents.train.ON_TOP`) and ``bc``."""
@@ -90,7 +91,8 @@ def _mean(scores: np.ndarray) -> float:
 
 
 _STATS = {"iqm": iqm, "mean": _mean}
-STATISTIC = {"success": "mean", "collision": "mean", "path_ratio": "iqm", "spl": "iqm", "time_to_goal": "iqm"}
+STATISTIC = {"success": "mean", "collision": "mean", "path_ratio": "iqm", "spl": "iqm",
+             "time_to_goal": "iqm"}
 """Point estimate per metric. Success and collision are 0/1 per episode, and the IQM of 0/1
 values is 0 or 1 (it trims the failures away), so they are rates (means); path ratio, SPL
 and time to goal (env steps of a successful episode) are continuous scores and get the
@@ -121,7 +123,8 @@ def _rliable():
     try:
         from rliable import library as rly
         from rliable import metrics as rmetrics
-    except Exception:  # noqa: BLE001 - not installed, or broken (arch 7.2 fails to import with pandas 3)
+    except Exception:  # noqa: BLE001
+        # not installed, or broken (arch 7.2 fails to import with pandas 3)
         return None
     return rly, rmetrics
 
@@ -149,7 +152,8 @@ def interval_estimates(scores: np.ndarray, reps: int = 2000, seed: int = 0,
         return {"statistic": statistic, "value": float(point["x"][0]),
                 "ci": [float(ci["x"][0, 0]), float(ci["x"][1, 0])], "method": "rliable"}
     lo, hi = stratified_bootstrap_ci(s, reps=reps, seed=seed, statistic=statistic)
-    return {"statistic": statistic, "value": _STATS[statistic](s), "ci": [lo, hi], "method": "numpy"}
+    return {"statistic": statistic, "value": _STATS[statistic](s), "ci": [lo, hi],
+            "method": "numpy"}
 
 
 def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
@@ -175,7 +179,8 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     on_top, warm_start = _mode_args(trial["mode"])
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
-        on_top=on_top, warm_start=warm_start, warm_start_steps=trial.get("warm_start_steps", 50_000),
+        on_top=on_top, warm_start=warm_start,
+        warm_start_steps=trial.get("warm_start_steps", 50_000),
         timesteps=trial["timesteps"], seed=trial["seed"],
         n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
         env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
@@ -211,10 +216,12 @@ def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str
         return out
     from agents.evaluate import run_in_pool
 
-    return run_in_pool(_run_trial, trials, workers, lambda t: log(f"done {t['label']} seed {t['seed']}"))
+    return run_in_pool(_run_trial, trials, workers,
+                       lambda t: log(f"done {t['label']} seed {t['seed']}"))
 
 
-def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int, log) -> list[dict[str, Any]]:
+def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int,
+             log) -> list[dict[str, Any]]:
     """Each trial a Ray task of one CPU. Without ``address`` a local Ray of ``workers`` CPUs is
     started (and shut down after); with one, the trials go to that running cluster."""
     try:
@@ -298,7 +305,8 @@ def compare(
     from agents.train import ALGOS, CONFIG_DIR
 
     _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
-                  warm_start_steps=warm_start_steps, **({} if n_envs is None else {"n_envs": n_envs}))
+                  warm_start_steps=warm_start_steps,
+                  **({} if n_envs is None else {"n_envs": n_envs}))
     if workers is not None and int(workers) < 1:
         raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
@@ -313,7 +321,8 @@ def compare(
         try:
             import ray  # noqa: F401
         except ImportError:
-            raise CompareError("backend: ray is not installed (pip install fuzzy_gym[ray])") from None
+            raise CompareError(
+                "backend: ray is not installed (pip install fuzzy_gym[ray])") from None
     scenarios = _load("suite", suite)
     extra = {name: _load("also", name) for name in also if name != suite}
     env_id, env_kwargs = _training_env(suite, scenarios)
@@ -337,7 +346,8 @@ def compare(
                     "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
                     "config": str(CONFIG_DIR / f"{algo}.yml"),
                     "hyperparams": dict((hyperparams or {}).get(algo) or {}),
-                    "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
+                    "eval_freq": (eval_freq if eval_freq is not None
+                                  else max(int(timesteps) // 10, 1)),
                     "eval_episodes": int(eval_episodes),
                     "out": str((out / "runs" / f"{label}-s{seed}").resolve()),
                     "suites": suite_dicts, "episodes": int(episodes), "max_steps": max_steps,
@@ -358,7 +368,8 @@ def compare(
         if not baselines:
             break
         ev = evaluate(scens, list(baselines), episodes=int(episodes), seed=0,
-                      workers=max(1, min(workers, len(baselines))), progress=False, max_steps=max_steps)
+                      workers=max(1, min(workers, len(baselines))), progress=False,
+                      max_steps=max_steps)
         for e in ev["episodes"]:
             e["suite"] = name
         base_eps += ev["episodes"]
@@ -371,10 +382,12 @@ def compare(
     (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
 
     tables = {name: {"scenarios": [s.name for s in scens],
-                     "agents": aggregate(results, base_eps, baselines, name, [s.name for s in scens], reps)}
+                     "agents": aggregate(results, base_eps, baselines, name,
+                                         [s.name for s in scens], reps)}
               for name, scens in suites.items()}
     payload = {
-        "suite": suite, "train_env": env_id, "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
+        "suite": suite, "train_env": env_id,
+        "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
         "scenarios": tables[suite]["scenarios"], "timesteps": int(timesteps), "seeds": int(seeds),
         "episodes": int(episodes), "algos": list(algos), "modes": list(modes), "backend": backend,
         "wall_s": train_wall, "max_steps": max_steps, "agents": tables[suite]["agents"],
@@ -403,7 +416,8 @@ def _load(field: str, suite: str) -> list[Any]:
 
 
 def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[str, Any]],
-              baselines: Sequence[str], suite: str, names: Sequence[str], reps: int = 2000) -> dict[str, Any]:
+              baselines: Sequence[str], suite: str, names: Sequence[str],
+              reps: int = 2000) -> dict[str, Any]:
     """Per agent on ``suite``'s scenarios ``names``: the runs, the pooled counts and, per metric,
     the estimate over a runs x scenarios matrix (:func:`interval_estimates`, the matrix kept as
     ``per_run_scenario`` so that :func:`rerender` can recompute it). Episodes without a
@@ -424,7 +438,8 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
         ratios = [e["path_ratio"] for e in eps if e["success"] and e.get("path_ratio") is not None]
         steps = [e["steps"] for e in eps if e["success"]]
         a: dict[str, Any] = {
-            "runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds", "timesteps": timesteps,
+            "runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds",
+            "timesteps": timesteps,
             "pooled": {
                 "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
                 "collisions": sum(bool(e["collision"]) for e in eps),
@@ -436,7 +451,8 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
             mat = np.full((len(runs), len(names)), np.nan)
             for i, run_id in enumerate(runs):
                 for j, s in enumerate(names):
-                    vals = [_metric(e, metric) for e in eps if e[key] == run_id and e["scenario"] == s]
+                    vals = [_metric(e, metric) for e in eps
+                            if e[key] == run_id and e["scenario"] == s]
                     vals = [v for v in vals if v is not None and np.isfinite(v)]
                     if vals:
                         mat[i, j] = float(np.mean(vals))
@@ -477,7 +493,8 @@ def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
     return _write_results(out, payload, lambda *_: None)
 
 
-def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: int = 2000, log=print) -> dict[str, Any]:
+def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: int = 2000,
+          log=print) -> dict[str, Any]:
     """One comparison from several ``compare`` runs on the same suite (a study split by
     algorithm, budget or seed): the learned agents' runs of every source, the scripted
     agents of the first source that has them, the curves and training records of all.
@@ -491,12 +508,15 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         try:
             payloads.append(json.loads((p / "results.json").read_text(encoding="utf-8")))
         except OSError as exc:
-            raise CompareError(f"sources: cannot read {p / 'results.json'} ({exc.strerror or exc})") from None
+            raise CompareError(f"sources: cannot read {p / 'results.json'} "
+                               f"({exc.strerror or exc})") from None
     first = payloads[0]
-    suites = {first["suite"]: first["scenarios"], **{k: v["scenarios"] for k, v in first.get("also", {}).items()}}
+    suites = {first["suite"]: first["scenarios"],
+              **{k: v["scenarios"] for k, v in first.get("also", {}).items()}}
     results, base_eps, baselines, seen = [], [], [], set()
     for p, pl in zip(srcs, payloads, strict=True):
-        if pl["suite"] != first["suite"] or set(pl.get("also", {})) != set(suites) - {first["suite"]}:
+        if (pl["suite"] != first["suite"]
+                or set(pl.get("also", {})) != set(suites) - {first["suite"]}):
             raise CompareError(f"sources: {p} compares on other suites than {srcs[0]}")
         for f in sorted((p / "raw").glob("*.json")):
             if f.name == "baselines.json":
@@ -506,23 +526,27 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
                 continue
             r = json.loads(f.read_text(encoding="utf-8"))
             if (r["label"], r["seed"]) in seen:
-                raise CompareError(f"sources: {r['label']} seed {r['seed']} is in more than one source")
+                raise CompareError(f"sources: {r['label']} seed {r['seed']} is in more than one "
+                                   "source")
             seen.add((r["label"], r["seed"]))
             r.setdefault("timesteps", pl["timesteps"])
             results.append(r)
-    order = {label: i for i, label in enumerate(dict.fromkeys(a for pl in payloads for a in pl["agents"]))}
+    order = {label: i for i, label in
+             enumerate(dict.fromkeys(a for pl in payloads for a in pl["agents"]))}
     results.sort(key=lambda r: (order.get(r["label"], len(order)), r["seed"]))
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
     from agents.evaluate import jsonable
 
     for r in results:
-        (out / "raw" / f"{r['label']}-s{r['seed']}.json").write_text(json.dumps(jsonable(r), indent=2) + "\n")
+        (out / "raw" / f"{r['label']}-s{r['seed']}.json").write_text(
+            json.dumps(jsonable(r), indent=2) + "\n")
     (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
     tables = {k: {"scenarios": v, "agents": aggregate(results, base_eps, baselines, k, v, reps)}
               for k, v in suites.items()}
     payload = {
-        **{k: first[k] for k in ("suite", "train_env", "train_scenario", "episodes", "backend", "max_steps")},
+        **{k: first[k] for k in ("suite", "train_env", "train_scenario", "episodes", "backend",
+                                 "max_steps")},
         "scenarios": suites[first["suite"]],
         "timesteps": sorted({int(r["timesteps"]) for r in results}) or first["timesteps"],
         "seeds": max((pl["seeds"] for pl in payloads), default=0),
@@ -553,7 +577,8 @@ def _metric(e: Mapping[str, Any], metric: str) -> float | None:
 def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for label in dict.fromkeys(r["label"] for r in results):
-        mine = [r["curve"] for r in results if r["label"] == label and r["curve"] and "success" in r["curve"]]
+        mine = [r["curve"] for r in results
+                if r["label"] == label and r["curve"] and "success" in r["curve"]]
         if not mine:
             continue
         n = min(len(c["success"]) for c in mine)
@@ -583,7 +608,8 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
     for label in curves:
         groups.setdefault(label.split("+")[0], []).append(label)
     groups = groups or {"": []}
-    fig, axes = plt.subplots(1, len(groups), figsize=(6.4 * len(groups), 4.0), dpi=120, squeeze=False)
+    fig, axes = plt.subplots(1, len(groups), figsize=(6.4 * len(groups), 4.0), dpi=120,
+                             squeeze=False)
     dashes = ["--", ":", "-.", (0, (5, 1, 1, 1))]
     shown = [(n, v) for n, v in (reference or {}).items() if v is not None and np.isfinite(v)]
     for ax, (algo, labels) in zip(axes[0], groups.items(), strict=True):
@@ -597,15 +623,16 @@ def plot_curves(curves: Mapping[str, Any], path: str | os.PathLike,
             ax.axhline(value, ls=dashes[k % len(dashes)], lw=1.8, color=colour, zorder=5,
                        label=f"{name} (scripted)")
             ax.annotate(f"{name} {value:.2f}", xy=(1.0, value), xycoords=("axes fraction", "data"),
-                        xytext=(4, 0), textcoords="offset points", va="center", fontsize=7, color=colour,
-                        annotation_clip=False)
+                        xytext=(4, 0), textcoords="offset points", va="center", fontsize=7,
+                        color=colour, annotation_clip=False)
         ax.set_xlabel("env steps")
         ax.set_ylabel("eval success rate (IQM over seeds)")
         ax.set_ylim(-0.05, 1.1)
         ax.grid(alpha=0.3)
         if labels or shown:
             ax.legend(loc="best", fontsize=8)
-        ax.set_title(f"{algo.upper() + ': ' if algo else ''}learning curves (95% stratified-bootstrap CI)",
+        ax.set_title(f"{algo.upper() + ': ' if algo else ''}learning curves "
+                     "(95% stratified-bootstrap CI)",
                      fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
@@ -621,19 +648,21 @@ def format_markdown(p: Mapping[str, Any]) -> str:
                       for m in METRICS if m in a})
     budgets = p["timesteps"] if isinstance(p["timesteps"], list) else [p["timesteps"]]
     lines = [
-        f"# Comparison on suite `{p['suite']}`" + (f" (and {', '.join(f'`{k}`' for k in p['also'])})"
-                                                   if p.get("also") else ""),
+        f"# Comparison on suite `{p['suite']}`"
+        + (f" (and {', '.join(f'`{k}`' for k in p['also'])})" if p.get("also") else ""),
         "",
         f"- training env: `{p['train_env']}`"
-        + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario") else " (a new random map every reset)"),
-        f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps per run "
-        f"(the runs column says which), {p['seeds']} seed(s) per learned agent; "
-        f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s ({p['backend']})",
-        "- cells: over runs x scenarios, success and collision as rates (means: each episode is 0 or 1, "
-        "and an IQM of 0/1 values is 0 or 1), path ratio, SPL and time to goal (env steps) as "
-        f"interquartile means; [95% stratified-bootstrap CI] ({', '.join(methods)}); learned agents' runs "
-        "are seeds, scripted agents' runs are episodes; path ratio and time to goal over successful "
-        "runs only",
+        + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario")
+           else " (a new random map every reset)"),
+        f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps "
+        f"per run (the runs column says which), {p['seeds']} seed(s) per learned agent; "
+        f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s "
+        f"({p['backend']})",
+        "- cells: over runs x scenarios, success and collision as rates (means: each episode is 0 "
+        "or 1, and an IQM of 0/1 values is 0 or 1), path ratio, SPL and time to goal (env steps) "
+        f"as interquartile means; [95% stratified-bootstrap CI] ({', '.join(methods)}); learned "
+        "agents' runs are seeds, scripted agents' runs are episodes; path ratio and time to goal "
+        "over successful runs only",
     ]
     for name, t in tables.items():
         lines += ["", *_suite_table(name, t["scenarios"], t["agents"], trained=name == p["suite"])]
@@ -648,11 +677,13 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         n = max(q["episodes"], 1)
         med = "-" if q["path_ratio_median"] is None else f"{q['path_ratio_median']:.3f}"
         ttg = q.get("time_to_goal_median")
-        lines.append(f"| {label} | {q['episodes']} | {q['successes']} ({100 * q['successes'] / n:.0f}%) | "
+        lines.append(f"| {label} | {q['episodes']} | "
+                     f"{q['successes']} ({100 * q['successes'] / n:.0f}%) | "
                      f"{q['collisions']} ({100 * q['collisions'] / n:.0f}%) | {med} | "
                      f"{'-' if ttg is None else f'{ttg:.0f}'} |")
     models = "`models/`" if p.get("merged_from") else "`runs/`"
-    lines += ["", f"Learning curves: `learning_curves.png`; raw episodes: `raw/`; models: {models}.", ""]
+    lines += ["", "Learning curves: `learning_curves.png`; raw episodes: `raw/`; "
+              f"models: {models}.", ""]
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
     return "\n".join(lines) + "\n"
@@ -669,24 +700,29 @@ def _cell(est: Mapping[str, Any] | None, kind: str) -> str:
     return f"{v:.3f} [{lo:.3f}, {hi:.3f}]"
 
 
-def _suite_table(name: str, names: Sequence[str], agents: Mapping[str, Any], trained: bool) -> list[str]:
+def _suite_table(name: str, names: Sequence[str], agents: Mapping[str, Any],
+                 trained: bool) -> list[str]:
     shown = names if len(names) <= 8 else [*names[:3], "...", names[-1]]
     lines = [
         f"## `{name}`" + ("" if trained else " (held out)"),
         "",
         f"{len(names)} scenario(s): {', '.join(x if x == '...' else f'`{x}`' for x in shown)}",
         "",
-        "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) | time to goal (IQM) |",
+        "| agent | runs | success (mean) | collision (mean) | path ratio (IQM) | SPL (IQM) | "
+        "time to goal (IQM) |",
         "|---|---|---|---|---|---|---|",
     ]
     n_scen = len(names)
     for label, a in agents.items():
-        unit = a["runs_are"][:-1] if a["runs"] == 1 and a["runs_are"].endswith("s") else a["runs_are"]
+        unit = (a["runs_are"][:-1] if a["runs"] == 1 and a["runs_are"].endswith("s")
+                else a["runs_are"])
         runs = f"{a['runs']} {unit} x {n_scen} scenario{'s' if n_scen != 1 else ''}"
         if a.get("timesteps"):
-            runs += f", {a['timesteps'] // 1000}k steps" if a["timesteps"] >= 1000 else f", {a['timesteps']} steps"
+            runs += (f", {a['timesteps'] // 1000}k steps" if a["timesteps"] >= 1000
+                     else f", {a['timesteps']} steps")
         lines.append(
             f"| {label} | {runs} | {_cell(a['success'], 'pct')} | {_cell(a['collision'], 'pct')} | "
-            f"{_cell(a['path_ratio'], 'x')} | {_cell(a['spl'], 'x')} | {_cell(a.get('time_to_goal'), 'steps')} |"
+            f"{_cell(a['path_ratio'], 'x')} | {_cell(a['spl'], 'x')} | "
+            f"{_cell(a.get('time_to_goal'), 'steps')} |"
         )
     return lines

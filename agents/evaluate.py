@@ -59,7 +59,8 @@ from agents.oracle import optimal_length
 from agents.registry import agent_reads_map, make_agent
 from fuzzy_gym.scenario import Scenario, load_scenario
 
-__all__ = ["run_episode", "evaluate", "jsonable", "make_env", "init_worker", "THREAD_VARS", "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
+__all__ = ["run_episode", "evaluate", "jsonable", "make_env", "init_worker", "THREAD_VARS",
+           "check_unique_names", "summarize", "format_table", "EPISODE_FIELDS"]
 
 EPISODE_FIELDS = (
     "scenario",
@@ -120,7 +121,8 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     steps = 0
     known = getattr(agent, "known_obstacles", None) if getattr(agent, "uses_map", False) else None
 
-    def map_size() -> int:  # what the agent plans with (the env's map for agents that do not read it)
+    # what the agent plans with (the env's map for agents that do not read it)
+    def map_size() -> int:
         return len(known()) if known is not None else len(u.obstacles)
 
     n_start = len(u.obstacles)
@@ -172,7 +174,8 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         "return": _num(ret),
         "planner_us_per_step": predict_ns / 1e3 / max(steps, 1),
         "obstacles_added": (len(agent.discoveries) if seen
-                            else len(u.obstacles) - n_start if scenario.events or len(u.obstacles) != n_start
+                            else len(u.obstacles) - n_start
+                            if scenario.events or len(u.obstacles) != n_start
                             else None),
         "replan_ms_max": replan_ns / 1e6 if replan_ns is not None and known is not None else None,
         "knowledge": getattr(agent, "knowledge", None) if known is not None else None,
@@ -289,8 +292,10 @@ def check_unique_names(scenarios: Sequence[Scenario]) -> None:
     for s in scenarios:
         if s.name in first:
             where = [str(x.source) if x.source else "a dict" for x in (first[s.name], s)]
-            how = f"{where[0]} given twice" if where[0] == where[1] else f"{where[0]} and {where[1]}"
-            raise ValueError(f"scenarios: two are named {s.name!r} ({how}); names must be unique in one run")
+            how = (f"{where[0]} given twice" if where[0] == where[1]
+                   else f"{where[0]} and {where[1]}")
+            raise ValueError(f"scenarios: two are named {s.name!r} ({how}); "
+                             "names must be unique in one run")
         first[s.name] = s
 
 
@@ -332,7 +337,8 @@ def evaluate(
     if int(workers) < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     if knowledge not in KNOWLEDGE:
-        raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, got {knowledge!r}")
+        raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, "
+                         f"got {knowledge!r}")
     scen = [load_scenario(s) for s in scenarios]
     check_unique_names(scen)
     if max_steps is not None:
@@ -340,7 +346,8 @@ def evaluate(
             raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
         scen = [dataclasses.replace(s, max_steps=int(max_steps)) for s in scen]
     env_kw = tuple(sorted((env_kwargs or {}).items()))
-    agent_kw = {a: {**({"knowledge": knowledge} if agent_reads_map(a) else {}), **((agent_kwargs or {}).get(a) or {})}
+    agent_kw = {a: {**({"knowledge": knowledge} if agent_reads_map(a) else {}),
+                    **((agent_kwargs or {}).get(a) or {})}
                 for a in agents}
     tasks = [
         _Task(
@@ -443,7 +450,8 @@ def _stats(eps: list[dict[str, Any]]) -> dict[str, Any]:
 def summarize(
     episodes: list[dict[str, Any]], agents: Sequence[str] | None = None
 ) -> dict[str, Any]:
-    """Rates and means per agent (``per_agent``) and per agent and scenario (``per_agent_scenario``).
+    """Rates and means per agent (``per_agent``) and per agent and scenario
+    (``per_agent_scenario``).
 
     Path ratios are over successful episodes only; the SPL mean over all.
     """

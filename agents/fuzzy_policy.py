@@ -14,7 +14,8 @@ __all__ = ["FuzzyPolicy", "planner_for_env"]
 
 
 class FuzzyPolicy(ScriptedPolicy):
-    """Follow the reference velocity of eq. 17 with the unicycle conversion of :mod:`fuzzy_gym.control`.
+    """Follow the reference velocity of eq. 17 with the unicycle conversion of
+    :mod:`fuzzy_gym.control`.
 
     The planner is global: built from the env's map at the first step of each
     map, it learns of obstacles added at run time (scenario events,
@@ -29,7 +30,8 @@ class FuzzyPolicy(ScriptedPolicy):
 
     def __init__(self, env: Any, knowledge: str = "full", **params):
         super().__init__(env, knowledge)
-        self.follower = PlannerFollower(env, self.map, **params)  # checks the env and the parameters
+        # checks the env and the parameters
+        self.follower = PlannerFollower(env, self.map, **params)
         self.params = params
 
     @property

@@ -136,7 +136,8 @@ class VisibilityGraph:
         self.node_part = np.concatenate(part_of) if part_of else np.zeros(0, int)
 
     def _tangent(self, idx: np.ndarray, towards: np.ndarray) -> np.ndarray:
-        """Whether the segment from node ``idx`` to ``towards`` leaves both neighbours on one side."""
+        """Whether the segment from node ``idx`` to ``towards`` leaves both neighbours on one
+        side."""
         v = self.nodes[idx]
         d = towards - v
         a, b = self._prev[idx] - v, self._next[idx] - v
@@ -153,7 +154,8 @@ class VisibilityGraph:
         return shapely.covers(self.free_test, lines)
 
     def _entry(self, xy: np.ndarray) -> tuple[np.ndarray, float]:
-        """``xy`` itself if it lies in the free space, else its nearest free point and the hop length."""
+        """``xy`` itself if it lies in the free space, else its nearest free point and the hop
+        length."""
         p = Point(xy)
         if self.free_test.covers(p):
             return xy, 0.0
@@ -225,7 +227,8 @@ class VisibilityGraph:
                 bound, last = cost + h[v], v
             cand = np.flatnonzero(~closed)
             at_v = np.full(len(cand), idx[v])
-            cand = cand[self._tangent(at_v, pos[cand]) & self._tangent(idx[cand], np.broadcast_to(pos[v], (len(cand), 2)))]
+            cand = cand[self._tangent(at_v, pos[cand])
+                        & self._tangent(idx[cand], np.broadcast_to(pos[v], (len(cand), 2)))]
             relax(v, pos[v], cost, cand)
         if last < 0:
             return None

@@ -149,13 +149,15 @@ def draw_runs(ax, scenario, runs, starts=None) -> None:
     for o in sc.obstacles:
         ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
     for e in sc.events:
-        ax.add_patch(MplPolygon(e.add, closed=True, facecolor="none", edgecolor="0.35", hatch="///", lw=0.8))
+        ax.add_patch(MplPolygon(e.add, closed=True, facecolor="none", edgecolor="0.35", hatch="///",
+                                lw=0.8))
     ax.add_patch(Circle(sc.goal, sc.goal_tolerance, color="tab:green", alpha=0.4))
     for st in starts if starts is not None else [sc.start[:2]]:
         ax.plot(st[0], st[1], "ko", ms=5)
     for label, e, t, *rest in runs:
         tag = "ok" if e["success"] else ("collision" if e["collision"] else "timeout")
-        (line,) = ax.plot(t[:, 0], t[:, 1], lw=1.5, label=f"{label} ({tag}, {e['path_length']:.1f} m)")
+        (line,) = ax.plot(t[:, 0], t[:, 1], lw=1.5,
+                          label=f"{label} ({tag}, {e['path_length']:.1f} m)")
         for _i, _step, x, y, cx, cy in (rest[0] if rest else []):
             ax.plot([x, cx], [y, cy], ":", color=line.get_color(), lw=0.8)
             ax.plot(x, y, "x", color=line.get_color(), ms=5)

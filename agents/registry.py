@@ -23,8 +23,8 @@ import numpy as np
 
 from agents.base import ScriptedPolicy
 
-__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent", "load_sb3_model", "sb3_on_top",
-           "sb3_on_top_safety"]
+__all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent",
+           "load_sb3_model", "sb3_on_top", "sb3_on_top_safety"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
 AGENTS: dict[str, str] = {
@@ -115,10 +115,12 @@ def _algo_order(path: Path) -> list[str]:
 
 @lru_cache(maxsize=8)
 def load_sb3_model(path: str) -> tuple[Any, Any]:
-    """``(model, vecnormalize_or_None)`` for a saved SB3 zip; :class:`AgentError` if it does not load."""
+    """``(model, vecnormalize_or_None)`` for a saved SB3 zip; :class:`AgentError` if it does not
+    load."""
     p = Path(path)
     if p.is_dir():
-        raise AgentError(f"sb3:{path}: is a directory (expected a model .zip saved by Stable-Baselines3)")
+        raise AgentError(f"sb3:{path}: is a directory "
+                         "(expected a model .zip saved by Stable-Baselines3)")
     if not p.is_file():
         raise AgentError(f"sb3:{path}: no such file")
     if not zipfile.is_zipfile(p):
@@ -226,7 +228,8 @@ class SB3Agent(ScriptedPolicy):
             and (shape != getattr(model_space, "shape", None))
         ):
             raise AgentError(
-                f"sb3:{path}: model observation shape {model_space.shape} does not match the env's {shape}"
+                f"sb3:{path}: model observation shape {model_space.shape} does not match the "
+                f"env's {shape}"
             )
         self._state = None
         self._start = True

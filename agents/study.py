@@ -17,10 +17,10 @@ The work is split in parts, one :func:`agents.compare.compare` run each (``out/p
 ``out/sac``), merged into ``out`` by :func:`agents.compare.merge`. A part whose
 ``results.json`` exists is not run again, so a study stopped between parts resumes where
 it stopped; ``parts`` runs some of them only. The residual and warm-started models of every
-seed are copied to ``out/models/ALGO-MODE-sSEED/`` (``model.zip``, ``vecnormalize.pkl``, ``config.yml``),
-for ``fuzzy-gym evaluate --agent sb3:out/models/ppo-residual-s0/model.zip`` on maps of
-one's own; ``out/PART/runs/`` holds the rest (TensorBoard logs, best models) and is not
-meant for committing.
+seed are copied to ``out/models/ALGO-MODE-sSEED/`` (``model.zip``, ``vecnormalize.pkl``,
+``config.yml``), for ``fuzzy-gym evaluate --agent sb3:out/models/ppo-residual-s0/model.zip``
+on maps of one's own; ``out/PART/runs/`` holds the rest (TensorBoard logs, best models) and
+is not meant for committing.
 """
 
 from __future__ import annotations

@@ -37,7 +37,8 @@ REPO_ROOT = Path(__file__).resolve().parent.parent  # a checkout's root (suites 
 # install has them too
 SUITE_DIR = Path(str(importlib.resources.files("agents") / "configs" / "suites"))
 _KEYS = {"description", "scenarios", "generated"}
-_GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps", "n_events"}
+_GEN_KEYS = {"n", "seed", "n_obstacles", "concave_fraction", "size_range", "min_gap", "max_steps",
+             "n_events"}
 
 
 class SuiteError(ValueError):
@@ -111,7 +112,8 @@ def load_suite(name_or_path: str) -> list[Scenario]:
         bad = sorted(set(gen) - _GEN_KEYS)
         if bad:
             raise SuiteError(
-                f"{source}: generated.{bad[0]}: unknown key (allowed: {', '.join(sorted(_GEN_KEYS))})"
+                f"{source}: generated.{bad[0]}: unknown key "
+                f"(allowed: {', '.join(sorted(_GEN_KEYS))})"
             )
         kw = {k: v for k, v in gen.items() if k not in ("n", "seed")}
         try:

@@ -119,13 +119,16 @@ def load_hyperparams(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
 
 
 def _eval_string(value: str, what: str) -> Any:
-    """rl-zoo3 evaluates some strings as Python (``dict(net_arch=[64, 64])``); so do we, restricted."""
+    """rl-zoo3 evaluates some strings as Python (``dict(net_arch=[64, 64])``); so do we,
+    restricted."""
     import torch.nn as nn
 
     try:
-        return eval(value, {"__builtins__": {}, "dict": dict, "list": list, "nn": nn}, {})  # noqa: S307
+        return eval(  # noqa: S307
+            value, {"__builtins__": {}, "dict": dict, "list": list, "nn": nn}, {})
     except Exception as exc:  # noqa: BLE001
-        raise TrainError(f"{what}: cannot evaluate {value!r} ({type(exc).__name__}: {exc})") from None
+        raise TrainError(f"{what}: cannot evaluate {value!r} "
+                         f"({type(exc).__name__}: {exc})") from None
 
 
 def _schedule(value: Any, key: str) -> Any:
@@ -206,10 +209,12 @@ def resolve_config(
     if max_steps is not None and int(max_steps) < 1:
         raise TrainError(f"max_steps: must be positive, got {max_steps}")
     if warm_start not in WARM_STARTS:
-        raise TrainError(f"warm_start: expected one of {', '.join(WARM_STARTS)}, got {warm_start!r}")
+        raise TrainError(f"warm_start: expected one of {', '.join(WARM_STARTS)}, "
+                         f"got {warm_start!r}")
     if warm_start != "none" and mode != "none":
-        raise TrainError(f"warm_start: {warm_start} clones the planner into a pure policy; on top of the "
-                         f"planner ({mode}) the untrained policy already starts from the planner's action")
+        raise TrainError(f"warm_start: {warm_start} clones the planner into a pure policy; "
+                         f"on top of the planner ({mode}) the untrained policy already starts "
+                         "from the planner's action")
     if not is_integer(warm_start_steps) or int(warm_start_steps) < 1:
         raise TrainError(f"warm_start_steps: must be a positive integer, got {warm_start_steps!r}")
 
@@ -418,7 +423,8 @@ def train(
         if cfg["eval_freq"] > 0:
             eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
             if norm:
-                eval_env = VecNormalize(eval_env, training=False, norm_obs=norm.get("norm_obs", True),
+                eval_env = VecNormalize(eval_env, training=False,
+                                        norm_obs=norm.get("norm_obs", True),
                                         norm_reward=False, gamma=gamma)
 
             class _SaveBest(BaseCallback):

@@ -1,4 +1,5 @@
-"""A warm start from the scripted expert: behaviour cloning of :class:`~agents.fuzzy_policy.FuzzyPolicy`.
+"""A warm start from the scripted expert: behaviour cloning of
+:class:`~agents.fuzzy_policy.FuzzyPolicy`.
 
 ``fuzzy-gym train --warm-start bc`` (``train(..., warm_start="bc")``) runs, before RL:
 

@@ -37,7 +37,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def seed_arg(text: str) -> int:
-    """argparse type of every ``--seed``: a non-negative integer (what Gymnasium's reset accepts)."""
+    """argparse type of every ``--seed``: a non-negative integer (what Gymnasium's reset
+    accepts)."""
     try:
         value = int(text)
     except ValueError:
@@ -99,9 +100,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         else:
             print(f"ok {s.name}")
             try:  # valid for the env; the planner's caps are said, not an error
-                check_planner_size(s.arena, [*s.obstacles, *(e.add for e in s.events)], sample_spacing(s.robot_radius))
+                check_planner_size(s.arena, [*s.obstacles, *(e.add for e in s.events)],
+                                   sample_spacing(s.robot_radius))
             except ScenarioError as exc:
-                print(f"warning: {path}: {exc} (the env runs this map; the fuzzy planner refuses it)",
+                print(f"warning: {path}: {exc} (the env runs this map; "
+                      "the fuzzy planner refuses it)",
                       file=sys.stderr)
     return status
 

@@ -36,8 +36,9 @@ def _items(text: str) -> list[str]:
 
 #: the parameters of :func:`agents.train.train` that ``fuzzy-gym train`` sets, and their options
 TRAIN_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config", "hyperparams", "out",
-    "eval_freq", "eval_episodes", "warm_start", "warm_start_steps")} | {"env_id": "--env"}
+    "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config",
+    "hyperparams", "out", "eval_freq", "eval_episodes", "warm_start",
+    "warm_start_steps")} | {"env_id": "--env"}
 
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
@@ -63,7 +64,8 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
                    help="evaluate every F env steps (default: a tenth of --timesteps; 0: never)")
     p.add_argument("--eval-episodes", type=int, default=5, metavar="E")
     p.add_argument("--warm-start", default="none", metavar="HOW",
-                   help="bc: behaviour-clone the fuzzy planner before RL (pure policies; default none)")
+                   help="bc: behaviour-clone the fuzzy planner before RL "
+                        "(pure policies; default none)")
     p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
                    help="demonstration env steps for --warm-start bc (default 50000)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -94,7 +96,8 @@ def run_train(args: argparse.Namespace) -> int:
             timesteps=args.timesteps, seed=args.seed, n_envs=args.n_envs, config=args.config,
             hyperparams=parse_overrides(args.hyperparams), eval_freq=args.eval_freq,
             eval_episodes=args.eval_episodes, warm_start=args.warm_start,
-            warm_start_steps=args.warm_start_steps, progress_bar=False if args.no_progress else None,
+            warm_start_steps=args.warm_start_steps,
+            progress_bar=False if args.no_progress else None,
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:
@@ -106,14 +109,17 @@ def run_train(args: argparse.Namespace) -> int:
 # --- compare --------------------------------------------------------------------------------
 
 
-#: the parameters of :func:`agents.compare.compare` that ``fuzzy-gym compare`` sets, and their options
+#: the parameters of :func:`agents.compare.compare` that ``fuzzy-gym compare`` sets, and their
+#: options
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes", "n_envs", "episodes",
-    "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams", "also")}
+    "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
+    "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
+    "also")}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--suite", required=True, metavar="NAME", help="configs/suites/NAME.yaml or a suite file")
+    p.add_argument("--suite", required=True, metavar="NAME",
+                   help="configs/suites/NAME.yaml or a suite file")
     p.add_argument("--timesteps", type=int, required=True, metavar="N", help="env steps per run")
     p.add_argument("--seeds", type=int, default=3, metavar="K", help="seeds per learned agent")
     p.add_argument("--out", required=True, metavar="DIR")
@@ -121,17 +127,23 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                    help="processes (default: min(trials, CPUs))")
     p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
     p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
-    p.add_argument("--algos", default="ppo,sac", metavar="LIST", help="comma-separated (default ppo,sac)")
+    p.add_argument("--algos", default="ppo,sac", metavar="LIST",
+                   help="comma-separated (default ppo,sac)")
     p.add_argument("--modes", default="none,residual", metavar="LIST",
-                   help="comma-separated of none, residual, observe, bc (BC warm start; default none,residual)")
+                   help="comma-separated of none, residual, observe, bc "
+                        "(BC warm start; default none,residual)")
     p.add_argument("--also", default="", metavar="LIST",
-                   help="more suites to evaluate every agent on, comma-separated (maps never trained on)")
+                   help="more suites to evaluate every agent on, comma-separated "
+                        "(maps never trained on)")
     p.add_argument("--n-envs", type=int, default=None, metavar="K",
-                   help="envs per trial, stepped in the trial's own process (default: the config's n_envs)")
+                   help="envs per trial, stepped in the trial's own process "
+                        "(default: the config's n_envs)")
     p.add_argument("--episodes", type=int, default=1, metavar="E", help="episodes per scenario")
     p.add_argument("--eval-freq", type=int, default=None, metavar="F",
-                   help="learning-curve point every F env steps (default: a tenth of --timesteps)")
-    p.add_argument("--eval-episodes", type=int, default=1, metavar="E", help="episodes per curve point")
+                   help="learning-curve point every F env steps "
+                        "(default: a tenth of --timesteps)")
+    p.add_argument("--eval-episodes", type=int, default=1, metavar="E",
+                   help="episodes per curve point")
     p.add_argument("--max-steps", type=int, default=None, metavar="N", help="override max_steps")
     p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="ALGO.KEY=VALUE",
@@ -153,8 +165,10 @@ def run_compare(args: argparse.Namespace) -> int:
             raise UsageError(f"--workers: must be positive, got {args.workers}")
         compare(
             args.suite, args.out, args.timesteps, seeds=args.seeds,
-            algos=[a.lower() for a in _items(args.algos)], modes=[m.lower() for m in _items(args.modes)],
-            episodes=args.episodes, workers=args.workers, backend=args.backend, address=args.address,
+            algos=[a.lower() for a in _items(args.algos)],
+            modes=[m.lower() for m in _items(args.modes)],
+            episodes=args.episodes, workers=args.workers, backend=args.backend,
+            address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
             also=_items(args.also),
@@ -169,25 +183,31 @@ def run_compare(args: argparse.Namespace) -> int:
 
 #: the parameters of :func:`agents.study.study` that ``fuzzy-gym study`` sets, and their options
 STUDY_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
-    "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend", "address",
-    "eval_episodes", "max_steps", "reps", "warm_start_steps")}
+    "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend",
+    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps")}
 
 
 def add_study_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--timesteps", type=int, default=200_000, metavar="N", help="PPO env steps per run")
-    p.add_argument("--sac-timesteps", type=int, default=100_000, metavar="N", help="SAC env steps per run")
+    p.add_argument("--timesteps", type=int, default=200_000, metavar="N",
+                   help="PPO env steps per run")
+    p.add_argument("--sac-timesteps", type=int, default=100_000, metavar="N",
+                   help="SAC env steps per run")
     p.add_argument("--seeds", type=int, default=5, metavar="K", help="seeds per learned agent")
     p.add_argument("--suite", default="generated-100", metavar="NAME",
                    help="the suite of generated maps trained for (default generated-100)")
     p.add_argument("--also", default=",".join(HELD_OUT), metavar="LIST",
                    help="held-out suites, comma-separated (default traps,paper,clutter)")
-    p.add_argument("--parts", default=",".join(PARTS), metavar="LIST", help="comma-separated (default ppo,sac)")
-    p.add_argument("--workers", type=int, default=None, metavar="W", help="processes (default: CPUs)")
+    p.add_argument("--parts", default=",".join(PARTS), metavar="LIST",
+                   help="comma-separated (default ppo,sac)")
+    p.add_argument("--workers", type=int, default=None, metavar="W",
+                   help="processes (default: CPUs)")
     p.add_argument("--backend", default="local", metavar="B", help="local (process pool) or ray")
     p.add_argument("--address", default=None, metavar="ADDR", help="Ray cluster address")
-    p.add_argument("--eval-episodes", type=int, default=5, metavar="E", help="episodes per curve point")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N", help="cap every episode (quick runs)")
+    p.add_argument("--eval-episodes", type=int, default=5, metavar="E",
+                   help="episodes per curve point")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="cap every episode (quick runs)")
     p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
     p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
                    help="demonstration env steps of ppo+bc (default 50000)")
@@ -196,8 +216,9 @@ def add_study_arguments(p: argparse.ArgumentParser) -> None:
 def run_study(args: argparse.Namespace) -> int:
     check_output_dir("--out", args.out)
     try:
-        study(args.out, timesteps=args.timesteps, sac_timesteps=args.sac_timesteps, seeds=args.seeds,
-              suite=args.suite, also=_items(args.also), parts=_items(args.parts), workers=args.workers,
+        study(args.out, timesteps=args.timesteps, sac_timesteps=args.sac_timesteps,
+              seeds=args.seeds, suite=args.suite, also=_items(args.also), parts=_items(args.parts),
+              workers=args.workers,
               backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
               max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps)
     except (CompareError, TrainError) as exc:
