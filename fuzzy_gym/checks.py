@@ -16,7 +16,8 @@ __all__ = ["is_real", "is_integer"]
 
 def is_real(value: Any) -> bool:
     """A Python or numpy real number (int or float), not a bool."""
-    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))
+    return (isinstance(value, (int, float, np.integer, np.floating))
+            and not isinstance(value, (bool, np.bool_)))
 
 
 def is_integer(value: Any) -> bool:

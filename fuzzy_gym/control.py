@@ -69,7 +69,8 @@ def limit_inward(planner_action: np.ndarray, action: np.ndarray, heading: float,
     p = float(planner_action[0])
     hx, hy = np.cos(heading), np.sin(heading)
     forward = float(out[0])
-    for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float), strict=True):
+    for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float),
+                            strict=True):
         into = -(hx * ax + hy * ay)  # > 0: driving forward goes into the surface
         f = min(max(1.0 - rj / band, 0.0), 1.0)
         if f > 0.0 and (forward - p) * into > 0.0:

@@ -42,8 +42,10 @@ class PlannerFollower:
     its name; other keywords: :class:`FuzzyParams`)."""
 
     def __init__(self, env: Any, knowledge: MapKnowledge | str = "full", **params):
-        if not all(hasattr(env.unwrapped, a) for a in ("scenario", "obstacles", "robot_pose", "max_speed")):
-            raise TypeError(f"env: the fuzzy planner needs a FuzzyNav env (scenario, obstacles, robot_pose), got {env}")
+        if not all(hasattr(env.unwrapped, a)
+                   for a in ("scenario", "obstacles", "robot_pose", "max_speed")):
+            raise TypeError(f"env: the fuzzy planner needs a FuzzyNav env (scenario, obstacles, "
+                            f"robot_pose), got {env}")
         planner_params(env, **params)  # bad parameters fail here, by name
         self.env = env
         self.map = knowledge if isinstance(knowledge, MapKnowledge) else MapKnowledge(knowledge)
@@ -89,7 +91,8 @@ class PlannerFollower:
     def act(self) -> np.ndarray:
         """The env's normalised action ``(2,)`` that follows the reference velocity."""
         u = self.env.unwrapped
-        return velocity_to_action(self.reference_velocity(), u.robot_pose, u.max_speed, u.max_turn_rate)
+        return velocity_to_action(self.reference_velocity(), u.robot_pose, u.max_speed,
+                                  u.max_turn_rate)
 
     def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``action`` with what it adds to ``planner_action`` toward the two nearest surfaces

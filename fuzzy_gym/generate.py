@@ -50,13 +50,14 @@ def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -
     kind = rng.choice(["U", "L", "C"])
     s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
     if kind == "U":
-        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
+        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t),
+               (-s + t, s), (-s, s)]
     elif kind == "L":
         pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
     else:  # C: a U with its arms turned inward
         a = s * 0.45
-        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t), (s, s),
-               (-s, s)]
+        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t),
+               (s, s), (-s, s)]
         pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
     theta = rng.uniform(0, 2 * np.pi)
     rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
@@ -136,8 +137,9 @@ def generate_scenario(
             grown.append(poly)
         if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
             raise ValueError(
-                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} with "
-                f"min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or the sizes")
+                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} "
+                f"with min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or "
+                f"the sizes")
         scenario_dict = {
             "name": name or f"generated_{n_obstacles}",
             "arena": list(arena),
@@ -165,7 +167,8 @@ def generate_scenario(
         if i == j:
             continue
         heading = float(rng.uniform(-np.pi, np.pi))
-        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
+        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3),
+                                           round(heading, 3)]
         scenario_dict["goal"] = [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
         try:
             scenario = load_scenario(scenario_dict)
@@ -173,15 +176,17 @@ def generate_scenario(
             continue
         if events_hi == 0:
             return scenario
-        events = blocking_events(scenario, rng, int(rng.integers(events_lo, events_hi + 1)), min_gap=gap)
+        events = blocking_events(scenario, rng, int(rng.integers(events_lo, events_hi + 1)),
+                                 min_gap=gap)
         if events is not None:
             return scenario.with_events(events)
         no_room_for_events = True
     if no_room_for_events:
-        raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-{events_hi} walls across "
-                         f"its route (routes shorter than {4 * EVENT_TRIGGER:g} m, or one way through); lower "
-                         f"n_events or enlarge the arena")
-    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or size_range")
+        raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-{events_hi} "
+                         f"walls across its route (routes shorter than {4 * EVENT_TRIGGER:g} m, or "
+                         f"one way through); lower n_events or enlarge the arena")
+    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or "
+                       "size_range")
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
@@ -199,12 +204,14 @@ def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
 def _event_range(n_events) -> tuple[int, int]:
     def count(v) -> int:
         if not is_integer(v) or v < 0:
-            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, got {n_events!r}")
+            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, "
+                             f"got {n_events!r}")
         return int(v)
 
     if isinstance(n_events, (tuple, list)):
         if len(n_events) != 2:
-            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, got {n_events!r}")
+            raise ValueError(f"n_events: expected an integer >= 0 or a (lo, hi) pair of them, "
+                             f"got {n_events!r}")
         lo, hi = count(n_events[0]), count(n_events[1])
         if lo > hi:
             raise ValueError(f"n_events: expected lo <= hi, got {n_events!r}")
@@ -282,9 +289,11 @@ def blocking_events(scenario: Scenario, rng: np.random.Generator, k: int, tries:
             if wall is None:
                 continue
             poly = Polygon(wall)
-            if (poly.distance(Point(*goal)) < r + 0.5 or poly.distance(Point(*start)) < EVENT_TRIGGER + r + 0.5
+            if (poly.distance(Point(*goal)) < r + 0.5
+                    or poly.distance(Point(*start)) < EVENT_TRIGGER + r + 0.5
                     or _tight(poly, polys, arena, gap)
-                    or not connected(free_space(scenario.arena, [*obstacles, wall], r), start, goal)):
+                    or not connected(free_space(scenario.arena, [*obstacles, wall], r),
+                                     start, goal)):
                 wall = None
                 continue
             break
@@ -302,7 +311,8 @@ def _tight(wall: Polygon, polys: list, arena, gap: float) -> bool:
     return bool(np.any((d > 0.05) & (d < gap)))
 
 
-def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked, r: float) -> np.ndarray | None:
+def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked,
+                 r: float) -> np.ndarray | None:
     """A thin rectangle across ``route`` at a random point of its middle part (see
     :func:`blocking_events`), clear of ``blocked`` (the obstacles' union, or None), or ``None``
     where the point has no room."""
@@ -313,7 +323,8 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked, r:
     line = LineString(route)
     s = rng.uniform(0.3, 0.7) * arc[-1]
     p = np.array(line.interpolate(s).coords[0])
-    a, b = np.array(line.interpolate(s - 0.5).coords[0]), np.array(line.interpolate(s + 0.5).coords[0])
+    a, b = (np.array(line.interpolate(s - 0.5).coords[0]),
+            np.array(line.interpolate(s + 0.5).coords[0]))
     t = b - a
     if np.linalg.norm(t) < 1e-9:
         return None
@@ -326,15 +337,18 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked, r:
         return None
     (qa, qb) = np.asarray(pieces[0].coords)[[0, -1]]
     u = (qb - qa) / np.linalg.norm(qb - qa)
-    qa, qb = qa + 0.02 * u, qb - 0.02 * u  # 2 cm short of what it meets: no overlap, no gap a robot fits
+    # 2 cm short of what it meets: no overlap, no gap a robot fits
+    qa, qb = qa + 0.02 * u, qb - 0.02 * u
     if np.linalg.norm(qb - qa) < 2 * r:
         return None
     h = 0.5 * WALL_THICKNESS * t
     # the rectangle's corners cut 2 cm clear of the obstacles and 1 cm inside the walls
-    rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(arena.buffer(-0.01, join_style="mitre"))
+    rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(
+        arena.buffer(-0.01, join_style="mitre"))
     if blocked is not None:
         rect = rect.difference(blocked.buffer(0.02))
-    parts = [g for g in shapely.get_parts(rect) if isinstance(g, Polygon) and g.distance(Point(*p)) < 1e-9]
+    parts = [g for g in shapely.get_parts(rect)
+             if isinstance(g, Polygon) and g.distance(Point(*p)) < 1e-9]
     if not parts:
         return None
     wall = shapely.simplify(parts[0], 1e-4)

@@ -47,7 +47,8 @@ def is_convex(vertices: np.ndarray, tol: float = 1e-9) -> bool:
 
 def _drop_collinear(v: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
-    cross = (v[:, 0] - prev[:, 0]) * (nxt[:, 1] - v[:, 1]) - (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - v[:, 0])
+    cross = ((v[:, 0] - prev[:, 0]) * (nxt[:, 1] - v[:, 1])
+             - (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - v[:, 0]))
     keep = np.abs(cross) > tol
     return v[keep] if keep.sum() >= 3 else v
 
@@ -95,17 +96,20 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
 
 def polygon_segments(polygons: Sequence[np.ndarray]) -> np.ndarray:
     """Boundary edges of closed polygons as an ``(m, 4)`` array."""
-    segs = [np.c_[p, np.roll(p, -1, axis=0)] for p in (np.asarray(q, dtype=float) for q in polygons)]
+    segs = [np.c_[p, np.roll(p, -1, axis=0)]
+            for p in (np.asarray(q, dtype=float) for q in polygons)]
     return np.concatenate(segs) if segs else np.zeros((0, 4))
 
 
 def arena_segments(arena: Sequence[float]) -> np.ndarray:
     """The four walls of ``[xmin, ymin, xmax, ymax]`` as segments (CCW)."""
     x0, y0, x1, y1 = arena
-    return np.array([[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]], dtype=float)
+    return np.array([[x0, y0, x1, y0], [x1, y0, x1, y1], [x1, y1, x0, y1], [x0, y1, x0, y0]],
+                    dtype=float)
 
 
-def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def point_segment_distance(points: np.ndarray,
+                           segments: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Distance from each point to each segment and the nearest points.
 
     Returns ``dist (n, m)`` and ``nearest (n, m, 2)``.
@@ -160,7 +164,8 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
 
 @njit(cache=True)
 def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam_cos: np.ndarray,
-                  beam_sin: np.ndarray, max_range: float, ranges: np.ndarray, hits: np.ndarray) -> float:
+                  beam_sin: np.ndarray, max_range: float, ranges: np.ndarray,
+                  hits: np.ndarray) -> float:
     """Lidar ranges from ``(x, y)`` into ``ranges (n,)`` and the distance to the nearest segment;
     ``hits (n,)`` gets the segment each beam hit first (-1: none within ``max_range``).
 
@@ -234,7 +239,8 @@ class SegmentScene:
         owners = np.arange(len(parts)) if owners is None else np.asarray(owners, dtype=np.int64)
         self.segments = np.ascontiguousarray(np.concatenate([obst, walls]))
         self.segments.flags.writeable = False
-        self.owner = np.r_[owners[part] if len(part) else np.zeros(0, np.int64), np.full(len(walls), -1)].astype(np.int64)
+        self.owner = np.r_[owners[part] if len(part) else np.zeros(0, np.int64),
+                           np.full(len(walls), -1)].astype(np.int64)
         self.owner.flags.writeable = False
         self.max_range = float(max_range)
         self.beam_angles = np.asarray(beam_angles, dtype=float)
@@ -249,6 +255,6 @@ class SegmentScene:
         its obstacle)."""
         ranges = np.empty(len(self._cos)) if out is None else out
         hits = np.empty(len(self._cos), np.int64) if hits is None else hits
-        nearest = scan_segments(self.segments, float(x), float(y), float(heading), self._cos, self._sin,
-                                self.max_range, ranges, hits)
+        nearest = scan_segments(self.segments, float(x), float(y), float(heading), self._cos,
+                                self._sin, self.max_range, ranges, hits)
         return ranges, nearest

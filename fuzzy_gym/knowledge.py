@@ -27,9 +27,11 @@ class MapKnowledge:
 
     def __init__(self, knowledge: str = "full"):
         if knowledge not in KNOWLEDGE:
-            raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, got {knowledge!r}")
+            raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, "
+                             f"got {knowledge!r}")
         self.knowledge = knowledge
-        self._known: list[int] = []  # seen mode: indices in env.obstacles, in the order the lidar hit them
+        # seen mode: indices in env.obstacles, in the order the lidar hit them
+        self._known: list[int] = []
         self._discoveries: list[tuple] = []  # (obstacle, step, x, y, centroid x, centroid y)
         self._episode: tuple = (None, -1)  # (scenario, step_count) of the last look
 
@@ -53,7 +55,8 @@ class MapKnowledge:
         if fresh:
             x, y = (float(v) for v in env.robot_pose[:2])
             self._known.extend(fresh)
-            self._discoveries.extend((i, step, x, y, *(float(c) for c in obstacles[i].mean(axis=0))) for i in fresh)
+            self._discoveries.extend((i, step, x, y, *(float(c) for c in obstacles[i].mean(axis=0)))
+                                     for i in fresh)
         return [obstacles[i] for i in self._known]
 
     @property

@@ -43,7 +43,8 @@ PAPER_POLYGON = ((3, 2), (5, 4), (6, 3), (4, 2))
 
 def _label(ax, text: str, xy) -> None:
     """A bold letter beside a marker (start, goal), on a white box."""
-    ax.annotate(text, xy, xytext=(6, 6), textcoords="offset points", fontsize=10, weight="bold", zorder=7,
+    ax.annotate(text, xy, xytext=(6, 6), textcoords="offset points", fontsize=10,
+                weight="bold", zorder=7,
                 bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8})
 
 

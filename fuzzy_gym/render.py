@@ -29,7 +29,8 @@ TRAIL = (120, 160, 230)
 class Renderer:
     """Draws env state to a pygame surface of about ``size`` pixels on the arena's long side."""
 
-    def __init__(self, arena: Sequence[float], mode: str = "rgb_array", size: int = 600, fps: int = 10):
+    def __init__(self, arena: Sequence[float], mode: str = "rgb_array", size: int = 600,
+                 fps: int = 10):
         if mode not in ("human", "rgb_array"):
             raise ValueError(f"mode: must be 'human' or 'rgb_array', got {mode!r}")
         self.mode = mode
@@ -44,7 +45,8 @@ class Renderer:
         x0, y0, x1, y1 = (float(a) for a in arena)
         self._arena = (x0, y0, x1, y1)
         self._scale = self.size / max(x1 - x0, y1 - y0)
-        self._wh = (max(1, int(round((x1 - x0) * self._scale))), max(1, int(round((y1 - y0) * self._scale))))
+        self._wh = (max(1, int(round((x1 - x0) * self._scale))),
+                    max(1, int(round((y1 - y0) * self._scale))))
         if self._window is not None and self._window.get_size() != self._wh:
             self._window = self._pg.display.set_mode(self._wh)
 
@@ -95,7 +97,8 @@ class Renderer:
 
         r = max(2, int(round(env.robot_radius * s)))
         pg.draw.circle(surf, ROBOT, centre, r)
-        tip = self._px(x + env.robot_radius * np.cos(heading), y + env.robot_radius * np.sin(heading))
+        tip = self._px(x + env.robot_radius * np.cos(heading),
+                       y + env.robot_radius * np.sin(heading))
         pg.draw.line(surf, HEADING, centre, tip, 2)
 
         if self.mode == "human":

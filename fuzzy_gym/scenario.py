@@ -61,7 +61,8 @@ SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 def _shown(value) -> str:
     """``repr(value)`` shortened for an error message (a deeply nested or long value)."""
     short = reprlib.Repr()
-    short.maxlevel, short.maxlist, short.maxtuple, short.maxdict, short.maxstring, short.maxother = 4, 8, 8, 8, 60, 60
+    (short.maxlevel, short.maxlist, short.maxtuple, short.maxdict, short.maxstring,
+     short.maxother) = 4, 8, 8, 8, 60, 60
     return short.repr(value)
 
 class ScenarioError(ValueError):
@@ -89,7 +90,8 @@ class Event:
     when_near: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        trigger = {"at_step": self.at_step} if self.at_step is not None else {"when_near": self.when_near}
+        trigger = ({"at_step": self.at_step} if self.at_step is not None
+                   else {"when_near": self.when_near})
         return {"add": [list(v) for v in self.add], **trigger}
 
 
@@ -148,7 +150,8 @@ class Scenario:
     def with_events(self, events: Sequence[Event | Mapping]) -> Scenario:
         """A copy with ``events`` appended (:class:`Event` or their file form, validated)."""
         d = self.to_dict()
-        d["events"] = d.get("events", []) + [e.to_dict() if isinstance(e, Event) else dict(e) for e in events]
+        d["events"] = d.get("events", []) + [e.to_dict() if isinstance(e, Event) else dict(e)
+                                             for e in events]
         return load_scenario(d)
 
     def to_dict(self) -> dict[str, Any]:
@@ -218,7 +221,8 @@ def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
     if len(cleaned) > 1 and cleaned[0] == cleaned[-1]:
         cleaned.pop()
     if len(set(cleaned)) < 3:
-        raise ScenarioError(field, f"polygon has fewer than 3 distinct vertices ({len(set(cleaned))})")
+        raise ScenarioError(field,
+                            f"polygon has fewer than 3 distinct vertices ({len(set(cleaned))})")
     poly = Polygon(cleaned)
     if poly.convex_hull.area <= 1e-12:
         raise ScenarioError(field, "polygon has zero area (its vertices lie on one line)")
@@ -232,7 +236,8 @@ def _check_keys(data: Mapping, allowed: set[str], where: str) -> None:
     if unknown:
         prefix = f"{where}." if where else ""
         key = unknown[0] if isinstance(unknown[0], str) else repr(unknown[0])
-        raise ScenarioError(f"{prefix}{key}", f"unknown key (allowed: {', '.join(sorted(allowed))})")
+        raise ScenarioError(f"{prefix}{key}",
+                            f"unknown key (allowed: {', '.join(sorted(allowed))})")
 
 
 def _require(data: Mapping, key: str, where: str = "") -> Any:
@@ -244,7 +249,8 @@ def _require(data: Mapping, key: str, where: str = "") -> Any:
 
 def _parse(data: Any) -> Scenario:
     if not isinstance(data, Mapping):
-        raise ScenarioError("<root>", f"expected a mapping of scenario keys, got {type(data).__name__}")
+        raise ScenarioError("<root>",
+                            f"expected a mapping of scenario keys, got {type(data).__name__}")
     _check_keys(data, _TOP_KEYS, "")
     name = _require(data, "name")
     if not isinstance(name, str) or not name.strip():
@@ -257,7 +263,8 @@ def _parse(data: Any) -> Scenario:
         raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
     robot = _require(data, "robot")
     if not isinstance(robot, Mapping):
-        raise ScenarioError("robot", f"expected a mapping with radius and start, got {_shown(robot)}")
+        raise ScenarioError("robot",
+                            f"expected a mapping with radius and start, got {_shown(robot)}")
     _check_keys(robot, _ROBOT_KEYS, "robot")
     radius = _number(_require(robot, "radius", "robot"), "robot.radius")
     if radius <= 0:
@@ -269,7 +276,8 @@ def _parse(data: Any) -> Scenario:
         raise ScenarioError("goal_tolerance", f"must be positive, got {tol}")
     d_start = math.hypot(start[0] - goal[0], start[1] - goal[1])
     if d_start <= tol:  # the episode would end in success at reset
-        raise ScenarioError("goal_tolerance", f"{tol:g} m reaches the start ({d_start:.3g} m from the goal)")
+        raise ScenarioError("goal_tolerance",
+                            f"{tol:g} m reaches the start ({d_start:.3g} m from the goal)")
     raw_obs = data.get("obstacles", [])
     if raw_obs is None:
         raw_obs = []
@@ -305,18 +313,21 @@ def _parse_events(raw: Any) -> tuple[Event, ...]:
     for i, e in enumerate(raw):
         where = f"events[{i}]"
         if not isinstance(e, Mapping):
-            raise ScenarioError(where, f"expected a mapping with add and at_step or when_near, got {_shown(e)}")
+            raise ScenarioError(where, f"expected a mapping with add and at_step or when_near, "
+                                       f"got {_shown(e)}")
         _check_keys(e, _EVENT_KEYS, where)
         add = _polygon(_require(e, "add", where), f"{where}.add")
         given = [k for k in ("at_step", "when_near") if k in e]
         if not given:
             raise ScenarioError(where, "needs a trigger: at_step or when_near")
         if len(given) == 2:
-            raise ScenarioError(f"{where}.when_near", "one trigger per event (at_step is given too)")
+            raise ScenarioError(f"{where}.when_near",
+                                "one trigger per event (at_step is given too)")
         if "at_step" in e:
             n = e["at_step"]
             if not is_integer(n) or n < 0:
-                raise ScenarioError(f"{where}.at_step", f"expected an integer >= 0, got {_shown(n)}")
+                raise ScenarioError(f"{where}.at_step",
+                                    f"expected an integer >= 0, got {_shown(n)}")
             events.append(Event(add, at_step=int(n)))
         else:
             d = _number(e["when_near"], f"{where}.when_near")
@@ -335,14 +346,18 @@ def _check_events(s: Scenario) -> None:
         d = Polygon(e.add).distance(goal)
         if d < s.robot_radius:
             where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
-            raise ScenarioError(f"events[{i}].add", f"{where}, closer than the robot radius ({s.robot_radius:g})")
+            raise ScenarioError(f"events[{i}].add",
+                                f"{where}, closer than the robot radius ({s.robot_radius:g})")
     # the events that fire at reset, where the robot is known to be: the start (one that waits
     # for the robot to clear it does not fire there)
     at_reset = [np.asarray(e.add, dtype=float) for e in s.events
-                if e.at_step == 0 and Polygon(e.add).distance(Point(*s.start[:2])) >= s.robot_radius]
-    if at_reset and not connected(free_space(s.arena, [*s.obstacles, *at_reset], s.robot_radius), s.start[:2], s.goal):
+                if e.at_step == 0
+                and Polygon(e.add).distance(Point(*s.start[:2])) >= s.robot_radius]
+    if at_reset and not connected(free_space(s.arena, [*s.obstacles, *at_reset], s.robot_radius),
+                                  s.start[:2], s.goal):
         first = next(i for i, e in enumerate(s.events) if e.at_step == 0)
-        raise ScenarioError(f"events[{first}].add", "the events at step 0 close every way from the start to the goal")
+        raise ScenarioError(f"events[{first}].add",
+                            "the events at step 0 close every way from the start to the goal")
 
 
 def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:
@@ -351,7 +366,8 @@ def free_space(arena, obstacles, clearance: float) -> shapely.Geometry:
     inner = box(*arena).buffer(-clearance, join_style="mitre")
     if len(obstacles) == 0:
         return inner
-    inflated = unary_union([Polygon(np.asarray(v, dtype=float)).buffer(clearance) for v in obstacles])
+    inflated = unary_union([Polygon(np.asarray(v, dtype=float)).buffer(clearance)
+                            for v in obstacles])
     return inner.difference(inflated)
 
 
@@ -359,7 +375,8 @@ def connected(free: shapely.Geometry, a, b, tol: float = 1e-9) -> bool:
     """Whether points ``a`` and ``b`` lie in one component of the free space ``free`` (within
     ``tol`` of it: a robot in contact sits a collision slop inside an obstacle's inflation)."""
     pa, pb = Point(float(a[0]), float(a[1])), Point(float(b[0]), float(b[1]))
-    return any(part.distance(pa) <= tol and part.distance(pb) <= tol for part in getattr(free, "geoms", [free]))
+    return any(part.distance(pa) <= tol and part.distance(pb) <= tol
+               for part in getattr(free, "geoms", [free]))
 
 
 def _check_placement(s: Scenario) -> None:
@@ -369,11 +386,13 @@ def _check_placement(s: Scenario) -> None:
     for field_name, xy in (("robot.start", s.start[:2]), ("goal", s.goal)):
         x, y = xy
         if not (xmin < x < xmax and ymin < y < ymax):
-            raise ScenarioError(field_name, f"point ({x:g}, {y:g}) is outside the arena {list(s.arena)}")
+            raise ScenarioError(field_name,
+                                f"point ({x:g}, {y:g}) is outside the arena {list(s.arena)}")
         wall = min(x - xmin, xmax - x, y - ymin, ymax - y)
         if wall < s.robot_radius:
             raise ScenarioError(
-                field_name, f"within the robot radius ({s.robot_radius:g}) of the arena wall ({wall:.3g} m)"
+                field_name,
+                f"within the robot radius ({s.robot_radius:g}) of the arena wall ({wall:.3g} m)"
             )
         p = Point(x, y)
         for i, poly in enumerate(polys):
@@ -452,9 +471,11 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
     if isinstance(path_or_dict, Mapping):
         return _parse(path_or_dict)
     if not isinstance(path_or_dict, (str, os.PathLike)):
-        raise ScenarioError("scenario", f"expected a path, a dict or a Scenario, got {type(path_or_dict).__name__}")
+        raise ScenarioError("scenario", f"expected a path, a dict or a Scenario, "
+                                        f"got {type(path_or_dict).__name__}")
     path = Path(path_or_dict)
-    if not path.exists() and isinstance(path_or_dict, str) and (SCENARIO_DIR / f"{path_or_dict}.yaml").exists():
+    if (not path.exists() and isinstance(path_or_dict, str)
+            and (SCENARIO_DIR / f"{path_or_dict}.yaml").exists()):
         path = SCENARIO_DIR / f"{path_or_dict}.yaml"
     source = str(path_or_dict)
     try:
@@ -462,11 +483,13 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
     except FileNotFoundError:
         raise ScenarioError("file", "no such file", source) from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("file", f"cannot read ({exc.__class__.__name__}: {exc})", source) from None
+        raise ScenarioError("file", f"cannot read ({exc.__class__.__name__}: {exc})",
+                            source) from None
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader)
     except _DuplicateKey as exc:
-        raise ScenarioError(exc.field, f"key given twice (again at line {exc.line})", source) from None
+        raise ScenarioError(exc.field, f"key given twice (again at line {exc.line})",
+                            source) from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
@@ -492,7 +515,8 @@ def bundled_scenarios() -> list[str]:
 def bundled_scenario_path(name: str) -> Path:
     path = SCENARIO_DIR / f"{name}.yaml"
     if not path.exists():
-        raise ScenarioError("scenario", f"no bundled scenario named {name!r} (have: {', '.join(bundled_scenarios())})")
+        raise ScenarioError("scenario", f"no bundled scenario named {name!r} "
+                                        f"(have: {', '.join(bundled_scenarios())})")
     return path
 
 

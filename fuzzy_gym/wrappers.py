@@ -36,9 +36,11 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
-                 observe_planner: bool = False, safety: bool = True, knowledge: str = "full", **planner_params):
-        gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale, observe_planner=observe_planner,
-                                                 safety=safety, knowledge=knowledge, **planner_params)
+                 observe_planner: bool = False, safety: bool = True, knowledge: str = "full",
+                 **planner_params):
+        gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale,
+                                                 observe_planner=observe_planner, safety=safety,
+                                                 knowledge=knowledge, **planner_params)
         super().__init__(env)
         if mode not in ("residual", "observe"):
             raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
@@ -49,7 +51,8 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 or not np.isfinite(scale) or scale < 0):
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
         if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):
-            raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, got {env.action_space}")
+            raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, "
+                            f"got {env.action_space}")
         self.mode = mode
         self.scale = float(scale)
         self.follower = PlannerFollower(env, knowledge, **planner_params)
@@ -58,9 +61,11 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.observe_planner:
             obs = env.observation_space
             if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
-                raise TypeError(f"env: observing the planner needs a flat Box observation space, got {obs}")
+                raise TypeError(f"env: observing the planner needs a flat Box observation space, "
+                                f"got {obs}")
             self.observation_space = spaces.Box(
-                np.r_[obs.low, -1.0, -1.0].astype(np.float32), np.r_[obs.high, 1.0, 1.0].astype(np.float32),
+                np.r_[obs.low, -1.0, -1.0].astype(np.float32),
+                np.r_[obs.high, 1.0, 1.0].astype(np.float32),
                 dtype=np.float32,
             )
 

@@ -8,12 +8,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_no_module_imports_a_private_name_from_another():
     found = []
-    for path in sorted([*ROOT.glob("fuzzy_gym/**/*.py"), *ROOT.glob("agents/**/*.py"), *ROOT.glob("tests/**/*.py"),
-                        *ROOT.glob("benchmarks/*.py")]):
+    for path in sorted([*ROOT.glob("fuzzy_gym/**/*.py"), *ROOT.glob("agents/**/*.py"),
+                        *ROOT.glob("tests/**/*.py"), *ROOT.glob("benchmarks/*.py")]):
         tree = ast.parse(path.read_text(encoding="utf-8"))
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.module not in (None, "__future__"):
-                found += [f"{path.relative_to(ROOT)}:{node.lineno}: {node.module}.{a.name}" for a in node.names
+                found += [f"{path.relative_to(ROOT)}:{node.lineno}: {node.module}.{a.name}"
+                          for a in node.names
                           if a.name.startswith("_") and not a.name.startswith("__")]
     assert found == []
 

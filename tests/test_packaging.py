@@ -16,23 +16,27 @@ def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path)
     wheels = tmp_path / "wheels"
     src = tmp_path / "src"  # a copy: setuptools writes build/ beside the sources
     shutil.copytree(ROOT, src, symlinks=True, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "*.egg-info", "__pycache__", "*.nbi", "*.nbc", "docs", "runs", ".hypothesis"))
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", str(src),
-                    "-w", str(wheels)], check=True, capture_output=True, cwd=tmp_path)
+        ".git", ".venv", "build", "*.egg-info", "__pycache__", "*.nbi", "*.nbc", "docs", "runs",
+        ".hypothesis"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
+                    str(src), "-w", str(wheels)], check=True, capture_output=True, cwd=tmp_path)
     target = tmp_path / "site"
     (wheel,) = wheels.glob("fuzzy_gym-*.whl")
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],
+    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",
+                    str(target), str(wheel)],
                    check=True, capture_output=True, cwd=tmp_path)
     code = ("import agents, fuzzy_gym\n"
             "from agents.suites import available_suites, load_suite\n"
             "from agents.train import CONFIG_DIR\n"
             f"assert agents.__file__.startswith({str(target)!r}), agents.__file__\n"
-            "print(sorted(available_suites()), len(load_suite('traps')), sorted(p.name for p in CONFIG_DIR.iterdir()),"
+            "print(sorted(available_suites()), len(load_suite('traps')), "
+            "sorted(p.name for p in CONFIG_DIR.iterdir()),"
             " len(fuzzy_gym.bundled_scenarios()))\n")
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     env = {**os.environ, "PYTHONPATH": str(target)}
-    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=elsewhere,
-                         env=env).stdout
-    assert out.split() == ["['clutter',", "'dynamic',", "'dynamic-100',", "'generated-100',", "'paper',",
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
+                         cwd=elsewhere, env=env).stdout
+    assert out.split() == ["['clutter',", "'dynamic',", "'dynamic-100',", "'generated-100',",
+                           "'paper',",
                            "'traps']", "4", "['ppo.yml',", "'sac.yml',", "'td3.yml']", "15"]

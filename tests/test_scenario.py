@@ -92,7 +92,8 @@ def _cli(tmp_path, capsys, text: str, name: str = "s.yaml"):
 
 def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
     """``1e3``-style floats (YAML 1.2, JSON) are numbers, not strings as in PyYAML's YAML 1.1."""
-    text = yaml.safe_dump(_with()).replace("radius: 0.2", "radius: 2e-1").replace("- 17.0", "- 1.7E+1")
+    text = (yaml.safe_dump(_with()).replace("radius: 0.2", "radius: 2e-1")
+            .replace("- 17.0", "- 1.7E+1"))
     assert "2e-1" in text and "1.7E+1" in text
     code, out, err, _ = _cli(tmp_path, capsys, text)
     assert (code, out, err) == (0, "ok t\n", "")
@@ -104,7 +105,8 @@ def test_validate_ok_and_yaml12_floats(tmp_path, capsys):
         ("name: [unclosed\n", "<yaml>"),
         ("- 1\n- 2\n", "<root>"),
         (yaml.safe_dump(_with()) + "name: again\n", "name"),  # a key given twice
-        (yaml.safe_dump(_with()).replace("  radius: 0.2\n", "  radius: 0.2\n  radius: 0.3\n"), "robot.radius"),
+        (yaml.safe_dump(_with()).replace("  radius: 0.2\n", "  radius: 0.2\n  radius: 0.3\n"),
+         "robot.radius"),
         (yaml.safe_dump(_with(goal=[17, 10**400])), "goal[1]"),
         ("name: r\narena: &x [0, 0, 20, *x]\n", "arena[3]"),  # a recursive anchor
     ],
@@ -156,9 +158,11 @@ HEAD = "name: x\narena: [0, 0, 20, 20]\nrobot: {radius: 0.2, start: [3, 3, 0]}\n
 @pytest.mark.parametrize(
     "body, words",
     [
-        ("obstacles: " + "[" * 700 + "]" * 700 + "\n", "<yaml>: nested too deeply"),  # RecursionError before
+        # RecursionError before
+        ("obstacles: " + "[" * 700 + "]" * 700 + "\n", "<yaml>: nested too deeply"),
         ("max_steps: " + "9" * 5000 + "\n", "<yaml>: a value cannot be read (Exceeds the limit"),
-        ("obstacles: " + "[" * 200 + "]" * 200 + "\n", "obstacles[0][0]: expected a list of 2 numbers, got [[[[[...]]]]]"),
+        ("obstacles: " + "[" * 200 + "]" * 200 + "\n",
+         "obstacles[0][0]: expected a list of 2 numbers, got [[[[[...]]]]]"),
     ],
 )
 def test_validate_refuses_extreme_yaml_in_one_short_line(tmp_path, capsys, body, words):
@@ -172,7 +176,8 @@ def test_validate_refuses_extreme_yaml_in_one_short_line(tmp_path, capsys, body,
 
 
 def test_goal_tolerance_that_reaches_the_start_is_refused():
-    data = {"name": "near", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [5.0, 5.0, 0.0]},
+    data = {"name": "near", "arena": [0, 0, 10, 10],
+            "robot": {"radius": 0.2, "start": [5.0, 5.0, 0.0]},
             "goal": [5.25, 5.0], "goal_tolerance": 0.3}
     with pytest.raises(ScenarioError, match="goal_tolerance: 0.3 m reaches the start"):
         fuzzy_gym.load_scenario(data)

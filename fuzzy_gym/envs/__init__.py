@@ -10,7 +10,8 @@ from __future__ import annotations
 import re
 from typing import Any
 
-__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "register_envs", "env_ids", "scenario_env_id"]
+__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "register_envs", "env_ids",
+           "scenario_env_id"]
 
 ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
 #: the goal id's time limit (a TimeLimit wrapper): the fuzzy planner takes 313 steps on the
@@ -65,7 +66,8 @@ def register_envs() -> None:
         if env_id in gymnasium.envs.registry:
             continue
         limit = GOAL_EPISODE_STEPS if kwargs.get("obs_type") == "goal" else None
-        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs, max_episode_steps=limit)
+        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs,
+                           max_episode_steps=limit)
 
 
 def __getattr__(name: str):

@@ -172,24 +172,38 @@ class FuzzyNavEnv(gym.Env):
     env = gym.make("FuzzyNav-v0", scenario="u_trap", n_beams=64, render_mode="rgb_array")
     ```
 
-    | Parameter           | Type                          | Default       | Description                                          |
-    |---------------------|-------------------------------|---------------|------------------------------------------------------|
-    | `scenario`          | path, name, dict, `Scenario`  | `"default"`   | the map (a bare name loads a bundled scenario)       |
-    | `n_beams`           | int                           | `32`          | lidar beams, evenly spaced over 360 degrees          |
-    | `lidar_range`       | float                         | `5.0`         | lidar range (m)                                      |
-    | `obs_type`          | `"vector"`, `"goal"`          | `"vector"`    | flat vector or goal-conditioned Dict                 |
-    | `reward_type`       | `"dense"`, `"sparse"`         | `"dense"`     | see Rewards                                          |
-    | `collision`         | `"terminate"`, `"penalize"`   | `"terminate"` | what contact does                                    |
-    | `max_speed`         | float                         | `1.0`         | forward speed at ``a[0] = 1`` (m/s)                  |
-    | `max_turn_rate`     | float                         | `2.0`         | turn rate at ``a[1] = 1`` (rad/s)                    |
-    | `max_accel`         | float                         | `2.0`         | forward acceleration limit (m/s^2)                   |
-    | `max_angular_accel` | float                         | `8.0`         | angular acceleration limit (rad/s^2)                 |
-    | `dt`                | float                         | `0.1`         | seconds per env step                                 |
-    | `substeps`          | int                           | `4`           | physics steps per env step (a minimum: raised so the |
-    |                     |                               |               | robot moves at most a quarter radius per physics step)|
-    | `random_map`        | bool                          | `False`       | draw a new map at every reset                        |
-    | `map_kwargs`        | dict or None                  | `None`        | keyword arguments of ``generate_scenario``           |
-    | `render_mode`       | `"human"`, `"rgb_array"`, None| `None`        | pygame window or frames                              |
+    | Parameter           | Type                         | Default       | Description             |
+    |---------------------|------------------------------|---------------|-------------------------|
+    | `scenario`          | path, name, dict, `Scenario` | `"default"`   | the map (a bare name    |
+    |                     |                              |               | loads a bundled         |
+    |                     |                              |               | scenario)               |
+    | `n_beams`           | int                          | `32`          | lidar beams, evenly     |
+    |                     |                              |               | spaced over 360 degrees |
+    | `lidar_range`       | float                        | `5.0`         | lidar range (m)         |
+    | `obs_type`          | `"vector"`, `"goal"`         | `"vector"`    | flat vector or          |
+    |                     |                              |               | goal-conditioned Dict   |
+    | `reward_type`       | `"dense"`, `"sparse"`        | `"dense"`     | see Rewards             |
+    | `collision`         | `"terminate"`, `"penalize"`  | `"terminate"` | what contact does       |
+    | `max_speed`         | float                        | `1.0`         | forward speed at        |
+    |                     |                              |               | ``a[0] = 1`` (m/s)      |
+    | `max_turn_rate`     | float                        | `2.0`         | turn rate at            |
+    |                     |                              |               | ``a[1] = 1`` (rad/s)    |
+    | `max_accel`         | float                        | `2.0`         | forward acceleration    |
+    |                     |                              |               | limit (m/s^2)           |
+    | `max_angular_accel` | float                        | `8.0`         | angular acceleration    |
+    |                     |                              |               | limit (rad/s^2)         |
+    | `dt`                | float                        | `0.1`         | seconds per env step    |
+    | `substeps`          | int                          | `4`           | physics steps per env   |
+    |                     |                              |               | step (a minimum: raised |
+    |                     |                              |               | so the robot moves at   |
+    |                     |                              |               | most a quarter radius   |
+    |                     |                              |               | per physics step)       |
+    | `random_map`        | bool                         | `False`       | draw a new map at every |
+    |                     |                              |               | reset                   |
+    | `map_kwargs`        | dict or None                 | `None`        | keyword arguments of    |
+    |                     |                              |               | ``generate_scenario``   |
+    | `render_mode`       | `"human"`, `"rgb_array"`,    | `None`        | pygame window or frames |
+    |                     | None                         |               |                         |
 
     ``reset(options={"scenario": X})`` switches to scenario ``X`` (any form
     above) from that reset on (with ``random_map``, for that reset only).
@@ -254,7 +268,8 @@ class FuzzyNavEnv(gym.Env):
         self.random_map = bool(random_map)
         if map_kwargs is not None:
             if not isinstance(map_kwargs, Mapping):
-                raise TypeError(f"map_kwargs: must be a dict or None, got {type(map_kwargs).__name__}")
+                raise TypeError(f"map_kwargs: must be a dict or None, got "
+                                f"{type(map_kwargs).__name__}")
             if not self.random_map:
                 raise ValueError("map_kwargs: only used with random_map=True")
             try:
@@ -264,7 +279,8 @@ class FuzzyNavEnv(gym.Env):
         self.map_kwargs = dict(map_kwargs or {})
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
-                f"render_mode: must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+                f"render_mode: must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
             )
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / self._dt)))}
@@ -273,12 +289,14 @@ class FuzzyNavEnv(gym.Env):
             scenario = "default"
         if not isinstance(scenario, (str, os.PathLike, Mapping, Scenario)):
             raise TypeError(
-                f"scenario: expected a path, a bundled name, a dict or a Scenario, got {type(scenario).__name__}"
+                f"scenario: expected a path, a bundled name, a dict or a Scenario, "
+                f"got {type(scenario).__name__}"
             )
         self._base_scenario = load_scenario(scenario)
         self._scenario = self._base_scenario
         if self.random_map:
-            arena = tuple(self.map_kwargs.get("arena", inspect.signature(generate_scenario).parameters["arena"].default))
+            arena = tuple(self.map_kwargs.get(
+                "arena", inspect.signature(generate_scenario).parameters["arena"].default))
         else:
             arena = self._base_scenario.arena
         self._obs_arena = tuple(float(a) for a in arena)
@@ -296,7 +314,8 @@ class FuzzyNavEnv(gym.Env):
             robot_low = np.concatenate([np.zeros(n), -np.ones(4)]).astype(np.float32)
             self.observation_space = spaces.Dict(
                 {
-                    "observation": spaces.Box(robot_low, np.ones(n + 4, np.float32), dtype=np.float32),
+                    "observation": spaces.Box(robot_low, np.ones(n + 4, np.float32),
+                                              dtype=np.float32),
                     "achieved_goal": spaces.Box(lo, hi, dtype=np.float32),
                     "desired_goal": spaces.Box(lo, hi, dtype=np.float32),
                 }
@@ -367,7 +386,8 @@ class FuzzyNavEnv(gym.Env):
             self._trail.append((self._x, self._y))
             if self.render_mode == "human":
                 self.render()
-        return self._observe(), sum(rewards.values()), terminated, truncated, self._info(success, contact, rewards)
+        return (self._observe(), sum(rewards.values()), terminated, truncated,
+                self._info(success, contact, rewards))
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -380,8 +400,8 @@ class FuzzyNavEnv(gym.Env):
                 scenario = load_scenario(options["scenario"])
                 if self.obs_type == "goal" and tuple(scenario.arena) != self._obs_arena:
                     raise ValueError(
-                        f"options: scenario arena {list(scenario.arena)} differs from the observation "
-                        f"space's {list(self._obs_arena)} (obs_type='goal')"
+                        f"options: scenario arena {list(scenario.arena)} differs from the "
+                        f"observation space's {list(self._obs_arena)} (obs_type='goal')"
                     )
                 if not self.random_map:
                     self._base_scenario = scenario
@@ -400,13 +420,15 @@ class FuzzyNavEnv(gym.Env):
         if self.render_mode is None:
             gym.logger.warn(
                 "You are calling render method without specifying any render mode. "
-                'You can specify the render_mode at initialization, e.g. gym.make("FuzzyNav-v0", render_mode="rgb_array")'
+                "You can specify the render_mode at initialization, "
+                'e.g. gym.make("FuzzyNav-v0", render_mode="rgb_array")'
             )
             return None
         if self._renderer is None:
             from fuzzy_gym.render import Renderer
 
-            self._renderer = Renderer(self._scenario.arena, mode=self.render_mode, fps=self.metadata["render_fps"])
+            self._renderer = Renderer(self._scenario.arena, mode=self.render_mode,
+                                      fps=self.metadata["render_fps"])
         return self._renderer.draw(self)
 
     def close(self):
@@ -439,7 +461,8 @@ class FuzzyNavEnv(gym.Env):
 
     @property
     def obstacles(self) -> list[np.ndarray]:
-        """Every obstacle polygon ``(k, 2)`` (read-only arrays): the scenario's, then any added since reset."""
+        """Every obstacle polygon ``(k, 2)`` (read-only arrays): the scenario's, then any added
+        since reset."""
         return list(self._obstacles)
 
     @property
@@ -479,7 +502,8 @@ class FuzzyNavEnv(gym.Env):
 
     @property
     def lidar_ranges(self) -> np.ndarray:
-        """``(n_beams,)`` last lidar ranges in metres (capped at ``lidar_range``), from the robot centre."""
+        """``(n_beams,)`` last lidar ranges in metres (capped at ``lidar_range``), from the robot
+        centre."""
         r = self._ranges.copy()
         return r
 
@@ -509,8 +533,9 @@ class FuzzyNavEnv(gym.Env):
         for what, xy in (("the robot", self.robot_pose[:2]), ("the goal", self._scenario.goal)):
             d = poly.distance(Point(*xy))
             if d < r:
-                raise ScenarioError("obstacle", f"{'covers' if d == 0 else f'is {d:.3g} m from'} {what}, "
-                                                f"closer than the robot radius ({r:g})")
+                raise ScenarioError("obstacle",
+                                    f"{'covers' if d == 0 else f'is {d:.3g} m from'} {what}, "
+                                    f"closer than the robot radius ({r:g})")
         self._insert_obstacle(verts)
 
     # --- events -----------------------------------------------------------------------------
@@ -523,8 +548,8 @@ class FuzzyNavEnv(gym.Env):
         self._obstacles.append(verts)
         self._parts.extend(parts)
         self._part_owner.extend([len(self._obstacles) - 1] * len(parts))
-        self._scene = SegmentScene(self._parts, self._scenario.arena, self._beam_angles, self.lidar_range,
-                                   self._part_owner)
+        self._scene = SegmentScene(self._parts, self._scenario.arena, self._beam_angles,
+                                   self.lidar_range, self._part_owner)
         self._sense()
 
     def _fire_events(self) -> None:
@@ -552,8 +577,8 @@ class FuzzyNavEnv(gym.Env):
             # millimetre of the free space counts: a robot touching an obstacle sits a slop inside
             free = free_space(self._scenario.arena, [*self._obstacles, verts], r)
             if not connected(free, (x, y), self._scenario.goal, tol=1e-3):
-                self._event_refused = (f"events[{i}]: would close every way from the robot at ({x:.3g}, {y:.3g}) "
-                                       f"to the goal; not applied")
+                self._event_refused = (f"events[{i}]: would close every way from the robot at "
+                                       f"({x:.3g}, {y:.3g}) to the goal; not applied")
                 continue
             self._insert_obstacle(verts)
             fired.append(i)
@@ -563,12 +588,14 @@ class FuzzyNavEnv(gym.Env):
         """The events' polygons of the current scenario (built once per scenario)."""
         cached = self._event_cache
         if cached is None or cached[0] is not self._scenario:
-            cached = self._event_cache = (self._scenario, [Polygon(e.add) for e in self._scenario.events])
+            cached = self._event_cache = (self._scenario,
+                                          [Polygon(e.add) for e in self._scenario.events])
         return cached[1]
 
     # --- private hooks ----------------------------------------------------------------------
 
-    def _reward(self, prev_distance: float, success: bool, contact: bool, arrived: bool) -> dict[str, float]:
+    def _reward(self, prev_distance: float, success: bool, contact: bool,
+                arrived: bool) -> dict[str, float]:
         """Named reward terms of one step; ``arrived``: the goal is reached on this step (the
         bonus is paid once, also when the caller steps on after termination)."""
         if self.reward_type == "sparse":
@@ -654,17 +681,20 @@ class FuzzyNavEnv(gym.Env):
         self._clearance = max(nearest - self._radius, 0.0)
 
     def _build_world(self, scenario: Scenario) -> None:
-        """A fresh pymunk space for ``scenario`` (rebuilt identically at each reset: determinism)."""
+        """A fresh pymunk space for ``scenario`` (rebuilt identically at each reset:
+        determinism)."""
         self._scenario = scenario
         r = scenario.robot_radius
         self._radius = r
         self.step_count = 0
         self._trail = []
-        self._n_sub = max(self.substeps, math.ceil(self._max_speed * self._dt / (self._MAX_STEP_TRAVEL * r)))
+        self._n_sub = max(self.substeps,
+                          math.ceil(self._max_speed * self._dt / (self._MAX_STEP_TRAVEL * r)))
         if self._n_sub > self._MAX_SUBSTEPS:
             raise ValueError(
-                f"max_speed, dt: one step travels up to {self._max_speed * self._dt:.3g} m, {self._n_sub} physics "
-                f"substeps for a {r} m robot (at most {self._MAX_SUBSTEPS}); lower max_speed or dt")
+                f"max_speed, dt: one step travels up to {self._max_speed * self._dt:.3g} m, "
+                f"{self._n_sub} physics substeps for a {r} m robot "
+                f"(at most {self._MAX_SUBSTEPS}); lower max_speed or dt")
         self._h = self._dt / self._n_sub
         self._dv = self.max_accel * self._dt
         self._dw = self.max_angular_accel * self._dt
@@ -673,11 +703,13 @@ class FuzzyNavEnv(gym.Env):
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = 10
-        space.collision_slop = 1e-4  # m of overlap tolerated (pymunk's default, 0.1, is pixel-sized)
+        # m of overlap tolerated (pymunk's default, 0.1, is pixel-sized)
+        space.collision_slop = 1e-4
         self._space = space
         walls = []
         x0, y0, x1, y1 = scenario.arena
-        for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)), ((x0, y1), (x0, y0))):
+        for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+                     ((x0, y1), (x0, y0))):
             seg = pymunk.Segment(space.static_body, a, b, 0.0)
             seg.friction, seg.elasticity, seg.collision_type = 0.0, 0.0, _OBSTACLE
             walls.append(seg)
@@ -725,7 +757,8 @@ class FuzzyNavEnv(gym.Env):
         gear = pymunk.GearJoint(ctrl, body, 0.0, 1.0)
         gear.max_bias = 0.0
         gear.error_bias = 0.0
-        gear.max_force = 10.0 * body.moment * min(self.max_angular_accel * self._dt, 2.0 * self._max_turn_rate) / self._h
+        gear.max_force = 10.0 * body.moment * min(self.max_angular_accel * self._dt,
+                                                  2.0 * self._max_turn_rate) / self._h
         space.add(body, disc, ctrl, pivot, gear)
         space.on_collision(_ROBOT, _OBSTACLE, begin=self._on_contact, pre_solve=self._on_contact)
         self._body, self._ctrl, self._disc = body, ctrl, disc
@@ -735,7 +768,8 @@ class FuzzyNavEnv(gym.Env):
         self._goal32 = (float(np.float32(self._goal_x)), float(np.float32(self._goal_y)))
         self._tol2 = scenario.goal_tolerance * scenario.goal_tolerance
         self._inv_diag = 1.0 / math.hypot(x1 - x0, y1 - y0)
-        self._reward_keys = ("sparse",) if self.reward_type == "sparse" else ("progress", "success", "collision", "time")
+        self._reward_keys = (("sparse",) if self.reward_type == "sparse"
+                             else ("progress", "success", "collision", "time"))
         self._sense()
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
         self._reached = self._is_success()  # the success bonus is paid on arrival only
@@ -799,13 +833,15 @@ class FuzzyNavEnv(gym.Env):
 def _action(action: Any) -> tuple[float, float]:
     """The two entries of an action (speed, turn) as floats; anything but two finite real
     numbers is a ``ValueError`` naming ``action``."""
-    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":  # the usual case
+    # the usual case
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.kind == "f":
         a0, a1 = action[0], action[1]
     else:
         try:
             a0, a1 = action
         except (TypeError, ValueError):
-            raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}") from None
+            raise ValueError(f"action: expected 2 numbers (speed, turn), "
+                             f"got {action!r:.80}") from None
         for a in (a0, a1):
             if not is_real(a):
                 raise ValueError(f"action: expected 2 numbers (speed, turn), got {action!r:.80}")

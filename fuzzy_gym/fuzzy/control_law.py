@@ -43,7 +43,8 @@ class FuzzyParams:
     eq_tail: float = 0.1  # height of Eq's low, wide tail (0 = none)
     edge_width: float | str = "auto"  # m, reach of Eq's tail; auto: twice the largest clearance,
     # the most by which a free point's two nearest surfaces can differ: every free point is covered
-    gr_width: float = 0.5  # m, the "almost" of Gr (Fig. 7): how far below the top a surface still counts
+    # m, the "almost" of Gr (Fig. 7): how far below the top a surface still counts
+    gr_width: float = 0.5
     tnorm: str = "min"  # fuzzy intersection of eq. 12: "min" or "product"
     slow_radius: float = 1.0  # m: all speeds scale by min(1, d_goal / slow_radius) (Section 4.4)
     reference: str = "triangular"  # reference function f for Rule I (eq. 4) or "exponential"
@@ -65,21 +66,25 @@ class FuzzyParams:
                 raise ValueError(f"{name}: must be a positive number or None, got {v!r}")
         for name in ("sigma_goal", "edge_width"):
             v = getattr(self, name)
-            if not (isinstance(v, str) and v == "auto") and not (is_real(v) and np.isfinite(v) and v > 0):
+            if (not (isinstance(v, str) and v == "auto")
+                    and not (is_real(v) and np.isfinite(v) and v > 0)):
                 raise ValueError(f"{name}: must be a positive number or 'auto', got {v!r}")
         if not isinstance(self.gate_goal_region, (bool, np.bool_)):
             raise ValueError(f"gate_goal_region: must be a bool, got {self.gate_goal_region!r}")
         if self.tnorm not in ("min", "product"):
             raise ValueError(f"tnorm: expected 'min' or 'product', got {self.tnorm!r}")
         if self.reference not in ("triangular", "exponential"):
-            raise ValueError(f"reference: expected 'triangular' or 'exponential', got {self.reference!r}")
+            raise ValueError(f"reference: expected 'triangular' or 'exponential', "
+                             f"got {self.reference!r}")
         if not (is_real(self.guide_floor) and 0.0 <= self.guide_floor <= 1.0):
-            raise ValueError(f"guide_floor: must be a number in [0, 1] (a fraction of v_att), got {self.guide_floor!r}")
+            raise ValueError(f"guide_floor: must be a number in [0, 1] (a fraction of v_att), "
+                             f"got {self.guide_floor!r}")
         if not (is_real(self.eq_tail) and 0.0 <= self.eq_tail <= 1.0):
             raise ValueError(f"eq_tail: must be in [0, 1], got {self.eq_tail!r}")
         if not (is_real(self.clearance_weight) and np.isfinite(self.clearance_weight)
                 and self.clearance_weight >= 0):
-            raise ValueError(f"clearance_weight: must be a finite number >= 0, got {self.clearance_weight!r}")
+            raise ValueError(f"clearance_weight: must be a finite number >= 0, "
+                             f"got {self.clearance_weight!r}")
 
     @property
     def rep(self) -> float:
@@ -102,13 +107,15 @@ def center_of_gravity(n: int, terms) -> tuple[np.ndarray, np.ndarray]:
     w = np.concatenate([t[1] for t in terms])
     wv = np.concatenate([(t[1] * t[2])[:, None] * t[3] for t in terms])
     den = np.bincount(idx, w, minlength=n)
-    num = np.stack([np.bincount(idx, wv[:, 0], minlength=n), np.bincount(idx, wv[:, 1], minlength=n)], 1)
+    num = np.stack([np.bincount(idx, wv[:, 0], minlength=n),
+                    np.bincount(idx, wv[:, 1], minlength=n)], 1)
     v = np.divide(num, den[:, None], out=np.zeros_like(num), where=den[:, None] > 0)
     return v, den
 
 
 @njit(cache=True)
-def add_rule(acc: np.ndarray, family: int, weight: float, speed: float, ux: float, uy: float) -> None:
+def add_rule(acc: np.ndarray, family: int, weight: float, speed: float, ux: float,
+             uy: float) -> None:
     """One fired rule instance into eq. 17's sums at a point: ``acc[0:2] += w v n``,
     ``acc[2] += w`` (the denominator) and ``acc[3 + family] += w`` (the family's weight)."""
     wv = weight * speed

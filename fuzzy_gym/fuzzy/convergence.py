@@ -38,7 +38,8 @@ class ConvergenceReport:
 
 
 def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, step: float = 0.1,
-                    max_iter: int | None = None, starts=None, threads: int = 1) -> ConvergenceReport:
+                    max_iter: int | None = None, starts=None,
+                    threads: int = 1) -> ConvergenceReport:
     """Integrate ``planner.velocity`` from a ``spacing`` grid of free cells (cell centres), or
     from given ``starts (n, 2)`` (those outside the free space are dropped).
 
@@ -74,7 +75,8 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
     v_ref = planner.params.v_att
     checkpoint = p.copy()
     for it in range(max_iter):
-        if it % STILL_WINDOW == 0 and it:  # a point that has not moved for a window is held in a sink
+        # a point that has not moved for a window is held in a sink
+        if it % STILL_WINDOW == 0 and it:
             still = alive & (np.linalg.norm(p - checkpoint, axis=1) < STILL_DISTANCE * step)
             alive &= ~still
             checkpoint = p.copy()
@@ -83,7 +85,8 @@ def convergence_map(planner, scenario: Scenario | str, spacing: float = 0.5, ste
             break
         v = planner.velocity(p[idx], threads=threads)
         speed = np.linalg.norm(v, axis=1, keepdims=True)
-        move = np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-12) * np.minimum(1.0, speed / v_ref)
+        move = (np.divide(v, speed, out=np.zeros_like(v), where=speed > 1e-12)
+                * np.minimum(1.0, speed / v_ref))
         p[idx] += step * move
         at_goal = np.linalg.norm(p[idx] - s.goal_xy, axis=1) <= s.goal_tolerance
         out = ~shapely.contains_xy(free, p[idx, 0], p[idx, 1])

@@ -65,11 +65,13 @@ def new_scratch(t: FieldTables) -> Scratch:
     # the guide's candidates: per searched surface, per segment listed for it, both ends' stops
     per_key = max((m - 8) // (2 * TOP), 1)  # tables.field_tables: m = 2 TOP per_key + 8
     g = GUIDE_SURFACES * 2 * STOPS * per_key + 8
-    return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c), np.empty(c),
-                   np.empty(c, np.bool_),
-                   np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_), np.empty(RIVALS * RIVALS, np.int64),
-                   np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m, np.bool_),
-                   np.empty(m, np.int64), np.empty(m, np.int64), np.zeros(len(OUT_COLUMNS)),
+    return Scratch(np.empty(c, np.int64), np.empty(c), np.empty(c), np.empty(c), np.empty(c),
+                   np.empty(c), np.empty(c, np.bool_),
+                   np.empty(RIVALS, np.int64), np.empty(RIVALS, np.bool_),
+                   np.empty(RIVALS * RIVALS, np.int64),
+                   np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+                   np.empty(m, np.bool_), np.empty(m, np.int64), np.empty(m, np.int64),
+                   np.zeros(len(OUT_COLUMNS)),
                    np.empty(g), np.empty(g), np.empty(g), np.zeros(len(t.surfaces.owner), np.int64),
                    np.zeros(1, np.int64))
 
@@ -81,7 +83,8 @@ def near_surfaces(g, surf, sigma: float, sc: Scratch, x: float, y: float) -> int
     i = min(max(int(math.floor((x - g.x0) / g.cell)), 0), g.nx - 1)
     j = min(max(int(math.floor((y - g.y0) / g.cell)), 0), g.ny - 1)
     cell = i * g.ny + j
-    cand_id, cand_r, cand_ax, cand_ay, cand_s, cand_key = sc.cand_id, sc.cand_r, sc.cand_ax, sc.cand_ay, sc.cand_s, sc.cand_key
+    cand_id, cand_r, cand_ax, cand_ay, cand_s, cand_key = (sc.cand_id, sc.cand_r, sc.cand_ax,
+                                                           sc.cand_ay, sc.cand_s, sc.cand_key)
     n = 0
     for e in range(g.start[cell], g.start[cell + 1]):
         k = g.items[e]
@@ -114,7 +117,8 @@ def rank_surfaces(sc: Scratch, n_cand: int) -> int:
 
 
 @njit(cache=True)
-def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: float, qjy: float) -> bool:
+def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: float,
+                      qjy: float) -> bool:
     """Whether the way from the point to ``q_j`` (a rival's nearest point) crosses surface ``i``."""
     for f in SIGHT:
         r, _, _ = surface_distance(surf, k_i, x + f * (qjx - x), y + f * (qjy - y))
@@ -124,7 +128,8 @@ def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: f
 
 
 @njit(cache=True)
-def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, y: float) -> tuple[int, int]:
+def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float,
+                       y: float) -> tuple[int, int]:
     """Drop from the ranking the surfaces that are no rival of a stronger one in eq. 12.
 
     A surface is no rival when the midpoint of the two surfaces' nearest points lies on an
@@ -136,12 +141,14 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, 
     ``TOP`` strongest; returns ``(n_top, n_seen)``.
     """
     rad, owner = surf.radius, surf.owner
-    top, hidden, cand_id, cand_r, cand_ax, cand_ay = sc.top, sc.hidden, sc.cand_id, sc.cand_r, sc.cand_ax, sc.cand_ay
+    top, hidden, cand_id, cand_r, cand_ax, cand_ay = (sc.top, sc.hidden, sc.cand_id, sc.cand_r,
+                                                      sc.cand_ax, sc.cand_ay)
     n_seen = 0
     for b in range(n_top):
         hidden[b] = False
     hidden_before = 0  # among the surfaces ranked above b
-    for b in range(1, n_top):  # column by column: a pair's outcome for b is known before b's rank is
+    # column by column: a pair's outcome for b is known before b's rank is
+    for b in range(1, n_top):
         ranked = b - hidden_before < TOP  # b stays among the TOP strongest unless hidden itself
         for a in range(b):
             ci, cj = top[a], top[b]
@@ -178,7 +185,8 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float, 
 
 
 @njit(cache=True)
-def contact_band(sc: Scratch, n_top: int, vx: float, vy: float, sigma: float) -> tuple[float, float]:
+def contact_band(sc: Scratch, n_top: int, vx: float, vy: float,
+                 sigma: float) -> tuple[float, float]:
     """Rule I's rationale, enforced: close to the two nearest surfaces the velocity keeps no part
     that points into them.
 
@@ -216,7 +224,8 @@ def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> t
     ngx, ngy = unit_at(gx, gy)  # eq. 14's n_g
     avoid_obstacles(sc, n_cand, in_goal_region, prm)  # Rule I
     attract_to_goal(sc, d_goal, in_goal_region, ngx, ngy, prm)  # Rule II
-    drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)  # Rule III
+    # Rule III
+    drift_along_edges(sc, n_cand, n_top, n_seen, surf, branches, x, y, in_goal_region, prm)
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
     vx, vy = center_of_gravity_at(sc.acc)  # eq. 17
     if prm.guide_floor > 0.0:  # the crisp graph's cost to go leads on where the rules cancel
@@ -225,7 +234,8 @@ def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> t
             vx, vy, sc.acc[9] = progress_floor(vx, vy, ux, uy, prm.guide_floor)
             sc.acc[7], sc.acc[8] = ux, uy
     vx, vy = contact_band(sc, n_top, vx, vy, prm.sigma)
-    slow = min(1.0, d_goal / prm.slow_radius)  # Section 4.4: all speeds converge to zero at the goal
+    # Section 4.4: all speeds converge to zero at the goal
+    slow = min(1.0, d_goal / prm.slow_radius)
     return vx * slow, vy * slow
 
 
@@ -235,7 +245,8 @@ def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, h
     # the tables' parts read off the reference once per batch: each read increfs every array in them
     surf, grid, branches, prm = t.surfaces, t.grid, t.branches, t.params
     for i in range(lo, hi):
-        out[i, 0], out[i, 1] = point_field(surf, grid, branches, prm, sc, points[i, 0], points[i, 1])
+        out[i, 0], out[i, 1] = point_field(surf, grid, branches, prm, sc, points[i, 0],
+                                           points[i, 1])
         out[i, 2:] = sc.acc[2:]
 
 

@@ -41,7 +41,8 @@ __all__ = [
 ]
 
 
-def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None, tail: float = 0.0) -> np.ndarray:
+def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None,
+                  tail: float = 0.0) -> np.ndarray:
     """``Eq``, Fig. 7: almost-equality of two surfaces as a function of their difference ``x``.
 
     A triangle ``(1 - |x|/width)+``; with ``tail > 0`` it sits on a low, wide
@@ -56,7 +57,8 @@ def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None, 
 
 
 def gr_membership(x: np.ndarray, width: float) -> np.ndarray:
-    """``Gr``, Fig. 7: "greater than or almost equal": 1 for ``x >= 0``, a ramp to 0 at ``x = -width``."""
+    """``Gr``, Fig. 7: "greater than or almost equal": 1 for ``x >= 0``, a ramp to 0 at
+    ``x = -width``."""
     return np.minimum(np.maximum(1.0 + np.asarray(x) / width, 0.0), 1.0)
 
 
@@ -103,8 +105,8 @@ def t_norm_at(a: float, b: float, product: bool) -> float:
 
 
 @njit(cache=True)
-def edge_membership_at(s_i: float, s_j: float, gr_i: float, gr_j: float, eq_width: float, eq_tail_width: float,
-                       eq_tail: float, product: bool) -> float:
+def edge_membership_at(s_i: float, s_j: float, gr_i: float, gr_j: float, eq_width: float,
+                       eq_tail_width: float, eq_tail: float, product: bool) -> float:
     """Fuzzy edge between surfaces i and j, eq. 12, at one point: ``Eq_ij ∩ Gr_i ∩ Gr_j``.
 
     ``s_i, s_j`` are the two surfaces' values (generalized, eqs. 5 and 9); ``gr_i, gr_j`` the
@@ -137,7 +139,8 @@ class CrispGraph:
     stats: dict = field(default_factory=dict)
     # kept for :func:`build_crisp_graph`'s local update: boundary samples and Voronoi edges
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
-    voronoi: tuple[np.ndarray, np.ndarray] = field(default_factory=lambda: (np.zeros((0, 2)), np.zeros((0, 2))))
+    voronoi: tuple[np.ndarray, np.ndarray] = field(
+        default_factory=lambda: (np.zeros((0, 2)), np.zeros((0, 2))))
     # (P, 2): the cost to the goal at each directed piece's start and end (the Dijkstra cost of
     # its end node, plus the piece's own cost at the start); the guide of the field reads it
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
@@ -182,7 +185,8 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     n1, n2 = (e1 * e1).sum(axis=1), (e2 * e2).sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):  # a flat triangle (collinear samples): its
         # centre is not finite, and the arena test below drops its edges
-        centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2, e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
+        centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2,
+                            e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
     # interior Delaunay edges: the two triangles that share each one
     i, j = ids[:, [0, 1, 2]].ravel(), ids[:, [1, 2, 0]].ravel()
     edge = np.minimum(i, j) * len(samples) + np.maximum(i, j)
@@ -220,7 +224,8 @@ class _LocalUpdate:
     cut: float
 
     @classmethod
-    def compute(cls, previous: CrispGraph, vertices, arena, spacing: float, radius: float) -> _LocalUpdate:
+    def compute(cls, previous: CrispGraph, vertices, arena, spacing: float,
+                radius: float) -> _LocalUpdate:
         poly = shapely.Polygon(np.asarray(vertices, dtype=float))
         shapely.prepare(poly)
         reach = previous.max_clearance + radius + 2 * spacing
@@ -233,7 +238,8 @@ class _LocalUpdate:
         window = samples[shapely.distance(poly, shapely.points(samples)) <= exact + reach]
         la, lb = voronoi_edges(window, arena)
         take = shapely.distance(poly, shapely.linestrings(np.stack([la, lb], 1))) < cut
-        far = (shapely.distance(poly, shapely.points(la)) > exact) | (shapely.distance(poly, shapely.points(lb)) > exact)
+        far = ((shapely.distance(poly, shapely.points(la)) > exact)
+               | (shapely.distance(poly, shapely.points(lb)) > exact))
         n_old = int(keep.sum())
         return cls(samples, np.r_[oa[keep], la[take]], np.r_[ob[keep], lb[take]],
                    np.r_[np.zeros(n_old, bool), np.ones(int(take.sum()), bool)],
@@ -269,7 +275,8 @@ def build_crisp_graph(
     goal = np.asarray(goal, dtype=float)
     radius = surfaces.radius
     local = None
-    if previous is not None and added is not None and len(previous.samples) and len(previous.pieces):
+    if (previous is not None and added is not None and len(previous.samples)
+            and len(previous.pieces)):
         local = _LocalUpdate.compute(previous, added, arena, spacing, radius)
         samples, a, b = local.samples, local.a, local.b
     else:
@@ -330,7 +337,8 @@ def build_crisp_graph(
         if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
             free = _free_space(surfaces, obstacles, arena)
             order = np.argsort(dg)[:50]
-            lines = shapely.linestrings(np.stack([np.repeat(goal[None], len(order), 0), node_xy[order]], 1))
+            lines = shapely.linestrings(np.stack([np.repeat(goal[None], len(order), 0),
+                                                  node_xy[order]], 1))
             vis = shapely.covers(free, lines)
             in_cell = order[vis][:8]
         for i in in_cell:
@@ -365,7 +373,8 @@ def build_crisp_graph(
     else:
         empty = np.zeros(0, int)
         return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
-                          empty, empty, max_clearance, {"local_update": local is not None}, samples, voronoi)
+                          empty, empty, max_clearance, {"local_update": local is not None}, samples,
+                          voronoi)
     d = ends - starts
     rel = q_a[gens] - 0.5 * (starts + ends)
     a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
@@ -400,7 +409,8 @@ def build_crisp_graph(
     pieces = np.c_[starts, ends]
     lines = shapely.linestrings(pieces.reshape(-1, 2, 2))
     by_branch = np.argsort(branch, kind="stable")
-    branch_geoms = np.asarray(shapely.multilinestrings(lines[by_branch], indices=branch[by_branch]), dtype=object)
+    branch_geoms = np.asarray(shapely.multilinestrings(lines[by_branch], indices=branch[by_branch]),
+                              dtype=object)
     b_left = np.zeros(n_branch, int)
     b_right = np.zeros(n_branch, int)
     b_left[branch], b_right[branch] = left, right
@@ -409,7 +419,8 @@ def build_crisp_graph(
     end_cost = np.array([dist[k] for k in map(tuple, ends.tolist())], dtype=float)
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
-                      max_clearance, stats, samples, voronoi, np.c_[end_cost + piece_cost, end_cost])
+                      max_clearance, stats, samples, voronoi,
+                      np.c_[end_cost + piece_cost, end_cost])
 
 
 class NearestSurface:
@@ -475,7 +486,8 @@ class BranchIndex:
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
-        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
+        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
+                      max(1, int(np.ceil((ymax - ymin) / cell))))
         self.n_surfaces = int(n_surfaces)
         lines = shapely.simplify(shapely.line_merge(crisp.branch_geoms), tolerance)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
@@ -486,26 +498,33 @@ class BranchIndex:
         # the cost to the goal at each segment end: simplification keeps vertices of the pieces
         cost_at: dict = {}
         ends = np.round(np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]], 7).tolist()
-        for key, c in zip(map(tuple, ends), np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]].tolist(),
+        for key, c in zip(map(tuple, ends), np.r_[crisp.piece_cost_to_go[:, 0],
+                                                  crisp.piece_cost_to_go[:, 1]].tolist(),
                           strict=True):
             cost_at[key] = min(c, cost_at.get(key, np.inf))
-        self.cost_a = np.array([cost_at.get(k, np.inf) for k in map(tuple, np.round(self.a, 7).tolist())])
-        self.cost_b = np.array([cost_at.get(k, np.inf) for k in map(tuple, np.round(self.b, 7).tolist())])
+        self.cost_a = np.array([cost_at.get(k, np.inf)
+                                for k in map(tuple, np.round(self.a, 7).tolist())])
+        self.cost_b = np.array([cost_at.get(k, np.inf)
+                                for k in map(tuple, np.round(self.b, 7).tolist())])
         if len(seg):
-            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(self.a[:, None]),
-                                           np.ascontiguousarray(self.b[:, None]), np.zeros(len(seg), np.bool_),
+            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell,
+                                           np.ascontiguousarray(self.a[:, None]),
+                                           np.ascontiguousarray(self.b[:, None]),
+                                           np.zeros(len(seg), np.bool_),
                                            float(reach))
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch
         br = self.branch[seg_idx]
-        keys = np.r_[cell_idx * n_surfaces + crisp.left[br], cell_idx * n_surfaces + crisp.right[br]]
+        keys = np.r_[cell_idx * n_surfaces + crisp.left[br],
+                     cell_idx * n_surfaces + crisp.right[br]]
         segs = np.r_[seg_idx, seg_idx]
         o = np.lexsort((segs, self.branch[segs], keys))  # by key, then branch: runs per branch
         keys, self.segs = keys[o], segs[o]
         self.keys, self.starts, self.counts = np.unique(keys, return_index=True, return_counts=True)
 
-    def query(self, points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def query(self, points: np.ndarray,
+              surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(point_index, branch, distance)``: each branch bounding ``surface[i]``'s cell within
         reach of ``points[i]`` once, with the distance from the point to it."""
         n = len(points)
@@ -524,7 +543,8 @@ class BranchIndex:
             return e, e, np.zeros(0)
         pt = np.repeat(np.arange(n), counts)
         run0 = np.cumsum(counts) - counts  # where each point's run starts in the expanded list
-        k = self.segs[np.repeat(self.starts[pos], counts) + np.arange(total) - np.repeat(run0, counts)]
+        k = self.segs[np.repeat(self.starts[pos], counts) + np.arange(total)
+                      - np.repeat(run0, counts)]
         dist = point_segments(points[pt], self.a[k][:, None], self.b[k][:, None])
         br = self.branch[k]
         new = np.concatenate(([True], (pt[1:] != pt[:-1]) | (br[1:] != br[:-1])))

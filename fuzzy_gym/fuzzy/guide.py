@@ -17,7 +17,8 @@ minimum is the goal:
   edge costs its length times ``1 + clearance_weight exp(-clearance / scale)``), so
   the goal, when it is in sight and in reach, is the best point.
 - "Sees": the sight line ``p-u`` keeps the robot radius from every obstacle
-  (:func:`in_sight`: exact, up to ``sight_slack``: 5 % of the boundary sampling, at most half the radius).
+  (:func:`in_sight`: exact, up to ``sight_slack``: 5 % of the boundary sampling, at most
+  half the radius).
 - The points ``u``: on the crisp segments bounding the nearest surface's Voronoi
   cell near the point (the branch index Rule III reads; the retraction from the
   nearest obstacle leads to that border), and those of up to three surfaces almost
@@ -50,8 +51,10 @@ from numba import njit
 
 __all__ = ["in_sight", "guide_target", "progress_floor", "MAX_SIGHT_TESTS", "GUIDE_SURFACES"]
 
-GUIDE_SURFACES = 4  # cell borders searched per point: the nearest surface's and up to 3 almost as near
-STOPS = 4  # candidate points per crisp segment at most, from its best point in reach back to its foot
+# cell borders searched per point: the nearest surface's and up to 3 almost as near
+GUIDE_SURFACES = 4
+# candidate points per crisp segment at most, from its best point in reach back to its foot
+STOPS = 4
 STOP_SPACING = 0.5  # m between them
 FADE = 0.25  # of the floor: the rules' part across g is gone once they lack this much progress
 MAX_SIGHT_TESTS = 16  # sight lines tried per point, best first (each failure drops the points its
@@ -64,15 +67,16 @@ def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) ->
 
 
 @njit(cache=True, inline="always")
-def _point_segment2(px: float, py: float, ax: float, ay: float, ex: float, ey: float, inv_len2: float) -> float:
+def _point_segment2(px: float, py: float, ax: float, ay: float, ex: float, ey: float,
+                    inv_len2: float) -> float:
     t = min(max(((px - ax) * ex + (py - ay) * ey) * inv_len2, 0.0), 1.0)
     dx, dy = px - ax - t * ex, py - ay - t * ey
     return dx * dx + dy * dy
 
 
 @njit(cache=True, inline="always")
-def segment_to_edge2(px: float, py: float, ux: float, uy: float, ax: float, ay: float, ex: float, ey: float,
-                     inv_len2: float) -> float:
+def segment_to_edge2(px: float, py: float, ux: float, uy: float, ax: float, ay: float, ex: float,
+                     ey: float, inv_len2: float) -> float:
     """Squared distance between segment ``p-u`` and edge ``a-(a+e)`` (0 where they cross)."""
     bx, by = ax + ex, ay + ey
     o1, o2 = _orient(px, py, ux, uy, ax, ay), _orient(px, py, ux, uy, bx, by)
@@ -82,8 +86,10 @@ def segment_to_edge2(px: float, py: float, ux: float, uy: float, ax: float, ay: 
     dx, dy = ux - px, uy - py
     l2 = dx * dx + dy * dy
     inv = 1.0 / l2 if l2 > 1e-300 else 0.0
-    return min(_point_segment2(px, py, ax, ay, ex, ey, inv_len2), _point_segment2(ux, uy, ax, ay, ex, ey, inv_len2),
-               _point_segment2(ax, ay, px, py, dx, dy, inv), _point_segment2(bx, by, px, py, dx, dy, inv))
+    return min(_point_segment2(px, py, ax, ay, ex, ey, inv_len2),
+               _point_segment2(ux, uy, ax, ay, ex, ey, inv_len2),
+               _point_segment2(ax, ay, px, py, dx, dy, inv),
+               _point_segment2(bx, by, px, py, dx, dy, inv))
 
 
 @njit(cache=True, inline="always")
@@ -92,8 +98,8 @@ def segment_distance2(surf, k: int, px: float, py: float, ux: float, uy: float) 
     that enters it crosses its border, as ``p`` lies outside)."""
     d2 = math.inf
     for e in range(surf.edge_start[k], surf.edge_start[k + 1]):
-        d2 = min(d2, segment_to_edge2(px, py, ux, uy, surf.ax[e], surf.ay[e], surf.ex[e], surf.ey[e],
-                                      surf.inv_len2[e]))
+        d2 = min(d2, segment_to_edge2(px, py, ux, uy, surf.ax[e], surf.ay[e], surf.ex[e],
+                                      surf.ey[e], surf.inv_len2[e]))
     return d2
 
 
@@ -133,7 +139,8 @@ def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: 
                 continue
             sc.stamp[k] = query
             reach = surf.extent[k] + surf.radius - slack
-            if _point_segment2(surf.centroid_x[k], surf.centroid_y[k], px, py, dx, dy, inv) >= reach * reach:
+            if _point_segment2(surf.centroid_x[k], surf.centroid_y[k], px, py, dx, dy,
+                               inv) >= reach * reach:
                 continue
             d2 = segment_distance2(surf, k, px, py, ux, uy)
             if d2 < near2 or d2 == 0.0:
@@ -229,7 +236,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
     d_goal = math.sqrt(gx * gx + gy * gy)
     if d_goal <= 1e-9:
         return 0.0, 0.0, False
-    if d_goal <= prm.branch_reach and in_sight(grid, surf, sc, x, y, prm.goal_x, prm.goal_y, prm.sight_slack) < 0:
+    if d_goal <= prm.branch_reach and in_sight(grid, surf, sc, x, y, prm.goal_x, prm.goal_y,
+                                               prm.sight_slack) < 0:
         return gx / d_goal, gy / d_goal, True
     if n_top == 0:
         return 0.0, 0.0, False
@@ -264,7 +272,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
 
 
 @njit(cache=True, inline="always")
-def progress_floor(vx: float, vy: float, gx: float, gy: float, floor: float) -> tuple[float, float, float]:
+def progress_floor(vx: float, vy: float, gx: float, gy: float,
+                   floor: float) -> tuple[float, float, float]:
     """Eq. 17's velocity given a component of at least ``floor`` m/s along the guide ``g``; and the
     speed added along ``g`` (0 where the rules already make that progress).
 

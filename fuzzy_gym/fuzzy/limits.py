@@ -22,13 +22,15 @@ import numpy as np
 
 from fuzzy_gym.scenario import ScenarioError
 
-__all__ = ["sample_spacing", "MAX_ARENA_AREA", "MAX_BOUNDARY_SAMPLES", "MAX_GRID_PAIRS", "GRID_CELL",
-           "boundary_samples", "check_planner_size", "grid_pairs_bound", "check_grid_pairs"]
+__all__ = ["sample_spacing", "MAX_ARENA_AREA", "MAX_BOUNDARY_SAMPLES", "MAX_GRID_PAIRS",
+           "GRID_CELL", "boundary_samples", "check_planner_size", "grid_pairs_bound",
+           "check_grid_pairs"]
 
 GRID_CELL = 0.5  # m, the cell of the planner's surface grids
 MAX_ARENA_AREA = 250_000.0  # m^2 (500 m x 500 m): 1,000,000 cells of GRID_CELL
 MAX_BOUNDARY_SAMPLES = 100_000  # boundary samples of the crisp graph's Voronoi diagram
-MAX_GRID_PAIRS = 10_000_000  # (cell, surface) pairs the surface grid may weigh (about 80 bytes each at its peak)
+# (cell, surface) pairs the surface grid may weigh (about 80 bytes each at its peak)
+MAX_GRID_PAIRS = 10_000_000
 
 
 def sample_spacing(robot_radius: float, spacing: float | None = None) -> float:
@@ -60,16 +62,19 @@ def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None
     area = (xmax - xmin) * (ymax - ymin)
     if area > MAX_ARENA_AREA:
         raise ScenarioError("arena", f"{area:,.0f} m^2 is more than the fuzzy planner's limit of "
-                                     f"{MAX_ARENA_AREA:,.0f} m^2 (500 m x 500 m: its grids of {GRID_CELL} m "
-                                     f"cells would need {math.ceil(area / GRID_CELL ** 2):,} cells)")
+                                     f"{MAX_ARENA_AREA:,.0f} m^2 (500 m x 500 m: its grids of "
+                                     f"{GRID_CELL} m cells would need "
+                                     f"{math.ceil(area / GRID_CELL ** 2):,} cells)")
     n = boundary_samples(arena, obstacles, spacing)
     if n > MAX_BOUNDARY_SAMPLES:
         field = "obstacle" if added else "obstacles"
-        raise ScenarioError(field, f"the walls and obstacles need {n:,} boundary samples at {spacing:g} m "
-                                   f"spacing, more than the fuzzy planner's limit of {MAX_BOUNDARY_SAMPLES:,}")
+        raise ScenarioError(field, f"the walls and obstacles need {n:,} boundary samples at "
+                                   f"{spacing:g} m spacing, more than the fuzzy planner's limit of "
+                                   f"{MAX_BOUNDARY_SAMPLES:,}")
 
 
-def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float, cell: float = GRID_CELL) -> int:
+def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float,
+                     cell: float = GRID_CELL) -> int:
     """The (cell, surface) pairs the surface grid weighs: for each surface (padded segment
     arrays ``(K, E, 2)``), the cells of its bounding box grown by ``reach``, clipped to the
     arena. The reach is set by the largest clearance of the map, so obstacles clustered in a
@@ -88,7 +93,7 @@ def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float, 
 def check_grid_pairs(n: int, reach: float, field: str = "obstacles") -> None:
     """Refuse a surface grid of more than :data:`MAX_GRID_PAIRS` pairs (``ScenarioError``)."""
     if n > MAX_GRID_PAIRS:
-        raise ScenarioError(field, f"the planner's surface grid would weigh {n:,} (cell, surface) pairs, more than "
-                                   f"its limit of {MAX_GRID_PAIRS:,}: the largest free space sets a reach of "
-                                   f"{reach:.3g} m for every surface (obstacles spread over the arena, or a "
-                                   f"smaller arena, fit)")
+        raise ScenarioError(field, f"the planner's surface grid would weigh {n:,} (cell, surface) "
+                                   f"pairs, more than its limit of {MAX_GRID_PAIRS:,}: the largest "
+                                   f"free space sets a reach of {reach:.3g} m for every surface "
+                                   f"(obstacles spread over the arena, or a smaller arena, fit)")

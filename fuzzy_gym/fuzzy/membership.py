@@ -45,7 +45,8 @@ def exponential(r: np.ndarray) -> np.ndarray:
     return np.exp(-np.maximum(np.asarray(r, dtype=float), 0.0))
 
 
-def check_reference_function(f: ReferenceFunction, r_max: float = 10.0, n: int = 2001) -> ReferenceFunction:
+def check_reference_function(f: ReferenceFunction, r_max: float = 10.0,
+                             n: int = 2001) -> ReferenceFunction:
     """Check Definition 2 on a grid: ``f(0) = 1``, values in ``[0, 1]``, non-increasing, continuous.
 
     Raises ``ValueError`` naming the property that fails. Continuity is
@@ -70,14 +71,16 @@ def check_reference_function(f: ReferenceFunction, r_max: float = 10.0, n: int =
     return f
 
 
-def obstacle_membership(r: np.ndarray, sigma: float, f: ReferenceFunction = triangular) -> np.ndarray:
+def obstacle_membership(r: np.ndarray, sigma: float,
+                        f: ReferenceFunction = triangular) -> np.ndarray:
     """Fuzzy obstacle membership, eqs. 1-2: 1 inside, ``f(r / sigma)`` outside."""
     r = np.asarray(r, dtype=float)
     return np.where(r <= 0.0, 1.0, f(np.maximum(r, 0.0) / sigma))
 
 
 def obstacle_membership_gradient(
-    r: np.ndarray, alpha: np.ndarray, sigma: float, f: ReferenceFunction = triangular, eps: float = 1e-6
+    r: np.ndarray, alpha: np.ndarray, sigma: float, f: ReferenceFunction = triangular,
+    eps: float = 1e-6
 ) -> np.ndarray:
     """Gradient of the membership, eq. 3: ``d f(r/sigma)/dr * alpha`` outside, 0 inside.
 
@@ -121,7 +124,8 @@ def generalized_goal_surface(r: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def goal_gradient(points: np.ndarray, goal: np.ndarray, sigma: float) -> np.ndarray:
-    """Goal gradient, eq. 10: ``(1/sigma) n_g`` with ``n_g`` the unit vector to the goal (0 at the goal)."""
+    """Goal gradient, eq. 10: ``(1/sigma) n_g`` with ``n_g`` the unit vector to the goal (0 at
+    the goal)."""
     diff = np.asarray(goal, dtype=float) - np.asarray(points, dtype=float)
     n = np.linalg.norm(diff, axis=-1, keepdims=True)
     return np.divide(diff, n * sigma, out=np.zeros_like(diff), where=n > 1e-12)
@@ -132,7 +136,8 @@ def goal_gradient(points: np.ndarray, goal: np.ndarray, sigma: float) -> np.ndar
 
 @njit(cache=True)
 def generalized_surface_at(r: float, sigma: float) -> float:
-    """Generalized obstacle surface, eq. 5, at one distance ``r``: ``1 - r/sigma`` outside, 1 inside."""
+    """Generalized obstacle surface, eq. 5, at one distance ``r``: ``1 - r/sigma`` outside,
+    1 inside."""
     return 1.0 if r <= 0.0 else 1.0 - r / sigma
 
 

@@ -38,9 +38,11 @@ from fuzzy_gym.scenario import (
 
 __all__ = ["FuzzyPlanner"]
 
-REACH_TOLERANCE = 1e-3  # m: a point this close to the free space counts as in it (a robot in contact)
+# m: a point this close to the free space counts as in it (a robot in contact)
+REACH_TOLERANCE = 1e-3
 REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
-_SIMPLIFY = 0.05  # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
+# branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
+_SIMPLIFY = 0.05
 
 
 def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
@@ -92,16 +94,17 @@ class FuzzyPlanner:
     a goal that cannot be reached from it (the obstacles enclose one of them) is refused.
     """
 
-    def __init__(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None = None,
-                 start=None):
+    def __init__(self, obstacles, arena, goal, robot_radius: float,
+                 params: FuzzyParams | None = None, start=None):
         if params is not None and not isinstance(params, FuzzyParams):
-            raise TypeError(f"params: expected a FuzzyParams (or use from_scenario(..., **params)), got {params!r}")
+            raise TypeError(f"params: expected a FuzzyParams (or use "
+                            f"from_scenario(..., **params)), got {params!r}")
         self.params = params or FuzzyParams()
         self.arena = tuple(float(x) for x in arena)
         if len(self.arena) != 4 or not np.all(np.isfinite(self.arena)) or not (
                 self.arena[0] < self.arena[2] and self.arena[1] < self.arena[3]):
-            raise ValueError(f"arena: expected finite [xmin, ymin, xmax, ymax] with xmin < xmax, ymin < ymax, "
-                             f"got {arena!r}")
+            raise ValueError(f"arena: expected finite [xmin, ymin, xmax, ymax] with xmin < xmax, "
+                             f"ymin < ymax, got {arena!r}")
         self.goal = np.asarray(goal, dtype=float).reshape(2)
         if not (np.all(np.isfinite(self.goal)) and self.arena[0] <= self.goal[0] <= self.arena[2]
                 and self.arena[1] <= self.goal[1] <= self.arena[3]):
@@ -109,21 +112,24 @@ class FuzzyPlanner:
         self.robot_radius = float(robot_radius)
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, got {robot_radius!r}")
-        self.obstacles = [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float) for i, v in enumerate(obstacles)]
+        self.obstacles = [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
+                          for i, v in enumerate(obstacles)]
         for i, verts in enumerate(self.obstacles):
             self._check_clear_of_goal(verts, f"obstacles[{i}]")
-        wall = min(self.goal[0] - self.arena[0], self.arena[2] - self.goal[0], self.goal[1] - self.arena[1],
-                   self.arena[3] - self.goal[1])
+        wall = min(self.goal[0] - self.arena[0], self.arena[2] - self.goal[0],
+                   self.goal[1] - self.arena[1], self.arena[3] - self.goal[1])
         if wall < self.robot_radius:  # as the scenario loader: the disc cannot centre there
-            raise ScenarioError("goal", f"within the robot radius ({self.robot_radius:g}) of the arena wall "
-                                        f"({wall:.3g} m)")
+            raise ScenarioError("goal", f"within the robot radius ({self.robot_radius:g}) of the "
+                                        f"arena wall ({wall:.3g} m)")
         self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
         check_planner_size(self.arena, self.obstacles, self.spacing)
         if start is not None:
             self._check_reachable(self.obstacles, start, "start")
-        self._f = membership.triangular if self.params.reference == "triangular" else membership.exponential
+        self._f = (membership.triangular if self.params.reference == "triangular"
+                   else membership.exponential)
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
-        self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (sigma, sigma_goal, edge_width): set by the build
+        # (sigma, sigma_goal, edge_width): set by the build
+        self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._rebuild_graph()
 
     # --- construction -----------------------------------------------------------------------
@@ -156,9 +162,11 @@ class FuzzyPlanner:
         # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule IV's
         # "goal above all others" sees every surface listed, so the reach is one for all)
         reach = max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6
-        check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena, reach, cell), reach,
-                         "obstacles" if added is None else "obstacle")
-        self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach, cell=cell)
+        check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena,
+                                          reach, cell),
+                         reach, "obstacles" if added is None else "obstacle")
+        self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach,
+                                                        cell=cell)
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
@@ -166,7 +174,8 @@ class FuzzyPlanner:
         # fixed cell made the index grow with the square of the largest clearance (open arenas);
         # a cell lists every segment within reach of any of its points, so a larger one only adds
         # segments that the field skips as out of reach (the same field)
-        self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena, reach=self._branch_reach,
+        self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
+                                     reach=self._branch_reach,
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
                                      tolerance=_SIMPLIFY * self.spacing)
         self._tables = self._pack_tables()
@@ -180,18 +189,23 @@ class FuzzyPlanner:
         self._tables = self._pack_tables()
 
     def _pack_tables(self):
-        """The construction products as the compiled field's tables (:mod:`fuzzy_gym.fuzzy.tables`)."""
+        """The construction products as the compiled field's tables
+        (:mod:`fuzzy_gym.fuzzy.tables`)."""
         return field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
                             self._branch_ends, self._next_branch, self._field_params())
 
     def _field_params(self) -> FieldParams:
         p, (sigma, sigma_goal, width) = self.params, self._widths
         return FieldParams(
-            sigma=sigma, sigma_goal=sigma_goal, eq_width=p.eq_width / sigma, eq_tail_width=width / sigma,
+            sigma=sigma, sigma_goal=sigma_goal, eq_width=p.eq_width / sigma,
+            eq_tail_width=width / sigma,
             eq_tail=float(p.eq_tail), gr_width=p.gr_width / sigma, gr_width_m=float(p.gr_width),
-            spacing=float(self.spacing), radius=self.robot_radius, branch_reach=float(self._branch_reach),
-            simplify=_SIMPLIFY * self.spacing, v_rep=float(p.rep), v_att=float(p.v_att), v_drift=float(p.drift),
-            slow_radius=float(p.slow_radius), goal_x=float(self.goal[0]), goal_y=float(self.goal[1]),
+            spacing=float(self.spacing), radius=self.robot_radius,
+            branch_reach=float(self._branch_reach),
+            simplify=_SIMPLIFY * self.spacing, v_rep=float(p.rep), v_att=float(p.v_att),
+            v_drift=float(p.drift),
+            slow_radius=float(p.slow_radius), goal_x=float(self.goal[0]),
+            goal_y=float(self.goal[1]),
             product_tnorm=p.tnorm == "product", exponential_reference=p.reference == "exponential",
             gate_goal_region=bool(p.gate_goal_region), guide_floor=float(p.guide_floor * p.v_att),
             sight_slack=min(0.05 * float(self.spacing), 0.5 * self.robot_radius),
@@ -232,7 +246,8 @@ class FuzzyPlanner:
             self.obstacles.append(verts)
             self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
             self._rebuild_graph(added=verts)
-        except BaseException:  # a refusal (or an interrupt) while rebuilding leaves the planner as it was
+        # a refusal (or an interrupt) while rebuilding leaves the planner as it was
+        except BaseException:
             self.__dict__.clear()
             self.__dict__.update(before)
             raise
@@ -242,24 +257,30 @@ class FuzzyPlanner:
         (one component of the free space: the arena shrunk and the obstacles grown by the radius;
         a point within ``REACH_TOLERANCE`` of it counts, as a robot touching an obstacle)."""
         free = free_space(self.arena, self.obstacles, self.robot_radius)
-        goal_part = [g for g in getattr(free, "geoms", [free]) if g.distance(shapely.Point(*self.goal)) <= 1e-9]
+        goal_part = [g for g in getattr(free, "geoms", [free])
+                     if g.distance(shapely.Point(*self.goal)) <= 1e-9]
         pts = shapely.points(self._points(points))
         if not goal_part:
             return np.zeros(len(pts), bool)
         return shapely.distance(goal_part[0], pts) <= REACH_TOLERANCE
 
-    def _check_reachable(self, obstacles: list, point, field: str, point_field: str | None = None) -> None:
-        """``ScenarioError`` on ``field`` when ``point`` (argument ``point_field``, default ``field``)
-        and the goal lie in different components of the free space of ``obstacles``."""
+    def _check_reachable(self, obstacles: list, point, field: str,
+                         point_field: str | None = None) -> None:
+        """``ScenarioError`` on ``field`` when ``point`` (argument ``point_field``, default
+        ``field``) and the goal lie in different components of the free space of ``obstacles``."""
         xy = np.asarray(point, dtype=float).reshape(-1)
         if not (len(xy) in (2, 3) and np.all(np.isfinite(xy))):
-            raise ValueError(f"{point_field or field}: expected a finite point (x, y), got {point!r}")
+            raise ValueError(f"{point_field or field}: expected a finite point (x, y), "
+                             f"got {point!r}")
         xy = xy[:2]
-        if not connected(free_space(self.arena, obstacles, self.robot_radius), xy, self.goal, tol=REACH_TOLERANCE):
+        if not connected(free_space(self.arena, obstacles, self.robot_radius), xy, self.goal,
+                         tol=REACH_TOLERANCE):
             if field == "obstacle":
-                raise ScenarioError(field, f"closes every way from the robot at ({xy[0]:g}, {xy[1]:g}) to the goal")
-            raise ScenarioError(field, f"cannot reach the goal from ({xy[0]:g}, {xy[1]:g}): they lie in different "
-                                       f"components of the free space (the obstacles enclose one of them)")
+                raise ScenarioError(field, f"closes every way from the robot at "
+                                           f"({xy[0]:g}, {xy[1]:g}) to the goal")
+            raise ScenarioError(field, f"cannot reach the goal from ({xy[0]:g}, {xy[1]:g}): they "
+                                       f"lie in different components of the free space (the "
+                                       f"obstacles enclose one of them)")
 
     def _check_clear_of_goal(self, verts: np.ndarray, field: str) -> None:
         """An obstacle within the robot radius of the goal makes it unreachable: the field would
@@ -267,7 +288,8 @@ class FuzzyPlanner:
         d = shapely.Polygon(verts).distance(shapely.Point(*self.goal))
         if d < self.robot_radius:
             where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
-            raise ScenarioError(field, f"{where}, closer than the robot radius ({self.robot_radius:g})")
+            raise ScenarioError(field,
+                                f"{where}, closer than the robot radius ({self.robot_radius:g})")
 
     # --- the field --------------------------------------------------------------------------
     def _points(self, p) -> np.ndarray:
@@ -286,7 +308,8 @@ class FuzzyPlanner:
         xmin, ymin, xmax, ymax = self.arena
         out = (pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin) | (pts[:, 1] > ymax)
         if out.any():
-            raise ValueError(f"p: point {pts[np.argmax(out)].tolist()} is outside the arena {list(self.arena)}")
+            raise ValueError(f"p: point {pts[np.argmax(out)].tolist()} is outside the arena "
+                             f"{list(self.arena)}")
         return pts
 
     def _field(self, pts: np.ndarray, threads: int) -> np.ndarray:
@@ -322,9 +345,11 @@ class FuzzyPlanner:
         return self._field(self._points(p), threads)[:, 2].copy()
 
     def rule_weights(self, p, threads: int = 1) -> dict[str, np.ndarray]:
-        """Per-point summed weight of each rule family (``avoid``, ``drift``, ``goal``, ``shift``)."""
+        """Per-point summed weight of each rule family (``avoid``, ``drift``, ``goal``,
+        ``shift``)."""
         out = self._field(self._points(p), threads)
-        return {name: out[:, 3 + i].copy() for i, name in enumerate(("avoid", "goal", "drift", "shift"))}
+        return {name: out[:, 3 + i].copy()
+                for i, name in enumerate(("avoid", "goal", "drift", "shift"))}
 
     def guide(self, p, threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """The cost-to-go guide at ``(n, 2)`` points (:mod:`fuzzy_gym.fuzzy.guide`): its unit
@@ -349,7 +374,8 @@ class FuzzyPlanner:
         return r[order], alpha[order]
 
     def obstacle_membership(self, p) -> np.ndarray:
-        """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)`` points."""
+        """Fuzzy obstacle memberships (eqs. 1-2) ``(n, K)`` of every surface at ``(n, 2)``
+        points."""
         pts = self._points(p)
         K = len(self.surfaces)
         idx = np.tile(np.arange(K), len(pts))

@@ -69,7 +69,8 @@ def drift_direction(alpha_i: np.ndarray, alpha_j: np.ndarray, sigma: float) -> n
     return unit(grad @ R_MINUS_90.T)
 
 
-def shift_direction(n_goal: np.ndarray, alpha_k: np.ndarray, sigma_goal: float, sigma: float) -> np.ndarray:
+def shift_direction(n_goal: np.ndarray, alpha_k: np.ndarray, sigma_goal: float,
+                    sigma: float) -> np.ndarray:
     """Rule IV, eq. 16: ``n_gk = grad(Goal - Ob_k) / |grad(Goal - Ob_k)|``.
 
     With eqs. 7 and 10, ``grad(Goal - Ob_k) = n_g / sigma_goal + alpha_k / sigma``.
@@ -89,8 +90,10 @@ def unit_at(x: float, y: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def drift_direction_at(alx: float, aly: float, arx: float, ary: float, sigma: float) -> tuple[float, float]:
-    """Eq. 15 at one point: ``R_-90 (alpha_j - alpha_i) / sigma``, normalised (:func:`drift_direction`)."""
+def drift_direction_at(alx: float, aly: float, arx: float, ary: float,
+                       sigma: float) -> tuple[float, float]:
+    """Eq. 15 at one point: ``R_-90 (alpha_j - alpha_i) / sigma``, normalised
+    (:func:`drift_direction`)."""
     gx, gy = (arx - alx) / sigma, (ary - aly) / sigma
     return unit_at(gy, -gx)
 
@@ -141,10 +144,11 @@ def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, p
         c = sc.top[j]
         s_k, s_other = sc.cand_s[c], (s_second if j == 0 else s_top)
         mu = edge_membership_at(goal_surface, s_k, gr_at(goal_surface - s_other, prm.gr_width),
-                                gr_at(s_k - s_other, prm.gr_width), prm.eq_width, prm.eq_tail_width, prm.eq_tail,
-                                prm.product_tnorm)
+                                gr_at(s_k - s_other, prm.gr_width), prm.eq_width, prm.eq_tail_width,
+                                prm.eq_tail, prm.product_tnorm)
         if mu > 0.0:
-            ux, uy = unit_at(ngx / prm.sigma + sc.cand_ax[c] / prm.sigma, ngy / prm.sigma + sc.cand_ay[c] / prm.sigma)
+            ux, uy = unit_at(ngx / prm.sigma + sc.cand_ax[c] / prm.sigma,
+                             ngy / prm.sigma + sc.cand_ay[c] / prm.sigma)
             add_rule(sc.acc, SHIFT, mu, prm.v_att, ux, uy)
 
 
@@ -287,8 +291,8 @@ def one_edge_per_pair(sc, n: int, br) -> int:
 
 
 @njit(cache=True, inline="always")
-def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: float, k_j: int, r_j: float,
-            ajx: float, ajy: float, bound: float) -> float:
+def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: float, k_j: int,
+            r_j: float, ajx: float, ajy: float, bound: float) -> float:
     """The free space between surfaces i and j at the point: the clearance (m) at the midpoint of
     their nearest points (``inf`` where it is certainly above ``bound``).
 
@@ -310,7 +314,8 @@ def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: flo
 
 
 @njit(cache=True, inline="always")
-def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goal_region: float, prm) -> int:
+def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goal_region: float,
+                   prm) -> int:
     """Eq. 12 for each candidate edge, and its eq. 15 direction; keeps the fired ones.
 
     ``Eq`` of the edge's two surfaces at the point; its ``Gr`` part ("both above the others")
@@ -325,9 +330,11 @@ def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goa
         r_l, alx, aly = surface_at(sc, n_cand, surf, k_l, x, y)
         r_r, arx, ary = surface_at(sc, n_cand, surf, k_r, x, y)
         gap = passage(surf, x, y, k_l, r_l, alx, aly, k_r, r_r, arx, ary, 0.5 * rad)
-        s_l, s_r = generalized_surface_at(r_l, prm.sigma), generalized_surface_at(r_r, prm.sigma)  # eq. 5
-        sc.mu[e] = edge_membership_at(s_l, s_r, min(max(gap / (0.5 * rad), 0.0), 1.0), 1.0 - in_goal_region,
-                                      prm.eq_width, prm.eq_tail_width, prm.eq_tail, prm.product_tnorm)
+        # eq. 5
+        s_l, s_r = generalized_surface_at(r_l, prm.sigma), generalized_surface_at(r_r, prm.sigma)
+        sc.mu[e] = edge_membership_at(s_l, s_r, min(max(gap / (0.5 * rad), 0.0), 1.0),
+                                      1.0 - in_goal_region, prm.eq_width, prm.eq_tail_width,
+                                      prm.eq_tail, prm.product_tnorm)
         sc.nx[e], sc.ny[e] = drift_direction_at(alx, aly, arx, ary, prm.sigma)
         if sc.mu[e] > 0.0:
             d_min = min(d_min, sc.dist[e])
@@ -369,7 +376,8 @@ def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm
     strongest one (cos < -0.5) is replaced by one drift along that branch, of the strongest's
     weight. (If that branch is itself a candidate here, it is kept as well.)
     """
-    branch, nx_, ny_, keep, nxt_of = sc.branch, sc.nx, sc.ny, sc.keep, sc.pair  # local views of the scratch
+    # local views of the scratch
+    branch, nx_, ny_, keep, nxt_of = sc.branch, sc.nx, sc.ny, sc.keep, sc.pair
     n_out = n
     for e in range(n):
         keep[e] = True
@@ -431,7 +439,8 @@ def drop_opposing(sc, n: int, br) -> int:
     for e in range(n):
         cos = sc.nx[e] * lx + sc.ny[e] * ly
         if cos > 1e-9 or (sc.branch[e] == ahead and cos > -0.5):
-            sc.branch[kept], sc.mu[kept], sc.nx[kept], sc.ny[kept] = sc.branch[e], sc.mu[e], sc.nx[e], sc.ny[e]
+            sc.branch[kept], sc.mu[kept], sc.nx[kept], sc.ny[kept] = (sc.branch[e], sc.mu[e],
+                                                                      sc.nx[e], sc.ny[e])
             kept += 1
     return kept
 

@@ -22,7 +22,8 @@ from shapely.geometry import LineString, Polygon
 from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.geometry import arena_segments, convex_parts
 
-__all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance", "surface_distances"]
+__all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance",
+           "surface_distances"]
 
 
 
@@ -47,15 +48,16 @@ class SurfaceArrays(structref.StructRefProxy):
     """
 
 
-structref.define_proxy(SurfaceArrays, SurfaceArraysType, ["edge_start", "ax", "ay", "ex", "ey", "inv_len2", "is_polygon",
-                                                          "centroid_x", "centroid_y", "extent", "owner", "radius"])
+structref.define_proxy(SurfaceArrays, SurfaceArraysType,
+                       ["edge_start", "ax", "ay", "ex", "ey", "inv_len2", "is_polygon",
+                        "centroid_x", "centroid_y", "extent", "owner", "radius"])
 
 
 @njit(cache=True)
-def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, extent, owner,
-                        radius):
-    return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y, extent, owner,
-                         radius)
+def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y,
+                        extent, owner, radius):
+    return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y,
+                         extent, owner, radius)
 
 
 @njit(cache=True, inline="always")
@@ -69,7 +71,8 @@ def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[f
     """
     best, bx, by = math.inf, 0.0, 0.0
     inside = surf.is_polygon[k]
-    ax, ay, edge_x, edge_y, inv_len2 = surf.ax, surf.ay, surf.ex, surf.ey, surf.inv_len2  # once, not per edge
+    # once, not per edge
+    ax, ay, edge_x, edge_y, inv_len2 = surf.ax, surf.ay, surf.ex, surf.ey, surf.inv_len2
     for e in range(surf.edge_start[k], surf.edge_start[k + 1]):
         apx, apy = x - ax[e], y - ay[e]
         ex, ey = edge_x[e], edge_y[e]
@@ -90,8 +93,10 @@ def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[f
 
 
 @njit(cache=True)
-def surface_distances(surf: SurfaceArrays, points: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`surface_distance` for every pair ``(points[i], idx[i])``: ``r (P,)``, ``alpha (P, 2)``."""
+def surface_distances(surf: SurfaceArrays, points: np.ndarray,
+                      idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`surface_distance` for every pair ``(points[i], idx[i])``: ``r (P,)``,
+    ``alpha (P, 2)``."""
     n = len(idx)
     r = np.empty(n)
     alpha = np.empty((n, 2))
@@ -135,13 +140,15 @@ class SurfaceSet:
             seg_a[k], seg_b[k] = w[:2], w[2:]
             centroid[k] = 0.5 * (w[:2] + w[2:])
         is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
-        return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)], radius)
+        return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)],
+                   radius)
 
     def __post_init__(self) -> None:
         # the real edges of each surface (the padding repeats edge 0), flat, with the
         # per-edge constants of the distance computation
         K, E = self.seg_a.shape[:2]
-        repeat = np.all(self.seg_a == self.seg_a[:, :1], axis=2) & np.all(self.seg_b == self.seg_b[:, :1], axis=2)
+        repeat = (np.all(self.seg_a == self.seg_a[:, :1], axis=2)
+                  & np.all(self.seg_b == self.seg_b[:, :1], axis=2))
         repeat[:, 0] = False
         n_edges = np.where(repeat.any(axis=1), np.argmax(repeat, axis=1), E)
         real = np.arange(E)[None, :] < n_edges[:, None]
@@ -152,7 +159,8 @@ class SurfaceSet:
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
             self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
-            np.linalg.norm(np.r_["1", self.seg_a, self.seg_b] - self.centroid[:, None], axis=2).max(axis=1),
+            np.linalg.norm(np.r_["1", self.seg_a, self.seg_b] - self.centroid[:, None],
+                           axis=2).max(axis=1),
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 
@@ -225,14 +233,16 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ax, ay = a[..., 0], a[..., 1]
     ex, ey = b[..., 0] - ax, b[..., 1] - ay
     apx, apy = p[:, 0:1] - ax, p[:, 1:2] - ay
-    t = np.minimum(np.maximum((apx * ex + apy * ey) / np.maximum(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+    t = np.minimum(np.maximum((apx * ex + apy * ey) / np.maximum(ex * ex + ey * ey, 1e-300), 0.0),
+                   1.0)
     dx, dy = apx - t * ex, apy - t * ey
     return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
 @njit(cache=True)
 def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance from ``(x, y)`` to the nearest of the segments ``a[e] -> b[e]`` (as :func:`point_segments`)."""
+    """Distance from ``(x, y)`` to the nearest of the segments ``a[e] -> b[e]`` (as
+    :func:`point_segments`)."""
     best = math.inf
     for e in range(len(a)):
         ex, ey = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
@@ -246,7 +256,8 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float
 @njit(cache=True)
 def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, closed: bool,
                     reach: float) -> bool:
-    """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of the item."""
+    """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
+    the item."""
     d = _distance_to_item(cx, cy, a, b)
     if closed:
         inside = True
@@ -305,8 +316,8 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     for g in range(len(seg_a)):
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
-                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell, seg_a[g], seg_b[g],
-                                   closed[g], reach):
+                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
+                                   seg_a[g], seg_b[g], closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
@@ -319,16 +330,19 @@ class CandidateGrid:
     convex parts and walls, via :meth:`for_surfaces`).
     """
 
-    def __init__(self, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray, bounds, reach: float,
-                 cell: float):
+    def __init__(self, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray, bounds,
+                 reach: float, cell: float):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
-        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))), max(1, int(np.ceil((ymax - ymin) / cell))))
+        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
+                      max(1, int(np.ceil((ymax - ymin) / cell))))
         nx, ny = self.shape
         if len(seg_a):
-            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(seg_a, float),
-                                            np.ascontiguousarray(seg_b, float), np.ascontiguousarray(closed, bool),
+            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell,
+                                            np.ascontiguousarray(seg_a, float),
+                                            np.ascontiguousarray(seg_b, float),
+                                            np.ascontiguousarray(closed, bool),
                                             float(reach))
         else:
             cell_idx = geom_idx = np.zeros(0, int)
@@ -349,7 +363,8 @@ class CandidateGrid:
 
     def candidates(self, points: np.ndarray) -> np.ndarray:
         """``(n, width)`` candidate indices for each point (-1 = none); ``width`` is the longest
-        list among the points' cells, so a query does not pay for the most crowded cell of the map."""
+        list among the points' cells, so a query does not pay for the most crowded cell of the
+        map."""
         ij = np.floor((points - self.origin) / self.cell).astype(np.int64)
         i = np.minimum(np.maximum(ij[:, 0], 0), self.shape[0] - 1)
         j = np.minimum(np.maximum(ij[:, 1], 0), self.shape[1] - 1)

@@ -26,7 +26,8 @@ __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch
 
 TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 RIVALS = TOP + 2  # surfaces ranked before the rival tests drop some (a wall seen through a wall)
-SIGHT = np.linspace(0.05, 0.95, 8)  # fractions of the way to a rival's nearest point probed for sight
+# fractions of the way to a rival's nearest point probed for sight
+SIGHT = np.linspace(0.05, 0.95, 8)
 SIGHT.flags.writeable = False
 
 
@@ -35,7 +36,8 @@ class FieldParams(NamedTuple):
 
     sigma: float  # m, obstacle width (eq. 1)
     sigma_goal: float  # m, goal width (eq. 8)
-    eq_width: float  # Eq's triangle (Fig. 7), in units of the generalized surfaces (eq_width / sigma)
+    # Eq's triangle (Fig. 7), in units of the generalized surfaces (eq_width / sigma)
+    eq_width: float
     eq_tail_width: float  # reach of Eq's tail, same units (edge_width / sigma)
     eq_tail: float  # height of Eq's tail
     gr_width: float  # Gr's "almost" (Fig. 7), in surface units (gr_width / sigma)
@@ -75,7 +77,8 @@ class BranchArraysType(StructType):
 
 
 class BranchArrays(structref.StructRefProxy):
-    """The directed crisp graph as Rule III reads it (see :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`).
+    """The directed crisp graph as Rule III reads it (see
+    :class:`~fuzzy_gym.fuzzy.graph.BranchIndex`).
 
     Per (grid cell, surface) key, sorted: the segments of the branches that bound the
     surface's Voronoi cell within reach of the cell, in runs of one branch each. Fields::
@@ -87,7 +90,8 @@ class BranchArrays(structref.StructRefProxy):
         ny: int
         n_surfaces: int
         keys: np.ndarray  # (n_keys,) int64 sorted: cell * n_surfaces + surface
-        cell_start: np.ndarray  # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
+        # (nx * ny + 1,) int64: cell c's keys are keys[cell_start[c]:cell_start[c + 1]]
+        cell_start: np.ndarray
         key_start: np.ndarray  # (n_keys,) int64: first entry in segs
         key_count: np.ndarray  # (n_keys,) int64
         segs: np.ndarray  # int32 segment ids (the largest table of a big map), by key then branch
@@ -97,16 +101,22 @@ class BranchArrays(structref.StructRefProxy):
         ey: np.ndarray
         len2: np.ndarray  # (S,) max(|segment|^2, 1e-300)
         seg_branch: np.ndarray  # (S,) int64
-        cost_a: np.ndarray  # (S,) the crisp graph's cost to the goal at the segment's start (inf: none)
+        # (S,) the crisp graph's cost to the goal at the segment's start (inf: none)
+        cost_a: np.ndarray
         cost_b: np.ndarray  # (S,) the same at its end
-        left: np.ndarray  # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
+        # (B,) int64: the surface on the left moving along branch b (the i of eq. 15)
+        left: np.ndarray
         right: np.ndarray  # (B,) int64
-        next_branch: np.ndarray  # (B,) int64: the branch the way to the goal takes after b (-1: none)
+        # (B,) int64: the branch the way to the goal takes after b (-1: none)
+        next_branch: np.ndarray
         ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
     """
 
 
-structref.define_proxy(BranchArrays, BranchArraysType, ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start', 'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2', 'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends'])
+structref.define_proxy(BranchArrays, BranchArraysType,
+                       ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start',
+                        'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2',
+                        'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends'])
 
 
 @njit(cache=True)
@@ -167,7 +177,8 @@ class Scratch(structref.StructRefProxy):
         keep: np.ndarray  # (M,) bool
         pair: np.ndarray  # (M,) int64: a surface pair's key (one_edge_per_pair)
         best: np.ndarray  # (M,) int64: the entry kept for each pair
-        acc: np.ndarray  # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+        # (7,) eq. 17's sums: num_x, num_y, den, then the weight of each rule family
+        acc: np.ndarray
         guide_f: np.ndarray  # (G,) the guide's candidate nodes: distance + cost to go
         guide_x: np.ndarray  # (G,)
         guide_y: np.ndarray
@@ -176,13 +187,15 @@ class Scratch(structref.StructRefProxy):
     """
 
 
-structref.define_proxy(Scratch, ScratchType, ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed', 'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair', 'best', 'acc', 'guide_f', 'guide_x',
-                                              'guide_y', 'stamp', 'sight'])
+structref.define_proxy(Scratch, ScratchType,
+                       ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed',
+                        'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair',
+                        'best', 'acc', 'guide_f', 'guide_x', 'guide_y', 'stamp', 'sight'])
 
 
 @njit(cache=True)
-def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float, ny: int,
-                     rank: int, within: float) -> tuple[np.ndarray, np.ndarray]:
+def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
+                     ny: int, rank: int, within: float) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the listed surfaces that can matter at some point of the cell.
 
     The field ranks a point's ``rank`` nearest listed surfaces and gives Rule I weight only
@@ -218,8 +231,8 @@ def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
     return new_start, new_items[:k]
 
 
-def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, next_branch: np.ndarray,
-                 params: FieldParams) -> FieldTables:
+def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
+                 next_branch: np.ndarray, params: FieldParams) -> FieldTables:
     """Pack the planner's construction products into :class:`FieldTables`.
 
     ``grid`` is the :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid` of the surfaces,
@@ -232,28 +245,31 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray, n
     valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
     items = np.ascontiguousarray(grid.table[valid], dtype=np.int64)
     if not params.exponential_reference:  # exp(-r) weighs every listed surface: keep them all
-        start, items = prune_candidates(surfaces.arrays, start, items, float(grid.origin[0]), float(grid.origin[1]),
-                                        grid.cell, int(grid.shape[1]), RIVALS, params.sigma + params.radius)
+        start, items = prune_candidates(surfaces.arrays, start, items, float(grid.origin[0]),
+                                        float(grid.origin[1]), grid.cell, int(grid.shape[1]),
+                                        RIVALS, params.sigma + params.radius)
         counts = np.diff(start)
-    surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell, int(grid.shape[0]),
-                               int(grid.shape[1]), start, items)
+    surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell,
+                               int(grid.shape[0]), int(grid.shape[1]), start, items)
     bi = branch_index
     if len(bi.a) >= 2**31:
-        raise ValueError(f"crisp graph: {len(bi.a)} branch segments, more than the field's tables hold (2**31)")
+        raise ValueError(f"crisp graph: {len(bi.a)} branch segments, more than the field's tables "
+                         f"hold (2**31)")
     e = bi.b - bi.a
     i64 = lambda x: np.ascontiguousarray(x, dtype=np.int64)  # noqa: E731
     f64 = lambda x: np.ascontiguousarray(x, dtype=np.float64)  # noqa: E731
     branches = _new_branch_arrays(
-        float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]), bi.n_surfaces,
-        i64(bi.keys), i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
+        float(bi.origin[0]), float(bi.origin[1]), bi.cell, int(bi.shape[0]), int(bi.shape[1]),
+        bi.n_surfaces, i64(bi.keys),
+        i64(np.searchsorted(bi.keys, np.arange(bi.shape[0] * bi.shape[1] + 1) * bi.n_surfaces)),
         i64(bi.starts), i64(bi.counts), np.ascontiguousarray(bi.segs, dtype=np.int32),
         f64(bi.a[:, 0]), f64(bi.a[:, 1]), f64(e[:, 0]), f64(e[:, 1]),
-        f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch), f64(bi.cost_a), f64(bi.cost_b),
-        i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
+        f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), i64(bi.branch), f64(bi.cost_a),
+        f64(bi.cost_b), i64(crisp.left), i64(crisp.right), i64(next_branch), f64(branch_ends),
     )
     per_key = int(bi.counts.max()) if len(bi.counts) else 0
     # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1
     # junction queries, then one hand-over edge per entry at most
     max_entries = 2 * TOP * max(per_key, 1) + 8
-    return _new_field_tables(surfaces.arrays, surface_grid, branches, params, max(int(counts.max(initial=0)), 1),
-                             max_entries)
+    return _new_field_tables(surfaces.arrays, surface_grid, branches, params,
+                             max(int(counts.max(initial=0)), 1), max_entries)

@@ -11,7 +11,13 @@ pytest.importorskip("stable_baselines3")
 from tiny_setup import SMALL, TINY  # noqa: E402
 
 from agents.cli import main  # noqa: E402
-from agents.compare import compare, interval_estimates, iqm, rerender, stratified_bootstrap_ci  # noqa: E402
+from agents.compare import (  # noqa: E402
+    compare,
+    interval_estimates,
+    iqm,
+    rerender,
+    stratified_bootstrap_ci,
+)
 
 HP = {k: TINY[k] for k in ("ppo", "sac")}
 
@@ -52,7 +58,8 @@ def test_interval_estimates_print_no_deprecation_noise():
 
     pytest.importorskip("rliable")
     with warnings.catch_warnings():
-        warnings.simplefilter("error")  # rliable's RandomState used to reach arch: a FutureWarning per call
+        # rliable's RandomState used to reach arch: a FutureWarning per call
+        warnings.simplefilter("error")
         est = interval_estimates(np.random.default_rng(0).random((5, 3)), reps=100)
     assert est["method"] == "rliable"
 
@@ -82,13 +89,15 @@ def test_compare_end_to_end_local(tmp_path, suite):
     assert payload["agents"]["ppo"]["pooled"]["episodes"] == 2  # 2 seeds x 1 scenario
     md = (out / "results.md").read_text()
     assert "All episodes pooled" in md and f"| oracle | 1 | {pooled['successes']} (" in md
-    assert "| oracle | 1 episode x 1 scenario |" in md and "| ppo | 2 seeds x 1 scenario, 256 steps |" in md
+    assert ("| oracle | 1 episode x 1 scenario |" in md
+            and "| ppo | 2 seeds x 1 scenario, 256 steps |" in md)
     for label in labels:
         assert f"| {label} |" in md
     assert (out / "learning_curves.png").stat().st_size > 1000
     assert json.loads((out / "results.json").read_text())["seeds"] == 2
     again = rerender(out, reps=200)  # same estimates from the stored matrices
-    assert again["agents"]["ppo"]["success"]["value"] == payload["agents"]["ppo"]["success"]["value"]
+    assert (again["agents"]["ppo"]["success"]["value"]
+            == payload["agents"]["ppo"]["success"]["value"])
     assert (out / "results.md").read_text() == md
 
 
@@ -123,7 +132,8 @@ def test_compare_ray_backend_matches_local(tmp_path, suite):
             a = json.loads((tmp_path / "ray" / "raw" / f"{label}-s{seed}.json").read_text())
             b = json.loads((tmp_path / "local" / "raw" / f"{label}-s{seed}.json").read_text())
             timing = ("planner_us_per_step", "wall_s", "fps")
-            strip = [{k: v for k, v in e.items() if k not in timing} for e in a["episodes"] + b["episodes"]]
+            strip = [{k: v for k, v in e.items() if k not in timing}
+                     for e in a["episodes"] + b["episodes"]]
             assert strip[:len(a["episodes"])] == strip[len(a["episodes"]):]
             assert a["curve"]["success"] == b["curve"]["success"]
             assert a["curve"]["timesteps"] == b["curve"]["timesteps"]
@@ -148,7 +158,8 @@ def test_scripted_reference_lines_are_drawn_above_the_learned_curves(tmp_path, m
 
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", keep)
     monkeypatch.setattr(plt, "close", lambda fig=None: None)
-    curves = {"ppo-residual": {"timesteps": [0, 1000, 2000], "iqm": [1.0, 1.0, 1.0], "lo": [1.0] * 3, "hi": [1.0] * 3}}
+    curves = {"ppo-residual": {"timesteps": [0, 1000, 2000], "iqm": [1.0, 1.0, 1.0],
+                               "lo": [1.0] * 3, "hi": [1.0] * 3}}
     assert plot_curves(curves, tmp_path / "c.png", {"fuzzy": 1.0, "apf": 0.25}).stat().st_size > 0
     ax = saved["fig"].axes[0]
     learned = [ln for ln in ax.lines if ln.get_label() == "ppo-residual"][0]
@@ -161,7 +172,8 @@ def test_scripted_reference_lines_are_drawn_above_the_learned_curves(tmp_path, m
 
 def _episode(agent, scenario, success, steps, seed=None, suite=None, ratio=1.2):
     e = {"agent": agent, "scenario": scenario, "success": success, "collision": not success,
-         "steps": steps, "path_ratio": ratio if success else None, "spl": 0.8 if success else 0.0, "episode": 0}
+         "steps": steps, "path_ratio": ratio if success else None, "spl": 0.8 if success else 0.0,
+         "episode": 0}
     if seed is not None:
         e["train_seed"] = seed
     if suite is not None:
@@ -174,14 +186,17 @@ def test_aggregate_time_to_goal_and_suites():
     from agents.compare import aggregate
 
     results = [{"label": "ppo", "seed": s, "timesteps": 1000, "episodes": [
-        _episode("ppo", "a", True, 100 + 10 * s, s, "gen"), _episode("ppo", "b", False, 500, s, "gen"),
+        _episode("ppo", "a", True, 100 + 10 * s, s, "gen"),
+        _episode("ppo", "b", False, 500, s, "gen"),
         _episode("ppo", "a", True, 300, s, "held")]} for s in range(4)]
-    base = [_episode("fuzzy", "a", True, 120, suite="gen"), _episode("fuzzy", "b", True, 140, suite="gen")]
+    base = [_episode("fuzzy", "a", True, 120, suite="gen"),
+            _episode("fuzzy", "b", True, 140, suite="gen")]
     agg = aggregate(results, base, ["fuzzy"], "gen", ["a", "b"], reps=100)
     ppo = agg["ppo"]
     assert ppo["timesteps"] == 1000 and ppo["runs"] == 4
     mat = np.array(ppo["time_to_goal"]["per_run_scenario"], dtype=float)
-    assert mat[:, 0].tolist() == [100.0, 110.0, 120.0, 130.0] and np.isnan(mat[:, 1]).all()  # b: no success
+    # b: no success
+    assert mat[:, 0].tolist() == [100.0, 110.0, 120.0, 130.0] and np.isnan(mat[:, 1]).all()
     assert ppo["time_to_goal"]["value"] == pytest.approx(115.0)  # IQM of 100, 110, 120, 130
     assert ppo["success"]["value"] == pytest.approx(0.5)
     assert ppo["pooled"]["time_to_goal_median"] == pytest.approx(115.0)
@@ -201,7 +216,8 @@ def test_merge_pools_sources_and_refuses_a_seed_twice(tmp_path, suite):
     compare(str(suite), tmp_path / "b", seeds=1, modes=["residual"], baselines=(), **kw)
     merged = merge([tmp_path / "a", tmp_path / "b"], tmp_path / "m", reps=50, log=lambda *_: None)
     assert list(merged["agents"]) == ["ppo", "ppo+residual", "fuzzy"]
-    assert merged["agents"]["ppo"]["success"]["per_run_scenario"] == a["agents"]["ppo"]["success"]["per_run_scenario"]
+    assert (merged["agents"]["ppo"]["success"]["per_run_scenario"]
+            == a["agents"]["ppo"]["success"]["per_run_scenario"])
     assert merged["agents"]["fuzzy"]["pooled"] == a["agents"]["fuzzy"]["pooled"]
     assert sorted(p.name for p in (tmp_path / "m" / "raw").glob("*.json")) == [
         "baselines.json", "ppo+residual-s0.json", "ppo-s0.json"]

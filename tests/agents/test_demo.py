@@ -1,4 +1,5 @@
-"""``fuzzy-gym demo`` end to end: metrics printed, PNG written, user errors are one line and exit 2."""
+"""``fuzzy-gym demo`` end to end: metrics printed, PNG written, user errors are one line and
+exit 2."""
 
 import pytest
 
@@ -27,7 +28,8 @@ def test_demo_writes_png_and_prints_metrics(tmp_path, small_file, capsys):
     out = tmp_path / "demo.png"
     assert main(["demo", "--scenario", str(small_file), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    for label in ("success", "path length", "optimal length", "path ratio", "steps", "min clearance"):
+    for label in ("success", "path length", "optimal length", "path ratio", "steps",
+                  "min clearance"):
         assert label in printed
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["demo.png", "small.yaml"]  # no temp left

@@ -311,7 +311,8 @@ def test_traps_stall_apf_but_not_the_oracle():
 
 
 def test_two_scenarios_of_one_name_are_refused(tmp_path, capsys):
-    """Results are keyed by the scenario's name: two maps of one name would be pooled into one row."""
+    """Results are keyed by the scenario's name: two maps of one name would be pooled into one
+    row."""
     import shutil
 
     copy = tmp_path / "copy.yaml"
@@ -330,7 +331,8 @@ def test_unwritable_outputs_are_refused_before_any_work(tmp_path, capsys, option
     # /proc takes no new files: refused in one line before the evaluation runs (it used to run,
     # then end in a traceback with the results lost)
     target = "/proc/fuzzy-gym-out" + ("" if option == "--plot" else ".json")
-    argv = ["evaluate", "--scenario", "u_trap", "--agent", "random", "--episodes", "1", option, target]
+    argv = ["evaluate", "--scenario", "u_trap", "--agent", "random", "--episodes", "1", option,
+            target]
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: {option}: cannot write in /proc") and err.count("\n") == 1
@@ -355,7 +357,8 @@ def test_write_atomic_writes_through_links_and_fifos_with_the_umask(tmp_path):
         write_atomic(tmp_path / "fresh.json", "x")
     finally:
         os.umask(old)
-    assert stat.S_IMODE((tmp_path / "fresh.json").stat().st_mode) == 0o640  # 0o666 & ~umask, not 0o600
+    # 0o666 & ~umask, not 0o600
+    assert stat.S_IMODE((tmp_path / "fresh.json").stat().st_mode) == 0o640
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     got = []

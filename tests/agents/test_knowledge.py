@@ -27,7 +27,8 @@ def test_lidar_hits_name_the_obstacle_each_beam_hit():
                 assert Polygon(u.obstacles[i]).exterior.distance(end) < 1e-6
             elif r < u.lidar_range:  # else on a wall
                 x0, y0, x1, y1 = u.scenario.arena
-                assert min(abs(end.x - x0), abs(end.x - x1), abs(end.y - y0), abs(end.y - y1)) < 1e-6
+                assert min(abs(end.x - x0), abs(end.x - x1), abs(end.y - y0),
+                           abs(end.y - y1)) < 1e-6
 
 
 def test_a_seen_mode_episode_adds_exactly_the_obstacles_its_lidar_hit():
@@ -64,7 +65,8 @@ def test_the_planner_after_additions_equals_one_built_on_the_final_map():
         if term or trunc:
             break
     grown = policy.planner
-    built = fuzzy_gym.FuzzyPlanner(grown.obstacles, grown.arena, grown.goal, grown.robot_radius, grown.params)
+    built = fuzzy_gym.FuzzyPlanner(grown.obstacles, grown.arena, grown.goal, grown.robot_radius,
+                                   grown.params)
     pts = np.random.default_rng(0).uniform(0.5, 19.5, (2000, 2))
     np.testing.assert_allclose(grown.velocity(pts), built.velocity(pts), atol=1e-9)
     def rows(pieces):  # the directed pieces as a set (the local update lists them in another order)
@@ -91,15 +93,16 @@ def test_zero_residual_reproduces_the_policy_in_both_modes(knowledge):
 
 
 def test_seen_mode_reaches_the_goal_and_reports_what_it_learned():
-    out = evaluate(["u_trap", "clutter_a"], ["fuzzy", "oracle", "random"], episodes=1, knowledge="seen",
-                   progress=False)
+    out = evaluate(["u_trap", "clutter_a"], ["fuzzy", "oracle", "random"], episodes=1,
+                   knowledge="seen", progress=False)
     by = {(e["scenario"], e["agent"]): e for e in out["episodes"]}
     for name in ("u_trap", "clutter_a"):
         for agent in ("fuzzy", "oracle"):
             e = by[name, agent]
             assert e["success"] and not e["collision"] and e["knowledge"] == "seen"
             assert 1 <= e["obstacles_added"] <= len(fuzzy_gym.load_scenario(name).obstacles)
-        assert by[name, "random"]["knowledge"] is None and by[name, "random"]["obstacles_added"] is None
+        assert (by[name, "random"]["knowledge"] is None
+                and by[name, "random"]["obstacles_added"] is None)
     assert by["clutter_a", "fuzzy"]["replan_ms_max"] > 0  # obstacles became known on the way
     with pytest.raises(ValueError, match="^knowledge"):
         evaluate(["u_trap"], ["fuzzy"], knowledge="some")
@@ -119,5 +122,6 @@ def test_cli_knowledge_flag(tmp_path, capsys):
     assert main(["demo", "--scenario", "clutter_a", "--knowledge", "seen", "--out", str(out)]) == 0
     text = capsys.readouterr().out
     assert "became known (lidar)" in text and out.stat().st_size > 0
-    assert main(["evaluate", "--scenario", "u_trap", "--agent", "fuzzy", "--knowledge", "partial"]) == 2
+    assert main(["evaluate", "--scenario", "u_trap", "--agent", "fuzzy", "--knowledge",
+                 "partial"]) == 2
     assert "--knowledge" in capsys.readouterr().err

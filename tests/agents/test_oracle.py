@@ -164,7 +164,8 @@ def _dijkstra_on_every_visible_pair(vg, start, goal):
     ok = shapely.covers(vg.free_test, shapely.linestrings(np.stack([pts[i], pts[j]], axis=1)))
     g = nx.Graph()
     g.add_weighted_edges_from(zip(i[ok].tolist(), j[ok].tolist(),
-                                  np.linalg.norm(pts[i[ok]] - pts[j[ok]], axis=1).tolist(), strict=True))
+                                  np.linalg.norm(pts[i[ok]] - pts[j[ok]], axis=1).tolist(),
+                                  strict=True))
     try:
         return nx.dijkstra_path_length(g, len(pts) - 2, len(pts) - 1)
     except (nx.NetworkXNoPath, nx.NodeNotFound):

@@ -31,26 +31,32 @@ def suites(tmp_path):
 def test_study_end_to_end_tiny(tmp_path, suites):
     out = tmp_path / "study"
     logs = []
-    payload = study(out, timesteps=128, sac_timesteps=64, seeds=1, suite=suites[0], also=[suites[1]],
-                    workers=2, eval_episodes=1, reps=50, warm_start_steps=200, log=logs.append)
-    agents = ["ppo", "ppo+residual", "ppo+bc", "sac", "sac+residual", "fuzzy", "apf", "oracle", "random"]
+    payload = study(out, timesteps=128, sac_timesteps=64, seeds=1, suite=suites[0],
+                    also=[suites[1]], workers=2, eval_episodes=1, reps=50, warm_start_steps=200,
+                    log=logs.append)
+    agents = ["ppo", "ppo+residual", "ppo+bc", "sac", "sac+residual", "fuzzy", "apf", "oracle",
+              "random"]
     assert list(payload["agents"]) == agents
-    assert list(payload["also"]) == [suites[1]] and list(payload["also"][suites[1]]["agents"]) == agents
-    assert payload["agents"]["ppo"]["timesteps"] == 128 and payload["agents"]["sac"]["timesteps"] == 64
+    assert (list(payload["also"]) == [suites[1]]
+            and list(payload["also"][suites[1]]["agents"]) == agents)
+    assert (payload["agents"]["ppo"]["timesteps"] == 128
+            and payload["agents"]["sac"]["timesteps"] == 64)
     assert payload["timesteps"] == [64, 128]
     assert payload["train"]["ppo+bc-s0"]["warm_start"]["demo_steps"] == 200
     # the tables are recomputable from the raw per-seed JSON
     raw = [json.loads(f.read_text()) for f in sorted((out / "raw").glob("*-s*.json"))]
     base = json.loads((out / "raw" / "baselines.json").read_text())
     baselines = ["fuzzy", "apf", "oracle", "random"]
-    for suite, names in ((suites[0], payload["scenarios"]), (suites[1], payload["also"][suites[1]]["scenarios"])):
+    for suite, names in ((suites[0], payload["scenarios"]),
+                         (suites[1], payload["also"][suites[1]]["scenarios"])):
         again = aggregate(raw, base, baselines, suite, names, reps=50)
         table = payload["agents"] if suite == suites[0] else payload["also"][suite]["agents"]
         for label in agents:
             assert again[label]["pooled"] == table[label]["pooled"]
             for metric in METRICS:
-                np.testing.assert_equal(np.array(again[label][metric]["per_run_scenario"], dtype=float),
-                                        np.array(table[label][metric]["per_run_scenario"], dtype=float))
+                np.testing.assert_equal(
+                    np.array(again[label][metric]["per_run_scenario"], dtype=float),
+                    np.array(table[label][metric]["per_run_scenario"], dtype=float))
     md = (out / "results.md").read_text()
     assert "(held out)" in md and "| ppo+bc | 1 seed x 1 scenario, 128 steps |" in md
     assert "time to goal (IQM)" in md
@@ -64,8 +70,8 @@ def test_study_end_to_end_tiny(tmp_path, suites):
           workers=2, eval_episodes=1, reps=50, warm_start_steps=200, log=logs.append)
     assert sum("exists, not run again" in m for m in logs) == 2
     agent = f"sb3:{out / 'models' / 'ppo-residual-s0' / 'model.zip'}"
-    assert main(["evaluate", "--scenario", suites[1].replace("_suite", ""), "--agent", agent, "--episodes", "1",
-                 "--json", str(tmp_path / "ev.json"), "--no-progress"]) == 0
+    assert main(["evaluate", "--scenario", suites[1].replace("_suite", ""), "--agent", agent,
+                 "--episodes", "1", "--json", str(tmp_path / "ev.json"), "--no-progress"]) == 0
     ev = json.loads((tmp_path / "ev.json").read_text())
     assert [e["scenario"] for e in ev["episodes"]] == ["small_held"]
 
@@ -73,7 +79,9 @@ def test_study_end_to_end_tiny(tmp_path, suites):
 def test_study_bad_input(tmp_path, capsys):
     assert main(["study", "--out", str(tmp_path / "o"), "--parts", "dqn"]) == 2
     assert "--parts: unknown part 'dqn'" in capsys.readouterr().err
-    assert main(["study", "--out", str(tmp_path / "o"), "--warm-start-steps", "0", "--parts", "ppo"]) == 2
+    assert main(["study", "--out", str(tmp_path / "o"), "--warm-start-steps", "0", "--parts",
+                 "ppo"]) == 2
     assert "--warm-start-steps: must be positive" in capsys.readouterr().err
-    assert main(["train", "--algo", "ppo", "--out", str(tmp_path / "t"), "--warm-start", "dagger"]) == 2
+    assert main(["train", "--algo", "ppo", "--out", str(tmp_path / "t"), "--warm-start",
+                 "dagger"]) == 2
     assert "--warm-start: expected one of none, bc" in capsys.readouterr().err

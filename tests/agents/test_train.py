@@ -49,13 +49,14 @@ def _train(tmp_path, algo, on_top="none", **kw):
 )
 def test_tiny_run_saves_reloads_and_evaluates(tmp_path, algo, on_top):
     out, res = _train(tmp_path, algo, on_top)
-    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "evaluations.npz", "best/best_model.zip",
-                 "best/vecnormalize.pkl", "best/config.yml"):
+    for name in ("model.zip", "vecnormalize.pkl", "config.yml", "evaluations.npz",
+                 "best/best_model.zip", "best/vecnormalize.pkl", "best/config.yml"):
         assert (out / name).is_file(), name
     assert list((out / "tb").rglob("events.out.tfevents.*"))
     cfg = yaml.safe_load((out / "config.yml").read_text())
     assert cfg["algo"] == algo and cfg["on_top"] == on_top and cfg["timesteps"] == 256
-    assert cfg["hyperparams"]["batch_size"] == 32 and cfg["env_kwargs"]["scenario"]["name"] == "small"
+    assert (cfg["hyperparams"]["batch_size"] == 32
+            and cfg["env_kwargs"]["scenario"]["name"] == "small")
     assert {"stable_baselines3", "torch", "gymnasium"} <= set(cfg["versions"])
     assert cfg["result"]["env_steps"] >= 256
     evals = np.load(out / "evaluations.npz")
@@ -145,8 +146,8 @@ def test_cli_train_subproc_envs(tmp_path):
     small = tmp_path / "small.yaml"
     small.write_text(yaml.safe_dump(SMALL))
     out = tmp_path / "run"
-    argv = ["train", "--algo", "ppo", "--scenario", str(small), "--timesteps", "128", "--n-envs", "2",
-            "--eval-freq", "0", "--out", str(out), "--no-progress",
+    argv = ["train", "--algo", "ppo", "--scenario", str(small), "--timesteps", "128", "--n-envs",
+            "2", "--eval-freq", "0", "--out", str(out), "--no-progress",
             "--hyperparams", "n_steps=32", "batch_size=32", "n_epochs=1"]
     assert main(argv) == 0
     cfg = yaml.safe_load((out / "config.yml").read_text())

@@ -45,7 +45,8 @@ def test_demonstrations_are_the_planners_actions_and_episodes():
 
 
 def test_the_clone_reaches_the_goal_before_any_rl():
-    """Behaviour cloning alone (no RL step) drives the small map to its goal, as the planner does."""
+    """Behaviour cloning alone (no RL step) drives the small map to its goal, as the planner
+    does."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
@@ -69,7 +70,8 @@ def test_the_clone_reaches_the_goal_before_any_rl():
 
 def test_train_records_the_warm_start_and_refuses_it_on_top(tmp_path):
     res = train("ppo", "FuzzyNav-v0", tmp_path / "bc", scenario=LONG, timesteps=64, eval_freq=0,
-                warm_start="bc", warm_start_steps=300, hyperparams={"n_steps": 64, "batch_size": 32, "n_epochs": 1},
+                warm_start="bc", warm_start_steps=300,
+                hyperparams={"n_steps": 64, "batch_size": 32, "n_epochs": 1},
                 n_envs=1, progress_bar=False, tensorboard=False)
     ws = res["warm_start"]
     assert ws["method"] == "bc" and ws["demo_steps"] == 300 and ws["epochs"] == 20

@@ -11,6 +11,8 @@ SMALL = {
 _SMALL_NET = "dict(net_arch=[32, 32])"
 TINY = {  # hyperparameter overrides so 256 steps do some learning, quickly
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
-    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
-    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000, "policy_kwargs": _SMALL_NET},
+    "sac": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000,
+            "policy_kwargs": _SMALL_NET},
+    "td3": {"learning_starts": 64, "batch_size": 32, "buffer_size": 1000,
+            "policy_kwargs": _SMALL_NET},
 }

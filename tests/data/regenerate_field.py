@@ -33,7 +33,8 @@ GENERATED = [(seed, 10 if seed < 5 else 30) for seed in range(10)]
 def maps() -> list[tuple[str, object]]:
     """``(label, scenario)`` of every map in the fixture, in a fixed order."""
     out = [(name, load_scenario(name)) for name in bundled_scenarios()]
-    out += [(f"generated:{seed}:{n}", generate_scenario(seed, n_obstacles=n)) for seed, n in GENERATED]
+    out += [(f"generated:{seed}:{n}", generate_scenario(seed, n_obstacles=n))
+            for seed, n in GENERATED]
     return out
 
 
@@ -53,7 +54,8 @@ def sample_points(planner: FuzzyPlanner, seed: int) -> np.ndarray:
     if len(pieces):
         k = rng.integers(len(pieces), size=N_RIDGE)
         t = rng.uniform(size=(N_RIDGE, 1))
-        ridge = pieces[k, :2] + t * (pieces[k, 2:] - pieces[k, :2]) + rng.normal(scale=0.3, size=(N_RIDGE, 2))
+        ridge = (pieces[k, :2] + t * (pieces[k, 2:] - pieces[k, :2])
+                 + rng.normal(scale=0.3, size=(N_RIDGE, 2)))
     else:
         ridge = rng.uniform([xmin, ymin], [xmax, ymax], size=(N_RIDGE, 2))
     pts = np.concatenate([uni, ridge]).astype(np.float32).astype(np.float64)
@@ -79,10 +81,12 @@ def main() -> None:
         velocity_rules.append(v_rules[changed])
         offsets.append(offsets[-1] + len(pts))
         print(f"{label}: {len(pts)} points, the floor changes {len(changed)}")
-    np.savez_compressed(OUT, labels=np.array(labels), offsets=np.array(offsets), points=np.concatenate(points),
+    np.savez_compressed(OUT, labels=np.array(labels), offsets=np.array(offsets),
+                        points=np.concatenate(points),
                         velocity=np.concatenate(velocity), weights=np.concatenate(weights),
                         weight_names=np.array(["avoid", "goal", "drift", "shift"]),
-                        floored=np.concatenate(floored), velocity_rules=np.concatenate(velocity_rules))
+                        floored=np.concatenate(floored),
+                        velocity_rules=np.concatenate(velocity_rules))
     print(f"wrote {OUT} ({OUT.stat().st_size / 1e6:.2f} MB)")
 
 

@@ -10,7 +10,8 @@ import fuzzy_gym
 from fuzzy_gym import ScenarioError
 from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
-INFO_KEYS = {"is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards", "events"}
+INFO_KEYS = {"is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards",
+             "events"}
 
 
 @pytest.mark.parametrize(
@@ -69,13 +70,16 @@ def test_types_and_info_keys_at_reset_and_step():
 
 
 def test_observation_layout(make_world):
-    env = gym.make("FuzzyNav-v0", n_beams=4, scenario=make_world(start=(2, 2, np.pi / 2), goal=(6, 5)))
+    env = gym.make("FuzzyNav-v0", n_beams=4,
+                   scenario=make_world(start=(2, 2, np.pi / 2), goal=(6, 5)))
     obs, info = env.reset(seed=0)
     assert obs.shape == (9,)
     assert obs[4] == pytest.approx(5.0 / np.hypot(10, 10))  # distance / arena diagonal
-    # goal at bearing atan2(3, 4) in the world; heading pi/2 -> robot-frame bearing atan2(3, 4) - pi/2
+    # goal at bearing atan2(3, 4) in the world; heading pi/2 -> robot-frame bearing
+    # atan2(3, 4) - pi/2
     bearing = np.arctan2(3, 4) - np.pi / 2
-    assert obs[5] == pytest.approx(np.cos(bearing), abs=1e-6) and obs[6] == pytest.approx(np.sin(bearing), abs=1e-6)
+    assert (obs[5] == pytest.approx(np.cos(bearing), abs=1e-6)
+            and obs[6] == pytest.approx(np.sin(bearing), abs=1e-6))
     assert obs[7] == 0.0 and obs[8] == 0.0
     assert info["distance_to_goal"] == pytest.approx(5.0)
     assert info["clearance"] == pytest.approx(2.0 - 0.2)
@@ -83,7 +87,8 @@ def test_observation_layout(make_world):
     u = env.unwrapped
     # acceleration limits: 2 m/s^2 * 0.1 s and 8 rad/s^2 * 0.1 s
     assert u.robot_velocity == pytest.approx((0.2, -0.8))
-    assert obs[7] == pytest.approx(0.2 / u.max_speed) and obs[8] == pytest.approx(-0.8 / u.max_turn_rate)
+    assert (obs[7] == pytest.approx(0.2 / u.max_speed)
+            and obs[8] == pytest.approx(-0.8 / u.max_turn_rate))
 
 
 def test_public_state(make_world):
@@ -135,7 +140,8 @@ def test_add_obstacle_keeps_clear_of_robot_and_goal():
     gx, gy = env.unwrapped.scenario.goal
     for cx, cy, what in ((x, y, "the robot"), (gx, gy, "the goal"), (x + 1.25, y, "the robot")):
         with pytest.raises(ScenarioError, match=what):  # covering it, or 0.05 m from it
-            env.unwrapped.add_obstacle([[cx - 1.2, cy - 1], [cx + 1, cy - 1], [cx + 1, cy + 1], [cx - 1.2, cy + 1]])
+            env.unwrapped.add_obstacle([[cx - 1.2, cy - 1], [cx + 1, cy - 1], [cx + 1, cy + 1],
+                                        [cx - 1.2, cy + 1]])
     assert len(env.unwrapped.obstacles) == len(env.unwrapped.scenario.obstacles)
 
 
@@ -174,10 +180,12 @@ def test_random_map_kwargs():
 
 def test_goal_env_compute_reward_matches_sparse_step_reward():
     env = gym.make("FuzzyNavGoal-v0", scenario={
-        "name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0]}, "goal": [5, 5]})
+        "name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0]},
+        "goal": [5, 5]})
     obs, info = env.reset(seed=0)
     assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
-    assert obs["achieved_goal"] == pytest.approx([2, 5]) and obs["desired_goal"] == pytest.approx([5, 5])
+    assert (obs["achieved_goal"] == pytest.approx([2, 5])
+            and obs["desired_goal"] == pytest.approx([5, 5]))
     compute = env.unwrapped.compute_reward
     rewards = []
     for _ in range(60):
@@ -211,7 +219,8 @@ def test_her_replay_buffer_smoke():
     assert model.replay_buffer.size() > 0
 
 
-@pytest.mark.parametrize("action", [[1.0, 0.0, 0.5], ["1", "0"], np.zeros((1, 2)), 0.5, [True, False], None])
+@pytest.mark.parametrize("action",
+                         [[1.0, 0.0, 0.5], ["1", "0"], np.zeros((1, 2)), 0.5, [True, False], None])
 def test_malformed_actions_are_refused_by_name(action):
     env = FuzzyNavEnv()
     env.reset(seed=0)
@@ -225,7 +234,8 @@ def test_malformed_actions_are_refused_by_name(action):
 
 def test_success_bonus_is_paid_once():
     # stepping on after termination, still at the goal, pays no second bonus
-    scenario = dict(name="near", arena=[0, 0, 10, 10], robot=dict(radius=0.2, start=[5.0, 5.0, 0.0]),
+    scenario = dict(name="near", arena=[0, 0, 10, 10],
+                    robot=dict(radius=0.2, start=[5.0, 5.0, 0.0]),
                     goal=[5.05, 5.0], goal_tolerance=0.3)
     far = dict(scenario, robot=dict(radius=0.2, start=[4.0, 5.0, 0.0]))
     env = FuzzyNavEnv(scenario=far)
@@ -249,7 +259,8 @@ def test_goal_env_observation_holds_nothing_of_the_goal_so_hindsight_relabelling
     world = {"name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0.0]},
              "obstacles": [[[6, 1], [7, 1], [7, 3], [6, 3]]]}
     env_a = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [8, 8]})
-    env_b = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [4.0, 5.1]})  # a goal passed on the way
+    # a goal passed on the way
+    env_b = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [4.0, 5.1]})
     obs_a, _ = env_a.reset(seed=0)
     obs_b, _ = env_b.reset(seed=0)
     assert obs_a["observation"].shape == (env_a.unwrapped.n_beams + 4,)

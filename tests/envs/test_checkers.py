@@ -66,7 +66,8 @@ def test_collisions_are_deterministic_too():
     box = {"name": "box", "arena": [0, 0, 3, 3], "robot": {"radius": 0.2, "start": [1.5, 1.5, 0.0]},
            "goal": [2.5, 2.5], "obstacles": [[[0.8, 0.4], [1.2, 0.4], [1.0, 0.9]]]}
     kw = {"scenario": box, "collision": "penalize", "max_speed": 2.0}
-    a, b = _rollout("FuzzyNav-v0", seed=3, n=400, **kw), _rollout("FuzzyNav-v0", seed=3, n=400, **kw)
+    a, b = (_rollout("FuzzyNav-v0", seed=3, n=400, **kw),
+            _rollout("FuzzyNav-v0", seed=3, n=400, **kw))
     assert sum(s[4]["collision"] for s in a if len(s) == 5) > 10
     for x, y in zip(a, b, strict=True):
         assert data_equivalence(x, y, exact=True)

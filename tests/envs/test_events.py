@@ -21,7 +21,8 @@ WALL = [[10, 4], [10.4, 4], [10.4, 16], [10, 16]]  # across the way from (2, 10)
 
 def _scenario(events, obstacles=()):
     return {"name": "ev", "arena": [0, 0, 20, 20], "robot": {"radius": 0.2, "start": [2, 10, 0]},
-            "goal": [18, 10], "obstacles": [list(map(list, o)) for o in obstacles], "events": events}
+            "goal": [18, 10], "obstacles": [list(map(list, o)) for o in obstacles],
+            "events": events}
 
 
 def _drive(env, steps, action=(1.0, 0.0)):
@@ -54,7 +55,8 @@ def test_events_fire_at_their_step_and_their_distance():
     # the step the wall fired is the first with the centre within 3 m of it (x >= 7)
     x = env.unwrapped.robot_pose[0]
     assert 7.0 <= x < 7.0 + 0.1 + 1e-9
-    assert [o.tolist() for o in env.unwrapped.obstacles] == [[[2, 16], [6, 16], [6, 16.4], [2, 16.4]], WALL]
+    assert ([o.tolist() for o in env.unwrapped.obstacles]
+            == [[[2, 16], [6, 16], [6, 16.4], [2, 16.4]], WALL])
     # the lidar sees the wall in the observation of that step: the beam ahead reads 10 - x
     assert env.unwrapped.lidar_ranges[0] == pytest.approx(10.0 - x, abs=1e-6)
 
@@ -98,10 +100,11 @@ def test_an_event_on_the_robot_waits_until_it_is_clear():
 
 def test_an_event_that_would_close_every_way_ends_the_episode_truncated():
     # a ring around the goal with its door open; the door's event fires at step 3
-    ring = [[14, 6], [18.6, 6], [18.6, 14], [14, 14], [14, 10.6], [14.4, 10.6], [14.4, 13.6], [18.2, 13.6],
-            [18.2, 6.4], [14.4, 6.4], [14.4, 9.4], [14, 9.4]]
+    ring = [[14, 6], [18.6, 6], [18.6, 14], [14, 14], [14, 10.6], [14.4, 10.6], [14.4, 13.6],
+            [18.2, 13.6], [18.2, 6.4], [14.4, 6.4], [14.4, 9.4], [14, 9.4]]
     door = [[14, 9.42], [14.4, 9.42], [14.4, 10.58], [14, 10.58]]
-    env = gym.make("FuzzyNav-v0", scenario={**_scenario([{"add": door, "at_step": 3}], [ring]), "goal": [16, 10]})
+    env = gym.make("FuzzyNav-v0",
+                   scenario={**_scenario([{"add": door, "at_step": 3}], [ring]), "goal": [16, 10]})
     env.reset(seed=0)
     _, info = _drive(env, 10)
     assert info["event_refused"].startswith("events[0]: would close every way from the robot")
@@ -110,14 +113,17 @@ def test_an_event_that_would_close_every_way_ends_the_episode_truncated():
 
 @pytest.mark.parametrize(("events", "field", "words"), [
     ([{"add": WALL}], "events[0]", "needs a trigger"),
-    ([{"add": WALL, "at_step": 3, "when_near": 1.0}], "events[0].when_near", "one trigger per event"),
-    ([{"add": WALL, "at_step": 2}, {"add": WALL, "at_step": -1}], "events[1].at_step", "integer >= 0"),
+    ([{"add": WALL, "at_step": 3, "when_near": 1.0}], "events[0].when_near",
+     "one trigger per event"),
+    ([{"add": WALL, "at_step": 2}, {"add": WALL, "at_step": -1}], "events[1].at_step",
+     "integer >= 0"),
     ([{"add": WALL, "at_step": 1.5}], "events[0].at_step", "integer >= 0"),
     ([{"add": WALL, "when_near": "x"}], "events[0].when_near", "expected a number"),
     ([{"add": [[0, 0], [1, 1], [0, 1], [1, 0]], "at_step": 1}], "events[0].add", "crosses itself"),
     ([{"at_step": 1}], "events[0].add", "required key is missing"),
     ([{"add": WALL, "at_step": 1, "colour": "red"}], "events[0].colour", "unknown key"),
-    ([{"add": [[17, 9], [19, 9], [19, 11], [17, 11]], "at_step": 1}], "events[0].add", "covers the goal"),
+    ([{"add": [[17, 9], [19, 9], [19, 11], [17, 11]], "at_step": 1}], "events[0].add",
+     "covers the goal"),
     ({"add": WALL}, "events", "expected a list"),
 ])
 def test_bad_events_are_refused_by_name(events, field, words):
@@ -128,28 +134,34 @@ def test_bad_events_are_refused_by_name(events, field, words):
 
 def test_validate_names_the_event(tmp_path, capsys):
     path = tmp_path / "bad.yaml"
-    path.write_text("name: x\narena: [0, 0, 20, 20]\nrobot: {radius: 0.2, start: [2, 10, 0]}\ngoal: [18, 10]\n"
+    path.write_text("name: x\narena: [0, 0, 20, 20]\nrobot: {radius: 0.2, start: [2, 10, 0]}\n"
+                    "goal: [18, 10]\n"
                     "events:\n  - {add: [[9, 4], [9.4, 4], [9.4, 8], [9, 8]], when_near: 3.0}\n"
                     "  - {add: [[2, 12], [6, 12], [6, 12.4], [2, 12.4]], at_step: 150}\n"
                     "  - {add: [[2, 14], [6, 14], [6, 14.4], [2, 14.4]], at_step: -3}\n")
     assert main(["validate", str(path)]) == 2
-    assert capsys.readouterr().err == f"error: {path}: events[2].at_step: expected an integer >= 0, got -3\n"
+    assert (capsys.readouterr().err
+            == f"error: {path}: events[2].at_step: expected an integer >= 0, got -3\n")
 
 
 def test_a_scenario_with_events_round_trips():
     s = load_scenario(_scenario([{"add": WALL, "when_near": 3.0}, {"add": WALL, "at_step": 7}]))
-    assert load_scenario(s.to_dict()) == s and s.events[1].at_step == 7 and s.events[0].when_near == 3.0
+    assert (load_scenario(s.to_dict()) == s and s.events[1].at_step == 7
+            and s.events[0].when_near == 3.0)
 
 
 def test_generated_events_block_the_route_and_leave_the_goal_reachable():
     for seed in range(12):
         plain, s = generate_scenario(seed), generate_scenario(seed, n_events=(1, 3))
-        assert (plain.obstacles, plain.start, plain.goal) == (s.obstacles, s.start, s.goal)  # same map
+        # same map
+        assert (plain.obstacles, plain.start, plain.goal) == (s.obstacles, s.start, s.goal)
         assert 1 <= len(s.events) <= 3
         walls = [e.add for e in s.events]
-        assert connected(free_space(s.arena, [*s.obstacles, *walls], s.robot_radius), s.start[:2], s.goal)
+        assert connected(free_space(s.arena, [*s.obstacles, *walls], s.robot_radius), s.start[:2],
+                         s.goal)
         for e in s.events:
-            assert e.when_near == 3.0 and Polygon(e.add).distance(Point(*s.start[:2])) > 3.0 + s.robot_radius
+            assert (e.when_near == 3.0
+                    and Polygon(e.add).distance(Point(*s.start[:2])) > 3.0 + s.robot_radius)
     # the first wall lies across the straight-line-free route: the start's way is longer with it
     from agents.oracle import optimal_length
 
@@ -178,7 +190,8 @@ def test_fuzzy_planner_reaches_the_goal_when_obstacles_appear(name):
 
 def test_events_at_reset_that_close_every_way_are_refused_at_load():
     wall = [[10, 0.01], [10.4, 0.01], [10.4, 19.99], [10, 19.99]]  # 1 cm from the walls: closed
-    with pytest.raises(ScenarioError, match=r"^events\[0\].add: the events at step 0 close every way"):
+    with pytest.raises(ScenarioError,
+                       match=r"^events\[0\].add: the events at step 0 close every way"):
         load_scenario(_scenario([{"add": wall, "at_step": 0}]))
     load_scenario(_scenario([{"add": wall, "at_step": 1}]))  # later: the robot's place decides then
 

@@ -12,9 +12,11 @@ from fuzzy_gym.geometry import SegmentScene, convex_parts, point_segment_distanc
 
 
 def test_range_to_a_known_wall(make_world):
-    # box face at x = 6; robot at x = 2.3 facing +x; 8 beams -> beam 0 ahead, beam 2 up (+y), beam 4 back
+    # box face at x = 6; robot at x = 2.3 facing +x; 8 beams -> beam 0 ahead, beam 2 up (+y),
+    # beam 4 back
     env = gym.make("FuzzyNav-v0", n_beams=8, lidar_range=8.0,
-                   scenario=make_world([[[6, 3], [7, 3], [7, 7.5], [6, 7.5]]], start=(2.3, 5.2, 0.0)))
+                   scenario=make_world([[[6, 3], [7, 3], [7, 7.5], [6, 7.5]]],
+                                       start=(2.3, 5.2, 0.0)))
     obs, _ = env.reset(seed=0)
     r = env.unwrapped.lidar_ranges
     assert r[0] == pytest.approx(6.0 - 2.3, abs=1e-6)
@@ -65,14 +67,16 @@ def test_scene_agrees_with_ray_cast_and_distances(name):
         checked += 1
         h = rng.uniform(-4, 4)
         ranges, nearest = scene.scan(x, y, h)
-        np.testing.assert_allclose(ranges, ray_cast(np.array([x, y]), angles + h, all_edges, 5.0), atol=1e-9)
-        assert nearest == pytest.approx(point_segment_distance(np.array([x, y]), all_edges)[0].min(), abs=1e-9)
+        np.testing.assert_allclose(ranges, ray_cast(np.array([x, y]), angles + h, all_edges, 5.0),
+                                   atol=1e-9)
+        assert nearest == pytest.approx(
+            point_segment_distance(np.array([x, y]), all_edges)[0].min(), abs=1e-9)
 
 
 def test_scene_handles_a_robot_on_an_edge_line(make_world):
     # the robot centre on the line of two box edges, beams parallel to them: no division by zero
-    scene = SegmentScene([np.array([[5.0, 4.0], [7.0, 4.0], [7.0, 6.0], [5.0, 6.0]])], (0, 0, 10, 10),
-                         np.linspace(0, 2 * np.pi, 8, endpoint=False), 10.0)
+    scene = SegmentScene([np.array([[5.0, 4.0], [7.0, 4.0], [7.0, 6.0], [5.0, 6.0]])],
+                         (0, 0, 10, 10), np.linspace(0, 2 * np.pi, 8, endpoint=False), 10.0)
     with np.errstate(all="raise"):
         ranges, nearest = scene.scan(2.0, 4.0, 0.0)
     assert ranges[0] == pytest.approx(3.0) and nearest == pytest.approx(2.0)  # left wall
@@ -83,7 +87,8 @@ def test_add_obstacle_is_seen_at_once(make_world):
     env.reset(seed=0)
     assert env.unwrapped.lidar_ranges[0] == pytest.approx(8.0)
     # concave C opening away from the robot: its outer face at x = 4.5
-    env.unwrapped.add_obstacle([[4.5, 4], [6, 4], [6, 4.3], [4.8, 4.3], [4.8, 5.7], [6, 5.7], [6, 6], [4.5, 6]])
+    env.unwrapped.add_obstacle([[4.5, 4], [6, 4], [6, 4.3], [4.8, 4.3], [4.8, 5.7], [6, 5.7],
+                                [6, 6], [4.5, 6]])
     assert env.unwrapped.lidar_ranges[0] == pytest.approx(2.5, abs=1e-6)
     obs, *_ = env.step(np.zeros(2, dtype=np.float32))
     assert obs[0] == pytest.approx(0.25, abs=1e-6)

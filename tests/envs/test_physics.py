@@ -96,7 +96,8 @@ def test_unicycle_has_no_sideways_slip(make_world):
 def test_concave_pocket_is_not_its_hull(make_world):
     # a U opening west: pocket x 6 .. 11.4, y 6.6 .. 13.4; its hull is the box 6..12 x 6..14
     u = [[6, 6], [12, 6], [12, 14], [6, 14], [6, 13.4], [11.4, 13.4], [11.4, 6.6], [6, 6.6]]
-    env = gym.make("FuzzyNav-v0", scenario=make_world([u], start=(7, 10, 0), goal=(17, 10), arena=(0, 0, 20, 20)))
+    env = gym.make("FuzzyNav-v0",
+                   scenario=make_world([u], start=(7, 10, 0), goal=(17, 10), arena=(0, 0, 20, 20)))
     _, info = env.reset(seed=0)
     assert info["clearance"] == pytest.approx(3.4 - 0.2)  # inside the hull, yet free
     results = drive(env)
@@ -151,7 +152,8 @@ def test_extreme_limits_do_not_push_the_robot_through_a_wall(make_world):
     # the reproduction of the reliability issue: max_accel 1000 drove the robot out of the arena
     # (x = 29.96 after 100 steps, no contact flagged); the motor now never outforces a contact
     for accel in (1000.0, 1e4):
-        env = gym.make("FuzzyNav-v0", scenario=make_world(arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
+        env = gym.make("FuzzyNav-v0",
+                       scenario=make_world(arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
                        max_speed=2.0, max_accel=accel, collision="penalize")
         env.reset(seed=0)
         flagged = False
@@ -171,9 +173,11 @@ except ImportError:  # hypothesis is a dev extra
 
 if given is not None:
 
-    @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-    @given(max_speed=st.floats(0.05, 10.0), max_accel=st.floats(0.05, 1e5), max_turn_rate=st.floats(0.05, 500.0),
-           max_angular_accel=st.floats(0.05, 1e5), dt=st.floats(0.01, 0.5), turn=st.floats(-1.0, 1.0),
+    @settings(max_examples=40, deadline=None,
+              suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(max_speed=st.floats(0.05, 10.0), max_accel=st.floats(0.05, 1e5),
+           max_turn_rate=st.floats(0.05, 500.0), max_angular_accel=st.floats(0.05, 1e5),
+           dt=st.floats(0.01, 0.5), turn=st.floats(-1.0, 1.0),
            thickness=st.floats(0.02, 0.5), corner=st.booleans())
     def test_no_setting_lets_the_robot_into_a_wall(make_world, max_speed, max_accel, max_turn_rate,
                                                     max_angular_accel, dt, turn, thickness, corner):
@@ -183,10 +187,12 @@ if given is not None:
         wall = [[11.0, 5.0], [11.0 + thickness, 5.0], [11.0 + thickness, 15.0], [11.0, 15.0]]
         obstacles = [wall]
         if corner:
-            obstacles.append([[6.0, 11.0], [11.0, 11.0], [11.0, 11.0 + thickness], [6.0, 11.0 + thickness]])
+            obstacles.append([[6.0, 11.0], [11.0, 11.0], [11.0, 11.0 + thickness],
+                              [6.0, 11.0 + thickness]])
         arena = (0.0, 0.0, 20.0, 20.0)
         try:
-            env = gym.make("FuzzyNav-v0", scenario=make_world(obstacles, arena=arena, start=(10, 10, 0), goal=(3, 3)),
+            env = gym.make("FuzzyNav-v0", scenario=make_world(obstacles, arena=arena,
+                                                              start=(10, 10, 0), goal=(3, 3)),
                            max_speed=max_speed, max_accel=max_accel, max_turn_rate=max_turn_rate,
                            max_angular_accel=max_angular_accel, dt=dt, collision="penalize")
             env.reset(seed=0)
@@ -200,7 +206,8 @@ if given is not None:
             flagged |= info["collision"]
             x, y, _ = env.unwrapped.robot_pose
             depth, inside = _penetration(x, y, polygons, arena, 0.2)
-            assert not inside, f"centre at ({x:.3f}, {y:.3f}) inside an obstacle or outside the arena"
+            assert not inside, (f"centre at ({x:.3f}, {y:.3f}) inside an obstacle or outside "
+                                "the arena")
             assert depth <= 0.1 * 0.2, f"{depth:.3f} m into a wall (contact flagged: {flagged})"
 
 
@@ -208,7 +215,8 @@ def test_push_out_at_a_corner_on_the_line_of_an_edge(make_world):
     # the centre runs exactly along the line of the box's top edge into its corner: Chipmunk's
     # contact normal is wrong there (a full radius sideways); the push-out measures the corner
     box = [[11.0, 5.0], [12.0, 5.0], [12.0, 10.0], [11.0, 10.0]]
-    env = gym.make("FuzzyNav-v0", scenario=make_world([box], arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
+    env = gym.make("FuzzyNav-v0",
+                   scenario=make_world([box], arena=(0, 0, 20, 20), start=(10, 10, 0), goal=(3, 3)),
                    collision="penalize")
     env.reset(seed=0)
     import shapely
@@ -218,17 +226,21 @@ def test_push_out_at_a_corner_on_the_line_of_an_edge(make_world):
         env.step(FORWARD)
         x, y, _ = env.unwrapped.robot_pose
         ys.append(y)
-        assert poly.exterior.distance(shapely.Point(x, y)) >= 0.2 - 2e-3 and not poly.covers(shapely.Point(x, y))
+        assert (poly.exterior.distance(shapely.Point(x, y)) >= 0.2 - 2e-3
+                and not poly.covers(shapely.Point(x, y)))
     # no jump sideways (it was a full radius in one physics step); round the corner, frictionless
     assert max(abs(np.diff([10.0, *ys]))) < 0.05
 
 
 def test_push_out_at_a_seam_pushes_once(make_world):
     # two boxes sharing the edge x = 10: the disc driven down onto the seam rests on their top
-    left, right = [[9.0, 5.0], [10.0, 5.0], [10.0, 9.0], [9.0, 9.0]], [[10.0, 5.0], [11.0, 5.0], [11.0, 9.0], [10.0, 9.0]]
-    env = gym.make("FuzzyNav-v0", scenario=make_world([left, right], arena=(0, 0, 20, 20), start=(10, 10.5, -np.pi / 2),
-                                                      goal=(3, 3)), collision="penalize", max_accel=50.0)
+    left, right = ([[9.0, 5.0], [10.0, 5.0], [10.0, 9.0], [9.0, 9.0]],
+                   [[10.0, 5.0], [11.0, 5.0], [11.0, 9.0], [10.0, 9.0]])
+    env = gym.make("FuzzyNav-v0", scenario=make_world([left, right], arena=(0, 0, 20, 20),
+                                                      start=(10, 10.5, -np.pi / 2), goal=(3, 3)),
+                   collision="penalize", max_accel=50.0)
     env.reset(seed=0)
     for _ in range(30):
         env.step(FORWARD)
-    assert env.unwrapped.robot_pose[1] == pytest.approx(9.0 + 0.2, abs=5e-3)  # not pushed out twice (0.04 m)
+    # not pushed out twice (0.04 m)
+    assert env.unwrapped.robot_pose[1] == pytest.approx(9.0 + 0.2, abs=5e-3)

@@ -13,7 +13,8 @@ from fuzzy_gym.envs import ENTRY_POINT, env_ids, register_envs, scenario_env_id
 
 
 def test_core_ids_registered():
-    for env_id in ("FuzzyNav-v0", "FuzzyNav-Random-v0", "FuzzyNavGoal-v0", "FuzzyNav-UTrap-v0", "FuzzyNav-Indoor-v0"):
+    for env_id in ("FuzzyNav-v0", "FuzzyNav-Random-v0", "FuzzyNavGoal-v0", "FuzzyNav-UTrap-v0",
+                   "FuzzyNav-Indoor-v0"):
         assert env_id in gym.envs.registry
         assert gym.spec(env_id).entry_point == ENTRY_POINT
         # the scenario's max_steps rules, but for the goal id's episodes for HER
@@ -34,8 +35,8 @@ def test_one_id_per_bundled_scenario():
 
 @pytest.mark.parametrize(
     "name, env_id",
-    [("u_trap", "FuzzyNav-UTrap-v0"), ("indoor", "FuzzyNav-Indoor-v0"), ("fig9_s1", "FuzzyNav-Fig9S1-v0"),
-     ("narrow_gap", "FuzzyNav-NarrowGap-v0")],
+    [("u_trap", "FuzzyNav-UTrap-v0"), ("indoor", "FuzzyNav-Indoor-v0"),
+     ("fig9_s1", "FuzzyNav-Fig9S1-v0"), ("narrow_gap", "FuzzyNav-NarrowGap-v0")],
 )
 def test_scenario_env_id(name, env_id):
     assert scenario_env_id(name) == env_id
@@ -51,7 +52,8 @@ def test_register_is_idempotent():
 
 
 def test_kwargs_pass_through_make():
-    env = gym.make("FuzzyNav-v0", scenario="u_trap", n_beams=8, reward_type="sparse", obs_type="goal")
+    env = gym.make("FuzzyNav-v0", scenario="u_trap", n_beams=8, reward_type="sparse",
+                   obs_type="goal")
     u = env.unwrapped
     assert u.scenario.name == "u_trap" and u.n_beams == 8 and u.reward_type == "sparse"
     assert env.observation_space["observation"].shape == (12,)  # 8 beams, heading cos/sin, v, w

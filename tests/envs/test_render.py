@@ -24,7 +24,8 @@ def test_rgb_array_frames():
 
 def test_frame_shows_the_obstacles(make_world):
     env = gym.make("FuzzyNav-v0", render_mode="rgb_array",
-                   scenario=make_world([[[4, 4], [6, 4], [6, 6], [4, 6]]], start=(1, 1, 0), goal=(9, 9)))
+                   scenario=make_world([[[4, 4], [6, 4], [6, 6], [4, 6]]], start=(1, 1, 0),
+                                       goal=(9, 9)))
     env.reset(seed=0)
     frame = env.render()
     h, w, _ = frame.shape
@@ -51,7 +52,8 @@ def test_no_render_mode_warns():
 
 def test_pygame_not_imported_by_the_env():
     code = ("import sys, gymnasium as gym\n"
-            "env = gym.make('fuzzy_gym:FuzzyNav-v0'); env.reset(seed=0); env.step(env.action_space.sample())\n"
+            "env = gym.make('fuzzy_gym:FuzzyNav-v0'); env.reset(seed=0); "
+            "env.step(env.action_space.sample())\n"
             "import fuzzy_gym.render\n"
             "print('pygame' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -40,7 +40,8 @@ def test_sb3_subproc_vec_env():
         obs = venv.reset()
         assert obs.shape == (2, 37)
         for _ in range(20):
-            obs, rewards, dones, infos = venv.step(np.stack([venv.action_space.sample() for _ in range(2)]))
+            obs, rewards, dones, infos = venv.step(np.stack([venv.action_space.sample()
+                                                             for _ in range(2)]))
         assert rewards.shape == (2,) and len(infos) == 2 and "distance_to_goal" in infos[0]
         assert venv.env_method("add_obstacle", [[9, 9], [10, 9], [10, 10]], indices=[0]) == [None]
     finally:

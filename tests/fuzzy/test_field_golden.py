@@ -37,8 +37,9 @@ def test_field_matches_the_recorded_field(i):
     bad = np.flatnonzero(np.abs(got - want).max(axis=1) > 1e-9)
     allowed = EXCEPTIONS.get(label, {})
     unexpected = [int(k) for k in bad if int(k) not in allowed]
-    assert not unexpected, (f"{label}: {len(unexpected)} of {len(pts)} points differ, first {unexpected[:5]}: "
-                            f"got {got[unexpected[0]].tolist()}, recorded {want[unexpected[0]].tolist()}")
+    assert not unexpected, (f"{label}: {len(unexpected)} of {len(pts)} points differ, first "
+                            f"{unexpected[:5]}: got {got[unexpected[0]].tolist()}, recorded "
+                            f"{want[unexpected[0]].tolist()}")
     assert len(pts) >= 1500
 
 
@@ -54,5 +55,6 @@ def test_rules_alone_match_the_recorded_rules_field(i):
     floored = GOLDEN["floored"][(GOLDEN["floored"] >= lo) & (GOLDEN["floored"] < hi)]
     want[floored - lo] = GOLDEN["velocity_rules"][np.searchsorted(GOLDEN["floored"], floored)]
     bad = np.flatnonzero(np.abs(planner.velocity(pts) - want).max(axis=1) > 1e-9)
-    assert not len(bad), f"{label}: {len(bad)} of {len(pts)} points differ, first {bad[:5].tolist()}"
+    assert not len(bad), (f"{label}: {len(bad)} of {len(pts)} points differ, first "
+                          f"{bad[:5].tolist()}")
     assert 0 < len(floored) < 0.2 * len(pts)  # the floor acts at some points, not most

@@ -12,7 +12,8 @@ from fuzzy_gym.fuzzy.convergence import convergence_map
 
 
 def _map(name, goal, obstacles, arena=(0, 0, 20, 20)):
-    return load_scenario({"name": name, "arena": list(arena), "robot": {"radius": 0.2, "start": [1.0, 1.0, 0.0]},
+    return load_scenario({"name": name, "arena": list(arena),
+                          "robot": {"radius": 0.2, "start": [1.0, 1.0, 0.0]},
                           "goal": goal, "obstacles": obstacles})
 
 
@@ -23,17 +24,20 @@ def _rect(x0, y0, x1, y1):
 # Maps of the hunter's families (rounded to 2 decimals), with starts where the rules of eqs.
 # 13-16 alone (guide_floor=0) hold the robot: "sink" ends slower than v_att / 4, "cycle" at speed.
 RULE_STALLS = {
-    # the back of a C pocket, the goal inside: Rule IV pulls through the back wall, Rule I pushes off
+    # the back of a C pocket, the goal inside: Rule IV pulls through the back wall, Rule I
+    # pushes off
     "c_pocket_back": (
         [10.686, 16.769],
-        [[[8.79, 17.37], [8.71, 16.19], [12.57, 15.94], [12.64, 17.13], [12.42, 17.14], [12.46, 17.7], [13.24, 17.65],
-          [13.09, 15.35], [8.12, 15.66], [8.27, 17.97], [9.05, 17.92], [9.01, 17.36]]],
+        [[[8.79, 17.37], [8.71, 16.19], [12.57, 15.94], [12.64, 17.13], [12.42, 17.14],
+          [12.46, 17.7], [13.24, 17.65], [13.09, 15.35], [8.12, 15.66], [8.27, 17.97],
+          [9.05, 17.92], [9.01, 17.36]]],
         {"sink": [10.25, 10.75], "cycle": [9.75, 11.25]}),
     # a closed room with one door facing away, the goal inside: the robot circles behind the room
     "room_with_door": (
         [8.572, 13.818],
-        [[[7.77, 18.53], [6.22, 13.47], [11.29, 11.92], [12.83, 16.99], [11.29, 17.46], [11.42, 17.88], [13.39, 17.28],
-          [11.58, 11.37], [5.67, 13.17], [7.47, 19.08], [10.39, 18.19], [10.26, 17.77]]],
+        [[[7.77, 18.53], [6.22, 13.47], [11.29, 11.92], [12.83, 16.99], [11.29, 17.46],
+          [11.42, 17.88], [13.39, 17.28], [11.58, 11.37], [5.67, 13.17], [7.47, 19.08],
+          [10.39, 18.19], [10.26, 17.77]]],
         {"sink": [7.25, 7.25], "cycle": [6.75, 8.25]}),
     # a channel between two walls, the goal inside: outside it every rule's weight is zero (v = 0),
     # or Rule IV alone drives into the wall
@@ -44,10 +48,10 @@ RULE_STALLS = {
     # a U inside a U, mouths opposite: held at the inner U's back by Rule I against a drift
     "nested_u": (
         [10.01, 11.148],
-        [[[8.83, 11.17], [9.61, 10.04], [11.23, 11.15], [11.29, 11.07], [9.59, 9.89], [8.68, 11.2], [10.39, 12.38],
-          [10.45, 12.29]],
-         [[10.83, 14.54], [13.47, 10.7], [9.24, 7.78], [9.18, 7.87], [13.33, 10.73], [10.8, 14.4], [6.65, 11.53],
-          [6.59, 11.62]]],
+        [[[8.83, 11.17], [9.61, 10.04], [11.23, 11.15], [11.29, 11.07], [9.59, 9.89], [8.68, 11.2],
+          [10.39, 12.38], [10.45, 12.29]],
+         [[10.83, 14.54], [13.47, 10.7], [9.24, 7.78], [9.18, 7.87], [13.33, 10.73], [10.8, 14.4],
+          [6.65, 11.53], [6.59, 11.62]]],
         {"sink": [11.75, 7.25]}),
     # the outer corner of an L whose inner corner holds the goal
     "l_corner": (
@@ -71,7 +75,8 @@ def test_rule_stall_classes_reach_the_goal_with_the_floor(name):
     assert len(rules_only.starts) == len(pts) and not rules_only.reached.any(), \
         f"{name}: the rules alone no longer stall here (the witness is stale)"
     guided = convergence_map(FuzzyPlanner.from_scenario(s), s, starts=pts)
-    assert guided.reached.all() and not guided.collided.any(), f"{name}: {guided.ends[~guided.reached]}"
+    assert guided.reached.all() and not guided.collided.any(), \
+        f"{name}: {guided.ends[~guided.reached]}"
 
 
 def test_eq_tail_balance_in_clutter():
@@ -115,7 +120,8 @@ def test_guide_points_at_the_goal_in_sight_and_round_a_wall_otherwise():
     s = _map("wall", [10, 13], [_rect(4, 9.7, 16, 10.3)])
     planner = FuzzyPlanner.from_scenario(s)
     g, _ = planner.guide(np.array([[12.0, 15.0], [10.0, 7.0]]))
-    np.testing.assert_allclose(g[0], np.array([-2.0, -2.0]) / np.hypot(2, 2), atol=1e-12)  # the goal itself
+    # the goal itself
+    np.testing.assert_allclose(g[0], np.array([-2.0, -2.0]) / np.hypot(2, 2), atol=1e-12)
     # behind the wall: not through it (the straight way is (0, 1)), toward one of its ends
     assert abs(g[1, 0]) > 0.5 and np.hypot(*g[1]) == pytest.approx(1.0)
 
@@ -155,7 +161,8 @@ def test_guide_floor_validation():
 def test_sight_lines_are_blocked_for_a_robot_smaller_than_the_slack():
     # radius 0.04 with a 1 m sampling: a 5 % slack of the sampling would exceed the radius, and
     # a line through the wall would pass; the slack is at most half the radius
-    s = load_scenario({"name": "tiny", "arena": [0, 0, 20, 20], "robot": {"radius": 0.04, "start": [10, 5, 0]},
+    s = load_scenario({"name": "tiny", "arena": [0, 0, 20, 20],
+                       "robot": {"radius": 0.04, "start": [10, 5, 0]},
                        "goal": [10, 13], "obstacles": [_rect(5, 9.8, 15, 10.2)]})
     g, _ = FuzzyPlanner.from_scenario(s, spacing=1.0).guide(np.array([[10.0, 7.0]]))
     assert g[0, 1] < 0.9  # not straight up through the wall

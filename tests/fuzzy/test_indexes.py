@@ -13,7 +13,8 @@ from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 @pytest.fixture(scope="module")
 def world():
     s = fuzzy_gym.generate_scenario(5, n_obstacles=15)
-    surfaces = SurfaceSet.build([np.asarray(o, float) for o in s.obstacles], s.arena, s.robot_radius)
+    surfaces = SurfaceSet.build([np.asarray(o, float) for o in s.obstacles], s.arena,
+                                s.robot_radius)
     return s, surfaces
 
 
@@ -26,7 +27,8 @@ def test_candidate_grid_is_shapely_dwithin(world, reach):
     ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     x0, y0 = s.arena[0] + ix.ravel() * 0.5, s.arena[1] + iy.ravel() * 0.5
     boxes = shapely.box(x0, y0, x0 + 0.5, y0 + 0.5)
-    cell, geom = shapely.STRtree(surfaces.geometries()).query(boxes, predicate="dwithin", distance=reach)
+    cell, geom = shapely.STRtree(surfaces.geometries()).query(boxes, predicate="dwithin",
+                                                              distance=reach)
     expected = {(int(c), int(g)) for c, g in zip(cell, geom, strict=True)}
     got = {(c, int(g)) for c in range(nx * ny) for g in grid.table[c] if g >= 0}
     assert got == expected
@@ -35,13 +37,15 @@ def test_candidate_grid_is_shapely_dwithin(world, reach):
 def test_nearest_surface_matches_strtree(world):
     s, surfaces = world
     xy = np.random.default_rng(0).uniform(s.arena[:2], s.arena[2:], size=(4000, 2))
-    idx, r = NearestSurface(surfaces, s.arena, reach=1.0)(xy)  # reach small: many points take the fallback
+    # reach small: many points take the fallback
+    idx, r = NearestSurface(surfaces, s.arena, reach=1.0)(xy)
     inp, found = shapely.STRtree(surfaces.geometries()).query_nearest(shapely.points(xy))
     best = np.full(len(xy), np.iinfo(np.int64).max)
     np.minimum.at(best, inp, found)
     d_exact = shapely.distance(shapely.points(xy), surfaces.geometries()[best])
     d_got = shapely.distance(shapely.points(xy), surfaces.geometries()[idx])
-    np.testing.assert_allclose(d_got, d_exact, atol=1e-9)  # same distance (a tie may pick another part)
+    # same distance (a tie may pick another part)
+    np.testing.assert_allclose(d_got, d_exact, atol=1e-9)
     assert (idx == best).mean() > 0.99
     r_check, _ = surfaces.evaluate(xy, idx)
     np.testing.assert_allclose(r, r_check)
@@ -53,7 +57,8 @@ def test_branch_index_distances(world):
     s, _ = world
     p = FuzzyPlanner.from_scenario(s)
     pts = np.random.default_rng(1).uniform(s.arena[:2], s.arena[2:], size=(300, 2))
-    t1 = p.surfaces.evaluate(np.repeat(pts, len(p.surfaces), 0), np.tile(np.arange(len(p.surfaces)), len(pts)))[0]
+    t1 = p.surfaces.evaluate(np.repeat(pts, len(p.surfaces), 0),
+                             np.tile(np.arange(len(p.surfaces)), len(pts)))[0]
     t1 = t1.reshape(len(pts), -1).argmin(1)
     bp, br, dist = p._branches.query(pts, t1)
     tol = 0.05 * p.spacing + 1e-9
@@ -95,7 +100,8 @@ def test_voronoi_from_delaunay_is_shapely_voronoi(world, case):
         gx, gy = np.meshgrid(np.linspace(0, 3, 31), np.linspace(0, 2, 21))
         samples = np.unique(np.c_[gx.ravel(), gy.ravel()], axis=0)
     a, b = voronoi_edges(samples, arena)
-    edges = shapely.voronoi_polygons(shapely.multipoints(samples), only_edges=True, extend_to=shapely.box(*arena))
+    edges = shapely.voronoi_polygons(shapely.multipoints(samples), only_edges=True,
+                                     extend_to=shapely.box(*arena))
     ends = shapely.get_coordinates(shapely.get_parts(edges)).reshape(-1, 2, 2)
     lo, hi = np.array(arena[:2]), np.array(arena[2:])
     inside = np.all((ends > lo) & (ends < hi), axis=(1, 2))

@@ -15,7 +15,8 @@ from fuzzy_gym.fuzzy.field import new_scratch
 
 
 def test_import_compiles_nothing():
-    code = ("import fuzzy_gym\nfrom fuzzy_gym.fuzzy import field, rules\nfrom fuzzy_gym import geometry\n"
+    code = ("import fuzzy_gym\nfrom fuzzy_gym.fuzzy import field, rules\n"
+            "from fuzzy_gym import geometry\n"
             "assert not field.field_batch.signatures and not rules.drift_along_edges.signatures\n"
             "assert not geometry.scan_segments.signatures\nprint('clean')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -27,18 +28,22 @@ X = np.linspace(-3.0, 3.0, 601)
 
 def test_scalar_memberships_equal_the_array_ones():
     sigma = 0.8
-    assert [membership.generalized_surface_at(x, sigma) for x in X] == list(membership.generalized_surface(X, sigma))
+    assert [membership.generalized_surface_at(x, sigma) for x in X] == list(
+        membership.generalized_surface(X, sigma))
     assert [membership.obstacle_membership_at(x, sigma, False) for x in X] == list(
         membership.obstacle_membership(X, sigma))
     # exp(-r): numpy's vectorised exp and libm's may differ in the last bit
     np.testing.assert_allclose([membership.obstacle_membership_at(x, sigma, True) for x in X],
-                               membership.obstacle_membership(X, sigma, membership.exponential), rtol=1e-14)
-    assert [membership.goal_membership_at(abs(x), sigma) for x in X] == list(membership.goal_membership(np.abs(X), sigma))
+                               membership.obstacle_membership(X, sigma, membership.exponential),
+                               rtol=1e-14)
+    assert [membership.goal_membership_at(abs(x), sigma) for x in X] == list(
+        membership.goal_membership(np.abs(X), sigma))
     assert [graph.eq_at(x, 1.0, 2.5, 0.1) for x in X] == list(graph.eq_membership(X, 1.0, 2.5, 0.1))
     assert [graph.eq_at(x, 1.0, 2.5, 0.0) for x in X] == list(graph.eq_membership(X, 1.0))
     assert [graph.gr_at(x, 0.5) for x in X] == list(graph.gr_membership(X, 0.5))
     # values the paper gives: Eq = 1 at equal surfaces, Gr = 1 above, 0 at -width
-    assert graph.eq_at(0.0, 1.0, 2.5, 0.1) == 1.0 and graph.gr_at(-0.5, 0.5) == 0.0 and graph.gr_at(0.2, 0.5) == 1.0
+    assert (graph.eq_at(0.0, 1.0, 2.5, 0.1) == 1.0 and graph.gr_at(-0.5, 0.5) == 0.0
+            and graph.gr_at(0.2, 0.5) == 1.0)
 
 
 def test_scalar_directions_equal_the_array_ones():
@@ -52,7 +57,8 @@ def test_scalar_directions_equal_the_array_ones():
     # eq. 15 keeps surface i on the left: i below (alpha_i up), j above (alpha_j down): moving
     # along -x, the left-hand side is -y, where i is
     assert rules.drift_direction_at(0.0, 1.0, 0.0, -1.0, 1.0) == (-1.0, 0.0)
-    assert rules.unit_at(0.0, 0.0) == (0.0, 0.0) and rules.unit_at(3.0, 4.0) == pytest.approx((0.6, 0.8), abs=1e-15)
+    assert (rules.unit_at(0.0, 0.0) == (0.0, 0.0)
+            and rules.unit_at(3.0, 4.0) == pytest.approx((0.6, 0.8), abs=1e-15))
 
 
 @njit
@@ -88,7 +94,8 @@ def test_threads_give_the_same_field():
     pts = np.random.default_rng(3).uniform(p.arena[:2], p.arena[2:], size=(3000, 2))
     one = p.velocity(pts)
     np.testing.assert_array_equal(p.velocity(pts, threads=2), one)
-    np.testing.assert_array_equal(p.rule_weights(pts, threads=2)["drift"], p.rule_weights(pts)["drift"])
+    np.testing.assert_array_equal(p.rule_weights(pts, threads=2)["drift"],
+                                  p.rule_weights(pts)["drift"])
     with pytest.raises(ValueError, match="threads: must be an integer >= 1"):
         p.velocity(pts, threads=0)
     with pytest.raises(ValueError, match="threads"):
@@ -120,15 +127,17 @@ def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
     g = p._surface_grid
     start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
     items = g.table[g.table >= 0].astype(np.int64)
-    new_start, new_items = prune_candidates(p.surfaces.arrays, start, items, 0.0, 0.0, g.cell, g.shape[1], RIVALS,
-                                            sigma + p.robot_radius)
+    new_start, new_items = prune_candidates(p.surfaces.arrays, start, items, 0.0, 0.0, g.cell,
+                                            g.shape[1], RIVALS, sigma + p.robot_radius)
     assert len(new_items) < 0.9 * len(items)  # it does prune on a big open map
     rng = np.random.default_rng(0)
     pts = rng.uniform(0.0, 63.0, size=(3000, 2))
     ij = np.minimum(np.floor(pts / g.cell).astype(int), np.array(g.shape) - 1)
     for (x, y), (i, j) in zip(pts, ij, strict=True):
         c = i * g.shape[1] + j
-        full, kept = items[start[c]:start[c + 1]], set(new_items[new_start[c]:new_start[c + 1]].tolist())
+        full, kept = (items[start[c]:start[c + 1]],
+                      set(new_items[new_start[c]:new_start[c + 1]].tolist()))
         r, _ = p.surfaces.evaluate(np.tile([x, y], (len(full), 1)), full)
-        must = set(full[np.argsort(r, kind="stable")[:RIVALS]].tolist()) | set(full[r < sigma].tolist())
+        must = (set(full[np.argsort(r, kind="stable")[:RIVALS]].tolist())
+                | set(full[r < sigma].tolist()))
         assert must <= kept

@@ -10,8 +10,8 @@ from fuzzy_gym.fuzzy.limits import MAX_BOUNDARY_SAMPLES, boundary_samples, check
 
 def test_an_arena_beyond_the_area_limit_is_refused_before_any_work():
     # this arena took 33 s and 7.3 GB before it was refused
-    with pytest.raises(ScenarioError, match=r"^arena: 1,000,000 m\^2 is more than the fuzzy planner's limit "
-                                            r"of 250,000 m\^2 .*4,000,000 cells"):
+    with pytest.raises(ScenarioError, match=r"^arena: 1,000,000 m\^2 is more than the fuzzy "
+                                            r"planner's limit of 250,000 m\^2 .*4,000,000 cells"):
         FuzzyPlanner([], (0, 0, 1000, 1000), (990, 990), 0.2)
     check_planner_size((0, 0, 500, 500), [], 0.1)  # the limit itself is accepted
     with pytest.raises(ScenarioError, match="^arena"):
@@ -25,16 +25,17 @@ def test_boundary_samples_count_the_walls_and_the_obstacles():
 
 
 def test_too_many_boundary_samples_are_refused_by_the_planner_and_by_add_obstacle():
-    with pytest.raises(ScenarioError, match=r"^obstacles: the walls and obstacles need 120,004 boundary samples "
-                                            r"at 0.01 m spacing, more than the fuzzy planner's limit of 100,000"):
+    with pytest.raises(ScenarioError, match=r"^obstacles: the walls and obstacles need 120,004 "
+                                            r"boundary samples at 0.01 m spacing, more than the "
+                                            r"fuzzy planner's limit of 100,000"):
         FuzzyPlanner([], (0, 0, 300, 300), (150, 150), 0.2, FuzzyParams(spacing=0.01))
     p = FuzzyPlanner([], (0, 0, 20, 20), (19.5, 19.5), 0.04)  # spacing 0.02 m: 4,004 samples
     # a comb of 70 teeth 16.8 m tall: about 2,350 m of boundary, 117,000 samples
     comb = [[1.0, 1.0], [15.0, 1.0]]
     for k in reversed(range(70)):
         x = 1.0 + 0.2 * k
-        comb += [[x + 0.1, 18.0], [x, 18.0]] if k == 69 else [[x + 0.2, 1.2], [x + 0.1, 1.2], [x + 0.1, 18.0],
-                                                               [x, 18.0]]
+        comb += ([[x + 0.1, 18.0], [x, 18.0]] if k == 69
+                 else [[x + 0.2, 1.2], [x + 0.1, 1.2], [x + 0.1, 18.0], [x, 18.0]])
     comb[2:4] = [[15.0, 1.2], [14.9, 1.2]]  # the base's right end
     assert boundary_samples(p.arena, [comb], p.spacing) > MAX_BOUNDARY_SAMPLES
     with pytest.raises(ScenarioError, match=r"^obstacle: the walls and obstacles need"):
@@ -45,8 +46,10 @@ def test_too_many_boundary_samples_are_refused_by_the_planner_and_by_add_obstacl
 @pytest.mark.parametrize("scenario", ["indoor", "clutter_a", 3])
 def test_the_branch_index_cell_does_not_change_the_field(monkeypatch, scenario):
     """A cell lists every crisp segment within reach of any of its points, so a larger cell (the
-    bound on memory for open maps) only adds segments the field skips: the same field bit for bit."""
-    s = load_scenario(scenario) if isinstance(scenario, str) else generate_scenario(scenario, n_obstacles=30)
+    bound on memory for open maps) only adds segments the field skips: the same field bit for
+    bit."""
+    s = (load_scenario(scenario) if isinstance(scenario, str)
+         else generate_scenario(scenario, n_obstacles=30))
     rng = np.random.default_rng(0)
     points = rng.uniform(s.arena[:2], s.arena[2:], (3000, 2))
     default = FuzzyPlanner.from_scenario(s)
@@ -68,8 +71,9 @@ def test_obstacles_clustered_in_a_large_open_arena_are_refused():
     """The largest clearance (85 m) sets the surface grid's reach: 80 squares in the middle of a
     300 m arena each reach about 147,000 of its 360,000 cells (22.6 million pairs, from 100
     obstacles in a corner, took 8.7 s and 1.7 GB)."""
-    with pytest.raises(ScenarioError, match=r"^obstacles: the planner's surface grid would weigh [\d,]+ \(cell, "
-                                            r"surface\) pairs, more than its limit of 10,000,000"):
+    with pytest.raises(ScenarioError, match=r"^obstacles: the planner's surface grid would weigh "
+                                            r"[\d,]+ \(cell, surface\) pairs, more than its limit "
+                                            r"of 10,000,000"):
         FuzzyPlanner(_squares(80, at=140.0), (0, 0, 300, 300), (290, 290), 0.2)
 
 

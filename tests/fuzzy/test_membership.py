@@ -50,7 +50,8 @@ def test_gradient_facing_an_edge(surf):
     np.testing.assert_allclose(alpha[0], n, atol=1e-12)
     np.testing.assert_allclose(m.generalized_gradient(r, alpha, SIGMA)[0], -n / SIGMA, atol=1e-12)
     # eq. 3 with the triangular f: df(r/sigma)/dr = -1/sigma
-    np.testing.assert_allclose(m.obstacle_membership_gradient(r, alpha, SIGMA)[0], -n / SIGMA, atol=1e-6)
+    np.testing.assert_allclose(m.obstacle_membership_gradient(r, alpha, SIGMA)[0], -n / SIGMA,
+                               atol=1e-6)
 
 
 def test_gradient_facing_a_vertex(surf):
@@ -60,7 +61,8 @@ def test_gradient_facing_a_vertex(surf):
     expected = (p - [6, 3]) / np.linalg.norm(p - [6, 3])
     assert r[0] == pytest.approx(np.linalg.norm(p - [6, 3]))
     np.testing.assert_allclose(alpha[0], expected, atol=1e-12)
-    np.testing.assert_allclose(m.generalized_gradient(r, alpha, SIGMA)[0], -expected / SIGMA, atol=1e-12)
+    np.testing.assert_allclose(m.generalized_gradient(r, alpha, SIGMA)[0], -expected / SIGMA,
+                               atol=1e-12)
 
 
 def test_gradient_is_zero_inside(surf):

@@ -72,7 +72,8 @@ def test_crisp_graph_is_directed_towards_the_goal(planners):
     assert all(n in g.cost_to_go for n in nodes)
     ends = [tuple(np.round(e, 7)) for e in g.pieces[:, 2:]]
     starts = [tuple(np.round(s, 7)) for s in g.pieces[:, :2]]
-    down = [g.cost_to_go[e] <= g.cost_to_go[s] for s, e in zip(starts, ends, strict=True) if s in g.cost_to_go and e in g.cost_to_go]
+    down = [g.cost_to_go[e] <= g.cost_to_go[s]
+            for s, e in zip(starts, ends, strict=True) if s in g.cost_to_go and e in g.cost_to_go]
     assert len(down) > 50 and all(down)
     # the ridge inside the U's pocket exists (a real passage between two parts of one obstacle)
     pocket = (g.pieces[:, 0] > 7) & (g.pieces[:, 0] < 11) & (np.abs(g.pieces[:, 1] - 10) < 0.5)
@@ -95,7 +96,8 @@ def test_no_ridge_along_decomposition_seams():
     south = (mid[:, 1] > 3.5) & (mid[:, 1] < 5) & (mid[:, 0] > 5.5) & (mid[:, 0] < 10.5)
     assert not west.any() and not south.any()
     # but the real ridge from the inner (reflex) corner (7, 7) along the bisector is there
-    inner = (mid[:, 0] > 7.5) & (mid[:, 1] > 7.5) & (np.abs(mid[:, 0] - mid[:, 1]) < 0.2) & (mid[:, 0] < 10)
+    inner = ((mid[:, 0] > 7.5) & (mid[:, 1] > 7.5) & (np.abs(mid[:, 0] - mid[:, 1]) < 0.2)
+             & (mid[:, 0] < 10))
     assert inner.any()
 
 
@@ -115,8 +117,8 @@ def test_add_obstacle_updates_rules_and_graph():
     p.add_obstacle(wall)
     assert len(p.surfaces) == n_surfaces + 1 and len(p.obstacles) == len(s.obstacles) + 1
     assert len(p.crisp.pieces) != n_pieces
-    fresh = FuzzyPlanner.from_scenario(s.with_obstacles([wall]), sigma=p.sigma, edge_width=p.edge_width,
-                                       sigma_goal=p.sigma_goal)
+    fresh = FuzzyPlanner.from_scenario(s.with_obstacles([wall]), sigma=p.sigma,
+                                       edge_width=p.edge_width, sigma_goal=p.sigma_goal)
     pts = _free_grid(s.with_obstacles([wall]), 0.5)
     np.testing.assert_allclose(p.velocity(pts), fresh.velocity(pts), atol=1e-9)
     # just west of the new wall, the field no longer points into it
@@ -141,7 +143,8 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     assert p.crisp.stats["samples"] == fresh.crisp.stats["samples"]
 
     def pieces(c):
-        return sorted(map(tuple, np.c_[np.round(c.pieces, 6), c.piece_left, c.piece_right].tolist()))
+        return sorted(map(tuple,
+                          np.c_[np.round(c.pieces, 6), c.piece_left, c.piece_right].tolist()))
 
     assert pieces(p.crisp) == pieces(fresh.crisp)
     np.testing.assert_array_equal(p.crisp.left, fresh.crisp.left)
@@ -187,15 +190,18 @@ def test_generated_maps_finite_and_outward(seed, n):
     pts = np.random.default_rng(seed).uniform(s.arena[:2], s.arena[2:], size=(400, 2))
     v = p.velocity(pts)
     assert np.all(np.isfinite(v))
-    # points on the boundary of an inflated obstacle (where the robot touches it): no inward component
+    # points on the boundary of an inflated obstacle (where the robot touches it): no
+    # inward component
     for verts in s.obstacles:
         ring = shapely.Polygon(verts).buffer(s.robot_radius + 1e-6).exterior
         b = shapely.get_coordinates(shapely.segmentize(ring, 0.3))[:-1]
-        inside_arena = np.all((b > np.array(s.arena[:2]) + 0.3) & (b < np.array(s.arena[2:]) - 0.3), axis=1)
+        inside_arena = np.all((b > np.array(s.arena[:2]) + 0.3) & (b < np.array(s.arena[2:]) - 0.3),
+                              axis=1)
         b = b[inside_arena & (np.linalg.norm(b - s.goal_xy, axis=1) > 0.5)]
         if not len(b):
             continue
-        near = shapely.get_coordinates(shapely.shortest_line(shapely.points(b), shapely.Polygon(verts)))[1::2]
+        near = shapely.get_coordinates(shapely.shortest_line(shapely.points(b),
+                                                             shapely.Polygon(verts)))[1::2]
         outward = (b - near) / np.linalg.norm(b - near, axis=1, keepdims=True)
         vb = p.velocity(b)
         assert np.all(np.einsum("ij,ij->i", vb, outward) >= -1e-6)  # m/s: none beyond rounding
@@ -204,16 +210,19 @@ def test_generated_maps_finite_and_outward(seed, n):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", fuzzy_gym.bundled_scenarios())
 def test_global_convergence_map(planners, name):
-    """The field leads to the goal from every free cell of a 1 m grid (0.5 m: `fuzzy-gym bench convergence`, reported in the README)."""
+    """The field leads to the goal from every free cell of a 1 m grid (0.5 m: `fuzzy-gym bench
+    convergence`, reported in the README)."""
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     report = convergence_map(planners[name], name, spacing=1.0, step=0.1)
-    assert report.fraction == 1.0, (report.starts[~report.reached][:5], report.ends[~report.reached][:5])
+    assert report.fraction == 1.0, (report.starts[~report.reached][:5],
+                                    report.ends[~report.reached][:5])
 
 
 @pytest.mark.parametrize(("map_", "starts"), [
-    ((1, 10), [[9.25, 0.25], [10.75, 1.25], [11.25, 1.75], [10.25, 2.25], [10.75, 2.25], [11.75, 2.25],
-               [12.25, 2.75], [12.25, 3.75], [13.25, 3.75], [14.75, 3.75], [11.25, 4.75], [14.25, 4.75]]),
+    ((1, 10), [[9.25, 0.25], [10.75, 1.25], [11.25, 1.75], [10.25, 2.25], [10.75, 2.25],
+               [11.75, 2.25], [12.25, 2.75], [12.25, 3.75], [13.25, 3.75], [14.75, 3.75],
+               [11.25, 4.75], [14.25, 4.75]]),
     ("clutter_a", [[11.75, 3.75]]),
     # a 20 x 8 arena with a 2 x 2 box in the middle: the left, bottom and top walls and the box are
     # equally near at (4, 4), a 45-degree junction whose way on (below the box) is perpendicular
@@ -224,7 +233,8 @@ def test_global_convergence_map(planners, name):
     # generate_scenario(11, 5): a zigzag obstacle whose pocket opens away from these starts; the
     # pocket's edge (between two of its parts) led them into the back wall, where its passage
     # test flipped: an edge with a surface seen only through another one is no passage now
-    ((11, 5), [[7.25, 10.25], [7.75, 11.25], [8.25, 12.25], [8.75, 12.75], [9.25, 13.75], [11.25, 13.25]]),
+    ((11, 5), [[7.25, 10.25], [7.75, 11.25], [8.25, 12.25], [8.75, 12.75], [9.25, 13.75],
+               [11.25, 13.25]]),
 ])
 def test_starts_that_used_to_stall_reach_the_goal(map_, starts):
     """Grid starts of the convergence benchmark that used to stop (or circle), one case per rule:
@@ -236,7 +246,8 @@ def test_starts_that_used_to_stall_reach_the_goal(map_, starts):
     (3) an edge with a surface seen only through another one is no passage. All reach the goal."""
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
-    s = fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple) else fuzzy_gym.load_scenario(map_)
+    s = (fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple)
+         else fuzzy_gym.load_scenario(map_))
     report = convergence_map(FuzzyPlanner.from_scenario(s), s, starts=starts)
     assert len(report.starts) == len(starts)
     assert report.reached.all(), report.ends[~report.reached]
@@ -318,7 +329,8 @@ def test_planner_refuses_an_obstacle_at_the_goal():
     with pytest.raises(ScenarioError, match=r"obstacles\[1\]: covers the goal"):
         FuzzyPlanner([[[1, 1], [2, 1], [2, 2]], box], (0, 0, 20, 20), (10, 10), 0.2)
     p = FuzzyPlanner([], (0, 0, 20, 20), (10, 10), 0.2)
-    with pytest.raises(ScenarioError, match=r"obstacle: is 0.1 m from the goal, closer than the robot radius"):
+    with pytest.raises(ScenarioError,
+                       match=r"obstacle: is 0.1 m from the goal, closer than the robot radius"):
         p.add_obstacle([[10.1, 9.0], [11.0, 9.0], [11.0, 11.0], [10.1, 11.0]])
     assert len(p.obstacles) == 0  # refused before anything changed
     p.add_obstacle([[10.3, 9.0], [11.0, 9.0], [11.0, 11.0], [10.3, 11.0]])  # 0.3 m away: fine
@@ -329,14 +341,17 @@ def test_planner_refuses_an_enclosed_goal_given_the_start_or_the_robot():
     """The field stalled (v = 0) in an enclosed goal's pocket; with the start or the robot's
     position the planner can tell, and refuses before anything changes."""
     # a room around the goal in two halves, 0.2 m apart (narrower than the robot's 0.4 m)
-    parts = [[[8, 8], [9.9, 8], [9.9, 8.6], [8.6, 8.6], [8.6, 11.4], [9.9, 11.4], [9.9, 12], [8, 12]],
-             [[10.1, 8], [12, 8], [12, 12], [10.1, 12], [10.1, 11.4], [11.4, 11.4], [11.4, 8.6], [10.1, 8.6]]]
+    parts = [[[8, 8], [9.9, 8], [9.9, 8.6], [8.6, 8.6], [8.6, 11.4], [9.9, 11.4], [9.9, 12],
+              [8, 12]],
+             [[10.1, 8], [12, 8], [12, 12], [10.1, 12], [10.1, 11.4], [11.4, 11.4], [11.4, 8.6],
+              [10.1, 8.6]]]
     with pytest.raises(ScenarioError, match=r"^start: cannot reach the goal from \(2, 2\)"):
         FuzzyPlanner(parts, (0, 0, 20, 20), (10, 10), 0.2, start=(2, 2))
     FuzzyPlanner(parts, (0, 0, 20, 20), (10, 10), 0.2, start=(9.5, 9.5))  # inside the room: fine
     p = FuzzyPlanner(parts[:1], (0, 0, 20, 20), (10, 10), 0.2)  # the room's left half: open
     assert p.reachable([[2.0, 2.0], [9.5, 9.5]]).tolist() == [True, True]
-    with pytest.raises(ScenarioError, match=r"^obstacle: closes every way from the robot at \(2, 2\) to the goal"):
+    with pytest.raises(ScenarioError,
+                       match=r"^obstacle: closes every way from the robot at \(2, 2\) to the goal"):
         p.add_obstacle(parts[1], robot=(2, 2))
     assert len(p.obstacles) == 1  # refused before anything changed
     p.add_obstacle(parts[1])  # without the robot's position nothing can be told
@@ -351,5 +366,6 @@ def test_reachability_checks_name_their_argument_and_accept_a_robot_in_contact()
     p.add_obstacle([[8, 1], [9, 1], [9, 2], [8, 2]], robot=(3.8001, 5.0))  # far away: accepted
     with pytest.raises(ValueError, match=r"^robot: expected a finite point"):
         p.add_obstacle([[12, 1], [13, 1], [13, 2], [12, 2]], robot=[np.nan, 1.0])
-    with pytest.raises(ScenarioError, match=r"^goal: within the robot radius \(0.2\) of the arena wall"):
+    with pytest.raises(ScenarioError,
+                       match=r"^goal: within the robot radius \(0.2\) of the arena wall"):
         FuzzyPlanner([], (0, 0, 20, 20), (19.9, 10), 0.2)

@@ -1,4 +1,5 @@
-"""The fuzzy planner in the environment: scripted policy, residual wrapper, obstacles added at run time."""
+"""The fuzzy planner in the environment: scripted policy, residual wrapper, obstacles added at
+run time."""
 
 import gymnasium as gym
 import numpy as np
@@ -34,7 +35,8 @@ def test_fuzzy_policy_reaches_the_goal_without_collision(name):
 def test_zero_residual_reproduces_the_scripted_policy_exactly():
     env = gym.make("FuzzyNav-v0", scenario="u_trap")
     _, poses_scripted, _ = _run(env, FuzzyPolicy(env), max_steps=150)
-    wrapped = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario="u_trap"), mode="residual", scale=0.5)
+    wrapped = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario="u_trap"), mode="residual",
+                                 scale=0.5)
     wrapped.reset(seed=0)
     poses = []
     for _ in range(150):
@@ -49,7 +51,8 @@ def test_residual_is_added_scaled_and_clipped():
     w = FuzzyActionWrapper(gym.make("FuzzyNav-v0"), scale=0.5)
     w.reset(seed=0)
     base = w.planner_action
-    np.testing.assert_allclose(w.action(np.array([1.0, -1.0])), np.clip(base + [0.5, -0.5], -1, 1), atol=1e-7)
+    np.testing.assert_allclose(w.action(np.array([1.0, -1.0])), np.clip(base + [0.5, -0.5], -1, 1),
+                               atol=1e-7)
 
 
 def test_observe_mode_appends_the_planner_action():
@@ -76,7 +79,8 @@ def test_obstacle_added_mid_episode_is_avoided():
         obs, *_ = env.step(policy.predict(obs)[0])
     x, y, _ = env.unwrapped.robot_pose
     # a wall across the robot's way, 1.5 m ahead along its current path direction
-    block = np.array([[x + 1.0, y + 1.0], [x + 1.6, y + 1.0], [x + 1.6, y + 4.0], [x + 1.0, y + 4.0]])
+    block = np.array([[x + 1.0, y + 1.0], [x + 1.6, y + 1.0], [x + 1.6, y + 4.0],
+                      [x + 1.0, y + 4.0]])
     env.unwrapped.add_obstacle(block)
     collisions, info = 0, {}
     for _ in range(3000):
@@ -116,7 +120,8 @@ def test_zero_residual_matches_the_policy_after_add_obstacle():
     w.reset(seed=0)
     for _ in range(20):
         w.step(np.zeros(2))
-    w.unwrapped.add_obstacle([[9, 14], [12, 14], [12, 15], [9, 15]])  # between observation and action
+    # between observation and action
+    w.unwrapped.add_obstacle([[9, 14], [12, 14], [12, 15], [9, 15]])
     np.testing.assert_array_equal(w.action(np.zeros(2)), FuzzyPolicy(w.env).predict(None)[0])
 
 
@@ -125,7 +130,8 @@ def test_scripted_policy_refuses_what_it_cannot_drive():
 
     venv = make_vec_env("FuzzyNav-v0", n_envs=2, seed=0)
     # SB3's VecEnvs have an `unwrapped` since 2.x: the hint, not a TypeError from deep inside
-    with pytest.raises(TypeError, match="drives one env, not a vector env of 2.*venv.envs|vec_env.envs"):
+    with pytest.raises(TypeError,
+                       match="drives one env, not a vector env of 2.*venv.envs|vec_env.envs"):
         FuzzyPolicy(venv)
     with pytest.raises(TypeError, match="not a vector env of 2"):
         FuzzyPolicy(gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="sync"))
@@ -198,7 +204,8 @@ def test_safe_residual_never_drives_further_into_a_surface_than_the_planner():
             added, kept = (combined[0] - p0) * into, (out[0] - p0) * into
             if f == 0.0:
                 continue
-            assert kept <= (1.0 - f) * max(added, 0.0) + 1e-6  # the band's share of what it asked, at most
+            # the band's share of what it asked, at most
+            assert kept <= (1.0 - f) * max(added, 0.0) + 1e-6
         if all(rj >= band for rj in r):
             assert out[0] == combined[0]
 
@@ -209,14 +216,15 @@ def test_safe_residual_at_contact_keeps_the_planners_command():
     from fuzzy_gym.control import limit_inward
 
     # a wall at x = 0 (outward normal +x), the robot touching it, heading into it
-    out = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), np.pi, np.array([0.0]), np.array([[1.0, 0.0]]),
-                       0.25)
+    out = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), np.pi, np.array([0.0]),
+                       np.array([[1.0, 0.0]]), 0.25)
     assert out.tolist() == pytest.approx([0.1, 0.3])
     half = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), np.pi, np.array([0.125]),
                         np.array([[1.0, 0.0]]), 0.25)
-    assert half[0] == pytest.approx(0.1 + 0.5 * 0.9)  # half-way through the band: half of the added part
-    away = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), 0.0, np.array([0.0]), np.array([[1.0, 0.0]]),
-                        0.25)
+    # half-way through the band: half of the added part
+    assert half[0] == pytest.approx(0.1 + 0.5 * 0.9)
+    away = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), 0.0, np.array([0.0]),
+                        np.array([[1.0, 0.0]]), 0.25)
     assert away[0] == pytest.approx(1.0)  # driving away from the wall: untouched
 
 

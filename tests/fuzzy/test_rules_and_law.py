@@ -21,7 +21,8 @@ def test_eq15_rotation_keeps_obstacle_i_on_the_left():
 def test_eq16_shift_and_eq14_attract():
     n_g = attract_direction(np.array([[0.0, 0.0]]), np.array([3.0, 4.0]))
     np.testing.assert_allclose(n_g, [[0.6, 0.8]])
-    # goal to the north-east, obstacle to the south (alpha = +y): grad(Goal - Ob) = n_g + alpha (equal widths)
+    # goal to the north-east, obstacle to the south (alpha = +y): grad(Goal - Ob) = n_g + alpha
+    # (equal widths)
     n = shift_direction(n_g, np.array([[0.0, 1.0]]), 1.0, 1.0)
     np.testing.assert_allclose(n, [[0.6, 1.8]] / np.linalg.norm([0.6, 1.8]))
 
@@ -58,7 +59,8 @@ def test_eq18_defaults():
 def corridor():
     # a 10 x 2 m corridor: the walls y = 0 and y = 2 are the two obstacles, goal far to the east
     return FuzzyPlanner([], (0, 0, 10, 2), (9.0, 1.0), 0.2,
-                        FuzzyParams(v_att=0.5, sigma=1.0, eq_width=1.0, eq_tail=0.1, edge_width=2.0, gr_width=0.5))
+                        FuzzyParams(v_att=0.5, sigma=1.0, eq_width=1.0, eq_tail=0.1, edge_width=2.0,
+                                    gr_width=0.5))
 
 
 def test_eq17_on_the_ridge_between_two_walls(corridor):
@@ -68,8 +70,9 @@ def test_eq17_on_the_ridge_between_two_walls(corridor):
 
 
 def test_eq17_off_the_ridge(corridor):
-    # r = 0.5 to the floor (Ob = 0.5, pushes +y), 1.1 to the ceiling (Ob = 0); surfaces differ by 0.6,
-    # Eq = max(1 - 0.6 / 1, 0.1 * (1 - 0.6 / 2)) = 0.4: V = (0.5*0.5*(0, 1) + 0.4*1.0*(1, 0)) / (0.5 + 0.4)
+    # r = 0.5 to the floor (Ob = 0.5, pushes +y), 1.1 to the ceiling (Ob = 0); surfaces differ
+    # by 0.6, Eq = max(1 - 0.6 / 1, 0.1 * (1 - 0.6 / 2)) = 0.4:
+    # V = (0.5*0.5*(0, 1) + 0.4*1.0*(1, 0)) / (0.5 + 0.4)
     np.testing.assert_allclose(corridor.velocity([3.0, 0.7]), [0.4 / 0.9, 0.25 / 0.9], atol=1e-9)
     w = corridor.rule_weights([3.0, 0.7])
     assert w["avoid"][0] == pytest.approx(0.5) and w["drift"][0] == pytest.approx(0.4)
