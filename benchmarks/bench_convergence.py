@@ -1,4 +1,11 @@
-"""Global convergence map: ``python benchmarks/bench_convergence.py [--spacing 0.5] [--json PATH]``."""
-from agents.bench.convergence import main
+"""Global convergence map: ``python benchmarks/bench_convergence.py [--spacing M] [--step M]
+[--scenario NAME]... [--generated N] [--obstacles N] [--threads N] [--workers W] [--hunt N]
+[--plot PATH] [--guide-floor F] [--json PATH]``.
 
-raise SystemExit(main())
+The same as ``fuzzy-gym bench convergence ...``: the arguments go to the command line.
+"""
+import sys
+
+from agents.cli import main
+
+raise SystemExit(main(["bench", "convergence", *sys.argv[1:]]))

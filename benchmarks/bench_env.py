@@ -1,4 +1,10 @@
-"""Env throughput benchmark: ``python benchmarks/bench_env.py [--steps N] [--json PATH]``."""
-from agents.bench.env import main
+"""Env throughput: ``python benchmarks/bench_env.py [--steps N] [--warmup N] [--repeat N]
+[--json PATH]``.
 
-raise SystemExit(main())
+The same as ``fuzzy-gym bench env ...``: the arguments go to the command line.
+"""
+import sys
+
+from agents.cli import main
+
+raise SystemExit(main(["bench", "env", *sys.argv[1:]]))

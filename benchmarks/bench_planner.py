@@ -1,4 +1,10 @@
-"""Planner benchmark: ``python benchmarks/bench_planner.py [--max-obstacles N] [--json PATH]``."""
-from agents.bench.planner import main
+"""Planner timings: ``python benchmarks/bench_planner.py [--steps N] [--repeat N] [--calls N]
+[--max-obstacles N] [--seed S] [--json PATH]``.
 
-raise SystemExit(main())
+The same as ``fuzzy-gym bench planner ...``: the arguments go to the command line.
+"""
+import sys
+
+from agents.cli import main
+
+raise SystemExit(main(["bench", "planner", *sys.argv[1:]]))

@@ -1,4 +1,10 @@
-"""PPO training throughput, pure and residual: ``python benchmarks/bench_train.py [--steps N]``."""
-from agents.bench.train import main
+"""PPO training throughput, pure and residual: ``python benchmarks/bench_train.py [--steps N]
+[--n-envs K] [--json PATH]``.
 
-raise SystemExit(main())
+The same as ``fuzzy-gym bench train ...``: the arguments go to the command line.
+"""
+import sys
+
+from agents.cli import main
+
+raise SystemExit(main(["bench", "train", *sys.argv[1:]]))

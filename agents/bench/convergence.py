@@ -1,26 +1,25 @@
-"""Global convergence of the fuzzy field: the share of free grid cells from which it reaches the goal.
+"""Global convergence of the fuzzy field: the share of free grid starts that reach the goal.
 
 For each map, :func:`fuzzy_gym.fuzzy.convergence.convergence_map` integrates
 the reference velocity of eq. 17 for the robot's centre (among the obstacles
 inflated by its radius) from the centre of every
-free cell of a ``--spacing`` grid (all starts at once, ``--step`` metres per
+free cell of a ``spacing`` grid (all starts at once, ``step`` metres per
 iteration) and sorts the starts into reached, collided (left the free space)
-and stalled. Maps: every bundled scenario, plus ``--generated N`` maps of
-:func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``--obstacles`` each); or, with
-``--hunt N``, the stall hunter's N maps of adversarial families
-(:mod:`agents.bench.hunt`, :mod:`agents.bench.families`). ``--guide-floor 0``
+and stalled. Maps: every bundled scenario (or the ``scenarios`` given), plus ``generated``
+maps of :func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``obstacles`` each); or, with
+``hunt=N``, the stall hunter's N maps of adversarial families
+(:mod:`agents.bench.hunt`, :mod:`agents.bench.families`). ``guide_floor=0``
 runs the rules' field alone, without the guide's floor.
 
-``--workers W`` spreads the maps over W processes; ``--threads N`` gives the field kernel N
+``workers=W`` spreads the maps over W processes; ``threads=N`` gives the field kernel N
 threads in each.
 
     fuzzy-gym bench convergence [--spacing 0.5] [--generated 10] [--workers 2] [--json PATH]
-    python benchmarks/bench_convergence.py
+    fuzzy-gym bench convergence --hunt 330 [--workers 2] [--plot worst.png]
 """
 
 from __future__ import annotations
 
-import argparse
 import multiprocessing
 import platform
 import time
@@ -30,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from agents.bench import write_json
+from agents.bench import BenchError, Log, check_int, check_positive
 
-__all__ = ["main", "map_row"]
+__all__ = ["run", "map_row"]
 
 
 def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1,
@@ -43,8 +42,8 @@ def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1,
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     t0 = time.perf_counter()
-    report = convergence_map(FuzzyPlanner.from_scenario(scenario, **(params or {})), scenario, spacing=spacing, step=step,
-                             threads=threads)
+    planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))
+    report = convergence_map(planner, scenario, spacing=spacing, step=step, threads=threads)
     seconds = time.perf_counter() - t0
     stalls = report.ends[report.stalled]
     return {"map": label, "starts": len(report.starts), "reached_fraction": report.fraction,
@@ -68,143 +67,164 @@ def _results(fn, jobs, workers: int):
         yield from map(fn, jobs)
         return
     # forked before any kernel runs, so no thread pool is copied into the workers
-    ctx = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    methods = multiprocessing.get_all_start_methods()
+    ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
     with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         yield from pool.map(fn, jobs)
 
 
-def _write_figures(args, benchmark: str, wall: float, rows: list[dict[str, Any]]) -> None:
-    """The run's settings and per-map rows as JSON, where ``--json`` asks for them."""
-    if args.json:
-        write_json(args.json, {"benchmark": benchmark, "spacing": args.spacing, "step": args.step,
-                               "planner_params": args.params, "threads": args.threads, "workers": args.workers,
-                               "wall_s": wall, "python": platform.python_version(), "numpy": np.__version__,
-                               "maps": rows})
+def _planner_params(guide_floor: float | None) -> dict[str, Any]:
+    """The planner keywords of the run (``guide_floor`` checked by :class:`FuzzyParams`)."""
+    if guide_floor is None:
+        return {}
+    from fuzzy_gym import FuzzyParams
+
+    try:
+        FuzzyParams(guide_floor=guide_floor)
+    except ValueError as exc:  # "guide_floor: must be a number in [0, 1] ..."
+        raise BenchError(str(exc)) from None
+    return {"guide_floor": guide_floor}
 
 
-def _hunt(args) -> int:
+def _check_hunt(hunt: int, plot: str | None, scenarios, generated: int,
+                obstacles: int | None) -> None:
+    if plot is not None and not hunt:
+        raise BenchError("plot: only with a hunt")
+    if plot is not None and not str(plot).lower().endswith(".png"):
+        raise BenchError(f"plot: expected a .png path, got {plot}")
+    if hunt and obstacles is not None:
+        raise BenchError("obstacles: not with a hunt (each family draws its own)")
+    if hunt and (scenarios or generated):
+        raise BenchError("hunt: runs the hunted maps only (no scenarios or generated maps with it)")
+
+
+def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | None = None,
+        generated: int = 0, obstacles: int | None = None, threads: int = 1, workers: int = 1,
+        hunt: int = 0, plot: str | None = None, guide_floor: float | None = None,
+        log: Log = print) -> dict[str, Any]:
+    """The convergence map of every map of the module doc, or (``hunt`` > 0) the stall hunt
+    on ``hunt`` maps, its worst drawn to the PNG ``plot`` where given; returns the figures (the
+    settings, ``wall_s`` and one ``maps`` row per map).
+
+    ``scenarios``: bundled names, files, dicts or scenarios (default: every bundled one);
+    ``obstacles``: per generated map (default 10)."""
+    spacing = check_positive("spacing", spacing)
+    step = check_positive("step", step)
+    threads = check_int("threads", threads)
+    workers = check_int("workers", workers)
+    hunt = check_int("hunt", hunt, least=0)
+    generated = check_int("generated", generated, least=0)
+    if obstacles is not None:
+        obstacles = check_int("obstacles", obstacles, least=0)
+    if isinstance(scenarios, str):
+        scenarios = [scenarios]
+    _check_hunt(hunt, plot, scenarios, generated, obstacles)
+    params = _planner_params(guide_floor)
+    settings = {"spacing": spacing, "step": step, "planner_params": params, "threads": threads,
+                "workers": workers}
+    if hunt:
+        rows, wall = _hunt(hunt, plot, settings, log)
+    else:
+        maps = _maps(scenarios, generated, 10 if obstacles is None else obstacles)
+        rows, wall = _convergence(maps, settings, log)
+    return {"benchmark": "convergence-hunt" if hunt else "convergence", **settings,
+            "wall_s": wall, "python": platform.python_version(), "numpy": np.__version__,
+            "maps": rows}
+
+
+def _maps(scenarios, generated: int, obstacles: int) -> list[tuple[str, Any]]:
+    """``(label, scenario)`` of every map of the run: ``scenarios`` loaded, then the
+    generated ones."""
+    from fuzzy_gym import generate_scenario, load_scenario
+    from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
+
+    try:
+        maps = [load_scenario(s) for s in (scenarios or bundled_scenarios())]
+    except ScenarioError as exc:
+        raise BenchError(f"scenarios: {exc}") from None
+    out = [(m.name, m) for m in maps]
+    try:
+        out += [(f"generated_{obstacles}-s{seed}", generate_scenario(seed, n_obstacles=obstacles))
+                for seed in range(generated)]
+    except ValueError as exc:  # e.g. more obstacles than fit in the arena
+        raise BenchError(f"obstacles: {exc}") from None
+    return out
+
+
+def _workers(workers: int) -> str:
+    return f"{workers} worker{'s' if workers > 1 else ''}"
+
+
+def _convergence(maps: list[tuple[str, Any]], settings: dict[str, Any],
+                 log: Log) -> tuple[list[dict[str, Any]], float]:
+    """The convergence map of each of ``maps``, one line each and a total: the rows and the
+    wall time."""
+    spacing, step = settings["spacing"], settings["step"]
+    log(f"global convergence, robot centre among inflated obstacles, {spacing} m grid, "
+        f"{step} m steps (python {platform.python_version()}, numpy {np.__version__})")
+    log(f"{'map':22s} {'starts':>7s} {'reached':>8s} {'collided':>9s} {'stalled':>8s} {'s':>6s}  "
+        "stall points")
+    rows: list[dict[str, Any]] = []
+    jobs = [(label, s, spacing, step, settings["threads"], settings["planner_params"])
+            for label, s in maps]
+    t_start = time.perf_counter()
+    for row in _results(_map_row, jobs, settings["workers"]):
+        rows.append(row)
+        stalls = row["stall_points"]
+        where = " ".join(f"({x:.2f}, {y:.2f})" for x, y in stalls[:4])
+        where += " ..." if len(stalls) > 4 else ""
+        share = f"{100 * row['reached_fraction']:7.2f}%" if row["starts"] else "      -"
+        log(f"{row['map']:22s} {row['starts']:7d} {share} {row['collided']:9d} "
+            f"{row['stalled']:8d} {row['seconds']:6.1f}  {where}")
+    wall = time.perf_counter() - t_start
+    total = sum(r["starts"] for r in rows)
+    reached = sum(r["reached_fraction"] * r["starts"] for r in rows)
+    log(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%  ({wall:.1f} s wall, "
+        f"{_workers(settings['workers'])})")
+    return rows, wall
+
+
+def _hunt(hunt: int, plot: str | None, settings: dict[str, Any],
+          log: Log) -> tuple[list[dict[str, Any]], float]:
+    """The stall hunt on ``hunt`` maps, the families in turn: its first failures per map, a
+    table per family, the worst map drawn to ``plot``; the rows and the wall time."""
     from agents.bench.families import FAMILIES
 
-    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), args.spacing, args.step, args.threads, args.params)
-            for i in range(args.hunt)]
-    print(f"stall hunt: {args.hunt} maps of {len(FAMILIES)} families, {args.spacing} m grid, {args.step} m steps")
+    spacing, step, params = settings["spacing"], settings["step"], settings["planner_params"]
+    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), spacing, step, settings["threads"],
+             params) for i in range(hunt)]
+    log(f"stall hunt: {hunt} maps of {len(FAMILIES)} families, {spacing} m grid, {step} m steps")
     t_start = time.perf_counter()
     rows = []
-    for row in _results(_hunt_row, jobs, args.workers):
+    for row in _results(_hunt_row, jobs, settings["workers"]):
         rows.append(row)
         for f in row["failures"][:3]:
             w = " ".join(f"{k} {v:.3f}" for k, v in f["weights"].items())
-            print(f"  {row['map']:18s} {f['kind']:8s} start ({f['start'][0]:.2f}, {f['start'][1]:.2f}) "
-                  f"end ({f['end'][0]:.2f}, {f['end'][1]:.2f}) |v| {f['speed']:.3f}  {w}", flush=True)
+            log(f"  {row['map']:18s} {f['kind']:8s} start ({f['start'][0]:.2f}, "
+                f"{f['start'][1]:.2f}) end ({f['end'][0]:.2f}, {f['end'][1]:.2f}) "
+                f"|v| {f['speed']:.3f}  {w}")
         if len(row["failures"]) > 3:
-            print(f"  {row['map']:18s} ... {len(row['failures']) - 3} more", flush=True)
+            log(f"  {row['map']:18s} ... {len(row['failures']) - 3} more")
     wall = time.perf_counter() - t_start
-    print(f"{'family':16s} {'maps':>5s} {'starts':>8s} {'reached':>8s} {'sink':>5s} {'cycle':>6s} "
-          f"{'collided':>9s} {'s/map':>6s}")
-    for fam in [*FAMILIES, "all"]:
+    _hunt_table(rows, FAMILIES, log)
+    log(f"({wall:.1f} s wall, {_workers(settings['workers'])})")
+    if plot is not None:
+        from agents.bench.hunt import plot_worst
+
+        plot_worst(rows, plot, params)
+    return rows, wall
+
+
+def _hunt_table(rows: list[dict[str, Any]], families: Sequence[str], log: Log) -> None:
+    """One line per family of the hunt (and one for all): maps, starts, reached, failures."""
+    log(f"{'family':16s} {'maps':>5s} {'starts':>8s} {'reached':>8s} {'sink':>5s} {'cycle':>6s} "
+        f"{'collided':>9s} {'s/map':>6s}")
+    for fam in [*families, "all"]:
         fr = [r for r in rows if fam in ("all", r["family"])]
         if not fr:
             continue
         starts = sum(r["starts"] for r in fr)
         reached = sum(r["reached_fraction"] * r["starts"] for r in fr)
-        print(f"{fam:16s} {len(fr):5d} {starts:8d} {100 * reached / max(starts, 1):7.2f}% "
-              f"{sum(r['sink'] for r in fr):5d} {sum(r['cycle'] for r in fr):6d} "
-              f"{sum(r['collided'] for r in fr):9d} {np.mean([r['seconds'] for r in fr]):6.2f}")
-    print(f"({wall:.1f} s wall, {args.workers} worker{'s' if args.workers > 1 else ''})")
-    if args.plot:
-        from agents.bench.hunt import plot_worst
-
-        plot_worst(rows, args.plot, args.params)
-    _write_figures(args, "convergence-hunt", wall, rows)
-    return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench convergence", description=__doc__.splitlines()[0])
-    parser.add_argument("--spacing", type=float, default=0.5, help="grid spacing of the starts (m, default 0.5)")
-    parser.add_argument("--step", type=float, default=0.1, help="integration step (m, default 0.1)")
-    parser.add_argument("--scenario", action="append", metavar="NAME",
-                        help="a bundled name or a file (repeatable; default: every bundled scenario)")
-    parser.add_argument("--generated", type=int, default=0, metavar="N", help="also N generated maps")
-    parser.add_argument("--obstacles", type=int, default=None, help="obstacles per generated map (default 10)")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="threads of the field kernel (default 1: the calling thread only)")
-    parser.add_argument("--workers", type=int, default=1, help="processes the maps are spread over (default 1)")
-    parser.add_argument("--hunt", type=int, default=0, metavar="N",
-                        help="instead: the stall hunter on N maps of the adversarial families "
-                             "(agents.bench.families), in turn, seeds from 0")
-    parser.add_argument("--plot", metavar="PATH", help="with --hunt: draw the worst map and its stalls")
-    parser.add_argument("--guide-floor", type=float, default=None, metavar="F",
-                        help="the planner's guide_floor (default: its default; 0: the rules' field alone)")
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
-    args = parser.parse_args(argv)
-    for name in ("threads", "workers"):
-        if getattr(args, name) < 1:
-            parser.error(f"--{name}: must be >= 1, got {getattr(args, name)}")
-    for name in ("spacing", "step"):
-        if not getattr(args, name) > 0:
-            parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
-    if args.hunt and args.obstacles is not None:
-        parser.error("--obstacles: not with --hunt (each family draws its own)")
-    args.obstacles = 10 if args.obstacles is None else args.obstacles
-    if args.generated < 0 or args.obstacles < 0:
-        parser.error("--generated and --obstacles: must be >= 0")
-    params = {}
-    if args.guide_floor is not None:
-        from fuzzy_gym.fuzzy.control_law import FuzzyParams
-
-        try:
-            FuzzyParams(guide_floor=args.guide_floor)
-        except ValueError as exc:
-            parser.error(f"--guide-floor: {exc}")
-        params["guide_floor"] = args.guide_floor
-    args.params = params
-    if args.hunt < 0:
-        parser.error(f"--hunt: must be >= 0, got {args.hunt}")
-    if args.plot and not args.hunt:
-        parser.error("--plot: only with --hunt")
-    if args.plot and not args.plot.lower().endswith(".png"):
-        parser.error(f"--plot: expected a .png path, got {args.plot}")
-    if args.hunt and (args.scenario or args.generated):
-        parser.error("--hunt: runs the hunted maps only (leave out --scenario and --generated)")
-    if args.hunt:
-        return _hunt(args)
-
-    from fuzzy_gym import generate_scenario, load_scenario
-    from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
-
-    try:
-        maps = [load_scenario(s) for s in (args.scenario or bundled_scenarios())]
-    except ScenarioError as exc:
-        parser.error(f"--scenario: {exc}")
-    labels = [m.name for m in maps] + [f"generated_{args.obstacles}-s{seed}" for seed in range(args.generated)]
-    try:
-        maps += [generate_scenario(seed, n_obstacles=args.obstacles) for seed in range(args.generated)]
-    except ValueError as exc:  # e.g. more obstacles than fit in the arena
-        parser.error(f"--obstacles: {exc}")
-
-    print(f"global convergence, robot centre among inflated obstacles, {args.spacing} m grid, {args.step} m steps "
-          f"(python {platform.python_version()}, numpy {np.__version__})")
-    print(f"{'map':22s} {'starts':>7s} {'reached':>8s} {'collided':>9s} {'stalled':>8s} {'s':>6s}  stall points")
-    rows: list[dict[str, Any]] = []
-    jobs = [(label, s, args.spacing, args.step, args.threads, args.params)
-            for label, s in zip(labels, maps, strict=True)]
-    t_start = time.perf_counter()
-    for row in _results(_map_row, jobs, args.workers):
-        rows.append(row)
-        stalls = row["stall_points"]
-        where = " ".join(f"({x:.2f}, {y:.2f})" for x, y in stalls[:4]) + (" ..." if len(stalls) > 4 else "")
-        share = f"{100 * row['reached_fraction']:7.2f}%" if row["starts"] else "      -"
-        print(f"{row['map']:22s} {row['starts']:7d} {share} {row['collided']:9d} "
-              f"{row['stalled']:8d} {row['seconds']:6.1f}  {where}", flush=True)
-    wall = time.perf_counter() - t_start
-    total = sum(r["starts"] for r in rows)
-    reached = sum(r["reached_fraction"] * r["starts"] for r in rows)
-    print(f"{'all':22s} {total:7d} {100 * reached / max(total, 1):7.2f}%  ({wall:.1f} s wall, "
-          f"{args.workers} worker{'s' if args.workers > 1 else ''})")
-    _write_figures(args, "convergence", wall, rows)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+        log(f"{fam:16s} {len(fr):5d} {starts:8d} {100 * reached / max(starts, 1):7.2f}% "
+            f"{sum(r['sink'] for r in fr):5d} {sum(r['cycle'] for r in fr):6d} "
+            f"{sum(r['collided'] for r in fr):9d} {np.mean([r['seconds'] for r in fr]):6.2f}")

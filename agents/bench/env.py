@@ -1,31 +1,28 @@
 """Env throughput: steps per second through ``gym.make`` (default wrappers), one process.
 
 Random actions are drawn before timing; episodes that end are reset inside
-the timed loop (resets count). Each case runs ``--repeat`` times; the median
-is printed. Cases: the default scenario and generated
+the timed loop (resets count). Each case runs ``repeat`` times; the median
+is reported. Cases: the default scenario and generated
 maps with 5, 10, 30, 50 obstacles (20 x 20 m arena) and 100 obstacles (40 x
 40 m arena, so that they fit with passable gaps), and Gymnasium-Robotics'
 ``PointMaze_UMaze-v3`` when ``gymnasium_robotics`` is installed.
 
-    python benchmarks/bench_env.py --steps 20000 --json bench_env.json
-    fuzzy-gym bench env --steps 20000
+    fuzzy-gym bench env --steps 20000 [--warmup 500] [--repeat 3] [--json bench_env.json]
 """
 
 from __future__ import annotations
 
-import argparse
 import platform
-import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-from agents.bench import timing, write_json
+from agents.bench import Log, check_int, timing
 
-__all__ = ["main", "measure", "cases"]
+__all__ = ["run", "measure", "cases"]
 
 
 def measure(
@@ -69,7 +66,8 @@ def cases() -> list[tuple[str, Callable[[], gym.Env], dict[str, Any]]]:
 
     out: list[tuple[str, Callable[[], gym.Env], dict[str, Any]]] = []
     default = load_scenario("default")
-    out.append(("FuzzyNav-v0 default", lambda: gym.make("FuzzyNav-v0"), {"obstacles": len(default.obstacles)}))
+    out.append(("FuzzyNav-v0 default", lambda: gym.make("FuzzyNav-v0"),
+                {"obstacles": len(default.obstacles)}))
     for n in (5, 10, 30, 50, 100):
         arena = (0.0, 0.0, 40.0, 40.0) if n == 100 else (0.0, 0.0, 20.0, 20.0)
         scenario = generate_scenario(0, n_obstacles=n, arena=arena)
@@ -93,48 +91,48 @@ def _segments(make: Callable[[], gym.Env]) -> int | None:
         env.close()
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench env", description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=20000, help="timed steps per case")
-    parser.add_argument("--warmup", type=int, default=500, help="untimed steps before each case")
-    parser.add_argument("--repeat", type=int, default=3, help="timed runs per case (the median is printed)")
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
-    args = parser.parse_args(argv)
-    if args.steps <= 0:
-        parser.error(f"--steps: must be positive, got {args.steps}")
-    if args.repeat <= 0:
-        parser.error(f"--repeat: must be positive, got {args.repeat}")
-    if args.warmup < 0:
-        parser.error(f"--warmup: must be >= 0, got {args.warmup}")
-
+def run(
+    *, steps: int = 20000, warmup: int = 500, repeat: int = 3, log: Log = print
+) -> dict[str, Any]:
+    """Every case of :func:`cases` (and PointMaze where installed): ``steps`` timed steps,
+    ``warmup`` untimed ones before, ``repeat`` timed runs each; returns the figures
+    (``benchmark``, ``steps``, ``python`` and one ``results`` row per case)."""
+    steps = check_int("steps", steps)
+    repeat = check_int("repeat", repeat)
+    warmup = check_int("warmup", warmup, least=0)
+    log(f"env steps/s, random actions, gym.make default wrappers, one process "
+        f"({steps} steps per case, median of {repeat} runs)")
+    log(f"python {platform.python_version()}, numpy {np.__version__}, gymnasium "
+        f"{gym.__version__}, {platform.machine()} {platform.processor() or ''}".rstrip())
+    log(f"{'case':40s} {'segments':>8s} {'steps/s':>10s} {'us/step':>9s} {'resets':>7s}")
     results: list[dict[str, Any]] = []
-    print(f"env steps/s, random actions, gym.make default wrappers, one process "
-          f"({args.steps} steps per case, median of {args.repeat} runs)")
-    print(f"python {platform.python_version()}, numpy {np.__version__}, gymnasium {gym.__version__}, "
-          f"{platform.machine()} {platform.processor() or ''}".rstrip())
-    print(f"{'case':40s} {'segments':>8s} {'steps/s':>10s} {'us/step':>9s} {'resets':>7s}")
     for name, make, facts in cases():
-        r = measure(make, args.steps, warmup=args.warmup, repeat=args.repeat)
+        r = measure(make, steps, warmup=warmup, repeat=repeat)
         r.update(name=name, segments=_segments(make), **facts)
         results.append(r)
-        print(f"{name:40s} {r['segments']!s:>8s} {r['steps_per_s']:10.0f} {r['us_per_step']:9.1f} {r['resets']:7d}")
+        log(_row(name, r["segments"], r))
+    point_maze = _point_maze(steps, warmup, repeat, log)
+    if point_maze is not None:
+        results.append(point_maze)
+    return {"benchmark": "env", "steps": steps, "python": platform.python_version(),
+            "results": results}
+
+
+def _row(name: str, segments, r: dict[str, Any]) -> str:
+    return (f"{name:40s} {segments!s:>8s} {r['steps_per_s']:10.0f} {r['us_per_step']:9.1f} "
+            f"{r['resets']:7d}")
+
+
+def _point_maze(steps: int, warmup: int, repeat: int, log: Log) -> dict[str, Any] | None:
+    """Gymnasium-Robotics' ``PointMaze_UMaze-v3``, or ``None`` (and a line) without it."""
     try:
-        import gymnasium_robotics  # noqa: F401
+        import gymnasium_robotics
     except ImportError:
-        print("PointMaze_UMaze-v3: gymnasium_robotics is not installed (pip install gymnasium-robotics)")
-    else:
-        gym.register_envs(gymnasium_robotics)
-        r = measure(lambda: gym.make("PointMaze_UMaze-v3"), args.steps, warmup=args.warmup,
-                    repeat=args.repeat)
-        r.update(name="PointMaze_UMaze-v3")
-        results.append(r)
-        print(f"{'PointMaze_UMaze-v3':40s} {'-':>8s} {r['steps_per_s']:10.0f} {r['us_per_step']:9.1f} {r['resets']:7d}")
-    if args.json:
-        payload = {"benchmark": "env", "steps": args.steps, "python": platform.python_version(),
-                   "results": results}
-        write_json(args.json, payload)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        log("PointMaze_UMaze-v3: gymnasium_robotics is not installed "
+            "(pip install gymnasium-robotics)")
+        return None
+    gym.register_envs(gymnasium_robotics)
+    r = measure(lambda: gym.make("PointMaze_UMaze-v3"), steps, warmup=warmup, repeat=repeat)
+    r.update(name="PointMaze_UMaze-v3")
+    log(_row("PointMaze_UMaze-v3", "-", r))
+    return r

@@ -71,14 +71,16 @@ def _pocket_u(rng, inward: bool) -> tuple[list[Polygon], np.ndarray]:
     if inward:
         arm = (w / 2) * (1 - rng.uniform(0.6, 0.9))
         line = [(d, h - t / 2 - arm)] + line + [(d, -h + t / 2 + arm)]
-    goal = np.array([t / 2 + RADIUS + 0.2 + rng.uniform(0.3, 0.8) * max(d - t / 2 - 2 * RADIUS - 0.4, 0.0), 0.0])
+    depth = max(d - t / 2 - 2 * RADIUS - 0.4, 0.0)
+    goal = np.array([t / 2 + RADIUS + 0.2 + rng.uniform(0.3, 0.8) * depth, 0.0])
     return [_wall(line, t)], goal
 
 
 def _pocket_l(rng) -> tuple[list[Polygon], np.ndarray]:
     t, a, b = rng.uniform(0.1, 1.0), rng.uniform(2.0, 7.0), rng.uniform(2.0, 7.0)
     wall = _wall([(a, 0.0), (0.0, 0.0), (0.0, b)], t)
-    goal = np.array([t / 2 + RADIUS + rng.uniform(0.2, 1.0), t / 2 + RADIUS + rng.uniform(0.2, 1.0)])
+    goal = np.array([t / 2 + RADIUS + rng.uniform(0.2, 1.0),
+                     t / 2 + RADIUS + rng.uniform(0.2, 1.0)])
     return [wall], goal
 
 
@@ -171,15 +173,19 @@ def _slits(rng) -> tuple[list[Polygon], np.ndarray]:
         y = rng.uniform(6.0, 14.0)
         cuts = np.sort(rng.uniform(2.0, 18.0, int(rng.integers(1, 4))))
         widths = rng.uniform(0.55, 1.2, len(cuts))
-        edges = [x0] + [v for c, w in zip(cuts, widths, strict=True) for v in (c - w / 2, c + w / 2)] + [x1]
-        pieces = [box(a, y - t / 2, b, y + t / 2) for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a > 0.05]
+        edges = [x0] + [v for c, w in zip(cuts, widths, strict=True)
+                        for v in (c - w / 2, c + w / 2)] + [x1]
+        pieces = [box(a, y - t / 2, b, y + t / 2)
+                  for a, b in zip(edges[::2], edges[1::2], strict=True) if b - a > 0.05]
         merged = unary_union(pieces)
         shapes = list(getattr(merged, "geoms", [merged]))
-        goal = np.array([rng.uniform(2, 18), y + (1 if rng.random() < 0.5 else -1) * (t / 2 + rng.uniform(0.5, 3))])
+        goal = np.array([rng.uniform(2, 18),
+                         y + (1 if rng.random() < 0.5 else -1) * (t / 2 + rng.uniform(0.5, 3))])
     else:  # a channel: two parallel walls, the goal inside
         w, length = rng.uniform(0.6, 1.5), rng.uniform(5.0, 16.0)
         y, xa = rng.uniform(4.0, 16.0), rng.uniform(1.0, 19.0 - length)
-        shapes = [box(xa, y + w / 2, xa + length, y + w / 2 + t), box(xa, y - w / 2 - t, xa + length, y - w / 2)]
+        shapes = [box(xa, y + w / 2, xa + length, y + w / 2 + t),
+                  box(xa, y - w / 2 - t, xa + length, y - w / 2)]
         goal = np.array([xa + rng.uniform(0.3, 0.9) * length, y])
     if rng.random() < 0.5:  # the same turned by 90 degrees
         shapes = [shapely.transform(s, lambda p: p[:, ::-1]) for s in shapes]
@@ -227,7 +233,8 @@ def _polygons(shapes) -> list[list[list[float]]]:
 def _start(rng, s_dict: dict) -> list[float] | None:
     """A free start far from the goal, in the goal's component of the free space."""
     probe = Scenario(name="probe", arena=ARENA, robot_radius=RADIUS, start=(*s_dict["goal"], 0.0),
-                     goal=tuple(s_dict["goal"]), obstacles=tuple(tuple(map(tuple, o)) for o in s_dict["obstacles"]))
+                     goal=tuple(s_dict["goal"]),
+                     obstacles=tuple(tuple(map(tuple, o)) for o in s_dict["obstacles"]))
     free = probe.free_space(margin=0.05)
     parts = getattr(free, "geoms", [free])
     goal = shapely.Point(probe.goal)
@@ -266,7 +273,8 @@ def family_map(family: str, seed: int) -> Scenario:
         obstacles = _polygons(shapes)
         if not obstacles:
             continue
-        s_dict = {"name": name, "arena": list(ARENA), "goal": [round(float(goal[0]), 3), round(float(goal[1]), 3)],
+        s_dict = {"name": name, "arena": list(ARENA),
+                  "goal": [round(float(goal[0]), 3), round(float(goal[1]), 3)],
                   "obstacles": obstacles}
         try:
             start = _start(rng, s_dict)
@@ -280,4 +288,5 @@ def family_map(family: str, seed: int) -> Scenario:
 
 def hunt_maps(n: int, first_seed: int = 0) -> list[Scenario]:
     """``n`` maps, the families in turn (:data:`FAMILIES`' order), seeds from ``first_seed`` up."""
-    return [family_map(FAMILIES[i % len(FAMILIES)], first_seed + i // len(FAMILIES)) for i in range(n)]
+    return [family_map(FAMILIES[i % len(FAMILIES)], first_seed + i // len(FAMILIES))
+            for i in range(n)]

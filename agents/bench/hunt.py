@@ -32,14 +32,17 @@ def classify(planner, report) -> list[dict[str, Any]]:
     if not len(bad):
         return []
     ends = report.ends[bad]
-    inside = np.clip(ends, planner.arena[:2], planner.arena[2:])  # a collided start may end past a wall
+    # a collided start may end past a wall
+    inside = np.clip(ends, planner.arena[:2], planner.arena[2:])
     v = planner.velocity(inside).reshape(-1, 2)
     weights = planner.rule_weights(inside)
     out = []
     for n, i in enumerate(bad):
         speed = float(np.hypot(*v[n]))
-        kind = "collided" if report.collided[i] else ("sink" if speed < SINK_SPEED * planner.params.v_att
-                                                         else "cycle")
+        if report.collided[i]:
+            kind = "collided"
+        else:
+            kind = "sink" if speed < SINK_SPEED * planner.params.v_att else "cycle"
         out.append({"kind": kind, "start": np.round(report.starts[i], 3).tolist(),
                     "end": np.round(ends[n], 3).tolist(), "speed": round(speed, 4),
                     "weights": {k: round(float(w[n]), 4) for k, w in weights.items()}})
@@ -71,7 +74,8 @@ def plot_worst(rows: list[dict[str, Any]], path: str, params: dict | None = None
 
     worst = max(rows, key=lambda r: (len(r["failures"]), -r["reached_fraction"]))
     scenario = family_map(worst["family"], worst["seed"])
-    fig = plots.plot_field(FuzzyPlanner.from_scenario(scenario, **(params or {})), scenario=scenario)
+    planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))
+    fig = plots.plot_field(planner, scenario=scenario)
     ax = fig.axes[0]
     marks = {"sink": ("x", "red"), "cycle": ("o", "orange"), "collided": ("s", "black")}
     for kind, (marker, colour) in marks.items():
@@ -79,8 +83,10 @@ def plot_worst(rows: list[dict[str, Any]], path: str, params: dict | None = None
         if fs:
             s, e = np.array([f["start"] for f in fs]), np.array([f["end"] for f in fs])
             ax.scatter(s[:, 0], s[:, 1], s=10, c=colour, marker=".", zorder=5)
-            ax.scatter(e[:, 0], e[:, 1], s=40, c=colour, marker=marker, zorder=6, label=f"{kind} ({len(fs)})")
+            ax.scatter(e[:, 0], e[:, 1], s=40, c=colour, marker=marker, zorder=6,
+                       label=f"{kind} ({len(fs)})")
     if worst["failures"]:
         ax.legend(loc="upper right", fontsize=7)
-    ax.set_title(f"worst hunted map: {worst['map']} ({len(worst['failures'])} of {worst['starts']} starts fail)")
+    ax.set_title(f"worst hunted map: {worst['map']} ({len(worst['failures'])} of "
+                 f"{worst['starts']} starts fail)")
     plots.save(fig, path)

@@ -13,19 +13,19 @@ compiled field's cache load excluded), ``peak_rss_mb`` the process's peak reside
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
 import subprocess
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-from agents.bench import write_json
+from agents.bench import BenchError, Log
 
-__all__ = ["main", "squares_map", "CASES"]
+__all__ = ["run", "run_case", "squares_map", "CASES"]
 
 _PRELUDE = """
 import json, time
@@ -77,8 +77,8 @@ out["seconds"] = time.perf_counter() - t
 
 
 def squares_map(n: int = 500, seed: int = 0, side: float = 0.5, gap: float = 0.6):
-    """``n`` squares of ``side`` metres, at least ``gap`` apart, in a 100.5 m arena, start and goal
-    at opposite corners (the oracle's stress map: ``n * 20`` reflex vertices)."""
+    """``n`` squares of ``side`` metres, at least ``gap`` apart, in a 100.5 m arena, start and
+    goal at opposite corners (the oracle's stress map: ``n * 20`` reflex vertices)."""
     from shapely import STRtree, box
 
     from fuzzy_gym.scenario import load_scenario
@@ -93,8 +93,8 @@ def squares_map(n: int = 500, seed: int = 0, side: float = 0.5, gap: float = 0.6
         placed.append(b)
     obstacles = [np.asarray(b.exterior.coords[:-1]).tolist() for b in placed]
     return load_scenario({"name": f"squares_{n}", "arena": [0, 0, 100.5, 100.5],
-                          "robot": {"radius": 0.2, "start": [0.3, 0.3, 0.0]}, "goal": [100.2, 100.2],
-                          "obstacles": obstacles})
+                          "robot": {"radius": 0.2, "start": [0.3, 0.3, 0.0]},
+                          "goal": [100.2, 100.2], "obstacles": obstacles})
 
 
 def run_case(code: str) -> dict:
@@ -103,28 +103,34 @@ def run_case(code: str) -> dict:
     script = (_PRELUDE + code + "\nimport resource\n"
               "out['peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024\n"
               "print(json.dumps(out))\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          check=False)
     if proc.returncode:
-        last = proc.stderr.strip().splitlines()[-1] if proc.stderr.strip() else f"exit {proc.returncode}"
+        err = proc.stderr.strip()
+        last = err.splitlines()[-1] if err else f"exit {proc.returncode}"
         raise RuntimeError(f"bench limits: a case failed: {last}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench limits", description=__doc__.splitlines()[0])
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
-    args = parser.parse_args(argv)
-    print(f"construction on large maps, one fresh process per case; python {platform.python_version()}, "
-          f"{platform.machine()}, {os.cpu_count()} cores")
-    print(f"{'case':50s} {'seconds':>8s} {'peak RSS':>9s}  result")
+def run(*, cases: Sequence[str] | None = None, log: Log = print) -> dict[str, Any]:
+    """The ``cases`` named (keys of :data:`CASES`; default all), each in a fresh process;
+    returns the figures (one ``cases`` row per case, ``python``, ``cores``)."""
+    names = list(CASES) if cases is None else [cases] if isinstance(cases, str) else list(cases)
+    if not names:
+        raise BenchError("cases: none given")
+    for name in names:
+        if name not in CASES:
+            raise BenchError(f"cases: unknown case {name!r} (known: {'; '.join(CASES)})")
+    log(f"construction on large maps, one fresh process per case; python "
+        f"{platform.python_version()}, {platform.machine()}, {os.cpu_count()} cores")
+    log(f"{'case':50s} {'seconds':>8s} {'peak RSS':>9s}  result")
     results = []
-    for name, code in CASES.items():
-        r = run_case(code)
+    for name in names:
+        r = run_case(CASES[name])
         r["name"] = name
         results.append(r)
         extra = {k: v for k, v in r.items() if k not in ("name", "seconds", "peak_rss_mb")}
-        print(f"{name:50s} {r['seconds']:8.2f} {r['peak_rss_mb']:6.0f} MB  "
-              + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in extra.items()))
-    if args.json:
-        write_json(args.json, {"cases": results, "python": platform.python_version(), "cores": os.cpu_count()})
-    return 0
+        log(f"{name:50s} {r['seconds']:8.2f} {r['peak_rss_mb']:6.0f} MB  "
+            + ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
+                        for k, v in extra.items()))
+    return {"cases": results, "python": platform.python_version(), "cores": os.cpu_count()}

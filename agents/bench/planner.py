@@ -1,41 +1,39 @@
 """Planner timings: construction, ``add_obstacle``, ``velocity`` and the policy in the env loop.
 
-Cases (all maps from :func:`fuzzy_gym.generate_scenario` with seed ``--seed``):
+Cases (all maps from :func:`fuzzy_gym.generate_scenario` with seed ``seed``):
 
 - ``FuzzyPlanner.from_scenario`` on 10, 30 and 50 obstacles (20 x 20 m);
 - ``planner.add_obstacle(square)`` against a rebuild with the square, 50 obstacles;
-- ``planner.velocity``: one point (median of ``--calls`` calls) and 10,000
+- ``planner.velocity``: one point (median of ``calls`` calls) and 10,000
   points in one call, 30 obstacles;
 - cost per point at the density of 30 obstacles in 20 x 20 m, from 10 to
-  ``--max-obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m);
+  ``max_obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m);
 - :class:`agents.fuzzy_policy.FuzzyPolicy` plus ``env.step`` on
   ``gym.make("FuzzyNav-v0")`` (resets inside the timed loop count).
 
-Times are wall-clock medians over ``--repeat`` runs unless said otherwise.
+Times are wall-clock medians over ``repeat`` runs unless said otherwise.
 Query points are drawn uniformly in the free space (outside the obstacles
 inflated by the robot radius).
 
-    python benchmarks/bench_planner.py --json bench_planner.json
-    fuzzy-gym bench planner
+    fuzzy-gym bench planner [--steps 3000] [--repeat 3] [--calls 2000] [--max-obstacles 1000]
+                            [--seed 0] [--json bench_planner.json]
 """
 
 from __future__ import annotations
 
-import argparse
 import os
 import platform
 import statistics
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from agents.bench import timing, write_json
-from agents.cli import seed_arg
+from agents.bench import Log, check_int, timing
 
-__all__ = ["main", "free_points", "free_square"]
+__all__ = ["run", "compile_times", "free_points", "free_square", "SWEEP"]
 
 SWEEP = (10, 30, 100, 300, 1000)
 DENSITY_N, DENSITY_SIDE = 30, 20.0
@@ -55,7 +53,8 @@ def _free_space(scenario):
     import shapely
     from shapely.geometry import box
 
-    blocked = shapely.union_all([p.buffer(scenario.robot_radius) for p in scenario.obstacle_polygons()])
+    blocked = shapely.union_all([p.buffer(scenario.robot_radius)
+                                 for p in scenario.obstacle_polygons()])
     r = scenario.robot_radius
     x0, y0, x1, y1 = scenario.arena
     return box(x0 + r, y0 + r, x1 - r, y1 - r).difference(blocked)
@@ -169,85 +168,92 @@ def compile_times() -> dict[str, float]:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for label in ("cold", "cached"):
             t0 = time.perf_counter()
-            res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], env=env, capture_output=True, text=True,
-                                 check=True)
+            res = subprocess.run([sys.executable, "-c", _FIRST_CALLS], env=env,
+                                 capture_output=True, text=True, check=True)
             imp, first = (float(x) for x in res.stdout.split())
             out[f"{label}_import_s"], out[f"{label}_first_calls_s"] = imp, first
             out[f"{label}_process_s"] = time.perf_counter() - t0
     return out
 
 
-def _report_compile_times() -> dict[str, float]:
-    ct = compile_times()
-    print("first calls in a fresh process (planner build + velocity + env step), import excluded:")
-    print(f"{'  empty numba cache (compiles)':40s} {ct['cold_first_calls_s']:10.2f} s")
-    print(f"{'  second process (loads the cache)':40s} {ct['cached_first_calls_s']:10.2f} s")
-    print(f"{'  import fuzzy_gym (compiles nothing)':40s} {ct['cached_import_s']:10.2f} s")
-    print()
-    return ct
+def run(*, steps: int = 3000, repeat: int = 3, calls: int = 2000,
+        max_obstacles: int = SWEEP[-1], seed: int = 0, log: Log = print) -> dict[str, Any]:
+    """Every case of the module doc on maps of seed ``seed``: ``steps`` timed policy + env
+    steps, medians of ``repeat`` runs, ``calls`` single-point ``velocity`` calls, the
+    fixed-density sweep up to ``max_obstacles``; returns the figures (one key per case, the
+    machine and its load average)."""
+    steps = check_int("steps", steps)
+    repeat = check_int("repeat", repeat)
+    calls = check_int("calls", calls)
+    max_obstacles = check_int("max_obstacles", max_obstacles, least=0)
+    seed = check_int("seed", seed, least=0)
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench planner", description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--steps", type=int, default=3000, help="timed policy + env steps (default 3000)"
-    )
-    parser.add_argument("--repeat", type=int, default=3, help="timed runs per case (median printed)")
-    parser.add_argument("--calls", type=int, default=2000, help="single-point velocity calls timed")
-    parser.add_argument(
-        "--max-obstacles",
-        type=int,
-        default=SWEEP[-1],
-        metavar="N",
-        help=f"largest map of the fixed-density sweep (of {', '.join(map(str, SWEEP))})",
-    )
-    parser.add_argument("--seed", type=seed_arg, default=0, help="seed of the generated maps")
-    parser.add_argument("--json", metavar="PATH", help="also write the figures as JSON ('-' for stdout)")
-    args = parser.parse_args(argv)
-    for name in ("steps", "repeat", "calls"):
-        if getattr(args, name) <= 0:
-            parser.error(f"--{name}: must be positive, got {getattr(args, name)}")
-
-    from fuzzy_gym import FuzzyPlanner, generate_scenario
+    from fuzzy_gym import generate_scenario
 
     out: dict[str, Any] = {"benchmark": "planner", "python": platform.python_version(),
-                           "numpy": np.__version__, "machine": platform.machine(), "seed": args.seed}
+                           "numpy": np.__version__, "machine": platform.machine(), "seed": seed}
     t_start = time.perf_counter()
-    print("planner timings (wall clock, one process; medians of "
-          f"{args.repeat} runs unless said otherwise)")
+    log(f"planner timings (wall clock, one process; medians of {repeat} runs unless said "
+        "otherwise)")
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     out["cpus"] = os.cpu_count()
     out["load_average_at_start"] = load
-    print(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
-          f"{os.cpu_count()} CPUs" + ("" if load is None else f", load average {load[0]:.2f} at start"))
-    print()
+    log(f"python {platform.python_version()}, numpy {np.__version__}, {platform.machine()}, "
+        f"{os.cpu_count()} CPUs"
+        + ("" if load is None else f", load average {load[0]:.2f} at start"))
+    log("")
+    out["compile"] = _compile_case(log)
+    maps = {n: generate_scenario(seed, n_obstacles=n) for n in (10, 30, 50)}
+    out["construction"] = _construction_case(maps, repeat, log)
+    out["add_obstacle"] = _add_obstacle_case(maps[50], seed, repeat, log)
+    out.update(_velocity_case(maps[30], seed, calls, repeat, log))
+    out["fixed_density"] = _fixed_density_case(seed, max_obstacles, repeat, log)
+    out["policy_env"] = _policy_env_case(steps, seed, repeat, log)
+    out["total_s"] = time.perf_counter() - t_start
+    end_load = os.getloadavg() if hasattr(os, "getloadavg") else None
+    out["load_average_at_end"] = end_load
+    log(f"total {out['total_s']:.0f} s"
+        + ("" if end_load is None else f", load average {end_load[0]:.2f} at end"))
+    return out
 
-    # --- compilation ------------------------------------------------------------------------
-    out["compile"] = _report_compile_times()
 
-    # --- construction -----------------------------------------------------------------------
-    print(f"{'FuzzyPlanner.from_scenario (20x20 m)':40s} {'ms':>10s} {'surfaces':>9s} {'branches':>9s}")
-    construction = []
-    maps: dict[int, Any] = {}
-    for n in (10, 30, 50):
-        sc = generate_scenario(args.seed, n_obstacles=n)
-        maps[n] = sc
+def _compile_case(log: Log) -> dict[str, float]:
+    ct = compile_times()
+    log("first calls in a fresh process (planner build + velocity + env step), import excluded:")
+    log(f"{'  empty numba cache (compiles)':40s} {ct['cold_first_calls_s']:10.2f} s")
+    log(f"{'  second process (loads the cache)':40s} {ct['cached_first_calls_s']:10.2f} s")
+    log(f"{'  import fuzzy_gym (compiles nothing)':40s} {ct['cached_import_s']:10.2f} s")
+    log("")
+    return ct
+
+
+def _construction_case(maps: dict[int, Any], repeat: int, log: Log) -> list[dict[str, Any]]:
+    """``FuzzyPlanner.from_scenario`` on each map of ``maps`` (obstacles -> scenario)."""
+    from fuzzy_gym import FuzzyPlanner
+
+    log(f"{'FuzzyPlanner.from_scenario (20x20 m)':40s} {'ms':>10s} {'surfaces':>9s} "
+        f"{'branches':>9s}")
+    rows = []
+    for n, sc in maps.items():
         box: dict[str, Any] = {}
         med, runs = _time(lambda sc=sc, box=box: box.update(p=FuzzyPlanner.from_scenario(sc)),
-                          args.repeat)
+                          repeat)
         p = box["p"]
         row = {"obstacles": n, "ms": 1e3 * med, "runs_ms": [1e3 * r for r in runs],
                "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
-        construction.append(row)
-        print(f"{f'{n} obstacles':40s} {row['ms']:10.1f} {row['surfaces']:9d} {row['branches']:9d}")
-    out["construction"] = construction
-    print()
+        rows.append(row)
+        log(f"{f'{n} obstacles':40s} {row['ms']:10.1f} {row['surfaces']:9d} {row['branches']:9d}")
+    log("")
+    return rows
 
-    # --- add_obstacle vs rebuild ------------------------------------------------------------
-    sc50 = maps[50]
-    square = free_square(sc50, seed=args.seed)
+
+def _add_obstacle_case(sc50, seed: int, repeat: int, log: Log) -> dict[str, Any]:
+    """``planner.add_obstacle`` of a 0.6 m square against a rebuild with it, 50 obstacles."""
+    from fuzzy_gym import FuzzyPlanner
+
+    square = free_square(sc50, seed=seed)
     add_runs, rebuild_runs = [], []
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         p = FuzzyPlanner.from_scenario(sc50)
         t0 = time.perf_counter()
         p.add_obstacle(square)
@@ -258,24 +264,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         rebuild_runs.append(time.perf_counter() - t0)
     add_ms = 1e3 * statistics.median(add_runs)
     rebuild_ms = 1e3 * statistics.median(rebuild_runs)
-    out["add_obstacle"] = {"obstacles": 50, "square_side_m": 0.6, "add_ms": add_ms,
-                           "rebuild_ms": rebuild_ms, "speedup": rebuild_ms / add_ms,
-                           "add_runs_ms": [1e3 * r for r in add_runs],
-                           "rebuild_runs_ms": [1e3 * r for r in rebuild_runs]}
-    print(f"{'add_obstacle(0.6 m square), 50 obstacles':40s} {'ms':>10s}")
-    print(f"{'  planner.add_obstacle':40s} {add_ms:10.1f}")
-    print(f"{'  rebuild (from_scenario with it)':40s} {rebuild_ms:10.1f}")
-    print(f"{'  rebuild / add':40s} {rebuild_ms / add_ms:10.2f}")
-    print()
+    log(f"{'add_obstacle(0.6 m square), 50 obstacles':40s} {'ms':>10s}")
+    log(f"{'  planner.add_obstacle':40s} {add_ms:10.1f}")
+    log(f"{'  rebuild (from_scenario with it)':40s} {rebuild_ms:10.1f}")
+    log(f"{'  rebuild / add':40s} {rebuild_ms / add_ms:10.2f}")
+    log("")
+    return {"obstacles": 50, "square_side_m": 0.6, "add_ms": add_ms, "rebuild_ms": rebuild_ms,
+            "speedup": rebuild_ms / add_ms, "add_runs_ms": [1e3 * r for r in add_runs],
+            "rebuild_runs_ms": [1e3 * r for r in rebuild_runs]}
 
-    # --- velocity ---------------------------------------------------------------------------
-    sc30 = maps[30]
-    pts = free_points(sc30, 10_000, seed=args.seed)
-    singles = pts[: min(args.calls, len(pts))]
-    print(f"{'planner.velocity, 30 obstacles':40s} {'floor':>10s} {'guide_floor=0':>14s}")
-    rows = {}
-    for key, floor in (("velocity", None), ("velocity_rules_only", 0.0)):  # the guide's floor, then without
-        p30 = FuzzyPlanner.from_scenario(sc30) if floor is None else FuzzyPlanner.from_scenario(sc30, guide_floor=floor)
+
+def _velocity_case(sc30, seed: int, calls: int, repeat: int, log: Log) -> dict[str, Any]:
+    """``planner.velocity`` with the guide's floor (``velocity``) and without it
+    (``velocity_rules_only``): one point, ``calls`` times, and 10,000 points in one call."""
+    from fuzzy_gym import FuzzyPlanner
+
+    pts = free_points(sc30, 10_000, seed=seed)
+    singles = pts[: min(calls, len(pts))]
+    log(f"{'planner.velocity, 30 obstacles':40s} {'floor':>10s} {'guide_floor=0':>14s}")
+    out, rows = {}, {}
+    for key, kw in (("velocity", {}), ("velocity_rules_only", {"guide_floor": 0.0})):
+        p30 = FuzzyPlanner.from_scenario(sc30, **kw)
         for q in singles[:50]:
             p30.velocity(q)  # warm up
         one = []
@@ -284,66 +293,68 @@ def main(argv: Sequence[str] | None = None) -> int:
             p30.velocity(q)
             one.append(time.perf_counter_ns() - t0)
         p30.velocity(pts)
-        batch_s, batch_runs = _time(lambda p=p30: p.velocity(pts), args.repeat)
+        batch_s, batch_runs = _time(lambda p=p30: p.velocity(pts), repeat)
         rows[key] = (statistics.median(one) / 1e3, 1e3 * batch_s)
         out[key] = {"obstacles": 30, "one_point_us_median": rows[key][0],
                     "one_point_us_p90": float(np.percentile(one, 90)) / 1e3, "calls": len(one),
                     "points_10000_ms": rows[key][1], "runs_ms": [1e3 * r for r in batch_runs]}
+    floor, rules = rows["velocity"], rows["velocity_rules_only"]
     label = f"  one point (median of {len(singles)} calls)"
-    print(f"{label:40s} {rows['velocity'][0]:7.1f} us {rows['velocity_rules_only'][0]:11.1f} us")
-    print(f"{'  10,000 points in one call':40s} {rows['velocity'][1]:7.1f} ms {rows['velocity_rules_only'][1]:11.1f} ms")
-    print()
+    log(f"{label:40s} {floor[0]:7.1f} us {rules[0]:11.1f} us")
+    log(f"{'  10,000 points in one call':40s} {floor[1]:7.1f} ms {rules[1]:11.1f} ms")
+    log("")
+    return out
 
-    # --- per-point cost at fixed density ----------------------------------------------------
-    print(f"fixed density ({DENSITY_N} obstacles per {DENSITY_SIDE:g}x{DENSITY_SIDE:g} m), "
-          f"velocity on 2,000 free points in one call, single-point median of 200 calls")
-    print(f"{'obstacles':>9s} {'arena m':>8s} {'generate s':>10s} {'build s':>8s} "
-          f"{'us/point':>9s} {'1-pt us':>8s}")
+
+def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) -> list[dict]:
+    """Cost per point at the density of 30 obstacles in 20 x 20 m, up to ``max_obstacles``."""
+    log(f"fixed density ({DENSITY_N} obstacles per {DENSITY_SIDE:g}x{DENSITY_SIDE:g} m), "
+        f"velocity on 2,000 free points in one call, single-point median of 200 calls")
+    log(f"{'obstacles':>9s} {'arena m':>8s} {'generate s':>10s} {'build s':>8s} "
+        f"{'us/point':>9s} {'1-pt us':>8s}")
     sweep = []
-    for n in [n for n in SWEEP if n <= args.max_obstacles]:
-        side = DENSITY_SIDE * float(np.sqrt(n / DENSITY_N))
-        t0 = time.perf_counter()
-        try:
-            sc = generate_scenario(args.seed, n_obstacles=n, arena=(0.0, 0.0, side, side))
-        except (RuntimeError, ValueError) as exc:
-            print(f"{n:9d} {side:8.1f} generation failed: {exc}")
-            sweep.append({"obstacles": n, "arena_side_m": side, "error": str(exc)})
-            break
-        gen_s = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        p = FuzzyPlanner.from_scenario(sc)
-        build_s = time.perf_counter() - t0
-        q = free_points(sc, 2000, seed=args.seed)
-        p.velocity(q[:10])
-        med, _ = _time(lambda p=p, q=q: p.velocity(q), args.repeat)
-        ones = []
-        for x in q[:200]:
-            t1 = time.perf_counter_ns()
-            p.velocity(x)
-            ones.append(time.perf_counter_ns() - t1)
-        row = {"obstacles": n, "arena_side_m": side, "generate_s": gen_s, "build_s": build_s,
-               "us_per_point_batch": 1e6 * med / len(q), "one_point_us_median": statistics.median(ones) / 1e3,
-               "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
+    for n in [n for n in SWEEP if n <= max_obstacles]:
+        row = _density_row(n, seed, repeat)
         sweep.append(row)
-        print(f"{n:9d} {side:8.1f} {gen_s:10.2f} {build_s:8.2f} {row['us_per_point_batch']:9.1f} "
-              f"{row['one_point_us_median']:8.0f}", flush=True)
-    out["fixed_density"] = sweep
-    print()
-
-    # --- policy + env -----------------------------------------------------------------------
-    r = _policy_steps_per_s(args.steps, warmup=200, seed=args.seed, repeat=args.repeat)
-    out["policy_env"] = {"env": "FuzzyNav-v0", "scenario": "default", **r}
-    print(f"{'FuzzyPolicy + env.step, FuzzyNav-v0':40s} {r['steps_per_s']:10.0f} steps/s "
-          f"({r['us_per_step']:.0f} us/step, {r['steps']} steps, {r['resets']} resets)")
-    out["total_s"] = time.perf_counter() - t_start
-    end_load = os.getloadavg() if hasattr(os, "getloadavg") else None
-    out["load_average_at_end"] = end_load
-    print(f"total {out['total_s']:.0f} s" + ("" if end_load is None else f", load average {end_load[0]:.2f} at end"))
-
-    if args.json:
-        write_json(args.json, out)
-    return 0
+        if "error" in row:
+            log(f"{n:9d} {row['arena_side_m']:8.1f} generation failed: {row['error']}")
+            break
+        log(f"{n:9d} {row['arena_side_m']:8.1f} {row['generate_s']:10.2f} {row['build_s']:8.2f} "
+            f"{row['us_per_point_batch']:9.1f} {row['one_point_us_median']:8.0f}")
+    log("")
+    return sweep
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _density_row(n: int, seed: int, repeat: int) -> dict[str, Any]:
+    """One map of the fixed-density sweep: ``n`` obstacles in ``20 * sqrt(n / 30)`` m."""
+    from fuzzy_gym import FuzzyPlanner, generate_scenario
+
+    side = DENSITY_SIDE * float(np.sqrt(n / DENSITY_N))
+    t0 = time.perf_counter()
+    try:
+        sc = generate_scenario(seed, n_obstacles=n, arena=(0.0, 0.0, side, side))
+    except (RuntimeError, ValueError) as exc:
+        return {"obstacles": n, "arena_side_m": side, "error": str(exc)}
+    gen_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    p = FuzzyPlanner.from_scenario(sc)
+    build_s = time.perf_counter() - t0
+    q = free_points(sc, 2000, seed=seed)
+    p.velocity(q[:10])
+    med, _ = _time(lambda p=p, q=q: p.velocity(q), repeat)
+    ones = []
+    for x in q[:200]:
+        t1 = time.perf_counter_ns()
+        p.velocity(x)
+        ones.append(time.perf_counter_ns() - t1)
+    return {"obstacles": n, "arena_side_m": side, "generate_s": gen_s, "build_s": build_s,
+            "us_per_point_batch": 1e6 * med / len(q),
+            "one_point_us_median": statistics.median(ones) / 1e3,
+            "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
+
+
+def _policy_env_case(steps: int, seed: int, repeat: int, log: Log) -> dict[str, Any]:
+    r = _policy_steps_per_s(steps, warmup=200, seed=seed, repeat=repeat)
+    log(f"{'FuzzyPolicy + env.step, FuzzyNav-v0':40s} {r['steps_per_s']:10.0f} steps/s "
+        f"({r['us_per_step']:.0f} us/step, {r['steps']} steps, {r['resets']} resets)")
+    return {"env": "FuzzyNav-v0", "scenario": "default", **r}

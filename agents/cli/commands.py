@@ -26,76 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_bench(sub) -> None:
-    p = sub.add_parser("bench", help="run a benchmark and print its figures")
-    p.add_argument(
-        "what",
-        choices=["env", "planner", "train", "convergence", "limits"],
-        help="env: steps/s of the env; planner: construction, add_obstacle and velocity timings; "
-        "train: env steps/s of PPO training with 4 envs, pure and residual; convergence: share of "
-        "a 0.5 m grid of free starts from which the fuzzy field reaches the goal, per bundled map "
-        "(or per hunted map with --hunt); limits: time and memory of the planner and the oracle on large maps",
-    )
-    p.add_argument(
-        "--steps",
-        type=int,
-        default=None,
-        help="timed steps (env: per case, default 20000; planner: policy + env steps, default 3000; "
-        "train: env steps per case, default 8192; not for convergence)",
-    )
-    p.add_argument("--threads", type=int, default=None,
-                   help="threads of the field kernel (convergence only; default 1: the calling thread)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="processes the maps are spread over (convergence only; default 1)")
-    p.add_argument("--hunt", type=int, default=None, metavar="N",
-                   help="convergence only: the stall hunter on N maps of adversarial families "
-                        "(pockets, rooms, walls, slits, combs, clutter, generated) instead of the bundled maps")
-    p.add_argument("--plot", metavar="PATH", default=None,
-                   help="with --hunt: draw the worst hunted map, its field and its stalls")
-    p.add_argument("--guide-floor", type=float, default=None, metavar="F",
-                   help="convergence only: the planner's guide_floor (0: the rules' field alone, no floor)")
-    p.add_argument("--json", metavar="PATH", default=None, help="also write the figures as JSON ('-': stdout)")
-    p.set_defaults(func=_run_bench)
+    from agents.cli.bench import register  # bench env, planner, train, convergence, limits
 
-
-def _run_bench(args) -> int:
-    import importlib
-
-    from agents.cli import UsageError, check_output_file
-
-    if args.steps is not None and args.what == "convergence":
-        raise UsageError("--steps: not an option of bench convergence")
-    if args.steps is not None and args.steps <= 0:
-        raise UsageError(f"--steps: must be positive, got {args.steps}")
-    for name in ("threads", "workers", "hunt"):
-        value = getattr(args, name)
-        if value is not None and args.what != "convergence":
-            raise UsageError(f"--{name}: not an option of bench {args.what}")
-        if value is not None and value < 1:
-            raise UsageError(f"--{name}: must be >= 1, got {value}")
-    if args.guide_floor is not None and args.what != "convergence":
-        raise UsageError(f"--guide-floor: not an option of bench {args.what}")
-    if args.guide_floor is not None:
-        from fuzzy_gym import FuzzyParams
-
-        try:
-            FuzzyParams(guide_floor=args.guide_floor)
-        except ValueError as exc:
-            raise UsageError(f"--guide-floor: {exc}") from None
-    if args.plot is not None and args.hunt is None:
-        raise UsageError("--plot: only with bench convergence --hunt")
-    if args.plot is not None and not args.plot.lower().endswith(".png"):
-        raise UsageError(f"--plot: expected a .png path, got {args.plot}")
-    check_output_file("--json", args.json, allow_stdout=True)
-    check_output_file("--plot", args.plot)
-    mod = importlib.import_module(f"agents.bench.{args.what}")
-    # "--option=value": a value that starts with "-" stays a value
-    argv = [] if args.steps is None else [f"--steps={args.steps}"]
-    for name in ("threads", "workers", "hunt", "plot", "guide_floor"):
-        if getattr(args, name) is not None:
-            argv.append(f"--{name.replace('_', '-')}={getattr(args, name)}")
-    if args.json is not None:
-        argv.append(f"--json={args.json}")
-    return int(mod.main(argv) or 0)
+    register(sub)
 
 
 def _add_demo(sub) -> None:

@@ -16,11 +16,13 @@ from fuzzy_gym.scenario import load_scenario
 def test_family_maps_are_valid_and_reproducible(family):
     a, b = family_map(family, 3), family_map(family, 3)
     assert a == b and a.name == f"{family}-s3"
-    assert load_scenario(a.to_dict()) == a  # a valid scenario (start and goal in one free component)
+    # a valid scenario (start and goal in one free component)
+    assert load_scenario(a.to_dict()) == a
     assert family_map(family, 4) != a
 
 
-@pytest.mark.parametrize("family", ["pocket_c", "pocket_u", "pocket_nested", "pocket_spiral", "room_door"])
+@pytest.mark.parametrize("family",
+                         ["pocket_c", "pocket_u", "pocket_nested", "pocket_spiral", "room_door"])
 def test_pocket_goals_lie_inside_their_pocket(family):
     # inside the convex hull of the walls around it, yet in the free space
     for seed in range(5):
@@ -48,9 +50,9 @@ def test_family_map_bad_input():
 def test_small_hunt_finds_no_stall(tmp_path, capsys):
     # one map per family on a 1 m grid: every start reaches the goal, none collides
     path, picture = tmp_path / "hunt.json", tmp_path / "worst.png"
-    argv = ["--hunt", str(len(FAMILIES)), "--spacing", "1.0", "--workers", "2", "--json", str(path),
-            "--plot", str(picture)]
-    assert bench_convergence.main(argv) == 0
+    argv = ["bench", "convergence", "--hunt", str(len(FAMILIES)), "--spacing", "1.0", "--workers",
+            "2", "--json", str(path), "--plot", str(picture)]
+    assert main(argv) == 0
     data = json.loads(path.read_text())
     assert data["benchmark"] == "convergence-hunt" and len(data["maps"]) == len(FAMILIES)
     assert {m["family"] for m in data["maps"]} == set(FAMILIES)
@@ -62,25 +64,24 @@ def test_small_hunt_finds_no_stall(tmp_path, capsys):
 
 
 def test_hunt_bad_input(capsys):
-    for argv, option in ((["--hunt", "-1"], "--hunt"), (["--plot", "x.png"], "--plot"),
-                         (["--hunt", "2", "--obstacles", "30"], "--obstacles"),
-                         (["--hunt", "2", "--scenario", "u_trap"], "--hunt")):
-        with pytest.raises(SystemExit) as exc:
-            bench_convergence.main(argv)
-        assert exc.value.code == 2 and option in capsys.readouterr().err
-    for argv, option in ((["bench", "env", "--hunt", "3"], "--hunt"), (["bench", "convergence", "--hunt", "0"], "--hunt"),
-                         (["bench", "convergence", "--plot", "w.png"], "--plot"),
-                         (["bench", "convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot"),
-                         (["bench", "convergence", "--guide-floor", "2"], "--guide-floor"),
-                         (["bench", "convergence", "--hunt", "2", "--plot", "worst.xyz"], "--plot"),
-                         (["bench", "planner", "--guide-floor", "0"], "--guide-floor")):
-        assert main(argv) == 2
+    for argv, option in ((["convergence", "--hunt", "-1"], "--hunt"),
+                         (["convergence", "--plot", "x.png"], "--plot"),
+                         (["convergence", "--hunt", "2", "--obstacles", "30"], "--obstacles"),
+                         (["convergence", "--hunt", "2", "--scenario", "u_trap"], "--hunt"),
+                         (["env", "--hunt", "3"], "--hunt"),
+                         (["convergence", "--hunt", "0"], "--hunt"),
+                         (["convergence", "--plot", "w.png"], "--plot"),
+                         (["convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot"),
+                         (["convergence", "--guide-floor", "2"], "--guide-floor"),
+                         (["convergence", "--hunt", "2", "--plot", "worst.xyz"], "--plot"),
+                         (["planner", "--guide-floor", "0"], "--guide-floor")):
+        assert main(["bench", *argv]) == 2, argv
         err = capsys.readouterr().err
-        assert option in err and len(err.strip().splitlines()) == 1
+        assert err.startswith("error: ") and option in err and len(err.strip().splitlines()) == 1
 
 
 def test_hunt_paths_that_start_with_a_dash(tmp_path, monkeypatch, capsys):
-    # the command line hands its options on as --option=value: a value "-a.png" stays a value
+    # --option=value: a value "-a.png" stays a value
     monkeypatch.chdir(tmp_path)
     assert main(["bench", "convergence", "--hunt", "1", "--plot=-a.png", "--json=-h.json"]) == 0
     assert (tmp_path / "-a.png").stat().st_size > 10_000
@@ -88,13 +89,13 @@ def test_hunt_paths_that_start_with_a_dash(tmp_path, monkeypatch, capsys):
     capsys.readouterr()
 
 
-def test_hunt_of_the_rules_alone_finds_their_stalls(tmp_path):
+def test_hunt_of_the_rules_alone_finds_their_stalls():
     # --guide-floor 0: the rules' field, which the C pocket's back and the channel still hold
-    path = tmp_path / "rules.json"
-    argv = ["--hunt", "8", "--spacing", "1.0", "--guide-floor", "0", "--json", str(path)]
-    assert bench_convergence.main(argv) == 0
-    data = json.loads(path.read_text())
+    lines = []
+    data = bench_convergence.run(hunt=8, spacing=1.0, guide_floor=0.0, log=lines.append)
+    assert data["benchmark"] == "convergence-hunt" and len(data["maps"]) == 8
     assert data["planner_params"] == {"guide_floor": 0.0}
+    assert lines[0].startswith("stall hunt: 8 maps")
     assert sum(m["sink"] + m["cycle"] for m in data["maps"]) > 0
 
 
@@ -110,5 +111,6 @@ def test_classify_names_the_rules_at_a_stall():
     failures = classify(planner, report)
     assert failures, "the rules alone no longer stall behind this wall: pick another witness"
     f = failures[0]
-    assert f["kind"] in ("sink", "cycle") and set(f["weights"]) == {"avoid", "goal", "drift", "shift"}
+    assert f["kind"] in ("sink", "cycle")
+    assert set(f["weights"]) == {"avoid", "goal", "drift", "shift"}
     assert np.isfinite(f["speed"]) and len(f["start"]) == len(f["end"]) == 2

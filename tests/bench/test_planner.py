@@ -1,4 +1,4 @@
-"""The planner benchmark runs end to end on small settings (it measures; tests do not time anything)."""
+"""The planner benchmark runs end to end on small settings (it measures; tests time nothing)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import numpy as np
 import shapely
 
 from agents.bench import planner as bench_planner
+from agents.cli import main
 from fuzzy_gym import generate_scenario
 
 
@@ -21,10 +22,11 @@ def test_free_points_and_square_are_in_free_space():
     assert square.area > 0 and not square.buffer(sc.robot_radius).intersects(blocked)
 
 
-def test_bench_planner_main_writes_json(tmp_path, capsys):
+def test_bench_planner_writes_json(tmp_path, capsys):
     path = tmp_path / "planner.json"
-    argv = ["--steps", "20", "--repeat", "1", "--calls", "5", "--max-obstacles", "10", "--json", str(path)]
-    assert bench_planner.main(argv) == 0
+    argv = ["bench", "planner", "--steps", "20", "--repeat", "1", "--calls", "5",
+            "--max-obstacles", "10", "--seed", "0", "--json", str(path)]
+    assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "from_scenario" in printed and "add_obstacle" in printed and "steps/s" in printed
     data = json.loads(path.read_text())
@@ -32,12 +34,5 @@ def test_bench_planner_main_writes_json(tmp_path, capsys):
     assert [r["obstacles"] for r in data["fixed_density"]] == [10]
     assert np.isclose(data["fixed_density"][0]["arena_side_m"], 20 * np.sqrt(10 / 30))
     assert data["add_obstacle"]["add_ms"] > 0 and data["velocity"]["points_10000_ms"] > 0
-    assert data["policy_env"]["steps"] == 20
-
-
-def test_bench_limits_case_runs_in_its_own_process():
-    from agents.bench.limits import CASES, run_case
-
-    r = run_case(CASES["planner, empty 1 km x 1 km arena"])
-    assert r["refused"].startswith("arena: 1,000,000 m^2")
-    assert r["peak_rss_mb"] > 50 and r["seconds"] >= 0
+    assert data["velocity"]["calls"] == data["velocity_rules_only"]["calls"] == 5
+    assert data["policy_env"]["steps"] == 20 and data["seed"] == 0

@@ -1,0 +1,131 @@
+"""``fuzzy-gym bench WHAT``: the benchmarks' options, checks and one-line errors.
+
+The work is the library's: ``run(...)`` of each module of :mod:`agents.bench`. It reports
+its progress lines (printed here, flushed), returns its figures (written here as JSON,
+``--json PATH``, ``-`` for stdout, checked before any work runs) and raises
+:class:`agents.bench.BenchError` naming the parameter first (``steps: must be positive``),
+which :func:`agents.cli.as_flag` turns into the option for the one ``error:`` line
+(``--steps: must be positive``), exit 2. An option a benchmark does not take is refused by
+its parser (``unrecognized arguments: --hunt 3``).
+
+An option left out is not handed on: the library's default holds (the help says it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+from collections.abc import Callable
+from typing import Any
+
+from agents.bench import BenchError
+from agents.bench.planner import SWEEP
+from agents.cli import UsageError, as_flag, check_output_file, seed_arg
+
+__all__ = ["BENCH_OPTIONS", "register", "run_bench", "write_json"]
+
+
+def _number(flag: str, help_text: str, metavar: str = "N",
+            kind: Callable[[str], Any] = int) -> tuple[str, dict[str, Any]]:
+    return flag, {"type": kind, "metavar": metavar, "help": help_text}
+
+
+_REPEAT = _number("--repeat", "timed runs per case, the median is printed (default 3)")
+
+#: ``(name, help, options)`` of every benchmark: each option ``(flag, add_argument keywords)``
+_BENCHMARKS = (
+    ("env", "env steps/s through gym.make, random actions, default and generated maps", (
+        _number("--steps", "timed steps per case (default 20000)"),
+        _number("--warmup", "untimed steps before each case (default 500)"),
+        _REPEAT,
+    )),
+    ("planner", "planner timings: compilation, construction, add_obstacle, velocity, a "
+     "fixed-density sweep, policy + env", (
+        _number("--steps", "timed policy + env steps (default 3000)"),
+        _REPEAT,
+        _number("--calls", "single-point velocity calls timed (default 2000)"),
+        _number("--max-obstacles", "largest map of the fixed-density sweep (of "
+                f"{', '.join(map(str, SWEEP))}; default {SWEEP[-1]})"),
+        _number("--seed", "seed of the generated maps (default 0)", "S", seed_arg),
+    )),
+    ("train", "env steps/s of PPO training with 4 envs, pure and residual", (
+        _number("--steps", "env steps per case (default 8192)"),
+        _number("--n-envs", "parallel envs, SubprocVecEnv (default 4)", "K"),
+    )),
+    ("convergence", "share of a 0.5 m grid of free starts from which the fuzzy field reaches "
+     "the goal, per bundled map (or per hunted map with --hunt)", (
+        _number("--spacing", "grid spacing of the starts (m, default 0.5)", "M", float),
+        _number("--step", "integration step (m, default 0.1)", "M", float),
+        ("--scenario", {"dest": "scenarios", "action": "append", "metavar": "NAME",
+                        "help": "a bundled name or a file (repeatable; default: every bundled "
+                        "scenario)"}),
+        _number("--generated", "also N generated maps (default 0)"),
+        _number("--obstacles", "obstacles per generated map (default 10)"),
+        _number("--threads", "threads of the field kernel (default 1: the calling thread only)"),
+        _number("--workers", "processes the maps are spread over (default 1)", "W"),
+        _number("--hunt", "instead: the stall hunter on N maps of adversarial families (pockets, "
+                "rooms, walls, slits, combs, clutter, generated; agents.bench.families), in "
+                "turn, seeds from 0"),
+        ("--plot", {"metavar": "PATH", "help": "with --hunt: draw the worst hunted map, its "
+                    "field and its stalls (a .png)"}),
+        _number("--guide-floor", "the planner's guide_floor (default: its default; 0: the "
+                "rules' field alone)", "F", float),
+    )),
+    ("limits", "time and memory of the planner and the oracle on large maps, one process per "
+     "case", ()),
+)
+
+
+#: the parameters of the benchmarks' ``run`` that ``fuzzy-gym bench`` sets, and their options
+BENCH_OPTIONS = {kw.get("dest", flag[2:].replace("-", "_")): flag
+                 for _, _, options in _BENCHMARKS for flag, kw in options}
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``bench`` and its benchmarks (``bench env``, ``bench planner``, ...) to the
+    ``fuzzy-gym`` subcommands."""
+    p = sub.add_parser("bench", help="run a benchmark and print its figures",
+                       description="Run a benchmark, print its figures and, with --json, "
+                       "write them as JSON.")
+    what = p.add_subparsers(dest="what", required=True, metavar="WHAT")
+    for name, help_text, options in _BENCHMARKS:
+        q = what.add_parser(name, help=help_text, description=help_text[0].upper() + help_text[1:])
+        for flag, kw in options:  # left out: no attribute, the library's default holds
+            q.add_argument(flag, default=argparse.SUPPRESS, **kw)
+        q.add_argument("--json", metavar="PATH", default=None,
+                       help="also write the figures as JSON ('-': stdout)")
+        q.set_defaults(func=run_bench)
+
+
+def write_json(path: str, figures: dict[str, Any]) -> None:
+    """A benchmark's figures as JSON to ``path`` (``-``: stdout), a file replaced whole."""
+    text = json.dumps(figures, indent=2) + "\n"
+    if path == "-":
+        print(text, end="", flush=True)
+        return
+    from agents.cli.evaluate import write_atomic
+
+    write_atomic(path, text)
+
+
+def _log(line: str) -> None:
+    print(line, flush=True)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    """``fuzzy-gym bench WHAT [options]``: the outputs checked, the benchmark run, its JSON
+    written."""
+    kwargs = {k: v for k, v in vars(args).items() if k in BENCH_OPTIONS}  # the options given
+    check_output_file("--json", args.json, allow_stdout=True)
+    if "hunt" in kwargs and kwargs["hunt"] < 1:  # the library's hunt=0 is "no hunt"
+        raise UsageError(f"--hunt: must be positive, got {kwargs['hunt']}")
+    check_output_file("--plot", kwargs.get("plot"))
+    module = importlib.import_module(f"agents.bench.{args.what}")
+    try:
+        figures = module.run(**kwargs, log=_log)
+    except BenchError as exc:
+        raise UsageError(as_flag(str(exc), BENCH_OPTIONS)) from None
+    if args.json is not None:
+        write_json(args.json, figures)
+    return 0
