@@ -42,9 +42,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
-from agents.evaluate import THREAD_VARS
-from agents.train import ON_TOP
+from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in_pool
+from agents.suites import SUITE_DIR, SuiteError, load_suite
+from agents.train import ALGOS, CONFIG_DIR, ON_TOP, package_versions, train
 
 __all__ = ["compare", "rerender", "merge", "aggregate", "iqm", "stratified_bootstrap_ci",
            "interval_estimates", "label_of", "CompareError", "STATISTIC", "METRICS", "MODES",
@@ -172,9 +174,6 @@ def _curve_estimates(curves: np.ndarray, reps: int = 1000, seed: int = 0):
 
 def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     """Train one (algo, mode, seed), then evaluate its final model on the suite's scenarios."""
-    from agents.evaluate import evaluate, init_worker
-    from agents.train import train
-
     init_worker()  # one thread per trial, in a pool worker or a Ray task alike
     on_top, warm_start = _mode_args(trial["mode"])
     res = train(
@@ -214,8 +213,6 @@ def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str
             out.append(_run_trial(t))
             log(f"done {t['label']} seed {t['seed']}")
         return out
-    from agents.evaluate import run_in_pool
-
     return run_in_pool(_run_trial, trials, workers,
                        lambda t: log(f"done {t['label']} seed {t['seed']}"))
 
@@ -255,10 +252,6 @@ def _training_env(suite: str, scenarios: list[Any]) -> tuple[str, dict[str, Any]
     """``(env_id, env_kwargs)``: the first listed scenario, else random maps like the suite's."""
     if not scenarios[0].name.startswith("generated_"):
         return "FuzzyNav-v0", {"scenario": scenarios[0].to_dict()}
-    import yaml
-
-    from agents.suites import SUITE_DIR
-
     path = Path(suite)
     if not (path.suffix in (".yaml", ".yml") and path.is_file()):
         path = SUITE_DIR / f"{suite}.yaml"
@@ -301,58 +294,33 @@ def compare(
     never trained on), each with its own table; ``warm_start_steps``: the demonstration
     steps of mode ``bc``.
     """
-    from agents.evaluate import evaluate
-    from agents.train import ALGOS, CONFIG_DIR
-
-    _check_counts(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
-                  warm_start_steps=warm_start_steps,
-                  **({} if n_envs is None else {"n_envs": n_envs}))
-    if workers is not None and int(workers) < 1:
-        raise CompareError(f"workers: must be positive, got {workers}")
-    for a in algos:
-        if a not in ALGOS:
-            raise CompareError(f"algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
-    for m in modes:
-        if m not in MODES:
-            raise CompareError(f"modes: unknown mode {m!r} (valid: {', '.join(MODES)})")
-    if backend not in ("local", "ray"):
-        raise CompareError(f"backend: expected local or ray, got {backend!r}")
-    if backend == "ray":
-        try:
-            import ray  # noqa: F401
-        except ImportError:
-            raise CompareError(
-                "backend: ray is not installed (pip install fuzzy_gym[ray])") from None
+    _check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
+                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
+                   algos=algos, modes=modes, backend=backend)
     scenarios = _load("suite", suite)
-    extra = {name: _load("also", name) for name in also if name != suite}
+    suites = {suite: scenarios, **{name: _load("also", name) for name in also if name != suite}}
     env_id, env_kwargs = _training_env(suite, scenarios)
     train_max_steps = max_steps
     if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
         env_kwargs["map_kwargs"]["max_steps"] = int(max_steps)
         train_max_steps = None
-
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    suites = {suite: scenarios, **extra}
-    suite_dicts = {k: [s.to_dict() for s in v] for k, v in suites.items()}
-    trials = []
-    for algo in algos:
-        for mode in modes:
-            for seed in range(int(seeds)):
-                label = label_of(algo, mode)
-                trials.append({
-                    "label": label, "algo": algo, "mode": mode, "seed": seed,
-                    "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
-                    "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
-                    "config": str(CONFIG_DIR / f"{algo}.yml"),
-                    "hyperparams": dict((hyperparams or {}).get(algo) or {}),
-                    "eval_freq": (eval_freq if eval_freq is not None
-                                  else max(int(timesteps) // 10, 1)),
-                    "eval_episodes": int(eval_episodes),
-                    "out": str((out / "runs" / f"{label}-s{seed}").resolve()),
-                    "suites": suite_dicts, "episodes": int(episodes), "max_steps": max_steps,
-                    "warm_start_steps": int(warm_start_steps),
-                })
+    common = {
+        "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
+        "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
+        "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
+        "eval_episodes": int(eval_episodes), "episodes": int(episodes), "max_steps": max_steps,
+        "warm_start_steps": int(warm_start_steps),
+        "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()},
+    }
+    trials = [
+        {**common, "label": label_of(algo, mode), "algo": algo, "mode": mode, "seed": seed,
+         "config": str(CONFIG_DIR / f"{algo}.yml"),
+         "hyperparams": dict((hyperparams or {}).get(algo) or {}),
+         "out": str((out / "runs" / f"{label_of(algo, mode)}-s{seed}").resolve())}
+        for algo in algos for mode in modes for seed in range(int(seeds))
+    ]
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
     log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
@@ -363,24 +331,8 @@ def compare(
     else:
         results = _run_local(trials, workers, log)
     train_wall = time.perf_counter() - t0
-    base_eps = []
-    for name, scens in suites.items():
-        if not baselines:
-            break
-        ev = evaluate(scens, list(baselines), episodes=int(episodes), seed=0,
-                      workers=max(1, min(workers, len(baselines))), progress=False,
-                      max_steps=max_steps)
-        for e in ev["episodes"]:
-            e["suite"] = name
-        base_eps += ev["episodes"]
-
-    from agents.evaluate import jsonable
-
-    for r in results:
-        name = f"{r['label']}-s{r['seed']}.json"
-        (out / "raw" / name).write_text(json.dumps(jsonable(r), indent=2) + "\n")
-    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
-
+    base_eps = _baseline_episodes(suites, baselines, int(episodes), workers, max_steps)
+    _write_raw(out, results, base_eps)
     tables = {name: {"scenarios": [s.name for s in scens],
                      "agents": aggregate(results, base_eps, baselines, name,
                                          [s.name for s in scens], reps)}
@@ -393,11 +345,56 @@ def compare(
         "wall_s": train_wall, "max_steps": max_steps, "agents": tables[suite]["agents"],
         "also": {k: v for k, v in tables.items() if k != suite}, "curves": _curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+        "versions": package_versions(),
     }
-    from agents.train import package_versions
-
-    payload["versions"] = package_versions()
     return _write_results(out, payload, log)
+
+
+def _check_compare(*, n_envs, workers, algos, modes, backend, **counts) -> None:
+    """The checks of :func:`compare`'s arguments, before any work."""
+    _check_counts(**counts, **({} if n_envs is None else {"n_envs": n_envs}))
+    if workers is not None and int(workers) < 1:
+        raise CompareError(f"workers: must be positive, got {workers}")
+    for a in algos:
+        if a not in ALGOS:
+            raise CompareError(f"algos: unknown algorithm {a!r} (valid: {', '.join(ALGOS)})")
+    for m in modes:
+        if m not in MODES:
+            raise CompareError(f"modes: unknown mode {m!r} (valid: {', '.join(MODES)})")
+    if backend not in ("local", "ray"):
+        raise CompareError(f"backend: expected local or ray, got {backend!r}")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401  (optional: fuzzy_gym[ray])
+        except ImportError:
+            raise CompareError(
+                "backend: ray is not installed (pip install fuzzy_gym[ray])") from None
+
+
+def _baseline_episodes(suites: Mapping[str, list[Any]], baselines: Sequence[str], episodes: int,
+                       workers: int, max_steps: int | None) -> list[dict[str, Any]]:
+    """Every scripted agent's episodes on every suite, each tagged with its suite."""
+    out: list[dict[str, Any]] = []
+    if not baselines:
+        return out
+    for name, scens in suites.items():
+        ev = evaluate(scens, list(baselines), episodes=episodes, seed=0,
+                      workers=max(1, min(workers, len(baselines))), progress=False,
+                      max_steps=max_steps)
+        for e in ev["episodes"]:
+            e["suite"] = name
+        out += ev["episodes"]
+    return out
+
+
+def _write_raw(out: Path, results: Sequence[Mapping[str, Any]],
+               base_eps: Sequence[Mapping[str, Any]]) -> None:
+    """``raw/LABEL-sSEED.json`` per trial and ``raw/baselines.json``: what the tables are
+    computed from."""
+    for r in results:
+        name = f"{r['label']}-s{r['seed']}.json"
+        (out / "raw" / name).write_text(json.dumps(jsonable(r), indent=2) + "\n")
+    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
 
 
 def _check_counts(**counts: Any) -> None:
@@ -407,8 +404,6 @@ def _check_counts(**counts: Any) -> None:
 
 
 def _load(field: str, suite: str) -> list[Any]:
-    from agents.suites import SuiteError, load_suite
-
     try:
         return load_suite(suite)
     except SuiteError as exc:
@@ -464,8 +459,6 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
 
 
 def _write_results(out: Path, payload: dict[str, Any], log) -> dict[str, Any]:
-    from agents.evaluate import jsonable
-
     (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     (out / "results.md").write_text(format_markdown(payload))
     ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
@@ -536,12 +529,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
     results.sort(key=lambda r: (order.get(r["label"], len(order)), r["seed"]))
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    from agents.evaluate import jsonable
-
-    for r in results:
-        (out / "raw" / f"{r['label']}-s{r['seed']}.json").write_text(
-            json.dumps(jsonable(r), indent=2) + "\n")
-    (out / "raw" / "baselines.json").write_text(json.dumps(jsonable(base_eps), indent=2) + "\n")
+    _write_raw(out, results, base_eps)
     tables = {k: {"scenarios": v, "agents": aggregate(results, base_eps, baselines, k, v, reps)}
               for k, v in suites.items()}
     payload = {

@@ -40,16 +40,23 @@ import math
 import os
 import platform
 import sys
+import tempfile
 import time
 from collections.abc import Mapping
 from functools import partial
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+import gymnasium as gym
+import numpy as np
 import yaml
 
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
 from fuzzy_gym.checks import is_integer
+from fuzzy_gym.envs import env_ids
+from fuzzy_gym.scenario import load_scenario
+from fuzzy_gym.wrappers import FuzzyActionWrapper
 
 __all__ = [
     "ALGOS",
@@ -79,12 +86,6 @@ class TrainError(ValueError):
 
 
 # --- configuration -------------------------------------------------------------------------
-
-
-def _env_ids() -> list[str]:
-    from fuzzy_gym.envs import env_ids
-
-    return env_ids()
 
 
 def _bare_id(env_id: str) -> str:
@@ -121,7 +122,7 @@ def load_hyperparams(path: str | os.PathLike, env_id: str) -> dict[str, Any]:
 def _eval_string(value: str, what: str) -> Any:
     """rl-zoo3 evaluates some strings as Python (``dict(net_arch=[64, 64])``); so do we,
     restricted."""
-    import torch.nn as nn
+    import torch.nn as nn  # deferred: torch loads in seconds
 
     try:
         return eval(  # noqa: S307
@@ -173,78 +174,23 @@ def resolve_config(
     ``timesteps``/``n_envs`` override the section's ``n_timesteps``/``n_envs``.
     ``eval_freq`` is in total env steps (default: a tenth of the budget).
     """
-    algo_key = str(algo).lower()
-    if algo_key not in ALGOS:
-        raise TrainError(f"algo: unknown algorithm {algo!r} (valid: {', '.join(ALGOS)})")
-    bare = _bare_id(str(env_id))
-    if bare not in _env_ids():
-        raise TrainError(f"env_id: unknown env id {env_id!r} (valid: {', '.join(_env_ids())})")
-    mode = "none" if on_top in (None, "none") else str(on_top)
-    if mode not in ON_TOP:
-        raise TrainError(f"on_top: expected residual or observe, got {on_top!r}")
+    algo_key, bare, mode = _check_names(algo, env_id, on_top)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
         raise TrainError(f"scale: must be a finite number >= 0, got {scale!r}")
     cfg_path = Path(config) if config is not None else CONFIG_DIR / f"{algo_key}.yml"
     section = load_hyperparams(cfg_path, bare)
     section.update(dict(hyperparams or {}))
-    if timesteps is None:
-        timesteps = section.get("n_timesteps")
-        if timesteps is None:
-            raise TrainError("timesteps: not given and the config has no n_timesteps")
-    try:
-        timesteps = int(float(timesteps))
-    except (TypeError, ValueError):
-        raise TrainError(f"timesteps: expected an integer, got {timesteps!r}") from None
-    if timesteps < 1:
-        raise TrainError(f"timesteps: must be positive, got {timesteps}")
+    timesteps = _budget(timesteps, section)
     n_envs = int(n_envs if n_envs is not None else section.get("n_envs", 1))
-    if n_envs < 1:
-        raise TrainError(f"n_envs: must be positive, got {n_envs}")
     if eval_freq is None:
         eval_freq = max(timesteps // 10, 1)
-    if int(eval_freq) < 0:
-        raise TrainError(f"eval_freq: must be >= 0 (0: no evaluation), got {eval_freq}")
-    if int(eval_episodes) < 1:
-        raise TrainError(f"eval_episodes: must be positive, got {eval_episodes}")
-    if max_steps is not None and int(max_steps) < 1:
-        raise TrainError(f"max_steps: must be positive, got {max_steps}")
-    if warm_start not in WARM_STARTS:
-        raise TrainError(f"warm_start: expected one of {', '.join(WARM_STARTS)}, "
-                         f"got {warm_start!r}")
-    if warm_start != "none" and mode != "none":
-        raise TrainError(f"warm_start: {warm_start} clones the planner into a pure policy; "
-                         f"on top of the planner ({mode}) the untrained policy already starts "
-                         "from the planner's action")
-    if not is_integer(warm_start_steps) or int(warm_start_steps) < 1:
-        raise TrainError(f"warm_start_steps: must be a positive integer, got {warm_start_steps!r}")
-
-    kw = dict(section.pop("env_kwargs", None) or {})
-    kw.update(dict(env_kwargs or {}))
-    if scenario is not None:
-        kw["scenario"] = scenario
-    if "scenario" in kw or max_steps is not None:
-        from fuzzy_gym.scenario import load_scenario
-
-        if "scenario" not in kw and bare == "FuzzyNav-Random-v0":
-            raise TrainError("max_steps: use map_kwargs.max_steps with FuzzyNav-Random-v0")
-        if "scenario" not in kw:
-            import gymnasium as gym
-
-            kw["scenario"] = gym.spec(bare).kwargs.get("scenario", "default")
-        s = load_scenario(kw["scenario"])  # ScenarioError -> one line from the CLI
-        if max_steps is not None:
-            s = dataclasses.replace(s, max_steps=int(max_steps))
-        kw["scenario"] = s.to_dict()
-
-    normalize = section.pop("normalize", False)
-    if isinstance(normalize, str):
-        normalize = _eval_string(normalize, "normalize")
-    if normalize is True:
-        normalize = {"norm_obs": True, "norm_reward": algo_key == "ppo"}
-    elif not normalize:
-        normalize = None
-    elif not isinstance(normalize, dict):
-        raise TrainError(f"normalize: expected a bool, a dict or a dict string, got {normalize!r}")
+    for name, value, low in (("n_envs", n_envs, 1), ("eval_freq", eval_freq, 0),
+                             ("eval_episodes", eval_episodes, 1), ("max_steps", max_steps, 1)):
+        if value is not None and int(value) < low:
+            limit = "must be positive" if low else "must be >= 0 (0: no evaluation)"
+            raise TrainError(f"{name}: {limit}, got {value}")
+    _check_warm_start(warm_start, warm_start_steps, mode)
+    kw = _env_kwargs(bare, section.pop("env_kwargs", None), env_kwargs, scenario, max_steps)
     hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
     hp.setdefault("policy", "MlpPolicy")
     noise = {k: section[k] for k in ("noise_type", "noise_std") if k in section}
@@ -258,7 +204,7 @@ def resolve_config(
         "timesteps": timesteps,
         "seed": int(seed),
         "n_envs": n_envs,
-        "normalize": normalize,
+        "normalize": _normalize(section.pop("normalize", False), algo_key),
         "env_kwargs": kw,
         "hyperparams": hp,
         "action_noise": noise or None,
@@ -270,6 +216,82 @@ def resolve_config(
     }
 
 
+def _check_names(algo: str, env_id: str, on_top: str | None) -> tuple[str, str, str]:
+    """``(algo, bare env id, on-top mode)`` checked against the known ones."""
+    algo_key = str(algo).lower()
+    if algo_key not in ALGOS:
+        raise TrainError(f"algo: unknown algorithm {algo!r} (valid: {', '.join(ALGOS)})")
+    bare = _bare_id(str(env_id))
+    if bare not in env_ids():
+        raise TrainError(f"env_id: unknown env id {env_id!r} (valid: {', '.join(env_ids())})")
+    mode = "none" if on_top in (None, "none") else str(on_top)
+    if mode not in ON_TOP:
+        raise TrainError(f"on_top: expected residual or observe, got {on_top!r}")
+    return algo_key, bare, mode
+
+
+def _budget(timesteps: Any, section: Mapping[str, Any]) -> int:
+    """The env steps to train: ``timesteps``, else the config's ``n_timesteps``."""
+    if timesteps is None:
+        timesteps = section.get("n_timesteps")
+        if timesteps is None:
+            raise TrainError("timesteps: not given and the config has no n_timesteps")
+    try:
+        timesteps = int(float(timesteps))
+    except (TypeError, ValueError):
+        raise TrainError(f"timesteps: expected an integer, got {timesteps!r}") from None
+    if timesteps < 1:
+        raise TrainError(f"timesteps: must be positive, got {timesteps}")
+    return timesteps
+
+
+def _check_warm_start(warm_start: str, steps: Any, mode: str) -> None:
+    if warm_start not in WARM_STARTS:
+        raise TrainError(f"warm_start: expected one of {', '.join(WARM_STARTS)}, "
+                         f"got {warm_start!r}")
+    if warm_start != "none" and mode != "none":
+        raise TrainError(f"warm_start: {warm_start} clones the planner into a pure policy; "
+                         f"on top of the planner ({mode}) the untrained policy already starts "
+                         "from the planner's action")
+    if not is_integer(steps) or int(steps) < 1:
+        raise TrainError(f"warm_start_steps: must be a positive integer, got {steps!r}")
+
+
+def _env_kwargs(bare: str, from_config: Mapping[str, Any] | None,
+                env_kwargs: Mapping[str, Any] | None, scenario: Any,
+                max_steps: int | None) -> dict[str, Any]:
+    """The env's keyword arguments: the config's ``env_kwargs``, the caller's, the scenario
+    (loaded, checked and stored as a dict, with ``max_steps`` applied)."""
+    kw = dict(from_config or {})
+    kw.update(dict(env_kwargs or {}))
+    if scenario is not None:
+        kw["scenario"] = scenario
+    if "scenario" not in kw and max_steps is None:
+        return kw
+    if "scenario" not in kw and bare == "FuzzyNav-Random-v0":
+        raise TrainError("max_steps: use map_kwargs.max_steps with FuzzyNav-Random-v0")
+    if "scenario" not in kw:
+        kw["scenario"] = gym.spec(bare).kwargs.get("scenario", "default")
+    s = load_scenario(kw["scenario"])  # ScenarioError -> one line from the CLI
+    if max_steps is not None:
+        s = dataclasses.replace(s, max_steps=int(max_steps))
+    kw["scenario"] = s.to_dict()
+    return kw
+
+
+def _normalize(normalize: Any, algo: str) -> dict[str, Any] | None:
+    """VecNormalize's keyword arguments from the config's ``normalize`` (rl-zoo3's forms)."""
+    if isinstance(normalize, str):
+        normalize = _eval_string(normalize, "normalize")
+    if normalize is True:
+        return {"norm_obs": True, "norm_reward": algo == "ppo"}
+    if not normalize:
+        return None
+    if not isinstance(normalize, dict):
+        raise TrainError(f"normalize: expected a bool, a dict or a dict string, got {normalize!r}")
+    return normalize
+
+
 # --- environments --------------------------------------------------------------------------
 
 
@@ -277,13 +299,10 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", s
              safety: bool = True):
     """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top`` (with its
     ``safety`` for residuals), ``Monitor``."""
-    import gymnasium as gym
-    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.monitor import Monitor  # SB3 and torch: loaded when needed
 
     env = gym.make(f"fuzzy_gym:{_bare_id(env_id)}", **dict(env_kwargs))
     if on_top != "none":
-        from fuzzy_gym.wrappers import FuzzyActionWrapper
-
         env = FuzzyActionWrapper(env, mode=on_top, scale=scale, safety=safety)
     return Monitor(env, info_keywords=("is_success",))
 
@@ -291,7 +310,7 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", s
 def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
     """``n_envs`` envs of a resolved run config (``make_env`` each), in a ``SubprocVecEnv`` or a
     ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), seeded from ``seed``."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # SB3: deferred
 
     fns = [
         partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"],
@@ -314,8 +333,6 @@ def _progress_bar_available() -> bool:
 
 
 def package_versions() -> dict[str, str]:
-    from importlib import metadata
-
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for name in ("fuzzy_gym", "stable_baselines3", "torch", "gymnasium", "numpy", "pymunk",
                  "shapely", "tensorboard", "rl_zoo3"):
@@ -333,7 +350,7 @@ def _write_config(path: Path, record: dict[str, Any]) -> None:
 
 def zero_actor_mean(model: Any) -> None:
     """SAC/TD3 residual: zero the actor's last (mean) layer so the first residual is 0."""
-    import torch
+    import torch  # deferred: torch loads in seconds
 
     with torch.no_grad():
         actor = model.policy.actor
@@ -377,77 +394,28 @@ def train(
         raise TrainError(f"out: {out} exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
 
-    import stable_baselines3 as sb3
-    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecNormalize  # torch: loaded when training
 
     record = {**cfg, "args": dict(args or {}), "versions": package_versions()}
     venv = build_vec_env(cfg, cfg["n_envs"], cfg["seed"], vec_env)
+    best_dir = out / "best"
     eval_env = None
     try:
-        norm = cfg["normalize"]
-        gamma = cfg["hyperparams"].get("gamma", 0.99)
-        if norm:
-            venv = VecNormalize(venv, gamma=gamma, **norm)
-        kwargs = dict(cfg["hyperparams"])
-        policy = kwargs.pop("policy")
-        for key in ("learning_rate", "clip_range", "clip_range_vf"):
-            if key in kwargs:
-                kwargs[key] = _schedule(kwargs[key], key)
-        if isinstance(kwargs.get("policy_kwargs"), str):
-            kwargs["policy_kwargs"] = _eval_string(kwargs["policy_kwargs"], "policy_kwargs")
-        if isinstance(kwargs.get("train_freq"), list):
-            kwargs["train_freq"] = tuple(kwargs["train_freq"])
-        if cfg["action_noise"]:
-            kwargs["action_noise"] = _action_noise(cfg["action_noise"], venv.action_space.shape[0])
-        cls = getattr(sb3, ALGOS[cfg["algo"]])
-        try:
-            model = cls(
-                policy,
-                venv,
-                seed=cfg["seed"],
-                verbose=verbose,
-                device="cpu",
-                tensorboard_log=str(out / "tb") if tensorboard else None,
-                **kwargs,
-            )
-        except (TypeError, ValueError, KeyError) as exc:
-            raise TrainError(f"hyperparameters for {cfg['algo']}: {exc}") from None
+        if cfg["normalize"]:
+            venv = VecNormalize(venv, gamma=_gamma(cfg), **cfg["normalize"])
+        model = _make_model(cfg, venv, str(out / "tb") if tensorboard else None, verbose)
         if cfg["residual_zero_init"]:
             zero_actor_mean(model)
         if cfg["warm_start"] == "bc":
             record["warm_start_result"] = _clone_planner(model, cfg)
-
         callbacks = []
-        best_dir = out / "best"
         if cfg["eval_freq"] > 0:
             eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
-            if norm:
+            if cfg["normalize"]:
                 eval_env = VecNormalize(eval_env, training=False,
-                                        norm_obs=norm.get("norm_obs", True),
-                                        norm_reward=False, gamma=gamma)
-
-            class _SaveBest(BaseCallback):
-                def _on_step(self) -> bool:
-                    vn = self.model.get_vec_normalize_env()
-                    if vn is not None:
-                        vn.save(str(best_dir / "vecnormalize.pkl"))
-                    _write_config(best_dir / _CONFIG_NAME, record)
-                    return True
-
-            best_dir.mkdir(exist_ok=True)
-            callbacks.append(
-                EvalCallback(
-                    eval_env,
-                    callback_on_new_best=_SaveBest(),
-                    n_eval_episodes=cfg["eval_episodes"],
-                    eval_freq=max(cfg["eval_freq"] // cfg["n_envs"], 1),
-                    log_path=str(out),
-                    best_model_save_path=str(best_dir),
-                    deterministic=True,
-                    verbose=verbose,
-                )
-            )
+                                        norm_obs=cfg["normalize"].get("norm_obs", True),
+                                        norm_reward=False, gamma=_gamma(cfg))
+            callbacks.append(_eval_callback(cfg, eval_env, out, best_dir, record, verbose))
         if progress_bar is None:
             progress_bar = sys.stderr.isatty()
         progress_bar = bool(progress_bar) and _progress_bar_available()
@@ -461,7 +429,7 @@ def train(
         )
         seconds = time.perf_counter() - t0
         model.save(str(out / "model.zip"))
-        if norm:
+        if cfg["normalize"]:
             venv.save(str(out / "vecnormalize.pkl"))
         record["result"] = {
             "seconds": seconds,
@@ -485,6 +453,61 @@ def train(
     }
 
 
+def _gamma(cfg: Mapping[str, Any]) -> float:
+    return float(cfg["hyperparams"].get("gamma", 0.99))
+
+
+def _make_model(cfg: Mapping[str, Any], venv: Any, tb_log: str | None, verbose: int) -> Any:
+    """The SB3 model of a resolved config on ``venv`` (rl-zoo3's conventions applied to the
+    hyperparameters: schedules, ``policy_kwargs`` strings, ``train_freq`` lists, noise)."""
+    import stable_baselines3 as sb3  # torch: loaded when training
+
+    kwargs = dict(cfg["hyperparams"])
+    policy = kwargs.pop("policy")
+    for key in ("learning_rate", "clip_range", "clip_range_vf"):
+        if key in kwargs:
+            kwargs[key] = _schedule(kwargs[key], key)
+    if isinstance(kwargs.get("policy_kwargs"), str):
+        kwargs["policy_kwargs"] = _eval_string(kwargs["policy_kwargs"], "policy_kwargs")
+    if isinstance(kwargs.get("train_freq"), list):
+        kwargs["train_freq"] = tuple(kwargs["train_freq"])
+    if cfg["action_noise"]:
+        kwargs["action_noise"] = _action_noise(cfg["action_noise"], venv.action_space.shape[0])
+    cls = getattr(sb3, ALGOS[cfg["algo"]])
+    try:
+        return cls(policy, venv, seed=cfg["seed"], verbose=verbose, device="cpu",
+                   tensorboard_log=tb_log, **kwargs)
+    except (TypeError, ValueError, KeyError) as exc:
+        raise TrainError(f"hyperparameters for {cfg['algo']}: {exc}") from None
+
+
+def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: Path,
+                   record: Mapping[str, Any], verbose: int) -> Any:
+    """SB3's ``EvalCallback`` every ``eval_freq`` env steps; a new best model is saved in
+    ``best_dir`` with its normalisation and config."""
+    from stable_baselines3.common.callbacks import BaseCallback, EvalCallback  # SB3: deferred
+
+    class _SaveBest(BaseCallback):
+        def _on_step(self) -> bool:
+            vn = self.model.get_vec_normalize_env()
+            if vn is not None:
+                vn.save(str(best_dir / "vecnormalize.pkl"))
+            _write_config(best_dir / _CONFIG_NAME, record)
+            return True
+
+    best_dir.mkdir(exist_ok=True)
+    return EvalCallback(
+        eval_env,
+        callback_on_new_best=_SaveBest(),
+        n_eval_episodes=cfg["eval_episodes"],
+        eval_freq=max(cfg["eval_freq"] // cfg["n_envs"], 1),
+        log_path=str(out),
+        best_model_save_path=str(best_dir),
+        deterministic=True,
+        verbose=verbose,
+    )
+
+
 def _clone_planner(model: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:
     """The BC warm start (:mod:`agents.warm_start`): demonstrations on the training env's maps
     (a seed of their own), cloned into ``model``; returns the figures ``config.yml`` records."""
@@ -499,8 +522,10 @@ def _clone_planner(model: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _action_noise(spec: Mapping[str, Any], n: int):
-    import numpy as np
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+    from stable_baselines3.common.noise import (  # SB3: deferred
+        NormalActionNoise,
+        OrnsteinUhlenbeckActionNoise,
+    )
 
     kind = str(spec.get("noise_type", "normal")).strip()
     std = float(spec.get("noise_std", 0.1))
@@ -523,8 +548,6 @@ def throughput(
     vec_env: str = "subproc",
 ) -> dict[str, Any]:
     """Env steps/s of PPO training (rollouts and updates, no evaluation) with ``n_envs`` envs."""
-    import tempfile
-
     with tempfile.TemporaryDirectory(prefix="fuzzy_gym_tp_") as tmp:
         res = train(
             "ppo", env_id, tmp, on_top=on_top, n_envs=n_envs, timesteps=timesteps, seed=seed,
