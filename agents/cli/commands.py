@@ -42,7 +42,8 @@ def _add_demo(sub) -> None:
         "--scenario", default="default", metavar="FILE", help="scenario file or bundled name"
     )
     p.add_argument(
-        "--agent", default="fuzzy", metavar="NAME", help="fuzzy, apf, oracle, random or sb3:PATH.zip"
+        "--agent", default="fuzzy", metavar="NAME",
+        help="fuzzy, apf, oracle, random or sb3:PATH.zip"
     )
     p.add_argument("--out", default="demo.png", metavar="PATH", help="the PNG to write")
     p.add_argument("--seed", type=seed_arg, default=0, metavar="S", help="episode seed")
@@ -170,7 +171,8 @@ def _add_evaluate(sub) -> None:
         "--episodes", type=int, default=1, metavar="N", help="episodes per scenario and agent"
     )
     p.add_argument(
-        "--seed", type=seed_arg, default=0, metavar="S", help="seed of episode 0 (and of --generated)"
+        "--seed", type=seed_arg, default=0, metavar="S",
+        help="seed of episode 0 (and of --generated)"
     )
     p.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes")
     p.add_argument(
@@ -190,8 +192,8 @@ def _add_evaluate(sub) -> None:
 
 def _add_knowledge(p) -> None:
     p.add_argument("--knowledge", choices=["full", "seen"], default="full",
-                   help="what fuzzy, apf and oracle plan with: every obstacle present now (full, the "
-                        "default), or only those their lidar has hit so far (seen)")
+                   help="what fuzzy, apf and oracle plan with: every obstacle present now "
+                        "(full, the default), or only those their lidar has hit so far (seen)")
 
 
 def _run_evaluate(args) -> int:
@@ -205,7 +207,8 @@ def _add_plot(sub) -> None:
 
     p = sub.add_parser(
         "plot",
-        help="draw a figure of the paper for a scenario (membership, surfaces, graph, field, trajectories)",
+        help="draw a figure of the paper for a scenario "
+        "(membership, surfaces, graph, field, trajectories)",
         description="Draw one figure for a scenario; 'trajectories' runs each --agent once.",
     )
     p.add_argument("what", choices=PLOTS, help="which figure")
@@ -216,9 +219,11 @@ def _add_plot(sub) -> None:
         action="append",
         default=[],
         metavar="NAME",
-        help="for trajectories: fuzzy, apf, oracle, random or sb3:PATH.zip (repeatable; default fuzzy)",
+        help="for trajectories: fuzzy, apf, oracle, random or sb3:PATH.zip "
+        "(repeatable; default fuzzy)",
     )
-    p.add_argument("--seed", type=seed_arg, default=0, metavar="S", help="episode seed (trajectories)")
+    p.add_argument("--seed", type=seed_arg, default=0, metavar="S",
+                   help="episode seed (trajectories)")
     p.set_defaults(func=_run_plot)
 
 
