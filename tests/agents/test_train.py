@@ -1,7 +1,7 @@
 """``fuzzy-gym train``: tiny SB3 runs per algorithm and on-top mode, saved, reloaded, evaluated.
 
 The exactness of a zero residual (the wrapped env reproduces the fuzzy
-planner's trajectory) is tested in tests/fuzzy/test_policy_wrapper.py; here
+planner's trajectory) is tested in tests/fuzzy_gym/fuzzy/test_policy_wrapper.py; here
 the reloaded residual model, with its output forced to zero, drives the bare
 env through ``agents.registry`` to the planner's exact trajectory.
 """

@@ -1,7 +1,8 @@
-"""The compiled field against its recording in ``tests/data/field_golden.npz`` (first recorded
-from the numpy field the kernel replaced; regenerated when the guide's floor was added, the
-rules' own field kept where the floor changes it; ``python tests/data/regenerate_field.py``
-rewrites it, for a deliberate change of the field)."""
+"""The compiled field against its recording in ``tests/fuzzy_gym/data/field_golden.npz``
+(first recorded from the numpy field the kernel replaced; regenerated when the guide's floor
+was added, the rules' own field kept where the floor changes it;
+``python tests/fuzzy_gym/data/regenerate_field.py`` rewrites it, for a deliberate change of
+the field)."""
 
 from __future__ import annotations
 

@@ -1,13 +1,14 @@
-"""Regenerate ``tests/data/field_golden.npz``: the planner's field on fixed points of fixed maps.
+"""Regenerate ``tests/fuzzy_gym/data/field_golden.npz``: the planner's field on fixed points of
+fixed maps.
 
-    python tests/data/regenerate_field.py
+    python tests/fuzzy_gym/data/regenerate_field.py
 
 The fixture pins the reference velocity of eq. 17 (with the guide's floor,
 :mod:`fuzzy_gym.fuzzy.guide`) and the four rule weights (``avoid``, ``goal``,
 ``drift``, ``shift``) at about 2,000 points per map on the
 12 bundled maps and on 10 generated maps (seeds 0-4 with 10 obstacles, seeds
 5-9 with 30), so a rewrite of the field can be checked against the field it
-replaces (``tests/fuzzy/test_field_golden.py``). Where the floor changes the
+replaces (``tests/fuzzy_gym/fuzzy/test_field_golden.py``). Where the floor changes the
 velocity, the rules' own (``guide_floor=0``) is recorded too (``floored``: the
 points, ``velocity_rules``). Regenerate it only for a deliberate change of the
 field, and say so in the commit.
