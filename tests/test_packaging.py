@@ -40,3 +40,27 @@ def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path)
     assert out.split() == ["['clutter',", "'dynamic',", "'dynamic-100',", "'generated-100',",
                            "'paper',",
                            "'traps']", "4", "['ppo.yml',", "'sac.yml',", "'td3.yml']", "15"]
+    _commands_run_from_the_wheel(tmp_path, elsewhere, env)
+
+
+def _commands_run_from_the_wheel(tmp_path, elsewhere, env):
+    """``fuzzy-gym evaluate --suite traps``, ``train`` and ``demo`` from the installed wheel,
+    in a directory outside the repository (the suites and configs come from the package)."""
+    code = (
+        "import json, sys\n"
+        "from agents.cli import main\n"
+        "assert main(['evaluate', '--suite', 'traps', '--agent', 'fuzzy', '--json', 'ev.json',\n"
+        "             '--no-progress']) == 0\n"
+        "assert main(['train', '--algo', 'ppo', '--timesteps', '2048', '--out', 'run',\n"
+        "             '--eval-freq', '0', '--no-progress']) == 0\n"
+        "assert main(['demo', '--out', 'demo.png']) == 0\n"
+        "ev = json.load(open('ev.json'))\n"
+        "print(len(ev['episodes']), sum(e['success'] for e in ev['episodes']))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         cwd=elsewhere, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-2:] == ["4", "4"]  # the four trap maps, each reached
+    assert (elsewhere / "run" / "model.zip").is_file()
+    assert (elsewhere / "run" / "config.yml").is_file()
+    assert (elsewhere / "demo.png").stat().st_size > 1000
