@@ -2,26 +2,9 @@
 exit 2."""
 
 import pytest
+from tiny_setup import SMALL_300
 
 from agents.cli import main
-
-SMALL = {  # a short map with one box between start and goal
-    "name": "small",
-    "arena": [0, 0, 8, 8],
-    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
-    "goal": [7.0, 4.0],
-    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
-    "max_steps": 300,
-}
-
-
-@pytest.fixture
-def small_file(tmp_path):
-    import yaml
-
-    path = tmp_path / "small.yaml"
-    path.write_text(yaml.safe_dump(SMALL))
-    return path
 
 
 def test_demo_writes_png_and_prints_metrics(tmp_path, small_file, capsys):
@@ -67,7 +50,8 @@ def test_demo_refuses_a_robot_too_small_for_its_physics(tmp_path, capsys):
     import yaml
 
     path = tmp_path / "tiny.yaml"
-    path.write_text(yaml.safe_dump({**SMALL, "robot": {"radius": 1e-4, "start": [1.0, 4.0, 0.0]}}))
+    tiny = {**SMALL_300, "robot": {"radius": 1e-4, "start": [1.0, 4.0, 0.0]}}
+    path.write_text(yaml.safe_dump(tiny))
     assert main(["demo", "--scenario", str(path), "--out", str(tmp_path / "d.png")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "substeps" in err and err.count("\n") == 1

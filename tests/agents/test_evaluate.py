@@ -10,15 +10,6 @@ from agents.evaluate import EPISODE_FIELDS, TIMING_FIELDS, evaluate
 from agents.suites import available_suites, load_suite
 from fuzzy_gym import bundled_scenario_path, bundled_scenarios, load_scenario
 
-SMALL = {  # a short map with one box between start and goal
-    "name": "small",
-    "arena": [0, 0, 8, 8],
-    "robot": {"radius": 0.2, "start": [1.0, 4.0, 0.0]},
-    "goal": [7.0, 4.0],
-    "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
-    "max_steps": 300,
-}
-
 TYPES = {
     "scenario": str,
     "agent": str,
@@ -49,15 +40,6 @@ def _no_nan(text):
         raise AssertionError(f"non-JSON constant {c}")
 
     return json.loads(text, parse_constant=bad)
-
-
-@pytest.fixture
-def small_file(tmp_path):
-    import yaml
-
-    p = tmp_path / "small.yaml"
-    p.write_text(yaml.safe_dump(SMALL))
-    return p
 
 
 def test_cli_evaluate_writes_typed_json(tmp_path, small_file, capsys):

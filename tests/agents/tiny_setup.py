@@ -8,6 +8,8 @@ SMALL = {
     "obstacles": [[[3.5, 3.0], [4.5, 3.0], [4.5, 5.0], [3.5, 5.0]]],
     "max_steps": 50,
 }
+#: the small map with time for the scripted agents to arrive
+SMALL_300 = {**SMALL, "max_steps": 300}
 _SMALL_NET = "dict(net_arch=[32, 32])"
 TINY = {  # hyperparameter overrides so 256 steps do some learning, quickly
     "ppo": {"n_steps": 64, "batch_size": 32, "n_epochs": 1},
