@@ -110,8 +110,38 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     if hasattr(agent, "reset"):
         agent.reset(seed=int(seed))
     pose = np.array(u.robot_pose, dtype=float)
-    scenario = u.scenario
-    opt = optimal_length(scenario, start=pose[:2], obstacles=list(u.obstacles))
+    opt = optimal_length(u.scenario, start=pose[:2], obstacles=list(u.obstacles))
+    known = getattr(agent, "known_obstacles", None) if getattr(agent, "uses_map", False) else None
+    n_start = len(u.obstacles)
+    run = _rollout(env, agent, obs, info, pose, known)
+    seen = known is not None and getattr(agent, "knowledge", "full") == "seen"
+    record = _episode_record(u, agent, seed, run, opt, n_start, known, seen)
+    if keep_trajectory:
+        record["trajectory"] = run.trajectory
+        record["discoveries"] = agent.discoveries if seen else []
+    return record
+
+
+@dataclasses.dataclass
+class _Rollout:
+    """What one episode's loop saw, for its record (:func:`_episode_record`)."""
+
+    trajectory: np.ndarray  # (T, 2) positions, the start included
+    omegas: list[float]
+    clearances: list[float]
+    collisions: int
+    ret: float
+    predict_ns: int
+    steps: int
+    replan_ns: int | None
+    info: dict[str, Any]  # the last step's (the reset's if none)
+    timeout: bool
+
+
+def _rollout(env: Any, agent: Any, obs: Any, info: dict[str, Any], pose: np.ndarray,
+             known: Callable[[], Any] | None) -> _Rollout:
+    """Step ``agent`` in ``env`` from ``obs`` until the episode ends, timing ``predict``."""
+    u = env.unwrapped
     positions = [pose[:2].copy()]
     omegas: list[float] = []
     clearances = [info["clearance"]] if "clearance" in info else []
@@ -119,18 +149,16 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
     ret = 0.0
     predict_ns = 0
     steps = 0
-    known = getattr(agent, "known_obstacles", None) if getattr(agent, "uses_map", False) else None
 
     # what the agent plans with (the env's map for agents that do not read it)
     def map_size() -> int:
         return len(known()) if known is not None else len(u.obstacles)
 
-    n_start = len(u.obstacles)
     n_seen = 0 if getattr(agent, "knowledge", "full") == "seen" else map_size()
     replan_ns: int | None = None
     terminated = truncated = False
     hard_cap = (
-        10 * int(scenario.max_steps) + 1000
+        10 * int(u.scenario.max_steps) + 1000
     )  # the env truncates itself; this only guards a bug
     while not (terminated or truncated) and steps < hard_cap:
         t0 = time.perf_counter_ns()
@@ -149,41 +177,46 @@ def run_episode(env: Any, agent: Any, seed: int, keep_trajectory: bool = False) 
         if "clearance" in info:
             clearances.append(float(info["clearance"]))
         collisions += int(bool(info.get("collision", False)))
-    success = bool(info.get("is_success", False))
-    seen = known is not None and getattr(agent, "knowledge", "full") == "seen"
-    traj = np.asarray(positions)
+    timeout = bool(truncated or steps >= hard_cap) and not bool(terminated)
+    return _Rollout(np.asarray(positions), omegas, clearances, collisions, ret, predict_ns, steps,
+                    replan_ns, info, timeout)
+
+
+def _episode_record(u: Any, agent: Any, seed: int, run: _Rollout, opt: float | None,
+                    n_start: int, known: Callable[[], Any] | None, seen: bool) -> dict[str, Any]:
+    """The episode's fields (module doc) from its rollout and the optimal length ``opt``."""
+    scenario = u.scenario
+    success = bool(run.info.get("is_success", False))
+    traj, steps = run.trajectory, run.steps
     length = metrics.path_length(traj)
     dt = float(u.dt)
-    record: dict[str, Any] = {
+    return {
         "scenario": str(scenario.name),
         "agent": str(getattr(agent, "name", type(agent).__name__)),
         "seed": int(seed),
         "success": success,
-        "collision": collisions > 0,
-        "timeout": bool(truncated or steps >= hard_cap) and not bool(terminated),
+        "collision": run.collisions > 0,
+        "timeout": run.timeout,
         "steps": int(steps),
         "time_s": metrics.time_s(steps, dt),
         "path_length": length,
         "optimal_length": _num(opt),
         "path_ratio": metrics.path_ratio(length, opt),
         "spl": metrics.spl(success, opt, length),
-        "min_clearance": _num(metrics.min_clearance(clearances)),
-        "mean_abs_turn_rate": metrics.mean_abs_turn_rate(omegas),
+        "min_clearance": _num(metrics.min_clearance(run.clearances)),
+        "mean_abs_turn_rate": metrics.mean_abs_turn_rate(run.omegas),
         "jerk": _num(metrics.jerk(traj, dt)),
-        "collisions": int(collisions),
-        "return": _num(ret),
-        "planner_us_per_step": predict_ns / 1e3 / max(steps, 1),
+        "collisions": int(run.collisions),
+        "return": _num(run.ret),
+        "planner_us_per_step": run.predict_ns / 1e3 / max(steps, 1),
         "obstacles_added": (len(agent.discoveries) if seen
                             else len(u.obstacles) - n_start
                             if scenario.events or len(u.obstacles) != n_start
                             else None),
-        "replan_ms_max": replan_ns / 1e6 if replan_ns is not None and known is not None else None,
+        "replan_ms_max": (run.replan_ns / 1e6 if run.replan_ns is not None and known is not None
+                          else None),
         "knowledge": getattr(agent, "knowledge", None) if known is not None else None,
     }
-    if keep_trajectory:
-        record["trajectory"] = traj
-        record["discoveries"] = agent.discoveries if seen else []
-    return record
 
 
 def jsonable(x: Any) -> Any:
@@ -332,6 +365,23 @@ def evaluate(
 
     Episodes come back ordered by scenario, then agent, then episode index.
     """
+    _check_counts(episodes, workers, knowledge)
+    scen = _load_scenarios(scenarios, max_steps)
+    tasks = _tasks(scen, agents, episodes, seed, env_kwargs, agent_kwargs, knowledge,
+                   keep_trajectories)
+    records = _run_tasks(tasks, workers, progress)
+    trajectories = [r.pop("trajectory", None) for r in records]
+    discoveries = [r.pop("discoveries", []) for r in records]
+    ordered = [{k: r[k] for k in EPISODE_FIELDS if k in r} for r in records]
+    out: dict[str, Any] = {"episodes": ordered, "summary": summarize(ordered, agents)}
+    if keep_trajectories:
+        out["trajectories"] = trajectories
+        out["discoveries"] = discoveries
+    return out
+
+
+def _check_counts(episodes: int, workers: int, knowledge: str) -> None:
+    """Refuse fewer than one episode or worker, and an unknown ``knowledge`` (``ValueError``)."""
     if int(episodes) < 1:
         raise ValueError(f"episodes: must be >= 1, got {episodes}")
     if int(workers) < 1:
@@ -339,17 +389,30 @@ def evaluate(
     if knowledge not in KNOWLEDGE:
         raise ValueError(f"knowledge: expected one of {', '.join(map(repr, KNOWLEDGE))}, "
                          f"got {knowledge!r}")
+
+
+def _load_scenarios(scenarios: Iterable[Scenario | str | os.PathLike | Mapping],
+                    max_steps: int | None) -> list[Scenario]:
+    """The scenarios loaded, their names unique, with ``max_steps`` (when given) in each."""
     scen = [load_scenario(s) for s in scenarios]
     check_unique_names(scen)
     if max_steps is not None:
         if int(max_steps) < 1:
             raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
         scen = [dataclasses.replace(s, max_steps=int(max_steps)) for s in scen]
+    return scen
+
+
+def _tasks(scen: list[Scenario], agents: Sequence[str], episodes: int, seed: int,
+           env_kwargs: Mapping[str, Any] | None,
+           agent_kwargs: Mapping[str, Mapping[str, Any]] | None, knowledge: str,
+           keep_trajectories: bool) -> list[_Task]:
+    """One task per scenario, agent and episode, in that order (seeds ``seed + i``)."""
     env_kw = tuple(sorted((env_kwargs or {}).items()))
     agent_kw = {a: {**({"knowledge": knowledge} if agent_reads_map(a) else {}),
                     **((agent_kwargs or {}).get(a) or {})}
                 for a in agents}
-    tasks = [
+    return [
         _Task(
             s,
             a,
@@ -363,6 +426,10 @@ def evaluate(
         for a in agents
         for i in range(int(episodes))
     ]
+
+
+def _run_tasks(tasks: list[_Task], workers: int, progress: bool) -> list[dict[str, Any]]:
+    """The tasks' records, in order: here with one worker (or one task), else in a pool."""
     bar = _Progress(len(tasks), progress)
     records: list[dict[str, Any]] = []
     try:
@@ -374,14 +441,7 @@ def evaluate(
             records = _run_pool(tasks, min(int(workers), len(tasks)), bar.update)
     finally:
         bar.close()
-    trajectories = [r.pop("trajectory", None) for r in records]
-    discoveries = [r.pop("discoveries", []) for r in records]
-    ordered = [{k: r[k] for k in EPISODE_FIELDS if k in r} for r in records]
-    out: dict[str, Any] = {"episodes": ordered, "summary": summarize(ordered, agents)}
-    if keep_trajectories:
-        out["trajectories"] = trajectories
-        out["discoveries"] = discoveries
-    return out
+    return records
 
 
 def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,

@@ -250,6 +250,7 @@ class FuzzyNavEnv(gym.Env):
         map_kwargs: Mapping[str, Any] | None = None,
         render_mode: str | None = None,
     ):
+        """Check the arguments (class doc, "Arguments"), load the scenario and build its world."""
         self.n_beams = _positive_int("n_beams", n_beams)
         self.lidar_range = _positive_float("lidar_range", lidar_range)
         self.obs_type = _choice("obs_type", obs_type, ("vector", "goal"))
@@ -263,68 +264,22 @@ class FuzzyNavEnv(gym.Env):
         self.substeps = _positive_int("substeps", substeps)
         if self.substeps > self._MAX_SUBSTEPS:
             raise ValueError(f"substeps: at most {self._MAX_SUBSTEPS}, got {self.substeps}")
-        if not isinstance(random_map, (bool, np.bool_)):
-            raise TypeError(f"random_map: must be a bool, got {random_map!r}")
-        self.random_map = bool(random_map)
-        if map_kwargs is not None:
-            if not isinstance(map_kwargs, Mapping):
-                raise TypeError(f"map_kwargs: must be a dict or None, got "
-                                f"{type(map_kwargs).__name__}")
-            if not self.random_map:
-                raise ValueError("map_kwargs: only used with random_map=True")
-            try:
-                inspect.signature(generate_scenario).bind(None, **map_kwargs)
-            except TypeError as exc:
-                raise TypeError(f"map_kwargs: not arguments of generate_scenario ({exc})") from None
-        self.map_kwargs = dict(map_kwargs or {})
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode: must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        self.render_mode = render_mode
+        self.random_map = _bool("random_map", random_map)
+        self.map_kwargs = _map_kwargs(map_kwargs, self.random_map)
+        self.render_mode = _render_mode(render_mode, self.metadata["render_modes"])
         self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / self._dt)))}
 
-        if scenario is None:
-            scenario = "default"
-        if not isinstance(scenario, (str, os.PathLike, Mapping, Scenario)):
-            raise TypeError(
-                f"scenario: expected a path, a bundled name, a dict or a Scenario, "
-                f"got {type(scenario).__name__}"
-            )
-        self._base_scenario = load_scenario(scenario)
+        self._base_scenario = load_scenario(_scenario_source(scenario))
         self._scenario = self._base_scenario
-        if self.random_map:
-            arena = tuple(self.map_kwargs.get(
-                "arena", inspect.signature(generate_scenario).parameters["arena"].default))
-        else:
-            arena = self._base_scenario.arena
-        self._obs_arena = tuple(float(a) for a in arena)
-
+        self._obs_arena = self._observation_arena()
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        n = self.n_beams
-        low = np.concatenate([np.zeros(n + 1), [-1.0, -1.0, -1.0, -1.0]]).astype(np.float32)
-        high = np.ones(n + 5, dtype=np.float32)
-        vector_space = spaces.Box(low, high, dtype=np.float32)
-        if self.obs_type == "vector":
-            self.observation_space = vector_space
-        else:
-            x0, y0, x1, y1 = self._obs_arena
-            lo, hi = np.array([x0, y0], np.float32), np.array([x1, y1], np.float32)
-            robot_low = np.concatenate([np.zeros(n), -np.ones(4)]).astype(np.float32)
-            self.observation_space = spaces.Dict(
-                {
-                    "observation": spaces.Box(robot_low, np.ones(n + 4, np.float32),
-                                              dtype=np.float32),
-                    "achieved_goal": spaces.Box(lo, hi, dtype=np.float32),
-                    "desired_goal": spaces.Box(lo, hi, dtype=np.float32),
-                }
-            )
-
+        self.observation_space = self._observation_space()
         if self.obs_type == "goal":
             # Only goal-conditioned instances have compute_reward: SB3 takes its presence
             # to mean a GoalEnv (Dict observations with achieved/desired goals).
             self.compute_reward = self._compute_reward
+
+        n = self.n_beams
         self._beam_angles = 2.0 * np.pi * np.arange(n) / n
         self._beam_angles.flags.writeable = False
         self._obs_buf = np.zeros(n + 5, dtype=np.float32)
@@ -336,6 +291,35 @@ class FuzzyNavEnv(gym.Env):
         self._cache: tuple | None = None
         self._event_cache: tuple | None = None
         self._build_world(self._scenario)
+
+    def _observation_arena(self) -> tuple[float, ...]:
+        """The arena goal observations span: the scenario's, or ``generate_scenario``'s."""
+        if self.random_map:
+            arena = tuple(self.map_kwargs.get(
+                "arena", inspect.signature(generate_scenario).parameters["arena"].default))
+        else:
+            arena = self._base_scenario.arena
+        return tuple(float(a) for a in arena)
+
+    def _observation_space(self) -> spaces.Space:
+        """The observation space of ``obs_type`` (class doc, "Observation Space")."""
+        n = self.n_beams
+        low = np.concatenate([np.zeros(n + 1), [-1.0, -1.0, -1.0, -1.0]]).astype(np.float32)
+        high = np.ones(n + 5, dtype=np.float32)
+        vector_space = spaces.Box(low, high, dtype=np.float32)
+        if self.obs_type == "vector":
+            return vector_space
+        x0, y0, x1, y1 = self._obs_arena
+        lo, hi = np.array([x0, y0], np.float32), np.array([x1, y1], np.float32)
+        robot_low = np.concatenate([np.zeros(n), -np.ones(4)]).astype(np.float32)
+        return spaces.Dict(
+            {
+                "observation": spaces.Box(robot_low, np.ones(n + 4, np.float32),
+                                          dtype=np.float32),
+                "achieved_goal": spaces.Box(lo, hi, dtype=np.float32),
+                "desired_goal": spaces.Box(lo, hi, dtype=np.float32),
+            }
+        )
 
     # --- Gymnasium API ---------------------------------------------------------------------
 
@@ -681,39 +665,75 @@ class FuzzyNavEnv(gym.Env):
         self._clearance = max(nearest - self._radius, 0.0)
 
     def _build_world(self, scenario: Scenario) -> None:
-        """A fresh pymunk space for ``scenario`` (rebuilt identically at each reset:
-        determinism)."""
+        """A fresh pymunk space for ``scenario`` (rebuilt identically at each reset: determinism).
+
+        The one builder of the per-map state: every attribute the env owns is introduced in
+        ``__init__`` or here (or in the methods called here). It (re)builds the scenario
+        (``_scenario``, ``_radius``) and the episode counters (``step_count``, ``_trail``); the
+        motor state and its limits (``_n_sub``, ``_h``, ``_dv``, ``_dw``, ``_v``, ``_w``); the
+        space with the arena walls and the obstacles' shapes (``_space``), and their lidar scene
+        (``_obstacles``, ``_parts``, ``_part_owner``, ``_scene``); the events' state
+        (``_pending``, ``_fired``, ``_waiting``, ``_event_refused``); the robot's bodies and
+        joints (``_body``, ``_ctrl``, ``_disc``, ``_contact``); the goal and the reward's
+        constants (``_goal_x``, ``_goal_y``, ``_goal32``, ``_tol2``, ``_inv_diag``,
+        ``_reward_keys``); ``_distance`` (to the goal) and ``_reached``. :meth:`_sense`, called
+        here, sets the pose and clearance attributes (``_x``, ``_y``, ``_angle``, ``_heading``,
+        ``_clearance``); events due at reset then fire (:meth:`_fire_events`).
+        """
         self._scenario = scenario
-        r = scenario.robot_radius
-        self._radius = r
+        self._radius = scenario.robot_radius
         self.step_count = 0
         self._trail = []
-        self._n_sub = max(self.substeps,
-                          math.ceil(self._max_speed * self._dt / (self._MAX_STEP_TRAVEL * r)))
-        if self._n_sub > self._MAX_SUBSTEPS:
-            raise ValueError(
-                f"max_speed, dt: one step travels up to {self._max_speed * self._dt:.3g} m, "
-                f"{self._n_sub} physics substeps for a {r} m robot "
-                f"(at most {self._MAX_SUBSTEPS}); lower max_speed or dt")
+        self._n_sub = self._physics_substeps(scenario.robot_radius)
         self._h = self._dt / self._n_sub
         self._dv = self.max_accel * self._dt
         self._dw = self.max_angular_accel * self._dt
         self._v = self._w = 0.0
 
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.iterations = 10
-        # m of overlap tolerated (pymunk's default, 0.1, is pixel-sized)
-        space.collision_slop = 1e-4
-        self._space = space
-        walls = []
+        self._space = _walled_space(scenario.arena)
+        _, verts, parts, owners, self._scene = self._obstacle_geometry(scenario)
+        self._obstacles = list(verts)
+        self._parts = list(parts)
+        self._part_owner = list(owners)
+        self._add_shapes(parts)
+        self._pending = list(range(len(scenario.events)))  # events not fired yet
+        self._fired: tuple[int, ...] = ()  # fired on the last step
+        self._waiting: tuple[int, ...] = ()
+        self._event_refused: str | None = None
+
+        self._body, self._ctrl, self._disc = self._add_robot(scenario)
+        self._contact = False
+
+        self._goal_x, self._goal_y = scenario.goal
+        self._goal32 = (float(np.float32(self._goal_x)), float(np.float32(self._goal_y)))
+        self._tol2 = scenario.goal_tolerance * scenario.goal_tolerance
         x0, y0, x1, y1 = scenario.arena
-        for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
-                     ((x0, y1), (x0, y0))):
-            seg = pymunk.Segment(space.static_body, a, b, 0.0)
-            seg.friction, seg.elasticity, seg.collision_type = 0.0, 0.0, _OBSTACLE
-            walls.append(seg)
-        space.add(*walls)
+        self._inv_diag = 1.0 / math.hypot(x1 - x0, y1 - y0)
+        self._reward_keys = (("sparse",) if self.reward_type == "sparse"
+                             else ("progress", "success", "collision", "time"))
+        self._sense()
+        self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
+        self._reached = self._is_success()  # the success bonus is paid on arrival only
+        if self._pending:
+            self._fire_events()
+        if self.render_mode is not None:
+            self._trail.append((self._x, self._y))
+            if self._renderer is not None:
+                self._renderer.set_arena(scenario.arena)
+
+    def _physics_substeps(self, r: float) -> int:
+        """Physics steps per env step: ``substeps``, raised so one travels at most ``r / 4``."""
+        n_sub = max(self.substeps,
+                    math.ceil(self._max_speed * self._dt / (self._MAX_STEP_TRAVEL * r)))
+        if n_sub > self._MAX_SUBSTEPS:
+            raise ValueError(
+                f"max_speed, dt: one step travels up to {self._max_speed * self._dt:.3g} m, "
+                f"{n_sub} physics substeps for a {r} m robot "
+                f"(at most {self._MAX_SUBSTEPS}); lower max_speed or dt")
+        return n_sub
+
+    def _obstacle_geometry(self, scenario: Scenario) -> tuple:
+        """``(scenario, verts, parts, owners, scene)`` of the scenario's obstacles (cached)."""
         cache = self._cache
         if cache is None or cache[0] is not scenario:
             # the convex decomposition and the lidar geometry of a scenario do not change:
@@ -726,16 +746,11 @@ class FuzzyNavEnv(gym.Env):
             owners = [i for i, ps in enumerate(split) for _ in ps]
             scene = SegmentScene(parts, scenario.arena, self._beam_angles, self.lidar_range, owners)
             cache = self._cache = (scenario, verts, parts, owners, scene)
-        _, verts, parts, owners, self._scene = cache
-        self._obstacles = list(verts)
-        self._parts = list(parts)
-        self._part_owner = list(owners)
-        self._add_shapes(parts)
-        self._pending = list(range(len(scenario.events)))  # events not fired yet
-        self._fired: tuple[int, ...] = ()  # fired on the last step
-        self._waiting: tuple[int, ...] = ()
-        self._event_refused: str | None = None
+        return cache
 
+    def _add_robot(self, scenario: Scenario) -> tuple[pymunk.Body, pymunk.Body, pymunk.Circle]:
+        """The robot's disc and control body, joined (class doc), put in the space at the start."""
+        space, r = self._space, scenario.robot_radius
         m = self.ROBOT_MASS
         body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
         sx, sy, sh = scenario.start
@@ -761,24 +776,7 @@ class FuzzyNavEnv(gym.Env):
                                                   2.0 * self._max_turn_rate) / self._h
         space.add(body, disc, ctrl, pivot, gear)
         space.on_collision(_ROBOT, _OBSTACLE, begin=self._on_contact, pre_solve=self._on_contact)
-        self._body, self._ctrl, self._disc = body, ctrl, disc
-        self._contact = False
-
-        self._goal_x, self._goal_y = scenario.goal
-        self._goal32 = (float(np.float32(self._goal_x)), float(np.float32(self._goal_y)))
-        self._tol2 = scenario.goal_tolerance * scenario.goal_tolerance
-        self._inv_diag = 1.0 / math.hypot(x1 - x0, y1 - y0)
-        self._reward_keys = (("sparse",) if self.reward_type == "sparse"
-                             else ("progress", "success", "collision", "time"))
-        self._sense()
-        self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
-        self._reached = self._is_success()  # the success bonus is paid on arrival only
-        if self._pending:
-            self._fire_events()
-        if self.render_mode is not None:
-            self._trail.append((self._x, self._y))
-            if self._renderer is not None:
-                self._renderer.set_arena(scenario.arena)
+        return body, ctrl, disc
 
     def _add_shapes(self, parts: Sequence[np.ndarray]) -> None:
         shapes = []
@@ -827,6 +825,27 @@ class FuzzyNavEnv(gym.Env):
         return state
 
 
+# --- the arena ----------------------------------------------------------------------------------
+
+
+def _walled_space(arena: Sequence[float]) -> pymunk.Space:
+    """A gravity-free pymunk space (collision slop 0.1 mm) walled by the arena's four edges."""
+    space = pymunk.Space()
+    space.gravity = (0.0, 0.0)
+    space.iterations = 10
+    # m of overlap tolerated (pymunk's default, 0.1, is pixel-sized)
+    space.collision_slop = 1e-4
+    walls = []
+    x0, y0, x1, y1 = arena
+    for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
+                 ((x0, y1), (x0, y0))):
+        seg = pymunk.Segment(space.static_body, a, b, 0.0)
+        seg.friction, seg.elasticity, seg.collision_type = 0.0, 0.0, _OBSTACLE
+        walls.append(seg)
+    space.add(*walls)
+    return space
+
+
 # --- argument validation ------------------------------------------------------------------------
 
 
@@ -865,6 +884,47 @@ def _positive_float(name: str, value: Any) -> float:
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"{name}: must be a positive finite number, got {value!r}")
     return float(value)
+
+
+def _bool(name: str, value: Any) -> bool:
+    """``value`` as a bool: a Python or numpy bool, nothing else (``TypeError``)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name}: must be a bool, got {value!r}")
+    return bool(value)
+
+
+def _map_kwargs(value: Any, random_map: bool) -> dict[str, Any]:
+    """``map_kwargs`` as a dict: ``generate_scenario``'s arguments, only with ``random_map``."""
+    if value is not None:
+        if not isinstance(value, Mapping):
+            raise TypeError(f"map_kwargs: must be a dict or None, got "
+                            f"{type(value).__name__}")
+        if not random_map:
+            raise ValueError("map_kwargs: only used with random_map=True")
+        try:
+            inspect.signature(generate_scenario).bind(None, **value)
+        except TypeError as exc:
+            raise TypeError(f"map_kwargs: not arguments of generate_scenario ({exc})") from None
+    return dict(value or {})
+
+
+def _render_mode(value: Any, modes: list[str]) -> str | None:
+    """``render_mode``: one of ``modes`` or None."""
+    if value is not None and value not in modes:
+        raise ValueError(f"render_mode: must be one of {modes} or None, got {value!r}")
+    return value
+
+
+def _scenario_source(value: Any) -> str | os.PathLike | Mapping | Scenario:
+    """The ``scenario`` argument for ``load_scenario`` (None: ``"default"``)."""
+    if value is None:
+        return "default"
+    if not isinstance(value, (str, os.PathLike, Mapping, Scenario)):
+        raise TypeError(
+            f"scenario: expected a path, a bundled name, a dict or a Scenario, "
+            f"got {type(value).__name__}"
+        )
+    return value
 
 
 def _choice(name: str, value: Any, options: tuple[str, ...]) -> str:
