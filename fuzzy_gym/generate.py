@@ -88,88 +88,34 @@ def generate_scenario(
     same seed gives without events, unless no such wall fits on it (its route is shorter than
     ``4 * EVENT_TRIGGER``, or it has one way through): then the next map drawn is used (never
     on the default 20 m arena in 200 seeds; in a 12 m arena 11 seeds of 40 move on).
+
+    Each attempt places the obstacles (:func:`_place_obstacles`), draws the start and the goal
+    (:func:`_start_and_goal`) and the events; a map with no room for them is drawn again.
     """
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
-    if not is_integer(n_obstacles) or n_obstacles < 0:
-        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
-    n_obstacles = int(n_obstacles)
-    concave_fraction = check_number(concave_fraction, "concave_fraction")
-    if not 0.0 <= concave_fraction <= 1.0:
-        raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
-    robot_radius = check_number(robot_radius, "robot_radius")
-    if robot_radius <= 0:
-        raise ValueError(f"robot_radius: must be positive, got {robot_radius}")
-    lo, hi = check_vector(size_range, 2, "size_range")
-    if not 0 < lo <= hi:
-        raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
-    if min_gap is not None and check_number(min_gap, "min_gap") < 0:
-        raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
-    if not is_integer(max_steps) or max_steps <= 0:
-        raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
-    events_lo, events_hi = _event_range(n_events)
-    if name is not None and not (isinstance(name, str) and name.strip()):
-        raise ValueError(f"name: must be a non-empty string or None, got {name!r}")
-    arena = check_vector(arena, 4, "arena")
-    if not (arena[0] < arena[2] and arena[1] < arena[3]):
-        raise ValueError(f"arena: expected xmin < xmax and ymin < ymax, got {list(arena)}")
+    n_obstacles, concave_fraction, robot_radius, (events_lo, events_hi), arena = _checked_arguments(
+        n_obstacles, concave_fraction, robot_radius, size_range, min_gap, max_steps, n_events,
+        name, arena)
     gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
     xmin, ymin, xmax, ymax = arena
     inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
     no_room_for_events = False
     for _attempt in range(50):
-        placed: list[np.ndarray] = []
-        grown: list[Polygon] = []
-        n_concave = int(round(n_obstacles * concave_fraction))
-        tries = 0
-        while len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1):
-            tries += 1
-            size = rng.uniform(*size_range)
-            centre = rng.uniform([xmin, ymin], [xmax, ymax])
-            maker = _random_concave if len(placed) < n_concave else _random_convex
-            verts = np.round(maker(rng, centre, size), 3)
-            poly = Polygon(verts)
-            if not poly.is_valid or not inner.contains(poly):
-                continue
-            if any(poly.distance(g) < gap for g in grown):
-                continue
-            placed.append(verts)
-            grown.append(poly)
-        if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
-            raise ValueError(
-                f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} "
-                f"with min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or "
-                f"the sizes")
+        placed = _place_obstacles(rng, n_obstacles, concave_fraction, arena, inner, gap,
+                                  size_range)
+        ends = _start_and_goal(rng, placed, arena, robot_radius)
+        if ends is None:
+            continue
+        start, goal = ends
         scenario_dict = {
             "name": name or f"generated_{n_obstacles}",
             "arena": list(arena),
-            "robot": {"radius": robot_radius, "start": [0.0, 0.0, 0.0]},
-            "goal": [0.0, 0.0],
+            "robot": {"radius": robot_radius, "start": start},
+            "goal": goal,
             "obstacles": [v.tolist() for v in placed],
             "max_steps": max_steps,
         }
-        probe = Scenario(
-            name="probe", arena=tuple(arena), robot_radius=robot_radius, start=(0.0, 0.0, 0.0),
-            goal=(0.0, 0.0), obstacles=tuple(tuple(map(tuple, v)) for v in placed),
-        )
-        free = probe.free_space(margin=robot_radius)
-        comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
-        if not comps or comps[0].is_empty:
-            continue
-        region = comps[0]
-        pts = _sample_in(rng, region, 64)
-        if len(pts) < 2:
-            continue
-        dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-        # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
-        far = np.argwhere(dists >= np.quantile(dists, 0.9))
-        i, j = far[rng.integers(len(far))]
-        if i == j:
-            continue
-        heading = float(rng.uniform(-np.pi, np.pi))
-        scenario_dict["robot"]["start"] = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3),
-                                           round(heading, 3)]
-        scenario_dict["goal"] = [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
         try:
             scenario = load_scenario(scenario_dict)
         except ScenarioError:
@@ -187,6 +133,92 @@ def generate_scenario(
                          f"one way through); lower n_events or enlarge the arena")
     raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or "
                        "size_range")
+
+
+def _checked_arguments(n_obstacles, concave_fraction, robot_radius, size_range, min_gap,
+                       max_steps, n_events, name, arena):
+    """:func:`generate_scenario`'s arguments checked, in their order: ``(n_obstacles,
+    concave_fraction, robot_radius, (events_lo, events_hi), arena)`` as numbers."""
+    if not is_integer(n_obstacles) or n_obstacles < 0:
+        raise ValueError(f"n_obstacles: must be an integer >= 0, got {n_obstacles!r}")
+    n_obstacles = int(n_obstacles)
+    concave_fraction = check_number(concave_fraction, "concave_fraction")
+    if not 0.0 <= concave_fraction <= 1.0:
+        raise ValueError(f"concave_fraction: must be in [0, 1], got {concave_fraction}")
+    robot_radius = check_number(robot_radius, "robot_radius")
+    if robot_radius <= 0:
+        raise ValueError(f"robot_radius: must be positive, got {robot_radius}")
+    lo, hi = check_vector(size_range, 2, "size_range")
+    if not 0 < lo <= hi:
+        raise ValueError(f"size_range: expected 0 < min <= max, got {size_range!r}")
+    if min_gap is not None and check_number(min_gap, "min_gap") < 0:
+        raise ValueError(f"min_gap: must be >= 0, got {min_gap}")
+    if not is_integer(max_steps) or max_steps <= 0:
+        raise ValueError(f"max_steps: must be a positive integer, got {max_steps!r}")
+    events = _event_range(n_events)
+    if name is not None and not (isinstance(name, str) and name.strip()):
+        raise ValueError(f"name: must be a non-empty string or None, got {name!r}")
+    arena = check_vector(arena, 4, "arena")
+    if not (arena[0] < arena[2] and arena[1] < arena[3]):
+        raise ValueError(f"arena: expected xmin < xmax and ymin < ymax, got {list(arena)}")
+    return n_obstacles, concave_fraction, robot_radius, events, arena
+
+
+def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fraction: float, arena,
+                     inner: Polygon, gap: float, size_range) -> list[np.ndarray]:
+    """The vertices of ``n_obstacles`` random polygons (the concave ones first) inside ``inner``
+    and ``gap`` apart, drawn until they fit (a ``ValueError`` after 200 tries per obstacle)."""
+    xmin, ymin, xmax, ymax = arena
+    placed: list[np.ndarray] = []
+    grown: list[Polygon] = []
+    n_concave = int(round(n_obstacles * concave_fraction))
+    tries = 0
+    while len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1):
+        tries += 1
+        size = rng.uniform(*size_range)
+        centre = rng.uniform([xmin, ymin], [xmax, ymax])
+        maker = _random_concave if len(placed) < n_concave else _random_convex
+        verts = np.round(maker(rng, centre, size), 3)
+        poly = Polygon(verts)
+        if not poly.is_valid or not inner.contains(poly):
+            continue
+        if any(poly.distance(g) < gap for g in grown):
+            continue
+        placed.append(verts)
+        grown.append(poly)
+    if len(placed) < n_obstacles:  # after 200 tries per obstacle: the arena is full
+        raise ValueError(
+            f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} "
+            f"with min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or "
+            f"the sizes")
+    return placed
+
+
+def _start_and_goal(rng: np.random.Generator, placed: list[np.ndarray], arena,
+                    robot_radius: float) -> tuple[list[float], list[float]] | None:
+    """``([x, y, heading], [x, y])`` far apart in the largest free component of the map with the
+    obstacles ``placed`` (rounded to mm), or ``None`` where it has no room for them."""
+    probe = Scenario(
+        name="probe", arena=tuple(arena), robot_radius=robot_radius, start=(0.0, 0.0, 0.0),
+        goal=(0.0, 0.0), obstacles=tuple(tuple(map(tuple, v)) for v in placed),
+    )
+    free = probe.free_space(margin=robot_radius)
+    comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
+    if not comps or comps[0].is_empty:
+        return None
+    region = comps[0]
+    pts = _sample_in(rng, region, 64)
+    if len(pts) < 2:
+        return None
+    dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+    # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
+    far = np.argwhere(dists >= np.quantile(dists, 0.9))
+    i, j = far[rng.integers(len(far))]
+    if i == j:
+        return None
+    heading = float(rng.uniform(-np.pi, np.pi))
+    start = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
+    return start, [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:

@@ -271,22 +271,82 @@ def build_crisp_graph(
     previous, added : the graph before the obstacle ``added`` (vertices, already in
         ``surfaces`` and ``obstacles``) was added: the Voronoi diagram is then recomputed
         only near it (:class:`_LocalUpdate`); the result is that of a full build.
+
+    The steps: the Voronoi diagram of the sampled boundaries (:func:`_boundary_voronoi`), its
+    edges that are passages between two surfaces (:func:`_passages`), the ridge graph
+    (:func:`_ridge_graph`) joined to the goal (:func:`_connect_goal`), every piece directed
+    along its shortest path to the goal (:func:`_direct_pieces`), its left and right surfaces
+    (:func:`_piece_sides`) and the branches they make (:func:`_branches`).
     """
     goal = np.asarray(goal, dtype=float)
-    radius = surfaces.radius
-    local = None
+    local, samples, a, b = _boundary_voronoi(obstacles, arena, spacing, surfaces.radius, previous,
+                                             added)
+    voronoi = (a, b)
+    nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing)
+    ridges = _passages(surfaces, nearest, a, b, spacing, min_clearance, local)
+    if ridges is None:
+        # a free end outside the zone where the local diagram is exact, or a clearance
+        # beyond the bound that made the old edges safe to keep
+        return build_crisp_graph(surfaces, obstacles, arena, goal, spacing, min_clearance,
+                                 clearance_weight, clearance_scale)
+    G, cost = _ridge_graph(ridges, clearance_weight, clearance_scale)
+    max_clearance = float(ridges.r_a.max()) if len(ridges.r_a) else 0.0
+    _connect_goal(G, goal, nearest, surfaces, obstacles, arena)
+    pred, dist = nx.dijkstra_predecessor_and_distance(G, "goal", weight="cost")
+    parent = {n: p[0] for n, p in pred.items() if p}
+    directed = _direct_pieces(G, dist, parent)
+    if directed is None:
+        empty = np.zeros(0, int)
+        return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
+                          empty, empty, max_clearance, {"local_update": local is not None}, samples,
+                          voronoi)
+    starts, ends, gens, sp = directed
+    left, right = _piece_sides(ridges, starts, ends, gens)
+    branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
+    pieces = np.c_[starts, ends]
+    branch_geoms, b_left, b_right = _branch_geometry(pieces, branch, n_branch, left, right)
+    stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
+             "nodes": G.number_of_nodes(), "local_update": local is not None}
+    end_cost = np.array([dist[k] for k in map(tuple, ends.tolist())], dtype=float)
+    piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
+    return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
+                      max_clearance, stats, samples, voronoi,
+                      np.c_[end_cost + piece_cost, end_cost])
+
+
+def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
+                      previous: CrispGraph | None, added):
+    """``(local, samples, a, b)``: the boundary samples and their Voronoi edges, recomputed near
+    ``added`` only (``local``, a :class:`_LocalUpdate`) where ``previous`` has them, else whole
+    (``local`` None)."""
     if (previous is not None and added is not None and len(previous.samples)
             and len(previous.pieces)):
         local = _LocalUpdate.compute(previous, added, arena, spacing, radius)
-        samples, a, b = local.samples, local.a, local.b
-    else:
-        samples = sample_boundaries(obstacles, arena, spacing)
-        a, b = voronoi_edges(samples, arena)
-    voronoi = (a, b)
-    mid = 0.5 * (a + b)
+        return local, local.samples, local.a, local.b
+    samples = sample_boundaries(obstacles, arena, spacing)
+    a, b = voronoi_edges(samples, arena)
+    return None, samples, a, b
 
+
+@dataclass
+class _Ridges:
+    """The Voronoi edges that are crisp edges (eq. 11), with the two surfaces each separates."""
+
+    a: np.ndarray  # (E, 2) one end
+    b: np.ndarray  # (E, 2) the other end
+    near_a: np.ndarray  # (E,) the surface nearest to the midpoint (lowest index among ties)
+    near_b: np.ndarray  # (E,) the other generator's surface, across the ridge
+    r_a: np.ndarray  # (E,) the clearance at the midpoint
+    q_a: np.ndarray  # (E, 2) the point of ``near_a`` nearest to the midpoint
+
+
+def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: np.ndarray,
+              spacing: float, min_clearance: float, local: _LocalUpdate | None) -> _Ridges | None:
+    """The Voronoi edges ``(a, b)`` that are real passages between two surfaces (eq. 11), or
+    ``None`` where a local update proves not exact (see :func:`_local_zone_exact`)."""
+    radius = surfaces.radius
+    mid = 0.5 * (a + b)
     # exact nearest surface and point at each ridge midpoint
-    nearest = NearestSurface(surfaces, arena, reach=10 * radius + 2 * spacing)
     near_a, _ = nearest(mid)
     r_a, alpha_a = surfaces.evaluate(mid, near_a)
     q_a = mid - (r_a + radius)[:, None] * alpha_a
@@ -300,34 +360,48 @@ def build_crisp_graph(
     keep = np.flatnonzero((r_a > min_clearance) & (separation >= lam))
     # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
     ends = nearest(np.concatenate([a[keep], b[keep]]))[1].reshape(2, -1)
-    if local is not None:
-        suspect = local.far_end[keep] & np.any(ends > min_clearance, axis=0)
-        old = ~local.from_local[keep]
-        seen = np.concatenate([r_a[keep][old], ends[:, old][ends[:, old] > min_clearance]])
-        if suspect.any() or (seen + radius + spacing >= local.cut).any():
-            # a free end outside the zone where the local diagram is exact, or a clearance
-            # beyond the bound that made the old edges safe to keep
-            return build_crisp_graph(surfaces, obstacles, arena, goal, spacing, min_clearance,
-                                     clearance_weight, clearance_scale)
+    if local is not None and not _local_zone_exact(local, keep, r_a, ends, min_clearance, radius,
+                                                   spacing):
+        return None
     keep = keep[np.all(ends > min_clearance, axis=0)]
-    a, b, mid, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, mid, near_a, r_a, q_a, q_b))
+    a, b, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, near_a, r_a, q_a, q_b))
     near_b, _ = nearest(q_b)
     ok = near_b != near_a
-    a, b, mid, near_a, near_b, r_a, q_a = (x[ok] for x in (a, b, mid, near_a, near_b, r_a, q_a))
+    return _Ridges(a[ok], b[ok], near_a[ok], near_b[ok], r_a[ok], q_a[ok])
 
-    # the ridge graph
+
+def _local_zone_exact(local: _LocalUpdate, keep: np.ndarray, r_a: np.ndarray, ends: np.ndarray,
+                      min_clearance: float, radius: float, spacing: float) -> bool:
+    """Whether the local update's diagram is exact at the free points of the edges ``keep``
+    (clearances ``r_a`` at their midpoints, ``ends`` at their ends; see :class:`_LocalUpdate`)."""
+    suspect = local.far_end[keep] & np.any(ends > min_clearance, axis=0)
+    old = ~local.from_local[keep]
+    seen = np.concatenate([r_a[keep][old], ends[:, old][ends[:, old] > min_clearance]])
+    return not (suspect.any() or (seen + radius + spacing >= local.cut).any())
+
+
+def _ridge_graph(ridges: _Ridges, clearance_weight: float,
+                 clearance_scale: float) -> tuple[nx.Graph, np.ndarray]:
+    """``(G, cost)``: the undirected ridge graph (nodes: the ends rounded to 1e-7 m; edge
+    ``piece``: the ridge's index) and each ridge's cost, its length times the clearance penalty."""
+    a, b = ridges.a, ridges.b
     G = nx.Graph()
     ka = list(map(tuple, np.round(a, 7).tolist()))
     kb = list(map(tuple, np.round(b, 7).tolist()))
     length = np.linalg.norm(b - a, axis=1)
-    cost = length * (1.0 + clearance_weight * np.exp(-np.maximum(r_a, 0.0) / clearance_scale))
+    cost = length * (1.0 + clearance_weight
+                     * np.exp(-np.maximum(ridges.r_a, 0.0) / clearance_scale))
     G.add_edges_from((ka[i], kb[i], {"cost": c, "piece": i})
                      for i, c in enumerate(cost.tolist()) if ka[i] != kb[i])
+    return G, cost
+
+
+def _connect_goal(G: nx.Graph, goal: np.ndarray, nearest: NearestSurface, surfaces: SurfaceSet,
+                  obstacles, arena) -> None:
+    """Adds node ``"goal"`` to ``G``, joined to the ridge nodes in its Voronoi cell (the straight
+    line there is free), else to the nearest ones it sees."""
     nodes = list(G.nodes)
     node_xy = np.array(nodes, dtype=float).reshape(-1, 2)
-    max_clearance = float(r_a.max()) if len(r_a) else 0.0
-
-    # connect the goal to the ridge nodes in its Voronoi cell (the straight line there is free)
     G.add_node("goal")
     if len(node_xy):
         idx = np.arange(len(node_xy))
@@ -344,48 +418,57 @@ def build_crisp_graph(
         for i in in_cell:
             G.add_edge("goal", nodes[i], cost=float(dg[i]), piece=-1)
 
-    pred, dist = nx.dijkstra_predecessor_and_distance(G, "goal", weight="cost")
-    parent = {n: p[0] for n, p in pred.items() if p}
 
-    # direct every piece towards the goal; a piece off the shortest-path tree is split at
-    # its middle and each half flows to its own end (a source, not a junction that stalls)
+def _direct_pieces(G: nx.Graph, dist: dict, parent: dict):
+    """``(starts, ends, gens, split)``: the ridge pieces that reach the goal, each directed
+    towards it (``gens``: its ridge; ``split``: a half), or ``None`` where there is none.
+
+    A piece off the shortest-path tree is split at its middle and each half flows to its own
+    end (a source, not a junction that stalls).
+    """
     edges = [(u, v, d["piece"]) for u, v, d in G.edges(data=True)
              if d["piece"] >= 0 and u in dist and v in dist]
-    if edges:
-        pu = np.array([e[0] for e in edges], dtype=float).reshape(-1, 2)
-        pv = np.array([e[1] for e in edges], dtype=float).reshape(-1, 2)
-        piece = np.array([e[2] for e in edges], dtype=int)
-        u_to_v = np.array([parent.get(u) == v for u, v, _ in edges], dtype=bool)
-        v_to_u = np.array([parent.get(v) == u for u, v, _ in edges], dtype=bool) & ~u_to_v
-        split = ~u_to_v & ~v_to_u
-        # one row per directed piece, in edge order (a split edge gives two halves)
-        reps = np.where(split, 2, 1)
-        row = np.repeat(np.arange(len(edges)), reps)
-        second = np.zeros(len(row), bool)
-        second[np.cumsum(reps)[split] - 1] = True
-        mid_pt = 0.5 * (pu + pv)
-        s_of = np.where(u_to_v[:, None], pu, pv)
-        e_of = np.where(u_to_v[:, None], pv, pu)
-        sp = split[row]
-        starts = np.where(sp[:, None], mid_pt[row], s_of[row])
-        ends = np.where(sp[:, None], np.where(second[:, None], pv[row], pu[row]), e_of[row])
-        gens = piece[row]
-    else:
-        empty = np.zeros(0, int)
-        return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
-                          empty, empty, max_clearance, {"local_update": local is not None}, samples,
-                          voronoi)
-    d = ends - starts
-    rel = q_a[gens] - 0.5 * (starts + ends)
-    a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
-    left = np.where(a_left, near_a[gens], near_b[gens])
-    right = np.where(a_left, near_b[gens], near_a[gens])
+    if not edges:
+        return None
+    pu = np.array([e[0] for e in edges], dtype=float).reshape(-1, 2)
+    pv = np.array([e[1] for e in edges], dtype=float).reshape(-1, 2)
+    piece = np.array([e[2] for e in edges], dtype=int)
+    u_to_v = np.array([parent.get(u) == v for u, v, _ in edges], dtype=bool)
+    v_to_u = np.array([parent.get(v) == u for u, v, _ in edges], dtype=bool) & ~u_to_v
+    split = ~u_to_v & ~v_to_u
+    # one row per directed piece, in edge order (a split edge gives two halves)
+    reps = np.where(split, 2, 1)
+    row = np.repeat(np.arange(len(edges)), reps)
+    second = np.zeros(len(row), bool)
+    second[np.cumsum(reps)[split] - 1] = True
+    mid_pt = 0.5 * (pu + pv)
+    s_of = np.where(u_to_v[:, None], pu, pv)
+    e_of = np.where(u_to_v[:, None], pv, pu)
+    sp = split[row]
+    starts = np.where(sp[:, None], mid_pt[row], s_of[row])
+    ends = np.where(sp[:, None], np.where(second[:, None], pv[row], pu[row]), e_of[row])
+    return starts, ends, piece[row], sp
 
-    # branches: connected runs of pieces with the same (left, right) surfaces
-    K = len(surfaces)
-    key = left * K + right
+
+def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
+                 gens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(left, right)``: the surfaces on the left (the ``i`` of eq. 15) and on the right of each
+    directed piece ``starts -> ends`` of ridge ``gens``."""
+    d = ends - starts
+    rel = ridges.q_a[gens] - 0.5 * (starts + ends)
+    a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
+    left = np.where(a_left, ridges.near_a[gens], ridges.near_b[gens])
+    right = np.where(a_left, ridges.near_b[gens], ridges.near_a[gens])
+    return left, right
+
+
+def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.ndarray,
+              n_surfaces: int) -> tuple[np.ndarray, int]:
+    """``(branch, n_branch)``: each piece's branch, a connected run of pieces with the same
+    (left, right) surfaces; branches numbered by those surfaces, then by their first piece."""
+    key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
-    # (key, end point) nodes; branches numbered by key, then by their first piece
+    # (key, end point) nodes
     _, end_id = np.unique(np.round(np.r_[starts, ends], 7), axis=0, return_inverse=True)
     end_id = end_id.ravel()
     n_ends = int(end_id.max()) + 1
@@ -404,9 +487,12 @@ def build_crisp_graph(
     order = np.lexsort((first, key[first]))
     rank = np.empty(len(order), int)
     rank[order] = np.arange(len(order))
-    branch = rank[comp]
-    n_branch = len(order)
-    pieces = np.c_[starts, ends]
+    return rank[comp], len(order)
+
+
+def _branch_geometry(pieces: np.ndarray, branch: np.ndarray, n_branch: int, left: np.ndarray,
+                     right: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(geoms, left, right)`` per branch: its pieces as a MultiLineString, its two surfaces."""
     lines = shapely.linestrings(pieces.reshape(-1, 2, 2))
     by_branch = np.argsort(branch, kind="stable")
     branch_geoms = np.asarray(shapely.multilinestrings(lines[by_branch], indices=branch[by_branch]),
@@ -414,13 +500,7 @@ def build_crisp_graph(
     b_left = np.zeros(n_branch, int)
     b_right = np.zeros(n_branch, int)
     b_left[branch], b_right[branch] = left, right
-    stats = {"samples": len(samples), "ridge_pieces": len(a), "branches": n_branch,
-             "nodes": G.number_of_nodes(), "local_update": local is not None}
-    end_cost = np.array([dist[k] for k in map(tuple, ends.tolist())], dtype=float)
-    piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
-    return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
-                      max_clearance, stats, samples, voronoi,
-                      np.c_[end_cost + piece_cost, end_cost])
+    return branch_geoms, b_left, b_right
 
 
 class NearestSurface:
