@@ -59,21 +59,37 @@ def limit_inward(planner_action: np.ndarray, action: np.ndarray, heading: float,
     residual adds to the planner's command.
 
     Within ``band`` metres of a surface (``r`` its distance, ``alpha (k, 2)`` its outward
-    normal at the robot, the two nearest), the part of the forward command that ``action``
-    adds to ``planner_action`` and that drives into the surface is scaled by ``1 - f``, with
-    ``f = clip(1 - r / band, 0, 1)`` the band's strength: all of it removed at contact, where
-    the command is the planner's own. The turn command is untouched, and so is an action equal
-    to the planner's (a zero residual). Returns the normalised ``(2,)`` action.
+    normal at the robot, the two nearest), with ``f = clip(1 - r / band, 0, 1)`` the band's
+    strength (1 at contact), two parts of what ``action`` adds to ``planner_action`` are scaled
+    by ``1 - f``:
+
+    - the part of the forward command that drives into the surface;
+    - the part of the turn command that turns the robot's motion (forward or back, as the
+      limited forward command has it) further into the surface: a residual that holds the
+      heading against the planner's turn away from a wall slides the robot into it at the
+      planner's own speed otherwise.
+
+    At contact the command is the planner's own in both parts. Everything else, and an action
+    equal to the planner's (a zero residual), is untouched. Returns the normalised ``(2,)``
+    action.
     """
     out = np.array(action, dtype=np.float32).reshape(2)
-    p = float(planner_action[0])
+    p_forward, p_turn = float(planner_action[0]), float(planner_action[1])
     hx, hy = np.cos(heading), np.sin(heading)
+    near = [(min(max(1.0 - rj / band, 0.0), 1.0), float(ax), float(ay))
+            for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float),
+                                    strict=True)]
     forward = float(out[0])
-    for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float),
-                            strict=True):
+    for f, ax, ay in near:
         into = -(hx * ax + hy * ay)  # > 0: driving forward goes into the surface
-        f = min(max(1.0 - rj / band, 0.0), 1.0)
-        if f > 0.0 and (forward - p) * into > 0.0:
-            forward = p + (1.0 - f) * (forward - p)
-    out[0] = forward
+        if f > 0.0 and (forward - p_forward) * into > 0.0:
+            forward = p_forward + (1.0 - f) * (forward - p_forward)
+    turn = float(out[1])
+    for f, ax, ay in near:
+        turning_in = hy * ax - hx * ay  # d(into)/d(heading): > 0, turning left goes further in
+        if abs(turning_in) < 1e-9:  # head-on (or parallel): either turn is as good
+            continue
+        if f > 0.0 and (turn - p_turn) * forward * turning_in > 0.0:
+            turn = p_turn + (1.0 - f) * (turn - p_turn)
+    out[0], out[1] = forward, turn
     return out

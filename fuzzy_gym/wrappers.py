@@ -24,7 +24,8 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     ``safety=True`` (the default) keeps the combined command from driving into the two
     nearest surfaces within the planner's contact band (``0.25 * sigma``), the rule the planner
     applies to its own field: the part of the forward command the residual adds toward such a
-    surface is scaled down, all of it at contact (:func:`fuzzy_gym.control.limit_inward`). The
+    surface, and the part of the turn command it adds that turns the motion further into it,
+    are scaled down, all of them at contact (:func:`fuzzy_gym.control.limit_inward`). The
     residual is otherwise untouched, and a zero residual still reproduces the policy exactly.
     ``knowledge="seen"`` gives the planner only the obstacles the lidar has hit.
 

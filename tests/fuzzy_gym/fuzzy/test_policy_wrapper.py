@@ -195,19 +195,23 @@ def test_safe_residual_never_drives_further_into_a_surface_than_the_planner():
         p = np.array([p0, p1], np.float32)
         combined = np.clip(p + np.array([a0, a1], np.float32), -1, 1)
         out = limit_inward(p, combined, heading, r, alpha, band)
-        assert out[1] == combined[1]
         np.testing.assert_array_equal(limit_inward(p, p, heading, r, alpha, band), p)
         h = np.array([np.cos(heading), np.sin(heading)])
         for rj, aj in zip(r, alpha, strict=True):
             into = -float(h @ aj)
+            turning_in = float(h[1] * aj[0] - h[0] * aj[1])
             f = min(max(1 - rj / band, 0.0), 1.0)
             added, kept = (combined[0] - p0) * into, (out[0] - p0) * into
             if f == 0.0:
                 continue
             # the band's share of what it asked, at most
             assert kept <= (1.0 - f) * max(added, 0.0) + 1e-6
+            # a turn that takes the motion further in keeps at most the same share
+            if (out[1] - p1) * out[0] * turning_in > 0:
+                assert abs(out[1] - p1) <= (1.0 - f) * abs(combined[1] - p1) + 1e-6
+            assert abs(out[1] - p1) <= abs(combined[1] - p1) + 1e-6
         if all(rj >= band for rj in r):
-            assert out[0] == combined[0]
+            assert out.tolist() == combined.tolist()
 
     check()
 
@@ -226,6 +230,25 @@ def test_safe_residual_at_contact_keeps_the_planners_command():
     away = limit_inward(np.array([0.1, 0.0]), np.array([1.0, 0.3]), 0.0, np.array([0.0]),
                         np.array([[1.0, 0.0]]), 0.25)
     assert away[0] == pytest.approx(1.0)  # driving away from the wall: untouched
+
+
+def test_safe_residual_keeps_the_planners_turn_away_from_a_wall():
+    """The study's residual collisions: along a wall at y = 20 (outward normal -y), heading a
+    little into it, the planner turns away (left) and the residual holds the heading; within
+    the band the planner's turn comes back in proportion, all of it at contact."""
+    from fuzzy_gym.control import limit_inward
+
+    planner, combined = np.array([0.1, 0.31]), np.array([0.45, 0.0])
+    wall = (np.array([[0.0, -1.0]]), 0.25)
+    at_contact = limit_inward(planner, combined, 2.944, np.array([0.0]), *wall)
+    assert at_contact.tolist() == pytest.approx([0.1, 0.31], abs=1e-6)
+    half = limit_inward(planner, combined, 2.944, np.array([0.125]), *wall)
+    assert half[1] == pytest.approx(0.155, abs=1e-6)
+    # turning left harder than the planner (further away from the wall) is the residual's own
+    right = limit_inward(planner, np.array([0.45, 0.6]), 2.944, np.array([0.0]), *wall)
+    assert right[1] == pytest.approx(0.6)
+    outside = limit_inward(planner, combined, 2.944, np.array([0.3]), *wall)
+    assert outside.tolist() == pytest.approx(combined.tolist())
 
 
 @pytest.mark.parametrize("safety", [True, False])
