@@ -48,9 +48,11 @@ from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in
 from agents.suites import SUITE_DIR, SuiteError, load_suite
 from agents.train import ALGOS, CONFIG_DIR, ON_TOP, package_versions, train
 
-__all__ = ["compare", "rerender", "merge", "aggregate", "iqm", "stratified_bootstrap_ci",
-           "interval_estimates", "label_of", "CompareError", "STATISTIC", "METRICS", "MODES",
-           "BASELINES"]
+__all__ = [
+    "compare", "rerender", "merge", "aggregate", "check_compare", "load_scenarios",
+    "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of",
+    "CompareError", "STATISTIC", "METRICS", "MODES", "BASELINES",
+]
 
 MODES = (*ON_TOP, "bc")
 """Comparison modes: the planner wrapper's (:data:`agents.train.ON_TOP`) and ``bc``."""
@@ -294,11 +296,12 @@ def compare(
     never trained on), each with its own table; ``warm_start_steps``: the demonstration
     steps of mode ``bc``.
     """
-    _check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
-                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
-                   algos=algos, modes=modes, backend=backend)
-    scenarios = _load("suite", suite)
-    suites = {suite: scenarios, **{name: _load("also", name) for name in also if name != suite}}
+    check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
+                  warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
+                  algos=algos, modes=modes, backend=backend, max_steps=max_steps)
+    scenarios = load_scenarios("suite", suite)
+    suites = {suite: scenarios,
+              **{name: load_scenarios("also", name) for name in also if name != suite}}
     env_id, env_kwargs = _training_env(suite, scenarios)
     train_max_steps = max_steps
     if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
@@ -350,9 +353,11 @@ def compare(
     return _write_results(out, payload, log)
 
 
-def _check_compare(*, n_envs, workers, algos, modes, backend, **counts) -> None:
-    """The checks of :func:`compare`'s arguments, before any work."""
-    _check_counts(**counts, **({} if n_envs is None else {"n_envs": n_envs}))
+def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, **counts) -> None:
+    """The checks of :func:`compare`'s arguments (``counts``: the positive integers), before
+    any work; :class:`CompareError` naming the parameter."""
+    _check_counts(**counts, **({} if n_envs is None else {"n_envs": n_envs}),
+                  **({} if max_steps is None else {"max_steps": max_steps}))
     if workers is not None and int(workers) < 1:
         raise CompareError(f"workers: must be positive, got {workers}")
     for a in algos:
@@ -403,7 +408,8 @@ def _check_counts(**counts: Any) -> None:
             raise CompareError(f"{name}: must be positive, got {value}")
 
 
-def _load(field: str, suite: str) -> list[Any]:
+def load_scenarios(field: str, suite: str) -> list[Any]:
+    """The scenarios of ``suite`` (a name or a file); :class:`CompareError` naming ``field``."""
     try:
         return load_suite(suite)
     except SuiteError as exc:
@@ -459,11 +465,15 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
 
 
 def _write_results(out: Path, payload: dict[str, Any], log) -> dict[str, Any]:
-    (out / "results.json").write_text(json.dumps(jsonable(payload), indent=2) + "\n")
+    """``results.md``, ``learning_curves.png``, then ``results.json`` (last, and whole: a run
+    stopped while writing leaves no ``results.json`` that says it is done)."""
     (out / "results.md").write_text(format_markdown(payload))
     ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
     png = plot_curves(payload["curves"], out / "learning_curves.png",
                       reference={"fuzzy": ref} if ref is not None else None)
+    tmp = out / "results.json.tmp"
+    tmp.write_text(json.dumps(jsonable(payload), indent=2) + "\n")
+    os.replace(tmp, out / "results.json")
     payload["learning_curves"] = str(png) if png else None
     log(f"wrote {out / 'results.md'}, {out / 'learning_curves.png'}, {out / 'results.json'}")
     return payload
@@ -486,38 +496,53 @@ def rerender(out: str | os.PathLike, reps: int = 2000) -> dict[str, Any]:
     return _write_results(out, payload, lambda *_: None)
 
 
+def _read_source(p: Path) -> tuple[dict[str, Any], list[dict[str, Any]], list[dict[str, Any]]]:
+    """A finished ``compare`` run: its ``results.json``, the raw trials it lists (files of
+    earlier runs into the same folder are not its own) and its baselines' episodes."""
+    try:
+        pl = json.loads((p / "results.json").read_text(encoding="utf-8"))
+        trials = [json.loads((p / "raw" / f"{key}.json").read_text(encoding="utf-8"))
+                  for key in pl["train"]]
+        base_file = p / "raw" / "baselines.json"
+        base = json.loads(base_file.read_text(encoding="utf-8")) if base_file.is_file() else []
+        missing = [k for k in ("suite", "scenarios", "agents", "timesteps", "seeds", "algos",
+                               "modes", "wall_s", "curves") if k not in pl]
+        if missing:
+            raise KeyError(", ".join(missing))
+    except OSError as exc:
+        raise CompareError(f"sources: cannot read {exc.filename or p} "
+                           f"({exc.strerror or exc})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CompareError(f"sources: {p / 'results.json'}: not a finished compare run "
+                           f"({type(exc).__name__}: {exc})") from None
+    return pl, trials, base
+
+
 def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: int = 2000,
-          log=print) -> dict[str, Any]:
+          log=print, models: str | None = None) -> dict[str, Any]:
     """One comparison from several ``compare`` runs on the same suite (a study split by
     algorithm, budget or seed): the learned agents' runs of every source, the scripted
     agents of the first source that has them, the curves and training records of all.
     The estimates are recomputed from the sources' ``raw/`` episodes (seeds of one agent in
-    several sources are pooled; the same seed twice is refused). ``wall_s`` is the sum."""
+    several sources are pooled; the same seed twice is refused). ``wall_s`` is the sum;
+    ``models`` names the folder of ``out`` that holds copies of the models (``results.md``
+    points there instead of the sources' ``runs/``)."""
     srcs = [Path(p) for p in sources]
     if not srcs:
         raise CompareError("sources: none given")
-    payloads = []
-    for p in srcs:
-        try:
-            payloads.append(json.loads((p / "results.json").read_text(encoding="utf-8")))
-        except OSError as exc:
-            raise CompareError(f"sources: cannot read {p / 'results.json'} "
-                               f"({exc.strerror or exc})") from None
+    read = [_read_source(p) for p in srcs]
+    payloads = [pl for pl, _, _ in read]
     first = payloads[0]
     suites = {first["suite"]: first["scenarios"],
               **{k: v["scenarios"] for k, v in first.get("also", {}).items()}}
     results, base_eps, baselines, seen = [], [], [], set()
-    for p, pl in zip(srcs, payloads, strict=True):
+    for p, (pl, trials, base) in zip(srcs, read, strict=True):
         if (pl["suite"] != first["suite"]
                 or set(pl.get("also", {})) != set(suites) - {first["suite"]}):
             raise CompareError(f"sources: {p} compares on other suites than {srcs[0]}")
-        for f in sorted((p / "raw").glob("*.json")):
-            if f.name == "baselines.json":
-                if not baselines:
-                    base_eps = json.loads(f.read_text(encoding="utf-8"))
-                    baselines = list(dict.fromkeys(e["agent"] for e in base_eps))
-                continue
-            r = json.loads(f.read_text(encoding="utf-8"))
+        if base and not baselines:
+            base_eps, baselines = base, list(dict.fromkeys(e["agent"] for e in base))
+        for r in trials:
             if (r["label"], r["seed"]) in seen:
                 raise CompareError(f"sources: {r['label']} seed {r['seed']} is in more than one "
                                    "source")
@@ -546,6 +571,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         "curves": _curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
         "merged_from": [str(p) for p in srcs],
+        "models": models,
         "versions": first.get("versions", {}),
     }
     return _write_results(out, payload, log)
@@ -643,7 +669,7 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario")
            else " (a new random map every reset)"),
         f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps "
-        f"per run (the runs column says which), {p['seeds']} seed(s) per learned agent; "
+        f"per run (the runs column says which), {_seeds_text(p)} per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s "
         f"({p['backend']})",
         "- cells: over runs x scenarios, success and collision as rates (means: each episode is 0 "
@@ -669,12 +695,20 @@ def format_markdown(p: Mapping[str, Any]) -> str:
                      f"{q['successes']} ({100 * q['successes'] / n:.0f}%) | "
                      f"{q['collisions']} ({100 * q['collisions'] / n:.0f}%) | {med} | "
                      f"{'-' if ttg is None else f'{ttg:.0f}'} |")
-    models = "`models/`" if p.get("merged_from") else "`runs/`"
+    models = f"`{p['models']}`" if p.get("models") else "`runs/`"
     lines += ["", "Learning curves: `learning_curves.png`; raw episodes: `raw/`; "
               f"models: {models}.", ""]
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
     return "\n".join(lines) + "\n"
+
+
+def _seeds_text(p: Mapping[str, Any]) -> str:
+    """``5 seed(s)``, or ``2-5 seeds`` when the learned agents differ (a merge)."""
+    counts = sorted({a["runs"] for a in p["agents"].values() if a.get("runs_are") == "seeds"})
+    if len(counts) > 1:
+        return f"{counts[0]}-{counts[-1]} seeds"
+    return f"{counts[0] if counts else p['seeds']} seed(s)"
 
 
 def _cell(est: Mapping[str, Any] | None, kind: str) -> str:
@@ -706,7 +740,7 @@ def _suite_table(name: str, names: Sequence[str], agents: Mapping[str, Any],
                 else a["runs_are"])
         runs = f"{a['runs']} {unit} x {n_scen} scenario{'s' if n_scen != 1 else ''}"
         if a.get("timesteps"):
-            runs += (f", {a['timesteps'] // 1000}k steps" if a["timesteps"] >= 1000
+            runs += (f", {a['timesteps'] / 1000:g}k steps" if a["timesteps"] >= 1000
                      else f", {a['timesteps']} steps")
         lines.append(
             f"| {label} | {runs} | {_cell(a['success'], 'pct')} | {_cell(a['collision'], 'pct')} | "

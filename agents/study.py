@@ -25,13 +25,14 @@ is not meant for committing.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agents.compare import BASELINES, CompareError, compare, merge
+from agents.compare import BASELINES, CompareError, check_compare, compare, load_scenarios, merge
 
 __all__ = ["study", "PARTS", "HELD_OUT", "MODELS"]
 
@@ -70,41 +71,66 @@ def study(
         raise CompareError("parts: none given")
     out = Path(out)
     budgets = {"ppo": timesteps, "sac": timesteps if sac_timesteps is None else sac_timesteps}
-    done = []
-    for i, part in enumerate(parts):
+    budget_field = {"ppo": "timesteps", "sac": "timesteps" if sac_timesteps is None
+                    else "sac_timesteps"}
+    asked = {"suite": suite, "also": [a for a in dict.fromkeys(also) if a != suite],
+             "seeds": seeds, "max_steps": max_steps}
+    todo = [p for p in PARTS if p in parts and not (out / p / "results.json").is_file()]
+    for part in PARTS:  # every check before the first trial starts
         algo, modes = PARTS[part]
-        where = out / part
-        if (where / "results.json").is_file():
-            log(f"{part}: {where / 'results.json'} exists, not run again")
-        else:
-            compare(
-                suite,
-                where,
-                budgets[part],
-                seeds=seeds,
-                algos=[algo],
-                modes=list(modes),
-                workers=workers,
-                backend=backend,
-                address=address,
-                max_steps=max_steps,
-                eval_episodes=eval_episodes,
-                reps=reps,
-                also=also,
+        if part in parts:
+            try:
+                check_compare(timesteps=budgets[part], seeds=seeds, episodes=1, reps=reps,
+                              warm_start_steps=warm_start_steps, n_envs=None, workers=workers,
+                              algos=[algo], modes=list(modes), backend=backend,
+                              max_steps=max_steps)
+            except CompareError as exc:
+                if str(exc).startswith("timesteps:"):  # this part's budget has its own name
+                    raise CompareError(budget_field[part] + str(exc)[len("timesteps"):]) from None
+                raise
+        if (out / part / "results.json").is_file() and part in parts:
+            _check_resumable(out / part, {**asked, budget_field[part]: budgets[part]})
+    for name in [suite, *asked["also"]]:
+        load_scenarios("suite" if name == suite else "also", name)
+    first = next((p for p in PARTS if p in todo or (out / p / "results.json").is_file()), None)
+    for part in todo:  # the scripted baselines once, with the first part
+        algo, modes = PARTS[part]
+        compare(suite, out / part, budgets[part], seeds=seeds, algos=[algo], modes=list(modes),
+                workers=workers, backend=backend, address=address, max_steps=max_steps,
+                eval_episodes=eval_episodes, reps=reps, also=also,
                 warm_start_steps=warm_start_steps,
-                baselines=BASELINES if i == 0 else (),
-                log=log,
-            )
-        done.append(where)
-    payload = merge(done, out, reps=reps, log=log)
+                baselines=BASELINES if part == first else (), log=log)
+    for part in parts:
+        if part not in todo:
+            log(f"{part}: {out / part / 'results.json'} exists, not run again")
+    done = [out / p for p in PARTS if (out / p / "results.json").is_file()]
     _copy_models(done, out / "models")
-    return payload
+    return merge(done, out, reps=reps, log=log, models="models/")
+
+
+def _check_resumable(where: Path, asked: dict[str, Any]) -> None:
+    """A part done before counts only if it ran with what is asked now (the field named)."""
+    try:
+        done = json.loads((where / "results.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise CompareError(f"out: {where / 'results.json'}: unreadable ({exc}); remove it to "
+                           "run the part again") from None
+    had = {"suite": done.get("suite"), "also": list(done.get("also", {})),
+           "seeds": done.get("seeds"), "max_steps": done.get("max_steps"),
+           "timesteps": done.get("timesteps"), "sac_timesteps": done.get("timesteps")}
+    for field, value in asked.items():
+        if had[field] != value:
+            raise CompareError(f"{field}: {where} was run with {had[field]!r}, not {value!r} "
+                               "(remove that folder to run the part again)")
 
 
 def _copy_models(parts: Sequence[Path], dest: Path) -> None:
+    """The models of the trials each part's ``results.json`` lists (not older runs' folders)."""
     for part in parts:
-        for run in sorted((part / "runs").glob("*-s*")):
-            label, _, seed = run.name.rpartition("-s")
+        trials = json.loads((part / "results.json").read_text(encoding="utf-8"))["train"]
+        for key in trials:
+            run = part / "runs" / key
+            label, _, seed = key.rpartition("-s")
             mode = label.partition("+")[2] or "none"
             if mode not in MODELS or not (run / "model.zip").is_file():
                 continue

@@ -145,8 +145,8 @@ def _normalised(model: Any, demos: Demonstrations, gamma: float) -> tuple[np.nda
     if vn.norm_reward:
         running = np.zeros(len(rew))
         acc = 0.0
-        for i, r in enumerate(rew):  # VecNormalize's running discounted return
-            acc = acc * gamma + r
+        for i, r in enumerate(rew):  # VecNormalize's running discounted return, its own gamma
+            acc = acc * vn.gamma + r
             running[i] = acc
             if demos.ends[i]:
                 acc = 0.0

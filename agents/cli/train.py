@@ -114,7 +114,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also")}
+    "also", "warm_start_steps")}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -148,6 +148,8 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="ALGO.KEY=VALUE",
                    help="overrides, e.g. ppo.n_steps=256 sac.learning_starts=100")
+    p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
+                   help="demonstration env steps of the bc mode (default 50000)")
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -159,10 +161,6 @@ def run_compare(args: argparse.Namespace) -> int:
             if not sep:
                 raise UsageError(f"--hyperparams: expected ALGO.KEY=VALUE, got {key!r}")
             hp.setdefault(algo, {})[name] = value
-        if args.max_steps is not None and args.max_steps < 1:
-            raise UsageError(f"--max-steps: must be positive, got {args.max_steps}")
-        if args.workers is not None and args.workers < 1:
-            raise UsageError(f"--workers: must be positive, got {args.workers}")
         compare(
             args.suite, args.out, args.timesteps, seeds=args.seeds,
             algos=[a.lower() for a in _items(args.algos)],
@@ -171,7 +169,7 @@ def run_compare(args: argparse.Namespace) -> int:
             address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
-            also=_items(args.also),
+            also=_items(args.also), warm_start_steps=args.warm_start_steps,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None

@@ -85,3 +85,30 @@ def test_study_bad_input(tmp_path, capsys):
     assert main(["train", "--algo", "ppo", "--out", str(tmp_path / "t"), "--warm-start",
                  "dagger"]) == 2
     assert "--warm-start: expected one of none, bc" in capsys.readouterr().err
+
+
+def test_study_checks_everything_before_the_first_trial(tmp_path, capsys, suites):
+    out = str(tmp_path / "o")
+    for extra, needle in ((["--sac-timesteps", "0"], "--sac-timesteps: must be positive"),
+                          (["--max-steps", "0"], "--max-steps: must be positive"),
+                          (["--also", "nosuchsuite"], "--also:")):
+        assert main(["study", "--out", out, "--suite", suites[0], "--seeds", "1", *extra]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "o").exists() or not any((tmp_path / "o").rglob("*.json"))
+
+
+def test_study_refuses_to_resume_a_part_run_with_other_settings(tmp_path, suites):
+    from agents.compare import CompareError
+
+    part = tmp_path / "s" / "ppo"
+    part.mkdir(parents=True)
+    (part / "results.json").write_text(json.dumps(
+        {"suite": suites[0], "also": {}, "seeds": 5, "max_steps": None, "timesteps": 200000}))
+    with pytest.raises(CompareError, match=r"^timesteps: .* was run with 200000, not 1000"):
+        study(tmp_path / "s", timesteps=1000, seeds=5, suite=suites[0], also=(), parts=["ppo"])
+    with pytest.raises(CompareError, match=r"^seeds: .* was run with 5, not 2"):
+        study(tmp_path / "s", timesteps=200000, seeds=2, suite=suites[0], also=(), parts=["ppo"])
+    (part / "results.json").write_text('{"suite": "trunc')
+    with pytest.raises(CompareError, match=r"^out: .*unreadable"):
+        study(tmp_path / "s", seeds=5, suite=suites[0], also=(), parts=["ppo"])

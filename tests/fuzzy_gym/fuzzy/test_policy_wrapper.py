@@ -206,8 +206,9 @@ def test_safe_residual_never_drives_further_into_a_surface_than_the_planner():
                 continue
             # the band's share of what it asked, at most
             assert kept <= (1.0 - f) * max(added, 0.0) + 1e-6
-            # a turn that takes the motion further in keeps at most the same share
-            if (out[1] - p1) * out[0] * turning_in > 0:
+            # a turn that takes the motion further in keeps at most the same share (head-on,
+            # |turning_in| < 1e-9, either turn takes it out)
+            if abs(turning_in) >= 1e-9 and (out[1] - p1) * out[0] * turning_in > 0:
                 assert abs(out[1] - p1) <= (1.0 - f) * abs(combined[1] - p1) + 1e-6
             assert abs(out[1] - p1) <= abs(combined[1] - p1) + 1e-6
         if all(rj >= band for rj in r):
