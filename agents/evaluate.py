@@ -44,11 +44,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import multiprocessing as mp
 import os
 import statistics
 import sys
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -57,6 +59,7 @@ from agents import metrics
 from agents.base import KNOWLEDGE
 from agents.oracle import optimal_length
 from agents.registry import agent_reads_map, make_agent
+from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 from fuzzy_gym.scenario import Scenario, load_scenario
 
 __all__ = ["run_episode", "evaluate", "jsonable", "make_env", "init_worker", "THREAD_VARS",
@@ -256,8 +259,6 @@ class _Task:
 def make_env(scenario: Scenario, env_kwargs: Mapping[str, Any]):
     """The bare env an evaluation episode runs in (no Gymnasium wrappers: the harness checks
     actions itself)."""
-    from fuzzy_gym.envs.nav_env import FuzzyNavEnv
-
     return FuzzyNavEnv(scenario=scenario, **dict(env_kwargs))
 
 
@@ -279,7 +280,7 @@ def init_worker() -> None:
     for var in THREAD_VARS:
         os.environ[var] = "1"
     try:
-        import torch
+        import torch  # optional (the rl extra), and it loads in seconds
 
         torch.set_num_threads(1)
     except ImportError:
@@ -295,7 +296,7 @@ class _Progress:
         self.enabled = enabled and sys.stderr.isatty()
         if enabled:
             try:
-                from tqdm import tqdm
+                from tqdm import tqdm  # optional: a plain counter without it
 
                 self.bar = tqdm(
                     total=total, desc="episodes", unit="ep", file=sys.stderr, disable=None
@@ -451,9 +452,6 @@ def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
     Each worker runs numpy/BLAS and torch on one thread, so ``workers`` processes
     do not fight over the cores; ``on_done(item)`` is called as results arrive.
     """
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
     saved = {v: os.environ.get(v) for v in THREAD_VARS}
     os.environ.update({v: "1" for v in THREAD_VARS})  # inherited by the spawned workers
     try:

@@ -8,6 +8,10 @@ import os
 from pathlib import Path
 from typing import Any
 
+from agents.evaluate import evaluate
+from fuzzy_gym import plots
+from fuzzy_gym.scenario import load_scenario
+
 __all__ = ["draw_runs", "plot_episodes", "plot_trajectories"]
 
 
@@ -32,10 +36,6 @@ def plot_trajectories(
     ``result`` reuses an :func:`agents.evaluate.evaluate` result made with
     ``keep_trajectories=True`` instead of running the episodes again.
     """
-    from agents.evaluate import evaluate
-    from fuzzy_gym import plots
-    from fuzzy_gym.scenario import load_scenario
-
     scen = [
         load_scenario(s)
         for s in (
@@ -99,10 +99,10 @@ def plot_episodes(
     directory: str | os.PathLike,
 ) -> list[Path]:
     """One PNG per (scenario, episode): the map and every agent's trajectory over it."""
-    import matplotlib
+    import matplotlib  # matplotlib: loaded only to draw
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # after use("Agg"): no GUI backend
 
     out_dir = Path(directory)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -138,7 +138,7 @@ def draw_runs(ax, scenario, runs, starts=None) -> None:
     ``starts`` are the start points to mark (default: the scenario's start). A scenario's
     events are drawn hatched (obstacles that appear during the episode).
     """
-    from matplotlib.patches import Circle
+    from matplotlib.patches import Circle  # matplotlib: loaded only to draw
     from matplotlib.patches import Polygon as MplPolygon
 
     sc = scenario

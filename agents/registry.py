@@ -20,8 +20,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from agents.base import ScriptedPolicy
+from agents.fuzzy_policy import FuzzyPolicy
 
 __all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent",
            "load_sb3_model", "sb3_on_top", "sb3_on_top_safety"]
@@ -128,7 +130,7 @@ def load_sb3_model(path: str) -> tuple[Any, Any]:
             f"sb3:{path}: not a zip file (expected a model saved by Stable-Baselines3)"
         )
     try:
-        import stable_baselines3 as sb3
+        import stable_baselines3 as sb3  # optional (the rl extra), and torch loads in seconds
     except ImportError:
         raise AgentError(
             f"sb3:{path}: stable-baselines3 is not installed (pip install fuzzy_gym[rl])"
@@ -163,8 +165,6 @@ def sb3_on_top(path: str) -> tuple[str, float]:
     cfg = Path(path).with_name("config.yml")
     if not cfg.is_file():
         return "none", 0.0
-    import yaml
-
     try:
         data = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError) as exc:
@@ -181,8 +181,6 @@ def sb3_on_top_safety(path: str) -> bool:
     cfg = Path(path).with_name("config.yml")
     if not cfg.is_file():
         return False
-    import yaml
-
     try:
         data = yaml.safe_load(cfg.read_text(encoding="utf-8")) or {}
     except (OSError, yaml.YAMLError):
@@ -214,8 +212,6 @@ class SB3Agent(ScriptedPolicy):
         self.safety = self.on_top == "residual" and sb3_on_top_safety(self.path)
         self.fuzzy = None
         if self.on_top != "none":
-            from agents.fuzzy_policy import FuzzyPolicy
-
             self.fuzzy = FuzzyPolicy(env)
         space = getattr(env, "observation_space", None)
         model_space = getattr(self.model, "observation_space", None)

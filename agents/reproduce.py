@@ -12,7 +12,12 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.evaluate import evaluate, summarize
 from agents.plots import plot_trajectories
+from agents.suites import load_suite
+from fuzzy_gym import plots
+from fuzzy_gym.fuzzy import FuzzyPlanner
+from fuzzy_gym.scenario import load_scenario
 
 __all__ = ["PLOTS", "REPRODUCE_AGENTS", "REPRODUCE_SUITES", "results_markdown", "reproduce"]
 
@@ -37,8 +42,6 @@ def _f(x, fmt="{:.2f}") -> str:
 
 def results_markdown(result: dict[str, Any], suites: dict[str, list], agents) -> str:
     """Markdown: per-scenario outcome of every agent, then per-suite rates and means."""
-    from agents.evaluate import summarize
-
     agents = list(agents)
     by = {(e["scenario"], e["agent"]): e for e in result["episodes"]}
     lines = [
@@ -91,12 +94,6 @@ def results_markdown(result: dict[str, Any], suites: dict[str, list], agents) ->
 
 def reproduce(outdir: str | os.PathLike, progress: bool = False, log=None) -> list[Path]:
     """Write the figures and ``results.md`` into ``outdir`` (created); the paths written."""
-    from agents.evaluate import evaluate
-    from agents.suites import load_suite
-    from fuzzy_gym import plots
-    from fuzzy_gym.fuzzy import FuzzyPlanner
-    from fuzzy_gym.scenario import load_scenario
-
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []

@@ -23,6 +23,15 @@ import os
 from typing import Any
 
 import numpy as np
+import shapely
+
+from fuzzy_gym.fuzzy import FuzzyPlanner
+from fuzzy_gym.fuzzy.membership import (
+    generalized_goal_surface,
+    generalized_surface,
+    obstacle_membership,
+)
+from fuzzy_gym.scenario import load_scenario
 
 __all__ = [
     "plot_membership",
@@ -50,7 +59,7 @@ def _label(ax, text: str, xy) -> None:
 
 def new_figure(figsize=(6.4, 6.0)):
     """A pyplot-free Figure on an Agg canvas."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_agg import FigureCanvasAgg  # matplotlib: loaded only to draw
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize)
@@ -76,9 +85,6 @@ def _resolve(scenario_or_planner, scenario=None) -> tuple[Any, Any]:
 
     With a planner, ``scenario`` (optional) supplies the start and the name.
     """
-    from fuzzy_gym.fuzzy import FuzzyPlanner
-    from fuzzy_gym.scenario import load_scenario
-
     if isinstance(scenario_or_planner, FuzzyPlanner):
         return (None if scenario is None else load_scenario(scenario)), scenario_or_planner
     s = load_scenario(scenario_or_planner)
@@ -106,7 +112,7 @@ def draw_map(
     title=None,
 ) -> None:
     """Arena border, obstacles, the goal (with its tolerance) and the start; equal aspect."""
-    from matplotlib.patches import Circle
+    from matplotlib.patches import Circle  # matplotlib: loaded only to draw
     from matplotlib.patches import Polygon as MplPolygon
 
     x0, y0, x1, y1 = planner.arena
@@ -193,8 +199,6 @@ def _surface_envelope(planner, pts):
     The label is the obstacle index for a convex part (parts of one obstacle
     share it), ``1000 + k`` for wall ``k`` and ``-1`` for the goal.
     """
-    from fuzzy_gym.fuzzy.membership import generalized_goal_surface, generalized_surface
-
     K = len(planner.surfaces)
     idx = np.tile(np.arange(K), len(pts))
     r, _ = planner.surfaces.evaluate(np.repeat(pts, K, axis=0), idx)
@@ -272,7 +276,7 @@ def plot_graph(
     arrows (at most one per ``arrow_spacing`` metres) point along them towards
     the goal.
     """
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # matplotlib: loaded only to draw
 
     scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
@@ -332,8 +336,6 @@ def plot_field(
 
     Colour is the speed ``|V|``; obstacle interiors are masked.
     """
-    import shapely
-
     scenario, planner = _resolve(scenario_or_planner, scenario)
     fig, ax = _axes(ax)
     xs, ys, pts = _grid(planner.arena, resolution)
@@ -378,10 +380,6 @@ def plot_field(
 
 def polygon_membership(vertices, sigma: float, x, y) -> np.ndarray:
     """Eq. 2 with the triangular f of eq. 4 at points ``(x, y)``: 1 inside, ``f(r / σ)`` outside."""
-    import shapely
-
-    from fuzzy_gym.fuzzy.membership import obstacle_membership
-
     poly = shapely.Polygon(vertices)
     x, y = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float))
     r = shapely.distance(poly, shapely.points(x.ravel(), y.ravel()))  # 0 inside
@@ -396,7 +394,7 @@ def plot_polygon_membership(
     Left: the surface in 3D; right: its top view with the polygon outlined.
     Distances come from shapely (no robot-radius inflation: the paper's example).
     """
-    from matplotlib.patches import Polygon as MplPolygon
+    from matplotlib.patches import Polygon as MplPolygon  # matplotlib: loaded only to draw
 
     verts = np.asarray(vertices, dtype=float)
     (xmin, ymin), (xmax, ymax) = verts.min(0) - 2 * sigma, verts.max(0) + 2 * sigma

@@ -30,6 +30,11 @@ from typing import Any
 import numpy as np
 
 from agents.bench import BenchError, Log, check_int, check_positive
+from agents.bench.families import FAMILIES
+from agents.bench.hunt import hunt_row, plot_worst
+from fuzzy_gym import FuzzyParams, FuzzyPlanner, generate_scenario, load_scenario
+from fuzzy_gym.fuzzy.convergence import convergence_map
+from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
 
 __all__ = ["run", "map_row"]
 
@@ -38,9 +43,6 @@ def map_row(label: str, scenario, spacing: float, step: float, threads: int = 1,
             params: dict | None = None) -> dict[str, Any]:
     """The convergence figures of one map (its planner built here with keywords ``params``), as
     one JSON row."""
-    from fuzzy_gym import FuzzyPlanner
-    from fuzzy_gym.fuzzy.convergence import convergence_map
-
     t0 = time.perf_counter()
     planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))
     report = convergence_map(planner, scenario, spacing=spacing, step=step, threads=threads)
@@ -56,8 +58,6 @@ def _map_row(args) -> dict[str, Any]:
 
 
 def _hunt_row(args) -> dict[str, Any]:
-    from agents.bench.hunt import hunt_row
-
     return hunt_row(*args)
 
 
@@ -77,8 +77,6 @@ def _planner_params(guide_floor: float | None) -> dict[str, Any]:
     """The planner keywords of the run (``guide_floor`` checked by :class:`FuzzyParams`)."""
     if guide_floor is None:
         return {}
-    from fuzzy_gym import FuzzyParams
-
     try:
         FuzzyParams(guide_floor=guide_floor)
     except ValueError as exc:  # "guide_floor: must be a number in [0, 1] ..."
@@ -135,9 +133,6 @@ def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | N
 def _maps(scenarios, generated: int, obstacles: int) -> list[tuple[str, Any]]:
     """``(label, scenario)`` of every map of the run: ``scenarios`` loaded, then the
     generated ones."""
-    from fuzzy_gym import generate_scenario, load_scenario
-    from fuzzy_gym.scenario import ScenarioError, bundled_scenarios
-
     try:
         maps = [load_scenario(s) for s in (scenarios or bundled_scenarios())]
     except ScenarioError as exc:
@@ -188,8 +183,6 @@ def _hunt(hunt: int, plot: str | None, settings: dict[str, Any],
           log: Log) -> tuple[list[dict[str, Any]], float]:
     """The stall hunt on ``hunt`` maps, the families in turn: its first failures per map, a
     table per family, the worst map drawn to ``plot``; the rows and the wall time."""
-    from agents.bench.families import FAMILIES
-
     spacing, step, params = settings["spacing"], settings["step"], settings["planner_params"]
     jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), spacing, step, settings["threads"],
              params) for i in range(hunt)]
@@ -209,8 +202,6 @@ def _hunt(hunt: int, plot: str | None, settings: dict[str, Any],
     _hunt_table(rows, FAMILIES, log)
     log(f"({wall:.1f} s wall, {_workers(settings['workers'])})")
     if plot is not None:
-        from agents.bench.hunt import plot_worst
-
         plot_worst(rows, plot, params)
     return rows, wall
 

@@ -20,7 +20,9 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import fuzzy_gym  # noqa: F401  (registers the ids)
 from agents.bench import Log, check_int, timing
+from fuzzy_gym import generate_scenario, load_scenario
 
 __all__ = ["run", "measure", "cases"]
 
@@ -61,9 +63,6 @@ def measure(
 
 def cases() -> list[tuple[str, Callable[[], gym.Env], dict[str, Any]]]:
     """``(name, factory, facts)`` for every case; the facts describe the map."""
-    import fuzzy_gym  # noqa: F401  (registers the ids)
-    from fuzzy_gym import generate_scenario, load_scenario
-
     out: list[tuple[str, Callable[[], gym.Env], dict[str, Any]]] = []
     default = load_scenario("default")
     out.append(("FuzzyNav-v0 default", lambda: gym.make("FuzzyNav-v0"),
@@ -126,7 +125,7 @@ def _row(name: str, segments, r: dict[str, Any]) -> str:
 def _point_maze(steps: int, warmup: int, repeat: int, log: Log) -> dict[str, Any] | None:
     """Gymnasium-Robotics' ``PointMaze_UMaze-v3``, or ``None`` (and a line) without it."""
     try:
-        import gymnasium_robotics
+        import gymnasium_robotics  # optional: PointMaze is measured only where installed
     except ImportError:
         log("PointMaze_UMaze-v3: gymnasium_robotics is not installed "
             "(pip install gymnasium-robotics)")

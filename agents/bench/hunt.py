@@ -21,6 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from agents.bench.families import family_map
+from fuzzy_gym import FuzzyPlanner, plots
+from fuzzy_gym.fuzzy.convergence import convergence_map
+
 __all__ = ["hunt_row", "classify", "plot_worst"]
 
 SINK_SPEED = 0.25  # of v_att: an unfinished start that ends slower than this is held in a sink
@@ -52,10 +56,6 @@ def classify(planner, report) -> list[dict[str, Any]]:
 def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int = 1,
              params: dict | None = None) -> dict[str, Any]:
     """The hunt on map ``seed`` of ``family`` (planner keywords ``params``): one JSON row."""
-    from agents.bench.families import family_map
-    from fuzzy_gym import FuzzyPlanner
-    from fuzzy_gym.fuzzy.convergence import convergence_map
-
     t0 = time.perf_counter()
     scenario = family_map(family, seed)
     planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))
@@ -69,9 +69,6 @@ def hunt_row(family: str, seed: int, spacing: float, step: float, threads: int =
 
 def plot_worst(rows: list[dict[str, Any]], path: str, params: dict | None = None) -> None:
     """The map with the most failures, its field's streamlines and its failures' starts and ends."""
-    from agents.bench.families import family_map
-    from fuzzy_gym import FuzzyPlanner, plots
-
     worst = max(rows, key=lambda r: (len(r["failures"]), -r["reached_fraction"]))
     scenario = family_map(worst["family"], worst["seed"])
     planner = FuzzyPlanner.from_scenario(scenario, **(params or {}))

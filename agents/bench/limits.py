@@ -22,8 +22,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from shapely import STRtree, box
 
 from agents.bench import BenchError, Log
+from fuzzy_gym.scenario import load_scenario
 
 __all__ = ["run", "run_case", "squares_map", "CASES"]
 
@@ -79,10 +81,6 @@ out["seconds"] = time.perf_counter() - t
 def squares_map(n: int = 500, seed: int = 0, side: float = 0.5, gap: float = 0.6):
     """``n`` squares of ``side`` metres, at least ``gap`` apart, in a 100.5 m arena, start and
     goal at opposite corners (the oracle's stress map: ``n * 20`` reflex vertices)."""
-    from shapely import STRtree, box
-
-    from fuzzy_gym.scenario import load_scenario
-
     rng = np.random.default_rng(seed)
     placed: list = []
     while len(placed) < n:

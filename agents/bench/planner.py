@@ -21,17 +21,26 @@ inflated by the robot radius).
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+import shapely
+from shapely.geometry import Point, box
 
+import fuzzy_gym  # noqa: F401  (registers the ids)
 from agents.bench import Log, check_int, timing
+from agents.fuzzy_policy import FuzzyPolicy
+from fuzzy_gym import FuzzyPlanner, generate_scenario
 
 __all__ = ["run", "compile_times", "free_points", "free_square", "SWEEP"]
 
@@ -50,9 +59,6 @@ def _time(fn: Callable[[], Any], repeat: int) -> tuple[float, list[float]]:
 
 
 def _free_space(scenario):
-    import shapely
-    from shapely.geometry import box
-
     blocked = shapely.union_all([p.buffer(scenario.robot_radius)
                                  for p in scenario.obstacle_polygons()])
     r = scenario.robot_radius
@@ -62,8 +68,6 @@ def _free_space(scenario):
 
 def free_points(scenario, n: int, seed: int = 0) -> np.ndarray:
     """``n`` points drawn uniformly in the free space of ``scenario`` (``(n, 2)``)."""
-    import shapely
-
     free = _free_space(scenario)
     shapely.prepare(free)
     rng = np.random.default_rng(seed)
@@ -80,9 +84,6 @@ def free_points(scenario, n: int, seed: int = 0) -> np.ndarray:
 
 def free_square(scenario, side: float = 0.6, seed: int = 0) -> list[list[float]]:
     """A ``side`` x ``side`` square in free space, clear of the start and the goal."""
-    import shapely
-    from shapely.geometry import Point, box
-
     free = _free_space(scenario).buffer(-(side / 2 + scenario.robot_radius))
     keep_clear = Point(scenario.start[:2]).buffer(1.5).union(Point(scenario.goal).buffer(1.5))
     free = free.difference(keep_clear)
@@ -97,18 +98,11 @@ def free_square(scenario, side: float = 0.6, seed: int = 0) -> list[list[float]]
 
 
 def _with_obstacle(scenario, verts: list[list[float]]):
-    import dataclasses
-
     obstacles = (*scenario.obstacles, tuple(tuple(v) for v in verts))
     return dataclasses.replace(scenario, obstacles=obstacles)
 
 
 def _policy_steps_per_s(steps: int, warmup: int, seed: int, repeat: int) -> dict[str, Any]:
-    import gymnasium as gym
-
-    import fuzzy_gym  # noqa: F401  (registers the ids)
-    from agents.fuzzy_policy import FuzzyPolicy
-
     env = gym.make("FuzzyNav-v0")
     try:
         policy = FuzzyPolicy(env)
@@ -160,9 +154,6 @@ def compile_times() -> dict[str, float]:
     """Seconds of ``import fuzzy_gym`` and of the first planner build, ``velocity`` call and env
     step in a fresh process: once with an empty numba cache (everything compiles) and once
     more in a second process that loads what the first one cached."""
-    import subprocess
-    import tempfile
-
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
@@ -187,9 +178,6 @@ def run(*, steps: int = 3000, repeat: int = 3, calls: int = 2000,
     calls = check_int("calls", calls)
     max_obstacles = check_int("max_obstacles", max_obstacles, least=0)
     seed = check_int("seed", seed, least=0)
-
-    from fuzzy_gym import generate_scenario
-
     out: dict[str, Any] = {"benchmark": "planner", "python": platform.python_version(),
                            "numpy": np.__version__, "machine": platform.machine(), "seed": seed}
     t_start = time.perf_counter()
@@ -229,16 +217,14 @@ def _compile_case(log: Log) -> dict[str, float]:
 
 def _construction_case(maps: dict[int, Any], repeat: int, log: Log) -> list[dict[str, Any]]:
     """``FuzzyPlanner.from_scenario`` on each map of ``maps`` (obstacles -> scenario)."""
-    from fuzzy_gym import FuzzyPlanner
-
     log(f"{'FuzzyPlanner.from_scenario (20x20 m)':40s} {'ms':>10s} {'surfaces':>9s} "
         f"{'branches':>9s}")
     rows = []
     for n, sc in maps.items():
-        box: dict[str, Any] = {}
-        med, runs = _time(lambda sc=sc, box=box: box.update(p=FuzzyPlanner.from_scenario(sc)),
+        built: dict[str, Any] = {}
+        med, runs = _time(lambda sc=sc, built=built: built.update(p=FuzzyPlanner.from_scenario(sc)),
                           repeat)
-        p = box["p"]
+        p = built["p"]
         row = {"obstacles": n, "ms": 1e3 * med, "runs_ms": [1e3 * r for r in runs],
                "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
         rows.append(row)
@@ -249,8 +235,6 @@ def _construction_case(maps: dict[int, Any], repeat: int, log: Log) -> list[dict
 
 def _add_obstacle_case(sc50, seed: int, repeat: int, log: Log) -> dict[str, Any]:
     """``planner.add_obstacle`` of a 0.6 m square against a rebuild with it, 50 obstacles."""
-    from fuzzy_gym import FuzzyPlanner
-
     square = free_square(sc50, seed=seed)
     add_runs, rebuild_runs = [], []
     for _ in range(repeat):
@@ -277,8 +261,6 @@ def _add_obstacle_case(sc50, seed: int, repeat: int, log: Log) -> dict[str, Any]
 def _velocity_case(sc30, seed: int, calls: int, repeat: int, log: Log) -> dict[str, Any]:
     """``planner.velocity`` with the guide's floor (``velocity``) and without it
     (``velocity_rules_only``): one point, ``calls`` times, and 10,000 points in one call."""
-    from fuzzy_gym import FuzzyPlanner
-
     pts = free_points(sc30, 10_000, seed=seed)
     singles = pts[: min(calls, len(pts))]
     log(f"{'planner.velocity, 30 obstacles':40s} {'floor':>10s} {'guide_floor=0':>14s}")
@@ -327,8 +309,6 @@ def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) ->
 
 def _density_row(n: int, seed: int, repeat: int) -> dict[str, Any]:
     """One map of the fixed-density sweep: ``n`` obstacles in ``20 * sqrt(n / 30)`` m."""
-    from fuzzy_gym import FuzzyPlanner, generate_scenario
-
     side = DENSITY_SIDE * float(np.sqrt(n / DENSITY_N))
     t0 = time.perf_counter()
     try:

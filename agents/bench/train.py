@@ -14,6 +14,7 @@ import platform
 from typing import Any
 
 from agents.bench import Log, check_int
+from agents.train import package_versions, throughput
 
 __all__ = ["run"]
 
@@ -23,9 +24,6 @@ def run(*, steps: int = 8192, n_envs: int = 4, log: Log = print) -> dict[str, An
     the figures (``benchmark``, one ``results`` row per case, the package ``versions``)."""
     steps = check_int("steps", steps)
     n_envs = check_int("n_envs", n_envs)
-
-    from agents.train import package_versions, throughput
-
     v = package_versions()
     log(f"PPO training throughput on FuzzyNav-v0, {n_envs} envs (SubprocVecEnv), "
         f"{steps} env steps per case")

@@ -117,8 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("files", nargs="+", metavar="FILE")
     p.set_defaults(func=_cmd_validate)
 
-    # Subcommands living in other modules register themselves here (deferred: they import this
-    # module's helpers, and `validate` needs none of them)
+    # deferred, a cycle: agents.cli.commands imports this module's helpers (seed_arg, UsageError)
     from agents.cli import commands
 
     commands.register(sub)

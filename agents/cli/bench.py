@@ -22,6 +22,7 @@ from typing import Any
 from agents.bench import BenchError
 from agents.bench.planner import SWEEP
 from agents.cli import UsageError, as_flag, check_output_file, seed_arg
+from agents.cli.evaluate import write_atomic
 
 __all__ = ["BENCH_OPTIONS", "register", "run_bench", "write_json"]
 
@@ -104,8 +105,6 @@ def write_json(path: str, figures: dict[str, Any]) -> None:
     if path == "-":
         print(text, end="", flush=True)
         return
-    from agents.cli.evaluate import write_atomic
-
     write_atomic(path, text)
 
 

@@ -1,16 +1,29 @@
 """Subcommands of ``fuzzy-gym`` beyond ``validate``.
 
-Each ``_add_*`` function adds one subparser; the work is imported lazily in
-the handler so ``fuzzy-gym validate`` stays fast. Handlers raise
+Each ``_add_*`` function adds one subparser. Handlers raise
 ``agents.cli.UsageError`` (or ``ScenarioError``) for user errors.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
+import shutil
+import tempfile
+from pathlib import Path
 
-from agents.cli import seed_arg
+import gymnasium as gym
+
+import fuzzy_gym  # noqa: F401  (registers the ids)
+from agents.cli import UsageError, check_output_file, evaluate, plot, seed_arg
+from agents.cli import bench as benchmarks
 from agents.cli import train as training
+from agents.evaluate import run_episode
+from agents.plots import plot_episodes
+from agents.registry import agent_reads_map, make_agent
+from agents.reproduce import PLOTS
+from fuzzy_gym.scenario import load_scenario
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,9 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _add_bench(sub) -> None:
-    from agents.cli.bench import register  # bench env, planner, train, convergence, limits
-
-    register(sub)
+    benchmarks.register(sub)  # bench env, planner, train, convergence, limits
 
 
 def _add_demo(sub) -> None:
@@ -55,15 +66,6 @@ def _add_demo(sub) -> None:
 
 
 def _run_demo(args) -> int:
-    import dataclasses
-    import os
-    import shutil
-    import tempfile
-    from pathlib import Path
-
-    from agents.cli import UsageError, check_output_file
-    from fuzzy_gym.scenario import load_scenario
-
     check_output_file("--out", args.out)
     out = Path(os.path.realpath(args.out))  # a symlink is written through
     parent = out.parent
@@ -74,14 +76,6 @@ def _run_demo(args) -> int:
     scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
     if args.max_steps is not None:
         scenario = dataclasses.replace(scenario, max_steps=int(args.max_steps))
-
-    import gymnasium as gym
-
-    import fuzzy_gym  # noqa: F401  (registers the ids)
-    from agents.evaluate import run_episode
-    from agents.plots import plot_episodes
-    from agents.registry import agent_reads_map, make_agent
-
     try:
         env = gym.make("FuzzyNav-v0", scenario=scenario)
     except ValueError as exc:  # a scenario the env refuses (e.g. a robot too small for its physics)
@@ -197,14 +191,10 @@ def _add_knowledge(p) -> None:
 
 
 def _run_evaluate(args) -> int:
-    from agents.cli.evaluate import run
-
-    return run(args)
+    return evaluate.run(args)
 
 
 def _add_plot(sub) -> None:
-    from agents.reproduce import PLOTS
-
     p = sub.add_parser(
         "plot",
         help="draw a figure of the paper for a scenario "
@@ -228,9 +218,7 @@ def _add_plot(sub) -> None:
 
 
 def _run_plot(args) -> int:
-    from agents.cli.plot import run_plot
-
-    return run_plot(args)
+    return plot.run_plot(args)
 
 
 def _add_reproduce(sub) -> None:
@@ -246,6 +234,4 @@ def _add_reproduce(sub) -> None:
 
 
 def _run_reproduce(args) -> int:
-    from agents.cli.plot import run_reproduce
-
-    return run_reproduce(args)
+    return plot.run_reproduce(args)

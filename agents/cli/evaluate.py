@@ -18,8 +18,18 @@ from pathlib import Path
 from typing import Any
 
 from agents.cli import UsageError, check_output_dir, check_output_file
-from agents.evaluate import jsonable
+from agents.evaluate import (
+    EPISODE_FIELDS,
+    check_unique_names,
+    evaluate,
+    format_table,
+    jsonable,
+    make_env,
+)
 from agents.plots import plot_episodes
+from agents.registry import check_agent_name, make_agent
+from agents.suites import SuiteError, generated_scenarios, load_suite
+from fuzzy_gym.scenario import load_scenario
 
 __all__ = ["run", "to_json", "write_atomic"]
 
@@ -30,8 +40,6 @@ def to_json(result: dict[str, Any]) -> str:
 
 
 def _to_csv(episodes: list[dict[str, Any]]) -> str:
-    from agents.evaluate import EPISODE_FIELDS
-
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(EPISODE_FIELDS), lineterminator="\n")
     w.writeheader()
@@ -71,9 +79,6 @@ def write_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def _scenarios(args) -> list:
-    from agents.suites import SuiteError, generated_scenarios, load_suite
-    from fuzzy_gym.scenario import load_scenario
-
     out = [load_scenario(s) for s in args.scenario]  # ScenarioError -> one line, exit 2
     for name in args.suite:
         try:
@@ -89,8 +94,6 @@ def _scenarios(args) -> list:
             raise UsageError(f"--generated: {exc}") from None
     if not out:
         raise UsageError("evaluate: give at least one --scenario, --suite or --generated")
-    from agents.evaluate import check_unique_names
-
     try:
         check_unique_names(out)
     except ValueError as exc:
@@ -99,9 +102,6 @@ def _scenarios(args) -> list:
 
 
 def _check_agents(names: list[str], scenario) -> None:
-    from agents.evaluate import make_env
-    from agents.registry import check_agent_name, make_agent
-
     if not names:
         raise UsageError(
             "evaluate: give at least one --agent (fuzzy, apf, oracle, random, sb3:PATH.zip)"
@@ -136,9 +136,6 @@ def run(args) -> int:
     scenarios = _scenarios(args)
     agents = list(dict.fromkeys(args.agent))
     _check_agents(agents, scenarios[0])
-
-    from agents.evaluate import evaluate, format_table
-
     result = evaluate(
         scenarios,
         agents,

@@ -15,16 +15,15 @@ from pathlib import Path
 
 from agents.cli import UsageError, check_output_dir, check_output_file
 from agents.plots import plot_trajectories
+from agents.registry import check_agent_name
 from agents.reproduce import reproduce
+from fuzzy_gym import plots
+from fuzzy_gym.scenario import load_scenario
 
 __all__ = ["run_plot", "run_reproduce"]
 
 
 def run_plot(args) -> int:
-    from agents.registry import check_agent_name
-    from fuzzy_gym import plots
-    from fuzzy_gym.scenario import load_scenario
-
     if args.scenario is None:
         raise UsageError("plot: --scenario is required")
     if args.out is None:

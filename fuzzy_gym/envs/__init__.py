@@ -10,6 +10,10 @@ from __future__ import annotations
 import re
 from typing import Any
 
+import gymnasium
+
+from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
+
 __all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "register_envs", "env_ids",
            "scenario_env_id"]
 
@@ -30,8 +34,6 @@ def scenario_env_id(name: str) -> str:
 
 
 def _specs() -> dict[str, dict[str, Any]]:
-    from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
-
     specs: dict[str, dict[str, Any]] = {
         "FuzzyNav-v0": {},
         "FuzzyNav-Random-v0": {"random_map": True},
@@ -60,8 +62,6 @@ def register_envs() -> None:
     (``max_steps``), and the env truncates by itself; ``FuzzyNavGoal-v0`` adds a TimeLimit of
     :data:`GOAL_EPISODE_STEPS` (episodes short enough for HER).
     """
-    import gymnasium
-
     for env_id, kwargs in _specs().items():
         if env_id in gymnasium.envs.registry:
             continue
@@ -72,6 +72,7 @@ def register_envs() -> None:
 
 def __getattr__(name: str):
     if name == "FuzzyNavEnv":
+        # lazy: registering by entry-point string must not import nav_env (and pymunk)
         from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
         return FuzzyNavEnv

@@ -17,6 +17,7 @@ from shapely.geometry import Point, Polygon
 from fuzzy_gym.checks import is_integer, is_real
 from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.geometry import SegmentScene, convex_parts
+from fuzzy_gym.render import Renderer
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
@@ -409,8 +410,6 @@ class FuzzyNavEnv(gym.Env):
             )
             return None
         if self._renderer is None:
-            from fuzzy_gym.render import Renderer
-
             self._renderer = Renderer(self._scenario.arena, mode=self.render_mode,
                                       fps=self.metadata["render_fps"])
         return self._renderer.draw(self)

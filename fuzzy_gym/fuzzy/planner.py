@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numba
 import numpy as np
 import shapely
 
@@ -320,10 +321,8 @@ class FuzzyPlanner:
         if threads == 1 or len(pts) < 2:
             field_batch(self._tables, pts, out)
         else:
-            import numba  # the thread pool starts only here, when a caller asks for it
-
             n = min(int(threads), numba.config.NUMBA_NUM_THREADS)
-            numba.set_num_threads(n)
+            numba.set_num_threads(n)  # the thread pool starts only here, when asked for
             field_batch_parallel(self._tables, pts, out, min(len(pts), 4 * n))
         return out
 
