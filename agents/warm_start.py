@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.fuzzy_policy import FuzzyPolicy
+
 __all__ = [
     "Demonstrations",
     "collect_demonstrations",
@@ -91,8 +93,6 @@ def collect_demonstrations(
     planner's paths, where a clone's small errors take it, and the planner's field gives the
     right action there too. ``noise=0`` records the planner's paths only.
     """
-    from agents.fuzzy_policy import FuzzyPolicy
-
     steps = int(steps)
     if steps < 1:
         raise ValueError(f"warm_start_steps: must be positive, got {steps}")
