@@ -1,0 +1,63 @@
+algo: ppo
+env_id: FuzzyNav-Random-v0
+on_top: none
+on_top_scale: 0.5
+on_top_safety: false
+residual_zero_init: false
+timesteps: 200000
+seed: 4
+n_envs: 4
+normalize:
+  norm_obs: true
+  norm_reward: true
+env_kwargs:
+  map_kwargs:
+    n_obstacles: 10
+    concave_fraction: 0.3
+hyperparams:
+  policy: MlpPolicy
+  n_steps: 512
+  batch_size: 64
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: dict(log_std_init=-1.0, net_arch=dict(pi=[64, 64], vf=[64, 64]))
+action_noise: null
+eval_freq: 20000
+eval_episodes: 5
+warm_start: bc
+warm_start_steps: 50000
+config_file: /tmp/studyrun/agents/configs/agents/ppo.yml
+args:
+  compare_trial: ppo+bc
+versions:
+  python: 3.11.7
+  platform: Linux-6.18.44-fc-v2771-x86_64-with-glibc2.36
+  fuzzy_gym: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+  pymunk: 7.4.0
+  shapely: 2.2.0
+  tensorboard: 2.22.0
+  rl_zoo3: 2.9.2
+warm_start_result:
+  method: bc
+  demo_steps: 50000
+  demo_episodes: 133
+  demo_successes: 133
+  demo_seconds: 14.832519363000756
+  epochs: 20
+  updates: 3920
+  action_mse: 0.041369511433839795
+  value_mse: 0.30076710587501526
+  seconds: 6.732897378000416
+result:
+  seconds: 111.18133352600125
+  env_steps: 200704
+  steps_per_s: 1805.1951135580027
