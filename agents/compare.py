@@ -317,22 +317,15 @@ def compare(
         "warm_start_steps": int(warm_start_steps),
         "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()},
     }
-    trials = [
-        {**common, "label": label_of(algo, mode), "algo": algo, "mode": mode, "seed": seed,
-         "config": str(CONFIG_DIR / f"{algo}.yml"),
-         "hyperparams": dict((hyperparams or {}).get(algo) or {}),
-         "out": str((out / "runs" / f"{label_of(algo, mode)}-s{seed}").resolve())}
-        for algo in algos for mode in modes for seed in range(int(seeds))
-    ]
+    trials = [{**common, **_trial(out, algo, mode, seed, hyperparams)}
+              for algo in algos for mode in modes for seed in range(int(seeds))]
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
     log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
         f"{workers if backend == 'local' or address is None else 'cluster'} workers")
     t0 = time.perf_counter()
-    if backend == "ray":
-        results = _run_ray(trials, address, workers, log)
-    else:
-        results = _run_local(trials, workers, log)
+    results = (_run_ray(trials, address, workers, log) if backend == "ray"
+               else _run_local(trials, workers, log))
     train_wall = time.perf_counter() - t0
     base_eps = _baseline_episodes(suites, baselines, int(episodes), workers, max_steps)
     _write_raw(out, results, base_eps)
@@ -351,6 +344,16 @@ def compare(
         "versions": package_versions(),
     }
     return _write_results(out, payload, log)
+
+
+def _trial(out: Path, algo: str, mode: str, seed: int,
+           hyperparams: Mapping[str, Mapping[str, Any]] | None) -> dict[str, Any]:
+    """What one (algo, mode, seed) trial adds to the settings its comparison shares."""
+    label = label_of(algo, mode)
+    return {"label": label, "algo": algo, "mode": mode, "seed": seed,
+            "config": str(CONFIG_DIR / f"{algo}.yml"),
+            "hyperparams": dict((hyperparams or {}).get(algo) or {}),
+            "out": str((out / "runs" / f"{label}-s{seed}").resolve())}
 
 
 def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, **counts) -> None:

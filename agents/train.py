@@ -420,22 +420,7 @@ def train(
             progress_bar = sys.stderr.isatty()
         progress_bar = bool(progress_bar) and _progress_bar_available()
         _write_config(out / _CONFIG_NAME, record)
-        t0 = time.perf_counter()
-        model.learn(
-            total_timesteps=cfg["timesteps"],
-            callback=callbacks or None,
-            progress_bar=progress_bar,
-            tb_log_name=f"{cfg['algo']}_{cfg['on_top']}_s{cfg['seed']}",
-        )
-        seconds = time.perf_counter() - t0
-        model.save(str(out / "model.zip"))
-        if cfg["normalize"]:
-            venv.save(str(out / "vecnormalize.pkl"))
-        record["result"] = {
-            "seconds": seconds,
-            "env_steps": int(model.num_timesteps),
-            "steps_per_s": model.num_timesteps / seconds if seconds > 0 else None,
-        }
+        record["result"] = _learn_and_save(model, cfg, venv, out, callbacks, progress_bar)
         _write_config(out / _CONFIG_NAME, record)
     finally:
         venv.close()
@@ -450,6 +435,28 @@ def train(
         "evaluations": str(evals) if evals.is_file() else None,
         **record["result"],
         "warm_start": record.get("warm_start_result"),
+    }
+
+
+def _learn_and_save(model: Any, cfg: Mapping[str, Any], venv: Any, out: Path,
+                    callbacks: list[Any], progress_bar: bool) -> dict[str, Any]:
+    """``model.learn`` for the config's budget, then ``model.zip`` (and ``vecnormalize.pkl``);
+    the figures ``config.yml`` records as ``result``."""
+    t0 = time.perf_counter()
+    model.learn(
+        total_timesteps=cfg["timesteps"],
+        callback=callbacks or None,
+        progress_bar=progress_bar,
+        tb_log_name=f"{cfg['algo']}_{cfg['on_top']}_s{cfg['seed']}",
+    )
+    seconds = time.perf_counter() - t0
+    model.save(str(out / "model.zip"))
+    if cfg["normalize"]:
+        venv.save(str(out / "vecnormalize.pkl"))
+    return {
+        "seconds": seconds,
+        "env_steps": int(model.num_timesteps),
+        "steps_per_s": model.num_timesteps / seconds if seconds > 0 else None,
     }
 
 
