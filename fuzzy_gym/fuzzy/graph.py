@@ -18,7 +18,8 @@ Fuzzy edges (eq. 12) are computed per point from the surfaces with the
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import dataclasses
+from dataclasses import dataclass, field, fields
 
 import networkx as nx
 import numpy as np
@@ -38,7 +39,10 @@ __all__ = [
     "edge_membership_at",
     "CrispGraph",
     "build_crisp_graph",
+    "unique_points",
 ]
+
+GOAL_NODE = -2  # the goal as a node's next node (``_cost_to_go``)
 
 
 def eq_membership(x: np.ndarray, width: float, tail_width: float | None = None,
@@ -126,8 +130,8 @@ class CrispGraph:
     left (the ``i`` of eq. 15) and ``right[b]`` on the right.
     """
 
-    graph: nx.Graph  # undirected ridge graph; node "goal" is the goal
-    cost_to_go: dict  # node -> Dijkstra cost to the goal
+    graph: nx.Graph  # undirected ridge graph: node i at ``nodes[i]``; node "goal" is the goal
+    cost_to_go: np.ndarray  # (N,) Dijkstra cost from node i to the goal (inf: none)
     pieces: np.ndarray  # (P, 4) directed pieces x0, y0, x1, y1 (towards the goal)
     piece_left: np.ndarray  # (P,)
     piece_right: np.ndarray  # (P,)
@@ -137,13 +141,31 @@ class CrispGraph:
     right: np.ndarray  # (B,)
     max_clearance: float
     stats: dict = field(default_factory=dict)
-    # kept for :func:`build_crisp_graph`'s local update: boundary samples and Voronoi edges
+    # kept for :func:`build_crisp_graph`'s local update: boundary samples, Voronoi edges and
+    # the passage tests of each edge
     samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     voronoi: tuple[np.ndarray, np.ndarray] = field(
         default_factory=lambda: (np.zeros((0, 2)), np.zeros((0, 2))))
+    edge_tests: _EdgeTests | None = None
+    n_surfaces: int = 0  # the surfaces the graph was built with (the tests' numbering)
     # (P, 2): the cost to the goal at each directed piece's start and end (the Dijkstra cost of
     # its end node, plus the piece's own cost at the start); the guide of the field reads it
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) node points
+
+
+def unique_points(xy: np.ndarray, decimals: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, ids)``: the distinct rows of ``(n, 2)`` ``xy`` (rounded to ``decimals`` first
+    where given) in lexicographic order, and each row's index among them: what
+    ``np.unique(xy, axis=0, return_inverse=True)`` returns, sorted as one complex key (a
+    1-D sort, several times faster)."""
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if decimals is not None:
+        xy = np.round(xy, decimals)
+    key = np.empty(len(xy), dtype=complex)
+    key.real, key.imag = xy[:, 0], xy[:, 1]
+    uniq, ids = np.unique(key, return_inverse=True)
+    return np.c_[uniq.real, uniq.imag], ids.ravel()
 
 
 def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
@@ -153,8 +175,7 @@ def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> n
     geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior] if walls else []
     geoms += [shapely.Polygon(v).exterior for v in obstacles]
     dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
-    pts = shapely.get_coordinates(dense)
-    return np.unique(np.round(pts, 9), axis=0)
+    return unique_points(shapely.get_coordinates(dense), 9)[0]
 
 
 def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
@@ -200,6 +221,24 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     return a[inside], b[inside]
 
 
+def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """A lower bound of the distance from a geometry with bounds ``box`` to each item with
+    bounds ``lo, hi`` (``(n, 2)``): the distance between the boxes."""
+    gap = np.maximum(np.maximum(lo - np.asarray(box[2:]), np.asarray(box[:2]) - hi), 0.0)
+    return np.hypot(gap[:, 0], gap[:, 1])
+
+
+def _within(poly, box, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
+    """``(n,)`` bool: whether the segment ``a[i] -> b[i]`` (a point where ``a is b``) comes
+    within ``d`` of ``poly``; shapely measures only those whose bounding box does."""
+    out = np.zeros(len(a), dtype=bool)
+    near = np.flatnonzero(_box_distance(box, np.minimum(a, b), np.maximum(a, b)) <= d)
+    geoms = (shapely.points(a[near]) if a is b
+             else shapely.linestrings(np.stack([a[near], b[near]], 1)))
+    out[near] = shapely.distance(poly, geoms) <= d
+    return out
+
+
 @dataclass
 class _LocalUpdate:
     """The Voronoi edges after adding one obstacle, recomputed only near it.
@@ -214,13 +253,14 @@ class _LocalUpdate:
     ``exact = cut + reach + spacing``. :func:`build_crisp_graph` checks both sides and
     builds the whole diagram if either fails: every such edge with a free end has both
     ends in that zone, and every clearance seen on a kept old edge is below ``reach``.
+    The old edges come first, in their order, then the new ones.
     """
 
     samples: np.ndarray
     a: np.ndarray
     b: np.ndarray
-    from_local: np.ndarray  # (E,) bool: the edge comes from the local diagram
-    far_end: np.ndarray  # (E,) bool: a local edge with an end beyond the exact zone
+    kept: np.ndarray  # (K,) the old edges kept, indices into the previous diagram's
+    far_end: np.ndarray  # (E - K,) bool: a new edge with an end beyond the exact zone
     cut: float
 
     @classmethod
@@ -228,22 +268,77 @@ class _LocalUpdate:
                 radius: float) -> _LocalUpdate:
         poly = shapely.Polygon(np.asarray(vertices, dtype=float))
         shapely.prepare(poly)
+        box = poly.bounds
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
         new = sample_boundaries([vertices], arena, spacing, walls=False)
-        samples = np.unique(np.r_[previous.samples, new], axis=0)
+        samples = unique_points(np.r_[previous.samples, new])[0]
         oa, ob = previous.voronoi
-        keep = shapely.distance(poly, shapely.linestrings(np.stack([oa, ob], 1))) >= cut
-        window = samples[shapely.distance(poly, shapely.points(samples)) <= exact + reach]
+        # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
+        kept = np.flatnonzero(~_within(poly, box, oa, ob, np.nextafter(cut, -np.inf)))
+        window = samples[_within(poly, box, samples, samples, exact + reach)]
         la, lb = voronoi_edges(window, arena)
-        take = shapely.distance(poly, shapely.linestrings(np.stack([la, lb], 1))) < cut
-        far = ((shapely.distance(poly, shapely.points(la)) > exact)
-               | (shapely.distance(poly, shapely.points(lb)) > exact))
-        n_old = int(keep.sum())
-        return cls(samples, np.r_[oa[keep], la[take]], np.r_[ob[keep], lb[take]],
-                   np.r_[np.zeros(n_old, bool), np.ones(int(take.sum()), bool)],
-                   np.r_[np.zeros(n_old, bool), far[take]], cut)
+        take = _within(poly, box, la, lb, np.nextafter(cut, -np.inf))
+        la, lb = la[take], lb[take]
+        far = ~_within(poly, box, la, la, exact) | ~_within(poly, box, lb, lb, exact)
+        return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
+
+
+@dataclass
+class _EdgeTests:
+    """The passage tests of eq. 11 on Voronoi edges ``(a, b)``, kept per edge so that a local
+    update tests only its new edges (far from the new obstacle, an old edge's nearest
+    surfaces, clearances and verdict are those it had)."""
+
+    near_a: np.ndarray  # (E,) the surface nearest to the midpoint (lowest index among ties)
+    r_a: np.ndarray  # (E,) the clearance at the midpoint
+    q_a: np.ndarray  # (E, 2) the point of ``near_a`` nearest to the midpoint
+    candidate: np.ndarray  # (E,) bool: clearance and separation pass (the ends then tested)
+    end_r: np.ndarray  # (E, 2) the clearance at both ends (nan unless a candidate)
+    near_b: np.ndarray  # (E,) the other generator's surface, across the ridge (-1: not tested)
+    passage: np.ndarray  # (E,) bool: a crisp edge
+
+    @classmethod
+    def run(cls, surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: np.ndarray,
+            spacing: float, min_clearance: float) -> _EdgeTests:
+        radius = surfaces.radius
+        mid = 0.5 * (a + b)
+        # exact nearest surface and point at each ridge midpoint
+        near_a, _ = nearest(mid)
+        r_a, alpha_a = surfaces.evaluate(mid, near_a)
+        q_a = mid - (r_a + radius)[:, None] * alpha_a
+        # reflect q_a across the ridge line: the other generator's nearest point
+        u = b - a
+        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
+        v = q_a - mid
+        q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
+        separation = np.linalg.norm(q_a - q_b, axis=1)
+        candidate = (r_a > min_clearance) & (separation >= 1.5 * spacing)
+        cand = np.flatnonzero(candidate)
+        # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
+        end_r = np.full((len(a), 2), np.nan)
+        end_r[cand] = nearest(np.concatenate([a[cand], b[cand]]))[1].reshape(2, -1).T
+        free = cand[np.all(end_r[cand] > min_clearance, axis=1)]
+        near_b = np.full(len(a), -1, dtype=np.int64)
+        near_b[free] = nearest(q_b[free])[0]
+        passage = np.zeros(len(a), dtype=bool)
+        passage[free] = near_b[free] != near_a[free]
+        return cls(near_a, r_a, q_a, candidate, end_r, near_b, passage)
+
+    def take(self, idx: np.ndarray) -> _EdgeTests:
+        """The tests of the edges ``idx``."""
+        return _EdgeTests(*(getattr(self, f.name)[idx] for f in fields(self)))
+
+    def renumbered(self, first: int, shift: int) -> _EdgeTests:
+        """These tests with the surfaces from ``first`` on numbered ``shift`` higher."""
+        near_a, near_b = (np.where(k >= first, k + shift, k) for k in (self.near_a, self.near_b))
+        return dataclasses.replace(self, near_a=near_a, near_b=near_b)
+
+    def join(self, other: _EdgeTests) -> _EdgeTests:
+        """These edges' tests, then ``other``'s."""
+        return _EdgeTests(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
+                            for f in fields(self)))
 
 
 def build_crisp_graph(
@@ -270,48 +365,51 @@ def build_crisp_graph(
         so the path prefers wide passages, by at most a factor ``1 + weight``.
     previous, added : the graph before the obstacle ``added`` (vertices, already in
         ``surfaces`` and ``obstacles``) was added: the Voronoi diagram is then recomputed
-        only near it (:class:`_LocalUpdate`); the result is that of a full build.
+        only near it (:class:`_LocalUpdate`), and only its new edges are tested; the result
+        is that of a full build.
 
     The steps: the Voronoi diagram of the sampled boundaries (:func:`_boundary_voronoi`), its
     edges that are passages between two surfaces (:func:`_passages`), the ridge graph
-    (:func:`_ridge_graph`) joined to the goal (:func:`_connect_goal`), every piece directed
-    along its shortest path to the goal (:func:`_direct_pieces`), its left and right surfaces
-    (:func:`_piece_sides`) and the branches they make (:func:`_branches`).
+    (:func:`_ridge_graph`) joined to the goal (:func:`_connect_goal`), the cost to the goal
+    (:func:`_cost_to_go`), every piece directed along its shortest path to the goal
+    (:func:`_direct_pieces`), its left and right surfaces (:func:`_piece_sides`) and the
+    branches they make (:func:`_branches`).
     """
     goal = np.asarray(goal, dtype=float)
     local, samples, a, b = _boundary_voronoi(obstacles, arena, spacing, surfaces.radius, previous,
                                              added)
-    voronoi = (a, b)
     nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing)
-    ridges = _passages(surfaces, nearest, a, b, spacing, min_clearance, local)
-    if ridges is None:
+    tests = _passages(surfaces, nearest, a, b, spacing, min_clearance, local, previous)
+    if tests is None:
         # a free end outside the zone where the local diagram is exact, or a clearance
         # beyond the bound that made the old edges safe to keep
         return build_crisp_graph(surfaces, obstacles, arena, goal, spacing, min_clearance,
                                  clearance_weight, clearance_scale)
-    G, cost = _ridge_graph(ridges, clearance_weight, clearance_scale)
+    ridges = _Ridges.of(a, b, tests)
+    G, cost, nodes, ridge_nodes = _ridge_graph(ridges, clearance_weight, clearance_scale)
     max_clearance = float(ridges.r_a.max()) if len(ridges.r_a) else 0.0
-    _connect_goal(G, goal, nearest, surfaces, obstacles, arena)
-    pred, dist = nx.dijkstra_predecessor_and_distance(G, "goal", weight="cost")
-    parent = {n: p[0] for n, p in pred.items() if p}
-    directed = _direct_pieces(G, dist, parent)
+    _connect_goal(G, goal, nodes, ridges, nearest, surfaces, obstacles, arena)
+    cost_to_go, parent = _cost_to_go(G, len(nodes))
+    directed = _direct_pieces(G, nodes, cost_to_go, parent)
+    kept = {"samples": samples, "voronoi": (a, b), "edge_tests": tests, "nodes": nodes,
+            "n_surfaces": len(surfaces)}
     if directed is None:
         empty = np.zeros(0, int)
-        return CrispGraph(G, dist, np.zeros((0, 4)), empty, empty, empty, np.array([], object),
-                          empty, empty, max_clearance, {"local_update": local is not None}, samples,
-                          voronoi)
-    starts, ends, gens, sp = directed
+        return CrispGraph(G, cost_to_go, np.zeros((0, 4)), empty, empty, empty,
+                          np.array([], object), empty, empty, max_clearance,
+                          {"local_update": local is not None}, **kept)
+    starts, ends, gens, sp, end_node = directed
     left, right = _piece_sides(ridges, starts, ends, gens)
     branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
     pieces = np.c_[starts, ends]
     branch_geoms, b_left, b_right = _branch_geometry(pieces, branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
              "nodes": G.number_of_nodes(), "local_update": local is not None}
-    end_cost = np.array([dist[k] for k in map(tuple, ends.tolist())], dtype=float)
+    end_cost = cost_to_go[end_node]
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
-    return CrispGraph(G, dist, pieces, left, right, branch, branch_geoms, b_left, b_right,
-                      max_clearance, stats, samples, voronoi,
-                      np.c_[end_cost + piece_cost, end_cost])
+    return CrispGraph(G, cost_to_go, pieces, left, right, branch, branch_geoms, b_left, b_right,
+                      max_clearance, stats, piece_cost_to_go=np.c_[end_cost + piece_cost, end_cost],
+                      **kept)
 
 
 def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
@@ -338,116 +436,138 @@ class _Ridges:
     near_b: np.ndarray  # (E,) the other generator's surface, across the ridge
     r_a: np.ndarray  # (E,) the clearance at the midpoint
     q_a: np.ndarray  # (E, 2) the point of ``near_a`` nearest to the midpoint
+    end_r: np.ndarray  # (E, 2) the clearance at each end
+
+    @classmethod
+    def of(cls, a: np.ndarray, b: np.ndarray, tests: _EdgeTests) -> _Ridges:
+        """The Voronoi edges ``(a, b)`` that pass ``tests``, in their order."""
+        ok = tests.passage
+        return cls(a[ok], b[ok], tests.near_a[ok], tests.near_b[ok], tests.r_a[ok],
+                   tests.q_a[ok], tests.end_r[ok])
 
 
 def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: np.ndarray,
-              spacing: float, min_clearance: float, local: _LocalUpdate | None) -> _Ridges | None:
-    """The Voronoi edges ``(a, b)`` that are real passages between two surfaces (eq. 11), or
-    ``None`` where a local update proves not exact (see :func:`_local_zone_exact`)."""
-    radius = surfaces.radius
-    mid = 0.5 * (a + b)
-    # exact nearest surface and point at each ridge midpoint
-    near_a, _ = nearest(mid)
-    r_a, alpha_a = surfaces.evaluate(mid, near_a)
-    q_a = mid - (r_a + radius)[:, None] * alpha_a
-    # reflect q_a across the ridge line: the other generator's nearest point
-    u = b - a
-    u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
-    v = q_a - mid
-    q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
-    separation = np.linalg.norm(q_a - q_b, axis=1)
-    lam = 1.5 * spacing
-    keep = np.flatnonzero((r_a > min_clearance) & (separation >= lam))
-    # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
-    ends = nearest(np.concatenate([a[keep], b[keep]]))[1].reshape(2, -1)
-    if local is not None and not _local_zone_exact(local, keep, r_a, ends, min_clearance, radius,
+              spacing: float, min_clearance: float, local: _LocalUpdate | None,
+              previous: CrispGraph | None) -> _EdgeTests | None:
+    """The passage tests (eq. 11) of the Voronoi edges ``(a, b)``: a local update takes the old
+    edges' from ``previous``, or ``None`` where it proves not exact
+    (see :func:`_local_zone_exact`)."""
+    if local is None or previous is None or previous.edge_tests is None:
+        tests = _EdgeTests.run(surfaces, nearest, a, b, spacing, min_clearance)
+    else:
+        n_old = len(local.kept)
+        # the added obstacle's parts come before the walls, which move up by their number
+        added = len(surfaces) - previous.n_surfaces
+        first_wall = int(np.sum(surfaces.is_polygon)) - added
+        tests = previous.edge_tests.take(local.kept).renumbered(first_wall, added).join(
+            _EdgeTests.run(surfaces, nearest, a[n_old:], b[n_old:], spacing, min_clearance))
+    if local is not None and not _local_zone_exact(local, tests, min_clearance, surfaces.radius,
                                                    spacing):
         return None
-    keep = keep[np.all(ends > min_clearance, axis=0)]
-    a, b, near_a, r_a, q_a, q_b = (x[keep] for x in (a, b, near_a, r_a, q_a, q_b))
-    near_b, _ = nearest(q_b)
-    ok = near_b != near_a
-    return _Ridges(a[ok], b[ok], near_a[ok], near_b[ok], r_a[ok], q_a[ok])
+    return tests
 
 
-def _local_zone_exact(local: _LocalUpdate, keep: np.ndarray, r_a: np.ndarray, ends: np.ndarray,
-                      min_clearance: float, radius: float, spacing: float) -> bool:
-    """Whether the local update's diagram is exact at the free points of the edges ``keep``
-    (clearances ``r_a`` at their midpoints, ``ends`` at their ends; see :class:`_LocalUpdate`)."""
-    suspect = local.far_end[keep] & np.any(ends > min_clearance, axis=0)
-    old = ~local.from_local[keep]
-    seen = np.concatenate([r_a[keep][old], ends[:, old][ends[:, old] > min_clearance]])
-    return not (suspect.any() or (seen + radius + spacing >= local.cut).any())
+def _local_zone_exact(local: _LocalUpdate, tests: _EdgeTests, min_clearance: float,
+                      radius: float, spacing: float) -> bool:
+    """Whether the local update's diagram is exact at the free points of its candidate edges
+    (see :class:`_LocalUpdate`): no new one has a free end beyond the exact zone, and no
+    clearance seen on an old one reaches the cut."""
+    n_old = len(local.kept)
+    free_end = np.any(tests.end_r[n_old:] > min_clearance, axis=1)  # nan: not a candidate
+    if np.any(tests.candidate[n_old:] & local.far_end & free_end):
+        return False
+    old = tests.candidate[:n_old]
+    ends = tests.end_r[:n_old][old]
+    seen = np.concatenate([tests.r_a[:n_old][old], ends[ends > min_clearance]])
+    return not (seen + radius + spacing >= local.cut).any()
 
 
-def _ridge_graph(ridges: _Ridges, clearance_weight: float,
-                 clearance_scale: float) -> tuple[nx.Graph, np.ndarray]:
-    """``(G, cost)``: the undirected ridge graph (nodes: the ends rounded to 1e-7 m; edge
-    ``piece``: the ridge's index) and each ridge's cost, its length times the clearance penalty."""
+def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: float):
+    """``(G, cost, nodes, ridge_nodes)``: the undirected ridge graph (node ``i``: the point
+    ``nodes[i]``, the ridges' ends rounded to 1e-7 m; edge ``piece``: the ridge's index), each
+    ridge's cost (its length times the clearance penalty) and ``(E, 2)`` its two nodes."""
     a, b = ridges.a, ridges.b
-    G = nx.Graph()
-    ka = list(map(tuple, np.round(a, 7).tolist()))
-    kb = list(map(tuple, np.round(b, 7).tolist()))
+    nodes, ids = unique_points(np.r_[a, b], 7)
+    ia, ib = ids[: len(a)], ids[len(a):]
     length = np.linalg.norm(b - a, axis=1)
     cost = length * (1.0 + clearance_weight
                      * np.exp(-np.maximum(ridges.r_a, 0.0) / clearance_scale))
-    G.add_edges_from((ka[i], kb[i], {"cost": c, "piece": i})
-                     for i, c in enumerate(cost.tolist()) if ka[i] != kb[i])
-    return G, cost
+    G = nx.Graph()
+    G.add_edges_from((u, v, {"cost": c, "piece": i})
+                     for i, (u, v, c) in enumerate(zip(ia.tolist(), ib.tolist(), cost.tolist(),
+                                                       strict=True)) if u != v)
+    return G, cost, nodes, np.c_[ia, ib]
 
 
-def _connect_goal(G: nx.Graph, goal: np.ndarray, nearest: NearestSurface, surfaces: SurfaceSet,
-                  obstacles, arena) -> None:
+def _connect_goal(G: nx.Graph, goal: np.ndarray, nodes: np.ndarray, ridges: _Ridges,
+                  nearest: NearestSurface, surfaces: SurfaceSet, obstacles, arena) -> None:
     """Adds node ``"goal"`` to ``G``, joined to the ridge nodes in its Voronoi cell (the straight
     line there is free), else to the nearest ones it sees."""
-    nodes = list(G.nodes)
-    node_xy = np.array(nodes, dtype=float).reshape(-1, 2)
+    order = np.fromiter(G.nodes, dtype=np.int64, count=G.number_of_nodes())
     G.add_node("goal")
-    if len(node_xy):
-        idx = np.arange(len(node_xy))
-        r_n = nearest(node_xy)[1]
-        dg = np.linalg.norm(node_xy - goal, axis=1)
-        in_cell = idx[dg <= r_n]
-        if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
-            free = _free_space(surfaces, obstacles, arena)
-            order = np.argsort(dg)[:50]
-            lines = shapely.linestrings(np.stack([np.repeat(goal[None], len(order), 0),
-                                                  node_xy[order]], 1))
-            vis = shapely.covers(free, lines)
-            in_cell = order[vis][:8]
-        for i in in_cell:
-            G.add_edge("goal", nodes[i], cost=float(dg[i]), piece=-1)
+    if len(order) == 0:
+        return
+    dg = np.linalg.norm(nodes[order] - goal, axis=1)
+    # a node is a ridge end (rounded by at most 1e-7 m): its clearance is at most the largest
+    # clearance seen at the ends, so only nodes that near the goal can have it in their cell
+    bound = float(np.max(ridges.end_r, initial=0.0)) + 1e-6
+    near = np.flatnonzero(dg <= bound)
+    in_cell = near[dg[near] <= nearest(nodes[order[near]])[1]]
+    if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
+        free = _free_space(surfaces, obstacles, arena)
+        closest = np.argsort(dg)[:50]
+        lines = shapely.linestrings(np.stack([np.repeat(goal[None], len(closest), 0),
+                                              nodes[order[closest]]], 1))
+        in_cell = closest[shapely.covers(free, lines)][:8]
+    for i in in_cell:
+        G.add_edge("goal", int(order[i]), cost=float(dg[i]), piece=-1)
 
 
-def _direct_pieces(G: nx.Graph, dist: dict, parent: dict):
-    """``(starts, ends, gens, split)``: the ridge pieces that reach the goal, each directed
-    towards it (``gens``: its ridge; ``split``: a half), or ``None`` where there is none.
+def _cost_to_go(G: nx.Graph, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(cost, parent)`` per node: the Dijkstra cost to the goal (inf: none) and the next node
+    on the way (-1: none; ``GOAL_NODE``: the goal itself)."""
+    pred, dist = nx.dijkstra_predecessor_and_distance(G, "goal", weight="cost")
+    dist.pop("goal")
+    cost = np.full(n_nodes, np.inf)
+    cost[np.fromiter(dist.keys(), np.int64, len(dist))] = np.fromiter(dist.values(), float,
+                                                                       len(dist))
+    first = {n: p[0] for n, p in pred.items() if p and n != "goal"}  # a node at the goal
+    # (a zero-cost edge) is the goal's predecessor too
+    parent = np.full(n_nodes, -1, dtype=np.int64)
+    parent[np.fromiter(first.keys(), np.int64, len(first))] = np.fromiter(
+        (GOAL_NODE if p == "goal" else p for p in first.values()), np.int64, len(first))
+    return cost, parent
+
+
+def _direct_pieces(G: nx.Graph, nodes: np.ndarray, cost_to_go: np.ndarray, parent: np.ndarray):
+    """``(starts, ends, gens, split, end_node)``: the ridge pieces that reach the goal, each
+    directed towards it (``gens``: its ridge; ``split``: a half; ``end_node``: the node it ends
+    at), in the graph's edge order, or ``None`` where there is none.
 
     A piece off the shortest-path tree is split at its middle and each half flows to its own
     end (a source, not a junction that stalls).
     """
-    edges = [(u, v, d["piece"]) for u, v, d in G.edges(data=True)
-             if d["piece"] >= 0 and u in dist and v in dist]
-    if not edges:
+    edges = np.array([e for e in G.edges(data="piece") if e[2] >= 0], dtype=np.int64)
+    if len(edges):
+        edges = edges[np.isfinite(cost_to_go[edges[:, 0]]) & np.isfinite(cost_to_go[edges[:, 1]])]
+    if len(edges) == 0:
         return None
-    pu = np.array([e[0] for e in edges], dtype=float).reshape(-1, 2)
-    pv = np.array([e[1] for e in edges], dtype=float).reshape(-1, 2)
-    piece = np.array([e[2] for e in edges], dtype=int)
-    u_to_v = np.array([parent.get(u) == v for u, v, _ in edges], dtype=bool)
-    v_to_u = np.array([parent.get(v) == u for u, v, _ in edges], dtype=bool) & ~u_to_v
+    u, v, piece = edges.T
+    u_to_v = parent[u] == v
+    v_to_u = (parent[v] == u) & ~u_to_v
     split = ~u_to_v & ~v_to_u
     # one row per directed piece, in edge order (a split edge gives two halves)
     reps = np.where(split, 2, 1)
     row = np.repeat(np.arange(len(edges)), reps)
     second = np.zeros(len(row), bool)
     second[np.cumsum(reps)[split] - 1] = True
-    mid_pt = 0.5 * (pu + pv)
-    s_of = np.where(u_to_v[:, None], pu, pv)
-    e_of = np.where(u_to_v[:, None], pv, pu)
     sp = split[row]
-    starts = np.where(sp[:, None], mid_pt[row], s_of[row])
-    ends = np.where(sp[:, None], np.where(second[:, None], pv[row], pu[row]), e_of[row])
-    return starts, ends, piece[row], sp
+    # a split piece's first half ends at u, its second at v
+    end_node = np.where(sp, np.where(second, v[row], u[row]),
+                        np.where(u_to_v[row], v[row], u[row]))
+    start_node = np.where(u_to_v[row], u[row], v[row])
+    starts = np.where(sp[:, None], 0.5 * (nodes[u[row]] + nodes[v[row]]), nodes[start_node])
+    return starts, nodes[end_node], piece[row], sp, end_node
 
 
 def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
@@ -462,6 +582,28 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     return left, right
 
 
+@njit(cache=True)
+def _root(root: np.ndarray, i: int) -> int:
+    while root[i] != i:
+        root[i] = root[root[i]]  # path halving
+        i = root[i]
+    return i
+
+
+@njit(cache=True)
+def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``(n,)``: each node's component in the graph of ``n`` nodes and edges ``u[i] - v[i]``,
+    labelled by its smallest node (union-find)."""
+    root = np.arange(n)
+    for i in range(len(u)):
+        a, b = _root(root, u[i]), _root(root, v[i])
+        if a != b:
+            root[max(a, b)] = min(a, b)
+    for i in range(n):
+        root[i] = _root(root, i)
+    return root
+
+
 def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.ndarray,
               n_surfaces: int) -> tuple[np.ndarray, int]:
     """``(branch, n_branch)``: each piece's branch, a connected run of pieces with the same
@@ -469,19 +611,12 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
-    _, end_id = np.unique(np.round(np.r_[starts, ends], 7), axis=0, return_inverse=True)
-    end_id = end_id.ravel()
+    end_id = unique_points(np.r_[starts, ends], 7)[1]
     n_ends = int(end_id.max()) + 1
     _, node = np.unique(np.r_[key, key] * n_ends + end_id, return_inverse=True)
     node = node.ravel()
     u, v = node[: len(starts)], node[len(starts):]
-    H = nx.Graph()
-    H.add_nodes_from(range(int(node.max()) + 1))
-    H.add_edges_from(zip(u.tolist(), v.tolist(), strict=True))
-    comp_of = np.zeros(H.number_of_nodes(), int)
-    for c, members in enumerate(nx.connected_components(H)):
-        comp_of[list(members)] = c
-    comp = comp_of[u]
+    comp = np.unique(_components(int(node.max()) + 1, u, v)[u], return_inverse=True)[1].ravel()
     first = np.full(comp.max() + 1, len(starts))
     np.minimum.at(first, comp, np.arange(len(starts)))
     order = np.lexsort((first, key[first]))
@@ -549,6 +684,15 @@ def _free_space(surfaces: SurfaceSet, obstacles, arena):
     return inner.difference(shapely.union_all([shapely.Polygon(v).buffer(r) for v in obstacles]))
 
 
+def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """``(m,)``: at each ``query`` point, the lowest ``cost`` of the ``points`` equal to it
+    (both rounded to 1e-7 m), inf where none is."""
+    uniq, ids = unique_points(np.r_[points, query], 7)
+    low = np.full(len(uniq), np.inf)
+    np.minimum.at(low, ids[: len(points)], cost)
+    return low[ids[len(points):]]
+
+
 class BranchIndex:
     """The crisp edges a point can face, found by its cell and its nearest surface.
 
@@ -569,23 +713,19 @@ class BranchIndex:
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
                       max(1, int(np.ceil((ymax - ymin) / cell))))
         self.n_surfaces = int(n_surfaces)
-        lines = shapely.simplify(shapely.line_merge(crisp.branch_geoms), tolerance)
+        lines = shapely.simplify(shapely.line_merge(crisp.branch_geoms), tolerance,
+                                 preserve_topology=False)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
         coords, coord_part = shapely.get_coordinates(parts, return_index=True)
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
         self.a, self.b = coords[seg], coords[seg + 1]
         self.branch = part_branch[coord_part[seg]]
-        # the cost to the goal at each segment end: simplification keeps vertices of the pieces
-        cost_at: dict = {}
-        ends = np.round(np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]], 7).tolist()
-        for key, c in zip(map(tuple, ends), np.r_[crisp.piece_cost_to_go[:, 0],
-                                                  crisp.piece_cost_to_go[:, 1]].tolist(),
-                          strict=True):
-            cost_at[key] = min(c, cost_at.get(key, np.inf))
-        self.cost_a = np.array([cost_at.get(k, np.inf)
-                                for k in map(tuple, np.round(self.a, 7).tolist())])
-        self.cost_b = np.array([cost_at.get(k, np.inf)
-                                for k in map(tuple, np.round(self.b, 7).tolist())])
+        # the cost to the goal at each segment end (the lowest of the pieces ending or starting
+        # there): simplification keeps vertices of the pieces
+        self.cost_a, self.cost_b = _cost_at(
+            np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]],
+            np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]],
+            np.r_[self.a, self.b]).reshape(2, -1)
         if len(seg):
             cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell,
                                            np.ascontiguousarray(self.a[:, None]),
@@ -599,7 +739,9 @@ class BranchIndex:
         keys = np.r_[cell_idx * n_surfaces + crisp.left[br],
                      cell_idx * n_surfaces + crisp.right[br]]
         segs = np.r_[seg_idx, seg_idx]
-        o = np.lexsort((segs, self.branch[segs], keys))  # by key, then branch: runs per branch
+        # by key, then branch: runs per branch (segments are numbered in branch order, and a
+        # segment is listed once per key: its branch's two surfaces differ)
+        o = np.argsort(keys * max(len(seg), 1) + segs)
         keys, self.segs = keys[o], segs[o]
         self.keys, self.starts, self.counts = np.unique(keys, return_index=True, return_counts=True)
 

@@ -18,7 +18,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy.control_law import FuzzyParams
 from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
-from fuzzy_gym.fuzzy.graph import BranchIndex, CrispGraph, build_crisp_graph
+from fuzzy_gym.fuzzy.graph import BranchIndex, CrispGraph, build_crisp_graph, unique_points
 from fuzzy_gym.fuzzy.limits import (
     GRID_CELL,
     check_grid_pairs,
@@ -56,9 +56,7 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
-    key = np.round(np.r_[P[:, :2], P[:, 2:]], 7)
-    _, node = np.unique(key, axis=0, return_inverse=True)
-    node = node.ravel()
+    node = unique_points(np.r_[P[:, :2], P[:, 2:]], 7)[1]
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]

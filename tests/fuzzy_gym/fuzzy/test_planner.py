@@ -69,12 +69,22 @@ def test_crisp_graph_is_directed_towards_the_goal(planners):
     assert g.graph.has_node("goal") and len(g.pieces) > 100
     # every ridge node reaches the goal, and pieces run downhill in cost-to-go
     nodes = [n for n in g.graph.nodes if n != "goal"]
-    assert all(n in g.cost_to_go for n in nodes)
-    ends = [tuple(np.round(e, 7)) for e in g.pieces[:, 2:]]
-    starts = [tuple(np.round(s, 7)) for s in g.pieces[:, :2]]
+    assert np.all(np.isfinite(g.cost_to_go[nodes]))
+    # node i lies at nodes[i] (the ridge ends, rounded to 1e-7 m); the goal's neighbours are the
+    # nodes nearest to it, at their straight-line cost
+    node_of = {tuple(xy): i for i, xy in enumerate(g.nodes.tolist())}
+    for n in g.graph.neighbors("goal"):
+        d = np.linalg.norm(g.nodes[n] - p.goal)
+        assert g.graph.edges["goal", n]["cost"] == pytest.approx(d) and g.cost_to_go[n] <= d + 1e-9
+    ends = [node_of.get(tuple(np.round(e, 7))) for e in g.pieces[:, 2:].tolist()]
+    starts = [node_of.get(tuple(np.round(s, 7))) for s in g.pieces[:, :2].tolist()]
     down = [g.cost_to_go[e] <= g.cost_to_go[s]
-            for s, e in zip(starts, ends, strict=True) if s in g.cost_to_go and e in g.cost_to_go]
+            for s, e in zip(starts, ends, strict=True) if s is not None and e is not None]
     assert len(down) > 50 and all(down)
+    # the cost at each piece's end is its end node's
+    has_end = np.array([e is not None for e in ends])
+    np.testing.assert_array_equal(g.piece_cost_to_go[has_end, 1],
+                                  g.cost_to_go[[e for e in ends if e is not None]])
     # the ridge inside the U's pocket exists (a real passage between two parts of one obstacle)
     pocket = (g.pieces[:, 0] > 7) & (g.pieces[:, 0] < 11) & (np.abs(g.pieces[:, 1] - 10) < 0.5)
     assert pocket.any()
