@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["velocity_to_action", "wrap_angle", "limit_inward"]
+__all__ = ["velocity_to_action", "wrap_angle", "limit_inward", "keep_progress"]
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -92,4 +92,41 @@ def limit_inward(planner_action: np.ndarray, action: np.ndarray, heading: float,
         if f > 0.0 and (turn - p_turn) * forward * turning_in > 0.0:
             turn = p_turn + (1.0 - f) * (turn - p_turn)
     out[0], out[1] = forward, turn
+    return out
+
+
+def keep_progress(planner_action: np.ndarray, action: np.ndarray, fraction: float) -> np.ndarray:
+    """Liveness: a residual may slow the planner's progress toward its reference velocity but
+    not cancel it.
+
+    The planner makes progress by driving along its heading (its forward command, ``>= 0``) or,
+    where its heading is more than ``turn_in_place`` off the reference and its forward command
+    is zero, by turning toward the reference. The combined ``action`` keeps at least
+    ``fraction`` of the part that makes progress: ``forward >= fraction * planner forward``;
+    and where the planner turns in place, ``turn * sign(planner turn) >= fraction * |planner
+    turn|``. Components short of that are raised to it; everything else is the residual's (it
+    may drive faster, and turn either way wherever the planner moves forward).
+
+    The trained residuals' timeouts were fixed points where the residual cancelled the
+    planner's forward command (and its turn), the robot held still for thousands of steps,
+    mostly outside the contact band. ``fraction`` is the planner's own liveness share
+    (``FuzzyParams.guide_floor``: the least speed its field keeps where its rules cancel, as a
+    share of ``v_att``); 0 turns the rule off. An action equal to the planner's (a zero
+    residual) is untouched. Returns the normalised ``(2,)`` action.
+    """
+    out = np.array(action, dtype=np.float32).reshape(2)
+    x = float(fraction)
+    if not (np.isfinite(x) and 0.0 <= x <= 1.0):
+        raise ValueError(f"fraction: must be a number in [0, 1], got {fraction!r}")
+    if x == 0.0:
+        return out
+    p_forward, p_turn = float(planner_action[0]), float(planner_action[1])
+    if p_forward > 0.0:
+        floor = np.float32(x * p_forward)
+        if out[0] < floor:
+            out[0] = floor
+    elif p_turn != 0.0:  # turning in place: the turn is the planner's progress
+        floor = np.float32(x * p_turn)
+        if (p_turn > 0.0 and out[1] < floor) or (p_turn < 0.0 and out[1] > floor):
+            out[1] = floor
     return out

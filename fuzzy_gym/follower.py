@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from fuzzy_gym.control import limit_inward, velocity_to_action
+from fuzzy_gym.control import keep_progress, limit_inward, velocity_to_action
 from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
 from fuzzy_gym.knowledge import MapKnowledge
 
@@ -95,9 +95,13 @@ class PlannerFollower:
                                   u.max_turn_rate)
 
     def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """``action`` with what it adds to ``planner_action`` toward the two nearest surfaces
-        limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`)."""
+        """``action`` kept to at least the planner's ``guide_floor`` share of the progress of
+        ``planner_action`` (liveness, :func:`fuzzy_gym.control.keep_progress`), then with what
+        it adds toward the two nearest surfaces limited by the planner's contact band
+        (:func:`fuzzy_gym.control.limit_inward`; it moves each component only toward the
+        planner's, so the floor still holds after it)."""
         planner = self.sync()
         pose = self.env.unwrapped.robot_pose
         r, alpha = planner.nearest_surfaces(pose[:2])
-        return limit_inward(planner_action, action, float(pose[2]), r, alpha, 0.25 * planner.sigma)
+        live = keep_progress(planner_action, action, planner.params.guide_floor)
+        return limit_inward(planner_action, live, float(pose[2]), r, alpha, 0.25 * planner.sigma)

@@ -27,6 +27,10 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     surface, and the part of the turn command it adds that turns the motion further into it,
     are scaled down, all of them at contact (:func:`fuzzy_gym.control.limit_inward`). The
     residual is otherwise untouched, and a zero residual still reproduces the policy exactly.
+    Before that, liveness: the combined forward command keeps at least the planner's
+    ``guide_floor`` share (0.2) of the planner's own, and where the planner turns in place
+    (no forward command) the turn keeps that share of its turn, so a residual can slow the
+    planner's progress but not cancel or reverse it (:func:`fuzzy_gym.control.keep_progress`).
     ``knowledge="seen"`` gives the planner only the obstacles the lidar has hit.
 
     ``mode="observe"``: the agent's action goes to the env unchanged and the

@@ -252,6 +252,152 @@ def test_safe_residual_keeps_the_planners_turn_away_from_a_wall():
     assert outside.tolist() == pytest.approx(combined.tolist())
 
 
+def test_keep_progress_floor_and_zero_residual_exact():
+    """Hypothesis over planner commands, combined commands and fractions: a zero residual is
+    returned bit for bit; otherwise the forward command keeps ``fraction`` of the planner's
+    (and, where the planner turns in place, the turn keeps ``fraction`` of its turn), a short
+    component is moved only toward the planner's, and everything else is untouched (all of it
+    with ``fraction`` 0)."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from fuzzy_gym.control import keep_progress
+
+    unit = st.floats(-1, 1, width=32)
+
+    @settings(max_examples=500, deadline=None)
+    @given(st.floats(0, 1, width=32), unit, unit, unit, st.floats(0, 1),
+           st.booleans())
+    def check(p0, p1, a0, a1, x, in_place):
+        p = np.array([0.0 if in_place else p0, p1], np.float32)
+        a = np.array([a0, a1], np.float32)
+        assert keep_progress(p, p, x).tobytes() == p.tobytes()
+        out = keep_progress(p, a, x)
+        if x == 0:  # the rule off
+            assert out.tobytes() == a.tobytes()
+            return
+        acted = [p[0] > 0, p[0] <= 0]  # the forward floor; the turn floor (turning in place)
+        if acted[0]:
+            assert out[0] >= x * p[0] - 1e-6
+        else:
+            assert out[1] * np.sign(p[1]) >= x * abs(p[1]) - 1e-6
+        for i in range(2):
+            assert abs(out[i] - p[i]) <= abs(a[i] - p[i]) + 1e-6  # toward the planner's only
+            if not acted[i] or a[i] * np.sign(p[i]) >= np.float32(x * p[i]) * np.sign(p[i]):
+                assert out[i] == a[i]
+
+    check()
+    # turning in place (no forward command), a residual that holds the heading turns on
+    out = keep_progress(np.array([0.0, -1.0]), np.array([-0.3, 0.0]), 0.2)
+    assert out.tolist() == pytest.approx([-0.3, -0.2])
+    with pytest.raises(ValueError, match="fraction"):
+        keep_progress(np.zeros(2), np.zeros(2), 1.5)
+
+
+def test_safe_residual_keeps_progress_and_the_contact_band():
+    """Hypothesis over poses of clutter_a, planner commands and residuals: the follower's
+    safety (keep_progress, then limit_inward) keeps the planner's guide_floor share of its
+    progress, still adds nothing inward beyond the band's share of what the residual asked,
+    and returns a zero residual bit for bit."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from agents.fuzzy_policy import planner_for_env
+    from fuzzy_gym.control import keep_progress, limit_inward
+
+    env = gym.make("FuzzyNav-v0", scenario="clutter_a")
+    env.reset(seed=0)
+    planner = planner_for_env(env)
+    band, x = 0.25 * planner.sigma, planner.params.guide_floor
+    free = fuzzy_gym.load_scenario("clutter_a").free_space(margin=0.0)
+
+    @settings(max_examples=300, deadline=None)
+    @given(st.floats(0.3, 19.7), st.floats(0.3, 19.7), st.floats(-np.pi, np.pi),
+           st.floats(0, 1), st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1), st.booleans())
+    def check(px, py, heading, p0, p1, a0, a1, in_place):
+        if not free.covers(shapely.Point(px, py)):
+            return
+        r, alpha = planner.nearest_surfaces([px, py])
+        p = np.array([0.0 if in_place else p0, p1], np.float32)
+        combined = np.clip(p + np.array([a0, a1], np.float32), -1, 1)
+
+        def safe(a):
+            return limit_inward(p, keep_progress(p, a, x), heading, r, alpha, band)
+
+        assert safe(p).tobytes() == p.tobytes()
+        out = safe(combined)
+        if p[0] > 0:
+            assert out[0] >= x * p[0] - 1e-6
+        else:  # turning in place
+            assert out[1] * np.sign(p[1]) >= x * abs(p[1]) - 1e-6
+        h = np.array([np.cos(heading), np.sin(heading)])
+        for rj, aj in zip(r, alpha, strict=True):
+            f = min(max(1 - rj / band, 0.0), 1.0)
+            into = -float(h @ aj)
+            if f > 0.0:
+                added = (combined[0] - p[0]) * into
+                assert (out[0] - p[0]) * into <= (1.0 - f) * max(added, 0.0) + 1e-6
+
+    check()
+
+
+def _stall_env(safety):
+    """generated_54 of the generated-100 suite, the robot at rest where the study's
+    ppo-residual-s0 held it for 2,900 steps (nearest surfaces 0.48 and 0.72 m: outside the
+    contact band; the planner's field at its floor, 0.1 m/s, the robot aligned with it)."""
+    import dataclasses
+
+    scenario = fuzzy_gym.generate_scenario(54, name="generated_54", n_obstacles=10,
+                                           concave_fraction=0.3)
+    scenario = dataclasses.replace(scenario, start=(6.7247, 4.3659, 0.8308))
+    return FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario=scenario), safety=safety)
+
+
+def test_a_residual_that_cancels_the_planner_cannot_hold_the_robot_still():
+    """The residual timeouts: the residual learned to cancel the planner's command (forward
+    0.10, turn 0.07) in both components, away from any surface. Without the liveness floor the
+    robot does not move; with it the forward command keeps 0.2 (guide_floor) of the planner's
+    and the robot drives on."""
+    moved = {}
+    for safety in (False, True):
+        w = _stall_env(safety)
+        w.reset(seed=0)
+        start = w.unwrapped.robot_pose[:2].copy()
+        for step in range(300):
+            p = w.planner_action
+            residual = -p / w.scale  # what the model adds there: the planner's command, undone
+            sent = w.action(residual)
+            if step == 0:
+                assert p[0] == pytest.approx(0.1, abs=0.01) and p[1] > 0.05
+                expected = [0.0, 0.0] if not safety else [0.2 * p[0], 0.0]
+                assert sent.tolist() == pytest.approx(expected, abs=1e-7)
+            w.step(residual)
+        moved[safety] = float(np.hypot(*(w.unwrapped.robot_pose[:2] - start)))
+    assert moved[False] < 1e-3
+    assert moved[True] > 0.3  # 30 s at no less than 0.2 x 0.1 m/s
+
+
+def test_safe_residual_within_the_band_keeps_progress():
+    """sac-residual-s0 on generated_0: 0.20 m from a wall (band 0.25), the residual cancelled
+    the planner's forward 0.087 and turned against its turn -0.144; the band took back 80 % of
+    that turn, and the robot stood still (forward 0.002) for 2,500 steps. With the floor the
+    forward keeps 0.2 of the planner's and the band acts on the turn as before."""
+    from fuzzy_gym.control import keep_progress, limit_inward
+
+    p = np.array([0.08661259, -0.14357822], np.float32)
+    combined = np.array([0.00204635, 0.01381041], np.float32)
+    heading, r = 1.4237407684, np.array([0.2012987128, 3.2555494448])
+    alpha = np.array([[0.4354829370, -0.9001969849], [0.8924076449, -0.4512300912]])
+    before = limit_inward(p, combined, heading, r, alpha, 0.25)
+    assert before[0] == pytest.approx(0.002, abs=1e-3) and abs(before[1]) < 0.02  # the stall
+    live = keep_progress(p, combined, 0.2)
+    assert live.tolist() == pytest.approx([0.2 * p[0], combined[1]], abs=1e-7)
+    out = limit_inward(p, live, heading, r, alpha, 0.25)
+    f = 1 - r[0] / 0.25
+    assert out[0] == pytest.approx(0.2 * p[0], abs=1e-7)
+    assert out[1] == pytest.approx(p[1] + (1 - f) * (combined[1] - p[1]), abs=1e-6)
+
+
 @pytest.mark.parametrize("safety", [True, False])
 def test_zero_residual_reproduces_the_policy_with_or_without_safety(safety):
     wrapped = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario="u_trap"), safety=safety)
