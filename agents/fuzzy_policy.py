@@ -52,8 +52,9 @@ class FuzzyPolicy(ScriptedPolicy):
         return self.follower.reference_velocity()
 
     def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """``action`` with what it adds to ``planner_action`` toward the two nearest surfaces
-        limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`)."""
+        """``action`` under the residual wrapper's safety: the planner's progress kept
+        (:func:`fuzzy_gym.control.keep_progress`), then what it adds toward the two nearest
+        surfaces limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`)."""
         return self.follower.safe(planner_action, action)
 
     def act(self, observation=None) -> np.ndarray:
