@@ -598,12 +598,14 @@ def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
                 if r["label"] == label and r["curve"] and "success" in r["curve"]]
         if not mine:
             continue
-        n = min(len(c["success"]) for c in mine)
-        if n == 0:
+        # the eval points every seed has (a run resumed or merged may have more or fewer)
+        steps = sorted(set.intersection(*(set(c["timesteps"]) for c in mine)))
+        if not steps:
             continue
-        mat = np.array([c["success"][:n] for c in mine])
+        mat = np.array([[dict(zip(c["timesteps"], c["success"], strict=True))[t] for t in steps]
+                        for c in mine])
         pt, lo, hi = _curve_estimates(mat)
-        out[label] = {"timesteps": mine[0]["timesteps"][:n], "iqm": pt.tolist(), "lo": lo.tolist(),
+        out[label] = {"timesteps": steps, "iqm": pt.tolist(), "lo": lo.tolist(),
                       "hi": hi.tolist(), "per_seed": mat.tolist()}
     return out
 

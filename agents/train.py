@@ -502,8 +502,16 @@ def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: P
             _write_config(best_dir / _CONFIG_NAME, record)
             return True
 
+    class _EvalFromStart(EvalCallback):
+        """EvalCallback with a first evaluation before any learning (step 0: the untrained
+        policy, or the warm start's clone, on the learning curve)."""
+
+        def _on_training_start(self) -> None:
+            if self.eval_freq > 0 and self.num_timesteps == 0:
+                self._on_step()  # n_calls is 0: the evaluation branch runs
+
     best_dir.mkdir(exist_ok=True)
-    return EvalCallback(
+    return _EvalFromStart(
         eval_env,
         callback_on_new_best=_SaveBest(),
         n_eval_episodes=cfg["eval_episodes"],

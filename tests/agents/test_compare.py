@@ -242,3 +242,13 @@ def test_merge_reads_only_the_trials_a_run_lists(tmp_path, suite):
     (tmp_path / "a" / "results.json").write_text("{}")
     with pytest.raises(CompareError, match=r"^sources: .*not a finished compare run"):
         merge([tmp_path / "a"], tmp_path / "m2", log=lambda *_: None)
+
+
+def test_curves_pool_the_eval_points_every_seed_has():
+    from agents.compare import _curves
+
+    runs = [{"label": "ppo", "curve": {"timesteps": [0, 100, 200], "success": [0.0, 0.5, 1.0]}},
+            {"label": "ppo", "curve": {"timesteps": [100, 200], "success": [0.25, 0.75]}}]
+    c = _curves(runs)["ppo"]
+    assert c["timesteps"] == [100, 200]
+    assert c["per_seed"] == [[0.5, 1.0], [0.25, 0.75]]

@@ -60,7 +60,9 @@ def test_tiny_run_saves_reloads_and_evaluates(tmp_path, algo, on_top):
     assert {"stable_baselines3", "torch", "gymnasium"} <= set(cfg["versions"])
     assert cfg["result"]["env_steps"] >= 256
     evals = np.load(out / "evaluations.npz")
-    assert evals["successes"].shape == (2, 1)  # EvalCallback saw info["is_success"]
+    # EvalCallback saw info["is_success"]; a first point before any learning, then every 128
+    assert evals["successes"].shape == (3, 1)
+    np.testing.assert_array_equal(evals["timesteps"], [0, 128, 256])
 
     env = gym.make("FuzzyNav-v0", scenario=SMALL)
     agent = make_agent("sb3:" + res["model"], env)
