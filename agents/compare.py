@@ -49,7 +49,7 @@ from agents.suites import SUITE_DIR, SuiteError, load_suite
 from agents.train import ALGOS, CONFIG_DIR, ON_TOP, package_versions, train
 
 __all__ = [
-    "compare", "rerender", "merge", "aggregate", "check_compare", "load_scenarios",
+    "compare", "rerender", "merge", "aggregate", "check_compare", "load_scenarios", "pool_curves",
     "iqm", "stratified_bootstrap_ci", "interval_estimates", "label_of",
     "CompareError", "STATISTIC", "METRICS", "MODES", "BASELINES",
 ]
@@ -339,7 +339,7 @@ def compare(
         "scenarios": tables[suite]["scenarios"], "timesteps": int(timesteps), "seeds": int(seeds),
         "episodes": int(episodes), "algos": list(algos), "modes": list(modes), "backend": backend,
         "wall_s": train_wall, "max_steps": max_steps, "agents": tables[suite]["agents"],
-        "also": {k: v for k, v in tables.items() if k != suite}, "curves": _curves(results),
+        "also": {k: v for k, v in tables.items() if k != suite}, "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
         "versions": package_versions(),
     }
@@ -571,7 +571,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         "wall_s": float(sum(pl["wall_s"] for pl in payloads)),
         "agents": tables[first["suite"]]["agents"],
         "also": {k: v for k, v in tables.items() if k != first["suite"]},
-        "curves": _curves(results),
+        "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
         "merged_from": [str(p) for p in srcs],
         "models": models,
@@ -591,7 +591,10 @@ def _metric(e: Mapping[str, Any], metric: str) -> float | None:
     return None if v is None else float(v)
 
 
-def _curves(results: list[dict[str, Any]]) -> dict[str, Any]:
+def pool_curves(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per label, the learning curve pooled over its runs (``results``: trial records with
+    ``label`` and ``curve``): the eval points every run has, the IQM and 95 % CI of the success
+    rate at each, and the per-run values."""
     out: dict[str, Any] = {}
     for label in dict.fromkeys(r["label"] for r in results):
         mine = [r["curve"] for r in results

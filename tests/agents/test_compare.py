@@ -77,7 +77,8 @@ def test_compare_end_to_end_local(tmp_path, suite):
         assert a["runs"] == 2 and a["runs_are"] == "seeds"
         assert a["success"]["statistic"] == "mean" and a["spl"]["statistic"] == "iqm"
         assert 0.0 <= a["success"]["value"] <= 1.0
-        assert len(payload["curves"][label]["iqm"]) == 2
+        curve = payload["curves"][label]
+        assert len(curve["iqm"]) == 3 and curve["timesteps"][0] == 0  # step 0, then 2 points
         for seed in (0, 1):
             raw = json.loads((out / "raw" / f"{label}-s{seed}.json").read_text())
             assert raw["episodes"][0]["scenario"] == "small" and raw["seed"] == seed
@@ -245,10 +246,10 @@ def test_merge_reads_only_the_trials_a_run_lists(tmp_path, suite):
 
 
 def test_curves_pool_the_eval_points_every_seed_has():
-    from agents.compare import _curves
+    from agents.compare import pool_curves
 
     runs = [{"label": "ppo", "curve": {"timesteps": [0, 100, 200], "success": [0.0, 0.5, 1.0]}},
             {"label": "ppo", "curve": {"timesteps": [100, 200], "success": [0.25, 0.75]}}]
-    c = _curves(runs)["ppo"]
+    c = pool_curves(runs)["ppo"]
     assert c["timesteps"] == [100, 200]
     assert c["per_seed"] == [[0.5, 1.0], [0.25, 0.75]]
