@@ -605,8 +605,8 @@ def pool_curves(results: list[dict[str, Any]]) -> dict[str, Any]:
         steps = sorted(set.intersection(*(set(c["timesteps"]) for c in mine)))
         if not steps:
             continue
-        mat = np.array([[dict(zip(c["timesteps"], c["success"], strict=True))[t] for t in steps]
-                        for c in mine])
+        at = [dict(zip(c["timesteps"], c["success"], strict=True)) for c in mine]
+        mat = np.array([[run[t] for t in steps] for run in at])
         pt, lo, hi = _curve_estimates(mat)
         out[label] = {"timesteps": steps, "iqm": pt.tolist(), "lo": lo.tolist(),
                       "hi": hi.tolist(), "per_seed": mat.tolist()}

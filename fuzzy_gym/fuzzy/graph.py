@@ -18,8 +18,7 @@ Fuzzy edges (eq. 12) are computed per point from the surfaces with the
 
 from __future__ import annotations
 
-import dataclasses
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import networkx as nx
 import numpy as np
@@ -333,7 +332,7 @@ class _EdgeTests:
     def renumbered(self, first: int, shift: int) -> _EdgeTests:
         """These tests with the surfaces from ``first`` on numbered ``shift`` higher."""
         near_a, near_b = (np.where(k >= first, k + shift, k) for k in (self.near_a, self.near_b))
-        return dataclasses.replace(self, near_a=near_a, near_b=near_b)
+        return replace(self, near_a=near_a, near_b=near_b)
 
     def join(self, other: _EdgeTests) -> _EdgeTests:
         """These edges' tests, then ``other``'s."""

@@ -6,7 +6,7 @@ import shapely
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner
-from fuzzy_gym.fuzzy.graph import NearestSurface, sample_boundaries, voronoi_edges
+from fuzzy_gym.fuzzy.graph import NearestSurface, sample_boundaries, unique_points, voronoi_edges
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 
 
@@ -109,3 +109,17 @@ def test_voronoi_from_delaunay_is_shapely_voronoi(world, case):
     assert _same_edges(a, b, ends[inside, 0], ends[inside, 1])
     drop = np.arange(len(a)) != np.argmax(np.linalg.norm(b - a, axis=1))
     assert not _same_edges(a[drop], b[drop], ends[inside, 0], ends[inside, 1])  # the check can fail
+
+
+def test_unique_points_are_numpys_unique_rows():
+    """The crisp graph numbers its nodes with ``unique_points``: the rows, order and ids of
+    ``np.unique(axis=0)``, signed zeros and rounding included."""
+    rng = np.random.default_rng(0)
+    xy = np.round(rng.uniform(-2, 2, (500, 2)), 1)  # many repeats
+    xy[:20] = [[0.0, -0.0], [-0.0, 0.0]] * 10
+    xy[20:40] = xy[40:60] + 3e-8  # equal once rounded to 1e-7
+    points, ids = unique_points(xy, 7)
+    want, want_ids = np.unique(np.round(xy, 7), axis=0, return_inverse=True)
+    np.testing.assert_array_equal(points, want)
+    np.testing.assert_array_equal(ids, want_ids.ravel())
+    np.testing.assert_array_equal(points[ids], np.round(xy, 7))
