@@ -34,6 +34,7 @@ each) or, with ``backend="ray"``, as Ray tasks (``pip install fuzzy_gym[ray]``).
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 import warnings
@@ -47,6 +48,7 @@ import yaml
 from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in_pool
 from agents.suites import SUITE_DIR, SuiteError, load_suite
 from agents.train import ALGOS, CONFIG_DIR, ON_TOP, package_versions, train
+from fuzzy_gym.checks import is_real
 
 __all__ = [
     "compare", "rerender", "merge", "aggregate", "check_compare", "load_scenarios", "pool_curves",
@@ -180,7 +182,7 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
     on_top, warm_start = _mode_args(trial["mode"])
     res = train(
         trial["algo"], trial["env_id"], trial["out"],
-        on_top=on_top, warm_start=warm_start,
+        on_top=on_top, scale=trial["scale"], warm_start=warm_start,
         warm_start_steps=trial.get("warm_start_steps", 50_000),
         timesteps=trial["timesteps"], seed=trial["seed"],
         n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
@@ -284,6 +286,7 @@ def compare(
     reps: int = 2000,
     also: Sequence[str] = (),
     warm_start_steps: int = 50_000,
+    scale: float = 1.0,
     log=print,
 ) -> dict[str, Any]:
     """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
@@ -294,11 +297,14 @@ def compare(
     process) defaults to each config's ``n_envs``; ``max_steps`` caps training and evaluation
     episodes; ``also`` names more suites every model and baseline is evaluated on (maps it
     never trained on), each with its own table; ``warm_start_steps``: the demonstration
-    steps of mode ``bc``.
+    steps of mode ``bc``; ``scale``: the residual's scale in modes ``residual`` and ``observe``
+    (:class:`fuzzy_gym.wrappers.FuzzyActionWrapper`).
     """
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
                   algos=algos, modes=modes, backend=backend, max_steps=max_steps)
+    if not (is_real(scale) and math.isfinite(scale) and scale >= 0):
+        raise CompareError(f"scale: must be a finite number >= 0, got {scale!r}")
     scenarios = load_scenarios("suite", suite)
     suites = {suite: scenarios,
               **{name: load_scenarios("also", name) for name in also if name != suite}}
@@ -314,7 +320,7 @@ def compare(
         "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
         "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
         "eval_episodes": int(eval_episodes), "episodes": int(episodes), "max_steps": max_steps,
-        "warm_start_steps": int(warm_start_steps),
+        "warm_start_steps": int(warm_start_steps), "scale": float(scale),
         "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()},
     }
     trials = [{**common, **_trial(out, algo, mode, seed, hyperparams)}
@@ -338,7 +344,8 @@ def compare(
         "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
         "scenarios": tables[suite]["scenarios"], "timesteps": int(timesteps), "seeds": int(seeds),
         "episodes": int(episodes), "algos": list(algos), "modes": list(modes), "backend": backend,
-        "wall_s": train_wall, "max_steps": max_steps, "agents": tables[suite]["agents"],
+        "scale": float(scale), "wall_s": train_wall, "max_steps": max_steps,
+        "agents": tables[suite]["agents"],
         "also": {k: v for k, v in tables.items() if k != suite}, "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
         "versions": package_versions(),

@@ -54,7 +54,9 @@ class FuzzyPolicy(ScriptedPolicy):
     def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
         """``action`` under the residual wrapper's safety: the planner's progress kept
         (:func:`fuzzy_gym.control.keep_progress`), then what it adds toward the two nearest
-        surfaces limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`)."""
+        surfaces limited by the planner's contact band (:func:`fuzzy_gym.control.limit_inward`),
+        then its approach to them bounded by what the robot can brake from
+        (:func:`fuzzy_gym.control.limit_approach`)."""
         return self.follower.safe(planner_action, action)
 
     def act(self, observation=None) -> np.ndarray:

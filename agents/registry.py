@@ -196,10 +196,9 @@ class SB3Agent(ScriptedPolicy):
     between steps and cleared by :meth:`reset`. With ``on_top`` ``residual``
     (from the ``config.yml`` beside the zip) the action sent is
     ``clip(planner + scale * model_action, -1, 1)`` (under the wrapper's safety, its liveness
-    rule and contact band, when the config says ``on_top_safety``); with ``observe`` the
-    planner's action is appended to the observation: the same arithmetic as
-    :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`, so the harness can drive
-    the bare env.
+    rule, contact band and approach bound, when the config says ``on_top_safety``); with
+    ``observe`` the planner's action is appended to the observation: the same arithmetic as
+    :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`, so the harness can drive the bare env.
     """
 
     def __init__(self, env: Any, path: str, deterministic: bool = True):

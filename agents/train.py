@@ -157,7 +157,7 @@ def resolve_config(
     hyperparams: Mapping[str, Any] | None = None,
     scenario: Any = None,
     max_steps: int | None = None,
-    scale: float = 0.5,
+    scale: float = 1.0,
     eval_freq: int | None = None,
     eval_episodes: int = 5,
     env_kwargs: Mapping[str, Any] | None = None,
@@ -295,7 +295,7 @@ def _normalize(normalize: Any, algo: str) -> dict[str, Any] | None:
 # --- environments --------------------------------------------------------------------------
 
 
-def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 0.5,
+def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 1.0,
              safety: bool = True):
     """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top`` (with its
     ``safety`` for residuals), ``Monitor``."""

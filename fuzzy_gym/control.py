@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["velocity_to_action", "wrap_angle", "limit_inward", "keep_progress"]
+__all__ = ["velocity_to_action", "wrap_angle", "limit_inward", "keep_progress", "limit_approach",
+           "approach_speed"]
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -129,4 +130,46 @@ def keep_progress(planner_action: np.ndarray, action: np.ndarray, fraction: floa
         floor = np.float32(x * p_turn)
         if (p_turn > 0.0 and out[1] < floor) or (p_turn < 0.0 and out[1] > floor):
             out[1] = floor
+    return out
+
+
+def approach_speed(r: float, max_accel: float, dt: float) -> float:
+    """The fastest approach (m/s) to a surface ``r`` metres away that the safety allows: half
+    of what the robot can brake from within ``r`` (``sqrt(max_accel r)``, a stopping distance of
+    ``r / 2``), and at most half of the gap per step (``0.5 r / dt``, which the square root
+    exceeds within ``max_accel dt^2`` of the surface). 0 at contact."""
+    r = max(float(r), 0.0)
+    return min(float(np.sqrt(max_accel * r)), 0.5 * r / dt)
+
+
+def limit_approach(action: np.ndarray, heading: float, r: np.ndarray, alpha: np.ndarray,
+                   max_speed: float, max_turn_rate: float, max_accel: float,
+                   dt: float) -> np.ndarray:
+    """The combined command's own approach to the two nearest surfaces, bounded so that the
+    robot can always stop before contact.
+
+    :func:`limit_inward` bounds what a residual adds; the planner's unicycle tracking
+    (:func:`velocity_to_action`) drives along the heading, and a residual can turn that heading
+    into a wall: the planner's own forward command then closes the gap (the residuals trained
+    at ``scale=1`` touched walls so). Here the forward command (either sign) is lowered until
+    its motion into each surface ``j`` (``r`` its distance, ``alpha (k, 2)`` its outward normal),
+    at the step's heading and at the heading after the commanded turn, is at most
+    :func:`approach_speed` of ``r_j``. The env's speed follows the command within ``max_accel``
+    per second, and the bound keeps the robot within half its braking distance, so it slows in
+    time. The turn is untouched. Returns the normalised ``(2,)`` action.
+    """
+    out = np.array(action, dtype=np.float32).reshape(2)
+    forward = float(out[0])
+    if forward == 0.0:
+        return out
+    sign = 1.0 if forward > 0.0 else -1.0
+    headings = (heading, heading + float(out[1]) * max_turn_rate * dt)
+    limit = abs(forward) * max_speed
+    for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float),
+                            strict=True):
+        into = max(-sign * (np.cos(h) * ax + np.sin(h) * ay) for h in headings)
+        if into > 0.0:
+            limit = min(limit, approach_speed(rj, max_accel, dt) / into)
+    if limit < abs(forward) * max_speed:
+        out[0] = np.float32(sign * limit / max_speed)
     return out

@@ -16,17 +16,21 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Let an agent act on top of the fuzzy planner.
 
     ``mode="residual"``: the agent's action in ``Box(-1, 1, (2,))`` is scaled by
-    ``scale`` and added to the planner's action (eq. 17 through the unicycle
-    conversion), then clipped to ``[-1, 1]``. A zero action reproduces the
-    scripted ``agents.FuzzyPolicy`` exactly (both drive the env through
-    :class:`fuzzy_gym.follower.PlannerFollower`).
+    ``scale`` (default 1: the agent can move each command across its whole range) and added
+    to the planner's action (eq. 17 through the unicycle conversion), then clipped to
+    ``[-1, 1]``. A zero action reproduces the scripted ``agents.FuzzyPolicy`` exactly (both
+    drive the env through :class:`fuzzy_gym.follower.PlannerFollower`).
 
     ``safety=True`` (the default) keeps the combined command from driving into the two
     nearest surfaces within the planner's contact band (``0.25 * sigma``), the rule the planner
     applies to its own field: the part of the forward command the residual adds toward such a
     surface, and the part of the turn command it adds that turns the motion further into it,
-    are scaled down, all of them at contact (:func:`fuzzy_gym.control.limit_inward`). The
-    residual is otherwise untouched, and a zero residual still reproduces the policy exactly.
+    are scaled down, all of them at contact (:func:`fuzzy_gym.control.limit_inward`); and the
+    combined forward command's own approach to them is kept to a speed the robot can brake
+    from within half the gap (:func:`fuzzy_gym.control.limit_approach`: a residual that turns
+    the heading into a wall would otherwise let the planner's own tracking drive into it).
+    The residual is otherwise untouched, and a zero residual still reproduces the policy
+    exactly.
     Before that, liveness: the combined forward command keeps at least the planner's
     ``guide_floor`` share (0.2) of the planner's own, and where the planner turns in place
     (no forward command) the turn keeps that share of its turn, so a residual can slow the
@@ -40,7 +44,7 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     The planner's action is the one for the state the observation describes.
     """
 
-    def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 0.5,
+    def __init__(self, env: gym.Env, mode: str = "residual", scale: float = 1.0,
                  observe_planner: bool = False, safety: bool = True, knowledge: str = "full",
                  **planner_params):
         gym.utils.RecordConstructorArgs.__init__(self, mode=mode, scale=scale,

@@ -46,7 +46,7 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--env", default="FuzzyNav-v0", metavar="ID", help="a fuzzy_gym env id")
     p.add_argument("--on-top", default="none", metavar="MODE",
                    help="residual or observe: act on top of the fuzzy planner (default: none)")
-    p.add_argument("--scale", type=float, default=0.5, help="residual scale (default 0.5)")
+    p.add_argument("--scale", type=float, default=1.0, help="residual scale (default 1.0)")
     p.add_argument("--scenario", default=None, metavar="FILE", help="scenario file or bundled name")
     p.add_argument("--max-steps", type=int, default=None, metavar="N",
                    help="override the scenario's max_steps")
@@ -114,7 +114,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also", "warm_start_steps")}
+    "also", "warm_start_steps", "scale")}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -150,6 +150,8 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                    help="overrides, e.g. ppo.n_steps=256 sac.learning_starts=100")
     p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
                    help="demonstration env steps of the bc mode (default 50000)")
+    p.add_argument("--scale", type=float, default=1.0, metavar="S",
+                   help="the residual's scale in the residual and observe modes (default 1.0)")
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -169,7 +171,7 @@ def run_compare(args: argparse.Namespace) -> int:
             address=args.address,
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
-            also=_items(args.also), warm_start_steps=args.warm_start_steps,
+            also=_items(args.also), warm_start_steps=args.warm_start_steps, scale=args.scale,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None

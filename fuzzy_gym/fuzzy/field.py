@@ -72,7 +72,8 @@ def new_scratch(t: FieldTables) -> Scratch:
                    np.empty(m, np.int64), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
                    np.empty(m, np.bool_), np.empty(m, np.int64), np.empty(m, np.int64),
                    np.zeros(len(OUT_COLUMNS)),
-                   np.empty(g), np.empty(g), np.empty(g), np.zeros(len(t.surfaces.owner), np.int64),
+                   np.empty(g), np.empty(g), np.empty(g), np.empty(GUIDE_SURFACES, np.int64),
+                   np.empty(GUIDE_SURFACES, np.int64), np.zeros(len(t.surfaces.owner), np.int64),
                    np.zeros(1, np.int64))
 
 
@@ -205,7 +206,8 @@ def contact_band(sc: Scratch, n_top: int, vx: float, vy: float,
 
 
 @njit(cache=True)
-def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> tuple[float, float]:
+def point_field(surf, grid, sight, branches, prm, sc: Scratch, x: float,
+                y: float) -> tuple[float, float]:
     """Eq. 17 at one point, with the guide's floor (:mod:`fuzzy_gym.fuzzy.guide`), the contact
     band and the slow-down near the goal; the sums of eq. 17 (denominator, the weight of each
     rule family), the guide direction and the floor's lift are left in ``sc.acc``
@@ -229,7 +231,7 @@ def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> t
     shift_to_goal(sc, n_top, goal_surface, ngx, ngy, prm)  # Rule IV
     vx, vy = center_of_gravity_at(sc.acc)  # eq. 17
     if prm.guide_floor > 0.0:  # the crisp graph's cost to go leads on where the rules cancel
-        ux, uy, found = guide_target(sc, n_cand, n_top, surf, grid, branches, x, y, prm)
+        ux, uy, found = guide_target(sc, n_cand, n_top, surf, sight, branches, x, y, prm)
         if found:
             vx, vy, sc.acc[9] = progress_floor(vx, vy, ux, uy, prm.guide_floor)
             sc.acc[7], sc.acc[8] = ux, uy
@@ -243,9 +245,9 @@ def point_field(surf, grid, branches, prm, sc: Scratch, x: float, y: float) -> t
 def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, hi: int) -> None:
     sc = new_scratch(t)
     # the tables' parts read off the reference once per batch: each read increfs every array in them
-    surf, grid, branches, prm = t.surfaces, t.grid, t.branches, t.params
+    surf, grid, sight, branches, prm = t.surfaces, t.grid, t.sight, t.branches, t.params
     for i in range(lo, hi):
-        out[i, 0], out[i, 1] = point_field(surf, grid, branches, prm, sc, points[i, 0],
+        out[i, 0], out[i, 1] = point_field(surf, grid, sight, branches, prm, sc, points[i, 0],
                                            points[i, 1])
         out[i, 2:] = sc.acc[2:]
 

@@ -108,12 +108,12 @@ def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: 
     """Whether the sight line ``p-u`` keeps the robot radius, less ``slack``, from every obstacle:
     -1 if it does, else the first obstacle part found in its way.
 
-    Walks the cells of the surface grid the line crosses (Amanatides-Woo) and measures each
-    obstacle part listed there once (a lower bound first: the distance from the part's
-    centroid to the line less its extent). Exact: a part that comes within the robot radius
-    of a point of the line is listed in that point's cell (the grid lists, per cell, every
-    part within sigma plus the radius of one of its points, the ranked ones at least). The
-    arena walls need no test: both ends keep the radius from them, and they are straight.
+    Walks the cells of the sight grid (``grid``: per cell, the obstacle parts within the
+    robot radius of one of its points, :func:`fuzzy_gym.fuzzy.tables.sight_lists`) that the
+    line crosses (Amanatides-Woo) and measures each part listed there once (a lower bound
+    first: the distance from the part's centroid to the line less its extent). Exact: a part
+    that comes within the robot radius of a point of the line is listed in that point's cell.
+    The arena walls need no test: both ends keep the radius from them, and they are straight.
     """
     sc.sight[0] += 1
     query = sc.sight[0]
@@ -168,9 +168,43 @@ def _add(sc, n: int, x: float, y: float, ux: float, uy: float, cost: float) -> i
 
 
 @njit(cache=True)
-def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) -> int:
-    """Candidate guide points on the crisp segments listed for the point's cell and ``surface``,
-    each with ``|p - q| + C(q)``.
+def _key_position(br, x: float, y: float, surface: int) -> int:
+    """Where the branch index lists the point's cell and ``surface`` (-1: nothing listed)."""
+    if surface < 0:
+        return -1
+    i = min(max(int(math.floor((x - br.x0) / br.cell)), 0), br.nx - 1)
+    j = min(max(int(math.floor((y - br.y0) / br.cell)), 0), br.ny - 1)
+    cell = i * br.ny + j
+    lo, hi = br.cell_start[cell], br.cell_start[cell + 1]
+    key = cell * br.n_surfaces + surface
+    pos = lo
+    while pos < hi and br.keys[pos] < key:  # few keys per cell
+        pos += 1
+    return pos if pos < hi and br.keys[pos] == key else -1
+
+
+@njit(cache=True)
+def _listed_before(sc, br, searched: int, s: int, surface: int) -> bool:
+    """Whether segment ``s``, listed for ``surface``, was listed for one of the ``searched``
+    surfaces before it: the border its branch draws between ``surface`` and the surface on its
+    other side, when that one was searched (the same candidates again)."""
+    b = br.seg_branch[s]
+    other = br.left[b] if br.right[b] == surface else br.right[b]
+    for k in range(searched):
+        if sc.guide_surface[k] == other:
+            pos = sc.guide_key[k]
+            for e in range(br.key_start[pos], br.key_start[pos] + br.key_count[pos]):
+                if br.segs[e] == s:
+                    return True
+    return False
+
+
+@njit(cache=True)
+def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
+                reach: float) -> int:
+    """Candidate guide points on the crisp segments listed for the point's cell and ``surface``
+    (the key of ``sc.guide_key[searched]``), each with ``|p - q| + C(q)``; a segment listed
+    for one of the ``searched`` surfaces before is skipped (its candidates are listed).
 
     On a segment, ``C(q)`` is the cost of an end plus the length from ``q`` to it (the way
     through that end; a graph edge costs at least its length): toward that end ``|p - q| + C(q)``
@@ -180,21 +214,12 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) 
     one every ``STOP_SPACING`` metres, ``STOPS`` at most (when the far one is out of sight, a
     nearer one may not be). Appends to the ``n`` already listed; returns the new count.
     """
-    if surface < 0:
-        return n
-    i = min(max(int(math.floor((x - br.x0) / br.cell)), 0), br.nx - 1)
-    j = min(max(int(math.floor((y - br.y0) / br.cell)), 0), br.ny - 1)
-    cell = i * br.ny + j
-    lo, hi = br.cell_start[cell], br.cell_start[cell + 1]
-    key = cell * br.n_surfaces + surface
-    pos = lo
-    while pos < hi and br.keys[pos] < key:  # few keys per cell
-        pos += 1
-    if pos >= hi or br.keys[pos] != key:
-        return n
+    pos = sc.guide_key[searched]
     r2 = reach * reach
     for e in range(br.key_start[pos], br.key_start[pos] + br.key_count[pos]):
         s = br.segs[e]
+        if searched and _listed_before(sc, br, searched, s, surface):
+            continue
         a2 = br.len2[s]
         length = math.sqrt(a2)
         for toward_a in range(2):
@@ -223,7 +248,19 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, reach: float) 
 
 
 @njit(cache=True)
-def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float,
+def _search(sc, n: int, br, x: float, y: float, surface: int, searched: int,
+            reach: float) -> tuple[int, int]:
+    """:func:`_candidates` of ``surface`` after the ``searched`` ones; returns the new count of
+    candidates and of searched surfaces (one more, unless nothing is listed for it)."""
+    pos = _key_position(br, x, y, surface)
+    if pos < 0:
+        return n, searched
+    sc.guide_surface[searched], sc.guide_key[searched] = surface, pos
+    return _candidates(sc, n, br, x, y, surface, searched, reach), searched + 1
+
+
+@njit(cache=True)
+def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
     """The guide direction ``g`` at the point (module doc): toward the goal when it is within
     reach and in sight (no point of the graph costs less), else toward the candidate in sight
@@ -236,18 +273,18 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
     d_goal = math.sqrt(gx * gx + gy * gy)
     if d_goal <= 1e-9:
         return 0.0, 0.0, False
-    if d_goal <= prm.branch_reach and in_sight(grid, surf, sc, x, y, prm.goal_x, prm.goal_y,
+    if d_goal <= prm.branch_reach and in_sight(sight, surf, sc, x, y, prm.goal_x, prm.goal_y,
                                                prm.sight_slack) < 0:
         return gx / d_goal, gy / d_goal, True
     if n_top == 0:
         return 0.0, 0.0, False
     # the nearest surface's cell border, and those of the surfaces almost as near (Gr's gr_width:
     # across a ridge or a decomposition seam the nearest surface flips from point to point)
-    n = _candidates(sc, 0, br, x, y, sc.cand_id[sc.top[0]], prm.branch_reach)
+    n, listed = _search(sc, 0, br, x, y, sc.cand_id[sc.top[0]], 0, prm.branch_reach)
     s_top, searched = sc.cand_s[sc.top[0]], 1
     for c in range(n_cand):
         if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
-            n = _candidates(sc, n, br, x, y, sc.cand_id[c], prm.branch_reach)
+            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, prm.branch_reach)
             searched += 1
     hidden2 = max(surf.radius - prm.sight_slack, 0.0) ** 2
     for _ in range(min(n, MAX_SIGHT_TESTS)):
@@ -259,7 +296,7 @@ def guide_target(sc, n_cand: int, n_top: int, surf, grid, br, x: float, y: float
             break
         ux, uy = sc.guide_x[pick], sc.guide_y[pick]
         sc.guide_f[pick] = math.inf
-        blocker = in_sight(grid, surf, sc, x, y, ux, uy, prm.sight_slack)
+        blocker = in_sight(sight, surf, sc, x, y, ux, uy, prm.sight_slack)
         if blocker < 0:
             d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
             return (ux - x) / d, (uy - y) / d, True

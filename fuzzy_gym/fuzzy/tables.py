@@ -22,6 +22,7 @@ from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch", "field_tables",
+           "sight_lists",
            "SIGHT", "TOP", "RIVALS"]
 
 TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
@@ -135,7 +136,9 @@ class FieldTables(structref.StructRefProxy):
     A numba StructRef rather than a tuple: a call into the kernel then unboxes one pointer
     (under 1 us) instead of some forty arrays (about 7 us). Fields: ``surfaces``
     (:class:`~fuzzy_gym.fuzzy.surfaces.SurfaceArrays`), ``grid`` (:class:`SurfaceGrid`),
-    ``branches`` (:class:`BranchArrays`), ``params`` (:class:`FieldParams`),
+    ``sight`` (the same cells listing only the obstacle parts a sight line through the cell can
+    come within the robot radius of, :func:`sight_lists`), ``branches``
+    (:class:`BranchArrays`), ``params`` (:class:`FieldParams`),
     ``max_candidates`` (the longest candidate list of a grid cell) and ``max_entries``
     (room for Rule III's candidate edges of one point). Built by :func:`field_tables`;
     read in compiled code only.
@@ -143,12 +146,13 @@ class FieldTables(structref.StructRefProxy):
 
 
 structref.define_proxy(FieldTables, FieldTablesType,
-                       ["surfaces", "grid", "branches", "params", "max_candidates", "max_entries"])
+                       ["surfaces", "grid", "sight", "branches", "params", "max_candidates",
+                        "max_entries"])
 
 
 @njit(cache=True)
-def _new_field_tables(surfaces, grid, branches, params, max_candidates, max_entries):
-    return FieldTables(surfaces, grid, branches, params, max_candidates, max_entries)
+def _new_field_tables(surfaces, grid, sight, branches, params, max_candidates, max_entries):
+    return FieldTables(surfaces, grid, sight, branches, params, max_candidates, max_entries)
 
 
 @structref.register
@@ -182,6 +186,9 @@ class Scratch(structref.StructRefProxy):
         guide_f: np.ndarray  # (G,) the guide's candidate nodes: distance + cost to go
         guide_x: np.ndarray  # (G,)
         guide_y: np.ndarray
+        # (GUIDE_SURFACES,) int64: the surfaces whose cell borders the guide listed, and their keys
+        guide_surface: np.ndarray
+        guide_key: np.ndarray
         stamp: np.ndarray  # (K,) int64: the last sight test that looked at each surface
         sight: np.ndarray  # (1,) int64: sight tests so far
     """
@@ -190,7 +197,8 @@ class Scratch(structref.StructRefProxy):
 structref.define_proxy(Scratch, ScratchType,
                        ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed',
                         'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair',
-                        'best', 'acc', 'guide_f', 'guide_x', 'guide_y', 'stamp', 'sight'])
+                        'best', 'acc', 'guide_f', 'guide_x', 'guide_y', 'guide_surface',
+                        'guide_key', 'stamp', 'sight'])
 
 
 @njit(cache=True)
@@ -231,6 +239,31 @@ def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
     return new_start, new_items[:k]
 
 
+@njit(cache=True)
+def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
+                ny: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per cell, the listed obstacle parts that come within the robot radius of some point of
+    the cell: those whose distance from the cell's centre, less its half diagonal, is at most
+    the radius. A sight line (:func:`fuzzy_gym.fuzzy.guide.in_sight`) is blocked only by a part
+    within the radius of one of its points, which lies in a cell it crosses; the candidate
+    lists hold every part within sigma plus the radius of the cell, so these are a subset of
+    them, in the same order."""
+    h = cell * math.sqrt(0.5)
+    n_cells = len(start) - 1
+    new_start = np.zeros(n_cells + 1, np.int64)
+    new_items = np.empty(len(items), np.int64)
+    k = 0
+    for c in range(n_cells):
+        cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
+        for e in range(start[c], start[c + 1]):
+            s = items[e]
+            if surf.is_polygon[s] and surface_distance(surf, s, cx, cy)[0] - h <= 1e-9:
+                new_items[k] = s
+                k += 1
+        new_start[c + 1] = k
+    return new_start, new_items[:k]
+
+
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
                  next_branch: np.ndarray, params: FieldParams) -> FieldTables:
     """Pack the planner's construction products into :class:`FieldTables`.
@@ -251,6 +284,9 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
         counts = np.diff(start)
     surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell,
                                int(grid.shape[0]), int(grid.shape[1]), start, items)
+    sight_start, sight_items = sight_lists(surfaces.arrays, start, items, float(grid.origin[0]),
+                                           float(grid.origin[1]), grid.cell, int(grid.shape[1]))
+    sight_grid = surface_grid._replace(start=sight_start, items=sight_items)
     bi = branch_index
     if len(bi.a) >= 2**31:
         raise ValueError(f"crisp graph: {len(bi.a)} branch segments, more than the field's tables "
@@ -271,5 +307,5 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
     # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1
     # junction queries, then one hand-over edge per entry at most
     max_entries = 2 * TOP * max(per_key, 1) + 8
-    return _new_field_tables(surfaces.arrays, surface_grid, branches, params,
+    return _new_field_tables(surfaces.arrays, surface_grid, sight_grid, branches, params,
                              max(int(counts.max(initial=0)), 1), max_entries)

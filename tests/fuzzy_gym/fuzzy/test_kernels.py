@@ -141,3 +141,33 @@ def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
         must = (set(full[np.argsort(r, kind="stable")[:RIVALS]].tolist())
                 | set(full[r < sigma].tolist()))
         assert must <= kept
+
+
+def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
+    """A sight line is blocked only by a part within the robot radius of one of its points: at
+    any point, every obstacle part that close is in its cell's sight list, the arena walls never
+    are, and the lists are much shorter than the candidate lists they are cut from."""
+    from fuzzy_gym.fuzzy.tables import sight_lists
+
+    s = generate_scenario(3, n_obstacles=60)
+    p = FuzzyPlanner.from_scenario(s)
+    g = p._surface_grid
+    start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
+    items = g.table[g.table >= 0].astype(np.int64)
+    x0, y0 = float(g.origin[0]), float(g.origin[1])
+    s_start, s_items = sight_lists(p.surfaces.arrays, start, items, x0, y0, g.cell, g.shape[1])
+    assert len(s_items) < 0.5 * len(items)
+    polygon = np.asarray(p.surfaces.is_polygon)
+    assert polygon[s_items].all()
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(p.arena[:2], p.arena[2:], size=(3000, 2))
+    ij = np.minimum(np.floor((pts - [x0, y0]) / g.cell).astype(int), np.array(g.shape) - 1)
+    every = np.flatnonzero(polygon)
+    near = 0
+    for (x, y), (i, j) in zip(pts, ij, strict=True):
+        c = i * g.shape[1] + j
+        r, _ = p.surfaces.evaluate(np.tile([x, y], (len(every), 1)), every)
+        must = set(every[r <= 0.0].tolist())  # within the radius: r is the inflated distance
+        near += len(must)
+        assert must <= set(s_items[s_start[c]:s_start[c + 1]].tolist()), (x, y)
+    assert near > 100  # the points do come that close to obstacles

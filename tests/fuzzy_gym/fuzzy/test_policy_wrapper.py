@@ -412,3 +412,49 @@ def test_zero_residual_reproduces_the_policy_with_or_without_safety(safety):
         np.testing.assert_array_equal(wrapped.unwrapped.robot_pose, plain.unwrapped.robot_pose)
         if term or trunc:
             break
+
+
+def test_limit_approach_keeps_the_robot_within_half_its_braking_distance():
+    """A wall at x = 0 (outward normal +x), max_speed 1, max_accel 2, dt 0.1: the approach
+    speed at a gap r is min(sqrt(2 r), 5 r); driving away, or a turn, is untouched."""
+    from fuzzy_gym.control import approach_speed, limit_approach
+
+    wall = (np.array([[1.0, 0.0]]),)
+    dyn = (1.0, 2.0, 2.0, 0.1)  # max_speed, max_turn_rate, max_accel, dt
+    assert approach_speed(0.02, 2.0, 0.1) == pytest.approx(0.1)  # 5 r: half the gap per step
+    assert approach_speed(0.18, 2.0, 0.1) == pytest.approx(0.6)  # sqrt(2 r)
+    assert approach_speed(-0.01, 2.0, 0.1) == 0.0  # touching
+    head_on = limit_approach(np.array([1.0, 0.0]), np.pi, np.array([0.02]), *wall, *dyn)
+    assert head_on.tolist() == pytest.approx([0.1, 0.0])
+    # 60 degrees off the normal: the motion into the wall is half the forward speed
+    slanted = limit_approach(np.array([1.0, 0.0]), np.pi - np.pi / 3, np.array([0.18]), *wall,
+                             *dyn)
+    assert slanted[0] == 1.0  # 1.2 m/s allowed, more than the command
+    slanted = limit_approach(np.array([1.0, 0.0]), np.pi - np.pi / 3, np.array([0.02]), *wall,
+                             *dyn)
+    assert slanted[0] == pytest.approx(0.1 / 0.5)
+    # reversing into the wall behind (heading away from it) is bounded the same way
+    back = limit_approach(np.array([-1.0, 0.3]), 0.0, np.array([0.02]), *wall, *dyn)
+    assert back.tolist() == pytest.approx([-0.1, 0.3])
+    away = limit_approach(np.array([1.0, 0.0]), 0.0, np.array([0.0]), *wall, *dyn)
+    assert away.tolist() == [1.0, 0.0]
+    # the heading after the commanded turn counts: parallel now, 0.2 rad into it after the step
+    turning = limit_approach(np.array([1.0, 1.0]), np.pi / 2, np.array([0.02]), *wall, *dyn)
+    assert turning[0] == pytest.approx(0.1 / np.sin(0.2), rel=1e-5)
+
+
+@pytest.mark.parametrize(("name", "seed"), [("clutter_a", 0), ("clutter_a", 1), ("narrow_gap", 3)])
+def test_full_scale_residual_that_drives_flat_out_never_touches_a_surface(name, seed):
+    """Scale 1: a residual that asks for full forward speed at every step, with random turns,
+    on top of the planner. Without the approach bound (``limit_approach``) the planner's own
+    tracking, at the headings such a residual leaves, drives into walls (checked: clutter_a
+    seed 1 and narrow_gap seed 3 collide without it); with the safety on, none touches."""
+    rng = np.random.default_rng(seed)
+    env = FuzzyActionWrapper(gym.make("FuzzyNav-v0", scenario=name), scale=1.0)
+    env.reset(seed=seed)
+    for _ in range(300):
+        a = np.array([1.0, rng.uniform(-1.0, 1.0)], np.float32)
+        _, _, terminated, truncated, info = env.step(a)
+        assert not info["collision"], env.unwrapped.step_count
+        if terminated or truncated:
+            break
