@@ -17,7 +17,11 @@ from fuzzy_gym.control import keep_progress, limit_approach, limit_inward, veloc
 from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
 from fuzzy_gym.knowledge import MapKnowledge
 
-__all__ = ["PlannerFollower", "planner_for_env", "planner_params"]
+__all__ = ["PlannerFollower", "planner_for_env", "planner_params", "ADD_AT_MOST"]
+
+#: obstacles that appeared since the last step that :meth:`PlannerFollower.sync` adds one by one
+#: (``FuzzyPlanner.add_obstacle``); more than this at once and it rebuilds the planner
+ADD_AT_MOST = 2
 
 
 def planner_params(env: Any, **params) -> FuzzyParams:
@@ -69,12 +73,15 @@ class PlannerFollower:
 
     def sync(self) -> FuzzyPlanner:
         """The planner for the map known now: rebuilt on a new map, else extended by the
-        obstacles that appeared (``add_obstacle``)."""
+        obstacles that appeared (``add_obstacle``; rebuilt when more than
+        :data:`ADD_AT_MOST` appeared at once, as a seen-mode's first scan can: a rebuild costs
+        about two additions, ``fuzzy-gym bench planner``, and gives the same planner)."""
         u = self.env.unwrapped
         now = self.map.obstacles(u)
         n = len(self._built_from)
         extends = (self.planner is not None and u.scenario is self._scenario and len(now) >= n
-                   and all(a is b for a, b in zip(now, self._built_from, strict=False)))
+                   and all(a is b for a, b in zip(now, self._built_from, strict=False))
+                   and len(now) - n <= ADD_AT_MOST)
         if not extends:
             self.planner = planner_for_env(self.env, now, **self.params)
             self._scenario = u.scenario

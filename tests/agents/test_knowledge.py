@@ -125,3 +125,32 @@ def test_cli_knowledge_flag(tmp_path, capsys):
     assert main(["evaluate", "--scenario", "u_trap", "--agent", "fuzzy", "--knowledge",
                  "partial"]) == 2
     assert "--knowledge" in capsys.readouterr().err
+
+
+def test_follower_adds_a_few_obstacles_and_rebuilds_for_many():
+    """Up to ADD_AT_MOST obstacles that appear at once are added to the planner in place
+    (``add_obstacle``); more, and it is rebuilt; both give the planner of the map known now."""
+    from fuzzy_gym.follower import ADD_AT_MOST, PlannerFollower
+    from fuzzy_gym.knowledge import MapKnowledge
+
+    env = gym.make("FuzzyNav-v0", scenario="clutter_a")
+    env.reset(seed=0)
+    full = list(env.unwrapped.obstacles)
+    shown = {"n": 0}
+
+    class FirstN(MapKnowledge):  # a map known up to its first n obstacles
+        def obstacles(self, env):
+            return full[: shown["n"]]
+
+    follower = PlannerFollower(env, FirstN())
+    first = follower.sync()
+    for n in (ADD_AT_MOST, ADD_AT_MOST + ADD_AT_MOST + 1):
+        before = follower.planner
+        shown["n"] = n
+        planner = follower.sync()
+        assert (planner is before) == (n - len(before.obstacles) <= ADD_AT_MOST)
+        built = fuzzy_gym.FuzzyPlanner(full[:n], planner.arena, planner.goal,
+                                       planner.robot_radius, planner.params)
+        pts = np.random.default_rng(n).uniform(0.5, 19.5, (500, 2))
+        np.testing.assert_allclose(planner.velocity(pts), built.velocity(pts), atol=1e-9)
+    assert first is not follower.planner
