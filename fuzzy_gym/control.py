@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["velocity_to_action", "wrap_angle", "limit_inward", "keep_progress", "limit_approach",
-           "approach_speed"]
+           "approach_speed", "residual_safety"]
 
 
 def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
@@ -173,3 +173,32 @@ def limit_approach(action: np.ndarray, heading: float, r: np.ndarray, alpha: np.
     if limit < abs(forward) * max_speed:
         out[0] = np.float32(sign * limit / max_speed)
     return out
+
+
+def residual_safety(planner_action: np.ndarray, action: np.ndarray, heading: float, r: np.ndarray,
+                    alpha: np.ndarray, band: float, fraction: float, max_speed: float,
+                    max_turn_rate: float, max_accel: float, dt: float) -> np.ndarray:
+    """The residual wrapper's safety: the combined ``action`` after, in turn,
+
+    1. :func:`keep_progress` (liveness: ``fraction`` of the planner's progress kept);
+    2. :func:`limit_inward` (what it adds toward the two nearest surfaces, ``r`` and ``alpha``
+       as there, scaled down within ``band``; it moves each component only toward the
+       planner's, so the floor of 1 still holds);
+    3. :func:`limit_approach` (its own approach to them kept to what the robot can brake
+       from); this one wins over the floor, and where it holds the forward command below
+       ``fraction`` of the planner's, the turn keeps that share of the planner's turn, as where
+       the planner turns in place (1.), so a residual cannot hold the heading into a wall.
+
+    An ``action`` equal to ``planner_action`` is returned as it is after 1 and 2 (which leave
+    it unchanged): a zero residual is the planner's command bit for bit. Returns the
+    normalised ``(2,)`` action.
+    """
+    live = keep_progress(planner_action, action, fraction)
+    out = limit_inward(planner_action, live, heading, r, alpha, band)
+    if np.array_equal(np.asarray(action, dtype=np.float32), planner_action):
+        return out  # a zero residual: the planner's command as FuzzyPolicy sends it
+    bounded = limit_approach(out, heading, r, alpha, max_speed, max_turn_rate, max_accel, dt)
+    if bounded[0] != out[0] and bounded[0] < np.float32(fraction * planner_action[0]):
+        turn_only = np.array([0.0, planner_action[1]], dtype=np.float32)
+        bounded = keep_progress(turn_only, bounded, fraction)  # the turn is the progress left
+    return bounded

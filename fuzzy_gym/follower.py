@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from fuzzy_gym.control import keep_progress, limit_approach, limit_inward, velocity_to_action
+from fuzzy_gym.control import residual_safety, velocity_to_action
 from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
 from fuzzy_gym.knowledge import MapKnowledge
 
@@ -102,21 +102,15 @@ class PlannerFollower:
                                   u.max_turn_rate)
 
     def safe(self, planner_action: np.ndarray, action: np.ndarray) -> np.ndarray:
-        """``action`` kept to at least the planner's ``guide_floor`` share of the progress of
-        ``planner_action`` (liveness, :func:`fuzzy_gym.control.keep_progress`), then with what
-        it adds toward the two nearest surfaces limited by the planner's contact band
-        (:func:`fuzzy_gym.control.limit_inward`; it moves each component only toward the
-        planner's, so the floor still holds after it), then with its forward command's approach
-        to them kept to what the robot can brake from (:func:`fuzzy_gym.control.limit_approach`;
-        this one wins over the floor). An action equal to the planner's is returned as it is,
-        so a zero residual reproduces ``FuzzyPolicy`` exactly."""
+        """``action`` under the residual's safety at the robot's pose
+        (:func:`fuzzy_gym.control.residual_safety`: liveness, the contact band, the approach
+        bound) against the planner's two nearest surfaces there. An action equal to the
+        planner's is returned as it is, so a zero residual reproduces ``FuzzyPolicy``
+        exactly."""
         planner = self.sync()
         u = self.env.unwrapped
         pose = u.robot_pose
         r, alpha = planner.nearest_surfaces(pose[:2])
-        live = keep_progress(planner_action, action, planner.params.guide_floor)
-        out = limit_inward(planner_action, live, float(pose[2]), r, alpha, 0.25 * planner.sigma)
-        if np.array_equal(np.asarray(action, dtype=np.float32), planner_action):
-            return out  # a zero residual: the planner's command as FuzzyPolicy sends it
-        return limit_approach(out, float(pose[2]), r, alpha, u.max_speed, u.max_turn_rate,
-                              u.max_accel, u.dt)
+        return residual_safety(planner_action, action, float(pose[2]), r, alpha,
+                               0.25 * planner.sigma, planner.params.guide_floor, u.max_speed,
+                               u.max_turn_rate, u.max_accel, u.dt)

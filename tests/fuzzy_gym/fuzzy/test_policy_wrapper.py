@@ -458,3 +458,26 @@ def test_full_scale_residual_that_drives_flat_out_never_touches_a_surface(name, 
         assert not info["collision"], env.unwrapped.step_count
         if terminated or truncated:
             break
+
+
+def test_where_the_approach_bound_holds_the_forward_command_the_turn_keeps_its_share():
+    """5 mm from a wall at x = 0 (outward normal +x), heading straight into it, the planner's
+    command (forward 0.43, turning right). A residual that holds the heading at full speed:
+    head-on, the contact band leaves the turn alone (either turn takes the motion out), the
+    approach bound cuts the forward command below the liveness floor, and so the turn keeps
+    the floor's share of the planner's turn. Slanted, the band already keeps the turn away; a
+    zero residual is the planner's command; farther out the command is the residual's."""
+    from fuzzy_gym.control import residual_safety
+
+    p = np.array([0.43, -0.5], np.float32)
+    wall = (np.array([[1.0, 0.0]]), 0.25, 0.2, 1.0, 2.0, 2.0, 0.1)  # alpha, band, fraction, dyn
+    hold = np.array([1.0, 0.0], np.float32)
+    out = residual_safety(p, hold, np.pi, np.array([0.005]), *wall)
+    assert out[0] == pytest.approx(0.5 * 0.005 / 0.1, rel=1e-5)  # half the gap per step
+    assert out[0] < 0.2 * p[0]
+    assert out[1] == pytest.approx(0.2 * p[1], rel=1e-6)  # turning away, the floor's share
+    slanted = residual_safety(p, hold, 2 * np.pi / 3, np.array([0.005]), *wall)
+    assert slanted[1] == pytest.approx(p[1] + 0.02 * (0.0 - p[1]), rel=1e-5)  # the band: 2 %
+    assert residual_safety(p, p, np.pi, np.array([0.005]), *wall).tobytes() == p.tobytes()
+    far = residual_safety(p, np.array([1.0, 1.0], np.float32), np.pi, np.array([0.6]), *wall)
+    assert far.tolist() == [1.0, 1.0]  # outside the band and slow enough to stop: untouched
