@@ -68,8 +68,11 @@ def test_interval_estimates_print_no_deprecation_noise():
 def test_compare_end_to_end_local(tmp_path, suite):
     out = tmp_path / "cmp"
     payload = compare(str(suite), out, timesteps=256, seeds=2, episodes=1, workers=2,
-                      eval_freq=128, hyperparams=HP, reps=200, log=lambda *_: None)
+                      eval_freq=128, hyperparams=HP, reps=200, scale=0.7, log=lambda *_: None)
     labels = ["ppo", "ppo+residual", "sac", "sac+residual", "fuzzy", "apf", "oracle", "random"]
+    assert payload["scale"] == 0.7  # the residual's scale, recorded and given to training
+    config = yaml.safe_load((out / "runs" / "ppo+residual-s0" / "config.yml").read_text())
+    assert config["on_top"] == "residual" and config["on_top_scale"] == 0.7
     assert list(payload["agents"]) == labels
     assert payload["train_env"] == "FuzzyNav-v0" and payload["train_scenario"] == "small"
     for label in labels[:4]:
@@ -110,6 +113,8 @@ def test_compare_bad_input(tmp_path, suite, capsys):
         (["--timesteps", "8", "--backend", "slurm"], "--backend"),
         (["--timesteps", "8", "--n-envs", "0"], "--n-envs"),
         (["--timesteps", "8", "--workers", "-1"], "--workers"),
+        (["--timesteps", "8", "--scale", "-1"], "--scale: must be a finite number >= 0"),
+        (["--timesteps", "8", "--scale", "nan"], "--scale: must be a finite number >= 0"),
     ):
         assert main(base + extra) == 2
         assert needle in capsys.readouterr().err
