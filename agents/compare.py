@@ -297,14 +297,12 @@ def compare(
     process) defaults to each config's ``n_envs``; ``max_steps`` caps training and evaluation
     episodes; ``also`` names more suites every model and baseline is evaluated on (maps it
     never trained on), each with its own table; ``warm_start_steps``: the demonstration
-    steps of mode ``bc``; ``scale``: the residual's scale in modes ``residual`` and ``observe``
+    steps of mode ``bc``; ``scale``: the residual's scale in mode ``residual``
     (:class:`fuzzy_gym.wrappers.FuzzyActionWrapper`).
     """
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
-                  algos=algos, modes=modes, backend=backend, max_steps=max_steps)
-    if not (is_real(scale) and math.isfinite(scale) and scale >= 0):
-        raise CompareError(f"scale: must be a finite number >= 0, got {scale!r}")
+                  algos=algos, modes=modes, backend=backend, max_steps=max_steps, scale=scale)
     scenarios = load_scenarios("suite", suite)
     suites = {suite: scenarios,
               **{name: load_scenarios("also", name) for name in also if name != suite}}
@@ -363,9 +361,12 @@ def _trial(out: Path, algo: str, mode: str, seed: int,
             "out": str((out / "runs" / f"{label}-s{seed}").resolve())}
 
 
-def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, **counts) -> None:
+def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, scale=1.0,
+                  **counts) -> None:
     """The checks of :func:`compare`'s arguments (``counts``: the positive integers), before
     any work; :class:`CompareError` naming the parameter."""
+    if not (is_real(scale) and math.isfinite(scale) and scale >= 0):
+        raise CompareError(f"scale: must be a finite number >= 0, got {scale!r}")
     _check_counts(**counts, **({} if n_envs is None else {"n_envs": n_envs}),
                   **({} if max_steps is None else {"max_steps": max_steps}))
     if workers is not None and int(workers) < 1:
@@ -550,6 +551,9 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         if (pl["suite"] != first["suite"]
                 or set(pl.get("also", {})) != set(suites) - {first["suite"]}):
             raise CompareError(f"sources: {p} compares on other suites than {srcs[0]}")
+        if pl.get("scale", 0.5) != first.get("scale", 0.5):  # 0.5: before the scale was recorded
+            raise CompareError(f"sources: {p} trained its residuals at scale "
+                               f"{pl.get('scale', 0.5)}, {srcs[0]} at {first.get('scale', 0.5)}")
         if base and not baselines:
             base_eps, baselines = base, list(dict.fromkeys(e["agent"] for e in base))
         for r in trials:
@@ -575,6 +579,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         "seeds": max((pl["seeds"] for pl in payloads), default=0),
         "algos": list(dict.fromkeys(a for pl in payloads for a in pl["algos"])),
         "modes": list(dict.fromkeys(m for pl in payloads for m in pl["modes"])),
+        "scale": float(first.get("scale", 0.5)),
         "wall_s": float(sum(pl["wall_s"] for pl in payloads)),
         "agents": tables[first["suite"]]["agents"],
         "also": {k: v for k, v in tables.items() if k != first["suite"]},

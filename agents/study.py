@@ -58,12 +58,14 @@ def study(
     max_steps: int | None = None,
     reps: int = 2000,
     warm_start_steps: int = 50_000,
+    scale: float = 1.0,
     log=print,
 ) -> dict[str, Any]:
     """Run the study's missing parts, merge them all into ``out``; returns the merged
     aggregates (``out/results.json``). ``sac_timesteps=None`` gives SAC ``timesteps`` too.
     ``max_steps`` caps every episode (a quick run); ``eval_episodes`` per learning-curve point;
-    ``warm_start_steps``: the planner's demonstration steps for ``ppo+bc``."""
+    ``warm_start_steps``: the planner's demonstration steps for ``ppo+bc``; ``scale``: the
+    residual's (a part done before at another scale is refused, not merged)."""
     for p in parts:
         if p not in PARTS:
             raise CompareError(f"parts: unknown part {p!r} (valid: {', '.join(PARTS)})")
@@ -74,7 +76,7 @@ def study(
     budget_field = {"ppo": "timesteps", "sac": "timesteps" if sac_timesteps is None
                     else "sac_timesteps"}
     asked = {"suite": suite, "also": [a for a in dict.fromkeys(also) if a != suite],
-             "seeds": seeds, "max_steps": max_steps}
+             "seeds": seeds, "max_steps": max_steps, "scale": scale}
     todo = [p for p in PARTS if p in parts and not (out / p / "results.json").is_file()]
     for part in PARTS:  # every check before the first trial starts
         algo, modes = PARTS[part]
@@ -83,7 +85,7 @@ def study(
                 check_compare(timesteps=budgets[part], seeds=seeds, episodes=1, reps=reps,
                               warm_start_steps=warm_start_steps, n_envs=None, workers=workers,
                               algos=[algo], modes=list(modes), backend=backend,
-                              max_steps=max_steps)
+                              max_steps=max_steps, scale=scale)
             except CompareError as exc:
                 if str(exc).startswith("timesteps:"):  # this part's budget has its own name
                     raise CompareError(budget_field[part] + str(exc)[len("timesteps"):]) from None
@@ -98,7 +100,7 @@ def study(
         compare(suite, out / part, budgets[part], seeds=seeds, algos=[algo], modes=list(modes),
                 workers=workers, backend=backend, address=address, max_steps=max_steps,
                 eval_episodes=eval_episodes, reps=reps, also=also,
-                warm_start_steps=warm_start_steps,
+                warm_start_steps=warm_start_steps, scale=scale,
                 baselines=BASELINES if part == first else (), log=log)
     for part in parts:
         if part not in todo:
@@ -117,7 +119,8 @@ def _check_resumable(where: Path, asked: dict[str, Any]) -> None:
                            "run the part again") from None
     had = {"suite": done.get("suite"), "also": list(done.get("also", {})),
            "seeds": done.get("seeds"), "max_steps": done.get("max_steps"),
-           "timesteps": done.get("timesteps"), "sac_timesteps": done.get("timesteps")}
+           "timesteps": done.get("timesteps"), "sac_timesteps": done.get("timesteps"),
+           "scale": done.get("scale", 0.5)}  # 0.5: before the scale was recorded
     for field, value in asked.items():
         if had[field] != value:
             raise CompareError(f"{field}: {where} was run with {had[field]!r}, not {value!r} "

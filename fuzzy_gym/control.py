@@ -143,27 +143,35 @@ def approach_speed(r: float, max_accel: float, dt: float) -> float:
 
 
 def limit_approach(action: np.ndarray, heading: float, r: np.ndarray, alpha: np.ndarray,
-                   max_speed: float, max_turn_rate: float, max_accel: float,
-                   dt: float) -> np.ndarray:
+                   max_speed: float, max_turn_rate: float, max_accel: float, dt: float,
+                   turn_rate: float | None = None,
+                   max_angular_accel: float = np.inf) -> np.ndarray:
     """The combined command's own approach to the two nearest surfaces, bounded so that the
-    robot can always stop before contact.
+    robot can stop before contact.
 
     :func:`limit_inward` bounds what a residual adds; the planner's unicycle tracking
     (:func:`velocity_to_action`) drives along the heading, and a residual can turn that heading
     into a wall: the planner's own forward command then closes the gap (the residuals trained
     at ``scale=1`` touched walls so). Here the forward command (either sign) is lowered until
     its motion into each surface ``j`` (``r`` its distance, ``alpha (k, 2)`` its outward normal),
-    at the step's heading and at the heading after the commanded turn, is at most
-    :func:`approach_speed` of ``r_j``. The env's speed follows the command within ``max_accel``
-    per second, and the bound keeps the robot within half its braking distance, so it slows in
-    time. The turn is untouched. Returns the normalised ``(2,)`` action.
+    at the step's heading and at the heading the step ends on, is at most
+    :func:`approach_speed` of ``r_j``. The step's turn rate is the one the env will reach:
+    the current ``turn_rate`` moved toward the commanded one by at most ``max_angular_accel *
+    dt`` (the commanded one when ``turn_rate`` is None). This bounds the command: the env's
+    speed follows it within ``max_accel`` per second, and the bound leaves the robot within
+    half its braking distance, the margin for that lag. The turn is untouched. Returns the
+    normalised ``(2,)`` action.
     """
     out = np.array(action, dtype=np.float32).reshape(2)
     forward = float(out[0])
     if forward == 0.0:
         return out
     sign = 1.0 if forward > 0.0 else -1.0
-    headings = (heading, heading + float(out[1]) * max_turn_rate * dt)
+    w = float(out[1]) * max_turn_rate
+    if turn_rate is not None:
+        dw = max_angular_accel * dt
+        w = min(max(w, turn_rate - dw), turn_rate + dw)
+    headings = (heading, heading + w * dt)
     limit = abs(forward) * max_speed
     for rj, (ax, ay) in zip(np.asarray(r, dtype=float), np.asarray(alpha, dtype=float),
                             strict=True):
@@ -177,7 +185,9 @@ def limit_approach(action: np.ndarray, heading: float, r: np.ndarray, alpha: np.
 
 def residual_safety(planner_action: np.ndarray, action: np.ndarray, heading: float, r: np.ndarray,
                     alpha: np.ndarray, band: float, fraction: float, max_speed: float,
-                    max_turn_rate: float, max_accel: float, dt: float) -> np.ndarray:
+                    max_turn_rate: float, max_accel: float, dt: float,
+                    turn_rate: float | None = None,
+                    max_angular_accel: float = np.inf) -> np.ndarray:
     """The residual wrapper's safety: the combined ``action`` after, in turn,
 
     1. :func:`keep_progress` (liveness: ``fraction`` of the planner's progress kept);
@@ -185,20 +195,26 @@ def residual_safety(planner_action: np.ndarray, action: np.ndarray, heading: flo
        as there, scaled down within ``band``; it moves each component only toward the
        planner's, so the floor of 1 still holds);
     3. :func:`limit_approach` (its own approach to them kept to what the robot can brake
-       from); this one wins over the floor, and where it holds the forward command below
-       ``fraction`` of the planner's, the turn keeps that share of the planner's turn, as where
-       the planner turns in place (1.), so a residual cannot hold the heading into a wall.
+       from; ``turn_rate`` and ``max_angular_accel`` as there); this one wins over the floor,
+       and where it holds the forward command below ``fraction`` of the planner's, the turn
+       keeps that share of the planner's turn, as where the planner turns in place (1.), so a
+       residual cannot hold the heading into a wall (the bound is applied again for the new
+       turn: it only lowers the forward command).
 
     An ``action`` equal to ``planner_action`` is returned as it is after 1 and 2 (which leave
-    it unchanged): a zero residual is the planner's command bit for bit. Returns the
-    normalised ``(2,)`` action.
+    it unchanged): a zero residual is the planner's command bit for bit, and the approach
+    bound is not applied to it (the planner's own tracking is not bounded, so the command is
+    not continuous at a zero residual where the planner's command exceeds the bound).
+    Returns the normalised ``(2,)`` action.
     """
     live = keep_progress(planner_action, action, fraction)
     out = limit_inward(planner_action, live, heading, r, alpha, band)
     if np.array_equal(np.asarray(action, dtype=np.float32), planner_action):
         return out  # a zero residual: the planner's command as FuzzyPolicy sends it
-    bounded = limit_approach(out, heading, r, alpha, max_speed, max_turn_rate, max_accel, dt)
+    dyn = (max_speed, max_turn_rate, max_accel, dt, turn_rate, max_angular_accel)
+    bounded = limit_approach(out, heading, r, alpha, *dyn)
     if bounded[0] != out[0] and bounded[0] < np.float32(fraction * planner_action[0]):
         turn_only = np.array([0.0, planner_action[1]], dtype=np.float32)
         bounded = keep_progress(turn_only, bounded, fraction)  # the turn is the progress left
+        bounded = limit_approach(bounded, heading, r, alpha, *dyn)  # for the new turn
     return bounded

@@ -113,4 +113,5 @@ class PlannerFollower:
         r, alpha = planner.nearest_surfaces(pose[:2])
         return residual_safety(planner_action, action, float(pose[2]), r, alpha,
                                0.25 * planner.sigma, planner.params.guide_floor, u.max_speed,
-                               u.max_turn_rate, u.max_accel, u.dt)
+                               u.max_turn_rate, u.max_accel, u.dt, float(u.robot_velocity[1]),
+                               u.max_angular_accel)

@@ -16,7 +16,7 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Let an agent act on top of the fuzzy planner.
 
     ``mode="residual"``: the agent's action in ``Box(-1, 1, (2,))`` is scaled by
-    ``scale`` (default 1: the agent can move each command across its whole range) and added
+    ``scale`` (default 1: the agent can move each command by up to 1, half its range) and added
     to the planner's action (eq. 17 through the unicycle conversion), then clipped to
     ``[-1, 1]``. A zero action reproduces the scripted ``agents.FuzzyPolicy`` exactly (both
     drive the env through :class:`fuzzy_gym.follower.PlannerFollower`).

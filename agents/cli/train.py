@@ -151,7 +151,7 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
                    help="demonstration env steps of the bc mode (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
-                   help="the residual's scale in the residual and observe modes (default 1.0)")
+                   help="the residual's scale in the residual mode (default 1.0)")
 
 
 def run_compare(args: argparse.Namespace) -> int:
@@ -184,7 +184,7 @@ def run_compare(args: argparse.Namespace) -> int:
 #: the parameters of :func:`agents.study.study` that ``fuzzy-gym study`` sets, and their options
 STUDY_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend",
-    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps")}
+    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps", "scale")}
 
 
 def add_study_arguments(p: argparse.ArgumentParser) -> None:
@@ -211,6 +211,8 @@ def add_study_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reps", type=int, default=2000, metavar="R", help="bootstrap resamples")
     p.add_argument("--warm-start-steps", type=int, default=50_000, metavar="N",
                    help="demonstration env steps of ppo+bc (default 50000)")
+    p.add_argument("--scale", type=float, default=1.0, metavar="S",
+                   help="the residuals' scale (default 1.0)")
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -220,7 +222,8 @@ def run_study(args: argparse.Namespace) -> int:
               seeds=args.seeds, suite=args.suite, also=_items(args.also), parts=_items(args.parts),
               workers=args.workers,
               backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
-              max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps)
+              max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps,
+              scale=args.scale)
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), STUDY_OPTIONS)) from None
     return 0

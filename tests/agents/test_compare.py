@@ -231,6 +231,12 @@ def test_merge_pools_sources_and_refuses_a_seed_twice(tmp_path, suite):
         merge([tmp_path / "a", tmp_path / "a"], tmp_path / "m2", log=lambda *_: None)
     with pytest.raises(CompareError, match="sources: cannot read"):
         merge([tmp_path / "nope"], tmp_path / "m3", log=lambda *_: None)
+    assert merged["scale"] == 1.0
+    # residuals trained at another scale are not pooled with these
+    results = json.loads((tmp_path / "b" / "results.json").read_text())
+    (tmp_path / "b" / "results.json").write_text(json.dumps({**results, "scale": 0.5}))
+    with pytest.raises(CompareError, match="trained its residuals at scale 0.5"):
+        merge([tmp_path / "a", tmp_path / "b"], tmp_path / "m4", log=lambda *_: None)
 
 
 def test_merge_reads_only_the_trials_a_run_lists(tmp_path, suite):

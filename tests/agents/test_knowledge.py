@@ -145,10 +145,11 @@ def test_follower_adds_a_few_obstacles_and_rebuilds_for_many():
     follower = PlannerFollower(env, FirstN())
     first = follower.sync()
     for n in (ADD_AT_MOST, ADD_AT_MOST + ADD_AT_MOST + 1):
-        before = follower.planner
+        before, had = follower.planner, len(follower.planner.obstacles)
         shown["n"] = n
         planner = follower.sync()
-        assert (planner is before) == (n - len(before.obstacles) <= ADD_AT_MOST)
+        assert (planner is before) == (n - had <= ADD_AT_MOST)
+        assert follower.in_step() and len(planner.obstacles) == n
         built = fuzzy_gym.FuzzyPlanner(full[:n], planner.arena, planner.goal,
                                        planner.robot_radius, planner.params)
         pts = np.random.default_rng(n).uniform(0.5, 19.5, (500, 2))

@@ -82,6 +82,8 @@ def test_study_bad_input(tmp_path, capsys):
     assert main(["study", "--out", str(tmp_path / "o"), "--warm-start-steps", "0", "--parts",
                  "ppo"]) == 2
     assert "--warm-start-steps: must be positive" in capsys.readouterr().err
+    assert main(["study", "--out", str(tmp_path / "o"), "--scale", "-1"]) == 2
+    assert "--scale: must be a finite number >= 0" in capsys.readouterr().err
     assert main(["train", "--algo", "ppo", "--out", str(tmp_path / "t"), "--warm-start",
                  "dagger"]) == 2
     assert "--warm-start: expected one of none, bc" in capsys.readouterr().err
@@ -104,11 +106,17 @@ def test_study_refuses_to_resume_a_part_run_with_other_settings(tmp_path, suites
     part = tmp_path / "s" / "ppo"
     part.mkdir(parents=True)
     (part / "results.json").write_text(json.dumps(
-        {"suite": suites[0], "also": {}, "seeds": 5, "max_steps": None, "timesteps": 200000}))
+        {"suite": suites[0], "also": {}, "seeds": 5, "max_steps": None, "timesteps": 200000,
+         "scale": 1.0}))
     with pytest.raises(CompareError, match=r"^timesteps: .* was run with 200000, not 1000"):
         study(tmp_path / "s", timesteps=1000, seeds=5, suite=suites[0], also=(), parts=["ppo"])
     with pytest.raises(CompareError, match=r"^seeds: .* was run with 5, not 2"):
         study(tmp_path / "s", timesteps=200000, seeds=2, suite=suites[0], also=(), parts=["ppo"])
+    # a part recorded before the residual's scale was (at 0.5 then) is not merged with 1.0
+    (part / "results.json").write_text(json.dumps(
+        {"suite": suites[0], "also": {}, "seeds": 5, "max_steps": None, "timesteps": 200000}))
+    with pytest.raises(CompareError, match=r"^scale: .* was run with 0.5, not 1.0"):
+        study(tmp_path / "s", timesteps=200000, seeds=5, suite=suites[0], also=(), parts=["ppo"])
     (part / "results.json").write_text('{"suite": "trunc')
     with pytest.raises(CompareError, match=r"^out: .*unreadable"):
         study(tmp_path / "s", seeds=5, suite=suites[0], also=(), parts=["ppo"])

@@ -147,7 +147,7 @@ def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
     """A sight line is blocked only by a part within the robot radius of one of its points: at
     any point, every obstacle part that close is in its cell's sight list, the arena walls never
     are, and the lists are much shorter than the candidate lists they are cut from."""
-    from fuzzy_gym.fuzzy.tables import sight_lists
+    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates, sight_lists
 
     s = generate_scenario(3, n_obstacles=60)
     p = FuzzyPlanner.from_scenario(s)
@@ -155,6 +155,9 @@ def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
     start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
     items = g.table[g.table >= 0].astype(np.int64)
     x0, y0 = float(g.origin[0]), float(g.origin[1])
+    # cut from the pruned candidate lists, as the field's tables are
+    start, items = prune_candidates(p.surfaces.arrays, start, items, x0, y0, g.cell, g.shape[1],
+                                    RIVALS, p.params.sigma + p.robot_radius)
     s_start, s_items = sight_lists(p.surfaces.arrays, start, items, x0, y0, g.cell, g.shape[1])
     assert len(s_items) < 0.5 * len(items)
     polygon = np.asarray(p.surfaces.is_polygon)

@@ -481,3 +481,27 @@ def test_where_the_approach_bound_holds_the_forward_command_the_turn_keeps_its_s
     assert residual_safety(p, p, np.pi, np.array([0.005]), *wall).tobytes() == p.tobytes()
     far = residual_safety(p, np.array([1.0, 1.0], np.float32), np.pi, np.array([0.6]), *wall)
     assert far.tolist() == [1.0, 1.0]  # outside the band and slow enough to stop: untouched
+
+
+def test_the_approach_bound_holds_for_the_turn_the_step_will_have():
+    """The heading the step ends on is the env's: the turn rate moves toward the command by
+    at most max_angular_accel * dt. Turning left at 2 rad/s along a wall at x = 0 (outward normal
+    +x), a command to turn right still turns left at 1.2 rad/s this step, into the wall; and
+    where the liveness turn floor changes the turn, the bound holds for the new one."""
+    from fuzzy_gym.control import approach_speed, limit_approach, residual_safety
+
+    wall, r = np.array([[1.0, 0.0]]), np.array([0.02])
+    dyn = (1.0, 2.0, 2.0, 0.1)  # max_speed, max_turn_rate, max_accel, dt
+    cmd = np.array([1.0, -1.0], np.float32)
+    assert limit_approach(cmd, np.pi / 2, r, wall, *dyn)[0] == 1.0  # as commanded: away
+    lagged = limit_approach(cmd, np.pi / 2, r, wall, *dyn, turn_rate=2.0, max_angular_accel=8.0)
+    assert lagged[0] == pytest.approx(approach_speed(0.02, 2.0, 0.1) / np.sin(0.12), rel=1e-5)
+    # the planner turns left (toward the wall, its reference lies there), the residual right:
+    # the turn floor gives back 0.2 of the planner's turn, and the forward command is bounded
+    # for that turn
+    p, h, tiny = np.array([0.43, 0.5], np.float32), np.pi / 2 + 0.01, np.array([1e-4])
+    out = residual_safety(p, cmd, h, tiny, wall, 0.25, 0.2, *dyn)
+    assert out[1] == pytest.approx(0.1, rel=1e-6)
+    end = h + out[1] * 2.0 * 0.1
+    into = max(-np.cos(a) for a in (h, end))
+    assert out[0] * into <= approach_speed(1e-4, 2.0, 0.1) * (1 + 1e-5)
