@@ -306,21 +306,14 @@ def compare(
     scenarios = load_scenarios("suite", suite)
     suites = {suite: scenarios,
               **{name: load_scenarios("also", name) for name in also if name != suite}}
-    env_id, env_kwargs = _training_env(suite, scenarios)
-    train_max_steps = max_steps
-    if env_id == "FuzzyNav-Random-v0" and max_steps is not None:
-        env_kwargs["map_kwargs"]["max_steps"] = int(max_steps)
-        train_max_steps = None
+    common = _trial_settings(
+        suite, suites, timesteps=int(timesteps), n_envs=None if n_envs is None else int(n_envs),
+        eval_freq=eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
+        eval_episodes=int(eval_episodes), episodes=int(episodes), max_steps=max_steps,
+        warm_start_steps=int(warm_start_steps), scale=float(scale))
+    env_id = common["env_id"]
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    common = {
-        "env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
-        "timesteps": int(timesteps), "n_envs": None if n_envs is None else int(n_envs),
-        "eval_freq": eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
-        "eval_episodes": int(eval_episodes), "episodes": int(episodes), "max_steps": max_steps,
-        "warm_start_steps": int(warm_start_steps), "scale": float(scale),
-        "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()},
-    }
     trials = [{**common, **_trial(out, algo, mode, seed, hyperparams)}
               for algo in algos for mode in modes for seed in range(int(seeds))]
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
@@ -349,6 +342,19 @@ def compare(
         "versions": package_versions(),
     }
     return _write_results(out, payload, log)
+
+
+def _trial_settings(suite: str, suites: Mapping[str, list[Any]], **settings) -> dict[str, Any]:
+    """What every trial of a comparison shares: the training env for ``suite`` (its scenarios
+    ``suites[suite]``), the ``settings``, and every suite's scenarios as dicts. ``max_steps``
+    caps the random maps' episodes through the env's map keywords, or the training episodes."""
+    env_id, env_kwargs = _training_env(suite, suites[suite])
+    train_max_steps = settings["max_steps"]
+    if env_id == "FuzzyNav-Random-v0" and train_max_steps is not None:
+        env_kwargs["map_kwargs"]["max_steps"] = int(train_max_steps)
+        train_max_steps = None
+    return {"env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
+            **settings, "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()}}
 
 
 def _trial(out: Path, algo: str, mode: str, seed: int,
