@@ -7,7 +7,9 @@ Cases (all maps from :func:`fuzzy_gym.generate_scenario` with seed ``seed``):
 - ``planner.velocity``: one point (median of ``calls`` calls) and 10,000
   points in one call, 30 obstacles;
 - cost per point at the density of 30 obstacles in 20 x 20 m, from 10 to
-  ``max_obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m);
+  ``max_obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m), with the guide's floor
+  and without it (``guide_floor=0``), beside the map's largest clearance (it sets how far
+  the crisp edges a point may face lie, so how long the lists each point reads are);
 - :class:`agents.fuzzy_policy.FuzzyPolicy` plus ``env.step`` on
   ``gym.make("FuzzyNav-v0")`` (resets inside the timed loop count).
 
@@ -293,7 +295,7 @@ def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) ->
     log(f"fixed density ({DENSITY_N} obstacles per {DENSITY_SIDE:g}x{DENSITY_SIDE:g} m), "
         f"velocity on 2,000 free points in one call, single-point median of 200 calls")
     log(f"{'obstacles':>9s} {'arena m':>8s} {'generate s':>10s} {'build s':>8s} "
-        f"{'us/point':>9s} {'1-pt us':>8s}")
+        f"{'us/point':>9s} {'1-pt us':>8s} {'rules us/point':>14s} {'clearance m':>11s}")
     sweep = []
     for n in [n for n in SWEEP if n <= max_obstacles]:
         row = _density_row(n, seed, repeat)
@@ -302,7 +304,8 @@ def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) ->
             log(f"{n:9d} {row['arena_side_m']:8.1f} generation failed: {row['error']}")
             break
         log(f"{n:9d} {row['arena_side_m']:8.1f} {row['generate_s']:10.2f} {row['build_s']:8.2f} "
-            f"{row['us_per_point_batch']:9.1f} {row['one_point_us_median']:8.0f}")
+            f"{row['us_per_point_batch']:9.1f} {row['one_point_us_median']:8.0f} "
+            f"{row['rules_us_per_point_batch']:14.1f} {row['largest_clearance_m']:11.2f}")
     log("")
     return sweep
 
@@ -327,9 +330,14 @@ def _density_row(n: int, seed: int, repeat: int) -> dict[str, Any]:
         t1 = time.perf_counter_ns()
         p.velocity(x)
         ones.append(time.perf_counter_ns() - t1)
+    rules = FuzzyPlanner.from_scenario(sc, guide_floor=0.0)
+    rules.velocity(q[:10])
+    med_rules, _ = _time(lambda p=rules, q=q: p.velocity(q), repeat)
     return {"obstacles": n, "arena_side_m": side, "generate_s": gen_s, "build_s": build_s,
             "us_per_point_batch": 1e6 * med / len(q),
             "one_point_us_median": statistics.median(ones) / 1e3,
+            "rules_us_per_point_batch": 1e6 * med_rules / len(q),
+            "largest_clearance_m": float(p.crisp.max_clearance),
             "surfaces": len(p.surfaces), "branches": len(p.crisp.branch_geoms)}
 
 

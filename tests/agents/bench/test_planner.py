@@ -32,7 +32,11 @@ def test_bench_planner_writes_json(tmp_path, capsys):
     data = json.loads(path.read_text())
     assert [r["obstacles"] for r in data["construction"]] == [10, 30, 50]
     assert [r["obstacles"] for r in data["fixed_density"]] == [10]
-    assert np.isclose(data["fixed_density"][0]["arena_side_m"], 20 * np.sqrt(10 / 30))
+    row = data["fixed_density"][0]
+    assert np.isclose(row["arena_side_m"], 20 * np.sqrt(10 / 30))
+    # the largest free disc of a map fits in its arena
+    assert 0 < row["largest_clearance_m"] < row["arena_side_m"] / 2
+    assert row["rules_us_per_point_batch"] > 0
     assert data["add_obstacle"]["add_ms"] > 0 and data["velocity"]["points_10000_ms"] > 0
     assert data["velocity"]["calls"] == data["velocity_rules_only"]["calls"] == 5
     assert data["policy_env"]["steps"] == 20 and data["seed"] == 0
