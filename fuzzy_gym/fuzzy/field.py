@@ -37,7 +37,13 @@ from numba import njit, prange
 
 from fuzzy_gym.fuzzy.control_law import center_of_gravity_at
 from fuzzy_gym.fuzzy.graph import gr_at
-from fuzzy_gym.fuzzy.guide import GUIDE_SURFACES, STOPS, guide_target, progress_floor
+from fuzzy_gym.fuzzy.guide import (
+    GUIDE_SURFACES,
+    MAX_SIGHT_TESTS,
+    STOPS,
+    guide_target,
+    progress_floor,
+)
 from fuzzy_gym.fuzzy.membership import generalized_surface_at
 from fuzzy_gym.fuzzy.rules import (
     attract_to_goal,
@@ -73,7 +79,9 @@ def new_scratch(t: FieldTables) -> Scratch:
                    np.empty(m, np.bool_), np.empty(m, np.int64), np.empty(m, np.int64),
                    np.zeros(len(OUT_COLUMNS)),
                    np.empty(g), np.empty(g), np.empty(g), np.empty(GUIDE_SURFACES, np.int64),
-                   np.empty(GUIDE_SURFACES, np.int64), np.zeros(len(t.surfaces.owner), np.int64),
+                   np.empty(GUIDE_SURFACES, np.int64), np.empty(g, np.int64), np.empty(g),
+                   np.empty(g), np.empty(MAX_SIGHT_TESTS, np.int64),
+                   np.zeros(len(t.surfaces.owner), np.int64),
                    np.zeros(1, np.int64))
 
 

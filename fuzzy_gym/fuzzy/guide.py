@@ -159,11 +159,48 @@ def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: 
 
 
 @njit(cache=True, inline="always")
-def _add(sc, n: int, x: float, y: float, ux: float, uy: float, cost: float) -> int:
+def _add(sc, n: int, x: float, y: float, ux: float, uy: float, cost: float, end: int) -> int:
+    """Append candidate ``u`` with ``|p - u| + cost``; ``end`` is the segment end whose further
+    stops it stands for (:func:`_more_stops`; -1: none)."""
     d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
     if d > 1e-9 and n < len(sc.guide_f):
         sc.guide_f[n], sc.guide_x[n], sc.guide_y[n] = d + cost, ux, uy
+        sc.guide_end[n] = end
         n += 1
+    return n
+
+
+@njit(cache=True, inline="always")
+def _segment_end(br, s: int, toward_a: int) -> tuple[float, float, float, float, float, float]:
+    """Segment ``s`` run from its other end (t = 0) to the end aimed at (t = 1): that start, the
+    direction, the cost at the end aimed at and at the other one."""
+    if toward_a:
+        return (br.ax[s] + br.ex[s], br.ay[s] + br.ey[s], -br.ex[s], -br.ey[s], br.cost_a[s],
+                br.cost_b[s])
+    return br.ax[s], br.ay[s], br.ex[s], br.ey[s], br.cost_b[s], br.cost_a[s]
+
+
+@njit(cache=True, inline="always")
+def _stop_count(t_far: float, t_foot: float, length: float) -> int:
+    return min(STOPS, 1 + int((t_far - t_foot) * length / STOP_SPACING))
+
+
+@njit(cache=True)
+def _more_stops(sc, n: int, br, x: float, y: float, c: int) -> int:
+    """Append the stops that follow candidate ``c`` on its segment (back toward the point nearest
+    to ``p``, :func:`_candidates`); none if it has none or they were listed."""
+    end = sc.guide_end[c]
+    if end < 0:
+        return n
+    sc.guide_end[c] = -1
+    s, toward_a = end // 2, end % 2
+    ox, oy, dx, dy, c_end, _ = _segment_end(br, s, toward_a)
+    length = math.sqrt(br.len2[s])
+    t_far, t_foot = sc.guide_t_far[c], sc.guide_t_foot[c]
+    stops = _stop_count(t_far, t_foot, length)
+    for q in range(1, stops):
+        t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
+        n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c_end + (1.0 - t) * length, -1)
     return n
 
 
@@ -210,9 +247,10 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
     through that end; a graph edge costs at least its length): toward that end ``|p - q| + C(q)``
     never rises, so the best point within ``reach`` is the one farthest toward it. Both ends
     count where each is a shortcut from the other (a piece split in two whose halves flow
-    apart); listed per end: that farthest point and stops back to the point nearest to ``p``,
-    one every ``STOP_SPACING`` metres, ``STOPS`` at most (when the far one is out of sight, a
-    nearer one may not be). Appends to the ``n`` already listed; returns the new count.
+    apart); listed per end: that farthest point, and when it comes up (:func:`_more_stops`)
+    stops back to the point nearest to ``p``, one every ``STOP_SPACING`` metres, ``STOPS`` at
+    most (when the far one is out of sight, a nearer one may not be). Appends to the ``n``
+    already listed; returns the new count.
     """
     pos = sc.guide_key[searched]
     r2 = reach * reach
@@ -224,12 +262,7 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
         length = math.sqrt(a2)
         for toward_a in range(2):
             # from the other end (t = 0) to the end aimed at (t = 1), whose cost is c_end
-            if toward_a:
-                ox, oy, dx, dy = br.ax[s] + br.ex[s], br.ay[s] + br.ey[s], -br.ex[s], -br.ey[s]
-                c_end, c_other = br.cost_a[s], br.cost_b[s]
-            else:
-                ox, oy, dx, dy = br.ax[s], br.ay[s], br.ex[s], br.ey[s]
-                c_end, c_other = br.cost_b[s], br.cost_a[s]
+            ox, oy, dx, dy, c_end, c_other = _segment_end(br, s, toward_a)
             if not c_end < min(c_other + length, math.inf):
                 continue  # no shortcut: the way from this segment goes through its other end
             wx, wy = ox - x, oy - y
@@ -240,10 +273,17 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
             # the largest t with |w + t d| <= reach: the larger root of a2 t^2 + 2 b t + |w|^2 - r^2
             b = wx * dx + wy * dy
             t_far = min((-b + math.sqrt(max(b * b - a2 * (wx * wx + wy * wy - r2), 0.0))) / a2, 1.0)
-            stops = min(STOPS, 1 + int((t_far - t_foot) * length / STOP_SPACING))
-            for q in range(stops):
-                t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
-                n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c_end + (1.0 - t) * length)
+            # the farthest point now; the stops behind it cost more, and are listed when it
+            # comes up (_more_stops)
+            end = 2 * s + toward_a if _stop_count(t_far, t_foot, length) > 1 else -1
+            if n < len(sc.guide_f):
+                sc.guide_t_far[n], sc.guide_t_foot[n] = t_far, t_foot
+            listed = _add(sc, n, x, y, ox + t_far * dx, oy + t_far * dy,
+                          c_end + (1.0 - t_far) * length, end)
+            if listed == n and end >= 0 and n < len(sc.guide_f):  # p is that point: its stops now
+                sc.guide_end[n] = end
+                listed = _more_stops(sc, n, br, x, y, n)
+            n = listed
     return n
 
 
@@ -259,6 +299,19 @@ def _search(sc, n: int, br, x: float, y: float, surface: int, searched: int,
     return _candidates(sc, n, br, x, y, surface, searched, reach), searched + 1
 
 
+@njit(cache=True, inline="always")
+def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
+            slack: float) -> bool:
+    """Whether one of the first ``blockers`` parts of ``sc.guide_blocker`` (each blocked an earlier
+    sight line) comes within the robot radius, less ``slack``, of the line ``p-u`` too."""
+    near2 = max(surf.radius - slack, 0.0) ** 2
+    for b in range(blockers):
+        d2 = segment_distance2(surf, sc.guide_blocker[b], px, py, ux, uy)
+        if d2 < near2 or d2 == 0.0:
+            return True
+    return False
+
+
 @njit(cache=True)
 def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
@@ -266,8 +319,10 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     reach and in sight (no point of the graph costs less), else toward the candidate in sight
     of least ``|p - u| + C(u)``; ``found`` is False where none is in sight (no floor there).
 
-    Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a line that
-    fails drops every candidate its blocking obstacle part hides as well (one test each).
+    Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a candidate that
+    an obstacle part which blocked an earlier line hides as well is dropped untested
+    (:func:`_hidden`). A segment's stops behind its farthest point are listed when that point
+    comes up: they cost more, so the order is the one of the full list.
     """
     gx, gy = prm.goal_x - x, prm.goal_y - y
     d_goal = math.sqrt(gx * gx + gy * gy)
@@ -286,25 +341,25 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
         if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
             n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, prm.branch_reach)
             searched += 1
-    hidden2 = max(surf.radius - prm.sight_slack, 0.0) ** 2
-    for _ in range(min(n, MAX_SIGHT_TESTS)):
+    failed = 0  # sight lines tried and blocked
+    while failed < MAX_SIGHT_TESTS:
         pick = 0
         for c in range(1, n):
             if sc.guide_f[c] < sc.guide_f[pick]:
                 pick = c
-        if not sc.guide_f[pick] < math.inf:
+        if n == 0 or not sc.guide_f[pick] < math.inf:
             break
         ux, uy = sc.guide_x[pick], sc.guide_y[pick]
         sc.guide_f[pick] = math.inf
+        n = _more_stops(sc, n, br, x, y, pick)
+        if _hidden(sc, surf, failed, x, y, ux, uy, prm.sight_slack):
+            continue
         blocker = in_sight(sight, surf, sc, x, y, ux, uy, prm.sight_slack)
         if blocker < 0:
             d = math.sqrt((ux - x) ** 2 + (uy - y) ** 2)
             return (ux - x) / d, (uy - y) / d, True
-        for c in range(n):
-            if sc.guide_f[c] < math.inf:
-                d2 = segment_distance2(surf, blocker, x, y, sc.guide_x[c], sc.guide_y[c])
-                if d2 < hidden2 or d2 == 0.0:
-                    sc.guide_f[c] = math.inf
+        sc.guide_blocker[failed] = blocker
+        failed += 1
     return 0.0, 0.0, False
 
 

@@ -189,6 +189,10 @@ class Scratch(structref.StructRefProxy):
         # (GUIDE_SURFACES,) int64: the surfaces whose cell borders the guide listed, and their keys
         guide_surface: np.ndarray
         guide_key: np.ndarray
+        guide_end: np.ndarray  # (G,) int64: 2 segment + (1 if toward its start): stops to list
+        guide_t_far: np.ndarray  # (G,) where on that segment the candidate lies, and its foot
+        guide_t_foot: np.ndarray
+        guide_blocker: np.ndarray  # (MAX_SIGHT_TESTS,) int64: the parts that blocked a sight line
         stamp: np.ndarray  # (K,) int64: the last sight test that looked at each surface
         sight: np.ndarray  # (1,) int64: sight tests so far
     """
@@ -198,7 +202,8 @@ structref.define_proxy(Scratch, ScratchType,
                        ['cand_id', 'cand_r', 'cand_ax', 'cand_ay', 'cand_s', 'cand_key', 'absorbed',
                         'top', 'hidden', 'seen', 'branch', 'dist', 'mu', 'nx', 'ny', 'keep', 'pair',
                         'best', 'acc', 'guide_f', 'guide_x', 'guide_y', 'guide_surface',
-                        'guide_key', 'stamp', 'sight'])
+                        'guide_key', 'guide_end', 'guide_t_far', 'guide_t_foot', 'guide_blocker',
+                        'stamp', 'sight'])
 
 
 @njit(cache=True)
