@@ -6,8 +6,9 @@ inflated by its radius) from the centre of every
 free cell of a ``spacing`` grid (all starts at once, ``step`` metres per
 iteration) and sorts the starts into reached, collided (left the free space)
 and stalled. Maps: every bundled scenario (or the ``scenarios`` given), plus ``generated``
-maps of :func:`fuzzy_gym.generate_scenario` (seeds 0..N-1, ``obstacles`` each); or, with
-``hunt=N``, the stall hunter's N maps of adversarial families
+maps of :func:`fuzzy_gym.generate_scenario` (seeds ``seed``..``seed + N - 1``, ``obstacles``
+each); or, with ``hunt=N``, the stall hunter's N maps of adversarial families (seeds from
+``seed``, each family in turn)
 (:mod:`agents.bench.hunt`, :mod:`agents.bench.families`). ``guide_floor=0``
 runs the rules' field alone, without the guide's floor.
 
@@ -15,7 +16,7 @@ runs the rules' field alone, without the guide's floor.
 threads in each.
 
     fuzzy-gym bench convergence [--spacing 0.5] [--generated 10] [--workers 2] [--json PATH]
-    fuzzy-gym bench convergence --hunt 330 [--workers 2] [--plot worst.png]
+    fuzzy-gym bench convergence --hunt 330 [--workers 2] [--seed 0] [--plot worst.png]
 """
 
 from __future__ import annotations
@@ -99,19 +100,21 @@ def _check_hunt(hunt: int, plot: str | None, scenarios, generated: int,
 def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | None = None,
         generated: int = 0, obstacles: int | None = None, threads: int = 1, workers: int = 1,
         hunt: int = 0, plot: str | None = None, guide_floor: float | None = None,
-        log: Log = print) -> dict[str, Any]:
+        seed: int = 0, log: Log = print) -> dict[str, Any]:
     """The convergence map of every map of the module doc, or (``hunt`` > 0) the stall hunt
     on ``hunt`` maps, its worst drawn to the PNG ``plot`` where given; returns the figures (the
     settings, ``wall_s`` and one ``maps`` row per map).
 
     ``scenarios``: bundled names, files, dicts or scenarios (default: every bundled one);
-    ``obstacles``: per generated map (default 10)."""
+    ``obstacles``: per generated map (default 10); ``seed``: of the first generated or hunted
+    map."""
     spacing = check_positive("spacing", spacing)
     step = check_positive("step", step)
     threads = check_int("threads", threads)
     workers = check_int("workers", workers)
     hunt = check_int("hunt", hunt, least=0)
     generated = check_int("generated", generated, least=0)
+    seed = check_int("seed", seed, least=0)
     if obstacles is not None:
         obstacles = check_int("obstacles", obstacles, least=0)
     if isinstance(scenarios, str):
@@ -119,28 +122,28 @@ def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | N
     _check_hunt(hunt, plot, scenarios, generated, obstacles)
     params = _planner_params(guide_floor)
     settings = {"spacing": spacing, "step": step, "planner_params": params, "threads": threads,
-                "workers": workers}
+                "workers": workers, "seed": seed}
     if hunt:
         rows, wall = _hunt(hunt, plot, settings, log)
     else:
-        maps = _maps(scenarios, generated, 10 if obstacles is None else obstacles)
+        maps = _maps(scenarios, generated, 10 if obstacles is None else obstacles, seed)
         rows, wall = _convergence(maps, settings, log)
     return {"benchmark": "convergence-hunt" if hunt else "convergence", **settings,
             "wall_s": wall, "python": platform.python_version(), "numpy": np.__version__,
             "maps": rows}
 
 
-def _maps(scenarios, generated: int, obstacles: int) -> list[tuple[str, Any]]:
+def _maps(scenarios, generated: int, obstacles: int, seed: int) -> list[tuple[str, Any]]:
     """``(label, scenario)`` of every map of the run: ``scenarios`` loaded, then the
-    generated ones."""
+    generated ones (seeds from ``seed``)."""
     try:
         maps = [load_scenario(s) for s in (scenarios or bundled_scenarios())]
     except ScenarioError as exc:
         raise BenchError(f"scenarios: {exc}") from None
     out = [(m.name, m) for m in maps]
     try:
-        out += [(f"generated_{obstacles}-s{seed}", generate_scenario(seed, n_obstacles=obstacles))
-                for seed in range(generated)]
+        out += [(f"generated_{obstacles}-s{k}", generate_scenario(k, n_obstacles=obstacles))
+                for k in range(seed, seed + generated)]
     except ValueError as exc:  # e.g. more obstacles than fit in the arena
         raise BenchError(f"obstacles: {exc}") from None
     return out
@@ -184,9 +187,11 @@ def _hunt(hunt: int, plot: str | None, settings: dict[str, Any],
     """The stall hunt on ``hunt`` maps, the families in turn: its first failures per map, a
     table per family, the worst map drawn to ``plot``; the rows and the wall time."""
     spacing, step, params = settings["spacing"], settings["step"], settings["planner_params"]
-    jobs = [(FAMILIES[i % len(FAMILIES)], i // len(FAMILIES), spacing, step, settings["threads"],
-             params) for i in range(hunt)]
-    log(f"stall hunt: {hunt} maps of {len(FAMILIES)} families, {spacing} m grid, {step} m steps")
+    first = settings["seed"]
+    jobs = [(FAMILIES[i % len(FAMILIES)], first + i // len(FAMILIES), spacing, step,
+             settings["threads"], params) for i in range(hunt)]
+    log(f"stall hunt: {hunt} maps of {len(FAMILIES)} families (seeds from {first}), {spacing} m "
+        f"grid, {step} m steps")
     t_start = time.perf_counter()
     rows = []
     for row in _results(_hunt_row, jobs, settings["workers"]):

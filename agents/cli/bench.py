@@ -67,11 +67,13 @@ _BENCHMARKS = (
         _number("--workers", "processes the maps are spread over (default 1)", "W"),
         _number("--hunt", "instead: the stall hunter on N maps of adversarial families (pockets, "
                 "rooms, walls, slits, combs, clutter, generated; agents.bench.families), in "
-                "turn, seeds from 0"),
+                "turn, seeds from --seed"),
         ("--plot", {"metavar": "PATH", "help": "with --hunt: draw the worst hunted map, its "
                     "field and its stalls (a .png)"}),
         _number("--guide-floor", "the planner's guide_floor (default: its default; 0: the "
                 "rules' field alone)", "F", float),
+        _number("--seed", "seed of the first generated or hunted map (default 0)", "S",
+                seed_arg),
     )),
     ("limits", "time and memory of the planner and the oracle on large maps, one process per "
      "case", ()),

@@ -273,7 +273,7 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
             # the largest t with |w + t d| <= reach: the larger root of a2 t^2 + 2 b t + |w|^2 - r^2
             b = wx * dx + wy * dy
             t_far = min((-b + math.sqrt(max(b * b - a2 * (wx * wx + wy * wy - r2), 0.0))) / a2, 1.0)
-            # the farthest point now; the stops behind it cost more, and are listed when it
+            # the farthest point now; the stops behind it cost no less, and are listed when it
             # comes up (_more_stops)
             end = 2 * s + toward_a if _stop_count(t_far, t_foot, length) > 1 else -1
             if n < len(sc.guide_f):
@@ -322,7 +322,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a candidate that
     an obstacle part which blocked an earlier line hides as well is dropped untested
     (:func:`_hidden`). A segment's stops behind its farthest point are listed when that point
-    comes up: they cost more, so the order is the one of the full list.
+    comes up: they cost no less (``|p - q| + C(q)`` never rises toward the far point), so the
+    candidates come in the order of the full list.
     """
     gx, gy = prm.goal_x - x, prm.goal_y - y
     d_goal = math.sqrt(gx * gx + gy * gy)

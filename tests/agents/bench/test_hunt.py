@@ -74,7 +74,8 @@ def test_hunt_bad_input(capsys):
                          (["convergence", "--hunt", "2", "--plot", "/no/such/dir/w.png"], "--plot"),
                          (["convergence", "--guide-floor", "2"], "--guide-floor"),
                          (["convergence", "--hunt", "2", "--plot", "worst.xyz"], "--plot"),
-                         (["planner", "--guide-floor", "0"], "--guide-floor")):
+                         (["planner", "--guide-floor", "0"], "--guide-floor"),
+                         (["convergence", "--hunt", "2", "--seed", "-1"], "--seed")):
         assert main(["bench", *argv]) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("error: ") and option in err and len(err.strip().splitlines()) == 1
@@ -87,6 +88,17 @@ def test_hunt_paths_that_start_with_a_dash(tmp_path, monkeypatch, capsys):
     assert (tmp_path / "-a.png").stat().st_size > 10_000
     assert json.loads((tmp_path / "-h.json").read_text())["maps"][0]["map"] == "pocket_c-s0"
     capsys.readouterr()
+
+
+def test_hunt_from_another_seed_hunts_those_maps():
+    from agents.bench import convergence as bench_convergence
+
+    lines: list[str] = []
+    data = bench_convergence.run(hunt=2, spacing=2.0, seed=7, log=lines.append)
+    assert data["seed"] == 7 and [m["seed"] for m in data["maps"]] == [7, 7]
+    assert [m["map"] for m in data["maps"]] == [family_map(f, 7).name for f in FAMILIES[:2]]
+    assert [m["map"] for m in data["maps"]] != [family_map(f, 0).name for f in FAMILIES[:2]]
+    assert "seeds from 7" in lines[0]
 
 
 def test_hunt_of_the_rules_alone_finds_their_stalls():
