@@ -53,12 +53,12 @@ __all__ = ["in_sight", "guide_target", "progress_floor", "MAX_SIGHT_TESTS", "GUI
 
 # cell borders searched per point: the nearest surface's and up to 3 almost as near
 GUIDE_SURFACES = 4
-# candidate points per crisp segment at most, from its best point in reach back to its foot
+# candidate points per end of a crisp segment at most, from its best point in reach back to its foot
 STOPS = 4
 STOP_SPACING = 0.5  # m between them
 FADE = 0.25  # of the floor: the rules' part across g is gone once they lack this much progress
-MAX_SIGHT_TESTS = 16  # sight lines tried per point, best first (each failure drops the points its
-# blocking obstacle part hides too: behind a wall the best are hidden)
+MAX_SIGHT_TESTS = 16  # sight lines tried per point, best first (a point that the obstacle part
+# blocking an earlier one hides too is dropped untested: behind a wall the best are hidden)
 
 
 @njit(cache=True, inline="always")
@@ -186,9 +186,11 @@ def _stop_count(t_far: float, t_foot: float, length: float) -> int:
 
 
 @njit(cache=True)
-def _more_stops(sc, n: int, br, x: float, y: float, c: int) -> int:
-    """Append the stops that follow candidate ``c`` on its segment (back toward the point nearest
-    to ``p``, :func:`_candidates`); none if it has none or they were listed."""
+def _more_stops(sc, n: int, br, x: float, y: float, c: int, f_far: float) -> int:
+    """Append the stops that follow candidate ``c`` (whose ``|p - u| + C(u)`` is ``f_far``) on its
+    segment, back toward the point nearest to ``p`` (:func:`_candidates`); none if it has none
+    or they were listed. A stop's value is at least ``f_far``: where ``p`` lies on the
+    segment's line the two are equal, and rounding must not put the stop first."""
     end = sc.guide_end[c]
     if end < 0:
         return n
@@ -200,7 +202,10 @@ def _more_stops(sc, n: int, br, x: float, y: float, c: int) -> int:
     stops = _stop_count(t_far, t_foot, length)
     for q in range(1, stops):
         t = t_far - (t_far - t_foot) * q / max(stops - 1, 1)
-        n = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c_end + (1.0 - t) * length, -1)
+        listed = _add(sc, n, x, y, ox + t * dx, oy + t * dy, c_end + (1.0 - t) * length, -1)
+        if listed > n:
+            sc.guide_f[n] = max(sc.guide_f[n], f_far)
+        n = listed
     return n
 
 
@@ -282,7 +287,7 @@ def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
                           c_end + (1.0 - t_far) * length, end)
             if listed == n and end >= 0 and n < len(sc.guide_f):  # p is that point: its stops now
                 sc.guide_end[n] = end
-                listed = _more_stops(sc, n, br, x, y, n)
+                listed = _more_stops(sc, n, br, x, y, n, c_end + (1.0 - t_far) * length)
             n = listed
     return n
 
@@ -322,8 +327,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a candidate that
     an obstacle part which blocked an earlier line hides as well is dropped untested
     (:func:`_hidden`). A segment's stops behind its farthest point are listed when that point
-    comes up: they cost no less (``|p - q| + C(q)`` never rises toward the far point), so the
-    candidates come in the order of the full list.
+    comes up: they cost no less (``|p - q| + C(q)`` never rises toward the far point; where
+    ``p`` lies on the segment's line it is constant, and the far point comes first).
     """
     gx, gy = prm.goal_x - x, prm.goal_y - y
     d_goal = math.sqrt(gx * gx + gy * gy)
@@ -350,9 +355,9 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
                 pick = c
         if n == 0 or not sc.guide_f[pick] < math.inf:
             break
-        ux, uy = sc.guide_x[pick], sc.guide_y[pick]
+        ux, uy, f_pick = sc.guide_x[pick], sc.guide_y[pick], sc.guide_f[pick]
         sc.guide_f[pick] = math.inf
-        n = _more_stops(sc, n, br, x, y, pick)
+        n = _more_stops(sc, n, br, x, y, pick, f_pick)
         if _hidden(sc, surf, failed, x, y, ux, uy, prm.sight_slack):
             continue
         blocker = in_sight(sight, surf, sc, x, y, ux, uy, prm.sight_slack)

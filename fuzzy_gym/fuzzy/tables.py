@@ -189,8 +189,11 @@ class Scratch(structref.StructRefProxy):
         # (GUIDE_SURFACES,) int64: the surfaces whose cell borders the guide listed, and their keys
         guide_surface: np.ndarray
         guide_key: np.ndarray
-        guide_end: np.ndarray  # (G,) int64: 2 segment + (1 if toward its start): stops to list
-        guide_t_far: np.ndarray  # (G,) where on that segment the candidate lies, and its foot
+        # (G,) int64: 2 segment + (1 if toward its start), the end whose stops are still to
+        # list (-1: none)
+        guide_end: np.ndarray
+        # (G,) the candidate's and the foot's t on that segment (0: the other end, 1: that end)
+        guide_t_far: np.ndarray
         guide_t_foot: np.ndarray
         guide_blocker: np.ndarray  # (MAX_SIGHT_TESTS,) int64: the parts that blocked a sight line
         stamp: np.ndarray  # (K,) int64: the last sight test that looked at each surface
