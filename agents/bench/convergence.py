@@ -120,6 +120,8 @@ def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | N
     if isinstance(scenarios, str):
         scenarios = [scenarios]
     _check_hunt(hunt, plot, scenarios, generated, obstacles)
+    if seed and not (hunt or generated):
+        raise BenchError("seed: only with a hunt or generated maps (the bundled ones have none)")
     params = _planner_params(guide_floor)
     settings = {"spacing": spacing, "step": step, "planner_params": params, "threads": threads,
                 "workers": workers, "seed": seed}

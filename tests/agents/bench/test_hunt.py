@@ -75,7 +75,8 @@ def test_hunt_bad_input(capsys):
                          (["convergence", "--guide-floor", "2"], "--guide-floor"),
                          (["convergence", "--hunt", "2", "--plot", "worst.xyz"], "--plot"),
                          (["planner", "--guide-floor", "0"], "--guide-floor"),
-                         (["convergence", "--hunt", "2", "--seed", "-1"], "--seed")):
+                         (["convergence", "--hunt", "2", "--seed", "-1"], "--seed"),
+                         (["convergence", "--seed", "3"], "--seed")):
         assert main(["bench", *argv]) == 2, argv
         err = capsys.readouterr().err
         assert err.startswith("error: ") and option in err and len(err.strip().splitlines()) == 1
