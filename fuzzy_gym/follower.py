@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from fuzzy_gym.control import HEADING_GAIN, TURN_IN_PLACE, unicycle_command, velocity_to_action
+from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 from fuzzy_gym.fuzzy import FuzzyParams, FuzzyPlanner
 from fuzzy_gym.fuzzy.point import PointTables, nearest_at, point_velocity
 from fuzzy_gym.geometry import arena_segments, polygon_segments
@@ -32,7 +33,8 @@ from fuzzy_gym.shield import SHIELD_MARGIN, Dynamics, ShieldResult
 from fuzzy_gym.shield_kernels import envelope_command
 
 __all__ = ["PlannerFollower", "StepInputs", "follow_command", "follow_shielded", "follow_residual",
-           "residual_step", "planner_for_env", "planner_params", "ADD_AT_MOST", "NEAREST"]
+           "residual_step", "residual_into", "shielded_into", "compiled_entry", "planner_for_env",
+           "planner_params", "ADD_AT_MOST", "NEAREST"]
 
 #: obstacles that appeared since the last step that :meth:`PlannerFollower.sync` adds one by one
 #: (``FuzzyPlanner.add_obstacle``); more than this at once and it rebuilds the planner
@@ -131,6 +133,50 @@ def follow_residual(pt: PointTables, x: float, y: float, heading: float, a0: flo
     return s0, s1, bound, late, n
 
 
+@njit(cache=True)
+def residual_into(pt: PointTables, x: float, y: float, heading: float, a0: float, a1: float,
+                  scale: float, v: float, w: float, dyn, held_turn: float,
+                  segments: np.ndarray, rules: np.ndarray, command: np.ndarray,
+                  sent: np.ndarray, r: np.ndarray, alpha: np.ndarray
+                  ) -> tuple[bool, bool, float, int]:
+    """:func:`follow_residual` with the command sent written into ``sent`` ``(2,)`` float32
+    (the planner's into ``command``) and the rules' constants in one array ``rules`` (the
+    contact band, the progress kept, the envelope's margin): ``bound``, ``late``, the turn
+    sent (a float, the one the next step's braking holds) and how many nearest surfaces were
+    written. Nothing is checked."""
+    s0, s1, bound, late, n = follow_residual(pt, x, y, heading, a0, a1, scale, v, w, dyn,
+                                             held_turn, segments, rules[0], rules[1],
+                                             rules[2], command, r, alpha)
+    sent[0], sent[1] = s0, s1
+    return bound, late, float(s1), n
+
+
+@njit(cache=True)
+def shielded_into(pt: PointTables, x: float, y: float, heading: float, v: float, w: float,
+                  dyn, held_turn: float, segments: np.ndarray, margin: float,
+                  command: np.ndarray, sent: np.ndarray) -> tuple[bool, bool, float]:
+    """:func:`follow_shielded` with the command sent written into ``sent`` ``(2,)`` float32
+    (the planner's into ``command``): ``bound``, ``late`` and the turn sent (a float). Nothing
+    is checked."""
+    s0, s1, bound, late = follow_shielded(pt, x, y, heading, v, w, dyn, held_turn, segments,
+                                          margin, command)
+    sent[0], sent[1] = s0, s1
+    return bound, late, float(s1)
+
+
+def compiled_entry(kernel, args: tuple):
+    """The compiled function that the numba dispatcher ``kernel`` runs for ``args`` (called
+    with them before), or ``kernel`` itself where it ran another: called with arguments of
+    exactly these types, the entry skips the dispatcher's type resolution (about a
+    microsecond for a structref such as :class:`PointTables`), so a caller keeps it only
+    while its arguments keep their types."""
+    signature = tuple(kernel.typeof_pyval(a) for a in args)
+    try:
+        return kernel.get_overload(signature)
+    except KeyError:
+        return kernel
+
+
 class StepInputs(NamedTuple):
     """What the safety rules read at the robot's state, gathered once per step
     (:meth:`PlannerFollower.inputs`)."""
@@ -190,16 +236,41 @@ class PlannerFollower:
         # the env's motor limits and the robot's radius (``Dynamics.as_tuple``), read at a
         # reset and on a new map
         self._dyn = Dynamics.of(self._bare).as_tuple()
-        #: the envelope's verdict on the last command sent under it (None before one)
-        self.last_shield: ShieldResult | None = None
+        # the envelope's verdict on the last command sent under it: a ShieldResult, or its
+        # fields as a plain tuple until :attr:`last_shield` is read (None before one)
+        self._last: tuple | None = None
+        # the one-call steps read a FuzzyNavEnv's state as numbers (its pose, motor state and
+        # obstacle list, as its public properties give them) where those properties are its own
+        u = self._bare
+        self._direct = isinstance(u, FuzzyNavEnv) and all(
+            getattr(type(u), a) is getattr(FuzzyNavEnv, a)
+            for a in ("obstacles", "robot_pose", "robot_velocity", "scenario"))
+        # the planner's state for the one-call steps while the map known now is the one it
+        # was taken at (:meth:`_ready`), and the compiled entries they call (:func:`compiled_entry`)
+        self._hot: tuple | None = None
+        self._residual_call = residual_into
+        self._shielded_call = shielded_into
 
     def __getstate__(self) -> dict:
         """What a copy or a pickle keeps: everything but the last look's compiled point tables
         (numba objects; the planner pickles its own), which a copy finds again at its first
         look."""
         state = self.__dict__.copy()
-        state["_looked"] = None
+        state["_looked"] = state["_hot"] = None
+        state["_residual_call"], state["_shielded_call"] = residual_into, shielded_into
         return state
+
+    @property
+    def last_shield(self) -> ShieldResult | None:
+        """The envelope's verdict on the last command sent under it (None before one)."""
+        last = self._last
+        if last is not None and type(last) is not ShieldResult:
+            last = self._last = ShieldResult(*last)
+        return last
+
+    @last_shield.setter
+    def last_shield(self, result: ShieldResult | None) -> None:
+        self._last = result
 
     def reset(self) -> None:
         """A new episode: the planner is rebuilt where the map may differ (a new scenario; seen
@@ -208,7 +279,7 @@ class PlannerFollower:
             self.planner = None
         self._dyn = Dynamics.of(self._bare).as_tuple()
         self._held_turn = 0.0
-        self.last_shield = None
+        self._last = self._hot = None
 
     def in_step(self) -> bool:
         """Whether the planner holds exactly the obstacles known now (the same arrays, so a reset
@@ -235,6 +306,7 @@ class PlannerFollower:
         if same_map and len(now) == n and all(map(operator.is_, now, had)):
             return False
         self._changes += 1
+        self._hot = None
         if same_map and n <= len(now) <= n + ADD_AT_MOST and all(map(operator.is_, now, had)):
             for verts in now[n:]:
                 self.planner, self._key = self._extended(verts)
@@ -369,6 +441,24 @@ class PlannerFollower:
 
     def shielded_act(self) -> np.ndarray:
         """:meth:`act` under the braking envelope (the command is sent: :meth:`commit`)."""
+        u, hot = self._bare, self._hot
+        if hot is None or u._obstacles is not hot[0] or len(hot[0]) != hot[1]:
+            hot = self._ready()
+        if hot is not None:
+            x, y, heading = u._x, u._y, u._heading
+            xmin, ymin, xmax, ymax = hot[5]
+            if xmin <= x <= xmax and ymin <= y <= ymax:  # the field and the envelope in one call
+                self._looked = None
+                physics = u._physics
+                sent = np.empty(2, dtype=np.float32)
+                call = self._shielded_call
+                args = (hot[2], x, y, heading, physics.v, physics.w, self._dyn,
+                        self._held_turn, hot[3], SHIELD_MARGIN, self._command, sent)
+                bound, late, self._held_turn = call(*args)
+                if call is shielded_into:  # the first call on this map: numba chose the types
+                    self._shielded_call = compiled_entry(shielded_into, args)
+                self._last = (sent, bound, late)
+                return sent
         self.refresh()
         u, planner = self._bare, self.planner
         x, y, heading = u.robot_pose.tolist()
@@ -442,6 +532,13 @@ class PlannerFollower:
 
     def _residual_at(self, a0: float, a1: float,
                      scale: float) -> tuple[ShieldResult, np.ndarray]:
+        """:meth:`_residual_step` without :meth:`commit`, as ``(ShieldResult, the planner's
+        command)``."""
+        sent, command, bound, late = self._residual_step(a0, a1, scale, False)
+        return ShieldResult(sent, bound, late), command
+
+    def _residual_at_checked(self, a0: float, a1: float,
+                             scale: float) -> tuple[ShieldResult, np.ndarray]:
         """:meth:`observe` with the nearest surfaces and then :meth:`_residual_v2` for the
         agent's action ``(a0, a1)``, the map known now (:meth:`refresh` first), in one
         compiled call (:func:`follow_residual`): the verdict and the planner's command."""
@@ -462,6 +559,56 @@ class PlannerFollower:
         self._looked = (pt, xyh, n)
         return (ShieldResult(np.array([c0, c1], dtype=np.float32), bound, late),
                 self._command.copy())
+
+    def _ready(self) -> tuple | None:
+        """The planner in step (:meth:`refresh`) and what the one-call steps read of it while
+        the env's obstacle list stays the one it is now (the same list, as long: a reset binds a
+        new one, an added obstacle lengthens it): ``(the list, its length, the point tables, the
+        known segments, the rules' constants (band, progress kept, margin), the arena)``; None
+        where each step must look (seen mode, an env that is not a FuzzyNavEnv's own, which
+        the callers' own paths refresh)."""
+        if not self._direct or self.map.knowledge != "full":
+            return None
+        self.refresh()
+        planner, obstacles = self.planner, self._bare._obstacles
+        band, fraction = self._rule_constants()
+        self._residual_call, self._shielded_call = residual_into, shielded_into
+        self._hot = (obstacles, len(obstacles), planner.point_tables, self._known_segments(),
+                     np.array([band, fraction, SHIELD_MARGIN]),
+                     tuple(float(c) for c in planner.arena))
+        return self._hot
+
+    def _residual_step(self, a0: float, a1: float, scale: float, commit: bool
+                       ) -> tuple[np.ndarray, np.ndarray, bool, bool]:
+        """The residual's step of version 2 for the agent's action ``(a0, a1)`` (finite
+        floats) at ``scale``, the map known now, in one compiled call (:func:`residual_into`):
+        the command to send (a new array), the planner's command (another), ``bound`` and
+        ``late``; with ``commit``, remembered as sent (:meth:`commit`)."""
+        u, hot = self._bare, self._hot
+        if hot is None or u._obstacles is not hot[0] or len(hot[0]) != hot[1]:
+            hot = self._ready()
+        if hot is not None:
+            x, y, heading = u._x, u._y, u._heading
+            xmin, ymin, xmax, ymax = hot[5]
+            if xmin <= x <= xmax and ymin <= y <= ymax:
+                physics = u._physics
+                sent = np.empty(2, dtype=np.float32)
+                command = np.empty(2, dtype=np.float32)
+                call = self._residual_call
+                args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w, self._dyn,
+                        self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
+                bound, late, turn, n = call(*args)
+                if call is residual_into:  # the first call on this map: numba chose the types
+                    self._residual_call = compiled_entry(residual_into, args)
+                self._looked = (hot[2], [x, y, heading], n)
+                if commit:
+                    self._held_turn = turn
+                    self._last = (sent, bound, late)
+                return sent, command, bound, late
+        result, command = self._residual_at_checked(a0, a1, scale)
+        if commit:
+            self.commit(result)
+        return result.action, command, result.bound, result.late
 
     def _rule_constants(self) -> tuple[float, float]:
         """The contact band (``0.25 sigma``) and the progress a residual keeps

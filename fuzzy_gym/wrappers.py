@@ -107,6 +107,10 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 np.r_[obs.high, 1.0, 1.0].astype(np.float32),
                 dtype=np.float32,
             )
+        # the one-call step (the rules of version 2, the full map, the planner not observed):
+        # the agent's action checked here and the planner's command, the rules and the envelope
+        # in one compiled call, unless a subclass sends other actions
+        self._one_call = self._lazy and type(self).action is FuzzyActionWrapper.action
 
     @property
     def planner_action(self) -> np.ndarray:
@@ -159,6 +163,14 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         return self._sent.action
 
     def step(self, action):
+        if self._one_call:
+            a0, a1 = env_action(action)
+            sent, planner_action, bound, late = self.follower._residual_step(
+                a0, a1, self.scale, True)
+            self._planner_action = None  # the next observation's is found with its action
+            obs, reward, terminated, truncated, info = self.env.step(sent)
+            return obs, reward, terminated, truncated, dict(
+                info, planner_action=planner_action, shield_bound=bound, shield_late=late)
         sent = self.action(action)
         if self._sent is not None:
             self.follower.commit(self._sent)  # the braking the next step holds
