@@ -53,6 +53,10 @@ class ScriptedPolicy:
         # read once: a wrapper's bare env does not change (None: read when asked, and failing)
         self._bare = getattr(env, "unwrapped", None)
         self._last_call: tuple | None = None  # (step_count, pose, observation) at the last predict
+        # the dimensions of one observation (None: a space without a shape, or none), read once:
+        # a wrapper's observation space is a chain of lookups
+        shape = getattr(getattr(env, "observation_space", None), "shape", None)
+        self._obs_ndim = None if shape is None else len(shape)
 
     @property
     def unwrapped(self) -> Any:
@@ -102,7 +106,7 @@ class ScriptedPolicy:
         ``(1, 2)`` action back. The policy controls one env, so only batches of
         one make sense.
         """
-        batched = _is_batched(observation, getattr(self.env, "observation_space", None))
+        batched = _is_batched(observation, self._obs_ndim)
         if batched and len(observation) != 1:
             raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy "
                              "drives one env (it reads the state from it), so only batches of "
@@ -148,11 +152,9 @@ class ScriptedPolicy:
         return f"{type(self).__name__}()"
 
 
-def _is_batched(observation: Any, space: Any) -> bool:
-    if observation is None or isinstance(observation, dict) or space is None:
-        return False
-    shape = getattr(space, "shape", None)
-    if shape is None:
+def _is_batched(observation: Any, space_ndim: int | None) -> bool:
+    """Whether ``observation`` has one axis more than the observation space's ``space_ndim``."""
+    if observation is None or space_ndim is None or isinstance(observation, dict):
         return False
     ndim = observation.ndim if isinstance(observation, np.ndarray) else np.ndim(observation)
-    return ndim == len(shape) + 1
+    return ndim == space_ndim + 1

@@ -3,6 +3,7 @@ command and nearest surfaces of one compiled call at the robot's state."""
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import fuzzy_gym  # noqa: F401  (registers the ids)
 from fuzzy_gym.control import velocity_to_action
@@ -122,3 +123,96 @@ def test_the_one_call_steps_send_what_the_separate_calls_send():
     look = twin.act()
     want = twin._envelope(look, twin.inputs(nearest=False))
     assert np.array_equal(sent, want.action) and f.last_shield[1:] == want[1:]
+
+
+def _reference_command(twin, env, scale, a, held_turn):
+    """The command sent by the public, checked pieces taken one by one, for the residual
+    ``a`` (``None``: the scripted policy's command under the envelope): the planner the twin
+    follower holds for the map known now, eq. 17 at the robot through
+    ``velocity_to_action``, its nearest surfaces, ``residual_safety`` of version 2 with
+    ``shield`` as the envelope; returns that ``ShieldResult``, the planner's command and the
+    combined command the rules were given (None for the scripted policy's)."""
+    from fuzzy_gym.safety import residual_safety
+    from fuzzy_gym.shield import Dynamics, ShieldResult, shield
+
+    u = env.unwrapped
+    planner = twin.sync()
+    pose, velocity = u.robot_pose, u.robot_velocity
+    p = velocity_to_action(planner.velocity(pose[:2]), pose, u.max_speed, u.max_turn_rate)
+    p = np.asarray(p, dtype=np.float32)
+    segments = twin.segments()
+    verdicts = []
+
+    def envelope(command):
+        verdicts.append(shield(command, pose, velocity, segments, Dynamics.of(u), held_turn))
+        return verdicts[-1]
+
+    if a is None:
+        return envelope(p), p, None
+    combined = np.clip(p + scale * a, -1.0, 1.0)  # float32, as the wrapper adds them
+    r, alpha = planner.nearest_surfaces(pose[:2])
+    sent = residual_safety(p, combined, float(pose[2]), r, alpha, 0.25 * planner.sigma,
+                           planner.params.guide_floor, u.max_speed, u.max_turn_rate,
+                           u.max_accel, u.dt, version=2, envelope=envelope)
+    bound = verdicts[-1].bound or len(verdicts) > 1 and not np.array_equal(sent, combined)
+    return ShieldResult(sent, bound, verdicts[-1].late), p, combined
+
+
+@pytest.mark.parametrize("knowledge", ["full", "seen"])
+@pytest.mark.parametrize("scenario", ["u_trap", "trap_appears", "default"])
+def test_the_one_call_steps_keep_the_actions_of_the_public_pieces(scenario, knowledge):
+    """Recorded against the public, checked functions (the planner's velocity and nearest
+    surfaces, ``velocity_to_action``, ``residual_safety`` of version 2 with ``shield``), in
+    lockstep on a second env of the same map: the residual wrapper under random residuals and
+    ``FuzzyPolicy`` send the same commands (within 1e-6), see the same planner's command, and
+    end their episodes alike, on a trap, a trap that appears mid-episode (a scenario event)
+    and the default map, knowing the full map or only what the lidar hit."""
+    from agents.fuzzy_policy import FuzzyPolicy
+    from fuzzy_gym.wrappers import FuzzyActionWrapper
+
+    rng = np.random.default_rng(11)
+    for residual in (True, False):
+        env = gym.make("FuzzyNav-v0", scenario=scenario)
+        ref_env = gym.make("FuzzyNav-v0", scenario=scenario)
+        if residual:
+            fast = FuzzyActionWrapper(env, scale=0.37 if scenario == "trap_appears" else 1.0,
+                                      knowledge=knowledge)
+        else:
+            fast = FuzzyPolicy(env, knowledge=knowledge)
+        twin = PlannerFollower(ref_env, knowledge)
+        obs, _ = (fast if residual else env).reset(seed=0)
+        ref_env.reset(seed=0)
+        if not residual:
+            fast.reset()
+        held, events, steps, changed = 0.0, 0, 0, 0
+        for _ in range(300 if residual else 400):
+            a = rng.uniform(-1.0, 1.0, 2).astype(np.float32) if residual else None
+            want, p, combined = _reference_command(twin, ref_env, getattr(fast, "scale", 1.0), a,
+                                                   held)
+            if residual:
+                obs, reward, term, trunc, info = fast.step(a)
+                np.testing.assert_allclose(info["planner_action"], p, rtol=0, atol=1e-6)
+                assert (info["shield_bound"], info["shield_late"]) == tuple(want[1:])
+                got = fast.follower.last_shield
+            else:
+                sent, _ = fast.predict(obs)
+                got = fast.last_shield
+                assert got.action is sent
+                obs, reward, term, trunc, info = env.step(sent)
+            np.testing.assert_allclose(got.action, want.action, rtol=0, atol=1e-6)
+            assert got[1:] == want[1:]
+            held = float(want.action[1])
+            changed += a is not None and not np.array_equal(want.action, combined)
+            ref = ref_env.step(want.action)
+            assert (reward, term, trunc) == ref[1:4]
+            assert (info["is_success"], info["collision"]) == (ref[4]["is_success"],
+                                                               ref[4]["collision"])
+            events += len(info["events"])
+            steps += 1
+            if term or trunc:
+                break
+        assert env.unwrapped.step_count == ref_env.unwrapped.step_count == steps
+        if residual:
+            assert changed >= 5  # the rules were at work
+        if scenario == "trap_appears" and not residual:
+            assert events == 1  # the trap appeared on the way, and was driven around
