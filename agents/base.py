@@ -21,6 +21,7 @@ from fuzzy_gym.knowledge import KNOWLEDGE, MapKnowledge
 
 __all__ = ["KNOWLEDGE", "ScriptedPolicy"]
 
+_FLOAT32 = np.dtype(np.float32)  # the dtype of the actions returned
 
 
 class ScriptedPolicy:
@@ -53,10 +54,10 @@ class ScriptedPolicy:
         # read once: a wrapper's bare env does not change (None: read when asked, and failing)
         self._bare = getattr(env, "unwrapped", None)
         self._last_call: tuple | None = None  # (step_count, pose, observation) at the last predict
-        # the dimensions of one observation (None: a space without a shape, or none), read once:
-        # a wrapper's observation space is a chain of lookups
+        # the dimensions of a batch of observations (None: a space without a shape, or none),
+        # read once: a wrapper's observation space is a chain of lookups
         shape = getattr(getattr(env, "observation_space", None), "shape", None)
-        self._obs_ndim = None if shape is None else len(shape)
+        self._batch_ndim = None if shape is None else len(shape) + 1
 
     @property
     def unwrapped(self) -> Any:
@@ -106,7 +107,8 @@ class ScriptedPolicy:
         ``(1, 2)`` action back. The policy controls one env, so only batches of
         one make sense.
         """
-        batched = _is_batched(observation, self._obs_ndim)
+        batched = (observation.ndim == self._batch_ndim if type(observation) is np.ndarray
+                   else _is_batched(observation, self._batch_ndim))
         if batched and len(observation) != 1:
             raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy "
                              "drives one env (it reads the state from it), so only batches of "
@@ -114,7 +116,9 @@ class ScriptedPolicy:
         if episode_start is not None and bool(np.any(episode_start)):
             self.reset()
         self._check_same_env(observation[0] if batched else observation)
-        action = np.asarray(self.act(observation), dtype=np.float32)
+        action = self.act(observation)
+        if type(action) is not np.ndarray or action.dtype is not _FLOAT32:
+            action = np.asarray(action, dtype=np.float32)
         return (action[None] if batched else action), state
 
     def _check_same_env(self, observation: Any) -> None:
@@ -122,7 +126,7 @@ class ScriptedPolicy:
         so an observation that changed while that env did not step (same step count, same
         pose) comes from an env the caller steps instead
         (``evaluate_policy(FuzzyPolicy(a), b)``)."""
-        env = self.unwrapped
+        env = self.unwrapped if self._bare is None else self._bare
         step = getattr(env, "step_count", None)
         if step is None or observation is None:
             return
@@ -152,9 +156,10 @@ class ScriptedPolicy:
         return f"{type(self).__name__}()"
 
 
-def _is_batched(observation: Any, space_ndim: int | None) -> bool:
-    """Whether ``observation`` has one axis more than the observation space's ``space_ndim``."""
-    if observation is None or space_ndim is None or isinstance(observation, dict):
+def _is_batched(observation: Any, batch_ndim: int | None) -> bool:
+    """Whether ``observation`` has ``batch_ndim`` dimensions, one more than the observation
+    space's (None: no space with a shape)."""
+    if observation is None or batch_ndim is None or isinstance(observation, dict):
         return False
     ndim = observation.ndim if isinstance(observation, np.ndarray) else np.ndim(observation)
-    return ndim == space_ndim + 1
+    return ndim == batch_ndim
