@@ -216,3 +216,18 @@ def test_the_one_call_steps_keep_the_actions_of_the_public_pieces(scenario, know
             assert changed >= 5  # the rules were at work
         if scenario == "trap_appears" and not residual:
             assert events == 1  # the trap appeared on the way, and was driven around
+
+
+def test_a_compiled_entry_is_the_kernel_run_for_those_types_only():
+    from numba import njit
+
+    from fuzzy_gym.follower import compiled_entry
+
+    @njit
+    def weighted(a, w):
+        return a * w
+
+    assert weighted(3.0, 0.5) == 1.5
+    entry = compiled_entry(weighted, (3.0, 0.5))
+    assert entry is not weighted and entry(4.0, 0.25) == 1.0
+    assert compiled_entry(weighted, (3, 2)) is weighted  # int64 arguments: never compiled
