@@ -41,6 +41,7 @@ __all__ = ["PlannerFollower", "StepInputs", "follow_command", "follow_shielded",
 ADD_AT_MOST = 2
 #: the nearest surfaces the residual's safety rules read (the field's contact band acts on two)
 NEAREST = 2
+_FLOAT32 = np.dtype(np.float32)  # the commands' dtype
 
 
 def planner_params(env: Any, **params) -> FuzzyParams:
@@ -450,7 +451,7 @@ class PlannerFollower:
             if xmin <= x <= xmax and ymin <= y <= ymax:  # the field and the envelope in one call
                 self._looked = None
                 physics = u._physics
-                sent = np.empty(2, dtype=np.float32)
+                sent = np.empty(2, _FLOAT32)
                 call = self._shielded_call
                 args = (hot[2], x, y, heading, physics.v, physics.w, self._dyn,
                         self._held_turn, hot[3], SHIELD_MARGIN, self._command, sent)
@@ -592,8 +593,8 @@ class PlannerFollower:
             xmin, ymin, xmax, ymax = hot[5]
             if xmin <= x <= xmax and ymin <= y <= ymax:
                 physics = u._physics
-                sent = np.empty(2, dtype=np.float32)
-                command = np.empty(2, dtype=np.float32)
+                sent = np.empty(2, _FLOAT32)
+                command = np.empty(2, _FLOAT32)
                 call = self._residual_call
                 args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w, self._dyn,
                         self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)

@@ -169,8 +169,10 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                 a0, a1, self.scale, True)
             self._planner_action = None  # the next observation's is found with its action
             obs, reward, terminated, truncated, info = self.env.step(sent)
-            return obs, reward, terminated, truncated, dict(
-                info, planner_action=planner_action, shield_bound=bound, shield_late=late)
+            # the env's info is new each step: the array is the info's own
+            info["planner_action"] = planner_action
+            info["shield_bound"], info["shield_late"] = bound, late
+            return obs, reward, terminated, truncated, info
         sent = self.action(action)
         if self._sent is not None:
             self.follower.commit(self._sent)  # the braking the next step holds
