@@ -16,6 +16,8 @@ import shapely
 from numba import njit
 from shapely.geometry import Polygon
 
+from fuzzy_gym.hull import hull_ring
+
 __all__ = [
     "convex_parts",
     "is_convex",
@@ -81,11 +83,16 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     v = ccw(np.asarray(vertices, dtype=float))
     if _turns_left(v, 1e-9):
         return [_drop_collinear(v)]
-    poly = Polygon(v)
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
-    parts: list[Polygon] = list(tris[shapely.area(tris) > 1e-12])
+    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(Polygon(v)))
+    parts: list[Polygon | None] = list(tris[shapely.area(tris) > 1e-12])
     rings = [np.asarray(p.exterior.coords) for p in parts]  # closed: the first vertex repeated
     areas = [p.area for p in parts]
+
+    def polygon(i: int) -> Polygon:  # a merged piece's polygon, made when shapely needs it
+        if parts[i] is None:
+            parts[i] = Polygon(rings[i])
+        return parts[i]
+
     merged = True
     while merged:
         merged = False
@@ -97,31 +104,43 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
                 if shares == _APART:
                     continue
                 if shares == _UNSURE:
-                    shared = parts[i].boundary.intersection(parts[j].boundary)
+                    shared = polygon(i).boundary.intersection(polygon(j).boundary)
                     if shared.length <= 1e-9:
                         continue
-                if _hull_area(np.concatenate((rings[i], rings[j]))) - (areas[i] + areas[j]) > (
-                        1e-6 * max(areas[i] + areas[j], 1.0)):
+                both = np.concatenate((rings[i], rings[j]))
+                if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
                     continue
-                union = parts[i].union(parts[j])
-                if union.geom_type != "Polygon":
-                    continue
-                if abs(union.convex_hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
+                # two convex pieces with a common edge: their union is one polygon, and its
+                # convex hull is that of their vertices (shapely's ring, hull.hull_ring)
+                ring = hull_ring(both) if shares == _SHARED else None
+                if ring is not None:
+                    area = _ring_area(ring)
+                    if abs(area - (areas[i] + areas[j])) > 1e-9 * max(areas[i] + areas[j], 1.0):
+                        continue
+                    parts[i], rings[i], areas[i] = None, ring, area
+                else:
+                    union = polygon(i).union(polygon(j))
+                    if union.geom_type != "Polygon":
+                        continue
+                    if abs(union.convex_hull.area - union.area) > 1e-9 * max(union.area, 1.0):
+                        continue
                     parts[i] = union.convex_hull
                     rings[i], areas[i] = np.asarray(parts[i].exterior.coords), parts[i].area
-                    del parts[j], rings[j], areas[j]
-                    merged = True
-                    break
+                del parts[j], rings[j], areas[j]
+                merged = True
+                break
             if merged:
                 break
-    out = []
-    for p in parts:
-        coords = np.asarray(p.exterior.coords[:-1])
-        out.append(_drop_collinear(ccw(coords)))
-    return out
+    return [_drop_collinear(ccw(ring[:-1])) for ring in rings]
 
 
 _APART, _SHARED, _UNSURE = 0, 1, 2
+
+
+def _ring_area(ring: np.ndarray) -> float:
+    """The area enclosed by the closed ring ``(m + 1, 2)`` (the shoelace formula)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
 
 
 @njit(cache=True)
