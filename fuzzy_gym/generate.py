@@ -15,6 +15,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
+from fuzzy_gym.hull import hull_ring
 from fuzzy_gym.scenario import (
     DEFAULT_MAX_STEPS,
     Event,
@@ -58,13 +59,19 @@ def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) ->
     angles = np.sort(rng.uniform(0, 2 * np.pi, k))
     radii = size * rng.uniform(0.55, 1.0, k)
     pts = centre + np.stack((radii * np.cos(angles), radii * np.sin(angles)), axis=1)
-    # Polygon(pts).convex_hull's ring, in shapely's vectorised calls (no geometry classes)
-    return shapely.get_coordinates(shapely.convex_hull(shapely.polygons(pts)))[:-1]
+    # Polygon(pts).convex_hull's ring: compiled, or shapely's where that does not follow it
+    ring = hull_ring(pts)
+    if ring is None:
+        ring = shapely.get_coordinates(shapely.convex_hull(shapely.polygons(pts)))
+    return ring[:-1]
+
+
+_KINDS = ("U", "L", "C")
 
 
 def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
     """A U, L or C shape of outer size ``size`` with wall thickness ~size/4, randomly rotated."""
-    kind = rng.choice(["U", "L", "C"])
+    kind = _KINDS[rng.integers(0, 3, dtype=np.int64)]  # rng.choice(_KINDS), the same draw
     s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
     if kind == "U":
         pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t),
@@ -197,20 +204,33 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     grown: list[Polygon] = []
     boxes = np.empty((max(n_obstacles, 1), 4))  # the placed polygons' bounds
     n_concave = int(round(n_obstacles * concave_fraction))
+    inside = _rectangle(inner)
+    corner, far = np.array([xmin, ymin]), np.array([xmax, ymax])
     tries = last = 0
     while (len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1)
            and tries - last < FULL_AFTER):
         tries += 1
         size = rng.uniform(*size_range)
-        centre = rng.uniform([xmin, ymin], [xmax, ymax])
-        maker = _random_concave if len(placed) < n_concave else _random_convex
-        verts = np.round(maker(rng, centre, size), 3)
-        poly = shapely.polygons(verts)
-        if not poly.is_valid or not inner.contains(poly):
+        centre = rng.uniform(corner, far)
+        concave = len(placed) < n_concave
+        # np.round(..., 3) and the bounds, compiled
+        verts, lo, hi = _rounded_mm((_random_concave if concave else _random_convex)(
+            rng, centre, size))
+        if inside is not None:
+            # inner is that rectangle: a valid polygon lies in it iff its vertices do
+            if not (inside[0] <= lo[0] and inside[1] <= lo[1] and hi[0] <= inside[2]
+                    and hi[1] <= inside[3]):
+                continue
+            poly = shapely.polygons(verts)
+            if not poly.is_valid:
+                continue
+        else:
+            poly = shapely.polygons(verts)
+            if not poly.is_valid or not inner.contains(poly):
+                continue
+        if _too_close(poly, lo, hi, grown, boxes[:len(grown)], gap):
             continue
-        if _too_close(poly, verts, grown, boxes[:len(grown)], gap):
-            continue
-        boxes[len(grown)] = (*verts.min(axis=0), *verts.max(axis=0))
+        boxes[len(grown)] = (*lo, *hi)
         placed.append(verts)
         grown.append(poly)
         last = tries
@@ -222,12 +242,37 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     return placed
 
 
-def _too_close(poly: Polygon, verts: np.ndarray, grown: list[Polygon], boxes: np.ndarray,
-               gap: float) -> bool:
-    """Whether ``poly`` comes within ``gap`` of a placed polygon: shapely's distance to each
-    whose bounding box is nearer than ``gap`` (plus :data:`BOX_MARGIN`); a box farther away
-    holds a polygon at least that far."""
-    lo, hi = verts.min(axis=0), verts.max(axis=0)
+@njit(cache=True)
+def _rounded_mm(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.round(v, 3)`` (numpy's arithmetic: ``rint(x * 1000) / 1000``) of the vertices
+    ``v (n, 2)``, and its least and greatest ``x, y``."""
+    out = np.empty((len(v), 2))
+    lo = np.full(2, np.inf)
+    hi = np.full(2, -np.inf)
+    for i in range(len(v)):
+        for j in range(2):
+            x = np.rint(v[i, j] * 1000.0) / 1000.0
+            out[i, j] = x
+            lo[j] = min(lo[j], x)
+            hi[j] = max(hi[j], x)
+    return out, lo, hi
+
+
+def _rectangle(region: Polygon) -> tuple[float, float, float, float] | None:
+    """``region``'s bounds where it is exactly that axis-aligned rectangle, else ``None``."""
+    if region.is_empty or len(region.interiors) or len(region.exterior.coords) != 5:
+        return None
+    bounds = region.bounds
+    if not shapely.equals_exact(shapely.normalize(region), shapely.normalize(box(*bounds)), 0.0):
+        return None
+    return bounds
+
+
+def _too_close(poly: Polygon, lo: np.ndarray, hi: np.ndarray, grown: list[Polygon],
+               boxes: np.ndarray, gap: float) -> bool:
+    """Whether ``poly`` (bounds ``lo``, ``hi``) comes within ``gap`` of a placed polygon:
+    shapely's distance to each whose bounding box is nearer than ``gap`` (plus
+    :data:`BOX_MARGIN`); a box farther away holds a polygon at least that far."""
     apart = np.maximum(np.maximum(boxes[:, 0] - hi[0], lo[0] - boxes[:, 2]),
                        np.maximum(boxes[:, 1] - hi[1], lo[1] - boxes[:, 3]))
     return any(poly.distance(grown[i]) < gap for i in np.flatnonzero(apart < gap + BOX_MARGIN))

@@ -44,9 +44,31 @@ def _prev(a: np.ndarray) -> np.ndarray:
 def ccw(vertices: np.ndarray) -> np.ndarray:
     """Vertices in counter-clockwise order (positive signed area)."""
     v = np.asarray(vertices, dtype=float)
+    if v.ndim == 2 and v.shape[1] == 2:
+        turn = _winding(np.ascontiguousarray(v))
+        if turn != 0:
+            return v if turn > 0 else v[::-1].copy()
     x, y = v[:, 0], v[:, 1]
     area2 = np.dot(x, _next(y)) - np.dot(_next(x), y)
     return v if area2 > 0 else v[::-1].copy()
+
+
+@njit(cache=True)
+def _winding(v: np.ndarray) -> int:
+    """The sign of :func:`ccw`'s signed area of ``v (n, 2)`` (1: counter-clockwise, -1: not),
+    or 0 where it is too near zero to be sure whatever the order of the sums."""
+    n = len(v)
+    s1 = s2 = bound = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        a, b = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += a
+        s2 += b
+        bound += abs(a) + abs(b)
+    area2 = s1 - s2
+    if abs(area2) <= 8.0 * (n + 2) * 2.220446049250313e-16 * bound:
+        return 0
+    return 1 if area2 > 0 else -1
 
 
 def _turns_left(v: np.ndarray, tol: float) -> bool:
@@ -80,7 +102,14 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     ``(k, 2)`` array. ``pymunk.Poly`` would silently take the convex hull of a
     concave list, so the environment and the planner both use these parts.
     """
-    v = ccw(np.asarray(vertices, dtype=float))
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim == 2 and v.shape[1] == 2 and len(v) >= 3:
+        part, convex = _convex_part(np.ascontiguousarray(v))
+        if convex == 1:
+            return [part]
+        v = part if convex == 0 else ccw(v)
+    else:
+        v = ccw(v)
     if _turns_left(v, 1e-9):
         return [_drop_collinear(v)]
     tris = shapely.get_parts(shapely.constrained_delaunay_triangles(Polygon(v)))
@@ -131,7 +160,64 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
                 break
             if merged:
                 break
-    return [_drop_collinear(ccw(ring[:-1])) for ring in rings]
+    return [_ccw_part(ring[:-1]) for ring in rings]
+
+
+def _ccw_part(v: np.ndarray) -> np.ndarray:
+    """``_drop_collinear(ccw(v))``, compiled where the winding is certain."""
+    part, convex = _convex_part(np.ascontiguousarray(v))
+    if convex == 1:
+        return part
+    return _drop_collinear(part if convex == 0 else ccw(v))
+
+
+_UNDECIDED = 2
+
+
+@njit(cache=True)
+def _convex_part(v: np.ndarray) -> tuple[np.ndarray, int]:
+    """:func:`ccw`, :func:`_turns_left` (``tol`` 1e-9) and :func:`_drop_collinear` of the
+    polygon ``v (n, 2)`` in one compiled pass, the same arithmetic: ``(part, 1)`` with the
+    convex part, ``(ccw vertices, 0)`` where it is not convex, or ``(v, _UNDECIDED)`` where
+    the signed area is too near zero for its sign to be sure whatever the order of the sums
+    (``np.dot``'s): then the numpy functions decide."""
+    n = len(v)
+    s1 = s2 = bound = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        a, b = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += a
+        s2 += b
+        bound += abs(a) + abs(b)
+    area2 = s1 - s2
+    if abs(area2) <= 8.0 * (n + 2) * 2.220446049250313e-16 * bound:
+        return v, _UNDECIDED
+    w = v.copy() if area2 > 0 else v[::-1].copy()
+    for i in range(n):  # _turns_left: the cross product of edges i and i + 1
+        j = i + 1 if i + 1 < n else 0
+        k = j + 1 if j + 1 < n else 0
+        d1x, d1y = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1]
+        d2x, d2y = w[k, 0] - w[j, 0], w[k, 1] - w[j, 1]
+        if not d1x * d2y - d1y * d2x >= -1e-9:
+            return w, 0
+    keep = np.empty(n, np.bool_)
+    kept = 0
+    for i in range(n):  # _drop_collinear: the turn at vertex i
+        p = i - 1 if i > 0 else n - 1
+        q = i + 1 if i + 1 < n else 0
+        cross = ((w[i, 0] - w[p, 0]) * (w[q, 1] - w[i, 1])
+                 - (w[i, 1] - w[p, 1]) * (w[q, 0] - w[i, 0]))
+        keep[i] = abs(cross) > 1e-9
+        kept += keep[i]
+    if kept < 3:
+        return w, 1
+    out = np.empty((kept, 2))
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            out[m] = w[i]
+            m += 1
+    return out, 1
 
 
 _APART, _SHARED, _UNSURE = 0, 1, 2
@@ -266,8 +352,8 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     part = np.repeat(np.arange(len(parts)), [len(p) for p in parts]).astype(np.int64)
     if len(edges) == 0:
         return edges, part
-    key = np.round(edges, 9)
-    fwd = {tuple(k) for k in key}
+    key = np.round(edges, 9).tolist()
+    fwd = set(map(tuple, key))
     keep = np.asarray([(k[2], k[3], k[0], k[1]) not in fwd for k in key], dtype=bool)
     return edges[keep], part[keep]
 

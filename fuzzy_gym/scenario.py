@@ -245,6 +245,14 @@ def _vertices(value: list | tuple) -> list[tuple[float, float]] | None:
 
 
 def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
+    cleaned = _polygon_vertices(value, field)
+    _check_shapes([cleaned], [field])
+    return cleaned
+
+
+def _polygon_vertices(value: Any, field: str) -> tuple[tuple[float, float], ...]:
+    """The vertices of one polygon, consecutive duplicates and a repeated closing vertex
+    dropped, at least three distinct (its shape is :func:`_check_shapes`'s)."""
     if isinstance(value, np.ndarray):
         value = value.tolist()
     if not isinstance(value, (list, tuple)):
@@ -262,12 +270,43 @@ def _polygon(value: Any, field: str) -> tuple[tuple[float, float], ...]:
     if len(set(cleaned)) < 3:
         raise ScenarioError(field,
                             f"polygon has fewer than 3 distinct vertices ({len(set(cleaned))})")
-    poly = Polygon(np.asarray(cleaned, dtype=float))  # an array: shapely takes it in one call
-    if poly.convex_hull.area <= 1e-12:
-        raise ScenarioError(field, "polygon has zero area (its vertices lie on one line)")
-    if not poly.is_valid:
-        raise ScenarioError(field, "polygon crosses itself (not a simple polygon)")
     return tuple(cleaned)
+
+
+def _check_shapes(polygons: list, fields: list[str]) -> np.ndarray:
+    """The shapely polygons ``(n,)`` of vertex lists (of :func:`_polygon_vertices`), made and
+    checked in one call each: the first with zero area, or crossing itself, raises (naming
+    its entry of ``fields``)."""
+    if not polygons:
+        return np.empty(0, dtype=object)
+    coords = np.concatenate([np.asarray(v, dtype=float) for v in polygons])
+    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(polygons)),
+                                                          [len(v) for v in polygons]))
+    polys = shapely.polygons(rings)
+    flat = shapely.area(shapely.convex_hull(polys)) <= 1e-12
+    invalid = ~shapely.is_valid(polys)
+    for i in np.flatnonzero(flat | invalid)[:1]:
+        if flat[i]:
+            raise ScenarioError(fields[i], "polygon has zero area (its vertices lie on one line)")
+        raise ScenarioError(fields[i], "polygon crosses itself (not a simple polygon)")
+    return polys
+
+
+def _polygons(raw: list | tuple, field: str) -> tuple[tuple, np.ndarray]:
+    """``field``'s polygons (:func:`_polygon` of each, the first bad one raising) and their
+    shapely polygons ``(n,)``."""
+    cleaned, fields, error = [], [], None
+    for i, p in enumerate(raw):
+        try:
+            cleaned.append(_polygon_vertices(p, f"{field}[{i}]"))
+        except ScenarioError as exc:
+            error = exc  # raised after the shapes of the polygons before it are checked
+            break
+        fields.append(f"{field}[{i}]")
+    polys = _check_shapes(cleaned, fields)
+    if error is not None:
+        raise error
+    return tuple(cleaned), polys
 
 
 def _check_keys(data: Mapping, allowed: set[str], where: str) -> None:
@@ -324,7 +363,7 @@ def _parse(data: Any, reachable: bool = False) -> Scenario:
         raw_obs = []
     if not isinstance(raw_obs, (list, tuple)):
         raise ScenarioError("obstacles", f"expected a list of polygons, got {_shown(raw_obs)}")
-    obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(raw_obs))
+    obstacles, polygons = _polygons(raw_obs, "obstacles")
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
     if not is_integer(max_steps) or max_steps <= 0:
         raise ScenarioError("max_steps", f"expected a positive integer, got {_shown(max_steps)}")
@@ -340,7 +379,7 @@ def _parse(data: Any, reachable: bool = False) -> Scenario:
         max_steps=int(max_steps),
         events=_parse_events(data.get("events", [])),
     )
-    _check_placement(scenario, reachable)
+    _check_placement(scenario, reachable, polygons)
     _check_events(scenario)
     return scenario
 
@@ -457,11 +496,11 @@ def connected(free: shapely.Geometry, a, b, tol: float = 1e-9) -> bool:
                for part in getattr(free, "geoms", [free]))
 
 
-def _check_placement(s: Scenario, reachable: bool = False) -> None:
+def _check_placement(s: Scenario, reachable: bool = False, polys=None) -> None:
     """Start and goal inside the arena, clear of obstacles, in one free component (not
-    computed where ``reachable`` says so)."""
+    computed where ``reachable`` says so); ``polys``: the obstacles' shapely polygons."""
     xmin, ymin, xmax, ymax = s.arena
-    polys = s.obstacle_polygons()
+    polys = np.array(s.obstacle_polygons() if polys is None else polys, dtype=object)
     for field_name, xy in (("robot.start", s.start[:2]), ("goal", s.goal)):
         x, y = xy
         if not (xmin < x < xmax and ymin < y < ymax):
@@ -474,7 +513,7 @@ def _check_placement(s: Scenario, reachable: bool = False) -> None:
                 f"within the robot radius ({s.robot_radius:g}) of the arena wall ({wall:.3g} m)"
             )
         p = Point(x, y)
-        dist = shapely.distance(np.array(polys, dtype=object), p) if polys else []
+        dist = shapely.distance(polys, p) if len(polys) else []
         for i in np.flatnonzero(np.asarray(dist) < s.robot_radius)[:1]:
             poly, d = polys[i], float(dist[i])
             if d < s.robot_radius:

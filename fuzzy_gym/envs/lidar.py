@@ -19,7 +19,7 @@ __all__ = ["GrowingScene"]
 
 def _keys(edges: np.ndarray) -> list[tuple[float, float, float, float]]:
     """Each edge's identity: its end points rounded to 1e-9 m (as ``SegmentScene`` pairs them)."""
-    return [tuple(k) for k in np.round(edges, 9)]
+    return list(map(tuple, np.round(edges, 9).tolist()))
 
 
 class GrowingScene(SegmentScene):

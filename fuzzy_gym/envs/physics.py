@@ -123,11 +123,13 @@ class Physics:
         return self.contact
 
     def add_parts(self, parts: Sequence[np.ndarray]) -> None:
-        """Static frictionless shapes for convex CCW parts."""
+        """Static frictionless shapes for convex CCW parts (pymunk's shapes have no friction
+        and no elasticity unless set)."""
         shapes = []
+        body = self.space.static_body
         for p in parts:
-            poly = pymunk.Poly(self.space.static_body, [tuple(v) for v in p.tolist()], radius=0.0)
-            poly.friction, poly.elasticity, poly.collision_type = 0.0, 0.0, _OBSTACLE
+            poly = pymunk.Poly(body, p.tolist(), radius=0.0)
+            poly.collision_type = _OBSTACLE
             shapes.append(poly)
         self.space.add(*shapes)
 
