@@ -340,9 +340,9 @@ def ray_cast(
     return np.minimum(t.min(axis=1), max_range)
 
 
-def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, and
-    the part each edge belongs to.
+def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, set]:
+    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, the
+    part each edge belongs to, and every part edge's key (its ends rounded to 1e-9 m).
 
     A shared diagonal lies inside the polygon: no ray from outside reaches it
     before the outer boundary, and it is never the nearest segment to an
@@ -351,11 +351,11 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     edges = polygon_segments(parts)
     part = np.repeat(np.arange(len(parts)), [len(p) for p in parts]).astype(np.int64)
     if len(edges) == 0:
-        return edges, part
+        return edges, part, set()
     key = np.round(edges, 9).tolist()
     fwd = set(map(tuple, key))
     keep = np.asarray([(k[2], k[3], k[0], k[1]) not in fwd for k in key], dtype=bool)
-    return edges[keep], part[keep]
+    return edges[keep], part[keep], fwd
 
 
 @njit(cache=True)
@@ -430,8 +430,15 @@ class SegmentScene:
         max_range: float,
         owners: Sequence[int] | None = None,
     ):
+        self._build([ccw(np.asarray(p, dtype=float)) for p in parts], arena, beam_angles,
+                    max_range, owners)
+
+    def _build(self, parts: list[np.ndarray], arena: Sequence[float], beam_angles: np.ndarray,
+               max_range: float, owners: Sequence[int] | None) -> set:
+        """The scene of the CCW ``parts`` (the constructor's arguments); every part edge's key
+        (:func:`_boundary_edges`)."""
         walls = arena_segments(arena)[::-1][:, [2, 3, 0, 1]]  # CW: free space on the right
-        obst, part = _boundary_edges([ccw(np.asarray(p, dtype=float)) for p in parts])
+        obst, part, keys = _boundary_edges(parts)
         owners = np.arange(len(parts)) if owners is None else np.asarray(owners, dtype=np.int64)
         self.segments = np.ascontiguousarray(np.concatenate([obst, walls]))
         self.segments.flags.writeable = False
@@ -442,6 +449,7 @@ class SegmentScene:
         self.beam_angles = np.asarray(beam_angles, dtype=float)
         self._cos = np.ascontiguousarray(np.cos(self.beam_angles))
         self._sin = np.ascontiguousarray(np.sin(self.beam_angles))
+        return keys
 
     def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None,
              hits: np.ndarray | None = None) -> tuple[np.ndarray, float]:

@@ -35,13 +35,12 @@ class GrowingScene(SegmentScene):
 
     def __init__(self, parts: Sequence[np.ndarray], arena: Sequence[float],
                  beam_angles: np.ndarray, max_range: float, owners: Sequence[int] | None = None):
-        super().__init__(parts, arena, beam_angles, max_range, owners)
-        self._arena = tuple(arena)
         self._parts = [ccw(np.asarray(p, dtype=float)) for p in parts]
+        # SegmentScene's construction, whose part edge keys are the scene's
+        self._edge_keys = self._build(self._parts, arena, beam_angles, max_range, owners)
+        self._arena = tuple(arena)
         self._owners = list(range(len(parts)) if owners is None else owners)
-        edges = polygon_segments(self._parts) if self._parts else np.zeros((0, 4))
-        self._edge_keys = set(_keys(edges))
-        self.edges_built = len(edges)
+        self.edges_built = sum(len(p) for p in self._parts)
         self._store(self.segments, self.owner, capacity=2 * len(self.segments) + 16)
 
     def add(self, parts: Sequence[np.ndarray], owner: int) -> None:
