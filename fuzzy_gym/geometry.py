@@ -16,6 +16,8 @@ import shapely
 from numba import njit
 from shapely.geometry import Polygon
 
+from fuzzy_gym.hull import hull_ring
+
 __all__ = [
     "convex_parts",
     "is_convex",
@@ -42,9 +44,31 @@ def _prev(a: np.ndarray) -> np.ndarray:
 def ccw(vertices: np.ndarray) -> np.ndarray:
     """Vertices in counter-clockwise order (positive signed area)."""
     v = np.asarray(vertices, dtype=float)
+    if v.ndim == 2 and v.shape[1] == 2:
+        turn = _winding(np.ascontiguousarray(v))
+        if turn != 0:
+            return v if turn > 0 else v[::-1].copy()
     x, y = v[:, 0], v[:, 1]
     area2 = np.dot(x, _next(y)) - np.dot(_next(x), y)
     return v if area2 > 0 else v[::-1].copy()
+
+
+@njit(cache=True)
+def _winding(v: np.ndarray) -> int:
+    """The sign of :func:`ccw`'s signed area of ``v (n, 2)`` (1: counter-clockwise, -1: not),
+    or 0 where it is too near zero to be sure whatever the order of the sums."""
+    n = len(v)
+    s1 = s2 = bound = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        a, b = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += a
+        s2 += b
+        bound += abs(a) + abs(b)
+    area2 = s1 - s2
+    if abs(area2) <= 8.0 * (n + 2) * 2.220446049250313e-16 * bound:
+        return 0
+    return 1 if area2 > 0 else -1
 
 
 def _turns_left(v: np.ndarray, tol: float) -> bool:
@@ -78,14 +102,26 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     ``(k, 2)`` array. ``pymunk.Poly`` would silently take the convex hull of a
     concave list, so the environment and the planner both use these parts.
     """
-    v = ccw(np.asarray(vertices, dtype=float))
+    v = np.asarray(vertices, dtype=float)
+    if v.ndim == 2 and v.shape[1] == 2 and len(v) >= 3:
+        part, convex = _convex_part(np.ascontiguousarray(v))
+        if convex == 1:
+            return [part]
+        v = part if convex == 0 else ccw(v)
+    else:
+        v = ccw(v)
     if _turns_left(v, 1e-9):
         return [_drop_collinear(v)]
-    poly = Polygon(v)
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
-    parts: list[Polygon] = list(tris[shapely.area(tris) > 1e-12])
+    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(Polygon(v)))
+    parts: list[Polygon | None] = list(tris[shapely.area(tris) > 1e-12])
     rings = [np.asarray(p.exterior.coords) for p in parts]  # closed: the first vertex repeated
     areas = [p.area for p in parts]
+
+    def polygon(i: int) -> Polygon:  # a merged piece's polygon, made when shapely needs it
+        if parts[i] is None:
+            parts[i] = Polygon(rings[i])
+        return parts[i]
+
     merged = True
     while merged:
         merged = False
@@ -97,31 +133,100 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
                 if shares == _APART:
                     continue
                 if shares == _UNSURE:
-                    shared = parts[i].boundary.intersection(parts[j].boundary)
+                    shared = polygon(i).boundary.intersection(polygon(j).boundary)
                     if shared.length <= 1e-9:
                         continue
-                if _hull_area(np.concatenate((rings[i], rings[j]))) - (areas[i] + areas[j]) > (
-                        1e-6 * max(areas[i] + areas[j], 1.0)):
+                both = np.concatenate((rings[i], rings[j]))
+                if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
                     continue
-                union = parts[i].union(parts[j])
-                if union.geom_type != "Polygon":
-                    continue
-                if abs(union.convex_hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
+                # two convex pieces with a common edge: their union is one polygon, and its
+                # convex hull is that of their vertices (shapely's ring, hull.hull_ring)
+                ring = hull_ring(both) if shares == _SHARED else None
+                if ring is not None:
+                    area = _ring_area(ring)
+                    if abs(area - (areas[i] + areas[j])) > 1e-9 * max(areas[i] + areas[j], 1.0):
+                        continue
+                    parts[i], rings[i], areas[i] = None, ring, area
+                else:
+                    union = polygon(i).union(polygon(j))
+                    if union.geom_type != "Polygon":
+                        continue
+                    if abs(union.convex_hull.area - union.area) > 1e-9 * max(union.area, 1.0):
+                        continue
                     parts[i] = union.convex_hull
                     rings[i], areas[i] = np.asarray(parts[i].exterior.coords), parts[i].area
-                    del parts[j], rings[j], areas[j]
-                    merged = True
-                    break
+                del parts[j], rings[j], areas[j]
+                merged = True
+                break
             if merged:
                 break
-    out = []
-    for p in parts:
-        coords = np.asarray(p.exterior.coords[:-1])
-        out.append(_drop_collinear(ccw(coords)))
-    return out
+    return [_ccw_part(ring[:-1]) for ring in rings]
+
+
+def _ccw_part(v: np.ndarray) -> np.ndarray:
+    """``_drop_collinear(ccw(v))``, compiled where the winding is certain."""
+    part, convex = _convex_part(np.ascontiguousarray(v))
+    if convex == 1:
+        return part
+    return _drop_collinear(part if convex == 0 else ccw(v))
+
+
+_UNDECIDED = 2
+
+
+@njit(cache=True)
+def _convex_part(v: np.ndarray) -> tuple[np.ndarray, int]:
+    """:func:`ccw`, :func:`_turns_left` (``tol`` 1e-9) and :func:`_drop_collinear` of the
+    polygon ``v (n, 2)`` in one compiled pass, the same arithmetic: ``(part, 1)`` with the
+    convex part, ``(ccw vertices, 0)`` where it is not convex, or ``(v, _UNDECIDED)`` where
+    the signed area is too near zero for its sign to be sure whatever the order of the sums
+    (``np.dot``'s): then the numpy functions decide."""
+    n = len(v)
+    s1 = s2 = bound = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        a, b = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += a
+        s2 += b
+        bound += abs(a) + abs(b)
+    area2 = s1 - s2
+    if abs(area2) <= 8.0 * (n + 2) * 2.220446049250313e-16 * bound:
+        return v, _UNDECIDED
+    w = v.copy() if area2 > 0 else v[::-1].copy()
+    for i in range(n):  # _turns_left: the cross product of edges i and i + 1
+        j = i + 1 if i + 1 < n else 0
+        k = j + 1 if j + 1 < n else 0
+        d1x, d1y = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1]
+        d2x, d2y = w[k, 0] - w[j, 0], w[k, 1] - w[j, 1]
+        if not d1x * d2y - d1y * d2x >= -1e-9:
+            return w, 0
+    keep = np.empty(n, np.bool_)
+    kept = 0
+    for i in range(n):  # _drop_collinear: the turn at vertex i
+        p = i - 1 if i > 0 else n - 1
+        q = i + 1 if i + 1 < n else 0
+        cross = ((w[i, 0] - w[p, 0]) * (w[q, 1] - w[i, 1])
+                 - (w[i, 1] - w[p, 1]) * (w[q, 0] - w[i, 0]))
+        keep[i] = abs(cross) > 1e-9
+        kept += keep[i]
+    if kept < 3:
+        return w, 1
+    out = np.empty((kept, 2))
+    m = 0
+    for i in range(n):
+        if keep[i]:
+            out[m] = w[i]
+            m += 1
+    return out, 1
 
 
 _APART, _SHARED, _UNSURE = 0, 1, 2
+
+
+def _ring_area(ring: np.ndarray) -> float:
+    """The area enclosed by the closed ring ``(m + 1, 2)`` (the shoelace formula)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
 
 
 @njit(cache=True)
@@ -235,9 +340,9 @@ def ray_cast(
     return np.minimum(t.min(axis=1), max_range)
 
 
-def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, and
-    the part each edge belongs to.
+def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, set]:
+    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, the
+    part each edge belongs to, and every part edge's key (its ends rounded to 1e-9 m).
 
     A shared diagonal lies inside the polygon: no ray from outside reaches it
     before the outer boundary, and it is never the nearest segment to an
@@ -246,11 +351,11 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     edges = polygon_segments(parts)
     part = np.repeat(np.arange(len(parts)), [len(p) for p in parts]).astype(np.int64)
     if len(edges) == 0:
-        return edges, part
-    key = np.round(edges, 9)
-    fwd = {tuple(k) for k in key}
+        return edges, part, set()
+    key = np.round(edges, 9).tolist()
+    fwd = set(map(tuple, key))
     keep = np.asarray([(k[2], k[3], k[0], k[1]) not in fwd for k in key], dtype=bool)
-    return edges[keep], part[keep]
+    return edges[keep], part[keep], fwd
 
 
 @njit(cache=True)
@@ -325,8 +430,15 @@ class SegmentScene:
         max_range: float,
         owners: Sequence[int] | None = None,
     ):
+        self._build([ccw(np.asarray(p, dtype=float)) for p in parts], arena, beam_angles,
+                    max_range, owners)
+
+    def _build(self, parts: list[np.ndarray], arena: Sequence[float], beam_angles: np.ndarray,
+               max_range: float, owners: Sequence[int] | None) -> set:
+        """The scene of the CCW ``parts`` (the constructor's arguments); every part edge's key
+        (:func:`_boundary_edges`)."""
         walls = arena_segments(arena)[::-1][:, [2, 3, 0, 1]]  # CW: free space on the right
-        obst, part = _boundary_edges([ccw(np.asarray(p, dtype=float)) for p in parts])
+        obst, part, keys = _boundary_edges(parts)
         owners = np.arange(len(parts)) if owners is None else np.asarray(owners, dtype=np.int64)
         self.segments = np.ascontiguousarray(np.concatenate([obst, walls]))
         self.segments.flags.writeable = False
@@ -337,6 +449,7 @@ class SegmentScene:
         self.beam_angles = np.asarray(beam_angles, dtype=float)
         self._cos = np.ascontiguousarray(np.cos(self.beam_angles))
         self._sin = np.ascontiguousarray(np.sin(self.beam_angles))
+        return keys
 
     def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None,
              hits: np.ndarray | None = None) -> tuple[np.ndarray, float]:
