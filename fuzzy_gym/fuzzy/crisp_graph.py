@@ -126,34 +126,152 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     # whatever its type: the same triangles as of a multipoint, without a point per sample);
     # the triangles' coordinates straight from the collection (no geometry object per triangle)
     tri = shapely.delaunay_triangles(shapely.linestrings(samples))
-    xy = shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3]  # closed rings: drop the repeat
-    # triangle corners back to sample ids (GEOS returns the input coordinates exactly)
-    key = samples[:, 0] + 1j * samples[:, 1]
-    order = np.argsort(key)
-    corner = xy[..., 0] + 1j * xy[..., 1]
-    pos = np.minimum(np.searchsorted(key[order], corner), len(key) - 1)
-    if not np.array_equal(key[order][pos], corner):
+    xy = np.ascontiguousarray(shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3])
+    samples = np.ascontiguousarray(samples, dtype=float)
+    x, y = samples[:, 0], samples[:, 1]
+    # distinct and sorted by x, then y (as sampled): each corner's sample found by a hash of its
+    # coordinates (+ 0.0: -0.0 and 0.0 are one key); else by a search of the sorted samples
+    distinct = bool(np.all((x[1:] > x[:-1]) | ((x[1:] == x[:-1]) & (y[1:] > y[:-1]))))
+    order = np.arange(len(samples)) if distinct else np.argsort(x + 1j * y)
+    xmin, ymin, xmax, ymax = (float(v) for v in arena)
+    a, b, found = _dual_edges(samples, xy, (samples + 0.0).view(np.uint64),
+                              (xy + 0.0).view(np.uint64), distinct, order, xmin, ymin, xmax, ymax)
+    if not found:  # triangle corners back to sample ids: GEOS returns the input coordinates
         raise RuntimeError("Delaunay corners do not match the boundary samples")
-    ids = order[pos]
-    # circumcentres, relative to the first corner for precision
-    p0, e1, e2 = xy[:, 0], xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
-    det = 2.0 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    n1, n2 = (e1 * e1).sum(axis=1), (e2 * e2).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a flat triangle (collinear samples): its
-        # centre is not finite, and the arena test below drops its edges
-        centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2,
-                            e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
-    # interior Delaunay edges: the two triangles that share each one
-    i, j = ids[:, [0, 1, 2]].ravel(), ids[:, [1, 2, 0]].ravel()
-    edge = np.minimum(i, j) * len(samples) + np.maximum(i, j)
-    by_edge = np.argsort(edge, kind="stable")
-    shared = np.flatnonzero(edge[by_edge][1:] == edge[by_edge][:-1])
-    a = centre[by_edge[shared] // 3]
-    b = centre[by_edge[shared + 1] // 3]
-    xmin, ymin, xmax, ymax = arena
-    lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
-    inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)
-    return a[inside], b[inside]
+    return a, b
+
+
+@njit(cache=True)
+def _sample_of(sx: np.ndarray, sy: np.ndarray, order: np.ndarray, x: float, y: float) -> int:
+    """The sample at ``(x, y)``: the first of ``order`` (the samples sorted by x, then y) not
+    before it (``np.searchsorted`` of complex keys), or -1 where that one is not ``(x, y)``."""
+    lo, hi = 0, len(order)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        m = order[mid]
+        if sx[m] < x or (sx[m] == x and sy[m] < y):
+            lo = mid + 1
+        else:
+            hi = mid
+    m = order[min(lo, len(order) - 1)]
+    return m if sx[m] == x and sy[m] == y else -1
+
+
+@njit(cache=True)
+def _bits_hash(bits: np.ndarray, i: int, j: int, mask: np.uint64) -> np.uint64:
+    """A slot of a table of ``mask + 1`` for the point of float bits ``bits[i, j]``."""
+    h = (bits[i, j, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (
+        bits[i, j, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
+    return (h ^ (h >> np.uint64(29))) & mask
+
+
+@njit(cache=True)
+def _corner_ids(samples: np.ndarray, xy: np.ndarray, sample_bits: np.ndarray,
+                corner_bits: np.ndarray, distinct: bool, order: np.ndarray) -> np.ndarray:
+    """``(T, 3)``: the sample at each corner of ``xy`` (``(T, 3, 2)``), -1 where none is: the
+    first of ``order`` (the samples sorted by x, then y) not before it, as ``np.searchsorted``
+    of complex keys finds it; for ``distinct`` samples (the one equal to it), by a hash table
+    of their float bits (``sample_bits``, ``corner_bits``: of the coordinates + 0.0)."""
+    n, T = len(samples), len(xy)
+    ids = np.full((T, 3), -1, np.int64)
+    if not distinct:
+        sx, sy = samples[:, 0].copy(), samples[:, 1].copy()
+        for t in range(T):
+            for k in range(3):
+                ids[t, k] = _sample_of(sx, sy, order, xy[t, k, 0], xy[t, k, 1])
+        return ids
+    size = 1
+    while size < 2 * n:
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, np.int64)
+    one = np.uint64(1)
+    flat = sample_bits.reshape(n, 1, 2)
+    for i in range(n):
+        h = _bits_hash(flat, i, 0, mask)
+        while table[h] >= 0:
+            h = (h + one) & mask
+        table[h] = i
+    for t in range(T):
+        for k in range(3):
+            h = _bits_hash(corner_bits, t, k, mask)
+            while table[h] >= 0:
+                m = table[h]
+                if samples[m, 0] == xy[t, k, 0] and samples[m, 1] == xy[t, k, 1]:
+                    ids[t, k] = m
+                    break
+                h = (h + one) & mask
+    return ids
+
+
+@njit(cache=True)
+def _dual_edges(samples: np.ndarray, xy: np.ndarray, sample_bits: np.ndarray,
+                corner_bits: np.ndarray, distinct: bool, order: np.ndarray, xmin: float,
+                ymin: float, xmax: float, ymax: float) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(a, b, found)``: the Voronoi edges dual to the interior edges of the Delaunay triangles
+    ``xy`` (``(T, 3, 2)`` corners, each one of ``samples``, found by :func:`_corner_ids`),
+    both ends inside the arena, by Delaunay edge (its two sample ids, lower first, then its
+    place), each from its first triangle's circumcentre to its second's (the arithmetic of the
+    circumcentre as numpy's, term by term); ``found`` False where a corner is no sample."""
+    n, T = len(samples), len(xy)
+    ids = _corner_ids(samples, xy, sample_bits, corner_bits, distinct, order)
+    for t in range(T):
+        for k in range(3):
+            if ids[t, k] < 0:
+                return np.zeros((0, 2)), np.zeros((0, 2)), False
+    # circumcentres, relative to the first corner for precision (nan for a flat triangle, whose
+    # edges the arena test then drops)
+    centre = np.empty((T, 2))
+    for t in range(T):
+        e1x, e1y = xy[t, 1, 0] - xy[t, 0, 0], xy[t, 1, 1] - xy[t, 0, 1]
+        e2x, e2y = xy[t, 2, 0] - xy[t, 0, 0], xy[t, 2, 1] - xy[t, 0, 1]
+        det = 2.0 * (e1x * e2y - e1y * e2x)
+        n1, n2 = e1x * e1x + e1y * e1y, e2x * e2x + e2y * e2y
+        if det == 0.0:
+            centre[t, 0] = centre[t, 1] = np.nan
+        else:
+            centre[t, 0] = xy[t, 0, 0] + (e2y * n1 - e1y * n2) / det
+            centre[t, 1] = xy[t, 0, 1] + (e1x * n2 - e2x * n1) / det
+    # the triangle edges by (lower id, higher id, place): a stable sort of the edge keys,
+    # as buckets by the lower id, each sorted by the higher one
+    count = np.zeros(n + 1, np.int64)
+    for f in range(3 * T):
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        count[min(i, j) + 1] += 1
+    for i in range(n):
+        count[i + 1] += count[i]
+    fill = count[:n].copy()
+    by_edge = np.empty(3 * T, np.int64)
+    high = np.empty(3 * T, np.int64)
+    for f in range(3 * T):
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        lo = min(i, j)
+        by_edge[fill[lo]], high[fill[lo]] = f, max(i, j)
+        fill[lo] += 1
+    for lo in range(n):  # insertion sort of each bucket (a few edges), stable
+        for m in range(count[lo] + 1, count[lo + 1]):
+            f, h = by_edge[m], high[m]
+            q = m - 1
+            while q >= count[lo] and high[q] > h:
+                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
+                q -= 1
+            by_edge[q + 1], high[q + 1] = f, h
+    # interior Delaunay edges: two triangles share each one (consecutive in that order)
+    a = np.empty((3 * T, 2))
+    b = np.empty((3 * T, 2))
+    m = 0
+    for s in range(3 * T - 1):
+        f, g = by_edge[s], by_edge[s + 1]
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        i2, j2 = ids[g // 3, g % 3], ids[g // 3, (g % 3 + 1) % 3]
+        if min(i, j) != min(i2, j2) or max(i, j) != max(i2, j2):
+            continue
+        ax, ay = centre[f // 3, 0], centre[f // 3, 1]
+        bx, by = centre[g // 3, 0], centre[g // 3, 1]
+        if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
+            a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
+            m += 1
+    return a[:m].copy(), b[:m].copy(), True
 
 
 def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -111,14 +111,17 @@ def _same_edges(a, b, a2, b2, tol=1e-7) -> bool:
     return len(np.unique(i[same])) == len(a) and len(np.unique(j[same])) == len(a2)
 
 
-@pytest.mark.parametrize("case", ["map", "grid"])
+@pytest.mark.parametrize("case", ["map", "shuffled", "grid"])
 def test_voronoi_from_delaunay_is_shapely_voronoi(world, case):
     """The dual of the Delaunay triangulation gives shapely's Voronoi edges inside the arena,
-    also with many co-circular sites (a square lattice: every Delaunay quad is degenerate)."""
+    also with many co-circular sites (a square lattice: every Delaunay quad is degenerate) and
+    with sites in no order (their triangles' corners found by a search, not a hash)."""
     s, _ = world
-    if case == "map":
+    if case in ("map", "shuffled"):
         arena = s.arena
         samples = sample_boundaries([np.asarray(o, float) for o in s.obstacles], arena, 0.1)
+        if case == "shuffled":
+            samples = samples[np.random.default_rng(0).permutation(len(samples))]
     else:
         arena = (0.0, 0.0, 3.0, 2.0)
         gx, gy = np.meshgrid(np.linspace(0, 3, 31), np.linspace(0, 2, 21))
