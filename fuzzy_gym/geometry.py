@@ -14,10 +14,10 @@ from collections.abc import Sequence
 import numpy as np
 import shapely
 from numba import njit
-from shapely.geometry import Polygon
 
 __all__ = [
     "convex_parts",
+    "convex_parts_of",
     "is_convex",
     "polygon_segments",
     "arena_segments",
@@ -68,6 +68,10 @@ def _drop_collinear(v: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return v[keep] if keep.sum() >= 3 else v
 
 
+_APART, _SHARED, _UNSURE = 0, 1, 2  # two convex pieces' boundaries (_shared_boundary)
+_CONVEX, _CONCAVE, _ORIENTATION_UNSURE = 0, 1, 2  # a polygon (_ccw_convex)
+
+
 def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     """Split a simple polygon into convex pieces whose union is the polygon.
 
@@ -78,50 +82,178 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     ``(k, 2)`` array. ``pymunk.Poly`` would silently take the convex hull of a
     concave list, so the environment and the planner both use these parts.
     """
-    v = ccw(np.asarray(vertices, dtype=float))
-    if _turns_left(v, 1e-9):
-        return [_drop_collinear(v)]
-    poly = Polygon(v)
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(poly))
-    parts: list[Polygon] = list(tris[shapely.area(tris) > 1e-12])
-    rings = [np.asarray(p.exterior.coords) for p in parts]  # closed: the first vertex repeated
-    areas = [p.area for p in parts]
-    merged = True
-    while merged:
-        merged = False
-        for i in range(len(parts)):
-            for j in range(i + 1, len(parts)):
-                # the compiled tests skip the pairs shapely would turn down (no shared edge,
-                # or a union clearly not convex) and leave it the rest
-                shares = _shared_boundary(rings[i], rings[j])
-                if shares == _APART:
-                    continue
-                if shares == _UNSURE:
-                    shared = parts[i].boundary.intersection(parts[j].boundary)
-                    if shared.length <= 1e-9:
-                        continue
-                if _hull_area(np.concatenate((rings[i], rings[j]))) - (areas[i] + areas[j]) > (
-                        1e-6 * max(areas[i] + areas[j], 1.0)):
-                    continue
-                union = parts[i].union(parts[j])
-                if union.geom_type != "Polygon":
-                    continue
-                if abs(union.convex_hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
-                    parts[i] = union.convex_hull
-                    rings[i], areas[i] = np.asarray(parts[i].exterior.coords), parts[i].area
-                    del parts[j], rings[j], areas[j]
-                    merged = True
-                    break
-            if merged:
-                break
-    out = []
-    for p in parts:
-        coords = np.asarray(p.exterior.coords[:-1])
-        out.append(_drop_collinear(ccw(coords)))
+    return convex_parts_of([vertices])[0]
+
+
+def convex_parts_of(polygons: Sequence[Sequence[Sequence[float]]]) -> list[list[np.ndarray]]:
+    """:func:`convex_parts` of each of ``polygons``: the orientation and convexity tests
+    compiled, the concave ones triangulated in one shapely call."""
+    out: list[list[np.ndarray]] = []
+    concave: list[int] = []
+    rings: list[np.ndarray] = []
+    for k, verts in enumerate(polygons):
+        v = np.ascontiguousarray(verts, dtype=float)
+        status, v, dropped = _ccw_convex(v)
+        if status == _ORIENTATION_UNSURE:  # a signed area at float noise: numpy's sums decide
+            v = ccw(v)
+            status = _CONVEX if _turns_left(v, 1e-9) else _CONCAVE
+            dropped = _drop_collinear(v) if status == _CONVEX else v
+        if status == _CONVEX:
+            out.append([dropped])
+        else:
+            out.append([])
+            concave.append(k)
+            rings.append(v)
+    if concave:
+        which = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+        polys = shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=which))
+        tris, owner = shapely.get_parts(shapely.constrained_delaunay_triangles(polys),
+                                        return_index=True)
+        keep = shapely.area(tris) > 1e-12
+        tris, owner = tris[keep], owner[keep]
+        areas = shapely.area(tris)
+        coords, which = shapely.get_coordinates(tris, return_index=True)
+        bounds = np.r_[0, np.cumsum(np.bincount(which, minlength=len(tris)))]
+        first = np.searchsorted(owner, np.arange(len(concave) + 1))
+        for c, k in enumerate(concave):
+            lo, hi = first[c], first[c + 1]
+            out[k] = _merged_parts(list(tris[lo:hi]),
+                                   [coords[bounds[t]:bounds[t + 1]] for t in range(lo, hi)],
+                                   areas[lo:hi].tolist())
     return out
 
 
-_APART, _SHARED, _UNSURE = 0, 1, 2
+def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> list[np.ndarray]:
+    """The triangles ``parts`` of one polygon (their closed rings, their areas) merged while the
+    union of two stays convex, first pair first and again from the first after each merge, as
+    CCW parts. A pair turned down is not tried again until one of its two changes (the same
+    merges as trying every pair again)."""
+    ids = list(range(len(parts)))  # a part's id changes when it does
+    next_id = len(parts)
+    refused: set[tuple[int, int]] = set()
+    merged = True
+    while merged:
+        merged = False
+        # the compiled tests skip the pairs shapely would turn down (no shared edge, or a union
+        # clearly not convex) and leave it the rest
+        tests = _merge_tests(np.concatenate(rings), np.array([len(r) for r in rings]),
+                             np.array(areas))
+        for i in range(len(parts)):
+            for j in range(i + 1, len(parts)):
+                pair = (ids[i], ids[j])
+                if tests[i, j] == _APART or pair in refused:
+                    continue
+                union = _convex_union(parts[i], parts[j], tests[i, j])
+                if union is None:
+                    refused.add(pair)
+                    continue
+                parts[i] = union
+                rings[i], areas[i] = np.asarray(union.exterior.coords), union.area
+                ids[i], next_id = next_id, next_id + 1
+                del parts[j], rings[j], areas[j], ids[j]
+                merged = True
+                break
+            if merged:
+                break
+    out = []
+    for ring in rings:
+        status, v, dropped = _ccw_convex(np.ascontiguousarray(ring[:-1]))
+        if status == _ORIENTATION_UNSURE:
+            dropped = _drop_collinear(ccw(ring[:-1]))
+        elif status == _CONCAVE:
+            dropped = _drop_collinear(v)
+        out.append(dropped)
+    return out
+
+
+def _convex_union(a, b, test: int):
+    """The convex hull of the convex pieces ``a`` and ``b`` where it is their union (they share
+    a stretch of boundary and the union is convex), else ``None``; ``test`` is
+    :func:`_merge_tests`' for the pair."""
+    if test == _APART:
+        return None
+    if test == _UNSURE:
+        shared = a.boundary.intersection(b.boundary)
+        if shared.length <= 1e-9:
+            return None
+    union = a.union(b)
+    if union.geom_type != "Polygon":
+        return None
+    hull = union.convex_hull
+    if abs(hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
+        return hull
+    return None
+
+
+@njit(cache=True)
+def _merge_tests(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """``(n, n)``: for each pair ``i < j`` of the convex pieces whose closed rings are
+    ``coords`` one after the other (``sizes`` points each; areas ``areas``),
+    :func:`_shared_boundary` of the two, or ``_APART`` where the convex hull of the two is larger
+    than their areas by more than 1e-6 of them (their union is not convex)."""
+    n = len(sizes)
+    start = np.zeros(n + 1, np.int64)
+    for k in range(n):
+        start[k + 1] = start[k] + sizes[k]
+    out = np.full((n, n), _APART, np.int64)
+    for i in range(n):
+        a = coords[start[i]:start[i + 1]]
+        for j in range(i + 1, n):
+            b = coords[start[j]:start[j + 1]]
+            shares = _shared_boundary(a, b)
+            if shares == _APART:
+                continue
+            both = np.empty((len(a) + len(b), 2))
+            for k in range(len(a) + len(b)):
+                both[k, 0] = a[k, 0] if k < len(a) else b[k - len(a), 0]
+                both[k, 1] = a[k, 1] if k < len(a) else b[k - len(a), 1]
+            if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
+                continue
+            out[i, j] = shares
+    return out
+
+
+@njit(cache=True)
+def _ccw_convex(v: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(status, ccw, dropped)`` of a polygon ``v`` ``(n, 2)``: :func:`ccw` of it (the same
+    vertices, the same order) and whether that turns left within 1e-9 at every vertex
+    (``_CONVEX``, as :func:`_turns_left`; ``dropped`` is then :func:`_drop_collinear` of it)
+    or not (``_CONCAVE``); ``_ORIENTATION_UNSURE`` where the signed area is too near zero for
+    a sum in another order (numpy's) to be sure to give its sign."""
+    n = len(v)
+    s1 = s2 = mag = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        t1, t2 = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += t1
+        s2 += t2
+        mag += abs(t1) + abs(t2)
+    if not abs(s1 - s2) > 1e-9 * mag:
+        return _ORIENTATION_UNSURE, v, v
+    w = v.copy() if s1 - s2 > 0 else v[::-1].copy()
+    # the cross product at each vertex, as _drop_collinear's (and _turns_left's, one later)
+    cross = np.empty(n)
+    convex = True
+    kept = 0
+    for i in range(n):
+        p = i - 1 if i > 0 else n - 1
+        q = i + 1 if i + 1 < n else 0
+        cross[i] = ((w[i, 0] - w[p, 0]) * (w[q, 1] - w[i, 1])
+                    - (w[i, 1] - w[p, 1]) * (w[q, 0] - w[i, 0]))
+        convex &= cross[i] >= -1e-9
+        kept += abs(cross[i]) > 1e-9
+    if not convex:
+        return _CONCAVE, w, w
+    if kept < 3:
+        return _CONVEX, w, w
+    dropped = np.empty((kept, 2))
+    m = 0
+    for i in range(n):
+        if abs(cross[i]) > 1e-9:
+            dropped[m, 0], dropped[m, 1] = w[i, 0], w[i, 1]
+            m += 1
+    return _CONVEX, w, dropped
+
 
 
 @njit(cache=True)

@@ -22,7 +22,7 @@ from shapely.geometry import LineString, Polygon
 
 from fuzzy_gym.fuzzy.primitives import segment_offset, segment_offset_len2
 from fuzzy_gym.fuzzy.structs import StructType
-from fuzzy_gym.geometry import arena_segments, convex_parts
+from fuzzy_gym.geometry import arena_segments, convex_parts, convex_parts_of
 
 __all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance",
            "surface_distance_at", "surface_distances"]
@@ -148,10 +148,9 @@ class SurfaceSet:
     def build(cls, obstacles, arena, radius: float) -> SurfaceSet:
         polys: list[np.ndarray] = []
         owner: list[int] = []
-        for i, verts in enumerate(obstacles):
-            for part in convex_parts(verts):
-                polys.append(part)
-                owner.append(i)
+        for i, parts in enumerate(convex_parts_of(obstacles)):
+            polys += parts
+            owner += [i] * len(parts)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
         poly_a, poly_b, poly_centroid = _padded_parts(polys, n_edges)
