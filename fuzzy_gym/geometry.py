@@ -105,8 +105,8 @@ def convex_parts_of(polygons: Sequence[Sequence[Sequence[float]]]) -> list[list[
             concave.append(k)
             rings.append(v)
     if concave:
-        which = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
-        polys = shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=which))
+        ring_of = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+        polys = shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=ring_of))
         tris, owner = shapely.get_parts(shapely.constrained_delaunay_triangles(polys),
                                         return_index=True)
         keep = shapely.area(tris) > 1e-12
