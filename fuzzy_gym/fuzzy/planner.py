@@ -68,6 +68,56 @@ def _xy(point) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
 
 
+def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
+    """What :func:`check_polygon` makes of each obstacle, as float arrays, where every one is a
+    float64 array or a list of ``[x, y]`` pairs of Python numbers and passes every check (the
+    shapely tests in one call for all); ``None`` otherwise."""
+    arrays = []
+    for v in obstacles:
+        if type(v) is np.ndarray and v.dtype == np.float64:
+            arr = v
+        elif type(v) in (list, tuple) and all(
+                type(q) in (list, tuple) and len(q) == 2 and type(q[0]) in (int, float)
+                and type(q[1]) in (int, float) for q in v):
+            try:
+                arr = np.array(v, dtype=float)
+            except (ValueError, TypeError, OverflowError):
+                return None
+        else:
+            return None
+        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0 or not np.isfinite(arr).all():
+            return None
+        keep = np.ones(len(arr), dtype=bool)  # consecutive duplicates dropped
+        keep[1:] = np.any(arr[1:] != arr[:-1], axis=1)
+        arr = arr[keep]
+        if len(arr) > 1 and np.all(arr[0] == arr[-1]):  # a repeated closing vertex
+            arr = arr[:-1]
+        if len(arr) < 3:
+            return None
+        arrays.append(arr)
+    if not arrays:
+        return arrays
+    polys = shapely.polygons(shapely.linearrings(np.concatenate(arrays), indices=np.repeat(
+        np.arange(len(arrays)), [len(a) for a in arrays])))
+    # fewer than 3 distinct vertices make a zero area
+    if not (np.all(shapely.area(shapely.convex_hull(polys)) > 1e-12)
+            and np.all(shapely.is_valid(polys))):
+        return None
+    return arrays
+
+
+def _checked_obstacles(obstacles) -> list[np.ndarray]:
+    """:func:`check_polygon` of each obstacle (``obstacles[i]``) as float arrays: in one pass
+    over all of them (:func:`_plain_obstacles`) where that can tell, else one at a time, so
+    that the first bad one is named with its reason."""
+    obstacles = list(obstacles)
+    arrays = _plain_obstacles(obstacles)
+    if arrays is not None:
+        return arrays
+    return [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
+            for i, v in enumerate(obstacles)]
+
+
 def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
@@ -137,8 +187,7 @@ class FuzzyPlanner:
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, "
                              f"got {shown(robot_radius)}")
-        self.obstacles = [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
-                          for i, v in enumerate(obstacles)]
+        self.obstacles = _checked_obstacles(obstacles)
         if self.obstacles:  # the distances in one shapely call; the first too near is named
             rings = shapely.linearrings(np.concatenate(self.obstacles), indices=np.repeat(
                 np.arange(len(self.obstacles)), [len(v) for v in self.obstacles]))
