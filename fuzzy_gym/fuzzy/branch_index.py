@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
+from numba import njit
 
-from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, unique_points
+from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.surfaces import grid_pairs, point_segments
 
 __all__ = ["BranchIndex"]
@@ -21,10 +22,128 @@ __all__ = ["BranchIndex"]
 def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
     """``(m,)``: at each ``query`` point, the lowest ``cost`` of the ``points`` equal to it
     (both rounded to 1e-7 m), inf where none is."""
-    uniq, ids = unique_points(np.r_[points, query], 7)
-    low = np.full(len(uniq), np.inf)
+    ids = first_equal(np.round(np.concatenate([points, query]), 7))
+    low = np.full(len(ids), np.inf)
     np.minimum.at(low, ids[: len(points)], cost)
     return low[ids[len(points):]]
+
+
+@njit(cache=True)
+def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
+            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(coords, start, chain)``: each branch whose directed pieces (``pieces`` ``(P, 4)``, of
+    branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their ends, by exact
+    coordinates) make one path, each piece leaving where another arrives, as that path's points
+    ``coords[start[b]:start[b + 1]]`` from its first start to its last end (``chain[b]``); the
+    other branches (a fork, a loop, a piece of zero length) have no points. Such a path is what
+    GEOS's line merge makes of the branch: one line, in the direction of most of its pieces."""
+    P = len(pieces)
+    count = np.zeros(n_branch + 1, np.int64)
+    for k in range(P):
+        count[branch[k] + 1] += 1
+    for b in range(n_branch):
+        count[b + 1] += count[b]
+    fill = count[:n_branch].copy()
+    by_branch = np.empty(P, np.int64)
+    for k in range(P):
+        by_branch[fill[branch[k]]] = k
+        fill[branch[k]] += 1
+    leaving = np.full(2 * P, -1, np.int64)  # at a node, the piece that starts there
+    arriving = np.zeros(2 * P, np.int64)  # how many pieces end there
+    chain = np.zeros(n_branch, np.bool_)
+    coords = np.empty((P + n_branch, 2))
+    start = np.zeros(n_branch + 1, np.int64)
+    m = 0
+    for b in range(n_branch):
+        simple = True
+        for q in range(count[b], count[b + 1]):
+            k = by_branch[q]
+            s, e = node[k], node[P + k]
+            if s == e or leaving[s] >= 0 or arriving[e] > 0:
+                simple = False
+            leaving[s] = k
+            arriving[e] += 1
+        first = -1
+        for q in range(count[b], count[b + 1]):
+            k = by_branch[q]
+            if arriving[node[k]] == 0:
+                if first >= 0:
+                    simple = False
+                first = k
+        if simple and first >= 0:
+            coords[m, 0], coords[m, 1] = pieces[first, 0], pieces[first, 1]
+            n, k = 1, first
+            while k >= 0 and n <= count[b + 1] - count[b]:
+                coords[m + n, 0], coords[m + n, 1] = pieces[k, 2], pieces[k, 3]
+                n += 1
+                k = leaving[node[P + k]]
+            if n - 1 == count[b + 1] - count[b]:
+                chain[b] = True
+                m += n
+        for q in range(count[b], count[b + 1]):  # clear the branch's marks
+            k = by_branch[q]
+            leaving[node[k]] = -1
+            arriving[node[P + k]] = 0
+        start[b + 1] = m
+    return coords[:m].copy(), start, chain
+
+
+@njit(cache=True)
+def _sorted_entries(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
+                    left: np.ndarray, right: np.ndarray, n_cells: int,
+                    n_surfaces: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(keys, segs)``: each ``(cells[i], segs[i])`` pair listed under the keys
+    ``cell * n_surfaces + surface`` of its segment's branch's two surfaces (left first), by key,
+    pairs of one key in their order: what a stable sort of the keys gives, as two stable
+    counting sorts (by surface, then by cell)."""
+    n = len(cells)
+    surf = np.empty(2 * n, np.int64)
+    for i in range(n):
+        br = seg_branch[segs[i]]
+        surf[2 * i], surf[2 * i + 1] = left[br], right[br]
+    count = np.zeros(n_surfaces + 1, np.int64)
+    for i in range(2 * n):
+        count[surf[i] + 1] += 1
+    for k in range(n_surfaces):
+        count[k + 1] += count[k]
+    by_surface = np.empty(2 * n, np.int64)
+    for i in range(2 * n):
+        by_surface[count[surf[i]]] = i
+        count[surf[i]] += 1
+    count = np.zeros(n_cells + 1, np.int64)
+    for i in range(2 * n):
+        count[cells[i // 2] + 1] += 1
+    for c in range(n_cells):
+        count[c + 1] += count[c]
+    keys = np.empty(2 * n, np.int64)
+    out = np.empty(2 * n, np.int64)
+    for q in range(2 * n):
+        i = by_surface[q]
+        c = cells[i // 2]
+        keys[count[c]] = c * n_surfaces + surf[i]
+        out[count[c]] = segs[i // 2]
+        count[c] += 1
+    return keys, out
+
+
+def _merged_lines(crisp: CrispGraph) -> np.ndarray:
+    """``(B,)``: each branch's pieces merged into lines, as ``shapely.line_merge`` of its
+    geometry makes them: the pieces of a branch that make one path (all of them in practice)
+    joined here (:func:`_chains`), the others merged by shapely."""
+    P, n_b = crisp.pieces, len(crisp.branch_geoms)
+    lines = np.empty(n_b, dtype=object)
+    if n_b == 0:
+        return lines
+    P = np.ascontiguousarray(P, dtype=float)
+    node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
+    coords, start, chain = _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64),
+                                   n_b, node)
+    if chain.any():
+        lines[chain] = shapely.linestrings(coords, indices=np.repeat(
+            np.arange(int(chain.sum())), np.diff(start)[chain]))
+    if not chain.all():
+        lines[~chain] = shapely.line_merge(crisp.branch_geoms[~chain])
+    return lines
 
 
 class BranchIndex:
@@ -47,8 +166,7 @@ class BranchIndex:
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
                       max(1, int(np.ceil((ymax - ymin) / cell))))
         self.n_surfaces = int(n_surfaces)
-        lines = shapely.simplify(shapely.line_merge(crisp.branch_geoms), tolerance,
-                                 preserve_topology=False)
+        lines = shapely.simplify(_merged_lines(crisp), tolerance, preserve_topology=False)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
         coords, coord_part = shapely.get_coordinates(parts, return_index=True)
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
@@ -68,17 +186,17 @@ class BranchIndex:
                                            float(reach))
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
-        # each (cell, segment) pair is listed under both surfaces of the segment's branch
-        br = self.branch[seg_idx]
-        keys = np.empty(2 * len(seg_idx), np.int64)
-        keys[0::2] = cell_idx * n_surfaces + crisp.left[br]
-        keys[1::2] = cell_idx * n_surfaces + crisp.right[br]
-        segs = np.repeat(seg_idx, 2)
-        # by key, then branch: runs per branch (segments are numbered in branch order, and a
+        # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
+        # key, then branch: runs per branch (segments are numbered in branch order, and a
         # segment is listed once per key: its branch's two surfaces differ); the pairs come by
         # segment, so a stable sort by key alone orders them by (key, segment)
-        o = np.argsort(keys, kind="stable")
-        keys, self.segs = keys[o], segs[o]
+        keys, self.segs = _sorted_entries(
+            np.ascontiguousarray(cell_idx, dtype=np.int64),
+            np.ascontiguousarray(seg_idx, dtype=np.int64),
+            np.ascontiguousarray(self.branch, dtype=np.int64),
+            np.ascontiguousarray(crisp.left, dtype=np.int64),
+            np.ascontiguousarray(crisp.right, dtype=np.int64),
+            self.shape[0] * self.shape[1], self.n_surfaces)
         # np.unique(keys, return_index=True, return_counts=True) of the sorted keys: each run's
         # key, first position and length
         starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if len(keys) else (

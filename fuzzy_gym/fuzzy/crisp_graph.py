@@ -127,98 +127,64 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     # the triangles' coordinates straight from the collection (no geometry object per triangle)
     tri = shapely.delaunay_triangles(shapely.linestrings(samples))
     xy = np.ascontiguousarray(shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3])
-    samples = np.ascontiguousarray(samples, dtype=float)
-    x, y = samples[:, 0], samples[:, 1]
-    # distinct and sorted by x, then y (as sampled): each corner's sample found by a hash of its
-    # coordinates (+ 0.0: -0.0 and 0.0 are one key); else by a search of the sorted samples
-    distinct = bool(np.all((x[1:] > x[:-1]) | ((x[1:] == x[:-1]) & (y[1:] > y[:-1]))))
-    order = np.arange(len(samples)) if distinct else np.argsort(x + 1j * y)
-    xmin, ymin, xmax, ymax = (float(v) for v in arena)
-    a, b, found = _dual_edges(samples, xy, (samples + 0.0).view(np.uint64),
-                              (xy + 0.0).view(np.uint64), distinct, order, xmin, ymin, xmax, ymax)
-    if not found:  # triangle corners back to sample ids: GEOS returns the input coordinates
+    n = len(samples)
+    # triangle corners back to sample ids (GEOS returns the input coordinates exactly): distinct
+    # samples are each their own first equal, and a corner's first equal is its sample
+    first = first_equal(np.concatenate([samples, xy.reshape(-1, 2)]))
+    if np.array_equal(first[:n], np.arange(n)):
+        ids = first[n:].reshape(-1, 3)
+        found = bool(np.all(ids < n))
+    else:  # repeated samples: the one a search of the sorted samples finds
+        key = samples[:, 0] + 1j * samples[:, 1]
+        order = np.argsort(key)
+        corner = xy[..., 0] + 1j * xy[..., 1]
+        pos = np.minimum(np.searchsorted(key[order], corner), n - 1)
+        found = bool(np.array_equal(key[order][pos], corner))
+        ids = order[pos]
+    if not found:
         raise RuntimeError("Delaunay corners do not match the boundary samples")
-    return a, b
+    xmin, ymin, xmax, ymax = (float(v) for v in arena)
+    return _dual_edges(n, xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin, xmax, ymax)
 
 
 @njit(cache=True)
-def _sample_of(sx: np.ndarray, sy: np.ndarray, order: np.ndarray, x: float, y: float) -> int:
-    """The sample at ``(x, y)``: the first of ``order`` (the samples sorted by x, then y) not
-    before it (``np.searchsorted`` of complex keys), or -1 where that one is not ``(x, y)``."""
-    lo, hi = 0, len(order)
-    while lo < hi:
-        mid = (lo + hi) // 2
-        m = order[mid]
-        if sx[m] < x or (sx[m] == x and sy[m] < y):
-            lo = mid + 1
-        else:
-            hi = mid
-    m = order[min(lo, len(order) - 1)]
-    return m if sx[m] == x and sy[m] == y else -1
-
-
-@njit(cache=True)
-def _bits_hash(bits: np.ndarray, i: int, j: int, mask: np.uint64) -> np.uint64:
-    """A slot of a table of ``mask + 1`` for the point of float bits ``bits[i, j]``."""
-    h = (bits[i, j, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (
-        bits[i, j, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
-    return (h ^ (h >> np.uint64(29))) & mask
-
-
-@njit(cache=True)
-def _corner_ids(samples: np.ndarray, xy: np.ndarray, sample_bits: np.ndarray,
-                corner_bits: np.ndarray, distinct: bool, order: np.ndarray) -> np.ndarray:
-    """``(T, 3)``: the sample at each corner of ``xy`` (``(T, 3, 2)``), -1 where none is: the
-    first of ``order`` (the samples sorted by x, then y) not before it, as ``np.searchsorted``
-    of complex keys finds it; for ``distinct`` samples (the one equal to it), by a hash table
-    of their float bits (``sample_bits``, ``corner_bits``: of the coordinates + 0.0)."""
-    n, T = len(samples), len(xy)
-    ids = np.full((T, 3), -1, np.int64)
-    if not distinct:
-        sx, sy = samples[:, 0].copy(), samples[:, 1].copy()
-        for t in range(T):
-            for k in range(3):
-                ids[t, k] = _sample_of(sx, sy, order, xy[t, k, 0], xy[t, k, 1])
-        return ids
+def first_equal(xy: np.ndarray) -> np.ndarray:
+    """``(n,)``: for each row of ``xy`` ``(n, 2)`` float64, the index of the first row equal to it
+    (``-0.0`` equals ``0.0``; a NaN equals nothing, not even itself), by a hash table of the
+    rows' float bits."""
+    n = len(xy)
+    bits = (xy + 0.0).view(np.uint64)  # + 0.0: -0.0 and 0.0 have one key
     size = 1
     while size < 2 * n:
         size *= 2
     mask = np.uint64(size - 1)
     table = np.full(size, -1, np.int64)
-    one = np.uint64(1)
-    flat = sample_bits.reshape(n, 1, 2)
+    out = np.empty(n, np.int64)
     for i in range(n):
-        h = _bits_hash(flat, i, 0, mask)
+        h = (bits[i, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (
+            bits[i, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
+        h = (h ^ (h >> np.uint64(29))) & mask
+        out[i] = i
         while table[h] >= 0:
-            h = (h + one) & mask
-        table[h] = i
-    for t in range(T):
-        for k in range(3):
-            h = _bits_hash(corner_bits, t, k, mask)
-            while table[h] >= 0:
-                m = table[h]
-                if samples[m, 0] == xy[t, k, 0] and samples[m, 1] == xy[t, k, 1]:
-                    ids[t, k] = m
-                    break
-                h = (h + one) & mask
-    return ids
+            m = table[h]
+            if xy[m, 0] == xy[i, 0] and xy[m, 1] == xy[i, 1]:
+                out[i] = m
+                break
+            h = (h + np.uint64(1)) & mask
+        if out[i] == i:
+            table[h] = i
+    return out
 
 
 @njit(cache=True)
-def _dual_edges(samples: np.ndarray, xy: np.ndarray, sample_bits: np.ndarray,
-                corner_bits: np.ndarray, distinct: bool, order: np.ndarray, xmin: float,
-                ymin: float, xmax: float, ymax: float) -> tuple[np.ndarray, np.ndarray, bool]:
-    """``(a, b, found)``: the Voronoi edges dual to the interior edges of the Delaunay triangles
-    ``xy`` (``(T, 3, 2)`` corners, each one of ``samples``, found by :func:`_corner_ids`),
-    both ends inside the arena, by Delaunay edge (its two sample ids, lower first, then its
-    place), each from its first triangle's circumcentre to its second's (the arithmetic of the
-    circumcentre as numpy's, term by term); ``found`` False where a corner is no sample."""
-    n, T = len(samples), len(xy)
-    ids = _corner_ids(samples, xy, sample_bits, corner_bits, distinct, order)
-    for t in range(T):
-        for k in range(3):
-            if ids[t, k] < 0:
-                return np.zeros((0, 2)), np.zeros((0, 2)), False
+def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: float, xmax: float,
+                ymax: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)``: the Voronoi edges dual to the interior edges of the Delaunay triangles ``xy``
+    (``(T, 3, 2)`` corners, the samples ``ids`` ``(T, 3)`` of ``n``), both ends inside the arena,
+    by Delaunay edge (its two sample ids, lower first, then its place), each from its first
+    triangle's circumcentre to its second's (the arithmetic of the circumcentre as numpy's,
+    term by term)."""
+    T = len(xy)
     # circumcentres, relative to the first corner for precision (nan for a flat triangle, whose
     # edges the arena test then drops)
     centre = np.empty((T, 2))
@@ -271,7 +237,7 @@ def _dual_edges(samples: np.ndarray, xy: np.ndarray, sample_bits: np.ndarray,
         if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
             a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
             m += 1
-    return a[:m].copy(), b[:m].copy(), True
+    return a[:m].copy(), b[:m].copy()
 
 
 def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

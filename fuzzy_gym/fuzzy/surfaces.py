@@ -251,29 +251,29 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance from ``(x, y)`` to the nearest of the segments ``a[e] -> b[e]`` (as
+def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int) -> float:
+    """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]`` (as
     :func:`point_segments`)."""
     best = math.inf
-    for e in range(len(a)):
-        ex, ey = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
-        apx, apy = x - a[e, 0], y - a[e, 1]
+    for e in range(a.shape[1]):
+        ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
+        apx, apy = x - a[g, e, 0], y - a[g, e, 1]
         dx, dy = segment_offset_len2(apx, apy, ex, ey, max(ex * ex + ey * ey, 1e-300))
         best = min(best, dx * dx + dy * dy)
     return math.sqrt(best)
 
 
 @njit(cache=True)
-def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, closed: bool,
-                    reach: float) -> bool:
+def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
+                    closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
-    the item."""
-    d = _distance_to_item(cx, cy, a, b)
+    item ``g`` (the segments ``a[g], b[g]``)."""
+    d = _distance_to_item(cx, cy, a, b, g)
     if closed:
         inside = True
-        for e in range(len(a)):
-            ex, ey = b[e, 0] - a[e, 0], b[e, 1] - a[e, 1]
-            inside &= ex * (cy - a[e, 1]) - ey * (cx - a[e, 0]) >= 0.0
+        for e in range(a.shape[1]):
+            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
+            inside &= ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0
         if inside:
             d = 0.0
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
@@ -283,15 +283,19 @@ def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndar
         return False
     if d <= h:  # the cell might overlap the item, where the vertex-edge formula does not hold
         return True
-    # disjoint: the distance is attained at a vertex of one and an edge of the other
-    best = math.inf
-    for e in range(len(a)):  # item vertices to the cell box
-        for vx, vy in ((a[e, 0], a[e, 1]), (b[e, 0], b[e, 1])):
+    # disjoint: the distance is attained at a vertex of one and an edge of the other, and it is
+    # below the centre's by at least ``half``: a centre within reach is the cell within reach
+    if d <= reach:
+        return True
+    for e in range(a.shape[1]):  # item vertices to the cell box
+        for vx, vy in ((a[g, e, 0], a[g, e, 1]), (b[g, e, 0], b[g, e, 1])):
             gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
-            best = min(best, math.sqrt(gx * gx + gy * gy))
+            if math.sqrt(gx * gx + gy * gy) <= reach:
+                return True
     for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # cell corners to the item
-        best = min(best, _distance_to_item(cx + half * sx, cy + half * sy, a, b))
-    return best <= reach
+        if _distance_to_item(cx + half * sx, cy + half * sy, a, b, g) <= reach:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -330,7 +334,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
                 if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a[g], seg_b[g], closed[g], reach):
+                                   seg_a, seg_b, g, closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
