@@ -105,7 +105,10 @@ def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> n
     deduplicated: the generators of the Voronoi diagram behind the crisp graph."""
     xmin, ymin, xmax, ymax = arena
     geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior] if walls else []
-    geoms += [shapely.Polygon(v).exterior for v in obstacles]
+    rings = [np.asarray(v, dtype=float).reshape(-1, 2) for v in obstacles]
+    if rings:  # the obstacles' rings in one call (closed as a polygon's exterior)
+        geoms += list(shapely.linearrings(np.concatenate(rings), indices=np.repeat(
+            np.arange(len(rings)), [len(r) for r in rings])))
     dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
     return unique_points(shapely.get_coordinates(dense), 9)[0]
 

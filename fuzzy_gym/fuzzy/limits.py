@@ -57,6 +57,21 @@ def boundary_samples(arena, obstacles, spacing: float) -> int:
     return int(math.ceil(total))
 
 
+def _samples_bound(arena, obstacles, spacing: float) -> float:
+    """An upper bound of :func:`boundary_samples` (every perimeter in one pass over all the
+    obstacles, plus a margin far above the rounding of either sum)."""
+    xmin, ymin, xmax, ymax = (float(x) for x in arena)
+    total = 2.0 * ((xmax - xmin) + (ymax - ymin)) / spacing + 4
+    if len(obstacles):
+        v = [np.asarray(o, dtype=float).reshape(-1, 2) for o in obstacles]
+        flat = np.concatenate(v)
+        size = np.array([len(o) for o in v])
+        nxt = np.arange(1, len(flat) + 1)
+        nxt[np.cumsum(size) - 1] = np.cumsum(size) - size  # each ring's last vertex to its first
+        total += np.linalg.norm(flat[nxt] - flat, axis=1).sum() / spacing + len(flat)
+    return total * (1 + 1e-9) + 1 if math.isfinite(total) else math.inf
+
+
 def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None:
     """Refuse a map the planner cannot build within its caps (``ScenarioError`` naming ``arena``
     or ``obstacles``, with the count and the cap); ``added`` names the obstacle being added
@@ -68,6 +83,8 @@ def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None
                                      f"{MAX_ARENA_AREA:,.0f} m^2 (500 m x 500 m: its grids of "
                                      f"{GRID_CELL} m cells would need "
                                      f"{math.ceil(area / GRID_CELL ** 2):,} cells)")
+    if _samples_bound(arena, obstacles, spacing) <= MAX_BOUNDARY_SAMPLES:
+        return  # the count is below the cap by more than its rounding: no need to count exactly
     n = boundary_samples(arena, obstacles, spacing)
     if n > MAX_BOUNDARY_SAMPLES:
         field = "obstacle" if added else "obstacles"
