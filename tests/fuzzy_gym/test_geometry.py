@@ -7,7 +7,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from fuzzy_gym import generate_scenario
-from fuzzy_gym.geometry import ccw, convex_parts, is_convex
+from fuzzy_gym.geometry import ccw, convex_parts, convex_parts_of, is_convex
 
 
 def _shapely_parts(vertices) -> list[np.ndarray]:
@@ -89,3 +89,21 @@ def test_a_concave_polygon_splits_and_a_convex_one_does_not():
     # a vertex in the middle of an edge is dropped
     (square,) = convex_parts([(0, 0), (1, 0), (2, 0), (2, 2), (0, 2)])
     np.testing.assert_array_equal(square, [(0, 0), (2, 0), (2, 2), (0, 2)])
+
+
+def test_parts_of_many_polygons_are_each_polygons_parts():
+    """The batch (one triangulation call for the concave ones) gives each polygon's parts, in
+    order, convex and concave mixed, either winding, and a sliver whose signed area is at the
+    float noise of its coordinates (its orientation then read by numpy's sums)."""
+    sliver = [(1e6, 1e6), (1e6 + 1.0, 1e6), (1e6 + 0.5, 1e6 + 1e-9)]
+    polys = [*CONCAVE.values(), [(0, 0), (1, 0), (1, 1)], COMB[::-1], sliver, L_COLLINEAR]
+    batch = convex_parts_of(polys)
+    assert len(batch) == len(polys)
+    for verts, got in zip(polys, batch, strict=True):
+        want = _shapely_parts(verts) if not is_convex(np.asarray(verts, float)) else (
+            convex_parts(verts))
+        assert len(got) == len(want)
+        for g, w in zip(got, want, strict=True):
+            np.testing.assert_array_equal(g, w)
+    assert [len(p) for p in batch[: len(CONCAVE)]] == [len(convex_parts(v))
+                                                       for v in CONCAVE.values()]

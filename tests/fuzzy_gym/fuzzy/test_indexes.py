@@ -150,3 +150,40 @@ def test_unique_points_are_numpys_unique_rows():
     np.testing.assert_array_equal(points, want)
     np.testing.assert_array_equal(ids, want_ids.ravel())
     np.testing.assert_array_equal(points[ids], np.round(xy, 7))
+
+
+def _branch_geoms(pieces: np.ndarray, branch: np.ndarray, n_branch: int) -> np.ndarray:
+    return np.array([shapely.multilinestrings([p.reshape(2, 2) for p in pieces[branch == b]])
+                     for b in range(n_branch)], dtype=object)
+
+
+def test_branch_lines_are_shapelys_line_merge(world):
+    """The branch index joins each branch's pieces into lines as ``shapely.line_merge`` does:
+    a map's branches (paths, joined without shapely), and branches that are no path (a fork,
+    a loop, a piece of no length, two apart: shapely's own merge)."""
+    from types import SimpleNamespace
+
+    from fuzzy_gym.fuzzy.branch_index import _merged_lines
+
+    s, _ = world
+    crisp = FuzzyPlanner.from_scenario(s).crisp
+    got, want = _merged_lines(crisp), shapely.line_merge(crisp.branch_geoms)
+    assert len(got) == len(want) > 50
+    for g, w in zip(got, want, strict=True):
+        assert g.geom_type == w.geom_type == "LineString"
+        np.testing.assert_array_equal(shapely.get_coordinates(g), shapely.get_coordinates(w))
+    pieces = np.array([
+        [0, 0, 1, 0], [1, 0, 2, 0],  # a path (reversed order below)
+        [0, 1, 1, 1], [1, 1, 2, 2], [1, 1, 2, 0.5],  # a fork
+        [0, 3, 1, 3], [1, 3, 1, 4], [1, 4, 0, 3],  # a loop
+        [5, 5, 5, 5], [5, 5, 6, 5],  # a piece of no length
+        [7, 0, 8, 0], [9, 0, 10, 0],  # two apart
+    ], float)
+    branch = np.array([0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4])
+    pieces[[0, 1]] = pieces[[1, 0]]
+    fake = SimpleNamespace(pieces=pieces, piece_branch=branch,
+                           branch_geoms=_branch_geoms(pieces, branch, 5))
+    got, want = _merged_lines(fake), shapely.line_merge(fake.branch_geoms)
+    for g, w in zip(got, want, strict=True):
+        assert shapely.equals_exact(g, w, tolerance=0.0), (g, w)
+    assert got[0].geom_type == "LineString" and got[1].geom_type == "MultiLineString"

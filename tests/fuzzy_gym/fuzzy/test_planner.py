@@ -413,3 +413,23 @@ def test_reachability_checks_name_their_argument_and_accept_a_robot_in_contact()
     with pytest.raises(ScenarioError,
                        match=r"^goal: within the robot radius \(0.2\) of the arena wall"):
         FuzzyPlanner([], (0, 0, 20, 20), (19.9, 10), 0.2)
+
+
+def test_obstacles_are_checked_as_a_scenario_checks_them():
+    """The planner's obstacles are what ``check_polygon`` makes of them (duplicates and a closing
+    vertex dropped), whatever their form, and the first bad one is named with its reason."""
+    from fuzzy_gym.scenario import check_polygon
+
+    square = [[2.0, 2.0], [3.0, 2.0], [3.0, 2.0], [3.0, 3.0], [2.0, 3.0], [2.0, 2.0]]
+    tri = np.array([[5.0, 5.0], [6.0, 5.0], [5.5, 6.0]])
+    p = FuzzyPlanner([square, tri, ((8, 8), (9, 8), (9, 9))], (0, 0, 20, 20), (15, 15), 0.2)
+    for got, v in zip(p.obstacles, [square, tri, ((8, 8), (9, 8), (9, 9))], strict=True):
+        np.testing.assert_array_equal(got, np.asarray(check_polygon(v, "x"), dtype=float))
+    assert len(p.obstacles[0]) == 4 and p.obstacles[1] is not tri
+    bow_tie = [[8, 8], [12, 12], [12, 8], [8, 12]]
+    for bad, reason in ((bow_tie, "crosses itself"), ([[1, 1], [2, 2], [3, 3]], "zero area"),
+                        ([[1, 1], [2, 1], [1, 1]], "fewer than 3 distinct vertices")):
+        with pytest.raises(ScenarioError, match=rf"^obstacles\[1\]: .*{reason}"):
+            FuzzyPlanner([square, bad, [[1, "x"]]], (0, 0, 20, 20), (15, 15), 0.2)
+    with pytest.raises(ScenarioError, match=r"^obstacles\[1\]\[0\]\[1\]: expected a number"):
+        FuzzyPlanner([square, [[1, "x"]], bow_tie], (0, 0, 20, 20), (15, 15), 0.2)
