@@ -703,10 +703,9 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
-    end_id = unique_points(np.r_[starts, ends], 7)[1]
-    n_ends = int(end_id.max()) + 1
-    _, node = np.unique(np.r_[key, key] * n_ends + end_id, return_inverse=True)
-    node = node.ravel()
+    # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
+    end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
+    node = first_equal(np.c_[np.r_[key, key], end_id].astype(float))  # keys < 2**53
     u, v = node[: len(starts)], node[len(starts):]
     comp = np.unique(_components(int(node.max()) + 1, u, v)[u], return_inverse=True)[1].ravel()
     first = np.full(comp.max() + 1, len(starts))

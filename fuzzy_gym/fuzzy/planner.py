@@ -33,7 +33,7 @@ from fuzzy_gym.fuzzy.control_law import (
     SHIFT,
     FuzzyParams,
 )
-from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, build_crisp_graph, unique_points
+from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, build_crisp_graph, first_equal
 from fuzzy_gym.fuzzy.field import OUT_COLUMNS, field_batch, field_batch_parallel
 from fuzzy_gym.fuzzy.limits import (
     GRID_CELL,
@@ -128,7 +128,8 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
-    node = unique_points(np.r_[P[:, :2], P[:, 2:]], 7)[1]
+    # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
+    node = first_equal(np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7))
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
