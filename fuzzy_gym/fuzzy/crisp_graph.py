@@ -26,7 +26,12 @@ import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
-from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, nearest_of_all
+from fuzzy_gym.fuzzy.surfaces import (
+    CandidateGrid,
+    SurfaceSet,
+    nearest_of_all,
+    surface_distance_at,
+)
 
 __all__ = [
     "CrispGraph",
@@ -151,6 +156,15 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
+def _mix(z: np.uint64) -> np.uint64:
+    """splitmix64's finaliser: every bit of ``z`` moves every bit of the result (round numbers,
+    whose float bits end in zeros, spread over a table)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
 def first_equal(xy: np.ndarray) -> np.ndarray:
     """``(n,)``: for each row of ``xy`` ``(n, 2)`` float64, the index of the first row equal to it
     (``-0.0`` equals ``0.0``; a NaN equals nothing, not even itself), by a hash table of the
@@ -164,9 +178,7 @@ def first_equal(xy: np.ndarray) -> np.ndarray:
     table = np.full(size, -1, np.int64)
     out = np.empty(n, np.int64)
     for i in range(n):
-        h = (bits[i, 0] * np.uint64(0x9E3779B97F4A7C15)) ^ (
-            bits[i, 1] * np.uint64(0xC2B2AE3D27D4EB4F))
-        h = (h ^ (h >> np.uint64(29))) & mask
+        h = _mix(bits[i, 0] ^ _mix(bits[i, 1])) & mask
         out[i] = i
         while table[h] >= 0:
             m = table[h]
@@ -738,7 +750,10 @@ class NearestSurface:
     A grid lists the surfaces within ``reach`` of each cell (:meth:`CandidateGrid.nearest`
     ranks them); a point whose nearest listed surface lies within ``reach`` has found its true
     nearest (any unlisted one is farther).
-    The few others (open spaces) are answered by an ``STRtree`` of the surfaces.
+    The few others (open spaces) are ranked against every surface, compiled, and where two or
+    more are within float noise of the nearest (a point equidistant from two walls) shapely's
+    distances to those break the tie; on a map too large for that, an ``STRtree`` of the
+    surfaces answers.
     """
 
     def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5):
@@ -746,6 +761,7 @@ class NearestSurface:
         self.reach = float(reach)
         self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell)
         self._tree: shapely.STRtree | None = None
+        self._geoms: np.ndarray | None = None
 
     def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
@@ -757,6 +773,9 @@ class NearestSurface:
             idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays,
                                                     np.ascontiguousarray(xy[far]), _TIE)
             far = far[~sure]
+            if len(far):
+                self._break_ties(xy, far, idx, r)
+                return idx, r
         if len(far):
             if self._tree is None:
                 self._tree = shapely.STRtree(self.surfaces.geometries())
@@ -766,6 +785,46 @@ class NearestSurface:
             idx[far] = out
             r[far], _ = self.surfaces.evaluate(xy[far], out)
         return idx, r
+
+    def _break_ties(self, xy: np.ndarray, far: np.ndarray, idx: np.ndarray,
+                    r: np.ndarray) -> None:
+        """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
+        among the surfaces at the least of its distances), from shapely's distances to the
+        surfaces within float noise of the nearest (:func:`_near_ties`) only."""
+        if self._geoms is None:
+            self._geoms = self.surfaces.geometries()
+        point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
+        d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
+        low = np.full(len(far), np.inf)
+        np.minimum.at(low, point, d)
+        out = np.full(len(far), np.iinfo(np.int64).max)
+        at_low = d == low[point]
+        np.minimum.at(out, point[at_low], surface[at_low])
+        idx[far] = out
+        r[far], _ = self.surfaces.evaluate(xy[far], out)
+
+
+@njit(cache=True)
+def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(point, surface)`` pairs: for each of ``points``, the surfaces whose distance (eq. 2's
+    ``r`` plus the radius, 0 inside a polygon: shapely's distance, up to float noise) is within
+    ``tie`` of the least of them."""
+    n, K = len(points), len(surf.owner)
+    d = np.empty(K)
+    point = np.empty(n * K, np.int64)
+    surface = np.empty(n * K, np.int64)
+    m = 0
+    for i in range(n):
+        low = np.inf
+        for k in range(K):
+            d[k] = max(surface_distance_at(surf, k, points[i, 0], points[i, 1])[0] + surf.radius,
+                       0.0)
+            low = min(low, d[k])
+        for k in range(K):
+            if d[k] <= low + tie:
+                point[m], surface[m] = i, k
+                m += 1
+    return point[:m].copy(), surface[:m].copy()
 
 
 def _free_space(surfaces: SurfaceSet, obstacles, arena):
