@@ -251,11 +251,12 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int) -> float:
-    """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]`` (as
-    :func:`point_segments`)."""
+def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
+                      n_edges: int) -> float:
+    """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]``,
+    ``e < n_edges`` (as :func:`point_segments`)."""
     best = math.inf
-    for e in range(a.shape[1]):
+    for e in range(n_edges):
         ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
         apx, apy = x - a[g, e, 0], y - a[g, e, 1]
         dx, dy = segment_offset_len2(apx, apy, ex, ey, max(ex * ex + ey * ey, 1e-300))
@@ -265,13 +266,14 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int) 
 
 @njit(cache=True)
 def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
-                    closed: bool, reach: float) -> bool:
+                    n_edges: int, closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
-    item ``g`` (the segments ``a[g], b[g]``)."""
-    d = _distance_to_item(cx, cy, a, b, g)
+    item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
+    the first)."""
+    d = _distance_to_item(cx, cy, a, b, g, n_edges)
     if closed:
         inside = True
-        for e in range(a.shape[1]):
+        for e in range(n_edges):
             ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
             inside &= ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0
         if inside:
@@ -287,13 +289,13 @@ def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndar
     # below the centre's by at least ``half``: a centre within reach is the cell within reach
     if d <= reach:
         return True
-    for e in range(a.shape[1]):  # item vertices to the cell box
+    for e in range(n_edges):  # item vertices to the cell box
         for vx, vy in ((a[g, e, 0], a[g, e, 1]), (b[g, e, 0], b[g, e, 1])):
             gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
             if math.sqrt(gx * gx + gy * gy) <= reach:
                 return True
     for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # cell corners to the item
-        if _distance_to_item(cx + half * sx, cy + half * sy, a, b, g) <= reach:
+        if _distance_to_item(cx + half * sx, cy + half * sy, a, b, g, n_edges) <= reach:
             return True
     return False
 
@@ -331,10 +333,17 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     items = np.empty(n, np.int64)
     k = 0
     for g in range(len(seg_a)):
+        # the padding: the trailing copies of the first segment (the same distances)
+        n_edges = seg_a.shape[1]
+        while n_edges > 1 and (seg_a[g, n_edges - 1, 0] == seg_a[g, 0, 0]
+                               and seg_a[g, n_edges - 1, 1] == seg_a[g, 0, 1]
+                               and seg_b[g, n_edges - 1, 0] == seg_b[g, 0, 0]
+                               and seg_b[g, n_edges - 1, 1] == seg_b[g, 0, 1]):
+            n_edges -= 1
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
                 if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a, seg_b, g, closed[g], reach):
+                                   seg_a, seg_b, g, n_edges, closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
