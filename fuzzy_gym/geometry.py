@@ -20,6 +20,7 @@ from fuzzy_gym.hull import hull_ring
 
 __all__ = [
     "convex_parts",
+    "convex_parts_of",
     "is_convex",
     "polygon_segments",
     "arena_segments",
@@ -92,6 +93,10 @@ def _drop_collinear(v: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     return v[keep] if keep.sum() >= 3 else v
 
 
+_APART, _SHARED, _UNSURE = 0, 1, 2  # two convex pieces' boundaries (_shared_boundary)
+_CONVEX, _CONCAVE, _ORIENTATION_UNSURE = 0, 1, 2  # a polygon (_ccw_convex)
+
+
 def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     """Split a simple polygon into convex pieces whose union is the polygon.
 
@@ -102,125 +107,190 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
     ``(k, 2)`` array. ``pymunk.Poly`` would silently take the convex hull of a
     concave list, so the environment and the planner both use these parts.
     """
-    v = np.asarray(vertices, dtype=float)
-    if v.ndim == 2 and v.shape[1] == 2 and len(v) >= 3:
-        part, convex = _convex_part(np.ascontiguousarray(v))
-        if convex == 1:
-            return [part]
-        v = part if convex == 0 else ccw(v)
-    else:
-        v = ccw(v)
-    if _turns_left(v, 1e-9):
-        return [_drop_collinear(v)]
-    tris = shapely.get_parts(shapely.constrained_delaunay_triangles(Polygon(v)))
-    parts: list[Polygon | None] = list(tris[shapely.area(tris) > 1e-12])
-    rings = [np.asarray(p.exterior.coords) for p in parts]  # closed: the first vertex repeated
-    areas = [p.area for p in parts]
+    return convex_parts_of([vertices])[0]
 
-    def polygon(i: int) -> Polygon:  # a merged piece's polygon, made when shapely needs it
-        if parts[i] is None:
-            parts[i] = Polygon(rings[i])
-        return parts[i]
 
+def convex_parts_of(polygons: Sequence[Sequence[Sequence[float]]]) -> list[list[np.ndarray]]:
+    """:func:`convex_parts` of each of ``polygons``: the orientation and convexity tests
+    compiled, the concave ones triangulated in one shapely call."""
+    out: list[list[np.ndarray]] = []
+    concave: list[int] = []
+    rings: list[np.ndarray] = []
+    for k, verts in enumerate(polygons):
+        v = np.ascontiguousarray(verts, dtype=float)
+        status, v, dropped = _ccw_convex(v)
+        if status == _ORIENTATION_UNSURE:  # a signed area at float noise: numpy's sums decide
+            v = ccw(v)
+            status = _CONVEX if _turns_left(v, 1e-9) else _CONCAVE
+            dropped = _drop_collinear(v) if status == _CONVEX else v
+        if status == _CONVEX:
+            out.append([dropped])
+        else:
+            out.append([])
+            concave.append(k)
+            rings.append(v)
+    if concave:
+        ring_of = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
+        polys = shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=ring_of))
+        tris, owner = shapely.get_parts(shapely.constrained_delaunay_triangles(polys),
+                                        return_index=True)
+        keep = shapely.area(tris) > 1e-12
+        tris, owner = tris[keep], owner[keep]
+        areas = shapely.area(tris)
+        coords, which = shapely.get_coordinates(tris, return_index=True)
+        bounds = np.r_[0, np.cumsum(np.bincount(which, minlength=len(tris)))]
+        first = np.searchsorted(owner, np.arange(len(concave) + 1))
+        for c, k in enumerate(concave):
+            lo, hi = first[c], first[c + 1]
+            out[k] = _merged_parts(list(tris[lo:hi]),
+                                   [coords[bounds[t]:bounds[t + 1]] for t in range(lo, hi)],
+                                   areas[lo:hi].tolist())
+    return out
+
+
+def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> list[np.ndarray]:
+    """The triangles ``parts`` of one polygon (their closed rings, their areas) merged while the
+    union of two stays convex, first pair first and again from the first after each merge, as
+    CCW parts. A pair turned down is not tried again until one of its two changes (the same
+    merges as trying every pair again)."""
+    ids = list(range(len(parts)))  # a part's id changes when it does
+    next_id = len(parts)
+    refused: set[tuple[int, int]] = set()
     merged = True
     while merged:
         merged = False
+        # the compiled tests skip the pairs shapely would turn down (no shared edge, or a union
+        # clearly not convex) and leave it the rest
+        tests = _merge_tests(np.concatenate(rings), np.array([len(r) for r in rings]),
+                             np.array(areas))
         for i in range(len(parts)):
             for j in range(i + 1, len(parts)):
-                # the compiled tests skip the pairs shapely would turn down (no shared edge,
-                # or a union clearly not convex) and leave it the rest
-                shares = _shared_boundary(rings[i], rings[j])
-                if shares == _APART:
+                pair = (ids[i], ids[j])
+                if tests[i, j] == _APART or pair in refused:
                     continue
-                if shares == _UNSURE:
-                    shared = polygon(i).boundary.intersection(polygon(j).boundary)
-                    if shared.length <= 1e-9:
-                        continue
-                both = np.concatenate((rings[i], rings[j]))
-                if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
+                union = _convex_union(parts, rings, areas, i, j, tests[i, j])
+                if union is None:
+                    refused.add(pair)
                     continue
-                # two convex pieces with a common edge: their union is one polygon, and its
-                # convex hull is that of their vertices (shapely's ring, hull.hull_ring)
-                ring = hull_ring(both) if shares == _SHARED else None
-                if ring is not None:
-                    area = _ring_area(ring)
-                    if abs(area - (areas[i] + areas[j])) > 1e-9 * max(areas[i] + areas[j], 1.0):
-                        continue
-                    parts[i], rings[i], areas[i] = None, ring, area
-                else:
-                    union = polygon(i).union(polygon(j))
-                    if union.geom_type != "Polygon":
-                        continue
-                    if abs(union.convex_hull.area - union.area) > 1e-9 * max(union.area, 1.0):
-                        continue
-                    parts[i] = union.convex_hull
-                    rings[i], areas[i] = np.asarray(parts[i].exterior.coords), parts[i].area
-                del parts[j], rings[j], areas[j]
+                parts[i], rings[i], areas[i] = union
+                ids[i], next_id = next_id, next_id + 1
+                del parts[j], rings[j], areas[j], ids[j]
                 merged = True
                 break
             if merged:
                 break
-    return [_ccw_part(ring[:-1]) for ring in rings]
+    out = []
+    for ring in rings:
+        status, v, dropped = _ccw_convex(np.ascontiguousarray(ring[:-1]))
+        if status == _ORIENTATION_UNSURE:
+            dropped = _drop_collinear(ccw(ring[:-1]))
+        elif status == _CONCAVE:
+            dropped = _drop_collinear(v)
+        out.append(dropped)
+    return out
 
 
-def _ccw_part(v: np.ndarray) -> np.ndarray:
-    """``_drop_collinear(ccw(v))``, compiled where the winding is certain."""
-    part, convex = _convex_part(np.ascontiguousarray(v))
-    if convex == 1:
-        return part
-    return _drop_collinear(part if convex == 0 else ccw(v))
-
-
-_UNDECIDED = 2
+def _convex_union(parts: list, rings: list[np.ndarray], areas: list[float], i: int, j: int,
+                  test: int) -> tuple | None:
+    """``(polygon or None, closed ring, area)`` of the convex hull of the convex pieces ``i``
+    and ``j`` where it is their union (they share a stretch of boundary and the union is
+    convex), else ``None``; ``test`` is :func:`_merge_tests`' for the pair. Two pieces with a
+    common edge are one polygon whose hull is that of their vertices: the compiled hull gives
+    shapely's ring (:func:`fuzzy_gym.hull.hull_ring`), and the polygon is made only where
+    shapely needs it later (``parts[k]`` is then ``None``)."""
+    if test == _APART:
+        return None
+    total = areas[i] + areas[j]
+    if test == _SHARED:
+        ring = hull_ring(np.concatenate((rings[i], rings[j])))
+        if ring is not None:
+            area = _ring_area(ring)
+            if abs(area - total) > 1e-9 * max(total, 1.0):
+                return None
+            return None, ring, area
+    a, b = (parts[k] if parts[k] is not None else Polygon(rings[k]) for k in (i, j))
+    if test == _UNSURE:
+        shared = a.boundary.intersection(b.boundary)
+        if shared.length <= 1e-9:
+            return None
+    union = a.union(b)
+    if union.geom_type != "Polygon":
+        return None
+    hull = union.convex_hull
+    if abs(hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
+        return hull, np.asarray(hull.exterior.coords), hull.area
+    return None
 
 
 @njit(cache=True)
-def _convex_part(v: np.ndarray) -> tuple[np.ndarray, int]:
-    """:func:`ccw`, :func:`_turns_left` (``tol`` 1e-9) and :func:`_drop_collinear` of the
-    polygon ``v (n, 2)`` in one compiled pass, the same arithmetic: ``(part, 1)`` with the
-    convex part, ``(ccw vertices, 0)`` where it is not convex, or ``(v, _UNDECIDED)`` where
-    the signed area is too near zero for its sign to be sure whatever the order of the sums
-    (``np.dot``'s): then the numpy functions decide."""
+def _merge_tests(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray) -> np.ndarray:
+    """``(n, n)``: for each pair ``i < j`` of the convex pieces whose closed rings are
+    ``coords`` one after the other (``sizes`` points each; areas ``areas``),
+    :func:`_shared_boundary` of the two, or ``_APART`` where the convex hull of the two is larger
+    than their areas by more than 1e-6 of them (their union is not convex)."""
+    n = len(sizes)
+    start = np.zeros(n + 1, np.int64)
+    for k in range(n):
+        start[k + 1] = start[k] + sizes[k]
+    out = np.full((n, n), _APART, np.int64)
+    for i in range(n):
+        a = coords[start[i]:start[i + 1]]
+        for j in range(i + 1, n):
+            b = coords[start[j]:start[j + 1]]
+            shares = _shared_boundary(a, b)
+            if shares == _APART:
+                continue
+            both = np.empty((len(a) + len(b), 2))
+            for k in range(len(a) + len(b)):
+                both[k, 0] = a[k, 0] if k < len(a) else b[k - len(a), 0]
+                both[k, 1] = a[k, 1] if k < len(a) else b[k - len(a), 1]
+            if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
+                continue
+            out[i, j] = shares
+    return out
+
+
+@njit(cache=True)
+def _ccw_convex(v: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
+    """``(status, ccw, dropped)`` of a polygon ``v`` ``(n, 2)``: :func:`ccw` of it (the same
+    vertices, the same order) and whether that turns left within 1e-9 at every vertex
+    (``_CONVEX``, as :func:`_turns_left`; ``dropped`` is then :func:`_drop_collinear` of it)
+    or not (``_CONCAVE``); ``_ORIENTATION_UNSURE`` where the signed area is too near zero for
+    a sum in another order (numpy's) to be sure to give its sign."""
     n = len(v)
-    s1 = s2 = bound = 0.0
+    s1 = s2 = mag = 0.0
     for i in range(n):
         j = i + 1 if i + 1 < n else 0
-        a, b = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
-        s1 += a
-        s2 += b
-        bound += abs(a) + abs(b)
-    area2 = s1 - s2
-    if abs(area2) <= 8.0 * (n + 2) * 2.220446049250313e-16 * bound:
-        return v, _UNDECIDED
-    w = v.copy() if area2 > 0 else v[::-1].copy()
-    for i in range(n):  # _turns_left: the cross product of edges i and i + 1
-        j = i + 1 if i + 1 < n else 0
-        k = j + 1 if j + 1 < n else 0
-        d1x, d1y = w[j, 0] - w[i, 0], w[j, 1] - w[i, 1]
-        d2x, d2y = w[k, 0] - w[j, 0], w[k, 1] - w[j, 1]
-        if not d1x * d2y - d1y * d2x >= -1e-9:
-            return w, 0
-    keep = np.empty(n, np.bool_)
+        t1, t2 = v[i, 0] * v[j, 1], v[j, 0] * v[i, 1]
+        s1 += t1
+        s2 += t2
+        mag += abs(t1) + abs(t2)
+    if not abs(s1 - s2) > 1e-9 * mag:
+        return _ORIENTATION_UNSURE, v, v
+    w = v.copy() if s1 - s2 > 0 else v[::-1].copy()
+    # the cross product at each vertex, as _drop_collinear's (and _turns_left's, one later)
+    cross = np.empty(n)
+    convex = True
     kept = 0
-    for i in range(n):  # _drop_collinear: the turn at vertex i
+    for i in range(n):
         p = i - 1 if i > 0 else n - 1
         q = i + 1 if i + 1 < n else 0
-        cross = ((w[i, 0] - w[p, 0]) * (w[q, 1] - w[i, 1])
-                 - (w[i, 1] - w[p, 1]) * (w[q, 0] - w[i, 0]))
-        keep[i] = abs(cross) > 1e-9
-        kept += keep[i]
+        cross[i] = ((w[i, 0] - w[p, 0]) * (w[q, 1] - w[i, 1])
+                    - (w[i, 1] - w[p, 1]) * (w[q, 0] - w[i, 0]))
+        convex &= cross[i] >= -1e-9
+        kept += abs(cross[i]) > 1e-9
+    if not convex:
+        return _CONCAVE, w, w
     if kept < 3:
-        return w, 1
-    out = np.empty((kept, 2))
+        return _CONVEX, w, w
+    dropped = np.empty((kept, 2))
     m = 0
     for i in range(n):
-        if keep[i]:
-            out[m] = w[i]
+        if abs(cross[i]) > 1e-9:
+            dropped[m, 0], dropped[m, 1] = w[i, 0], w[i, 1]
             m += 1
-    return out, 1
+    return _CONVEX, w, dropped
 
-
-_APART, _SHARED, _UNSURE = 0, 1, 2
 
 
 def _ring_area(ring: np.ndarray) -> float:

@@ -26,7 +26,12 @@ import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
-from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, nearest_of_all
+from fuzzy_gym.fuzzy.surfaces import (
+    CandidateGrid,
+    SurfaceSet,
+    nearest_of_all,
+    surface_distance_at,
+)
 
 __all__ = [
     "CrispGraph",
@@ -105,7 +110,10 @@ def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> n
     deduplicated: the generators of the Voronoi diagram behind the crisp graph."""
     xmin, ymin, xmax, ymax = arena
     geoms = [shapely.box(xmin, ymin, xmax, ymax).exterior] if walls else []
-    geoms += [shapely.Polygon(v).exterior for v in obstacles]
+    rings = [np.asarray(v, dtype=float).reshape(-1, 2) for v in obstacles]
+    if rings:  # the obstacles' rings in one call (closed as a polygon's exterior)
+        geoms += list(shapely.linearrings(np.concatenate(rings), indices=np.repeat(
+            np.arange(len(rings)), [len(r) for r in rings])))
     dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
     return unique_points(shapely.get_coordinates(dense), 9)[0]
 
@@ -126,34 +134,125 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     # whatever its type: the same triangles as of a multipoint, without a point per sample);
     # the triangles' coordinates straight from the collection (no geometry object per triangle)
     tri = shapely.delaunay_triangles(shapely.linestrings(samples))
-    xy = shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3]  # closed rings: drop the repeat
-    # triangle corners back to sample ids (GEOS returns the input coordinates exactly)
-    key = samples[:, 0] + 1j * samples[:, 1]
-    order = np.argsort(key)
-    corner = xy[..., 0] + 1j * xy[..., 1]
-    pos = np.minimum(np.searchsorted(key[order], corner), len(key) - 1)
-    if not np.array_equal(key[order][pos], corner):
+    xy = np.ascontiguousarray(shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3])
+    n = len(samples)
+    # triangle corners back to sample ids (GEOS returns the input coordinates exactly): distinct
+    # samples are each their own first equal, and a corner's first equal is its sample
+    first = first_equal(np.concatenate([samples, xy.reshape(-1, 2)]))
+    if np.array_equal(first[:n], np.arange(n)):
+        ids = first[n:].reshape(-1, 3)
+        found = bool(np.all(ids < n))
+    else:  # repeated samples: the one a search of the sorted samples finds
+        key = samples[:, 0] + 1j * samples[:, 1]
+        order = np.argsort(key)
+        corner = xy[..., 0] + 1j * xy[..., 1]
+        pos = np.minimum(np.searchsorted(key[order], corner), n - 1)
+        found = bool(np.array_equal(key[order][pos], corner))
+        ids = order[pos]
+    if not found:
         raise RuntimeError("Delaunay corners do not match the boundary samples")
-    ids = order[pos]
-    # circumcentres, relative to the first corner for precision
-    p0, e1, e2 = xy[:, 0], xy[:, 1] - xy[:, 0], xy[:, 2] - xy[:, 0]
-    det = 2.0 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
-    n1, n2 = (e1 * e1).sum(axis=1), (e2 * e2).sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a flat triangle (collinear samples): its
-        # centre is not finite, and the arena test below drops its edges
-        centre = p0 + np.c_[e2[:, 1] * n1 - e1[:, 1] * n2,
-                            e1[:, 0] * n2 - e2[:, 0] * n1] / det[:, None]
-    # interior Delaunay edges: the two triangles that share each one
-    i, j = ids[:, [0, 1, 2]].ravel(), ids[:, [1, 2, 0]].ravel()
-    edge = np.minimum(i, j) * len(samples) + np.maximum(i, j)
-    by_edge = np.argsort(edge, kind="stable")
-    shared = np.flatnonzero(edge[by_edge][1:] == edge[by_edge][:-1])
-    a = centre[by_edge[shared] // 3]
-    b = centre[by_edge[shared + 1] // 3]
-    xmin, ymin, xmax, ymax = arena
-    lo, hi = np.array([xmin, ymin]), np.array([xmax, ymax])
-    inside = np.all((a > lo) & (a < hi), axis=1) & np.all((b > lo) & (b < hi), axis=1)
-    return a[inside], b[inside]
+    xmin, ymin, xmax, ymax = (float(v) for v in arena)
+    return _dual_edges(n, xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin, xmax, ymax)
+
+
+@njit(cache=True)
+def _mix(z: np.uint64) -> np.uint64:
+    """splitmix64's finaliser: every bit of ``z`` moves every bit of the result (round numbers,
+    whose float bits end in zeros, spread over a table)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True)
+def first_equal(xy: np.ndarray) -> np.ndarray:
+    """``(n,)``: for each row of ``xy`` ``(n, 2)`` float64, the index of the first row equal to it
+    (``-0.0`` equals ``0.0``; a NaN equals nothing, not even itself), by a hash table of the
+    rows' float bits."""
+    n = len(xy)
+    bits = (xy + 0.0).view(np.uint64)  # + 0.0: -0.0 and 0.0 have one key
+    size = 1
+    while size < 2 * n:
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, np.int64)
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        h = _mix(bits[i, 0] ^ _mix(bits[i, 1])) & mask
+        out[i] = i
+        while table[h] >= 0:
+            m = table[h]
+            if xy[m, 0] == xy[i, 0] and xy[m, 1] == xy[i, 1]:
+                out[i] = m
+                break
+            h = (h + np.uint64(1)) & mask
+        if out[i] == i:
+            table[h] = i
+    return out
+
+
+@njit(cache=True)
+def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: float, xmax: float,
+                ymax: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)``: the Voronoi edges dual to the interior edges of the Delaunay triangles ``xy``
+    (``(T, 3, 2)`` corners, the samples ``ids`` ``(T, 3)`` of ``n``), both ends inside the arena,
+    by Delaunay edge (its two sample ids, lower first, then its place), each from its first
+    triangle's circumcentre to its second's (the arithmetic of the circumcentre as numpy's,
+    term by term)."""
+    T = len(xy)
+    # circumcentres, relative to the first corner for precision (nan for a flat triangle, whose
+    # edges the arena test then drops)
+    centre = np.empty((T, 2))
+    for t in range(T):
+        e1x, e1y = xy[t, 1, 0] - xy[t, 0, 0], xy[t, 1, 1] - xy[t, 0, 1]
+        e2x, e2y = xy[t, 2, 0] - xy[t, 0, 0], xy[t, 2, 1] - xy[t, 0, 1]
+        det = 2.0 * (e1x * e2y - e1y * e2x)
+        n1, n2 = e1x * e1x + e1y * e1y, e2x * e2x + e2y * e2y
+        if det == 0.0:
+            centre[t, 0] = centre[t, 1] = np.nan
+        else:
+            centre[t, 0] = xy[t, 0, 0] + (e2y * n1 - e1y * n2) / det
+            centre[t, 1] = xy[t, 0, 1] + (e1x * n2 - e2x * n1) / det
+    # the triangle edges by (lower id, higher id, place): a stable sort of the edge keys,
+    # as buckets by the lower id, each sorted by the higher one
+    count = np.zeros(n + 1, np.int64)
+    for f in range(3 * T):
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        count[min(i, j) + 1] += 1
+    for i in range(n):
+        count[i + 1] += count[i]
+    fill = count[:n].copy()
+    by_edge = np.empty(3 * T, np.int64)
+    high = np.empty(3 * T, np.int64)
+    for f in range(3 * T):
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        lo = min(i, j)
+        by_edge[fill[lo]], high[fill[lo]] = f, max(i, j)
+        fill[lo] += 1
+    for lo in range(n):  # insertion sort of each bucket (a few edges), stable
+        for m in range(count[lo] + 1, count[lo + 1]):
+            f, h = by_edge[m], high[m]
+            q = m - 1
+            while q >= count[lo] and high[q] > h:
+                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
+                q -= 1
+            by_edge[q + 1], high[q + 1] = f, h
+    # interior Delaunay edges: two triangles share each one (consecutive in that order)
+    a = np.empty((3 * T, 2))
+    b = np.empty((3 * T, 2))
+    m = 0
+    for s in range(3 * T - 1):
+        f, g = by_edge[s], by_edge[s + 1]
+        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
+        i2, j2 = ids[g // 3, g % 3], ids[g // 3, (g % 3 + 1) % 3]
+        if min(i, j) != min(i2, j2) or max(i, j) != max(i2, j2):
+            continue
+        ax, ay = centre[f // 3, 0], centre[f // 3, 1]
+        bx, by = centre[g // 3, 0], centre[g // 3, 1]
+        if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
+            a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
+            m += 1
+    return a[:m].copy(), b[:m].copy()
 
 
 def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -616,10 +715,9 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
-    end_id = unique_points(np.r_[starts, ends], 7)[1]
-    n_ends = int(end_id.max()) + 1
-    _, node = np.unique(np.r_[key, key] * n_ends + end_id, return_inverse=True)
-    node = node.ravel()
+    # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
+    end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
+    node = first_equal(np.c_[np.r_[key, key], end_id].astype(float))  # keys < 2**53
     u, v = node[: len(starts)], node[len(starts):]
     comp = np.unique(_components(int(node.max()) + 1, u, v)[u], return_inverse=True)[1].ravel()
     first = np.full(comp.max() + 1, len(starts))
@@ -652,7 +750,10 @@ class NearestSurface:
     A grid lists the surfaces within ``reach`` of each cell (:meth:`CandidateGrid.nearest`
     ranks them); a point whose nearest listed surface lies within ``reach`` has found its true
     nearest (any unlisted one is farther).
-    The few others (open spaces) are answered by an ``STRtree`` of the surfaces.
+    The few others (open spaces) are ranked against every surface, compiled, and where two or
+    more are within float noise of the nearest (a point equidistant from two walls) shapely's
+    distances to those break the tie; on a map too large for that, an ``STRtree`` of the
+    surfaces answers.
     """
 
     def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5):
@@ -660,6 +761,7 @@ class NearestSurface:
         self.reach = float(reach)
         self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell)
         self._tree: shapely.STRtree | None = None
+        self._geoms: np.ndarray | None = None
 
     def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
@@ -671,6 +773,9 @@ class NearestSurface:
             idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays,
                                                     np.ascontiguousarray(xy[far]), _TIE)
             far = far[~sure]
+            if len(far):
+                self._break_ties(xy, far, idx, r)
+                return idx, r
         if len(far):
             if self._tree is None:
                 self._tree = shapely.STRtree(self.surfaces.geometries())
@@ -680,6 +785,46 @@ class NearestSurface:
             idx[far] = out
             r[far], _ = self.surfaces.evaluate(xy[far], out)
         return idx, r
+
+    def _break_ties(self, xy: np.ndarray, far: np.ndarray, idx: np.ndarray,
+                    r: np.ndarray) -> None:
+        """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
+        among the surfaces at the least of its distances), from shapely's distances to the
+        surfaces within float noise of the nearest (:func:`_near_ties`) only."""
+        if self._geoms is None:
+            self._geoms = self.surfaces.geometries()
+        point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
+        d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
+        low = np.full(len(far), np.inf)
+        np.minimum.at(low, point, d)
+        out = np.full(len(far), np.iinfo(np.int64).max)
+        at_low = d == low[point]
+        np.minimum.at(out, point[at_low], surface[at_low])
+        idx[far] = out
+        r[far], _ = self.surfaces.evaluate(xy[far], out)
+
+
+@njit(cache=True)
+def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(point, surface)`` pairs: for each of ``points``, the surfaces whose distance (eq. 2's
+    ``r`` plus the radius, 0 inside a polygon: shapely's distance, up to float noise) is within
+    ``tie`` of the least of them."""
+    n, K = len(points), len(surf.owner)
+    d = np.empty(K)
+    point = np.empty(n * K, np.int64)
+    surface = np.empty(n * K, np.int64)
+    m = 0
+    for i in range(n):
+        low = np.inf
+        for k in range(K):
+            d[k] = max(surface_distance_at(surf, k, points[i, 0], points[i, 1])[0] + surf.radius,
+                       0.0)
+            low = min(low, d[k])
+        for k in range(K):
+            if d[k] <= low + tie:
+                point[m], surface[m] = i, k
+                m += 1
+    return point[:m].copy(), surface[:m].copy()
 
 
 def _free_space(surfaces: SurfaceSet, obstacles, arena):
