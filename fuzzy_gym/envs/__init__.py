@@ -14,14 +14,19 @@ import gymnasium
 
 from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
 
-__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "register_envs", "env_ids",
-           "scenario_env_id"]
+__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "TRAIN_SEED_START",
+           "register_envs", "env_ids", "scenario_env_id"]
 
 ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
 #: the goal id's time limit (a TimeLimit wrapper): the fuzzy planner takes 313 steps on the
 #: default map, the oracle 243; HER relabels only finished episodes, so the first one must end
 #: before ``learning_starts`` (SAC + HerReplayBuffer with learning_starts >= 500 works)
 GOAL_EPISODE_STEPS = 500
+#: the first map seed the random ids draw by default (``FuzzyNav-Random-v0``,
+#: ``FuzzyNav-Dynamic-v0``): their training maps are ``generate_scenario(s)`` for seeds ``s >=
+#: TRAIN_SEED_START``, far from the seeds of the evaluation suites (``generated-100`` and
+#: ``dynamic-100``: 0 .. 99)
+TRAIN_SEED_START = 1_000_000
 
 
 def scenario_env_id(name: str) -> str:
