@@ -15,10 +15,12 @@ import gymnasium
 from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
 
 __all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "TRAIN_SEED_START",
-           "register_envs", "env_ids", "scenario_env_id"]
+           "TRAIN_SEED_STOP", "register_envs", "env_ids", "scenario_env_id"]
 
-ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
-#: the goal id's time limit (a TimeLimit wrapper): the fuzzy planner takes 313 steps on the
+#: every id's entry point: the env in a Gymnasium TimeLimit of its ``max_steps``
+#: (``nav_env.make_env``), read from the scenario the env is made with
+ENTRY_POINT = "fuzzy_gym.envs.nav_env:make_env"
+#: the goal ids' time limit (their ``max_steps``): the fuzzy planner takes 313 steps on the
 #: default map, the oracle 243; HER relabels only finished episodes, so the first one must end
 #: before ``learning_starts`` (SAC + HerReplayBuffer with learning_starts >= 500 works)
 GOAL_EPISODE_STEPS = 500
@@ -27,6 +29,8 @@ GOAL_EPISODE_STEPS = 500
 #: TRAIN_SEED_START``, far from the seeds of the evaluation suites (``generated-100`` and
 #: ``dynamic-100``: 0 .. 99)
 TRAIN_SEED_START = 1_000_000
+#: the end (exclusive) of the seeds a random id draws without ``num_maps``
+TRAIN_SEED_STOP = 2**31
 
 
 def scenario_env_id(name: str) -> str:
@@ -38,15 +42,21 @@ def scenario_env_id(name: str) -> str:
     return f"FuzzyNav-{camel}-v0"
 
 
+_GOAL = {"obs_type": "goal", "reward_type": "sparse", "collision": "penalize",
+         "random_start_goal": "both", "max_steps": GOAL_EPISODE_STEPS}
+
+
 def _specs() -> dict[str, dict[str, Any]]:
     specs: dict[str, dict[str, Any]] = {
         "FuzzyNav-v0": {},
         "FuzzyNav-Random-v0": {"random_map": True},
         # a generated map with 1-3 events (walls across the route) at every reset
         "FuzzyNav-Dynamic-v0": {"random_map": True, "map_kwargs": {"n_events": (1, 3)}},
-        # goal-conditioned for HER: compute_reward matches the sparse step reward; episodes of
-        # GOAL_EPISODE_STEPS (HER samples from finished episodes only)
-        "FuzzyNavGoal-v0": {"obs_type": "goal", "reward_type": "sparse"},
+        # goal-conditioned for HER: a new start and goal at every reset, compute_reward
+        # matches the sparse step reward; contact does not end an episode (a crash cannot cut
+        # the -1 a step short); episodes of GOAL_EPISODE_STEPS (HER samples finished episodes)
+        "FuzzyNavGoal-v0": dict(_GOAL),
+        "FuzzyNavGoal-Random-v0": {**_GOAL, "random_map": True},
     }
     for name in bundled_scenarios():
         if name == "default":
@@ -63,16 +73,16 @@ def env_ids() -> list[str]:
 def register_envs() -> None:
     """Register every fuzzy_gym id with Gymnasium; calling it again is a no-op.
 
-    No ``max_episode_steps`` but for the goal id: the time limit belongs to the scenario
-    (``max_steps``), and the env truncates by itself; ``FuzzyNavGoal-v0`` adds a TimeLimit of
-    :data:`GOAL_EPISODE_STEPS` (episodes short enough for HER).
+    The time limit is the scenario's (``max_steps``: the one the env is made with, or the
+    ``max_steps`` argument), so the entry point (:data:`ENTRY_POINT`) applies the TimeLimit
+    once it has read it: ``gym.make(ID, scenario=X).spec.max_episode_steps`` is X's limit.
+    A ``max_episode_steps`` in the registry would make ``gym.make`` apply that number
+    whatever the scenario, so it stays None there (``docs/env.md``, "Time limits").
     """
     for env_id, kwargs in _specs().items():
         if env_id in gymnasium.envs.registry:
             continue
-        limit = GOAL_EPISODE_STEPS if kwargs.get("obs_type") == "goal" else None
-        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs,
-                           max_episode_steps=limit)
+        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs)
 
 
 def __getattr__(name: str):

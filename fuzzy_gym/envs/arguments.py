@@ -1,5 +1,5 @@
 """The env's own argument checks: an action, ``map_kwargs``, ``num_maps`` and ``start_seed``,
-``map_cache``, ``render_mode``, ``scenario``.
+``map_cache``, ``render_mode``, ``scenario``, ``max_steps``.
 
 Each returns the value in the form the env keeps and raises an error whose message starts
 with the argument's name; the generic ones (positive numbers, bools, choices) are in
@@ -17,12 +17,13 @@ from typing import Any
 import numpy as np
 
 from fuzzy_gym.checks import is_integer, is_real
+from fuzzy_gym.envs import TRAIN_SEED_START
 from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.mapcache import MapCache, env_maxsize
 from fuzzy_gym.scenario import Scenario
 
 __all__ = ["action", "map_kwargs", "num_maps", "start_seed", "map_cache", "render_mode",
-           "scenario_source", "generated_arena"]
+           "scenario_source", "generated_arena", "max_steps", "generated_max_steps"]
 
 
 def action(value: Any) -> tuple[float, float]:
@@ -76,10 +77,10 @@ def num_maps(value: Any, random_map: bool) -> int | None:
 
 
 def start_seed(value: Any, n_maps: int | None) -> int | None:
-    """``start_seed``: the first of the ``num_maps`` seeds, an integer >= 0 (default 0); None
-    without ``num_maps``."""
+    """``start_seed``: the first of the ``num_maps`` seeds, an integer >= 0 (default
+    :data:`~fuzzy_gym.envs.TRAIN_SEED_START`, training maps); None without ``num_maps``."""
     if value is None:
-        return None if n_maps is None else 0
+        return None if n_maps is None else TRAIN_SEED_START
     if not is_integer(value):
         raise TypeError(f"start_seed: must be an integer or None, got {type(value).__name__}")
     if value < 0:
@@ -123,3 +124,20 @@ def generated_arena(kwargs: Mapping[str, Any]) -> tuple[float, ...]:
     """The arena ``generate_scenario(**kwargs)`` draws its maps in."""
     arena = kwargs.get("arena", inspect.signature(generate_scenario).parameters["arena"].default)
     return tuple(float(a) for a in arena)
+
+
+def generated_max_steps(kwargs: Mapping[str, Any]) -> int:
+    """The ``max_steps`` of the maps ``generate_scenario(**kwargs)`` draws."""
+    default = inspect.signature(generate_scenario).parameters["max_steps"].default
+    return int(kwargs.get("max_steps", default))
+
+
+def max_steps(value: Any) -> int | None:
+    """``max_steps``: the time limit in steps, an integer >= 1, or None (the scenario's)."""
+    if value is None:
+        return None
+    if not is_integer(value):
+        raise TypeError(f"max_steps: must be an integer or None, got {type(value).__name__}")
+    if value < 1:
+        raise ValueError(f"max_steps: must be >= 1, got {value}")
+    return int(value)

@@ -156,11 +156,12 @@ class FreeSpace:
     computed over the free space.
     """
 
-    def __init__(self, table: EventTable):
+    def __init__(self, table: EventTable, goal: Sequence[float] | None = None):
         scenario = table.scenario
         self.radius = scenario.robot_radius
         self._arena = tuple(scenario.arena)
-        self._goal = tuple(scenario.goal)
+        # the episode's goal (a reset option or a draw may move it), else the scenario's
+        self._goal = tuple(float(g) for g in (scenario.goal if goal is None else goal))
         self._base = table.free  # the free space of the scenario's own obstacles
         self._free: shapely.Geometry | None = None  # None: the base's
         # grown obstacles not subtracted from _free yet: isolated ones, unchecked ones

@@ -8,6 +8,7 @@ world), :mod:`~fuzzy_gym.envs.lidar` (the lidar scene), :mod:`~fuzzy_gym.envs.ev
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -16,21 +17,29 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.wrappers import TimeLimit
 from shapely.geometry import Point, Polygon
 
 from fuzzy_gym.checks import boolean, choice, positive_float, positive_int
-from fuzzy_gym.envs import arguments
+from fuzzy_gym.envs import TRAIN_SEED_START, TRAIN_SEED_STOP, arguments
 from fuzzy_gym.envs.events import EventTable, FreeSpace, ScenarioEvents
 from fuzzy_gym.envs.lidar import GrowingScene
 from fuzzy_gym.envs.observations import OBSERVATIONS
 from fuzzy_gym.envs.physics import MAX_STEP_TRAVEL, MAX_SUBSTEPS, Physics
+from fuzzy_gym.envs.placement import (
+    RANDOM_START_GOAL,
+    Placements,
+    check_goal,
+    check_reachable,
+    check_start,
+)
 from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.geometry import convex_parts
 from fuzzy_gym.mapcache import MapCache
 from fuzzy_gym.render import Renderer
 from fuzzy_gym.scenario import Scenario, ScenarioError, check_polygon, load_scenario
 
-__all__ = ["FuzzyNavEnv"]
+__all__ = ["FuzzyNavEnv", "make_env"]
 
 
 class FuzzyNavEnv(gym.Env):
@@ -210,6 +219,8 @@ class FuzzyNavEnv(gym.Env):
         num_maps: int | None = None,
         start_seed: int | None = None,
         map_cache: MapCache | None = None,
+        max_steps: int | None = None,
+        random_start_goal: str = "none",
     ):
         """Check the arguments (class doc, "Arguments"), load the scenario and build its world."""
         self.n_beams = positive_int("n_beams", n_beams)
@@ -234,10 +245,18 @@ class FuzzyNavEnv(gym.Env):
         self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
         self._map_seed: int | None = None
         self.render_mode = arguments.render_mode(render_mode, self.metadata["render_modes"])
+        self._max_steps_arg = arguments.max_steps(max_steps)
+        self.random_start_goal = choice("random_start_goal", random_start_goal,
+                                        RANDOM_START_GOAL)
+        self._placements: tuple | None = None  # (obstacles, events, Placements) of the last map
         self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / self._dt)))}
 
         self._base_scenario = load_scenario(arguments.scenario_source(scenario))
         self._scenario = self._base_scenario
+        # the time limit: max_steps, else the scenario's (random_map: the generator's)
+        self._max_steps = self._max_steps_arg or (
+            arguments.generated_max_steps(self.map_kwargs) if self.random_map
+            else self._base_scenario.max_steps)
         # the arena goal observations span: the scenario's, or generate_scenario's
         self._obs_arena = (arguments.generated_arena(self.map_kwargs) if self.random_map
                            else tuple(float(a) for a in self._base_scenario.arena))
@@ -291,30 +310,68 @@ class FuzzyNavEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         scenario = None
-        if options:
-            unknown = sorted(set(options) - {"scenario"})
-            if unknown:
-                raise ValueError(f"options: unknown key {unknown[0]!r} (allowed: scenario)")
-            if "scenario" in options:
-                scenario = load_scenario(options["scenario"])
-                if self.obs_type == "goal" and tuple(scenario.arena) != self._obs_arena:
-                    raise ValueError(
-                        f"options: scenario arena {list(scenario.arena)} differs from the "
-                        f"observation space's {list(self._obs_arena)} (obs_type='goal')"
-                    )
-                if not self.random_map:
-                    self._base_scenario = scenario
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"scenario", "start", "goal"})
+        if unknown:
+            raise ValueError(f"options: unknown key {unknown[0]!r} (allowed: scenario, start, "
+                             f"goal)")
+        if "scenario" in options:
+            scenario = load_scenario(options["scenario"])
+            if self.obs_type == "goal" and tuple(scenario.arena) != self._obs_arena:
+                raise ValueError(
+                    f"options: scenario arena {list(scenario.arena)} differs from the "
+                    f"observation space's {list(self._obs_arena)} (obs_type='goal')"
+                )
+            if self._max_steps_arg is None and scenario.max_steps != self._max_steps:
+                raise ValueError(
+                    f"options: scenario max_steps {scenario.max_steps} differs from the env's "
+                    f"time limit ({self._max_steps} steps, spec.max_episode_steps); make the "
+                    f"env with max_steps= to run scenarios of any max_steps under one limit"
+                )
+            if not self.random_map:
+                self._base_scenario = scenario
         self._map_key = self._map_seed = None
         if scenario is None:
             if self.random_map:
                 scenario = self._draw_map()
             else:
                 scenario = self._base_scenario
-        self._build_world(scenario)
+        self._build_world(self._place(scenario, options.get("start"), options.get("goal")))
         if self.render_mode == "human":
             self.render()
         zero = dict.fromkeys(self._reward_keys, 0.0)
         return self._observe(), self._info(self._is_success(), False, zero)
+
+    def _place(self, scenario: Scenario, start: Any, goal: Any) -> Scenario:
+        """The episode's scenario: ``scenario`` itself, or a copy with the start and goal that
+        ``random_start_goal`` draws and the ``start``/``goal`` reset options set (checked by
+        the scenario rules, the goal reachable from the start)."""
+        which = self.random_start_goal
+        if start is None and goal is None and which == "none":
+            return scenario
+        if start is not None:
+            start = check_start(start, scenario)
+            which = {"start": "none", "both": "goal"}.get(which, which)
+        if goal is not None:
+            goal = check_goal(goal, scenario)
+            which = {"goal": "none", "both": "start"}.get(which, which)
+        placements = self._placements_of(scenario)
+        start, goal = placements.draw(self.np_random, which, start or scenario.start,
+                                      goal or scenario.goal)
+        placed = dataclasses.replace(scenario, start=start, goal=goal)
+        check_reachable(placed, placements.free)
+        return placed
+
+    def _placements_of(self, scenario: Scenario) -> Placements:
+        """The free space of the map of ``scenario`` (built once per map; a map of
+        ``num_maps`` keeps it in :attr:`map_cache`)."""
+        if self._map_key is not None:
+            return self._map_cache.get(("placements", self._map_key),
+                                       lambda: Placements(scenario))
+        held = self._placements
+        if held is None or held[0] is not scenario.obstacles or held[1] is not scenario.events:
+            held = self._placements = (scenario.obstacles, scenario.events, Placements(scenario))
+        return held[2]
 
     def render(self):
         if self.render_mode is None:
@@ -335,13 +392,25 @@ class FuzzyNavEnv(gym.Env):
             self._renderer = None
 
     def _compute_reward(self, achieved_goal, desired_goal, info) -> float | np.ndarray:
-        """``compute_reward`` of goal envs: 0 where ``achieved_goal`` is within tolerance, else -1.
+        """``compute_reward`` of goal envs: 0 where ``achieved_goal`` is within tolerance, else -1
+        (and the sparse collision term where ``info["collision"]`` says a crash ended it).
 
-        Pure and batched: ``(2,)`` arrays give a float, ``(k, 2)`` arrays a ``(k,)`` float
-        array; ``info`` (a dict or an array of dicts) is ignored. Equal to the step reward when
-        ``reward_type="sparse"`` (the same float64 test on the float32 coordinates).
+        Batched as HER calls it: ``(2,)`` arrays and an info dict give a float, ``(k, 2)``
+        arrays and ``k`` info dicts (a list or an object array) a ``(k,)`` float array. Equal
+        to the step reward when ``reward_type="sparse"`` (the same float64 test on the float32
+        coordinates). With ``collision="penalize"`` (the goal ids) ``info`` is not read.
         """
-        return self._layout.compute_reward(achieved_goal, desired_goal, info)
+        reward = self._layout.compute_reward(achieved_goal, desired_goal, info)
+        penalty = self._sparse_collision
+        if penalty == 0.0 or info is None:
+            return reward
+        if isinstance(info, Mapping):
+            crash = bool(info.get("collision", False)) and reward != 0.0
+            return float(reward + penalty) if crash else reward
+        flags = np.array([bool(i.get("collision", False)) if isinstance(i, Mapping) else False
+                          for i in np.asarray(info, dtype=object).ravel()])
+        flags = flags.reshape(np.shape(reward))
+        return np.where(flags & (reward != 0.0), reward + penalty, reward)
 
     # --- public read-only state -------------------------------------------------------------
 
@@ -358,9 +427,21 @@ class FuzzyNavEnv(gym.Env):
 
     @property
     def map_seed(self) -> int | None:
-        """The seed of the current map, drawn among ``num_maps`` at the last reset (None
-        without ``num_maps``, or for a scenario passed to reset)."""
+        """The seed of the current map (``generate_scenario(map_seed, **map_kwargs)``), drawn at
+        the last reset (None without ``random_map``, or for a scenario passed to reset)."""
         return self._map_seed
+
+    @property
+    def max_steps(self) -> int:
+        """The time limit in steps: ``max_steps`` if given, else the scenario's (``random_map``:
+        ``map_kwargs``' or the generator's); the registered ids' ``TimeLimit`` is this one."""
+        return self._max_steps
+
+    @property
+    def collision_penalty(self) -> float:
+        """The collision term of the current episode (class doc, "Rewards")."""
+        return (self._collision_penalty if self.reward_type == "dense"
+                else self._sparse_collision)
 
     @property
     def map_cache(self) -> MapCache | None:
@@ -450,16 +531,32 @@ class FuzzyNavEnv(gym.Env):
 
     def _reward(self, prev_distance: float, success: bool, contact: bool,
                 arrived: bool) -> dict[str, float]:
-        """Named reward terms of one step; ``arrived``: the goal is reached on this step (the
-        bonus is paid once, also when the caller steps on after termination)."""
+        """Named reward terms of one step (class doc, "Rewards"); ``arrived``: the goal is
+        reached on this step (the bonus is paid once, also when the caller steps on after
+        termination). A step that reaches the goal pays no collision term."""
+        crash = contact and not success
         if self.reward_type == "sparse":
-            return {"sparse": 0.0 if success else -1.0}
+            return {"sparse": 0.0 if success else -1.0,
+                    "collision": self._sparse_collision if crash else 0.0}
         return {
             "progress": self.PROGRESS_COEF * (prev_distance - self._distance),
             "success": self.SUCCESS_BONUS if arrived else 0.0,
-            "collision": self.COLLISION_PENALTY if contact else 0.0,
+            "collision": self._collision_penalty if crash else 0.0,
             "time": self.TIME_PENALTY,
         }
+
+    def _worst_collision(self, diagonal: float) -> float:
+        """The dense collision term in an arena of ``diagonal`` metres: ``COLLISION_PENALTY``
+        beyond the worst a timeout can cost (every step's ``TIME_PENALTY`` over the time
+        limit, and the progress term's worst, ``PROGRESS_COEF`` times the diagonal)."""
+        return (self.COLLISION_PENALTY - abs(self.TIME_PENALTY) * self._max_steps
+                - self.PROGRESS_COEF * diagonal)
+
+    @property
+    def _sparse_collision(self) -> float:
+        """The sparse collision term: with ``collision="terminate"``, -1 for every step of the
+        time limit (a crash ends below any timeout); 0 with ``"penalize"`` (nothing ends)."""
+        return -float(self._max_steps) if self.collision == "terminate" else 0.0
 
     def _is_success(self) -> bool:
         return self._layout.reached(self._x, self._y)
@@ -471,7 +568,7 @@ class FuzzyNavEnv(gym.Env):
     def _is_truncated(self) -> bool:
         """Episode End 3 and 4: an event that would close every way to the goal, or the
         scenario's ``max_steps`` reached."""
-        return self.step_count >= self._scenario.max_steps or self._events.refused is not None
+        return self.step_count >= self._max_steps or self._events.refused is not None
 
     def _info(self, success: bool, contact: bool, rewards: dict[str, float]) -> dict[str, Any]:
         events = self._events
@@ -512,11 +609,13 @@ class FuzzyNavEnv(gym.Env):
                                 substeps=self.substeps, mass=self.ROBOT_MASS)
         self._obstacles = list(verts)
         table = self._event_table(scenario)
-        self._events = ScenarioEvents(table, FreeSpace(table))
+        self._events = ScenarioEvents(table, FreeSpace(table, goal=scenario.goal))
         self._goal_x, self._goal_y = scenario.goal
         self._layout.set_goal(scenario.goal, scenario.goal_tolerance, scenario.arena)
-        self._reward_keys = (("sparse",) if self.reward_type == "sparse"
+        self._reward_keys = (("sparse", "collision") if self.reward_type == "sparse"
                              else ("progress", "success", "collision", "time"))
+        x0, y0, x1, y1 = scenario.arena
+        self._collision_penalty = self._worst_collision(math.hypot(x1 - x0, y1 - y0))
         self._sense()
         self._distance = math.hypot(self._goal_x - self._x, self._goal_y - self._y)
         self._reached = self._is_success()  # the success bonus is paid on arrival only
@@ -557,7 +656,10 @@ class FuzzyNavEnv(gym.Env):
         """The map of a reset with ``random_map``: a new one, or with ``num_maps`` the one of a
         seed drawn among them (:attr:`map_cache` holds those built)."""
         if self.num_maps is None:
-            return generate_scenario(self.np_random, **self.map_kwargs)
+            # a training map: a seed no evaluation suite uses (fuzzy_gym.envs.TRAIN_SEED_START)
+            seed = int(self.np_random.integers(TRAIN_SEED_START, TRAIN_SEED_STOP))
+            self._map_seed = seed
+            return generate_scenario(seed, **self.map_kwargs)
         seed = self.start_seed + int(self.np_random.integers(self.num_maps))
         self._map_seed = seed
         self._map_key = ("scenario", seed, self._map_kwargs_key)
@@ -571,7 +673,7 @@ class FuzzyNavEnv(gym.Env):
             key = ("geometry", self._map_key, self.n_beams, self.lidar_range)
             return self._map_cache.get(key, lambda: self._new_geometry(scenario))
         cache = self._cache
-        if cache is None or cache[0] is not scenario:
+        if cache is None or cache[0].obstacles is not scenario.obstacles:
             # the convex decomposition and the lidar geometry of a scenario do not change:
             # computed once per scenario, not at every reset
             cache = self._cache = self._new_geometry(scenario)
@@ -593,7 +695,9 @@ class FuzzyNavEnv(gym.Env):
         """The events' polygons and triggers of ``scenario`` (built once per scenario)."""
         if self._map_key is not None:
             return self._map_cache.get(("events", self._map_key), lambda: EventTable(scenario))
-        if self._event_cache is None or self._event_cache.scenario is not scenario:
+        cached = self._event_cache
+        if (cached is None or cached.scenario.obstacles is not scenario.obstacles
+                or cached.scenario.events is not scenario.events):
             self._event_cache = EventTable(scenario)
         return self._event_cache
 
@@ -601,3 +705,14 @@ class FuzzyNavEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle; a new one opens on render()
         return state
+
+
+def make_env(**kwargs: Any) -> gym.Env:
+    """The registered ids' entry point: a :class:`FuzzyNavEnv` of ``kwargs`` in a Gymnasium
+    ``TimeLimit`` of its :attr:`~FuzzyNavEnv.max_steps`, read from the scenario it is made
+    with, so that ``env.spec.max_episode_steps`` is the limit its episodes truncate at."""
+    env = FuzzyNavEnv(**kwargs)
+    return TimeLimit(env, env.max_steps)
+
+
+make_env.metadata = FuzzyNavEnv.metadata  # gym.make reads the render modes from the creator
