@@ -156,17 +156,25 @@ def test_sparse_reward():
     env = gym.make("FuzzyNav-v0", reward_type="sparse")
     env.reset(seed=0)
     _, reward, *_, info = env.step(np.zeros(2, dtype=np.float32))
-    assert reward == -1.0 and info["rewards"] == {"sparse": -1.0}
+    assert reward == -1.0 and info["rewards"] == {"sparse": -1.0, "collision": 0.0}
 
 
 def test_reset_option_switches_scenario():
-    env = gym.make("FuzzyNav-v0")
+    env = gym.make("FuzzyNav-v0", max_steps=3000)  # one time limit for both maps
     env.reset(seed=0, options={"scenario": "u_trap"})
     assert env.unwrapped.scenario.name == "u_trap"
     env.reset()
     assert env.unwrapped.scenario.name == "u_trap"
     with pytest.raises(ValueError, match="options"):
         env.reset(options={"bogus": 1})
+
+
+def test_reset_option_scenario_of_another_time_limit_is_refused():
+    # the default map's limit is 2000 steps, u_trap's 3000: the TimeLimit cannot follow
+    env = gym.make("FuzzyNav-v0")
+    assert env.spec.max_episode_steps == 2000
+    with pytest.raises(ValueError, match="options: scenario max_steps 3000 differs"):
+        env.reset(options={"scenario": "u_trap"})
 
 
 def test_random_map_kwargs():
@@ -181,7 +189,7 @@ def test_random_map_kwargs():
 def test_goal_env_compute_reward_matches_sparse_step_reward():
     env = gym.make("FuzzyNavGoal-v0", scenario={
         "name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0]},
-        "goal": [5, 5]})
+        "goal": [5, 5]}, random_start_goal="none")
     obs, info = env.reset(seed=0)
     assert set(obs) == {"observation", "achieved_goal", "desired_goal"}
     assert (obs["achieved_goal"] == pytest.approx([2, 5])
@@ -210,7 +218,7 @@ def test_her_replay_buffer_smoke():
 
     # short episodes: HER samples only from finished ones
     scenario = {**fuzzy_gym.load_scenario("default").to_dict(), "max_steps": 20}
-    env = gym.make("FuzzyNavGoal-v0", scenario=scenario, collision="penalize")
+    env = gym.make("FuzzyNavGoal-v0", scenario=scenario, max_steps=20)
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer,
                 replay_buffer_kwargs={"n_sampled_goal": 2, "goal_selection_strategy": "future"},
                 learning_starts=40, batch_size=16, train_freq=20, gradient_steps=1,
@@ -258,9 +266,11 @@ def test_goal_env_observation_holds_nothing_of_the_goal_so_hindsight_relabelling
     goal: the same observation, and compute_reward's reward equal to the env's."""
     world = {"name": "g", "arena": [0, 0, 10, 10], "robot": {"radius": 0.2, "start": [2, 5, 0.0]},
              "obstacles": [[[6, 1], [7, 1], [7, 3], [6, 3]]]}
-    env_a = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [8, 8]})
+    env_a = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [8, 8]},
+                     random_start_goal="none")
     # a goal passed on the way
-    env_b = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [4.0, 5.1]})
+    env_b = gym.make("FuzzyNavGoal-v0", scenario={**world, "goal": [4.0, 5.1]},
+                     random_start_goal="none")
     obs_a, _ = env_a.reset(seed=0)
     obs_b, _ = env_b.reset(seed=0)
     assert obs_a["observation"].shape == (env_a.unwrapped.n_beams + 4,)

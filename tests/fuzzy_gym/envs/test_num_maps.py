@@ -8,26 +8,10 @@ import pytest
 
 from agents.fuzzy_policy import FuzzyPolicy
 from fuzzy_gym import FuzzyPlanner, generate_scenario
+from fuzzy_gym.envs import TRAIN_SEED_START, TRAIN_SEED_STOP
 from fuzzy_gym.mapcache import MapCache
 
 RANDOM_IDS = ("FuzzyNav-Random-v0", "FuzzyNav-Dynamic-v0")
-
-# reset(seed=7), then two more resets, 20 steps each of the actions below: the number of
-# obstacles, goal, start, events of each map, the observation's sum after the steps and the
-# return (recorded before num_maps existed: unset, every reset is the new map it was)
-RECORDED = {
-    "FuzzyNav-Random-v0": [
-        (10, (15.799, 17.252), (13.415, 0.805, -1.795), 0, 17.482305527, -10.761197895),
-        (10, (19.019, 4.285), (1.054, 8.163, 0.756), 0, 25.758277893, 0.337225309),
-        (10, (17.612, 16.814), (1.854, 5.71, 2.799), 0, 21.773189545, -0.758503848),
-    ],
-    "FuzzyNav-Dynamic-v0": [
-        (10, (15.799, 17.252), (13.415, 0.805, -1.795), 2, 17.482305527, -10.761197895),
-        (10, (5.104, 18.846), (18.641, 1.213, 0.267), 1, 14.006801605, -0.592232362),
-        (10, (14.841, 16.702), (4.266, 0.638, -0.614), 2, 19.619213104, -10.202283837),
-    ],
-}
-
 
 def _signature(scenario) -> tuple:
     return (tuple(np.round(scenario.goal, 9)),
@@ -35,27 +19,35 @@ def _signature(scenario) -> tuple:
 
 
 @pytest.mark.parametrize("env_id", RANDOM_IDS)
-def test_unset_every_reset_draws_the_map_it_drew_before(env_id):
+def test_unset_every_reset_draws_a_training_map_by_its_seed(env_id):
+    def episodes(env):
+        env.reset(seed=7)
+        out = []
+        for k in range(3):
+            if k:
+                env.reset()
+            u = env.unwrapped
+            total = 0.0
+            for t in range(20):
+                _, r, terminated, truncated, _ = env.step(
+                    np.array([0.5, 0.1 * (t % 3 - 1)], np.float32))
+                total += r
+                if terminated or truncated:
+                    break
+            out.append((u.map_seed, _signature(u.scenario), u.scenario.start, total))
+        return out
+
     env = gym.make(env_id)
-    obs, _ = env.reset(seed=7)
-    for k, (n, goal, start, n_events, obs_sum, ret) in enumerate(RECORDED[env_id]):
-        if k:
-            obs, _ = env.reset()
-        s = env.unwrapped.scenario
-        total = 0.0
-        for t in range(20):
-            obs, r, terminated, truncated, _ = env.step(
-                np.array([0.5, 0.1 * (t % 3 - 1)], np.float32))
-            total += r
-            if terminated or truncated:
-                break
-        assert (len(s.obstacles), len(s.events)) == (n, n_events)
-        np.testing.assert_allclose(s.goal, goal, atol=1e-9)
-        np.testing.assert_allclose(s.start, start, atol=1e-9)
-        assert float(obs.sum()) == pytest.approx(obs_sum, abs=1e-5)
-        assert total == pytest.approx(ret, abs=1e-6)
-        assert env.unwrapped.map_seed is None
+    first = episodes(env)
+    assert len({seed for seed, *_ in first}) == 3  # a new map at every reset
+    kwargs = env.unwrapped.map_kwargs
+    for seed, signature, start, _ in first:
+        assert TRAIN_SEED_START <= seed < TRAIN_SEED_STOP
+        # the map is the generator's for that seed: the same obstacles, start and goal
+        s = generate_scenario(seed, **kwargs)
+        assert signature == _signature(s) and start == s.start
     assert env.unwrapped.map_cache is None  # no map comes back: nothing is kept
+    assert episodes(gym.make(env_id)) == first  # same seed, same maps, same returns
 
 
 @pytest.mark.parametrize("env_id", RANDOM_IDS)
@@ -83,8 +75,9 @@ def test_one_map_and_the_default_start():
     env = gym.make("FuzzyNav-Random-v0", num_maps=1)
     for seed in range(3):
         env.reset(seed=seed)
-        assert env.unwrapped.map_seed == 0
-    assert _signature(env.unwrapped.scenario) == _signature(generate_scenario(0))
+        assert env.unwrapped.map_seed == TRAIN_SEED_START
+    assert (_signature(env.unwrapped.scenario)
+            == _signature(generate_scenario(TRAIN_SEED_START)))
 
 
 def test_same_seed_same_sequence():

@@ -46,7 +46,8 @@ def test_collision_terminates_by_default(make_world):
     results = drive(env)
     _, reward, terminated, truncated, info = results[-1]
     assert terminated and not truncated and info["collision"] and not info["is_success"]
-    assert info["rewards"]["collision"] == env.unwrapped.COLLISION_PENALTY
+    assert info["rewards"]["collision"] == env.unwrapped.collision_penalty
+    assert env.unwrapped.collision_penalty < env.unwrapped.COLLISION_PENALTY
     assert env.unwrapped.robot_pose[0] == pytest.approx(5.0 - 0.2, abs=0.05)
 
 

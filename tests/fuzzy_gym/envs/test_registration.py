@@ -17,8 +17,8 @@ def test_core_ids_registered():
                    "FuzzyNav-Indoor-v0"):
         assert env_id in gym.envs.registry
         assert gym.spec(env_id).entry_point == ENTRY_POINT
-        # the scenario's max_steps rules, but for the goal id's episodes for HER
-        assert gym.spec(env_id).max_episode_steps == (500 if env_id == "FuzzyNavGoal-v0" else None)
+        # the entry point applies the TimeLimit of the scenario it reads (test_time_limits.py)
+        assert gym.spec(env_id).max_episode_steps is None
 
 
 def test_one_id_per_bundled_scenario():

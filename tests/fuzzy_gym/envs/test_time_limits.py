@@ -1,0 +1,88 @@
+"""Time limits the Gymnasium way: every id's made env has ``spec.max_episode_steps``, the step
+its episodes truncate at, applied by a ``TimeLimit`` and matched by the env's own count."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fuzzy_gym
+from fuzzy_gym.envs import GOAL_EPISODE_STEPS, env_ids
+from fuzzy_gym.envs.nav_env import FuzzyNavEnv
+
+STILL = np.zeros(2, np.float32)
+
+
+def _expected_limit(env_id: str) -> int:
+    """The limit each id must have, read from its own definition: the bundled scenario's
+    ``max_steps``, the generator's default for the random ids, the goal ids' constant."""
+    if env_id.startswith("FuzzyNavGoal"):
+        return GOAL_EPISODE_STEPS
+    scenario = gym.spec(env_id).kwargs.get("scenario")
+    if scenario is None:
+        if gym.spec(env_id).kwargs.get("random_map"):
+            return fuzzy_gym.generate_scenario(0).max_steps
+        return fuzzy_gym.load_scenario("default").max_steps
+    return fuzzy_gym.load_scenario(scenario).max_steps
+
+
+def _still_episode(env, limit: int) -> tuple[int, bool, bool]:
+    """Steps of a standing-still episode (at most ``limit + 1``), and how it ended."""
+    env.reset(seed=0)
+    for step in range(1, limit + 2):
+        _, _, terminated, truncated, _ = env.step(STILL)
+        if terminated or truncated:
+            return step, terminated, truncated
+    return limit + 1, False, False
+
+
+@pytest.mark.parametrize("env_id", env_ids())
+def test_every_id_says_its_limit(env_id):
+    env = gym.make(env_id)
+    limit = _expected_limit(env_id)
+    assert env.spec.max_episode_steps == limit == env.unwrapped.max_steps
+    assert isinstance(env.spec.max_episode_steps, int)
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", env_ids())
+def test_time_feature_wrapper_reads_the_true_limit(env_id):
+    time_feature = pytest.importorskip("sb3_contrib.common.wrappers").TimeFeatureWrapper
+    wrapped = time_feature(gym.make(env_id))
+    # without a limit it would fall back to its default of 1000 steps
+    assert wrapped._max_steps == _expected_limit(env_id) != 1000
+
+
+@pytest.mark.parametrize("env_id", ["FuzzyNav-v0", "FuzzyNavGoal-v0"])
+def test_a_still_robot_is_truncated_at_the_limit(env_id):
+    env = gym.make(env_id)
+    limit = env.spec.max_episode_steps
+    # the env's own count agrees with the TimeLimit: truncated on that step, not terminated
+    assert _still_episode(env, limit) == (limit, False, True)
+    bare = FuzzyNavEnv(**gym.spec(env_id).kwargs)
+    assert _still_episode(bare, limit) == (limit, False, True)
+
+
+def test_a_scenario_brings_its_own_limit():
+    scenario = {**fuzzy_gym.load_scenario("default").to_dict(), "max_steps": 37}
+    for env_id in ("FuzzyNav-v0", "FuzzyNav-UTrap-v0"):
+        env = gym.make(env_id, scenario=scenario)
+        assert env.spec.max_episode_steps == 37
+        assert _still_episode(env, 37) == (37, False, True)
+    # a bundled map through the generic id: its own limit (nested_trap: 4000, default: 2000)
+    assert gym.make("FuzzyNav-v0", scenario="nested_trap").spec.max_episode_steps == 4000
+    # the random ids: the generator's max_steps
+    env = gym.make("FuzzyNav-Random-v0", map_kwargs={"max_steps": 25})
+    assert env.spec.max_episode_steps == 25
+    assert _still_episode(env, 25) == (25, False, True)
+
+
+def test_max_steps_sets_the_limit_and_a_remade_spec_keeps_it():
+    env = gym.make("FuzzyNav-UTrap-v0", max_steps=12)
+    assert env.spec.max_episode_steps == 12
+    again = gym.make(env.spec)
+    assert again.spec.max_episode_steps == 12
+    assert _still_episode(again, 12) == (12, False, True)
+    with pytest.raises(ValueError, match="max_steps: must be >= 1"):
+        gym.make("FuzzyNav-v0", max_steps=0)
