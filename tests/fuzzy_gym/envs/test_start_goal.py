@@ -1,0 +1,144 @@
+"""The ``start``/``goal`` reset options and ``random_start_goal``: set, checked, drawn."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from shapely.geometry import Point, Polygon
+
+import fuzzy_gym
+from fuzzy_gym.envs.placement import MIN_DISTANCE_FRACTION
+from fuzzy_gym.follower import PlannerFollower
+from fuzzy_gym.scenario import connected, free_space
+
+from .conftest import world
+
+BOX = [[4, 4], [6, 4], [6, 6], [4, 6]]
+# a closed ring of walls: its inside cannot be reached from outside
+RING = [[[2, 2], [8, 2], [8, 2.4], [2, 2.4]], [[2, 7.6], [8, 7.6], [8, 8], [2, 8]],
+        [[2, 2.4], [2.4, 2.4], [2.4, 7.6], [2, 7.6]], [[7.6, 2.4], [8, 2.4], [8, 7.6], [7.6, 7.6]]]
+
+
+def test_options_set_start_and_goal_for_that_reset():
+    env = gym.make("FuzzyNav-v0", scenario=world([BOX]))
+    obs, info = env.reset(seed=0, options={"start": [1.0, 1.5, math.pi / 2], "goal": [9, 9]})
+    u = env.unwrapped
+    np.testing.assert_allclose(u.robot_pose, [1.0, 1.5, math.pi / 2], atol=1e-9)
+    np.testing.assert_allclose(u.goal, [9, 9])
+    assert u.scenario.start == (1.0, 1.5, math.pi / 2) and u.scenario.goal == (9.0, 9.0)
+    assert info["distance_to_goal"] == pytest.approx(math.hypot(8, 7.5))
+    # the goal's bearing in the observation: (8, 7.5) from a robot facing +y, -atan2(8, 7.5)
+    n = u.n_beams
+    assert math.atan2(obs[n + 2], obs[n + 1]) == pytest.approx(-math.atan2(8, 7.5), abs=1e-5)
+    env.reset(options={"goal": [9, 1]})
+    assert tuple(u.robot_pose[:2]) == (2.0, 5.0)  # the scenario's start again
+    env.reset()
+    assert u.scenario.goal == (8.0, 8.0)  # options hold for their reset only
+
+
+@pytest.mark.parametrize("options, match", [
+    ({"start": [11, 5, 0]}, r"options\.start: point \(11, 5\) is outside the arena"),
+    ({"start": [5, 5, 0]}, r"options\.start: inside obstacles\[0\], closer than the robot"),
+    ({"goal": [6.1, 5]}, r"options\.goal: 0\.1 m from obstacles\[0\]"),
+    ({"goal": [0.1, 5]}, r"options\.goal: within the robot radius \(0\.2\) of the arena wall"),
+    ({"start": [1, 1]}, r"options\.start: expected a list of 3"),
+    ({"goal": [1, float("nan")]}, r"options\.goal"),
+    ({"goal": "far"}, r"options\.goal"),
+])
+def test_bad_options_are_refused_by_name(options, match):
+    env = gym.make("FuzzyNav-v0", scenario=world([BOX]))
+    with pytest.raises(ValueError, match=match):
+        env.reset(seed=0, options=options)
+
+
+def test_an_unreachable_goal_is_refused():
+    env = gym.make("FuzzyNav-v0", scenario=world(RING, start=(1, 1, 0), goal=(9, 9)))
+    with pytest.raises(ValueError, match="options: the goal cannot be reached from the start"):
+        env.reset(seed=0, options={"goal": [5, 5]})
+
+
+def test_fixed_scenarios_keep_their_start_and_goal():
+    env = gym.make("FuzzyNav-UTrap-v0")
+    env.reset(seed=0)
+    base = env.unwrapped.scenario
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        assert env.unwrapped.scenario is base  # nothing drawn, the very scenario
+    assert base == fuzzy_gym.load_scenario("u_trap")
+
+
+def _draws(env_id, which, seed, n=6, **kw):
+    env = gym.make(env_id, random_start_goal=which, **kw)
+    out = []
+    env.reset(seed=seed)
+    for k in range(n):
+        if k:
+            env.reset()
+        out.append((env.unwrapped.scenario.start, env.unwrapped.scenario.goal))
+    return env.unwrapped, out
+
+
+@pytest.mark.parametrize("which", ["start", "goal", "both"])
+def test_draws_are_in_the_free_space_far_apart_reachable_and_seeded(which):
+    u, draws = _draws("FuzzyNav-UTrap-v0", which, seed=3)
+    s0 = fuzzy_gym.load_scenario("u_trap")
+    r = s0.robot_radius
+    free = free_space(s0.arena, s0.obstacles, r)
+    polys = [Polygon(o) for o in s0.obstacles]
+    x0, y0, x1, y1 = s0.arena
+    least = MIN_DISTANCE_FRACTION * math.hypot(x1 - x0, y1 - y0)
+    for start, goal in draws:
+        for xy in (start[:2], goal):
+            # twice the robot's clearance from every obstacle and wall
+            assert min(p.distance(Point(*xy)) for p in polys) >= 2 * r - 1e-9
+            assert min(xy[0] - x0, x1 - xy[0], xy[1] - y0, y1 - xy[1]) >= 2 * r - 1e-9
+        assert math.dist(start[:2], goal) >= least
+        assert connected(free, start[:2], goal)
+        assert -math.pi <= start[2] < math.pi
+    starts, goals = {d[0] for d in draws}, {d[1] for d in draws}
+    assert len(starts) == (6 if which != "goal" else 1)
+    assert len(goals) == (6 if which != "start" else 1)
+    if which == "goal":
+        assert starts == {s0.start}
+    if which == "start":
+        assert goals == {s0.goal}
+    assert _draws("FuzzyNav-UTrap-v0", which, seed=3)[1] == draws  # same seed, same draws
+    assert _draws("FuzzyNav-UTrap-v0", which, seed=4)[1] != draws
+
+
+def test_an_option_wins_over_a_draw():
+    env = gym.make("FuzzyNav-v0", scenario=world([BOX]), random_start_goal="both")
+    env.reset(seed=0, options={"goal": [9, 9]})
+    assert env.unwrapped.scenario.goal == (9.0, 9.0)
+    assert env.unwrapped.scenario.start != (2.0, 5.0, 0.0)  # still drawn
+
+
+def test_draws_keep_out_of_event_polygons():
+    wall = [[5, 0.1], [5.4, 0.1], [5.4, 9.9], [5, 9.9]]  # closes the arena in two
+    scenario = world(events=[{"add": wall, "when_near": 1.0}])
+    env = gym.make("FuzzyNav-v0", scenario=scenario, random_start_goal="both")
+    poly = Polygon(wall)
+    env.reset(seed=0)
+    for _ in range(8):
+        env.reset()
+        s = env.unwrapped.scenario
+        for xy in (s.start[:2], s.goal):
+            assert poly.distance(Point(*xy)) >= 2 * s.robot_radius - 1e-9
+        # both on one side of the wall-to-be: the goal stays reachable once it appears
+        assert (s.start[0] < 5) == (s.goal[0] < 5)
+
+
+def test_the_planner_follower_sees_a_new_goal():
+    env = gym.make("FuzzyNav-UTrap-v0", random_start_goal="goal")
+    follower = PlannerFollower(env)
+    goals = set()
+    for seed in range(3):
+        env.reset(seed=seed)
+        follower.reset()
+        planner = follower.sync()
+        np.testing.assert_array_equal(planner.goal, env.unwrapped.goal)
+        goals.add(tuple(planner.goal))
+    assert len(goals) == 3
