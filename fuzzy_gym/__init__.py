@@ -26,7 +26,7 @@ __all__ = [
     "bundled_scenarios",
     "bundled_scenario_path",
 ]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 # Registration is idempotent, so gym.make("fuzzy_gym:FuzzyNav-v0") works in any process.
 _register_envs()

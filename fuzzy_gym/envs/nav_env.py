@@ -99,21 +99,31 @@ class FuzzyNavEnv(gym.Env):
     ## Rewards
 
     ``reward_type="dense"`` (default), the sum of named terms (``info["rewards"]``):
-    ``progress`` ``PROGRESS_COEF * (previous distance - distance)`` to the goal (1 per metre);
-    ``success`` ``SUCCESS_BONUS`` (+10) on the step the goal is reached; ``collision``
-    ``COLLISION_PENALTY`` (-10) on every step with contact; ``time`` ``TIME_PENALTY`` (-0.01)
-    every step. ``reward_type="sparse"``: one term ``sparse``, 0 on success and -1 otherwise
-    (no collision term: ``compute_reward`` reproduces it exactly).
+    ``progress`` ``PROGRESS_COEF * (previous distance - distance)`` to the goal (1 per metre;
+    potential-based shaping); ``success`` ``SUCCESS_BONUS`` (+10) on the step the goal is
+    reached; ``collision`` :attr:`collision_penalty` on every step with contact that does not
+    reach the goal: ``COLLISION_PENALTY`` (-10) beyond the worst a timeout costs,
+    ``- |TIME_PENALTY| * max_steps - PROGRESS_COEF * arena diagonal`` (-68.28 for 3000 steps
+    in a 20 m arena), so that success > timeout > collision for every episode length;
+    ``time`` ``TIME_PENALTY`` (-0.01) every step. ``reward_type="sparse"``: ``sparse``, 0 on
+    success and -1 otherwise, and ``collision``, ``-max_steps`` on a contact that ends the
+    episode without success (``collision="terminate"``; 0 with ``"penalize"``), so a crash
+    never beats a timeout; ``compute_reward`` reproduces both (``docs/env.md``, "Rewards").
 
     ## Starting State
 
-    The scenario's ``robot.start`` (``x, y, heading``) exactly, at rest. With
-    ``random_map=True`` every reset draws a new map with :func:`fuzzy_gym.generate_scenario`
-    from ``self.np_random``; with ``num_maps=N`` too, the map is the one
-    ``generate_scenario(seed, **map_kwargs)`` gives for a seed drawn from ``self.np_random``
-    among ``start_seed .. start_seed + N - 1`` (:attr:`map_seed`; Procgen's ``num_levels`` and
-    ``start_level``), built once and then taken from :attr:`map_cache`. Events due at step 0
-    fire at reset.
+    The scenario's ``robot.start`` (``x, y, heading``) exactly, at rest, and its ``goal``;
+    ``reset(options={"start": [x, y, heading], "goal": [x, y]})`` sets either for that reset
+    (checked by the scenario's rules, the goal reachable: a ``ValueError`` naming
+    ``options.start`` or ``options.goal``), and ``random_start_goal`` draws the start, the
+    goal or both at every reset from ``self.np_random`` (the free space with twice the
+    robot's clearance, one component, a tenth of the arena diagonal apart). With
+    ``random_map=True`` every reset draws a map ``generate_scenario(seed, **map_kwargs)`` for
+    a seed drawn from ``self.np_random``: from ``TRAIN_SEED_START`` up (training maps, no
+    evaluation suite's), or with ``num_maps=N`` among ``start_seed .. start_seed + N - 1``
+    (``start_seed`` default ``TRAIN_SEED_START``; :attr:`map_seed`; Procgen's ``num_levels``
+    and ``start_level``), built once and then taken from :attr:`map_cache`. Events due at step
+    0 fire at reset.
 
     ## Episode End
 
@@ -123,9 +133,9 @@ class FuzzyNavEnv(gym.Env):
        ``collision="terminate"`` (``collision="penalize"`` goes on).
     3. Truncation: an event would close every way from the robot to the goal when it fires
        (it is not applied; ``info["event_refused"]`` says which and why).
-    4. Truncation: ``step_count`` reaches the scenario's ``max_steps`` (the limit belongs to
-       the scenario, so the registered ids set no ``max_episode_steps``, but for
-       ``FuzzyNavGoal-v0``).
+    4. Truncation: ``step_count`` reaches :attr:`max_steps` (the ``max_steps`` argument, else
+       the scenario's); the registered ids' ``TimeLimit`` has the same limit
+       (``env.spec.max_episode_steps``).
 
     ``info`` at reset and at every step: ``is_success``, ``collision`` (contact during this
     step), ``cost`` (1.0 on contact else 0.0), ``distance_to_goal`` (m, centre to goal),
@@ -166,27 +176,40 @@ class FuzzyNavEnv(gym.Env):
     | `num_maps`          | int >= 1 or None            | `None`        | draw among N seeded maps|
     |                     |                             |               | (random_map; None: a new|
     |                     |                             |               | map at every reset)     |
-    | `start_seed`        | int >= 0 or None            | `None` (0)    | the first of the N seeds|
+    | `start_seed`        | int >= 0 or None            | `None`        | the first of the N seeds|
+    |                     |                             | (1,000,000)   | (``TRAIN_SEED_START``)  |
     | `map_cache`         | MapCache or None            | `None` (own)  | where built maps are    |
     |                     |                             |               | kept (share it between  |
     |                     |                             |               | envs of one process;    |
     |                     |                             |               | own: room for 8 entries |
     |                     |                             |               | a map, 128 to 1024)     |
+    | `max_steps`         | int >= 1 or None            | `None`        | the time limit (None:   |
+    |                     |                             |               | the scenario's)         |
+    | `random_start_goal` | `"none"`, `"start"`,        | `"none"`      | what each reset draws   |
+    |                     | `"goal"`, `"both"`          |               | (Starting State)        |
 
     ``reset(options={"scenario": X})`` switches to scenario ``X`` from that reset on (with
-    ``random_map``, for that reset only). Read-only state for planners: ``scenario``,
-    ``obstacles``, ``robot_pose``, ``robot_velocity``, ``robot_radius``, ``goal``,
-    ``max_speed``, ``max_turn_rate``, ``dt``, ``step_count``, ``lidar_ranges``, ``lidar_hits``,
-    ``beam_angles``, ``map_seed``, ``map_cache``; :meth:`add_obstacle` adds an obstacle to the
-    running episode.
+    ``random_map``, for that reset only; its ``max_steps`` must be the env's limit unless the
+    env was made with ``max_steps``); ``options`` ``start`` and ``goal``: Starting State.
+    Read-only state for planners: ``scenario``, ``obstacles``, ``robot_pose``,
+    ``robot_velocity``, ``robot_radius``, ``goal``, ``max_speed``, ``max_turn_rate``, ``dt``,
+    ``step_count``, ``lidar_ranges``, ``lidar_hits``, ``beam_angles``, ``map_seed``,
+    ``map_cache``, ``max_steps``, ``collision_penalty``; :meth:`add_obstacle` adds an obstacle
+    to the running episode. The registered ids are made by :func:`make_env`: this env in a
+    ``TimeLimit`` of its ``max_steps``.
 
     ## Version History
 
     - v0: pymunk physics and an exact-edge lidar; scenario events (``info["events"]``,
       ``events_waiting``, ``event_refused``) and ``lidar_hits``. ``obs_type="goal"``'s
       ``observation`` holds nothing derived from the goal (an earlier v0 held its distance and
-      bearing, which made HER's relabelled transitions inconsistent), and
-      ``FuzzyNavGoal-v0`` episodes end at 500 steps.
+      bearing, which made HER's relabelled transitions inconsistent). In 0.2.0 (the ids keep
+      v0, nothing having been released): every id's ``spec.max_episode_steps`` is its limit
+      (a ``TimeLimit`` of the scenario's ``max_steps``); a collision costs more than any
+      timeout; the random ids draw training maps from ``TRAIN_SEED_START`` up; the goal ids
+      draw a new start and goal at every reset, with ``collision="penalize"``;
+      ``FuzzyNavGoal-Random-v0``; ``start``/``goal`` reset options, ``random_start_goal``
+      and ``max_steps``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
