@@ -9,13 +9,15 @@ from tiny_setup import TINY  # noqa: E402
 
 from agents.cli import main  # noqa: E402
 from agents.train import TrainError, random_maps, resolve_config  # noqa: E402
+from fuzzy_gym.envs import TRAIN_SEED_START  # noqa: E402
 
 
 def test_resolve_config_records_the_maps():
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=64, num_maps=5, start_seed=100)
     assert cfg["env_kwargs"]["num_maps"] == 5 and cfg["env_kwargs"]["start_seed"] == 100
     cfg = resolve_config("ppo", "FuzzyNav-Dynamic-v0", timesteps=64, num_maps=3)
-    assert (cfg["env_kwargs"]["num_maps"], cfg["env_kwargs"]["start_seed"]) == (3, 0)
+    # the default first seed: the training maps'
+    assert (cfg["env_kwargs"]["num_maps"], cfg["env_kwargs"]["start_seed"]) == (3, TRAIN_SEED_START)
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=64)
     assert "num_maps" not in cfg["env_kwargs"]
     assert random_maps("FuzzyNav-Random-v0", None, None) == {}
