@@ -378,11 +378,13 @@ class FuzzyNavEnv(gym.Env):
         if goal is not None:
             goal = check_goal(goal, scenario)
             which = {"goal": "none", "both": "start"}.get(which, which)
+        given = start is not None or goal is not None
         placements = self._placements_of(scenario)
         start, goal = placements.draw(self.np_random, which, start or scenario.start,
                                       goal or scenario.goal)
         placed = dataclasses.replace(scenario, start=start, goal=goal)
-        check_reachable(placed, placements.free)
+        if given:  # a drawn point lies in the component of the one kept: reachable
+            check_reachable(placed, placements.free)
         return placed
 
     def _placements_of(self, scenario: Scenario) -> Placements:
