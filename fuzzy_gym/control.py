@@ -67,7 +67,7 @@ def velocity_to_action(
     return np.array([forward / max_speed, omega / max_turn_rate], dtype=np.float32)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def unicycle_command(vx: float, vy: float, heading: float, max_speed: float,
                      max_turn_rate: float, heading_gain: float,
                      turn_in_place: float) -> tuple[float, float]:

@@ -58,7 +58,7 @@ def planner_for_env(env: Any, obstacles: list | None = None, **params) -> FuzzyP
                         planner_params(env, **params))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def follow_command(pt: PointTables, x: float, y: float, heading: float, max_speed: float,
                    max_turn_rate: float, command: np.ndarray, r: np.ndarray,
                    alpha: np.ndarray) -> int:
@@ -76,7 +76,7 @@ def follow_command(pt: PointTables, x: float, y: float, heading: float, max_spee
     return nearest_at(pt, x, y, r, alpha)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def follow_shielded(pt: PointTables, x: float, y: float, heading: float, v: float, w: float,
                     dyn, held_turn: float, segments: np.ndarray, margin: float,
                     command: np.ndarray) -> tuple[np.float32, np.float32, bool, bool]:
@@ -92,7 +92,7 @@ def follow_shielded(pt: PointTables, x: float, y: float, heading: float, v: floa
                             held_turn, segments, margin)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def residual_step(p0: float, p1: float, a0: float, a1: float, scale: float, x: float,
                   y: float, heading: float, v: float, w: float, dyn, held_turn: float,
                   segments: np.ndarray, r: np.ndarray, alpha: np.ndarray, n: int, band: float,
@@ -113,7 +113,7 @@ def residual_step(p0: float, p1: float, a0: float, a1: float, scale: float, x: f
                             segments, r[:n], alpha[:n], band, fraction, margin)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def follow_residual(pt: PointTables, x: float, y: float, heading: float, a0: float, a1: float,
                     scale: float, v: float, w: float, dyn, held_turn: float,
                     segments: np.ndarray, band: float, fraction: float, margin: float,

@@ -318,7 +318,7 @@ def grid_route(free, start, goal, cell: float = ROUTE_CELL) -> np.ndarray | None
 _STEPS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _bfs_parents(ok: np.ndarray, source: int, target: int, steps: np.ndarray) -> np.ndarray:
     """Breadth-first search over the 8-connected cells ``ok`` (``(nx, ny)`` bool; cell
     ``i * ny + j``) from ``source`` until ``target`` is found: each found cell's parent (the

@@ -124,7 +124,7 @@ def convex_parts(vertices: Sequence[Sequence[float]]) -> list[np.ndarray]:
 _APART, _SHARED, _UNSURE = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _shared_boundary(a: np.ndarray, b: np.ndarray) -> int:
     """Whether the closed rings ``a`` and ``b`` (``(n, 2)``, the first vertex repeated last) of
     two convex pieces with disjoint interiors share a stretch of boundary: ``_SHARED`` where
@@ -153,7 +153,7 @@ def _shared_boundary(a: np.ndarray, b: np.ndarray) -> int:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _hull_area(p: np.ndarray) -> float:
     """The area of the convex hull of the points ``p`` (``(n, 2)``; Andrew's monotone chain)."""
     q = p.copy()
@@ -253,7 +253,7 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     return edges[keep], part[keep]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam_cos: np.ndarray,
                   beam_sin: np.ndarray, max_range: float, ranges: np.ndarray,
                   hits: np.ndarray) -> float:

@@ -28,7 +28,7 @@ __all__ = ["keep_progress", "limit_inward", "approach_speed", "limit_approach",
            "residual_command", "residual_command_v1"]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def keep_progress(p0: float, p1: float, a0: float, a1: float,
                   fraction: float) -> tuple[np.float32, np.float32]:
     """Liveness (:func:`fuzzy_gym.safety.keep_progress`): the command ``a`` keeps at least
@@ -48,13 +48,13 @@ def keep_progress(p0: float, p1: float, a0: float, a1: float,
     return c0, c1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _band(r: float, band: float) -> float:
     """The contact band's strength ``clip(1 - r / band, 0, 1)`` (1 at contact)."""
     return min(max(1.0 - r / band, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def limit_inward(p0: float, p1: float, a0: float, a1: float, heading: float, r: np.ndarray,
                  alpha: np.ndarray, band: float) -> tuple[np.float32, np.float32]:
     """The contact band on what ``a`` adds to the planner's ``p``
@@ -79,7 +79,7 @@ def limit_inward(p0: float, p1: float, a0: float, a1: float, heading: float, r: 
     return np.float32(forward), np.float32(turn)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def approach_speed(r: float, max_accel: float, dt: float) -> float:
     """The fastest approach (m/s) to a surface ``r`` away (:func:`fuzzy_gym.safety.approach_speed`):
     ``min(sqrt(max_accel r), 0.5 r / dt)``, 0 at contact."""
@@ -87,7 +87,7 @@ def approach_speed(r: float, max_accel: float, dt: float) -> float:
     return min(math.sqrt(max_accel * r), 0.5 * r / dt)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def limit_approach(a0: float, a1: float, heading: float, r: np.ndarray, alpha: np.ndarray,
                    max_speed: float, max_turn_rate: float, max_accel: float, dt: float,
                    has_turn_rate: bool, turn_rate: float,
@@ -118,7 +118,7 @@ def limit_approach(a0: float, a1: float, heading: float, r: np.ndarray, alpha: n
     return c0, c1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def residual_command_v1(p0: float, p1: float, a0: float, a1: float, heading: float,
                         r: np.ndarray, alpha: np.ndarray, band: float, fraction: float,
                         lift: float, max_speed: float, max_turn_rate: float, max_accel: float,
@@ -143,7 +143,7 @@ def residual_command_v1(p0: float, p1: float, a0: float, a1: float, heading: flo
     return b0, b1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def residual_command(p0: float, p1: float, a0: float, a1: float, x: float, y: float,
                      theta: float, v: float, w: float, dyn, held_turn: float,
                      segments: np.ndarray, r: np.ndarray, alpha: np.ndarray, band: float,

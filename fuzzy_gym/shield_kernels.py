@@ -32,7 +32,7 @@ HALVINGS = 10
 CHUNK = 256
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def motor_state(v: float, w: float, c0: float, c1: float, dyn) -> tuple[float, float]:
     """The motor state ``(v, w)`` after one step of the command ``(c0, c1)``: each moves
     toward the commanded speed and turn rate by at most ``max_accel dt`` and
@@ -46,14 +46,14 @@ def motor_state(v: float, w: float, c0: float, c1: float, dyn) -> tuple[float, f
     return v, w
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _approach(start: float, target: float, step: float, k: int) -> float:
     """``start`` moved toward ``target`` by at most ``step`` per step, after ``k`` steps."""
     gap = target - start
     return start + math.copysign(1.0, gap) * min(k * step, abs(gap))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _sinc(half: float) -> float:
     """``sin(half) / half`` computed as ``numpy.sinc(half / pi)`` computes it (1 at 0)."""
     y = np.pi * (half / np.pi)
@@ -62,7 +62,7 @@ def _sinc(half: float) -> float:
     return math.sin(y) / y
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def braking_path(x: float, y: float, theta: float, v: float, w: float, c0: float, c1: float,
                  dyn) -> np.ndarray:
     """The robot centre's path ``(k + 1, 2)`` from the pose ``(x, y, theta)`` at the motor
@@ -93,7 +93,7 @@ def braking_path(x: float, y: float, theta: float, v: float, w: float, c0: float
     return path
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def segment_distance2(px: float, py: float, ax: float, ay: float, bx: float,
                       by: float) -> float:
     """The squared distance from the point ``p`` to the segment ``a b``."""
@@ -105,13 +105,13 @@ def segment_distance2(px: float, py: float, ax: float, ay: float, bx: float,
     return dx * dx + dy * dy
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _side(ox: float, oy: float, px: float, py: float, qx: float, qy: float) -> float:
     """The cross product ``(p - o) x (q - o)``: > 0 where ``q`` is left of ``o -> p``."""
     return (px - ox) * (qy - oy) - (py - oy) * (qx - ox)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def chords_cross(px: float, py: float, qx: float, qy: float, ax: float, ay: float, bx: float,
                  by: float) -> bool:
     """Whether the segments ``p q`` and ``a b`` cross properly (each one's ends strictly on
@@ -120,7 +120,7 @@ def chords_cross(px: float, py: float, qx: float, qy: float, ax: float, ay: floa
             and _side(ax, ay, bx, by, px, py) * _side(ax, ay, bx, by, qx, qy) < 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def path_clearance(path: np.ndarray, segments: np.ndarray, floor: float) -> float:
     """The least distance (m) between the polyline ``path (k, 2)`` and ``segments (m, 4)``: 0
     where a chord crosses one, ``inf`` without segments (or points). The chords are taken
@@ -147,7 +147,7 @@ def path_clearance(path: np.ndarray, segments: np.ndarray, floor: float) -> floa
     return math.sqrt(best)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def reach_filter(x: float, y: float, v: float, segments: np.ndarray, dyn,
                  margin: float) -> tuple[np.ndarray, float]:
     """The surfaces any command's path can come near, and the clearance required of it.
@@ -172,7 +172,7 @@ def reach_filter(x: float, y: float, v: float, segments: np.ndarray, dyn,
     return segments[keep], required
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def braking_clearance(x: float, y: float, theta: float, v: float, w: float, c0: float,
                       c1: float, dyn, segments: np.ndarray, floor: float) -> float:
     """:func:`path_clearance` of the :func:`braking_path` that the command ``(c0, c1)`` starts
@@ -182,7 +182,7 @@ def braking_clearance(x: float, y: float, theta: float, v: float, w: float, c0: 
     return path_clearance(braking_path(x, y, theta, v, w, c0, c1, dyn), segments, floor)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def command_safe(x: float, y: float, theta: float, v: float, w: float, c0: float, c1: float,
                  dyn, segments: np.ndarray, required: float) -> bool:
     """Whether the braking path the command starts keeps ``required`` clear of ``segments``
@@ -192,7 +192,7 @@ def command_safe(x: float, y: float, theta: float, v: float, w: float, c0: float
     return braking_clearance(x, y, theta, v, w, c0, c1, dyn, segments, required) >= required
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def search_command(x: float, y: float, theta: float, v: float, w: float, s0: np.float32,
                    s1: np.float32, u0: np.float32, u1: np.float32, dyn, segments: np.ndarray,
                    required: float) -> tuple[np.float32, np.float32]:
@@ -211,7 +211,7 @@ def search_command(x: float, y: float, theta: float, v: float, w: float, s0: np.
     return s0 + f * (u0 - s0), s1 + f * (u1 - s1)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def envelope_command(a0: float, a1: float, x: float, y: float, theta: float, v: float,
                      w: float, dyn, held_turn: float, segments: np.ndarray,
                      margin: float) -> tuple[np.float32, np.float32, bool, bool]:

@@ -587,7 +587,7 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     return left, right
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _root(root: np.ndarray, i: int) -> int:
     while root[i] != i:
         root[i] = root[root[i]]  # path halving
@@ -595,7 +595,7 @@ def _root(root: np.ndarray, i: int) -> int:
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``(n,)``: each node's component in the graph of ``n`` nodes and edges ``u[i] - v[i]``,
     labelled by its smallest node (union-find)."""

@@ -84,7 +84,7 @@ CONTACT_BAND = 0.25  # of sigma: the band along the nearest surfaces where the i
 CONTACT_SURFACES = 2  # the nearest surfaces the contact band acts on
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def new_scratch(t: FieldTables) -> Scratch:
     """Working arrays for one point at a time, sized for the map's longest lists
     (:class:`~fuzzy_gym.fuzzy.tables.Scratch`, each field by name)."""
@@ -110,7 +110,7 @@ def new_scratch(t: FieldTables) -> Scratch:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def near_surfaces(g, surf, sigma: float, sc: Scratch, x: float, y: float) -> int:
     """The surfaces listed in the point's grid cell, with ``r`` and ``alpha`` (eq. 2) and the
     generalized surface (eq. 5) of each; returns how many."""
@@ -129,7 +129,7 @@ def near_surfaces(g, surf, sigma: float, sc: Scratch, x: float, y: float) -> int
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def rank_surfaces(sc: Scratch, n_cand: int) -> int:
     """The ``RIVALS`` strongest surfaces into ``sc.top``, by decreasing value (equal up to
     rounding: the lower id first, as in the crisp graph, so both name a ridge's surfaces alike)."""
@@ -148,7 +148,7 @@ def rank_surfaces(sc: Scratch, n_cand: int) -> int:
     return n_top
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: float,
                       qjy: float) -> bool:
     """Whether the way from the point to ``q_j`` (a rival's nearest point) crosses surface ``i``."""
@@ -159,7 +159,7 @@ def seen_only_through(surf, spacing: float, x: float, y: float, k_i: int, qjx: f
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float,
                        y: float) -> tuple[int, int]:
     """Drop from the ranking the surfaces that are no rival of a stronger one in eq. 12.
@@ -216,7 +216,7 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float,
     return kept, n_seen
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def contact_band(sc: Scratch, n_top: int, vx: float, vy: float,
                  sigma: float) -> tuple[float, float]:
     """Rule I's rationale, enforced: close to the ``CONTACT_SURFACES`` nearest surfaces the
@@ -284,20 +284,20 @@ def _points_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, 
             out[i, c] = sc.acc[c]  # assignment compiles numba's shape-mismatch error path)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def field_batch(t: FieldTables, points: np.ndarray, out: np.ndarray) -> None:
     """The field at ``points (n, 2)`` into ``out (n, 10)`` (:data:`OUT_COLUMNS`), in this thread."""
     _points_range(t, points, out, 0, len(points))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _field_range(t: FieldTables, points: np.ndarray, out: np.ndarray, lo: int, hi: int) -> None:
     # a call of its own, not inlined into the parallel loop: each range allocates its own
     # scratch (inlined, numba's parallel pass may share one among the threads)
     _points_range(t, points, out, lo, hi)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, parallel=True, no_cfunc_wrapper=True, error_model="numpy")
 def field_batch_parallel(t: FieldTables, points: np.ndarray, out: np.ndarray, chunks: int) -> None:
     """:func:`field_batch` split into ``chunks`` ranges over numba's threads
     (``numba.set_num_threads`` bounds how many run at once)."""

@@ -69,7 +69,7 @@ def fuzzy_edge_membership(s_i, s_j, s_other, width: float, t: str = "min") -> np
              gr_membership(s_j - s_other, width))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def eq_at(x: float, width: float, tail_width: float, tail: float) -> float:
     """:func:`eq_membership` (Fig. 7) at one surface difference ``x``."""
     core = max(1.0 - abs(x) / width, 0.0)
@@ -78,19 +78,19 @@ def eq_at(x: float, width: float, tail_width: float, tail: float) -> float:
     return max(core, tail * (1.0 - abs(x) / tail_width))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def gr_at(x: float, width: float) -> float:
     """:func:`gr_membership` (Fig. 7) at one difference ``x``: 1 for ``x >= 0``, 0 at ``-width``."""
     return min(max(1.0 + x / width, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def t_norm_at(a: float, b: float, product: bool) -> float:
     """The fuzzy intersection of eq. 12: ``min(a, b)``, or ``a * b`` with ``product``."""
     return a * b if product else min(a, b)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def edge_membership_at(s_i: float, s_j: float, gr_i: float, gr_j: float, eq_width: float,
                        eq_tail_width: float, eq_tail: float, product: bool) -> float:
     """Fuzzy edge between surfaces i and j, eq. 12, at one point: ``Eq_ij ∩ Gr_i ∩ Gr_j``.

@@ -98,7 +98,7 @@ def segment_distance2(surf, k: int, px: float, py: float, ux: float, uy: float) 
     return d2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: float) -> int:
     """Whether the sight line ``p-u`` keeps the robot radius, less ``slack``, from every obstacle:
     -1 if it does, else the first obstacle part found in its way.
@@ -178,7 +178,7 @@ def _stop_count(t_far: float, t_foot: float, length: float) -> int:
     return min(STOPS, 1 + int((t_far - t_foot) * length / STOP_SPACING))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _more_stops(sc, n: int, br, x: float, y: float, c: int, f_far: float) -> int:
     """Append the stops that follow candidate ``c`` (whose ``|p - u| + C(u)`` is ``f_far``) on its
     segment, back toward the point nearest to ``p`` (:func:`_candidates`); none if it has none
@@ -202,7 +202,7 @@ def _more_stops(sc, n: int, br, x: float, y: float, c: int, f_far: float) -> int
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _key_position(br, x: float, y: float, surface: int) -> int:
     """Where the branch index lists the point's cell and ``surface`` (-1: nothing listed)."""
     if surface < 0:
@@ -216,7 +216,7 @@ def _key_position(br, x: float, y: float, surface: int) -> int:
     return pos if pos < hi and br.keys[pos] == key else -1
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _listed_before(sc, br, searched: int, s: int, surface: int) -> bool:
     """Whether segment ``s``, listed for ``surface``, was listed for one of the ``searched``
     surfaces before it: the border its branch draws between ``surface`` and the surface on its
@@ -232,7 +232,7 @@ def _listed_before(sc, br, searched: int, s: int, surface: int) -> bool:
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _candidates(sc, n: int, br, x: float, y: float, surface: int, searched: int,
                 reach: float) -> int:
     """Candidate guide points on the crisp segments listed for the point's cell and ``surface``
@@ -308,7 +308,7 @@ def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
     """The guide direction ``g`` at the point (module doc): toward the goal when it is within
@@ -363,7 +363,7 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     return 0.0, 0.0, False
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def progress_floor(vx: float, vy: float, gx: float, gy: float,
                    floor: float) -> tuple[float, float, float]:
     """Eq. 17's velocity given a component of at least ``floor`` m/s along the guide ``g``; and the

@@ -134,14 +134,14 @@ def goal_gradient(points: np.ndarray, goal: np.ndarray, sigma: float) -> np.ndar
 # --- the same memberships at one point, for the compiled field (fuzzy_gym.fuzzy.field) ---------
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def generalized_surface_at(r: float, sigma: float) -> float:
     """Generalized obstacle surface, eq. 5, at one distance ``r``: ``1 - r/sigma`` outside,
     1 inside."""
     return 1.0 if r <= 0.0 else 1.0 - r / sigma
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def obstacle_membership_at(r: float, sigma: float, exponential: bool) -> float:
     """Fuzzy obstacle membership, eqs. 1-2, at one distance: 1 inside, ``f(r / sigma)`` outside,
     with the triangular reference function of eq. 4 or ``exp(-r)``."""
@@ -151,7 +151,7 @@ def obstacle_membership_at(r: float, sigma: float, exponential: bool) -> float:
     return math.exp(-x) if exponential else min(max(1.0 - x, 0.0), 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def goal_membership_at(d: float, sigma_goal: float) -> float:
     """Fuzzy goal, eq. 8, at distance ``d`` from the goal: ``(1 - d/sigma) u(1 - d/sigma)``."""
     return min(max(1.0 - d / sigma_goal, 0.0), 1.0)

@@ -52,7 +52,7 @@ structref.define_proxy(PointTables, PointTablesType,
                        ["tables", "scratch", "near_table", "near_counts"])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_point_tables(tables, near_table, near_counts):
     return PointTables(tables=tables, scratch=new_scratch(tables), near_table=near_table,
                        near_counts=near_counts)
@@ -65,7 +65,7 @@ def point_tables(tables: FieldTables, grid: CandidateGrid) -> PointTables:
                              np.ascontiguousarray(grid.counts, dtype=np.int64))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def point_velocity(pt: PointTables, x: float, y: float) -> tuple[float, float]:
     """Eq. 17 at ``(x, y)`` (m/s, :func:`fuzzy_gym.fuzzy.field.point_field`); the sums of
     eq. 17 and the guide's slots are left in ``pt.scratch.acc``."""
@@ -73,7 +73,7 @@ def point_velocity(pt: PointTables, x: float, y: float) -> tuple[float, float]:
     return point_field(t.surfaces, t.grid, t.sight, t.branches, t.params, pt.scratch, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def field_at(pt: PointTables, x: float, y: float, out: np.ndarray) -> None:
     """The field at ``(x, y)`` into ``out`` ``(10,)``: the columns of
     :data:`fuzzy_gym.fuzzy.field.OUT_COLUMNS`, as one row of the batch kernel."""
@@ -81,7 +81,7 @@ def field_at(pt: PointTables, x: float, y: float, out: np.ndarray) -> None:
     out[ACC_DEN:] = pt.scratch.acc[ACC_DEN:]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def nearest_at(pt: PointTables, x: float, y: float, r: np.ndarray, alpha: np.ndarray) -> int:
     """The ``k = len(r)`` nearest surfaces at ``(x, y)`` among those listed in its cell: the
     distance to each (eq. 2) into ``r`` and its outward normal into ``alpha (k, 2)``, nearest

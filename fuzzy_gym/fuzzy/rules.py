@@ -98,7 +98,7 @@ def shift_direction(n_goal: np.ndarray, alpha_k: np.ndarray, sigma: float) -> np
 # --- the rules at one point (compiled) ----------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def unit_at(x: float, y: float) -> tuple[float, float]:
     """``(x, y) / |(x, y)|``; the zero vector stays zero."""
     n = math.sqrt(x * x + y * y)
@@ -106,7 +106,7 @@ def unit_at(x: float, y: float) -> tuple[float, float]:
     return x * s, y * s
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def drift_direction_at(alx: float, aly: float, arx: float, ary: float,
                        sigma: float) -> tuple[float, float]:
     """Eq. 15 at one point: ``R_-90 (alpha_j - alpha_i) / sigma``, normalised
@@ -115,7 +115,7 @@ def drift_direction_at(alx: float, aly: float, arx: float, ary: float,
     return unit_at(gy, -gx)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
     """Rule I, eq. 13, for every surface near the point: weight ``Ob_k`` (eqs. 1-2, 4), speed
     ``v_rep``, direction ``n_k = alpha_k``.
@@ -136,7 +136,7 @@ def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
             add_rule(sc.acc, AVOID, ob, prm.v_rep, ux, uy)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: float, prm) -> None:
     """Rule II, eq. 14: weight ``Goal`` (eq. 8), speed ``v_att``, direction ``n_g`` to the goal.
 
@@ -150,7 +150,7 @@ def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: f
     add_rule(sc.acc, GOAL, w, prm.v_att, ngx, ngy)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, prm) -> None:
     """Rule IV, eq. 16, for the ``SHIFT_SURFACES`` strongest surfaces ``k``: weight ``Edge_gk``
     (eq. 12 between the goal surface of eq. 9 and surface ``k``, the strongest other surface as
@@ -227,7 +227,7 @@ def edges_of_cell(sc, n: int, br, x: float, y: float, surface: int) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
     """Near a junction of three or more cells, the crisp edge between two surfaces that are both
     almost as near as the nearest one (Gr > 0 for both, eq. 12), but not the nearest itself.
@@ -267,7 +267,7 @@ def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
     """Keep the edges within reach whose surfaces the point sees: an edge with a surface seen
     only through another one (a pocket behind a wall) is no passage from here."""
@@ -282,7 +282,7 @@ def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def one_edge_per_pair(sc, n: int, br) -> int:
     """Two surfaces can meet along several branches: the nearest one counts (first among ties).
 
@@ -337,7 +337,7 @@ def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: flo
     return min(surface_distance(surf, k_i, mx, my)[0], surface_distance(surf, k_j, mx, my)[0]) + rad
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goal_region: float,
                    prm) -> int:
     """Eq. 12 for each candidate edge, and its eq. 15 direction; keeps the fired ones.
@@ -372,7 +372,7 @@ def edge_strengths(sc, n: int, n_cand: int, surf, br, x: float, y: float, in_goa
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def round9(x: float) -> float:
     """``np.round(x, 9)``: firing strengths equal up to rounding count as a tie."""
     return np.rint(x * 1e9) / 1e9
@@ -390,7 +390,7 @@ def stronger(sc, e: int, f: int) -> bool:
     return e < f
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm) -> int:
     """Two edges that lead head-on into one junction (the point between them, in front of a gap
     or a channel) hand over to the junction's outgoing edge.
@@ -443,7 +443,7 @@ def hand_over_head_on(sc, n: int, n_cand: int, surf, br, x: float, y: float, prm
     return kept
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def drop_opposing(sc, n: int, br) -> int:
     """A drift that opposes the point's strongest one, or runs perpendicular to it (cos at most
     ``AHEAD_COS``), is dropped, except the edge the strongest leads into while it is less than

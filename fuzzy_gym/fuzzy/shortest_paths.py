@@ -28,12 +28,12 @@ def csr_rows(n_nodes: int, src: np.ndarray, dst: np.ndarray, weight: np.ndarray,
             np.ascontiguousarray(weight[o], dtype=np.float64))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _less(hd, hc, i, j):
     return hd[i] < hd[j] or (hd[i] == hd[j] and hc[i] < hc[j])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def dijkstra(start: np.ndarray, neighbour: np.ndarray, weight: np.ndarray,
              source: int) -> tuple[np.ndarray, np.ndarray]:
     """``(dist, parent)`` per node from ``source`` over non-negative ``weight``: the distance

@@ -55,7 +55,7 @@ structref.define_proxy(SurfaceArrays, SurfaceArraysType,
                         "centroid_x", "centroid_y", "extent", "owner", "radius"])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_surface_arrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y,
                         extent, owner, radius):
     return SurfaceArrays(edge_start, ax, ay, ex, ey, inv_len2, is_polygon, centroid_x, centroid_y,
@@ -93,7 +93,7 @@ def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[f
     return r, bx * scale, by * scale
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def surface_distance_at(surf: SurfaceArrays, k: int, x: float,
                         y: float) -> tuple[float, float, float]:
     """:func:`surface_distance` as a compiled call of its own, for the callers outside the
@@ -102,7 +102,7 @@ def surface_distance_at(surf: SurfaceArrays, k: int, x: float,
     return surface_distance(surf, k, x, y)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_distances(surf: SurfaceArrays, points: np.ndarray,
                       idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`surface_distance` for every pair ``(points[i], idx[i])``: ``r (P,)``,
@@ -251,7 +251,7 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float:
     """Distance from ``(x, y)`` to the nearest of the segments ``a[e] -> b[e]`` (as
     :func:`point_segments`)."""
@@ -264,7 +264,7 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray) -> float
     return math.sqrt(best)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, closed: bool,
                     reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
@@ -295,7 +295,7 @@ def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndar
     return best <= reach
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray,
                reach: float) -> tuple[np.ndarray, np.ndarray]:
     """``(cell_index, item_index)`` of every grid cell within ``reach`` of an item.
@@ -337,7 +337,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     return cells[:k], items[:k]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x0: float,
                    y0: float, cell: float, nx: int, ny: int,
                    points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -363,7 +363,7 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
     return index, r_out, key_out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
                    tie: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(index, r, sure)`` per point: the nearest of all the surfaces (eq. 2's ``r``), its

@@ -120,7 +120,7 @@ structref.define_proxy(BranchArrays, BranchArraysType,
                         'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends'])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_branch_arrays(x0, y0, cell, nx, ny, n_surfaces, keys, cell_start, key_start, key_count,
                        segs, ax, ay, ex, ey, len2, seg_branch, cost_a, cost_b, left, right,
                        next_branch, ends):
@@ -157,7 +157,7 @@ structref.define_proxy(FieldTables, FieldTablesType,
                         "per_key", "max_entries"])
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_field_tables(surfaces, grid, sight, branches, params, max_candidates, per_key,
                       max_entries):
     return FieldTables(surfaces=surfaces, grid=grid, sight=sight, branches=branches,
@@ -227,7 +227,7 @@ SCRATCH_FIELDS = ("cand_id", "cand_r", "cand_ax", "cand_ay", "cand_s", "cand_key
 structref.define_proxy(Scratch, ScratchType, list(SCRATCH_FIELDS))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _kth_smallest(values: np.ndarray, n: int, k: int) -> float:
     """The ``k``-th smallest of ``values[:n]`` (``1 <= k <= n``): ``np.sort(values[:n])[k - 1]``,
     keeping the ``k`` smallest so far in order (``k`` is small: the ranked surfaces)."""
@@ -244,7 +244,7 @@ def _kth_smallest(values: np.ndarray, n: int, k: int) -> float:
     return best[k - 1]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
                      ny: int, rank: int, within: float) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the listed surfaces that can matter at some point of the cell.
@@ -285,7 +285,7 @@ def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
     return new_start, new_items[:k]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
                 ny: int) -> tuple[np.ndarray, np.ndarray]:
     """Per cell, the listed obstacle parts that come within the robot radius of some point of
