@@ -69,7 +69,7 @@ def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) ->
     return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def segment_to_edge2(px: float, py: float, ux: float, uy: float, ax: float, ay: float, ex: float,
                      ey: float, inv_len2: float) -> float:
     """Squared distance between segment ``p-u`` and edge ``a-(a+e)`` (0 where they cross)."""

@@ -33,7 +33,7 @@ from fuzzy_gym.fuzzy.membership import (
     obstacle_membership_at,
 )
 from fuzzy_gym.fuzzy.primitives import grid_cell, segment_offset_len2
-from fuzzy_gym.fuzzy.surfaces import surface_distance, surface_distance_at
+from fuzzy_gym.fuzzy.surfaces import surface_distance_at
 
 __all__ = ["R_MINUS_90", "unit", "avoid_direction", "attract_direction", "drift_direction",
            "shift_direction", "unit_at", "drift_direction_at", "avoid_obstacles", "attract_to_goal",
@@ -334,7 +334,9 @@ def passage(surf, x: float, y: float, k_i: int, r_i: float, aix: float, aiy: flo
     lb_j = (mx - qjx) * ajx + (my - qjy) * ajy if r_j + rad > 1e-12 else -math.inf
     if not min(lb_i, lb_j) < bound + 1e-9:
         return math.inf
-    return min(surface_distance(surf, k_i, mx, my)[0], surface_distance(surf, k_j, mx, my)[0]) + rad
+    # compiled calls, not inlined copies: the test is rarely open, and the copies cost compile time
+    return min(surface_distance_at(surf, k_i, mx, my)[0],
+               surface_distance_at(surf, k_j, mx, my)[0]) + rad
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
