@@ -19,14 +19,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, nearest_of_all
+
+if TYPE_CHECKING:  # imported where the graph is asked for: import fuzzy_gym needs no networkx
+    import networkx as nx
 
 __all__ = [
     "CrispGraph",
@@ -508,6 +511,8 @@ class RidgeGraph:
     def graph(self) -> nx.Graph:
         """The networkx graph (node ``"goal"`` for the goal; edge data ``cost`` and
         ``piece``)."""
+        import networkx as nx
+
         G = nx.Graph()
         G.add_edges_from((u, v, {"cost": c, "piece": i})
                          for i, (u, v, c) in enumerate(zip(self.ends[:, 0].tolist(),
