@@ -299,7 +299,7 @@ def _ring_area(ring: np.ndarray) -> float:
     return 0.5 * abs(float(np.dot(x[:-1], y[1:]) - np.dot(x[1:], y[:-1])))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _shared_boundary(a: np.ndarray, b: np.ndarray) -> int:
     """Whether the closed rings ``a`` and ``b`` (``(n, 2)``, the first vertex repeated last) of
     two convex pieces with disjoint interiors share a stretch of boundary: ``_SHARED`` where
@@ -328,7 +328,7 @@ def _shared_boundary(a: np.ndarray, b: np.ndarray) -> int:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _hull_area(p: np.ndarray) -> float:
     """The area of the convex hull of the points ``p`` (``(n, 2)``; Andrew's monotone chain)."""
     q = p.copy()
@@ -428,7 +428,7 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     return edges[keep], part[keep], fwd
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def scan_segments(segments: np.ndarray, x: float, y: float, heading: float, beam_cos: np.ndarray,
                   beam_sin: np.ndarray, max_range: float, ranges: np.ndarray,
                   hits: np.ndarray) -> float:

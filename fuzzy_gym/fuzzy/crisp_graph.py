@@ -19,8 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
+from typing import TYPE_CHECKING
 
-import networkx as nx
 import numpy as np
 import shapely
 from numba import njit
@@ -32,6 +32,9 @@ from fuzzy_gym.fuzzy.surfaces import (
     nearest_of_all,
     surface_distance_at,
 )
+
+if TYPE_CHECKING:  # imported where the graph is asked for: import fuzzy_gym needs no networkx
+    import networkx as nx
 
 __all__ = [
     "CrispGraph",
@@ -607,6 +610,8 @@ class RidgeGraph:
     def graph(self) -> nx.Graph:
         """The networkx graph (node ``"goal"`` for the goal; edge data ``cost`` and
         ``piece``)."""
+        import networkx as nx
+
         G = nx.Graph()
         G.add_edges_from((u, v, {"cost": c, "piece": i})
                          for i, (u, v, c) in enumerate(zip(self.ends[:, 0].tolist(),
@@ -686,7 +691,7 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     return left, right
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def _root(root: np.ndarray, i: int) -> int:
     while root[i] != i:
         root[i] = root[root[i]]  # path halving
@@ -694,7 +699,7 @@ def _root(root: np.ndarray, i: int) -> int:
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``(n,)``: each node's component in the graph of ``n`` nodes and edges ``u[i] - v[i]``,
     labelled by its smallest node (union-find)."""
