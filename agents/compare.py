@@ -57,6 +57,7 @@ from agents.report import (
     write_raw,
     write_results,
 )
+from agents.seed_ranges import check_disjoint, suite_maps, training_maps
 from agents.stats import STATISTIC, interval_estimates, iqm, stratified_bootstrap_ci
 from agents.suites import SUITE_DIR, SuiteError, load_suite
 from agents.train import ALGOS, CONFIG_DIR, ON_TOP, package_versions, random_maps, train
@@ -100,6 +101,7 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
         timesteps=trial["timesteps"], seed=trial["seed"],
         n_envs=trial["n_envs"], config=trial["config"], hyperparams=trial["hyperparams"],
         env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
+        eval_maps=trial["eval_maps"],
         eval_freq=trial["eval_freq"], eval_episodes=trial["eval_episodes"],
         progress_bar=False, vec_env="dummy", args={"compare_trial": trial["label"]},
     )
@@ -257,6 +259,7 @@ def compare(
         "scale": float(scale), "wall_s": train_wall, "max_steps": max_steps,
         "num_maps": common["env_kwargs"].get("num_maps"),
         "start_seed": common["env_kwargs"].get("start_seed"),
+        "train_maps": common["train_maps"], "eval_maps": common["eval_maps"],
         "agents": tables[suite]["agents"],
         "also": {k: v for k, v in tables.items() if k != suite}, "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
@@ -280,7 +283,11 @@ def _trial_settings(suite: str, suites: Mapping[str, list[Any]], **settings) -> 
     if env_id == "FuzzyNav-Random-v0" and train_max_steps is not None:
         env_kwargs["map_kwargs"]["max_steps"] = int(train_max_steps)
         train_max_steps = None
+    train_maps = training_maps(env_id, env_kwargs)
+    eval_maps = {k: suite_maps(v) for k, v in suites.items()}
+    check_disjoint(train_maps, eval_maps, CompareError)
     return {"env_id": env_id, "env_kwargs": env_kwargs, "train_max_steps": train_max_steps,
+            "train_maps": train_maps, "eval_maps": eval_maps,
             **settings, "suites": {k: [s.to_dict() for s in v] for k, v in suites.items()}}
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from agents.curves import plot_curves, pool_curves
 from agents.evaluate import jsonable
+from agents.seed_ranges import describe
 from agents.stats import STATISTIC, interval_estimates
 from fuzzy_gym.files import is_inside, printable, shown
 
@@ -236,6 +237,9 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         if pl.get("scale", 0.5) != first.get("scale", 0.5):  # 0.5: before the scale was recorded
             raise CompareError(f"sources: {p} trained its residuals at scale "
                                f"{pl.get('scale', 0.5)}, {srcs[0]} at {first.get('scale', 0.5)}")
+        if pl.get("train_maps") != first.get("train_maps"):
+            raise CompareError(f"sources: {p} trained on other maps than {srcs[0]} "
+                               f"({pl.get('train_maps')} vs {first.get('train_maps')})")
         if base and not baselines:
             base_eps, baselines = base, list(dict.fromkeys(e["agent"] for e in base))
         for r in trials:
@@ -256,6 +260,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
     payload = {
         **{k: first[k] for k in ("suite", "train_env", "train_scenario", "episodes", "backend",
                                  "max_steps")},
+        **{k: first[k] for k in ("train_maps", "eval_maps") if k in first},
         "scenarios": suites[first["suite"]],
         "timesteps": sorted({int(r["timesteps"]) for r in results}) or first["timesteps"],
         "seeds": max((pl["seeds"] for pl in payloads), default=0),
@@ -288,6 +293,7 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         f"- training env: `{p['train_env']}`"
         + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario")
            else " (a new random map every reset)"),
+        *_maps_lines(p),
         f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps "
         f"per run (the runs column says which), {_seeds_text(p)} per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s "
@@ -321,6 +327,23 @@ def format_markdown(p: Mapping[str, Any]) -> str:
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
     return "\n".join(lines) + "\n"
+
+
+def _maps_lines(p: Mapping[str, Any]) -> list[str]:
+    """The line of the training maps and the suites' maps, by seed (none for a run recorded
+    before they were)."""
+    train, suites = p.get("train_maps"), p.get("eval_maps")
+    if not train or suites is None:
+        return []
+    parts = []
+    for name, maps in suites.items():
+        ranges = ", ".join(f"{a}..{b}" for a, b in maps["seeds"])
+        held = [f"seeds {ranges}"] if ranges else []
+        if maps["scenarios"]:
+            held.append(f"{len(maps['scenarios'])} listed scenario(s)")
+        parts.append(f"`{name}` ({'; '.join(held)})")
+    return [f"- maps: training on {describe(train)}; evaluation on {', '.join(parts)}; no seed "
+            "in both"]
 
 
 def _seeds_text(p: Mapping[str, Any]) -> str:

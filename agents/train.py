@@ -53,6 +53,7 @@ import numpy as np
 import yaml
 
 from agents.literals import LiteralError, parse_literal
+from agents.seed_ranges import check_disjoint, training_maps
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.envs import arguments as env_arguments
@@ -167,11 +168,16 @@ def resolve_config(
     warm_start_steps: int = 50_000,
     num_maps: int | None = None,
     start_seed: int | None = None,
+    eval_maps: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Check the inputs and return the JSON/YAML-native config :func:`train` runs and records.
 
     ``num_maps``/``start_seed``: the random-map ids' maps drawn among the seeds ``start_seed ..
-    start_seed + num_maps - 1`` (:func:`random_maps`; recorded in ``env_kwargs``).
+    start_seed + num_maps - 1`` (:func:`random_maps`; recorded in ``env_kwargs``). The maps
+    trained on are recorded as ``train_maps`` (:func:`agents.seed_ranges.training_maps`);
+    ``eval_maps`` (suite name -> :func:`agents.seed_ranges.suite_maps`), the suites the model
+    will be evaluated on, are recorded too, and a training range that holds one of their seeds
+    is refused.
 
     ``warm_start="bc"`` behaviour-clones the fuzzy planner into the policy before RL
     (:mod:`agents.warm_start`, ``warm_start_steps`` demonstration steps); pure policies only.
@@ -199,6 +205,11 @@ def resolve_config(
     _check_warm_start(warm_start, warm_start_steps, mode)
     kw = _env_kwargs(bare, section.pop("env_kwargs", None), env_kwargs, scenario, max_steps)
     kw.update(random_maps(bare, num_maps, start_seed, TrainError))
+    try:
+        train_maps = training_maps(bare, kw)
+    except (TypeError, ValueError) as exc:
+        raise TrainError(str(exc)) from None
+    check_disjoint(train_maps, dict(eval_maps or {}), TrainError)
     hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
     hp.setdefault("policy", "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):  # refused here, before any work
@@ -218,6 +229,9 @@ def resolve_config(
         "n_envs": n_envs,
         "normalize": _normalize(section.pop("normalize", False), algo_key),
         "env_kwargs": kw,
+        "train_maps": train_maps,
+        # the suites the model is evaluated on (none but the learning curve's: train_maps)
+        "eval_maps": {k: dict(v) for k, v in (eval_maps or {}).items()},
         "hyperparams": hp,
         "action_noise": noise or None,
         "eval_freq": int(eval_freq),

@@ -22,6 +22,9 @@ ENTRY_POINT = "fuzzy_gym.envs.nav_env:FuzzyNavEnv"
 #: default map, the oracle 243; HER relabels only finished episodes, so the first one must end
 #: before ``learning_starts`` (SAC + HerReplayBuffer with learning_starts >= 500 works)
 GOAL_EPISODE_STEPS = 500
+#: the first seed of the maps a training env draws by default: far above every evaluation
+#: suite's seeds (0..99)
+TRAIN_SEED_START = 1_000_000
 
 
 def scenario_env_id(name: str) -> str:

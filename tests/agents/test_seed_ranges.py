@@ -1,0 +1,83 @@
+"""Training maps and evaluation maps by seed (``agents.seed_ranges``): recorded, and kept apart."""
+
+import pytest
+import yaml
+
+from agents.cli import main
+from agents.seed_ranges import check_disjoint, overlap, suite_maps, training_maps
+from agents.suites import available_suites, load_suite
+from agents.train import TrainError, resolve_config
+from fuzzy_gym.envs import TRAIN_SEED_START, env_ids
+
+
+def test_no_map_of_any_bundled_suite_is_drawn_by_a_default_training_env():
+    """Every suite's seeds enumerated against every random-map id's default training range."""
+    import gymnasium as gym
+
+    suites = {name: suite_maps(load_suite(name)) for name in available_suites()}
+    assert suites["generated-100"]["seeds"] == [[0, 99]]
+    assert suites["dynamic-100"]["seeds"] == [[0, 99]]
+    assert suites["traps"] == {"seeds": [], "scenarios": ["u_trap", "nested_trap",
+                                                          "start_in_pocket", "goal_in_pocket"]}
+    highest = max(b for m in suites.values() for _, b in m["seeds"])
+    random_ids = [i for i in env_ids() if gym.spec(i).kwargs.get("random_map")]
+    assert "FuzzyNav-Random-v0" in random_ids
+    for env_id in random_ids:
+        train = training_maps(env_id, {})
+        assert train["seeds"] == {"start": TRAIN_SEED_START, "count": None}
+        assert TRAIN_SEED_START > highest
+        for maps in suites.values():
+            assert overlap(train, maps) is None
+        check_disjoint(train, suites)  # no error
+
+
+@pytest.mark.parametrize(("start", "count", "both"), [
+    (0, 10, [0, 9]), (95, 10, [95, 99]), (99, 1, [99, 99]), (100, 10, None), (50, None, [50, 99]),
+])
+def test_overlap_of_a_training_range_and_generated_100(start, count, both):
+    train = {"env_id": "FuzzyNav-Random-v0", "seeds": {"start": start, "count": count}}
+    assert overlap(train, suite_maps(load_suite("generated-100"))) == both
+
+
+def test_a_fixed_scenario_trains_on_its_name_and_on_the_seed_a_generated_name_holds():
+    assert training_maps("FuzzyNav-UTrap-v0", {}) == {"env_id": "FuzzyNav-UTrap-v0",
+                                                      "scenario": "u_trap"}
+    gen = load_suite("generated-100")[7].to_dict()
+    got = training_maps("FuzzyNav-v0", {"scenario": gen})
+    assert got["scenario"] == "generated_7" and got["seeds"] == {"start": 7, "count": 1}
+    with pytest.raises(ValueError, match=r"generated-100 .*in seeds 7\.\.7"):
+        check_disjoint(got, {"generated-100": suite_maps(load_suite("generated-100"))})
+
+
+def test_train_records_its_maps_and_refuses_evaluation_maps_it_trains_on():
+    gen = {"generated-100": suite_maps(load_suite("generated-100"))}
+    cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, eval_maps=gen)
+    assert cfg["train_maps"] == {"env_id": "FuzzyNav-Random-v0",
+                                 "seeds": {"start": TRAIN_SEED_START, "count": None}}
+    assert cfg["eval_maps"] == gen
+    cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, num_maps=10,
+                         start_seed=100, eval_maps=gen)
+    assert cfg["train_maps"]["seeds"] == {"start": 100, "count": 10}
+    with pytest.raises(TrainError, match=r"^start_seed: .*seeds 5\.\.9\) overlap .*0\.\.99\) in seeds 5\.\.9;"):
+        resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, num_maps=5, start_seed=5,
+                       eval_maps=gen)
+
+
+@pytest.mark.parametrize("command", ["compare", "study"])
+def test_compare_refuses_training_maps_of_its_suites_in_one_line(tmp_path, capsys, command):
+    out = tmp_path / "o"
+    if command == "compare":
+        argv = ["compare", "--suite", "generated-100", "--timesteps", "100", "--out", str(out),
+                "--num-maps", "10", "--start-seed", "0"]
+        needle = ("--start-seed: the training maps (FuzzyNav-Random-v0, seeds 0..9) overlap the "
+                  "evaluation suite generated-100 (seeds 0..99) in seeds 0..9")
+    else:  # a suite of one's own holding seeds of the default training range
+        suite = tmp_path / "high.yaml"
+        suite.write_text(yaml.safe_dump({"generated": {"n": 3, "seed": TRAIN_SEED_START + 5}}))
+        argv = ["study", "--suite", str(suite), "--also", "", "--out", str(out), "--seeds", "1"]
+        needle = (f"--suite: the training maps (FuzzyNav-Random-v0, seeds from "
+                  f"{TRAIN_SEED_START:,} up) overlap the evaluation suite {suite}")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and needle in err and err.count("\n") == 1, err
+    assert not any(out.rglob("*.zip")) if out.exists() else True
