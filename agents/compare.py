@@ -35,6 +35,8 @@ each) or, with ``backend="ray"``, as Ray tasks (``pip install fuzzy_gym[ray]``).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import time
@@ -46,14 +48,16 @@ import numpy as np
 import yaml
 
 from agents.curves import plot_curves, pool_curves
-from agents.evaluate import THREAD_VARS, evaluate, init_worker, run_in_pool
+from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in_pool
 from agents.report import (
     METRICS,
     CompareError,
     aggregate,
     format_markdown,
+    inside,
     merge,
     rerender,
+    trial_key,
     write_raw,
     write_results,
 )
@@ -125,19 +129,72 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
             "eval_seconds": time.perf_counter() - t0, "episodes": episodes, "curve": curve}
 
 
-def _run_local(trials: list[dict[str, Any]], workers: int, log) -> list[dict[str, Any]]:
+def _run_local(trials: list[dict[str, Any]], workers: int, done) -> list[dict[str, Any]]:
+    """Every trial, in this process (one worker) or a pool; ``done(trial, result)`` as each
+    finishes."""
     if workers <= 1 or len(trials) == 1:
         out = []
         for t in trials:
             out.append(_run_trial(t))
-            log(f"done {t['label']} seed {t['seed']}")
+            done(t, out[-1])
         return out
-    return run_in_pool(_run_trial, trials, workers,
-                       lambda t: log(f"done {t['label']} seed {t['seed']}"))
+    return run_in_pool(_run_trial, trials, workers, done)
+
+
+def fingerprint(trial: Mapping[str, Any]) -> str:
+    """A digest of everything a trial is run with (its settings, suites, budget, seed, output
+    folder): a finished trial's ``raw/`` record counts for a resumed run only with the same."""
+    text = json.dumps(jsonable(dict(trial)), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _finished(out: Path, trial: Mapping[str, Any]) -> dict[str, Any] | None:
+    """The record of ``trial`` a stopped run of the same settings left in ``out/raw`` (its model
+    still there), else None."""
+    path = out / "raw" / f"{trial_key(trial['label'], trial['seed'], 'out')}.json"
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(record, dict) or record.get("fingerprint") != trial["fingerprint"]:
+        return None
+    model = Path(trial["out"]) / "model.zip"
+    if (record.get("train") or {}).get("model") != str(model) or not model.is_file():
+        return None
+    return record
+
+
+def _save_trial(out: Path, result: Mapping[str, Any]) -> None:
+    """``raw/LABEL-sSEED.json`` of a finished trial, written whole (a run stopped while writing
+    leaves none)."""
+    path = inside(out / "raw" / f"{trial_key(result['label'], result['seed'])}.json", out / "raw")
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(jsonable(result), indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _run_trials(trials: list[dict[str, Any]], out: Path, resume: bool, backend: str,
+                address: str | None, workers: int, log) -> list[dict[str, Any]]:
+    """Every trial's record: with ``resume``, those a stopped run of the same settings finished
+    (:func:`_finished`) are kept and only the others run; each is saved as it finishes."""
+    kept = {i: r for i, t in enumerate(trials) if resume and (r := _finished(out, t)) is not None}
+    for i in kept:
+        log(f"kept {trials[i]['label']} seed {trials[i]['seed']} (finished before: "
+            f"{out / 'raw'})")
+    todo = [t for i, t in enumerate(trials) if i not in kept]
+
+    def done(t: Mapping[str, Any], result: dict[str, Any]) -> None:
+        result["fingerprint"] = t["fingerprint"]
+        _save_trial(out, result)
+        log(f"done {t['label']} seed {t['seed']}")
+
+    ran = iter([] if not todo else _run_ray(todo, address, workers, done) if backend == "ray"
+               else _run_local(todo, workers, done))
+    return [kept[i] if i in kept else next(ran) for i in range(len(trials))]
 
 
 def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int,
-             log) -> list[dict[str, Any]]:
+             done) -> list[dict[str, Any]]:
     """Each trial a Ray task of one CPU. Without ``address`` a local Ray of ``workers`` CPUs is
     started (and shut down after); with one, the trials go to that running cluster."""
     try:
@@ -154,10 +211,10 @@ def _run_ray(trials: list[dict[str, Any]], address: str | None, workers: int,
         pending = {task.remote(t): i for i, t in enumerate(trials)}
         out: list[dict[str, Any] | None] = [None] * len(trials)
         while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            i = pending.pop(done[0])
-            out[i] = ray.get(done[0])
-            log(f"done {trials[i]['label']} seed {trials[i]['seed']}")
+            finished, _ = ray.wait(list(pending), num_returns=1)
+            i = pending.pop(finished[0])
+            out[i] = ray.get(finished[0])
+            done(trials[i], out[i])
         return out  # type: ignore[return-value]
     finally:
         if started:
@@ -204,6 +261,7 @@ def compare(
     scale: float = 1.0,
     num_maps: int | None = None,
     start_seed: int | None = None,
+    resume: bool = False,
     log=print,
 ) -> dict[str, Any]:
     """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
@@ -218,7 +276,10 @@ def compare(
     (:class:`fuzzy_gym.wrappers.FuzzyActionWrapper`); ``num_maps``/``start_seed``: a suite of
     generated maps trains on the maps of the seeds ``start_seed .. start_seed + num_maps - 1``
     only (the env's keywords; default: a new map at every reset), so that the suites evaluate
-    on maps never trained on where their seeds lie outside that range.
+    on maps never trained on where their seeds lie outside that range (a range that holds a
+    seed of one of the suites is refused: :mod:`agents.seed_ranges`). ``resume``: the trials a
+    stopped run into ``out`` finished with the same settings (their ``raw/`` records, written as
+    each trial ends) are kept, and only the others run.
     """
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
@@ -237,13 +298,14 @@ def compare(
     (out / "raw").mkdir(parents=True, exist_ok=True)
     trials = [{**common, **_trial(out, algo, mode, seed, hyperparams)}
               for algo in algos for mode in modes for seed in range(int(seeds))]
+    for t in trials:
+        t["fingerprint"] = fingerprint(t)
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
     log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
         f"{workers if backend == 'local' or address is None else 'cluster'} workers")
     t0 = time.perf_counter()
-    results = (_run_ray(trials, address, workers, log) if backend == "ray"
-               else _run_local(trials, workers, log))
+    results = _run_trials(trials, out, resume, backend, address, workers, log)
     train_wall = time.perf_counter() - t0
     base_eps = _baseline_episodes(suites, baselines, int(episodes), workers, max_steps)
     write_raw(out, results, base_eps)

@@ -462,11 +462,11 @@ def _run_tasks(tasks: list[_Task], workers: int, progress: bool) -> list[dict[st
 
 
 def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
-                on_done: Callable[[Any], None] = lambda item: None) -> list[Any]:
+                on_done: Callable[[Any, Any], None] = lambda item, result: None) -> list[Any]:
     """``[fn(item) for item in items]`` in a pool of spawned processes, in order.
 
     Each worker runs numpy/BLAS and torch on one thread, so ``workers`` processes
-    do not fight over the cores; ``on_done(item)`` is called as results arrive.
+    do not fight over the cores; ``on_done(item, result)`` is called as results arrive.
     """
     saved = {v: os.environ.get(v) for v in THREAD_VARS}
     os.environ.update({v: "1" for v in THREAD_VARS})  # inherited by the spawned workers
@@ -477,7 +477,7 @@ def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
             out = []
             for item, f in zip(items, futures, strict=True):
                 out.append(f.result())
-                on_done(item)
+                on_done(item, out[-1])
             return out
     finally:
         for v, old in saved.items():
@@ -490,7 +490,7 @@ def run_in_pool(fn: Callable[[Any], Any], items: list[Any], workers: int,
 def _run_pool(
     tasks: list[_Task], workers: int, tick: Callable[[str], None]
 ) -> list[dict[str, Any]]:
-    return run_in_pool(_run_task, tasks, workers, lambda t: tick(f"{t.agent}@{t.scenario.name}"))
+    return run_in_pool(_run_task, tasks, workers, lambda t, _: tick(f"{t.agent}@{t.scenario.name}"))
 
 
 # --- summary -------------------------------------------------------------------------------

@@ -15,12 +15,14 @@ then evaluates every final model, and the scripted ``fuzzy``, ``apf``, ``oracle`
 
 The work is split in parts, one :func:`agents.compare.compare` run each (``out/ppo``,
 ``out/sac``), merged into ``out`` by :func:`agents.compare.merge`. A part whose
-``results.json`` exists is not run again, so a study stopped between parts resumes where
-it stopped; ``parts`` runs some of them only. The residual and warm-started models of every
-seed are copied to ``out/models/ALGO-MODE-sSEED/`` (``model.zip``, ``vecnormalize.pkl``,
-``config.yml``), for ``fuzzy-gym evaluate --agent sb3:out/models/ppo-residual-s0/model.zip``
-on maps of one's own; ``out/PART/runs/`` holds the rest (TensorBoard logs, best models) and
-is not meant for committing.
+``results.json`` exists is not run again, and in a part stopped before its end the trials
+that finished (their ``raw/`` records, written as each ends, with the same settings) are
+kept: a resumed study runs only the trials it lacks. ``parts`` runs some of them only. The
+residual and warm-started models of every seed are copied to ``out/models/ALGO-MODE-sSEED/``
+(``model.zip``, ``vecnormalize.pkl``, ``config.yml``), for
+``fuzzy-gym evaluate --agent sb3:out/models/ppo-residual-s0/model.zip`` on maps of one's
+own; ``out/PART/runs/`` holds the rest (TensorBoard logs, best models) and is not meant for
+committing.
 """
 
 from __future__ import annotations
@@ -107,7 +109,7 @@ def study(
                 workers=workers, backend=backend, address=address, max_steps=max_steps,
                 eval_episodes=eval_episodes, reps=reps, also=also,
                 warm_start_steps=warm_start_steps, scale=scale, hyperparams=hyperparams,
-                baselines=BASELINES if part == first else (), log=log)
+                baselines=BASELINES if part == first else (), resume=True, log=log)
     for part in parts:
         if part not in todo:
             log(f"{part}: {out / part / 'results.json'} exists, not run again")

@@ -58,7 +58,8 @@ def test_train_records_its_maps_and_refuses_evaluation_maps_it_trains_on():
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, num_maps=10,
                          start_seed=100, eval_maps=gen)
     assert cfg["train_maps"]["seeds"] == {"start": 100, "count": 10}
-    with pytest.raises(TrainError, match=r"^start_seed: .*seeds 5\.\.9\) overlap .*0\.\.99\) in seeds 5\.\.9;"):
+    with pytest.raises(TrainError,
+                       match=r"^start_seed: .*seeds 5\.\.9\) overlap .*0\.\.99\) in seeds 5\.\.9;"):
         resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, num_maps=5, start_seed=5,
                        eval_maps=gen)
 
