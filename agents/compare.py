@@ -47,7 +47,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from agents.curves import plot_curves, pool_curves
+from agents.curves import CURVE_METRICS, plot_curves, pool_curves
 from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in_pool
 from agents.report import (
     METRICS,
@@ -124,6 +124,10 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
         if "successes" in data and data["successes"].size:
             curve["success"] = data["successes"].mean(axis=1).tolist()
         curve["mean_reward"] = data["results"].mean(axis=1).tolist()
+    if res.get("curves"):  # every metric of every evaluation point (agents.curves)
+        measured = json.loads(Path(res["curves"]).read_text(encoding="utf-8"))
+        if measured["timesteps"] == (curve or {}).get("timesteps"):
+            curve.update({m: measured[m] for m in CURVE_METRICS})
     return {"label": trial["label"], "algo": trial["algo"], "mode": trial["mode"], "on_top": on_top,
             "seed": trial["seed"], "timesteps": trial["timesteps"], "train": res,
             "eval_seconds": time.perf_counter() - t0, "episodes": episodes, "curve": curve}

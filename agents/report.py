@@ -146,9 +146,13 @@ def write_results(out: Path, payload: dict[str, Any], log) -> dict[str, Any]:
     """``results.md``, ``learning_curves.png``, then ``results.json`` (last, and whole: a run
     stopped while writing leaves no ``results.json`` that says it is done)."""
     (out / "results.md").write_text(format_markdown(payload))
-    ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
+    fuzzy = payload["agents"].get("fuzzy", {})
+    ref = fuzzy.get("success", {}).get("value")
+    more = {m: {"fuzzy": fuzzy[m]["value"]} for m in ("path_ratio", "time_to_goal")
+            if (fuzzy.get(m) or {}).get("value") is not None}
     png = plot_curves(payload["curves"], out / "learning_curves.png",
-                      reference={"fuzzy": ref} if ref is not None else None)
+                      reference={"fuzzy": ref} if ref is not None else None,
+                      metric_reference=more)
     tmp = out / "results.json.tmp"
     tmp.write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     os.replace(tmp, out / "results.json")

@@ -9,6 +9,8 @@ writes into ``runs/ppo``::
                          hyperparameters (as read), arguments, package versions
     best/                best_model.zip (best mean eval reward), its vecnormalize.pkl, config.yml
     evaluations.npz      EvalCallback's timesteps, rewards, lengths and successes
+    curves.json          at every evaluation: success, collision, SPL, path ratio and time to
+                         goal, and the episodes they come from (agents.curves)
     tb/                  TensorBoard logs (rollout/*, train/*, eval/mean_reward, eval/success_rate)
 
 ``fuzzy-gym evaluate --agent sb3:runs/ppo/model.zip`` (and ``make_agent``)
@@ -52,6 +54,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from agents.curves import CURVE_METRICS, EpisodeMetrics, curve_point
 from agents.literals import LiteralError, parse_literal
 from agents.seed_ranges import check_disjoint, training_maps
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
@@ -82,6 +85,8 @@ ON_TOP = ("none", "residual", "observe")
 # rl-zoo3-style hyperparameters, shipped with the package (configs/agents in the repo links here)
 CONFIG_DIR = Path(str(importlib.resources.files("agents") / "configs" / "agents"))
 _CONFIG_NAME = "config.yml"
+#: the learning curves' raw JSON (:func:`agents.curves.curve_point` per evaluation)
+CURVES_NAME = "curves.json"
 # keys of an rl-zoo3 section that are not keyword arguments of the algorithm
 _SPECIAL = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "noise_type", "noise_std"}
 _UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs"}
@@ -343,26 +348,30 @@ def _normalize(normalize: Any, algo: str) -> dict[str, Any] | None:
 
 
 def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 1.0,
-             safety: bool = True, safety_version: int = SAFETY_VERSION):
+             safety: bool = True, safety_version: int = SAFETY_VERSION, metrics: bool = False):
     """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top`` (with its
-    ``safety`` rules of ``safety_version`` for residuals), ``Monitor``."""
+    ``safety`` rules of ``safety_version`` for residuals), ``Monitor``; with ``metrics``, each
+    episode measured (:class:`agents.curves.EpisodeMetrics`) for the learning curves."""
     from stable_baselines3.common.monitor import Monitor  # SB3 and torch: loaded when needed
 
     env = gym.make(f"fuzzy_gym:{_bare_id(env_id)}", **dict(env_kwargs))
     if on_top != "none":
         env = FuzzyActionWrapper(env, mode=on_top, scale=scale, safety=safety,
                                  safety_version=safety_version)
+    if metrics:
+        env = EpisodeMetrics(env)
     return Monitor(env, info_keywords=("is_success",))
 
 
-def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
+def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto",
+                  metrics: bool = False):
     """``n_envs`` envs of a resolved run config (``make_env`` each), in a ``SubprocVecEnv`` or a
     ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), seeded from ``seed``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # SB3: deferred
 
     fns = [
         partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"],
-                cfg.get("on_top_safety", True), cfg.get("on_top_safety_version") or 1)
+                cfg.get("on_top_safety", True), cfg.get("on_top_safety_version") or 1, metrics)
         for _ in range(n_envs)
     ]
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
@@ -458,7 +467,7 @@ def train(
             record["warm_start_result"] = _clone_planner(model, cfg)
         callbacks = []
         if cfg["eval_freq"] > 0:
-            eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
+            eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy", metrics=True)
             if cfg["normalize"]:
                 eval_env = VecNormalize(eval_env, training=False,
                                         norm_obs=cfg["normalize"].get("norm_obs", True),
@@ -476,11 +485,13 @@ def train(
             eval_env.close()
     best = best_dir / "best_model.zip"
     evals = out / "evaluations.npz"
+    curves = out / CURVES_NAME
     return {
         "model": str(out / "model.zip"),
         "best_model": str(best) if best.is_file() else None,
         "config": str(out / _CONFIG_NAME),
         "evaluations": str(evals) if evals.is_file() else None,
+        "curves": str(curves) if curves.is_file() else None,
         **record["result"],
         "warm_start": record.get("warm_start_result"),
     }
@@ -552,7 +563,27 @@ def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: P
 
     class _EvalFromStart(EvalCallback):
         """EvalCallback with a first evaluation before any learning (step 0: the untrained
-        policy, or the warm start's clone, on the learning curve)."""
+        policy, or the warm start's clone, on the learning curve), and each evaluation's
+        episodes measured (``info["episode_metrics"]``) into ``curves.json``."""
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self._measured: list[dict[str, Any]] = []
+            self._points: list[dict[str, Any]] = []
+
+        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"] and "episode_metrics" in locals_["info"]:
+                self._measured.append(locals_["info"]["episode_metrics"])
+
+        def _on_step(self) -> bool:
+            evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            self._measured = []
+            go_on = super()._on_step()
+            if evaluating:
+                self._points.append(curve_point(self.num_timesteps, self._measured))
+                _write_curves(out / CURVES_NAME, self._points)
+            return go_on
 
         def _on_training_start(self) -> None:
             if self.eval_freq > 0 and self.num_timesteps == 0:
@@ -569,6 +600,19 @@ def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: P
         deterministic=True,
         verbose=verbose,
     )
+
+
+def _write_curves(path: Path, points: list[dict[str, Any]]) -> None:
+    """``curves.json``: per :data:`agents.curves.CURVE_METRICS` the values at every evaluation
+    point so far (``timesteps``), and each point's episodes; written whole."""
+    from agents.evaluate import jsonable  # the episode JSON's encoding
+
+    data = {"timesteps": [p["timesteps"] for p in points],
+            **{m: [p[m] for p in points] for m in CURVE_METRICS},
+            "episodes": [p["episodes"] for p in points]}
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(jsonable(data), indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _clone_planner(model: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:
