@@ -47,6 +47,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from agents.caveats import identical_caveats, max_steps_caveats, merged, warn
 from agents.curves import CURVE_METRICS, plot_curves, pool_curves
 from agents.evaluate import THREAD_VARS, evaluate, init_worker, jsonable, run_in_pool
 from agents.report import (
@@ -317,6 +318,10 @@ def compare(
                      "agents": aggregate(results, base_eps, baselines, name,
                                          [s.name for s in scens], reps)}
               for name, scens in suites.items()}
+    caveats = merged(*(r["train"].get("warnings", []) for r in results),
+                     max_steps_caveats(base_eps, common["suites"], max_steps),
+                     identical_caveats(tables))
+    warn(caveats)
     payload = {
         "suite": suite, "train_env": env_id,
         "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
@@ -326,6 +331,7 @@ def compare(
         "num_maps": common["env_kwargs"].get("num_maps"),
         "start_seed": common["env_kwargs"].get("start_seed"),
         "train_maps": common["train_maps"], "eval_maps": common["eval_maps"],
+        "warnings": caveats,
         "agents": tables[suite]["agents"],
         "also": {k: v for k, v in tables.items() if k != suite}, "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},

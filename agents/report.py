@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.caveats import identical_caveats, identical_runs, merged
 from agents.curves import plot_curves, pool_curves
 from agents.evaluate import jsonable
 from agents.seed_ranges import describe
@@ -97,7 +98,7 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
         steps = [e["steps"] for e in eps if e["success"]]
         a: dict[str, Any] = {
             "runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds",
-            "timesteps": timesteps,
+            "timesteps": timesteps, "identical_runs": identical_runs(eps, key),
             "pooled": {
                 "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
                 "collisions": sum(bool(e["collision"]) for e in eps),
@@ -276,6 +277,8 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         "also": {k: v for k, v in tables.items() if k != first["suite"]},
         "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+        "warnings": merged(*([c for c in pl.get("warnings", []) if c["kind"] != "identical_runs"]
+                             for pl in payloads), identical_caveats(tables)),
         "merged_from": [str(p) for p in srcs],
         "models": models,
         "versions": first.get("versions", {}),
@@ -308,6 +311,8 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         "agents' runs are seeds, scripted agents' runs are episodes; path ratio and time to goal "
         "over successful runs only",
     ]
+    if p.get("warnings"):
+        lines += ["", "## Warnings", "", *(f"- {c['text']}" for c in p["warnings"])]
     for name, t in tables.items():
         lines += ["", *_suite_table(name, t["scenarios"], t["agents"], trained=name == p["suite"])]
     lines += ["", f"All episodes pooled (every seed and scenario of `{p['suite']}`):", "",

@@ -54,6 +54,7 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from agents.caveats import budget_caveats, warn
 from agents.curves import CURVE_METRICS, EpisodeMetrics, curve_point
 from agents.literals import LiteralError, parse_literal
 from agents.seed_ranges import check_disjoint, training_maps
@@ -220,6 +221,8 @@ def resolve_config(
     if isinstance(hp.get("policy_kwargs"), str):  # refused here, before any work
         _eval_string(hp["policy_kwargs"], "policy_kwargs")
     noise = {k: section[k] for k in ("noise_type", "noise_std") if k in section}
+    label = algo_key if mode == "none" and warm_start == "none" else (
+        f"{algo_key}+{mode if mode != 'none' else warm_start}")
     return {
         "algo": algo_key,
         "env_id": bare,
@@ -244,6 +247,8 @@ def resolve_config(
         "warm_start": warm_start,
         "warm_start_steps": int(warm_start_steps) if warm_start != "none" else 0,
         "config_file": str(cfg_path),
+        # where a table of this run would mislead (agents.caveats)
+        "warnings": budget_caveats(algo_key, timesteps, hp, label),
     }
 
 
@@ -443,9 +448,11 @@ def train(
     ``progress_bar=None`` shows SB3's bar when tqdm and rich are installed and
     stderr is a terminal. Returns ``{"model", "best_model", "config",
     "evaluations", "seconds", "env_steps", "steps_per_s", "warm_start"}`` (paths as strings;
-    ``warm_start``: the BC figures, None without a warm start).
+    ``warm_start``: the BC figures, None without a warm start; ``warnings``: the
+    :mod:`agents.caveats` of the run, also issued as :class:`agents.caveats.TableWarning`).
     """
     cfg = resolve_config(algo, env_id, **config_kw)
+    warn(cfg["warnings"])
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise TrainError(f"out: {out} exists and is not a directory")
@@ -492,6 +499,7 @@ def train(
         "config": str(out / _CONFIG_NAME),
         "evaluations": str(evals) if evals.is_file() else None,
         "curves": str(curves) if curves.is_file() else None,
+        "warnings": cfg["warnings"],
         **record["result"],
         "warm_start": record.get("warm_start_result"),
     }

@@ -11,6 +11,7 @@ import argparse
 import os
 import sys
 import tempfile
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 
@@ -184,10 +185,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from agents.caveats import show  # a table's caveats as one line each
+
     try:
-        parser = build_parser()
-        args = parser.parse_args(argv)
-        return int(args.func(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = show
+            parser = build_parser()
+            args = parser.parse_args(argv)
+            return int(args.func(args) or 0)
     except (UsageError, ScenarioError, InputError) as exc:
         print(f"error: {printable(str(exc), 2000)}", file=sys.stderr)  # escaped, one line
         return 2
