@@ -2,5 +2,6 @@
 
 from agents.base import ScriptedPolicy
 from agents.fuzzy_policy import FuzzyPolicy
+from agents.registry import check_env, load_model
 
-__all__ = ["FuzzyPolicy", "ScriptedPolicy"]
+__all__ = ["FuzzyPolicy", "ScriptedPolicy", "load_model", "check_env"]

@@ -12,6 +12,14 @@ version it was trained with). A model laid out as ``fuzzy-gym train`` saves it (
 (SB3's own ``EvalCallback`` writes ``best_model.zip`` and ``evaluations.npz``) runs as a
 plain policy.
 Every agent is a :class:`agents.base.ScriptedPolicy` with SB3's ``predict``.
+
+For plain SB3 code, :func:`load_model` returns a model ``fuzzy-gym train`` saved together with
+the env it was trained on, rebuilt from its ``config.yml`` (the env id and keywords, the planner
+wrapper with its scale and safety rules' version, ``VecNormalize`` with the saved statistics);
+:func:`check_env` refuses, in one line, an env the model was not trained for (another on-top
+mode or scale, other safety rules or none, no ``VecNormalize`` for a model that normalised
+its observations). A model whose ``config.yml`` says it normalised its observations is refused
+without its ``vecnormalize.pkl``, here and as an ``sb3:`` agent.
 """
 
 from __future__ import annotations
@@ -32,7 +40,8 @@ from fuzzy_gym.files import InputError, read_yaml
 from fuzzy_gym.safety import check_safety_version
 
 __all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent",
-           "load_sb3_model", "sb3_on_top", "sb3_on_top_safety", "sb3_safety_version"]
+           "load_sb3_model", "sb3_on_top", "sb3_on_top_safety", "sb3_safety_version",
+           "load_model", "check_env", "trained_env"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
 AGENTS: dict[str, str] = {
@@ -70,6 +79,7 @@ def check_agent_name(name: str) -> None:
     if name.startswith("sb3:"):
         load_sb3_model(name[4:])
         sb3_safety_version(name[4:])
+        _check_statistics(name[4:])
     elif name in AGENTS:
         _agent_class(name)
     else:
@@ -257,6 +267,7 @@ class SB3Agent(ScriptedPolicy):
         self.path = str(path)
         self.name = f"sb3:{path}"
         self.model, self.norm = load_sb3_model(self.path)
+        _check_statistics(self.path)
         self.deterministic = deterministic
         self.on_top, self.scale = sb3_on_top(self.path)
         self.safety_version = sb3_safety_version(self.path)
@@ -317,3 +328,124 @@ class SB3Agent(ScriptedPolicy):
             a = np.clip(planner + self.scale * a, -1.0, 1.0).astype(np.float32)
             return self.fuzzy.safe(planner, a, self.safety_version) if self.safety else a
         return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+# --- a model with its env, for plain SB3 code ----------------------------------------------
+
+
+def _check_statistics(path: str) -> None:
+    """Refuse a model whose ``config.yml`` says it normalised its observations when its
+    ``vecnormalize.pkl`` is not beside it (it would run on raw observations)."""
+    stats = Path(path).with_name("vecnormalize.pkl")
+    if _sb3_config(path).get("normalize") and not stats.is_file():
+        raise AgentError(f"sb3:{path}: vecnormalize.pkl is missing: its config.yml says the model "
+                         "was trained on normalised observations (VecNormalize), whose "
+                         "statistics are saved there")
+
+
+def trained_env(path: str) -> dict[str, Any]:
+    """What the model at ``path`` was trained on, from its ``config.yml`` (refused without
+    one): ``env_id``, ``env_kwargs``, ``on_top``, ``scale``, ``safety`` and ``safety_version``
+    (residuals; ``False``/``None`` otherwise), ``normalize`` (VecNormalize's keywords or None)."""
+    if not Path(path).with_name("config.yml").is_file():
+        raise AgentError(f"sb3:{path}: {Path(path).with_name('config.yml')} is missing: the env "
+                         "a model was trained on (env id, planner wrapper, scale, safety rules, "
+                         "normalisation) is written only there")
+    data = _sb3_config(path)
+    env_id = data.get("env_id")
+    if not isinstance(env_id, str):
+        raise AgentError(f"sb3:{path}: config.yml: env_id: expected an env id, got "
+                         f"{env_id!r:.40}")
+    mode, scale = sb3_on_top(path)
+    version = sb3_safety_version(path)
+    kwargs = data.get("env_kwargs") or {}
+    if not isinstance(kwargs, dict):
+        raise AgentError(f"sb3:{path}: config.yml: env_kwargs: expected a mapping")
+    return {"env_id": env_id, "env_kwargs": kwargs, "on_top": mode, "scale": scale,
+            "safety": version is not None, "safety_version": version,
+            "normalize": data.get("normalize") or None}
+
+
+def _planner_wrapper(env: Any) -> Any:
+    """The :class:`fuzzy_gym.wrappers.FuzzyActionWrapper` in ``env``'s wrappers, else None."""
+    from fuzzy_gym.wrappers import FuzzyActionWrapper
+
+    while env is not None:
+        if isinstance(env, FuzzyActionWrapper):
+            return env
+        env = getattr(env, "env", None)
+    return None
+
+
+def check_env(path: str, env: Any, statistics: bool = True) -> None:
+    """Refuse (:class:`AgentError`, one line) ``env`` (a Gymnasium env or an SB3 ``VecEnv``) for
+    the model at ``path`` unless it is the env the model was trained on (:func:`trained_env`):
+    the same planner wrapper mode, scale (residuals), safety rules and version, and (with
+    ``statistics``) ``VecNormalize`` where the model normalised its observations."""
+    want = trained_env(path)
+    venv, normalised = env, False
+    while hasattr(venv, "venv"):  # VecEnv wrappers: VecNormalize, VecMonitor, ...
+        normalised = normalised or type(venv).__name__ == "VecNormalize"
+        venv = venv.venv
+    if statistics and want["normalize"] and not normalised:
+        raise AgentError(f"sb3:{path}: the env has no VecNormalize: the model was trained on "
+                         "normalised observations (agents.load_model(path) rebuilds its env "
+                         "with the statistics of its vecnormalize.pkl)")
+    inner = venv.envs[0] if hasattr(venv, "envs") else env
+    wrapper = _planner_wrapper(inner)
+    had = ("none", 0.0, False, None) if wrapper is None else (
+        wrapper.mode, wrapper.scale, wrapper.safety and wrapper.mode == "residual",
+        wrapper.safety_version if wrapper.safety and wrapper.mode == "residual" else None)
+    expected = (want["on_top"], want["scale"] if want["on_top"] != "none" else 0.0,
+                want["safety"], want["safety_version"])
+    for name, got, need in zip(("on_top", "scale", "safety", "safety_version"), had, expected,
+                               strict=True):
+        if name == "scale" and want["on_top"] != "residual":
+            continue
+        if got != need:
+            raise AgentError(f"sb3:{path}: the env's {name} is {got!r}, the model was trained "
+                             f"with {need!r} (config.yml; agents.load_model(path) rebuilds its "
+                             "env)")
+
+
+def load_model(path: str, env: Any = None,
+               env_kwargs: dict[str, Any] | None = None) -> tuple[Any, Any]:
+    """``(model, env)``: the SB3 model ``fuzzy-gym train`` saved at ``path`` and the env it was
+    trained on, rebuilt from its ``config.yml`` (refused without one): ``gym.make`` of its env
+    id and keywords (``env_kwargs`` overrides some, e.g. another ``scenario``), the planner
+    wrapper with its mode, scale and safety rules' version, in a ``DummyVecEnv`` with the
+    saved ``VecNormalize`` statistics (not updated, rewards not normalised).
+
+    With ``env`` (a Gymnasium env built by one's own code) that env is checked
+    (:func:`check_env`) and used instead: in a ``DummyVecEnv`` with the statistics (an SB3
+    ``VecEnv`` of one's own is checked for its ``VecNormalize`` too, and used as it is).
+    Then::
+
+        model, env = load_model("docs/study/approach/models/ppo-residual-s0/model.zip")
+        obs = env.reset()
+        action, _ = model.predict(obs, deterministic=True)
+        obs, reward, done, info = env.step(action)
+    """
+    want = trained_env(path)
+    _check_statistics(path)
+    model, _ = load_sb3_model(str(path))
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # SB3: deferred
+
+    if env is None:
+        from agents.train import make_env  # the env of training, exactly
+
+        kwargs = {**want["env_kwargs"], **dict(env_kwargs or {})}
+        env = make_env(want["env_id"], kwargs, want["on_top"], want["scale"], want["safety"],
+                       want["safety_version"] or 1)
+    else:
+        check_env(path, env, statistics=hasattr(env, "num_envs"))  # a VecEnv: its own
+    venv = env if hasattr(env, "num_envs") else DummyVecEnv([lambda: env])
+    stats = Path(path).with_name("vecnormalize.pkl")
+    if want["normalize"] and not hasattr(venv, "obs_rms"):
+        venv = VecNormalize.load(str(stats), venv)
+        venv.training, venv.norm_reward = False, False
+    space = getattr(model, "observation_space", None)
+    if space is not None and space.shape != venv.observation_space.shape:
+        raise AgentError(f"sb3:{path}: model observation shape {space.shape} does not match the "
+                         f"env's {venv.observation_space.shape}")
+    return model, venv
