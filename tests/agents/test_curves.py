@@ -91,13 +91,15 @@ def test_curves_json_holds_the_evaluations_numbers(tmp_path):
     pytest.importorskip("stable_baselines3")
     from tiny_setup import SMALL_300, TINY
 
+    from agents.caveats import TableWarning
     from agents.evaluate import evaluate
     from agents.train import train
 
-    res = train("sac", "FuzzyNav-v0", tmp_path / "r", on_top="residual", scenario=SMALL_300,
-                timesteps=100, n_envs=1, eval_freq=50, eval_episodes=1,
-                hyperparams={**TINY["sac"], "learning_starts": 1000}, progress_bar=False,
-                tensorboard=False)
+    with pytest.warns(TableWarning, match="no gradient step was made"):
+        res = train("sac", "FuzzyNav-v0", tmp_path / "r", on_top="residual", scenario=SMALL_300,
+                    timesteps=100, n_envs=1, eval_freq=50, eval_episodes=1,
+                    hyperparams={**TINY["sac"], "learning_starts": 1000}, progress_bar=False,
+                    tensorboard=False)
     curves = json.loads(open(res["curves"]).read())
     npz = np.load(res["evaluations"])
     assert curves["timesteps"] == npz["timesteps"].tolist() == [0, 50, 100]

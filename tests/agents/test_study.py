@@ -45,6 +45,9 @@ def test_study_end_to_end_tiny(tmp_path, suites):
             and payload["agents"]["sac"]["timesteps"] == 64)
     assert payload["timesteps"] == [64, 128]
     assert payload["train"]["ppo+bc-s0"]["warm_start"]["demo_steps"] == 200
+    # SAC's 64 steps do not pass its learning_starts of 64: said in the merged results
+    assert [c["text"].split(":")[0] for c in payload["warnings"]] == ["sac", "sac+residual"]
+    assert "no gradient step was made" in (out / "results.md").read_text()
     # the tables are recomputable from the raw per-seed JSON
     raw = [json.loads(f.read_text()) for f in sorted((out / "raw").glob("*-s*.json"))]
     base = json.loads((out / "raw" / "baselines.json").read_text())
@@ -174,6 +177,10 @@ def test_a_resumed_study_runs_only_the_trials_it_lacks(tmp_path, suites, monkeyp
     assert any(m.startswith("kept ppo seed 0") for m in logs)
     assert payload["agents"]["ppo"]["pooled"]["episodes"] == 1
     assert payload["agents"]["ppo+bc"]["path_ratio"]["value"] == pytest.approx(1.25)
+    # the maps trained on and evaluated on, recorded in the merged results
+    assert payload["train_maps"] == {"env_id": "FuzzyNav-v0", "scenario": "small_train"}
+    assert payload["eval_maps"] == {suites[0]: {"seeds": [], "scenarios": ["small_train"]}}
+    assert json.loads((out / "results.json").read_text())["train_maps"] == payload["train_maps"]
     # a kept trial whose model is gone is run again too
     (out / "ppo" / "results.json").unlink()
     (out / "ppo" / "runs" / "ppo-s0" / "model.zip").unlink()
