@@ -9,7 +9,11 @@ written into the results (``warnings`` in ``config.yml`` and ``results.json``, a
 - a confidence interval over identical runs (a deterministic agent on fixed maps: every
   episode of a scenario the same), which is no spread at all (:func:`identical_caveats`).
 
-Each caveat is ``{"kind", "text"}`` (``kind``: ``budget``, ``max_steps``, ``identical_runs``).
+- training maps that hold seeds of a bundled suite (:func:`agents.seed_ranges.overlap_caveats`;
+  an evaluation suite of the run itself is refused instead).
+
+Each caveat is ``{"kind", "text"}`` (``kind``: ``budget``, ``max_steps``, ``identical_runs``,
+``train_maps``).
 """
 
 from __future__ import annotations

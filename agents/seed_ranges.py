@@ -26,7 +26,7 @@ from fuzzy_gym.envs import TRAIN_SEED_START
 from fuzzy_gym.envs import arguments as env_arguments
 
 __all__ = ["training_maps", "suite_maps", "check_disjoint", "overlap", "describe",
-           "seed_ranges"]
+           "seed_ranges", "bundled_suite_maps", "overlap_caveats"]
 
 #: the names a suite gives its generated maps (:func:`agents.suites.generated_scenarios`)
 _GENERATED = re.compile(r"(?:generated|dynamic)_([0-9]+)\Z")
@@ -130,3 +130,32 @@ def check_disjoint(train: Mapping[str, Any], suites: Mapping[str, Mapping[str, A
                     f"the evaluation suite {name} (seeds {ranges}) in seeds {both[0]}..{both[1]}; "
                     f"train on seeds no evaluation suite holds (by default from "
                     f"{TRAIN_SEED_START:,} up)")
+
+
+def bundled_suite_maps() -> dict[str, dict[str, Any]]:
+    """The generated seeds of every bundled suite (its file's ``generated`` block read, no map
+    drawn), as :func:`suite_maps` gives them."""
+    from agents.suites import SUITE_DIR, available_suites  # the suites ship with the package
+    from fuzzy_gym.files import read_yaml
+
+    out = {}
+    for name in available_suites():
+        gen = (read_yaml(SUITE_DIR / f"{name}.yaml") or {}).get("generated")
+        if isinstance(gen, dict) and "n" in gen:
+            first = int(gen.get("seed", 0))
+            out[name] = {"seeds": [[first, first + int(gen["n"]) - 1]], "scenarios": []}
+    return out
+
+
+def overlap_caveats(train: Mapping[str, Any]) -> list[dict[str, str]]:
+    """A caveat (:mod:`agents.caveats`) per bundled suite whose maps the training range holds:
+    a model trained there is not to be scored on that suite."""
+    out = []
+    for name, maps in bundled_suite_maps().items():
+        both = overlap(train, maps)
+        if both is not None:
+            out.append({"kind": "train_maps",
+                        "text": f"the training maps ({describe(train)}) hold seeds "
+                                f"{both[0]}..{both[1]} of the suite {name}: scored on {name}, "
+                                "the model would be tested on maps it trained on"})
+    return out

@@ -57,7 +57,7 @@ import yaml
 from agents.caveats import budget_caveats, warn
 from agents.curves import CURVE_METRICS, EpisodeMetrics, curve_point
 from agents.literals import LiteralError, parse_literal
-from agents.seed_ranges import check_disjoint, training_maps
+from agents.seed_ranges import check_disjoint, overlap_caveats, training_maps
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.envs import arguments as env_arguments
@@ -248,7 +248,8 @@ def resolve_config(
         "warm_start_steps": int(warm_start_steps) if warm_start != "none" else 0,
         "config_file": str(cfg_path),
         # where a table of this run would mislead (agents.caveats)
-        "warnings": budget_caveats(algo_key, timesteps, hp, label),
+        "warnings": [*budget_caveats(algo_key, timesteps, hp, label),
+                     *overlap_caveats(train_maps)],
     }
 
 

@@ -82,3 +82,12 @@ def test_compare_refuses_training_maps_of_its_suites_in_one_line(tmp_path, capsy
     err = capsys.readouterr().err
     assert err.startswith("error: ") and needle in err and err.count("\n") == 1, err
     assert not any(out.rglob("*.zip")) if out.exists() else True
+
+
+def test_training_on_seeds_of_a_bundled_suite_is_said():
+    cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100, num_maps=10, start_seed=95)
+    texts = [c["text"] for c in cfg["warnings"] if c["kind"] == "train_maps"]
+    assert texts == [f"the training maps (seeds 95..104) hold seeds 95..99 of the suite {name}: "
+                     f"scored on {name}, the model would be tested on maps it trained on"
+                     for name in ("dynamic-100", "generated-100")]
+    assert resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100)["warnings"] == []
