@@ -85,7 +85,8 @@ def _add_map_arguments(p: argparse.ArgumentParser) -> None:
                    help="random maps: draw among N seeded maps (default: a new map at every "
                         "reset)")
     p.add_argument("--start-seed", type=int, default=None, metavar="S",
-                   help="random maps: the first of the --num-maps seeds (default 0)")
+                   help="random maps: the first of the --num-maps seeds (default 1000000, "
+                        "above every evaluation suite's seeds)")
 
 
 def parse_overrides(items: Sequence[str]) -> dict[str, Any]:

@@ -15,7 +15,9 @@ def test_resolve_config_records_the_maps():
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=64, num_maps=5, start_seed=100)
     assert cfg["env_kwargs"]["num_maps"] == 5 and cfg["env_kwargs"]["start_seed"] == 100
     cfg = resolve_config("ppo", "FuzzyNav-Dynamic-v0", timesteps=64, num_maps=3)
-    assert (cfg["env_kwargs"]["num_maps"], cfg["env_kwargs"]["start_seed"]) == (3, 0)
+    # the env's default first seed: the training range's (fuzzy_gym.envs.TRAIN_SEED_START)
+    assert (cfg["env_kwargs"]["num_maps"], cfg["env_kwargs"]["start_seed"]) == (3, 1_000_000)
+    assert cfg["train_maps"]["seeds"] == {"start": 1_000_000, "count": 3}
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=64)
     assert "num_maps" not in cfg["env_kwargs"]
     assert random_maps("FuzzyNav-Random-v0", None, None) == {}
