@@ -4,8 +4,7 @@ import json
 
 import pytest
 import yaml
-from test_study import _fake_trial
-from tiny_setup import SMALL
+from tiny_setup import SMALL, fake_trial
 
 from agents.caveats import (
     TableWarning,
@@ -84,7 +83,7 @@ def test_compare_writes_its_warnings_into_results(tmp_path, monkeypatch, recwarn
     cap of 20 steps cuts the planner's and the oracle's, and their two episodes are identical."""
     import agents.compare
 
-    monkeypatch.setattr(agents.compare, "_run_trial", _fake_trial([]))
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial([]))
     scen = tmp_path / "small.yaml"
     scen.write_text(yaml.safe_dump(SMALL))
     suite = tmp_path / "one.yaml"

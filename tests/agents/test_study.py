@@ -8,7 +8,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from tiny_setup import SMALL, TINY  # noqa: E402
+from tiny_setup import SMALL, TINY, fake_trial  # noqa: E402
 
 from agents.cli import main  # noqa: E402
 from agents.report import METRICS, CompareError, aggregate  # noqa: E402
@@ -127,34 +127,11 @@ def test_study_refuses_to_resume_a_part_run_with_other_settings(tmp_path, suites
         study(tmp_path / "s", seeds=5, suite=suites[0], also=(), parts=["ppo"])
 
 
-def _fake_trial(calls, stop_at=None):
-    """A stand-in for a trial (no training): its episodes on every suite, its model file; the
-    run stopped at trial ``stop_at``."""
-    from pathlib import Path
-
-    def run(trial):
-        calls.append(f"{trial['label']}-s{trial['seed']}")
-        if trial["label"] == stop_at:
-            raise KeyboardInterrupt
-        Path(trial["out"]).mkdir(parents=True, exist_ok=True)
-        (Path(trial["out"]) / "model.zip").write_bytes(b"")
-        eps = [{"scenario": s["name"], "agent": trial["label"], "seed": 0, "success": True,
-                "collision": False, "timeout": False, "steps": 40, "path_ratio": 1.25, "spl": 0.8,
-                "train_seed": trial["seed"], "suite": suite}
-               for suite, scens in trial["suites"].items() for s in scens]
-        return {"label": trial["label"], "algo": trial["algo"], "mode": trial["mode"],
-                "on_top": trial["mode"], "seed": trial["seed"], "timesteps": trial["timesteps"],
-                "train": {"model": str(Path(trial["out"]) / "model.zip")}, "eval_seconds": 0.0,
-                "episodes": eps, "curve": None}
-
-    return run
-
-
 def test_a_resumed_study_runs_only_the_trials_it_lacks(tmp_path, suites, monkeypatch):
     import agents.compare
 
     calls = []
-    monkeypatch.setattr(agents.compare, "_run_trial", _fake_trial(calls, stop_at="ppo+bc"))
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls, stop_at="ppo+bc"))
     out = tmp_path / "s"
     kw = dict(timesteps=128, seeds=1, suite=suites[0], also=(), parts=["ppo"], workers=1, reps=20)
     with pytest.raises(KeyboardInterrupt):
@@ -171,7 +148,7 @@ def test_a_resumed_study_runs_only_the_trials_it_lacks(tmp_path, suites, monkeyp
     raw.write_text(json.dumps(record))
     calls.clear()
     logs = []
-    monkeypatch.setattr(agents.compare, "_run_trial", _fake_trial(calls))
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls))
     payload = study(out, **kw, log=logs.append)
     assert calls == ["ppo+residual-s0", "ppo+bc-s0"]
     assert any(m.startswith("kept ppo seed 0") for m in logs)
