@@ -17,8 +17,10 @@ from typing import Any
 
 import numpy as np
 
+from agents.caveats import identical_caveats, identical_runs, merged
 from agents.curves import plot_curves, pool_curves
 from agents.evaluate import jsonable
+from agents.seed_ranges import describe
 from agents.stats import STATISTIC, interval_estimates
 from fuzzy_gym.files import is_inside, printable, shown
 
@@ -96,7 +98,7 @@ def aggregate(results: Sequence[Mapping[str, Any]], base_eps: Sequence[Mapping[s
         steps = [e["steps"] for e in eps if e["success"]]
         a: dict[str, Any] = {
             "runs": len(runs), "runs_are": "episodes" if key == "episode" else "seeds",
-            "timesteps": timesteps,
+            "timesteps": timesteps, "identical_runs": identical_runs(eps, key),
             "pooled": {
                 "episodes": len(eps), "successes": sum(bool(e["success"]) for e in eps),
                 "collisions": sum(bool(e["collision"]) for e in eps),
@@ -145,9 +147,13 @@ def write_results(out: Path, payload: dict[str, Any], log) -> dict[str, Any]:
     """``results.md``, ``learning_curves.png``, then ``results.json`` (last, and whole: a run
     stopped while writing leaves no ``results.json`` that says it is done)."""
     (out / "results.md").write_text(format_markdown(payload))
-    ref = payload["agents"].get("fuzzy", {}).get("success", {}).get("value")
+    fuzzy = payload["agents"].get("fuzzy", {})
+    ref = fuzzy.get("success", {}).get("value")
+    more = {m: {"fuzzy": fuzzy[m]["value"]} for m in ("path_ratio", "time_to_goal")
+            if (fuzzy.get(m) or {}).get("value") is not None}
     png = plot_curves(payload["curves"], out / "learning_curves.png",
-                      reference={"fuzzy": ref} if ref is not None else None)
+                      reference={"fuzzy": ref} if ref is not None else None,
+                      metric_reference=more)
     tmp = out / "results.json.tmp"
     tmp.write_text(json.dumps(jsonable(payload), indent=2) + "\n")
     os.replace(tmp, out / "results.json")
@@ -236,6 +242,9 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         if pl.get("scale", 0.5) != first.get("scale", 0.5):  # 0.5: before the scale was recorded
             raise CompareError(f"sources: {p} trained its residuals at scale "
                                f"{pl.get('scale', 0.5)}, {srcs[0]} at {first.get('scale', 0.5)}")
+        if pl.get("train_maps") != first.get("train_maps"):
+            raise CompareError(f"sources: {p} trained on other maps than {srcs[0]} "
+                               f"({pl.get('train_maps')} vs {first.get('train_maps')})")
         if base and not baselines:
             base_eps, baselines = base, list(dict.fromkeys(e["agent"] for e in base))
         for r in trials:
@@ -256,6 +265,7 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
     payload = {
         **{k: first[k] for k in ("suite", "train_env", "train_scenario", "episodes", "backend",
                                  "max_steps")},
+        **{k: first[k] for k in ("train_maps", "eval_maps") if k in first},
         "scenarios": suites[first["suite"]],
         "timesteps": sorted({int(r["timesteps"]) for r in results}) or first["timesteps"],
         "seeds": max((pl["seeds"] for pl in payloads), default=0),
@@ -267,6 +277,8 @@ def merge(sources: Sequence[str | os.PathLike], out: str | os.PathLike, reps: in
         "also": {k: v for k, v in tables.items() if k != first["suite"]},
         "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+        "warnings": merged(*([c for c in pl.get("warnings", []) if c["kind"] != "identical_runs"]
+                             for pl in payloads), identical_caveats(tables)),
         "merged_from": [str(p) for p in srcs],
         "models": models,
         "versions": first.get("versions", {}),
@@ -288,6 +300,7 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         f"- training env: `{p['train_env']}`"
         + (f" with scenario `{p['train_scenario']}`" if p.get("train_scenario")
            else " (a new random map every reset)"),
+        *_maps_lines(p),
         f"- {p['episodes']} episode(s) per scenario; {'/'.join(map(str, budgets))} env steps "
         f"per run (the runs column says which), {_seeds_text(p)} per learned agent; "
         f"max_steps {p['max_steps'] or 'from the scenarios'}; wall {p['wall_s']:.0f} s "
@@ -298,6 +311,8 @@ def format_markdown(p: Mapping[str, Any]) -> str:
         "agents' runs are seeds, scripted agents' runs are episodes; path ratio and time to goal "
         "over successful runs only",
     ]
+    if p.get("warnings"):
+        lines += ["", "## Warnings", "", *(f"- {c['text']}" for c in p["warnings"])]
     for name, t in tables.items():
         lines += ["", *_suite_table(name, t["scenarios"], t["agents"], trained=name == p["suite"])]
     lines += ["", f"All episodes pooled (every seed and scenario of `{p['suite']}`):", "",
@@ -321,6 +336,23 @@ def format_markdown(p: Mapping[str, Any]) -> str:
     v = p.get("versions", {})
     lines.append("Versions: " + ", ".join(f"{k} {v[k]}" for k in v if k != "platform") + ".")
     return "\n".join(lines) + "\n"
+
+
+def _maps_lines(p: Mapping[str, Any]) -> list[str]:
+    """The line of the training maps and the suites' maps, by seed (none for a run recorded
+    before they were)."""
+    train, suites = p.get("train_maps"), p.get("eval_maps")
+    if not train or suites is None:
+        return []
+    parts = []
+    for name, maps in suites.items():
+        ranges = ", ".join(f"{a}..{b}" for a, b in maps["seeds"])
+        held = [f"seeds {ranges}"] if ranges else []
+        if maps["scenarios"]:
+            held.append(f"{len(maps['scenarios'])} listed scenario(s)")
+        parts.append(f"`{name}` ({'; '.join(held)})")
+    return [f"- maps: training on {describe(train)}; evaluation on {', '.join(parts)}; no seed "
+            "in both"]
 
 
 def _seeds_text(p: Mapping[str, Any]) -> str:

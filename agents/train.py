@@ -9,6 +9,8 @@ writes into ``runs/ppo``::
                          hyperparameters (as read), arguments, package versions
     best/                best_model.zip (best mean eval reward), its vecnormalize.pkl, config.yml
     evaluations.npz      EvalCallback's timesteps, rewards, lengths and successes
+    curves.json          at every evaluation: success, collision, SPL, path ratio and time to
+                         goal, and the episodes they come from (agents.curves)
     tb/                  TensorBoard logs (rollout/*, train/*, eval/mean_reward, eval/success_rate)
 
 ``fuzzy-gym evaluate --agent sb3:runs/ppo/model.zip`` (and ``make_agent``)
@@ -52,7 +54,10 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from agents.caveats import budget_caveats, warn
+from agents.curves import CURVE_METRICS, EpisodeMetrics, curve_point
 from agents.literals import LiteralError, parse_literal
+from agents.seed_ranges import check_disjoint, overlap_caveats, training_maps
 from agents.warm_start import WARM_STARTS, behaviour_clone, collect_demonstrations
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.envs import arguments as env_arguments
@@ -81,6 +86,8 @@ ON_TOP = ("none", "residual", "observe")
 # rl-zoo3-style hyperparameters, shipped with the package (configs/agents in the repo links here)
 CONFIG_DIR = Path(str(importlib.resources.files("agents") / "configs" / "agents"))
 _CONFIG_NAME = "config.yml"
+#: the learning curves' raw JSON (:func:`agents.curves.curve_point` per evaluation)
+CURVES_NAME = "curves.json"
 # keys of an rl-zoo3 section that are not keyword arguments of the algorithm
 _SPECIAL = {"n_timesteps", "n_envs", "normalize", "env_kwargs", "noise_type", "noise_std"}
 _UNSUPPORTED = {"env_wrapper", "vec_env_wrapper", "callback", "frame_stack", "monitor_kwargs"}
@@ -167,11 +174,16 @@ def resolve_config(
     warm_start_steps: int = 50_000,
     num_maps: int | None = None,
     start_seed: int | None = None,
+    eval_maps: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Check the inputs and return the JSON/YAML-native config :func:`train` runs and records.
 
     ``num_maps``/``start_seed``: the random-map ids' maps drawn among the seeds ``start_seed ..
-    start_seed + num_maps - 1`` (:func:`random_maps`; recorded in ``env_kwargs``).
+    start_seed + num_maps - 1`` (:func:`random_maps`; recorded in ``env_kwargs``). The maps
+    trained on are recorded as ``train_maps`` (:func:`agents.seed_ranges.training_maps`);
+    ``eval_maps`` (suite name -> :func:`agents.seed_ranges.suite_maps`), the suites the model
+    will be evaluated on, are recorded too, and a training range that holds one of their seeds
+    is refused.
 
     ``warm_start="bc"`` behaviour-clones the fuzzy planner into the policy before RL
     (:mod:`agents.warm_start`, ``warm_start_steps`` demonstration steps); pure policies only.
@@ -199,11 +211,18 @@ def resolve_config(
     _check_warm_start(warm_start, warm_start_steps, mode)
     kw = _env_kwargs(bare, section.pop("env_kwargs", None), env_kwargs, scenario, max_steps)
     kw.update(random_maps(bare, num_maps, start_seed, TrainError))
+    try:
+        train_maps = training_maps(bare, kw)
+    except (TypeError, ValueError) as exc:
+        raise TrainError(str(exc)) from None
+    check_disjoint(train_maps, dict(eval_maps or {}), TrainError)
     hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
     hp.setdefault("policy", "MlpPolicy")
     if isinstance(hp.get("policy_kwargs"), str):  # refused here, before any work
         _eval_string(hp["policy_kwargs"], "policy_kwargs")
     noise = {k: section[k] for k in ("noise_type", "noise_std") if k in section}
+    label = algo_key if mode == "none" and warm_start == "none" else (
+        f"{algo_key}+{mode if mode != 'none' else warm_start}")
     return {
         "algo": algo_key,
         "env_id": bare,
@@ -218,6 +237,9 @@ def resolve_config(
         "n_envs": n_envs,
         "normalize": _normalize(section.pop("normalize", False), algo_key),
         "env_kwargs": kw,
+        "train_maps": train_maps,
+        # the suites the model is evaluated on (none but the learning curve's: train_maps)
+        "eval_maps": {k: dict(v) for k, v in (eval_maps or {}).items()},
         "hyperparams": hp,
         "action_noise": noise or None,
         "eval_freq": int(eval_freq),
@@ -225,6 +247,9 @@ def resolve_config(
         "warm_start": warm_start,
         "warm_start_steps": int(warm_start_steps) if warm_start != "none" else 0,
         "config_file": str(cfg_path),
+        # where a table of this run would mislead (agents.caveats)
+        "warnings": [*budget_caveats(algo_key, timesteps, hp, label),
+                     *overlap_caveats(train_maps)],
     }
 
 
@@ -329,26 +354,30 @@ def _normalize(normalize: Any, algo: str) -> dict[str, Any] | None:
 
 
 def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", scale: float = 1.0,
-             safety: bool = True, safety_version: int = SAFETY_VERSION):
+             safety: bool = True, safety_version: int = SAFETY_VERSION, metrics: bool = False):
     """One env: ``gym.make("fuzzy_gym:ID")``, the planner wrapper for ``on_top`` (with its
-    ``safety`` rules of ``safety_version`` for residuals), ``Monitor``."""
+    ``safety`` rules of ``safety_version`` for residuals), ``Monitor``; with ``metrics``, each
+    episode measured (:class:`agents.curves.EpisodeMetrics`) for the learning curves."""
     from stable_baselines3.common.monitor import Monitor  # SB3 and torch: loaded when needed
 
     env = gym.make(f"fuzzy_gym:{_bare_id(env_id)}", **dict(env_kwargs))
     if on_top != "none":
         env = FuzzyActionWrapper(env, mode=on_top, scale=scale, safety=safety,
                                  safety_version=safety_version)
+    if metrics:
+        env = EpisodeMetrics(env)
     return Monitor(env, info_keywords=("is_success",))
 
 
-def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto"):
+def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto",
+                  metrics: bool = False):
     """``n_envs`` envs of a resolved run config (``make_env`` each), in a ``SubprocVecEnv`` or a
     ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), seeded from ``seed``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # SB3: deferred
 
     fns = [
         partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"],
-                cfg.get("on_top_safety", True), cfg.get("on_top_safety_version") or 1)
+                cfg.get("on_top_safety", True), cfg.get("on_top_safety_version") or 1, metrics)
         for _ in range(n_envs)
     ]
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
@@ -420,9 +449,11 @@ def train(
     ``progress_bar=None`` shows SB3's bar when tqdm and rich are installed and
     stderr is a terminal. Returns ``{"model", "best_model", "config",
     "evaluations", "seconds", "env_steps", "steps_per_s", "warm_start"}`` (paths as strings;
-    ``warm_start``: the BC figures, None without a warm start).
+    ``warm_start``: the BC figures, None without a warm start; ``warnings``: the
+    :mod:`agents.caveats` of the run, also issued as :class:`agents.caveats.TableWarning`).
     """
     cfg = resolve_config(algo, env_id, **config_kw)
+    warn(cfg["warnings"])
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise TrainError(f"out: {out} exists and is not a directory")
@@ -444,7 +475,7 @@ def train(
             record["warm_start_result"] = _clone_planner(model, cfg)
         callbacks = []
         if cfg["eval_freq"] > 0:
-            eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy")
+            eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy", metrics=True)
             if cfg["normalize"]:
                 eval_env = VecNormalize(eval_env, training=False,
                                         norm_obs=cfg["normalize"].get("norm_obs", True),
@@ -462,11 +493,14 @@ def train(
             eval_env.close()
     best = best_dir / "best_model.zip"
     evals = out / "evaluations.npz"
+    curves = out / CURVES_NAME
     return {
         "model": str(out / "model.zip"),
         "best_model": str(best) if best.is_file() else None,
         "config": str(out / _CONFIG_NAME),
         "evaluations": str(evals) if evals.is_file() else None,
+        "curves": str(curves) if curves.is_file() else None,
+        "warnings": cfg["warnings"],
         **record["result"],
         "warm_start": record.get("warm_start_result"),
     }
@@ -538,7 +572,27 @@ def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: P
 
     class _EvalFromStart(EvalCallback):
         """EvalCallback with a first evaluation before any learning (step 0: the untrained
-        policy, or the warm start's clone, on the learning curve)."""
+        policy, or the warm start's clone, on the learning curve), and each evaluation's
+        episodes measured (``info["episode_metrics"]``) into ``curves.json``."""
+
+        def _init_callback(self) -> None:
+            super()._init_callback()
+            self._measured: list[dict[str, Any]] = []
+            self._points: list[dict[str, Any]] = []
+
+        def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]):
+            super()._log_success_callback(locals_, globals_)
+            if locals_["done"] and "episode_metrics" in locals_["info"]:
+                self._measured.append(locals_["info"]["episode_metrics"])
+
+        def _on_step(self) -> bool:
+            evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+            self._measured = []
+            go_on = super()._on_step()
+            if evaluating:
+                self._points.append(curve_point(self.num_timesteps, self._measured))
+                _write_curves(out / CURVES_NAME, self._points)
+            return go_on
 
         def _on_training_start(self) -> None:
             if self.eval_freq > 0 and self.num_timesteps == 0:
@@ -555,6 +609,19 @@ def _eval_callback(cfg: Mapping[str, Any], eval_env: Any, out: Path, best_dir: P
         deterministic=True,
         verbose=verbose,
     )
+
+
+def _write_curves(path: Path, points: list[dict[str, Any]]) -> None:
+    """``curves.json``: per :data:`agents.curves.CURVE_METRICS` the values at every evaluation
+    point so far (``timesteps``), and each point's episodes; written whole."""
+    from agents.evaluate import jsonable  # the episode JSON's encoding
+
+    data = {"timesteps": [p["timesteps"] for p in points],
+            **{m: [p[m] for p in points] for m in CURVE_METRICS},
+            "episodes": [p["episodes"] for p in points]}
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(jsonable(data), indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _clone_planner(model: Any, cfg: Mapping[str, Any]) -> dict[str, Any]:

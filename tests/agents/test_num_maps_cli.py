@@ -18,6 +18,7 @@ def test_resolve_config_records_the_maps():
     cfg = resolve_config("ppo", "FuzzyNav-Dynamic-v0", timesteps=64, num_maps=3)
     # the default first seed: the training maps'
     assert (cfg["env_kwargs"]["num_maps"], cfg["env_kwargs"]["start_seed"]) == (3, TRAIN_SEED_START)
+    assert cfg["train_maps"]["seeds"] == {"start": TRAIN_SEED_START, "count": 3}
     cfg = resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=64)
     assert "num_maps" not in cfg["env_kwargs"]
     assert random_maps("FuzzyNav-Random-v0", None, None) == {}

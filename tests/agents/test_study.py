@@ -8,7 +8,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from tiny_setup import SMALL, TINY  # noqa: E402
+from tiny_setup import SMALL, TINY, fake_trial  # noqa: E402
 
 from agents.cli import main  # noqa: E402
 from agents.report import METRICS, CompareError, aggregate  # noqa: E402
@@ -45,6 +45,9 @@ def test_study_end_to_end_tiny(tmp_path, suites):
             and payload["agents"]["sac"]["timesteps"] == 64)
     assert payload["timesteps"] == [64, 128]
     assert payload["train"]["ppo+bc-s0"]["warm_start"]["demo_steps"] == 200
+    # SAC's 64 steps do not pass its learning_starts of 64: said in the merged results
+    assert [c["text"].split(":")[0] for c in payload["warnings"]] == ["sac", "sac+residual"]
+    assert "no gradient step was made" in (out / "results.md").read_text()
     # the tables are recomputable from the raw per-seed JSON
     raw = [json.loads(f.read_text()) for f in sorted((out / "raw").glob("*-s*.json"))]
     base = json.loads((out / "raw" / "baselines.json").read_text())
@@ -122,3 +125,42 @@ def test_study_refuses_to_resume_a_part_run_with_other_settings(tmp_path, suites
     (part / "results.json").write_text('{"suite": "trunc')
     with pytest.raises(CompareError, match=r"^out: .*unreadable"):
         study(tmp_path / "s", seeds=5, suite=suites[0], also=(), parts=["ppo"])
+
+
+def test_a_resumed_study_runs_only_the_trials_it_lacks(tmp_path, suites, monkeypatch):
+    import agents.compare
+
+    calls = []
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls, stop_at="ppo+bc"))
+    out = tmp_path / "s"
+    kw = dict(timesteps=128, seeds=1, suite=suites[0], also=(), parts=["ppo"], workers=1, reps=20)
+    with pytest.raises(KeyboardInterrupt):
+        study(out, **kw, log=lambda *_: None)
+    assert calls == ["ppo-s0", "ppo+residual-s0", "ppo+bc-s0"]
+    assert not (out / "ppo" / "results.json").exists()
+    assert sorted(p.name for p in (out / "ppo" / "raw").glob("*.json")) == [
+        "ppo+residual-s0.json", "ppo-s0.json"]
+    # of the two finished trials, one is kept; the other (its record now says it ran with other
+    # settings) is run again, with the one that never finished
+    raw = out / "ppo" / "raw" / "ppo+residual-s0.json"
+    record = json.loads(raw.read_text())
+    record["fingerprint"] = "0" * 64
+    raw.write_text(json.dumps(record))
+    calls.clear()
+    logs = []
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls))
+    payload = study(out, **kw, log=logs.append)
+    assert calls == ["ppo+residual-s0", "ppo+bc-s0"]
+    assert any(m.startswith("kept ppo seed 0") for m in logs)
+    assert payload["agents"]["ppo"]["pooled"]["episodes"] == 1
+    assert payload["agents"]["ppo+bc"]["path_ratio"]["value"] == pytest.approx(1.25)
+    # the maps trained on and evaluated on, recorded in the merged results
+    assert payload["train_maps"] == {"env_id": "FuzzyNav-v0", "scenario": "small_train"}
+    assert payload["eval_maps"] == {suites[0]: {"seeds": [], "scenarios": ["small_train"]}}
+    assert json.loads((out / "results.json").read_text())["train_maps"] == payload["train_maps"]
+    # a kept trial whose model is gone is run again too
+    (out / "ppo" / "results.json").unlink()
+    (out / "ppo" / "runs" / "ppo-s0" / "model.zip").unlink()
+    calls.clear()
+    study(out, **kw, log=logs.append)
+    assert calls == ["ppo-s0"]
