@@ -16,7 +16,7 @@ from numba import njit
 from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.surfaces import grid_pairs, point_segments
 
-__all__ = ["BranchIndex"]
+__all__ = ["BranchIndex", "merged_lines"]
 
 
 def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -126,7 +126,7 @@ def _sorted_entries(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
     return keys, out
 
 
-def _merged_lines(crisp: CrispGraph) -> np.ndarray:
+def merged_lines(crisp: CrispGraph) -> np.ndarray:
     """``(B,)``: each branch's pieces merged into lines, as ``shapely.line_merge`` of its
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
     joined here (:func:`_chains`), the others merged by shapely."""
@@ -166,7 +166,7 @@ class BranchIndex:
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
                       max(1, int(np.ceil((ymax - ymin) / cell))))
         self.n_surfaces = int(n_surfaces)
-        lines = shapely.simplify(_merged_lines(crisp), tolerance, preserve_topology=False)
+        lines = shapely.simplify(merged_lines(crisp), tolerance, preserve_topology=False)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
         coords, coord_part = shapely.get_coordinates(parts, return_index=True)
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part

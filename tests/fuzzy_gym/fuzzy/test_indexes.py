@@ -163,11 +163,11 @@ def test_branch_lines_are_shapelys_line_merge(world):
     a loop, a piece of no length, two apart: shapely's own merge)."""
     from types import SimpleNamespace
 
-    from fuzzy_gym.fuzzy.branch_index import _merged_lines
+    from fuzzy_gym.fuzzy.branch_index import merged_lines
 
     s, _ = world
     crisp = FuzzyPlanner.from_scenario(s).crisp
-    got, want = _merged_lines(crisp), shapely.line_merge(crisp.branch_geoms)
+    got, want = merged_lines(crisp), shapely.line_merge(crisp.branch_geoms)
     assert len(got) == len(want) > 50
     for g, w in zip(got, want, strict=True):
         assert g.geom_type == w.geom_type == "LineString"
@@ -183,7 +183,7 @@ def test_branch_lines_are_shapelys_line_merge(world):
     pieces[[0, 1]] = pieces[[1, 0]]
     fake = SimpleNamespace(pieces=pieces, piece_branch=branch,
                            branch_geoms=_branch_geoms(pieces, branch, 5))
-    got, want = _merged_lines(fake), shapely.line_merge(fake.branch_geoms)
+    got, want = merged_lines(fake), shapely.line_merge(fake.branch_geoms)
     for g, w in zip(got, want, strict=True):
         assert shapely.equals_exact(g, w, tolerance=0.0), (g, w)
     assert got[0].geom_type == "LineString" and got[1].geom_type == "MultiLineString"
