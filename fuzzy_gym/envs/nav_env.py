@@ -271,7 +271,7 @@ class FuzzyNavEnv(gym.Env):
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
                                         RANDOM_START_GOAL)
-        self._placements: tuple | None = None  # (obstacles, events, Placements) of the last map
+        self._placements: tuple | None = None  # (scenario, Placements) of the last map
         self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / self._dt)))}
 
         self._base_scenario = load_scenario(arguments.scenario_source(scenario))
@@ -394,9 +394,9 @@ class FuzzyNavEnv(gym.Env):
             return self._map_cache.get(("placements", self._map_key),
                                        lambda: Placements(scenario))
         held = self._placements
-        if held is None or held[0] is not scenario.obstacles or held[1] is not scenario.events:
-            held = self._placements = (scenario.obstacles, scenario.events, Placements(scenario))
-        return held[2]
+        if held is None or not _same_map(held[0], scenario):
+            held = self._placements = (scenario, Placements(scenario))
+        return held[1]
 
     def render(self):
         if self.render_mode is None:
@@ -698,7 +698,7 @@ class FuzzyNavEnv(gym.Env):
             key = ("geometry", self._map_key, self.n_beams, self.lidar_range)
             return self._map_cache.get(key, lambda: self._new_geometry(scenario))
         cache = self._cache
-        if cache is None or cache[0].obstacles is not scenario.obstacles:
+        if cache is None or not _same_map(cache[0], scenario):
             # the convex decomposition and the lidar geometry of a scenario do not change:
             # computed once per scenario, not at every reset
             cache = self._cache = self._new_geometry(scenario)
@@ -721,8 +721,7 @@ class FuzzyNavEnv(gym.Env):
         if self._map_key is not None:
             return self._map_cache.get(("events", self._map_key), lambda: EventTable(scenario))
         cached = self._event_cache
-        if (cached is None or cached.scenario.obstacles is not scenario.obstacles
-                or cached.scenario.events is not scenario.events):
+        if cached is None or not _same_map(cached.scenario, scenario):
             self._event_cache = EventTable(scenario)
         return self._event_cache
 
@@ -730,6 +729,14 @@ class FuzzyNavEnv(gym.Env):
         state = self.__dict__.copy()
         state["_renderer"] = None  # pygame surfaces do not pickle; a new one opens on render()
         return state
+
+
+def _same_map(a: Scenario, b: Scenario) -> bool:
+    """Whether two scenarios have the same map for the env's per-map caches: the same
+    obstacles and events (the same objects: a drawn start or goal keeps them), arena and robot
+    radius. Start and goal may differ."""
+    return (a.obstacles is b.obstacles and a.events is b.events
+            and tuple(a.arena) == tuple(b.arena) and a.robot_radius == b.robot_radius)
 
 
 def make_env(**kwargs: Any) -> gym.Env:

@@ -152,7 +152,7 @@ def add_rule(acc: np.ndarray, family: int, weight: float, speed: float, ux: floa
     acc[ACC_FAMILY + family] += weight
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def center_of_gravity_at(acc: np.ndarray) -> tuple[float, float]:
     """Eq. 17 at one point from the sums of :func:`add_rule`: ``sum w v n / sum w`` (zero where
     no rule fired)."""

@@ -84,7 +84,7 @@ CONTACT_BAND = 0.25  # of sigma: the band along the nearest surfaces where the i
 CONTACT_SURFACES = 2  # the nearest surfaces the contact band acts on
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def new_scratch(t: FieldTables) -> Scratch:
     """Working arrays for one point at a time, sized for the map's longest lists
     (:class:`~fuzzy_gym.fuzzy.tables.Scratch`, each field by name)."""

@@ -90,7 +90,7 @@ def t_norm_at(a: float, b: float, product: bool) -> float:
     return a * b if product else min(a, b)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def edge_membership_at(s_i: float, s_j: float, gr_i: float, gr_j: float, eq_width: float,
                        eq_tail_width: float, eq_tail: float, product: bool) -> float:
     """Fuzzy edge between surfaces i and j, eq. 12, at one point: ``Eq_ij ∩ Gr_i ∩ Gr_j``.

@@ -98,7 +98,7 @@ def segment_distance2(surf, k: int, px: float, py: float, ux: float, uy: float) 
     return d2
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: float) -> int:
     """Whether the sight line ``p-u`` keeps the robot radius, less ``slack``, from every obstacle:
     -1 if it does, else the first obstacle part found in its way.
@@ -308,7 +308,7 @@ def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
     return False
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
     """The guide direction ``g`` at the point (module doc): toward the goal when it is within
@@ -363,7 +363,7 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     return 0.0, 0.0, False
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def progress_floor(vx: float, vy: float, gx: float, gy: float,
                    floor: float) -> tuple[float, float, float]:
     """Eq. 17's velocity given a component of at least ``floor`` m/s along the guide ``g``; and the

@@ -65,7 +65,7 @@ def point_tables(tables: FieldTables, grid: CandidateGrid) -> PointTables:
                              np.ascontiguousarray(grid.counts, dtype=np.int64))
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def point_velocity(pt: PointTables, x: float, y: float) -> tuple[float, float]:
     """Eq. 17 at ``(x, y)`` (m/s, :func:`fuzzy_gym.fuzzy.field.point_field`); the sums of
     eq. 17 and the guide's slots are left in ``pt.scratch.acc``."""

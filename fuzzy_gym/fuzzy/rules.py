@@ -115,7 +115,7 @@ def drift_direction_at(alx: float, aly: float, arx: float, ary: float,
     return unit_at(gy, -gx)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
     """Rule I, eq. 13, for every surface near the point: weight ``Ob_k`` (eqs. 1-2, 4), speed
     ``v_rep``, direction ``n_k = alpha_k``.
@@ -136,7 +136,7 @@ def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
             add_rule(sc.acc, AVOID, ob, prm.v_rep, ux, uy)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: float, prm) -> None:
     """Rule II, eq. 14: weight ``Goal`` (eq. 8), speed ``v_att``, direction ``n_g`` to the goal.
 
@@ -150,7 +150,7 @@ def attract_to_goal(sc, d_goal: float, in_goal_region: float, ngx: float, ngy: f
     add_rule(sc.acc, GOAL, w, prm.v_att, ngx, ngy)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def shift_to_goal(sc, n_top: int, goal_surface: float, ngx: float, ngy: float, prm) -> None:
     """Rule IV, eq. 16, for the ``SHIFT_SURFACES`` strongest surfaces ``k``: weight ``Edge_gk``
     (eq. 12 between the goal surface of eq. 9 and surface ``k``, the strongest other surface as

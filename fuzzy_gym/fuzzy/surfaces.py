@@ -93,7 +93,7 @@ def surface_distance(surf: SurfaceArrays, k: int, x: float, y: float) -> tuple[f
     return r, bx * scale, by * scale
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def surface_distance_at(surf: SurfaceArrays, k: int, x: float,
                         y: float) -> tuple[float, float, float]:
     """:func:`surface_distance` as a compiled call of its own, for the callers outside the
