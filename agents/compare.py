@@ -148,8 +148,16 @@ def _run_local(trials: list[dict[str, Any]], workers: int, done) -> list[dict[st
 
 def fingerprint(trial: Mapping[str, Any]) -> str:
     """A digest of everything a trial is run with (its settings, suites, budget, seed, output
-    folder): a finished trial's ``raw/`` record counts for a resumed run only with the same."""
-    text = json.dumps(jsonable(dict(trial)), sort_keys=True, default=str)
+    folder, and the contents of its algorithm's config file, not only its path): a finished
+    trial's ``raw/`` record counts for a resumed run only with the same."""
+    record = dict(trial)
+    config = record.get("config")
+    if config is not None:
+        try:
+            record["config_sha256"] = hashlib.sha256(Path(config).read_bytes()).hexdigest()
+        except OSError:
+            record["config_sha256"] = None
+    text = json.dumps(jsonable(record), sort_keys=True, default=str)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

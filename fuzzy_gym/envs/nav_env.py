@@ -104,7 +104,8 @@ class FuzzyNavEnv(gym.Env):
     reached; ``collision`` :attr:`collision_penalty` on every step with contact that does not
     reach the goal: ``COLLISION_PENALTY`` (-10) beyond the worst a timeout costs,
     ``- |TIME_PENALTY| * max_steps - PROGRESS_COEF * arena diagonal`` (-68.28 for 3000 steps
-    in a 20 m arena), so that success > timeout > collision for every episode length;
+    in a 20 m arena), so that success > timeout > collision for every episode length where a
+    contact ends the episode (``collision="terminate"``);
     ``time`` ``TIME_PENALTY`` (-0.01) every step. ``reward_type="sparse"``: ``sparse``, 0 on
     success and -1 otherwise, and ``collision``, ``-max_steps`` on a contact that ends the
     episode without success (``collision="terminate"``; 0 with ``"penalize"``), so a crash

@@ -122,16 +122,23 @@ class Placements:
             k = max(range(len(self._inner)), key=lambda i: self._inner[i].area)
             a = self._sample(rng, k, 1)
             if len(a) == 0:
-                return start, goal  # no room with twice the clearance: the scenario's own
+                raise ValueError("random_start_goal: 'both': the map has no free point with "
+                                 "twice the robot's clearance to draw a start at")
             anchor = a[0]
         else:
+            kept = "goal" if which == "start" else "start"
             anchor = np.array(goal if which == "start" else start[:2], dtype=float)
             k = self._component(anchor)
             if k is None:
-                return start, goal
+                raise ValueError(
+                    f"random_start_goal: {which!r}: the {kept} ({anchor[0]:.6g}, "
+                    f"{anchor[1]:.6g}) lies outside the free space the map leaves with "
+                    f"every event's wall added: no {which} to draw beside it")
         b = self._far_from(rng, k, anchor)
         if b is None:
-            return start, goal
+            raise ValueError(f"random_start_goal: {which!r}: the free space around "
+                             f"({anchor[0]:.6g}, {anchor[1]:.6g}) has no point with twice the "
+                             f"robot's clearance to draw at")
         heading = float(rng.uniform(-math.pi, math.pi))
         if which == "both":
             return (float(anchor[0]), float(anchor[1]), heading), (float(b[0]), float(b[1]))

@@ -42,9 +42,16 @@ def _bounds(u) -> dict[str, float]:
 def test_dense_ranks_success_over_timeout_over_collision(env_id):
     env = gym.make(env_id)
     env.reset(seed=0)
-    b = _bounds(env.unwrapped)
-    assert b["worst_success"] > b["best_timeout"]
-    assert b["worst_timeout"] > b["best_collision"]
+    u = env.unwrapped
+    x0, y0, x1, y1 = u.scenario.arena
+    # the collision term from the limit and the arena's diagonal, not read from the env
+    crash = -10.0 - 0.01 * u.max_steps - math.hypot(x1 - x0, y1 - y0)
+    assert u.collision_penalty == pytest.approx(crash)
+    tol, T = u.scenario.goal_tolerance, u.max_steps
+    worst_success = -tol + 10.0 - 0.01 * T
+    best_timeout, worst_timeout = -tol - 0.01 * T, -math.hypot(x1 - x0, y1 - y0) - 0.01 * T
+    best_collision = -tol + crash - 0.01
+    assert worst_success > best_timeout > worst_timeout > best_collision
 
 
 def test_the_numbers_for_the_longest_limit():
@@ -59,7 +66,7 @@ def test_the_numbers_for_the_longest_limit():
     assert b["best_timeout"] == pytest.approx(-0.3 - 40)  # -40.3
     assert b["worst_timeout"] == pytest.approx(-28.284 - 40, abs=1e-3)  # -68.28
     assert b["best_collision"] == pytest.approx(-0.3 - 78.284 - 0.01, abs=1e-3)  # -78.59
-    # the old constant: a crash (-10 once) paid better than the timeout (3000 x -0.01 = -30)
+    # a constant -10 for a crash would pay better than the timeout (3000 x -0.01 = -30)
     assert u.COLLISION_PENALTY > u.TIME_PENALTY * 3000
 
 

@@ -142,3 +142,12 @@ def test_the_planner_follower_sees_a_new_goal():
         np.testing.assert_array_equal(planner.goal, env.unwrapped.goal)
         goals.add(tuple(planner.goal))
     assert len(goals) == 3
+
+
+def test_a_draw_without_room_is_refused_not_replaced_by_the_scenarios_own():
+    # a 1.2 m arena and a 0.3 m robot: the free space with twice the clearance is empty
+    tiny = {"name": "tiny", "arena": [0, 0, 1.2, 1.2], "obstacles": [],
+            "robot": {"start": [0.4, 0.4, 0], "radius": 0.3}, "goal": [0.8, 0.8]}
+    env = gym.make("FuzzyNav-v0", scenario=tiny, random_start_goal="both")
+    with pytest.raises(ValueError, match="random_start_goal: 'both'"):
+        env.reset(seed=0)
