@@ -17,7 +17,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.wrappers import TimeLimit
 from shapely.geometry import Point, Polygon
 
 from fuzzy_gym.checks import boolean, choice, positive_float, positive_int
@@ -745,7 +744,9 @@ def make_env(**kwargs: Any) -> gym.Env:
     ``TimeLimit`` of its :attr:`~FuzzyNavEnv.max_steps`, read from the scenario it is made
     with, so that ``env.spec.max_episode_steps`` is the limit its episodes truncate at."""
     env = FuzzyNavEnv(**kwargs)
-    return TimeLimit(env, env.max_steps)
+    # looked up at each call, as gym.make does: a library that replaces Gymnasium's TimeLimit
+    # (rl-zoo3 does) gets its own here too, and the env pickles by the class it holds
+    return gym.wrappers.TimeLimit(env, env.max_steps)
 
 
 make_env.metadata = FuzzyNavEnv.metadata  # gym.make reads the render modes from the creator

@@ -86,3 +86,29 @@ def test_max_steps_sets_the_limit_and_a_remade_spec_keeps_it():
     assert _still_episode(again, 12) == (12, False, True)
     with pytest.raises(ValueError, match="max_steps: must be >= 1"):
         gym.make("FuzzyNav-v0", max_steps=0)
+
+
+def test_a_made_env_pickles_after_a_library_replaces_gymnasiums_time_limit():
+    """rl-zoo3 replaces ``gymnasium.wrappers.TimeLimit`` on import; an env made afterwards
+    holds the TimeLimit of the moment (as ``gym.make``'s own), so it pickles."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("rl_zoo3")
+    code = ("import pickle, gymnasium as gym, fuzzy_gym\n"
+            "import fuzzy_gym.envs.nav_env  # loaded before the replacement\n"
+            "import rl_zoo3.gym_patches\n"
+            "env = gym.make('FuzzyNav-v0')\n"
+            "env.reset(seed=0)\n"
+            "twin = pickle.loads(pickle.dumps(env))\n"
+            "chain, e = [], twin\n"
+            "while hasattr(e, 'env'):\n"
+            "    chain.append(type(e).__name__)\n"
+            "    e = e.env\n"
+            "print(','.join(chain), twin.spec.max_episode_steps)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    chain, limit = out.stdout.split()
+    assert "PatchedTimeLimit" in chain.split(",")
+    assert int(limit) == gym.make("FuzzyNav-v0").spec.max_episode_steps
