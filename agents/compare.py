@@ -146,6 +146,25 @@ def _run_local(trials: list[dict[str, Any]], workers: int, done) -> list[dict[st
     return run_in_pool(_run_trial, trials, workers, done)
 
 
+def _fingerprinted(trial: dict[str, Any]) -> dict[str, Any]:
+    """``trial`` with its :func:`fingerprint`."""
+    trial["fingerprint"] = fingerprint(trial)
+    return trial
+
+
+def _caveats(results: list[dict[str, Any]], base_eps: Mapping[str, Any],
+             suites: Mapping[str, Any], max_steps: int | None,
+             tables: Mapping[str, Any]) -> list[str]:
+    """Where the comparison's tables would mislead (:mod:`agents.caveats`): its runs' own
+    warnings, a ``max_steps`` that cuts the baselines' episodes, intervals over identical runs;
+    each issued as a :class:`agents.caveats.TableWarning` too."""
+    caveats = merged(*(r["train"].get("warnings", []) for r in results),
+                     max_steps_caveats(base_eps, suites, max_steps),
+                     identical_caveats(tables))
+    warn(caveats)
+    return caveats
+
+
 def fingerprint(trial: Mapping[str, Any]) -> str:
     """A digest of everything a trial is run with (its settings, suites, budget, seed, output
     folder, and the contents of its algorithm's config file, not only its path): a finished
@@ -297,9 +316,8 @@ def compare(
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
                   algos=algos, modes=modes, backend=backend, max_steps=max_steps, scale=scale)
-    scenarios = load_scenarios("suite", suite)
-    suites = {suite: scenarios,
-              **{name: load_scenarios("also", name) for name in also if name != suite}}
+    suites = _suites(suite, also)
+    scenarios = suites[suite]
     common = _trial_settings(
         suite, suites, timesteps=int(timesteps), n_envs=None if n_envs is None else int(n_envs),
         eval_freq=eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
@@ -309,10 +327,8 @@ def compare(
     env_id = common["env_id"]
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
-    trials = [{**common, **_trial(out, algo, mode, seed, hyperparams)}
+    trials = [_fingerprinted({**common, **_trial(out, algo, mode, seed, hyperparams)})
               for algo in algos for mode in modes for seed in range(int(seeds))]
-    for t in trials:
-        t["fingerprint"] = fingerprint(t)
     workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
     where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
     log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
@@ -326,27 +342,40 @@ def compare(
                      "agents": aggregate(results, base_eps, baselines, name,
                                          [s.name for s in scens], reps)}
               for name, scens in suites.items()}
-    caveats = merged(*(r["train"].get("warnings", []) for r in results),
-                     max_steps_caveats(base_eps, common["suites"], max_steps),
-                     identical_caveats(tables))
-    warn(caveats)
+    caveats = _caveats(results, base_eps, common["suites"], max_steps, tables)
     payload = {
-        "suite": suite, "train_env": env_id,
-        "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
-        "scenarios": tables[suite]["scenarios"], "timesteps": int(timesteps), "seeds": int(seeds),
-        "episodes": int(episodes), "algos": list(algos), "modes": list(modes), "backend": backend,
-        "scale": float(scale), "wall_s": train_wall, "max_steps": max_steps,
-        "num_maps": common["env_kwargs"].get("num_maps"),
-        "start_seed": common["env_kwargs"].get("start_seed"),
-        "train_maps": common["train_maps"], "eval_maps": common["eval_maps"],
-        "warnings": caveats,
-        "agents": tables[suite]["agents"],
-        "also": {k: v for k, v in tables.items() if k != suite}, "curves": pool_curves(results),
+        **_maps_and_tables(suite, scenarios, common, tables), "timesteps": int(timesteps),
+        "seeds": int(seeds), "episodes": int(episodes), "algos": list(algos),
+        "modes": list(modes), "backend": backend, "scale": float(scale), "wall_s": train_wall,
+        "max_steps": max_steps, "warnings": caveats, "curves": pool_curves(results),
         "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
         "hyperparams": {a: dict(hyperparams[a]) for a in algos if a in (hyperparams or {})},
         "versions": package_versions(),
     }
     return write_results(out, payload, log)
+
+
+def _suites(suite: str, also: Sequence[str]) -> dict[str, list[Any]]:
+    """The scenarios of ``suite`` and of each ``also`` suite, by name (``suite`` first)."""
+    return {suite: load_scenarios("suite", suite),
+            **{name: load_scenarios("also", name) for name in also if name != suite}}
+
+
+def _maps_and_tables(suite: str, scenarios: list[Any], common: Mapping[str, Any],
+                     tables: Mapping[str, Any]) -> dict[str, Any]:
+    """The entries of ``results.json`` that say what was trained and evaluated on: the training
+    env and maps, the evaluation suites' maps, and the tables of the suite and of the others."""
+    env_id = common["env_id"]
+    return {
+        "suite": suite, "train_env": env_id,
+        "train_scenario": scenarios[0].name if env_id == "FuzzyNav-v0" else None,
+        "scenarios": tables[suite]["scenarios"],
+        "num_maps": common["env_kwargs"].get("num_maps"),
+        "start_seed": common["env_kwargs"].get("start_seed"),
+        "train_maps": common["train_maps"], "eval_maps": common["eval_maps"],
+        "agents": tables[suite]["agents"],
+        "also": {k: v for k, v in tables.items() if k != suite},
+    }
 
 
 def _trial_settings(suite: str, suites: Mapping[str, list[Any]], **settings) -> dict[str, Any]:

@@ -194,35 +194,19 @@ def resolve_config(
     ``eval_freq`` is in total env steps (default: a tenth of the budget).
     """
     algo_key, bare, mode = _check_names(algo, env_id, on_top)
-    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
-        raise TrainError(f"scale: must be a finite number >= 0, got {shown(scale)}")
     cfg_path = Path(config) if config is not None else CONFIG_DIR / f"{algo_key}.yml"
     section = load_hyperparams(cfg_path, bare)
     section.update(dict(hyperparams or {}))
     timesteps = _budget(timesteps, section)
     n_envs = int(n_envs if n_envs is not None else section.get("n_envs", 1))
-    if eval_freq is None:
-        eval_freq = max(timesteps // 10, 1)
-    for name, value, low in (("n_envs", n_envs, 1), ("eval_freq", eval_freq, 0),
-                             ("eval_episodes", eval_episodes, 1), ("max_steps", max_steps, 1)):
-        if value is not None and int(value) < low:
-            limit = "must be positive" if low else "must be >= 0 (0: no evaluation)"
-            raise TrainError(f"{name}: {limit}, got {shown(value)}")
+    eval_freq = max(timesteps // 10, 1) if eval_freq is None else eval_freq
+    _check_counts(scale, n_envs, eval_freq, eval_episodes, max_steps)
     _check_warm_start(warm_start, warm_start_steps, mode)
     kw = _env_kwargs(bare, section.pop("env_kwargs", None), env_kwargs, scenario, max_steps)
     kw.update(random_maps(bare, num_maps, start_seed, TrainError))
-    try:
-        train_maps = training_maps(bare, kw)
-    except (TypeError, ValueError) as exc:
-        raise TrainError(str(exc)) from None
-    check_disjoint(train_maps, dict(eval_maps or {}), TrainError)
-    hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
-    hp.setdefault("policy", "MlpPolicy")
-    if isinstance(hp.get("policy_kwargs"), str):  # refused here, before any work
-        _eval_string(hp["policy_kwargs"], "policy_kwargs")
+    train_maps = _train_maps(bare, kw, eval_maps)
+    hp = _hyperparams(section)
     noise = {k: section[k] for k in ("noise_type", "noise_std") if k in section}
-    label = algo_key if mode == "none" and warm_start == "none" else (
-        f"{algo_key}+{mode if mode != 'none' else warm_start}")
     return {
         "algo": algo_key,
         "env_id": bare,
@@ -248,9 +232,54 @@ def resolve_config(
         "warm_start_steps": int(warm_start_steps) if warm_start != "none" else 0,
         "config_file": str(cfg_path),
         # where a table of this run would mislead (agents.caveats)
-        "warnings": [*budget_caveats(algo_key, timesteps, hp, label),
-                     *overlap_caveats(train_maps)],
+        "warnings": _run_caveats(algo_key, mode, warm_start, timesteps, hp, train_maps),
     }
+
+
+def _run_caveats(algo: str, mode: str, warm_start: str, timesteps: int,
+                 hp: Mapping[str, Any], train_maps: Mapping[str, Any]) -> list[str]:
+    """Where a table of the run would mislead (:mod:`agents.caveats`): a budget that does not
+    pass ``learning_starts``, training maps that a bundled suite holds."""
+    label = algo if mode == "none" and warm_start == "none" else (
+        f"{algo}+{mode if mode != 'none' else warm_start}")
+    return [*budget_caveats(algo, timesteps, hp, label), *overlap_caveats(train_maps)]
+
+
+def _check_counts(scale: Any, n_envs: int, eval_freq: Any, eval_episodes: Any,
+                  max_steps: Any) -> None:
+    """:func:`resolve_config`'s checks of the residual's scale and of the counts, naming the
+    argument (:class:`TrainError`)."""
+    if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
+        raise TrainError(f"scale: must be a finite number >= 0, got {shown(scale)}")
+    for name, value, low in (("n_envs", n_envs, 1), ("eval_freq", eval_freq, 0),
+                             ("eval_episodes", eval_episodes, 1), ("max_steps", max_steps, 1)):
+        if value is not None and int(value) < low:
+            limit = "must be positive" if low else "must be >= 0 (0: no evaluation)"
+            raise TrainError(f"{name}: {limit}, got {shown(value)}")
+
+
+def _train_maps(env_id: str, env_kwargs: Mapping[str, Any],
+                eval_maps: Mapping[str, Mapping[str, Any]] | None) -> dict[str, Any]:
+    """The maps a run of ``env_id`` with ``env_kwargs`` trains on
+    (:func:`agents.seed_ranges.training_maps`), refused where they hold a seed of one of
+    ``eval_maps`` (:class:`TrainError`)."""
+    try:
+        train_maps = training_maps(env_id, env_kwargs)
+    except (TypeError, ValueError) as exc:
+        raise TrainError(str(exc)) from None
+    check_disjoint(train_maps, dict(eval_maps or {}), TrainError)
+    return train_maps
+
+
+def _hyperparams(section: Mapping[str, Any]) -> dict[str, Any]:
+    """The algorithm's keyword arguments of a config section (``policy`` defaults to
+    ``MlpPolicy``; a ``policy_kwargs`` string is parsed here, before any work, to refuse it
+    early)."""
+    hp = {k: v for k, v in section.items() if k not in _SPECIAL | {"n_timesteps", "n_envs"}}
+    hp.setdefault("policy", "MlpPolicy")
+    if isinstance(hp.get("policy_kwargs"), str):
+        _eval_string(hp["policy_kwargs"], "policy_kwargs")
+    return hp
 
 
 def _check_names(algo: str, env_id: str, on_top: str | None) -> tuple[str, str, str]:
