@@ -1,7 +1,8 @@
 """Bounded reading of the files a user names: one reader for every loader.
 
 Scenarios, suites, hyperparameter files and the ``config.yml`` beside a trained model are read
-by :func:`read_text` and parsed by :func:`load_yaml`; the rules (docs/reliability.md):
+by :func:`read_text` and parsed by :func:`load_yaml`, an occupancy grid's image by
+:func:`read_bytes`; the rules (docs/reliability.md):
 
 * only a regular file is read (``os.stat`` before the open, ``os.fstat`` after it: a FIFO, a
   device, a socket or a directory is refused in one line, and the open itself cannot block);
@@ -41,11 +42,13 @@ except ImportError:  # PyYAML without libyaml: the pure-Python parser, slower
 
 __all__ = [
     "MAX_YAML_BYTES",
+    "MAX_IMAGE_BYTES",
     "MAX_VALUES",
     "MAX_DEPTH",
     "MAX_ALIASES",
     "InputError",
     "read_text",
+    "read_bytes",
     "load_yaml",
     "read_yaml",
     "shown",
@@ -53,6 +56,9 @@ __all__ = [
 ]
 
 MAX_YAML_BYTES = 4 * 2**20  # 4 MiB: a traced 5,000 m^2 floor at 5 cm is about 1 MB of YAML
+# 64 MiB: an occupancy grid's image; a 5,000 m^2 floor at 5 cm (2 million cells) is 2 MB as a
+# binary PGM, 8 MB at most as a plain (P2) one
+MAX_IMAGE_BYTES = 64 * 2**20
 MAX_VALUES = 500_000  # scalars, lists and mappings, aliases expanded (166k vertices, ~4 MB)
 MAX_DEPTH = 64  # nesting levels (a scenario needs 4: obstacles, polygon, vertex, number)
 MAX_ALIASES = 10_000  # aliases in one document (each also counts as all it stands for)
@@ -109,6 +115,18 @@ def read_text(path: str | os.PathLike, limit: int = MAX_YAML_BYTES) -> str:
     """The UTF-8 text of the regular file ``path`` (symlinks followed), at most ``limit`` bytes;
     :class:`InputError` on field ``file`` otherwise (no such file, not a regular file, too large,
     unreadable, not UTF-8)."""
+    data = read_bytes(path, limit)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError("file", f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                                 f"{exc.start})") from None
+
+
+def read_bytes(path: str | os.PathLike, limit: int = MAX_YAML_BYTES) -> bytes:
+    """The bytes of the regular file ``path`` (symlinks followed), at most ``limit`` bytes (an
+    occupancy grid's image reads with :data:`MAX_IMAGE_BYTES`); :class:`InputError` on field
+    ``file`` otherwise (no such file, not a regular file, too large, unreadable)."""
     try:
         st = os.stat(path)
     except FileNotFoundError:
@@ -137,12 +155,7 @@ def read_text(path: str | os.PathLike, limit: int = MAX_YAML_BYTES) -> str:
         os.close(fd)
     if size > limit:
         raise InputError("file", f"larger than the limit of {_bytes(limit)} (it grew while read)")
-    data = b"".join(chunks)
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise InputError("file", f"not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
-                                 f"{exc.start})") from None
+    return b"".join(chunks)
 
 
 def _check_regular(mode: int, size: int, limit: int) -> None:

@@ -18,6 +18,7 @@ Every refusal raises :class:`ScenarioError` naming the field and the reason.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -34,6 +35,7 @@ from fuzzy_gym.files import InputError, load_yaml, printable, read_text, shown
 
 __all__ = [
     "Event",
+    "MapSource",
     "free_space",
     "connected",
     "Scenario",
@@ -51,7 +53,9 @@ __all__ = [
 
 DEFAULT_GOAL_TOLERANCE = 0.3  # metres
 DEFAULT_MAX_STEPS = 3000
-_TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "max_steps", "events"}
+_TOP_KEYS = {"name", "arena", "robot", "goal", "goal_tolerance", "obstacles", "max_steps", "events",
+             "map", "map_options"}
+_MAP_OPTION_KEYS = {"unknown", "min_obstacle_area", "simplify"}
 _EVENT_KEYS = {"add", "at_step", "when_near"}
 _ROBOT_KEYS = {"radius", "start"}
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -97,11 +101,32 @@ class Event:
 
 
 @dataclass(frozen=True)
+class MapSource:
+    """The occupancy grid a scenario's obstacles were traced from (``map:`` in the file): the
+    map YAML ``path`` (absolute) and the ``map_options`` it was traced with. A scenario keeps
+    this reference, not the grid: it stays small to pickle and hash; :meth:`load` reads the
+    grid again (to draw it under the polygons)."""
+
+    path: str
+    unknown: str = "occupied"
+    min_obstacle_area: float = 0.01
+    simplify: float | None = None  # None: one cell
+
+    def load(self):
+        """The :class:`~fuzzy_gym.occupancy.OccupancyMap` of :attr:`path`."""
+        from fuzzy_gym.occupancy import load_map  # occupancy imports this module
+
+        return load_map(self.path, unknown=self.unknown)
+
+
+@dataclass(frozen=True)
 class Scenario:
     """A validated navigation problem. Lengths in metres, angles in radians.
 
     ``obstacles`` holds each polygon as a tuple of ``(x, y)`` vertices in the
-    order given (either winding; concave polygons allowed).
+    order given (either winding; concave polygons allowed). A scenario with ``map:`` holds the
+    polygons traced from the grid in ``obstacles`` and the grid's reference in ``map`` (left
+    out of equality and hashing: two scenarios with the same obstacles pose the same problem).
     """
 
     name: str
@@ -114,6 +139,7 @@ class Scenario:
     max_steps: int = DEFAULT_MAX_STEPS
     source: str | None = field(default=None, compare=False)
     events: tuple[Event, ...] = ()
+    map: MapSource | None = field(default=None, compare=False)
 
     # --- derived geometry -------------------------------------------------
     def obstacle_polygons(self) -> list[Polygon]:
@@ -146,17 +172,19 @@ class Scenario:
         )
         d = self.to_dict()
         d["obstacles"] = [list(map(list, o)) for o in self.obstacles + extra]
-        return load_scenario(d)
+        return dataclasses.replace(load_scenario(d), map=self.map)
 
     def with_events(self, events: Sequence[Event | Mapping]) -> Scenario:
         """A copy with ``events`` appended (:class:`Event` or their file form, validated)."""
         d = self.to_dict()
         d["events"] = d.get("events", []) + [e.to_dict() if isinstance(e, Event) else dict(e)
                                              for e in events]
-        return load_scenario(d)
+        return dataclasses.replace(load_scenario(d), map=self.map)
 
     def to_dict(self) -> dict[str, Any]:
-        """The scenario in the file format (round-trips through :func:`load_scenario`)."""
+        """The scenario in the file format (round-trips through :func:`load_scenario`); a map
+        scenario's as an ordinary one (its traced polygons, as ``fuzzy-gym import-map``
+        writes it)."""
         return {
             "name": self.name,
             "arena": list(self.arena),
@@ -325,10 +353,76 @@ def _require(data: Mapping, key: str, where: str = "") -> Any:
     return data[key]
 
 
-def _parse(data: Any, reachable: bool = False) -> Scenario:
+def _map_source(data: Mapping, base) -> tuple[MapSource, Any] | None:
+    """``(MapSource, OccupancyMap)`` of a scenario's ``map:`` and ``map_options:`` (``None``
+    without ``map:``); a bad map file raises naming that file (``FILE: FIELD: reason``)."""
+    if "map" not in data:
+        if "map_options" in data:
+            raise ScenarioError("map_options", "given without map: (options of a map)")
+        return None
+    for key in ("obstacles", "arena"):
+        if key in data:
+            why = ("the occupied cells are the obstacles" if key == "obstacles"
+                   else "the arena is the map's extent")
+            raise ScenarioError(key, f"not allowed with map: ({why}; events add obstacles)")
+    value = data["map"]
+    if not isinstance(value, str) or not value.strip():
+        raise ScenarioError("map", f"expected the path of a map YAML, got {_shown(value)}")
+    options = data.get("map_options", {})
+    if options is None:
+        options = {}
+    if not isinstance(options, Mapping):
+        raise ScenarioError("map_options", "expected a mapping of "
+                                           f"{', '.join(sorted(_MAP_OPTION_KEYS))}, got "
+                                           f"{_shown(options)}")
+    _check_keys(options, _MAP_OPTION_KEYS, "map_options")
+    unknown = options.get("unknown", "occupied")
+    if unknown not in ("occupied", "free"):
+        raise ScenarioError("map_options.unknown",
+                            f"expected occupied or free, got {_shown(unknown)}")
+    shown_path = os.path.join(base, value) if base is not None else value
+    from fuzzy_gym.occupancy import load_map  # occupancy imports this module
+
+    occ = load_map(shown_path, unknown=unknown)
+    from fuzzy_gym.trace import DEFAULT_MIN_OBSTACLE_AREA, check_trace_options
+
+    try:
+        area, simplify = check_trace_options(
+            occ, options.get("min_obstacle_area", DEFAULT_MIN_OBSTACLE_AREA),
+            options.get("simplify"))
+    except ScenarioError as exc:
+        raise ScenarioError(f"map_options.{exc.field}", exc.reason) from None
+    given = options.get("simplify") is not None  # else one cell, whatever the resolution
+    source = MapSource(path=os.path.abspath(shown_path), unknown=unknown, min_obstacle_area=area,
+                       simplify=simplify if given else None)
+    return source, occ
+
+
+def _check_map_cells(occ, start, goal) -> None:
+    """A start or a goal in an occupied (or unknown, counted occupied) cell of the grid."""
+    for field_name, (x, y) in (("robot.start", start), ("goal", goal)):
+        cell = occ.cell_of(x, y)
+        if cell is None or not occ.occupied[cell]:
+            continue  # outside: the arena check says so
+        kind = ("an unknown cell (map_options.unknown: occupied)" if occ.unknown[cell]
+                else "an occupied cell")
+        raise ScenarioError(field_name, f"point ({x:g}, {y:g}) lies in {kind} of the map "
+                                        f"(row {cell[0]} from the bottom, column {cell[1]})")
+
+
+def _traced(source: MapSource, occ) -> list:
+    from fuzzy_gym.trace import trace_obstacles
+
+    return [v.tolist() for v in trace_obstacles(occ, min_obstacle_area=source.min_obstacle_area,
+                                                simplify=source.simplify)]
+
+
+def _parse(data: Any, reachable: bool = False, base: str | os.PathLike | None = None
+           ) -> Scenario:
     """The validated scenario of ``data``; ``reachable``: the caller has shown that the start
     and the goal lie in one component of the free space (:func:`parse_reachable`), which is
-    then not computed again (every other check runs)."""
+    then not computed again (every other check runs); ``base``: the folder a ``map:`` path is
+    relative to (the scenario file's; ``None``: the current directory)."""
     if not isinstance(data, Mapping):
         raise ScenarioError("<root>",
                             f"expected a mapping of scenario keys, got {type(data).__name__}")
@@ -338,9 +432,14 @@ def _parse(data: Any, reachable: bool = False) -> Scenario:
         hint = " (quote it to make it a string)" if isinstance(name, (int, float)) else ""
         raise ScenarioError("name", f"expected a non-empty string, got {_shown(name)}{hint}")
     check_name(name.strip(), "name")
-    arena = _vector(_require(data, "arena"), 4, "arena")
-    if not (arena[2] > arena[0] and arena[3] > arena[1]):
-        raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
+    grid = _map_source(data, base)
+    if grid is None:
+        arena = _vector(_require(data, "arena"), 4, "arena")
+        if not (arena[2] > arena[0] and arena[3] > arena[1]):
+            raise ScenarioError("arena", "expected xmin < xmax and ymin < ymax")
+    else:
+        source, occ = grid
+        arena = occ.extent
     robot = _require(data, "robot")
     if not isinstance(robot, Mapping):
         raise ScenarioError("robot",
@@ -359,6 +458,9 @@ def _parse(data: Any, reachable: bool = False) -> Scenario:
         raise ScenarioError("goal_tolerance",
                             f"{tol:g} m reaches the start ({d_start:.3g} m from the goal)")
     raw_obs = data.get("obstacles", [])
+    if grid is not None:
+        _check_map_cells(occ, start[:2], goal)
+        raw_obs = _traced(source, occ)
     if raw_obs is None:
         raw_obs = []
     if not isinstance(raw_obs, (list, tuple)):
@@ -378,6 +480,7 @@ def _parse(data: Any, reachable: bool = False) -> Scenario:
         obstacles=obstacles,
         max_steps=int(max_steps),
         events=_parse_events(data.get("events", [])),
+        map=None if grid is None else grid[0],
     )
     _check_placement(scenario, reachable, polygons)
     _check_events(scenario)
@@ -535,7 +638,8 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
 
     A bare name (``"u_trap"``) that is not an existing path loads the bundled
     scenario of that name. Raises :class:`ScenarioError` (a ``ValueError``)
-    naming the file and the field.
+    naming the file and the field. A ``map:`` path is relative to the scenario file's folder,
+    in a dict relative to the current directory (an absolute path works in both).
     """
     if isinstance(path_or_dict, Scenario):
         return path_or_dict
@@ -554,10 +658,12 @@ def load_scenario(path_or_dict: str | os.PathLike | Mapping | Scenario) -> Scena
     except InputError as exc:
         raise ScenarioError(exc.field, exc.reason, source) from None
     try:
-        scenario = _parse(data)
+        scenario = _parse(data, base=path.parent)
     except ScenarioError as exc:
+        if exc.source is not None:  # a map file's error names the map file
+            raise exc from None
         raise exc.with_source(source) from None
-    return Scenario(**{**scenario.__dict__, "source": str(path)})
+    return dataclasses.replace(scenario, source=str(path))
 
 
 def bundled_scenarios() -> list[str]:

@@ -1,0 +1,153 @@
+"""Occupied cells to polygon obstacles: the outlines of an occupancy grid.
+
+:func:`trace_obstacles` works in four passes, each a library's:
+
+1. **Outline** (contourpy): the filled contour at 1/2 of the grid (1 occupied, 0 free, a ring
+   of free cells around it) over the cell centres. Its boundary runs along the cell edges
+   between an occupied and a free cell and cuts the corners of a staircase diagonally, so it
+   holds every occupied cell's centre and no free cell's; two cells that touch only at a
+   corner stay apart. Each region comes with its holes (a building's walls around its rooms).
+2. **Specks**: a region of less than ``min_obstacle_area`` (default 0.01 m^2, four cells at
+   5 cm: a scanner's stray returns) is dropped.
+3. **Simplification** (shapely, topology preserving Douglas-Peucker): a wall scanned a few
+   degrees askew becomes a few straight edges instead of a staircase. The simplified boundary
+   lies within ``simplify`` (default one cell, at most one) of the outline, and the outline
+   within 0.71 of a cell of an occupied cell's centre; a free cell farther than 1.5 cells from
+   every occupied one is 2 cells or more from them (cell centres lie on a grid), so it stays
+   outside, and an occupied cell's centre lies inside or within ``simplify`` of an obstacle.
+4. **Holes** (shapely): a region with holes is cut by a vertical line through one of its
+   holes (the median by x), recursively, until no piece has a hole. The pieces are simple
+   polygons that share the cut edges, as the scenario format asks.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import shapely
+from shapely.geometry import Point, Polygon, box
+from shapely.geometry.polygon import orient
+
+from fuzzy_gym.files import shown
+from fuzzy_gym.occupancy import OccupancyMap
+from fuzzy_gym.scenario import ScenarioError
+
+__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "check_trace_options"]
+
+DEFAULT_MIN_OBSTACLE_AREA = 0.01  # m^2: specks of a scan below this are dropped
+_SLIVER = 1e-9  # a piece of a cut below this many square cells holds no cell: dropped
+
+
+def check_trace_options(occ: OccupancyMap, min_obstacle_area, simplify) -> tuple[float, float]:
+    """``(min_obstacle_area, simplify)`` checked (metres; ``simplify=None``: one cell), else a
+    ``ScenarioError`` naming the option."""
+    from fuzzy_gym.checks import is_real
+
+    if not is_real(min_obstacle_area) or not math.isfinite(min_obstacle_area) \
+            or min_obstacle_area < 0:
+        raise ScenarioError("min_obstacle_area",
+                            f"expected a number >= 0 (m^2), got {shown(min_obstacle_area)}")
+    if simplify is None:
+        simplify = occ.resolution
+    if not is_real(simplify) or not math.isfinite(simplify) or simplify < 0:
+        raise ScenarioError("simplify", f"expected a number >= 0 (m), got {shown(simplify)}")
+    if simplify > occ.resolution * (1 + 1e-9):
+        raise ScenarioError("simplify", f"{float(simplify):g} m is more than one cell "
+                                        f"({occ.resolution:g} m): the outline would leave the "
+                                        "occupied cells")
+    return float(min_obstacle_area), float(simplify)
+
+
+def trace_obstacles(occ: OccupancyMap, *, min_obstacle_area: float = DEFAULT_MIN_OBSTACLE_AREA,
+                    simplify: float | None = None) -> list[np.ndarray]:
+    """The occupied cells of ``occ`` as simple polygons ``[(n, 2) float64, ...]`` (metres,
+    counter-clockwise, no repeated closing vertex), in the module docstring's four passes:
+    specks below ``min_obstacle_area`` (m^2) dropped, outlines simplified within ``simplify``
+    metres (``None``: one cell; 0: the unsimplified outline), holes cut away."""
+    min_area, tol = check_trace_options(occ, min_obstacle_area, simplify)
+    regions = _outline(occ)
+    if len(regions) == 0:
+        return []
+    regions = regions[shapely.area(regions) >= max(min_area, 0.0)]
+    if tol > 0 and len(regions):
+        simple = shapely.simplify(regions, tol, preserve_topology=True)
+        bad = ~shapely.is_valid(simple) | shapely.is_empty(simple)
+        regions = np.where(bad, regions, simple)  # an invalid simplification: the outline
+    out = []
+    sliver = _SLIVER * occ.resolution ** 2
+    for region in regions:
+        for piece in _without_holes(region, occ.resolution):
+            if piece.area > sliver:
+                out.append(_vertices(piece))
+    return out
+
+
+def _outline(occ: OccupancyMap) -> np.ndarray:
+    """The filled contour at 1/2 of the occupied grid as shapely polygons (with holes)."""
+    import contourpy  # a dependency of matplotlib
+
+    rows, cols = occ.occupied.shape
+    z = np.zeros((rows + 2, cols + 2), dtype=np.float64)  # a ring of free cells around the map
+    z[1:-1, 1:-1] = occ.occupied
+    res, (x0, y0) = occ.resolution, occ.origin[:2]
+    x = x0 + (np.arange(cols + 2) - 0.5) * res
+    y = y0 + (np.arange(rows + 2) - 0.5) * res
+    gen = contourpy.contour_generator(x, y, z, name="serial", fill_type="OuterOffset",
+                                      corner_mask=False)
+    points, offsets = gen.filled(0.5, 2.0)
+    polys = []
+    for pts, offs in zip(points, offsets, strict=True):
+        rings = [pts[a:b] for a, b in zip(offs[:-1], offs[1:], strict=True)]
+        polys.append(Polygon(rings[0], rings[1:]))
+    return np.array(polys, dtype=object)
+
+
+def _without_holes(region, resolution: float) -> list[Polygon]:
+    """``region`` (a polygon, or a collection of them) cut into simple polygons: a piece with
+    holes is split by a vertical line through a point inside its median hole (by x), just off
+    the grid's lines, until none has holes."""
+    out, todo = [], _polygons(region)
+    while todo:
+        p = todo.pop()
+        if not p.interiors:
+            out.append(p)
+            continue
+        inside = sorted((Polygon(h).representative_point() for h in p.interiors),
+                        key=lambda q: q.x)
+        q = inside[len(inside) // 2]
+        cut = q.x + 0.1 * resolution  # off the lattice of the outline's vertices
+        if not _in_some_hole(p, cut, q.y):
+            cut = q.x
+        x0, y0, x1, y1 = p.bounds
+        pad = 1.0 + (x1 - x0) + (y1 - y0)
+        left, right = box(x0 - pad, y0 - pad, cut, y1 + pad), box(cut, y0 - pad, x1 + pad, y1 + pad)
+        for half in (left, right):
+            todo.extend(_polygons(p.intersection(half)))
+    return out
+
+
+def _in_some_hole(p: Polygon, x: float, y: float) -> bool:
+    pt = Point(x, y)
+    return any(Polygon(h).contains(pt) for h in p.interiors)
+
+
+def _polygons(geom) -> list[Polygon]:
+    """The polygons of a geometry (a polygon, a multipolygon, a collection), empty ones left."""
+    if geom.is_empty:
+        return []
+    if geom.geom_type == "Polygon":
+        return [geom]
+    return [g for part in getattr(geom, "geoms", []) for g in _polygons(part)]
+
+
+def _vertices(p: Polygon) -> np.ndarray:
+    """The exterior of ``p`` counter-clockwise, without its closing vertex and without a vertex
+    on a straight line between its neighbours."""
+    ring = orient(p, 1.0)
+    v = np.asarray(ring.exterior.coords)[:-1]
+    prev, nxt = np.roll(v, 1, axis=0), np.roll(v, -1, axis=0)
+    cross = (v[:, 0] - prev[:, 0]) * (nxt[:, 1] - prev[:, 1]) - \
+        (v[:, 1] - prev[:, 1]) * (nxt[:, 0] - prev[:, 0])
+    keep = np.abs(cross) > 1e-12 * max(1.0, float(np.abs(v).max())) ** 2
+    return np.ascontiguousarray(v[keep]) if keep.sum() >= 3 else np.ascontiguousarray(v)
