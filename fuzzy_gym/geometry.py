@@ -152,33 +152,47 @@ def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> l
     """The triangles ``parts`` of one polygon (their closed rings, their areas) merged while the
     union of two stays convex, first pair first and again from the first after each merge, as
     CCW parts. A pair turned down is not tried again until one of its two changes (the same
-    merges as trying every pair again)."""
-    ids = list(range(len(parts)))  # a part's id changes when it does
-    next_id = len(parts)
-    refused: set[tuple[int, int]] = set()
-    merged = True
-    while merged:
-        merged = False
-        # the compiled tests skip the pairs shapely would turn down (no shared edge, or a union
-        # clearly not convex) and leave it the rest
-        tests = _merge_tests(np.concatenate(rings), np.array([len(r) for r in rings]),
-                             np.array(areas))
-        for i in range(len(parts)):
-            for j in range(i + 1, len(parts)):
-                pair = (ids[i], ids[j])
-                if tests[i, j] == _APART or pair in refused:
-                    continue
-                union = _convex_union(parts, rings, areas, i, j, tests[i, j])
-                if union is None:
-                    refused.add(pair)
-                    continue
-                parts[i], rings[i], areas[i] = union
-                ids[i], next_id = next_id, next_id + 1
-                del parts[j], rings[j], areas[j], ids[j]
-                merged = True
-                break
-            if merged:
-                break
+    merges as trying every pair again).
+
+    The compiled tests (:func:`_merge_tests`) skip the pairs shapely would turn down (no shared
+    edge, or a union clearly not convex) and leave it the rest. They are computed once, and
+    after a merge again only for the merged part's pairs (a pair's test reads only its two
+    parts): the same tests, and so the same merges in the same order, as computing all of
+    them after each merge, in time that grows with the square of the triangles, not the cube.
+    """
+    n = len(parts)
+    tests = _merge_tests(np.concatenate(rings), np.array([len(r) for r in rings]),
+                         np.array(areas)) if n > 1 else np.zeros((n, n), np.int64)
+    # the pieces keep their slots (a merged one the first's, the second's left empty): the
+    # slots of the pieces left are in the order of the list the merges are defined on
+    tried = tests == _APART  # pairs that need no try: apart, or turned down since they changed
+    tried[np.tril_indices(n)] = True
+    alive = np.ones(n, dtype=bool)
+    sizes = np.array([len(r) for r in rings])
+    at = 0  # every pair before this one in row-major order has been tried
+    while True:
+        at = _first_untried(tried, at)
+        if at < 0:
+            break
+        i, j = divmod(at, n)
+        union = _convex_union(parts, rings, areas, i, j, tests[i, j])
+        if union is None:
+            tried[i, j] = True
+            continue
+        parts[i], rings[i], areas[i] = union
+        sizes[i] = len(rings[i])
+        alive[j] = False
+        tried[j, :] = tried[:, j] = True
+        left = np.flatnonzero(alive)
+        k = int(np.searchsorted(left, i))
+        row = _merge_tests_of(np.concatenate([rings[s] for s in left]), sizes[left],
+                              np.array([areas[s] for s in left]), k)
+        tests[i, left[k + 1:]], tests[left[:k], i] = row[k + 1:], row[:k]
+        tried[i, left[k + 1:]], tried[left[:k], i] = row[k + 1:] == _APART, row[:k] == _APART
+        # the pairs before (i, j) were all tried, and only those of piece i changed
+        col = np.flatnonzero(~tried[:i, i])
+        at = min(at, int(col[0]) * n + i) if col.size else min(at, i * n)
+    rings = [rings[s] for s in np.flatnonzero(alive)]
     out = []
     for ring in rings:
         status, v, dropped = _ccw_convex(np.ascontiguousarray(ring[:-1]))
@@ -226,28 +240,86 @@ def _convex_union(parts: list, rings: list[np.ndarray], areas: list[float], i: i
 def _merge_tests(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray) -> np.ndarray:
     """``(n, n)``: for each pair ``i < j`` of the convex pieces whose closed rings are
     ``coords`` one after the other (``sizes`` points each; areas ``areas``),
-    :func:`_shared_boundary` of the two, or ``_APART`` where the convex hull of the two is larger
-    than their areas by more than 1e-6 of them (their union is not convex)."""
+    :func:`_pair_test` of the two (``_APART`` elsewhere)."""
     n = len(sizes)
-    start = np.zeros(n + 1, np.int64)
-    for k in range(n):
-        start[k + 1] = start[k] + sizes[k]
+    start, boxes = _starts_and_boxes(coords, sizes)
     out = np.full((n, n), _APART, np.int64)
     for i in range(n):
         a = coords[start[i]:start[i + 1]]
         for j in range(i + 1, n):
-            b = coords[start[j]:start[j + 1]]
-            shares = _shared_boundary(a, b)
-            if shares == _APART:
-                continue
-            both = np.empty((len(a) + len(b), 2))
-            for k in range(len(a) + len(b)):
-                both[k, 0] = a[k, 0] if k < len(a) else b[k - len(a), 0]
-                both[k, 1] = a[k, 1] if k < len(a) else b[k - len(a), 1]
-            if _hull_area(both) - (areas[i] + areas[j]) > 1e-6 * max(areas[i] + areas[j], 1.0):
-                continue
-            out[i, j] = shares
+            if _boxes_meet(boxes, i, j):
+                out[i, j] = _pair_test(a, coords[start[j]:start[j + 1]], areas[i] + areas[j])
     return out
+
+
+@njit(cache=True)
+def _first_untried(tried: np.ndarray, at: int) -> int:
+    """The first pair from flat position ``at`` on (row-major) not yet ``tried``, or -1."""
+    flat = tried.ravel()
+    for k in range(at, flat.size):
+        if not flat[k]:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def _merge_tests_of(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray,
+                    i: int) -> np.ndarray:
+    """``(n,)``: the tests of :func:`_merge_tests` of piece ``i`` with each other piece ``k``
+    (the pair taken in the order ``min(i, k), max(i, k)``, as there)."""
+    n = len(sizes)
+    start, boxes = _starts_and_boxes(coords, sizes)
+    out = np.full(n, _APART, np.int64)
+    for k in range(n):
+        if k != i and _boxes_meet(boxes, i, k):
+            lo, hi = min(i, k), max(i, k)
+            out[k] = _pair_test(coords[start[lo]:start[lo + 1]], coords[start[hi]:start[hi + 1]],
+                                areas[lo] + areas[hi])
+    return out
+
+
+@njit(cache=True)
+def _starts_and_boxes(coords: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each ring starts in ``coords`` ``(n + 1,)`` and its bounding box ``(n, 4)``."""
+    n = len(sizes)
+    start = np.zeros(n + 1, np.int64)
+    boxes = np.empty((n, 4))
+    for k in range(n):
+        start[k + 1] = start[k] + sizes[k]
+        boxes[k, 0] = boxes[k, 2] = coords[start[k], 0]
+        boxes[k, 1] = boxes[k, 3] = coords[start[k], 1]
+        for m in range(start[k], start[k + 1]):
+            boxes[k, 0] = min(boxes[k, 0], coords[m, 0])
+            boxes[k, 1] = min(boxes[k, 1], coords[m, 1])
+            boxes[k, 2] = max(boxes[k, 2], coords[m, 0])
+            boxes[k, 3] = max(boxes[k, 3], coords[m, 1])
+    return start, boxes
+
+
+@njit(cache=True)
+def _boxes_meet(boxes: np.ndarray, i: int, j: int) -> bool:
+    """Whether the bounding boxes of pieces ``i`` and ``j`` touch or overlap. Pieces whose
+    boxes are apart have no point in common: :func:`_convex_union` turns them down whatever
+    their test, so ``_APART`` for them gives the same merges and spares the test."""
+    return (boxes[i, 0] <= boxes[j, 2] and boxes[j, 0] <= boxes[i, 2]
+            and boxes[i, 1] <= boxes[j, 3] and boxes[j, 1] <= boxes[i, 3])
+
+
+@njit(cache=True)
+def _pair_test(a: np.ndarray, b: np.ndarray, total: float) -> int:
+    """:func:`_shared_boundary` of the closed rings ``a`` and ``b``, or ``_APART`` where the
+    convex hull of the two is larger than their areas (``total``) by more than 1e-6 of them
+    (their union is not convex)."""
+    shares = _shared_boundary(a, b)
+    if shares == _APART:
+        return _APART
+    both = np.empty((len(a) + len(b), 2))
+    for k in range(len(a) + len(b)):
+        both[k, 0] = a[k, 0] if k < len(a) else b[k - len(a), 0]
+        both[k, 1] = a[k, 1] if k < len(a) else b[k - len(a), 1]
+    if _hull_area(both) - total > 1e-6 * max(total, 1.0):
+        return _APART
+    return shares
 
 
 @njit(cache=True)
