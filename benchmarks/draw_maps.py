@@ -59,8 +59,8 @@ def files() -> dict[Path, bytes]:
         a, b = d.pairs[0]
         out[SCENARIOS / f"{name}.yaml"] = _scenario(
             name, f"maps/{name}.yaml", d.places[a], d.places[b], origin,
-            f"{ABOUT[name]} (map_server format, 5 cm cells, drawn by benchmarks/draw_maps.py),"
-            f"\n# from {a} to {b}").encode()
+            f"{ABOUT[name]}.\n# map_server format, 5 cm cells, drawn by benchmarks/draw_maps.py;"
+            f" from {a} to {b}").encode()
         for k, (a, b) in enumerate(d.pairs, start=1):
             out[SCENARIOS / "maps" / "routes" / f"{name}_{k}.yaml"] = _scenario(
                 f"{name}_{k}", f"../{name}.yaml", d.places[a], d.places[b], origin,

@@ -190,7 +190,7 @@ def png(canvas: Canvas, out) -> None:
     """Write ``canvas``'s image as a PNG to ``out`` (a path or a binary file)."""
     from PIL import Image  # Pillow comes with matplotlib
 
-    Image.fromarray(canvas.pixels(), mode="L").save(out, format="PNG", optimize=True)
+    Image.fromarray(canvas.pixels()).save(out, format="PNG", optimize=True)
 
 
 def write_map(canvas: Canvas, path: str | Path, origin: Sequence[float] = (0.0, 0.0)) -> Path:

@@ -29,7 +29,8 @@ def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path)
             "from agents.suites import available_suites, load_suite\n"
             "from agents.train import CONFIG_DIR\n"
             f"assert agents.__file__.startswith({str(target)!r}), agents.__file__\n"
-            "print(sorted(available_suites()), len(load_suite('traps')), "
+            "print(sorted(available_suites()), len(load_suite('traps')), len(load_suite('maps')),"
+            " len(fuzzy_gym.load_scenario('office').obstacles) > 50, "
             "sorted(p.name for p in CONFIG_DIR.iterdir()),"
             " len(fuzzy_gym.bundled_scenarios()))\n")
     elsewhere = tmp_path / "elsewhere"
@@ -38,8 +39,9 @@ def test_a_built_wheel_finds_its_suites_and_configs_from_any_directory(tmp_path)
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True,
                          cwd=elsewhere, env=env).stdout
     assert out.split() == ["['clutter',", "'dynamic',", "'dynamic-100',", "'generated-100',",
-                           "'paper',",
-                           "'traps']", "4", "['ppo.yml',", "'sac.yml',", "'td3.yml']", "15"]
+                           "'maps',", "'paper',",
+                           "'traps']", "4", "12", "True", "['ppo.yml',", "'sac.yml',", "'td3.yml']",
+                           "17"]
     _commands_run_from_the_wheel(tmp_path, elsewhere, env)
 
 
