@@ -30,7 +30,7 @@ import shapely
 import shapely.affinity
 from shapely.geometry import LineString, Polygon, box
 
-__all__ = ["Canvas", "Drawing", "DRAWINGS", "draw", "write_map", "map_yaml", "png",
+__all__ = ["Canvas", "Drawing", "DRAWINGS", "draw", "framed", "write_map", "map_yaml", "png",
            "rock_polygon",
            "FREE", "OCCUPIED", "UNKNOWN", "PLACE_CLEARANCE"]
 
@@ -157,6 +157,20 @@ class Canvas:
         if i.size == 0:
             return math.inf
         return float(np.min(np.hypot((j + 0.5) * res - x, (i + 0.5) * res - y)))
+
+
+def framed(canvas: Canvas, width: float, height: float) -> Canvas:
+    """``canvas`` in the middle of a larger one ``width`` x ``height`` metres (the cells around
+    it unknown, as outside a building); the offset of ``canvas``'s corner is a whole number of
+    cells, ``((W - w) // 2, (H - h) // 2)`` cells."""
+    out = Canvas(width, height, canvas.resolution)
+    (rows, cols), (big_rows, big_cols) = canvas.occupied.shape, out.occupied.shape
+    if rows > big_rows or cols > big_cols:
+        raise ValueError(f"width: the frame ({width} x {height} m) is smaller than the map")
+    i0, j0 = (big_rows - rows) // 2, (big_cols - cols) // 2
+    out.occupied[i0:i0 + rows, j0:j0 + cols] = canvas.occupied
+    out.known[i0:i0 + rows, j0:j0 + cols] = canvas.known
+    return out
 
 
 def _beside(mask: np.ndarray) -> np.ndarray:

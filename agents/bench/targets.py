@@ -29,6 +29,10 @@ Rows (metric: how it is measured; target):
 - ``random_v0_reset``: the median of ``resets`` resets of ``FuzzyNav-Random-v0``, in
   PointMaze steps; <= 80 (beside it, not judged: the reset of a map that comes back,
   ``num_maps=1``, its scenario and geometry taken from the env's map cache).
+- ``map_50x30m_load_and_build_s``: ``load_scenario`` (map_server files read, traced, checked)
+  + ``FuzzyPlanner.from_scenario`` of a 50 x 30 m occupancy grid at 5 cm (1,000 x 600 cells:
+  the office floor framed by unknown space; ``fuzzy-gym bench maps`` gives each part), the
+  fastest of ``repeat``, seconds; <= 2.
 - ``cold_start_s`` / ``second_process_s``: a fresh process with an empty
   ``NUMBA_CACHE_DIR`` that imports fuzzy_gym, builds the default map's planner and calls
   ``velocity`` once (process wall time, compilation included), then a second one on the
@@ -51,6 +55,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -58,6 +63,7 @@ import numpy as np
 
 import fuzzy_gym  # noqa: F401  (registers the ids)
 from agents.bench import BenchError, Log, check_int
+from agents.bench import maps as map_bench
 from agents.bench.planner import free_points, free_square
 from agents.fuzzy_policy import FuzzyPolicy
 from fuzzy_gym import FuzzyPlanner, generate_scenario
@@ -76,6 +82,7 @@ TARGETS: dict[str, tuple[str, float, str]] = {
     "from_scenario_50_obstacles": ("<=", 600.0, "PointMaze steps"),
     "add_obstacle_on_50": ("<=", 200.0, "PointMaze steps"),
     "random_v0_reset": ("<=", 80.0, "PointMaze steps"),
+    "map_50x30m_load_and_build_s": ("<=", 2.0, "s"),
     "cold_start_s": ("<=", 20.0, "s"),
     "second_process_s": ("<=", 2.0, "s"),
 }
@@ -405,6 +412,13 @@ def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 
         rows.append(_row(metric, in_pm_steps(ms), pm_note, ms=ms))
     rows[-1].update(repeated_map_ms=repeated_ms, repeated_map_point_maze_steps=in_pm_steps(
         repeated_ms))
+
+    log("an occupancy grid of 50 x 30 m at 5 cm:")
+    with tempfile.TemporaryDirectory(prefix="fuzzy_gym_map_") as folder:
+        grid = map_bench.build_times(map_bench.write_large_map(Path(folder)), repeat)
+    log(f"  load_scenario {grid['load_scenario_s']:.2f} s (load_map {grid['load_map_s']:.2f} s, "
+        f"trace {grid['trace_s']:.2f} s), from_scenario {grid['from_scenario_s']:.2f} s")
+    rows.append(_row("map_50x30m_load_and_build_s", grid["total_s"], **grid))
 
     if cold_start:
         log("cold start (fresh processes):")

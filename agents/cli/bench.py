@@ -83,6 +83,10 @@ _BENCHMARKS = (
     )),
     ("cold", "cold start: the first calls of two fresh processes, an empty numba cache (they "
      "compile) and then the one it filled (they load)", ()),
+    ("maps", "a 50 x 30 m occupancy grid at 5 cm: load_map, trace, load_scenario and the "
+     "planner's build, each timed (target: load_scenario + build <= 2 s)", (
+        _number("--repeat", "timed runs per part, the fastest counts (default 3)"),
+    )),
     ("limits", "time and memory of the planner and the oracle on large maps, one process per "
      "case", ()),
     ("targets", "the speed targets in one run: each metric measured, its target, pass or miss "
