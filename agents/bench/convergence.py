@@ -5,7 +5,8 @@ the reference velocity of eq. 17 for the robot's centre (among the obstacles
 inflated by its radius) from the centre of every
 free cell of a ``spacing`` grid (all starts at once, ``step`` metres per
 iteration) and sorts the starts into reached, collided (left the free space)
-and stalled. Maps: every bundled scenario (or the ``scenarios`` given), plus ``generated``
+and stalled. Maps: every bundled scenario (or the ``scenarios`` given, and those of the
+``suites`` given: ``--suite maps`` for the occupancy-grid routes), plus ``generated``
 maps of :func:`fuzzy_gym.generate_scenario` (seeds ``seed``..``seed + N - 1``, ``obstacles``
 each); or, with ``hunt=N``, the stall hunter's N maps of adversarial families (seeds from
 ``seed``, each family in turn)
@@ -102,14 +103,15 @@ def _check_hunt(hunt: int, plot: str | None, scenarios, generated: int,
 def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | None = None,
         generated: int = 0, obstacles: int | None = None, threads: int = 1, workers: int = 1,
         hunt: int = 0, plot: str | None = None, guide_floor: float | None = None,
-        seed: int = 0, log: Log = print) -> dict[str, Any]:
+        seed: int = 0, suites: Sequence[str] | None = None,
+        log: Log = print) -> dict[str, Any]:
     """The convergence map of every map of the module doc, or (``hunt`` > 0) the stall hunt
     on ``hunt`` maps, its worst drawn to the PNG ``plot`` where given; returns the figures (the
     settings, ``wall_s`` and one ``maps`` row per map).
 
     ``scenarios``: bundled names, files, dicts or scenarios (default: every bundled one);
     ``obstacles``: per generated map (default 10); ``seed``: of the first generated or hunted
-    map."""
+    map; ``suites``: names or files of suites whose scenarios join ``scenarios``."""
     spacing = check_positive("spacing", spacing)
     step = check_positive("step", step)
     threads = check_int("threads", threads)
@@ -121,6 +123,8 @@ def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | N
         obstacles = check_int("obstacles", obstacles, least=0)
     if isinstance(scenarios, str):
         scenarios = [scenarios]
+    if suites:
+        scenarios = [*(scenarios or []), *_suite_scenarios(suites)]
     _check_hunt(hunt, plot, scenarios, generated, obstacles)
     if seed and not (hunt or generated):
         raise BenchError("seed: only with a hunt or generated maps (the bundled ones have none)")
@@ -135,6 +139,18 @@ def run(*, spacing: float = 0.5, step: float = 0.1, scenarios: Sequence[Any] | N
     return {"benchmark": "convergence-hunt" if hunt else "convergence", **settings,
             "wall_s": wall, "python": platform.python_version(), "numpy": np.__version__,
             "maps": rows}
+
+
+def _suite_scenarios(suites: Sequence[str]) -> list[Any]:
+    """The scenarios of the suites named (:func:`agents.suites.load_suite`)."""
+    from agents.suites import SuiteError, load_suite
+
+    if isinstance(suites, str):
+        suites = [suites]
+    try:
+        return [sc for name in suites for sc in load_suite(name)]
+    except (SuiteError, ScenarioError) as exc:
+        raise BenchError(f"suites: {exc}") from None
 
 
 def _maps(scenarios, generated: int, obstacles: int, seed: int) -> list[tuple[str, Any]]:

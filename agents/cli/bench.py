@@ -61,6 +61,8 @@ _BENCHMARKS = (
         ("--scenario", {"dest": "scenarios", "action": "append", "metavar": "NAME",
                         "help": "a bundled name or a file (repeatable; default: every bundled "
                         "scenario)"}),
+        ("--suite", {"dest": "suites", "action": "append", "metavar": "NAME",
+                     "help": "also the scenarios of a suite (repeatable; e.g. maps)"}),
         _number("--generated", "also N generated maps (default 0)"),
         _number("--obstacles", "obstacles per generated map (default 10)"),
         _number("--threads", "threads of the field kernel (default 1: the calling thread only)"),

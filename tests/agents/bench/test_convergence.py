@@ -65,3 +65,19 @@ def test_bench_convergence_in_parallel(capsys, option):
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert option in err and len(err.strip().splitlines()) == 1
+
+
+def test_bench_convergence_takes_suites_and_map_scenarios(capsys):
+    # a suite's scenarios after those named; an occupancy-grid route by its file
+    argv = ["bench", "convergence", "--scenario", "u_trap", "--suite", "clutter", "--scenario",
+            "fuzzy_gym/scenarios/maps/routes/warehouse_4.yaml", "--spacing", "4", "--json", "-"]
+    assert main(argv) == 0
+    data = json.loads("{\n" + capsys.readouterr().out.split("\n{\n", 1)[1])
+    assert [m["map"] for m in data["maps"]] == ["u_trap", "warehouse_4", "clutter_a",
+                                                "clutter_b"]
+    assert all(m["starts"] > 5 for m in data["maps"])
+    assert main(["bench", "convergence", "--suite", "no_such_suite"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --suite: unknown suite") and len(err.strip().splitlines()) == 1
+    assert main(["bench", "convergence", "--hunt", "2", "--suite", "maps"]) == 2
+    assert capsys.readouterr().err.startswith("error: --hunt: runs the hunted maps only")
