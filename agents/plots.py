@@ -161,8 +161,10 @@ def draw_runs(ax, scenario, runs, starts=None) -> None:
     ax.add_patch(
         MplPolygon([(x0, y0), (x1, y0), (x1, y1), (x0, y1)], closed=True, fill=False, lw=2)
     )
+    if sc.map is not None:  # traced from an occupancy grid: the grid under the polygons
+        plots.draw_grid(ax, sc.map, zorder=0)
     for o in sc.obstacles:
-        ax.add_patch(MplPolygon(o, closed=True, color="0.55"))
+        ax.add_patch(MplPolygon(o, closed=True, color="0.55", alpha=0.6 if sc.map else None))
     for e in sc.events:
         ax.add_patch(MplPolygon(e.add, closed=True, facecolor="none", edgecolor="0.35", hatch="///",
                                 lw=0.8))

@@ -63,6 +63,7 @@ __all__ = [
     "load_map",
     "cell_values",
     "read_image",
+    "grid_image",
     "MAP_KEYS",
     "MODES",
     "UNKNOWN",
@@ -127,6 +128,18 @@ class OccupancyMap:
         rows, cols = self.values.shape
         return (self.origin[0] + (np.arange(cols) + 0.5) * self.resolution,
                 self.origin[1] + (np.arange(rows) + 0.5) * self.resolution)
+
+
+def grid_image(occ: OccupancyMap, free=(250, 250, 248), occupied=(40, 40, 40),
+               unknown=(185, 185, 190)) -> np.ndarray:
+    """The grid as an RGB image ``uint8 (rows, cols, 3)``, row 0 at the TOP (as drawn): free,
+    occupied and unknown cells in the colours given (an unknown cell in ``unknown`` whether
+    it counts as occupied or not)."""
+    img = np.empty((*occ.values.shape, 3), dtype=np.uint8)
+    img[:] = free
+    img[occ.values == OCCUPIED] = occupied
+    img[occ.unknown] = unknown
+    return img[::-1]
 
 
 # --- the YAML ----------------------------------------------------------------------------------

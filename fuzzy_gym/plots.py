@@ -40,6 +40,7 @@ __all__ = [
     "plot_field",
     "plot_polygon_membership",
     "draw_map",
+    "draw_grid",
     "new_figure",
     "save",
 ]
@@ -111,7 +112,8 @@ def draw_map(
     start=True,
     title=None,
 ) -> None:
-    """Arena border, obstacles, the goal (with its tolerance) and the start; equal aspect."""
+    """Arena border, obstacles, the goal (with its tolerance) and the start; equal aspect. A
+    scenario traced from an occupancy grid has the grid drawn under its polygons."""
     from matplotlib.patches import Circle  # matplotlib: loaded only to draw
     from matplotlib.patches import Polygon as MplPolygon
 
@@ -126,10 +128,14 @@ def draw_map(
             zorder=4,
         )
     )
+    grid = getattr(scenario, "map", None)
+    if grid is not None:
+        draw_grid(ax, grid)
     for o in planner.obstacles:
         ax.add_patch(
             MplPolygon(
-                np.asarray(o), closed=True, fc=obstacle_color, ec=edge_color, lw=0.8, zorder=4
+                np.asarray(o), closed=True, fc=obstacle_color, ec=edge_color, lw=0.8, zorder=4,
+                alpha=0.6 if grid is not None else None,
             )
         )
     tol = scenario.goal_tolerance if scenario is not None else 0.3
@@ -148,6 +154,18 @@ def draw_map(
     ax.set_ylabel("y (m)")
     if title:
         ax.set_title(title)
+
+
+def draw_grid(ax, grid, zorder: float = 1) -> None:
+    """The occupancy grid of a scenario's ``map`` (a :class:`~fuzzy_gym.scenario.MapSource`, or
+    an :class:`~fuzzy_gym.occupancy.OccupancyMap`) as an image under the polygons: free cells
+    white, occupied dark, unknown grey."""
+    from fuzzy_gym.occupancy import OccupancyMap, grid_image
+
+    occ = grid if isinstance(grid, OccupancyMap) else grid.load()
+    x0, y0, x1, y1 = occ.extent
+    ax.imshow(grid_image(occ), origin="upper", extent=(x0, x1, y0, y1),
+              interpolation="nearest", zorder=zorder)
 
 
 def _image(ax, field, xs, ys, **kw):

@@ -1,7 +1,9 @@
 """pygame drawing of a :class:`~fuzzy_gym.envs.nav_env.FuzzyNavEnv` (pygame imported lazily).
 
 ``Renderer(arena, mode)`` draws the obstacles, the goal and its tolerance
-circle, the lidar rays, the trail and the robot disc with its heading.
+circle, the lidar rays, the trail and the robot disc with its heading. A scenario traced
+from an occupancy grid (``map:``) has its grid drawn under the polygons (free, occupied and
+unknown cells), the polygons over it half transparent.
 ``mode="rgb_array"`` returns ``uint8 (H, W, 3)`` frames from an off-screen
 surface; ``mode="human"`` opens a window and keeps ``fps``. Headless use:
 set ``SDL_VIDEODRIVER=dummy`` before the first frame.
@@ -37,6 +39,7 @@ class Renderer:
         self.size = int(size)
         self.fps = int(fps)
         self._pg: Any = None
+        self._grid: tuple[Any, Any] | None = None  # (MapSource, its scaled surface)
         self._window = None
         self._clock = None
         self.set_arena(arena)
@@ -74,9 +77,17 @@ class Renderer:
         surf = pg.Surface(self._wh)
         surf.fill(BACKGROUND)
         s = self._scale
-        for poly in env.obstacles:
-            pts = [self._px(x, y) for x, y in poly]
-            pg.draw.polygon(surf, OBSTACLE, pts)
+        grid = getattr(env.scenario, "map", None)
+        if grid is not None:
+            surf.blit(self._grid_surface(grid), (0, 0))
+            layer = pg.Surface(self._wh, pg.SRCALPHA)
+            for poly in env.obstacles:
+                pg.draw.polygon(layer, (*OBSTACLE, 150), [self._px(x, y) for x, y in poly])
+            surf.blit(layer, (0, 0))
+        else:
+            for poly in env.obstacles:
+                pts = [self._px(x, y) for x, y in poly]
+                pg.draw.polygon(surf, OBSTACLE, pts)
         pg.draw.rect(surf, WALL, pg.Rect(0, 0, *self._wh), width=2)
 
         goal = env.goal
@@ -111,6 +122,17 @@ class Renderer:
             self._clock.tick(self.fps)
             return None
         return np.transpose(np.asarray(pg.surfarray.pixels3d(surf)), (1, 0, 2)).copy()
+
+    def _grid_surface(self, grid):
+        """The occupancy grid ``grid`` (a MapSource) as a surface of the frame's size, read
+        once per map."""
+        if self._grid is None or self._grid[0] != grid or self._grid[1].get_size() != self._wh:
+            from fuzzy_gym.occupancy import grid_image
+
+            img = grid_image(grid.load())
+            raw = self._pg.surfarray.make_surface(np.ascontiguousarray(img.transpose(1, 0, 2)))
+            self._grid = (grid, self._pg.transform.scale(raw, self._wh))
+        return self._grid[1]
 
     def close(self) -> None:
         if self._pg is not None:

@@ -380,7 +380,7 @@ def _map_source(data: Mapping, base) -> tuple[MapSource, Any] | None:
     if unknown not in ("occupied", "free"):
         raise ScenarioError("map_options.unknown",
                             f"expected occupied or free, got {_shown(unknown)}")
-    shown_path = os.path.join(base, value) if base is not None else value
+    shown_path = str(Path(base) / value) if base is not None else value
     from fuzzy_gym.occupancy import load_map  # occupancy imports this module
 
     occ = load_map(shown_path, unknown=unknown)

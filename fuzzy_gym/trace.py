@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon, box
 from shapely.geometry.polygon import orient
 
 from fuzzy_gym.files import shown
@@ -105,8 +105,9 @@ def _outline(occ: OccupancyMap) -> np.ndarray:
 
 def _without_holes(region, resolution: float) -> list[Polygon]:
     """``region`` (a polygon, or a collection of them) cut into simple polygons: a piece with
-    holes is split by a vertical line through a point inside its median hole (by x), just off
-    the grid's lines, until none has holes."""
+    holes is split by a line through a point inside its median hole (by x), vertical or
+    horizontal, whichever crosses less of the piece (a cut across a wall, not along it), just
+    off the grid's lines, until no piece has holes."""
     out, todo = [], _polygons(region)
     while todo:
         p = todo.pop()
@@ -116,15 +117,26 @@ def _without_holes(region, resolution: float) -> list[Polygon]:
         inside = sorted((Polygon(h).representative_point() for h in p.interiors),
                         key=lambda q: q.x)
         q = inside[len(inside) // 2]
-        cut = q.x + 0.1 * resolution  # off the lattice of the outline's vertices
-        if not _in_some_hole(p, cut, q.y):
-            cut = q.x
         x0, y0, x1, y1 = p.bounds
         pad = 1.0 + (x1 - x0) + (y1 - y0)
-        left, right = box(x0 - pad, y0 - pad, cut, y1 + pad), box(cut, y0 - pad, x1 + pad, y1 + pad)
-        for half in (left, right):
+        step = 0.1 * resolution
+        cx, cy = _off_grid(p, q.x, q.y, step, 0), _off_grid(p, q.x, q.y, 0, step)
+        vertical = LineString([(cx, y0 - pad), (cx, y1 + pad)])
+        horizontal = LineString([(x0 - pad, cy), (x1 + pad, cy)])
+        if p.intersection(vertical).length <= p.intersection(horizontal).length:
+            halves = (box(x0 - pad, y0 - pad, cx, y1 + pad), box(cx, y0 - pad, x1 + pad, y1 + pad))
+        else:
+            halves = (box(x0 - pad, y0 - pad, x1 + pad, cy), box(x0 - pad, cy, x1 + pad, y1 + pad))
+        for half in halves:
             todo.extend(_polygons(p.intersection(half)))
     return out
+
+
+def _off_grid(p: Polygon, x: float, y: float, dx: float, dy: float) -> float:
+    """The coordinate of a cut through ``(x, y)`` (inside a hole of ``p``), moved by ``(dx,
+    dy)`` off the lattice of the outline's vertices where that stays inside the hole."""
+    inside = _in_some_hole(p, x + dx, y + dy)
+    return (x + dx if inside else x) if dx else (y + dy if inside else y)
 
 
 def _in_some_hole(p: Polygon, x: float, y: float) -> bool:

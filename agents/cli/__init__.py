@@ -153,6 +153,9 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         try:
             s = load_scenario(path)
         except ScenarioError as exc:
+            if _is_map_yaml(exc):
+                status = max(status, _validate_map(path))
+                continue
             print(f"error: {printable(str(exc), 2000)}", file=sys.stderr)
             status = 2
         else:
@@ -169,11 +172,36 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return status
 
 
+def _is_map_yaml(exc: ScenarioError) -> bool:
+    """Whether a scenario's refusal says the file is a map YAML (a map_server key at the top)."""
+    from fuzzy_gym.occupancy import MAP_KEYS
+
+    return exc.field in MAP_KEYS and exc.reason.startswith("unknown key")
+
+
+def _validate_map(path: str) -> int:
+    """``validate`` of a map YAML: read and traced, ``ok map ...`` or the map's error line."""
+    from fuzzy_gym.occupancy import load_map
+    from fuzzy_gym.trace import trace_obstacles
+
+    try:
+        occ = load_map(path)
+        polygons = trace_obstacles(occ)
+    except ScenarioError as exc:
+        print(f"error: {printable(str(exc), 2000)}", file=sys.stderr)
+        return 2
+    rows, cols = occ.shape
+    x0, y0, x1, y1 = occ.extent
+    print(f"ok map {printable(path, 200)}: {cols} x {rows} cells at {occ.resolution:g} m "
+          f"({x1 - x0:g} x {y1 - y0:g} m), {len(polygons)} obstacles traced")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="fuzzy-gym", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    p = sub.add_parser("validate", help="check scenario files")
+    p = sub.add_parser("validate", help="check scenario files (and map YAMLs)")
     p.add_argument("files", nargs="+", metavar="FILE")
     p.set_defaults(func=_cmd_validate)
 

@@ -21,6 +21,7 @@ from agents.cli import (
     check_distinct_outputs,
     check_output_file,
     evaluate,
+    maps,
     plot,
     seed_arg,
 )
@@ -44,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ):
         add(sub)
     training.register(sub)  # train, compare, study
+    maps.register(sub)  # import-map
 
 
 def _add_bench(sub) -> None:
