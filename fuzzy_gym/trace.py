@@ -33,7 +33,7 @@ from fuzzy_gym.files import shown
 from fuzzy_gym.occupancy import OccupancyMap
 from fuzzy_gym.scenario import ScenarioError
 
-__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "check_trace_options"]
+__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "check_trace_options", "fidelity"]
 
 DEFAULT_MIN_OBSTACLE_AREA = 0.01  # m^2: specks of a scan below this are dropped
 _SLIVER = 1e-9  # a piece of a cut below this many square cells holds no cell: dropped
@@ -81,6 +81,32 @@ def trace_obstacles(occ: OccupancyMap, *, min_obstacle_area: float = DEFAULT_MIN
             if piece.area > sliver:
                 out.append(_vertices(piece))
     return out
+
+
+def fidelity(occ: OccupancyMap, polygons) -> tuple[np.ndarray, np.ndarray]:
+    """The cells where ``polygons`` break the fidelity rule, as ``(row, col)`` arrays ``(k, 2)``
+    (row 0 at the bottom): ``uncovered``, the occupied cells whose centre lies neither inside
+    an obstacle nor within one cell of one; ``covered``, the free cells farther than 1.5 cells
+    from every occupied cell (no occupied cell among their 8 neighbours) whose centre lies
+    inside an obstacle. Both are empty for a faithful tracing (specks dropped aside)."""
+    xs, ys = occ.cell_centres()
+    shapes = [Polygon(v) for v in polygons]
+    union = shapely.union_all(shapes) if shapes else Polygon()
+    shapely.prepare(union)
+    cells = np.argwhere(occ.occupied)
+    inside = shapely.contains_xy(union, xs[cells[:, 1]], ys[cells[:, 0]])
+    out = cells[~inside]
+    if len(out) and shapes:
+        d = shapely.distance(union, shapely.points(xs[out[:, 1]], ys[out[:, 0]]))
+        out = out[d > occ.resolution * (1 + 1e-9)]
+    rows, cols = occ.occupied.shape
+    near = np.zeros((rows + 2, cols + 2), dtype=bool)  # an occupied cell among the 3 x 3
+    for di in range(3):
+        for dj in range(3):
+            near[di:di + rows, dj:dj + cols] |= occ.occupied
+    far = np.argwhere(~near[1:-1, 1:-1])
+    covered = far[shapely.contains_xy(union, xs[far[:, 1]], ys[far[:, 0]])]
+    return out, covered
 
 
 def _outline(occ: OccupancyMap) -> np.ndarray:
