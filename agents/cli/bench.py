@@ -85,6 +85,8 @@ _BENCHMARKS = (
      "compile) and then the one it filled (they load)", ()),
     ("limits", "time and memory of the planner and the oracle on large maps, one process per "
      "case", ()),
+    ("maps", "load, trace and planner build of an occupancy grid of 50 m x 30 m at 5 cm "
+     "(1,000 x 600 cells)", (_REPEAT,)),
     ("targets", "the speed targets in one run: each metric measured, its target, pass or miss "
      "(PointMaze_UMaze-v3 timed beside, with the bench extra)", (
         _number("--steps", "timed steps per step case (default 2000)"),
