@@ -40,7 +40,7 @@ import math
 import os
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -103,7 +103,7 @@ class OccupancyMap:
     origin: tuple[float, float, float]
     path: str | None = None
     unknown_as: str = "occupied"
-    mode: str = field(default="trinary")
+    mode: str = "trinary"
 
     @property
     def shape(self) -> tuple[int, int]:

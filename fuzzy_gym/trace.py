@@ -29,6 +29,7 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon, box
 from shapely.geometry.polygon import orient
 
+from fuzzy_gym.checks import is_real
 from fuzzy_gym.files import shown
 from fuzzy_gym.occupancy import OccupancyMap
 from fuzzy_gym.scenario import ScenarioError
@@ -42,8 +43,6 @@ _SLIVER = 1e-9  # a piece of a cut below this many square cells holds no cell: d
 def check_trace_options(occ: OccupancyMap, min_obstacle_area, simplify) -> tuple[float, float]:
     """``(min_obstacle_area, simplify)`` checked (metres; ``simplify=None``: one cell), else a
     ``ScenarioError`` naming the option."""
-    from fuzzy_gym.checks import is_real
-
     if not is_real(min_obstacle_area) or not math.isfinite(min_obstacle_area) \
             or min_obstacle_area < 0:
         raise ScenarioError("min_obstacle_area",

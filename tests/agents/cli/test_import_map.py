@@ -118,3 +118,19 @@ def test_evaluate_runs_a_map_scenario(office, tmp_path, capsys):
     (ep,) = result["episodes"]
     assert ep["scenario"] == "office"
     assert ep["success"] and not ep["collision"], ep  # through the door to the other room
+
+
+def test_demo_draws_a_map_scenario_over_its_grid(office, tmp_path, capsys):
+    png = tmp_path / "demo.png"
+    assert main(["demo", "--scenario", str(tmp_path / "scen.yaml"), "--out", str(png)]) == 0
+    out = capsys.readouterr().out
+    assert "success         True" in out and f"wrote {png}" in out
+    # the trajectory plot draws the grid under the polygons: an image of its cells
+    from agents.plots import draw_runs
+    from fuzzy_gym.plots import new_figure
+
+    for scenario, images in ((load_scenario(tmp_path / "scen.yaml"), 1),
+                             (load_scenario("u_trap"), 0)):
+        ax = new_figure().add_subplot(1, 1, 1)
+        draw_runs(ax, scenario, [])
+        assert len(ax.images) == images
