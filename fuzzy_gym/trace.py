@@ -2,19 +2,22 @@
 
 :func:`trace_obstacles` works in four passes, each a library's:
 
-1. **Outline** (contourpy): the filled contour at 1/2 of the grid (1 occupied, 0 free, a ring
-   of free cells around it) over the cell centres. Its boundary runs along the cell edges
-   between an occupied and a free cell and cuts the corners of a staircase diagonally, so it
-   holds every occupied cell's centre and no free cell's; two cells that touch only at a
-   corner stay apart. Each region comes with its holes (a building's walls around its rooms).
+1. **Outline** (contourpy): the filled contour of the grid (1 occupied, 0 free, a ring of
+   free cells around it) over the cell centres, at :data:`LEVEL`, just below 1/2. Its
+   boundary runs along the cell edges between an occupied and a free cell (0.01 cell beyond
+   them) and cuts the corners of a staircase diagonally, so it holds every occupied cell's
+   centre and no free cell's; two occupied cells that touch only at a corner are joined (a
+   wall one cell thick drawn diagonally, as scanners leave them, stays one wall, not a row of
+   specks). Each region comes with its holes (a building's walls around its rooms).
 2. **Specks**: a region of less than ``min_obstacle_area`` (default 0.01 m^2, four cells at
    5 cm: a scanner's stray returns) is dropped.
 3. **Simplification** (shapely, topology preserving Douglas-Peucker): a wall scanned a few
    degrees askew becomes a few straight edges instead of a staircase. The simplified boundary
    lies within ``simplify`` (default one cell, at most one) of the outline, and the outline
-   within 0.71 of a cell of an occupied cell's centre; a free cell farther than 1.5 cells from
-   every occupied one is 2 cells or more from them (cell centres lie on a grid), so it stays
-   outside, and an occupied cell's centre lies inside or within ``simplify`` of an obstacle.
+   within 0.8 of a cell of an occupied cell's centre; a free cell farther than 1.5 cells from
+   every occupied one is 2 cells or more from them (cell centres lie on a grid), so more than
+   a cell from the outline: it stays outside; an occupied cell's centre lies inside or within
+   ``simplify`` of an obstacle.
 4. **Holes** (shapely): a region with holes is cut by a vertical line through one of its
    holes (the median by x), recursively, until no piece has a hole. The pieces are simple
    polygons that share the cut edges, as the scenario format asks.
@@ -34,10 +37,15 @@ from fuzzy_gym.files import shown
 from fuzzy_gym.occupancy import OccupancyMap
 from fuzzy_gym.scenario import ScenarioError
 
-__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "check_trace_options", "fidelity"]
+__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "LEVEL", "check_trace_options",
+           "fidelity"]
 
 DEFAULT_MIN_OBSTACLE_AREA = 0.01  # m^2: specks of a scan below this are dropped
+# the outline's level: just below 1/2, so that two occupied cells touching at a corner (a
+# saddle, whose centre value is exactly 1/2) are joined, and 0.01 cell beyond the cell edges
+LEVEL = 0.49
 _SLIVER = 1e-9  # a piece of a cut below this many square cells holds no cell: dropped
+_AREA_CHANGE = 0.1  # the share of a region's area its simplification may change
 
 
 def check_trace_options(occ: OccupancyMap, min_obstacle_area, simplify) -> tuple[float, float]:
@@ -70,9 +78,7 @@ def trace_obstacles(occ: OccupancyMap, *, min_obstacle_area: float = DEFAULT_MIN
         return []
     regions = regions[shapely.area(regions) >= max(min_area, 0.0)]
     if tol > 0 and len(regions):
-        simple = shapely.simplify(regions, tol, preserve_topology=True)
-        bad = ~shapely.is_valid(simple) | shapely.is_empty(simple)
-        regions = np.where(bad, regions, simple)  # an invalid simplification: the outline
+        regions = _simplified(regions, tol)
     out = []
     sliver = _SLIVER * occ.resolution ** 2
     for region in regions:
@@ -108,6 +114,25 @@ def fidelity(occ: OccupancyMap, polygons) -> tuple[np.ndarray, np.ndarray]:
     return out, covered
 
 
+def _simplified(regions: np.ndarray, tol: float) -> np.ndarray:
+    """``regions`` simplified within ``tol``; a region whose area the simplification changes by
+    more than :data:`_AREA_CHANGE` (a wall thinner than ``tol`` would collapse into a wedge) is
+    simplified again at half the tolerance, then a quarter, else kept as it is, as is one the
+    simplification would leave invalid."""
+    out = regions.copy()
+    todo = np.arange(len(regions))
+    area = shapely.area(regions)
+    for t in (tol, tol / 2, tol / 4):
+        simple = shapely.simplify(regions[todo], t, preserve_topology=True)
+        ok = (shapely.is_valid(simple) & ~shapely.is_empty(simple)
+              & (np.abs(shapely.area(simple) - area[todo]) <= _AREA_CHANGE * area[todo]))
+        out[todo[ok]] = simple[ok]
+        todo = todo[~ok]
+        if not len(todo):
+            break
+    return out
+
+
 def _outline(occ: OccupancyMap) -> np.ndarray:
     """The filled contour at 1/2 of the occupied grid as shapely polygons (with holes)."""
     import contourpy  # a dependency of matplotlib
@@ -120,7 +145,7 @@ def _outline(occ: OccupancyMap) -> np.ndarray:
     y = y0 + (np.arange(rows + 2) - 0.5) * res
     gen = contourpy.contour_generator(x, y, z, name="serial", fill_type="OuterOffset",
                                       corner_mask=False)
-    points, offsets = gen.filled(0.5, 2.0)
+    points, offsets = gen.filled(LEVEL, 2.0)
     polys = []
     for pts, offs in zip(points, offsets, strict=True):
         rings = [pts[a:b] for a, b in zip(offs[:-1], offs[1:], strict=True)]

@@ -305,3 +305,19 @@ def test_trace_options_are_checked():
     with pytest.raises(ScenarioError, match="min_obstacle_area: expected a number >= 0"):
         trace_obstacles(occ, min_obstacle_area=-1)
     assert trace_obstacles(_grid(np.zeros((5, 5), dtype=bool))) == []
+
+
+def test_a_wall_one_cell_thick_drawn_diagonally_stays_one_wall():
+    # 8-connected lines as a scanner leaves them: cells that touch only at corners, 45 and 20
+    # degrees; each is one obstacle (not a row of dropped specks) and keeps its thickness
+    g = np.zeros((70, 70), dtype=bool)
+    for k in range(30):
+        g[3 + k, 3 + k] = True
+    for k in range(55):
+        g[40 + round(k * np.tan(np.radians(20))), 5 + k] = True
+    occ = _grid(g)
+    polygons = trace_obstacles(occ)
+    assert len(polygons) == 2
+    assert [len(x) for x in fidelity(occ, polygons)] == [0, 0]
+    areas = sorted(Polygon(v).area / 0.05**2 for v in polygons)  # in cells
+    assert areas[0] > 0.9 * 30 and areas[1] > 0.9 * 55  # not collapsed into a wedge
