@@ -140,14 +140,16 @@ def _outline(occ: OccupancyMap) -> np.ndarray:
     rows, cols = occ.occupied.shape
     z = np.zeros((rows + 2, cols + 2), dtype=np.float64)  # a ring of free cells around the map
     z[1:-1, 1:-1] = occ.occupied
-    res, (x0, y0) = occ.resolution, occ.origin[:2]
-    x = x0 + (np.arange(cols + 2) - 0.5) * res
-    y = y0 + (np.arange(rows + 2) - 0.5) * res
+    res, (ox, oy) = occ.resolution, occ.origin[:2]
+    x = ox + (np.arange(cols + 2) - 0.5) * res
+    y = oy + (np.arange(rows + 2) - 0.5) * res
     gen = contourpy.contour_generator(x, y, z, name="serial", fill_type="OuterOffset",
                                       corner_mask=False)
     points, offsets = gen.filled(LEVEL, 2.0)
     polys = []
+    x0, y0, x1, y1 = occ.extent
     for pts, offs in zip(points, offsets, strict=True):
+        pts = np.clip(pts, (x0, y0), (x1, y1))  # the 0.01 cell beyond the map's edge: onto it
         rings = [pts[a:b] for a, b in zip(offs[:-1], offs[1:], strict=True)]
         polys.append(Polygon(rings[0], rings[1:]))
     return np.array(polys, dtype=object)

@@ -321,3 +321,28 @@ def test_a_wall_one_cell_thick_drawn_diagonally_stays_one_wall():
     assert [len(x) for x in fidelity(occ, polygons)] == [0, 0]
     areas = sorted(Polygon(v).area / 0.05**2 for v in polygons)  # in cells
     assert areas[0] > 0.9 * 30 and areas[1] > 0.9 * 55  # not collapsed into a wedge
+
+
+def test_a_slam_map_inside_unknown_space():
+    # as SLAM leaves a floor: unknown all around an irregular outline of walls two cells thick,
+    # rooms inside; with unknown counted occupied the exterior and the walls are one region
+    # whose holes are the rooms, cut into simple pieces
+    from shapely import affinity
+
+    outline = affinity.rotate(box(1.0, 1.0, 13.0, 8.0), 2.5).union(box(9.0, 6.0, 14.0, 9.5))
+    inside = outline.buffer(-0.1)
+    walls = outline.difference(inside).union(box(6.0, 0.0, 6.1, 10.0).intersection(outline))
+    walls = walls.difference(box(5.5, 3.0, 6.5, 4.0))  # a door in the inner wall
+    rows, cols = 200, 300
+    occupied = raster((rows, cols), 0.05, walls)
+    unknown = ~raster((rows, cols), 0.05, outline) & ~occupied
+    for unknown_as in ("occupied", "free"):
+        occ = _grid(occupied, unknown, unknown_as=unknown_as)
+        polygons = trace_obstacles(occ)
+        assert all(not Polygon(v).interiors for v in polygons)
+        assert [len(x) for x in fidelity(occ, polygons)] == [0, 0]
+        if unknown_as == "occupied":  # the exterior: covered whole, cut around the rooms
+            assert len(polygons) >= 2
+        inside_map = np.all([(v >= 0).all() and (v[:, 0] <= 15).all() and (v[:, 1] <= 10).all()
+                             for v in polygons])
+        assert inside_map  # within the map's extent, the arena
