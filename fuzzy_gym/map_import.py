@@ -124,5 +124,5 @@ def import_map(path: str | os.PathLike, *, name: str | None = None,
     text = scenario_text(data, header)
     scenario = load_scenario(load_yaml(text))  # what the file will load as
     source = MapSource(path=os.path.abspath(path), unknown=unknown, min_obstacle_area=area,
-                       simplify=tol)
+                       simplify=tol, image=os.path.abspath(occ.image))
     return text, dataclasses.replace(scenario, map=source)

@@ -93,7 +93,8 @@ class OccupancyMap:
     (rows, cols)``: the cells that are obstacles (value 100, and the unknown ones unless
     ``unknown_as == "free"``); ``unknown`` ``bool (rows, cols)``: the cells of value -1.
     ``origin`` ``(x, y, yaw)``: the lower-left corner of cell ``(0, 0)``; ``extent``
-    ``(xmin, ymin, xmax, ymax)``: the map's box, the scenario's arena.
+    ``(xmin, ymin, xmax, ymax)``: the map's box, the scenario's arena. ``path``: the map
+    YAML, ``image``: its image.
     """
 
     values: np.ndarray
@@ -104,6 +105,7 @@ class OccupancyMap:
     path: str | None = None
     unknown_as: str = "occupied"
     mode: str = "trinary"
+    image: str | None = None  # the image file, as resolved from the YAML
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -175,7 +177,7 @@ def load_map(path: str | os.PathLike, *, unknown: str = "occupied") -> Occupancy
         a.setflags(write=False)
     return OccupancyMap(values=values, occupied=occupied, unknown=is_unknown,
                         resolution=fields["resolution"], origin=fields["origin"],
-                        path=source, unknown_as=unknown, mode=fields["mode"])
+                        path=source, unknown_as=unknown, mode=fields["mode"], image=str(image))
 
 
 def _number(data, key: str) -> float:

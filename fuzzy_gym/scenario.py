@@ -111,6 +111,11 @@ class MapSource:
     unknown: str = "occupied"
     min_obstacle_area: float = 0.01
     simplify: float | None = None  # None: one cell
+    image: str | None = None  # the map's image (absolute), a file the scenario reads
+
+    def files(self) -> list[str]:
+        """The files the scenario reads: the map YAML and its image."""
+        return [self.path, *([self.image] if self.image else [])]
 
     def load(self):
         """The :class:`~fuzzy_gym.occupancy.OccupancyMap` of :attr:`path`."""
@@ -394,7 +399,7 @@ def _map_source(data: Mapping, base) -> tuple[MapSource, Any] | None:
         raise ScenarioError(f"map_options.{exc.field}", exc.reason) from None
     given = options.get("simplify") is not None  # else one cell, whatever the resolution
     source = MapSource(path=os.path.abspath(shown_path), unknown=unknown, min_obstacle_area=area,
-                       simplify=simplify if given else None)
+                       simplify=simplify if given else None, image=os.path.abspath(occ.image))
     return source, occ
 
 

@@ -84,7 +84,8 @@ def _run_demo(args) -> int:
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError(f"--max-steps: must be >= 1, got {shown(args.max_steps)}")
     scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
-    check_distinct_outputs({"--out": args.out}, [scenario.source])
+    check_distinct_outputs({"--out": args.out},
+                           [scenario.source, *(scenario.map.files() if scenario.map else [])])
     if args.max_steps is not None:
         scenario = dataclasses.replace(scenario, max_steps=int(args.max_steps))
     try:

@@ -133,6 +133,7 @@ def _check_agents(names: list[str], scenario) -> None:
 def _inputs(args, scenarios) -> list:
     """The files the run reads: scenario and suite files, and sb3 models with their configs."""
     files = [s.source for s in scenarios]
+    files += [f for s in scenarios if s.map is not None for f in s.map.files()]
     files += [name if os.path.exists(name) else SUITE_DIR / f"{name}.yaml" for name in args.suite]
     for name in args.agent:
         if name.startswith("sb3:"):

@@ -52,7 +52,7 @@ def _run_import_map(args) -> int:
     check_output_file("--out", args.out)
     if os.path.exists(args.out) and not args.force:
         raise UsageError(f"--out: {printable(args.out, 200)} exists (give --force to replace it)")
-    check_distinct_outputs({"--out": args.out}, [args.map])
+    check_distinct_outputs({"--out": args.out}, [args.map])  # its image: below, once read
     try:
         text, scenario = import_map(args.map, name=args.name, radius=args.radius,
                                     start=args.start, goal=args.goal, unknown=args.unknown,
@@ -62,6 +62,7 @@ def _run_import_map(args) -> int:
         if exc.source is None and exc.field.split("[")[0] in _OPTIONS:
             raise UsageError(f"{_OPTIONS[exc.field.split('[')[0]]}: {exc.reason}") from None
         raise
+    check_distinct_outputs({"--out": args.out}, scenario.map.files())
     out = Path(os.path.realpath(args.out))  # a symlink is written through
     tmp = out.parent / f".{out.name}.{os.getpid()}.tmp"  # beside it, then renamed over it
     try:

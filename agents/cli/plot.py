@@ -32,7 +32,8 @@ def run_plot(args) -> int:
         raise UsageError(f"--out: expected a .png file, got {args.out}")
     check_output_file("--out", args.out)
     scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
-    check_distinct_outputs({"--out": args.out}, [scenario.source])
+    check_distinct_outputs({"--out": args.out},
+                           [scenario.source, *(scenario.map.files() if scenario.map else [])])
     if args.what == "trajectories":
         agents = list(dict.fromkeys(args.agent or ["fuzzy"]))
         for name in agents:

@@ -134,3 +134,19 @@ def test_demo_draws_a_map_scenario_over_its_grid(office, tmp_path, capsys):
         ax = new_figure().add_subplot(1, 1, 1)
         draw_runs(ax, scenario, [])
         assert len(ax.images) == images
+
+
+def test_an_output_never_replaces_the_map_file(office, tmp_path, capsys):
+    before = office.read_text()
+    assert main(["evaluate", "--scenario", str(tmp_path / "scen.yaml"), "--agent", "fuzzy",
+                 "--episodes", "1", "--json", str(office)]) == 2
+    assert "writing it would replace the input" in _one_error(capsys)
+    assert main(["demo", "--scenario", str(tmp_path / "scen.yaml"), "--out",
+                 str(tmp_path / "office.png")]) == 2  # the map's image
+    assert "--out: expected" not in _one_error(capsys)
+    assert office.read_text() == before
+    image = tmp_path / "office.png"
+    data = image.read_bytes()
+    assert main(["import-map", str(office), "--out", str(image), "--force"]) == 2
+    assert "writing it would replace the input" in _one_error(capsys)
+    assert image.read_bytes() == data
