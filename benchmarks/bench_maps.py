@@ -1,5 +1,4 @@
-"""Occupancy-grid maps at building scale: ``python benchmarks/bench_maps.py [--repeat N]
-[--json PATH]``.
+"""Occupancy-grid benchmark: ``python benchmarks/bench_maps.py [--repeat N] [--json PATH]``.
 
 The same as ``fuzzy-gym bench maps ...``: the arguments go to the command line.
 """

@@ -40,7 +40,7 @@ import math
 import os
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -63,6 +63,7 @@ __all__ = [
     "load_map",
     "cell_values",
     "read_image",
+    "grid_image",
     "MAP_KEYS",
     "MODES",
     "UNKNOWN",
@@ -92,7 +93,8 @@ class OccupancyMap:
     (rows, cols)``: the cells that are obstacles (value 100, and the unknown ones unless
     ``unknown_as == "free"``); ``unknown`` ``bool (rows, cols)``: the cells of value -1.
     ``origin`` ``(x, y, yaw)``: the lower-left corner of cell ``(0, 0)``; ``extent``
-    ``(xmin, ymin, xmax, ymax)``: the map's box, the scenario's arena.
+    ``(xmin, ymin, xmax, ymax)``: the map's box, the scenario's arena. ``path``: the map
+    YAML, ``image``: its image.
     """
 
     values: np.ndarray
@@ -102,7 +104,8 @@ class OccupancyMap:
     origin: tuple[float, float, float]
     path: str | None = None
     unknown_as: str = "occupied"
-    mode: str = field(default="trinary")
+    mode: str = "trinary"
+    image: str | None = None  # the image file, as resolved from the YAML
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -127,6 +130,18 @@ class OccupancyMap:
         rows, cols = self.values.shape
         return (self.origin[0] + (np.arange(cols) + 0.5) * self.resolution,
                 self.origin[1] + (np.arange(rows) + 0.5) * self.resolution)
+
+
+def grid_image(occ: OccupancyMap, free=(250, 250, 248), occupied=(40, 40, 40),
+               unknown=(185, 185, 190)) -> np.ndarray:
+    """The grid as an RGB image ``uint8 (rows, cols, 3)``, row 0 at the TOP (as drawn): free,
+    occupied and unknown cells in the colours given (an unknown cell in ``unknown`` whether
+    it counts as occupied or not)."""
+    img = np.empty((*occ.values.shape, 3), dtype=np.uint8)
+    img[:] = free
+    img[occ.values == OCCUPIED] = occupied
+    img[occ.unknown] = unknown
+    return img[::-1]
 
 
 # --- the YAML ----------------------------------------------------------------------------------
@@ -162,7 +177,7 @@ def load_map(path: str | os.PathLike, *, unknown: str = "occupied") -> Occupancy
         a.setflags(write=False)
     return OccupancyMap(values=values, occupied=occupied, unknown=is_unknown,
                         resolution=fields["resolution"], origin=fields["origin"],
-                        path=source, unknown_as=unknown, mode=fields["mode"])
+                        path=source, unknown_as=unknown, mode=fields["mode"], image=str(image))
 
 
 def _number(data, key: str) -> float:

@@ -2,19 +2,22 @@
 
 :func:`trace_obstacles` works in four passes, each a library's:
 
-1. **Outline** (contourpy): the filled contour at 1/2 of the grid (1 occupied, 0 free, a ring
-   of free cells around it) over the cell centres. Its boundary runs along the cell edges
-   between an occupied and a free cell and cuts the corners of a staircase diagonally, so it
-   holds every occupied cell's centre and no free cell's; two cells that touch only at a
-   corner stay apart. Each region comes with its holes (a building's walls around its rooms).
+1. **Outline** (contourpy): the filled contour of the grid (1 occupied, 0 free, a ring of
+   free cells around it) over the cell centres, at :data:`LEVEL`, just below 1/2. Its
+   boundary runs along the cell edges between an occupied and a free cell (0.01 cell beyond
+   them) and cuts the corners of a staircase diagonally, so it holds every occupied cell's
+   centre and no free cell's; two occupied cells that touch only at a corner are joined (a
+   wall one cell thick drawn diagonally, as scanners leave them, stays one wall, not a row of
+   specks). Each region comes with its holes (a building's walls around its rooms).
 2. **Specks**: a region of less than ``min_obstacle_area`` (default 0.01 m^2, four cells at
    5 cm: a scanner's stray returns) is dropped.
 3. **Simplification** (shapely, topology preserving Douglas-Peucker): a wall scanned a few
    degrees askew becomes a few straight edges instead of a staircase. The simplified boundary
    lies within ``simplify`` (default one cell, at most one) of the outline, and the outline
-   within 0.71 of a cell of an occupied cell's centre; a free cell farther than 1.5 cells from
-   every occupied one is 2 cells or more from them (cell centres lie on a grid), so it stays
-   outside, and an occupied cell's centre lies inside or within ``simplify`` of an obstacle.
+   within 0.8 of a cell of an occupied cell's centre; a free cell farther than 1.5 cells from
+   every occupied one is 2 cells or more from them (cell centres lie on a grid), so more than
+   a cell from the outline: it stays outside; an occupied cell's centre lies inside or within
+   ``simplify`` of an obstacle.
 4. **Holes** (shapely): a region with holes is cut by a vertical line through one of its
    holes (the median by x), recursively, until no piece has a hole. The pieces are simple
    polygons that share the cut edges, as the scenario format asks.
@@ -26,24 +29,28 @@ import math
 
 import numpy as np
 import shapely
-from shapely.geometry import Point, Polygon, box
+from shapely.geometry import LineString, Point, Polygon, box
 from shapely.geometry.polygon import orient
 
+from fuzzy_gym.checks import is_real
 from fuzzy_gym.files import shown
 from fuzzy_gym.occupancy import OccupancyMap
 from fuzzy_gym.scenario import ScenarioError
 
-__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "check_trace_options"]
+__all__ = ["trace_obstacles", "DEFAULT_MIN_OBSTACLE_AREA", "LEVEL", "check_trace_options",
+           "fidelity"]
 
 DEFAULT_MIN_OBSTACLE_AREA = 0.01  # m^2: specks of a scan below this are dropped
+# the outline's level: just below 1/2, so that two occupied cells touching at a corner (a
+# saddle, whose centre value is exactly 1/2) are joined, and 0.01 cell beyond the cell edges
+LEVEL = 0.49
 _SLIVER = 1e-9  # a piece of a cut below this many square cells holds no cell: dropped
+_AREA_CHANGE = 0.1  # the share of a region's area its simplification may change
 
 
 def check_trace_options(occ: OccupancyMap, min_obstacle_area, simplify) -> tuple[float, float]:
     """``(min_obstacle_area, simplify)`` checked (metres; ``simplify=None``: one cell), else a
     ``ScenarioError`` naming the option."""
-    from fuzzy_gym.checks import is_real
-
     if not is_real(min_obstacle_area) or not math.isfinite(min_obstacle_area) \
             or min_obstacle_area < 0:
         raise ScenarioError("min_obstacle_area",
@@ -71,15 +78,58 @@ def trace_obstacles(occ: OccupancyMap, *, min_obstacle_area: float = DEFAULT_MIN
         return []
     regions = regions[shapely.area(regions) >= max(min_area, 0.0)]
     if tol > 0 and len(regions):
-        simple = shapely.simplify(regions, tol, preserve_topology=True)
-        bad = ~shapely.is_valid(simple) | shapely.is_empty(simple)
-        regions = np.where(bad, regions, simple)  # an invalid simplification: the outline
+        regions = _simplified(regions, tol)
     out = []
     sliver = _SLIVER * occ.resolution ** 2
     for region in regions:
         for piece in _without_holes(region, occ.resolution):
             if piece.area > sliver:
                 out.append(_vertices(piece))
+    return out
+
+
+def fidelity(occ: OccupancyMap, polygons) -> tuple[np.ndarray, np.ndarray]:
+    """The cells where ``polygons`` break the fidelity rule, as ``(row, col)`` arrays ``(k, 2)``
+    (row 0 at the bottom): ``uncovered``, the occupied cells whose centre lies neither inside
+    an obstacle nor within one cell of one; ``covered``, the free cells farther than 1.5 cells
+    from every occupied cell (no occupied cell among their 8 neighbours) whose centre lies
+    inside an obstacle. Both are empty for a faithful tracing (specks dropped aside)."""
+    xs, ys = occ.cell_centres()
+    shapes = [Polygon(v) for v in polygons]
+    union = shapely.union_all(shapes) if shapes else Polygon()
+    shapely.prepare(union)
+    cells = np.argwhere(occ.occupied)
+    inside = shapely.contains_xy(union, xs[cells[:, 1]], ys[cells[:, 0]])
+    out = cells[~inside]
+    if len(out) and shapes:
+        d = shapely.distance(union, shapely.points(xs[out[:, 1]], ys[out[:, 0]]))
+        out = out[d > occ.resolution * (1 + 1e-9)]
+    rows, cols = occ.occupied.shape
+    near = np.zeros((rows + 2, cols + 2), dtype=bool)  # an occupied cell among the 3 x 3
+    for di in range(3):
+        for dj in range(3):
+            near[di:di + rows, dj:dj + cols] |= occ.occupied
+    far = np.argwhere(~near[1:-1, 1:-1])
+    covered = far[shapely.contains_xy(union, xs[far[:, 1]], ys[far[:, 0]])]
+    return out, covered
+
+
+def _simplified(regions: np.ndarray, tol: float) -> np.ndarray:
+    """``regions`` simplified within ``tol``; a region whose area the simplification changes by
+    more than :data:`_AREA_CHANGE` (a wall thinner than ``tol`` would collapse into a wedge) is
+    simplified again at half the tolerance, then a quarter, else kept as it is, as is one the
+    simplification would leave invalid."""
+    out = regions.copy()
+    todo = np.arange(len(regions))
+    area = shapely.area(regions)
+    for t in (tol, tol / 2, tol / 4):
+        simple = shapely.simplify(regions[todo], t, preserve_topology=True)
+        ok = (shapely.is_valid(simple) & ~shapely.is_empty(simple)
+              & (np.abs(shapely.area(simple) - area[todo]) <= _AREA_CHANGE * area[todo]))
+        out[todo[ok]] = simple[ok]
+        todo = todo[~ok]
+        if not len(todo):
+            break
     return out
 
 
@@ -90,14 +140,16 @@ def _outline(occ: OccupancyMap) -> np.ndarray:
     rows, cols = occ.occupied.shape
     z = np.zeros((rows + 2, cols + 2), dtype=np.float64)  # a ring of free cells around the map
     z[1:-1, 1:-1] = occ.occupied
-    res, (x0, y0) = occ.resolution, occ.origin[:2]
-    x = x0 + (np.arange(cols + 2) - 0.5) * res
-    y = y0 + (np.arange(rows + 2) - 0.5) * res
+    res, (ox, oy) = occ.resolution, occ.origin[:2]
+    x = ox + (np.arange(cols + 2) - 0.5) * res
+    y = oy + (np.arange(rows + 2) - 0.5) * res
     gen = contourpy.contour_generator(x, y, z, name="serial", fill_type="OuterOffset",
                                       corner_mask=False)
-    points, offsets = gen.filled(0.5, 2.0)
+    points, offsets = gen.filled(LEVEL, 2.0)
     polys = []
+    x0, y0, x1, y1 = occ.extent
     for pts, offs in zip(points, offsets, strict=True):
+        pts = np.clip(pts, (x0, y0), (x1, y1))  # the 0.01 cell beyond the map's edge: onto it
         rings = [pts[a:b] for a, b in zip(offs[:-1], offs[1:], strict=True)]
         polys.append(Polygon(rings[0], rings[1:]))
     return np.array(polys, dtype=object)
@@ -105,8 +157,9 @@ def _outline(occ: OccupancyMap) -> np.ndarray:
 
 def _without_holes(region, resolution: float) -> list[Polygon]:
     """``region`` (a polygon, or a collection of them) cut into simple polygons: a piece with
-    holes is split by a vertical line through a point inside its median hole (by x), just off
-    the grid's lines, until none has holes."""
+    holes is split by a line through a point inside its median hole (by x), vertical or
+    horizontal, whichever crosses less of the piece (a cut across a wall, not along it), just
+    off the grid's lines, until no piece has holes."""
     out, todo = [], _polygons(region)
     while todo:
         p = todo.pop()
@@ -116,15 +169,26 @@ def _without_holes(region, resolution: float) -> list[Polygon]:
         inside = sorted((Polygon(h).representative_point() for h in p.interiors),
                         key=lambda q: q.x)
         q = inside[len(inside) // 2]
-        cut = q.x + 0.1 * resolution  # off the lattice of the outline's vertices
-        if not _in_some_hole(p, cut, q.y):
-            cut = q.x
         x0, y0, x1, y1 = p.bounds
         pad = 1.0 + (x1 - x0) + (y1 - y0)
-        left, right = box(x0 - pad, y0 - pad, cut, y1 + pad), box(cut, y0 - pad, x1 + pad, y1 + pad)
-        for half in (left, right):
+        step = 0.1 * resolution
+        cx, cy = _off_grid(p, q.x, q.y, step, 0), _off_grid(p, q.x, q.y, 0, step)
+        vertical = LineString([(cx, y0 - pad), (cx, y1 + pad)])
+        horizontal = LineString([(x0 - pad, cy), (x1 + pad, cy)])
+        if p.intersection(vertical).length <= p.intersection(horizontal).length:
+            halves = (box(x0 - pad, y0 - pad, cx, y1 + pad), box(cx, y0 - pad, x1 + pad, y1 + pad))
+        else:
+            halves = (box(x0 - pad, y0 - pad, x1 + pad, cy), box(x0 - pad, cy, x1 + pad, y1 + pad))
+        for half in halves:
             todo.extend(_polygons(p.intersection(half)))
     return out
+
+
+def _off_grid(p: Polygon, x: float, y: float, dx: float, dy: float) -> float:
+    """The coordinate of a cut through ``(x, y)`` (inside a hole of ``p``), moved by ``(dx,
+    dy)`` off the lattice of the outline's vertices where that stays inside the hole."""
+    inside = _in_some_hole(p, x + dx, y + dy)
+    return (x + dx if inside else x) if dx else (y + dy if inside else y)
 
 
 def _in_some_hole(p: Polygon, x: float, y: float) -> bool:

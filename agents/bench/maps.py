@@ -1,113 +1,112 @@
-"""Occupancy-grid maps at building scale: reading, tracing and the planner's build, timed.
+"""Occupancy grids at building scale: reading, tracing and the planner's build.
 
-The map: the office floor of :mod:`fuzzy_gym.map_drawing` (40 x 24 m of rooms, corridors,
-doors and furniture, drawn like SLAM output) framed by unknown space to 50 x 30 m at 5 cm,
-1,000 x 600 cells, written as map_server files (YAML + PNG) and a scenario with ``map:``.
-Each part is timed on its own, ``repeat`` times, the fastest counting (the others are the
-machine's load), after one untimed run that loads the compiled kernels:
+A floor of 50 m x 30 m at 5 cm (1,000 x 600 cells, drawn here from a seed): offices with
+doors along one side, racks a few degrees askew, round posts, scanner speckle and a strip of
+unknown space. It is written as a map YAML beside a binary PGM and timed through the library:
+``load_map`` (the image read and thresholded), ``trace_obstacles`` (the polygons),
+``load_scenario`` of a scenario with ``map:`` (both, plus the scenario's checks) and
+``FuzzyPlanner.from_scenario``; the target is load + trace + planner build within 2 s on 2
+cores. Each is the median of ``repeat`` runs, after a warm-up that loads the compiled kernels.
 
-- ``load_map_s``: :func:`fuzzy_gym.occupancy.load_map` (YAML, PNG, map_server's rule);
-- ``trace_s``: :func:`fuzzy_gym.trace.trace_obstacles` on it (outline, specks, simplification,
-  holes cut away);
-- ``load_scenario_s``: :func:`fuzzy_gym.load_scenario` of the scenario file: the two above and
-  the scenario's checks (polygons, start and goal in free cells and clear of the obstacles);
-- ``from_scenario_s``: :meth:`fuzzy_gym.FuzzyPlanner.from_scenario` on that scenario;
-- ``total_s``: ``load_scenario_s + from_scenario_s``, the target (<= 2 s on 2 cores).
-
-The bundled ``office`` and ``warehouse`` scenarios are timed beside it (not judged).
-
-    fuzzy-gym bench maps [--repeat 3] [--json PATH]
+    fuzzy-gym bench maps [--repeat N] [--json PATH]
 """
 
 from __future__ import annotations
 
+import statistics
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+
+import numpy as np
+import shapely
+from shapely import affinity
+from shapely.geometry import Point, box
 
 from agents.bench import Log, check_int
-from fuzzy_gym import FuzzyPlanner, bundled_scenario_path, load_scenario, map_drawing
-from fuzzy_gym.occupancy import load_map
-from fuzzy_gym.trace import trace_obstacles
 
-__all__ = ["run", "build_times", "TARGET_S", "MAP_SIZE", "write_large_map"]
+__all__ = ["run", "floor_grid", "TARGET_S"]
 
-#: the target of ``total_s`` (seconds, 2 cores)
-TARGET_S = 2.0
-#: the framed map's width and height (m)
-MAP_SIZE = (50.0, 30.0)
-_SEED = 25  # the bundled office's
+TARGET_S = 2.0  # load + trace + planner build of the 1,000 x 600 floor
+RES, COLS, ROWS = 0.05, 1000, 600
 
 
-def write_large_map(folder: Path) -> Path:
-    """The 50 x 30 m map's files in ``folder``; returns the scenario file's path (from the
-    office's first route)."""
-    drawing = map_drawing.draw("office", _SEED)
-    canvas = map_drawing.framed(drawing.canvas, *MAP_SIZE)
-    map_drawing.write_map(canvas, folder / "floor.yaml")
-    res = canvas.resolution
-    (rows, cols), (r0, c0) = canvas.occupied.shape, drawing.canvas.occupied.shape
-    dx, dy = (cols - c0) // 2 * res, (rows - r0) // 2 * res
-    (ax, ay), (bx, by) = (drawing.places[k] for k in drawing.pairs[0])
-    scenario = folder / "floor_scenario.yaml"
-    scenario.write_text(f"name: floor_50x30\nmap: floor.yaml\nrobot:\n  radius: 0.2\n"
-                        f"  start: [{ax + dx:.2f}, {ay + dy:.2f}, 0.0]\n"
-                        f"goal: [{bx + dx:.2f}, {by + dy:.2f}]\n")
+def floor_grid(seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``(occupied, unknown)`` ``bool (ROWS, COLS)`` of the benchmark's floor, row 0 at the
+    bottom (module docstring)."""
+    w, h = COLS * RES, ROWS * RES
+    rng = np.random.default_rng(seed)
+    parts = [box(0, 0, w, h).difference(box(0.2, 0.2, w - 0.2, h - 0.2))]
+    for x in np.arange(5.0, w, 5.0):  # offices 5 m wide along the top, a door each
+        parts.append(box(x, 20, x + 0.15, h).difference(box(x - 1, 24, x + 1, 25)))
+    doors = shapely.union_all([box(x + 2, 19, x + 3, 21) for x in np.arange(0.0, w, 5.0)])
+    parts.append(box(0, 20, w, 20.15).difference(doors))
+    for x in np.arange(3.0, w - 3, 3.0):  # racks, a few degrees askew
+        for y0 in (2.0, 11.0):
+            parts.append(affinity.rotate(box(x, y0, x + 0.8, y0 + 6.5),
+                                         float(rng.uniform(-3, 3))))
+    parts += [Point(float(x), 9.3).buffer(0.2) for x in np.arange(4.5, w - 3, 6.0)]
+    x = (np.arange(COLS) + 0.5) * RES
+    y = (np.arange(ROWS) + 0.5) * RES
+    X, Y = np.meshgrid(x, y)
+    occupied = shapely.contains_xy(shapely.union_all(parts), X, Y)
+    occupied |= rng.random(occupied.shape) < 0.001
+    unknown = shapely.contains_xy(box(40, 0.2, 49.8, 1.5), X, Y) & ~occupied
+    return occupied, unknown
+
+
+def _write(folder: Path, seed: int) -> Path:
+    occupied, unknown = floor_grid(seed)
+    img = np.full(occupied.shape, 254, dtype=np.uint8)
+    img[unknown], img[occupied] = 205, 0
+    (folder / "floor.pgm").write_bytes(f"P5\n{COLS} {ROWS}\n255\n".encode()
+                                       + img[::-1].tobytes())
+    (folder / "floor.yaml").write_text("image: floor.pgm\nresolution: 0.05\norigin: [0, 0, 0]\n"
+                                       "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    scenario = folder / "scenario.yaml"
+    scenario.write_text("name: floor\nmap: floor.yaml\nrobot: {radius: 0.25, start: [1.5, 1.0, "
+                        "0.0]}\ngoal: [47.5, 27.0]\n")
     return scenario
 
 
-def _fastest(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
-    """``(seconds, result)`` of the fastest of ``repeat`` calls, after an untimed one."""
-    out = fn()
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, out
+def run(*, repeat: int = 3, log: Log = print) -> dict:
+    """The figures of the module docstring: seconds of each stage (medians), the map's size."""
+    from fuzzy_gym import FuzzyPlanner, load_scenario
+    from fuzzy_gym.occupancy import load_map
+    from fuzzy_gym.trace import trace_obstacles
 
-
-def build_times(scenario_file: str | Path, repeat: int = 3) -> dict[str, Any]:
-    """The timed parts of the module doc for one map scenario file."""
-    scenario = load_scenario(str(scenario_file))
-    occ_path = scenario.map.path
-    load_s, occ = _fastest(lambda: load_map(occ_path), repeat)
-    trace_s, polygons = _fastest(lambda: trace_obstacles(occ), repeat)
-    scen_s, scenario = _fastest(lambda: load_scenario(str(scenario_file)), repeat)
-    build_s, _ = _fastest(lambda: FuzzyPlanner.from_scenario(scenario), repeat)
-    rows, cols = occ.occupied.shape
-    return {"name": scenario.name, "cells": [rows, cols], "resolution": occ.resolution,
-            "obstacles": len(polygons), "vertices": int(sum(len(p) for p in polygons)),
-            "load_map_s": load_s, "trace_s": trace_s, "load_scenario_s": scen_s,
-            "from_scenario_s": build_s, "total_s": scen_s + build_s}
-
-
-def _line(t: dict[str, Any]) -> str:
-    rows, cols = t["cells"]
-    return (f"  {t['name']}: {cols} x {rows} cells, {t['obstacles']} obstacles "
-            f"({t['vertices']} vertices): load_map {t['load_map_s']:.3f} s, trace "
-            f"{t['trace_s']:.3f} s, load_scenario {t['load_scenario_s']:.3f} s, from_scenario "
-            f"{t['from_scenario_s']:.3f} s, load_scenario + from_scenario {t['total_s']:.3f} s")
-
-
-def run(*, repeat: int = 3, log: Log = print) -> dict[str, Any]:
-    """The module doc's figures: ``{"benchmark", "repeat", "large", "bundled", "target_s",
-    "passed"}``."""
     repeat = check_int("repeat", repeat)
-    with tempfile.TemporaryDirectory(prefix="fuzzy_gym_map_") as folder:
-        log(f"a {MAP_SIZE[0]:g} x {MAP_SIZE[1]:g} m map at 5 cm (the office floor framed by "
-            f"unknown space), fastest of {repeat}:")
-        large = build_times(write_large_map(Path(folder)), repeat)
-        log(_line(large))
-    passed = large["total_s"] <= TARGET_S
-    log(f"  target: load_scenario + from_scenario <= {TARGET_S:g} s: "
-        f"{'pass' if passed else 'MISS'}")
-    log("bundled maps (not judged):")
-    bundled = []
-    for name in ("office", "warehouse"):
-        bundled.append(build_times(bundled_scenario_path(name), repeat))
-        log(_line(bundled[-1]))
-    return {"benchmark": "maps", "repeat": repeat, "large": large, "bundled": bundled,
-            "target_s": TARGET_S, "passed": passed}
+    warm = load_scenario("u_trap")
+    FuzzyPlanner.from_scenario(warm).velocity(warm.start_xy)  # imports, compiled kernels
+    runs: dict[str, list[float]] = {"load_map": [], "trace": [], "load_scenario": [],
+                                    "planner_build": []}
+    with tempfile.TemporaryDirectory(prefix="fuzzy-gym-bench-maps.") as tmp:
+        path = _write(Path(tmp), 0)
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            occ = load_map(path.parent / "floor.yaml")
+            t1 = time.perf_counter()
+            trace_obstacles(occ)
+            t2 = time.perf_counter()
+            scenario = load_scenario(path)
+            t3 = time.perf_counter()
+            FuzzyPlanner.from_scenario(scenario)
+            t4 = time.perf_counter()
+            for key, dt in zip(runs, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+                runs[key].append(dt)
+    med = {k: float(statistics.median(v)) for k, v in runs.items()}
+    total = med["load_scenario"] + med["planner_build"]
+    figures = {
+        "cells": [COLS, ROWS], "resolution": RES, "obstacles": len(scenario.obstacles),
+        "vertices": int(sum(len(o) for o in scenario.obstacles)),
+        **{f"{k}_s": v for k, v in med.items()},
+        "load_trace_planner_s": total, "target_s": TARGET_S, "met": total <= TARGET_S,
+        "runs": runs,
+    }
+    log(f"floor {COLS} x {ROWS} cells at {RES:g} m: {figures['obstacles']} obstacles, "
+        f"{figures['vertices']} vertices")
+    for k, v in med.items():
+        log(f"  {k:<15} {v:7.3f} s")
+    log(f"  load + trace + planner build {total:.3f} s (target {TARGET_S:g} s: "
+        f"{'met' if figures['met'] else 'missed'})")
+    return figures

@@ -29,10 +29,9 @@ Rows (metric: how it is measured; target):
 - ``random_v0_reset``: the median of ``resets`` resets of ``FuzzyNav-Random-v0``, in
   PointMaze steps; <= 80 (beside it, not judged: the reset of a map that comes back,
   ``num_maps=1``, its scenario and geometry taken from the env's map cache).
-- ``map_50x30m_load_and_build_s``: ``load_scenario`` (map_server files read, traced, checked)
-  + ``FuzzyPlanner.from_scenario`` of a 50 x 30 m occupancy grid at 5 cm (1,000 x 600 cells:
-  the office floor framed by unknown space; ``fuzzy-gym bench maps`` gives each part), the
-  fastest of ``repeat``, seconds; <= 2.
+- ``map_50x30m_load_and_build_s``: ``load_scenario`` (map YAML and image read, traced,
+  checked) + ``FuzzyPlanner.from_scenario`` of ``fuzzy-gym bench maps``' occupancy grid of
+  50 x 30 m at 5 cm (1,000 x 600 cells), medians of ``repeat``, seconds; <= 2.
 - ``cold_start_s`` / ``second_process_s``: a fresh process with an empty
   ``NUMBA_CACHE_DIR`` that imports fuzzy_gym, builds the default map's planner and calls
   ``velocity`` once (process wall time, compilation included), then a second one on the
@@ -55,7 +54,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -413,12 +411,11 @@ def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 
     rows[-1].update(repeated_map_ms=repeated_ms, repeated_map_point_maze_steps=in_pm_steps(
         repeated_ms))
 
-    log("an occupancy grid of 50 x 30 m at 5 cm:")
-    with tempfile.TemporaryDirectory(prefix="fuzzy_gym_map_") as folder:
-        grid = map_bench.build_times(map_bench.write_large_map(Path(folder)), repeat)
-    log(f"  load_scenario {grid['load_scenario_s']:.2f} s (load_map {grid['load_map_s']:.2f} s, "
-        f"trace {grid['trace_s']:.2f} s), from_scenario {grid['from_scenario_s']:.2f} s")
-    rows.append(_row("map_50x30m_load_and_build_s", grid["total_s"], **grid))
+    log("an occupancy grid of 50 x 30 m at 5 cm (fuzzy-gym bench maps):")
+    grid = map_bench.run(repeat=repeat, log=lambda line: log("  " + line))
+    rows.append(_row("map_50x30m_load_and_build_s", grid["load_trace_planner_s"],
+                     **{k: grid[k] for k in ("cells", "obstacles", "vertices", "load_map_s",
+                                             "trace_s", "load_scenario_s", "planner_build_s")}))
 
     if cold_start:
         log("cold start (fresh processes):")

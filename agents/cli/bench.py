@@ -85,12 +85,10 @@ _BENCHMARKS = (
     )),
     ("cold", "cold start: the first calls of two fresh processes, an empty numba cache (they "
      "compile) and then the one it filled (they load)", ()),
-    ("maps", "a 50 x 30 m occupancy grid at 5 cm: load_map, trace, load_scenario and the "
-     "planner's build, each timed (target: load_scenario + build <= 2 s)", (
-        _number("--repeat", "timed runs per part, the fastest counts (default 3)"),
-    )),
     ("limits", "time and memory of the planner and the oracle on large maps, one process per "
      "case", ()),
+    ("maps", "load, trace and planner build of an occupancy grid of 50 m x 30 m at 5 cm "
+     "(1,000 x 600 cells)", (_REPEAT,)),
     ("targets", "the speed targets in one run: each metric measured, its target, pass or miss "
      "(PointMaze_UMaze-v3 timed beside, with the bench extra)", (
         _number("--steps", "timed steps per step case (default 2000)"),

@@ -21,6 +21,7 @@ from agents.cli import (
     check_distinct_outputs,
     check_output_file,
     evaluate,
+    maps,
     plot,
     seed_arg,
 )
@@ -44,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     ):
         add(sub)
     training.register(sub)  # train, compare, study
+    maps.register(sub)  # import-map
 
 
 def _add_bench(sub) -> None:
@@ -82,7 +84,8 @@ def _run_demo(args) -> int:
     if args.max_steps is not None and args.max_steps < 1:
         raise UsageError(f"--max-steps: must be >= 1, got {shown(args.max_steps)}")
     scenario = load_scenario(args.scenario)  # ScenarioError -> one line, exit 2
-    check_distinct_outputs({"--out": args.out}, [scenario.source])
+    check_distinct_outputs({"--out": args.out},
+                           [scenario.source, *(scenario.map.files() if scenario.map else [])])
     if args.max_steps is not None:
         scenario = dataclasses.replace(scenario, max_steps=int(args.max_steps))
     try:
