@@ -7,6 +7,8 @@ unknown space. It is written as a map YAML beside a binary PGM and timed through
 ``load_scenario`` of a scenario with ``map:`` (both, plus the scenario's checks) and
 ``FuzzyPlanner.from_scenario``; the target is load + trace + planner build within 2 s on 2
 cores. Each is the median of ``repeat`` runs, after a warm-up that loads the compiled kernels.
+Beside it (not judged): ``load_scenario`` and ``FuzzyPlanner.from_scenario`` of the bundled
+``office`` and ``warehouse`` map scenarios (``bundled``).
 
     fuzzy-gym bench maps [--repeat N] [--json PATH]
 """
@@ -109,4 +111,27 @@ def run(*, repeat: int = 3, log: Log = print) -> dict:
         log(f"  {k:<15} {v:7.3f} s")
     log(f"  load + trace + planner build {total:.3f} s (target {TARGET_S:g} s: "
         f"{'met' if figures['met'] else 'missed'})")
+    figures["bundled"] = [_bundled(name, repeat, log) for name in ("office", "warehouse")]
     return figures
+
+
+def _bundled(name: str, repeat: int, log: Log) -> dict:
+    """Medians of ``load_scenario`` and ``from_scenario`` of the bundled map scenario ``name``."""
+    from fuzzy_gym import FuzzyPlanner, load_scenario
+
+    load, build = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        scenario = load_scenario(name)
+        t1 = time.perf_counter()
+        FuzzyPlanner.from_scenario(scenario)
+        load.append(t1 - t0)
+        build.append(time.perf_counter() - t1)
+    out = {"name": name, "obstacles": len(scenario.obstacles),
+           "vertices": int(sum(len(o) for o in scenario.obstacles)),
+           "load_scenario_s": float(statistics.median(load)),
+           "planner_build_s": float(statistics.median(build))}
+    log(f"  bundled {name}: {out['obstacles']} obstacles, {out['vertices']} vertices: "
+        f"load_scenario {out['load_scenario_s']:.3f} s, planner build "
+        f"{out['planner_build_s']:.3f} s")
+    return out

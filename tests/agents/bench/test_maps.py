@@ -19,5 +19,7 @@ def test_bench_maps_prints_and_writes_each_part(tmp_path, capsys):
     assert all(data[k] > 0 for k in parts) and data["obstacles"] > 10
     assert data["load_trace_planner_s"] == data["load_scenario_s"] + data["planner_build_s"]
     assert data["met"] == (data["load_trace_planner_s"] <= maps.TARGET_S)
-    for word in ("load_map", "trace", "load_scenario", "planner_build"):
+    for word in ("load_map", "trace", "load_scenario", "planner_build", "office", "warehouse"):
         assert word in printed
+    assert [b["name"] for b in data["bundled"]] == ["office", "warehouse"]
+    assert all(b["obstacles"] > 50 and b["planner_build_s"] > 0 for b in data["bundled"])

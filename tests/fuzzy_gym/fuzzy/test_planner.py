@@ -241,13 +241,10 @@ def test_generated_maps_finite_and_outward(seed, n):
 
 
 #: bundled maps whose field is known not to reach the goal from every start of the 1 m grid
-#: (the starts stop in a sink of Rule III's drift: the reference velocity, at the guide's
-#: floor, points into a band whose velocity points back)
 _SINKS = {
-    "office": "12 of 799 starts (south-west rooms) stop at (0.36, 2.96), 2.8 m from any "
-              "obstacle: drift alone, |v| 0.1 south there and 0.9 north 0.1 m south of it",
-    "warehouse": "17 of 1142 starts stop near (17.79, 17.50) in the cross aisle, |v| 0.1, "
-                 "0.95 m from a rack",
+    "office": "6 of 797 starts fail: 4 stop in sinks of the field (near (20.97, 10.64), "
+              "(-0.37, 14.37), (-8.18, 15.85), (29.46, 11.51): rooms and doorways) and 2 leave "
+              "the free space (bench convergence --suite maps: 98.6-99.5 % on each route)",
 }
 
 
