@@ -13,6 +13,12 @@ The file format is a contract (docs/design.md, "Scenario format")::
       - [[6, 6], [12, 6], [12, 14], [6, 14]]
     max_steps: 3000              # optional
 
+``map: FILE.yaml`` (a ROS map_server occupancy grid, relative to the scenario file; in a dict,
+to the current directory) stands in place of ``arena`` and ``obstacles``: the arena is the
+map's extent, the obstacles its occupied cells traced into polygons (:mod:`fuzzy_gym.occupancy`,
+:mod:`fuzzy_gym.trace`); ``map_options:`` holds ``unknown``, ``min_obstacle_area`` and
+``simplify`` (docs/maps.md).
+
 Every refusal raises :class:`ScenarioError` naming the field and the reason.
 """
 
