@@ -141,6 +141,7 @@ class BatchedFollower:
         self.r, self.alpha = np.zeros((n, 2)), np.zeros((n, 2, 2))
         self.nearest = np.zeros(n, dtype=np.int64)
         self._direct = all(f._direct for f in self.followers)
+        self._bares = [f._bare for f in self.followers]
         self._residual_call = residual_batch
         self._shielded_call = shielded_batch
 
@@ -211,17 +212,17 @@ class BatchedFollower:
         self.segments = np.ascontiguousarray(np.concatenate(segs), dtype=np.float64)
 
     def gather(self, live: np.ndarray | None = None) -> None:
-        """The envs' poses and motor states into :attr:`poses`, :attr:`motor`."""
-        poses, motor = self.poses, self.motor
+        """The envs' poses and motor states into :attr:`poses`, :attr:`motor` (a FuzzyNavEnv's
+        own state read as numbers, as the single follower's one-call steps read it)."""
+        if self._direct:
+            bares = self._bares
+            self.poses[:] = [(u._x, u._y, u._heading) for u in bares]
+            self.motor[:] = [(p.v, p.w) for p in [u._physics for u in bares]]
+            return
         for i, f in enumerate(self.followers):
             u = f._bare
-            if f._direct:
-                p = u._physics
-                poses[i, 0], poses[i, 1], poses[i, 2] = u._x, u._y, u._heading
-                motor[i, 0], motor[i, 1] = p.v, p.w
-            else:
-                poses[i] = u.robot_pose
-                motor[i] = [float(c) for c in u.robot_velocity]
+            self.poses[i] = u.robot_pose
+            self.motor[i] = [float(c) for c in u.robot_velocity]
 
     def _inside(self, live: np.ndarray) -> np.ndarray:
         """The live rows whose robot is in its arena (NaN is not): the others take the single
