@@ -14,12 +14,16 @@ import gymnasium
 
 from fuzzy_gym.scenario import bundled_scenario_path, bundled_scenarios
 
-__all__ = ["FuzzyNavEnv", "ENTRY_POINT", "GOAL_EPISODE_STEPS", "TRAIN_SEED_START",
-           "TRAIN_SEED_STOP", "register_envs", "env_ids", "scenario_env_id"]
+__all__ = ["FuzzyNavEnv", "FuzzyNavVectorEnv", "ENTRY_POINT", "VECTOR_ENTRY_POINT",
+           "GOAL_EPISODE_STEPS", "TRAIN_SEED_START", "TRAIN_SEED_STOP", "register_envs",
+           "env_ids", "scenario_env_id"]
 
 #: every id's entry point: the env in a Gymnasium TimeLimit of its ``max_steps``
 #: (``nav_env.make_env``), read from the scenario the env is made with
 ENTRY_POINT = "fuzzy_gym.envs.nav_env:make_env"
+#: every id's vector entry point (``gym.make_vec(ID, num_envs=N,
+#: vectorization_mode="vector_entry_point")``): N sub-envs stepped in one call
+VECTOR_ENTRY_POINT = "fuzzy_gym.envs.vector_env:make_vector_env"
 #: the goal ids' time limit (their ``max_steps``): the fuzzy planner takes 313 steps on the
 #: default map, the oracle 243; HER relabels only finished episodes, so the first one must end
 #: before ``learning_starts`` (SAC + HerReplayBuffer with learning_starts >= 500 works)
@@ -76,13 +80,15 @@ def register_envs() -> None:
     The time limit is the scenario's (``max_steps``: the one the env is made with, or the
     ``max_steps`` argument), so the entry point (:data:`ENTRY_POINT`) applies the TimeLimit
     once it has read it: ``gym.make(ID, scenario=X).spec.max_episode_steps`` is X's limit.
+    Each id's ``vector_entry_point`` (:data:`VECTOR_ENTRY_POINT`) is the native vector env.
     A ``max_episode_steps`` in the registry would make ``gym.make`` apply that number
     whatever the scenario, so it stays None there (``docs/env.md``, "Time limits").
     """
     for env_id, kwargs in _specs().items():
         if env_id in gymnasium.envs.registry:
             continue
-        gymnasium.register(id=env_id, entry_point=ENTRY_POINT, kwargs=kwargs)
+        gymnasium.register(id=env_id, entry_point=ENTRY_POINT,
+                           vector_entry_point=VECTOR_ENTRY_POINT, kwargs=kwargs)
 
 
 def __getattr__(name: str):
@@ -91,4 +97,8 @@ def __getattr__(name: str):
         from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
         return FuzzyNavEnv
+    if name == "FuzzyNavVectorEnv":
+        from fuzzy_gym.envs.vector_env import FuzzyNavVectorEnv
+
+        return FuzzyNavVectorEnv
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
