@@ -7,12 +7,14 @@ from typing import Any
 import numpy as np
 
 from agents.base import ScriptedPolicy
+from fuzzy_gym.batched_follower import BatchedFollower
 from fuzzy_gym.follower import PlannerFollower, planner_for_env
 from fuzzy_gym.fuzzy import FuzzyPlanner
 from fuzzy_gym.safety import SAFETY_VERSION
 from fuzzy_gym.shield import ShieldResult
+from fuzzy_gym.vector_wrappers import batched_follower
 
-__all__ = ["FuzzyPolicy", "planner_for_env"]
+__all__ = ["FuzzyPolicy", "BatchedFuzzyPolicy", "planner_for_env"]
 
 
 class FuzzyPolicy(ScriptedPolicy):
@@ -85,3 +87,58 @@ class FuzzyPolicy(ScriptedPolicy):
 
     def act(self, observation=None) -> np.ndarray:
         return self.follower.shielded_act() if self.shield else self.follower.act()
+
+
+class BatchedFuzzyPolicy:
+    """:class:`FuzzyPolicy` for the N sub-envs of a vector env (the native vector env, a
+    Gymnasium ``SyncVectorEnv`` or an SB3 ``DummyVecEnv`` of FuzzyNav envs), all N commands in
+    one compiled call (:class:`fuzzy_gym.batched_follower.BatchedFollower`): row ``i`` is
+    what a :class:`FuzzyPolicy` on sub-env ``i`` sends, bit for bit. Arguments as
+    :class:`FuzzyPolicy`'s.
+
+    ``predict(observations (N, ...), state, episode_start (N,), deterministic)`` returns
+    ``(N, 2)`` float32 actions; the rows of ``episode_start`` start a new episode (the braking
+    envelope at rest, seen mode knowing nothing but the walls), as ``FuzzyPolicy.reset`` does:
+    pass it after every autoreset (SB3's ``dones``; for Gymnasium's next-step autoreset, the
+    rows the last step reset). :meth:`reset` starts every row (after the vector env's reset).
+    """
+
+    name = "fuzzy"
+    uses_map = True
+
+    def __init__(self, venv: Any, knowledge: str = "full", shield: bool = True, **params):
+        if not isinstance(shield, (bool, np.bool_)):
+            raise TypeError(f"shield: expected a bool, got {shield!r:.40}")
+        self.venv = venv
+        self.batch: BatchedFollower = batched_follower(venv, knowledge, **params)
+        self.num_envs = self.batch.num_envs
+        self.shield = bool(shield)
+        self.params = params
+
+    @property
+    def knowledge(self) -> str:
+        return self.batch.knowledge
+
+    def reset(self, seed: int | None = None, rows: np.ndarray | None = None) -> None:
+        """New episodes in ``rows`` (a bool mask; None: all)."""
+        self.batch.reset(rows)
+
+    def predict(self, observation: Any, state: Any = None, episode_start: np.ndarray | None = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """``(actions (N, 2) float32, state)`` as SB3's ``predict`` for a batch of N."""
+        n = self.num_envs
+        first = (next(iter(observation.values())) if isinstance(observation, dict)
+                 else observation)
+        if first is not None and len(first) != n:
+            raise ValueError(f"observation: a batch of {len(first)}, this policy drives {n} "
+                             "sub-envs")
+        if episode_start is not None:
+            rows = np.asarray(episode_start, dtype=bool).reshape(n)
+            if rows.any():
+                self.batch.reset(rows)
+        if self.shield:
+            return self.batch.shielded()[0], state
+        return self.batch.act(), state
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(num_envs={self.num_envs})"

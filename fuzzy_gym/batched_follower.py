@@ -18,7 +18,7 @@ in seen mode an obstacle the lidar hit); the other rows cost an identity check a
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -111,7 +111,10 @@ class BatchedFollower:
     """Drive the FuzzyNav envs ``envs`` (one per row; each read as
     :class:`~fuzzy_gym.follower.PlannerFollower` reads its env) by the fuzzy planner, all rows
     in one compiled call a step (``knowledge``: ``"full"`` or ``"seen"``, per row; other
-    keywords: :class:`~fuzzy_gym.fuzzy.FuzzyParams`).
+    keywords: :class:`~fuzzy_gym.fuzzy.FuzzyParams`). Where the envs are the sub-envs of a
+    vector env that holds their state in arrays (the native vector env), ``state()`` gives the
+    poses ``(N, 3)`` and motor states ``(N, 2)`` and ``sync(i)`` brings sub-env ``i``'s own
+    state up to date before a Python path reads it (seen mode, a robot outside its arena).
 
     :meth:`residual` is :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`'s step (safety version 2,
     or none) for N agents' actions; :meth:`shielded` is ``agents.FuzzyPolicy``'s command under
@@ -119,7 +122,9 @@ class BatchedFollower:
     where its map changed since its last step; :meth:`reset` starts the rows of new episodes.
     """
 
-    def __init__(self, envs: Sequence[Any], knowledge: str = "full", **params):
+    def __init__(self, envs: Sequence[Any], knowledge: str = "full",
+                 state: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
+                 sync: Callable[[int], Any] | None = None, **params):
         if len(envs) == 0:
             raise ValueError("envs: expected at least one env, got none")
         self.followers = [PlannerFollower(e, knowledge, **params) for e in envs]
@@ -142,6 +147,7 @@ class BatchedFollower:
         self.nearest = np.zeros(n, dtype=np.int64)
         self._direct = all(f._direct for f in self.followers)
         self._bares = [f._bare for f in self.followers]
+        self._state, self._sync = state, sync
         self._residual_call = residual_batch
         self._shielded_call = shielded_batch
 
@@ -180,13 +186,20 @@ class BatchedFollower:
                 if row is not None and row[0] is obstacles and len(obstacles) == row[1]:
                     continue
                 f.refresh()
-            elif not f.refresh() and row is not None:
-                continue
+            else:
+                self._bring(i)
+                if not f.refresh() and row is not None:
+                    continue
             self._take(i)
             changed = True
         if changed:
             self._pack()
         return changed
+
+    def _bring(self, i: int) -> None:
+        """Sub-env ``i``'s own state up to date (``sync``) before a Python path reads it."""
+        if self._sync is not None:
+            self._sync(i)
 
     def _take(self, i: int) -> None:
         """Row ``i`` from its follower (in step): its point tables, known surfaces, motor
@@ -214,6 +227,9 @@ class BatchedFollower:
     def gather(self, live: np.ndarray | None = None) -> None:
         """The envs' poses and motor states into :attr:`poses`, :attr:`motor` (a FuzzyNavEnv's
         own state read as numbers, as the single follower's one-call steps read it)."""
+        if self._state is not None:
+            self.poses[:], self.motor[:] = self._state()
+            return
         if self._direct:
             bares = self._bares
             self.poses[:] = [(u._x, u._y, u._heading) for u in bares]
@@ -281,6 +297,7 @@ class BatchedFollower:
     def _residual_one(self, i: int, a: np.ndarray, scale: float, safety: bool, commit: bool,
                       sent, bound, late) -> None:
         """Row ``i`` through the single follower's checked path (its errors are its own)."""
+        self._bring(i)
         f = self.followers[i]
         f._held_turn = float(self.held[i])
         if safety:
@@ -308,6 +325,7 @@ class BatchedFollower:
         if call is shielded_batch:
             self._shielded_call = compiled_entry(shielded_batch, args)
         for i in np.flatnonzero(live & ~hot).tolist():
+            self._bring(i)
             f = self.followers[i]
             f._held_turn = float(self.held[i])
             sent[i] = f.shielded_act()
@@ -325,5 +343,6 @@ class BatchedFollower:
         out = self.command.copy()
         out[~live] = 0.0
         for i in np.flatnonzero(live & ~hot).tolist():
+            self._bring(i)
             out[i] = self.followers[i].act()
         return out

@@ -21,20 +21,18 @@ from fuzzy_gym.batched_follower import BatchedFollower
 from fuzzy_gym.checks import is_real
 from fuzzy_gym.safety import SAFETY_VERSION, check_safety_version
 
-__all__ = ["VectorFuzzyActionWrapper", "check_actions", "sub_envs", "autoreset_mode"]
+__all__ = ["VectorFuzzyActionWrapper", "check_actions", "sub_envs", "native_of",
+           "batched_follower", "autoreset_mode"]
 
 
 def sub_envs(venv: Any) -> list[Any]:
     """The sub-envs of the vector env ``venv``, each readable as a FuzzyNav env (``scenario``,
-    ``obstacles``, ``robot_pose``...): a ``SyncVectorEnv``'s or an SB3 ``DummyVecEnv``'s
-    ``envs``, or the views of a vector env that gives them (``sub_envs``). A vector env whose
+    ``obstacles``, ``robot_pose``...): the native vector env's, a ``SyncVectorEnv``'s or an SB3
+    ``DummyVecEnv``'s ``envs``. A vector env whose
     sub-envs live in other processes (``AsyncVectorEnv``, ``SubprocVecEnv``) has none here: a
     ``TypeError``."""
     base = venv
     while True:
-        own = getattr(base, "sub_envs", None)
-        if own is not None:
-            return list(own() if callable(own) else own)
         envs = getattr(base, "envs", None)
         if envs is not None:
             return list(envs)
@@ -44,6 +42,32 @@ def sub_envs(venv: Any) -> list[Any]:
                             f"vector env that holds them in this process (SyncVectorEnv, the "
                             f"native vector env), got {type(venv).__name__}")
         base = inner
+
+
+def native_of(venv: Any) -> Any:
+    """The native vector env (:class:`fuzzy_gym.envs.vector_env.FuzzyNavVectorEnv`) under
+    ``venv``'s wrappers, or None: it holds its robots' state in arrays (``robot_pose``,
+    ``robot_velocity``) and brings a sub-env's own up to date on ``sub_env(k)``."""
+    from fuzzy_gym.envs.vector_env import FuzzyNavVectorEnv
+
+    base = venv
+    while base is not None:
+        if isinstance(base, FuzzyNavVectorEnv):
+            return base
+        inner = getattr(base, "env", None)
+        base = inner if inner is not base else None
+    return None
+
+
+def batched_follower(venv: Any, knowledge: str = "full", **params) -> BatchedFollower:
+    """A :class:`BatchedFollower` over the sub-envs of ``venv`` (:func:`sub_envs`), reading the
+    native vector env's batched state where ``venv`` is one."""
+    native = native_of(venv)
+    if native is None:
+        return BatchedFollower(sub_envs(venv), knowledge, **params)
+    return BatchedFollower(native.envs, knowledge,
+                           state=lambda: (native.robot_pose, native.robot_velocity),
+                           sync=native.sub_env, **params)
 
 
 def autoreset_mode(venv: Any) -> AutoresetMode:
@@ -103,7 +127,7 @@ class VectorFuzzyActionWrapper(VectorWrapper):
             raise TypeError(f"env: VectorFuzzyActionWrapper needs a Box((2,)) action space per "
                             f"sub-env, got {single}")
         self.scale, self.safety = float(scale), bool(safety)
-        self.batch = BatchedFollower(sub_envs(env), knowledge, **planner_params)
+        self.batch = batched_follower(env, knowledge, **planner_params)
         self._mode = autoreset_mode(env)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)  # rows the next step resets
 
