@@ -25,8 +25,13 @@ import numpy as np
 from numba import njit
 from numba.typed import List
 
-from fuzzy_gym.follower import (PlannerFollower, compiled_entry, follow_command,
-                                follow_residual, follow_shielded)
+from fuzzy_gym.follower import (
+    PlannerFollower,
+    compiled_entry,
+    follow_command,
+    follow_residual,
+    follow_shielded,
+)
 from fuzzy_gym.shield import SHIELD_MARGIN
 
 __all__ = ["BatchedFollower", "residual_batch", "shielded_batch", "mix_batch"]
