@@ -401,8 +401,14 @@ def make_env(env_id: str, env_kwargs: Mapping[str, Any], on_top: str = "none", s
 def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "auto",
                   metrics: bool = False):
     """``n_envs`` envs of a resolved run config (``make_env`` each), in a ``SubprocVecEnv`` or a
-    ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), seeded from ``seed``."""
+    ``DummyVecEnv`` (``vec_env``: auto, subproc or dummy), or the native vector env's
+    :class:`agents.vec_env.FuzzyNavVecEnv` in a ``VecMonitor`` (``native``: one process, the
+    robots and the residual's planners stepped in one call each), seeded from ``seed``."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # SB3: deferred
+
+    check_vec_env(vec_env)
+    if vec_env == "native":
+        return _native_vec_env(cfg, n_envs, seed, metrics)
 
     fns = [
         partial(make_env, cfg["env_id"], cfg["env_kwargs"], cfg["on_top"], cfg["on_top_scale"],
@@ -411,6 +417,40 @@ def build_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, vec_env: str = "a
     ]
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
     venv = SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
+    venv.seed(seed)
+    return venv
+
+
+#: the kinds of vectorised env :func:`build_vec_env` builds
+VEC_ENVS = ("auto", "subproc", "dummy", "native")
+
+
+def check_vec_env(vec_env: Any) -> str:
+    """``vec_env`` if it is one of :data:`VEC_ENVS`, else a ``TrainError`` naming it."""
+    if vec_env not in VEC_ENVS:
+        raise TrainError(f"vec_env: expected one of {', '.join(VEC_ENVS)}, got {vec_env!r:.40}")
+    return vec_env
+
+
+def _native_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, metrics: bool):
+    """:func:`build_vec_env`'s ``native`` kind."""
+    from stable_baselines3.common.vec_env import VecMonitor  # SB3: deferred
+
+    from agents.vec_env import FuzzyNavVecEnv
+
+    if metrics:
+        raise TrainError("vec_env: native: the learning curves' episode metrics run on a "
+                         "DummyVecEnv (the evaluation env is one)")
+    version = cfg.get("on_top_safety_version") or 1
+    if cfg["on_top"] == "residual" and cfg.get("on_top_safety", True) and version != 2:
+        raise TrainError(f"vec_env: native runs the residual's safety rules of version 2, the "
+                         f"config asks for version {version}")
+    try:
+        venv = FuzzyNavVecEnv.make(cfg["env_id"], n_envs, cfg["env_kwargs"], cfg["on_top"],
+                                   cfg["on_top_scale"], cfg.get("on_top_safety", True), 2)
+    except ValueError as exc:
+        raise TrainError(f"vec_env: native: {exc}") from None
+    venv = VecMonitor(venv, info_keywords=("is_success",))
     venv.seed(seed)
     return venv
 
@@ -474,13 +514,15 @@ def train(
     """Train ``algo`` on ``env_id`` and save everything under ``out`` (see the module docstring).
 
     ``config_kw`` are :func:`resolve_config`'s keyword arguments. ``vec_env``:
-    ``auto`` (SubprocVecEnv when ``n_envs > 1``), ``dummy`` or ``subproc``.
+    ``auto`` (SubprocVecEnv when ``n_envs > 1``), ``dummy``, ``subproc`` or ``native`` (the
+    native vector env, :class:`agents.vec_env.FuzzyNavVecEnv`).
     ``progress_bar=None`` shows SB3's bar when tqdm and rich are installed and
     stderr is a terminal. Returns ``{"model", "best_model", "config",
     "evaluations", "seconds", "env_steps", "steps_per_s", "warm_start"}`` (paths as strings;
     ``warm_start``: the BC figures, None without a warm start; ``warnings``: the
     :mod:`agents.caveats` of the run, also issued as :class:`agents.caveats.TableWarning`).
     """
+    check_vec_env(vec_env)
     cfg = resolve_config(algo, env_id, **config_kw)
     warn(cfg["warnings"])
     out = Path(out)

@@ -211,7 +211,34 @@ def _env_kernels() -> None:
     generate_scenario(0, n_events=1)  # the generator's route search (events)
 
 
-WARM_UP = (_planner_kernels, _env_kernels, _follower_kernels)
+def _batched_kernels() -> None:
+    """The batched follower's steps (:mod:`fuzzy_gym.batched_follower`: the residual with its
+    safety rules and without, the braking envelope), on one env (nothing where this process
+    has run them)."""
+    import numpy as np
+
+    from fuzzy_gym.batched_follower import (
+        BatchedFollower,
+        mix_batch,
+        residual_batch,
+        shielded_batch,
+    )
+    from fuzzy_gym.envs.nav_env import FuzzyNavEnv
+
+    if all(k.signatures for k in (residual_batch, shielded_batch, mix_batch)):
+        return
+    env = FuzzyNavEnv(scenario="default")
+    try:
+        env.reset(seed=0)
+        batch = BatchedFollower([env])
+        batch.residual(np.zeros((1, 2)), 1.0, commit=False)
+        batch.residual(np.zeros((1, 2)), 1.0, safety=False)
+        batch.shielded()
+    finally:
+        env.close()
+
+
+WARM_UP = (_planner_kernels, _env_kernels, _follower_kernels, _batched_kernels)
 """What :func:`warm_up` runs, in order: each calls a part of the package's kernels once."""
 
 

@@ -45,7 +45,7 @@ def _items(text: str) -> list[str]:
 TRAIN_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config",
     "hyperparams", "out", "eval_freq", "eval_episodes", "warm_start",
-    "warm_start_steps", "num_maps", "start_seed")} | {"env_id": "--env"}
+    "warm_start_steps", "num_maps", "start_seed")} | {"env_id": "--env", "vec_env": "--vec"}
 
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,6 +62,9 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
     p.add_argument("--n-envs", type=int, default=None, metavar="K",
                    help="parallel envs (default: the config's n_envs; >1 uses SubprocVecEnv)")
+    p.add_argument("--vec", default="auto", metavar="KIND",
+                   help="how the envs are vectorised: auto (SubprocVecEnv for more than one), "
+                        "subproc, dummy, or native (the native vector env, one process)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="rl-zoo3-style hyperparameter YAML (default configs/agents/ALGO.yml)")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
@@ -119,7 +122,7 @@ def run_train(args: argparse.Namespace) -> int:
             eval_episodes=args.eval_episodes, warm_start=args.warm_start,
             warm_start_steps=args.warm_start_steps,
             num_maps=args.num_maps, start_seed=args.start_seed,
-            progress_bar=False if args.no_progress else None,
+            progress_bar=False if args.no_progress else None, vec_env=args.vec,
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:
