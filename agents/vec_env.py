@@ -26,8 +26,7 @@ from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from fuzzy_gym.safety import SAFETY_VERSION
-from fuzzy_gym.vector_wrappers import (VectorFuzzyActionWrapper, autoreset_mode, native_of,
-                                       sub_envs)
+from fuzzy_gym.vector_wrappers import VectorFuzzyActionWrapper, autoreset_mode, native_of, sub_envs
 
 __all__ = ["FuzzyNavVecEnv", "batched_infos"]
 
@@ -48,10 +47,10 @@ def batched_infos(info: Mapping[str, Any], n: int) -> list[dict[str, Any]]:
         else:
             values = list(value)
         if mask is None or mask.all():
-            for row, v in zip(rows, values):
+            for row, v in zip(rows, values, strict=True):
                 row[key] = v
         else:
-            for row, m, v in zip(rows, mask.tolist(), values):
+            for row, m, v in zip(rows, mask.tolist(), values, strict=True):
                 if m:
                     row[key] = v
     return rows

@@ -113,13 +113,13 @@ def test_the_braking_envelope_of_every_row_is_fuzzy_policy_s():
 
     envs = [gym.make("FuzzyNav-v0"), gym.make("FuzzyNav-v0", scenario="narrow_gap")]
     twins = [gym.make("FuzzyNav-v0"), gym.make("FuzzyNav-v0", scenario="narrow_gap")]
-    for e, t in zip(envs, twins):
+    for e, t in zip(envs, twins, strict=True):
         e.reset(seed=1)
         t.reset(seed=1)
     batch, followers = BatchedFollower(envs), [PlannerFollower(t) for t in twins]
     for _ in range(60):
         sent, bound, late = batch.shielded()
-        for i, (f, t) in enumerate(zip(followers, twins)):
+        for i, (f, t) in enumerate(zip(followers, twins, strict=True)):
             np.testing.assert_array_equal(sent[i], f.shielded_act())
             assert bound[i] == f.last_shield.bound and late[i] == f.last_shield.late
             t.step(sent[i])
