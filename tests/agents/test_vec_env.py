@@ -1,0 +1,119 @@
+"""SB3's VecEnv over the native vector env (``agents.vec_env.FuzzyNavVecEnv``), the batched
+``FuzzyPolicy`` (``agents.fuzzy_policy.BatchedFuzzyPolicy``) and ``train --vec native``."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fuzzy_gym  # noqa: F401 (registers the ids)
+from agents.fuzzy_policy import BatchedFuzzyPolicy, FuzzyPolicy
+from agents.vec_env import FuzzyNavVecEnv, batched_infos
+
+SHORT = {"num_maps": 3, "max_steps": 40}
+
+
+@pytest.mark.parametrize("knowledge", ["full", "seen"])
+def test_batched_fuzzy_policy_equals_fuzzy_policy_per_sub_env(knowledge):
+    env_id, kwargs, n = "FuzzyNav-Dynamic-v0", {"num_maps": 3, "max_steps": 80}, 3
+    venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    batched = BatchedFuzzyPolicy(venv, knowledge=knowledge)
+    envs = [gym.make(env_id, **kwargs) for _ in range(n)]
+    policies = [FuzzyPolicy(e, knowledge=knowledge) for e in envs]
+    obs_v, _ = venv.reset(seed=5)
+    batched.reset()
+    obs_s = [e.reset(seed=5 + i)[0] for i, e in enumerate(envs)]
+    for p in policies:
+        p.reset()
+    autoreset, start, differ, added = np.zeros(n, bool), np.zeros(n, bool), 0, 0
+    for _ in range(200):
+        actions, _ = batched.predict(obs_v, episode_start=start)
+        obs_v, r_v, term_v, trunc_v, _ = venv.step(actions)
+        for i, e in enumerate(envs):
+            if autoreset[i]:  # Gymnasium's next-step autoreset
+                obs_s[i] = e.reset()[0]
+                policies[i].reset()
+                continue
+            action, _ = policies[i].predict(obs_s[i])
+            differ += not np.array_equal(action, actions[i])
+            obs_s[i], r, term, trunc, _ = e.step(action)
+            differ += not (np.array_equal(obs_s[i], obs_v[i]) and r == r_v[i])
+            added += len(e.unwrapped.obstacles) > len(e.unwrapped.scenario.obstacles)
+        start, autoreset = autoreset, term_v | trunc_v
+    assert differ == 0 and added > 0
+
+
+def test_vec_env_resets_in_the_step_with_the_terminal_observation():
+    venv = FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 2, SHORT, on_top="residual", scale=0.5)
+    venv.seed(7)
+    obs = venv.reset()
+    twin = gym.make("FuzzyNav-Random-v0", **SHORT)  # sub-env 1, seeded as SB3 seeds it
+    np.testing.assert_array_equal(obs[1], twin.reset(seed=8)[0])
+    ended = 0
+    for t in range(SHORT["max_steps"]):
+        venv.step_async(np.zeros((2, 2), np.float32))
+        obs, rewards, dones, infos = venv.step_wait()
+        assert rewards.dtype == np.float32 and dones.dtype == bool
+        assert "planner_action" in infos[0] and "is_success" in infos[0]
+        for i in np.flatnonzero(dones):
+            ended += 1
+            info = infos[i]
+            assert info["TimeLimit.truncated"] == (t == SHORT["max_steps"] - 1)
+            assert info["terminal_observation"].shape == obs[i].shape
+            # the observation returned is the next episode's first: the robot at its start
+            start = venv.get_attr("scenario", [i])[0].start
+            assert np.allclose(venv.get_attr("robot_pose", [i])[0], start)
+    assert ended == 2  # both time out at max_steps (a zero residual is the planner: no crash)
+
+
+def test_vec_env_methods_and_attributes_reach_the_sub_envs():
+    venv = FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 3, SHORT)
+    venv.seed(0)
+    venv.reset()
+    seeds = venv.get_attr("map_seed")
+    assert len(seeds) == 3 and all(1_000_000 <= s < 1_000_003 for s in seeds)
+    assert venv.env_method("add_obstacle", [[1, 1], [1.5, 1], [1.5, 1.5]], indices=[2]) == [None]
+    counts = [len(o) for o in venv.get_attr("obstacles")]
+    assert counts[2] == len(venv.get_attr("scenario", [2])[0].obstacles) + 1
+    assert venv.env_is_wrapped(gym.Wrapper) == [False, False, False]
+
+
+def test_batched_infos_keep_the_rows_each_mask_marks():
+    info = {"a": np.array([1.0, 2.0]), "_a": np.array([True, False]),
+            "b": {"c": np.array([3, 4]), "_c": np.array([True, True])},
+            "_b": np.array([True, True])}
+    assert batched_infos(info, 2) == [{"a": 1.0, "b": {"c": 3}}, {"b": {"c": 4}}]
+
+
+def test_ppo_trains_on_the_vec_env_with_vec_normalize():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    venv = FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 4, SHORT, on_top="residual")
+    venv = VecNormalize(VecMonitor(venv, info_keywords=("is_success",)))
+    model = PPO("MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=1, seed=0)
+    model.learn(256)
+    assert model.num_timesteps == 256
+    assert len(model.ep_info_buffer) >= 4  # episodes of 40 steps ended and were recorded
+    assert all("is_success" in e for e in model.ep_info_buffer)
+
+
+def test_vec_env_refuses_what_it_cannot_run():
+    with pytest.raises(ValueError, match="on_top"):
+        FuzzyNavVecEnv.make("FuzzyNav-v0", 2, on_top="observe")
+    same_step = gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                             autoreset_mode="SameStep")
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        FuzzyNavVecEnv(same_step)
+
+
+def test_train_with_the_native_vec_env(tmp_path):
+    from agents.train import train
+
+    res = train("ppo", "FuzzyNav-Random-v0", tmp_path, vec_env="native", on_top="residual",
+                timesteps=128, n_envs=2, num_maps=2, eval_freq=0,
+                env_kwargs={"map_kwargs": {"max_steps": 40}},
+                hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+                tensorboard=False, progress_bar=False)
+    assert res["env_steps"] == 128 and (tmp_path / "model.zip").is_file()
+    with pytest.raises(ValueError, match="vec_env"):
+        train("ppo", "FuzzyNav-v0", tmp_path, vec_env="threads", timesteps=64)
