@@ -366,8 +366,11 @@ class FuzzyNavVectorEnv(VectorEnv):
     def _finish_infos(self, infos: dict, mask: np.ndarray) -> dict[str, Any]:
         """The info of the rows in ``mask`` (all on a step), batched as ``_add_info`` does."""
         b, n = self._buf, self.num_envs
+        every = bool(mask.all())
 
         def masked(values: np.ndarray) -> np.ndarray:
+            if every:
+                return values.copy()
             out = np.zeros_like(values)
             out[mask] = values[mask]
             return out
@@ -375,8 +378,10 @@ class FuzzyNavVectorEnv(VectorEnv):
         terms = {}
         for i, key in enumerate(self._reward_keys):
             terms[key], terms["_" + key] = masked(b["terms"][:, i]), mask.copy()
-        events = np.full(n, None, dtype=object)
-        events[mask] = infos["events"][mask]
+        events = infos["events"]
+        if not every:
+            events = np.full(n, None, dtype=object)
+            events[mask] = infos["events"][mask]
         out = {
             "is_success": masked(b["success"]), "_is_success": mask.copy(),
             "collision": masked(b["collision"]), "_collision": mask.copy(),

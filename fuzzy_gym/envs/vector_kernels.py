@@ -17,9 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fuzzy_gym.geometry import scan_segments
-
-__all__ = ["FREE_MARGIN", "py_hypot", "vector_step", "STATE", "PARAMS"]
+__all__ = ["FREE_MARGIN", "py_hypot", "scan", "vector_step", "STATE", "PARAMS"]
 
 #: metres of clearance beyond a step's travel below which a robot's step runs in pymunk
 FREE_MARGIN = 1e-3
@@ -85,6 +83,40 @@ def py_hypot(a: float, b: float) -> float:
     f1 += lo
     h += (csum - 1.0 + (f1 + f2)) / (2.0 * h)
     return h / scale
+
+
+@njit(cache=True)
+def scan(segments, x, y, heading, beam_cos, beam_sin, max_range, ranges, hits, ux, uy):
+    """:func:`~fuzzy_gym.geometry.scan_segments` with the same arithmetic (so the same
+    ranges, hits and nearest distance bit for bit), each beam's direction computed once
+    (``ux``, ``uy``: scratch ``(n,)``) rather than once per segment."""
+    c, s = math.cos(heading), math.sin(heading)
+    n = len(beam_cos)
+    for b in range(n):
+        ranges[b] = max_range
+        hits[b] = -1
+        ux[b] = c * beam_cos[b] - s * beam_sin[b]
+        uy[b] = s * beam_cos[b] + c * beam_sin[b]
+    nearest2 = math.inf
+    r2 = max_range * max_range
+    for k in range(len(segments)):
+        ax, ay = segments[k, 0] - x, segments[k, 1] - y  # A - o
+        ex, ey = segments[k, 2] - segments[k, 0], segments[k, 3] - segments[k, 1]
+        t = min(max(-(ax * ex + ay * ey) / max(ex * ex + ey * ey, 1e-300), 0.0), 1.0)
+        dx, dy = ax + t * ex, ay + t * ey
+        d2 = dx * dx + dy * dy
+        nearest2 = min(nearest2, d2)
+        front = ex * ay - ey * ax
+        if front <= 0.0 or d2 > r2:
+            continue
+        for b in range(n):
+            denom = ux[b] * ey - uy[b] * ex
+            cross_u = ax * uy[b] - ay * ux[b]
+            if denom < 0.0 and denom <= cross_u <= 0.0:
+                r = -front / denom
+                if r < ranges[b]:
+                    ranges[b], hits[b] = r, k
+    return math.sqrt(nearest2)
 
 
 @njit(inline="always")
@@ -171,6 +203,7 @@ def vector_step(active, actions, state, params, segments, n_segments, beam_cos, 
     the reward ``terms (N, 4)`` (dense: progress, success, collision, time; sparse: sparse,
     collision), their sum ``rewards``, ``terminated``, ``truncated``, ``success`` and
     ``clearance``. A step without contact: collision terms 0, terminated only by success."""
+    ux, uy = np.empty(len(beam_cos)), np.empty(len(beam_cos))
     for k in range(len(active)):
         stepped[k] = False
         if not active[k]:
@@ -184,8 +217,8 @@ def vector_step(active, actions, state, params, segments, n_segments, beam_cos, 
         s[STEPS] += 1.0
         x, y, ang = s[X], s[Y], s[ANG]
         heading = (ang + math.pi) % (2.0 * math.pi) - math.pi
-        nearest = scan_segments(segments[k, :n_segments[k]], x, y, ang, beam_cos, beam_sin,
-                                lidar_range, ranges[k], hits[k])
+        nearest = scan(segments[k, :n_segments[k]], x, y, ang, beam_cos, beam_sin,
+                       lidar_range, ranges[k], hits[k], ux, uy)
         clearance[k] = s[CLEAR] = max(nearest - p[RADIUS], 0.0)
         prev = s[DIST]
         d = py_hypot(p[GX] - x, p[GY] - y)
