@@ -211,7 +211,24 @@ def _env_kernels() -> None:
     generate_scenario(0, n_events=1)  # the generator's route search (events)
 
 
-WARM_UP = (_planner_kernels, _env_kernels, _follower_kernels)
+def _vector_env_kernels() -> None:
+    """The native vector env's step (nothing where this process has run it)."""
+    import numpy as np
+
+    from fuzzy_gym.envs.vector_env import FuzzyNavVectorEnv
+    from fuzzy_gym.envs.vector_kernels import vector_step
+
+    if vector_step.signatures:
+        return
+    venv = FuzzyNavVectorEnv(1)
+    try:
+        venv.reset(seed=0)
+        venv.step(np.zeros((1, 2), dtype=np.float32))
+    finally:
+        venv.close()
+
+
+WARM_UP = (_planner_kernels, _env_kernels, _vector_env_kernels, _follower_kernels)
 """What :func:`warm_up` runs, in order: each calls a part of the package's kernels once."""
 
 

@@ -326,14 +326,18 @@ class FuzzyNavVectorEnv(VectorEnv):
         """``SAME_STEP``: the final observation and info of each ended episode, then its reset."""
         final = self._finish_infos(infos, np.ones(self.num_envs, dtype=bool))
         final_obs = self._obs_copy()
+        b = self._buf
+        kept = b["rewards"].copy(), b["terminated"].copy(), b["truncated"].copy()
         extra: dict = {}
         for k in np.flatnonzero(done):
             one_obs = ({key: v[k] for key, v in final_obs.items()} if self._goal_obs
                        else final_obs[k])
             one_info = _row(final, k)
             extra = self._add_info(extra, {"final_obs": one_obs, "final_info": one_info}, k)
+            _drop_row(infos["extra"], k)  # the reset's info replaces the step's
             obs, info = self.envs[k].reset()
             self._after_reset(k, obs, info, infos)
+        b["rewards"][:], b["terminated"][:], b["truncated"][:] = kept  # the steps' own
         infos["extra"].update(extra)
 
     def _put(self, k: int, obs: Any, info: dict, infos: dict) -> None:
@@ -413,6 +417,17 @@ def _row(infos: dict, k: int) -> dict[str, Any]:
         if isinstance(out[key], np.generic):
             out[key] = out[key].item()
     return out
+
+
+def _drop_row(extra: dict, k: int) -> None:
+    """Take row ``k`` out of the batched ``extra`` keys (a key no row has left is dropped)."""
+    for key in [key for key in extra if not key.startswith("_")]:
+        mask = extra["_" + key]
+        mask[k] = False
+        if isinstance(extra[key], np.ndarray):
+            extra[key][k] = None if extra[key].dtype == object else 0
+        if not mask.any():
+            del extra[key], extra["_" + key]
 
 
 def make_vector_env(num_envs: int, **kwargs: Any) -> FuzzyNavVectorEnv:
