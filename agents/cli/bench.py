@@ -41,6 +41,14 @@ _BENCHMARKS = (
         _number("--warmup", "untimed steps before each case (default 500)"),
         _REPEAT,
     )),
+    ("vector", "the native vector env's aggregate steps/s (N robots in one call) against "
+     "SyncVectorEnv of the same N, FuzzyNav-v0 and FuzzyNav-Random-v0", (
+        _number("--steps", "timed vector steps per run (default 1000; sync: a fifth)"),
+        _number("--num-envs", "sub-envs (default 64)"),
+        _number("--num-maps", "FuzzyNav-Random-v0's num_maps (default 256)"),
+        _REPEAT,
+        _number("--seed", "seed of the resets and actions (default 0)", "S", seed_arg),
+    )),
     ("planner", "planner timings: compilation, construction, add_obstacle, velocity, a "
      "fixed-density sweep, policy + env", (
         _number("--steps", "timed policy + env steps (default 3000)"),

@@ -35,6 +35,8 @@ CASES = [
     ("targets", {"steps": 0}, "steps"), ("targets", {"resets": 0}, "resets"),
     ("targets", {"calls": 1.5}, "calls"), ("targets", {"seed": -1}, "seed"),
     ("targets", {"cold_start": "no"}, "cold_start"), ("targets", {"train": 1}, "train"),
+    ("vector", {"steps": 0}, "steps"), ("vector", {"num_envs": 0}, "num_envs"),
+    ("vector", {"num_maps": 1.5}, "num_maps"), ("vector", {"seed": -1}, "seed"),
 ]
 
 
@@ -56,6 +58,7 @@ def test_run_bad_input_names_the_parameter(what, kwargs, name):
     (["train", "--hunt", "2"], "--hunt"), (["limits", "--steps", "3"], "--steps"),
     (["convergence", "--spacing", "nan"], "--spacing"),
     (["targets", "--resets", "0"], "--resets"), (["targets", "--repeat", "-1"], "--repeat"),
+    (["vector", "--num-envs", "0"], "--num-envs"),
 ])
 def test_cli_bad_input_names_the_option(capsys, argv, option):
     assert main(["bench", *argv]) == 2

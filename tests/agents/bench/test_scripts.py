@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.mark.parametrize("what", ["env", "planner", "train", "convergence", "limits", "soak",
-                                  "safety", "targets"])
+                                  "safety", "targets", "vector"])
 def test_script_runs_the_command_line(what, monkeypatch, capsys):
     script = ROOT / "benchmarks" / f"bench_{what}.py"
     # as a program of its own: the package found from the benchmarks folder, the exit status
