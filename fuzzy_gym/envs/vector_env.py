@@ -326,14 +326,18 @@ class FuzzyNavVectorEnv(VectorEnv):
         """``SAME_STEP``: the final observation and info of each ended episode, then its reset."""
         final = self._finish_infos(infos, np.ones(self.num_envs, dtype=bool))
         final_obs = self._obs_copy()
+        b = self._buf
+        kept = b["rewards"].copy(), b["terminated"].copy(), b["truncated"].copy()
         extra: dict = {}
         for k in np.flatnonzero(done):
             one_obs = ({key: v[k] for key, v in final_obs.items()} if self._goal_obs
                        else final_obs[k])
             one_info = _row(final, k)
             extra = self._add_info(extra, {"final_obs": one_obs, "final_info": one_info}, k)
+            _drop_row(infos["extra"], k)  # the reset's info replaces the step's
             obs, info = self.envs[k].reset()
             self._after_reset(k, obs, info, infos)
+        b["rewards"][:], b["terminated"][:], b["truncated"][:] = kept  # the steps' own
         infos["extra"].update(extra)
 
     def _put(self, k: int, obs: Any, info: dict, infos: dict) -> None:
@@ -366,8 +370,11 @@ class FuzzyNavVectorEnv(VectorEnv):
     def _finish_infos(self, infos: dict, mask: np.ndarray) -> dict[str, Any]:
         """The info of the rows in ``mask`` (all on a step), batched as ``_add_info`` does."""
         b, n = self._buf, self.num_envs
+        every = bool(mask.all())
 
         def masked(values: np.ndarray) -> np.ndarray:
+            if every:
+                return values.copy()
             out = np.zeros_like(values)
             out[mask] = values[mask]
             return out
@@ -375,8 +382,10 @@ class FuzzyNavVectorEnv(VectorEnv):
         terms = {}
         for i, key in enumerate(self._reward_keys):
             terms[key], terms["_" + key] = masked(b["terms"][:, i]), mask.copy()
-        events = np.full(n, None, dtype=object)
-        events[mask] = infos["events"][mask]
+        events = infos["events"]
+        if not every:
+            events = np.full(n, None, dtype=object)
+            events[mask] = infos["events"][mask]
         out = {
             "is_success": masked(b["success"]), "_is_success": mask.copy(),
             "collision": masked(b["collision"]), "_collision": mask.copy(),
@@ -408,6 +417,17 @@ def _row(infos: dict, k: int) -> dict[str, Any]:
         if isinstance(out[key], np.generic):
             out[key] = out[key].item()
     return out
+
+
+def _drop_row(extra: dict, k: int) -> None:
+    """Take row ``k`` out of the batched ``extra`` keys (a key no row has left is dropped)."""
+    for key in [key for key in extra if not key.startswith("_")]:
+        mask = extra["_" + key]
+        mask[k] = False
+        if isinstance(extra[key], np.ndarray):
+            extra[key][k] = None if extra[key].dtype == object else 0
+        if not mask.any():
+            del extra[key], extra["_" + key]
 
 
 def make_vector_env(num_envs: int, **kwargs: Any) -> FuzzyNavVectorEnv:
