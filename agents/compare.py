@@ -108,7 +108,8 @@ def _run_trial(trial: dict[str, Any]) -> dict[str, Any]:
         env_kwargs=trial["env_kwargs"], max_steps=trial["train_max_steps"],
         eval_maps=trial["eval_maps"],
         eval_freq=trial["eval_freq"], eval_episodes=trial["eval_episodes"],
-        progress_bar=False, vec_env="dummy", args={"compare_trial": trial["label"]},
+        progress_bar=False, vec_env=trial.get("vec_env", "dummy"),
+        args={"compare_trial": trial["label"]},
     )
     t0 = time.perf_counter()
     episodes = []
@@ -294,6 +295,7 @@ def compare(
     num_maps: int | None = None,
     start_seed: int | None = None,
     resume: bool = False,
+    vec_env: str = "dummy",
     log=print,
 ) -> dict[str, Any]:
     """Run the comparison (see the module docstring); returns the aggregates (``results.json``).
@@ -311,11 +313,14 @@ def compare(
     on maps never trained on where their seeds lie outside that range (a range that holds a
     seed of one of the suites is refused: :mod:`agents.seed_ranges`). ``resume``: the trials a
     stopped run into ``out`` finished with the same settings (their ``raw/`` records, written as
-    each trial ends) are kept, and only the others run.
+    each trial ends) are kept, and only the others run. ``vec_env``: each trial's envs in a
+    ``DummyVecEnv`` (``dummy``) or in the native vector env (``native``,
+    :class:`agents.vec_env.FuzzyNavVecEnv`; modes none, residual and bc).
     """
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
                   algos=algos, modes=modes, backend=backend, max_steps=max_steps, scale=scale)
+    check_compare_vec_env(vec_env, modes)
     suites = _suites(suite, also)
     scenarios = suites[suite]
     common = _trial_settings(
@@ -324,6 +329,8 @@ def compare(
         eval_episodes=int(eval_episodes), episodes=int(episodes), max_steps=max_steps,
         warm_start_steps=int(warm_start_steps), scale=float(scale),
         maps=(num_maps, start_seed))
+    if vec_env != "dummy":  # a trial's settings (and its fingerprint) name it where it differs
+        common["vec_env"] = vec_env
     env_id = common["env_id"]
     out = Path(out)
     (out / "raw").mkdir(parents=True, exist_ok=True)
@@ -408,6 +415,15 @@ def _trial(out: Path, algo: str, mode: str, seed: int,
             "config": str(CONFIG_DIR / f"{algo}.yml"),
             "hyperparams": dict((hyperparams or {}).get(algo) or {}),
             "out": str((out / "runs" / f"{label}-s{seed}").resolve())}
+
+
+def check_compare_vec_env(vec_env: Any, modes: Sequence[str]) -> None:
+    """``vec_env`` of :func:`compare`: ``dummy``, or ``native`` for modes other than observe (a
+    ``CompareError`` naming it)."""
+    if vec_env not in ("dummy", "native"):
+        raise CompareError(f"vec_env: expected dummy or native, got {vec_env!r:.40}")
+    if vec_env == "native" and "observe" in modes:
+        raise CompareError("vec_env: native runs the modes none, residual and bc, not observe")
 
 
 def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, scale=1.0,

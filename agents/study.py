@@ -63,6 +63,7 @@ def study(
     warm_start_steps: int = 50_000,
     scale: float = 1.0,
     hyperparams: Mapping[str, Mapping[str, Any]] | None = None,
+    vec_env: str = "dummy",
     log=print,
 ) -> dict[str, Any]:
     """Run the study's missing parts, merge them all into ``out``; returns the merged
@@ -71,7 +72,8 @@ def study(
     ``warm_start_steps``: the planner's demonstration steps for ``ppo+bc``; ``scale``: the
     residual's (a part done before at another scale is refused, not merged); ``hyperparams``
     maps an algorithm to overrides of its config section, as in
-    :func:`agents.compare.compare` (a part done before with others is refused too)."""
+    :func:`agents.compare.compare` (a part done before with others is refused too);
+    ``vec_env``: the trials' envs, as :func:`agents.compare.compare` takes it."""
     for p in parts:
         if p not in PARTS:
             raise CompareError(f"parts: unknown part {p!r} (valid: {', '.join(PARTS)})")
@@ -109,7 +111,8 @@ def study(
                 workers=workers, backend=backend, address=address, max_steps=max_steps,
                 eval_episodes=eval_episodes, reps=reps, also=also,
                 warm_start_steps=warm_start_steps, scale=scale, hyperparams=hyperparams,
-                baselines=BASELINES if part == first else (), resume=True, log=log)
+                baselines=BASELINES if part == first else (), resume=True, vec_env=vec_env,
+                log=log)
     for part in parts:
         if part not in todo:
             log(f"{part}: {out / part / 'results.json'} exists, not run again")

@@ -139,7 +139,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also", "warm_start_steps", "scale", "num_maps", "start_seed")}
+    "also", "warm_start_steps", "scale", "num_maps", "start_seed")} | {"vec_env": "--vec"}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -177,6 +177,9 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                    help="demonstration env steps of the bc mode (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the residual's scale in the residual mode (default 1.0)")
+    p.add_argument("--vec", default="dummy", metavar="KIND",
+                   help="each trial's envs: dummy (DummyVecEnv, default) or native (the native "
+                        "vector env)")
     _add_map_arguments(p)
 
 
@@ -200,7 +203,7 @@ def run_compare(args: argparse.Namespace) -> int:
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
             also=_items(args.also), warm_start_steps=args.warm_start_steps, scale=args.scale,
-            num_maps=args.num_maps, start_seed=args.start_seed,
+            num_maps=args.num_maps, start_seed=args.start_seed, vec_env=args.vec,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None
@@ -213,7 +216,8 @@ def run_compare(args: argparse.Namespace) -> int:
 #: the parameters of :func:`agents.study.study` that ``fuzzy-gym study`` sets, and their options
 STUDY_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend",
-    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps", "scale")}
+    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps", "scale")} | {
+    "vec_env": "--vec"}
 
 
 def add_study_arguments(p: argparse.ArgumentParser) -> None:
@@ -242,6 +246,9 @@ def add_study_arguments(p: argparse.ArgumentParser) -> None:
                    help="demonstration env steps of ppo+bc (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the residuals' scale (default 1.0)")
+    p.add_argument("--vec", default="dummy", metavar="KIND",
+                   help="each trial's envs: dummy (DummyVecEnv, default) or native (the native "
+                        "vector env)")
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -254,7 +261,7 @@ def run_study(args: argparse.Namespace) -> int:
               workers=args.workers,
               backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
               max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps,
-              scale=args.scale)
+              scale=args.scale, vec_env=args.vec)
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), STUDY_OPTIONS)) from None
     return 0

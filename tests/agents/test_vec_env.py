@@ -117,3 +117,18 @@ def test_train_with_the_native_vec_env(tmp_path):
     assert res["env_steps"] == 128 and (tmp_path / "model.zip").is_file()
     with pytest.raises(ValueError, match="vec_env"):
         train("ppo", "FuzzyNav-v0", tmp_path, vec_env="threads", timesteps=64)
+
+
+@pytest.mark.parametrize(("argv", "words"), [
+    (["train", "--algo", "ppo", "--vec", "threads"], "--vec: expected one of"),
+    (["compare", "--suite", "traps", "--timesteps", "10", "--vec", "native", "--modes",
+      "none,observe"], "--vec: native runs the modes none, residual and bc"),
+    (["study", "--timesteps", "10", "--vec", "subproc"], "--vec: expected dummy or native"),
+])
+def test_cli_refuses_a_vec_it_cannot_run(tmp_path, capsys, argv, words):
+    from agents.cli import main
+
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
