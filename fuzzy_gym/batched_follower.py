@@ -18,6 +18,7 @@ in seen mode an obstacle the lidar hit); the other rows cost an identity check a
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -37,6 +38,7 @@ from fuzzy_gym.shield import SHIELD_MARGIN
 __all__ = ["BatchedFollower", "residual_batch", "shielded_batch", "mix_batch"]
 
 _FLOAT32 = np.dtype(np.float32)
+_OBSTACLES = operator.attrgetter("_obstacles")  # a FuzzyNavEnv's own obstacle list
 
 
 @njit(cache=True)
@@ -152,6 +154,9 @@ class BatchedFollower:
         self.nearest = np.zeros(n, dtype=np.int64)
         self._direct = all(f._direct for f in self.followers)
         self._bares = [f._bare for f in self.followers]
+        # full knowledge of FuzzyNavEnvs' own: a step looks at every row at once (_unchanged)
+        self._fast = self._direct and self.knowledge == "full"
+        self._taken: tuple | None = None  # the rows' obstacle lists and lengths when taken
         self._state, self._sync = state, sync
         self._residual_call = residual_batch
         self._shielded_call = shielded_batch
@@ -160,6 +165,7 @@ class BatchedFollower:
         """A copy or a pickle takes every row again at its first step (numba objects stay)."""
         state = self.__dict__.copy()
         state["tables"], state["_rows"] = None, [None] * self.num_envs
+        state["_taken"] = None
         state["_residual_call"], state["_shielded_call"] = residual_batch, shielded_batch
         return state
 
@@ -174,12 +180,15 @@ class BatchedFollower:
             f.reset()
             self.held[i] = 0.0
             self._rows[i] = None
+        self._taken = None
 
     # --- the rows' planners ----------------------------------------------------------------
     def refresh(self, live: np.ndarray | None = None) -> bool:
         """Every live row's planner in step with the map its env knows now (the single
         follower's :meth:`~fuzzy_gym.follower.PlannerFollower.refresh`), taken again where it
         changed: whether any row was."""
+        if self._fast and self._unchanged():
+            return False
         changed = False
         full = self.knowledge == "full"
         rows, followers = self._rows, self.followers
@@ -199,7 +208,19 @@ class BatchedFollower:
             changed = True
         if changed:
             self._pack()
+        if self._fast:
+            taken = [r[0] if r is not None else None for r in rows]
+            self._taken = (taken, [-1 if t is None else len(t) for t in taken])
         return changed
+
+    def _unchanged(self) -> bool:
+        """Full knowledge of FuzzyNavEnvs' own: whether every row was taken at its env's
+        obstacle list as it is now (the same list, as long: a reset binds a new one, an added
+        obstacle lengthens it), looked at without a Python loop over the rows."""
+        now = list(map(_OBSTACLES, self._bares))
+        taken = self._taken
+        return (taken is not None and all(map(operator.is_, now, taken[0]))
+                and list(map(len, now)) == taken[1])
 
     def _bring(self, i: int) -> None:
         """Sub-env ``i``'s own state up to date (``sync``) before a Python path reads it."""

@@ -49,6 +49,20 @@ _BENCHMARKS = (
         _REPEAT,
         _number("--seed", "seed of the resets and actions (default 0)", "S", seed_arg),
     )),
+    ("residual", "the batched residual (N planner commands with the safety rules in one "
+     "call) against N single followers, the native vector env of FuzzyNav-Random-v0", (
+        _number("--steps", "states timed (default 300)"),
+        _number("--num-envs", "sub-envs (default 64)"),
+        _number("--num-maps", "FuzzyNav-Random-v0's num_maps (default 64)"),
+        _number("--repeat", "timed runs per case, interleaved, the fastest counts (default 3)"),
+        _number("--seed", "seed of the resets and actions (default 0)", "S", seed_arg),
+    )),
+    ("vecenv", "SB3 PPO env steps/s with FuzzyNavVecEnv (the native vector env) against "
+     "SubprocVecEnv, the same N, rollouts alone and with the updates", (
+        _number("--steps", "env steps per case (default: two rollouts)"),
+        _number("--n-envs", "envs (default 16)", "K"),
+        ("--on-top", {"metavar": "MODE", "help": "none or residual (default residual)"}),
+    )),
     ("planner", "planner timings: compilation, construction, add_obstacle, velocity, a "
      "fixed-density sweep, policy + env", (
         _number("--steps", "timed policy + env steps (default 3000)"),
