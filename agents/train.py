@@ -75,6 +75,8 @@ __all__ = [
     "load_hyperparams",
     "resolve_config",
     "make_env",
+    "make_model",
+    "build_vec_env",
     "train",
     "throughput",
     "package_versions",
@@ -539,7 +541,7 @@ def train(
     try:
         if cfg["normalize"]:
             venv = VecNormalize(venv, gamma=_gamma(cfg), **cfg["normalize"])
-        model = _make_model(cfg, venv, str(out / "tb") if tensorboard else None, verbose)
+        model = make_model(cfg, venv, str(out / "tb") if tensorboard else None, verbose)
         if cfg["residual_zero_init"]:
             zero_actor_mean(model)
         if cfg["warm_start"] == "bc":
@@ -603,7 +605,8 @@ def _gamma(cfg: Mapping[str, Any]) -> float:
     return float(cfg["hyperparams"].get("gamma", 0.99))
 
 
-def _make_model(cfg: Mapping[str, Any], venv: Any, tb_log: str | None, verbose: int) -> Any:
+def make_model(cfg: Mapping[str, Any], venv: Any, tb_log: str | None = None,
+               verbose: int = 0) -> Any:
     """The SB3 model of a resolved config on ``venv`` (rl-zoo3's conventions applied to the
     hyperparameters: schedules, ``policy_kwargs`` strings, ``train_freq`` lists, noise)."""
     import stable_baselines3 as sb3  # torch: loaded when training

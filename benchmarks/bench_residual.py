@@ -1,0 +1,8 @@
+"""``python benchmarks/bench_residual.py [options] [--json PATH]``: the same as ``fuzzy-gym bench
+residual ...`` (the arguments go to the command line)."""
+import sys
+
+from agents.cli import main
+
+if __name__ == "__main__":  # not in the workers a benchmark starts
+    raise SystemExit(main(["bench", "residual", *sys.argv[1:]]))
