@@ -5,7 +5,8 @@ PPO as ``fuzzy-gym train`` runs it (``configs/agents/ppo.yml``, ``VecNormalize``
 ``FuzzyNav-v0``, the residual on top by default; each case trains ``steps`` env steps (two
 rollouts by default) and reports the env steps/s of the whole run (rollouts and updates) and
 of the rollouts alone (the time between SB3's rollout start and end: the policy's forward
-passes and the env steps).
+passes and the env steps). This process runs one torch thread (as the evaluation's workers
+do), so the learner does not fight the envs' processes for the cores.
 
     fuzzy-gym bench vecenv [--steps N] [--n-envs 16] [--on-top residual]
 """
@@ -18,6 +19,7 @@ import time
 from typing import Any
 
 from agents.bench import BenchError, Log, check_int
+from agents.evaluate import init_worker
 from agents.train import build_vec_env, make_model, package_versions, resolve_config
 from fuzzy_gym.kernels import warm_up
 
@@ -83,6 +85,7 @@ def run(*, steps: int | None = None, n_envs: int = 16, on_top: str = "residual",
     if on_top not in ("none", "residual"):
         raise BenchError(f"on_top: expected none or residual, got {on_top!r:.40}")
     warm_up()
+    init_worker()  # one torch thread in this process, as in each SubprocVecEnv worker
     v = package_versions()
     log(f"PPO on FuzzyNav-v0 (on top: {on_top}), {n_envs} envs: FuzzyNavVecEnv against "
         f"SubprocVecEnv; {os.cpu_count()} CPUs, {platform.machine()}, torch {v.get('torch')}")

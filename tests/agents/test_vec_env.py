@@ -132,3 +132,16 @@ def test_cli_refuses_a_vec_it_cannot_run(tmp_path, capsys, argv, words):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1 and words in err, err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_vec_env_over_a_sync_vector_env_of_single_envs():
+    sync = gym.vector.SyncVectorEnv([lambda: gym.make("FuzzyNav-v0", max_steps=30)] * 2)
+    venv = FuzzyNavVecEnv(sync)
+    venv.seed(3)
+    venv.reset()
+    for _ in range(30):
+        venv.step_async(np.zeros((2, 2), np.float32))
+        _, _, dones, infos = venv.step_wait()
+    assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
+    assert venv.get_attr("step_count") == [0, 0]  # reset in the step that ended them
+    assert venv.env_is_wrapped(gym.wrappers.TimeLimit) == [True, True]
