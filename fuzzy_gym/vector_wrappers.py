@@ -46,15 +46,17 @@ def sub_envs(venv: Any) -> list[Any]:
 
 def native_of(venv: Any) -> Any:
     """The native vector env (:class:`fuzzy_gym.envs.vector_env.FuzzyNavVectorEnv`) under
-    ``venv``'s wrappers, or None: it holds its robots' state in arrays (``robot_pose``,
-    ``robot_velocity``) and brings a sub-env's own up to date on ``sub_env(k)``."""
+    ``venv``'s wrappers (Gymnasium's, or an SB3 ``VecEnv`` over it), or None: it holds its
+    robots' state in arrays (``robot_pose``, ``robot_velocity``) and brings a sub-env's own up
+    to date on ``sub_env(k)``."""
     from fuzzy_gym.envs.vector_env import FuzzyNavVectorEnv
 
     base = venv
     while base is not None:
         if isinstance(base, FuzzyNavVectorEnv):
             return base
-        inner = getattr(base, "env", None)
+        # a Gymnasium wrapper's env, an SB3 VecEnv's (or its wrapper's) venv
+        inner = getattr(base, "env", None) or getattr(base, "venv", None)
         base = inner if inner is not base else None
     return None
 

@@ -145,3 +145,20 @@ def test_vec_env_over_a_sync_vector_env_of_single_envs():
     assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert venv.get_attr("step_count") == [0, 0]  # reset in the step that ended them
     assert venv.env_is_wrapped(gym.wrappers.TimeLimit) == [True, True]
+
+
+def test_batched_fuzzy_policy_drives_the_sb3_vec_env():
+    # through SB3's VecEnv (and VecNormalize) the policy reads the native env's batched state:
+    # the planner alone reaches the default map's goal in every sub-env
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = VecNormalize(FuzzyNavVecEnv.make("FuzzyNav-v0", 2))
+    policy = BatchedFuzzyPolicy(venv)
+    obs, dones, successes = venv.reset(), np.zeros(2, bool), []
+    for _ in range(400):
+        actions, _ = policy.predict(obs, episode_start=dones)
+        obs, _, dones, infos = venv.step(actions)
+        successes += [i["is_success"] for i, d in zip(infos, dones, strict=True) if d]
+        if len(successes) >= 2:
+            break
+    assert successes[:2] == [True, True]
