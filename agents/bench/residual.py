@@ -13,8 +13,10 @@ run on the same robots, interleaved:
   ``FuzzyActionWrapper``\\ s run), on the same states, with the same commands (checked).
 
 Rows per second (a row: one sub-env's command) count: at each state each case runs ``repeat``
-times, interleaved, its fastest counts (a loaded machine's preemptions fall out), and the
-figure is the rows over the sum of those.
+times, interleaved (each first in turn), its fastest counts (a loaded machine's preemptions
+fall out), and the figure is the rows over the sum of those. ``after_step`` is the batched
+call the first time at each state, right after the vector env's step, as training makes it
+(the tables of N maps come back into the cache).
 
     fuzzy-gym bench residual [--steps 300] [--num-envs 64] [--num-maps 64] [--repeat 3]
 """
@@ -98,22 +100,25 @@ def run(*, steps: int = 300, num_envs: int = 64, num_maps: int = 64, repeat: int
     warm_up()
     log(f"batched residual (planner + safety rules v2), FuzzyNav-Random-v0 num_maps={num_maps}, "
         f"N={num_envs}, {steps} states; {os.cpu_count()} CPUs, {platform.machine()}")
-    totals = {"batched": 0.0, "kernel": 0.0, "single": 0.0}
+    totals = {"batched": 0.0, "kernel": 0.0, "single": 0.0, "after_step": 0.0}
     rows_total, identical, followers = 0, True, None
-    for venv, native, actions in _states(steps, num_envs, num_maps, seed):
+    for t, (venv, native, actions) in enumerate(_states(steps, num_envs, num_maps, seed)):
         if followers is None:
             followers = [PlannerFollower(e) for e in native.envs]
         cases, rows = _cases(venv, native, followers, actions, venv.scale)
         rows_total += len(rows)
+        t0 = time.perf_counter()  # the first call at this state, as a training step makes it
+        batched = cases["batched"]()
+        totals["after_step"] += time.perf_counter() - t0
         best = dict.fromkeys(cases, np.inf)
-        for _ in range(repeat):
-            for name, call in cases.items():
+        names = list(cases)
+        for r in range(repeat):  # each case first as often as the others
+            k = (t + r) % len(names)
+            for name in names[k:] + names[:k]:
                 t0 = time.perf_counter()
-                out = call()
+                out = cases[name]()
                 best[name] = min(best[name], time.perf_counter() - t0)
-                if name == "batched":
-                    batched = out
-                elif name == "single":
+                if name == "single":
                     identical &= bool(np.array_equal(np.array(out).reshape(-1, 2),
                                                      batched[rows]))
         for name, seconds in best.items():
@@ -122,7 +127,7 @@ def run(*, steps: int = 300, num_envs: int = 64, num_maps: int = 64, repeat: int
     for name, best in totals.items():
         results[name] = {"seconds": best, "rows_per_s": rows_total / best,
                          "us_per_row": 1e6 * best / rows_total}
-        log(f"{name:8s} {results[name]['rows_per_s']:12,.0f} rows/s "
+        log(f"{name:10s} {results[name]['rows_per_s']:12,.0f} rows/s "
             f"{results[name]['us_per_row']:7.2f} us/row")
     ratio = results["single"]["seconds"] / results["batched"]["seconds"]
     share = results["kernel"]["seconds"] / results["batched"]["seconds"]

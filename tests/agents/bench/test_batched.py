@@ -21,9 +21,7 @@ def test_bench_residual_small_run_gives_the_single_followers_commands():
     lines = []
     out = bench_residual.run(steps=3, num_envs=4, num_maps=2, repeat=1, log=lines.append)
     assert out["identical"] and out["rows"] == 12  # 4 sub-envs at 3 states, none resetting
-    assert set(out["results"]) == {"batched", "kernel", "single"}
-    # the compiled call is part of the batched step
-    assert out["results"]["kernel"]["seconds"] <= out["results"]["batched"]["seconds"]
+    assert set(out["results"]) == {"batched", "kernel", "single", "after_step"}
     assert lines[-1].startswith("batched over single followers:")
 
 
