@@ -5,7 +5,8 @@ Random actions (drawn before timing), episodes reset inside the timed loop (Gymn
 next-step autoreset: resets count). Cases: ``FuzzyNav-v0`` (one map) and
 ``FuzzyNav-Random-v0`` with ``num_maps`` maps, timed after every map has been built once (the
 sub-envs share one map cache). Native and sync runs are interleaved, ``repeat`` of each;
-the median counts.
+the median counts. Steps/s are wall-clock (the targets' figure); the native env's steps/s
+over this process's CPU time are printed beside, the figure of a machine with a core free.
 
     fuzzy-gym bench vector [--steps 1000] [--num-envs 64] [--num-maps 256] [--repeat 3]
 """
@@ -46,16 +47,17 @@ def _visit_every_map(venv, num_maps: int, seed: int) -> int:
     return resets
 
 
-def _timed(venv, actions: np.ndarray, seed: int) -> tuple[float, int]:
-    """Seconds for ``len(actions)`` vector steps after a reset, and the episodes that ended."""
+def _timed(venv, actions: np.ndarray, seed: int) -> tuple[float, float, int]:
+    """Wall and CPU seconds (this process) for ``len(actions)`` vector steps after a reset,
+    and the episodes that ended."""
     venv.reset(seed=seed)
     ends = 0
     step = venv.step
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for a in actions:
         _, _, terminated, truncated, _ = step(a)
         ends += int(np.count_nonzero(terminated | truncated))
-    return time.perf_counter() - t0, ends
+    return time.perf_counter() - t0, time.process_time() - c0, ends
 
 
 def _case(env_id: str, kwargs: dict[str, Any], n: int, steps: int, sync_steps: int,
@@ -70,18 +72,23 @@ def _case(env_id: str, kwargs: dict[str, Any], n: int, steps: int, sync_steps: i
             -1.0, 1.0, (steps, n, 2)).astype(np.float32)
         for venv in (native, sync):  # warm: compiled kernels, caches
             _timed(venv, actions[:20], seed)
-        native_runs, sync_runs, ends = [], [], 0
+        native_runs, sync_runs, native_cpu, sync_cpu, ends = [], [], [], [], 0
         for _ in range(repeat):
-            seconds, ends = _timed(native, actions, seed)
-            native_runs.append(seconds)
-            sync_runs.append(_timed(sync, actions[:sync_steps], seed)[0])
+            wall, cpu, ends = _timed(native, actions, seed)
+            native_runs.append(wall)
+            native_cpu.append(cpu)
+            wall, cpu, _ = _timed(sync, actions[:sync_steps], seed)
+            sync_runs.append(wall)
+            sync_cpu.append(cpu)
     finally:
         native.close()
         sync.close()
     fast = timing(steps * n, native_runs, ends=ends)
     slow = timing(sync_steps * n, sync_runs)
+    fast["cpu_steps_per_s"] = steps * n / float(np.median(native_cpu))
+    slow["cpu_steps_per_s"] = sync_steps * n / float(np.median(sync_cpu))
     return {"case": env_id, "kwargs": kwargs, "num_envs": n, "native": fast, "sync": slow,
-            "steps_per_s": fast["steps_per_s"],
+            "steps_per_s": fast["steps_per_s"], "cpu_steps_per_s": fast["cpu_steps_per_s"],
             "ratio": fast["steps_per_s"] / slow["steps_per_s"]}
 
 
@@ -100,14 +107,14 @@ def run(*, steps: int = 1000, num_envs: int = 64, num_maps: int = 256, repeat: i
     log(f"native vector env, random actions, {num_envs} sub-envs, one process, resets "
         f"included ({steps} vector steps per run, sync {sync_steps}; median of {repeat}); "
         f"python {platform.python_version()}, {os.cpu_count()} CPUs, load {load}")
-    log(f"{'case':20s} {'native steps/s':>15s} {'sync steps/s':>13s} {'ratio':>7s} "
-        f"{'ends':>6s}")
+    log(f"{'case':20s} {'native steps/s':>15s} {'(CPU time)':>11s} {'sync steps/s':>13s} "
+        f"{'ratio':>7s} {'ends':>6s}")
     results = []
     for env_id, kwargs in (("FuzzyNav-v0", {}), ("FuzzyNav-Random-v0", {"num_maps": num_maps})):
         r = _case(env_id, kwargs, num_envs, steps, sync_steps, repeat, seed, log)
         results.append(r)
-        log(f"{env_id:20s} {r['steps_per_s']:15.0f} {r['sync']['steps_per_s']:13.0f} "
-            f"{r['ratio']:6.1f}x {r['native']['ends']:6d}")
+        log(f"{env_id:20s} {r['steps_per_s']:15.0f} {r['cpu_steps_per_s']:11.0f} "
+            f"{r['sync']['steps_per_s']:13.0f} {r['ratio']:6.1f}x {r['native']['ends']:6d}")
     targets = []
     for case, metric, least in TARGETS:
         got = next(r[metric] for r in results if r["case"] == case)

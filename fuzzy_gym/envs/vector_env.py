@@ -103,47 +103,41 @@ class FuzzyNavVectorEnv(VectorEnv):
         for k in np.flatnonzero(mask):
             obs, info = self.envs[k].reset(seed=seeds[k], options=options or None)
             self._after_reset(k, obs, info, infos)
-        self._autoreset[mask] = False
-        return self._obs_copy(), self._finish_infos(infos, mask)
+        out = self._gather(mask)
+        return out[0], self._infos(out, infos)
 
     def step(self, actions):
         n = self.num_envs
         acts = np.asarray(actions, dtype=np.float64)
         if acts.shape != (n, 2):
             raise ValueError(f"actions: expected shape ({n}, 2), got {acts.shape}")
-        if not np.isfinite(acts).all():
-            raise ValueError("actions: must be finite")
         mode = self.autoreset_mode
-        resetting = self._autoreset.copy() if mode == AutoresetMode.NEXT_STEP else np.zeros(
-            n, dtype=bool)
-        if mode == AutoresetMode.DISABLED and self._autoreset.any():
+        if mode == AutoresetMode.DISABLED and self._any_done:
             raise ValueError("actions: a sub-env whose episode ended was not reset "
                              "(autoreset_mode Disabled: reset it with options reset_mask)")
+        resetting = self._autoreset if mode == AutoresetMode.NEXT_STEP else self._no_reset
         b = self._buf
-        vk.vector_step(self._eligible & ~resetting, acts, self._state, self._params,
-                       self._segments, self._n_segments, self._cos, self._sin,
-                       self._lidar_range, self._goal_obs, self._sparse, self._coefs,
-                       self._ranges, self._hits, b["obs"], b["robot"], b["achieved"],
-                       b["desired"], b["terms"], b["stepped"], b["rewards"], b["terminated"],
-                       b["truncated"], b["success"], b["clearance"])
-        stepped = b["stepped"]
-        self._stale |= stepped
-        b["collision"][stepped] = False
-        b["cost"][stepped] = 0.0
+        m = vk.vector_step(acts, self._eligible, resetting, self._limit or 0, self._state,
+                           self._params, self._segments, self._n_segments, self._cos,
+                           self._sin, self._lidar_range, self._goal_obs, self._sparse,
+                           self._coefs, self._ranges, self._hits, b["obs"], b["robot"],
+                           b["achieved"], b["desired"], b["terms"], b["stepped"], self._stale,
+                           self._todo, b["rewards"], b["terminated"], b["truncated"],
+                           b["success"], b["collision"], b["cost"], b["clearance"])
+        if m < 0:
+            raise ValueError("actions: must be finite")
         infos = self._new_infos()
-        if self._limit is not None:
-            b["truncated"] |= stepped & (self._state[:, vk.STEPS] >= self._limit)
-        for k in np.flatnonzero(~stepped & ~resetting):
+        for k in self._todo[:m].tolist():
             self._slow_step(k, acts[k], infos)
-        for k in np.flatnonzero(resetting):
-            obs, info = self.envs[k].reset()
-            self._after_reset(k, obs, info, infos)
-        done = b["terminated"] | b["truncated"]
-        if mode == AutoresetMode.SAME_STEP and done.any():
-            self._same_step_resets(done, infos)
-        self._autoreset = done
-        return (self._obs_copy(), b["rewards"].copy(), b["terminated"].copy(),
-                b["truncated"].copy(), self._finish_infos(infos, np.ones(n, dtype=bool)))
+        if self._any_done and mode == AutoresetMode.NEXT_STEP:
+            for k in np.flatnonzero(resetting).tolist():
+                obs, info = self.envs[k].reset()
+                self._after_reset(k, obs, info, infos)
+        every = self._every
+        out = self._gather(every)
+        if mode == AutoresetMode.SAME_STEP and out[-1]:
+            out = self._same_step_resets(out, infos)
+        return out[0], out[1], out[2], out[3], self._infos(out, infos)
 
     def render(self):
         """The frame of sub-env 0 (None without ``render_mode``)."""
@@ -209,7 +203,13 @@ class FuzzyNavVectorEnv(VectorEnv):
         self._coefs = np.array([first.PROGRESS_COEF, first.SUCCESS_BONUS, first.TIME_PENALTY])
         self._eligible = np.zeros(n, dtype=bool)
         self._stale = np.zeros(n, dtype=bool)
-        self._autoreset = np.zeros(n, dtype=bool)
+        self._autoreset = np.zeros(n, dtype=bool)  # ended: reset at the next step
+        self._any_done = False
+        self._no_reset = np.zeros(n, dtype=bool)
+        self._every = np.ones(n, dtype=bool)
+        self._todo = np.zeros(n, dtype=np.int64)
+        self._no_events = np.empty(n, dtype=object)
+        self._no_events.fill(())
         self._clean = np.zeros(n, dtype=np.int64)  # contact-free physics steps since contact
         self._joints: list[tuple] = [()] * n
         goal = self._goal_obs
@@ -322,23 +322,26 @@ class FuzzyNavVectorEnv(VectorEnv):
         b["rewards"][k], b["terminated"][k], b["truncated"][k] = 0.0, False, False
         self._put(k, obs, info, infos)
 
-    def _same_step_resets(self, done: np.ndarray, infos: dict) -> None:
-        """``SAME_STEP``: the final observation and info of each ended episode, then its reset."""
-        final = self._finish_infos(infos, np.ones(self.num_envs, dtype=bool))
-        final_obs = self._obs_copy()
-        b = self._buf
-        kept = b["rewards"].copy(), b["terminated"].copy(), b["truncated"].copy()
+    def _same_step_resets(self, out: tuple, infos: dict) -> tuple:
+        """``SAME_STEP``: the final observation and info of each ended episode, then its reset;
+        the outputs gathered again, with the steps' rewards and ends."""
+        final = self._infos(out, {"events": infos["events"].copy(),
+                                  "extra": dict(infos["extra"])})
         extra: dict = {}
-        for k in np.flatnonzero(done):
-            one_obs = ({key: v[k] for key, v in final_obs.items()} if self._goal_obs
-                       else final_obs[k])
-            one_info = _row(final, k)
-            extra = self._add_info(extra, {"final_obs": one_obs, "final_info": one_info}, k)
+        done = out[2] | out[3]
+        for k in np.flatnonzero(done).tolist():
+            one_obs = ({key: v[k] for key, v in out[0].items()} if self._goal_obs
+                       else out[0][k])
+            extra = self._add_info(extra, {"final_obs": one_obs, "final_info": _row(final, k)},
+                                   k)
             _drop_row(infos["extra"], k)  # the reset's info replaces the step's
             obs, info = self.envs[k].reset()
             self._after_reset(k, obs, info, infos)
-        b["rewards"][:], b["terminated"][:], b["truncated"][:] = kept  # the steps' own
+        b = self._buf
+        b["rewards"][:], b["terminated"][:], b["truncated"][:] = out[1], out[2], out[3]
+        again = self._gather(self._every)
         infos["extra"].update(extra)
+        return again
 
     def _put(self, k: int, obs: Any, info: dict, infos: dict) -> None:
         """Write one sub-env's observation and info into row ``k``."""
@@ -363,48 +366,40 @@ class FuzzyNavVectorEnv(VectorEnv):
     # --- batched outputs -------------------------------------------------------------------
 
     def _new_infos(self) -> dict:
-        events = np.empty(self.num_envs, dtype=object)
-        events.fill(())
-        return {"events": events, "extra": {}}
+        return {"events": self._no_events.copy(), "extra": {}}
 
-    def _finish_infos(self, infos: dict, mask: np.ndarray) -> dict[str, Any]:
-        """The info of the rows in ``mask`` (all on a step), batched as ``_add_info`` does."""
-        b, n = self._buf, self.num_envs
-        every = bool(mask.all())
-
-        def masked(values: np.ndarray) -> np.ndarray:
-            if every:
-                return values.copy()
-            out = np.zeros_like(values)
-            out[mask] = values[mask]
-            return out
-
-        terms = {}
-        for i, key in enumerate(self._reward_keys):
-            terms[key], terms["_" + key] = masked(b["terms"][:, i]), mask.copy()
-        events = infos["events"]
-        if not every:
-            events = np.full(n, None, dtype=object)
-            events[mask] = infos["events"][mask]
-        out = {
-            "is_success": masked(b["success"]), "_is_success": mask.copy(),
-            "collision": masked(b["collision"]), "_collision": mask.copy(),
-            "cost": masked(b["cost"]), "_cost": mask.copy(),
-            "distance_to_goal": masked(self._state[:, vk.DIST]),
-            "_distance_to_goal": mask.copy(),
-            "clearance": masked(b["clearance"]), "_clearance": mask.copy(),
-            "rewards": terms, "_rewards": mask.copy(),
-            "events": events, "_events": mask.copy(),
-        }
-        out.update(infos["extra"])
-        return out
-
-    def _obs_copy(self):
+    def _gather(self, rows: np.ndarray) -> tuple:
+        """``(obs, rewards, terminated, truncated, (info arrays), masks, any ended)``: fresh
+        arrays of the rows' outputs (:func:`~fuzzy_gym.envs.vector_kernels.gather`)."""
         b = self._buf
+        (obs, robot, achieved, desired, rewards, terminated, truncated, ok, coll, cost, dist,
+         clear, terms, masks, done) = vk.gather(
+            b["obs"], b["robot"], b["achieved"], b["desired"], b["rewards"], b["terminated"],
+            b["truncated"], b["success"], b["collision"], b["cost"], self._state,
+            b["clearance"], b["terms"], len(self._reward_keys), self._autoreset, rows)
+        self._any_done = done
         if self._goal_obs:
-            return {"observation": b["robot"].copy(), "achieved_goal": b["achieved"].copy(),
-                    "desired_goal": b["desired"].copy()}
-        return b["obs"].copy()
+            obs = {"observation": robot, "achieved_goal": achieved, "desired_goal": desired}
+        return obs, rewards, terminated, truncated, (ok, coll, cost, dist, clear), terms, \
+            masks, rows, done
+
+    def _infos(self, out: tuple, infos: dict) -> dict[str, Any]:
+        """The info of a gathered step or reset, batched as Gymnasium's ``_add_info`` does
+        (each key's array and its ``_key`` mask; rows not in it zero or None)."""
+        (ok, coll, cost, dist, clear), terms, masks, rows = out[4], out[5], out[6], out[7]
+        events = infos["events"]
+        if not rows.all():
+            events[~rows] = None
+        rewards = {}
+        for i, key in enumerate(self._reward_keys):
+            rewards[key], rewards["_" + key] = terms[i], masks[7 + i]
+        info = {"is_success": ok, "_is_success": masks[0], "collision": coll,
+                "_collision": masks[1], "cost": cost, "_cost": masks[2],
+                "distance_to_goal": dist, "_distance_to_goal": masks[3],
+                "clearance": clear, "_clearance": masks[4], "rewards": rewards,
+                "_rewards": masks[5], "events": events, "_events": masks[6]}
+        info.update(infos["extra"])
+        return info
 
 
 def _row(infos: dict, k: int) -> dict[str, Any]:

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["FREE_MARGIN", "py_hypot", "scan", "vector_step", "STATE", "PARAMS"]
+__all__ = ["FREE_MARGIN", "py_hypot", "scan", "vector_step", "gather", "STATE", "PARAMS"]
 
 #: metres of clearance beyond a step's travel below which a robot's step runs in pymunk
 FREE_MARGIN = 1e-3
@@ -191,10 +191,14 @@ def _observe(s, p, ranges, heading, lidar_range, goal_obs, obs, robot, achieved,
 
 
 @njit(cache=True)
-def vector_step(active, actions, state, params, segments, n_segments, beam_cos, beam_sin,
-                lidar_range, goal_obs, sparse, coefs, ranges, hits, obs, robot, achieved, desired,
-                terms, stepped, rewards, terminated, truncated, success, clearance):
-    """One env step of every ``active`` robot in free flight; ``stepped[k]`` says which.
+def vector_step(actions, eligible, resetting, limit, state, params, segments, n_segments,
+                beam_cos, beam_sin, lidar_range, goal_obs, sparse, coefs, ranges, hits, obs,
+                robot, achieved, desired, terms, stepped, stale, todo, rewards, terminated,
+                truncated, success, collision, cost, clearance) -> int:
+    """One env step of every ``eligible`` robot in free flight but those ``resetting``;
+    ``stepped[k]`` says which (and marks them ``stale``), ``todo[:m]`` lists the others to step
+    in their own env, ``m`` returned (-1, nothing done: an action not finite). ``limit > 0``:
+    ``max_episode_steps`` truncates too.
 
     ``actions (N, 2)`` float64 (clipped here as ``FuzzyNavEnv.step`` clips), ``state`` and
     ``params`` rows as :data:`STATE` and :data:`PARAMS`, ``segments[k, :n_segments[k]]`` the
@@ -203,17 +207,25 @@ def vector_step(active, actions, state, params, segments, n_segments, beam_cos, 
     the reward ``terms (N, 4)`` (dense: progress, success, collision, time; sparse: sparse,
     collision), their sum ``rewards``, ``terminated``, ``truncated``, ``success`` and
     ``clearance``. A step without contact: collision terms 0, terminated only by success."""
+    for k in range(len(actions)):
+        if not (math.isfinite(actions[k, 0]) and math.isfinite(actions[k, 1])):
+            return -1
     ux, uy = np.empty(len(beam_cos)), np.empty(len(beam_cos))
-    for k in range(len(active)):
+    m = 0
+    for k in range(len(actions)):
         stepped[k] = False
-        if not active[k]:
+        if resetting[k]:
             continue
         s, p = state[k], params[k]
         a0 = _clip(actions[k, 0], -1.0, 1.0)
         a1 = _clip(actions[k, 1], -1.0, 1.0)
-        if not free_flight(s, p, a0, a1):
+        if not (eligible[k] and free_flight(s, p, a0, a1)):
+            todo[m] = k
+            m += 1
             continue
-        stepped[k] = True
+        stepped[k] = stale[k] = True
+        collision[k] = False
+        cost[k] = 0.0
         s[STEPS] += 1.0
         x, y, ang = s[X], s[Y], s[ANG]
         heading = (ang + math.pi) % (2.0 * math.pi) - math.pi
@@ -243,6 +255,34 @@ def vector_step(active, actions, state, params, segments, n_segments, beam_cos, 
         if ok:
             s[REACHED] = 1.0
         terminated[k] = ok
-        truncated[k] = s[STEPS] >= p[MAXSTEPS]
+        truncated[k] = s[STEPS] >= p[MAXSTEPS] or (limit > 0 and s[STEPS] >= limit)
         _observe(s, p, ranges[k], heading, lidar_range, goal_obs, obs[k], robot[k],
                  achieved[k], desired[k])
+    return m
+
+
+@njit(cache=True)
+def gather(obs, robot, achieved, desired, rewards, terminated, truncated, success, collision,
+           cost, state, clearance, terms, n_terms, autoreset, rows):
+    """Fresh copies of the batched outputs of a step or reset: the observation arrays,
+    rewards, ends, the info's arrays (success, collision, cost, distance, clearance, the
+    ``(n_terms, N)`` reward terms) and their masks ``(7 + n_terms, N)`` (``rows``: the
+    sub-envs in this info; the rest zero), and ``autoreset`` set to the ends (its ``or``)."""
+    n = len(rewards)
+    t = np.zeros((n_terms, n))
+    masks = np.zeros((7 + n_terms, n), dtype=np.bool_)
+    ok, coll, cst = np.zeros(n, np.bool_), np.zeros(n, np.bool_), np.zeros(n)
+    dist, clear = np.zeros(n), np.zeros(n)
+    done = False
+    for k in range(n):
+        autoreset[k] = terminated[k] or truncated[k]
+        done = done or autoreset[k]
+        if not rows[k]:
+            continue
+        masks[:, k] = True
+        ok[k], coll[k], cst[k] = success[k], collision[k], cost[k]
+        dist[k], clear[k] = state[k, DIST], clearance[k]
+        for i in range(n_terms):
+            t[i, k] = terms[k, i]
+    return (obs.copy(), robot.copy(), achieved.copy(), desired.copy(), rewards.copy(),
+            terminated.copy(), truncated.copy(), ok, coll, cst, dist, clear, t, masks, done)
