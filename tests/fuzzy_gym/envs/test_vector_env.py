@@ -19,6 +19,18 @@ def _native(env_id, n, **kwargs):
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
 
 
+def _same(got, want) -> bool:
+    """``data_equivalence(exact=True)`` of two reset or step results, leaving out the
+    ``TimeLimit.truncated`` key that rl-zoo3's replacement ``TimeLimit`` (where rl_zoo3 has
+    been imported) adds to the single envs' info."""
+    def strip(info: dict) -> dict:
+        return {key: strip(v) if isinstance(v, dict) else v for key, v in info.items()
+                if key not in ("TimeLimit.truncated", "_TimeLimit.truncated")}
+
+    want = (*want[:-1], strip(want[-1]))
+    return data_equivalence(tuple(got), want, exact=True)
+
+
 def _forward_actions(n_steps, n_envs, seed=0):
     """Random commands, mostly forward: the robots reach walls and obstacles (contacts,
     episodes ending, resets) within a few hundred steps."""
@@ -69,10 +81,10 @@ def test_equal_to_single_envs_bit_for_bit(env_id, kwargs):
         env_id, num_envs=n, vectorization_mode="sync", **kwargs)
     compiled = contacts = ends = 0
     try:
-        assert data_equivalence(native.reset(seed=3), sync.reset(seed=3), exact=True)
+        assert _same(native.reset(seed=3), sync.reset(seed=3))
         for a in _forward_actions(steps, n):
             got, want = native.step(a), sync.step(a)
-            assert data_equivalence(got, want, exact=True)
+            assert _same(got, want)
             fast = native.unwrapped._buf["stepped"]
             assert not (fast & got[4]["collision"]).any()  # a contact is never compiled
             compiled += int(fast.sum())
@@ -110,10 +122,10 @@ def test_same_step_autoreset_as_sync():
                         vector_kwargs=kwargs)
     assert native.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
     ended = 0
-    assert data_equivalence(native.reset(seed=0), sync.reset(seed=0), exact=True)
+    assert _same(native.reset(seed=0), sync.reset(seed=0))
     for a in _forward_actions(300, n, seed=2):
         got, want = native.step(a), sync.step(a)
-        assert data_equivalence(got, want, exact=True)
+        assert _same(got, want)
         if "final_obs" in got[4]:
             ended += int(got[4]["_final_obs"].sum())
             k = int(np.flatnonzero(got[4]["_final_obs"])[0])
