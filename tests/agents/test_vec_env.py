@@ -149,16 +149,20 @@ def test_vec_env_over_a_sync_vector_env_of_single_envs():
 
 def test_batched_fuzzy_policy_drives_the_sb3_vec_env():
     # through SB3's VecEnv (and VecNormalize) the policy reads the native env's batched state:
-    # the planner alone reaches the default map's goal in every sub-env
+    # its actions are those of the policy on the native vector env itself (the lockstep above)
     from stable_baselines3.common.vec_env import VecNormalize
 
-    venv = VecNormalize(FuzzyNavVecEnv.make("FuzzyNav-v0", 2))
-    policy = BatchedFuzzyPolicy(venv)
-    obs, dones, successes = venv.reset(), np.zeros(2, bool), []
-    for _ in range(400):
+    sb3_venv = VecNormalize(FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 2, SHORT))
+    twin = FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 2, SHORT)
+    policy, reference = BatchedFuzzyPolicy(sb3_venv), BatchedFuzzyPolicy(twin.venv)
+    sb3_venv.seed(4)
+    twin.seed(4)
+    obs, twin_obs = sb3_venv.reset(), twin.reset()
+    dones = np.zeros(2, bool)
+    for _ in range(60):  # episodes of 40 steps: every sub-env resets once
         actions, _ = policy.predict(obs, episode_start=dones)
-        obs, _, dones, infos = venv.step(actions)
-        successes += [i["is_success"] for i, d in zip(infos, dones, strict=True) if d]
-        if len(successes) >= 2:
-            break
-    assert successes[:2] == [True, True]
+        expected, _ = reference.predict(twin_obs, episode_start=dones)
+        np.testing.assert_array_equal(actions, expected)
+        obs, _, dones, _ = sb3_venv.step(actions)
+        twin_obs, _, twin_dones, _ = twin.step(expected)
+        np.testing.assert_array_equal(dones, twin_dones)
