@@ -45,7 +45,7 @@ def _items(text: str) -> list[str]:
 TRAIN_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "algo", "on_top", "scale", "scenario", "max_steps", "timesteps", "seed", "n_envs", "config",
     "hyperparams", "out", "eval_freq", "eval_episodes", "warm_start",
-    "warm_start_steps", "num_maps", "start_seed")} | {"env_id": "--env"}
+    "warm_start_steps", "num_maps", "start_seed")} | {"env_id": "--env", "vec_env": "--vec"}
 
 
 def add_train_arguments(p: argparse.ArgumentParser) -> None:
@@ -62,6 +62,9 @@ def add_train_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=seed_arg, default=0, metavar="S")
     p.add_argument("--n-envs", type=int, default=None, metavar="K",
                    help="parallel envs (default: the config's n_envs; >1 uses SubprocVecEnv)")
+    p.add_argument("--vec", default="auto", metavar="KIND",
+                   help="how the envs are vectorised: auto (SubprocVecEnv for more than one), "
+                        "subproc, dummy, or native (the native vector env, one process)")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="rl-zoo3-style hyperparameter YAML (default configs/agents/ALGO.yml)")
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE",
@@ -119,7 +122,7 @@ def run_train(args: argparse.Namespace) -> int:
             eval_episodes=args.eval_episodes, warm_start=args.warm_start,
             warm_start_steps=args.warm_start_steps,
             num_maps=args.num_maps, start_seed=args.start_seed,
-            progress_bar=False if args.no_progress else None,
+            progress_bar=False if args.no_progress else None, vec_env=args.vec,
             verbose=args.verbose, args=argv,
         )
     except TrainError as exc:
@@ -136,7 +139,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also", "warm_start_steps", "scale", "num_maps", "start_seed")}
+    "also", "warm_start_steps", "scale", "num_maps", "start_seed")} | {"vec_env": "--vec"}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -174,6 +177,9 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                    help="demonstration env steps of the bc mode (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the residual's scale in the residual mode (default 1.0)")
+    p.add_argument("--vec", default="dummy", metavar="KIND",
+                   help="each trial's envs: dummy (DummyVecEnv, default) or native (the native "
+                        "vector env)")
     _add_map_arguments(p)
 
 
@@ -197,7 +203,7 @@ def run_compare(args: argparse.Namespace) -> int:
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
             also=_items(args.also), warm_start_steps=args.warm_start_steps, scale=args.scale,
-            num_maps=args.num_maps, start_seed=args.start_seed,
+            num_maps=args.num_maps, start_seed=args.start_seed, vec_env=args.vec,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None
@@ -210,7 +216,8 @@ def run_compare(args: argparse.Namespace) -> int:
 #: the parameters of :func:`agents.study.study` that ``fuzzy-gym study`` sets, and their options
 STUDY_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "out", "timesteps", "sac_timesteps", "seeds", "suite", "also", "parts", "workers", "backend",
-    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps", "scale")}
+    "address", "eval_episodes", "max_steps", "reps", "warm_start_steps", "scale")} | {
+    "vec_env": "--vec"}
 
 
 def add_study_arguments(p: argparse.ArgumentParser) -> None:
@@ -239,6 +246,9 @@ def add_study_arguments(p: argparse.ArgumentParser) -> None:
                    help="demonstration env steps of ppo+bc (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the residuals' scale (default 1.0)")
+    p.add_argument("--vec", default="dummy", metavar="KIND",
+                   help="each trial's envs: dummy (DummyVecEnv, default) or native (the native "
+                        "vector env)")
 
 
 def run_study(args: argparse.Namespace) -> int:
@@ -251,7 +261,7 @@ def run_study(args: argparse.Namespace) -> int:
               workers=args.workers,
               backend=args.backend, address=args.address, eval_episodes=args.eval_episodes,
               max_steps=args.max_steps, reps=args.reps, warm_start_steps=args.warm_start_steps,
-              scale=args.scale)
+              scale=args.scale, vec_env=args.vec)
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), STUDY_OPTIONS)) from None
     return 0
