@@ -8,7 +8,8 @@ step, the pymunk joints at rest) is one compiled call over all of them
 termination), equal bit for bit to the single env's step; any other robot (one near an
 obstacle, touching, with events still to fire, or rendering) takes its own env's step, its
 pymunk world first set to the batched state. ``docs/env.md`` ("The vector env") gives the
-autoreset mode, the seeding and the equality rule.
+autoreset mode, the seeding and the equality rule (and its one exception: a contact right
+after compiled steps, whose pymunk broadphase history is not the single env's).
 """
 
 from __future__ import annotations
