@@ -162,6 +162,17 @@ def test_truncates_at_the_time_limit_as_the_single_env():
     assert venv.unwrapped.sub_env(0).step_count == 0
 
 
+def test_max_episode_steps_cuts_shorter_as_gym_makes_does():
+    venv = FuzzyNavVectorEnv(2, max_episode_steps=5)
+    single = gym.make("FuzzyNav-v0", max_episode_steps=5)
+    venv.reset(seed=0)
+    single.reset(seed=0)
+    for t in range(1, 6):
+        truncated = venv.step(np.zeros((2, 2), np.float32))[3]
+        assert truncated.tolist() == [t == 5] * 2
+        assert single.step(np.zeros(2, np.float32))[3] == (t == 5)
+
+
 def test_bad_input_is_a_clear_error():
     with pytest.raises(ValueError, match="num_envs"):
         FuzzyNavVectorEnv(0)
