@@ -91,8 +91,8 @@ def follow_shielded(pt: PointTables, x: float, y: float, heading: float, v: floa
     vx, vy = point_velocity(pt, x, y)
     command[0], command[1] = unicycle_command(vx, vy, heading, dyn[0], dyn[1],
                                               HEADING_GAIN, TURN_IN_PLACE)
-    return envelope_command(float(command[0]), float(command[1]), x, y, heading, v, w, dyn,
-                            held_turn, segments, margin)
+    return envelope_command(np.float64(command[0]), np.float64(command[1]), x, y, heading, v, w,
+                            dyn, held_turn, segments, margin)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
@@ -112,8 +112,8 @@ def residual_step(p0: float, p1: float, a0: float, a1: float, scale: float, x: f
     c1 = np.float32(p1) + s * np.float32(a1)
     c0 = min(max(c0, np.float32(-1.0)), np.float32(1.0))
     c1 = min(max(c1, np.float32(-1.0)), np.float32(1.0))
-    return residual_command(p0, p1, float(c0), float(c1), x, y, heading, v, w, dyn, held_turn,
-                            segments, r[:n], alpha[:n], band, fraction, margin)
+    return residual_command(p0, p1, np.float64(c0), np.float64(c1), x, y, heading, v, w, dyn,
+                            held_turn, segments, r[:n], alpha[:n], band, fraction, margin)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
@@ -128,9 +128,9 @@ def follow_residual(pt: PointTables, x: float, y: float, heading: float, a0: flo
     command sent, ``bound``, ``late`` and how many nearest surfaces were written. Nothing is
     checked."""
     n = follow_command(pt, x, y, heading, dyn[0], dyn[1], command, r, alpha)
-    s0, s1, bound, late = residual_step(float(command[0]), float(command[1]), a0, a1, scale,
-                                        x, y, heading, v, w, dyn, held_turn, segments, r,
-                                        alpha, n, band, fraction, margin)
+    s0, s1, bound, late = residual_step(np.float64(command[0]), np.float64(command[1]), a0, a1,
+                                        scale, x, y, heading, v, w, dyn, held_turn, segments,
+                                        r, alpha, n, band, fraction, margin)
     return s0, s1, bound, late, n
 
 

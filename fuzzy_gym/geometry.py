@@ -42,11 +42,20 @@ def _prev(a: np.ndarray) -> np.ndarray:
     return np.concatenate((a[-1:], a[:-1]))
 
 
+def _writable_c(v: np.ndarray) -> np.ndarray:
+    """``v`` as a writable float64 array in C order (a copy only where it is not one): the
+    compiled tests then see one array type, and compile once (numba types a read-only array,
+    such as a cached scenario's, as a type of its own)."""
+    if v.flags.c_contiguous and v.flags.writeable and v.dtype == np.float64:
+        return v
+    return np.array(v, dtype=np.float64, order="C")
+
+
 def ccw(vertices: np.ndarray) -> np.ndarray:
     """Vertices in counter-clockwise order (positive signed area)."""
     v = np.asarray(vertices, dtype=float)
     if v.ndim == 2 and v.shape[1] == 2:
-        turn = _winding(np.ascontiguousarray(v))
+        turn = _winding(_writable_c(v))
         if turn != 0:
             return v if turn > 0 else v[::-1].copy()
     x, y = v[:, 0], v[:, 1]
@@ -117,7 +126,7 @@ def convex_parts_of(polygons: Sequence[Sequence[Sequence[float]]]) -> list[list[
     concave: list[int] = []
     rings: list[np.ndarray] = []
     for k, verts in enumerate(polygons):
-        v = np.ascontiguousarray(verts, dtype=float)
+        v = _writable_c(np.asarray(verts, dtype=float))
         status, v, dropped = _ccw_convex(v)
         if status == _ORIENTATION_UNSURE:  # a signed area at float noise: numpy's sums decide
             v = ccw(v)

@@ -130,14 +130,16 @@ def residual_command_v1(p0: float, p1: float, a0: float, a1: float, heading: flo
     as the caller rounds it), the turn keeps ``fraction`` of the planner's turn and the bound
     is applied again."""
     c0, c1 = keep_progress(p0, p1, a0, a1, fraction)
-    c0, c1 = limit_inward(p0, p1, float(c0), float(c1), heading, r, alpha, band)
+    c0, c1 = limit_inward(p0, p1, np.float64(c0), np.float64(c1), heading, r, alpha, band)
     if float(np.float32(a0)) == p0 and float(np.float32(a1)) == p1:
         return c0, c1  # a zero residual: the planner's command as FuzzyPolicy sends it
-    b0, b1 = limit_approach(float(c0), float(c1), heading, r, alpha, max_speed, max_turn_rate,
-                            max_accel, dt, has_turn_rate, turn_rate, max_angular_accel)
+    b0, b1 = limit_approach(np.float64(c0), np.float64(c1), heading, r, alpha, max_speed,
+                            max_turn_rate, max_accel, dt, has_turn_rate, turn_rate,
+                            max_angular_accel)
     if b0 != c0 and float(b0) < lift:
-        b0, b1 = keep_progress(0.0, float(np.float32(p1)), float(b0), float(b1), fraction)
-        b0, b1 = limit_approach(float(b0), float(b1), heading, r, alpha, max_speed,
+        b0, b1 = keep_progress(0.0, np.float64(np.float32(p1)), np.float64(b0), np.float64(b1),
+                               fraction)
+        b0, b1 = limit_approach(np.float64(b0), np.float64(b1), heading, r, alpha, max_speed,
                                 max_turn_rate, max_accel, dt, has_turn_rate, turn_rate,
                                 max_angular_accel)
     return b0, b1
@@ -171,15 +173,17 @@ def residual_command(p0: float, p1: float, a0: float, a1: float, x: float, y: fl
     q0, q1 = np.float32(p0), np.float32(p1)
     c0, c1 = np.float32(a0), np.float32(a1)
     if c0 == q0 and c1 == q1:
-        return envelope_command(float(q0), float(q1), x, y, theta, v, w, dyn, held_turn,
+        return envelope_command(np.float64(q0), np.float64(q1), x, y, theta, v, w, dyn, held_turn,
                                 segments, margin)
-    c0, c1 = keep_progress(float(q0), float(q1), float(c0), float(c1), fraction)
-    c0, c1 = limit_inward(float(q0), float(q1), float(c0), float(c1), theta, r, alpha, band)
-    s0, s1, bound, late = envelope_command(float(c0), float(c1), x, y, theta, v, w, dyn,
+    c0, c1 = keep_progress(np.float64(q0), np.float64(q1), np.float64(c0), np.float64(c1),
+                           fraction)
+    c0, c1 = limit_inward(np.float64(q0), np.float64(q1), np.float64(c0), np.float64(c1), theta,
+                          r, alpha, band)
+    s0, s1, bound, late = envelope_command(np.float64(c0), np.float64(c1), x, y, theta, v, w, dyn,
                                            held_turn, segments, margin)
     if bound and s0 < np.float32(fraction) * q0:
-        f0, f1 = keep_progress(0.0, float(q1), float(c0), float(c1), fraction)
+        f0, f1 = keep_progress(0.0, np.float64(q1), np.float64(c0), np.float64(c1), fraction)
         if f0 != c0 or f1 != c1:  # the turn is the progress left
-            s0, s1, _, late = envelope_command(float(f0), float(f1), x, y, theta, v, w, dyn,
-                                               held_turn, segments, margin)
+            s0, s1, _, late = envelope_command(np.float64(f0), np.float64(f1), x, y, theta, v, w,
+                                               dyn, held_turn, segments, margin)
     return s0, s1, bound, late

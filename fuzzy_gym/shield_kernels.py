@@ -73,7 +73,7 @@ def braking_path(x: float, y: float, theta: float, v: float, w: float, c0: float
     dv = max_accel * dt
     n = 1 + int(math.ceil(abs(v1) / dv)) if v1 != 0.0 else 1  # the steps that can still move
     turn = min(max(c1, -1.0), 1.0) * max_turn_rate
-    moving = 0  # the steps at a speed other than 0 come first (the speed only falls)
+    moving = np.int64(0)  # the steps at a speed other than 0 come first (the speed only falls)
     while moving < n and _approach(v1, 0.0, dv, moving) != 0.0:
         moving += 1
     path = np.empty((moving + 1, 2))
@@ -203,7 +203,7 @@ def search_command(x: float, y: float, theta: float, v: float, w: float, s0: np.
         mid = 0.5 * (lo + hi)
         f = np.float32(mid)
         c0, c1 = s0 + f * (u0 - s0), s1 + f * (u1 - s1)
-        if command_safe(x, y, theta, v, w, float(c0), float(c1), dyn, segments, required):
+        if command_safe(x, y, theta, v, w, np.float64(c0), np.float64(c1), dyn, segments, required):
             lo = mid
         else:
             hi = mid
@@ -226,19 +226,19 @@ def envelope_command(a0: float, a1: float, x: float, y: float, theta: float, v: 
     near, required = reach_filter(x, y, v, segments, dyn, margin)
     c0, c1 = np.float32(a0), np.float32(a1)
     zero = np.float32(0.0)
-    if command_safe(x, y, theta, v, w, float(c0), float(c1), dyn, near, required):
+    if command_safe(x, y, theta, v, w, np.float64(c0), np.float64(c1), dyn, near, required):
         return c0, c1, False, False
-    if command_safe(x, y, theta, v, w, 0.0, float(c1), dyn, near, required):
+    if command_safe(x, y, theta, v, w, 0.0, np.float64(c1), dyn, near, required):
         s0, s1 = search_command(x, y, theta, v, w, zero, c1, c0, c1, dyn, near, required)
         return s0, s1, True, False
     held = np.float32(held_turn)
-    if command_safe(x, y, theta, v, w, 0.0, float(held), dyn, near, required):
+    if command_safe(x, y, theta, v, w, 0.0, np.float64(held), dyn, near, required):
         s0, s1 = search_command(x, y, theta, v, w, zero, held, zero, c1, dyn, near, required)
         return s0, s1, True, False
     options = (held, c1, np.float32(0.0), np.float32(-1.0), np.float32(1.0))
     best_turn, most = held, -math.inf
     for t in options:
-        d = braking_clearance(x, y, theta, v, w, 0.0, float(t), dyn, near, -math.inf)
+        d = braking_clearance(x, y, theta, v, w, 0.0, np.float64(t), dyn, near, -math.inf)
         if d > most:
             best_turn, most = t, d
     return zero, best_turn, True, True

@@ -58,7 +58,7 @@ def dijkstra(start: np.ndarray, neighbour: np.ndarray, weight: np.ndarray,
         size -= 1
         if size:  # the last entry to the root, sifted down
             hd[0], hc[0], hn[0] = hd[size], hc[size], hn[size]
-            i = 0
+            i = np.int64(0)  # not the literal 0: _less compiles once, for int64
             while True:
                 c = 2 * i + 1
                 if c >= size:
