@@ -21,7 +21,7 @@ import numpy as np
 from numba import njit
 from numba.experimental import structref
 
-from fuzzy_gym.fuzzy.control_law import ACC_DEN
+from fuzzy_gym.fuzzy.control_law import ACC_DEN, ACC_SIZE
 from fuzzy_gym.fuzzy.field import new_scratch, point_field
 from fuzzy_gym.fuzzy.primitives import grid_cell
 from fuzzy_gym.fuzzy.structs import StructType
@@ -78,7 +78,9 @@ def field_at(pt: PointTables, x: float, y: float, out: np.ndarray) -> None:
     """The field at ``(x, y)`` into ``out`` ``(10,)``: the columns of
     :data:`fuzzy_gym.fuzzy.field.OUT_COLUMNS`, as one row of the batch kernel."""
     out[0], out[1] = point_velocity(pt, x, y)
-    out[ACC_DEN:] = pt.scratch.acc[ACC_DEN:]
+    acc = pt.scratch.acc
+    for c in range(ACC_DEN, min(len(out), ACC_SIZE)):  # a loop: a slice assignment compiles
+        out[c] = acc[c]  # numba's shape-mismatch error path (seconds of compilation)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
