@@ -136,7 +136,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also", "warm_start_steps", "scale", "num_maps", "start_seed")}
+    "also", "warm_start_steps", "scale", "num_maps", "start_seed", "resume")}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -174,6 +174,9 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                    help="demonstration env steps of the bc mode (default 50000)")
     p.add_argument("--scale", type=float, default=1.0, metavar="S",
                    help="the residual's scale in the residual mode (default 1.0)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the trials a stopped run into --out finished with the same "
+                        "settings (their raw/ records) and run only the others")
     _add_map_arguments(p)
 
 
@@ -197,7 +200,7 @@ def run_compare(args: argparse.Namespace) -> int:
             max_steps=args.max_steps, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
             also=_items(args.also), warm_start_steps=args.warm_start_steps, scale=args.scale,
-            num_maps=args.num_maps, start_seed=args.start_seed,
+            num_maps=args.num_maps, start_seed=args.start_seed, resume=args.resume,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None

@@ -7,7 +7,7 @@ import yaml
 
 pytest.importorskip("stable_baselines3")
 
-from tiny_setup import TINY  # noqa: E402
+from tiny_setup import TINY, fake_trial  # noqa: E402
 
 from agents.cli import main  # noqa: E402
 from agents.compare import compare, rerender  # noqa: E402
@@ -109,3 +109,42 @@ def test_compare_ray_backend_matches_local(tmp_path, suite):
             assert strip[:len(a["episodes"])] == strip[len(a["episodes"]):]
             assert a["curve"]["success"] == b["curve"]["success"]
             assert a["curve"]["timesteps"] == b["curve"]["timesteps"]
+
+
+def test_compare_resume_runs_only_the_trials_it_lacks(tmp_path, suite, monkeypatch):
+    """``fuzzy-gym compare --resume`` keeps the trials a stopped run finished with the same
+    settings (the fingerprint of :func:`agents.compare.fingerprint`), as a resumed study does;
+    without ``--resume`` every trial runs again; another budget keeps none."""
+    import agents.compare
+
+    calls, calls_stop = [], []
+    out = tmp_path / "cmp"
+
+    def args(timesteps=128):
+        return ["compare", "--suite", str(suite), "--out", str(out), "--timesteps",
+                str(timesteps), "--seeds", "2", "--algos", "ppo", "--modes", "none",
+                "--workers", "1", "--reps", "20"]
+
+    base = args()
+
+    def stop_at_seed_1(trial):
+        calls_stop.append(trial["seed"])
+        if trial["seed"] == 1:
+            raise KeyboardInterrupt
+        return fake_trial(calls)(trial)
+
+    monkeypatch.setattr(agents.compare, "_run_trial", stop_at_seed_1)
+    assert main(base) != 0  # stopped (the command line says "error: interrupted")
+    assert calls_stop == [0, 1] and [p.name for p in (out / "raw").glob("*.json")] == [
+        "ppo-s0.json"]
+    calls.clear()
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls))
+    assert main(base + ["--resume"]) == 0
+    assert calls == ["ppo-s1"]  # seed 0 kept
+    assert json.loads((out / "results.json").read_text())["seeds"] == 2
+    calls.clear()
+    assert main(base) == 0  # not asked to resume: both run again
+    assert calls == ["ppo-s0", "ppo-s1"]
+    calls.clear()
+    assert main(args(timesteps=256) + ["--resume"]) == 0
+    assert calls == ["ppo-s0", "ppo-s1"]  # another budget: another fingerprint, nothing kept
