@@ -2,8 +2,9 @@
 
 An event fires when its trigger is met (``at_step``: the step count reached it;
 ``when_near``: the robot's centre within that distance of its polygon). It waits while its
-polygon would come within the robot radius of the robot, and is refused (not applied; the
-episode ends truncated) when it would close every way from the robot to the goal.
+polygon would come within the robot radius of the robot, and is refused (skipped for the rest
+of the episode, which goes on: it ends truncated only at its time limit) when it would close
+every way from the robot to the goal.
 
 Firing costs what the event itself holds: the candidates of a step are the events whose
 step came, those waiting, and the ``when_near`` events whose bounding box the robot is near
@@ -71,6 +72,9 @@ class EventTable:
 class ScenarioEvents:
     """The events of one episode: pending, waiting, fired on the last step, refused.
 
+    ``refused``: the indices of the events refused so far (each skipped for the rest of the
+    episode), ``refusal`` the reason of the last one (None before any).
+
     ``insert(vertices)`` puts an accepted event's polygon into the world (physics, lidar,
     obstacles); ``free`` answers whether it leaves a way to the goal.
     """
@@ -80,7 +84,8 @@ class ScenarioEvents:
         self.pending = set(range(len(table.polygons)))  # not fired yet
         self.fired: tuple[int, ...] = ()  # on the last step
         self.waiting: tuple[int, ...] = ()
-        self.refused: str | None = None
+        self.refused: tuple[int, ...] = ()
+        self.refusal: str | None = None
         self._next_step = 0  # into table.by_step: the events whose step has not come yet
         self._due: set[int] = set()  # step reached, not fired
         self._near_pending = np.ones(len(table.near), dtype=bool)
@@ -106,8 +111,10 @@ class ScenarioEvents:
                 continue
             verts = table.vertices[i].copy()
             if not self.free.keeps_way(verts, (x, y)):
-                self.refused = (f"events[{i}]: would close every way from the robot at "
+                self.refusal = (f"events[{i}]: would close every way from the robot at "
                                 f"({x:.3g}, {y:.3g}) to the goal; not applied")
+                self.refused += (i,)
+                self._done(i)  # skipped: never tried again this episode
                 continue
             self._done(i)
             self.free.accepted()

@@ -131,17 +131,20 @@ class FuzzyNavEnv(gym.Env):
        (``info["is_success"]``).
     2. Termination: the robot touched an obstacle or a wall during the step and
        ``collision="terminate"`` (``collision="penalize"`` goes on).
-    3. Truncation: an event would close every way from the robot to the goal when it fires
-       (it is not applied; ``info["event_refused"]`` says which and why).
-    4. Truncation: ``step_count`` reaches :attr:`max_steps` (the ``max_steps`` argument, else
+    3. Truncation: ``step_count`` reaches :attr:`max_steps` (the ``max_steps`` argument, else
        the scenario's); the registered ids' ``TimeLimit`` has the same limit
-       (``env.spec.max_episode_steps``).
+       (``env.spec.max_episode_steps``). Nothing else truncates an episode.
+
+    An event that would close every way from the robot to the goal when it fires is refused:
+    not applied, skipped for the rest of the episode, which goes on
+    (``info["events_refused"]``, ``info["event_refused"]``).
 
     ``info`` at reset and at every step: ``is_success``, ``collision`` (contact during this
     step), ``cost`` (1.0 on contact else 0.0), ``distance_to_goal`` (m, centre to goal),
     ``clearance`` (m, robot edge to the nearest obstacle or wall, clipped at 0), ``rewards``,
     ``events`` (the indices of the events that fired on this step); ``events_waiting`` while
-    an event waits for the robot to clear its polygon; ``event_refused`` after a refusal.
+    an event waits for the robot to clear its polygon; after a refusal, ``events_refused`` (the
+    indices of the events refused so far) and ``event_refused`` (the last one's reason).
 
     ## Arguments
 
@@ -209,7 +212,8 @@ class FuzzyNavEnv(gym.Env):
       timeout; the random ids draw training maps from ``TRAIN_SEED_START`` up; the goal ids
       draw a new start and goal at every reset, with ``collision="penalize"``;
       ``FuzzyNavGoal-Random-v0``; ``start``/``goal`` reset options, ``random_start_goal``
-      and ``max_steps``.
+      and ``max_steps``; a refused event is skipped and the episode goes on (it was
+      truncated there), ``info["events_refused"]``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -591,9 +595,8 @@ class FuzzyNavEnv(gym.Env):
         return success or (contact and self.collision == "terminate")
 
     def _is_truncated(self) -> bool:
-        """Episode End 3 and 4: an event that would close every way to the goal, or the
-        scenario's ``max_steps`` reached."""
-        return self.step_count >= self._max_steps or self._events.refused is not None
+        """Episode End 3: the time limit, ``max_steps``, reached (the only truncation)."""
+        return self.step_count >= self._max_steps
 
     def _info(self, success: bool, contact: bool, rewards: dict[str, float]) -> dict[str, Any]:
         events = self._events
@@ -606,7 +609,8 @@ class FuzzyNavEnv(gym.Env):
             "rewards": rewards,
             "events": events.fired,
             **({"events_waiting": events.waiting} if events.waiting else {}),
-            **({"event_refused": events.refused} if events.refused is not None else {}),
+            **({"events_refused": events.refused, "event_refused": events.refusal}
+               if events.refused else {}),
         }
 
     def _observe(self):

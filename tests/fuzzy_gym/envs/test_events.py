@@ -98,17 +98,34 @@ def test_an_event_on_the_robot_waits_until_it_is_clear():
     assert 2.3 <= x < 2.3 + 0.1 + 1e-9  # fired on the first step the disc was clear of the panel
 
 
-def test_an_event_that_would_close_every_way_ends_the_episode_truncated():
-    # a ring around the goal with its door open; the door's event fires at step 3
+def test_an_event_that_would_close_every_way_is_skipped_and_the_episode_goes_on():
+    # a ring around the goal with its door open; the door's event fires at step 3: closing the
+    # door would shut the robot out, so it is refused, never tried again, and the episode goes
+    # on (truncated only at its time limit, Gymnasium's convention)
     ring = [[14, 6], [18.6, 6], [18.6, 14], [14, 14], [14, 10.6], [14.4, 10.6], [14.4, 13.6],
             [18.2, 13.6], [18.2, 6.4], [14.4, 6.4], [14.4, 9.4], [14, 9.4]]
     door = [[14, 9.42], [14.4, 9.42], [14.4, 10.58], [14, 10.58]]
-    env = gym.make("FuzzyNav-v0",
-                   scenario={**_scenario([{"add": door, "at_step": 3}], [ring]), "goal": [16, 10]})
+    env = gym.make("FuzzyNav-v0", scenario={**_scenario([{"add": door, "at_step": 3}], [ring]),
+                                            "goal": [16, 10], "max_steps": 40})
     env.reset(seed=0)
-    _, info = _drive(env, 10)
-    assert info["event_refused"].startswith("events[0]: would close every way from the robot")
-    assert env.unwrapped.step_count == 3 and len(env.unwrapped.obstacles) == 1  # not applied
+    infos, ends = [], []
+    for _ in range(40):
+        _, _, term, trunc, info = env.step(np.array([1.0, 0.0], np.float32))
+        infos.append(info)
+        ends.append((term, trunc))
+        if term or trunc:
+            break
+    assert "events_refused" not in infos[1] and infos[2]["events_refused"] == (0,)
+    assert infos[2]["event_refused"].startswith("events[0]: would close every way from the robot")
+    assert all(i["events_refused"] == (0,) and i["events"] == () for i in infos[2:])
+    assert ends[:-1] == [(False, False)] * (len(ends) - 1)
+    # the robot drove on, 0.1 m a step at full speed: 40 steps from x = 2 (the ring is at 14)
+    assert len(infos) == 40 and ends[-1] == (False, True) and env.unwrapped.step_count == 40
+    assert len(env.unwrapped.obstacles) == 1  # the door was not applied
+    assert env.unwrapped.robot_pose[0] > 2 + 3.0
+    env.reset(seed=0)  # a reset gives the event its chance again
+    assert env.unwrapped.obstacles[1:] == [] and "events_refused" not in env.step(
+        np.array([1.0, 0.0], np.float32))[4]
 
 
 @pytest.mark.parametrize(("events", "field", "words"), [
