@@ -34,7 +34,7 @@ from fuzzy_gym.shield_kernels import envelope_command
 
 __all__ = ["PlannerFollower", "StepInputs", "follow_command", "follow_shielded", "follow_residual",
            "residual_step", "residual_into", "shielded_into", "compiled_entry", "planner_for_env",
-           "planner_params", "ADD_AT_MOST", "NEAREST"]
+           "planner_params", "same_task", "ADD_AT_MOST", "NEAREST"]
 
 #: obstacles that appeared since the last step that :meth:`PlannerFollower.sync` adds one by one
 #: (``FuzzyPlanner.add_obstacle``); more than this at once and it rebuilds the planner
@@ -191,6 +191,15 @@ class StepInputs(NamedTuple):
     fraction: float  # the planner's progress a residual keeps (guide_floor)
 
 
+def same_task(a: Any, b: Any) -> bool:
+    """Whether scenarios ``a`` and ``b`` give the same planner: the same obstacles and events
+    (the same objects, as a reset that draws only a start keeps them), arena, goal and robot
+    radius; their starts may differ."""
+    return (a is not None and a.obstacles is b.obstacles and a.events is b.events
+            and tuple(a.arena) == tuple(b.arena) and tuple(a.goal) == tuple(b.goal)
+            and a.robot_radius == b.robot_radius)
+
+
 def _own_copy(planner: FuzzyPlanner) -> FuzzyPlanner:
     """A copy of ``planner`` that ``add_obstacle`` may extend, leaving ``planner`` as it is: its
     own obstacle list, the rest shared (``add_obstacle`` appends to the list and binds new
@@ -275,9 +284,17 @@ class PlannerFollower:
 
     def reset(self) -> None:
         """A new episode: the planner is rebuilt where the map may differ (a new scenario; seen
-        mode, which starts from the walls again); the envelope starts at rest."""
-        if self._bare.scenario is not self._scenario or self.map.knowledge == "seen":
+        mode, which starts from the walls again), and kept where only the start moved (a
+        planner depends on the map, the goal, the robot's radius, the knowledge and the
+        parameters, never on the start: :func:`same_task`); the envelope starts at rest."""
+        scenario = self._bare.scenario
+        if self.map.knowledge == "seen":
             self.planner = None
+        elif scenario is not self._scenario:
+            if self.planner is not None and same_task(self._scenario, scenario):
+                self._scenario = scenario  # refresh() still checks the obstacles known now
+            else:
+                self.planner = None
         self._dyn = Dynamics.of(self._bare).as_tuple()
         self._held_turn = 0.0
         self._last = self._hot = None

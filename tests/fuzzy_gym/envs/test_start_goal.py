@@ -144,6 +144,42 @@ def test_the_planner_follower_sees_a_new_goal():
     assert len(goals) == 3
 
 
+def test_the_planner_follower_keeps_its_planner_when_only_the_start_moves():
+    # a new start on the same map and goal: the same planner (not built again, the env's map
+    # cache not even asked), whose actions are those of a planner built afresh, bit for bit
+    env = gym.make("FuzzyNav-UTrap-v0", random_start_goal="start")
+    follower = PlannerFollower(env)
+    env.reset(seed=0)
+    follower.reset()
+    planner = follower.sync()
+
+    def no_build(obstacles):
+        raise AssertionError("the planner was built again")
+
+    for seed in (1, 2):
+        env.reset(seed=seed)
+        follower.reset()
+        follower._planner_for = no_build
+        assert follower.sync() is planner
+        twin = gym.make("FuzzyNav-UTrap-v0", random_start_goal="start")  # its own map cache
+        twin.reset(seed=seed)
+        fresh = PlannerFollower(twin)
+        assert fresh.sync() is not planner
+        assert twin.unwrapped.scenario.start == env.unwrapped.scenario.start != (3.0, 10.0, 0.0)
+        for _ in range(25):
+            a, b = follower.act(), fresh.act()
+            np.testing.assert_array_equal(a, b)
+            env.step(a)
+            twin.step(b)
+        np.testing.assert_array_equal(env.unwrapped.robot_pose, twin.unwrapped.robot_pose)
+        del follower._planner_for
+    # a new goal on the same map is another task: another planner
+    env.reset(seed=3, options={"goal": [17.0, 4.0]})
+    follower.reset()
+    assert follower.sync() is not planner
+    np.testing.assert_array_equal(follower.planner.goal, [17.0, 4.0])
+
+
 def test_a_draw_without_room_is_refused_not_replaced_by_the_scenarios_own():
     # a 1.2 m arena and a 0.3 m robot: the free space with twice the clearance is empty
     tiny = {"name": "tiny", "arena": [0, 0, 1.2, 1.2], "obstacles": [],
