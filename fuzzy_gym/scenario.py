@@ -465,11 +465,11 @@ def stranding_events(s: Scenario, limit: int = 100) -> list[tuple[int, str]]:
         if e.when_near is not None:
             out.append((i, f"closes every way from the start to the goal and fires "
                            f"{e.when_near:g} m before the robot can pass it: the env refuses it "
-                           "and every episode that reaches it ends truncated"))
+                           "(skips it) in every episode that reaches it"))
         else:
             out.append((i, f"closes every way from the start to the goal: unless the robot is "
-                           f"past it by step {e.at_step}, the env refuses it and the episode "
-                           "ends truncated"))
+                           f"past it by step {e.at_step}, the env refuses it (skips it) and the "
+                           "episode goes on without it"))
     return out
 
 
