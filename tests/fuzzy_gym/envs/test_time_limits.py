@@ -54,6 +54,22 @@ def test_time_feature_wrapper_reads_the_true_limit(env_id):
     assert wrapped._max_steps == _expected_limit(env_id) != 1000
 
 
+def test_the_time_feature_runs_out_on_the_truncating_step():
+    # a scenario's own limit through a made env, and max_steps=N: the feature (1 - t / limit)
+    # reaches 0 on the very step the TimeLimit truncates, for the vector and the goal layouts
+    time_feature = pytest.importorskip("sb3_contrib.common.wrappers").TimeFeatureWrapper
+    assert time_feature(gym.make("FuzzyNav-v0", scenario="nested_trap"))._max_steps == 4000
+    for env_id, key in (("FuzzyNav-UTrap-v0", None), ("FuzzyNavGoal-v0", "observation")):
+        env = time_feature(gym.make(env_id, max_steps=12))
+        obs, _ = env.reset(seed=0)
+        features = [(obs if key is None else obs[key])[-1]]
+        for _ in range(12):
+            obs, _, terminated, truncated, _ = env.step(STILL)
+            features.append((obs if key is None else obs[key])[-1])
+        assert truncated and not terminated
+        np.testing.assert_allclose(features, 1.0 - np.arange(13) / 12, atol=1e-6)
+
+
 @pytest.mark.parametrize("env_id", ["FuzzyNav-v0", "FuzzyNavGoal-v0"])
 def test_a_still_robot_is_truncated_at_the_limit(env_id):
     env = gym.make(env_id)
