@@ -61,7 +61,7 @@ from agents import metrics
 from agents.base import KNOWLEDGE
 from agents.fuzzy_policy import FuzzyPolicy
 from agents.oracle import optimal_length
-from agents.registry import agent_reads_map, make_agent
+from agents.registry import AgentError, agent_reads_map, make_agent, sb3_training_env
 from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 from fuzzy_gym.files import shown
 from fuzzy_gym.kernels import warm_up
@@ -384,6 +384,7 @@ def evaluate(
     """
     _check_counts(episodes, workers, knowledge)
     scen = _load_scenarios(scenarios, max_steps)
+    check_trained_maps(agents, scen)
     tasks = _tasks(scen, agents, episodes, seed, env_kwargs, agent_kwargs, knowledge,
                    keep_trajectories)
     records = _run_tasks(tasks, workers, progress)
@@ -395,6 +396,71 @@ def evaluate(
         out["trajectories"] = trajectories
         out["discoveries"] = discoveries
     return out
+
+
+def check_trained_maps(agents: Sequence[str], scenarios: Sequence[Scenario]) -> None:
+    """Refuse an ``sb3:`` model on maps it trained on (:class:`agents.registry.AgentError`, one
+    line): maps of its random-map training range, the same maps by seed and generator
+    parameters (:func:`agents.seed_ranges.trained_on`). A model trained on one fixed scenario
+    and evaluated on it is said (:class:`agents.caveats.TableWarning`), not refused: training on
+    one map and scoring it there is a single-task benchmark, and :func:`agents.compare.compare`
+    scores such a model on its own suite."""
+    import warnings
+
+    from agents.caveats import TableWarning
+    from agents.seed_ranges import describe, trained_on, training_maps
+
+    for name in dict.fromkeys(a for a in agents if a.startswith("sb3:")):
+        trained = sb3_training_env(name[4:])
+        if trained is None:
+            continue
+        env_id, env_kwargs, recorded = trained
+        try:
+            train = training_maps(env_id, env_kwargs)
+            if "seeds" in train and "scenario" not in train and recorded is None:
+                _unrecorded(name, train, scenarios)
+                continue
+            drawn, fixed = trained_on(env_id, env_kwargs, scenarios, recorded or train)
+        except (ValueError, KeyError, TypeError, gym_error()) as exc:  # ids or keywords unknown
+            raise AgentError(f"{name}: config.yml: env_id, env_kwargs, train_maps: "
+                             f"{type(exc).__name__}: {exc}") from None
+        train = recorded or train
+        shown_names = ", ".join((drawn or fixed)[:3]) + (
+            f" and {len(drawn or fixed) - 3} more" if len(drawn or fixed) > 3 else "")
+        if drawn:
+            raise AgentError(
+                f"{name}: trained on {len(drawn)} of the maps evaluated ({shown_names}: the "
+                f"maps of {train['env_id']}, {describe(train)}, with the same generator "
+                "parameters); evaluate it on maps outside its training range")
+        if fixed:
+            warnings.warn(TableWarning(
+                f"{name}: trained on the scenario {train['scenario']}, evaluated on it "
+                f"({shown_names}): those rows score the map it trained on"), stacklevel=2)
+
+
+def gym_error() -> type[Exception]:
+    """Gymnasium's error base class (an unknown id in a model's config.yml)."""
+    import gymnasium
+
+    return gymnasium.error.Error
+
+
+def _unrecorded(name: str, train: Mapping[str, Any], scenarios: Sequence[Scenario]) -> None:
+    """The caveat of a random-map model whose config.yml records no ``train_maps`` (an earlier
+    version, whose random ids drew the maps of seeds 0, 1, ... as well): its training maps are
+    not known, so generated maps evaluated may be among them."""
+    import warnings
+
+    from agents.caveats import TableWarning
+    from agents.seed_ranges import generated_seed
+
+    generated = [s.name for s in scenarios if generated_seed(s.name) is not None]
+    if generated:
+        warnings.warn(TableWarning(
+            f"{name}: its config.yml records no train_maps (an earlier version's "
+            f"{train['env_id']} drew maps of any seed, those of the generated suites "
+            f"included): {len(generated)} generated maps evaluated may be maps it trained on"),
+            stacklevel=3)
 
 
 def _check_counts(episodes: int, workers: int, knowledge: str) -> None:

@@ -41,6 +41,7 @@ from fuzzy_gym.safety import check_safety_version
 
 __all__ = ["AGENTS", "AgentError", "make_agent", "check_agent_name", "agent_reads_map", "SB3Agent",
            "load_sb3_model", "sb3_on_top", "sb3_on_top_safety", "sb3_safety_version",
+           "sb3_training_env",
            "load_model", "check_env", "trained_env"]
 
 #: name -> "module:Class" (imported lazily, so a missing optional agent only fails when asked for)
@@ -211,6 +212,21 @@ def _sb3_config(path: str) -> dict[str, Any]:
         raise AgentError(f"sb3:{path}: {cfg.name}: expected a mapping, got "
                          f"{type(data).__name__}")
     return data
+
+
+def sb3_training_env(path: str) -> tuple[str, dict[str, Any], dict[str, Any] | None] | None:
+    """The env id, keywords and training maps the model at ``path`` trained with (its
+    ``config.yml``'s ``env_id``, ``env_kwargs`` and ``train_maps``, None where a config of an
+    earlier version records none), None for a model of one's own without them."""
+    data = _sb3_config(path)
+    env_id, kwargs, train = data.get("env_id"), data.get("env_kwargs") or {}, data.get("train_maps")
+    if env_id is None:
+        return None
+    if (not isinstance(env_id, str) or not isinstance(kwargs, dict)
+            or not isinstance(train, (dict, type(None)))):
+        raise AgentError(f"sb3:{path}: config.yml: env_id, env_kwargs, train_maps: expected a "
+                         "string and mappings")
+    return env_id, kwargs, train
 
 
 def sb3_on_top(path: str) -> tuple[str, float]:

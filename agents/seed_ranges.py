@@ -12,6 +12,14 @@ evaluation suite, naming both ranges.
 A training env on a fixed scenario trains on that scenario alone (``{"scenario": NAME}``);
 :func:`agents.compare.compare` evaluates it on the other scenarios of its suite on purpose
 (its table says which one it trained on), so a listed scenario is recorded, not refused.
+
+A trained model evaluated later (``fuzzy-gym evaluate --agent sb3:PATH``) is checked against
+the maps themselves (:func:`trained_on`): an evaluated map named by a seed of the model's
+training range counts as one it trained on only where the training env's generator, with its
+own parameters (``map_kwargs``), gives that very map (the same obstacles, arena and robot
+radius: a suite of other ``n_obstacles`` at the same seeds holds other maps; a map with events
+is the map of its seed without them), and a model trained on a fixed scenario is compared with
+that scenario's geometry (or, where its file is not found, its name).
 """
 
 from __future__ import annotations
@@ -26,7 +34,7 @@ from fuzzy_gym.envs import TRAIN_SEED_START
 from fuzzy_gym.envs import arguments as env_arguments
 
 __all__ = ["training_maps", "suite_maps", "check_disjoint", "overlap", "describe",
-           "seed_ranges", "bundled_suite_maps", "overlap_caveats"]
+           "seed_ranges", "bundled_suite_maps", "overlap_caveats", "trained_on", "generated_seed"]
 
 #: the names a suite gives its generated maps (:func:`agents.suites.generated_scenarios`)
 _GENERATED = re.compile(r"(?:generated|dynamic)_([0-9]+)\Z")
@@ -159,3 +167,51 @@ def overlap_caveats(train: Mapping[str, Any]) -> list[dict[str, str]]:
                                 f"{both[0]}..{both[1]} of the suite {name}: scored on {name}, "
                                 "the model would be tested on maps it trained on"})
     return out
+
+
+def generated_seed(name: str) -> int | None:
+    """The seed a generated map's name holds (``generated_7``, ``dynamic_7``: 7), else None."""
+    match = _GENERATED.match(str(name))
+    return int(match.group(1)) if match else None
+
+
+def _same_map(a: Any, b: Any) -> bool:
+    """Whether two scenarios have the same map: obstacles, arena and robot radius (start, goal,
+    events and limits aside)."""
+    return (tuple(a.arena) == tuple(b.arena) and a.robot_radius == b.robot_radius
+            and a.obstacles == b.obstacles)
+
+
+def trained_on(env_id: str, env_kwargs: Mapping[str, Any], scenarios: Iterable[Any],
+               train: Mapping[str, Any] | None = None) -> tuple[list[str], list[str]]:
+    """The names of ``scenarios`` whose map a model trained on an env of ``env_id`` with
+    ``env_kwargs`` (its ``config.yml``'s) trained on (module doc), as ``(drawn, fixed)``:
+    ``drawn`` those of its random-map range (``train``, the ``train_maps`` its config records,
+    by default :func:`training_maps`; the same generated map of the same seed), ``fixed``
+    those that are its fixed training scenario."""
+    from fuzzy_gym.generate import generate_scenario
+    from fuzzy_gym.scenario import load_scenario
+
+    train = training_maps(env_id, env_kwargs) if train is None else train
+    kw = {**gym.spec(_bare_id(str(env_id))).kwargs, **dict(env_kwargs)}
+    scenarios = list(scenarios)
+    if kw.get("random_map"):
+        seeds = train["seeds"]
+        lo = int(seeds["start"])
+        hi = None if seeds["count"] is None else lo + int(seeds["count"]) - 1
+        map_kwargs = dict(kw.get("map_kwargs") or {})
+        drawn = []
+        for s in scenarios:
+            seed = generated_seed(s.name)
+            if seed is None or seed < lo or (hi is not None and seed > hi):
+                continue
+            if _same_map(generate_scenario(seed, **map_kwargs), s):
+                drawn.append(str(s.name))
+        return drawn, []
+    try:
+        own = load_scenario(kw.get("scenario") if kw.get("scenario") is not None else "default")
+    except (ValueError, OSError):
+        own = None  # its file is not here: the name tells
+    fixed = [str(s.name) for s in scenarios
+             if (_same_map(own, s) if own is not None else s.name == train["scenario"])]
+    return [], fixed

@@ -33,7 +33,7 @@ from agents.evaluate import (
     make_env,
 )
 from agents.plots import plot_episodes
-from agents.registry import check_agent_name, make_agent
+from agents.registry import AgentError, check_agent_name, make_agent
 from agents.suites import MAX_GENERATED, SUITE_DIR, SuiteError, generated_scenarios, load_suite
 from fuzzy_gym.files import shown
 from fuzzy_gym.scenario import load_scenario
@@ -175,17 +175,20 @@ def run(args) -> int:
     check_distinct_outputs({"--json": args.json, "--csv": args.csv}, _inputs(args, scenarios))
     agents = list(dict.fromkeys(args.agent))
     _check_agents(agents, scenarios[0])
-    result = evaluate(
-        scenarios,
-        agents,
-        episodes=args.episodes,
-        seed=args.seed,
-        workers=args.workers,
-        progress=not args.no_progress,
-        max_steps=args.max_steps,
-        keep_trajectories=args.plot is not None,
-        knowledge=args.knowledge,
-    )
+    try:
+        result = evaluate(
+            scenarios,
+            agents,
+            episodes=args.episodes,
+            seed=args.seed,
+            workers=args.workers,
+            progress=not args.no_progress,
+            max_steps=args.max_steps,
+            keep_trajectories=args.plot is not None,
+            knowledge=args.knowledge,
+        )
+    except AgentError as exc:  # e.g. an sb3: model on maps it trained on
+        raise UsageError(str(exc)) from None
     table_out = sys.stderr if args.json == "-" else sys.stdout
     print(format_table(result["summary"]), file=table_out)
     lost = None  # the --json/--csv failure, reported with the plot's if that fails too

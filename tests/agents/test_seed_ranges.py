@@ -91,3 +91,75 @@ def test_training_on_seeds_of_a_bundled_suite_is_said():
                      f"scored on {name}, the model would be tested on maps it trained on"
                      for name in ("dynamic-100", "generated-100")]
     assert resolve_config("ppo", "FuzzyNav-Random-v0", timesteps=100)["warnings"] == []
+
+
+def _model(tmp_path, env_id, env_kwargs, recorded=True):
+    """An ``sb3:`` name whose ``config.yml`` says what it trained on, as ``fuzzy-gym train``
+    writes it (``recorded=False``: without ``train_maps``); the check reads no more."""
+    config = {"env_id": env_id, "env_kwargs": env_kwargs}
+    if recorded:
+        config["train_maps"] = training_maps(env_id, env_kwargs)
+    (tmp_path / "config.yml").write_text(yaml.safe_dump(config))
+    return f"sb3:{tmp_path / 'model.zip'}"
+
+
+def test_evaluating_a_model_on_maps_it_trained_on_is_refused_by_the_maps_themselves(tmp_path):
+    """Seeds 0..4 drawn by FuzzyNav-Random-v0: generated_3 and generated_4 of the default
+    generator are those maps (refused, in one line, before any episode); the same seeds of a
+    generator with other parameters are other maps (kept); so are the maps of a Dynamic range
+    (its maps are those of the same seeds without events)."""
+    from agents.evaluate import check_trained_maps, evaluate
+    from agents.registry import AgentError
+    from agents.suites import generated_scenarios
+
+    name = _model(tmp_path, "FuzzyNav-Random-v0", {"num_maps": 5, "start_seed": 0})
+    maps = generated_scenarios(3, 3)  # generated_3 .. generated_5
+    with pytest.raises(AgentError, match=r"^sb3:.*model.zip: trained on 2 of the maps evaluated "
+                                         r"\(generated_3, generated_4: the maps of "
+                                         r"FuzzyNav-Random-v0, seeds 0\.\.4"):
+        evaluate(maps, [name, "fuzzy"])
+    check_trained_maps([name], generated_scenarios(3, 5))  # generated_5 ..: outside the range
+    check_trained_maps([name], generated_scenarios(2, 3, n_obstacles=4))  # other maps, same seeds
+    dynamic = _model(tmp_path, "FuzzyNav-Dynamic-v0", {"num_maps": 2, "start_seed": 0})
+    with pytest.raises(AgentError, match=r"trained on 1 of the maps evaluated \(generated_1:"):
+        check_trained_maps([dynamic], generated_scenarios(2, 1))
+    default = _model(tmp_path, "FuzzyNav-Random-v0", {})  # from TRAIN_SEED_START up
+    check_trained_maps([default], generated_scenarios(2, 0))
+
+
+def test_a_model_evaluated_on_its_own_fixed_scenario_is_warned_not_refused(tmp_path, capsys):
+    from agents.caveats import TableWarning
+    from agents.evaluate import check_trained_maps
+
+    name = _model(tmp_path, "FuzzyNav-UTrap-v0", {})
+    with pytest.warns(TableWarning, match=r"trained on the scenario u_trap, evaluated on it"):
+        check_trained_maps([name], load_suite("traps"))
+    other = _model(tmp_path, "FuzzyNav-v0", {"scenario": "nested_trap"})
+    with pytest.warns(TableWarning, match=r"\(nested_trap\)"):
+        check_trained_maps([other], load_suite("traps"))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_trained_maps([name], load_suite("paper"))  # no u_trap there: nothing said
+
+
+def test_a_random_map_model_that_records_no_training_maps_is_warned_on_generated_maps(tmp_path):
+    """A config.yml without train_maps (the committed study's models: their env drew maps of
+    any seed) says so on generated maps, and is not refused (its tables are reproduced so)."""
+    from agents.caveats import TableWarning
+    from agents.evaluate import check_trained_maps
+    from agents.suites import generated_scenarios
+
+    name = _model(tmp_path, "FuzzyNav-Random-v0", {"map_kwargs": {"n_obstacles": 10}},
+                  recorded=False)
+    with pytest.warns(TableWarning, match=r"records no train_maps .* 2 generated maps evaluated"):
+        check_trained_maps([name], generated_scenarios(2, 0))
+    # recorded: the range it records is the one checked, not today's default
+    (tmp_path / "config.yml").write_text(yaml.safe_dump({
+        "env_id": "FuzzyNav-Random-v0", "env_kwargs": {},
+        "train_maps": {"env_id": "FuzzyNav-Random-v0", "seeds": {"start": 0, "count": None}}}))
+    from agents.registry import AgentError
+
+    with pytest.raises(AgentError, match=r"seeds from 0 up"):
+        check_trained_maps([name], generated_scenarios(1, 40))
