@@ -1,0 +1,112 @@
+"""SAC + HER on the goal env against its untrained policy, on held-out starts and goals.
+
+``python benchmarks/her_goal.py --timesteps 20000 --seeds 0 1 2 [--episodes 20] [--normalize]
+[--hyperparams KEY=VALUE ...] [--json PATH]`` (``OMP_NUM_THREADS=1`` runs several at once
+without their torch threads contending; ``docs/study.md``, "Goal-conditioned SAC + HER").
+
+Trains ``SAC("MultiInputPolicy", ...)`` with ``HerReplayBuffer`` (the README's settings unless
+``--hyperparams`` changes them, ``key=value`` as Python literals) on ``FuzzyNavGoal-v0`` for
+each seed, and evaluates the deterministic policy before and after training on the same
+held-out tasks: resets with seeds from ``EVAL_SEED_START`` up (a training env is seeded with
+the model's seed, so its draws are other ones). ``--normalize`` puts SB3's ``VecNormalize`` on
+every key of the observations (not the reward; HER relabels the raw goals, SB3 stores them
+so). Prints, per seed, the success rate and the mean final distance to the goal (m) of both,
+and the wall clock of the training.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import sys
+import time
+
+import gymnasium as gym
+import numpy as np
+
+import fuzzy_gym  # noqa: F401  (registers the ids)
+
+#: the first reset seed of the held-out tasks
+EVAL_SEED_START = 10_000
+#: the README's settings
+SETTINGS = {"learning_starts": 1000,
+            "replay_buffer_kwargs": {"n_sampled_goal": 4, "goal_selection_strategy": "future"}}
+
+
+def evaluate(model, env_id: str, episodes: int, norm=None) -> dict[str, float]:
+    """Success rate and mean final distance to the goal (m) over ``episodes`` held-out tasks
+    (``norm``: the training VecNormalize, whose statistics scale the observations)."""
+    env = gym.make(env_id)
+    successes, distances = [], []
+    for i in range(episodes):
+        obs, info = env.reset(seed=EVAL_SEED_START + i)
+        done = False
+        while not done:
+            seen = obs if norm is None else norm.normalize_obs(obs)
+            action, _ = model.predict(seen, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        successes.append(bool(info["is_success"]))
+        distances.append(float(info["distance_to_goal"]))
+    env.close()
+    return {"success": float(np.mean(successes)), "final_distance": float(np.mean(distances))}
+
+
+def run(env_id: str, seed: int, timesteps: int, episodes: int, settings: dict,
+        normalize: bool = False) -> dict:
+    """The untrained and the trained policy of one seed on the held-out tasks; ``normalize``:
+    SB3's VecNormalize on every key of the observation (not the reward)."""
+    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    env = gym.make(env_id)
+    norm = None
+    if normalize:
+        env = norm = VecNormalize(DummyVecEnv([lambda: gym.make(env_id)]), norm_reward=False,
+                                  norm_obs_keys=["observation", "achieved_goal",
+                                                 "desired_goal"])
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, seed=seed,
+                device="cpu", **settings)
+    untrained = evaluate(model, env_id, episodes, norm)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=timesteps)
+    seconds = time.perf_counter() - t0
+    if norm is not None:
+        norm.training = False
+    trained = evaluate(model, env_id, episodes, norm)
+    return {"seed": seed, "timesteps": timesteps, "train_s": round(seconds, 1),
+            "untrained": untrained, "trained": trained}
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--env", default="FuzzyNavGoal-v0")
+    p.add_argument("--timesteps", type=int, default=20_000)
+    p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE")
+    p.add_argument("--normalize", action="store_true",
+                   help="VecNormalize on the observations (not the reward)")
+    p.add_argument("--json", default=None)
+    args = p.parse_args(argv)
+    settings = dict(SETTINGS)
+    for item in args.hyperparams:
+        key, _, value = item.partition("=")
+        settings[key] = ast.literal_eval(value)
+    rows = []
+    for seed in args.seeds:
+        row = run(args.env, seed, args.timesteps, args.episodes, settings, args.normalize)
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+    result = {"env": args.env, "settings": repr(settings), "normalize": args.normalize,
+              "episodes": args.episodes,
+              "runs": rows}
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(result, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
