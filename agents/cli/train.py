@@ -139,7 +139,7 @@ def run_train(args: argparse.Namespace) -> int:
 COMPARE_OPTIONS = {name: "--" + name.replace("_", "-") for name in (
     "suite", "timesteps", "seeds", "out", "workers", "backend", "address", "algos", "modes",
     "n_envs", "episodes", "eval_freq", "eval_episodes", "max_steps", "reps", "hyperparams",
-    "also", "warm_start_steps", "scale", "num_maps", "start_seed")} | {"vec_env": "--vec"}
+    "also", "warm_start_steps", "scale", "num_maps", "start_seed", "resume")} | {"vec_env": "--vec"}
 
 
 def add_compare_arguments(p: argparse.ArgumentParser) -> None:
@@ -180,6 +180,9 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vec", default="dummy", metavar="KIND",
                    help="each trial's envs: dummy (DummyVecEnv, default) or native (the native "
                         "vector env)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the trials a stopped run into --out finished with the same "
+                        "settings (their raw/ records) and run only the others")
     _add_map_arguments(p)
 
 
@@ -204,6 +207,7 @@ def run_compare(args: argparse.Namespace) -> int:
             hyperparams=hp, reps=args.reps, n_envs=args.n_envs,
             also=_items(args.also), warm_start_steps=args.warm_start_steps, scale=args.scale,
             num_maps=args.num_maps, start_seed=args.start_seed, vec_env=args.vec,
+            resume=args.resume,
         )
     except (CompareError, TrainError) as exc:
         raise UsageError(as_flag(str(exc), COMPARE_OPTIONS)) from None
