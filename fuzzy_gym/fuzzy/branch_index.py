@@ -14,7 +14,8 @@ import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
-from fuzzy_gym.fuzzy.surfaces import grid_pairs, point_segments
+from fuzzy_gym.fuzzy.reach import local_pairs, reach_of_points
+from fuzzy_gym.fuzzy.surfaces import point_segments
 
 __all__ = ["BranchIndex", "merged_lines"]
 
@@ -152,19 +153,30 @@ class BranchIndex:
     A free point lies in the Voronoi cell of its nearest surface ``k``, whose
     border is made of the branches that have ``k`` on one side, so Rule III
     (eq. 15) only needs those. Per grid cell and surface, this index lists the
-    segments of such branches within ``reach`` of the cell (compressed rows,
-    so a query costs what the point actually faces). Branches are simplified
-    by ``tolerance`` (Douglas-Peucker on the merged ridge lines) first: the
-    sampled medial axis has a vertex every few centimetres.
+    segments of such branches within the cell's reach (compressed rows, so a
+    query costs what the point actually faces): the largest of the local reach
+    at the cell's corners (:mod:`fuzzy_gym.fuzzy.reach`), at least the reach
+    at every point of the cell. Branches are simplified by ``tolerance``
+    (Douglas-Peucker on the merged ridge lines) first: the sampled medial axis
+    has a vertex every few centimetres.
+
+    ``reach`` is the map-wide reach (a float: the reach everywhere) and ``node_reach`` the
+    local reach at the grid's nodes, ``(nx + 1) * (ny + 1)`` (:func:`shape_for`), none above
+    ``reach``; without it the reach is ``reach`` everywhere.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
-                 tolerance: float):
+                 tolerance: float, node_reach: np.ndarray | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
-        self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
-                      max(1, int(np.ceil((ymax - ymin) / cell))))
+        self.shape = self.shape_for(bounds, cell)
+        n_nodes = (self.shape[0] + 1) * (self.shape[1] + 1)
+        self.node_reach = np.ascontiguousarray(
+            np.full(n_nodes, float(reach)) if node_reach is None else node_reach, dtype=float)
+        if self.node_reach.shape != (n_nodes,):
+            raise ValueError(f"node_reach: expected {n_nodes} node values, "
+                             f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
         lines = shapely.simplify(merged_lines(crisp), tolerance, preserve_topology=False)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
@@ -179,11 +191,10 @@ class BranchIndex:
             np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]],
             np.r_[self.a, self.b]).reshape(2, -1)
         if len(seg):
-            cell_idx, seg_idx = grid_pairs(self.shape, self.origin, self.cell,
-                                           np.ascontiguousarray(self.a[:, None]),
-                                           np.ascontiguousarray(self.b[:, None]),
-                                           np.zeros(len(seg), np.bool_),
-                                           float(reach))
+            cell_idx, seg_idx = local_pairs(self.shape, self.origin, self.cell,
+                                            np.ascontiguousarray(self.a[:, None]),
+                                            np.ascontiguousarray(self.b[:, None]),
+                                            self.node_reach, float(reach))
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
@@ -203,6 +214,17 @@ class BranchIndex:
             np.zeros(0, np.int64))
         self.keys, self.starts = keys[starts], starts
         self.counts = np.diff(np.r_[starts, len(keys)])
+
+    @staticmethod
+    def shape_for(bounds, cell: float) -> tuple[int, int]:
+        """``(nx, ny)``: the cells of side ``cell`` that cover ``bounds`` from its lower corner."""
+        xmin, ymin, xmax, ymax = bounds
+        return (max(1, int(np.ceil((xmax - xmin) / cell))),
+                max(1, int(np.ceil((ymax - ymin) / cell))))
+
+    def reach(self, points: np.ndarray) -> np.ndarray:
+        """``(n,)``: the local reach at ``(n, 2)`` points (what the compiled field reads)."""
+        return reach_of_points(self.node_reach, self.origin, self.cell, self.shape, points)
 
     def query(self, points: np.ndarray,
               surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

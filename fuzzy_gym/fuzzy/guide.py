@@ -51,6 +51,7 @@ import numpy as np
 from numba import njit
 
 from fuzzy_gym.fuzzy.primitives import grid_cell, grid_cell_ij, point_segment2
+from fuzzy_gym.fuzzy.reach import reach_at
 
 __all__ = ["in_sight", "guide_target", "progress_floor", "MAX_SIGHT_TESTS", "GUIDE_SURFACES"]
 
@@ -325,7 +326,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     d_goal = math.sqrt(gx * gx + gy * gy)
     if d_goal <= 1e-9:
         return 0.0, 0.0, False
-    if d_goal <= prm.branch_reach and in_sight(sight, surf, sc, x, y, prm.goal_x, prm.goal_y,
+    reach = reach_at(br, x, y)  # the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
+    if d_goal <= reach and in_sight(sight, surf, sc, x, y, prm.goal_x, prm.goal_y,
                                                prm.sight_slack) < 0:
         return gx / d_goal, gy / d_goal, True
     if n_top == 0:
@@ -335,11 +337,11 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     # counts start from an int64 zero, not the literal 0: numba compiles a function once per
     # argument type, and a literal is a type of its own
     zero = np.int64(0)
-    n, listed = _search(sc, zero, br, x, y, sc.cand_id[sc.top[0]], zero, prm.branch_reach)
+    n, listed = _search(sc, zero, br, x, y, sc.cand_id[sc.top[0]], zero, reach)
     s_top, searched = sc.cand_s[sc.top[0]], 1
     for c in range(n_cand):
         if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
-            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, prm.branch_reach)
+            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, reach)
             searched += 1
     failed = 0  # sight lines tried and blocked
     while failed < MAX_SIGHT_TESTS:

@@ -42,6 +42,7 @@ from fuzzy_gym.fuzzy.limits import (
     grid_pairs_bound,
     sample_spacing,
 )
+from fuzzy_gym.fuzzy.reach import node_reach, piece_clearance
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
 from fuzzy_gym.scenario import (
@@ -248,16 +249,22 @@ class FuzzyPlanner:
         self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach,
                                                         cell=cell)
         # the crisp edge a point faces lies at most the largest clearance away along its normal
+        # (the map-wide reach); locally, at most the clearance of the ridge discs that cover the
+        # point: Rule III and the guide read the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
-        # cells grow with the reach: a segment is listed in about (2 reach / cell)^2 cells, so a
-        # fixed cell made the index grow with the square of the largest clearance (open arenas);
-        # a cell lists every segment within reach of any of its points, so a larger one only adds
-        # segments that the field skips as out of reach (the same field)
+        # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
+        # cells, so a fixed cell made the index grow with the square of the largest clearance
+        # (open arenas); a cell lists every segment within its reach (the largest at its
+        # corners) of any of its points, so a larger one only adds segments that the field skips
+        # as out of reach (the same field)
+        index_cell = max(2 * cell, self._branch_reach / REACH_CELLS)
+        node = node_reach(self.crisp, piece_clearance(self.surfaces, self.crisp), self.arena[:2],
+                          index_cell, BranchIndex.shape_for(self.arena, index_cell), p.gr_width,
+                          self.spacing, cap=self._branch_reach)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
-                                     reach=self._branch_reach,
-                                     cell=max(2 * cell, self._branch_reach / REACH_CELLS),
-                                     tolerance=_SIMPLIFY * self.spacing)
+                                     reach=self._branch_reach, cell=index_cell,
+                                     tolerance=_SIMPLIFY * self.spacing, node_reach=node)
         self._tables, self._point = self._pack_tables()
 
     def __getstate__(self) -> dict:

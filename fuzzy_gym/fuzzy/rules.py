@@ -33,6 +33,7 @@ from fuzzy_gym.fuzzy.membership import (
     obstacle_membership_at,
 )
 from fuzzy_gym.fuzzy.primitives import grid_cell, segment_offset_len2
+from fuzzy_gym.fuzzy.reach import reach_at
 from fuzzy_gym.fuzzy.surfaces import surface_distance_at
 
 __all__ = ["R_MINUS_90", "unit", "avoid_direction", "attract_direction", "drift_direction",
@@ -268,12 +269,13 @@ def junction_edges(sc, n: int, n_top: int, br, x: float, y: float, prm) -> int:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def reachable_edges(sc, n: int, n_seen: int, br, prm) -> int:
-    """Keep the edges within reach whose surfaces the point sees: an edge with a surface seen
-    only through another one (a pocket behind a wall) is no passage from here."""
+def reachable_edges(sc, n: int, n_seen: int, br, reach: float) -> int:
+    """Keep the edges within ``reach`` (the point's local reach, :mod:`fuzzy_gym.fuzzy.reach`)
+    whose surfaces the point sees: an edge with a surface seen only through another one (a
+    pocket behind a wall) is no passage from here."""
     kept = 0
     for e in range(n):
-        ok = sc.dist[e] <= prm.branch_reach
+        ok = sc.dist[e] <= reach
         for s in range(n_seen):
             ok &= br.left[sc.branch[e]] != sc.seen[s] and br.right[sc.branch[e]] != sc.seen[s]
         if ok:
@@ -480,7 +482,8 @@ def drift_along_edges(sc, n_cand: int, n_top: int, n_seen: int, surf, br, x: flo
     """Rule III, eq. 15: drift along the directed crisp edges near the point, speed ``v_drift``.
 
     The candidate edges are those bounding the nearest surface's Voronoi cell (the point lies
-    in it) plus the junction edges (:func:`junction_edges`); then :func:`reachable_edges`,
+    in it) plus the junction edges (:func:`junction_edges`); then :func:`reachable_edges`
+    (within the point's local reach),
     :func:`one_edge_per_pair`, the firing strengths of eq. 12 (:func:`edge_strengths`), the
     hand-over at head-on junctions (:func:`hand_over_head_on`) and :func:`drop_opposing`.
     The junction edges, the hand-over and the dropping of opposed drifts are the project's
@@ -491,7 +494,7 @@ def drift_along_edges(sc, n_cand: int, n_top: int, n_seen: int, surf, br, x: flo
     # an int64 zero, not the literal 0: numba would compile the stages once for each type
     n = edges_of_cell(sc, np.int64(0), br, x, y, sc.cand_id[sc.top[0]])
     n = junction_edges(sc, n, n_top, br, x, y, prm)
-    n = reachable_edges(sc, n, n_seen, br, prm)
+    n = reachable_edges(sc, n, n_seen, br, reach_at(br, x, y))
     n = one_edge_per_pair(sc, n, br)
     n = edge_strengths(sc, n, n_cand, surf, br, x, y, in_goal_region, prm)
     n = hand_over_head_on(sc, n, n_cand, surf, br, x, y, prm)

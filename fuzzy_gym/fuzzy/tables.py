@@ -45,7 +45,7 @@ class FieldParams(NamedTuple):
     gr_width_m: float  # the same in metres (Rule III's Gr along the crisp graph)
     spacing: float  # m, boundary sampling of the crisp graph
     radius: float  # m, robot radius
-    branch_reach: float  # m, the farthest crisp edge a point can face
+    branch_reach: float  # m, the map-wide reach: the largest local reach (branches.reach)
     simplify: float  # m, tolerance of the simplified branch lines
     v_rep: float  # m/s, Rule I
     v_att: float  # m/s, Rules II and IV
@@ -111,24 +111,28 @@ class BranchArrays(structref.StructRefProxy):
         # (B,) int64: the branch the way to the goal takes after b (-1: none)
         next_branch: np.ndarray
         ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
+        # ((nx + 1) * (ny + 1),) the local reach at the grid's nodes, node (i, j) at
+        # i * (ny + 1) + j: how far the crisp edges a point faces lie (fuzzy_gym.fuzzy.reach)
+        reach: np.ndarray
     """
 
 
 structref.define_proxy(BranchArrays, BranchArraysType,
                        ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start',
                         'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2',
-                        'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends'])
+                        'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends',
+                        'reach'])
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_branch_arrays(x0, y0, cell, nx, ny, n_surfaces, keys, cell_start, key_start, key_count,
                        segs, ax, ay, ex, ey, len2, seg_branch, cost_a, cost_b, left, right,
-                       next_branch, ends):
+                       next_branch, ends, reach):
     return BranchArrays(x0=x0, y0=y0, cell=cell, nx=nx, ny=ny, n_surfaces=n_surfaces, keys=keys,
                         cell_start=cell_start, key_start=key_start, key_count=key_count,
                         segs=segs, ax=ax, ay=ay, ex=ex, ey=ey, len2=len2, seg_branch=seg_branch,
                         cost_a=cost_a, cost_b=cost_b, left=left, right=right,
-                        next_branch=next_branch, ends=ends)
+                        next_branch=next_branch, ends=ends, reach=reach)
 
 
 @structref.register
@@ -351,6 +355,7 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
         len2=f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), seg_branch=i64(bi.branch),
         cost_a=f64(bi.cost_a), cost_b=f64(bi.cost_b), left=i64(crisp.left),
         right=i64(crisp.right), next_branch=i64(next_branch), ends=f64(branch_ends),
+        reach=f64(bi.node_reach),
     )
     per_key = max(int(bi.counts.max()) if len(bi.counts) else 0, 1)
     # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1

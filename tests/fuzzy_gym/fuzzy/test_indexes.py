@@ -76,8 +76,8 @@ def test_nearest_of_all_leaves_ties_to_shapely():
 
 
 def test_branch_index_distances(world):
-    """The Rule III lookup finds every branch bounding the nearest surface's cell within reach,
-    at its distance to within the simplification tolerance."""
+    """The Rule III lookup finds every branch bounding the nearest surface's cell within the
+    point's local reach, at its distance to within the simplification tolerance."""
     s, _ = world
     p = FuzzyPlanner.from_scenario(s)
     pts = np.random.default_rng(1).uniform(s.arena[:2], s.arena[2:], size=(300, 2))
@@ -87,14 +87,16 @@ def test_branch_index_distances(world):
     bp, br, dist = p._branches.query(pts, t1)
     tol = 0.05 * p.spacing + 1e-9
     crisp = p.crisp
+    reach = p._branches.reach(pts)
     for i in range(len(pts)):
         bounding = np.flatnonzero((crisp.left == t1[i]) | (crisp.right == t1[i]))
         d = shapely.distance(shapely.points(pts[i]), crisp.branch_geoms[bounding])
-        want = set(bounding[d <= p._branch_reach - tol].tolist())
+        want = set(bounding[d <= reach[i] - tol].tolist())
         got = dict(zip(br[bp == i].tolist(), dist[bp == i].tolist(), strict=True))
         assert want <= set(got)
-        for b, db in got.items():
-            assert abs(db - d[bounding.tolist().index(b)]) <= tol
+        for b, db in got.items():  # a branch partly beyond reach: its listed part's distance
+            true = d[bounding.tolist().index(b)]
+            assert abs(db - true) <= tol if true <= reach[i] - tol else db >= true - tol
 
 
 def _same_edges(a, b, a2, b2, tol=1e-7) -> bool:

@@ -1,0 +1,193 @@
+"""How far from a point the crisp edges it can face lie: the local reach of Rule III and the guide.
+
+A free point ``p`` whose nearest surface is ``k`` lies in ``k``'s Voronoi cell. Going from
+``p``'s foot on ``k`` along ``k``'s normal through ``p``, it meets the cell's border (the crisp
+graph, eq. 11) at a ridge point ``q``; the disc of centre ``q`` and radius its clearance
+``c(q)`` touches ``k`` at the foot, so it holds ``p``: ``|p - q| <= c(q)``. The crisp edges a
+point faces therefore lie within the clearance of the ridge discs that cover it. The map's
+largest clearance bounds that everywhere (the map-wide reach); the clearance of the discs near
+the point bounds it locally, and on a building floor or in clutter that is much less than the
+largest hole of the map.
+
+The local reach is a function ``R(p)`` over the branch index's grid (:func:`node_reach`):
+
+- at each node (cell corner) ``n``, the need ``g0(n) = 1.1 c + gr_width + 2 spacing``, with
+  ``c`` the largest clearance of the ridge discs (each grown by half its piece, so that the
+  discs of the piece's inner points are covered) that meet a cell with corner ``n``;
+  ``gr_width + 2 spacing`` where none does (``1.1 c + gr_width + 2 spacing`` is the map-wide
+  reach's formula, with the local ``c``);
+- ``g``: the least node function at least ``g0`` whose values at two neighbouring nodes differ
+  by at most ``cell / sqrt(2)`` (``max over m of g0(m) - |n - m|_1 cell / sqrt(2)``, two raster
+  passes), capped at the map-wide reach;
+- ``R(p)``: ``g`` interpolated bilinearly (:func:`reach_at`). On a cell each partial derivative
+  of the interpolant is a blend of two neighbour differences over ``cell``, at most
+  ``1 / sqrt(2)``, so ``|grad R| <= 1`` and the interpolant is continuous across cells: ``R``
+  is 1-Lipschitz. A step of length ``h`` toward a point ``u`` within reach keeps it within
+  reach, ``|p' - u| = |p - u| - h <= R(p) - h <= R(p')``: the guide's descent argument
+  (:mod:`fuzzy_gym.fuzzy.guide`).
+
+Where a point lies in a disc of clearance ``c`` the reach is at least the map-wide formula with
+that ``c`` (the bilinear value is at least the least corner's), so Rule III finds the edge the
+point faces as with the map-wide reach. The branch index lists per cell the segments within the
+largest corner value of the cell (at least ``R`` at every point of it), so the kernels read
+short lists where the clearance is small, whatever the map's largest clearance.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from fuzzy_gym.fuzzy.surfaces import _cell_near_item
+
+__all__ = ["NEED_SCALE", "node_reach", "piece_clearance", "reach_at", "reach_of_points",
+           "local_pairs"]
+
+NEED_SCALE = 1.1  # the margin on the clearance of the map-wide reach, kept locally
+LIPSCHITZ_STEP = math.sqrt(0.5)  # of a cell: the most two neighbouring node values may differ
+
+
+def piece_clearance(surfaces, crisp) -> np.ndarray:
+    """``(P,)``: the clearance of each crisp piece (distance to the inflated surfaces, eq. 2): the
+    largest of its two surfaces' at its two ends (a ridge lies between its two surfaces)."""
+    P = crisp.pieces
+    if len(P) == 0:
+        return np.zeros(0)
+    pts = np.concatenate([P[:, :2], P[:, :2], P[:, 2:], P[:, 2:]])
+    idx = np.concatenate([crisp.piece_left, crisp.piece_right] * 2)
+    r, _ = surfaces.evaluate(pts, idx)
+    return np.maximum(r.reshape(4, -1).max(axis=0), 0.0)
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _node_need(mid: np.ndarray, radius: np.ndarray, need: np.ndarray, x0: float, y0: float,
+               cell: float, nx: int, ny: int, base: float) -> np.ndarray:
+    """``(nx + 1) * (ny + 1)``: per node ``i * (ny + 1) + j``, the largest ``need`` of the discs
+    (centre ``mid``, ``radius``) that meet a cell with that corner (the node's box of half side
+    ``cell``), ``base`` where none does."""
+    out = np.full((nx + 1) * (ny + 1), base)
+    for d in range(len(mid)):
+        mx, my, rho = mid[d, 0], mid[d, 1], radius[d]
+        i_lo = max(int(math.ceil((mx - rho - x0) / cell - 1.0)), 0)
+        i_hi = min(int(math.floor((mx + rho - x0) / cell + 1.0)), nx)
+        j_lo = max(int(math.ceil((my - rho - y0) / cell - 1.0)), 0)
+        j_hi = min(int(math.floor((my + rho - y0) / cell + 1.0)), ny)
+        for i in range(i_lo, i_hi + 1):
+            gx = max(abs(mx - (x0 + i * cell)) - cell, 0.0)
+            for j in range(j_lo, j_hi + 1):
+                gy = max(abs(my - (y0 + j * cell)) - cell, 0.0)
+                if gx * gx + gy * gy <= rho * rho:
+                    k = i * (ny + 1) + j
+                    out[k] = max(out[k], need[d])
+    return out
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _lipschitz_envelope(g: np.ndarray, nx: int, ny: int, step: float, cap: float) -> None:
+    """In place: the least node function at least ``g`` whose neighbours differ by at most
+    ``step`` (exact for the L1 distance between nodes: a forward and a backward raster pass),
+    then capped at ``cap``."""
+    m = ny + 1
+    for i in range(nx + 1):
+        for j in range(m):
+            k = i * m + j
+            if i > 0:
+                g[k] = max(g[k], g[k - m] - step)
+            if j > 0:
+                g[k] = max(g[k], g[k - 1] - step)
+    for i in range(nx, -1, -1):
+        for j in range(m - 1, -1, -1):
+            k = i * m + j
+            if i < nx:
+                g[k] = max(g[k], g[k + m] - step)
+            if j < m - 1:
+                g[k] = max(g[k], g[k + 1] - step)
+    for k in range(len(g)):
+        g[k] = min(g[k], cap)
+
+
+def node_reach(crisp, clearance: np.ndarray, origin, cell: float, shape, gr_width: float,
+               spacing: float, cap: float) -> np.ndarray:
+    """``((nx + 1) * (ny + 1),)``: the local reach at the nodes of the grid of ``shape`` cells of
+    side ``cell`` from ``origin`` (module doc), from the crisp pieces' ``clearance``
+    (:func:`piece_clearance`); ``cap`` is the map-wide reach."""
+    nx, ny = int(shape[0]), int(shape[1])
+    P = crisp.pieces
+    mid = np.ascontiguousarray(0.5 * (P[:, :2] + P[:, 2:]), dtype=float).reshape(-1, 2)
+    half = 0.5 * np.hypot(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1]) if len(P) else np.zeros(0)
+    base = gr_width + 2 * spacing
+    g = _node_need(mid, np.ascontiguousarray(clearance + half, dtype=float),
+                   np.ascontiguousarray(NEED_SCALE * clearance + base, dtype=float),
+                   float(origin[0]), float(origin[1]), float(cell), nx, ny, float(base))
+    _lipschitz_envelope(g, nx, ny, LIPSCHITZ_STEP * float(cell), float(cap))
+    return g
+
+
+@njit(cache=True, inline="always")
+def reach_at(br, x: float, y: float) -> float:
+    """``R(x, y)``: the node reach of the branch index ``br`` (fields ``x0, y0, cell, nx, ny,
+    reach``) interpolated bilinearly; a point beyond the grid gets its nearest border point's."""
+    fx = min(max((x - br.x0) / br.cell, 0.0), float(br.nx))
+    fy = min(max((y - br.y0) / br.cell, 0.0), float(br.ny))
+    i = min(int(fx), br.nx - 1)
+    j = min(int(fy), br.ny - 1)
+    tx, ty = fx - i, fy - j
+    k = i * (br.ny + 1) + j
+    g = br.reach
+    return ((1.0 - tx) * ((1.0 - ty) * g[k] + ty * g[k + 1])
+            + tx * ((1.0 - ty) * g[k + br.ny + 1] + ty * g[k + br.ny + 2]))
+
+
+def reach_of_points(node: np.ndarray, origin, cell: float, shape, points: np.ndarray) -> np.ndarray:
+    """``(n,)``: :func:`reach_at` of ``(n, 2)`` points, in numpy (for tests and diagnostics)."""
+    nx, ny = int(shape[0]), int(shape[1])
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    fx = np.clip((p[:, 0] - origin[0]) / cell, 0.0, nx)
+    fy = np.clip((p[:, 1] - origin[1]) / cell, 0.0, ny)
+    i = np.minimum(fx.astype(np.int64), nx - 1)
+    j = np.minimum(fy.astype(np.int64), ny - 1)
+    tx, ty = fx - i, fy - j
+    k = i * (ny + 1) + j
+    return ((1.0 - tx) * ((1.0 - ty) * node[k] + ty * node[k + 1])
+            + tx * ((1.0 - ty) * node[k + ny + 1] + ty * node[k + ny + 2]))
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
+                node: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(cell_index, segment_index)`` of every grid cell within its own reach of a segment
+    ``seg_a[g, 0] -> seg_b[g, 0]``: the largest of the node reach ``node`` at the cell's four
+    corners (at least :func:`reach_at` at every point of the cell). The cells tried are those
+    overlapping the segment's bounding box grown by ``cap`` (no node exceeds it); pairs come by
+    segment, then cell, as :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives them."""
+    nx_, ny_ = shape
+    ox, oy = origin[0], origin[1]
+    m = ny_ + 1
+    cell_reach = np.empty(nx_ * ny_)
+    for ix in range(nx_):
+        for iy in range(ny_):
+            k = ix * m + iy
+            cell_reach[ix * ny_ + iy] = max(node[k], node[k + 1], node[k + m], node[k + m + 1])
+    n = 0
+    box = np.empty((len(seg_a), 4), np.int64)
+    for g in range(len(seg_a)):
+        ax, ay, bx, by = seg_a[g, 0, 0], seg_a[g, 0, 1], seg_b[g, 0, 0], seg_b[g, 0, 1]
+        box[g, 0] = min(max(int(math.floor((min(ax, bx) - cap - ox) / cell)), 0), nx_ - 1)
+        box[g, 1] = min(max(int(math.floor((max(ax, bx) + cap - ox) / cell)), 0), nx_ - 1)
+        box[g, 2] = min(max(int(math.floor((min(ay, by) - cap - oy) / cell)), 0), ny_ - 1)
+        box[g, 3] = min(max(int(math.floor((max(ay, by) + cap - oy) / cell)), 0), ny_ - 1)
+        n += (box[g, 1] - box[g, 0] + 1) * (box[g, 3] - box[g, 2] + 1)
+    cells = np.empty(n, np.int64)
+    items = np.empty(n, np.int64)
+    k = 0
+    for g in range(len(seg_a)):
+        for ix in range(box[g, 0], box[g, 1] + 1):
+            for iy in range(box[g, 2], box[g, 3] + 1):
+                c = ix * ny_ + iy
+                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
+                                   seg_a, seg_b, g, 1, False, cell_reach[c]):
+                    cells[k], items[k] = c, g
+                    k += 1
+    return cells[:k], items[:k]
