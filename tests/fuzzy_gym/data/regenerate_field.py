@@ -6,7 +6,7 @@ fixed maps.
 The fixture pins the reference velocity of eq. 17 (with the guide's floor,
 :mod:`fuzzy_gym.fuzzy.guide`) and the four rule weights (``avoid``, ``goal``,
 ``drift``, ``shift``) at about 2,000 points per map on the
-12 bundled maps and on 10 generated maps (seeds 0-4 with 10 obstacles, seeds
+12 bundled maps of ``BUNDLED`` and on 10 generated maps (seeds 0-4 with 10 obstacles, seeds
 5-9 with 30), so a rewrite of the field can be checked against the field it
 replaces (``tests/fuzzy_gym/fuzzy/test_field_golden.py``). Where the floor changes the
 velocity, the rules' own (``guide_floor=0``) is recorded too (``floored``: the
@@ -24,16 +24,20 @@ from pathlib import Path
 
 import numpy as np
 
-from fuzzy_gym import FuzzyPlanner, bundled_scenarios, generate_scenario, load_scenario
+from fuzzy_gym import FuzzyPlanner, generate_scenario, load_scenario
 
 OUT = Path(__file__).with_name("field_golden.npz")
 N_UNIFORM, N_RIDGE = 1400, 600
 GENERATED = [(seed, 10 if seed < 5 else 30) for seed in range(10)]
+# the bundled maps of the recording, by name (maps bundled later are not in it: a map's points
+# are drawn with a seed from its position in this list)
+BUNDLED = ("clutter_a", "clutter_b", "corridor", "default", "fig9_s1", "fig9_s2",
+           "goal_in_pocket", "indoor", "narrow_gap", "nested_trap", "start_in_pocket", "u_trap")
 
 
 def maps() -> list[tuple[str, object]]:
     """``(label, scenario)`` of every map in the fixture, in a fixed order."""
-    out = [(name, load_scenario(name)) for name in bundled_scenarios()]
+    out = [(name, load_scenario(name)) for name in BUNDLED]
     out += [(f"generated:{seed}:{n}", generate_scenario(seed, n_obstacles=n))
             for seed, n in GENERATED]
     return out

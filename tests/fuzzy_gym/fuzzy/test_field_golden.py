@@ -1,6 +1,7 @@
 """The compiled field against its recording in ``tests/fuzzy_gym/data/field_golden.npz``
 (first recorded from the numpy field the kernel replaced; regenerated when the guide's floor
-was added, the rules' own field kept where the floor changes it;
+was added, the rules' own field kept where the floor changes it, and when Rule III and the
+guide took the local reach of ``fuzzy_gym.fuzzy.reach``;
 ``python tests/fuzzy_gym/data/regenerate_field.py`` rewrites it, for a deliberate change of
 the field)."""
 
