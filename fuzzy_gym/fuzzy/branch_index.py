@@ -161,17 +161,23 @@ class BranchIndex:
     has a vertex every few centimetres.
 
     ``reach`` is the map-wide reach (a float: the reach everywhere) and ``node_reach`` the
-    local reach at the grid's nodes, ``(nx + 1) * (ny + 1)`` (:func:`shape_for`), none above
-    ``reach``; without it the reach is ``reach`` everywhere.
+    local reach at the nodes of the reach grid, cells of ``reach_cell`` (default ``cell``) from
+    the same corner, ``(nx + 1) * (ny + 1)`` for its shape (:func:`shape_for`), none above
+    ``reach``; without it the reach is ``reach`` everywhere. The reach grid is the field's (a
+    point's reach); the index's own cell only bounds its memory: a larger one lists more
+    segments that lie beyond reach, the same field.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
-                 tolerance: float, node_reach: np.ndarray | None = None):
+                 tolerance: float, node_reach: np.ndarray | None = None,
+                 reach_cell: float | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
         self.shape = self.shape_for(bounds, cell)
-        n_nodes = (self.shape[0] + 1) * (self.shape[1] + 1)
+        self.reach_cell = float(cell if reach_cell is None else reach_cell)
+        self.reach_shape = self.shape_for(bounds, self.reach_cell)
+        n_nodes = (self.reach_shape[0] + 1) * (self.reach_shape[1] + 1)
         self.node_reach = np.ascontiguousarray(
             np.full(n_nodes, float(reach)) if node_reach is None else node_reach, dtype=float)
         if self.node_reach.shape != (n_nodes,):
@@ -194,7 +200,9 @@ class BranchIndex:
             cell_idx, seg_idx = local_pairs(self.shape, self.origin, self.cell,
                                             np.ascontiguousarray(self.a[:, None]),
                                             np.ascontiguousarray(self.b[:, None]),
-                                            self.node_reach, float(reach))
+                                            self.node_reach, self.reach_cell,
+                                            self.reach_shape[0], self.reach_shape[1],
+                                            float(reach))
         else:
             cell_idx = seg_idx = np.zeros(0, np.int64)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
@@ -224,7 +232,8 @@ class BranchIndex:
 
     def reach(self, points: np.ndarray) -> np.ndarray:
         """``(n,)``: the local reach at ``(n, 2)`` points (what the compiled field reads)."""
-        return reach_of_points(self.node_reach, self.origin, self.cell, self.shape, points)
+        return reach_of_points(self.node_reach, self.origin, self.reach_cell, self.reach_shape,
+                               points)
 
     def query(self, points: np.ndarray,
               surface: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -8,7 +8,7 @@ The guide restates what the crisp graph already knows as a potential whose only
 minimum is the goal:
 
     Phi(p) = min over the points u of the crisp graph near p, and the goal,
-             that p sees within ``branch_reach``:   |p - u| + C(u)
+             that p sees within the reach R(p):   |p - u| + C(u)
 
 - ``C(u)``: the cost to the goal along the directed crisp graph, the Dijkstra cost
   the paper's sub-optimal path is built from: 0 at the goal, exact at the ends of the
@@ -26,10 +26,15 @@ minimum is the goal:
   surface flips from point to point); per segment its best point within reach (the
   farthest toward its cheaper end) and stops back to the point nearest ``p``
   (:func:`_candidates`).
+- ``R(p)``: the local reach (:mod:`fuzzy_gym.fuzzy.reach`), set by the clearance of the
+  ridge discs near ``p`` (the crisp edge a free point faces lies within the clearance of a
+  disc that covers it) and at most the map-wide reach; ``R`` is 1-Lipschitz.
 
-The guide direction ``g`` points from ``p`` to the best ``u``. A step toward ``u``
-keeps ``u`` in reach and in sight (the new sight line is part of the old one), so
-``Phi`` falls by the step's length: along ``g``, ``Phi`` has no minimum but the goal.
+The guide direction ``g`` points from ``p`` to the best ``u``. A step of length ``h``
+toward ``u`` keeps ``u`` in reach, because ``R`` is 1-Lipschitz:
+``|p' - u| = |p - u| - h <= R(p) - h <= R(p')``; and in sight, because the new sight line
+is part of the old one. So ``Phi`` falls by the step's length: along ``g``, ``Phi`` has
+no minimum but the goal.
 The floor (:func:`progress_floor`) gives eq. 17's velocity a component of at least
 ``guide_floor * v_att`` along ``g`` where the rules lack it, fading out their part
 across ``g`` (all of it once they lack a quarter of the floor); where the rules
@@ -313,8 +318,9 @@ def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
 def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
     """The guide direction ``g`` at the point (module doc): toward the goal when it is within
-    reach and in sight (no point of the graph costs less), else toward the candidate in sight
-    of least ``|p - u| + C(u)``; ``found`` is False where none is in sight (no floor there).
+    the point's reach (:func:`fuzzy_gym.fuzzy.reach.reach_at`) and in sight (no point of the
+    graph costs less), else toward the candidate in sight of least ``|p - u| + C(u)``;
+    ``found`` is False where none is in sight (no floor there).
 
     Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a candidate that
     an obstacle part which blocked an earlier line hides as well is dropped untested

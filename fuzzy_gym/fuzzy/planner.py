@@ -59,6 +59,8 @@ __all__ = ["FuzzyPlanner"]
 # m: a point this close to the free space counts as in it (a robot in contact)
 REACH_TOLERANCE = 1e-3
 REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
+# the local reach's grid: cells of at least 1/8 of the map-wide reach (part of the field)
+REACH_GRID_CELLS = 8
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
@@ -258,13 +260,15 @@ class FuzzyPlanner:
         # (open arenas); a cell lists every segment within its reach (the largest at its
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
-        index_cell = max(2 * cell, self._branch_reach / REACH_CELLS)
+        reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
         node = node_reach(self.crisp, piece_clearance(self.surfaces, self.crisp), self.arena[:2],
-                          index_cell, BranchIndex.shape_for(self.arena, index_cell), p.gr_width,
+                          reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
-                                     reach=self._branch_reach, cell=index_cell,
-                                     tolerance=_SIMPLIFY * self.spacing, node_reach=node)
+                                     reach=self._branch_reach,
+                                     cell=max(2 * cell, self._branch_reach / REACH_CELLS),
+                                     tolerance=_SIMPLIFY * self.spacing, node_reach=node,
+                                     reach_cell=reach_cell)
         self._tables, self._point = self._pack_tables()
 
     def __getstate__(self) -> dict:

@@ -127,20 +127,23 @@ def node_reach(crisp, clearance: np.ndarray, origin, cell: float, shape, gr_widt
 
 @njit(cache=True, inline="always")
 def reach_at(br, x: float, y: float) -> float:
-    """``R(x, y)``: the node reach of the branch index ``br`` (fields ``x0, y0, cell, nx, ny,
-    reach``) interpolated bilinearly; a point beyond the grid gets its nearest border point's."""
-    fx = min(max((x - br.x0) / br.cell, 0.0), float(br.nx))
-    fy = min(max((y - br.y0) / br.cell, 0.0), float(br.ny))
-    i = min(int(fx), br.nx - 1)
-    j = min(int(fy), br.ny - 1)
+    """``R(x, y)``: the node reach of the branch index ``br`` (fields ``x0, y0``, the reach
+    grid's ``reach_cell, reach_nx, reach_ny`` and its node values ``reach``) interpolated
+    bilinearly; a point beyond the grid gets its nearest border point's."""
+    nx, ny = br.reach_nx, br.reach_ny
+    fx = min(max((x - br.x0) / br.reach_cell, 0.0), float(nx))
+    fy = min(max((y - br.y0) / br.reach_cell, 0.0), float(ny))
+    i = min(int(fx), nx - 1)
+    j = min(int(fy), ny - 1)
     tx, ty = fx - i, fy - j
-    k = i * (br.ny + 1) + j
+    k = i * (ny + 1) + j
     g = br.reach
     return ((1.0 - tx) * ((1.0 - ty) * g[k] + ty * g[k + 1])
-            + tx * ((1.0 - ty) * g[k + br.ny + 1] + ty * g[k + br.ny + 2]))
+            + tx * ((1.0 - ty) * g[k + ny + 1] + ty * g[k + ny + 2]))
 
 
-def reach_of_points(node: np.ndarray, origin, cell: float, shape, points: np.ndarray) -> np.ndarray:
+def reach_of_points(node: np.ndarray, origin, cell: float, shape,
+                    points: np.ndarray) -> np.ndarray:
     """``(n,)``: :func:`reach_at` of ``(n, 2)`` points, in numpy (for tests and diagnostics)."""
     nx, ny = int(shape[0]), int(shape[1])
     p = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -155,21 +158,39 @@ def reach_of_points(node: np.ndarray, origin, cell: float, shape, points: np.nda
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _cell_reach(nx_: int, ny_: int, cell: float, node: np.ndarray, rcell: float, rnx: int,
+                rny: int) -> np.ndarray:
+    """``(nx_ * ny_,)``: per cell of side ``cell`` (the grids share their origin), the largest
+    node value of the reach grid (``rcell``, ``rnx x rny`` cells, ``node``) at the corners of the
+    reach cells it overlaps: at least :func:`reach_at` at every point of it."""
+    out = np.empty(nx_ * ny_)
+    for ix in range(nx_):
+        i_lo = min(max(int(math.floor(ix * cell / rcell)), 0), rnx)
+        i_hi = min(max(int(math.ceil((ix + 1) * cell / rcell)), 0), rnx)
+        for iy in range(ny_):
+            j_lo = min(max(int(math.floor(iy * cell / rcell)), 0), rny)
+            j_hi = min(max(int(math.ceil((iy + 1) * cell / rcell)), 0), rny)
+            best = 0.0
+            for i in range(i_lo, i_hi + 1):
+                for j in range(j_lo, j_hi + 1):
+                    best = max(best, node[i * (rny + 1) + j])
+            out[ix * ny_ + iy] = best
+    return out
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
-                node: np.ndarray, cap: float) -> tuple[np.ndarray, np.ndarray]:
+                node: np.ndarray, rcell: float, rnx: int, rny: int,
+                cap: float) -> tuple[np.ndarray, np.ndarray]:
     """``(cell_index, segment_index)`` of every grid cell within its own reach of a segment
-    ``seg_a[g, 0] -> seg_b[g, 0]``: the largest of the node reach ``node`` at the cell's four
-    corners (at least :func:`reach_at` at every point of the cell). The cells tried are those
-    overlapping the segment's bounding box grown by ``cap`` (no node exceeds it); pairs come by
-    segment, then cell, as :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives them."""
+    ``seg_a[g, 0] -> seg_b[g, 0]``: the largest node reach ``node`` of the reach grid (cells of
+    ``rcell``, ``rnx x rny``, the same origin) around the cell (:func:`_cell_reach`). The cells
+    tried are those overlapping the segment's bounding box grown by ``cap`` (no node exceeds
+    it); pairs come by segment, then cell, as :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives
+    them."""
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
-    m = ny_ + 1
-    cell_reach = np.empty(nx_ * ny_)
-    for ix in range(nx_):
-        for iy in range(ny_):
-            k = ix * m + iy
-            cell_reach[ix * ny_ + iy] = max(node[k], node[k + 1], node[k + m], node[k + m + 1])
+    cell_reach = _cell_reach(nx_, ny_, cell, node, rcell, rnx, rny)
     n = 0
     box = np.empty((len(seg_a), 4), np.int64)
     for g in range(len(seg_a)):

@@ -111,8 +111,12 @@ class BranchArrays(structref.StructRefProxy):
         # (B,) int64: the branch the way to the goal takes after b (-1: none)
         next_branch: np.ndarray
         ends: np.ndarray  # (B, m, 2): where b's directed pieces end (inf-padded)
-        # ((nx + 1) * (ny + 1),) the local reach at the grid's nodes, node (i, j) at
-        # i * (ny + 1) + j: how far the crisp edges a point faces lie (fuzzy_gym.fuzzy.reach)
+        # the reach grid (the same origin): its cell and shape, and
+        # ((reach_nx + 1) * (reach_ny + 1),) the local reach at its nodes, node (i, j) at
+        # i * (reach_ny + 1) + j: how far the crisp edges a point faces lie (fuzzy_gym.fuzzy.reach)
+        reach_cell: float
+        reach_nx: int
+        reach_ny: int
         reach: np.ndarray
     """
 
@@ -121,18 +125,19 @@ structref.define_proxy(BranchArrays, BranchArraysType,
                        ['x0', 'y0', 'cell', 'nx', 'ny', 'n_surfaces', 'keys', 'cell_start',
                         'key_start', 'key_count', 'segs', 'ax', 'ay', 'ex', 'ey', 'len2',
                         'seg_branch', 'cost_a', 'cost_b', 'left', 'right', 'next_branch', 'ends',
-                        'reach'])
+                        'reach_cell', 'reach_nx', 'reach_ny', 'reach'])
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _new_branch_arrays(x0, y0, cell, nx, ny, n_surfaces, keys, cell_start, key_start, key_count,
                        segs, ax, ay, ex, ey, len2, seg_branch, cost_a, cost_b, left, right,
-                       next_branch, ends, reach):
+                       next_branch, ends, reach_cell, reach_nx, reach_ny, reach):
     return BranchArrays(x0=x0, y0=y0, cell=cell, nx=nx, ny=ny, n_surfaces=n_surfaces, keys=keys,
                         cell_start=cell_start, key_start=key_start, key_count=key_count,
                         segs=segs, ax=ax, ay=ay, ex=ex, ey=ey, len2=len2, seg_branch=seg_branch,
                         cost_a=cost_a, cost_b=cost_b, left=left, right=right,
-                        next_branch=next_branch, ends=ends, reach=reach)
+                        next_branch=next_branch, ends=ends, reach_cell=reach_cell,
+                        reach_nx=reach_nx, reach_ny=reach_ny, reach=reach)
 
 
 @structref.register
@@ -355,7 +360,8 @@ def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
         len2=f64(np.maximum(e[:, 0] ** 2 + e[:, 1] ** 2, 1e-300)), seg_branch=i64(bi.branch),
         cost_a=f64(bi.cost_a), cost_b=f64(bi.cost_b), left=i64(crisp.left),
         right=i64(crisp.right), next_branch=i64(next_branch), ends=f64(branch_ends),
-        reach=f64(bi.node_reach),
+        reach_cell=bi.reach_cell, reach_nx=int(bi.reach_shape[0]),
+        reach_ny=int(bi.reach_shape[1]), reach=f64(bi.node_reach),
     )
     per_key = max(int(bi.counts.max()) if len(bi.counts) else 0, 1)
     # Rule III lists each branch once per query: the nearest surface's, then up to TOP - 1
