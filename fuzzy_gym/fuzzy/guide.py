@@ -8,7 +8,7 @@ The guide restates what the crisp graph already knows as a potential whose only
 minimum is the goal:
 
     Phi(p) = min over the points u of the crisp graph near p, and the goal,
-             that p sees within ``branch_reach``:   |p - u| + C(u)
+             that p sees within the reach R(p):   |p - u| + C(u)
 
 - ``C(u)``: the cost to the goal along the directed crisp graph, the Dijkstra cost
   the paper's sub-optimal path is built from: 0 at the goal, exact at the ends of the
@@ -26,10 +26,15 @@ minimum is the goal:
   surface flips from point to point); per segment its best point within reach (the
   farthest toward its cheaper end) and stops back to the point nearest ``p``
   (:func:`_candidates`).
+- ``R(p)``: the local reach (:mod:`fuzzy_gym.fuzzy.reach`), set by the clearance of the
+  ridge discs near ``p`` (the crisp edge a free point faces lies within the clearance of a
+  disc that covers it) and at most the map-wide reach; ``R`` is 1-Lipschitz.
 
-The guide direction ``g`` points from ``p`` to the best ``u``. A step toward ``u``
-keeps ``u`` in reach and in sight (the new sight line is part of the old one), so
-``Phi`` falls by the step's length: along ``g``, ``Phi`` has no minimum but the goal.
+The guide direction ``g`` points from ``p`` to the best ``u``. A step of length ``h``
+toward ``u`` keeps ``u`` in reach, because ``R`` is 1-Lipschitz:
+``|p' - u| = |p - u| - h <= R(p) - h <= R(p')``; and in sight, because the new sight line
+is part of the old one. So ``Phi`` falls by the step's length: along ``g``, ``Phi`` has
+no minimum but the goal.
 The floor (:func:`progress_floor`) gives eq. 17's velocity a component of at least
 ``guide_floor * v_att`` along ``g`` where the rules lack it, fading out their part
 across ``g`` (all of it once they lack a quarter of the floor); where the rules
@@ -51,6 +56,7 @@ import numpy as np
 from numba import njit
 
 from fuzzy_gym.fuzzy.primitives import grid_cell, grid_cell_ij, point_segment2
+from fuzzy_gym.fuzzy.reach import reach_at
 
 __all__ = ["in_sight", "guide_target", "progress_floor", "MAX_SIGHT_TESTS", "GUIDE_SURFACES"]
 
@@ -312,8 +318,9 @@ def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
 def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: float,
                  prm) -> tuple[float, float, bool]:
     """The guide direction ``g`` at the point (module doc): toward the goal when it is within
-    reach and in sight (no point of the graph costs less), else toward the candidate in sight
-    of least ``|p - u| + C(u)``; ``found`` is False where none is in sight (no floor there).
+    the point's reach (:func:`fuzzy_gym.fuzzy.reach.reach_at`) and in sight (no point of the
+    graph costs less), else toward the candidate in sight of least ``|p - u| + C(u)``;
+    ``found`` is False where none is in sight (no floor there).
 
     Candidates are tried best first, ``MAX_SIGHT_TESTS`` sight lines at most; a candidate that
     an obstacle part which blocked an earlier line hides as well is dropped untested
@@ -325,7 +332,8 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     d_goal = math.sqrt(gx * gx + gy * gy)
     if d_goal <= 1e-9:
         return 0.0, 0.0, False
-    if d_goal <= prm.branch_reach and in_sight(sight, surf, sc, x, y, prm.goal_x, prm.goal_y,
+    reach = reach_at(br, x, y)  # the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
+    if d_goal <= reach and in_sight(sight, surf, sc, x, y, prm.goal_x, prm.goal_y,
                                                prm.sight_slack) < 0:
         return gx / d_goal, gy / d_goal, True
     if n_top == 0:
@@ -335,11 +343,11 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     # counts start from an int64 zero, not the literal 0: numba compiles a function once per
     # argument type, and a literal is a type of its own
     zero = np.int64(0)
-    n, listed = _search(sc, zero, br, x, y, sc.cand_id[sc.top[0]], zero, prm.branch_reach)
+    n, listed = _search(sc, zero, br, x, y, sc.cand_id[sc.top[0]], zero, reach)
     s_top, searched = sc.cand_s[sc.top[0]], 1
     for c in range(n_cand):
         if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
-            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, prm.branch_reach)
+            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, reach)
             searched += 1
     failed = 0  # sight lines tried and blocked
     while failed < MAX_SIGHT_TESTS:

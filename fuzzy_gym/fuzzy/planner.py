@@ -42,6 +42,7 @@ from fuzzy_gym.fuzzy.limits import (
     grid_pairs_bound,
     sample_spacing,
 )
+from fuzzy_gym.fuzzy.reach import node_reach, piece_clearance
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
 from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
 from fuzzy_gym.scenario import (
@@ -58,6 +59,8 @@ __all__ = ["FuzzyPlanner"]
 # m: a point this close to the free space counts as in it (a robot in contact)
 REACH_TOLERANCE = 1e-3
 REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
+# the local reach's grid: cells of at least 1/8 of the map-wide reach (part of the field)
+REACH_GRID_CELLS = 8
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
@@ -248,16 +251,24 @@ class FuzzyPlanner:
         self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach,
                                                         cell=cell)
         # the crisp edge a point faces lies at most the largest clearance away along its normal
+        # (the map-wide reach); locally, at most the clearance of the ridge discs that cover the
+        # point: Rule III and the guide read the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
-        # cells grow with the reach: a segment is listed in about (2 reach / cell)^2 cells, so a
-        # fixed cell made the index grow with the square of the largest clearance (open arenas);
-        # a cell lists every segment within reach of any of its points, so a larger one only adds
-        # segments that the field skips as out of reach (the same field)
+        # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
+        # cells, so a fixed cell made the index grow with the square of the largest clearance
+        # (open arenas); a cell lists every segment within its reach (the largest at its
+        # corners) of any of its points, so a larger one only adds segments that the field skips
+        # as out of reach (the same field)
+        reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
+        node = node_reach(self.crisp, piece_clearance(self.surfaces, self.crisp), self.arena[:2],
+                          reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
+                          self.spacing, cap=self._branch_reach)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
                                      reach=self._branch_reach,
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
-                                     tolerance=_SIMPLIFY * self.spacing)
+                                     tolerance=_SIMPLIFY * self.spacing, node_reach=node,
+                                     reach_cell=reach_cell)
         self._tables, self._point = self._pack_tables()
 
     def __getstate__(self) -> dict:
