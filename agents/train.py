@@ -457,6 +457,23 @@ def _native_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, metrics: bool):
     return venv
 
 
+def _layer(venv):
+    """``venv`` in a pass-through ``VecEnvWrapper``: an evaluation env wrapped in as many layers
+    as the native training env (``VecNormalize`` over ``VecMonitor``), as SB3's
+    ``sync_envs_normalization`` walks both chains in step (its episodes stay counted by the
+    ``Monitor`` inside)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper  # SB3: deferred
+
+    class _PassThrough(VecEnvWrapper):
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            return self.venv.step_wait()
+
+    return _PassThrough(venv)
+
+
 def _progress_bar_available() -> bool:
     try:
         import rich  # noqa: F401
@@ -549,6 +566,8 @@ def train(
         callbacks = []
         if cfg["eval_freq"] > 0:
             eval_env = build_vec_env(cfg, 1, cfg["seed"] + 10_000, "dummy", metrics=True)
+            if vec_env == "native":  # the wrappers' layers as the training env's (VecMonitor)
+                eval_env = _layer(eval_env)
             if cfg["normalize"]:
                 eval_env = VecNormalize(eval_env, training=False,
                                         norm_obs=cfg["normalize"].get("norm_obs", True),

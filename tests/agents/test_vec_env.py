@@ -115,6 +115,16 @@ def test_train_with_the_native_vec_env(tmp_path):
                 hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
                 tensorboard=False, progress_bar=False)
     assert res["env_steps"] == 128 and (tmp_path / "model.zip").is_file()
+    # with evaluations (VecNormalize over VecMonitor over the native env, the evaluation env
+    # over a DummyVecEnv): SB3 syncs the normalisation through both chains
+    res = train("ppo", "FuzzyNav-Random-v0", tmp_path / "eval", vec_env="native", timesteps=128,
+                n_envs=2, num_maps=2, eval_freq=64, eval_episodes=1,
+                env_kwargs={"map_kwargs": {"max_steps": 40}},
+                hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+                tensorboard=False, progress_bar=False)
+    import numpy as np
+
+    assert list(np.load(tmp_path / "eval" / "evaluations.npz")["timesteps"]) == [0, 64, 128]
     with pytest.raises(ValueError, match="vec_env"):
         train("ppo", "FuzzyNav-v0", tmp_path, vec_env="threads", timesteps=64)
 
