@@ -121,9 +121,11 @@ class OccupancyMap:
         """The ``(row, col)`` of the cell holding point ``(x, y)`` (row 0 at the bottom), or
         ``None`` outside the map."""
         rows, cols = self.values.shape
-        j = math.floor((x - self.origin[0]) / self.resolution)
-        i = math.floor((y - self.origin[1]) / self.resolution)
-        return (i, j) if 0 <= i < rows and 0 <= j < cols else None
+        fx = (x - self.origin[0]) / self.resolution
+        fy = (y - self.origin[1]) / self.resolution
+        if not (0.0 <= fx < cols and 0.0 <= fy < rows):  # outside, or not finite
+            return None
+        return (min(math.floor(fy), rows - 1), min(math.floor(fx), cols - 1))
 
     def cell_centres(self) -> tuple[np.ndarray, np.ndarray]:
         """The x of each column's centre ``(cols,)`` and the y of each row's ``(rows,)``."""
@@ -166,6 +168,7 @@ def load_map(path: str | os.PathLike, *, unknown: str = "occupied") -> Occupancy
         gray, alpha = read_image(image)
         values = cell_values(gray, alpha, fields["mode"], fields["negate"],
                              fields["occupied_thresh"], fields["free_thresh"])
+        _check_extent(fields["origin"], fields["resolution"], values.shape)
     except ScenarioError as exc:
         raise exc.with_source(source) from None
     values = np.ascontiguousarray(values[::-1])  # row 0 at the bottom
@@ -178,6 +181,17 @@ def load_map(path: str | os.PathLike, *, unknown: str = "occupied") -> Occupancy
     return OccupancyMap(values=values, occupied=occupied, unknown=is_unknown,
                         resolution=fields["resolution"], origin=fields["origin"],
                         path=source, unknown_as=unknown, mode=fields["mode"], image=str(image))
+
+
+def _check_extent(origin, resolution: float, shape) -> None:
+    """The map's box must be finite and its cells distinct in float64: a ``ScenarioError`` on
+    ``origin`` for a corner so far out that a cell's width is lost in its coordinates."""
+    for k, (x0, n) in enumerate(((origin[0], shape[1]), (origin[1], shape[0]))):
+        end = x0 + n * resolution
+        if not math.isfinite(end) or abs((end - x0) - n * resolution) > 1e-6 * resolution:
+            raise ScenarioError(f"origin[{k}]", f"{x0:g} is too far out for {n} cells of "
+                                                f"{resolution:g} m (the cells would not be "
+                                                "distinct in float64)")
 
 
 def _number(data, key: str) -> float:

@@ -123,6 +123,8 @@ BAD_FIELDS = [
     ({"origin": "[0.0, 0.0]"}, "origin: expected [x, y, yaw]"),
     ({"origin": "[0.0, x, 0.0]"}, "origin[1]: expected a finite number"),
     ({"origin": "[0.0, 0.0, 0.3]"}, "origin[2]: a yaw of 0.3 rad is not supported"),
+    ({"origin": "[1.0e+308, 0.0, 0.0]"}, "origin[0]: 1e+308 is too far out"),
+    ({"origin": "[0.0, -1.0e+300, 0.0]"}, "origin[1]: -1e+300 is too far out"),
     ({"negate": 2}, "negate: expected 0, 1, false or true"),
     ({"negate": "maybe"}, "negate: expected 0, 1, false or true"),
     ({"negate": None}, "negate: required key is missing"),
