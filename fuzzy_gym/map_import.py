@@ -11,6 +11,7 @@ component of the free space (the obstacles and walls grown by the robot radius a
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import os
 from collections.abc import Sequence
@@ -64,10 +65,22 @@ def _pair(v: Sequence[float]) -> str:
     return "[" + ", ".join(_number(x) for x in v) + "]"
 
 
+def _name_line(name: str) -> str:
+    """``name: NAME``, the name double-quoted where YAML would read it plain as something
+    else (``2024``, ``null``, ``a #b``, ``a: b``)."""
+    plain = f"name: {name}"
+    try:
+        if load_yaml(plain) == {"name": name}:
+            return plain
+    except ValueError:
+        pass
+    return "name: " + json.dumps(name, ensure_ascii=False)
+
+
 def scenario_text(scenario: dict, header: str = "") -> str:
     """The scenario ``scenario`` (the file format's keys) as YAML text, a polygon per line."""
     lines = [f"# {line}" for line in header.splitlines()]
-    lines.append(f"name: {scenario['name']}")
+    lines.append(_name_line(scenario["name"]))
     lines.append(f"arena: {_pair(scenario['arena'])}")
     lines.append("robot:")
     lines.append(f"  radius: {_number(scenario['robot']['radius'])}")

@@ -150,3 +150,11 @@ def test_an_output_never_replaces_the_map_file(office, tmp_path, capsys):
     assert main(["import-map", str(office), "--out", str(image), "--force"]) == 2
     assert "writing it would replace the input" in _one_error(capsys)
     assert image.read_bytes() == data
+
+
+@pytest.mark.parametrize("name", ["2024", "null", "a #b", "bad: name", "- x", "[x]", "it's"])
+def test_import_map_keeps_a_name_yaml_would_read_as_something_else(office, tmp_path, name):
+    # a map saved as 2024.yaml names the scenario 2024: written plain it would load as a number
+    out = tmp_path / "named.yaml"
+    assert main(["import-map", str(office), "--out", str(out), "--name", name]) == 0
+    assert load_scenario(out).name == name
