@@ -353,7 +353,8 @@ def _read_pgm(data: bytes, path: str) -> np.ndarray:
 def _read_pillow(data: bytes, path: str) -> tuple[np.ndarray, np.ndarray | None]:
     """Gray and alpha of an image Pillow opens (PNG: grey, grey + alpha, 16-bit grey, RGB,
     RGBA, palette with or without transparency, bilevel)."""
-    from PIL import Image  # Pillow (a dependency of matplotlib): loaded only for an image
+    # Pillow (a dependency of matplotlib): loaded only for an image
+    from PIL import Image, UnidentifiedImageError
 
     try:
         with warnings.catch_warnings():
@@ -363,6 +364,9 @@ def _read_pillow(data: bytes, path: str) -> tuple[np.ndarray, np.ndarray | None]
         im.load()
     except ScenarioError:
         raise
+    except UnidentifiedImageError:  # its message holds the address of the in-memory file
+        raise _image_error(path, "cannot be read as an image (not a PGM, PNG or other format "
+                                 "Pillow identifies)") from None
     except Exception as exc:  # Pillow's errors: UnidentifiedImageError, OSError, SyntaxError...
         reason = printable(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, 120)
         raise _image_error(path, f"cannot be read as an image ({reason})") from None

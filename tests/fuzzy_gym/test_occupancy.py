@@ -159,7 +159,7 @@ BAD_IMAGES = [
     (b"P5\n0 2\n255\n", "has no pixels (0 x 2)"),
     (b"P5\nthree 2\n255\n", "not a valid PGM header"),
     (b"\x89PNG\r\n\x1a\nnot really", "cannot be read as an image"),
-    (b"just text", "cannot be read as an image"),
+    (b"just text", "cannot be read as an image (not a PGM, PNG or other format Pillow"),
 ]
 
 
