@@ -90,6 +90,9 @@ class FuzzyNavVectorEnv(VectorEnv):
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + k for k in range(n)]
         else:
+            if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
+                raise TypeError(f"seed: expected an int, a list of {n} seeds (num_envs) or None, "
+                                f"got {seed!r:.40}")
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed: a list of {n} seeds (num_envs), got {len(seeds)}")

@@ -186,6 +186,9 @@ def test_bad_input_is_a_clear_error():
         venv.step(np.array([[0.0, np.nan], [0.0, 0.0]]))
     with pytest.raises(ValueError, match="seed: a list of 2"):
         venv.reset(seed=[1, 2, 3])
+    for seed in (1.5, "12"):  # not an int, nor a list of seeds (a string is not one seed each)
+        with pytest.raises(TypeError, match="seed: expected an int, a list of 2 seeds"):
+            venv.reset(seed=seed)
     with pytest.raises(ValueError, match="reset_mask"):
         venv.reset(options={"reset_mask": np.zeros(2, bool)})
 
