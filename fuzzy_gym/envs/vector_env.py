@@ -264,7 +264,7 @@ class FuzzyNavVectorEnv(VectorEnv):
         env = self.envs[k]
         ev = env._events
         if env.render_mode is not None or ev.pending or ev.fired or ev.waiting or (
-                ev.refused is not None) or env._physics.contact:
+                ev.refused) or env._physics.contact:
             return False
         if self._clean[k] < env._physics.space.collision_persistence:
             return False  # a cached contact of pymunk's could be reused
