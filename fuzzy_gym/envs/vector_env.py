@@ -90,6 +90,9 @@ class FuzzyNavVectorEnv(VectorEnv):
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + k for k in range(n)]
         else:
+            if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
+                raise TypeError(f"seed: expected an int, a list of {n} seeds (num_envs) or None, "
+                                f"got {seed!r:.40}")
             seeds = list(seed)
             if len(seeds) != n:
                 raise ValueError(f"seed: a list of {n} seeds (num_envs), got {len(seeds)}")
@@ -261,7 +264,7 @@ class FuzzyNavVectorEnv(VectorEnv):
         env = self.envs[k]
         ev = env._events
         if env.render_mode is not None or ev.pending or ev.fired or ev.waiting or (
-                ev.refused is not None) or env._physics.contact:
+                ev.refused) or env._physics.contact:
             return False
         if self._clean[k] < env._physics.space.collision_persistence:
             return False  # a cached contact of pymunk's could be reused
