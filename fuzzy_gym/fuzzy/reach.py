@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fuzzy_gym.fuzzy.surfaces import _cell_near_item
+from fuzzy_gym.fuzzy.surfaces import cell_near_item
 
 __all__ = ["NEED_SCALE", "node_reach", "piece_clearance", "reach_at", "reach_of_points",
            "local_pairs"]
@@ -207,7 +207,7 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
                 c = ix * ny_ + iy
-                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
+                if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
                                    seg_a, seg_b, g, 1, False, cell_reach[c]):
                     cells[k], items[k] = c, g
                     k += 1

@@ -265,7 +265,7 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
+def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
                     n_edges: int, closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
     item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
@@ -342,7 +342,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
             n_edges -= 1
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
-                if _cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
+                if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
                                    seg_a, seg_b, g, n_edges, closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1

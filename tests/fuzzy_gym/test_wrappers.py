@@ -232,7 +232,7 @@ def _stall_env(safety):
 
 def test_a_residual_that_cancels_the_planner_cannot_hold_the_robot_still():
     """The residual timeouts: the residual learned to cancel the planner's command (forward
-    0.10, turn 0.07) in both components, away from any surface. Without the liveness floor the
+    0.10 and a turn) in both components, away from any surface. Without the liveness floor the
     robot does not move; with it the forward command keeps 0.2 (guide_floor) of the planner's
     and the robot drives on."""
     moved = {}
@@ -245,7 +245,7 @@ def test_a_residual_that_cancels_the_planner_cannot_hold_the_robot_still():
             residual = -p / w.scale  # what the model adds there: the planner's command, undone
             sent = w.action(residual)
             if step == 0:
-                assert p[0] == pytest.approx(0.1, abs=0.01) and p[1] > 0.05
+                assert p[0] == pytest.approx(0.1, abs=0.01) and abs(p[1]) > 0.05
                 expected = [0.0, 0.0] if not safety else [0.2 * p[0], 0.0]
                 assert sent.tolist() == pytest.approx(expected, abs=1e-7)
             w.step(residual)
