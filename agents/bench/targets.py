@@ -329,6 +329,80 @@ def _print_rows(rows: list[dict[str, Any]], log: Log) -> None:
             + (f" {r['note']}" if r["note"] else ""))
 
 
+def _random_map_rows(rows: list[dict[str, Any]], maps: dict, steps: int, repeat: int,
+                     resets: int, seed: int, pm_runs: list, log: Log) -> dict | None:
+    """The rows of a new map at every reset (episodes, builds, resets), in PointMaze steps
+    where PointMaze ran (``pm_runs``: its run before; one more is taken after); appends
+    them to ``rows`` and returns PointMaze's figures (None without it)."""
+    log("random maps (a new map at every reset):")
+    episodes = _policy_on_random_maps(steps, repeat, seed)
+    env_alone = _env_on_random_maps(steps, repeat, seed)
+    log(f"  FuzzyPolicy episodes {episodes['steps_per_s']:.0f} steps/s ({episodes['resets']} "
+        f"resets), the env alone {env_alone['steps_per_s']:.0f} steps/s (random actions)")
+    build = _build_ms({n: maps[n] for n in (10, 50)}, seed, repeat)
+    reset_ms = _reset_ms(resets, seed)
+    repeated_ms = _reset_ms(resets, seed, num_maps=1, start_seed=seed)  # the one map kept
+    log(f"  from_scenario 10 / 50 obstacles {build['from_scenario_10_ms']:.1f} / "
+        f"{build['from_scenario_50_ms']:.1f} ms, add_obstacle on 50 "
+        f"{build['add_obstacle_on_50_ms']:.1f} ms, reset {reset_ms:.1f} ms (a map that "
+        f"comes back, num_maps=1: {repeated_ms:.2f} ms)")
+    if pm_runs[0] is not None:
+        pm_runs.append(_point_maze(steps, repeat, seed))
+        pm = {"steps": steps, "steps_per_s": max(r["steps_per_s"] for r in pm_runs),
+              "runs_steps_per_s": [x for r in pm_runs for x in r["runs_steps_per_s"]]}
+        pm["us_per_step"] = 1e6 / pm["steps_per_s"]
+        log(f"  PointMaze_UMaze-v3 {pm['steps_per_s']:.0f} steps/s ({pm['us_per_step']:.1f} "
+            "us/step, the faster of before and after)")
+    else:
+        pm = None
+    pm_note = "" if pm is not None else "no PointMaze: bench extra"
+
+    def in_pm_steps(ms: float) -> float | None:
+        return None if pm is None else 1e3 * ms / pm["us_per_step"]
+
+    rows.append(_row("policy_random_maps_over_point_maze",
+                     None if pm is None else episodes["steps_per_s"] / pm["steps_per_s"],
+                     pm_note, policy_steps_per_s=episodes["steps_per_s"],
+                     resets=episodes["resets"], env_alone_steps_per_s=env_alone["steps_per_s"],
+                     env_alone_over_point_maze=None if pm is None
+                     else env_alone["steps_per_s"] / pm["steps_per_s"]))
+    for metric, ms in (("from_scenario_10_obstacles", build["from_scenario_10_ms"]),
+                       ("from_scenario_50_obstacles", build["from_scenario_50_ms"]),
+                       ("add_obstacle_on_50", build["add_obstacle_on_50_ms"]),
+                       ("random_v0_reset", reset_ms)):
+        rows.append(_row(metric, in_pm_steps(ms), pm_note, ms=ms))
+    rows[-1].update(repeated_map_ms=repeated_ms, repeated_map_point_maze_steps=in_pm_steps(
+        repeated_ms))
+    return pm
+
+
+def _process_rows(rows: list[dict[str, Any]], cold_start: bool, train: bool,
+                  log: Log) -> None:
+    """The rows of fresh processes (cold start, second process) and, with ``train``, of
+    ``fuzzy-gym bench train``'s PPO ratio (fourth row); not-run rows otherwise."""
+    if cold_start:
+        log("cold start (fresh processes):")
+        cs = cold_start_times()
+        log(f"  empty numba cache {cs['cold_s']:.1f} s, second process {cs['second_s']:.1f} s")
+        rows.append(_row("cold_start_s", cs["cold_s"]))
+        rows.append(_row("second_process_s", cs["second_s"]))
+    else:
+        for metric in ("cold_start_s", "second_process_s"):
+            rows.append(_row(metric, None, "not run: leave out --skip-cold-start"))
+
+    if train:
+        from agents.bench import train as train_bench  # torch: loaded only when asked
+
+        log("PPO training (fuzzy-gym bench train):")
+        tr = train_bench.run(log=lambda line: log("  " + line))
+        pure, res = (r["steps_per_s"] for r in tr["results"])
+        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", res / pure,
+                            pure_steps_per_s=pure, residual_steps_per_s=res))
+    else:
+        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", None,
+                            "not run: --train, or fuzzy-gym bench train"))
+
+
 def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 20,
         seed: int = 0, cold_start: bool = True, train: bool = False,
         log: Log = print) -> dict[str, Any]:
@@ -371,45 +445,7 @@ def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 
     rows.append(_row("one_point_over_per_point_of_10000",
                      vel["one_point_us"] / vel["per_point_us_of_10000"], **vel))
 
-    log("random maps (a new map at every reset):")
-    episodes = _policy_on_random_maps(steps, repeat, seed)
-    env_alone = _env_on_random_maps(steps, repeat, seed)
-    log(f"  FuzzyPolicy episodes {episodes['steps_per_s']:.0f} steps/s ({episodes['resets']} "
-        f"resets), the env alone {env_alone['steps_per_s']:.0f} steps/s (random actions)")
-    build = _build_ms({n: maps[n] for n in (10, 50)}, seed, repeat)
-    reset_ms = _reset_ms(resets, seed)
-    repeated_ms = _reset_ms(resets, seed, num_maps=1, start_seed=seed)  # the one map kept
-    log(f"  from_scenario 10 / 50 obstacles {build['from_scenario_10_ms']:.1f} / "
-        f"{build['from_scenario_50_ms']:.1f} ms, add_obstacle on 50 "
-        f"{build['add_obstacle_on_50_ms']:.1f} ms, reset {reset_ms:.1f} ms (a map that "
-        f"comes back, num_maps=1: {repeated_ms:.2f} ms)")
-    if pm_runs[0] is not None:
-        pm_runs.append(_point_maze(steps, repeat, seed))
-        pm = {"steps": steps, "steps_per_s": max(r["steps_per_s"] for r in pm_runs),
-              "runs_steps_per_s": [x for r in pm_runs for x in r["runs_steps_per_s"]]}
-        pm["us_per_step"] = 1e6 / pm["steps_per_s"]
-        log(f"  PointMaze_UMaze-v3 {pm['steps_per_s']:.0f} steps/s ({pm['us_per_step']:.1f} "
-            "us/step, the faster of before and after)")
-    else:
-        pm = None
-    pm_note = "" if pm is not None else "no PointMaze: bench extra"
-
-    def in_pm_steps(ms: float) -> float | None:
-        return None if pm is None else 1e3 * ms / pm["us_per_step"]
-
-    rows.append(_row("policy_random_maps_over_point_maze",
-                     None if pm is None else episodes["steps_per_s"] / pm["steps_per_s"],
-                     pm_note, policy_steps_per_s=episodes["steps_per_s"],
-                     resets=episodes["resets"], env_alone_steps_per_s=env_alone["steps_per_s"],
-                     env_alone_over_point_maze=None if pm is None
-                     else env_alone["steps_per_s"] / pm["steps_per_s"]))
-    for metric, ms in (("from_scenario_10_obstacles", build["from_scenario_10_ms"]),
-                       ("from_scenario_50_obstacles", build["from_scenario_50_ms"]),
-                       ("add_obstacle_on_50", build["add_obstacle_on_50_ms"]),
-                       ("random_v0_reset", reset_ms)):
-        rows.append(_row(metric, in_pm_steps(ms), pm_note, ms=ms))
-    rows[-1].update(repeated_map_ms=repeated_ms, repeated_map_point_maze_steps=in_pm_steps(
-        repeated_ms))
+    pm = _random_map_rows(rows, maps, steps, repeat, resets, seed, pm_runs, log)
 
     log("an occupancy grid of 50 x 30 m at 5 cm (fuzzy-gym bench maps):")
     grid = map_bench.run(repeat=repeat, log=lambda line: log("  " + line))
@@ -417,27 +453,7 @@ def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 
                      **{k: grid[k] for k in ("cells", "obstacles", "vertices", "load_map_s",
                                              "trace_s", "load_scenario_s", "planner_build_s")}))
 
-    if cold_start:
-        log("cold start (fresh processes):")
-        cs = cold_start_times()
-        log(f"  empty numba cache {cs['cold_s']:.1f} s, second process {cs['second_s']:.1f} s")
-        rows.append(_row("cold_start_s", cs["cold_s"]))
-        rows.append(_row("second_process_s", cs["second_s"]))
-    else:
-        for metric in ("cold_start_s", "second_process_s"):
-            rows.append(_row(metric, None, "not run: leave out --skip-cold-start"))
-
-    if train:
-        from agents.bench import train as train_bench  # torch: loaded only when asked
-
-        log("PPO training (fuzzy-gym bench train):")
-        tr = train_bench.run(log=lambda line: log("  " + line))
-        pure, res = (r["steps_per_s"] for r in tr["results"])
-        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", res / pure,
-                            pure_steps_per_s=pure, residual_steps_per_s=res))
-    else:
-        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", None,
-                            "not run: --train, or fuzzy-gym bench train"))
+    _process_rows(rows, cold_start, train, log)
 
     log("")
     _print_rows(rows, log)
