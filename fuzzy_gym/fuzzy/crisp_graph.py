@@ -30,6 +30,7 @@ from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
     SurfaceSet,
     nearest_of_all,
+    surface_beyond,
     surface_distance_at,
 )
 
@@ -820,12 +821,16 @@ def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.nda
     surface = np.empty(n * K, np.int64)
     m = 0
     for i in range(n):
+        x, y = points[i, 0], points[i, 1]
         low = np.inf
+        for k in range(K):  # a surface surely farther than the least so far is not measured
+            d[k] = np.inf
+            if not surface_beyond(surf, k, x, y, low - surf.radius):
+                d[k] = max(surface_distance_at(surf, k, x, y)[0] + surf.radius, 0.0)
+                low = min(low, d[k])
         for k in range(K):
-            d[k] = max(surface_distance_at(surf, k, points[i, 0], points[i, 1])[0] + surf.radius,
-                       0.0)
-            low = min(low, d[k])
-        for k in range(K):
+            if d[k] == np.inf and not surface_beyond(surf, k, x, y, low + tie - surf.radius):
+                d[k] = max(surface_distance_at(surf, k, x, y)[0] + surf.radius, 0.0)
             if d[k] <= low + tie:
                 point[m], surface[m] = i, k
                 m += 1

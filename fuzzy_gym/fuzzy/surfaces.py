@@ -18,14 +18,13 @@ import numpy as np
 import shapely
 from numba import njit
 from numba.experimental import structref
-from shapely.geometry import LineString, Polygon
 
 from fuzzy_gym.fuzzy.primitives import segment_offset, segment_offset_len2
 from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.geometry import arena_segments, convex_parts, convex_parts_of
 
 __all__ = ["SurfaceSet", "SurfaceArrays", "CandidateGrid", "grid_pairs", "surface_distance",
-           "surface_distance_at", "surface_distances"]
+           "surface_distance_at", "surface_distances", "surface_beyond"]
 
 
 
@@ -217,14 +216,17 @@ class SurfaceSet:
         return len(self.owner)
 
     def geometries(self) -> np.ndarray:
-        """Each surface as a shapely geometry (polygon or wall segment)."""
-        out = []
-        for k in range(len(self)):
-            if self.is_polygon[k]:
-                out.append(Polygon(self.seg_a[k]))
-            else:
-                out.append(LineString([self.seg_a[k, 0], self.seg_b[k, 0]]))
-        return np.array(out, dtype=object)
+        """Each surface as a shapely geometry (polygon or wall segment): a polygon's ring is its
+        padded edge starts (closed), a wall the segment of its first edge; made in one shapely
+        call for each kind."""
+        out = np.empty(len(self), dtype=object)
+        poly = np.asarray(self.is_polygon, dtype=bool)
+        if poly.any():
+            out[poly] = shapely.polygons(self.seg_a[poly])
+        if (~poly).any():
+            out[~poly] = shapely.linestrings(np.stack([self.seg_a[~poly, 0],
+                                                       self.seg_b[~poly, 0]], axis=1))
+        return out
 
     def evaluate(self, points: np.ndarray, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distance to the inflated surface and outward normal for pairs ``(points[i], idx[i])``.
@@ -349,6 +351,19 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     return cells[:k], items[:k]
 
 
+# surface_beyond's slack (m): far above a distance's float noise, far below the spacing
+_BEYOND_SLACK = 1e-6
+
+
+@njit(cache=True, inline="always")
+def surface_beyond(surf: SurfaceArrays, k: int, x: float, y: float, r: float) -> bool:
+    """Whether surface ``k``'s ``r`` at ``(x, y)`` (eq. 2) is surely above ``r`` (by more than
+    float noise and a rounding to 1e-9 m): the distance to a convex part (a wall) is at least
+    the distance to its centroid less its ``extent``, the farthest of its points from there."""
+    dx, dy = x - surf.centroid_x[k], y - surf.centroid_y[k]
+    return math.sqrt(dx * dx + dy * dy) - surf.extent[k] - surf.radius - _BEYOND_SLACK > r
+
+
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x0: float,
                    y0: float, cell: float, nx: int, ny: int,
@@ -368,6 +383,8 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
         c = ix * ny + iy
         for m in range(counts[c]):
             k = table[c, m]
+            if surface_beyond(surf, k, x, y, key_out[i]):  # cannot be the nearest, nor tie with it
+                continue
             r = surface_distance(surf, k, x, y)[0]
             key = np.rint(r * 1e9) / 1e9
             if key < key_out[i] or (key == key_out[i] and k < index[i]):
@@ -391,6 +408,8 @@ def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
     for i in range(n):
         x, y = points[i, 0], points[i, 1]
         for k in range(K):
+            if surface_beyond(surf, k, x, y, r_out[i]):
+                continue
             r = surface_distance(surf, k, x, y)[0]
             if r < r_out[i]:
                 index[i], r_out[i] = k, r
@@ -398,7 +417,8 @@ def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
             continue
         near = 0
         for k in range(K):
-            if surface_distance(surf, k, x, y)[0] <= r_out[i] + tie:
+            if (not surface_beyond(surf, k, x, y, r_out[i] + tie)
+                    and surface_distance(surf, k, x, y)[0] <= r_out[i] + tie):
                 near += 1
         sure[i] = near == 1
     return index, r_out, sure
