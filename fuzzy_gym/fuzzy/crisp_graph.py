@@ -87,6 +87,8 @@ class CrispGraph:
     # its end node, plus the piece's own cost at the start); the guide of the field reads it
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) node points
+    # the nearest-surface grid the graph was built with (extended by a local update)
+    nearest_grid: CandidateGrid | None = None
 
     @property
     def graph(self) -> nx.Graph:
@@ -356,7 +358,13 @@ class _EdgeTests:
         cand = np.flatnonzero(candidate)
         # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
         end_r = np.full((len(a), 2), np.nan)
-        end_r[cand] = nearest(np.concatenate([a[cand], b[cand]]))[1].reshape(2, -1).T
+        # a Voronoi vertex ends up to three edges: each distinct end measured once
+        ends = np.concatenate([a[cand], b[cand]])
+        first = first_equal(ends)
+        once = np.flatnonzero(first == np.arange(len(ends)))
+        r_once = np.empty(len(ends))
+        r_once[once] = nearest(ends[once])[1]
+        end_r[cand] = r_once[first].reshape(2, -1).T
         free = cand[np.all(end_r[cand] > min_clearance, axis=1)]
         near_b = np.full(len(a), -1, dtype=np.int64)
         near_b[free] = nearest(q_b[free])[0]
@@ -416,7 +424,12 @@ def build_crisp_graph(
     goal = np.asarray(goal, dtype=float)
     local, samples, a, b = _boundary_voronoi(obstacles, arena, spacing, surfaces.radius, previous,
                                              added)
-    nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing)
+    grown = None  # the added obstacle's parts: (first index, count)
+    if local is not None and previous is not None:
+        count = len(surfaces) - previous.n_surfaces
+        grown = (int(np.sum(surfaces.is_polygon)) - count, count)
+    nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing,
+                             previous=previous.nearest_grid if grown else None, added=grown)
     tests = _passages(surfaces, nearest, a, b, spacing, min_clearance, local, previous)
     if tests is None:
         # a free end outside the zone where the local diagram is exact, or a clearance
@@ -431,7 +444,7 @@ def build_crisp_graph(
     cost_to_go, parent = G.cost_to_go()
     directed = _direct_pieces(G, nodes, cost_to_go, parent)
     kept = {"samples": samples, "voronoi": (a, b), "edge_tests": tests, "nodes": nodes,
-            "n_surfaces": len(surfaces)}
+            "n_surfaces": len(surfaces), "nearest_grid": nearest.grid}
     if directed is None:
         empty = np.zeros(0, int)
         return CrispGraph(G, cost_to_go, np.zeros((0, 4)), empty, empty, empty,
@@ -762,10 +775,12 @@ class NearestSurface:
     surfaces answers.
     """
 
-    def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5):
+    def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5,
+                 previous: CandidateGrid | None = None, added: tuple[int, int] | None = None):
         self.surfaces = surfaces
         self.reach = float(reach)
-        self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell)
+        # with ``previous``: the grid before the parts ``added`` (first, count) came in
+        self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell, previous, added)
         self._tree: shapely.STRtree | None = None
         self._geoms: np.ndarray | None = None
 

@@ -222,7 +222,10 @@ class FuzzyPlanner:
         s: Scenario = load_scenario(scenario)
         return cls(s.obstacles, s.arena, s.goal, s.robot_radius, FuzzyParams(**params))
 
-    def _rebuild_graph(self, added=None) -> None:
+    def _rebuild_graph(self, added=None, grown: tuple[int, int] | None = None) -> None:
+        """The graph, the indexes and the tables of the map; ``added``: the obstacle just added
+        (its parts ``grown = (first, count)`` among the surfaces), whose build keeps what does
+        not depend on it."""
         p = self.params
         self.crisp: CrispGraph = build_crisp_graph(
             self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
@@ -248,8 +251,9 @@ class FuzzyPlanner:
         check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena,
                                           reach, cell),
                          reach, "obstacles" if added is None else "obstacle")
-        self._surface_grid = CandidateGrid.for_surfaces(self.surfaces, self.arena, reach=reach,
-                                                        cell=cell)
+        self._surface_grid = CandidateGrid.for_surfaces(
+            self.surfaces, self.arena, reach=reach, cell=cell,
+            previous=getattr(self, "_surface_grid", None) if grown else None, added=grown)
         # the crisp edge a point faces lies at most the largest clearance away along its normal
         # (the map-wide reach); locally, at most the clearance of the ridge discs that cover the
         # point: Rule III and the guide read the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
@@ -344,8 +348,10 @@ class FuzzyPlanner:
         before = dict(self.__dict__, obstacles=list(self.obstacles))
         try:
             self.obstacles.append(verts)
+            first = int(np.sum(self.surfaces.is_polygon))  # the new parts go before the walls
             self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
-            self._rebuild_graph(added=verts)
+            self._rebuild_graph(added=verts,
+                                grown=(first, len(self.surfaces) - len(before["surfaces"])))
         # a refusal (or an interrupt) while rebuilding leaves the planner as it was
         except BaseException:
             self.__dict__.clear()

@@ -383,8 +383,6 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
         c = ix * ny + iy
         for m in range(counts[c]):
             k = table[c, m]
-            if surface_beyond(surf, k, x, y, key_out[i]):  # cannot be the nearest, nor tie with it
-                continue
             r = surface_distance(surf, k, x, y)[0]
             key = np.rint(r * 1e9) / 1e9
             if key < key_out[i] or (key == key_out[i] and k < index[i]):
@@ -436,17 +434,40 @@ class CandidateGrid:
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
+        self.reach = float(reach)
+        self.bounds = tuple(float(v) for v in bounds)
         self.shape = (max(1, int(np.ceil((xmax - xmin) / cell))),
                       max(1, int(np.ceil((ymax - ymin) / cell))))
+        self._fill(*self._pairs(seg_a, seg_b, closed))
+
+    def _pairs(self, seg_a: np.ndarray, seg_b: np.ndarray,
+               closed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`grid_pairs` of the items on this grid (none without items)."""
+        if not len(seg_a):
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return grid_pairs(self.shape, self.origin, self.cell, np.ascontiguousarray(seg_a, float),
+                          np.ascontiguousarray(seg_b, float), np.ascontiguousarray(closed, bool),
+                          self.reach)
+
+    def extended(self, seg_a: np.ndarray, seg_b: np.ndarray, closed: np.ndarray, first: int,
+                 added: int) -> CandidateGrid:
+        """This grid after ``added`` items were inserted at index ``first`` of the items (those
+        from ``first`` on numbered ``added`` higher; ``seg_a, seg_b, closed`` are all the items
+        now): only the new items' cells are computed, the same grid as one built anew (an
+        item's cells depend on its own segments only)."""
+        out = object.__new__(CandidateGrid)
+        out.origin, out.cell, out.reach, out.bounds, out.shape = (
+            self.origin, self.cell, self.reach, self.bounds, self.shape)
+        sl = slice(first, first + added)
+        cells, items = out._pairs(seg_a[sl], seg_b[sl], closed[sl])
+        old = self.pairs[1]
+        out._fill(np.r_[self.pairs[0], cells],
+                  np.r_[np.where(old >= first, old + added, old), items + first])
+        return out
+
+    def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
+        """The table of the ``(cell, item)`` pairs (:func:`grid_pairs`)."""
         nx, ny = self.shape
-        if len(seg_a):
-            cell_idx, geom_idx = grid_pairs(self.shape, self.origin, self.cell,
-                                            np.ascontiguousarray(seg_a, float),
-                                            np.ascontiguousarray(seg_b, float),
-                                            np.ascontiguousarray(closed, bool),
-                                            float(reach))
-        else:
-            cell_idx = geom_idx = np.zeros(0, int)
         counts = np.bincount(cell_idx, minlength=nx * ny)
         width = max(int(counts.max()) if len(counts) else 0, 1)
         table = -np.ones((nx * ny, width), dtype=np.int64)
@@ -457,6 +478,7 @@ class CandidateGrid:
         table[cell_sorted, col] = geom_sorted
         self.table = table
         self.counts = counts
+        self.pairs = (cell_sorted, geom_sorted)
 
     def nearest(self, surfaces: SurfaceSet, points: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -466,7 +488,16 @@ class CandidateGrid:
                               int(self.shape[1]), np.ascontiguousarray(points, dtype=float))
 
     @classmethod
-    def for_surfaces(cls, surfaces: SurfaceSet, bounds, reach: float, cell: float) -> CandidateGrid:
+    def for_surfaces(cls, surfaces: SurfaceSet, bounds, reach: float, cell: float,
+                     previous: CandidateGrid | None = None,
+                     added: tuple[int, int] | None = None) -> CandidateGrid:
+        """The grid of ``surfaces``; with ``previous`` (the grid before the surfaces ``added
+        = (first, count)`` were inserted) and the same bounds, reach and cell, that grid
+        extended (:meth:`extended`)."""
+        if (previous is not None and added is not None and previous.reach == float(reach)
+                and previous.cell == float(cell)
+                and previous.bounds == tuple(float(v) for v in bounds)):
+            return previous.extended(surfaces.seg_a, surfaces.seg_b, surfaces.is_polygon, *added)
         return cls(surfaces.seg_a, surfaces.seg_b, surfaces.is_polygon, bounds, reach, cell)
 
     def candidates(self, points: np.ndarray) -> np.ndarray:
