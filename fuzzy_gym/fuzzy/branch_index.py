@@ -89,6 +89,51 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
     return coords[:m].copy(), start, chain
 
 
+# the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
+# sort by key (a table of that many counts), beyond which in two (by surface, then by cell)
+_RUN_KEYS = 1 << 20
+
+
+@njit(cache=True)
+def _sorted_runs(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
+                 left: np.ndarray, right: np.ndarray, n_cells: int,
+                 n_surfaces: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(keys, starts, counts, segs)``: each ``(cells[i], segs[i])`` pair listed under the keys
+    ``cell * n_surfaces + surface`` of its segment's branch's two surfaces (left first), by key,
+    pairs of one key in their order (what a stable sort of the keys gives, here one stable
+    counting sort by key), and the runs of equal keys: each run's key, first place and length
+    (``np.unique(keys, return_index=True, return_counts=True)`` of the sorted keys)."""
+    n = len(cells)
+    n_keys = n_cells * n_surfaces
+    key = np.empty(2 * n, np.int64)
+    for i in range(n):
+        br = seg_branch[segs[i]]
+        key[2 * i] = cells[i] * n_surfaces + left[br]
+        key[2 * i + 1] = cells[i] * n_surfaces + right[br]
+    count = np.zeros(n_keys + 1, np.int64)
+    for q in range(2 * n):
+        count[key[q] + 1] += 1
+    n_runs = 0
+    for k in range(n_keys):
+        if count[k + 1] > 0:
+            n_runs += 1
+    run_keys = np.empty(n_runs, np.int64)
+    run_starts = np.empty(n_runs, np.int64)
+    run_counts = np.empty(n_runs, np.int64)
+    m = 0
+    for k in range(n_keys):
+        c = count[k + 1]
+        if c > 0:
+            run_keys[m], run_starts[m], run_counts[m] = k, count[k], c
+            m += 1
+        count[k + 1] += count[k]
+    out = np.empty(2 * n, np.int64)
+    for q in range(2 * n):
+        out[count[key[q]]] = segs[q // 2]
+        count[key[q]] += 1
+    return run_keys, run_starts, run_counts, out
+
+
 @njit(cache=True)
 def _sorted_entries(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
                     left: np.ndarray, right: np.ndarray, n_cells: int,
@@ -125,6 +170,15 @@ def _sorted_entries(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
         out[count[c]] = segs[i // 2]
         count[c] += 1
     return keys, out
+
+
+def _runs(keys: np.ndarray,
+          segs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_sorted_runs` of :func:`_sorted_entries`' ``(keys, segs)``: the runs of equal
+    sorted keys (``np.unique(keys, return_index=True, return_counts=True)``) and ``segs``."""
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if len(keys) else (
+        np.zeros(0, np.int64))
+    return keys[starts], starts, np.diff(np.r_[starts, len(keys)]), segs
 
 
 def merged_lines(crisp: CrispGraph) -> np.ndarray:
@@ -209,19 +263,16 @@ class BranchIndex:
         # key, then branch: runs per branch (segments are numbered in branch order, and a
         # segment is listed once per key: its branch's two surfaces differ); the pairs come by
         # segment, so a stable sort by key alone orders them by (key, segment)
-        keys, self.segs = _sorted_entries(
-            np.ascontiguousarray(cell_idx, dtype=np.int64),
-            np.ascontiguousarray(seg_idx, dtype=np.int64),
-            np.ascontiguousarray(self.branch, dtype=np.int64),
-            np.ascontiguousarray(crisp.left, dtype=np.int64),
-            np.ascontiguousarray(crisp.right, dtype=np.int64),
-            self.shape[0] * self.shape[1], self.n_surfaces)
-        # np.unique(keys, return_index=True, return_counts=True) of the sorted keys: each run's
-        # key, first position and length
-        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]]) if len(keys) else (
-            np.zeros(0, np.int64))
-        self.keys, self.starts = keys[starts], starts
-        self.counts = np.diff(np.r_[starts, len(keys)])
+        args = (np.ascontiguousarray(cell_idx, dtype=np.int64),
+                np.ascontiguousarray(seg_idx, dtype=np.int64),
+                np.ascontiguousarray(self.branch, dtype=np.int64),
+                np.ascontiguousarray(crisp.left, dtype=np.int64),
+                np.ascontiguousarray(crisp.right, dtype=np.int64),
+                self.shape[0] * self.shape[1], self.n_surfaces)
+        if self.shape[0] * self.shape[1] * self.n_surfaces <= _RUN_KEYS:
+            self.keys, self.starts, self.counts, self.segs = _sorted_runs(*args)
+        else:
+            self.keys, self.starts, self.counts, self.segs = _runs(*_sorted_entries(*args))
 
     @staticmethod
     def shape_for(bounds, cell: float) -> tuple[int, int]:

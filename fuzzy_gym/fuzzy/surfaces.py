@@ -471,7 +471,10 @@ class CandidateGrid:
         counts = np.bincount(cell_idx, minlength=nx * ny)
         width = max(int(counts.max()) if len(counts) else 0, 1)
         table = -np.ones((nx * ny, width), dtype=np.int64)
-        order = np.lexsort((geom_idx, cell_idx))
+        # by cell, then item: one stable sort of a combined key (fast on the nearly sorted
+        # pairs of an extended grid)
+        span = int(geom_idx.max()) + 1 if len(geom_idx) else 1
+        order = np.argsort(cell_idx * span + geom_idx, kind="stable")
         cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
         starts = np.r_[0, np.cumsum(counts)[:-1]]
         col = np.arange(len(cell_sorted)) - starts[cell_sorted]

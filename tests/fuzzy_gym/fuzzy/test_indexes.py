@@ -189,3 +189,24 @@ def test_branch_lines_are_shapelys_line_merge(world):
     for g, w in zip(got, want, strict=True):
         assert shapely.equals_exact(g, w, tolerance=0.0), (g, w)
     assert got[0].geom_type == "LineString" and got[1].geom_type == "MultiLineString"
+
+
+def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypatch):
+    """The branch index's one counting sort by (cell, surface) key and its two counting sorts
+    (by surface, then by cell: a map with too many keys for one table) give the same index: the
+    same runs of keys and the same segments in them."""
+    from fuzzy_gym.fuzzy import branch_index
+
+    s, _ = world
+    planner = FuzzyPlanner.from_scenario(s)
+    one = planner._branches
+    monkeypatch.setattr(branch_index, "_RUN_KEYS", 0)
+    monkeypatch.setattr(branch_index, "_sorted_runs", None)  # the two-sort path only
+    two = branch_index.BranchIndex(planner.crisp, len(planner.surfaces), planner.arena,
+                                   reach=planner._branch_reach, cell=one.cell,
+                                   tolerance=0.05 * planner.spacing, node_reach=one.node_reach,
+                                   reach_cell=one.reach_cell)
+    assert len(one.segs) > 10_000 and len(one.keys) > 1_000
+    for name in ("keys", "starts", "counts", "segs"):
+        np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
+        assert getattr(one, name).dtype == getattr(two, name).dtype == np.int64
