@@ -88,20 +88,31 @@ def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
                 return None
         else:
             return None
-        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0 or not np.isfinite(arr).all():
-            return None
-        keep = np.ones(len(arr), dtype=bool)  # consecutive duplicates dropped
-        keep[1:] = np.any(arr[1:] != arr[:-1], axis=1)
-        arr = arr[keep]
-        if len(arr) > 1 and np.all(arr[0] == arr[-1]):  # a repeated closing vertex
-            arr = arr[:-1]
-        if len(arr) < 3:
+        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0:
             return None
         arrays.append(arr)
     if not arrays:
         return arrays
-    polys = shapely.polygons(shapely.linearrings(np.concatenate(arrays), indices=np.repeat(
-        np.arange(len(arrays)), [len(a) for a in arrays])))
+    # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
+    # then a repeated closing vertex
+    flat = np.concatenate(arrays)
+    if not np.isfinite(flat).all():
+        return None
+    sizes = np.array([len(a) for a in arrays])
+    starts = np.cumsum(sizes) - sizes
+    keep = np.ones(len(flat), dtype=bool)
+    keep[1:] = np.any(flat[1:] != flat[:-1], axis=1)
+    keep[starts] = True
+    kept = np.add.reduceat(keep, starts)
+    closing = (kept > 1) & np.all(flat[starts] == flat[starts + sizes - 1], axis=1)
+    keep[np.flatnonzero(keep)[np.cumsum(kept)[closing] - 1]] = False  # each one's last kept
+    kept = kept - closing
+    if np.any(kept < 3):
+        return None
+    flat = flat[keep]
+    arrays = np.split(flat, np.cumsum(kept)[:-1])
+    polys = shapely.polygons(shapely.linearrings(flat, indices=np.repeat(
+        np.arange(len(arrays)), kept)))
     # fewer than 3 distinct vertices make a zero area
     if not (np.all(shapely.area(shapely.convex_hull(polys)) > 1e-12)
             and np.all(shapely.is_valid(polys))):
@@ -136,7 +147,9 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
-    term = np.flatnonzero(~np.isin(end_key, start_key))
+    # np.isin(end_key, start_key): an end whose first equal key is a start's (keys < 2**53)
+    key_id = first_equal(np.c_[np.r_[start_key, end_key], np.zeros(2 * len(P))].astype(float))
+    term = np.flatnonzero(key_id[len(P):] >= len(P))
     term = term[np.argsort(pb[term], kind="stable")]
     counts = np.bincount(pb[term], minlength=n_b)
     ends = np.full((n_b, max(int(counts.max(initial=0)), 1), 2), np.inf)
