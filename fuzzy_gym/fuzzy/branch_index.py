@@ -185,7 +185,7 @@ def merged_lines(crisp: CrispGraph) -> np.ndarray:
     """``(B,)``: each branch's pieces merged into lines, as ``shapely.line_merge`` of its
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
     joined here (:func:`_chains`), the others merged by shapely."""
-    P, n_b = crisp.pieces, len(crisp.branch_geoms)
+    P, n_b = crisp.pieces, len(crisp.left)
     lines = np.empty(n_b, dtype=object)
     if n_b == 0:
         return lines

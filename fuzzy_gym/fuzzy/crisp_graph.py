@@ -71,7 +71,8 @@ class CrispGraph:
     piece_left: np.ndarray  # (P,)
     piece_right: np.ndarray  # (P,)
     piece_branch: np.ndarray  # (P,)
-    branch_geoms: np.ndarray  # (B,) shapely MultiLineStrings
+    # (B,) shapely MultiLineStrings (:attr:`branch_geoms`; None: made when first asked for)
+    geoms: np.ndarray | None
     left: np.ndarray  # (B,)
     right: np.ndarray  # (B,)
     max_clearance: float
@@ -89,6 +90,13 @@ class CrispGraph:
     nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) node points
     # the nearest-surface grid the graph was built with (extended by a local update)
     nearest_grid: CandidateGrid | None = None
+
+    @property
+    def branch_geoms(self) -> np.ndarray:
+        """``(B,)``: each branch's directed pieces as a shapely MultiLineString, in their order."""
+        if self.geoms is None:
+            self.geoms = _branch_lines(self.pieces, self.piece_branch, len(self.left))
+        return self.geoms
 
     @property
     def graph(self) -> nx.Graph:
@@ -454,12 +462,12 @@ def build_crisp_graph(
     left, right = _piece_sides(ridges, starts, ends, gens)
     branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
     pieces = np.c_[starts, ends]
-    branch_geoms, b_left, b_right = _branch_geometry(pieces, branch, n_branch, left, right)
+    b_left, b_right = _branch_sides(branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
              "nodes": len(G.order) + 1, "local_update": local is not None}
     end_cost = cost_to_go[end_node]
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
-    return CrispGraph(G, cost_to_go, pieces, left, right, branch, branch_geoms, b_left, b_right,
+    return CrispGraph(G, cost_to_go, pieces, left, right, branch, None, b_left, b_right,
                       max_clearance, stats, piece_cost_to_go=np.c_[end_cost + piece_cost, end_cost],
                       **kept)
 
@@ -747,20 +755,24 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     return rank[comp], len(order)
 
 
-def _branch_geometry(pieces: np.ndarray, branch: np.ndarray, n_branch: int, left: np.ndarray,
-                     right: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(geoms, left, right)`` per branch: its pieces as a MultiLineString, its two surfaces."""
+def _branch_lines(pieces: np.ndarray, branch: np.ndarray, n_branch: int) -> np.ndarray:
+    """``(B,)``: each branch's pieces (``branch``: each piece's) as a MultiLineString."""
     by_branch = np.argsort(branch, kind="stable")
     # built from flat coordinates in one call (no geometry object per piece)
     line_offsets = np.arange(0, 2 * len(pieces) + 1, 2)
     geom_offsets = np.r_[0, np.cumsum(np.bincount(branch, minlength=n_branch))]
-    branch_geoms = np.asarray(shapely.from_ragged_array(
+    return np.asarray(shapely.from_ragged_array(
         shapely.GeometryType.MULTILINESTRING, pieces[by_branch].reshape(-1, 2),
         (line_offsets, geom_offsets)), dtype=object)
+
+
+def _branch_sides(branch: np.ndarray, n_branch: int, left: np.ndarray,
+                  right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(left, right)`` per branch: its two surfaces (those of its pieces)."""
     b_left = np.zeros(n_branch, int)
     b_right = np.zeros(n_branch, int)
     b_left[branch], b_right[branch] = left, right
-    return branch_geoms, b_left, b_right
+    return b_left, b_right
 
 
 class NearestSurface:

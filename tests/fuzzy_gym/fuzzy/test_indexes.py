@@ -183,7 +183,7 @@ def test_branch_lines_are_shapelys_line_merge(world):
     ], float)
     branch = np.array([0, 0, 1, 1, 1, 2, 2, 2, 3, 3, 4, 4])
     pieces[[0, 1]] = pieces[[1, 0]]
-    fake = SimpleNamespace(pieces=pieces, piece_branch=branch,
+    fake = SimpleNamespace(pieces=pieces, piece_branch=branch, left=np.zeros(5, int),
                            branch_geoms=_branch_geoms(pieces, branch, 5))
     got, want = merged_lines(fake), shapely.line_merge(fake.branch_geoms)
     for g, w in zip(got, want, strict=True):
