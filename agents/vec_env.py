@@ -9,19 +9,23 @@ sub-envs' planner commands and safety rules in one compiled call).
 
 SB3's semantics: a sub-env whose episode ended is reset in the same ``step_wait`` (the vector
 env's ``reset(options={"reset_mask": done})``), its ``infos[i]`` holding
-``terminal_observation`` and ``TimeLimit.truncated`` (truncated and not terminated);
+``terminal_observation``, and every row's ``TimeLimit.truncated`` (truncated and not
+terminated), as ``DummyVecEnv`` writes them;
 ``seed(s)`` seeds the next reset with ``s + i``; ``get_attr``, ``set_attr`` and
 ``env_method`` act on the sub-envs themselves (read them; the vector env steps and resets
-them).
+them), ``get_attr("spec")`` giving each sub-env's ``gym.make`` spec as ``DummyVecEnv`` does.
+After ``close()``, ``reset`` and ``step`` raise Gymnasium's ``ClosedEnvironmentError``.
 """
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
@@ -77,6 +81,7 @@ class FuzzyNavVecEnv(VecEnv):
                          venv.single_action_space)
         self._actions: np.ndarray | None = None
         self._goal_obs = isinstance(self.observation_space, gym.spaces.Dict)
+        self._closed = False
 
     @classmethod
     def make(cls, env_id: str, num_envs: int, env_kwargs: Mapping[str, Any] | None = None,
@@ -100,34 +105,51 @@ class FuzzyNavVecEnv(VecEnv):
 
     # --- SB3 VecEnv ------------------------------------------------------------------------
     def reset(self):
+        self._check_open("reset")
         seeds = None if all(s is None for s in self._seeds) else list(self._seeds)
         options = self._options[0] if self._options and self._options[0] else None
         obs, info = self.venv.reset(seed=seeds, options=options)
         self.reset_infos = batched_infos(info, self.num_envs)
         self._reset_seeds()
         self._reset_options()
-        return obs
+        return self._sb3_obs(obs)
+
+    def _sb3_obs(self, obs):
+        """A ``Dict`` observation as SB3's ``DummyVecEnv`` returns it (an ``OrderedDict`` in
+        the space's key order)."""
+        if not self._goal_obs:
+            return obs
+        return OrderedDict((key, obs[key]) for key in self.observation_space.spaces)
 
     def step_async(self, actions: np.ndarray) -> None:
+        self._check_open("step_async")
         self._actions = actions
 
     def step_wait(self):
+        self._check_open("step_wait")
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         done = np.logical_or(terminated, truncated)
         infos = batched_infos(info, self.num_envs)
+        # every row's, as DummyVecEnv and SubprocVecEnv write it
+        for row, cut in zip(infos, (truncated & ~terminated).tolist(), strict=True):
+            row["TimeLimit.truncated"] = cut
         if done.any():
             for i in np.flatnonzero(done).tolist():
                 infos[i]["terminal_observation"] = (
                     {k: v[i].copy() for k, v in obs.items()} if self._goal_obs else obs[i].copy())
-                infos[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             obs, reset_info = self.venv.reset(options={"reset_mask": done})
             for i, row in enumerate(batched_infos(reset_info, self.num_envs)):
                 if done[i]:
                     self.reset_infos[i] = row
-        return obs, rewards.astype(np.float32), done, infos
+        return self._sb3_obs(obs), rewards.astype(np.float32), done, infos
 
     def close(self) -> None:
+        self._closed = True
         self.venv.close()
+
+    def _check_open(self, what: str) -> None:
+        if self._closed:
+            raise ClosedEnvironmentError(f"{what}: the VecEnv was closed (close())")
 
     def _sub(self, indices) -> list[Any]:
         idx = self._get_indices(indices)
@@ -136,6 +158,8 @@ class FuzzyNavVecEnv(VecEnv):
         return [self._envs[i] for i in idx]
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        if attr_name == "spec" and self._native is not None:  # gym.make's, as DummyVecEnv's
+            return [self._native.sub_spec(i) for i in self._get_indices(indices)]
         return [_wrapper_attr(e, attr_name) for e in self._sub(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:

@@ -14,9 +14,12 @@ after compiled steps, whose pymunk broadphase history is not the single env's).
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.error import ClosedEnvironmentError
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -26,6 +29,9 @@ from fuzzy_gym.envs.nav_env import FuzzyNavEnv
 
 __all__ = ["FuzzyNavVectorEnv", "make_vector_env"]
 
+# make_vec's own keyword arguments, kept in the vector env's spec but not a single env's
+_VECTOR_KWARGS = ("num_envs", "vectorization_mode", "vector_kwargs", "wrappers",
+                  "autoreset_mode", "max_episode_steps")
 _BASE_KEYS = ("is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards",
               "events")
 
@@ -43,7 +49,9 @@ class FuzzyNavVectorEnv(VectorEnv):
     Episodes truncate at the sub-env's ``max_steps`` (the ids' ``TimeLimit``), and at
     ``max_episode_steps`` if given. ``info`` is batched as Gymnasium's vector envs batch it
     (each key an array with its ``_key`` mask). ``render()`` draws sub-env 0 (the only one
-    made with ``render_mode``). With ``num_maps`` the sub-envs share one map cache.
+    made with ``render_mode``). With ``num_maps`` the sub-envs share one map cache. After
+    ``close()``, ``reset``, ``step`` and ``render`` raise Gymnasium's
+    ``ClosedEnvironmentError`` (as ``AsyncVectorEnv`` does).
 
     Batched read-only state: :attr:`robot_pose`, :attr:`robot_velocity`, :attr:`goal`,
     :attr:`lidar_ranges`; :meth:`sub_env` gives sub-env ``k`` itself (its scenario, obstacles,
@@ -84,6 +92,7 @@ class FuzzyNavVectorEnv(VectorEnv):
               options: dict[str, Any] | None = None):
         """Reset every sub-env (or those of ``options["reset_mask"]``), sub-env ``k`` with
         seed ``seed + k`` (class doc)."""
+        self._check_open("reset")
         n = self.num_envs
         if seed is None:
             seeds = [None] * n
@@ -111,6 +120,7 @@ class FuzzyNavVectorEnv(VectorEnv):
         return out[0], self._infos(out, infos)
 
     def step(self, actions):
+        self._check_open("step")
         n = self.num_envs
         acts = np.asarray(actions, dtype=np.float64)
         if acts.shape != (n, 2):
@@ -145,11 +155,31 @@ class FuzzyNavVectorEnv(VectorEnv):
 
     def render(self):
         """The frame of sub-env 0 (None without ``render_mode``)."""
+        self._check_open("render")
         return self.sub_env(0).render()
 
     def close_extras(self, **kwargs: Any) -> None:
         for env in self.envs:
             env.close()
+
+    def _check_open(self, what: str) -> None:
+        if self.closed:
+            raise ClosedEnvironmentError(f"{what}: the vector env was closed (close())")
+
+    def sub_spec(self, k: int) -> EnvSpec | None:
+        """The spec of ``gym.make(ID, **kwargs)`` for sub-env ``k`` (what SB3's ``DummyVecEnv``
+        of single envs gives for ``get_attr("spec")``): the vector env's spec (``make_vec``
+        sets it; None for a vector env made directly) without the vector arguments, the
+        sub-env's time limit as ``max_episode_steps`` (``max_episode_steps`` if given)."""
+        if not 0 <= k < self.num_envs:
+            raise ValueError(f"k: a sub-env index in [0, {self.num_envs}), got {k}")
+        spec = self.spec
+        if spec is None:
+            return None
+        kwargs = {key: v for key, v in spec.kwargs.items() if key not in _VECTOR_KWARGS}
+        return dataclasses.replace(
+            spec, kwargs=kwargs, max_episode_steps=self._limit or self.envs[k].max_steps,
+            order_enforce=True, disable_env_checker=False, additional_wrappers=())
 
     # --- batched state ---------------------------------------------------------------------
 
