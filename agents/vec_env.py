@@ -13,7 +13,8 @@ env's ``reset(options={"reset_mask": done})``), its ``infos[i]`` holding
 terminated), as ``DummyVecEnv`` writes them;
 ``seed(s)`` seeds the next reset with ``s + i``; ``get_attr``, ``set_attr`` and
 ``env_method`` act on the sub-envs themselves (read them; the vector env steps and resets
-them), ``get_attr("spec")`` giving each sub-env's ``gym.make`` spec as ``DummyVecEnv`` does.
+them), ``get_attr("spec")`` giving each sub-env's ``gym.make`` spec as ``DummyVecEnv`` does
+and ``get_attr("render_mode")`` the vector env's for every sub-env.
 After ``close()``, ``reset`` and ``step`` raise Gymnasium's ``ClosedEnvironmentError``.
 """
 
@@ -86,10 +87,11 @@ class FuzzyNavVecEnv(VecEnv):
     @classmethod
     def make(cls, env_id: str, num_envs: int, env_kwargs: Mapping[str, Any] | None = None,
              on_top: str = "none", scale: float = 1.0, safety: bool = True,
-             safety_version: int = SAFETY_VERSION) -> FuzzyNavVecEnv:
+             safety_version: int = SAFETY_VERSION, knowledge: str = "full") -> FuzzyNavVecEnv:
         """``num_envs`` sub-envs of ``env_id`` (``env_kwargs`` as ``gym.make`` takes them) in the
         native vector env, with the residual planner under the agent for
-        ``on_top="residual"`` (``scale``, ``safety`` and its ``safety_version``, 2)."""
+        ``on_top="residual"`` (``scale``, ``safety`` and its ``safety_version``, the planner's
+        ``knowledge``, as ``FuzzyActionWrapper`` takes them)."""
         import fuzzy_gym  # noqa: F401 (registers the ids)
 
         if on_top not in ("none", "residual"):
@@ -100,7 +102,7 @@ class FuzzyNavVecEnv(VecEnv):
                             **dict(env_kwargs or {}))
         if on_top == "residual":
             venv = VectorFuzzyActionWrapper(venv, scale=scale, safety=safety,
-                                            safety_version=safety_version)
+                                            knowledge=knowledge, safety_version=safety_version)
         return cls(venv)
 
     # --- SB3 VecEnv ------------------------------------------------------------------------
@@ -158,8 +160,12 @@ class FuzzyNavVecEnv(VecEnv):
         return [self._envs[i] for i in idx]
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
-        if attr_name == "spec" and self._native is not None:  # gym.make's, as DummyVecEnv's
-            return [self._native.sub_spec(i) for i in self._get_indices(indices)]
+        if self._native is not None and attr_name in ("spec", "render_mode"):
+            idx = self._get_indices(indices)
+            if attr_name == "spec":  # gym.make's, as DummyVecEnv's
+                return [self._native.sub_spec(i) for i in idx]
+            # made with render_mode, the vector env draws sub-env 0 for all (SB3 asks each)
+            return [self._native.render_mode] * len(idx)
         return [_wrapper_attr(e, attr_name) for e in self._sub(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:

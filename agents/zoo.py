@@ -1,0 +1,128 @@
+"""rl-zoo3's ``train`` with the native vector env selectable.
+
+``python -m agents.zoo --vec-env native ARGS`` is ``python -m rl_zoo3.train ARGS`` (``--algo``,
+``--env``, ``--gym-packages fuzzy_gym``, ``--conf-file configs/agents/ppo.yml``, ...) with its
+training and evaluation envs built as :class:`agents.vec_env.FuzzyNavVecEnv` (the N sub-envs
+stepped in one call) instead of a ``DummyVecEnv``; without ``--vec-env native`` the arguments
+go to rl-zoo3 as they are. rl-zoo3's own hook does it: its ``ExperimentManager`` builds every
+``VecEnv`` with ``default_vec_env_cls`` where that is set (its ``--vec-env`` itself takes only
+``dummy`` and ``subproc``), calling it with the env factories it would hand a ``DummyVecEnv``;
+:func:`zoo_vec_env` reads one env made by them (its id and arguments, the ``Monitor`` file, the
+hyperparameters' ``env_wrapper``) and builds the native one to match.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import gymnasium as gym
+from stable_baselines3.common.monitor import Monitor
+from stable_baselines3.common.vec_env import VecEnv, VecMonitor
+
+from agents.vec_env import FuzzyNavVecEnv
+from fuzzy_gym.safety import SAFETY_VERSION
+from fuzzy_gym.wrappers import FuzzyActionWrapper
+
+__all__ = ["zoo_vec_env", "main"]
+
+# the wrappers gym.make puts under the Monitor, which the native vector env does itself
+_MAKE_WRAPPERS = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing,
+                  gym.wrappers.PassiveEnvChecker)
+
+
+def zoo_vec_env(env_fns: Sequence[Callable[[], gym.Env]], **vec_env_kwargs: Any) -> VecEnv:
+    """The native ``FuzzyNavVecEnv`` of as many sub-envs as ``env_fns`` (rl-zoo3's
+    ``default_vec_env_cls``; SB3's ``make_vec_env`` calls it as it calls ``DummyVecEnv``).
+
+    One env of ``env_fns[0]`` is made and closed to read the id and arguments of its spec,
+    its ``Monitor`` (file and ``info_keywords``: a ``VecMonitor`` of them on top, one file for
+    all sub-envs) and the wrapper above it: none, or ``FuzzyActionWrapper`` in residual mode
+    (the vector residual wrapper with its arguments); anything else is a ``ValueError``."""
+    if vec_env_kwargs:
+        raise ValueError(f"vec_env_kwargs: the native vector env takes none, got "
+                         f"{sorted(vec_env_kwargs)}")
+    probe = env_fns[0]()
+    try:
+        monitor, on_top = _read_chain(probe)
+        spec = probe.spec
+        if spec is None or not spec.id.split("/")[-1].startswith("FuzzyNav"):
+            raise ValueError(f"env: the native vector env runs the FuzzyNav ids, got "
+                             f"{None if spec is None else spec.id}")
+        kwargs = dict(spec.kwargs)
+        if spec.max_episode_steps != probe.unwrapped.max_steps:
+            kwargs["max_episode_steps"] = spec.max_episode_steps
+    finally:
+        probe.close()
+    venv = FuzzyNavVecEnv.make(spec.id, len(env_fns), kwargs, **on_top)
+    if monitor is None:
+        return venv
+    filename = getattr(monitor.results_writer, "file_handler", None)
+    return VecMonitor(venv, filename=None if filename is None else filename.name,
+                      info_keywords=monitor.info_keywords)
+
+
+def _read_chain(env: gym.Env) -> tuple[Monitor | None, dict[str, Any]]:
+    """The ``Monitor`` in ``env``'s wrapper chain and ``FuzzyNavVecEnv.make``'s on-top
+    arguments for the wrapper above it (refused where the native vector env has none)."""
+    monitor, on_top = None, {}
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, Monitor):
+            monitor = env
+        elif isinstance(env, FuzzyActionWrapper) and not on_top and monitor is None:
+            args = env._saved_kwargs  # gymnasium's RecordConstructorArgs
+            if args.get("mode", "residual") != "residual" or args.get("observe_planner"):
+                raise ValueError("env_wrapper: the native vector env runs FuzzyActionWrapper in "
+                                 "residual mode without observe_planner")
+            rest = set(args) - {"mode", "scale", "safety", "safety_version", "observe_planner",
+                                "knowledge"}
+            if rest:
+                raise ValueError(f"env_wrapper: FuzzyActionWrapper's {sorted(rest)} are not "
+                                 f"taken by the native vector env")
+            on_top = {"on_top": "residual", "scale": args.get("scale", 1.0),
+                      "safety": args.get("safety", True),
+                      "safety_version": args.get("safety_version", SAFETY_VERSION),
+                      "knowledge": args.get("knowledge", "full")}
+        elif not isinstance(env, _MAKE_WRAPPERS):
+            raise ValueError(f"env_wrapper: the native vector env runs FuzzyActionWrapper "
+                             f"(residual) or no wrapper, got {type(env).__name__}")
+        env = env.env
+    return monitor, on_top
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m agents.zoo [--vec-env native] RL_ZOO3_TRAIN_ARGS``: rl-zoo3's ``train``
+    (module doc). An error of the native env's set-up is one line ``error: ...``, exit 2."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    native = False
+    for i, arg in enumerate(args):
+        if arg == "--vec-env" and i + 1 < len(args) and args[i + 1] == "native":
+            del args[i:i + 2]
+            native = True
+            break
+        if arg == "--vec-env=native":
+            del args[i]
+            native = True
+            break
+    from rl_zoo3 import train as zoo_train
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    manager = ExperimentManager
+    if native:
+        manager = type("NativeExperimentManager", (ExperimentManager,),
+                       {"default_vec_env_cls": staticmethod(zoo_vec_env)})
+    saved = sys.argv, zoo_train.ExperimentManager
+    sys.argv, zoo_train.ExperimentManager = [saved[0][0], *args], manager
+    try:
+        zoo_train.train()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        sys.argv, zoo_train.ExperimentManager = saved
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
