@@ -1,12 +1,13 @@
-"""The residual wrapper over a vector env: N agents on top of N planners, one compiled call.
+"""The planner wrapper over a vector env: N agents on top of N planners.
 
-:class:`VectorFuzzyActionWrapper` is :class:`fuzzy_gym.wrappers.FuzzyActionWrapper`'s residual
-mode for a Gymnasium vector env of FuzzyNav envs (a ``SyncVectorEnv`` of them, or any vector
-env whose sub-envs :func:`sub_envs` can read): the agents' actions ``(N, 2)`` are added to the
-planners' commands and pass the safety rules of version 2 for all N sub-envs in one compiled
-call (:class:`fuzzy_gym.batched_follower.BatchedFollower`), each row bit for bit the single
-wrapper's step on that sub-env.
-"""
+:class:`VectorFuzzyActionWrapper` is :class:`fuzzy_gym.wrappers.FuzzyActionWrapper` (residual
+and observe modes, the safety rules of both versions) for a Gymnasium vector env of FuzzyNav
+envs (a ``SyncVectorEnv`` of them, or any vector env whose sub-envs :func:`sub_envs` can
+read), each row bit for bit the single wrapper's step on that sub-env: in residual mode with
+the rules of version 2 the agents' actions ``(N, 2)`` are added to the planners' commands and
+pass the rules for all N sub-envs in one compiled call
+(:class:`fuzzy_gym.batched_follower.BatchedFollower`); the observe mode, an observed planner
+and the rules of version 1 take each row's single follower in turn."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorWrapper
+from gymnasium.vector.utils import batch_space
 
 from fuzzy_gym.batched_follower import BatchedFollower
 from fuzzy_gym.checks import is_real
@@ -99,39 +101,66 @@ def check_actions(actions: Any, n: int) -> np.ndarray:
 class VectorFuzzyActionWrapper(VectorWrapper):
     """Let N agents act on top of the fuzzy planner, one planner per sub-env's map.
 
-    The residual mode of :class:`fuzzy_gym.wrappers.FuzzyActionWrapper` (same arguments, same
-    numbers): each row of the agents' ``(N, 2)`` actions is scaled by ``scale``, added to that
-    sub-env's planner command and clipped, then with ``safety`` (the default) passes the
-    safety rules of version 2 (the planner's progress kept, the contact band, the braking
-    envelope); ``knowledge="seen"`` plans each sub-env's map from what its lidar hit. Every
-    row's planner and rules run in one compiled call
+    :class:`fuzzy_gym.wrappers.FuzzyActionWrapper` for the N sub-envs of a vector env (same
+    arguments, same numbers, row by row). Residual mode (the default): each row of the agents'
+    ``(N, 2)`` actions is scaled by ``scale``, added to that sub-env's planner command and
+    clipped, then with ``safety`` (the default) passes the safety rules of ``safety_version``
+    (2: the planner's progress kept, the contact band, the braking envelope; 1: the approach
+    bound instead of the envelope); ``knowledge="seen"`` plans each sub-env's map from what its
+    lidar hit. With the rules of version 2 (or none) and the planner not observed, every row's
+    planner and rules run in one compiled call
     (:class:`~fuzzy_gym.batched_follower.BatchedFollower`), and a sub-env's planner is taken
-    again only when its map changed. ``info`` holds, batched as Gymnasium's vector envs batch
-    it (with the ``_KEY`` masks), ``planner_action`` ``(N, 2)``, and with ``safety``
-    ``shield_bound`` and ``shield_late``. Rows that the vector env resets in this step
-    (autoreset in the next step) are not planned (their action is ignored by the env).
-    Safety version 1 is the single wrapper's alone (a ``ValueError`` here).
+    again only when its map changed. ``mode="observe"`` (the agent's action sent as it is, the
+    planner's appended to the observation), ``observe_planner=True`` and the rules of version 1
+    take each row's single follower in turn, as the single wrapper does (a Python loop over
+    the rows). ``info`` holds, batched as Gymnasium's vector envs batch it (with the ``_KEY``
+    masks), ``planner_action`` ``(N, 2)``, and with the rules of version 2 ``shield_bound`` and
+    ``shield_late``. Rows that the vector env resets in this step (autoreset in the next step)
+    are not planned (their action is ignored by the env). An observed planner needs an
+    autoreset in the next step or disabled (``SameStep``'s ``final_obs`` is the env's, made
+    before this wrapper sees it).
     """
 
     def __init__(self, env: gym.vector.VectorEnv, scale: float = 1.0, safety: bool = True,
                  knowledge: str = "full", safety_version: int = SAFETY_VERSION,
-                 **planner_params):
+                 mode: str = "residual", observe_planner: bool = False, **planner_params):
         super().__init__(env)
+        if mode not in ("residual", "observe"):
+            raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
         if not isinstance(safety, (bool, np.bool_)):
             raise ValueError(f"safety: expected a bool, got {safety!r}")
-        if check_safety_version(safety_version) != 2:
-            raise ValueError(f"safety_version: the vector wrapper runs the rules of version 2, "
-                             f"got {safety_version}; version 1 is FuzzyActionWrapper's")
+        self.safety_version = check_safety_version(safety_version)
         if not is_real(scale) or not np.isfinite(scale) or scale < 0:
             raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
         single = env.single_action_space
         if not isinstance(single, spaces.Box) or single.shape != (2,):
             raise TypeError(f"env: VectorFuzzyActionWrapper needs a Box((2,)) action space per "
                             f"sub-env, got {single}")
-        self.scale, self.safety = float(scale), bool(safety)
+        self.mode, self.scale, self.safety = mode, float(scale), bool(safety)
+        self.observe_planner = bool(observe_planner) or mode == "observe"
         self.batch = batched_follower(env, knowledge, **planner_params)
         self._mode = autoreset_mode(env)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)  # rows the next step resets
+        # the single wrapper's per-row path: its planner action found at each observation
+        self._rowwise = self.observe_planner or (
+            mode == "residual" and self.safety and self.safety_version == 1)
+        self._nearest = mode == "residual" and self.safety
+        self._planner = np.zeros((self.num_envs, 2), dtype=np.float32)
+        if self.observe_planner:
+            self._observe_spaces(env)
+
+    def _observe_spaces(self, env: gym.vector.VectorEnv) -> None:
+        if self._mode == AutoresetMode.SAME_STEP:
+            raise ValueError("env: observing the planner needs an autoreset in the next step "
+                             "or disabled, got SameStep (its final_obs has no planner action)")
+        obs = env.single_observation_space
+        if not isinstance(obs, spaces.Box) or len(obs.shape) != 1:
+            raise TypeError(f"env: observing the planner needs a flat Box observation space, "
+                            f"got {obs}")
+        self.single_observation_space = spaces.Box(
+            np.r_[obs.low, -1.0, -1.0].astype(np.float32),
+            np.r_[obs.high, 1.0, 1.0].astype(np.float32), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
 
     @property
     def followers(self) -> list:
@@ -147,12 +176,18 @@ class VectorFuzzyActionWrapper(VectorWrapper):
             self._autoreset[:] = False
         else:
             self._autoreset[np.asarray(mask, bool)] = False
+        if self._rowwise:
+            obs = self._observe(obs, None if mask is None else np.asarray(mask, bool))
         return obs, info
 
     def step(self, actions):
         a = check_actions(actions, self.num_envs)
         live = ~self._autoreset
-        sent, planner, bound, late = self.batch.residual(a, self.scale, self.safety, True, live)
+        if self._rowwise:
+            sent, planner, bound, late = self._rows_action(a, live)
+        else:
+            sent, planner, bound, late = self.batch.residual(a, self.scale, self.safety, True,
+                                                             live)
         obs, reward, terminated, truncated, info = self.env.step(sent)
         done = np.logical_or(terminated, truncated)
         if self._mode == AutoresetMode.NEXT_STEP:
@@ -160,8 +195,53 @@ class VectorFuzzyActionWrapper(VectorWrapper):
             self._autoreset = done
         elif self._mode == AutoresetMode.SAME_STEP:
             self.batch.reset(done)
+        if self._rowwise:
+            obs = self._observe(obs, None)
         info = dict(info, planner_action=planner, _planner_action=live.copy())
-        if self.safety:
+        if self.safety and self.mode == "residual" and self.safety_version == 2:
             info.update(shield_bound=bound, _shield_bound=live.copy(), shield_late=late,
                         _shield_late=live.copy())
         return obs, reward, terminated, truncated, info
+
+    # --- the single wrapper's path, row by row ---------------------------------------------
+    def _observe(self, obs, rows: np.ndarray | None):
+        """Each row's planner action at the state observed (``FuzzyActionWrapper._observe``),
+        appended to the observations where the planner is observed."""
+        idx = range(self.num_envs) if rows is None else np.flatnonzero(rows).tolist()
+        for i in idx:
+            self.batch._bring(i)
+            self._planner[i] = self.batch.followers[i].observe(self._nearest)
+        if not self.observe_planner:
+            return obs
+        return np.concatenate([obs, self._planner], axis=1).astype(np.float32)
+
+    def _rows_action(self, a: np.ndarray, live: np.ndarray):
+        """The commands sent for the agents' actions ``a``, row by row as
+        ``FuzzyActionWrapper.action`` finds them: ``(sent, planner, bound, late)``."""
+        n = self.num_envs
+        sent, planner = np.zeros((n, 2), dtype=np.float32), np.zeros((n, 2), dtype=np.float32)
+        bound, late = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        for i in np.flatnonzero(live).tolist():
+            self.batch._bring(i)
+            sent[i], b, lt = self._row_action(i, float(a[i, 0]), float(a[i, 1]))
+            planner[i], bound[i], late[i] = self._planner[i], b, lt
+        return sent, planner, bound, late
+
+    def _row_action(self, i: int, a0: float, a1: float) -> tuple[np.ndarray, bool, bool]:
+        f = self.batch.followers[i]
+        if self.mode == "residual" and self.safety and self.safety_version == 2:
+            if f.refresh():  # an obstacle was added since the observation
+                self._planner[i] = f.observe(self._nearest)
+            result = f._residual_v2(self._planner[i], a0, a1, self.scale)
+            f.commit(result)  # the braking the next step holds
+            return result.action, result.bound, result.late
+        a = np.array((a0, a1), dtype=np.float32)
+        if self.mode == "observe":
+            return np.clip(a, -1.0, 1.0), False, False
+        if not f.in_step():  # an obstacle was added since the observation
+            self._planner[i] = f.observe(self._nearest)
+        combined = self._planner[i] + self.scale * a  # float32, clipped to [-1, 1]
+        np.minimum(np.maximum(combined, -1.0, out=combined), 1.0, out=combined)
+        if not self.safety:
+            return combined, False, False
+        return f.safe(self._planner[i], combined, 1), False, False

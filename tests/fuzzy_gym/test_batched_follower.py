@@ -135,10 +135,107 @@ def test_actions_are_checked_by_name():
             check_actions(bad, 2)
 
 
+NATIVE = ("FuzzyNav-Dynamic-v0", {"num_maps": 3, "max_steps": 60})
+
+
+@pytest.mark.parametrize(("kwargs", "knowledge", "native"), [
+    ({"mode": "observe"}, "full", True),
+    ({"mode": "observe"}, "seen", False),
+    ({"safety_version": 1}, "full", True),
+    ({"safety_version": 1}, "seen", True),
+    ({"safety_version": 1}, "full", False),
+    ({"observe_planner": True}, "full", True),
+    ({"observe_planner": True, "safety_version": 1}, "seen", False),
+])
+def test_observe_mode_and_safety_version_1_equal_single_wrappers(kwargs, knowledge, native):
+    """The single wrapper's other paths, row by row: the observe mode (the agent's action sent,
+    the planner's appended to the observation), the planner observed in residual mode, the
+    safety rules of version 1; over the native vector env and a SyncVectorEnv, with events
+    and resets: every observation (the planner's action in it), reward, end and planner
+    action the single wrapper's."""
+    if native:
+        env_id, env_kwargs = NATIVE
+        venv = gym.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point",
+                            **env_kwargs)
+        cases = [NATIVE] * 3
+    else:
+        venv = gym.vector.SyncVectorEnv([lambda c=c: gym.make(c[0], **c[1]) for c in MIXED])
+        cases = MIXED
+    venv = VectorFuzzyActionWrapper(venv, scale=0.3, knowledge=knowledge, **kwargs)
+    singles = [FuzzyActionWrapper(gym.make(c[0], **c[1]), scale=0.3, knowledge=knowledge,
+                                  **kwargs) for c in cases]
+    assert venv.single_observation_space == singles[0].observation_space
+    assert venv.observation_space.shape == (3, *singles[0].observation_space.shape)
+    version_2 = kwargs.get("mode") != "observe" and kwargs.get("safety_version", 2) == 2
+    differ, added, ended = _lockstep(venv, singles, 130, safety=version_2)
+    assert differ == 0
+    assert ended >= 5  # every sub-env reset, most of them twice
+    # the planner drives (residual): the events on its way fire; random actions alone (observe)
+    # need not reach them
+    assert added > 0 or kwargs.get("mode") == "observe"
+    _, _, _, _, info = venv.step(np.zeros((3, 2), np.float32))
+    assert ("shield_bound" in info) == version_2 and info["planner_action"].shape == (3, 2)
+
+
+def _toward_nearest_hit(ranges: np.ndarray, beam_angles: np.ndarray) -> np.ndarray:
+    """The adversary's residual: full forward, the full turn toward the nearest lidar hit."""
+    beam = int(np.argmin(ranges))
+    bearing = (float(beam_angles[beam]) + np.pi) % (2.0 * np.pi) - np.pi
+    turn = 0.0 if min(abs(bearing), abs(abs(bearing) - np.pi)) < 1e-9 else np.sign(bearing)
+    return np.array([1.0, turn], dtype=np.float32)
+
+
+def test_safety_version_1_lets_the_adversary_through_as_the_single_wrapper_does():
+    """The rules of version 1 bound the command, not the lagging speed: at max_accel 0.05 the
+    adversary reaches the wall of narrow_gap at step 279 (version 2 holds it off), in the
+    vector wrapper over the native env as in the single wrapper, every step the same."""
+    kwargs = {"scenario": "narrow_gap", "max_accel": 0.05}
+    venv = VectorFuzzyActionWrapper(
+        gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                     **kwargs), scale=1.0, safety_version=1)
+    single = FuzzyActionWrapper(gym.make("FuzzyNav-v0", **kwargs), scale=1.0, safety_version=1)
+    obs_v, _ = venv.reset(seed=0)
+    obs_s, _ = single.reset(seed=0)
+    angles = single.unwrapped.beam_angles
+    hit = None
+    for t in range(1, 300):
+        a = _toward_nearest_hit(single.unwrapped.lidar_ranges, angles)
+        obs_v, r_v, _, _, info = venv.step(np.stack([a, np.zeros(2, np.float32)]))
+        obs_s, r_s, _, _, inf = single.step(a)
+        assert np.array_equal(obs_v[0], obs_s) and r_v[0] == r_s
+        assert np.array_equal(info["planner_action"][0], inf["planner_action"])
+        if inf["collision"]:
+            hit = t
+            break
+    assert hit == 279 and info["collision"][0]
+
+
+def test_observe_mode_sends_the_agents_action():
+    venv = VectorFuzzyActionWrapper(
+        gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="vector_entry_point"),
+        mode="observe")
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (2, venv.env.single_observation_space.shape[0] + 2)
+    planner = obs[:, -2:].copy()
+    assert (np.abs(planner) <= 1).all() and (planner[:, 0] > 0).all()  # the planner drives on
+    venv.step(np.array([[0.0, 0.0], [2.0, -3.0]], np.float32))  # clipped to [-1, 1]
+    v = venv.unwrapped.robot_velocity
+    assert v[0, 0] == 0.0 and v[1, 0] > 0.0 and v[1, 1] < 0.0
+
+
 def test_vector_wrapper_refuses_what_it_cannot_run():
     venv = gym.vector.SyncVectorEnv([lambda: gym.make("FuzzyNav-v0")])
     with pytest.raises(ValueError, match="safety_version"):
-        VectorFuzzyActionWrapper(venv, safety_version=1)
+        VectorFuzzyActionWrapper(venv, safety_version=3)
+    with pytest.raises(ValueError, match="mode: expected 'residual' or 'observe'"):
+        VectorFuzzyActionWrapper(venv, mode="watch")
+    same_step = gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                             autoreset_mode="SameStep")
+    with pytest.raises(ValueError, match="env: observing the planner needs an autoreset"):
+        VectorFuzzyActionWrapper(same_step, mode="observe")
+    goal = gym.make_vec("FuzzyNavGoal-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(TypeError, match="flat Box observation"):
+        VectorFuzzyActionWrapper(goal, observe_planner=True)
     with pytest.raises(ValueError, match="scale"):
         VectorFuzzyActionWrapper(venv, scale=-1.0)
     with pytest.raises(TypeError, match="venv"):
