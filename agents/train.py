@@ -444,12 +444,9 @@ def _native_vec_env(cfg: dict[str, Any], n_envs: int, seed: int, metrics: bool):
         raise TrainError("vec_env: native: the learning curves' episode metrics run on a "
                          "DummyVecEnv (the evaluation env is one)")
     version = cfg.get("on_top_safety_version") or 1
-    if cfg["on_top"] == "residual" and cfg.get("on_top_safety", True) and version != 2:
-        raise TrainError(f"vec_env: native runs the residual's safety rules of version 2, the "
-                         f"config asks for version {version}")
     try:
         venv = FuzzyNavVecEnv.make(cfg["env_id"], n_envs, cfg["env_kwargs"], cfg["on_top"],
-                                   cfg["on_top_scale"], cfg.get("on_top_safety", True), 2)
+                                   cfg["on_top_scale"], cfg.get("on_top_safety", True), version)
     except ValueError as exc:
         raise TrainError(f"vec_env: native: {exc}") from None
     venv = VecMonitor(venv, info_keywords=("is_success",))

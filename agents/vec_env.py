@@ -3,9 +3,10 @@
 ``FuzzyNavVecEnv.make("FuzzyNav-Random-v0", 16)`` is 16 sub-envs of the native vector env
 (``gym.make_vec(ID, num_envs=16, vectorization_mode="vector_entry_point")``: the robots stepped
 in one call, one process) behind SB3's ``VecEnv`` API, so ``PPO("MlpPolicy", venv)`` trains on
-it directly and ``VecNormalize`` / ``VecMonitor`` go on top. With ``on_top="residual"`` the
-planner under the agent is :class:`fuzzy_gym.vector_wrappers.VectorFuzzyActionWrapper` (all
-sub-envs' planner commands and safety rules in one compiled call).
+it directly and ``VecNormalize`` / ``VecMonitor`` go on top. With ``on_top="residual"`` (or
+``"observe"``) the planner under the agent is
+:class:`fuzzy_gym.vector_wrappers.VectorFuzzyActionWrapper` (with the safety rules of version
+2, all sub-envs' planner commands and rules in one compiled call).
 
 SB3's semantics: a sub-env whose episode ended is reset in the same ``step_wait`` (the vector
 env's ``reset(options={"reset_mask": done})``), its ``infos[i]`` holding
@@ -87,22 +88,26 @@ class FuzzyNavVecEnv(VecEnv):
     @classmethod
     def make(cls, env_id: str, num_envs: int, env_kwargs: Mapping[str, Any] | None = None,
              on_top: str = "none", scale: float = 1.0, safety: bool = True,
-             safety_version: int = SAFETY_VERSION, knowledge: str = "full") -> FuzzyNavVecEnv:
+             safety_version: int = SAFETY_VERSION, knowledge: str = "full",
+             observe_planner: bool = False, **planner_params: Any) -> FuzzyNavVecEnv:
         """``num_envs`` sub-envs of ``env_id`` (``env_kwargs`` as ``gym.make`` takes them) in the
-        native vector env, with the residual planner under the agent for
-        ``on_top="residual"`` (``scale``, ``safety`` and its ``safety_version``, the planner's
-        ``knowledge``, as ``FuzzyActionWrapper`` takes them)."""
+        native vector env, with the planner under the agent for ``on_top="residual"`` or
+        ``"observe"`` (:class:`~fuzzy_gym.vector_wrappers.VectorFuzzyActionWrapper` of
+        ``scale``, ``safety``, ``safety_version``, ``knowledge``, ``observe_planner`` and the
+        planner's parameters, as ``FuzzyActionWrapper`` takes them)."""
         import fuzzy_gym  # noqa: F401 (registers the ids)
 
-        if on_top not in ("none", "residual"):
-            raise ValueError(f"on_top: the native vector env runs 'none' or 'residual', got "
-                             f"{on_top!r} (observe mode: a DummyVecEnv or SubprocVecEnv)")
+        if on_top not in ("none", "residual", "observe"):
+            raise ValueError(f"on_top: expected 'none', 'residual' or 'observe', got "
+                             f"{on_top!r:.40}")
         bare = env_id.split(":", 1)[-1]
         venv = gym.make_vec(bare, num_envs=num_envs, vectorization_mode="vector_entry_point",
                             **dict(env_kwargs or {}))
-        if on_top == "residual":
+        if on_top != "none":
             venv = VectorFuzzyActionWrapper(venv, scale=scale, safety=safety,
-                                            knowledge=knowledge, safety_version=safety_version)
+                                            knowledge=knowledge, safety_version=safety_version,
+                                            mode=on_top, observe_planner=observe_planner,
+                                            **planner_params)
         return cls(venv)
 
     # --- SB3 VecEnv ------------------------------------------------------------------------

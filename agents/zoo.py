@@ -22,7 +22,6 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 
 from agents.vec_env import FuzzyNavVecEnv
-from fuzzy_gym.safety import SAFETY_VERSION
 from fuzzy_gym.wrappers import FuzzyActionWrapper
 
 __all__ = ["zoo_vec_env", "main"]
@@ -38,8 +37,8 @@ def zoo_vec_env(env_fns: Sequence[Callable[[], gym.Env]], **vec_env_kwargs: Any)
 
     One env of ``env_fns[0]`` is made and closed to read the id and arguments of its spec,
     its ``Monitor`` (file and ``info_keywords``: a ``VecMonitor`` of them on top, one file for
-    all sub-envs) and the wrapper above it: none, or ``FuzzyActionWrapper`` in residual mode
-    (the vector residual wrapper with its arguments); anything else is a ``ValueError``."""
+    all sub-envs) and the wrapper above it: none, or ``FuzzyActionWrapper`` (the vector
+    wrapper with its arguments); anything else is a ``ValueError``."""
     if vec_env_kwargs:
         raise ValueError(f"vec_env_kwargs: the native vector env takes none, got "
                          f"{sorted(vec_env_kwargs)}")
@@ -71,22 +70,11 @@ def _read_chain(env: gym.Env) -> tuple[Monitor | None, dict[str, Any]]:
         if isinstance(env, Monitor):
             monitor = env
         elif isinstance(env, FuzzyActionWrapper) and not on_top and monitor is None:
-            args = env._saved_kwargs  # gymnasium's RecordConstructorArgs
-            if args.get("mode", "residual") != "residual" or args.get("observe_planner"):
-                raise ValueError("env_wrapper: the native vector env runs FuzzyActionWrapper in "
-                                 "residual mode without observe_planner")
-            rest = set(args) - {"mode", "scale", "safety", "safety_version", "observe_planner",
-                                "knowledge"}
-            if rest:
-                raise ValueError(f"env_wrapper: FuzzyActionWrapper's {sorted(rest)} are not "
-                                 f"taken by the native vector env")
-            on_top = {"on_top": "residual", "scale": args.get("scale", 1.0),
-                      "safety": args.get("safety", True),
-                      "safety_version": args.get("safety_version", SAFETY_VERSION),
-                      "knowledge": args.get("knowledge", "full")}
+            args = dict(env._saved_kwargs)  # gymnasium's RecordConstructorArgs
+            on_top = {"on_top": args.pop("mode", "residual"), **args}
         elif not isinstance(env, _MAKE_WRAPPERS):
             raise ValueError(f"env_wrapper: the native vector env runs FuzzyActionWrapper "
-                             f"(residual) or no wrapper, got {type(env).__name__}")
+                             f"or no wrapper, got {type(env).__name__}")
         env = env.env
     return monitor, on_top
 

@@ -98,6 +98,7 @@ class FuzzyNavVectorEnv(VectorEnv):
             seeds = [None] * n
         elif isinstance(seed, (int, np.integer)):
             seeds = [int(seed) + k for k in range(n)]
+            super().reset(seed=int(seed))  # the vector env's own np_random, as VectorEnv seeds it
         else:
             if isinstance(seed, (str, bytes)) or not hasattr(seed, "__len__"):
                 raise TypeError(f"seed: expected an int, a list of {n} seeds (num_envs) or None, "

@@ -98,8 +98,8 @@ def test_ppo_trains_on_the_vec_env_with_vec_normalize():
 
 
 def test_vec_env_refuses_what_it_cannot_run():
-    with pytest.raises(ValueError, match="on_top"):
-        FuzzyNavVecEnv.make("FuzzyNav-v0", 2, on_top="observe")
+    with pytest.raises(ValueError, match="on_top: expected 'none', 'residual' or 'observe'"):
+        FuzzyNavVecEnv.make("FuzzyNav-v0", 2, on_top="bc")
     same_step = gym.make_vec("FuzzyNav-v0", num_envs=2, vectorization_mode="vector_entry_point",
                              autoreset_mode="SameStep")
     with pytest.raises(ValueError, match="autoreset_mode"):
@@ -176,3 +176,20 @@ def test_batched_fuzzy_policy_drives_the_sb3_vec_env():
         obs, _, dones, _ = sb3_venv.step(actions)
         twin_obs, _, twin_dones, _ = twin.step(expected)
         np.testing.assert_array_equal(dones, twin_dones)
+
+
+def test_train_observe_mode_on_the_native_vec_env(tmp_path):
+    # the observe mode runs on the native vector env too: the planner's action is the last two
+    # entries of the training env's observations, as in the evaluation env's (a DummyVecEnv)
+    from stable_baselines3 import PPO
+
+    from agents.train import train
+
+    res = train("ppo", "FuzzyNav-Random-v0", tmp_path, vec_env="native", on_top="observe",
+                timesteps=128, n_envs=2, num_maps=2, eval_freq=64, eval_episodes=1,
+                env_kwargs={"map_kwargs": {"max_steps": 40}},
+                hyperparams={"n_steps": 64, "batch_size": 64, "n_epochs": 1},
+                tensorboard=False, progress_bar=False)
+    assert res["env_steps"] == 128
+    single = gym.make("FuzzyNav-Random-v0").observation_space.shape[0]
+    assert PPO.load(tmp_path / "model.zip").observation_space.shape == (single + 2,)

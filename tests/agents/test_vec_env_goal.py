@@ -126,3 +126,29 @@ def test_a_closed_vec_env_refuses_to_step_or_reset():
                  native.render):
         with pytest.raises(ClosedEnvironmentError, match="the vector env was closed"):
             call()
+
+
+@pytest.mark.parametrize(("env_id", "on_top"), [(GOAL, "none"), ("FuzzyNav-Random-v0",
+                                                                  "residual")])
+def test_sb3_vec_env_checks_pass(env_id, on_top):
+    """SB3's check of a VecEnv (``VecCheckNan``, which its ``check_env`` puts over a
+    ``DummyVecEnv``; ``check_env`` itself takes a single env) over 200 random steps with
+    resets, and the model's space check."""
+    from stable_baselines3.common.utils import check_for_correct_spaces
+    from stable_baselines3.common.vec_env import VecCheckNan
+
+    venv = FuzzyNavVecEnv.make(env_id, 3, {"max_steps": 40}, on_top=on_top)
+    checked = VecCheckNan(venv, raise_exception=True, check_inf=True)
+    checked.seed(0)
+    checked.reset()
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(200):
+        _, rewards, dones, infos = checked.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+        ends += int(dones.sum())
+        assert np.isfinite(rewards).all() and len(infos) == 3
+    assert ends >= 12
+    single = gym.make(env_id)
+    check_for_correct_spaces(venv, single.observation_space, single.action_space)
+    with pytest.raises(ValueError, match="found inf in actions"):  # the check can fail
+        checked.step(np.full((3, 2), np.inf, np.float32))

@@ -50,16 +50,23 @@ def test_zoo_vec_env_matches_the_dummy_vec_env_sb3_would_build(tmp_path):
     assert len(rows) - 2 >= 6  # two episodes of <= 25 steps per sub-env in 60 steps
 
 
+def test_zoo_vec_env_takes_the_wrappers_arguments():
+    venv = make_vec_env("FuzzyNav-v0", n_envs=2, vec_env_cls=zoo_vec_env,
+                        wrapper_class=lambda e: FuzzyActionWrapper(
+                            e, mode="observe", knowledge="seen", safety_version=1))
+    wrapper = venv.venv.venv
+    assert (wrapper.mode, wrapper.batch.knowledge, wrapper.safety_version) == \
+        ("observe", "seen", 1)
+    assert venv.observation_space == FuzzyActionWrapper(
+        gym.make("FuzzyNav-v0"), mode="observe").observation_space
+
+
 def test_zoo_vec_env_refuses_what_the_native_env_cannot_run():
     def clip(env):
         return gym.wrappers.ClipAction(env)
 
     with pytest.raises(ValueError, match="env_wrapper: the native vector env runs"):
         make_vec_env("FuzzyNav-v0", n_envs=2, wrapper_class=clip, vec_env_cls=zoo_vec_env)
-    with pytest.raises(ValueError, match="env_wrapper: the native vector env runs "
-                                         "FuzzyActionWrapper in residual mode"):
-        make_vec_env("FuzzyNav-v0", n_envs=2, vec_env_cls=zoo_vec_env,
-                     wrapper_class=lambda e: FuzzyActionWrapper(e, mode="observe"))
     with pytest.raises(ValueError, match="env: the native vector env runs the FuzzyNav ids"):
         make_vec_env("Pendulum-v1", n_envs=2, vec_env_cls=zoo_vec_env)
 
