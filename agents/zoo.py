@@ -1,6 +1,7 @@
 """rl-zoo3's ``train`` with the native vector env selectable.
 
-``python -m agents.zoo --vec-env native ARGS`` is ``python -m rl_zoo3.train ARGS`` (``--algo``,
+``python -m agents.cli.zoo --vec-env native ARGS`` (:func:`zoo_train`) is
+``python -m rl_zoo3.train ARGS`` (``--algo``,
 ``--env``, ``--gym-packages fuzzy_gym``, ``--conf-file configs/agents/ppo.yml``, ...) with its
 training and evaluation envs built as :class:`agents.vec_env.FuzzyNavVecEnv` (the N sub-envs
 stepped in one call) instead of a ``DummyVecEnv``; without ``--vec-env native`` the arguments
@@ -24,7 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from agents.vec_env import FuzzyNavVecEnv
 from fuzzy_gym.wrappers import FuzzyActionWrapper
 
-__all__ = ["zoo_vec_env", "main"]
+__all__ = ["zoo_vec_env", "zoo_train"]
 
 # the wrappers gym.make puts under the Monitor, which the native vector env does itself
 _MAKE_WRAPPERS = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing,
@@ -79,10 +80,11 @@ def _read_chain(env: gym.Env) -> tuple[Monitor | None, dict[str, Any]]:
     return monitor, on_top
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m agents.zoo [--vec-env native] RL_ZOO3_TRAIN_ARGS``: rl-zoo3's ``train``
-    (module doc). An error of the native env's set-up is one line ``error: ...``, exit 2."""
-    args = list(sys.argv[1:] if argv is None else argv)
+def zoo_train(args: Sequence[str]) -> None:
+    """rl-zoo3's ``train`` on the command-line arguments ``args`` (``python -m rl_zoo3.train``'s),
+    with every env of the run :func:`zoo_vec_env`'s where ``args`` hold ``--vec-env native``
+    (taken out before rl-zoo3 reads them); without it, rl-zoo3's own run."""
+    args = list(args)
     native = False
     for i, arg in enumerate(args):
         if arg == "--vec-env" and i + 1 < len(args) and args[i + 1] == "native":
@@ -93,24 +95,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             del args[i]
             native = True
             break
-    from rl_zoo3 import train as zoo_train
+    from rl_zoo3 import train as zoo_module
     from rl_zoo3.exp_manager import ExperimentManager
 
     manager = ExperimentManager
     if native:
         manager = type("NativeExperimentManager", (ExperimentManager,),
                        {"default_vec_env_cls": staticmethod(zoo_vec_env)})
-    saved = sys.argv, zoo_train.ExperimentManager
-    sys.argv, zoo_train.ExperimentManager = [saved[0][0], *args], manager
+    saved = sys.argv, zoo_module.ExperimentManager
+    sys.argv, zoo_module.ExperimentManager = [saved[0][0], *args], manager
     try:
-        zoo_train.train()
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        zoo_module.train()
     finally:
-        sys.argv, zoo_train.ExperimentManager = saved
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+        sys.argv, zoo_module.ExperimentManager = saved

@@ -1,4 +1,4 @@
-"""rl-zoo3 with the native vector env (``python -m agents.zoo --vec-env native``): its
+"""rl-zoo3 with the native vector env (``python -m agents.cli.zoo --vec-env native``): its
 ``ExperimentManager.default_vec_env_cls`` hook, :func:`agents.zoo.zoo_vec_env`.
 
 rl-zoo3's import replaces Gymnasium's ``TimeLimit`` everywhere, so its runs are subprocesses."""
@@ -88,7 +88,7 @@ FuzzyNav-v0:
 def _zoo(tmp_path, wrapper, *extra):
     conf = tmp_path / "ppo.yml"
     conf.write_text(CONFIG.format(wrapper=wrapper))
-    cmd = [sys.executable, "-m", "agents.zoo", "--vec-env", "native", "--algo", "ppo",
+    cmd = [sys.executable, "-m", "agents.cli.zoo", "--vec-env", "native", "--algo", "ppo",
            "--env", "FuzzyNav-v0", "--gym-packages", "fuzzy_gym", "--conf-file", str(conf),
            "-f", str(tmp_path / "logs"), "--eval-freq", "-1", "--seed", "0",
            "--env-kwargs", "max_steps:30", *extra]
