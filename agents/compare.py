@@ -315,7 +315,7 @@ def compare(
     stopped run into ``out`` finished with the same settings (their ``raw/`` records, written as
     each trial ends) are kept, and only the others run. ``vec_env``: each trial's envs in a
     ``DummyVecEnv`` (``dummy``) or in the native vector env (``native``,
-    :class:`agents.vec_env.FuzzyNavVecEnv`; modes none, residual and bc).
+    :class:`agents.vec_env.FuzzyNavVecEnv`; every mode).
     """
     check_compare(timesteps=timesteps, seeds=seeds, episodes=episodes, reps=reps,
                   warm_start_steps=warm_start_steps, n_envs=n_envs, workers=workers,
@@ -418,12 +418,10 @@ def _trial(out: Path, algo: str, mode: str, seed: int,
 
 
 def check_compare_vec_env(vec_env: Any, modes: Sequence[str]) -> None:
-    """``vec_env`` of :func:`compare`: ``dummy``, or ``native`` for modes other than observe (a
-    ``CompareError`` naming it)."""
+    """``vec_env`` of :func:`compare`: ``dummy`` or ``native``, either for every mode in
+    ``modes`` (anything else a ``CompareError`` naming it)."""
     if vec_env not in ("dummy", "native"):
         raise CompareError(f"vec_env: expected dummy or native, got {vec_env!r:.40}")
-    if vec_env == "native" and "observe" in modes:
-        raise CompareError("vec_env: native runs the modes none, residual and bc, not observe")
 
 
 def check_compare(*, n_envs, workers, algos, modes, backend, max_steps=None, scale=1.0,

@@ -131,8 +131,8 @@ def test_train_with_the_native_vec_env(tmp_path):
 
 @pytest.mark.parametrize(("argv", "words"), [
     (["train", "--algo", "ppo", "--vec", "threads"], "--vec: expected one of"),
-    (["compare", "--suite", "traps", "--timesteps", "10", "--vec", "native", "--modes",
-      "none,observe"], "--vec: native runs the modes none, residual and bc"),
+    (["compare", "--suite", "traps", "--timesteps", "10", "--vec", "subproc", "--modes",
+      "none,observe"], "--vec: expected dummy or native"),
     (["study", "--timesteps", "10", "--vec", "subproc"], "--vec: expected dummy or native"),
 ])
 def test_cli_refuses_a_vec_it_cannot_run(tmp_path, capsys, argv, words):
