@@ -16,7 +16,7 @@ import shapely
 from numba import njit
 from shapely.geometry import Polygon
 
-from fuzzy_gym.hull import hull_ring
+from fuzzy_gym.hull import _hull, hull_ring
 
 __all__ = [
     "convex_parts",
@@ -170,6 +170,13 @@ def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> l
     them after each merge, in time that grows with the square of the triangles, not the cube.
     """
     n = len(parts)
+    if n > 1:  # the merges compiled, where they decide every step as the loop below does
+        pool, at, lens, alive, done = _merged_compiled(np.concatenate(rings),
+                                                       np.array([len(r) for r in rings]),
+                                                       np.array(areas))
+        if done:
+            return _convex_rings([pool[at[s]:at[s] + lens[s]]
+                                  for s in np.flatnonzero(alive)])
     tests = _merge_tests(np.concatenate(rings), np.array([len(r) for r in rings]),
                          np.array(areas)) if n > 1 else np.zeros((n, n), np.int64)
     # the pieces keep their slots (a merged one the first's, the second's left empty): the
@@ -201,7 +208,11 @@ def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> l
         # the pairs before (i, j) were all tried, and only those of piece i changed
         col = np.flatnonzero(~tried[:i, i])
         at = min(at, int(col[0]) * n + i) if col.size else min(at, i * n)
-    rings = [rings[s] for s in np.flatnonzero(alive)]
+    return _convex_rings([rings[s] for s in np.flatnonzero(alive)])
+
+
+def _convex_rings(rings: list[np.ndarray]) -> list[np.ndarray]:
+    """The merged pieces' closed rings as CCW parts, collinear vertices dropped."""
     out = []
     for ring in rings:
         status, v, dropped = _ccw_convex(np.ascontiguousarray(ring[:-1]))
@@ -243,6 +254,143 @@ def _convex_union(parts: list, rings: list[np.ndarray], areas: list[float], i: i
     if abs(hull.area - union.area) <= 1e-9 * max(union.area, 1.0):
         return hull, np.asarray(hull.exterior.coords), hull.area
     return None
+
+
+#: half-width of the band around a threshold of the compiled merges in which an area test
+#: counts as undecided (the areas of merged pieces are summed in another order than numpy's
+#: ``np.dot``, about 1e-13 of a piece's coordinates squared apart)
+_AREA_BAND = 1e-11
+
+
+@njit(cache=True)
+def _merged_compiled(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool]:
+    """:func:`_merged_parts`' loop over the convex pieces whose closed rings are ``coords``
+    one after the other (``sizes`` points each, areas ``areas``), compiled: ``(pool, at,
+    lens, alive, done)``, the rings in a pool ``(m, 2)`` (piece ``k``'s from ``at[k]``,
+    ``lens[k]`` points) and which pieces are left. ``done`` is False where a step is one this
+    does not decide as the loop does (a union shapely computes there: an unsure shared
+    boundary whose collinear edges may overlap, a hull :func:`fuzzy_gym.hull.hull_ring` does
+    not follow; an area test within :data:`_AREA_BAND` of its threshold): the loop runs then."""
+    n = len(sizes)
+    tests = _merge_tests(coords, sizes, areas)
+    start, boxes = _starts_and_boxes(coords, sizes)
+    pool = np.empty((2 * len(coords), 2))  # the rings, a merged one appended
+    pool[:len(coords)] = coords
+    used = len(coords)
+    at_ = start[:n].copy()  # where each piece's ring starts in the pool
+    lens = sizes.copy()
+    area = areas.copy()
+    tried = tests == _APART
+    for i in range(n):
+        tried[i, :i + 1] = True
+    alive = np.ones(n, np.bool_)
+    at = 0
+    while True:
+        at = _first_untried(tried, at)
+        if at < 0:
+            return pool, at_, lens, alive, True
+        i, j = at // n, at % n
+        a, b = pool[at_[i]:at_[i] + lens[i]], pool[at_[j]:at_[j] + lens[j]]
+        if tests[i, j] != _SHARED:  # unsure: shapely's union, unless surely no shared length
+            if not _surely_apart(a, b):
+                return pool, at_, lens, alive, False
+            tried[i, j] = True
+            continue
+        ring, ok = _hull(np.concatenate((a, b)))
+        if not ok:
+            return pool, at_, lens, alive, False
+        total = area[i] + area[j]
+        scale = max(total, 1.0)
+        dev = abs(_shoelace(ring) - total)
+        if abs(dev - 1e-9 * scale) <= _AREA_BAND * scale:
+            return pool, at_, lens, alive, False
+        if dev > 1e-9 * scale:
+            tried[i, j] = True
+            continue
+        if used + len(ring) > len(pool):
+            grown = np.empty((2 * (used + len(ring)), 2))
+            grown[:used] = pool[:used]
+            pool = grown
+        pool[used:used + len(ring)] = ring
+        at_[i], lens[i] = used, len(ring)
+        used += len(ring)
+        area[i] = _shoelace(ring)
+        _box_of(ring, boxes, i)
+        alive[j] = False
+        tried[j, :] = True
+        tried[:, j] = True
+        for s in range(n):  # the merged piece's pairs again
+            if s == i or not alive[s]:
+                continue
+            lo, hi = min(i, s), max(i, s)
+            test = _APART
+            if _boxes_meet(boxes, i, s):
+                test = _banded_pair_test(pool[at_[lo]:at_[lo] + lens[lo]],
+                                         pool[at_[hi]:at_[hi] + lens[hi]], area[lo] + area[hi])
+                if test < 0:
+                    return pool, at_, lens, alive, False
+            tests[lo, hi] = test
+            tried[lo, hi] = test == _APART
+        first = i * n
+        for r in range(i):
+            if not tried[r, i]:
+                first = r * n + i
+                break
+        at = min(at, first)
+
+
+@njit(cache=True)
+def _shoelace(ring: np.ndarray) -> float:
+    """The area enclosed by the closed ring ``(m + 1, 2)``, as :func:`_ring_area`."""
+    s1 = s2 = 0.0
+    for k in range(len(ring) - 1):
+        s1 += ring[k, 0] * ring[k + 1, 1]
+        s2 += ring[k + 1, 0] * ring[k, 1]
+    return 0.5 * abs(s1 - s2)
+
+
+@njit(cache=True)
+def _box_of(ring: np.ndarray, boxes: np.ndarray, k: int) -> None:
+    """Row ``k`` of ``boxes``: the bounding box of ``ring``."""
+    boxes[k, 0], boxes[k, 1] = ring[:, 0].min(), ring[:, 1].min()
+    boxes[k, 2], boxes[k, 3] = ring[:, 0].max(), ring[:, 1].max()
+
+
+@njit(cache=True)
+def _banded_pair_test(a: np.ndarray, b: np.ndarray, total: float) -> int:
+    """:func:`_pair_test`, or -1 where its hull test lies within :data:`_AREA_BAND` of its
+    threshold (``total`` summed from areas of :func:`_shoelace`)."""
+    shares = _shared_boundary(a, b)
+    if shares == _APART:
+        return _APART
+    both = np.concatenate((a, b))
+    scale = max(total, 1.0)
+    excess = _hull_area(both) - total
+    if abs(excess - 1e-6 * scale) <= _AREA_BAND * scale:
+        return -1
+    return _APART if excess > 1e-6 * scale else shares
+
+
+@njit(cache=True)
+def _surely_apart(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the boundaries of the closed rings ``a`` and ``b`` surely share no length: every
+    pair of their edges that :func:`_shared_boundary` finds collinear within 1e-7 m lies more
+    than 1e-6 m apart along the line (no edge of length zero, no edge in common)."""
+    for i in range(len(a) - 1):
+        dx, dy = a[i + 1, 0] - a[i, 0], a[i + 1, 1] - a[i, 1]
+        length = math.sqrt(dx * dx + dy * dy)
+        if length <= 1e-6:
+            return False
+        for j in range(len(b) - 1):
+            c0 = (dx * (b[j, 1] - a[i, 1]) - dy * (b[j, 0] - a[i, 0])) / length
+            c1 = (dx * (b[j + 1, 1] - a[i, 1]) - dy * (b[j + 1, 0] - a[i, 0])) / length
+            if abs(c0) <= 1e-7 and abs(c1) <= 1e-7:
+                u0 = (dx * (b[j, 0] - a[i, 0]) + dy * (b[j, 1] - a[i, 1])) / length
+                u1 = (dx * (b[j + 1, 0] - a[i, 0]) + dy * (b[j + 1, 1] - a[i, 1])) / length
+                if not (max(u0, u1) < -1e-6 or min(u0, u1) > length + 1e-6):
+                    return False
+    return True
 
 
 @njit(cache=True)

@@ -33,7 +33,7 @@ from fuzzy_gym.envs.placement import (
     check_start,
 )
 from fuzzy_gym.generate import generate_scenario
-from fuzzy_gym.geometry import convex_parts
+from fuzzy_gym.geometry import convex_parts, convex_parts_of
 from fuzzy_gym.mapcache import MapCache
 from fuzzy_gym.render import Renderer
 from fuzzy_gym.scenario import Scenario, ScenarioError, check_polygon, load_scenario
@@ -714,7 +714,7 @@ class FuzzyNavEnv(gym.Env):
         verts = [np.asarray(poly, dtype=float) for poly in scenario.obstacles]
         for v in verts:
             v.flags.writeable = False
-        split = [convex_parts(v) for v in verts]
+        split = convex_parts_of(verts)
         parts = [p for ps in split for p in ps]
         owners = [i for i, ps in enumerate(split) for _ in ps]
         scene = GrowingScene(parts, scenario.arena, self._beam_angles, self.lidar_range, owners)
