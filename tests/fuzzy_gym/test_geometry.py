@@ -107,3 +107,44 @@ def test_parts_of_many_polygons_are_each_polygons_parts():
             np.testing.assert_array_equal(g, w)
     assert [len(p) for p in batch[: len(CONCAVE)]] == [len(convex_parts(v))
                                                        for v in CONCAVE.values()]
+
+
+def _concave_polygons() -> list[np.ndarray]:
+    """The concave obstacles of generated maps (U, L and C shapes) and star polygons with
+    vertices on a 0.25 m grid (collinear edges: the unsure shared boundaries)."""
+    polys = [np.asarray(o) for s in range(30)
+             for o in generate_scenario(s, concave_fraction=1.0).obstacles]
+    rng = np.random.default_rng(5)
+    for _ in range(60):
+        k = int(rng.integers(5, 12))
+        ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+        rad = rng.uniform(0.5, 1.5, k)
+        p = np.round(np.c_[rad * np.cos(ang), rad * np.sin(ang)] * 4) / 4
+        if Polygon(p).is_valid and not is_convex(p):
+            polys.append(p)
+    return polys
+
+
+def test_compiled_merges_give_the_loops_parts(monkeypatch):
+    import fuzzy_gym.geometry as geometry
+
+    polys = _concave_polygons()
+    calls = []
+    compiled = geometry._merged_compiled
+
+    def spy(*args):
+        out = compiled(*args)
+        calls.append(out[-1])
+        return out
+
+    monkeypatch.setattr(geometry, "_merged_compiled", spy)
+    fast = [convex_parts(p) for p in polys]
+    # every generated obstacle (its triangles share whole edges) is merged by the kernel
+    assert all(calls[:90]) and len(calls) >= 90
+    monkeypatch.setattr(geometry, "_merged_compiled",
+                        lambda *args: (*compiled(*args)[:4], False))
+    slow = [convex_parts(p) for p in polys]
+    for a, b in zip(fast, slow, strict=True):
+        assert len(a) == len(b) and len(a) >= 2
+        for pa, pb in zip(a, b, strict=True):
+            np.testing.assert_array_equal(pa, pb)
