@@ -19,6 +19,11 @@ import pymunk
 __all__ = ["Physics", "walled_space", "substeps_for"]
 
 _ROBOT, _OBSTACLE = 1, 2  # pymunk collision types
+# the setters of pymunk's body properties, called straight: a body's ``__setattr__`` (pymunk's
+# typing mixin) goes through ``super().__setattr__`` first, which triples the cost of a step's
+# four velocity settings; the setters themselves are the same
+_SET_VELOCITY = pymunk.Body.velocity.fset
+_SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
 #: robot radii one physics step may travel at most (the anti-tunnelling bound)
 MAX_STEP_TRAVEL = 0.25
 #: physics steps per env step, beyond which one step would take seconds
@@ -106,14 +111,14 @@ class Physics:
         speed = v * (math.sin(half) / half if abs(half) > 1e-9 else 1.0)
         mid = self.body.angle + half
         vel = (speed * math.cos(mid), speed * math.sin(mid))
-        self.ctrl.velocity = vel
-        self.ctrl.angular_velocity = w
+        _SET_VELOCITY(self.ctrl, vel)
+        _SET_ANGULAR_VELOCITY(self.ctrl, w)
         if not self.contact:
             # Chipmunk moves bodies with the velocity of the previous physics step before it
             # solves the joints: give the disc its new velocity now, so no substep lags behind.
             # (Not while touching: that would push it into the obstacle; the joints drive it.)
-            self.body.velocity = vel
-            self.body.angular_velocity = w
+            _SET_VELOCITY(self.body, vel)
+            _SET_ANGULAR_VELOCITY(self.body, w)
         self.contact = False
         step, h = self.space.step, self.h
         for _ in range(self.n_sub):
