@@ -206,12 +206,13 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     n_concave = int(round(n_obstacles * concave_fraction))
     inside = _rectangle(inner)
     corner, far = np.array([xmin, ymin]), np.array([xmax, ymax])
+    span = far - corner  # rng.uniform(corner, far) is corner + span * rng.random(2), bit for bit
     tries = last = 0
     while (len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1)
            and tries - last < FULL_AFTER):
         tries += 1
         size = rng.uniform(*size_range)
-        centre = rng.uniform(corner, far)
+        centre = corner + span * rng.random(2)  # rng.uniform(corner, far), without its checks
         concave = len(placed) < n_concave
         # np.round(..., 3) and the bounds, compiled
         verts, lo, hi = _rounded_mm((_random_concave if concave else _random_convex)(
