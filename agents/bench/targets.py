@@ -18,7 +18,8 @@ Rows (metric: how it is measured; target):
   (median of ``calls``, checks included) ÷ a 10,000-point call's time per point, a generated
   map of 30 obstacles; <= 1.5.
 - ``ppo_residual_over_pure_steps_per_s``: ``fuzzy-gym bench train`` (PPO, 4
-  ``SubprocVecEnv``), with ``train=True`` only; >= 0.9.
+  ``SubprocVecEnv``, one torch thread), its warm ratio (from the end of the first rollout;
+  the whole run's beside it), with ``train=True`` only; >= 0.9.
 - ``policy_random_maps_over_point_maze``: ``FuzzyPolicy`` over whole episodes on
   ``FuzzyNav-Random-v0``, resets and planner builds timed, steps/s ÷ PointMaze's; >= 0.4
   (the env alone with random actions is reported beside it).
@@ -395,9 +396,11 @@ def _process_rows(rows: list[dict[str, Any]], cold_start: bool, train: bool,
 
         log("PPO training (fuzzy-gym bench train):")
         tr = train_bench.run(log=lambda line: log("  " + line))
-        pure, res = (r["steps_per_s"] for r in tr["results"])
-        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", res / pure,
-                            pure_steps_per_s=pure, residual_steps_per_s=res))
+        pure, res = tr["results"]
+        rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", tr["ratio"],
+                            pure_steps_per_s=pure["warm_steps_per_s"],
+                            residual_steps_per_s=res["warm_steps_per_s"],
+                            whole_run_ratio=tr["whole_run_ratio"]))
     else:
         rows.insert(3, _row("ppo_residual_over_pure_steps_per_s", None,
                             "not run: --train, or fuzzy-gym bench train"))

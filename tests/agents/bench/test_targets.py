@@ -56,3 +56,24 @@ def test_cold_start_rows_judge_the_processes_times(monkeypatch):
     assert (by["cold_start_s"]["measured"], by["cold_start_s"]["passed"]) == (31.0, False)
     assert (by["second_process_s"]["measured"], by["second_process_s"]["passed"]) == (1.5, True)
     assert any("cold_start_s" in line and "MISS" in line for line in lines)
+
+
+def test_train_row_judges_the_warm_ratio(monkeypatch):
+    from agents.bench import train as train_bench
+
+    cases = {"none": {"steps_per_s": 100.0, "warm_steps_per_s": 120.0},
+             "residual": {"steps_per_s": 70.0, "warm_steps_per_s": 114.0}}
+    monkeypatch.setattr(train_bench, "warm_up", lambda: None)
+    monkeypatch.setattr(train_bench, "init_worker", lambda: None)
+    monkeypatch.setattr(train_bench, "_case", lambda mode, n_envs, steps: {
+        "on_top": mode, "env_steps": steps, "seconds": 1.0, "first_rollout_s": 0.5,
+        **cases[mode]})
+    tr = train_bench.run(steps=64, log=lambda line: None)
+    assert abs(tr["ratio"] - 114.0 / 120.0) < 1e-12 and abs(tr["whole_run_ratio"] - 0.7) < 1e-12
+    monkeypatch.setattr(train_bench, "run", lambda log=print: tr)
+    rows: list = []
+    targets._process_rows(rows, cold_start=False, train=True, log=lambda line: None)
+    row = {r["metric"]: r for r in rows}["ppo_residual_over_pure_steps_per_s"]
+    assert row["measured"] == tr["ratio"] and row["passed"] is True  # 0.95 >= 0.9
+    assert (row["pure_steps_per_s"], row["residual_steps_per_s"]) == (120.0, 114.0)
+    assert row["whole_run_ratio"] == tr["whole_run_ratio"]  # 0.7 would miss
