@@ -7,10 +7,11 @@ and ``fuzzy-gym bench vecenv`` do), so that the learner does not fight the envs'
 the cores: with torch's default of a thread per core, its idle threads spin while the workers
 step, and on a loaded machine a run slows by an order of magnitude.
 
-Each case reports the steps/s of the whole run and, warm, from the end of the first rollout on
-(``warm_steps_per_s``: each worker process has then loaded its compiled kernels from numba's
-cache and built its planner, a second or two of CPU that a run pays once, whatever its
-length); the residual / pure ratio is the warm one, the whole run's beside it.
+Each case reports the steps/s of the whole run and, warm, from the end of the first rollout to
+the end of the last (``warm_steps_per_s``, as many updates as rollouts: each worker process
+has by then loaded its compiled kernels from numba's cache and built its planner, a second or
+two of CPU that a run pays once, whatever its length; two rollouts at least, ``--steps``
+8192 gives four); the residual / pure ratio is the warm one, the whole run's beside it.
 
     fuzzy-gym bench train --steps 8192 [--n-envs 4] [--json PATH]
 """
@@ -68,7 +69,9 @@ def _case(on_top: str, n_envs: int, steps: int) -> dict[str, Any]:
         venv.close()
     n = int(model.num_timesteps)
     first_t, first_n = clock.ends[0] if clock.ends else (t1, n)
-    warm = (n - first_n) / (t1 - first_t) if n > first_n and t1 > first_t else None
+    # from the end of the first rollout to the end of the last: as many updates as rollouts
+    last_t, last_n = clock.ends[-1] if clock.ends else (t1, n)
+    warm = (last_n - first_n) / (last_t - first_t) if last_n > first_n else None
     return {"on_top": on_top, "n_envs": n_envs, "env_steps": n, "seconds": t1 - t0,
             "steps_per_s": n / (t1 - t0), "first_rollout_s": first_t - t0,
             "warm_steps_per_s": warm}
