@@ -127,10 +127,15 @@ class _CompileNotice(event.Listener):
 
     def on_start(self, ev) -> None:
         dispatcher = ev.data["dispatcher"]
-        if self.told or not _is_kernel(dispatcher):
+        if not _is_kernel(dispatcher):
+            return
+        self.tell(getattr(getattr(dispatcher, "_cache", None), "cache_path", None))
+
+    def tell(self, cache: str | None) -> None:
+        """The notice, where this process has not given it (``cache``: where numba caches)."""
+        if self.told:
             return
         self.told = True
-        cache = getattr(getattr(dispatcher, "_cache", None), "cache_path", None)
         where = f"; they are cached in {cache}" if cache else ""
         warnings.warn("fuzzy_gym: compiling the numba kernels for this machine (once; the first "
                       f"calls take seconds{where})", CompileWarning, stacklevel=_caller_level())
@@ -271,4 +276,7 @@ def warm_up() -> float:
 
 
 _ensure_cache_dir()
-event.register("numba:compile", _CompileNotice())
+NOTICE = _CompileNotice()
+"""This process's compile notice (:mod:`fuzzy_gym.compile_ahead` gives it where a child process
+compiles for this one)."""
+event.register("numba:compile", NOTICE)

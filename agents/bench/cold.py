@@ -1,13 +1,22 @@
 """Cold start: the first calls of a fresh process, with an empty numba cache and with a full one.
 
-Two fresh Python processes in turn, both with ``NUMBA_CACHE_DIR`` set to one new empty folder:
-the first compiles every kernel it calls and writes the cache, the second loads it. Each
-times ``import fuzzy_gym``, ``FuzzyPlanner.from_scenario("default")``, the first
-``velocity`` call (one point), the first ``gym.make("FuzzyNav-v0")`` + reset + step (the
-lidar) and its whole run (wall clock, and the CPU time it used: user + system, where the
-platform reports it; on a busy machine the CPU time is the steadier figure, as the compile
-runs in one thread), and counts the compile notices (:class:`fuzzy_gym.kernels.CompileWarning`)
-it printed: one in the first process, none in the second.
+Fresh Python processes in turn, each timing ``import fuzzy_gym``,
+``FuzzyPlanner.from_scenario("default")``, the first ``velocity`` call (one point) and the first
+``gym.make("FuzzyNav-v0")`` + reset + step (the lidar), and counting the compile notices
+(:class:`fuzzy_gym.kernels.CompileWarning`) it printed:
+
+- ``cold``: an empty ``NUMBA_CACHE_DIR``, as a first process on a machine: the build's kernels
+  compile here while a child process compiles the field's (:mod:`fuzzy_gym.compile_ahead`);
+- ``one_process``: another empty folder with ``FUZZY_GYM_COMPILE_AHEAD=0``: every kernel
+  compiles in this process, one after the other (the same run's reference);
+- ``cached``: a second process on the first one's folder: it loads what was cached.
+
+Each gives wall clock figures and CPU time: ``import_to_velocity_cpu_s`` is what the process
+itself spent up to its first ``velocity`` (the child's compile not included), ``process_cpu_s``
+what the process and its children used in all (user + system, where the platform says). On
+an idle machine with two cores the cold wall time is about the larger of the process's and
+the child's CPU time; on a busy one the wall time grows with the load and the CPU times are
+the steadier figures (compare the two empty-cache rows of one run).
 
     fuzzy-gym bench cold [--json bench_cold.json]
 """
@@ -41,23 +50,30 @@ planner = fuzzy_gym.FuzzyPlanner.from_scenario("default")
 t2 = time.perf_counter()
 planner.velocity([3.0, 3.0])
 t3 = time.perf_counter()
+c3 = time.process_time()
 import gymnasium as gym
 env = gym.make("FuzzyNav-v0")
 env.reset(seed=0)
 env.step(env.action_space.sample())
 t4 = time.perf_counter()
 print(json.dumps({"import_s": t1 - t0, "from_scenario_s": t2 - t1, "velocity_s": t3 - t2,
-                  "env_s": t4 - t3, "import_to_velocity_s": t3 - t0}))
+                  "env_s": t4 - t3, "import_to_velocity_s": t3 - t0,
+                  "import_to_velocity_cpu_s": c3}))
 """
 """The script each fresh process runs; it prints its timings as one JSON line."""
 
 
-def first_calls(cache_dir: str) -> dict[str, Any]:
-    """:data:`FIRST_CALLS` in a fresh process whose numba cache is ``cache_dir``: its timings,
+def first_calls(cache_dir: str, ahead: bool = True) -> dict[str, Any]:
+    """:data:`FIRST_CALLS` in a fresh process whose numba cache is ``cache_dir`` (``ahead``:
+    the field's kernels may compile in a child process, else ``FUZZY_GYM_COMPILE_AHEAD=0``): its
+    timings (``import_to_velocity_cpu_s``: the process's CPU time to its first ``velocity``),
     the process's wall time (``process_s``, interpreter start included), its CPU time
     (``process_cpu_s``, user + system; ``None`` where the platform does not say) and the
     compile notices it printed (``notices``)."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir}
+    env.pop("FUZZY_GYM_COMPILE_AHEAD", None)
+    if not ahead:
+        env["FUZZY_GYM_COMPILE_AHEAD"] = "0"
     before = _children_cpu()
     t0 = time.perf_counter()
     res = subprocess.run([sys.executable, "-c", FIRST_CALLS], env=env, capture_output=True,
@@ -83,25 +99,32 @@ def _children_cpu() -> float | None:
 
 
 def run(*, log: Log = print) -> dict[str, Any]:
-    """Both processes (module doc); returns their figures (``cold``, ``cached``) and the
-    machine's."""
+    """The three processes (module doc); returns their figures (``cold``, ``one_process``,
+    ``cached``) and the machine's."""
     load = os.getloadavg() if hasattr(os, "getloadavg") else None
     out: dict[str, Any] = {"benchmark": "cold", "python": platform.python_version(),
                            "machine": platform.machine(), "cpus": os.cpu_count(),
                            "load_average_at_start": load}
-    log("first calls in fresh processes (wall clock, s; CPU: the process's user + system s)")
+    log("first calls in fresh processes (wall clock, s; CPU: user + system s, to the first "
+        "velocity in the process itself / in all, its children included)")
     log(f"python {platform.python_version()}, {platform.machine()}, {os.cpu_count()} CPUs"
         + ("" if load is None else f", load average {load[0]:.2f} at start"))
     log("")
-    log(f"{'numba cache':28s} {'import':>7s} {'planner':>8s} {'velocity':>9s} {'import..vel':>12s} "
-        f"{'env':>6s} {'process':>8s} {'CPU':>6s} {'notices':>8s}")
-    with tempfile.TemporaryDirectory(prefix="fuzzy_gym-cold-") as cache:
-        for label, what in (("cold", "empty (compiles)"), ("cached", "second process (loads)")):
-            r = first_calls(cache)
+    log(f"{'numba cache':34s} {'import':>7s} {'planner':>8s} {'velocity':>9s} "
+        f"{'import..vel':>12s} {'CPU':>6s} {'env':>6s} {'process':>8s} {'CPU all':>8s} "
+        f"{'notices':>8s}")
+    with tempfile.TemporaryDirectory(prefix="fuzzy_gym-cold-") as cache, \
+            tempfile.TemporaryDirectory(prefix="fuzzy_gym-cold-") as alone:
+        for label, what, folder, ahead in (
+                ("cold", "empty (compiles, field ahead)", cache, True),
+                ("one_process", "empty (compiles, one process)", alone, False),
+                ("cached", "second process (loads)", cache, True)):
+            r = first_calls(folder, ahead)
             out[label] = r
-            log(f"{what:28s} {r['import_s']:7.2f} {r['from_scenario_s']:8.2f} "
-                f"{r['velocity_s']:9.2f} {r['import_to_velocity_s']:12.2f} {r['env_s']:6.2f} "
-                f"{r['process_s']:8.2f} {_seconds(r['process_cpu_s']):>6s} {r['notices']:8d}")
+            log(f"{what:34s} {r['import_s']:7.2f} {r['from_scenario_s']:8.2f} "
+                f"{r['velocity_s']:9.2f} {r['import_to_velocity_s']:12.2f} "
+                f"{r['import_to_velocity_cpu_s']:6.2f} {r['env_s']:6.2f} {r['process_s']:8.2f} "
+                f"{_seconds(r['process_cpu_s']):>8s} {r['notices']:8d}")
     end = os.getloadavg() if hasattr(os, "getloadavg") else None
     out["load_average_at_end"] = end
     if end is not None:

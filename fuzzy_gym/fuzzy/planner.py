@@ -16,6 +16,7 @@ import numba
 import numpy as np
 import shapely
 
+from fuzzy_gym import compile_ahead
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
@@ -56,11 +57,18 @@ from fuzzy_gym.scenario import (
 
 __all__ = ["FuzzyPlanner"]
 
+compile_ahead.install()  # the field's first calls wait for a child compiling them
+
 # m: a point this close to the free space counts as in it (a robot in contact)
 REACH_TOLERANCE = 1e-3
 REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory bound)
 # the local reach's grid: cells of at least 1/8 of the map-wide reach (part of the field)
 REACH_GRID_CELLS = 8
+# a batch of points is evaluated in the order of its cells (FuzzyPlanner._cell_order) from this
+# many points on, on surface grids of this many cells or more (about 2,500 m^2): below, the
+# tables a batch reads stay in the processor's caches in any order
+ORDER_MIN_POINTS = 64
+ORDER_MIN_CELLS = 10_000
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
@@ -210,6 +218,7 @@ class FuzzyPlanner:
             self._check_reachable(self.obstacles, start, "start")
         self._f = (membership.triangular if self.params.reference == "triangular"
                    else membership.exponential)
+        compile_ahead.start()  # an empty numba cache: the field compiles beside the build
         self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
         # (sigma, sigma_goal, edge_width): set by the build
         self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -421,6 +430,11 @@ class FuzzyPlanner:
         """``(n, 10)``: the compiled field (:mod:`fuzzy_gym.fuzzy.field`) at checked points."""
         if not is_integer(threads) or threads < 1:
             raise ValueError(f"threads: must be an integer >= 1, got {shown(threads)}")
+        order = self._cell_order(pts)
+        if order is not None:  # the field in that order, each row back in the caller's place
+            out = np.empty((len(pts), len(OUT_COLUMNS)))
+            out[order] = self._field(pts[order], threads)
+            return out
         out = np.empty((len(pts), len(OUT_COLUMNS)))
         if threads == 1 or len(pts) < 2:
             field_batch(self._tables, pts, out)
@@ -435,6 +449,24 @@ class FuzzyPlanner:
             else:
                 field_batch_parallel(self._tables, pts, out, min(len(pts), 4 * n))
         return out
+
+    def _cell_order(self, pts: np.ndarray) -> np.ndarray | None:
+        """The order in which to evaluate a large batch of ``pts`` scattered over a large map:
+        by the cell of the surface grid, column by column, so that points that read the same
+        tables come one after the other (a point's field does not depend on the others: the
+        same numbers in any order). ``None`` where it would not pay: a batch under
+        :data:`ORDER_MIN_POINTS`, or already in order, or a grid small enough for the caches
+        (:data:`ORDER_MIN_CELLS`)."""
+        grid = self._surface_grid
+        nx, ny = grid.shape
+        if len(pts) < ORDER_MIN_POINTS or nx * ny < ORDER_MIN_CELLS:
+            return None
+        i = np.clip(np.floor((pts[:, 0] - grid.origin[0]) / grid.cell), 0, nx - 1)
+        j = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.cell), 0, ny - 1)
+        key = i * ny + j
+        if np.all(key[1:] >= key[:-1]):
+            return None
+        return np.argsort(key, kind="stable")
 
     def velocity(self, p, threads: int = 1) -> np.ndarray:
         """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s), same shape.

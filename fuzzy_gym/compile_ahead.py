@@ -1,0 +1,358 @@
+"""The field's kernels compiled ahead, in a second process, while the planner's build compiles.
+
+A first planner in an empty numba cache compiles twice over: the build's kernels (the crisp
+graph, the surfaces, the tables; about half of the cold start) while it is constructed, then
+the field's (:data:`KERNELS`: the batch field, the one-point field and the nearest surfaces;
+the other half) at its first ``velocity`` call. numba compiles in one thread, under one lock
+per process, so the second half waits for the first. Here, where the field's kernels are not
+in the cache when a :class:`~fuzzy_gym.FuzzyPlanner` is first built, the planner starts one
+child process (:func:`main`) that compiles them by their signatures
+(:func:`signatures`: the types of the planner's tables, known before any table exists) and
+writes them to numba's cache, while this process compiles the build; the first field call
+then loads them. On two cores the two halves overlap.
+
+The child holds, for each kernel it compiles, an exclusive lock on a file beside the cache
+(``<cache folder>/fuzzy_gym-<kernel>.lock``, ``fcntl.flock``) from before it starts until the
+kernel is in the cache. A process about to compile one of :data:`KERNELS` first waits for
+that lock (numba asks the cache first: :func:`install` wraps that question), then loads the
+kernel. The lock is how every case stays right:
+
+- a child that fails, is killed or finds the cache read-only leaves the lock free and the
+  cache without the kernel: the waiting process compiles it itself, as it would without a
+  child;
+- any process on the same cache folder waits for the same lock: the workers of a
+  ``multiprocessing`` pool (fork or spawn), SB3's ``SubprocVecEnv``, ``pytest-xdist``. Where
+  several start a child at once, one child compiles each kernel and the others compile
+  nothing; no kernel compiles twice;
+- a process that exits before its first field call ends its child (terminated and reaped at
+  exit); a child whose parent is gone finishes its kernel and exits.
+
+It does nothing where the field's kernels are cached already (a second process), where numba
+caches nothing (``NUMBA_DISABLE_JIT``, no writable cache folder), without ``fcntl``
+(Windows), in the child itself, or with ``FUZZY_GYM_COMPILE_AHEAD=0`` in the environment.
+The child's output is discarded; the compile notice (:class:`~fuzzy_gym.kernels.CompileWarning`)
+is this process's, once.
+"""
+
+from __future__ import annotations
+
+import atexit
+import contextlib
+import os
+import subprocess
+import sys
+import threading
+import time
+from typing import Any
+
+from numba import types
+
+try:
+    import fcntl
+except ImportError:  # Windows: no flock, no compiling ahead
+    fcntl = None
+
+__all__ = ["KERNELS", "ENV_VAR", "signatures", "start", "install", "main"]
+
+ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
+"""``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
+
+KERNELS = ("field_batch", "field_at", "nearest_at")
+"""What the child compiles, in this order (the batch field first: the first ``velocity``)."""
+
+WAIT_LIMIT_S = 900.0
+_CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sys.argv[1:]))"
+"""The longest a process waits for another's kernel before it compiles it itself."""
+
+
+def _kernels() -> dict[str, Any]:
+    from fuzzy_gym.fuzzy.field import field_batch
+    from fuzzy_gym.fuzzy.point import field_at, nearest_at
+
+    return {"field_batch": field_batch, "field_at": field_at, "nearest_at": nearest_at}
+
+
+def _array(dtype, ndim: int = 1):
+    return types.Array(dtype, ndim, "C")
+
+
+def _surface_arrays_type() -> types.Type:
+    from fuzzy_gym.fuzzy.surfaces import SurfaceArraysType
+
+    f8, i8 = _array(types.float64), _array(types.int64)
+    return SurfaceArraysType([
+        ("edge_start", i8), ("ax", f8), ("ay", f8), ("ex", f8), ("ey", f8), ("inv_len2", f8),
+        ("is_polygon", _array(types.boolean)), ("centroid_x", f8), ("centroid_y", f8),
+        ("extent", f8), ("owner", i8), ("radius", types.float64)])
+
+
+def _branch_arrays_type() -> types.Type:
+    from fuzzy_gym.fuzzy.tables import BranchArraysType
+
+    f, i, f8, i8 = types.float64, types.int64, _array(types.float64), _array(types.int64)
+    return BranchArraysType([
+        ("x0", f), ("y0", f), ("cell", f), ("nx", i), ("ny", i), ("n_surfaces", i),
+        ("keys", i8), ("cell_start", i8), ("key_start", i8), ("key_count", i8),
+        ("segs", _array(types.int32)), ("ax", f8), ("ay", f8), ("ex", f8), ("ey", f8),
+        ("len2", f8), ("seg_branch", i8), ("cost_a", f8), ("cost_b", f8), ("left", i8),
+        ("right", i8), ("next_branch", i8), ("ends", _array(types.float64, 3)),
+        ("reach_cell", f), ("reach_nx", i), ("reach_ny", i), ("reach", f8)])
+
+
+def _named_tuple_type(cls, field_types) -> types.Type:
+    return types.NamedUniTuple(field_types[0], len(field_types), cls) if len(
+        set(field_types)) == 1 else types.NamedTuple(field_types, cls)
+
+
+def field_tables_type() -> types.Type:
+    """numba's type of a planner's :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (every map
+    gives the same), built from numba's types alone."""
+    from fuzzy_gym.fuzzy.tables import FieldParams, FieldTablesType, SurfaceGrid
+
+    f, i, b = types.float64, types.int64, types.boolean
+    grid = _named_tuple_type(SurfaceGrid, (f, f, f, i, i, _array(i), _array(i)))
+    params = _named_tuple_type(FieldParams, tuple(
+        b if name in ("product_tnorm", "exponential_reference", "gate_goal_region") else f
+        for name in FieldParams._fields))
+    return FieldTablesType([
+        ("surfaces", _surface_arrays_type()), ("grid", grid), ("sight", grid),
+        ("branches", _branch_arrays_type()), ("params", params), ("max_candidates", i),
+        ("per_key", i), ("max_entries", i)])
+
+
+def point_tables_type(tables: types.Type) -> types.Type:
+    """numba's type of a planner's :class:`~fuzzy_gym.fuzzy.point.PointTables` whose field
+    tables have type ``tables``."""
+    from fuzzy_gym.fuzzy.point import PointTablesType
+    from fuzzy_gym.fuzzy.tables import SCRATCH_FIELDS, ScratchType
+
+    flags = ("absorbed", "hidden", "keep")
+    ints = ("cand_id", "top", "seen", "branch", "pair", "best", "next_of", "guide_surface",
+            "guide_key", "guide_end", "guide_blocker", "stamp", "sight")
+    scratch = ScratchType([(name, _array(types.boolean if name in flags else types.int64
+                                         if name in ints else types.float64))
+                           for name in SCRATCH_FIELDS])
+    return PointTablesType([("tables", tables), ("scratch", scratch),
+                            ("near_table", _array(types.int64, 2)),
+                            ("near_counts", _array(types.int64))])
+
+
+def signatures() -> dict[str, tuple]:
+    """Per kernel of :data:`KERNELS`, the argument types the planner calls it with."""
+    tables = field_tables_type()
+    point = point_tables_type(tables)
+    f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
+    return {"field_batch": (tables, f8_2, f8_2), "field_at": (point, f, f, f8),
+            "nearest_at": (point, f, f, f8, f8_2)}
+
+
+def _cache_of(dispatcher):
+    """numba's cache object of ``dispatcher`` where it caches to disk (else ``None``)."""
+    cache = getattr(dispatcher, "_cache", None)
+    if cache is None or not hasattr(cache, "_cache_file") or not getattr(cache, "_enabled",
+                                                                         False):
+        return None
+    return cache
+
+
+def _lock_path(name: str, dispatcher) -> str | None:
+    cache = _cache_of(dispatcher)
+    return None if cache is None else os.path.join(cache.cache_path, f"fuzzy_gym-{name}.lock")
+
+
+def _open_lock(path: str) -> int | None:
+    """A descriptor of the lock file at ``path`` (made where missing), ``None`` where that
+    cannot be (a read-only cache)."""
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        return os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError:
+        return None
+
+
+def _try_lock(fd: int) -> bool:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False
+    return True
+
+
+def _is_cached(name: str, dispatcher, sig: tuple) -> bool:
+    """Whether numba's cache holds ``dispatcher`` for ``sig`` (its index, read as numba reads
+    it when it loads a kernel; any doubt reads as not cached)."""
+    cache = _cache_of(dispatcher)
+    try:
+        key = cache._index_key(sig, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 (numba's private cache layout changed: say no)
+        return False
+
+
+def _build_compiles() -> bool:
+    """Whether a planner's build will compile here: a kernel of one of its modules is not in
+    numba's cache (that module's cache is empty or stale). Where the build loads its kernels it
+    takes a fraction of a second, too little to hide a compile behind."""
+    from fuzzy_gym.fuzzy import branch_index, crisp_graph, reach, shortest_paths, surfaces, tables
+
+    for d in (surfaces._new_surface_arrays, crisp_graph.first_equal, shortest_paths.dijkstra,
+              reach.local_pairs, branch_index._chains, tables.prune_candidates):
+        cache = _cache_of(d)
+        if cache is None:
+            return False
+        if d.signatures:
+            continue
+        try:
+            if not cache._cache_file._load_index():
+                return True
+        except Exception:  # noqa: BLE001 (numba's private cache layout changed: say no)
+            return False
+    return False
+
+
+class _Child:
+    """This process's compile child: its process and whether it said it holds its locks."""
+
+    def __init__(self) -> None:
+        self.proc: subprocess.Popen | None = None
+        self.pid = 0  # the process that started it (a fork's copy of this object is not it)
+        self.ready = False
+
+    def mine(self) -> bool:
+        return self.proc is not None and self.pid == os.getpid()
+
+    def wait_ready(self) -> None:
+        """Block until the child holds the locks of what it compiles (or has exited)."""
+        if not self.mine() or self.ready:
+            return
+        self.ready = True
+        with contextlib.suppress(OSError, ValueError):
+            self.proc.stdout.readline()
+
+    def end(self) -> None:
+        """At exit: a child still compiling is terminated and reaped."""
+        if not self.mine():
+            return
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        with contextlib.suppress(subprocess.TimeoutExpired, OSError):
+            self.proc.wait(timeout=10)
+        with contextlib.suppress(OSError):
+            self.proc.stdout.close()
+
+
+def _enabled() -> bool:
+    return (fcntl is not None and os.environ.get(ENV_VAR, "") not in ("0", "child")
+            and bool(sys.executable))
+
+
+def start() -> bool:
+    """Start this process's compile child where the field's kernels are neither compiled in
+    this process nor cached, nor being compiled by another process's child (module doc);
+    returns whether it started one. :class:`~fuzzy_gym.FuzzyPlanner` calls it before it
+    builds."""
+    return _start(_THIS)
+
+
+def _start(child: _Child) -> bool:
+    """:func:`start` for ``child``."""
+    if not _enabled() or child.mine():
+        return False
+    kernels, sigs = _kernels(), signatures()
+    todo = [n for n in KERNELS if not kernels[n].signatures and not _is_cached(
+        n, kernels[n], sigs[n])]
+    if not todo or not _build_compiles():
+        return False
+    for name in todo:  # a lock held: another child compiles it; a lock we cannot make: no cache
+        fd = _open_lock(_lock_path(name, kernels[name]) or "")
+        if fd is None:
+            return False
+        free = _try_lock(fd)
+        os.close(fd)
+        if not free:
+            return False
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env = {**os.environ, ENV_VAR: "child",
+           "PYTHONPATH": os.pathsep.join([package, *filter(None, [os.environ.get("PYTHONPATH")])])}
+    try:
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, *todo],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                stderr=subprocess.DEVNULL, env=env, close_fds=True)
+    except OSError:
+        return False
+    child.proc, child.pid, child.ready = proc, os.getpid(), False
+    threading.Thread(target=proc.wait, name="fuzzy_gym-compile-ahead-reaper",
+                     daemon=True).start()  # reaped when it exits: no zombie
+    from fuzzy_gym.kernels import NOTICE
+
+    NOTICE.tell(_cache_of(kernels[todo[0]]).cache_path)
+    return True
+
+
+def _wait_for(name: str, dispatcher, child: _Child) -> None:
+    """Return once no child holds ``name``'s lock (at most :data:`WAIT_LIMIT_S`)."""
+    if os.environ.get(ENV_VAR) == "child" or fcntl is None:
+        return
+    child.wait_ready()
+    path = _lock_path(name, dispatcher)
+    if path is None or not os.path.exists(path):
+        return
+    fd = _open_lock(path)
+    if fd is None:
+        return
+    try:
+        deadline = time.monotonic() + WAIT_LIMIT_S
+        while not _try_lock(fd) and time.monotonic() < deadline:
+            time.sleep(0.02)
+    finally:
+        os.close(fd)  # the lock, where taken, goes with it
+
+
+def install(child: _Child | None = None) -> None:
+    """Make each of :data:`KERNELS` wait for ``child`` (and any other process's child) before
+    numba looks it up in the cache: numba asks the cache only when it has no compiled version
+    in this process, so a call costs nothing more."""
+    child = _THIS if child is None else child
+    for name, dispatcher in _kernels().items():
+        cache = _cache_of(dispatcher)
+        if cache is None or getattr(cache.load_overload, "_fuzzy_gym_waits", False):
+            continue
+        load = cache.load_overload
+
+        def waiting_load(sig, target_context, _load=load, _name=name, _d=dispatcher):
+            _wait_for(_name, _d, child)
+            return _load(sig, target_context)
+
+        waiting_load._fuzzy_gym_waits = True
+        cache.load_overload = waiting_load
+
+
+def main(names: list[str]) -> int:
+    """The child: lock each kernel of ``names`` that no other child holds, say so on stdout,
+    then compile each (numba writes the cache) and free its lock; returns the exit status."""
+    import warnings
+
+    warnings.simplefilter("ignore")
+    kernels, sigs = _kernels(), signatures()
+    held = {}
+    for name in names:
+        fd = _open_lock(_lock_path(name, kernels[name]) or "") if name in kernels else None
+        if fd is not None and _try_lock(fd):
+            held[name] = fd
+        elif fd is not None:
+            os.close(fd)
+    print("ready", flush=True)
+    status = 0
+    for name, fd in held.items():
+        try:
+            kernels[name].compile(sigs[name])
+        except Exception:  # noqa: BLE001 (the waiting process compiles it itself)
+            status = 1
+        finally:
+            os.close(fd)
+    return status
+
+
+_THIS = _Child()
+"""This process's compile child (none until :func:`start` starts one)."""
+atexit.register(_THIS.end)

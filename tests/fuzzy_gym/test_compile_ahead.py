@@ -1,0 +1,134 @@
+"""fuzzy_gym.compile_ahead: the field's kernels compiled in a child process beside the build.
+
+The fresh processes here start from a copy of this process's numba cache less the one field
+kernel under test (``nearest_at``, the smallest of the three) and one small kernel of the build
+(so that the build compiles, as in an empty cache): seconds, not the minute of an empty
+cache."""
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numba
+import numpy as np
+import pytest
+
+from fuzzy_gym import FuzzyPlanner, compile_ahead
+from fuzzy_gym.fuzzy import point
+from fuzzy_gym.fuzzy.field import field_batch
+
+pytestmark = pytest.mark.skipif(compile_ahead.fcntl is None, reason="no fcntl.flock")
+
+
+@pytest.fixture(scope="module")
+def planner():
+    p = FuzzyPlanner.from_scenario("default")
+    p.velocity([3.0, 3.0])
+    p.velocity(np.array([3.0, 3.0]))
+    p.nearest_surfaces(np.array([3.0, 3.0]))
+    return p
+
+
+def test_the_signatures_are_those_the_planner_calls_with(planner):
+    """The child compiles the versions this process calls: types from numba's types alone
+    equal those of a built planner's tables."""
+    sigs = compile_ahead.signatures()
+    assert numba.typeof(planner._tables) == compile_ahead.field_tables_type()
+    for name, dispatcher in compile_ahead._kernels().items():
+        assert dispatcher.signatures == [sigs[name]], name
+
+
+def test_a_held_lock_makes_the_first_load_wait(tmp_path, monkeypatch):
+    """A process about to load a kernel waits while a child holds its lock, then goes on."""
+    lock = tmp_path / "fuzzy_gym-nearest_at.lock"
+    monkeypatch.setattr(compile_ahead, "_lock_path", lambda name, dispatcher: str(lock))
+    fd = compile_ahead._open_lock(str(lock))
+    assert compile_ahead._try_lock(fd)  # the "child" holds it (another open file: flock)
+    waiter = threading.Thread(target=compile_ahead._wait_for,
+                              args=("nearest_at", point.nearest_at, compile_ahead._Child()))
+    waiter.start()
+    time.sleep(0.3)
+    assert waiter.is_alive()  # it cannot have returned: the lock is held
+    os.close(fd)
+    waiter.join(timeout=30)
+    assert not waiter.is_alive()
+
+
+LEFT_OUT = ("point.nearest_at-", "surfaces._new_surface_arrays-")
+
+
+def _cache_less(dest) -> str:
+    """A ``NUMBA_CACHE_DIR`` at ``dest`` holding what this process's cache holds for the
+    planner's modules, less the files of the kernels :data:`LEFT_OUT`."""
+    from numba.core.caching import _CacheLocator
+
+    from fuzzy_gym.geometry import _ccw_convex
+
+    for d in (_ccw_convex, field_batch):  # the package's folder and the planner's
+        src = d._cache.cache_path
+        sub = os.path.join(str(dest), _CacheLocator.get_suitable_cache_subpath(
+            d.py_func.__code__.co_filename))
+        os.makedirs(sub, exist_ok=True)
+        for f in os.listdir(src):
+            if f.endswith((".nbi", ".nbc")) and not f.startswith(LEFT_OUT):
+                shutil.copy2(os.path.join(src, f), sub)
+    return str(dest)
+
+
+NEAREST = textwrap.dedent("""
+    import json, sys, warnings
+    import numpy as np
+    warnings.simplefilter("default")
+    from fuzzy_gym import FuzzyPlanner, compile_ahead
+    from fuzzy_gym.fuzzy import point
+    if len(sys.argv) > 1:
+        sys.executable = sys.argv[1]  # a child that cannot start its compile
+    planner = FuzzyPlanner.from_scenario("default")
+    started = compile_ahead._THIS.proc is not None
+    r, alpha = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    s = point.nearest_at.stats
+    print(json.dumps({"started": started, "r": r.tolist(), "alpha": alpha.tolist(),
+                      "hits": sum(s.cache_hits.values()), "misses": sum(s.cache_misses.values())}))
+""")
+
+
+def _nearest(cache_dir, *args) -> tuple[dict, str]:
+    import json
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir, "PYTHONWARNINGS": "default"}
+    env.pop(compile_ahead.ENV_VAR, None)
+    res = subprocess.run([sys.executable, "-c", NEAREST, *args], capture_output=True,
+                         text=True, timeout=600, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return json.loads(res.stdout.strip().splitlines()[-1]), res.stderr
+
+
+def test_the_child_compiles_and_this_process_loads(planner, tmp_path):
+    """An empty cache for the kernel: the planner starts the child, says once that it
+    compiles, and its first call loads what the child cached (no compile here): the numbers
+    of this process. A second process starts no child and says nothing."""
+    r, alpha = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    cache = _cache_less(tmp_path)
+    first, stderr = _nearest(cache)
+    assert first["started"] and first["hits"] == 1 and first["misses"] == 0, first
+    assert stderr.count("CompileWarning") == 1, stderr
+    assert first["r"] == r.tolist() and first["alpha"] == alpha.tolist()
+    second, stderr = _nearest(cache)
+    assert not second["started"] and second["hits"] == 1 and second["misses"] == 0, second
+    assert "CompileWarning" not in stderr, stderr
+    assert second["r"] == r.tolist()
+
+
+def test_a_child_that_fails_leaves_the_kernel_to_this_process(planner, tmp_path):
+    """A child that exits at once (here: not Python at all) frees no lock it never took: the
+    first call compiles the kernel here, with the same numbers."""
+    r, _ = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    fails = shutil.which("false") or pytest.skip("no false(1)")
+    out, stderr = _nearest(_cache_less(tmp_path), fails)
+    assert out["started"] and out["hits"] == 0 and out["misses"] == 1, out
+    assert stderr.count("CompileWarning") == 1, stderr
+    assert out["r"] == r.tolist()
