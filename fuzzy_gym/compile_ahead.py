@@ -57,8 +57,12 @@ __all__ = ["KERNELS", "ENV_VAR", "signatures", "start", "install", "main"]
 ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
 """``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
 
-KERNELS = ("field_batch", "field_at", "nearest_at")
-"""What the child compiles, in this order (the batch field first: the first ``velocity``)."""
+KERNELS = ("_new_branch_arrays", "_new_field_tables", "_new_point_tables", "field_batch",
+           "field_at", "nearest_at")
+"""What the child compiles, in this order: the three that pack the planner's tables (the last
+kernels of its build: done long before the build gets there, they take a second and a half off
+its compile and so even the two processes' shares), then the batch field (the first
+``velocity``), the one-point field and the nearest surfaces."""
 
 WAIT_LIMIT_S = 900.0
 _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sys.argv[1:]))"
@@ -66,10 +70,12 @@ _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sy
 
 
 def _kernels() -> dict[str, Any]:
-    from fuzzy_gym.fuzzy.field import field_batch
-    from fuzzy_gym.fuzzy.point import field_at, nearest_at
+    from fuzzy_gym.fuzzy import field, point, tables
 
-    return {"field_batch": field_batch, "field_at": field_at, "nearest_at": nearest_at}
+    return {"_new_branch_arrays": tables._new_branch_arrays,
+            "_new_field_tables": tables._new_field_tables,
+            "_new_point_tables": point._new_point_tables, "field_batch": field.field_batch,
+            "field_at": point.field_at, "nearest_at": point.nearest_at}
 
 
 def _array(dtype, ndim: int = 1):
@@ -104,20 +110,25 @@ def _named_tuple_type(cls, field_types) -> types.Type:
         set(field_types)) == 1 else types.NamedTuple(field_types, cls)
 
 
-def field_tables_type() -> types.Type:
-    """numba's type of a planner's :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (every map
-    gives the same), built from numba's types alone."""
-    from fuzzy_gym.fuzzy.tables import FieldParams, FieldTablesType, SurfaceGrid
+def _field_tables_fields() -> list[tuple[str, types.Type]]:
+    from fuzzy_gym.fuzzy.tables import FieldParams, SurfaceGrid
 
     f, i, b = types.float64, types.int64, types.boolean
     grid = _named_tuple_type(SurfaceGrid, (f, f, f, i, i, _array(i), _array(i)))
     params = _named_tuple_type(FieldParams, tuple(
         b if name in ("product_tnorm", "exponential_reference", "gate_goal_region") else f
         for name in FieldParams._fields))
-    return FieldTablesType([
-        ("surfaces", _surface_arrays_type()), ("grid", grid), ("sight", grid),
-        ("branches", _branch_arrays_type()), ("params", params), ("max_candidates", i),
-        ("per_key", i), ("max_entries", i)])
+    return [("surfaces", _surface_arrays_type()), ("grid", grid), ("sight", grid),
+            ("branches", _branch_arrays_type()), ("params", params), ("max_candidates", i),
+            ("per_key", i), ("max_entries", i)]
+
+
+def field_tables_type() -> types.Type:
+    """numba's type of a planner's :class:`~fuzzy_gym.fuzzy.tables.FieldTables` (every map
+    gives the same), built from numba's types alone."""
+    from fuzzy_gym.fuzzy.tables import FieldTablesType
+
+    return FieldTablesType(_field_tables_fields())
 
 
 def point_tables_type(tables: types.Type) -> types.Type:
@@ -142,8 +153,11 @@ def signatures() -> dict[str, tuple]:
     tables = field_tables_type()
     point = point_tables_type(tables)
     f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
-    return {"field_batch": (tables, f8_2, f8_2), "field_at": (point, f, f, f8),
-            "nearest_at": (point, f, f, f8, f8_2)}
+    i8, i8_2 = _array(types.int64), _array(types.int64, 2)
+    return {"_new_branch_arrays": tuple(t for _, t in _branch_arrays_type().field_dict.items()),
+            "_new_field_tables": tuple(t for _, t in _field_tables_fields()),
+            "_new_point_tables": (tables, i8_2, i8), "field_batch": (tables, f8_2, f8_2),
+            "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2)}
 
 
 def _cache_of(dispatcher):

@@ -191,6 +191,9 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
     cell_reach = _cell_reach(nx_, ny_, cell, node, rcell, rnx, rny)
+    # one edge, not closed, typed as grid_pairs passes them (int64, bool): the literals 1 and
+    # False would compile cell_near_item a second time
+    one, no = np.int64(1), np.bool_(False)
     n = 0
     box = np.empty((len(seg_a), 4), np.int64)
     for g in range(len(seg_a)):
@@ -208,7 +211,7 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
             for iy in range(box[g, 2], box[g, 3] + 1):
                 c = ix * ny_ + iy
                 if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a, seg_b, g, 1, False, cell_reach[c]):
+                                   seg_a, seg_b, g, one, no, cell_reach[c]):
                     cells[k], items[k] = c, g
                     k += 1
     return cells[:k], items[:k]
