@@ -27,7 +27,8 @@ kernel. The lock is how every case stays right:
 - a process that exits before its first field call ends its child (terminated and reaped at
   exit); a child whose parent is gone finishes its kernel and exits.
 
-It does nothing where the field's kernels are cached already (a second process), where numba
+It does nothing where the field's kernels are cached already (a second process), where the
+build's kernels are (:func:`_build_compiles`: nothing to overlap with), where numba
 caches nothing (``NUMBA_DISABLE_JIT``, no writable cache folder), without ``fcntl``
 (Windows), in the child itself, or with ``FUZZY_GYM_COMPILE_AHEAD=0`` in the environment.
 The child's output is discarded; the compile notice (:class:`~fuzzy_gym.kernels.CompileWarning`)
@@ -57,12 +58,11 @@ __all__ = ["KERNELS", "ENV_VAR", "signatures", "start", "install", "main"]
 ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
 """``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
 
-KERNELS = ("_new_branch_arrays", "_new_field_tables", "_new_point_tables", "field_batch",
-           "field_at", "nearest_at")
-"""What the child compiles, in this order: the three that pack the planner's tables (the last
-kernels of its build: done long before the build gets there, they take a second and a half off
-its compile and so even the two processes' shares), then the batch field (the first
-``velocity``), the one-point field and the nearest surfaces."""
+KERNELS = ("field_batch", "field_at", "nearest_at")
+"""What the child compiles, in this order: the batch field (the first ``velocity``), the
+one-point field and the nearest surfaces. The batch field alone takes about as long to compile
+as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
+moved to the child would only lengthen the longer one."""
 
 WAIT_LIMIT_S = 900.0
 _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sys.argv[1:]))"
@@ -70,12 +70,10 @@ _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sy
 
 
 def _kernels() -> dict[str, Any]:
-    from fuzzy_gym.fuzzy import field, point, tables
+    from fuzzy_gym.fuzzy import field, point
 
-    return {"_new_branch_arrays": tables._new_branch_arrays,
-            "_new_field_tables": tables._new_field_tables,
-            "_new_point_tables": point._new_point_tables, "field_batch": field.field_batch,
-            "field_at": point.field_at, "nearest_at": point.nearest_at}
+    return {"field_batch": field.field_batch, "field_at": point.field_at,
+            "nearest_at": point.nearest_at}
 
 
 def _array(dtype, ndim: int = 1):
@@ -153,11 +151,8 @@ def signatures() -> dict[str, tuple]:
     tables = field_tables_type()
     point = point_tables_type(tables)
     f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
-    i8, i8_2 = _array(types.int64), _array(types.int64, 2)
-    return {"_new_branch_arrays": tuple(t for _, t in _branch_arrays_type().field_dict.items()),
-            "_new_field_tables": tuple(t for _, t in _field_tables_fields()),
-            "_new_point_tables": (tables, i8_2, i8), "field_batch": (tables, f8_2, f8_2),
-            "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2)}
+    return {"field_batch": (tables, f8_2, f8_2), "field_at": (point, f, f, f8),
+            "nearest_at": (point, f, f, f8, f8_2)}
 
 
 def _cache_of(dispatcher):

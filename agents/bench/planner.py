@@ -15,7 +15,13 @@ Cases (all maps from :func:`fuzzy_gym.generate_scenario` with seed ``seed``):
 - cost per point at the density of 30 obstacles in 20 x 20 m, from 10 to
   ``max_obstacles`` obstacles (arena side ``20 * sqrt(N / 30)`` m), with the guide's floor
   and without it (``guide_floor=0``), beside the map's largest clearance (it sets how far
-  the crisp edges a point may face lie, so how long the lists each point reads are);
+  the crisp edges a point may face lie, so how long the lists each point reads are). The
+  query points are at a fixed density too (:data:`POINT_DENSITY`: 2,000 on the 10-obstacle
+  map, 200,000 on the 1,000-obstacle one, in one call): the target is the per-point work as
+  the map grows, and with a fixed number of points the points alone would thin out, each
+  then reading tables no other point left in the processor's caches (a cost of the memory,
+  which a caller meets only when it asks for a few points scattered over a building). That
+  cost is reported beside it: 2,000 points over the whole map (``us_per_point_2000``);
 - :class:`agents.fuzzy_policy.FuzzyPolicy` plus ``env.step`` on
   ``gym.make("FuzzyNav-v0")`` (resets inside the timed loop count), with the braking
   envelope (the default) and without it, a step of a random residual through
@@ -60,6 +66,8 @@ __all__ = ["run", "compile_times", "free_points", "free_square", "SWEEP"]
 
 SWEEP = (10, 30, 100, 300, 1000)
 DENSITY_N, DENSITY_SIDE = 30, 20.0
+POINT_DENSITY = 2000 / (DENSITY_SIDE ** 2 * 10 / DENSITY_N)
+"""Query points per m^2 of the fixed-density sweep: 2,000 on the 10-obstacle map (15 per m^2)."""
 
 
 def _time(fn: Callable[[], Any], repeat: int) -> tuple[float, list[float]]:
@@ -424,9 +432,11 @@ def _velocity_case(sc30, seed: int, calls: int, repeat: int, log: Log) -> dict[s
 def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) -> list[dict]:
     """Cost per point at the density of 30 obstacles in 20 x 20 m, up to ``max_obstacles``."""
     log(f"fixed density ({DENSITY_N} obstacles per {DENSITY_SIDE:g}x{DENSITY_SIDE:g} m), "
-        f"velocity on 2,000 free points in one call, single-point median of 200 calls")
+        f"velocity on free points at {POINT_DENSITY:g} per m^2 in one call (us/point; 2k: "
+        f"2,000 points over the map), single-point median of 200 calls")
     log(f"{'obstacles':>9s} {'arena m':>8s} {'generate s':>10s} {'build s':>8s} "
-        f"{'us/point':>9s} {'1-pt us':>8s} {'rules us/point':>14s} {'clearance m':>11s}")
+        f"{'points':>7s} {'us/point':>9s} {'2k us/pt':>9s} {'1-pt us':>8s} "
+        f"{'rules us/point':>14s} {'clearance m':>11s}")
     sweep = []
     for n in [n for n in SWEEP if n <= max_obstacles]:
         row = _density_row(n, seed, repeat)
@@ -435,8 +445,16 @@ def _fixed_density_case(seed: int, max_obstacles: int, repeat: int, log: Log) ->
             log(f"{n:9d} {row['arena_side_m']:8.1f} generation failed: {row['error']}")
             break
         log(f"{n:9d} {row['arena_side_m']:8.1f} {row['generate_s']:10.2f} {row['build_s']:8.2f} "
-            f"{row['us_per_point_batch']:9.1f} {row['one_point_us_median']:8.0f} "
+            f"{row['points']:7d} {row['us_per_point_batch']:9.1f} "
+            f"{row['us_per_point_2000']:9.1f} {row['one_point_us_median']:8.0f} "
             f"{row['rules_us_per_point_batch']:14.1f} {row['largest_clearance_m']:11.2f}")
+    done = [r for r in sweep if "error" not in r]
+    if len(done) > 1:
+        first, last = done[0], done[-1]
+        log(f"per point, {first['obstacles']} -> {last['obstacles']} obstacles: "
+            f"{last['us_per_point_batch'] / first['us_per_point_batch']:.2f}x at a fixed point "
+            f"density (target <= 1.3x), "
+            f"{last['us_per_point_2000'] / first['us_per_point_2000']:.2f}x for 2,000 points")
     log("")
     return sweep
 
@@ -453,11 +471,13 @@ def _density_row(n: int, seed: int, repeat: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     p = FuzzyPlanner.from_scenario(sc)
     build_s = time.perf_counter() - t0
-    q = free_points(sc, 2000, seed=seed)
+    q = free_points(sc, max(2000, round(POINT_DENSITY * side * side)), seed=seed)
+    q2k = q[:2000]  # uniform too: the first 2,000 drawn
     p.velocity(q[:10])
     med, _ = _time(lambda p=p, q=q: p.velocity(q), repeat)
+    med_2k, _ = _time(lambda p=p, q=q2k: p.velocity(q), repeat)
     ones = []
-    for x in q[:200]:
+    for x in q2k[:200]:
         t1 = time.perf_counter_ns()
         p.velocity(x)
         ones.append(time.perf_counter_ns() - t1)
@@ -465,7 +485,8 @@ def _density_row(n: int, seed: int, repeat: int) -> dict[str, Any]:
     rules.velocity(q[:10])
     med_rules, _ = _time(lambda p=rules, q=q: p.velocity(q), repeat)
     return {"obstacles": n, "arena_side_m": side, "generate_s": gen_s, "build_s": build_s,
-            "us_per_point_batch": 1e6 * med / len(q),
+            "points": len(q), "us_per_point_batch": 1e6 * med / len(q),
+            "us_per_point_2000": 1e6 * med_2k / len(q2k),
             "one_point_us_median": statistics.median(ones) / 1e3,
             "rules_us_per_point_batch": 1e6 * med_rules / len(q),
             "largest_clearance_m": float(p.crisp.max_clearance),
