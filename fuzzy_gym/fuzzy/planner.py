@@ -65,10 +65,10 @@ REACH_CELLS = 8  # the branch index's cell is at least 1/8 of the reach (memory 
 # the local reach's grid: cells of at least 1/8 of the map-wide reach (part of the field)
 REACH_GRID_CELLS = 8
 # a batch of points is evaluated in the order of its cells (FuzzyPlanner._cell_order) from this
-# many points on, on surface grids of this many cells or more (about 2,500 m^2): below, the
-# tables a batch reads stay in the processor's caches in any order
-ORDER_MIN_POINTS = 64
-ORDER_MIN_CELLS = 10_000
+# many points on, on surface grids of this many cells or more (1,000 m^2): below, the tables a
+# batch reads stay in the processor's caches in any order, or too few points share a cell
+ORDER_MIN_POINTS = 1000
+ORDER_MIN_CELLS = 4000
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
@@ -432,9 +432,7 @@ class FuzzyPlanner:
             raise ValueError(f"threads: must be an integer >= 1, got {shown(threads)}")
         order = self._cell_order(pts)
         if order is not None:  # the field in that order, each row back in the caller's place
-            out = np.empty((len(pts), len(OUT_COLUMNS)))
-            out[order] = self._field(pts[order], threads)
-            return out
+            pts = pts[order]
         out = np.empty((len(pts), len(OUT_COLUMNS)))
         if threads == 1 or len(pts) < 2:
             field_batch(self._tables, pts, out)
@@ -448,6 +446,10 @@ class FuzzyPlanner:
                 field_batch(self._tables, pts, out)  # the same numbers, serially
             else:
                 field_batch_parallel(self._tables, pts, out, min(len(pts), 4 * n))
+        if order is not None:
+            back = np.empty_like(out)
+            back[order] = out
+            return back
         return out
 
     def _cell_order(self, pts: np.ndarray) -> np.ndarray | None:
@@ -455,18 +457,15 @@ class FuzzyPlanner:
         by the cell of the surface grid, column by column, so that points that read the same
         tables come one after the other (a point's field does not depend on the others: the
         same numbers in any order). ``None`` where it would not pay: a batch under
-        :data:`ORDER_MIN_POINTS`, or already in order, or a grid small enough for the caches
-        (:data:`ORDER_MIN_CELLS`)."""
+        :data:`ORDER_MIN_POINTS` (too few points to share a cell: the sort costs more than
+        it saves), or a grid small enough for the caches (:data:`ORDER_MIN_CELLS`)."""
         grid = self._surface_grid
         nx, ny = grid.shape
         if len(pts) < ORDER_MIN_POINTS or nx * ny < ORDER_MIN_CELLS:
             return None
-        i = np.clip(np.floor((pts[:, 0] - grid.origin[0]) / grid.cell), 0, nx - 1)
-        j = np.clip(np.floor((pts[:, 1] - grid.origin[1]) / grid.cell), 0, ny - 1)
-        key = i * ny + j
-        if np.all(key[1:] >= key[:-1]):
-            return None
-        return np.argsort(key, kind="stable")
+        ij = np.floor((pts - grid.origin) / grid.cell)
+        np.clip(ij, 0, (nx - 1, ny - 1), out=ij)
+        return np.argsort(ij[:, 0] * ny + ij[:, 1], kind="stable")
 
     def velocity(self, p, threads: int = 1) -> np.ndarray:
         """Reference velocity of eq. 17 at one point ``(2,)`` or many ``(n, 2)`` (m/s), same shape.

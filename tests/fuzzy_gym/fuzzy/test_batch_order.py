@@ -20,7 +20,9 @@ def _scattered(planner, n, seed=0):
 
 
 def test_a_reordered_batch_gives_each_point_its_own_field(planner, monkeypatch):
-    monkeypatch.setattr(planner_module, "ORDER_MIN_CELLS", 1)  # the default map is small
+    # the default map and this batch are small: ordered all the same
+    monkeypatch.setattr(planner_module, "ORDER_MIN_CELLS", 1)
+    monkeypatch.setattr(planner_module, "ORDER_MIN_POINTS", 2)
     pts = _scattered(planner, 400)
     order = planner._cell_order(pts)
     assert order is not None and not np.array_equal(order, np.arange(len(pts)))
@@ -35,8 +37,8 @@ def test_a_reordered_batch_gives_each_point_its_own_field(planner, monkeypatch):
 
 
 def test_small_batches_and_small_maps_keep_the_callers_order(planner, monkeypatch):
-    pts = _scattered(planner, 400)
+    pts = _scattered(planner, planner_module.ORDER_MIN_POINTS)
     assert planner._cell_order(pts) is None  # 1,600 cells: below ORDER_MIN_CELLS
     monkeypatch.setattr(planner_module, "ORDER_MIN_CELLS", 1)
-    assert planner._cell_order(pts[: planner_module.ORDER_MIN_POINTS - 1]) is None
-    assert planner._cell_order(pts[planner._cell_order(pts)]) is None  # already in order
+    assert planner._cell_order(pts) is not None
+    assert planner._cell_order(pts[:-1]) is None  # one point fewer than ORDER_MIN_POINTS
