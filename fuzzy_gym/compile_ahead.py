@@ -46,6 +46,7 @@ import threading
 import time
 from typing import Any
 
+import numba
 from numba import types
 
 try:
@@ -252,7 +253,7 @@ class _Child:
 
 def _enabled() -> bool:
     return (fcntl is not None and os.environ.get(ENV_VAR, "") not in ("0", "child")
-            and bool(sys.executable))
+            and bool(sys.executable) and not numba.config.DISABLE_JIT)
 
 
 def start() -> bool:
