@@ -132,3 +132,49 @@ def test_a_child_that_fails_leaves_the_kernel_to_this_process(planner, tmp_path)
     assert out["started"] and out["hits"] == 0 and out["misses"] == 1, out
     assert stderr.count("CompileWarning") == 1, stderr
     assert out["r"] == r.tolist()
+
+
+POOL = textwrap.dedent("""
+    import json, sys
+    import multiprocessing as mp
+    import numpy as np
+
+    def work(_):
+        from fuzzy_gym import FuzzyPlanner
+        from fuzzy_gym.fuzzy import point
+        r, _ = FuzzyPlanner.from_scenario("default").nearest_surfaces(np.array([3.0, 3.0]))
+        return sum(point.nearest_at.stats.cache_misses.values()), r.tolist()
+
+    if __name__ == "__main__":
+        from fuzzy_gym import FuzzyPlanner, compile_ahead
+        planner = FuzzyPlanner.from_scenario("default")  # starts the child
+        started = compile_ahead._THIS.proc is not None
+        running = started and compile_ahead._THIS.proc.poll() is None
+        with mp.get_context(sys.argv[1]).Pool(2) as pool:  # before the child is done
+            workers = pool.map(work, range(2))
+        print(json.dumps({"started": started, "running": running, "workers": workers,
+                          "here": work(0)}))
+""")
+
+
+@pytest.mark.parametrize("method", ["spawn", "fork"])
+def test_pool_workers_wait_for_the_child_instead_of_compiling(tmp_path, planner, method):
+    """Workers of a multiprocessing pool started while the child compiles (spawned: fresh
+    interpreters; forked: copies of the process that started it) compile nothing: each waits
+    for the child's lock, then loads the kernel."""
+    if method not in __import__("multiprocessing").get_all_start_methods():
+        pytest.skip(f"no {method} here")
+    import json
+
+    r, _ = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    script = tmp_path / "pool.py"
+    script.write_text(POOL)
+    env = {**os.environ, "NUMBA_CACHE_DIR": _cache_less(tmp_path / "cache")}
+    env.pop(compile_ahead.ENV_VAR, None)
+    res = subprocess.run([sys.executable, str(script), method], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["started"] and out["running"], out  # the workers came while it compiled
+    assert [w[0] for w in out["workers"]] == [0, 0] and out["here"][0] == 0, out
+    assert all(w[1] == r.tolist() for w in out["workers"])
