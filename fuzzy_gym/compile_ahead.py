@@ -59,8 +59,10 @@ __all__ = ["KERNELS", "ENV_VAR", "signatures", "start", "install", "main"]
 ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
 """``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
 
-KERNELS = ("field_batch", "field_at", "nearest_at")
-"""What the child compiles, in this order: the batch field (the first ``velocity``), the
+KERNELS = ("surface_distance_at", "new_scratch", "field_batch", "field_at", "nearest_at")
+"""What the child compiles, in this order: two small kernels that the build calls too (the
+surface distance of one candidate, the working arrays of one point), first, so that the build
+loads them instead of compiling them again, then the batch field (the first ``velocity``), the
 one-point field and the nearest surfaces. The batch field alone takes about as long to compile
 as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
 moved to the child would only lengthen the longer one."""
@@ -71,9 +73,10 @@ _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sy
 
 
 def _kernels() -> dict[str, Any]:
-    from fuzzy_gym.fuzzy import field, point
+    from fuzzy_gym.fuzzy import field, point, surfaces
 
-    return {"field_batch": field.field_batch, "field_at": point.field_at,
+    return {"surface_distance_at": surfaces.surface_distance_at, "new_scratch": field.new_scratch,
+            "field_batch": field.field_batch, "field_at": point.field_at,
             "nearest_at": point.nearest_at}
 
 
@@ -152,8 +155,9 @@ def signatures() -> dict[str, tuple]:
     tables = field_tables_type()
     point = point_tables_type(tables)
     f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
-    return {"field_batch": (tables, f8_2, f8_2), "field_at": (point, f, f, f8),
-            "nearest_at": (point, f, f, f8, f8_2)}
+    return {"surface_distance_at": (_surface_arrays_type(), types.int64, f, f),
+            "new_scratch": (tables,), "field_batch": (tables, f8_2, f8_2),
+            "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2)}
 
 
 def _cache_of(dispatcher):

@@ -38,8 +38,11 @@ def test_the_signatures_are_those_the_planner_calls_with(planner):
     equal those of a built planner's tables."""
     sigs = compile_ahead.signatures()
     assert numba.typeof(planner._tables) == compile_ahead.field_tables_type()
-    for name, dispatcher in compile_ahead._kernels().items():
-        assert dispatcher.signatures == [sigs[name]], name
+    for name in ("field_batch", "field_at", "nearest_at"):  # called from Python here
+        assert compile_ahead._kernels()[name].signatures == [sigs[name]], name
+    for name, dispatcher in compile_ahead._kernels().items():  # and by compiled callers: the
+        index = dispatcher._cache._cache_file._load_index()  # cache holds one version, ours
+        assert compile_ahead._is_cached(name, dispatcher, sigs[name]) and len(index) == 1, name
 
 
 def test_a_held_lock_makes_the_first_load_wait(tmp_path, monkeypatch):
