@@ -27,10 +27,11 @@ kernel. The lock is how every case stays right:
 - a process that exits before its first field call ends its child (terminated and reaped at
   exit); a child whose parent is gone finishes its kernel and exits.
 
-It does nothing where the field's kernels are cached already (a second process), where the
-build's kernels are (:func:`_build_compiles`: nothing to overlap with), where numba
-caches nothing (``NUMBA_DISABLE_JIT``, no writable cache folder), without ``fcntl``
-(Windows), in the child itself, or with ``FUZZY_GYM_COMPILE_AHEAD=0`` in the environment.
+It does nothing on one core (the two would take turns), where the field's kernels are cached
+already (a second process), where the build's are (:func:`_build_compiles`: nothing to
+overlap with), where numba caches nothing (``NUMBA_DISABLE_JIT``, no writable cache folder),
+without ``fcntl`` (Windows), in the child itself, or with ``FUZZY_GYM_COMPILE_AHEAD=0`` in the
+environment.
 The child's output is discarded; the compile notice (:class:`~fuzzy_gym.kernels.CompileWarning`)
 is this process's, once.
 """
@@ -68,8 +69,9 @@ as the whole build (about 17 s of CPU each): the two halves are even, and a kern
 moved to the child would only lengthen the longer one."""
 
 WAIT_LIMIT_S = 900.0
-_CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sys.argv[1:]))"
 """The longest a process waits for another's kernel before it compiles it itself."""
+
+_CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sys.argv[1:]))"
 
 
 def _kernels() -> dict[str, Any]:
@@ -255,9 +257,17 @@ class _Child:
             self.proc.stdout.close()
 
 
+def _cores() -> int:
+    """The cores this process may run on (its affinity where the platform says)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def _enabled() -> bool:
     return (fcntl is not None and os.environ.get(ENV_VAR, "") not in ("0", "child")
-            and bool(sys.executable) and not numba.config.DISABLE_JIT)
+            and bool(sys.executable) and not numba.config.DISABLE_JIT and _cores() >= 2)
 
 
 def start() -> bool:
