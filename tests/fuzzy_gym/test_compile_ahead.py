@@ -94,8 +94,22 @@ NEAREST = textwrap.dedent("""
     started = compile_ahead._THIS.proc is not None
     r, alpha = planner.nearest_surfaces(np.array([3.0, 3.0]))
     s = point.nearest_at.stats
+    reaped = None
+    if started:  # the child exits once done; its reaper thread waits for it: no zombie
+        import os, time
+        proc = compile_ahead._THIS.proc
+        for _ in range(600):
+            if proc.returncode is not None:
+                break
+            time.sleep(0.1)
+        try:
+            os.kill(proc.pid, 0)  # a zombie still takes a signal 0
+            reaped = False
+        except ProcessLookupError:
+            reaped = True
     print(json.dumps({"started": started, "r": r.tolist(), "alpha": alpha.tolist(),
-                      "hits": sum(s.cache_hits.values()), "misses": sum(s.cache_misses.values())}))
+                      "hits": sum(s.cache_hits.values()), "misses": sum(s.cache_misses.values()),
+                      "reaped": reaped}))
 """)
 
 
@@ -118,6 +132,7 @@ def test_the_child_compiles_and_this_process_loads(planner, tmp_path):
     cache = _cache_less(tmp_path)
     first, stderr = _nearest(cache)
     assert first["started"] and first["hits"] == 1 and first["misses"] == 0, first
+    assert first["reaped"], first
     assert stderr.count("CompileWarning") == 1, stderr
     assert first["r"] == r.tolist() and first["alpha"] == alpha.tolist()
     second, stderr = _nearest(cache)
