@@ -1,0 +1,198 @@
+"""fuzzy_gym.compile_ahead: the field's kernels compiled in a child process beside the build.
+
+The fresh processes here start from a copy of this process's numba cache less the one field
+kernel under test (``nearest_at``, the smallest of the three) and one small kernel of the build
+(so that the build compiles, as in an empty cache): seconds, not the minute of an empty
+cache."""
+
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numba
+import numpy as np
+import pytest
+
+from fuzzy_gym import FuzzyPlanner, compile_ahead
+from fuzzy_gym.fuzzy import point
+from fuzzy_gym.fuzzy.field import field_batch
+
+pytestmark = pytest.mark.skipif(compile_ahead.fcntl is None, reason="no fcntl.flock")
+
+
+@pytest.fixture(scope="module")
+def planner():
+    p = FuzzyPlanner.from_scenario("default")
+    p.velocity([3.0, 3.0])
+    p.velocity(np.array([3.0, 3.0]))
+    p.nearest_surfaces(np.array([3.0, 3.0]))
+    return p
+
+
+def test_the_signatures_are_those_the_planner_calls_with(planner):
+    """The child compiles the versions this process calls: types from numba's types alone
+    equal those of a built planner's tables."""
+    sigs = compile_ahead.signatures()
+    assert numba.typeof(planner._tables) == compile_ahead.field_tables_type()
+    for name in ("field_batch", "field_at", "nearest_at"):  # called from Python here
+        assert compile_ahead._kernels()[name].signatures == [sigs[name]], name
+    for name, dispatcher in compile_ahead._kernels().items():  # and by compiled callers: the
+        index = dispatcher._cache._cache_file._load_index()  # cache holds one version, ours
+        assert compile_ahead._is_cached(name, dispatcher, sigs[name]) and len(index) == 1, name
+
+
+def test_a_held_lock_makes_the_first_load_wait(tmp_path, monkeypatch):
+    """A process about to load a kernel waits while a child holds its lock, then goes on."""
+    lock = tmp_path / "fuzzy_gym-nearest_at.lock"
+    monkeypatch.setattr(compile_ahead, "_lock_path", lambda name, dispatcher: str(lock))
+    fd = compile_ahead._open_lock(str(lock))
+    assert compile_ahead._try_lock(fd)  # the "child" holds it (another open file: flock)
+    waiter = threading.Thread(target=compile_ahead._wait_for,
+                              args=("nearest_at", point.nearest_at, compile_ahead._Child()))
+    waiter.start()
+    time.sleep(0.3)
+    assert waiter.is_alive()  # it cannot have returned: the lock is held
+    os.close(fd)
+    waiter.join(timeout=30)
+    assert not waiter.is_alive()
+
+
+LEFT_OUT = ("point.nearest_at-", "surfaces._new_surface_arrays-")
+
+
+def _cache_less(dest) -> str:
+    """A ``NUMBA_CACHE_DIR`` at ``dest`` holding what this process's cache holds for the
+    planner's modules, less the files of the kernels :data:`LEFT_OUT`."""
+    from numba.core.caching import _CacheLocator
+
+    from fuzzy_gym.geometry import _ccw_convex
+
+    for d in (_ccw_convex, field_batch):  # the package's folder and the planner's
+        src = d._cache.cache_path
+        sub = os.path.join(str(dest), _CacheLocator.get_suitable_cache_subpath(
+            d.py_func.__code__.co_filename))
+        os.makedirs(sub, exist_ok=True)
+        for f in os.listdir(src):
+            if f.endswith((".nbi", ".nbc")) and not f.startswith(LEFT_OUT):
+                shutil.copy2(os.path.join(src, f), sub)
+    return str(dest)
+
+
+NEAREST = textwrap.dedent("""
+    import json, sys, warnings
+    import numpy as np
+    warnings.simplefilter("default")
+    from fuzzy_gym import FuzzyPlanner, compile_ahead
+    from fuzzy_gym.fuzzy import point
+    if len(sys.argv) > 1:
+        sys.executable = sys.argv[1]  # a child that cannot start its compile
+    planner = FuzzyPlanner.from_scenario("default")
+    started = compile_ahead._THIS.proc is not None
+    r, alpha = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    s = point.nearest_at.stats
+    reaped = None
+    if started:  # the child exits once done; its reaper thread waits for it: no zombie
+        import os, time
+        proc = compile_ahead._THIS.proc
+        for _ in range(600):
+            if proc.returncode is not None:
+                break
+            time.sleep(0.1)
+        try:
+            os.kill(proc.pid, 0)  # a zombie still takes a signal 0
+            reaped = False
+        except ProcessLookupError:
+            reaped = True
+    print(json.dumps({"started": started, "r": r.tolist(), "alpha": alpha.tolist(),
+                      "hits": sum(s.cache_hits.values()), "misses": sum(s.cache_misses.values()),
+                      "reaped": reaped}))
+""")
+
+
+def _nearest(cache_dir, *args) -> tuple[dict, str]:
+    import json
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache_dir, "PYTHONWARNINGS": "default"}
+    env.pop(compile_ahead.ENV_VAR, None)
+    res = subprocess.run([sys.executable, "-c", NEAREST, *args], capture_output=True,
+                         text=True, timeout=600, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return json.loads(res.stdout.strip().splitlines()[-1]), res.stderr
+
+
+def test_the_child_compiles_and_this_process_loads(planner, tmp_path):
+    """An empty cache for the kernel: the planner starts the child, says once that it
+    compiles, and its first call loads what the child cached (no compile here): the numbers
+    of this process. A second process starts no child and says nothing."""
+    r, alpha = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    cache = _cache_less(tmp_path)
+    first, stderr = _nearest(cache)
+    assert first["started"] and first["hits"] == 1 and first["misses"] == 0, first
+    assert first["reaped"], first
+    assert stderr.count("CompileWarning") == 1, stderr
+    assert first["r"] == r.tolist() and first["alpha"] == alpha.tolist()
+    second, stderr = _nearest(cache)
+    assert not second["started"] and second["hits"] == 1 and second["misses"] == 0, second
+    assert "CompileWarning" not in stderr, stderr
+    assert second["r"] == r.tolist()
+
+
+def test_a_child_that_fails_leaves_the_kernel_to_this_process(planner, tmp_path):
+    """A child that exits at once (here: not Python at all) frees no lock it never took: the
+    first call compiles the kernel here, with the same numbers."""
+    r, _ = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    fails = shutil.which("false") or pytest.skip("no false(1)")
+    out, stderr = _nearest(_cache_less(tmp_path), fails)
+    assert out["started"] and out["hits"] == 0 and out["misses"] == 1, out
+    assert stderr.count("CompileWarning") == 1, stderr
+    assert out["r"] == r.tolist()
+
+
+POOL = textwrap.dedent("""
+    import json, sys
+    import multiprocessing as mp
+    import numpy as np
+
+    def work(_):
+        from fuzzy_gym import FuzzyPlanner
+        from fuzzy_gym.fuzzy import point
+        r, _ = FuzzyPlanner.from_scenario("default").nearest_surfaces(np.array([3.0, 3.0]))
+        return sum(point.nearest_at.stats.cache_misses.values()), r.tolist()
+
+    if __name__ == "__main__":
+        from fuzzy_gym import FuzzyPlanner, compile_ahead
+        planner = FuzzyPlanner.from_scenario("default")  # starts the child
+        started = compile_ahead._THIS.proc is not None
+        running = started and compile_ahead._THIS.proc.poll() is None
+        with mp.get_context(sys.argv[1]).Pool(2) as pool:  # before the child is done
+            workers = pool.map(work, range(2))
+        print(json.dumps({"started": started, "running": running, "workers": workers,
+                          "here": work(0)}))
+""")
+
+
+@pytest.mark.parametrize("method", ["spawn", "fork"])
+def test_pool_workers_wait_for_the_child_instead_of_compiling(tmp_path, planner, method):
+    """Workers of a multiprocessing pool started while the child compiles (spawned: fresh
+    interpreters; forked: copies of the process that started it) compile nothing: each waits
+    for the child's lock, then loads the kernel."""
+    if method not in __import__("multiprocessing").get_all_start_methods():
+        pytest.skip(f"no {method} here")
+    import json
+
+    r, _ = planner.nearest_surfaces(np.array([3.0, 3.0]))
+    script = tmp_path / "pool.py"
+    script.write_text(POOL)
+    env = {**os.environ, "NUMBA_CACHE_DIR": _cache_less(tmp_path / "cache")}
+    env.pop(compile_ahead.ENV_VAR, None)
+    res = subprocess.run([sys.executable, str(script), method], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out["started"] and out["running"], out  # the workers came while it compiled
+    assert [w[0] for w in out["workers"]] == [0, 0] and out["here"][0] == 0, out
+    assert all(w[1] == r.tolist() for w in out["workers"])
