@@ -181,15 +181,47 @@ def fingerprint(trial: Mapping[str, Any]) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-def _finished(out: Path, trial: Mapping[str, Any]) -> dict[str, Any] | None:
+def existing_run(out: Path) -> str | None:
+    """What of a comparison run (finished or stopped) ``out`` holds, in words (``results.json,
+    2 trial records in raw/``), or None where it holds none."""
+    found = []
+    if (out / "results.json").is_file():
+        found.append("results.json")
+    records = [p for p in (out / "raw").glob("*.json") if p.name != "baselines.json"]
+    if records:
+        found.append(f"{len(records)} trial record{'s' * (len(records) != 1)} in raw/")
+    runs = [p for p in (out / "runs").glob("*") if p.is_dir()]
+    if runs:
+        found.append(f"{len(runs)} trial folder{'s' * (len(runs) != 1)} in runs/")
+    return ", ".join(found) or None
+
+
+def check_fresh_out(out: Path, resume: bool) -> None:
+    """A :class:`CompareError` naming ``out`` where it holds a run and ``resume`` is False: a new
+    run would retrain every trial and overwrite the one there."""
+    held = None if resume else existing_run(out)
+    if held:
+        raise CompareError(f"out: {out} holds a comparison run ({held}); resume=True finishes it "
+                           f"(keeps its finished trials), or choose a new folder")
+
+
+def _finished(out: Path, trial: Mapping[str, Any], log) -> dict[str, Any] | None:
     """The record of ``trial`` a stopped run of the same settings left in ``out/raw`` (its model
-    still there), else None."""
+    still there), else None; a record there that does not read as one is said in one ``log``
+    line (the trial runs again)."""
     path = out / "raw" / f"{trial_key(trial['label'], trial['seed'], 'out')}.json"
+    if not path.exists():
+        return None
     try:
         record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        if not isinstance(record, dict):
+            raise ValueError(f"a JSON {type(record).__name__}, not an object")
+    except (OSError, ValueError) as exc:
+        reason = " ".join(str(exc).split())[:120]
+        log(f"warning: {path}: not a readable trial record ({reason}); {trial['label']} seed "
+            f"{trial['seed']} runs again")
         return None
-    if not isinstance(record, dict) or record.get("fingerprint") != trial["fingerprint"]:
+    if record.get("fingerprint") != trial["fingerprint"]:
         return None
     model = Path(trial["out"]) / "model.zip"
     if (record.get("train") or {}).get("model") != str(model) or not model.is_file():
@@ -210,7 +242,8 @@ def _run_trials(trials: list[dict[str, Any]], out: Path, resume: bool, backend: 
                 address: str | None, workers: int, log) -> list[dict[str, Any]]:
     """Every trial's record: with ``resume``, those a stopped run of the same settings finished
     (:func:`_finished`) are kept and only the others run; each is saved as it finishes."""
-    kept = {i: r for i, t in enumerate(trials) if resume and (r := _finished(out, t)) is not None}
+    kept = {i: r for i, t in enumerate(trials)
+            if resume and (r := _finished(out, t, log)) is not None}
     for i in kept:
         log(f"kept {trials[i]['label']} seed {trials[i]['seed']} (finished before: "
             f"{out / 'raw'})")
@@ -313,7 +346,9 @@ def compare(
     on maps never trained on where their seeds lie outside that range (a range that holds a
     seed of one of the suites is refused: :mod:`agents.seed_ranges`). ``resume``: the trials a
     stopped run into ``out`` finished with the same settings (their ``raw/`` records, written as
-    each trial ends) are kept, and only the others run. ``vec_env``: each trial's envs in a
+    each trial ends) are kept, and only the others run (a record that does not read is said in a
+    ``warning:`` line and its trial runs again); without it, an ``out`` that holds a run
+    (:func:`existing_run`) is refused before any work. ``vec_env``: each trial's envs in a
     ``DummyVecEnv`` (``dummy``) or in the native vector env (``native``,
     :class:`agents.vec_env.FuzzyNavVecEnv`; modes none, residual and bc).
     """
@@ -333,6 +368,7 @@ def compare(
         common["vec_env"] = vec_env
     env_id = common["env_id"]
     out = Path(out)
+    check_fresh_out(out, resume)
     (out / "raw").mkdir(parents=True, exist_ok=True)
     trials = [_fingerprinted({**common, **_trial(out, algo, mode, seed, hyperparams)})
               for algo in algos for mode in modes for seed in range(int(seeds))]

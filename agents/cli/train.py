@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from agents.cli import (
@@ -22,7 +23,7 @@ from agents.cli import (
     check_output_dir,
     seed_arg,
 )
-from agents.compare import CompareError, compare
+from agents.compare import CompareError, compare, existing_run
 from agents.study import HELD_OUT, PARTS, study
 from agents.train import TrainError, train
 from fuzzy_gym.files import InputError, load_yaml, printable, shown
@@ -182,12 +183,17 @@ def add_compare_arguments(p: argparse.ArgumentParser) -> None:
                         "vector env)")
     p.add_argument("--resume", action="store_true",
                    help="keep the trials a stopped run into --out finished with the same "
-                        "settings (their raw/ records) and run only the others")
+                        "settings (their raw/ records) and run only the others; without it "
+                        "an --out that holds a run is refused")
     _add_map_arguments(p)
 
 
 def run_compare(args: argparse.Namespace) -> int:
     check_output_dir("--out", args.out)
+    held = None if args.resume else existing_run(Path(args.out))
+    if held:  # the library's refusal, in the command line's words
+        raise UsageError(f"--out: {args.out} holds a comparison run ({held}); --resume finishes "
+                         f"it (keeps its finished trials), or pass a new folder")
     if args.backend == "local":
         args.workers = cap_workers("--workers", args.workers)
     try:

@@ -114,7 +114,7 @@ def test_compare_ray_backend_matches_local(tmp_path, suite):
 def test_compare_resume_runs_only_the_trials_it_lacks(tmp_path, suite, monkeypatch):
     """``fuzzy-gym compare --resume`` keeps the trials a stopped run finished with the same
     settings (the fingerprint of :func:`agents.compare.fingerprint`), as a resumed study does;
-    without ``--resume`` every trial runs again; another budget keeps none."""
+    another budget keeps none."""
     import agents.compare
 
     calls, calls_stop = [], []
@@ -143,8 +143,77 @@ def test_compare_resume_runs_only_the_trials_it_lacks(tmp_path, suite, monkeypat
     assert calls == ["ppo-s1"]  # seed 0 kept
     assert json.loads((out / "results.json").read_text())["seeds"] == 2
     calls.clear()
-    assert main(base) == 0  # not asked to resume: both run again
-    assert calls == ["ppo-s0", "ppo-s1"]
-    calls.clear()
     assert main(args(timesteps=256) + ["--resume"]) == 0
     assert calls == ["ppo-s0", "ppo-s1"]  # another budget: another fingerprint, nothing kept
+
+
+def _stopped_run(tmp_path, suite, monkeypatch):
+    """A comparison of two trials stopped after the first (``raw/ppo-s0.json`` written), its
+    command line and the folder."""
+    import agents.compare
+
+    out = tmp_path / "cmp"
+    base = ["compare", "--suite", str(suite), "--out", str(out), "--timesteps", "128",
+            "--seeds", "2", "--algos", "ppo", "--modes", "none", "--workers", "1", "--reps", "20"]
+    calls: list[str] = []
+
+    def stop_at_seed_1(trial):
+        if trial["seed"] == 1:
+            raise KeyboardInterrupt
+        return fake_trial(calls)(trial)
+
+    monkeypatch.setattr(agents.compare, "_run_trial", stop_at_seed_1)
+    assert main(base) != 0
+    return base, out
+
+
+def test_compare_without_resume_refuses_a_folder_that_holds_a_run(tmp_path, suite,
+                                                                   monkeypatch, capsys):
+    """``--out`` holding a stopped or a finished run, without ``--resume``: one line naming
+    ``--out`` and the ways out, exit 2, nothing trained and the record there untouched."""
+    import agents.compare
+
+    base, out = _stopped_run(tmp_path, suite, monkeypatch)
+    record = (out / "raw" / "ppo-s0.json").read_bytes()
+    calls: list[str] = []
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls))
+    capsys.readouterr()
+    assert main(base) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith(f"error: --out: {out} holds")
+    assert "1 trial record in raw/" in err and "--resume" in err and "new folder" in err
+    assert calls == [] and (out / "raw" / "ppo-s0.json").read_bytes() == record
+    assert main(base + ["--resume"]) == 0 and calls == ["ppo-s1"]
+    assert main(base) == 2  # finished now: refused as well
+    assert "results.json" in capsys.readouterr().err and calls == ["ppo-s1"]
+
+
+def test_compare_resume_says_when_a_record_does_not_read(tmp_path, suite, monkeypatch, capsys):
+    """A ``raw/`` record that is not JSON (or not an object) is named in one ``warning:`` line
+    and its trial runs again; the readable one is kept."""
+    import agents.compare
+
+    base, out = _stopped_run(tmp_path, suite, monkeypatch)
+    calls: list[str] = []
+    monkeypatch.setattr(agents.compare, "_run_trial", fake_trial(calls))
+    (out / "raw" / "ppo-s1.json").write_text("[1, 2]")  # JSON, not a record
+    assert main(base + ["--resume"]) == 0 and calls == ["ppo-s1"]
+    (out / "raw" / "ppo-s0.json").write_text('{"label": "ppo", ')  # cut short
+    capsys.readouterr()
+    assert main(base + ["--resume"]) == 0 and calls == ["ppo-s1", "ppo-s0"]
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("warning:")]
+    assert len(lines) == 1 and str(out / "raw" / "ppo-s0.json") in lines[0]
+    assert "ppo seed 0 runs again" in lines[0]
+
+
+def test_compare_refuses_an_out_that_holds_a_run_before_any_work(tmp_path, suite):
+    """The library call: ``out`` with a ``results.json`` and ``resume=False`` is a
+    ``CompareError`` naming ``out``; nothing is written there."""
+    from agents.compare import CompareError
+
+    out = tmp_path / "done"
+    out.mkdir()
+    (out / "results.json").write_text("{}")
+    with pytest.raises(CompareError, match=r"^out: .* holds a comparison run \(results\.json\)"):
+        compare(str(suite), out, 128, seeds=1, algos=["ppo"], modes=["none"], workers=1)
+    assert sorted(p.name for p in out.iterdir()) == ["results.json"]

@@ -76,12 +76,13 @@ def test_merge_pools_sources_and_refuses_a_seed_twice(tmp_path, suite):
 
 
 def test_merge_reads_only_the_trials_a_run_lists(tmp_path, suite):
-    """A second compare into the same folder leaves the first one's raw files there; a merge
-    counts the trials of the last run only, and a broken results.json is one error line."""
+    """A second compare into the same folder (resumed, so allowed; another budget, so nothing
+    kept) leaves the first one's raw files there; a merge counts the trials of the last run
+    only, and a broken results.json is one error line."""
     kw = dict(algos=["ppo"], modes=["none"], eval_freq=64, hyperparams=HP, reps=50, workers=1,
               baselines=(), log=lambda *_: None)
     compare(str(suite), tmp_path / "a", timesteps=64, seeds=2, **kw)
-    compare(str(suite), tmp_path / "a", timesteps=128, seeds=1, **kw)
+    compare(str(suite), tmp_path / "a", timesteps=128, seeds=1, resume=True, **kw)
     assert (tmp_path / "a" / "raw" / "ppo-s1.json").is_file()  # the first run's, stale
     merged = merge([tmp_path / "a"], tmp_path / "m", reps=50, log=lambda *_: None)
     assert merged["agents"]["ppo"]["runs"] == 1 and merged["timesteps"] == [128]
