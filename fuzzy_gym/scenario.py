@@ -331,6 +331,21 @@ def _check_shapes(polygons: list, fields: list[str]) -> np.ndarray:
     return polys
 
 
+def _check_inside(polys: np.ndarray, arena: Sequence[float], fields: Sequence[str]) -> None:
+    """The first of the shapely polygons ``polys`` with no part inside ``arena`` (nothing
+    within the walls: a typo in a coordinate, or a map in other units) raises, naming its entry
+    of ``fields``; one that crosses a wall is kept (the wall bounds it)."""
+    if not len(polys):
+        return
+    inner = box(*arena)
+    for i in np.flatnonzero(~shapely.contains(inner, polys)):
+        if shapely.area(shapely.intersection(polys[i], inner)) <= 1e-12:
+            x0, y0, x1, y1 = (float(v) for v in shapely.bounds(polys[i]))
+            raise ScenarioError(fields[i], f"outside the arena {list(arena)}: no part of it lies "
+                                           f"inside (its bounds [{x0:g}, {y0:g}, {x1:g}, "
+                                           f"{y1:g}])")
+
+
 def _polygons(raw: list | tuple, field: str) -> tuple[tuple, np.ndarray]:
     """``field``'s polygons (:func:`_polygon` of each, the first bad one raising) and their
     shapely polygons ``(n,)``."""
@@ -477,6 +492,7 @@ def _parse(data: Any, reachable: bool = False, base: str | os.PathLike | None = 
     if not isinstance(raw_obs, (list, tuple)):
         raise ScenarioError("obstacles", f"expected a list of polygons, got {_shown(raw_obs)}")
     obstacles, polygons = _polygons(raw_obs, "obstacles")
+    _check_inside(polygons, arena, [f"obstacles[{i}]" for i in range(len(obstacles))])
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
     if not is_integer(max_steps) or max_steps <= 0:
         raise ScenarioError("max_steps", f"expected a positive integer, got {_shown(max_steps)}")
@@ -493,6 +509,8 @@ def _parse(data: Any, reachable: bool = False, base: str | os.PathLike | None = 
         events=_parse_events(data.get("events", [])),
         map=None if grid is None else grid[0],
     )
+    _check_inside(np.array([Polygon(e.add) for e in scenario.events], dtype=object), arena,
+                  [f"events[{i}].add" for i in range(len(scenario.events))])
     _check_placement(scenario, reachable, polygons)
     _check_events(scenario)
     return scenario

@@ -182,3 +182,34 @@ def test_goal_tolerance_that_reaches_the_start_is_refused():
     with pytest.raises(ScenarioError, match="goal_tolerance: 0.3 m reaches the start"):
         fuzzy_gym.load_scenario(data)
     fuzzy_gym.load_scenario({**data, "goal_tolerance": 0.2})  # 0.25 m away: fine
+
+
+#: a 1 m square beyond the 20 m arena's right wall, and one across that wall
+OUTSIDE = [[21, 9], [22, 9], [22, 10], [21, 10]]
+ACROSS = [[19.5, 2], [20.5, 2], [20.5, 3], [19.5, 3]]
+#: a square outside that touches the wall along an edge: no area inside either
+TOUCHING = [[20, 4], [21, 4], [21, 5], [20, 5]]
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"obstacles": [BASE["obstacles"][0], ACROSS, OUTSIDE]}, "obstacles[2]"),
+        ({"obstacles": [TOUCHING]}, "obstacles[0]"),
+        ({"events": [{"add": ACROSS, "at_step": 5}, {"add": OUTSIDE, "when_near": 2.0}]},
+         "events[1].add"),
+    ],
+)
+def test_a_polygon_wholly_outside_the_arena_is_refused(tmp_path, capsys, changes, field):
+    """An obstacle or event polygon with no area inside the arena is refused by name, from the
+    library and as ``validate``'s one line (exit 2); one across a wall is a valid obstacle."""
+    with pytest.raises(ScenarioError) as info:
+        fuzzy_gym.load_scenario(_with(**changes))
+    assert info.value.field == field
+    assert info.value.reason.startswith("outside the arena [0.0, 0.0, 20.0, 20.0]")
+    code, out, err, path = _cli(tmp_path, capsys, yaml.safe_dump(_with(**changes)))
+    assert code == 2 and out == "" and err.startswith(f"error: {path}: {field}: outside the arena")
+    assert len(err.splitlines()) == 1
+    s = fuzzy_gym.load_scenario(_with(obstacles=[ACROSS], events=[{"add": ACROSS,
+                                                                   "at_step": 5}]))
+    assert len(s.obstacles) == 1 and len(s.events) == 1
