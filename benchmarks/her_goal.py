@@ -1,14 +1,18 @@
 """SAC + HER on the goal env against its untrained policy, on held-out starts and goals.
 
 ``python benchmarks/her_goal.py --timesteps 20000 --seeds 0 1 2 [--episodes 20] [--normalize]
-[--hyperparams KEY=VALUE ...] [--json PATH]`` (``OMP_NUM_THREADS=1`` runs several at once
-without their torch threads contending; ``docs/study.md``, "Goal-conditioned SAC + HER").
+[--goal-distance LO HI] [--hyperparams KEY=VALUE ...] [--json PATH]`` (``OMP_NUM_THREADS=1``
+runs several at once without their torch threads contending; ``docs/study.md``,
+"Goal-conditioned SAC + HER").
 
 Trains ``SAC("MultiInputPolicy", ...)`` with ``HerReplayBuffer`` (the README's settings unless
 ``--hyperparams`` changes them, ``key=value`` as Python literals) on ``FuzzyNavGoal-v0`` for
 each seed, and evaluates the deterministic policy before and after training on the same
 held-out tasks: resets with seeds from ``EVAL_SEED_START`` up (a training env is seeded with
-the model's seed, so its draws are other ones). ``--normalize`` puts SB3's ``VecNormalize`` on
+the model's seed, so its draws are other ones). ``--goal-distance LO HI`` makes every env,
+the training env and the evaluation env alike, with ``goal_distance=(LO, HI)``: each reset
+draws its goal LO to HI m from its start, so the held-out tasks come from the distribution
+trained on, at other seeds. ``--normalize`` puts SB3's ``VecNormalize`` on
 every key of the observations (not the reward; HER relabels the raw goals, SB3 stores them
 so). Prints, per seed, the success rate and the mean final distance to the goal (m) of both,
 and the wall clock of the training.
@@ -34,13 +38,16 @@ SETTINGS = {"learning_starts": 1000,
             "replay_buffer_kwargs": {"n_sampled_goal": 4, "goal_selection_strategy": "future"}}
 
 
-def evaluate(model, env_id: str, episodes: int, norm=None) -> dict[str, float]:
-    """Success rate and mean final distance to the goal (m) over ``episodes`` held-out tasks
-    (``norm``: the training VecNormalize, whose statistics scale the observations)."""
-    env = gym.make(env_id)
-    successes, distances = [], []
+def evaluate(model, env_id: str, episodes: int, norm=None,
+             env_kwargs: dict | None = None) -> dict[str, float]:
+    """Success rate, successes and mean final and start distance to the goal (m) over
+    ``episodes`` held-out tasks (``norm``: the training VecNormalize, whose statistics scale
+    the observations; ``env_kwargs``: the env's, as in training)."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    successes, distances, starts = [], [], []
     for i in range(episodes):
         obs, info = env.reset(seed=EVAL_SEED_START + i)
+        starts.append(float(info["distance_to_goal"]))
         done = False
         while not done:
             seen = obs if norm is None else norm.normalize_obs(obs)
@@ -50,31 +57,35 @@ def evaluate(model, env_id: str, episodes: int, norm=None) -> dict[str, float]:
         successes.append(bool(info["is_success"]))
         distances.append(float(info["distance_to_goal"]))
     env.close()
-    return {"success": float(np.mean(successes)), "final_distance": float(np.mean(distances))}
+    return {"success": float(np.mean(successes)), "successes": int(np.sum(successes)),
+            "final_distance": float(np.mean(distances)),
+            "start_distance": float(np.mean(starts))}
 
 
 def run(env_id: str, seed: int, timesteps: int, episodes: int, settings: dict,
-        normalize: bool = False) -> dict:
+        normalize: bool = False, env_kwargs: dict | None = None) -> dict:
     """The untrained and the trained policy of one seed on the held-out tasks; ``normalize``:
-    SB3's VecNormalize on every key of the observation (not the reward)."""
+    SB3's VecNormalize on every key of the observation (not the reward); ``env_kwargs``: the
+    training and evaluation envs' keywords."""
     from stable_baselines3 import SAC, HerReplayBuffer
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    env = gym.make(env_id)
+    kw = dict(env_kwargs or {})
+    env = gym.make(env_id, **kw)
     norm = None
     if normalize:
-        env = norm = VecNormalize(DummyVecEnv([lambda: gym.make(env_id)]), norm_reward=False,
+        env = norm = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **kw)]), norm_reward=False,
                                   norm_obs_keys=["observation", "achieved_goal",
                                                  "desired_goal"])
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, seed=seed,
                 device="cpu", **settings)
-    untrained = evaluate(model, env_id, episodes, norm)
+    untrained = evaluate(model, env_id, episodes, norm, kw)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps)
     seconds = time.perf_counter() - t0
     if norm is not None:
         norm.training = False
-    trained = evaluate(model, env_id, episodes, norm)
+    trained = evaluate(model, env_id, episodes, norm, kw)
     return {"seed": seed, "timesteps": timesteps, "train_s": round(seconds, 1),
             "untrained": untrained, "trained": trained}
 
@@ -88,18 +99,25 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE")
     p.add_argument("--normalize", action="store_true",
                    help="VecNormalize on the observations (not the reward)")
+    p.add_argument("--goal-distance", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="goals LO to HI m from the start, in training and evaluation")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     settings = dict(SETTINGS)
     for item in args.hyperparams:
         key, _, value = item.partition("=")
         settings[key] = ast.literal_eval(value)
+    env_kwargs = ({} if args.goal_distance is None
+                  else {"goal_distance": tuple(args.goal_distance)})
     rows = []
     for seed in args.seeds:
-        row = run(args.env, seed, args.timesteps, args.episodes, settings, args.normalize)
+        row = run(args.env, seed, args.timesteps, args.episodes, settings, args.normalize,
+                  env_kwargs)
         rows.append(row)
         print(json.dumps(row), flush=True)
-    result = {"env": args.env, "settings": repr(settings), "normalize": args.normalize,
+    result = {"env": args.env, "env_kwargs": env_kwargs, "settings": repr(settings),
+              "normalize": args.normalize, "eval_seeds": [EVAL_SEED_START,
+                                                          EVAL_SEED_START + args.episodes - 1],
               "episodes": args.episodes,
               "runs": rows}
     if args.json:

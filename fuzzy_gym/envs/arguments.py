@@ -1,5 +1,5 @@
-"""The env's own argument checks: an action, ``map_kwargs``, ``num_maps`` and ``start_seed``,
-``map_cache``, ``render_mode``, ``scenario``, ``max_steps``.
+"""The env's own argument checks: an action, ``goal_distance``, ``map_kwargs``, ``num_maps``
+and ``start_seed``, ``map_cache``, ``render_mode``, ``scenario``, ``max_steps``.
 
 Each returns the value in the form the env keeps and raises an error whose message starts
 with the argument's name; the generic ones (positive numbers, bools, choices) are in
@@ -22,8 +22,8 @@ from fuzzy_gym.generate import generate_scenario
 from fuzzy_gym.mapcache import MapCache, env_maxsize
 from fuzzy_gym.scenario import Scenario
 
-__all__ = ["action", "map_kwargs", "num_maps", "start_seed", "map_cache", "render_mode",
-           "scenario_source", "generated_arena", "max_steps", "generated_max_steps"]
+__all__ = ["action", "goal_distance", "map_kwargs", "num_maps", "start_seed", "map_cache",
+           "render_mode", "scenario_source", "generated_arena", "max_steps", "generated_max_steps"]
 
 
 def action(value: Any) -> tuple[float, float]:
@@ -45,6 +45,27 @@ def action(value: Any) -> tuple[float, float]:
     if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
         raise ValueError(f"action: must be finite, got {[a0, a1]}")
     return a0, a1
+
+
+def goal_distance(value: Any, random_start_goal: str) -> tuple[float, float] | None:
+    """``goal_distance``: None, or ``(lo, hi)`` m with ``0 <= lo < hi`` finite, only where
+    ``random_start_goal`` draws something (the distance between a drawn point and the other)."""
+    if value is None:
+        return None
+    try:
+        lo, hi = value
+    except (TypeError, ValueError):
+        raise TypeError(f"goal_distance: expected (lo, hi) in metres or None, "
+                        f"got {value!r:.80}") from None
+    if not (is_real(lo) and is_real(hi)):
+        raise TypeError(f"goal_distance: expected two numbers (lo, hi), got {value!r:.80}")
+    lo, hi = float(lo), float(hi)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 <= lo < hi):
+        raise ValueError(f"goal_distance: must be finite with 0 <= lo < hi, got {[lo, hi]}")
+    if random_start_goal == "none":
+        raise ValueError("goal_distance: only used with random_start_goal 'start', 'goal' or "
+                         "'both'")
+    return (lo, hi)
 
 
 def map_kwargs(value: Any, random_map: bool) -> dict[str, Any]:

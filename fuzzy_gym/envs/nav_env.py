@@ -117,7 +117,9 @@ class FuzzyNavEnv(gym.Env):
     (checked by the scenario's rules, the goal reachable: a ``ValueError`` naming
     ``options.start`` or ``options.goal``), and ``random_start_goal`` draws the start, the
     goal or both at every reset from ``self.np_random`` (the free space with twice the
-    robot's clearance, one component, a tenth of the arena diagonal apart). With
+    robot's clearance, one component, a tenth of the arena diagonal apart, or with
+    ``goal_distance=(lo, hi)`` ``lo`` to ``hi`` m apart in a straight line: a curriculum of
+    near goals, uniform over the free points of that annulus). With
     ``random_map=True`` every reset draws a map ``generate_scenario(seed, **map_kwargs)`` for
     a seed drawn from ``self.np_random``: from ``TRAIN_SEED_START`` up (training maps, no
     evaluation suite's), or with ``num_maps=N`` among ``start_seed .. start_seed + N - 1``
@@ -190,6 +192,9 @@ class FuzzyNavEnv(gym.Env):
     |                     |                             |               | the scenario's)         |
     | `random_start_goal` | `"none"`, `"start"`,        | `"none"`      | what each reset draws   |
     |                     | `"goal"`, `"both"`          |               | (Starting State)        |
+    | `goal_distance`     | `(lo, hi)` m or None        | `None`        | a drawn start and goal  |
+    |                     |                             |               | lie lo to hi m apart    |
+    |                     |                             |               | (Starting State)        |
 
     ``reset(options={"scenario": X})`` switches to scenario ``X`` from that reset on (with
     ``random_map``, for that reset only; its ``max_steps`` must be the env's limit unless the
@@ -211,9 +216,9 @@ class FuzzyNavEnv(gym.Env):
       (a ``TimeLimit`` of the scenario's ``max_steps``); a collision costs more than any
       timeout; the random ids draw training maps from ``TRAIN_SEED_START`` up; the goal ids
       draw a new start and goal at every reset, with ``collision="penalize"``;
-      ``FuzzyNavGoal-Random-v0``; ``start``/``goal`` reset options, ``random_start_goal``
-      and ``max_steps``; a refused event is skipped and the episode goes on (it was
-      truncated there), ``info["events_refused"]``.
+      ``FuzzyNavGoal-Random-v0``; ``start``/``goal`` reset options, ``random_start_goal``,
+      ``goal_distance`` and ``max_steps``; a refused event is skipped and the episode goes on
+      (it was truncated there), ``info["events_refused"]``.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
@@ -248,6 +253,7 @@ class FuzzyNavEnv(gym.Env):
         map_cache: MapCache | None = None,
         max_steps: int | None = None,
         random_start_goal: str = "none",
+        goal_distance: tuple[float, float] | None = None,
     ):
         """Check the arguments (class doc, "Arguments"), load the scenario and build its world."""
         self.n_beams = positive_int("n_beams", n_beams)
@@ -275,6 +281,7 @@ class FuzzyNavEnv(gym.Env):
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
                                         RANDOM_START_GOAL)
+        self.goal_distance = arguments.goal_distance(goal_distance, self.random_start_goal)
         self._placements: tuple | None = None  # (scenario, Placements) of the last map
         self.metadata = {**type(self).metadata, "render_fps": max(1, int(round(1.0 / self._dt)))}
 
@@ -385,7 +392,7 @@ class FuzzyNavEnv(gym.Env):
         given = start is not None or goal is not None
         placements = self._placements_of(scenario)
         start, goal = placements.draw(self.np_random, which, start or scenario.start,
-                                      goal or scenario.goal)
+                                      goal or scenario.goal, self.goal_distance)
         placed = dataclasses.replace(scenario, start=start, goal=goal)
         if given:  # a drawn point lies in the component of the one kept: reachable
             check_reachable(placed, placements.free)

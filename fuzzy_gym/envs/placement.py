@@ -6,7 +6,8 @@ An episode's start and goal are the scenario's unless a reset option sets one
 or the env draws them (:class:`Placements`): from the free space of the map with twice the
 robot's clearance (the generator's rule), events' polygons counted as obstacles, start and goal
 in one component of it (so the goal is reachable from the start whatever events fire) and at
-least :data:`MIN_DISTANCE_FRACTION` of the arena's diagonal apart.
+least :data:`MIN_DISTANCE_FRACTION` of the arena's diagonal apart, or with ``goal_distance``
+``(lo, hi)`` between ``lo`` and ``hi`` metres apart (straight line).
 """
 
 from __future__ import annotations
@@ -109,21 +110,26 @@ class Placements:
         self.min_distance = MIN_DISTANCE_FRACTION * math.hypot(x1 - x0, y1 - y0)
 
     def draw(self, rng: np.random.Generator, which: str, start: Sequence[float],
-             goal: Sequence[float]) -> tuple[tuple[float, float, float], tuple[float, float]]:
+             goal: Sequence[float], distance: tuple[float, float] | None = None
+             ) -> tuple[tuple[float, float, float], tuple[float, float]]:
         """``(start, goal)``: the ones given, with a new start (``which`` ``"start"`` or
         ``"both"``: its heading uniform in ``[-pi, pi)``) and a new goal (``"goal"``,
         ``"both"``) drawn from ``rng``; a new point in the component of the one kept (``"both"``:
         the largest component), the two at least :attr:`min_distance` apart where the
-        component allows (else the farthest candidate drawn)."""
+        component allows (else the farthest candidate drawn), or with ``distance`` ``(lo,
+        hi)`` uniform over the points of the component between ``lo`` and ``hi`` m from the
+        one kept (``"both"``: a start drawn again until one has such points)."""
         start, goal = tuple(float(v) for v in start), tuple(float(v) for v in goal)
         if which == "none":
             return start, goal
         if which == "both":
             k = max(range(len(self._inner)), key=lambda i: self._inner[i].area)
-            a = self._sample(rng, k, 1)
+            a = self._sample(rng, k, 1 if distance is None else _TRIES)
             if len(a) == 0:
                 raise ValueError("random_start_goal: 'both': the map has no free point with "
                                  "twice the robot's clearance to draw a start at")
+            if distance is not None:
+                return self._pair_within(rng, k, a, distance)
             anchor = a[0]
         else:
             kept = "goal" if which == "start" else "start"
@@ -134,7 +140,12 @@ class Placements:
                     f"random_start_goal: {which!r}: the {kept} ({anchor[0]:.6g}, "
                     f"{anchor[1]:.6g}) lies outside the free space the map leaves with "
                     f"every event's wall added: no {which} to draw beside it")
-        b = self._far_from(rng, k, anchor)
+        b = (self._far_from(rng, k, anchor) if distance is None
+             else self._within(rng, k, anchor, distance))
+        if b is None and distance is not None:
+            raise ValueError(f"goal_distance: no free point with twice the robot's clearance "
+                             f"lies {distance[0]:g} to {distance[1]:g} m from "
+                             f"({anchor[0]:.6g}, {anchor[1]:.6g}) in its component")
         if b is None:
             raise ValueError(f"random_start_goal: {which!r}: the free space around "
                              f"({anchor[0]:.6g}, {anchor[1]:.6g}) has no point with twice the "
@@ -145,6 +156,39 @@ class Placements:
         if which == "start":
             return (float(b[0]), float(b[1]), heading), goal
         return start, (float(b[0]), float(b[1]))
+
+    def _pair_within(self, rng: np.random.Generator, k: int, anchors: np.ndarray,
+                     distance: tuple[float, float]) -> tuple[tuple[float, float, float],
+                                                             tuple[float, float]]:
+        """``"both"`` with ``distance``: the first of ``anchors`` (starts drawn in component
+        ``k``) with a goal :meth:`_within` ``distance`` of it, and that goal."""
+        for anchor in anchors:
+            b = self._within(rng, k, anchor, distance)
+            if b is not None:
+                heading = float(rng.uniform(-math.pi, math.pi))
+                return ((float(anchor[0]), float(anchor[1]), heading),
+                        (float(b[0]), float(b[1])))
+        raise ValueError(f"goal_distance: no start drawn in the map's largest free component "
+                         f"({len(anchors)} tried) has a free point with twice the robot's "
+                         f"clearance {distance[0]:g} to {distance[1]:g} m from it")
+
+    def _within(self, rng: np.random.Generator, k: int, anchor: np.ndarray,
+                distance: tuple[float, float]) -> np.ndarray | None:
+        """A point of component ``k`` (twice the clearance) ``distance[0]`` to ``distance[1]`` m
+        from ``anchor``, uniform over that region (candidates uniform over the annulus, those
+        outside the component rejected), or None where ``_TRIES`` batches find none."""
+        lo, hi = distance
+        region = self._inner[k]
+        if region.is_empty:
+            return None
+        for _ in range(_TRIES):
+            r = np.sqrt(rng.uniform(lo * lo, hi * hi, size=_BATCH))  # uniform over the area
+            a = rng.uniform(-math.pi, math.pi, size=_BATCH)
+            x, y = anchor[0] + r * np.cos(a), anchor[1] + r * np.sin(a)
+            inside = np.flatnonzero(shapely.contains_xy(region, x, y))
+            if len(inside):
+                return np.array([x[inside[0]], y[inside[0]]])
+        return None
 
     def _component(self, xy: np.ndarray) -> int | None:
         """The index of the component holding ``xy`` (within a millimetre), or None."""

@@ -187,3 +187,56 @@ def test_a_draw_without_room_is_refused_not_replaced_by_the_scenarios_own():
     env = gym.make("FuzzyNav-v0", scenario=tiny, random_start_goal="both")
     with pytest.raises(ValueError, match="random_start_goal: 'both'"):
         env.reset(seed=0)
+
+
+@pytest.mark.parametrize("env_id, which, kw", [
+    ("FuzzyNavGoal-v0", "both", {}),
+    ("FuzzyNavGoal-Random-v0", "both", {}),
+    ("FuzzyNav-UTrap-v0", "goal", {}),
+    ("FuzzyNav-UTrap-v0", "start", {}),
+])
+def test_goal_distance_draws_within_the_range(env_id, which, kw):
+    """``goal_distance=(1, 3)``: every drawn start-goal pair is 1 to 3 m apart (straight line),
+    the point drawn is clear of the map by twice the robot radius and in the component of the
+    other, the kept point is the scenario's, and a seed gives the same tasks again."""
+    env = gym.make(env_id, random_start_goal=which, goal_distance=(1, 3), **kw)
+    u = env.unwrapped
+    tasks = []
+    for seed in range(12):
+        _, info = env.reset(seed=seed)
+        s = u.scenario
+        d = math.hypot(s.goal[0] - s.start[0], s.goal[1] - s.start[1])
+        assert 1.0 <= d <= 3.0 and info["distance_to_goal"] == pytest.approx(d, abs=1e-9)
+        drawn = s.goal if which != "start" else s.start[:2]
+        r = s.robot_radius
+        assert all(Polygon(o).distance(Point(drawn)) >= 2 * r - 1e-9 for o in s.obstacles)
+        assert connected(free_space(s.arena, s.obstacles, r), s.start[:2], s.goal)
+        if which == "goal":
+            assert s.start == fuzzy_gym.load_scenario("u_trap").start
+        tasks.append((s.start, s.goal))
+    env.reset(seed=3)
+    assert (u.scenario.start, u.scenario.goal) == tasks[3]
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"goal_distance": (3, 1)}, r"goal_distance: must be finite with 0 <= lo < hi"),
+    ({"goal_distance": (-1, 1)}, r"goal_distance: must be finite with 0 <= lo < hi"),
+    ({"goal_distance": (1, float("inf"))}, r"goal_distance: must be finite"),
+    ({"goal_distance": 2.0}, r"goal_distance: expected \(lo, hi\)"),
+    ({"goal_distance": ("a", 2)}, r"goal_distance: expected two numbers"),
+    ({"goal_distance": (1, 3), "random_start_goal": "none"},
+     r"goal_distance: only used with random_start_goal"),
+])
+def test_bad_goal_distance_is_refused_by_name(kw, match):
+    with pytest.raises((TypeError, ValueError), match=match):
+        gym.make("FuzzyNavGoal-v0", **kw)
+
+
+def test_a_goal_distance_no_point_can_meet_is_a_clear_error():
+    """30 to 40 m in a 20 m arena (diagonal 28.3 m): no pair exists, said by name at reset."""
+    env = gym.make("FuzzyNavGoal-v0", goal_distance=(30, 40))
+    with pytest.raises(ValueError, match=r"goal_distance: no start drawn .* 30 to 40 m"):
+        env.reset(seed=0)
+    env = gym.make("FuzzyNav-UTrap-v0", random_start_goal="goal", goal_distance=(30, 40))
+    with pytest.raises(ValueError, match=r"goal_distance: no free point .* 30 to 40 m from"):
+        env.reset(seed=0)
