@@ -1,9 +1,9 @@
 """SAC + HER on the goal env against its untrained policy, on held-out starts and goals.
 
 ``python benchmarks/her_goal.py --timesteps 20000 --seeds 0 1 2 [--episodes 20] [--normalize]
-[--goal-distance LO HI] [--hyperparams KEY=VALUE ...] [--json PATH]`` (``OMP_NUM_THREADS=1``
-runs several at once without their torch threads contending; ``docs/study.md``,
-"Goal-conditioned SAC + HER").
+[--goal-distance LO HI] [--max-steps N] [--hyperparams KEY=VALUE ...] [--json PATH]``
+(``OMP_NUM_THREADS=1`` runs several at once without their torch threads contending;
+``docs/study.md``, "Goal-conditioned SAC + HER").
 
 Trains ``SAC("MultiInputPolicy", ...)`` with ``HerReplayBuffer`` (the README's settings unless
 ``--hyperparams`` changes them, ``key=value`` as Python literals) on ``FuzzyNavGoal-v0`` for
@@ -12,7 +12,8 @@ held-out tasks: resets with seeds from ``EVAL_SEED_START`` up (a training env is
 the model's seed, so its draws are other ones). ``--goal-distance LO HI`` makes every env,
 the training env and the evaluation env alike, with ``goal_distance=(LO, HI)``: each reset
 draws its goal LO to HI m from its start, so the held-out tasks come from the distribution
-trained on, at other seeds. ``--normalize`` puts SB3's ``VecNormalize`` on
+trained on, at other seeds; ``--max-steps N`` makes them with ``max_steps=N`` (the episodes'
+time limit, ``spec.max_episode_steps``). ``--normalize`` puts SB3's ``VecNormalize`` on
 every key of the observations (not the reward; HER relabels the raw goals, SB3 stores them
 so). Prints, per seed, the success rate and the mean final distance to the goal (m) of both,
 and the wall clock of the training.
@@ -101,14 +102,19 @@ def main(argv: list[str] | None = None) -> int:
                    help="VecNormalize on the observations (not the reward)")
     p.add_argument("--goal-distance", type=float, nargs=2, default=None, metavar=("LO", "HI"),
                    help="goals LO to HI m from the start, in training and evaluation")
+    p.add_argument("--max-steps", type=int, default=None, metavar="N",
+                   help="the episodes' time limit, in training and evaluation (default: the id's)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     settings = dict(SETTINGS)
     for item in args.hyperparams:
         key, _, value = item.partition("=")
         settings[key] = ast.literal_eval(value)
-    env_kwargs = ({} if args.goal_distance is None
-                  else {"goal_distance": tuple(args.goal_distance)})
+    env_kwargs: dict = {}
+    if args.goal_distance is not None:
+        env_kwargs["goal_distance"] = tuple(args.goal_distance)
+    if args.max_steps is not None:
+        env_kwargs["max_steps"] = args.max_steps
     rows = []
     for seed in args.seeds:
         row = run(args.env, seed, args.timesteps, args.episodes, settings, args.normalize,
