@@ -54,7 +54,7 @@ from fuzzy_gym.fuzzy.guide import (
     guide_target,
     progress_floor,
 )
-from fuzzy_gym.fuzzy.membership import generalized_surface_at
+from fuzzy_gym.fuzzy.membership import generalized_surface_at, obstacle_membership_at
 from fuzzy_gym.fuzzy.primitives import grid_cell
 from fuzzy_gym.fuzzy.rules import (
     attract_to_goal,
@@ -217,6 +217,44 @@ def drop_hidden_rivals(surf, spacing: float, sc: Scratch, n_top: int, x: float,
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def absorb_touching(surf, spacing: float, sc: Scratch, n_cand: int, x: float, y: float,
+                    prm) -> None:
+    """Mark ``absorbed`` every surface near the point whose nearest point shares no free space
+    with a stronger surface's (the touching test of :func:`drop_hidden_rivals`; stronger in
+    :func:`rank_surfaces`' order), of any obstacle: Rule I counts one stretch of boundary
+    once, through its strongest part.
+
+    Project's extension: an obstacle is many convex parts (a traced wall dozens, and the
+    pieces of a traced region with holes share their cut edges), and each part within
+    ``sigma`` would add a repulsion of its own to eq. 17. Summed, a ragged wall's parts
+    outweigh the one part of a small obstacle nearer the point and push the point into it,
+    where the contact band holds it at zero clearance and the drift along their crisp edge,
+    which has no part across it, leaves it. Touching is tested pairwise, so a stretch is
+    absorbed part by part along its chain of neighbours (each touches a stronger one). Only
+    the surfaces Rule I fires on are tested, and only in the free space: a point inside a
+    part's inflation is in contact, where every part counts as before.
+    """
+    bound = TOUCH_GAP * spacing
+    for c in range(n_cand):
+        if sc.cand_r[c] <= 0.0:
+            return  # in contact (inside a part's inflation): every part in contact pushes
+    for c in range(n_cand):
+        r_c = sc.cand_r[c]
+        if sc.absorbed[c] or obstacle_membership_at(r_c, prm.sigma,
+                                                    prm.exponential_reference) <= 0.0:
+            continue
+        key_c = sc.cand_key[c]
+        for d in range(n_cand):
+            if not (sc.cand_key[d] > key_c or (sc.cand_key[d] == key_c and d < c)):
+                continue  # not stronger in the ranking's order (rank_surfaces)
+            gap = passage(surf, x, y, sc.cand_id[d], sc.cand_r[d], sc.cand_ax[d], sc.cand_ay[d],
+                          sc.cand_id[c], r_c, sc.cand_ax[c], sc.cand_ay[c], bound)
+            if gap < bound:
+                sc.absorbed[c] = True
+                break
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
 def contact_band(sc: Scratch, n_top: int, vx: float, vy: float,
                  sigma: float) -> tuple[float, float]:
     """Rule I's rationale, enforced: close to the ``CONTACT_SURFACES`` nearest surfaces the
@@ -247,6 +285,7 @@ def point_field(surf, grid, sight, branches, prm, sc: Scratch, x: float,
     n_cand = near_surfaces(grid, surf, prm.sigma, sc, x, y)
     n_top = rank_surfaces(sc, n_cand)
     n_top, n_seen = drop_hidden_rivals(surf, prm.spacing, sc, n_top, x, y)
+    absorb_touching(surf, prm.spacing, sc, n_cand, x, y, prm)
     # the goal surface (eq. 9) on the obstacles' scale, so the goal's region (Goal^G above every
     # obstacle surface, eq. 11) is its Voronoi cell
     gx, gy = prm.goal_x - x, prm.goal_y - y

@@ -73,12 +73,7 @@ def unseen_maps(tmp_path_factory) -> dict[str, tuple[str, map_drawing.Drawing]]:
 
 
 #: routes the planner is known to fail, and how
-KNOWN_FAILURES = {
-    ("speckled", r): "stops 0.20 m from a 0.2 x 0.2 m clump (0.04 m^2) on the corridor's "
-                     "middle line near (9.1, 6.9), whatever the goal: the avoidance rule and the "
-                     "drift toward the clump leave the guide's floor (0.1 m/s) pointing into it"
-    for r in range(3)
-}
+KNOWN_FAILURES: dict[tuple[str, int], str] = {}
 
 
 def _routes():

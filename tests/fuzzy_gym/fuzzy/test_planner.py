@@ -242,9 +242,9 @@ def test_generated_maps_finite_and_outward(seed, n):
 
 #: bundled maps whose field is known not to reach the goal from every start of the 1 m grid
 _SINKS = {
-    "office": "6 of 797 starts fail: 4 stop in sinks of the field (near (20.97, 10.64), "
-              "(-0.37, 14.37), (-8.18, 15.85), (29.46, 11.51): rooms and doorways) and 2 leave "
-              "the free space (bench convergence --suite maps: 98.6-99.5 % on each route)",
+    "office": "1 of 797 starts fails: from (27, 19) it ends in a two-point cycle across the "
+              "ridge of the north-south corridor at (29.46, 11.51), where the guide's point "
+              "flips from side to side and the floor fades out the rules' drift along the ridge",
 }
 
 
