@@ -302,6 +302,19 @@ def _search(sc, n: int, br, x: float, y: float, surface: int, searched: int,
 
 
 @njit(cache=True, inline="always")
+def _next_in_rank(sc, n_cand: int, prev: int) -> int:
+    """The candidate surface after ``prev`` in the ranking's order (``cand_key`` descending, then
+    the list's order, as :func:`fuzzy_gym.fuzzy.field.rank_surfaces` ranks); -1: none."""
+    key_prev, best = sc.cand_key[prev], -1
+    for c in range(n_cand):
+        key = sc.cand_key[c]
+        if key < key_prev or (key == key_prev and c > prev):  # after prev
+            if best < 0 or key > sc.cand_key[best]:  # ties: the earlier stays
+                best = c
+    return best
+
+
+@njit(cache=True, inline="always")
 def _hidden(sc, surf, blockers: int, px: float, py: float, ux: float, uy: float,
             slack: float) -> bool:
     """Whether one of the first ``blockers`` parts of ``sc.guide_blocker`` (each blocked an earlier
@@ -344,11 +357,12 @@ def guide_target(sc, n_cand: int, n_top: int, surf, sight, br, x: float, y: floa
     # argument type, and a literal is a type of its own
     zero = np.int64(0)
     n, listed = _search(sc, zero, br, x, y, sc.cand_id[sc.top[0]], zero, reach)
-    s_top, searched = sc.cand_s[sc.top[0]], 1
-    for c in range(n_cand):
-        if searched < GUIDE_SURFACES and sc.cand_s[c] >= s_top - prm.gr_width and c != sc.top[0]:
-            n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, reach)
-            searched += 1
+    s_top, c = sc.cand_s[sc.top[0]], sc.top[0]
+    for _ in range(GUIDE_SURFACES - 1):  # the strongest of them, in the ranking's order
+        c = _next_in_rank(sc, n_cand, c)
+        if c < 0 or not sc.cand_s[c] >= s_top - prm.gr_width:
+            break
+        n, listed = _search(sc, n, br, x, y, sc.cand_id[c], listed, reach)
     failed = 0  # sight lines tried and blocked
     while failed < MAX_SIGHT_TESTS:
         pick = zero
