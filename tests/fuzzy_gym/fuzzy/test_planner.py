@@ -240,18 +240,8 @@ def test_generated_maps_finite_and_outward(seed, n):
         assert np.all(np.einsum("ij,ij->i", vb, outward) >= -1e-6)  # m/s: none beyond rounding
 
 
-#: bundled maps whose field is known not to reach the goal from every start of the 1 m grid
-_SINKS = {
-    "office": "1 of 797 starts fails: from (27, 19) it ends in a two-point cycle across the "
-              "ridge of the north-south corridor at (29.46, 11.51), where the guide's point "
-              "flips from side to side and the floor fades out the rules' drift along the ridge",
-}
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(reason=_SINKS[n], strict=True)) if n in _SINKS
-    else n for n in fuzzy_gym.bundled_scenarios()])
+@pytest.mark.parametrize("name", fuzzy_gym.bundled_scenarios())
 def test_global_convergence_map(planners, name):
     """The field leads to the goal from every free cell of a 1 m grid (0.5 m: `fuzzy-gym bench
     convergence`)."""
@@ -278,6 +268,11 @@ def test_global_convergence_map(planners, name):
     # test flipped: an edge with a surface seen only through another one is no passage now
     ((11, 5), [[7.25, 10.25], [7.75, 11.25], [8.25, 12.25], [8.75, 12.75], [9.25, 13.75],
                [11.25, 13.25]]),
+    # the office map: (10, 5) and (11, 5) were pushed into a 0.16 m^2 cabinet by the parts of
+    # the wall beside it; the others stopped in rooms and doorways, and (27, 19) cycled across
+    # the ridge of the north-south corridor at (29.47, 11.51)
+    ("office", [[10.0, 5.0], [11.0, 5.0], [21.0, 11.0], [2.0, 15.0], [-9.0, 16.0],
+                [28.0, 18.0], [27.0, 19.0]]),
 ])
 def test_starts_that_used_to_stall_reach_the_goal(map_, starts):
     """Grid starts of the convergence benchmark that used to stop (or circle), one case per rule:
@@ -286,7 +281,11 @@ def test_starts_that_used_to_stall_reach_the_goal(map_, starts):
     (generate_scenario(1, 10): the bottom wall's cell at (15.34, 4.09), exit to the north;
     clutter_a near (13.7, 8.1)): that edge is a Rule III candidate; (2) at a 45-degree junction
     the way on can be perpendicular to the edge that leads in: it is kept as its continuation;
-    (3) an edge with a surface seen only through another one is no passage. All reach the goal."""
+    (3) an edge with a surface seen only through another one is no passage; (4) Rule I counts a
+    stretch of boundary once, so the many parts of a traced wall do not push the point into a
+    small obstacle beside it; (5) the guide searches the cell borders of the strongest surfaces
+    almost as near the nearest one (on the office map the one tied with the nearest was left
+    out, and the guide's point lay across the way). All reach the goal."""
     from fuzzy_gym.fuzzy.convergence import convergence_map
 
     s = (fuzzy_gym.generate_scenario(*map_) if isinstance(map_, tuple)

@@ -98,3 +98,27 @@ def test_params_are_validated():
         FuzzyParams(tnorm="max")
     with pytest.raises(ValueError, match="edge_width"):
         FuzzyParams(edge_width="wide")
+
+
+def test_rule1_counts_a_ragged_wall_once_beside_a_small_obstacle():
+    """A wall whose top is a sawtooth (teeth 0.1 m wide, 0.05 m high: dozens of convex parts,
+    as a traced wall is) and a 0.2 x 0.2 m clump 0.75 m above it. Between them, 0.02 m off the
+    clump's inflation, every wall part within sigma would add a repulsion of its own to eq. 17
+    (their memberships sum to more than 5) and push the point up into the clump. Each part
+    whose nearest point shares no free space with a stronger part's counts once: Rule I's
+    weight is the clump's (0.98) and the wall's nearest part's (0.71), and the rules' velocity
+    leads away from the clump."""
+    xs = np.arange(2.0, 8.0 + 1e-9, 0.1)
+    top = [(x, 1.0 + (0.05 if i % 2 else 0.0)) for i, x in enumerate(xs)]
+    wall = [(2.0, 0.5), (8.0, 0.5)] + top[::-1]
+    clump = [(4.9, 1.75), (5.1, 1.75), (5.1, 1.95), (4.9, 1.95)]
+    s = {"name": "ragged", "arena": [0, 0, 10, 4], "robot": {"radius": 0.2, "start": [1, 2, 0.0]},
+         "goal": [9, 2], "obstacles": [wall, clump]}
+    p = FuzzyPlanner.from_scenario(s, guide_floor=0.0)
+    x = np.array([5.0, 1.53])
+    r, alpha = p.nearest_surfaces(x, k=2)
+    assert r[0] == pytest.approx(0.02) and alpha[0] == pytest.approx([0.0, -1.0])
+    assert p.obstacle_membership(x)[0].sum() > 5.0  # the parts' memberships, each counted
+    avoid = p.rule_weights(x[None])["avoid"][0]
+    assert avoid == pytest.approx((1 - 0.02) + (1 - r[1]), abs=1e-9)
+    assert p.velocity(x) @ alpha[0] > 0.0  # away from the clump
