@@ -21,8 +21,8 @@ minimum is the goal:
   half the radius).
 - The points ``u``: on the crisp segments bounding the nearest surface's Voronoi
   cell near the point (the branch index Rule III reads; the retraction from the
-  nearest obstacle leads to that border), and those of up to three surfaces almost
-  as near (Gr's ``gr_width``: across a ridge or a decomposition seam the nearest
+  nearest obstacle leads to that border), and those of the strongest three surfaces
+  almost as near (Gr's ``gr_width``: across a ridge or a decomposition seam the nearest
   surface flips from point to point); per segment its best point within reach (the
   farthest toward its cheaper end) and stops back to the point nearest ``p``
   (:func:`_candidates`).

@@ -123,8 +123,9 @@ def avoid_obstacles(sc, n_cand: int, in_goal_region: float, prm) -> None:
 
     Project's extensions: with ``gate_goal_region`` the weight fades by ``1 - in_goal_region``
     (in the goal's region Rules II and IV lead); a convex part whose nearest point shares no
-    free space with a stronger part of the same obstacle (``absorbed``: a seam or a shared
-    vertex, see :func:`fuzzy_gym.fuzzy.field.drop_hidden_rivals`) adds no second repulsion.
+    free space with a stronger part's (``absorbed``: a seam, a shared vertex, the next part of
+    a wall, of any obstacle in the free space: :func:`fuzzy_gym.fuzzy.field.drop_hidden_rivals`,
+    :func:`fuzzy_gym.fuzzy.field.absorb_touching`) adds no second repulsion.
     """
     for c in range(n_cand):
         if sc.absorbed[c]:
