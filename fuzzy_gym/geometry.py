@@ -16,7 +16,7 @@ import shapely
 from numba import njit
 from shapely.geometry import Polygon
 
-from fuzzy_gym.hull import _hull, hull_ring
+from fuzzy_gym.hull import convex_hull_ring, hull_ring
 
 __all__ = [
     "convex_parts",
@@ -297,7 +297,7 @@ def _merged_compiled(coords: np.ndarray, sizes: np.ndarray, areas: np.ndarray
                 return pool, at_, lens, alive, False
             tried[i, j] = True
             continue
-        ring, ok = _hull(np.concatenate((a, b)))
+        ring, ok = convex_hull_ring(np.concatenate((a, b)))
         if not ok:
             return pool, at_, lens, alive, False
         total = area[i] + area[j]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["hull_ring"]
+__all__ = ["convex_hull_ring", "hull_ring"]
 
 _UNDECIDED = 2
 _SAFE_EPSILON = 1e-15  # GEOS's DP_SAFE_EPSILON: the filter's relative error bound
@@ -79,7 +79,7 @@ def _between(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> int:
 
 
 @njit(cache=True)
-def _hull(points: np.ndarray) -> tuple[np.ndarray, bool]:
+def convex_hull_ring(points: np.ndarray) -> tuple[np.ndarray, bool]:
     n_in = len(points)
     pts = np.empty((n_in, 2))
     n = 0
@@ -162,5 +162,5 @@ def hull_ring(points: np.ndarray) -> np.ndarray | None:
     """The closed exterior ring ``(m + 1, 2)`` (clockwise, the first vertex repeated last) of
     ``shapely.convex_hull`` of the points ``(n, 2)`` (float64), or ``None`` where that is not
     followed here (see the module doc) or is not a polygon: then ask shapely."""
-    ring, ok = _hull(np.ascontiguousarray(points, dtype=np.float64))
+    ring, ok = convex_hull_ring(np.ascontiguousarray(points, dtype=np.float64))
     return ring if ok else None

@@ -67,13 +67,13 @@ LEFT_OUT = ("point.nearest_at-", "surfaces._new_surface_arrays-")
 def _cache_less(dest) -> str:
     """A ``NUMBA_CACHE_DIR`` at ``dest`` holding what this process's cache holds for the
     planner's modules, less the files of the kernels :data:`LEFT_OUT`."""
-    from numba.core.caching import _CacheLocator
+    from numba.core import caching  # numba's cache layout, as the module itself reads it
 
-    from fuzzy_gym.geometry import _ccw_convex
+    from fuzzy_gym.geometry import scan_segments
 
-    for d in (_ccw_convex, field_batch):  # the package's folder and the planner's
+    for d in (scan_segments, field_batch):  # the package's folder and the planner's
         src = d._cache.cache_path
-        sub = os.path.join(str(dest), _CacheLocator.get_suitable_cache_subpath(
+        sub = os.path.join(str(dest), caching._CacheLocator.get_suitable_cache_subpath(
             d.py_func.__code__.co_filename))
         os.makedirs(sub, exist_ok=True)
         for f in os.listdir(src):
