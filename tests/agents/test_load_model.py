@@ -33,7 +33,7 @@ def test_load_model_rebuilds_the_committed_models_env():
     wrapper = inner.env
     assert isinstance(wrapper, FuzzyActionWrapper)
     assert (wrapper.mode, wrapper.scale, wrapper.safety, wrapper.safety_version) == (
-        "residual", 1.0, True, 1)
+        "residual", 1.0, True, 2)
     assert wrapper.unwrapped.random_map
     env.seed(3)
     obs = env.reset()
@@ -46,11 +46,11 @@ def test_load_model_rebuilds_the_committed_models_env():
 
 
 @pytest.mark.parametrize(("wrap", "needle"), [
-    (lambda e: FuzzyActionWrapper(e, scale=0.5, safety_version=1),
+    (lambda e: FuzzyActionWrapper(e, scale=0.5),
      "the env's scale is 0.5, the model was trained with 1.0"),
     (lambda e: FuzzyActionWrapper(e, safety=False), "the env's safety is False"),
-    (lambda e: FuzzyActionWrapper(e), "the env's safety_version is 2, the model was trained "
-                                      "with 1"),
+    (lambda e: FuzzyActionWrapper(e, safety_version=1), "the env's safety_version is 1, the "
+                                                        "model was trained with 2"),
     (lambda e: FuzzyActionWrapper(e, mode="observe"), "the env's on_top is 'observe'"),
     (lambda e: e, "the env's on_top is 'none', the model was trained with 'residual'"),
 ])
@@ -64,7 +64,7 @@ def test_an_env_the_model_was_not_trained_for_is_refused_in_one_line(wrap, needl
 def test_no_vecnormalize_in_an_env_of_ones_own_is_refused():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    env = FuzzyActionWrapper(gym.make("fuzzy_gym:FuzzyNav-Random-v0"), safety_version=1)
+    env = FuzzyActionWrapper(gym.make("fuzzy_gym:FuzzyNav-Random-v0"))
     with pytest.raises(AgentError, match="the env has no VecNormalize"):
         check_env(str(MODEL), DummyVecEnv([lambda: env]))
     model, venv = load_model(str(MODEL), env=env)  # a Gymnasium env: given the statistics

@@ -101,9 +101,10 @@ def test_the_safety_version_comes_from_config_yml(residual_model):
             sb3_safety_version(_config(residual_model, on_top_safety_version=bad))
 
 
-def test_the_committed_residual_models_select_version_1():
-    path = "docs/study/approach/models/ppo-residual-s0/model.zip"
-    assert sb3_safety_version(path) == 1
+def test_the_committed_residual_models_select_the_version_they_trained_with():
+    # the PPO models record version 2; the SAC models' config.yml predates the versions
+    assert sb3_safety_version("docs/study/approach/models/ppo-residual-s0/model.zip") == 2
+    assert sb3_safety_version("docs/study/approach/sac/models/sac-residual-s0/model.zip") == 1
 
 
 def test_a_trained_model_without_its_config_is_refused_in_one_line(residual_model, capsys):
