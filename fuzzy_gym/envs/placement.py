@@ -181,6 +181,11 @@ class Placements:
         region = self._inner[k]
         if region.is_empty:
             return None
+        x0, y0, x1, y1 = region.bounds  # no point of the region lies farther than its far corner
+        hi = min(hi, math.hypot(max(anchor[0] - x0, x1 - anchor[0]),
+                                max(anchor[1] - y0, y1 - anchor[1])))
+        if lo > hi:
+            return None
         for _ in range(_TRIES):
             r = np.sqrt(rng.uniform(lo * lo, hi * hi, size=_BATCH))  # uniform over the area
             a = rng.uniform(-math.pi, math.pi, size=_BATCH)

@@ -240,3 +240,14 @@ def test_a_goal_distance_no_point_can_meet_is_a_clear_error():
     env = gym.make("FuzzyNav-UTrap-v0", random_start_goal="goal", goal_distance=(30, 40))
     with pytest.raises(ValueError, match=r"goal_distance: no free point .* 30 to 40 m from"):
         env.reset(seed=0)
+
+
+@pytest.mark.parametrize("hi", [1e6, 1e200])
+def test_a_goal_distance_beyond_the_arena_draws_as_its_far_corner(hi):
+    """An upper bound past every point of the map (1e6 m; 1e200 m, whose square overflows)
+    bounds nothing: a pair at least 2 m apart is drawn, as with (2, 30) in the 20 m arena."""
+    env = gym.make("FuzzyNavGoal-v0", goal_distance=(2, hi))
+    for seed in range(3):
+        env.reset(seed=seed)
+        s = env.unwrapped.scenario
+        assert 2.0 <= math.hypot(s.goal[0] - s.start[0], s.goal[1] - s.start[1]) <= 20 * 2 ** 0.5
