@@ -30,8 +30,10 @@ kernel. The lock is how every case stays right:
 It does nothing on one core (the two would take turns), where the field's kernels are cached
 already (a second process), where the build's are (:func:`_build_compiles`: nothing to
 overlap with), where numba caches nothing (``NUMBA_DISABLE_JIT``, no writable cache folder),
-without ``fcntl`` (Windows), in the child itself, or with ``FUZZY_GYM_COMPILE_AHEAD=0`` in the
-environment.
+without ``fcntl`` (Windows), where numba's private cache API is not the one read here (another
+numba version: the planner compiles in-process), in the child itself, or with
+``FUZZY_GYM_COMPILE_AHEAD=0`` in the environment. A child that does not say it holds its locks
+within :data:`READY_LIMIT_S` is killed.
 The child's output is discarded; the compile notice (:class:`~fuzzy_gym.kernels.CompileWarning`)
 is this process's, once.
 """
@@ -41,6 +43,7 @@ from __future__ import annotations
 import atexit
 import contextlib
 import os
+import select
 import subprocess
 import sys
 import threading
@@ -67,6 +70,9 @@ loads them instead of compiling them again, then the batch field (the first ``ve
 one-point field and the nearest surfaces. The batch field alone takes about as long to compile
 as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
 moved to the child would only lengthen the longer one."""
+
+READY_LIMIT_S = 120.0
+"""The longest a process waits for its child to say that it holds its locks."""
 
 WAIT_LIMIT_S = 900.0
 """The longest a process waits for another's kernel before it compiles it itself."""
@@ -172,8 +178,10 @@ def _cache_of(dispatcher):
 
 
 def _lock_path(name: str, dispatcher) -> str | None:
-    cache = _cache_of(dispatcher)
-    return None if cache is None else os.path.join(cache.cache_path, f"fuzzy_gym-{name}.lock")
+    """The lock file of kernel ``name`` beside its cache (``None`` where there is no cache or
+    numba names no cache folder)."""
+    folder = getattr(_cache_of(dispatcher), "cache_path", None)
+    return os.path.join(folder, f"fuzzy_gym-{name}.lock") if isinstance(folder, str) else None
 
 
 def _open_lock(path: str) -> int | None:
@@ -238,12 +246,16 @@ class _Child:
         return self.proc is not None and self.pid == os.getpid()
 
     def wait_ready(self) -> None:
-        """Block until the child holds the locks of what it compiles (or has exited)."""
+        """Block until the child holds the locks of what it compiles (or has exited), at most
+        :data:`READY_LIMIT_S` (a child that says nothing by then is ended)."""
         if not self.mine() or self.ready:
             return
         self.ready = True
         with contextlib.suppress(OSError, ValueError):
-            self.proc.stdout.readline()
+            if select.select([self.proc.stdout], [], [], READY_LIMIT_S)[0]:
+                self.proc.stdout.readline()
+            elif self.proc.poll() is None:
+                self.proc.kill()
 
     def end(self) -> None:
         """At exit: a child still compiling is terminated and reaped."""
@@ -279,9 +291,17 @@ def start() -> bool:
 
 
 def _start(child: _Child) -> bool:
-    """:func:`start` for ``child``."""
+    """:func:`start` for ``child``; where numba's private cache API is not the one this module
+    reads (another numba version), it starts nothing and the planner compiles in-process."""
     if not _enabled() or child.mine():
         return False
+    try:
+        return _start_child(child)
+    except Exception:  # noqa: BLE001 (numba's private cache layout changed: compile here)
+        return False
+
+
+def _start_child(child: _Child) -> bool:
     kernels, sigs = _kernels(), signatures()
     todo = [n for n in KERNELS if not kernels[n].signatures and not _is_cached(
         n, kernels[n], sigs[n])]
@@ -339,16 +359,18 @@ def install(child: _Child | None = None) -> None:
     child = _THIS if child is None else child
     for name, dispatcher in _kernels().items():
         cache = _cache_of(dispatcher)
-        if cache is None or getattr(cache.load_overload, "_fuzzy_gym_waits", False):
+        load = getattr(cache, "load_overload", None)
+        if not callable(load) or getattr(load, "_fuzzy_gym_waits", False):
             continue
-        load = cache.load_overload
 
-        def waiting_load(sig, target_context, _load=load, _name=name, _d=dispatcher):
-            _wait_for(_name, _d, child)
-            return _load(sig, target_context)
+        def waiting_load(*args, _load=load, _name=name, _d=dispatcher, **kwargs):
+            with contextlib.suppress(Exception):  # a wait that fails: numba goes on alone
+                _wait_for(_name, _d, child)
+            return _load(*args, **kwargs)
 
         waiting_load._fuzzy_gym_waits = True
-        cache.load_overload = waiting_load
+        with contextlib.suppress(AttributeError, TypeError):
+            cache.load_overload = waiting_load
 
 
 def main(names: list[str]) -> int:

@@ -196,3 +196,48 @@ def test_pool_workers_wait_for_the_child_instead_of_compiling(tmp_path, planner,
     assert out["started"] and out["running"], out  # the workers came while it compiled
     assert [w[0] for w in out["workers"]] == [0, 0] and out["here"][0] == 0, out
     assert all(w[1] == r.tolist() for w in out["workers"])
+
+
+class _NoPathCache:
+    """A numba cache object of another layout: on disk and enabled, but no ``cache_path`` and
+    no ``load_overload``."""
+
+    _cache_file = object()
+    _enabled = True
+
+
+class _Dispatcher:
+    signatures: list = []
+    _cache = _NoPathCache()
+
+
+def test_another_numba_cache_layout_compiles_in_process(monkeypatch):
+    """Where numba's private cache API is not the one read (no cache folder, no load hook,
+    signatures that cannot be built): no lock, no wait, no hook, no child; nothing raises."""
+    d = _Dispatcher()
+    assert compile_ahead._lock_path("nearest_at", d) is None
+    compile_ahead._wait_for("nearest_at", d, compile_ahead._Child())  # returns at once
+    monkeypatch.setattr(compile_ahead, "_kernels", lambda: {"nearest_at": d})
+    compile_ahead.install(compile_ahead._Child())
+    assert not hasattr(d._cache, "load_overload")
+
+    def no_signatures():
+        raise AttributeError("module 'numba.types' has no attribute 'NamedUniTuple'")
+
+    monkeypatch.setattr(compile_ahead, "signatures", no_signatures)
+    monkeypatch.setattr(compile_ahead, "_enabled", lambda: True)
+    child = compile_ahead._Child()
+    assert compile_ahead._start(child) is False and child.proc is None
+
+
+def test_a_silent_child_is_ended_after_the_ready_limit(monkeypatch):
+    """A child that never says it holds its locks (stopped, stuck) does not block the field's
+    first call: after READY_LIMIT_S it is killed and the caller goes on."""
+    monkeypatch.setattr(compile_ahead, "READY_LIMIT_S", 0.5)
+    child = compile_ahead._Child()
+    child.proc = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"],
+                                  stdout=subprocess.PIPE, stdin=subprocess.DEVNULL)
+    child.pid = os.getpid()
+    child.wait_ready()
+    assert child.proc.wait(timeout=10) == -9  # killed, and reaped here
+    child.proc.stdout.close()
