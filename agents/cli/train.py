@@ -289,7 +289,7 @@ _COMMANDS = (
      "train pure and residual PPO/SAC over seeds, evaluate them with fuzzy/apf/oracle/random",
      "Train every algorithm in every mode (--seeds seeds each), evaluate all of them and the "
      "scripted baselines on the suite (and the --also suites), write results.md (IQM and "
-     "stratified-bootstrap 95%% CIs), learning_curves.png and raw JSON into --out."),
+     "stratified-bootstrap 95% CIs), learning_curves.png and raw JSON into --out."),
     ("study", add_study_arguments, run_study,
      "the training study: PPO (pure, residual, BC warm start) and SAC (pure, residual) over seeds",
      "Train on FuzzyNav-Random-v0 over --seeds seeds, evaluate every model and the scripted "

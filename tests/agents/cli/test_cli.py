@@ -71,3 +71,11 @@ def test_library_errors_name_the_parameter_and_the_cli_names_the_option(tmp_path
     argv = ["compare", "--suite", "traps", "--timesteps", "0", "--out", str(tmp_path / "o")]
     assert main(argv) == 2
     assert capsys.readouterr().err.startswith("error: --timesteps: must be positive")
+
+
+def test_help_shows_each_description_as_written(capsys):
+    """A command's description is not %-formatted: compare's reads 95% CIs, not 95%% CIs."""
+    with pytest.raises(SystemExit) as stop:
+        main(["compare", "--help"])
+    out = capsys.readouterr().out
+    assert stop.value.code == 0 and "95% CIs" in " ".join(out.split()) and "%%" not in out
