@@ -198,7 +198,11 @@ def existing_run(out: Path) -> str | None:
 
 def check_fresh_out(out: Path, resume: bool) -> None:
     """A :class:`CompareError` naming ``out`` where it holds a run and ``resume`` is False: a new
-    run would retrain every trial and overwrite the one there."""
+    run would retrain every trial and overwrite the one there; or where ``out``, its ``raw/`` or
+    its ``runs/`` is a file (with or without ``resume``)."""
+    for q in (out, out / "raw", out / "runs"):  # where the run writes: folders or nothing
+        if q.exists() and not q.is_dir():
+            raise CompareError(f"out: {q} exists and is not a directory")
     held = None if resume else existing_run(out)
     if held:
         raise CompareError(f"out: {out} holds a comparison run ({held}); resume=True finishes it "

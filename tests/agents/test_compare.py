@@ -217,3 +217,19 @@ def test_compare_refuses_an_out_that_holds_a_run_before_any_work(tmp_path, suite
     with pytest.raises(CompareError, match=r"^out: .* holds a comparison run \(results\.json\)"):
         compare(str(suite), out, 128, seeds=1, algos=["ppo"], modes=["none"], workers=1)
     assert sorted(p.name for p in out.iterdir()) == ["results.json"]
+
+
+@pytest.mark.parametrize("sub", ["raw", "runs"])
+def test_compare_refuses_an_out_whose_record_folder_is_a_file(tmp_path, suite, sub, capsys):
+    """``--out`` whose ``raw`` or ``runs`` is a file (with ``--resume`` too): one line naming
+    it, exit 2, no traceback, nothing written."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / sub).write_text("x")
+    for resume in ([], ["--resume"]):
+        assert main(["compare", "--suite", str(suite), "--timesteps", "128", "--seeds", "1",
+                     "--algos", "ppo", "--modes", "none", "--workers", "1", "--out", str(out),
+                     *resume]) == 2
+        err = capsys.readouterr().err
+        assert err == f"error: --out: {out / sub} exists and is not a directory\n", err
+    assert sorted(p.name for p in out.iterdir()) == [sub]
