@@ -102,9 +102,10 @@ def test_the_safety_version_comes_from_config_yml(residual_model):
 
 
 def test_the_committed_residual_models_select_the_version_they_trained_with():
-    # the PPO models record version 2; the SAC models' config.yml predates the versions
+    # both studies' models record version 2 in their config.yml (a config without the key,
+    # as older models have, selects version 1: above)
     assert sb3_safety_version("docs/study/approach/models/ppo-residual-s0/model.zip") == 2
-    assert sb3_safety_version("docs/study/approach/sac/models/sac-residual-s0/model.zip") == 1
+    assert sb3_safety_version("docs/study/approach/sac/models/sac-residual-s0/model.zip") == 2
 
 
 def test_a_trained_model_without_its_config_is_refused_in_one_line(residual_model, capsys):
