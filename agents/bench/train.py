@@ -24,8 +24,9 @@ import time
 from typing import Any
 
 from agents.bench import Log, check_int
+from agents.bench.vecenv import learn_timed
 from agents.evaluate import init_worker
-from agents.train import build_vec_env, make_model, package_versions, resolve_config
+from agents.train import package_versions, resolve_config
 from fuzzy_gym.kernels import warm_up
 
 __all__ = ["run"]
@@ -51,22 +52,10 @@ def _rollout_clock():
 
 def _case(on_top: str, n_envs: int, steps: int) -> dict[str, Any]:
     """One PPO run, ``on_top`` ``none`` or ``residual``: its figures."""
-    from stable_baselines3.common.vec_env import VecNormalize  # torch: deferred
-
     cfg = resolve_config("ppo", "FuzzyNav-v0", on_top=on_top, n_envs=n_envs, timesteps=steps,
                          eval_freq=0)
-    venv = build_vec_env(cfg, n_envs, cfg["seed"], "subproc")
-    try:
-        if cfg["normalize"]:
-            venv = VecNormalize(venv, gamma=cfg["hyperparams"].get("gamma", 0.99),
-                                **cfg["normalize"])
-        model = make_model(cfg, venv)
-        clock = _rollout_clock()
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=cfg["timesteps"], callback=clock)
-        t1 = time.perf_counter()
-    finally:
-        venv.close()
+    clock = _rollout_clock()
+    model, t0, t1 = learn_timed(cfg, n_envs, "subproc", clock)
     n = int(model.num_timesteps)
     first_t, first_n = clock.ends[0] if clock.ends else (t1, n)
     # from the end of the first rollout to the end of the last: as many updates as rollouts

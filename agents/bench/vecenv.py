@@ -50,26 +50,35 @@ def _rollout_timer():
     return RolloutTimer()
 
 
-def _case(kind: str, n_envs: int, on_top: str, steps: int | None) -> dict[str, Any]:
-    """One PPO run on ``kind`` (``native`` or ``subproc``) envs: its figures."""
+def learn_timed(cfg: dict[str, Any], n_envs: int, kind: str,
+                callback) -> tuple[Any, float, float]:
+    """PPO on ``n_envs`` envs of ``kind`` (``VecNormalize`` where ``cfg`` asks for it), trained
+    for ``cfg["timesteps"]`` with ``callback``: the model and ``time.perf_counter()`` when
+    ``learn`` began and when it ended."""
     from stable_baselines3.common.vec_env import VecNormalize  # torch: deferred
 
-    kw = {"on_top": on_top, "n_envs": n_envs, "eval_freq": 0}
-    if steps is None:  # two rollouts
-        steps = 2 * resolve_config("ppo", "FuzzyNav-v0", **kw)["hyperparams"]["n_steps"] * n_envs
-    cfg = resolve_config("ppo", "FuzzyNav-v0", timesteps=steps, **kw)
     venv = build_vec_env(cfg, n_envs, cfg["seed"], kind)
     try:
         if cfg["normalize"]:
             venv = VecNormalize(venv, gamma=cfg["hyperparams"].get("gamma", 0.99),
                                 **cfg["normalize"])
         model = make_model(cfg, venv)
-        timer = _rollout_timer()
         t0 = time.perf_counter()
-        model.learn(total_timesteps=cfg["timesteps"], callback=timer)
-        seconds = time.perf_counter() - t0
+        model.learn(total_timesteps=cfg["timesteps"], callback=callback)
+        return model, t0, time.perf_counter()
     finally:
         venv.close()
+
+
+def _case(kind: str, n_envs: int, on_top: str, steps: int | None) -> dict[str, Any]:
+    """One PPO run on ``kind`` (``native`` or ``subproc``) envs: its figures."""
+    kw = {"on_top": on_top, "n_envs": n_envs, "eval_freq": 0}
+    if steps is None:  # two rollouts
+        steps = 2 * resolve_config("ppo", "FuzzyNav-v0", **kw)["hyperparams"]["n_steps"] * n_envs
+    cfg = resolve_config("ppo", "FuzzyNav-v0", timesteps=steps, **kw)
+    timer = _rollout_timer()
+    model, t0, t1 = learn_timed(cfg, n_envs, kind, timer)
+    seconds = t1 - t0
     n = int(model.num_timesteps)
     return {"vec_env": kind, "n_envs": n_envs, "on_top": on_top, "env_steps": n,
             "seconds": seconds, "steps_per_s": n / seconds,
