@@ -385,21 +385,32 @@ def compare(
     train_wall = time.perf_counter() - t0
     base_eps = _baseline_episodes(suites, baselines, int(episodes), workers, max_steps)
     write_raw(out, results, base_eps)
-    tables = {name: {"scenarios": [s.name for s in scens],
-                     "agents": aggregate(results, base_eps, baselines, name,
-                                         [s.name for s in scens], reps)}
-              for name, scens in suites.items()}
+    tables = _tables(suites, results, base_eps, baselines, reps)
     caveats = _caveats(results, base_eps, common["suites"], max_steps, tables)
     payload = {
         **_maps_and_tables(suite, scenarios, common, tables), "timesteps": int(timesteps),
         "seeds": int(seeds), "episodes": int(episodes), "algos": list(algos),
         "modes": list(modes), "backend": backend, "scale": float(scale), "wall_s": train_wall,
-        "max_steps": max_steps, "warnings": caveats, "curves": pool_curves(results),
-        "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
-        "hyperparams": {a: dict(hyperparams[a]) for a in algos if a in (hyperparams or {})},
-        "versions": package_versions(),
+        "max_steps": max_steps, "warnings": caveats, **_run_records(results, hyperparams, algos),
     }
     return write_results(out, payload, log)
+
+
+def _tables(suites, results, base_eps, baselines, reps) -> dict[str, dict[str, Any]]:
+    """Per suite: its scenario names and every agent's aggregate over them."""
+    return {name: {"scenarios": [s.name for s in scens],
+                   "agents": aggregate(results, base_eps, baselines, name,
+                                       [s.name for s in scens], reps)}
+            for name, scens in suites.items()}
+
+
+def _run_records(results, hyperparams, algos) -> dict[str, Any]:
+    """The pooled curves, each trial's training record, the hyperparameter overrides and the
+    package versions of a run's ``results.json``."""
+    return {"curves": pool_curves(results),
+            "train": {f"{r['label']}-s{r['seed']}": r["train"] for r in results},
+            "hyperparams": {a: dict(hyperparams[a]) for a in algos if a in (hyperparams or {})},
+            "versions": package_versions()}
 
 
 def _suites(suite: str, also: Sequence[str]) -> dict[str, list[Any]]:
