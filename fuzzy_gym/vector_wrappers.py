@@ -21,7 +21,8 @@ from gymnasium.vector.utils import batch_space
 
 from fuzzy_gym.batched_follower import BatchedFollower
 from fuzzy_gym.checks import is_real
-from fuzzy_gym.safety import SAFETY_VERSION, check_safety_version
+from fuzzy_gym.safety import SAFETY_VERSION
+from fuzzy_gym.wrappers import check_on_top
 
 __all__ = ["VectorFuzzyActionWrapper", "check_actions", "sub_envs", "native_of",
            "batched_follower", "autoreset_mode"]
@@ -125,13 +126,7 @@ class VectorFuzzyActionWrapper(VectorWrapper):
                  knowledge: str = "full", safety_version: int = SAFETY_VERSION,
                  mode: str = "residual", observe_planner: bool = False, **planner_params):
         super().__init__(env)
-        if mode not in ("residual", "observe"):
-            raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
-        if not isinstance(safety, (bool, np.bool_)):
-            raise ValueError(f"safety: expected a bool, got {safety!r}")
-        self.safety_version = check_safety_version(safety_version)
-        if not is_real(scale) or not np.isfinite(scale) or scale < 0:
-            raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
+        safety, self.safety_version, scale = check_on_top(mode, safety, safety_version, scale)
         single = env.single_action_space
         if not isinstance(single, spaces.Box) or single.shape != (2,):
             raise TypeError(f"env: VectorFuzzyActionWrapper needs a Box((2,)) action space per "

@@ -11,7 +11,7 @@ from fuzzy_gym.envs.arguments import action as env_action
 from fuzzy_gym.follower import PlannerFollower
 from fuzzy_gym.safety import SAFETY_VERSION, check_safety_version
 
-__all__ = ["FuzzyActionWrapper", "check_action"]
+__all__ = ["FuzzyActionWrapper", "check_action", "check_on_top"]
 
 
 def check_action(action) -> tuple[float, float]:
@@ -70,15 +70,8 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
                                                  safety_version=safety_version,
                                                  **planner_params)
         super().__init__(env)
-        if mode not in ("residual", "observe"):
-            raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
-        if not isinstance(safety, (bool, np.bool_)):
-            raise ValueError(f"safety: expected a bool, got {safety!r}")
-        self.safety = bool(safety)
-        self.safety_version = check_safety_version(safety_version)
-        if (not is_real(scale)
-                or not np.isfinite(scale) or scale < 0):
-            raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
+        self.safety, self.safety_version, scale = check_on_top(mode, safety, safety_version,
+                                                               scale)
         if not isinstance(env.action_space, spaces.Box) or env.action_space.shape != (2,):
             raise TypeError(f"env: FuzzyActionWrapper needs a Box((2,)) action space, "
                             f"got {env.action_space}")
@@ -182,3 +175,16 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self._sent is not None:
             info["shield_bound"], info["shield_late"] = self._sent.bound, self._sent.late
         return self._observe(obs), reward, terminated, truncated, info
+
+
+def check_on_top(mode: str, safety, safety_version, scale) -> tuple[bool, int, float]:
+    """The on-top wrappers' arguments checked (``ValueError`` naming the field): ``safety``
+    as a bool, the safety rules' version, ``scale`` as a float."""
+    if mode not in ("residual", "observe"):
+        raise ValueError(f"mode: expected 'residual' or 'observe', got {mode!r}")
+    if not isinstance(safety, (bool, np.bool_)):
+        raise ValueError(f"safety: expected a bool, got {safety!r}")
+    version = check_safety_version(safety_version)
+    if not is_real(scale) or not np.isfinite(scale) or scale < 0:
+        raise ValueError(f"scale: must be a finite number >= 0, got {scale!r}")
+    return bool(safety), version, float(scale)
