@@ -80,6 +80,10 @@ def _read_chain(env: gym.Env) -> tuple[Monitor | None, dict[str, Any]]:
     return monitor, on_top
 
 
+#: the values of ``--vec-env``: the native vector env, and rl-zoo3's own two
+VEC_ENVS = ("native", "dummy", "subproc")
+
+
 def zoo_train(args: Sequence[str]) -> None:
     """rl-zoo3's ``train`` on the command-line arguments ``args`` (``python -m rl_zoo3.train``'s),
     with every env of the run :func:`zoo_vec_env`'s where ``args`` hold ``--vec-env native``
@@ -87,14 +91,17 @@ def zoo_train(args: Sequence[str]) -> None:
     args = list(args)
     native = False
     for i, arg in enumerate(args):
-        if arg == "--vec-env" and i + 1 < len(args) and args[i + 1] == "native":
-            del args[i:i + 2]
+        if arg != "--vec-env" and not arg.startswith("--vec-env="):
+            continue
+        value = arg.partition("=")[2] if "=" in arg else (args[i + 1] if i + 1 < len(args)
+                                                             else None)
+        if value not in VEC_ENVS:
+            raise ValueError(f"--vec-env: {value!r} is not one of {', '.join(VEC_ENVS)}"
+                             if value is not None else "--vec-env: a value is needed")
+        if value == "native":
+            del args[i:i + (1 if "=" in arg else 2)]
             native = True
-            break
-        if arg == "--vec-env=native":
-            del args[i]
-            native = True
-            break
+        break
     from rl_zoo3 import train as zoo_module
     from rl_zoo3.exp_manager import ExperimentManager
 

@@ -117,3 +117,16 @@ def test_rl_zoo3_with_a_wrapper_the_native_env_cannot_run_is_one_error_line(tmp_
     assert proc.returncode == 2
     assert proc.stderr.splitlines()[-1].startswith("error: env_wrapper: the native vector env")
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vec-env", "bogus"], "error: --vec-env: 'bogus' is not one of native, dummy, subproc"),
+    (["--vec-env=nativ"], "error: --vec-env: 'nativ' is not one of native, dummy, subproc"),
+    (["--algo", "ppo", "--vec-env"], "error: --vec-env: a value is needed"),
+])
+def test_an_unknown_vec_env_is_one_error_line_before_rl_zoo3_runs(args, message, capsys):
+    """Checked before rl-zoo3 is imported (its argparse would print its whole usage)."""
+    from agents.cli.zoo import main
+
+    assert main(args) == 2
+    assert capsys.readouterr().err.splitlines() == [message]
