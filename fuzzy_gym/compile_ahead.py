@@ -302,10 +302,15 @@ def _start(child: _Child) -> bool:
 
 
 def _start_child(child: _Child) -> bool:
-    kernels, sigs = _kernels(), signatures()
-    todo = [n for n in KERNELS if not kernels[n].signatures and not _is_cached(
-        n, kernels[n], sigs[n])]
+    # the cheap questions first, numba's cache index last: once this process holds the field's
+    # kernels or the build's (every build after the first), nothing is read from the cache
+    kernels = _kernels()
+    todo = [n for n in KERNELS if not kernels[n].signatures]
     if not todo or not _build_compiles():
+        return False
+    sigs = signatures()
+    todo = [n for n in todo if not _is_cached(n, kernels[n], sigs[n])]
+    if not todo:
         return False
     for name in todo:  # a lock held: another child compiles it; a lock we cannot make: no cache
         fd = _open_lock(_lock_path(name, kernels[name]) or "")

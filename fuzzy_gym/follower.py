@@ -61,6 +61,37 @@ def planner_for_env(env: Any, obstacles: list | None = None, **params) -> FuzzyP
                         planner_params(env, **params))
 
 
+def _known_parts(env: Any, obstacles: list) -> list | None:
+    """Per obstacle of ``obstacles`` (arrays of the env's obstacle list), its convex parts as
+    the FuzzyNav ``env`` (unwrapped) holds them; ``None`` where the env holds none for one of
+    them."""
+    held, parts = getattr(env, "_obstacles", None), getattr(env, "_obstacle_parts", None)
+    if held is None or parts is None or len(parts) != len(held):
+        return None
+    if len(obstacles) == len(held) and all(map(operator.is_, obstacles, held)):
+        return parts
+    where = {id(v): k for k, v in enumerate(held)}
+    out = []
+    for v in obstacles:
+        k = where.get(id(v))
+        if k is None or held[k] is not v:
+            return None
+        out.append(parts[k])
+    return out
+
+
+def _planner_with_parts(env: Any, obstacles: list, **params) -> FuzzyPlanner:
+    """:func:`planner_for_env` for ``obstacles`` of the env's, with the convex parts the env
+    already holds (:func:`_known_parts`): the same planner, the obstacles not decomposed
+    again."""
+    parts = _known_parts(env.unwrapped, obstacles)
+    if parts is None:
+        return planner_for_env(env, obstacles, **params)
+    s = env.unwrapped.scenario
+    return FuzzyPlanner._with_parts(parts, [np.asarray(o) for o in obstacles], s.arena, s.goal,
+                                    s.robot_radius, planner_params(env, **params))
+
+
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def follow_command(pt: PointTables, x: float, y: float, heading: float, max_speed: float,
                    max_turn_rate: float, command: np.ndarray, r: np.ndarray,
@@ -341,24 +372,27 @@ class PlannerFollower:
         new one of the follower's own (key None) where the env keeps none."""
         cache = getattr(self.env.unwrapped, "map_cache", None)
         if cache is None:
-            return planner_for_env(self.env, obstacles, **self.params), None
+            return _planner_with_parts(self.env, obstacles, **self.params), None
         s = self.env.unwrapped.scenario
         key = planner_key(obstacles, s.arena, s.goal, s.robot_radius,
                           planner_params(self.env, **self.params), self.map.knowledge)
-        return cache.get(key, lambda: planner_for_env(self.env, obstacles, **self.params)), key
+        return cache.get(key, lambda: _planner_with_parts(self.env, obstacles,
+                                                          **self.params)), key
 
     def _extended(self, verts: np.ndarray) -> tuple[FuzzyPlanner, tuple | None]:
         """The planner with ``verts`` added and its key: extended in place where it is the
         follower's own; else a copy extended, held by the map cache (a cached planner is
         never changed)."""
         planner, key = self.planner, self._key
+        known = _known_parts(self._bare, [verts])
+        parts = None if known is None else known[0]
         if key is None:
-            planner.add_obstacle(verts)
+            planner._add_obstacle(verts, parts=parts)
             return planner, None
 
         def extend() -> FuzzyPlanner:
             twin = _own_copy(planner)
-            twin.add_obstacle(verts)
+            twin._add_obstacle(verts, parts=parts)
             return twin
 
         new_key = added_key(key, verts)

@@ -311,7 +311,8 @@ class FuzzyNavEnv(gym.Env):
         self._hits = np.full(n, -1, dtype=np.int64)  # and the segment each beam hit
         self._renderer = None
         self._trail: list[tuple[float, float]] = []
-        self._cache: tuple | None = None  # (scenario, obstacles, parts, owners, lidar scene)
+        # (scenario, obstacles, parts, owners, lidar scene, parts per obstacle)
+        self._cache: tuple | None = None
         self._event_cache: EventTable | None = None
         self._build_world(self._scenario)
 
@@ -636,7 +637,7 @@ class FuzzyNavEnv(gym.Env):
         self._radius = scenario.robot_radius
         self.step_count = 0
         self._trail = []
-        _, verts, parts, owners, self._scene = self._obstacle_geometry(scenario)
+        _, verts, parts, owners, self._scene, split = self._obstacle_geometry(scenario)
         self._scene_shared = True  # the cached scene: copied before the episode adds to it
         self._physics = Physics(scenario.arena, scenario.start, scenario.robot_radius, parts,
                                 max_speed=self._max_speed, max_turn_rate=self._max_turn_rate,
@@ -644,6 +645,8 @@ class FuzzyNavEnv(gym.Env):
                                 max_angular_accel=self.max_angular_accel, dt=self._dt,
                                 substeps=self.substeps, mass=self.ROBOT_MASS)
         self._obstacles = list(verts)
+        # per obstacle of ``_obstacles``, its convex parts (the planner's follower reads them)
+        self._obstacle_parts = list(split)
         table = self._event_table(scenario)
         self._events = ScenarioEvents(table, FreeSpace(table, goal=scenario.goal))
         self._goal_x, self._goal_y = scenario.goal
@@ -684,6 +687,7 @@ class FuzzyNavEnv(gym.Env):
         parts = convex_parts(verts)
         self._physics.add_parts(parts)
         self._obstacles.append(verts)
+        self._obstacle_parts.append(parts)
         if self._scene_shared:
             self._scene, self._scene_shared = self._scene.copy(), False
         self._scene.add(parts, len(self._obstacles) - 1)
@@ -703,8 +707,8 @@ class FuzzyNavEnv(gym.Env):
                                    lambda: generate_scenario(seed, **self.map_kwargs))
 
     def _obstacle_geometry(self, scenario: Scenario) -> tuple:
-        """``(scenario, verts, parts, owners, scene)`` of the scenario's obstacles (cached: the
-        last scenario's, and a drawn map's in :attr:`map_cache`)."""
+        """``(scenario, verts, parts, owners, scene, split)`` of the scenario's obstacles
+        (cached: the last scenario's, and a drawn map's in :attr:`map_cache`)."""
         if self._map_key is not None:
             key = ("geometry", self._map_key, self.n_beams, self.lidar_range)
             return self._map_cache.get(key, lambda: self._new_geometry(scenario))
@@ -716,8 +720,9 @@ class FuzzyNavEnv(gym.Env):
         return cache
 
     def _new_geometry(self, scenario: Scenario) -> tuple:
-        """``(scenario, verts, parts, owners, scene)``: the obstacles as read-only arrays, their
-        convex parts and the lidar scene (shared: copied before an episode adds to it)."""
+        """``(scenario, verts, parts, owners, scene, split)``: the obstacles as read-only arrays,
+        their convex parts, the lidar scene (shared: copied before an episode adds to it) and
+        the parts per obstacle."""
         verts = [np.asarray(poly, dtype=float) for poly in scenario.obstacles]
         for v in verts:
             v.flags.writeable = False
@@ -725,7 +730,7 @@ class FuzzyNavEnv(gym.Env):
         parts = [p for ps in split for p in ps]
         owners = [i for i, ps in enumerate(split) for _ in ps]
         scene = GrowingScene(parts, scenario.arena, self._beam_angles, self.lidar_range, owners)
-        return (scenario, verts, parts, owners, scene)
+        return (scenario, verts, parts, owners, scene, split)
 
     def _event_table(self, scenario: Scenario) -> EventTable:
         """The events' polygons and triggers of ``scenario`` (built once per scenario)."""

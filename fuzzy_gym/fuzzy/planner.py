@@ -140,6 +140,19 @@ def _checked_obstacles(obstacles) -> list[np.ndarray]:
             for i, v in enumerate(obstacles)]
 
 
+def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
+    """Whether the ``checked`` obstacles are the ``given`` vertices, each unchanged, and every
+    one's convex ``parts`` are known: then they are the parts of the checked ones too."""
+    if len(parts) != len(given) or len(checked) != len(given) or any(p is None for p in parts):
+        return False
+    if not given:
+        return True
+    if any(type(v) is not np.ndarray or c.shape != v.shape
+           for c, v in zip(checked, given, strict=True)):
+        return False
+    return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
+
+
 def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
@@ -192,6 +205,24 @@ class FuzzyPlanner:
 
     def __init__(self, obstacles, arena, goal, robot_radius: float,
                  params: FuzzyParams | None = None, start=None):
+        self._build(obstacles, arena, goal, robot_radius, params, start)
+
+    @classmethod
+    def _with_parts(cls, parts: list, obstacles, arena, goal, robot_radius: float,
+                    params: FuzzyParams | None = None) -> FuzzyPlanner:
+        """The planner of ``FuzzyPlanner(obstacles, arena, goal, robot_radius, params)``, given
+        ``parts``: per obstacle, its convex parts as :func:`~fuzzy_gym.geometry.convex_parts`
+        gives them for its vertices (those the env holds; ``None`` for one not known). They
+        are used where the checked obstacles are the vertices given, unchanged (else the
+        obstacles are decomposed here): the same planner, one decomposition fewer."""
+        planner = cls.__new__(cls)
+        planner._build(obstacles, arena, goal, robot_radius, params, None, parts)
+        return planner
+
+    def _build(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None,
+               start, parts: list | None = None) -> None:
+        """:meth:`__init__`, with the obstacles' convex ``parts`` where known
+        (:meth:`_with_parts`)."""
         if params is not None and not isinstance(params, FuzzyParams):
             raise TypeError(f"params: expected a FuzzyParams (or use "
                             f"from_scenario(..., **params)), got {shown(params)}")
@@ -212,7 +243,10 @@ class FuzzyPlanner:
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, "
                              f"got {shown(robot_radius)}")
+        obstacles = list(obstacles)
         self.obstacles = _checked_obstacles(obstacles)
+        if parts is not None and not _same_vertices(self.obstacles, obstacles, parts):
+            parts = None
         if self.obstacles:  # the distances in one shapely call; the first too near is named
             rings = shapely.linearrings(np.concatenate(self.obstacles), indices=np.repeat(
                 np.arange(len(self.obstacles)), [len(v) for v in self.obstacles]))
@@ -232,7 +266,7 @@ class FuzzyPlanner:
         self._f = (membership.triangular if self.params.reference == "triangular"
                    else membership.exponential)
         compile_ahead.start()  # an empty numba cache: the field compiles beside the build
-        self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
+        self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius, parts)
         # (sigma, sigma_goal, edge_width): set by the build
         self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._rebuild_graph()
@@ -362,7 +396,15 @@ class FuzzyPlanner:
         the crisp graph, and the field, of a planner built with the obstacle (the
         "auto" goal and edge widths follow the new largest clearance).
         """
+        self._add_obstacle(vertices, robot)
+
+    def _add_obstacle(self, vertices, robot=None, parts: list | None = None) -> None:
+        """:meth:`add_obstacle`, with the obstacle's convex ``parts`` where known (those of
+        :func:`~fuzzy_gym.geometry.convex_parts` for ``vertices``): used where the checked
+        obstacle is ``vertices`` unchanged (the same planner, one decomposition fewer)."""
         verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
+        if parts is not None and not _same_vertices([verts], [vertices], [parts]):
+            parts = None
         self._check_clear_of_goal(verts, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
@@ -371,7 +413,8 @@ class FuzzyPlanner:
         try:
             self.obstacles.append(verts)
             first = int(np.sum(self.surfaces.is_polygon))  # the new parts go before the walls
-            self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
+            self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1,
+                                                 parts=parts)
             self._rebuild_graph(added=verts,
                                 grown=(first, len(self.surfaces) - len(before["surfaces"])))
         # a refusal (or an interrupt) while rebuilding leaves the planner as it was

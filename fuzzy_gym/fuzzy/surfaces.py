@@ -144,12 +144,14 @@ class SurfaceSet:
     radius: float  # robot radius added to every surface
 
     @classmethod
-    def build(cls, obstacles, arena, radius: float) -> SurfaceSet:
+    def build(cls, obstacles, arena, radius: float, parts: list | None = None) -> SurfaceSet:
+        """The surfaces of ``obstacles`` in ``arena``; ``parts``: per obstacle, its convex parts
+        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known."""
         polys: list[np.ndarray] = []
         owner: list[int] = []
-        for i, parts in enumerate(convex_parts_of(obstacles)):
-            polys += parts
-            owner += [i] * len(parts)
+        for i, pieces in enumerate(convex_parts_of(obstacles) if parts is None else parts):
+            polys += pieces
+            owner += [i] * len(pieces)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
         poly_a, poly_b, poly_centroid = _padded_parts(polys, n_edges)
@@ -189,9 +191,10 @@ class SurfaceSet:
         self.__dict__.update(state)
         self.__post_init__()
 
-    def extend(self, vertices, owner: int) -> SurfaceSet:
-        """A new set with the convex parts of one more obstacle (walls stay last)."""
-        parts = convex_parts(vertices)
+    def extend(self, vertices, owner: int, parts: list | None = None) -> SurfaceSet:
+        """A new set with the convex parts of one more obstacle (walls stay last); ``parts``:
+        those parts (:func:`~fuzzy_gym.geometry.convex_parts` of ``vertices``) where known."""
+        parts = convex_parts(vertices) if parts is None else parts
         n_poly = int(self.is_polygon.sum())
         n_edges = max(self.seg_a.shape[1], *(len(p) for p in parts))
 
