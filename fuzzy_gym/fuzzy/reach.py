@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
-from fuzzy_gym.fuzzy.surfaces import cell_near_item
+from fuzzy_gym.fuzzy.primitives import segment_offset_len2
 
 __all__ = ["NEED_SCALE", "node_reach", "piece_clearance", "reach_at", "reach_of_points",
            "local_pairs"]
@@ -178,22 +178,57 @@ def _cell_reach(nx_: int, ny_: int, cell: float, node: np.ndarray, rcell: float,
     return out
 
 
+@njit(cache=True, inline="always")
+def _segment_distance(x: float, y: float, ax: float, ay: float, ex: float, ey: float,
+                      len2: float) -> float:
+    """The distance from ``(x, y)`` to the segment ``a -> a + e`` (``len2 = max(|e|^2,
+    1e-300)``): :func:`fuzzy_gym.fuzzy.surfaces.cell_near_item`'s distance to a one-segment
+    item, the same operations."""
+    dx, dy = segment_offset_len2(x - ax, y - ay, ex, ey, len2)
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@njit(cache=True, inline="always")
+def _cell_near_segment(cx: float, cy: float, half: float, h: float, ax: float, ay: float,
+                       bx: float, by: float, ex: float, ey: float, len2: float,
+                       reach: float) -> bool:
+    """:func:`fuzzy_gym.fuzzy.surfaces.cell_near_item` of the cell of centre ``(cx, cy)``, half
+    side ``half`` and half diagonal ``h``, and the segment ``a -> b`` (``e = b - a``, ``len2``
+    as :func:`_segment_distance`): the same tests in the same order, the segment's constants
+    computed once per segment rather than once per cell."""
+    d = _segment_distance(cx, cy, ax, ay, ex, ey, len2)
+    if d <= reach - h:
+        return True
+    if d > reach + h:
+        return False
+    if d <= h or d <= reach:
+        return True
+    for vx, vy in ((ax, ay), (bx, by)):  # the segment's ends to the cell box
+        gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
+        if math.sqrt(gx * gx + gy * gy) <= reach:
+            return True
+    for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # the cell's corners
+        if _segment_distance(cx + half * sx, cy + half * sy, ax, ay, ex, ey, len2) <= reach:
+            return True
+    return False
+
+
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
                 node: np.ndarray, rcell: float, rnx: int, rny: int,
                 cap: float) -> tuple[np.ndarray, np.ndarray]:
     """``(cell_index, segment_index)`` of every grid cell within its own reach of a segment
     ``seg_a[g, 0] -> seg_b[g, 0]``: the largest node reach ``node`` of the reach grid (cells of
-    ``rcell``, ``rnx x rny``, the same origin) around the cell (:func:`_cell_reach`). The cells
-    tried are those overlapping the segment's bounding box grown by ``cap`` (no node exceeds
-    it); pairs come by segment, then cell, as :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives
-    them."""
+    ``rcell``, ``rnx x rny``, the same origin) around the cell (:func:`_cell_reach`), by the
+    test of :func:`fuzzy_gym.fuzzy.surfaces.cell_near_item` (:func:`_cell_near_segment`). The
+    cells tried are those overlapping the segment's bounding box grown by ``cap`` (no node
+    exceeds it); pairs come by segment, then cell, as
+    :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives them."""
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
     cell_reach = _cell_reach(nx_, ny_, cell, node, rcell, rnx, rny)
-    # one edge, not closed, typed as grid_pairs passes them (int64, bool): the literals 1 and
-    # False would compile cell_near_item a second time
-    one, no = np.int64(1), np.bool_(False)
+    half = 0.5 * cell
+    h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     n = 0
     box = np.empty((len(seg_a), 4), np.int64)
     for g in range(len(seg_a)):
@@ -207,11 +242,15 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
     items = np.empty(n, np.int64)
     k = 0
     for g in range(len(seg_a)):
+        ax, ay, bx, by = seg_a[g, 0, 0], seg_a[g, 0, 1], seg_b[g, 0, 0], seg_b[g, 0, 1]
+        ex, ey = bx - ax, by - ay
+        len2 = max(ex * ex + ey * ey, 1e-300)
         for ix in range(box[g, 0], box[g, 1] + 1):
+            cx = ox + (ix + 0.5) * cell
             for iy in range(box[g, 2], box[g, 3] + 1):
                 c = ix * ny_ + iy
-                if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a, seg_b, g, one, no, cell_reach[c]):
+                if _cell_near_segment(cx, oy + (iy + 0.5) * cell, half, h, ax, ay, bx, by, ex,
+                                      ey, len2, cell_reach[c]):
                     cells[k], items[k] = c, g
                     k += 1
     return cells[:k], items[:k]

@@ -255,7 +255,7 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
                       n_edges: int) -> float:
     """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]``,
@@ -269,7 +269,7 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
     return math.sqrt(best)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
                     n_edges: int, closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
@@ -456,35 +456,53 @@ class CandidateGrid:
                  added: int) -> CandidateGrid:
         """This grid after ``added`` items were inserted at index ``first`` of the items (those
         from ``first`` on numbered ``added`` higher; ``seg_a, seg_b, closed`` are all the items
-        now): only the new items' cells are computed, the same grid as one built anew (an
-        item's cells depend on its own segments only)."""
+        now): only the new items' cells are computed, and only the rows of the cells they are
+        listed in are sorted again; the same grid as one built anew (an item's cells depend on
+        its own segments only)."""
         out = object.__new__(CandidateGrid)
         out.origin, out.cell, out.reach, out.bounds, out.shape = (
             self.origin, self.cell, self.reach, self.bounds, self.shape)
         sl = slice(first, first + added)
         cells, items = out._pairs(seg_a[sl], seg_b[sl], closed[sl])
-        old = self.pairs[1]
-        out._fill(np.r_[self.pairs[0], cells],
-                  np.r_[np.where(old >= first, old + added, old), items + first])
+        new_counts = np.bincount(cells, minlength=len(self.counts))
+        counts = self.counts + new_counts
+        old = self.table
+        table = np.full((len(counts), max(int(counts.max(initial=0)), 1)), -1, dtype=np.int64)
+        table[:, : old.shape[1]] = np.where(old >= first, old + added, old)  # -1 stays -1
+        if len(cells):
+            # the new items after each touched cell's old ones (pairs come by item, then cell:
+            # a stable sort by cell keeps them by item), then each touched row sorted again
+            order = np.argsort(cells, kind="stable")
+            cell_sorted = cells[order]
+            starts = np.cumsum(new_counts) - new_counts
+            col = self.counts[cell_sorted] + np.arange(len(cell_sorted)) - starts[cell_sorted]
+            table[cell_sorted, col] = items[order] + first
+            touched = np.flatnonzero(new_counts)
+            rows = table[touched]
+            rows[rows < 0] = np.iinfo(np.int64).max  # the padding sorts last
+            rows.sort(axis=1)
+            rows[rows == np.iinfo(np.int64).max] = -1
+            table[touched] = rows
+        out.table, out.counts = table, counts
         return out
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
-        """The table of the ``(cell, item)`` pairs (:func:`grid_pairs`)."""
+        """The table of the ``(cell, item)`` pairs as :func:`grid_pairs` gives them (by item,
+        then cell)."""
         nx, ny = self.shape
         counts = np.bincount(cell_idx, minlength=nx * ny)
         width = max(int(counts.max()) if len(counts) else 0, 1)
         table = -np.ones((nx * ny, width), dtype=np.int64)
-        # by cell, then item: one stable sort of a combined key (fast on the nearly sorted
-        # pairs of an extended grid)
-        span = int(geom_idx.max()) + 1 if len(geom_idx) else 1
-        order = np.argsort(cell_idx * span + geom_idx, kind="stable")
+        # by cell, then item: the pairs come by item, so a stable sort by cell (a radix sort
+        # for cell numbers of 16 bits) orders them by cell, then item
+        keys = cell_idx.astype(np.uint16) if nx * ny <= 2**16 else cell_idx
+        order = np.argsort(keys, kind="stable")
         cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
         starts = np.r_[0, np.cumsum(counts)[:-1]]
         col = np.arange(len(cell_sorted)) - starts[cell_sorted]
         table[cell_sorted, col] = geom_sorted
         self.table = table
         self.counts = counts
-        self.pairs = (cell_sorted, geom_sorted)
 
     def nearest(self, surfaces: SurfaceSet, points: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
