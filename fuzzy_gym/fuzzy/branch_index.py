@@ -14,7 +14,7 @@ import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
-from fuzzy_gym.fuzzy.reach import local_pairs, reach_of_points
+from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
 __all__ = ["BranchIndex", "merged_lines"]
@@ -219,12 +219,14 @@ class BranchIndex:
     the same corner, ``(nx + 1) * (ny + 1)`` for its shape (:func:`shape_for`), none above
     ``reach``; without it the reach is ``reach`` everywhere. The reach grid is the field's (a
     point's reach); the index's own cell only bounds its memory: a larger one lists more
-    segments that lie beyond reach, the same field.
+    segments that lie beyond reach, the same field. ``previous``: the index of the map before
+    an obstacle was added, whose cell lists are reused where they cannot differ
+    (:meth:`_pairs`).
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
                  tolerance: float, node_reach: np.ndarray | None = None,
-                 reach_cell: float | None = None):
+                 reach_cell: float | None = None, previous: BranchIndex | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
@@ -250,15 +252,7 @@ class BranchIndex:
             np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]],
             np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]],
             np.r_[self.a, self.b]).reshape(2, -1)
-        if len(seg):
-            cell_idx, seg_idx = local_pairs(self.shape, self.origin, self.cell,
-                                            np.ascontiguousarray(self.a[:, None]),
-                                            np.ascontiguousarray(self.b[:, None]),
-                                            self.node_reach, self.reach_cell,
-                                            self.reach_shape[0], self.reach_shape[1],
-                                            float(reach))
-        else:
-            cell_idx = seg_idx = np.zeros(0, np.int64)
+        cell_idx, seg_idx = self._pairs(float(reach), previous)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
         # key, then branch: runs per branch (segments are numbered in branch order, and a
         # segment is listed once per key: its branch's two surfaces differ); the pairs come by
@@ -273,6 +267,43 @@ class BranchIndex:
             self.keys, self.starts, self.counts, self.segs = _sorted_runs(*args)
         else:
             self.keys, self.starts, self.counts, self.segs = _runs(*_sorted_entries(*args))
+
+    def _pairs(self, cap: float, previous: BranchIndex | None) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`~fuzzy_gym.fuzzy.reach.local_pairs` of the segments: with ``previous`` (an
+        index on the same grids with the same map-wide reach ``cap``), the cells of its
+        segments that come back unchanged, away from the cells whose reach changed, are taken
+        from it. Keeps what the next index needs for that (``_reuse``)."""
+        reach = cell_reach(self.shape, self.cell, self.node_reach, self.reach_cell,
+                           self.reach_shape)
+        nx, ny = self.shape
+        same = np.full(len(self.a), -1, np.int64)
+        changed = np.zeros((nx + 1, ny + 1), np.int64)
+        old_cells, old_start = np.zeros(0, np.int64), np.zeros(1, np.int64)
+        old = getattr(previous, "_reuse", None)
+        if old is not None and old[0] == (cap, self.cell, self.shape, tuple(self.origin)):
+            _, old_a, old_b, old_reach, old_cells, old_start = old
+            # a segment of the previous index with exactly these coordinates (first_equal: of
+            # the ends, then of the pairs of end numbers)
+            ends = first_equal(np.concatenate([old_a, self.a, old_b, self.b]))
+            n = len(old_a) + len(self.a)
+            pair = first_equal(np.c_[ends[:n], ends[n:]].astype(float))[len(old_a):]
+            same = np.where(pair < len(old_a), pair, -1)
+            changed[1:, 1:] = np.cumsum(np.cumsum(
+                (reach != old_reach).reshape(nx, ny), axis=0), axis=1)
+        if len(self.a):
+            cells, segs = local_pairs(self.shape, self.origin, self.cell,
+                                      np.ascontiguousarray(self.a[:, None]),
+                                      np.ascontiguousarray(self.b[:, None]), reach, cap, same,
+                                      old_cells, old_start, changed)
+        else:
+            cells = segs = np.zeros(0, np.int64)
+        self._reuse = ((cap, self.cell, self.shape, tuple(self.origin)), self.a, self.b, reach,
+                       cells, np.searchsorted(segs, np.arange(len(self.a) + 1)))
+        return cells, segs
+
+    def __getstate__(self) -> dict:
+        # what the next index reuses is not kept in a copy or a pickle (it builds anew)
+        return {k: v for k, v in self.__dict__.items() if k != "_reuse"}
 
     @staticmethod
     def shape_for(bounds, cell: float) -> tuple[int, int]:

@@ -328,7 +328,8 @@ class FuzzyPlanner:
                                      reach=self._branch_reach,
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
-                                     reach_cell=reach_cell)
+                                     reach_cell=reach_cell,
+                                     previous=self._branches if added is not None else None)
         self._tables, self._point = self._pack_tables()
 
     def __getstate__(self) -> dict:

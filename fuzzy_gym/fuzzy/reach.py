@@ -43,7 +43,7 @@ from numba import njit
 from fuzzy_gym.fuzzy.primitives import segment_offset_len2
 
 __all__ = ["NEED_SCALE", "node_reach", "piece_clearance", "reach_at", "reach_of_points",
-           "local_pairs"]
+           "cell_reach", "local_pairs"]
 
 NEED_SCALE = 1.1  # the margin on the clearance of the map-wide reach, kept locally
 LIPSCHITZ_STEP = math.sqrt(0.5)  # of a cell: the most two neighbouring node values may differ
@@ -213,20 +213,34 @@ def _cell_near_segment(cx: float, cy: float, half: float, h: float, ax: float, a
     return False
 
 
+def cell_reach(shape, cell: float, node: np.ndarray, rcell: float, rshape) -> np.ndarray:
+    """``(nx * ny,)``: per cell of the grid of ``shape`` cells of side ``cell``, the largest
+    node reach ``node`` of the reach grid (cells of ``rcell``, ``rshape``, the same origin)
+    around it (:func:`_cell_reach`): the reach :func:`local_pairs` lists the cell within."""
+    return _cell_reach(int(shape[0]), int(shape[1]), float(cell),
+                       np.ascontiguousarray(node, dtype=float), float(rcell), int(rshape[0]),
+                       int(rshape[1]))
+
+
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
-                node: np.ndarray, rcell: float, rnx: int, rny: int,
-                cap: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(cell_index, segment_index)`` of every grid cell within its own reach of a segment
-    ``seg_a[g, 0] -> seg_b[g, 0]``: the largest node reach ``node`` of the reach grid (cells of
-    ``rcell``, ``rnx x rny``, the same origin) around the cell (:func:`_cell_reach`), by the
-    test of :func:`fuzzy_gym.fuzzy.surfaces.cell_near_item` (:func:`_cell_near_segment`). The
-    cells tried are those overlapping the segment's bounding box grown by ``cap`` (no node
-    exceeds it); pairs come by segment, then cell, as
-    :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs` gives them."""
+                cell_reach: np.ndarray, cap: float, same: np.ndarray, old_cells: np.ndarray,
+                old_start: np.ndarray, changed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(cell_index, segment_index)`` of every grid cell within its own reach ``cell_reach``
+    (:func:`cell_reach`) of a segment ``seg_a[g, 0] -> seg_b[g, 0]``, by the test of
+    :func:`fuzzy_gym.fuzzy.surfaces.cell_near_item` (:func:`_cell_near_segment`). The cells
+    tried are those overlapping the segment's bounding box grown by ``cap`` (no node exceeds
+    it); pairs come by segment, then cell, as :func:`fuzzy_gym.fuzzy.surfaces.grid_pairs`
+    gives them.
+
+    An index built before on the same grid with the same ``cap`` passes what it found:
+    ``same[g]``, the segment of that index with exactly the coordinates of segment ``g`` (-1:
+    none), its cells ``old_cells[old_start[m]:old_start[m + 1]]`` for its segment ``m``, and
+    ``changed`` ``(nx + 1, ny + 1)``, the prefix sums of the cells whose reach differs from
+    its. A segment found there whose box holds no changed cell has the cells it had: the test
+    reads only the segment, the cell and the cell's reach. Without one, ``same`` is all -1."""
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
-    cell_reach = _cell_reach(nx_, ny_, cell, node, rcell, rnx, rny)
     half = 0.5 * cell
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     n = 0
@@ -242,12 +256,20 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
     items = np.empty(n, np.int64)
     k = 0
     for g in range(len(seg_a)):
+        i0, i1, j0, j1 = box[g, 0], box[g, 1] + 1, box[g, 2], box[g, 3] + 1
+        m = same[g]
+        if m >= 0 and (changed[i1, j1] - changed[i0, j1] - changed[i1, j0]
+                       + changed[i0, j0]) == 0:
+            for q in range(old_start[m], old_start[m + 1]):
+                cells[k], items[k] = old_cells[q], g
+                k += 1
+            continue
         ax, ay, bx, by = seg_a[g, 0, 0], seg_a[g, 0, 1], seg_b[g, 0, 0], seg_b[g, 0, 1]
         ex, ey = bx - ax, by - ay
         len2 = max(ex * ex + ey * ey, 1e-300)
-        for ix in range(box[g, 0], box[g, 1] + 1):
+        for ix in range(i0, i1):
             cx = ox + (ix + 0.5) * cell
-            for iy in range(box[g, 2], box[g, 3] + 1):
+            for iy in range(j0, j1):
                 c = ix * ny_ + iy
                 if _cell_near_segment(cx, oy + (iy + 0.5) * cell, half, h, ax, ay, bx, by, ex,
                                       ey, len2, cell_reach[c]):
