@@ -45,7 +45,7 @@ from fuzzy_gym.fuzzy.limits import (
 )
 from fuzzy_gym.fuzzy.reach import node_reach, piece_clearance
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
-from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
+from fuzzy_gym.fuzzy.tables import FieldParams, candidate_lists, field_tables
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
@@ -330,22 +330,29 @@ class FuzzyPlanner:
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
                                      previous=self._branches if added is not None else None)
-        self._tables, self._point = self._pack_tables()
+        # after an added obstacle, the candidate lists of the cells it is not listed in are
+        # the ones before (tables.candidate_lists)
+        self._tables, self._point = self._pack_tables(
+            getattr(self, "_lists", None) if grown else None)
 
     def __getstate__(self) -> dict:
         # the compiled tables are numba references: rebuilt from what they were packed from
-        return {k: v for k, v in self.__dict__.items() if k not in ("_tables", "_point")}
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ("_tables", "_point", "_lists")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._tables, self._point = self._pack_tables()
 
-    def _pack_tables(self) -> tuple:
+    def _pack_tables(self, previous: tuple | None = None) -> tuple:
         """The construction products as the compiled field's tables
         (:mod:`fuzzy_gym.fuzzy.tables`) and the one-point kernels'
-        (:mod:`fuzzy_gym.fuzzy.point`)."""
+        (:mod:`fuzzy_gym.fuzzy.point`); ``previous``: the candidate lists of the grid the
+        surface grid was extended from (kept as ``_lists``)."""
+        params = self._field_params()
+        self._lists = candidate_lists(self.surfaces, self._surface_grid, params, previous)
         tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
-                              self._branch_ends, self._next_branch, self._field_params())
+                              self._branch_ends, self._next_branch, params, self._lists)
         return tables, point_kernels.point_tables(tables, self._surface_grid)
 
     @property

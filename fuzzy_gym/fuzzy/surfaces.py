@@ -458,7 +458,7 @@ class CandidateGrid:
         from ``first`` on numbered ``added`` higher; ``seg_a, seg_b, closed`` are all the items
         now): only the new items' cells are computed, and only the rows of the cells they are
         listed in are sorted again; the same grid as one built anew (an item's cells depend on
-        its own segments only)."""
+        its own segments only). ``grown`` says which: ``(first, added, touched cells)``."""
         out = object.__new__(CandidateGrid)
         out.origin, out.cell, out.reach, out.bounds, out.shape = (
             self.origin, self.cell, self.reach, self.bounds, self.shape)
@@ -484,6 +484,8 @@ class CandidateGrid:
             rows[rows == np.iinfo(np.int64).max] = -1
             table[touched] = rows
         out.table, out.counts = table, counts
+        # what tables.candidate_lists reuses: the new items and the cells that list them
+        out.grown = (first, added, np.flatnonzero(new_counts))
         return out
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:

@@ -23,7 +23,8 @@ from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch",
-           "SCRATCH_FIELDS", "field_tables", "sight_lists", "SIGHT", "TOP", "RIVALS"]
+           "SCRATCH_FIELDS", "field_tables", "candidate_lists", "sight_lists", "SIGHT", "TOP",
+           "RIVALS"]
 
 TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 RIVALS = TOP + 2  # surfaces ranked before the rival tests drop some (a wall seen through a wall)
@@ -319,28 +320,80 @@ def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float
     return new_start, new_items[:k]
 
 
+def _grown_lists(start: np.ndarray, items: np.ndarray, old: tuple[np.ndarray, np.ndarray],
+                 grown: tuple[int, int, np.ndarray], lists) -> tuple[np.ndarray, np.ndarray]:
+    """``lists(start, items)`` (a kernel that makes each cell's list of its cell list ``start,
+    items`` alone) after surfaces were inserted: ``grown = (first, added, touched)``, the
+    ``added`` new surfaces numbered from ``first`` are listed in the cells ``touched`` only,
+    and ``old`` is the result before. The other cells list the same surfaces as before (ids
+    from ``first`` on ``added`` higher), so their lists are the old ones renumbered; only the
+    touched cells' are made again: the same lists."""
+    first, added, touched = grown
+    old_start, old_items = old
+    n_cells = len(start) - 1
+    redo = np.zeros(n_cells, dtype=bool)
+    redo[touched] = True
+    sub_start = np.r_[0, np.cumsum(np.where(redo, np.diff(start), 0))].astype(np.int64)
+    new_start, new_items = lists(sub_start, np.ascontiguousarray(
+        items[np.repeat(redo, np.diff(start))]))
+    old_counts, new_counts = np.diff(old_start), np.diff(new_start)
+    out_start = np.r_[0, np.cumsum(np.where(redo, new_counts, old_counts))].astype(np.int64)
+    out = np.empty(out_start[-1], dtype=np.int64)
+    cell_of = np.repeat(np.arange(n_cells), old_counts)
+    keep = ~redo[cell_of]
+    cell_of, at = cell_of[keep], np.flatnonzero(keep)
+    ids = old_items[at]
+    out[out_start[cell_of] + at - old_start[cell_of]] = np.where(ids >= first, ids + added, ids)
+    cell_of = np.repeat(np.arange(n_cells), new_counts)
+    out[out_start[cell_of] + np.arange(len(new_items)) - new_start[cell_of]] = new_items
+    return out_start, out
+
+
+def candidate_lists(surfaces, grid, params: FieldParams, previous: tuple | None = None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(start, items, sight_start, sight_items)``: the candidate lists of the surface ``grid``
+    (a :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid`) as the field reads them
+    (:func:`prune_candidates`, but with the exponential reference) and the sight lists
+    (:func:`sight_lists`). ``previous``: those of the grid this one was extended from (its
+    ``grown``), of which only the cells the new surfaces are listed in are made again."""
+    x0, y0, ny = float(grid.origin[0]), float(grid.origin[1]), int(grid.shape[1])
+    counts = grid.counts.astype(np.int64)
+    start = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
+    items = np.ascontiguousarray(grid.table[valid], dtype=np.int64)
+    grown = getattr(grid, "grown", None) if previous is not None else None
+
+    def pruned(start, items):
+        return prune_candidates(surfaces.arrays, start, items, x0, y0, grid.cell, ny, RIVALS,
+                                params.sigma + params.radius)
+
+    def sight(start, items):
+        return sight_lists(surfaces.arrays, start, items, x0, y0, grid.cell, ny)
+
+    if not params.exponential_reference:  # exp(-r) weighs every listed surface: keep them all
+        start, items = (pruned(start, items) if grown is None
+                        else _grown_lists(start, items, previous[:2], grown, pruned))
+    sight_start, sight_items = (sight(start, items) if grown is None
+                                else _grown_lists(start, items, previous[2:], grown, sight))
+    return start, items, sight_start, sight_items
+
+
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,
-                 next_branch: np.ndarray, params: FieldParams) -> FieldTables:
+                 next_branch: np.ndarray, params: FieldParams,
+                 lists: tuple | None = None) -> FieldTables:
     """Pack the planner's construction products into :class:`FieldTables`.
 
     ``grid`` is the :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid` of the surfaces,
     ``branch_index`` the :class:`~fuzzy_gym.fuzzy.branch_index.BranchIndex`, ``crisp`` the
     :class:`~fuzzy_gym.fuzzy.crisp_graph.CrispGraph`; ``branch_ends (B, m, 2)`` and
-    ``next_branch (B,)`` as from the planner's downstream-end table.
+    ``next_branch (B,)`` as from the planner's downstream-end table; ``lists``: the grid's
+    :func:`candidate_lists`, where already made.
     """
-    counts = grid.counts.astype(np.int64)
-    start = np.r_[0, np.cumsum(counts)].astype(np.int64)
-    valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
-    items = np.ascontiguousarray(grid.table[valid], dtype=np.int64)
-    if not params.exponential_reference:  # exp(-r) weighs every listed surface: keep them all
-        start, items = prune_candidates(surfaces.arrays, start, items, float(grid.origin[0]),
-                                        float(grid.origin[1]), grid.cell, int(grid.shape[1]),
-                                        RIVALS, params.sigma + params.radius)
-        counts = np.diff(start)
+    start, items, sight_start, sight_items = (
+        candidate_lists(surfaces, grid, params) if lists is None else lists)
+    counts = np.diff(start)
     surface_grid = SurfaceGrid(float(grid.origin[0]), float(grid.origin[1]), grid.cell,
                                int(grid.shape[0]), int(grid.shape[1]), start, items)
-    sight_start, sight_items = sight_lists(surfaces.arrays, start, items, float(grid.origin[0]),
-                                           float(grid.origin[1]), grid.cell, int(grid.shape[1]))
     sight_grid = surface_grid._replace(start=sight_start, items=sight_items)
     bi = branch_index
     if len(bi.a) >= 2**31:
