@@ -400,7 +400,9 @@ class FuzzyPlanner:
         graph is recomputed only near the new obstacle (the rest of it cannot
         change; see ``crisp_graph._LocalUpdate``), then the ridges are filtered, the
         graph re-weighted and every edge re-directed by a new Dijkstra from the
-        goal: a new obstacle can change the best route anywhere. The result is
+        goal: a new obstacle can change the best route anywhere. The surface
+        grid, the branch index's cell lists and the field's candidate lists are
+        made again only where the obstacle can change them. The result is
         the crisp graph, and the field, of a planner built with the obstacle (the
         "auto" goal and edge widths follow the new largest clearance).
         """
