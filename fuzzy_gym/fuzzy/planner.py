@@ -79,10 +79,11 @@ def _xy(point) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
 
 
-def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
-    """What :func:`check_polygon` makes of each obstacle, as float arrays, where every one is a
-    float64 array or a list of ``[x, y]`` pairs of Python numbers and passes every check (the
-    shapely tests in one call for all); ``None`` otherwise."""
+def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
+    """What :func:`check_polygon` makes of each obstacle, as float arrays, and their shapely
+    polygons, where every one is a float64 array or a list of ``[x, y]`` pairs of Python
+    numbers and passes every check (the shapely tests in one call for all); ``None``
+    otherwise."""
     arrays = []
     for v in obstacles:
         if type(v) is np.ndarray and v.dtype == np.float64:
@@ -100,7 +101,7 @@ def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
             return None
         arrays.append(arr)
     if not arrays:
-        return arrays
+        return arrays, None
     # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
     # then a repeated closing vertex
     flat = np.concatenate(arrays)
@@ -125,19 +126,20 @@ def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
     if not (np.all(shapely.area(shapely.convex_hull(polys)) > 1e-12)
             and np.all(shapely.is_valid(polys))):
         return None
-    return arrays
+    return arrays, polys
 
 
-def _checked_obstacles(obstacles) -> list[np.ndarray]:
+def _checked_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None]:
     """:func:`check_polygon` of each obstacle (``obstacles[i]``) as float arrays: in one pass
-    over all of them (:func:`_plain_obstacles`) where that can tell, else one at a time, so
-    that the first bad one is named with its reason."""
+    over all of them (:func:`_plain_obstacles`, which gives their shapely polygons too) where
+    that can tell, else one at a time, so that the first bad one is named with its reason
+    (polygons ``None``)."""
     obstacles = list(obstacles)
-    arrays = _plain_obstacles(obstacles)
-    if arrays is not None:
-        return arrays
+    plain = _plain_obstacles(obstacles)
+    if plain is not None:
+        return plain
     return [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
-            for i, v in enumerate(obstacles)]
+            for i, v in enumerate(obstacles)], None
 
 
 def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
@@ -244,13 +246,15 @@ class FuzzyPlanner:
             raise ValueError(f"robot_radius: must be a positive number, "
                              f"got {shown(robot_radius)}")
         obstacles = list(obstacles)
-        self.obstacles = _checked_obstacles(obstacles)
+        self.obstacles, polys = _checked_obstacles(obstacles)
         if parts is not None and not _same_vertices(self.obstacles, obstacles, parts):
             parts = None
         if self.obstacles:  # the distances in one shapely call; the first too near is named
-            rings = shapely.linearrings(np.concatenate(self.obstacles), indices=np.repeat(
-                np.arange(len(self.obstacles)), [len(v) for v in self.obstacles]))
-            near = np.flatnonzero(shapely.distance(shapely.polygons(rings), shapely.Point(
+            if polys is None:
+                polys = shapely.polygons(shapely.linearrings(
+                    np.concatenate(self.obstacles), indices=np.repeat(
+                        np.arange(len(self.obstacles)), [len(v) for v in self.obstacles])))
+            near = np.flatnonzero(shapely.distance(polys, shapely.Point(
                 *self.goal)) < self.robot_radius)
             if len(near):
                 self._check_clear_of_goal(self.obstacles[near[0]], f"obstacles[{near[0]}]")

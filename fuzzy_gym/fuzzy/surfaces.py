@@ -119,15 +119,18 @@ def _padded_parts(parts: list[np.ndarray], n_edges: int
     """``(seg_a, seg_b, centroid)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge starts and
     ends, each part's padded with copies of its first edge, and ``(K, 2)`` the centroids
     (shapely's, all in one call)."""
-    seg_a = np.zeros((len(parts), n_edges, 2))
-    seg_b = np.zeros((len(parts), n_edges, 2))
-    for k, p in enumerate(parts):
-        seg_a[k, : len(p)], seg_b[k, : len(p) - 1], seg_b[k, len(p) - 1] = p, p[1:], p[0]
-        seg_a[k, len(p):], seg_b[k, len(p):] = p[0], p[1 % len(p)]
     if not parts:
-        return seg_a, seg_b, np.zeros((0, 2))
-    rings = shapely.linearrings(np.concatenate(parts),
-                                indices=np.repeat(np.arange(len(parts)), [len(p) for p in parts]))
+        return np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2))
+    # edge e of part k starts at its vertex e and ends at its vertex e + 1 (the last at vertex
+    # 0); the padding repeats edge 0 (vertex 0 to vertex 1 % n): one gather for all parts
+    coords = np.concatenate(parts).astype(float, copy=False)
+    n = np.array([len(p) for p in parts])
+    first = (np.cumsum(n) - n)[:, None]
+    e, n = np.arange(n_edges)[None, :], n[:, None]
+    real = e < n
+    seg_a = coords[np.where(real, first + e, first)]
+    seg_b = coords[np.where(real, first + (e + 1) % n, first + 1 % n)]
+    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), n[:, 0]))
     centroid = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
     return seg_a, seg_b, centroid
 
