@@ -279,16 +279,18 @@ def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarr
     item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
     the first)."""
     d = _distance_to_item(cx, cy, a, b, g, n_edges)
-    if closed:
-        inside = True
-        for e in range(n_edges):
-            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-            inside &= ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0
-        if inside:
-            d = 0.0
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     if d <= reach - h:
         return True
+    if closed:  # a centre inside the polygon: at distance 0, within every test below
+        inside = True
+        for e in range(n_edges):
+            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
+            if not ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0:
+                inside = False
+                break
+        if inside:
+            return True
     if d > reach + h:
         return False
     if d <= h:  # the cell might overlap the item, where the vertex-edge formula does not hold
