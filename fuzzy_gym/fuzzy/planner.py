@@ -45,7 +45,7 @@ from fuzzy_gym.fuzzy.limits import (
 )
 from fuzzy_gym.fuzzy.reach import node_reach, piece_clearance
 from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet
-from fuzzy_gym.fuzzy.tables import FieldParams, field_tables
+from fuzzy_gym.fuzzy.tables import FieldParams, candidate_lists, field_tables
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
@@ -79,10 +79,11 @@ def _xy(point) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
 
 
-def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
-    """What :func:`check_polygon` makes of each obstacle, as float arrays, where every one is a
-    float64 array or a list of ``[x, y]`` pairs of Python numbers and passes every check (the
-    shapely tests in one call for all); ``None`` otherwise."""
+def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
+    """What :func:`check_polygon` makes of each obstacle, as float arrays, and their shapely
+    polygons, where every one is a float64 array or a list of ``[x, y]`` pairs of Python
+    numbers and passes every check (the shapely tests in one call for all); ``None``
+    otherwise."""
     arrays = []
     for v in obstacles:
         if type(v) is np.ndarray and v.dtype == np.float64:
@@ -100,7 +101,7 @@ def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
             return None
         arrays.append(arr)
     if not arrays:
-        return arrays
+        return arrays, None
     # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
     # then a repeated closing vertex
     flat = np.concatenate(arrays)
@@ -125,19 +126,33 @@ def _plain_obstacles(obstacles) -> list[np.ndarray] | None:
     if not (np.all(shapely.area(shapely.convex_hull(polys)) > 1e-12)
             and np.all(shapely.is_valid(polys))):
         return None
-    return arrays
+    return arrays, polys
 
 
-def _checked_obstacles(obstacles) -> list[np.ndarray]:
+def _checked_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None]:
     """:func:`check_polygon` of each obstacle (``obstacles[i]``) as float arrays: in one pass
-    over all of them (:func:`_plain_obstacles`) where that can tell, else one at a time, so
-    that the first bad one is named with its reason."""
+    over all of them (:func:`_plain_obstacles`, which gives their shapely polygons too) where
+    that can tell, else one at a time, so that the first bad one is named with its reason
+    (polygons ``None``)."""
     obstacles = list(obstacles)
-    arrays = _plain_obstacles(obstacles)
-    if arrays is not None:
-        return arrays
+    plain = _plain_obstacles(obstacles)
+    if plain is not None:
+        return plain
     return [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
-            for i, v in enumerate(obstacles)]
+            for i, v in enumerate(obstacles)], None
+
+
+def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
+    """Whether the ``checked`` obstacles are the ``given`` vertices, each unchanged, and every
+    one's convex ``parts`` are known: then they are the parts of the checked ones too."""
+    if len(parts) != len(given) or len(checked) != len(given) or any(p is None for p in parts):
+        return False
+    if not given:
+        return True
+    if any(type(v) is not np.ndarray or c.shape != v.shape
+           for c, v in zip(checked, given, strict=True)):
+        return False
+    return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
 
 
 def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
@@ -192,6 +207,24 @@ class FuzzyPlanner:
 
     def __init__(self, obstacles, arena, goal, robot_radius: float,
                  params: FuzzyParams | None = None, start=None):
+        self._build(obstacles, arena, goal, robot_radius, params, start)
+
+    @classmethod
+    def _with_parts(cls, parts: list, obstacles, arena, goal, robot_radius: float,
+                    params: FuzzyParams | None = None) -> FuzzyPlanner:
+        """The planner of ``FuzzyPlanner(obstacles, arena, goal, robot_radius, params)``, given
+        ``parts``: per obstacle, its convex parts as :func:`~fuzzy_gym.geometry.convex_parts`
+        gives them for its vertices (those the env holds; ``None`` for one not known). They
+        are used where the checked obstacles are the vertices given, unchanged (else the
+        obstacles are decomposed here): the same planner, one decomposition fewer."""
+        planner = cls.__new__(cls)
+        planner._build(obstacles, arena, goal, robot_radius, params, None, parts)
+        return planner
+
+    def _build(self, obstacles, arena, goal, robot_radius: float, params: FuzzyParams | None,
+               start, parts: list | None = None) -> None:
+        """:meth:`__init__`, with the obstacles' convex ``parts`` where known
+        (:meth:`_with_parts`)."""
         if params is not None and not isinstance(params, FuzzyParams):
             raise TypeError(f"params: expected a FuzzyParams (or use "
                             f"from_scenario(..., **params)), got {shown(params)}")
@@ -212,11 +245,16 @@ class FuzzyPlanner:
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, "
                              f"got {shown(robot_radius)}")
-        self.obstacles = _checked_obstacles(obstacles)
+        obstacles = list(obstacles)
+        self.obstacles, polys = _checked_obstacles(obstacles)
+        if parts is not None and not _same_vertices(self.obstacles, obstacles, parts):
+            parts = None
         if self.obstacles:  # the distances in one shapely call; the first too near is named
-            rings = shapely.linearrings(np.concatenate(self.obstacles), indices=np.repeat(
-                np.arange(len(self.obstacles)), [len(v) for v in self.obstacles]))
-            near = np.flatnonzero(shapely.distance(shapely.polygons(rings), shapely.Point(
+            if polys is None:
+                polys = shapely.polygons(shapely.linearrings(
+                    np.concatenate(self.obstacles), indices=np.repeat(
+                        np.arange(len(self.obstacles)), [len(v) for v in self.obstacles])))
+            near = np.flatnonzero(shapely.distance(polys, shapely.Point(
                 *self.goal)) < self.robot_radius)
             if len(near):
                 self._check_clear_of_goal(self.obstacles[near[0]], f"obstacles[{near[0]}]")
@@ -232,7 +270,7 @@ class FuzzyPlanner:
         self._f = (membership.triangular if self.params.reference == "triangular"
                    else membership.exponential)
         compile_ahead.start()  # an empty numba cache: the field compiles beside the build
-        self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius)
+        self.surfaces = SurfaceSet.build(self.obstacles, self.arena, self.robot_radius, parts)
         # (sigma, sigma_goal, edge_width): set by the build
         self._widths: tuple[float, float, float] = (0.0, 0.0, 0.0)
         self._rebuild_graph()
@@ -294,23 +332,31 @@ class FuzzyPlanner:
                                      reach=self._branch_reach,
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
-                                     reach_cell=reach_cell)
-        self._tables, self._point = self._pack_tables()
+                                     reach_cell=reach_cell,
+                                     previous=self._branches if added is not None else None)
+        # after an added obstacle, the candidate lists of the cells it is not listed in are
+        # the ones before (tables.candidate_lists)
+        self._tables, self._point = self._pack_tables(
+            getattr(self, "_lists", None) if grown else None)
 
     def __getstate__(self) -> dict:
         # the compiled tables are numba references: rebuilt from what they were packed from
-        return {k: v for k, v in self.__dict__.items() if k not in ("_tables", "_point")}
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ("_tables", "_point", "_lists")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
         self._tables, self._point = self._pack_tables()
 
-    def _pack_tables(self) -> tuple:
+    def _pack_tables(self, previous: tuple | None = None) -> tuple:
         """The construction products as the compiled field's tables
         (:mod:`fuzzy_gym.fuzzy.tables`) and the one-point kernels'
-        (:mod:`fuzzy_gym.fuzzy.point`)."""
+        (:mod:`fuzzy_gym.fuzzy.point`); ``previous``: the candidate lists of the grid the
+        surface grid was extended from (kept as ``_lists``)."""
+        params = self._field_params()
+        self._lists = candidate_lists(self.surfaces, self._surface_grid, params, previous)
         tables = field_tables(self.surfaces, self._surface_grid, self._branches, self.crisp,
-                              self._branch_ends, self._next_branch, self._field_params())
+                              self._branch_ends, self._next_branch, params, self._lists)
         return tables, point_kernels.point_tables(tables, self._surface_grid)
 
     @property
@@ -358,11 +404,21 @@ class FuzzyPlanner:
         graph is recomputed only near the new obstacle (the rest of it cannot
         change; see ``crisp_graph._LocalUpdate``), then the ridges are filtered, the
         graph re-weighted and every edge re-directed by a new Dijkstra from the
-        goal: a new obstacle can change the best route anywhere. The result is
+        goal: a new obstacle can change the best route anywhere. The surface
+        grid, the branch index's cell lists and the field's candidate lists are
+        made again only where the obstacle can change them. The result is
         the crisp graph, and the field, of a planner built with the obstacle (the
         "auto" goal and edge widths follow the new largest clearance).
         """
+        self._add_obstacle(vertices, robot)
+
+    def _add_obstacle(self, vertices, robot=None, parts: list | None = None) -> None:
+        """:meth:`add_obstacle`, with the obstacle's convex ``parts`` where known (those of
+        :func:`~fuzzy_gym.geometry.convex_parts` for ``vertices``): used where the checked
+        obstacle is ``vertices`` unchanged (the same planner, one decomposition fewer)."""
         verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
+        if parts is not None and not _same_vertices([verts], [vertices], [parts]):
+            parts = None
         self._check_clear_of_goal(verts, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
@@ -371,7 +427,8 @@ class FuzzyPlanner:
         try:
             self.obstacles.append(verts)
             first = int(np.sum(self.surfaces.is_polygon))  # the new parts go before the walls
-            self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1)
+            self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1,
+                                                 parts=parts)
             self._rebuild_graph(added=verts,
                                 grown=(first, len(self.surfaces) - len(before["surfaces"])))
         # a refusal (or an interrupt) while rebuilding leaves the planner as it was

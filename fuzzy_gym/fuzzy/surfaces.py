@@ -119,15 +119,18 @@ def _padded_parts(parts: list[np.ndarray], n_edges: int
     """``(seg_a, seg_b, centroid)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge starts and
     ends, each part's padded with copies of its first edge, and ``(K, 2)`` the centroids
     (shapely's, all in one call)."""
-    seg_a = np.zeros((len(parts), n_edges, 2))
-    seg_b = np.zeros((len(parts), n_edges, 2))
-    for k, p in enumerate(parts):
-        seg_a[k, : len(p)], seg_b[k, : len(p) - 1], seg_b[k, len(p) - 1] = p, p[1:], p[0]
-        seg_a[k, len(p):], seg_b[k, len(p):] = p[0], p[1 % len(p)]
     if not parts:
-        return seg_a, seg_b, np.zeros((0, 2))
-    rings = shapely.linearrings(np.concatenate(parts),
-                                indices=np.repeat(np.arange(len(parts)), [len(p) for p in parts]))
+        return np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2))
+    # edge e of part k starts at its vertex e and ends at its vertex e + 1 (the last at vertex
+    # 0); the padding repeats edge 0 (vertex 0 to vertex 1 % n): one gather for all parts
+    coords = np.concatenate(parts).astype(float, copy=False)
+    n = np.array([len(p) for p in parts])
+    first = (np.cumsum(n) - n)[:, None]
+    e, n = np.arange(n_edges)[None, :], n[:, None]
+    real = e < n
+    seg_a = coords[np.where(real, first + e, first)]
+    seg_b = coords[np.where(real, first + (e + 1) % n, first + 1 % n)]
+    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), n[:, 0]))
     centroid = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
     return seg_a, seg_b, centroid
 
@@ -144,12 +147,14 @@ class SurfaceSet:
     radius: float  # robot radius added to every surface
 
     @classmethod
-    def build(cls, obstacles, arena, radius: float) -> SurfaceSet:
+    def build(cls, obstacles, arena, radius: float, parts: list | None = None) -> SurfaceSet:
+        """The surfaces of ``obstacles`` in ``arena``; ``parts``: per obstacle, its convex parts
+        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known."""
         polys: list[np.ndarray] = []
         owner: list[int] = []
-        for i, parts in enumerate(convex_parts_of(obstacles)):
-            polys += parts
-            owner += [i] * len(parts)
+        for i, pieces in enumerate(convex_parts_of(obstacles) if parts is None else parts):
+            polys += pieces
+            owner += [i] * len(pieces)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
         poly_a, poly_b, poly_centroid = _padded_parts(polys, n_edges)
@@ -189,9 +194,10 @@ class SurfaceSet:
         self.__dict__.update(state)
         self.__post_init__()
 
-    def extend(self, vertices, owner: int) -> SurfaceSet:
-        """A new set with the convex parts of one more obstacle (walls stay last)."""
-        parts = convex_parts(vertices)
+    def extend(self, vertices, owner: int, parts: list | None = None) -> SurfaceSet:
+        """A new set with the convex parts of one more obstacle (walls stay last); ``parts``:
+        those parts (:func:`~fuzzy_gym.geometry.convex_parts` of ``vertices``) where known."""
+        parts = convex_parts(vertices) if parts is None else parts
         n_poly = int(self.is_polygon.sum())
         n_edges = max(self.seg_a.shape[1], *(len(p) for p in parts))
 
@@ -252,7 +258,7 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.sqrt((dx * dx + dy * dy).min(axis=1))
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
                       n_edges: int) -> float:
     """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]``,
@@ -266,23 +272,25 @@ def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
     return math.sqrt(best)
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
                     n_edges: int, closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
     item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
     the first)."""
     d = _distance_to_item(cx, cy, a, b, g, n_edges)
-    if closed:
-        inside = True
-        for e in range(n_edges):
-            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-            inside &= ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0
-        if inside:
-            d = 0.0
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     if d <= reach - h:
         return True
+    if closed:  # a centre inside the polygon: at distance 0, within every test below
+        inside = True
+        for e in range(n_edges):
+            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
+            if not ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0:
+                inside = False
+                break
+        if inside:
+            return True
     if d > reach + h:
         return False
     if d <= h:  # the cell might overlap the item, where the vertex-edge formula does not hold
@@ -453,35 +461,55 @@ class CandidateGrid:
                  added: int) -> CandidateGrid:
         """This grid after ``added`` items were inserted at index ``first`` of the items (those
         from ``first`` on numbered ``added`` higher; ``seg_a, seg_b, closed`` are all the items
-        now): only the new items' cells are computed, the same grid as one built anew (an
-        item's cells depend on its own segments only)."""
+        now): only the new items' cells are computed, and only the rows of the cells they are
+        listed in are sorted again; the same grid as one built anew (an item's cells depend on
+        its own segments only). ``grown`` says which: ``(first, added, touched cells)``."""
         out = object.__new__(CandidateGrid)
         out.origin, out.cell, out.reach, out.bounds, out.shape = (
             self.origin, self.cell, self.reach, self.bounds, self.shape)
         sl = slice(first, first + added)
         cells, items = out._pairs(seg_a[sl], seg_b[sl], closed[sl])
-        old = self.pairs[1]
-        out._fill(np.r_[self.pairs[0], cells],
-                  np.r_[np.where(old >= first, old + added, old), items + first])
+        new_counts = np.bincount(cells, minlength=len(self.counts))
+        counts = self.counts + new_counts
+        old = self.table
+        table = np.full((len(counts), max(int(counts.max(initial=0)), 1)), -1, dtype=np.int64)
+        table[:, : old.shape[1]] = np.where(old >= first, old + added, old)  # -1 stays -1
+        if len(cells):
+            # the new items after each touched cell's old ones (pairs come by item, then cell:
+            # a stable sort by cell keeps them by item), then each touched row sorted again
+            order = np.argsort(cells, kind="stable")
+            cell_sorted = cells[order]
+            starts = np.cumsum(new_counts) - new_counts
+            col = self.counts[cell_sorted] + np.arange(len(cell_sorted)) - starts[cell_sorted]
+            table[cell_sorted, col] = items[order] + first
+            touched = np.flatnonzero(new_counts)
+            rows = table[touched]
+            rows[rows < 0] = np.iinfo(np.int64).max  # the padding sorts last
+            rows.sort(axis=1)
+            rows[rows == np.iinfo(np.int64).max] = -1
+            table[touched] = rows
+        out.table, out.counts = table, counts
+        # what tables.candidate_lists reuses: the new items and the cells that list them
+        out.grown = (first, added, np.flatnonzero(new_counts))
         return out
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
-        """The table of the ``(cell, item)`` pairs (:func:`grid_pairs`)."""
+        """The table of the ``(cell, item)`` pairs as :func:`grid_pairs` gives them (by item,
+        then cell)."""
         nx, ny = self.shape
         counts = np.bincount(cell_idx, minlength=nx * ny)
         width = max(int(counts.max()) if len(counts) else 0, 1)
         table = -np.ones((nx * ny, width), dtype=np.int64)
-        # by cell, then item: one stable sort of a combined key (fast on the nearly sorted
-        # pairs of an extended grid)
-        span = int(geom_idx.max()) + 1 if len(geom_idx) else 1
-        order = np.argsort(cell_idx * span + geom_idx, kind="stable")
+        # by cell, then item: the pairs come by item, so a stable sort by cell (a radix sort
+        # for cell numbers of 16 bits) orders them by cell, then item
+        keys = cell_idx.astype(np.uint16) if nx * ny <= 2**16 else cell_idx
+        order = np.argsort(keys, kind="stable")
         cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
         starts = np.r_[0, np.cumsum(counts)[:-1]]
         col = np.arange(len(cell_sorted)) - starts[cell_sorted]
         table[cell_sorted, col] = geom_sorted
         self.table = table
         self.counts = counts
-        self.pairs = (cell_sorted, geom_sorted)
 
     def nearest(self, surfaces: SurfaceSet, points: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
