@@ -26,12 +26,13 @@ from fuzzy_gym.scenario import (
     check_polygon,
     check_vector,
     connected,
+    drawn_scenario,
     free_space,
     load_scenario,
     parse_reachable,
 )
 
-__all__ = ["generate_scenario", "blocking_events", "grid_route"]
+__all__ = ["generate_scenario", "MapGenerator", "blocking_events", "grid_route"]
 
 EVENT_TRIGGER = 3.0  # m: a blocking wall appears when the robot's centre comes this close
 WALL_THICKNESS = 0.2  # m
@@ -115,52 +116,90 @@ def generate_scenario(
 
     Each attempt places the obstacles (:func:`_place_obstacles`), draws the start and the goal
     (:func:`_start_and_goal`) and the events; a map with no room for them is drawn again.
+    ``MapGenerator(**arguments).draw(rng)`` is the same map, the arguments checked once.
     """
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
-    n_obstacles, concave_fraction, robot_radius, (events_lo, events_hi), arena = _checked_arguments(
-        n_obstacles, concave_fraction, robot_radius, size_range, min_gap, max_steps, n_events,
-        name, arena)
-    gap = 2.5 * robot_radius if min_gap is None else float(min_gap)
-    xmin, ymin, xmax, ymax = arena
-    inner = box(xmin, ymin, xmax, ymax).buffer(-gap)
-    shapely.prepare(inner)  # asked whether it contains every polygon drawn
-    no_room_for_events = False
-    for _attempt in range(50):
-        placed = _place_obstacles(rng, n_obstacles, concave_fraction, arena, inner, gap,
-                                  size_range)
-        ends = _start_and_goal(rng, placed, arena, robot_radius)
-        if ends is None:
-            continue
-        start, goal = ends
-        scenario_dict = {
-            "name": name or f"generated_{n_obstacles}",
-            "arena": list(arena),
-            "robot": {"radius": robot_radius, "start": start},
+    return MapGenerator(n_obstacles, concave_fraction, arena, robot_radius, size_range, min_gap,
+                        max_steps, name, n_events).draw(rng)
+
+
+class MapGenerator:
+    """:func:`generate_scenario` for one set of its arguments: they are checked once (the same
+    errors, raised here), and what they fix is computed once: the region the obstacles are
+    placed in and the arena shrunk by the start's clearance. :meth:`draw` gives
+    ``generate_scenario(rng, **arguments)``, map for map; an env that draws a new map at every
+    reset holds one."""
+
+    def __init__(self, n_obstacles: int = 10, concave_fraction: float = 0.3,
+                 arena: tuple[float, float, float, float] = (0.0, 0.0, 20.0, 20.0),
+                 robot_radius: float = 0.2, size_range: tuple[float, float] = (0.6, 2.0),
+                 min_gap: float | None = None, max_steps: int = DEFAULT_MAX_STEPS,
+                 name: str | None = None, n_events: int | tuple[int, int] = 0):
+        (self.n_obstacles, self.concave_fraction, self.robot_radius, self.n_events,
+         self.arena) = _checked_arguments(n_obstacles, concave_fraction, robot_radius,
+                                          size_range, min_gap, max_steps, n_events, name, arena)
+        self.size_range, self.max_steps = size_range, max_steps
+        self.name = name or f"generated_{self.n_obstacles}"
+        self.gap = 2.5 * self.robot_radius if min_gap is None else float(min_gap)
+        xmin, ymin, xmax, ymax = self.arena
+        self._inner = box(xmin, ymin, xmax, ymax).buffer(-self.gap)
+        shapely.prepare(self._inner)  # asked whether it contains every polygon drawn
+        self._inside = _rectangle(self._inner)
+        # free_space's arena of the start's clearance (Scenario.free_space(margin=radius))
+        self._clear = box(*self.arena).buffer(-2.0 * self.robot_radius, join_style="mitre")
+
+    def draw(self, rng: np.random.Generator | int | None = None) -> Scenario:
+        """A map (:func:`generate_scenario`'s, for these arguments)."""
+        if not isinstance(rng, np.random.Generator):
+            rng = np.random.default_rng(rng)
+        events_lo, events_hi = self.n_events
+        no_room_for_events = False
+        for _attempt in range(50):
+            placed, polygons = _place_obstacles(rng, self.n_obstacles, self.concave_fraction,
+                                                self.arena, self._inner, self.gap,
+                                                self.size_range, self._inside)
+            ends = _start_and_goal(rng, polygons, self._clear, 2.0 * self.robot_radius)
+            if ends is None:
+                continue
+            try:
+                scenario = self._scenario(placed, polygons, *ends)
+            except ScenarioError:
+                continue
+            if events_hi == 0:
+                return scenario
+            events = blocking_events(scenario, rng,
+                                     int(rng.integers(events_lo, events_hi + 1)), min_gap=self.gap)
+            if events is not None:
+                # scenario.with_events(events), whose start, goal and obstacles were just checked
+                return parse_reachable({**scenario.to_dict(),
+                                        "events": [e.to_dict() for e in events]})
+            no_room_for_events = True
+        if no_room_for_events:
+            raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-"
+                             f"{events_hi} walls across its route (routes shorter than "
+                             f"{4 * EVENT_TRIGGER:g} m, or one way through); lower n_events or "
+                             f"enlarge the arena")
+        raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles "
+                           "or size_range")
+
+    def _scenario(self, placed: list[np.ndarray], polygons: list[Polygon], start: list[float],
+                  goal: list[float]) -> Scenario:
+        """The scenario of a drawn map, a :class:`ScenarioError` where the loader refuses it.
+        From :data:`REACHABLE_MIN_RADIUS` on, :func:`~fuzzy_gym.scenario.drawn_scenario`
+        (the checks the drawing has not shown to pass, with the loader's errors); below it,
+        the loader itself."""
+        if self.robot_radius >= REACHABLE_MIN_RADIUS:
+            return drawn_scenario(self.name, self.arena, self.robot_radius, start, goal, placed,
+                                  polygons, self.max_steps)
+        return load_scenario({
+            "name": self.name,
+            "arena": list(self.arena),
+            "robot": {"radius": self.robot_radius, "start": start},
             "goal": goal,
             "obstacles": [v.tolist() for v in placed],
-            "max_steps": max_steps,
-        }
-        try:
-            scenario = (parse_reachable(scenario_dict) if robot_radius >= REACHABLE_MIN_RADIUS
-                        else load_scenario(scenario_dict))
-        except ScenarioError:
-            continue
-        if events_hi == 0:
-            return scenario
-        events = blocking_events(scenario, rng, int(rng.integers(events_lo, events_hi + 1)),
-                                 min_gap=gap)
-        if events is not None:
-            # scenario.with_events(events), whose start, goal and obstacles were just checked
-            return parse_reachable({**scenario.to_dict(),
-                                    "events": [e.to_dict() for e in events]})
-        no_room_for_events = True
-    if no_room_for_events:
-        raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-{events_hi} "
-                         f"walls across its route (routes shorter than {4 * EVENT_TRIGGER:g} m, or "
-                         f"one way through); lower n_events or enlarge the arena")
-    raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles or "
-                       "size_range")
+            "max_steps": self.max_steps,
+        })
 
 
 def _checked_arguments(n_obstacles, concave_fraction, robot_radius, size_range, min_gap,
@@ -195,16 +234,17 @@ def _checked_arguments(n_obstacles, concave_fraction, robot_radius, size_range, 
 
 
 def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fraction: float, arena,
-                     inner: Polygon, gap: float, size_range) -> list[np.ndarray]:
+                     inner: Polygon, gap: float, size_range, inside: tuple | None
+                     ) -> tuple[list[np.ndarray], list[Polygon]]:
     """The vertices of ``n_obstacles`` random polygons (the concave ones first) inside ``inner``
-    and ``gap`` apart, drawn until they fit (a ``ValueError`` after 200 tries per obstacle, or
-    :data:`FULL_AFTER` failed tries in a row)."""
+    (``inside``: its bounds where it is that rectangle, :func:`_rectangle`) and ``gap`` apart,
+    drawn until they fit (a ``ValueError`` after 200 tries per obstacle, or
+    :data:`FULL_AFTER` failed tries in a row), and their shapely polygons (each valid)."""
     xmin, ymin, xmax, ymax = arena
     placed: list[np.ndarray] = []
     grown: list[Polygon] = []
     boxes = np.empty((max(n_obstacles, 1), 4))  # the placed polygons' bounds
     n_concave = int(round(n_obstacles * concave_fraction))
-    inside = _rectangle(inner)
     corner, far = np.array([xmin, ymin]), np.array([xmax, ymax])
     span = far - corner  # rng.uniform(corner, far) is corner + span * rng.random(2), bit for bit
     tries = last = 0
@@ -240,7 +280,7 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
             f"n_obstacles: only {len(placed)} of {n_obstacles} fit in the arena {list(arena)} "
             f"with min_gap {gap:g} m and size_range {list(size_range)}; lower n_obstacles or "
             f"the sizes")
-    return placed
+    return placed, grown
 
 
 @njit(cache=True)
@@ -279,30 +319,98 @@ def _too_close(poly: Polygon, lo: np.ndarray, hi: np.ndarray, grown: list[Polygo
     return any(poly.distance(grown[i]) < gap for i in np.flatnonzero(apart < gap + BOX_MARGIN))
 
 
-def _start_and_goal(rng: np.random.Generator, placed: list[np.ndarray], arena,
-                    robot_radius: float) -> tuple[list[float], list[float]] | None:
+def _start_and_goal(rng: np.random.Generator, polygons: list[Polygon], clear: Polygon,
+                    clearance: float) -> tuple[list[float], list[float]] | None:
     """``([x, y, heading], [x, y])`` far apart in the largest free component of the map with the
-    obstacles ``placed`` (rounded to mm), or ``None`` where it has no room for them."""
+    obstacles ``polygons`` (their vertices rounded to mm), or ``None`` where it has no room for
+    them; ``clear`` is the arena shrunk by ``clearance``, twice the robot's radius."""
     # the free space of the disc with a margin of one more radius (Scenario.free_space(margin=
-    # robot_radius) of these obstacles), straight from the vertex arrays
-    free = free_space(tuple(arena), placed, robot_radius + robot_radius)
-    comps = sorted(getattr(free, "geoms", [free]), key=lambda g: g.area, reverse=True)
-    if not comps or comps[0].is_empty:
+    # robot_radius) of these obstacles)
+    region = _largest_part(_free_region(clear, polygons, clearance))
+    if region is None:
         return None
-    region = comps[0]
     shapely.prepare(region)  # asked whether it contains every point drawn
     pts = _sample_in(rng, region, 64)
     if len(pts) < 2:
         return None
-    dists = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
     # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
-    far = np.argwhere(dists >= np.quantile(dists, 0.9))
+    far = _far_pairs(pts)
     i, j = far[rng.integers(len(far))]
     if i == j:
         return None
     heading = float(rng.uniform(-np.pi, np.pi))
     start = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
     return start, [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
+
+
+def _free_region(clear: Polygon, polygons: list[Polygon], clearance: float) -> shapely.Geometry:
+    """:func:`~fuzzy_gym.scenario.free_space` of the obstacles ``polygons`` for ``clearance``
+    (``clear``: ``box(*arena).buffer(-clearance, join_style="mitre")``): the same geometry,
+    from the same shapely calls on the same coordinates (a polygon of a vertex array is the
+    one of its ring)."""
+    if not polygons:
+        return clear
+    grown = shapely.buffer(np.array(polygons, dtype=object), clearance, quad_segs=16)
+    return clear.difference(shapely.union_all(grown))
+
+
+def _largest_part(free: shapely.Geometry) -> Polygon | None:
+    """The component of ``free`` of the greatest area (the first of them on a tie: the order of
+    a stable sort by area, largest first), ``None`` where ``free`` is empty."""
+    parts = shapely.get_parts(free)
+    if not len(parts):
+        return None
+    region = parts[int(np.argmax(shapely.area(parts)))]
+    return None if region.is_empty else region
+
+
+@njit(cache=True)
+def _far_pairs(pts: np.ndarray) -> np.ndarray:
+    """The pairs ``(i, j)`` (``(k, 2)``, in the order of ``np.argwhere``) of the points ``pts``
+    ``(m, 2)`` at least the 90th percentile of the ``m * m`` distances apart, numpy's numbers:
+    a distance ``np.linalg.norm``'s (``sqrt(dx * dx + dy * dy)``, the same both ways), the
+    percentile ``np.quantile``'s (linear interpolation between the order statistics around the
+    virtual index ``(m * m - 1) * 0.9``, ``_lerp``'s arithmetic). The ``m * m`` distances
+    sorted are the ``m`` zeros of the diagonal, then each of the ``m (m - 1) / 2`` above it
+    twice: the order statistics are read from those."""
+    m = len(pts)
+    n = m * m
+    d = np.zeros((m, m))
+    upper = np.empty(m * (m - 1) // 2)
+    k = 0
+    for i in range(m):
+        for j in range(i + 1, m):
+            dx = pts[i, 0] - pts[j, 0]
+            dy = pts[i, 1] - pts[j, 1]
+            d[i, j] = d[j, i] = upper[k] = np.sqrt(dx * dx + dy * dy)
+            k += 1
+    virtual = (n - 1) * 0.9
+    lo = int(np.floor(virtual))
+    a, b = _order_statistic(upper, m, lo), _order_statistic(upper, m, lo + 1)
+    gamma = virtual - np.floor(virtual)
+    diff = b - a
+    q = b - diff * (1.0 - gamma) if gamma >= 0.5 else a + diff * gamma
+    k = 0
+    for i in range(m):
+        for j in range(m):
+            if d[i, j] >= q:
+                k += 1
+    out = np.empty((k, 2), np.int64)
+    k = 0
+    for i in range(m):
+        for j in range(m):
+            if d[i, j] >= q:
+                out[k, 0], out[k, 1] = i, j
+                k += 1
+    return out
+
+
+@njit(cache=True)
+def _order_statistic(upper: np.ndarray, m: int, p: int) -> float:
+    """The ``p``-th smallest (from 0) of ``m`` zeros and each of ``upper`` (``>= 0``) twice."""
+    if p < m:
+        return 0.0
+    return np.partition(upper, (p - m) // 2)[(p - m) // 2]
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:

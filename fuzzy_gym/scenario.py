@@ -53,6 +53,7 @@ __all__ = [
     "check_vector",
     "check_polygon",
     "check_name",
+    "drawn_scenario",
     "stranding_events",
     "MAX_NAME_CHARS",
 ]
@@ -521,6 +522,56 @@ def parse_reachable(data: Mapping) -> Scenario:
     of the free space (the generator draws them in one component of a smaller free space): the
     same checks and errors, less the free space's union that would show it again."""
     return _parse(data, reachable=True)
+
+
+def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_radius: float,
+                   start: Sequence[float], goal: Sequence[float],
+                   obstacles: Sequence[np.ndarray], polygons: Sequence[Polygon],
+                   max_steps: int) -> Scenario:
+    """:func:`parse_reachable` of a drawn map's file form (``fuzzy_gym.generate``), where the
+    drawing has shown what the checks it skips would find: ``name`` (stripped), ``arena``,
+    ``robot_radius`` and ``max_steps`` are checked, the obstacles are ``(k, 2)`` float arrays
+    whose shapely polygons ``polygons`` are valid (so simple, of positive area, with three
+    distinct vertices) and lie inside the arena. The checks left run as the loader runs them,
+    with its errors: the goal tolerance against the start's distance to the goal, and the
+    start and the goal against the walls and the obstacles. The obstacles' vertices are the
+    loader's: consecutive repeats and a closing repeat dropped."""
+    start = (float(start[0]), float(start[1]), float(start[2]))
+    goal = (float(goal[0]), float(goal[1]))
+    tol = DEFAULT_GOAL_TOLERANCE
+    d_start = math.hypot(start[0] - goal[0], start[1] - goal[1])
+    if d_start <= tol:  # the episode would end in success at reset
+        raise ScenarioError("goal_tolerance",
+                            f"{tol:g} m reaches the start ({d_start:.3g} m from the goal)")
+    scenario = Scenario(name=name.strip(), arena=tuple(float(a) for a in arena),
+                        robot_radius=float(robot_radius), start=start, goal=goal,
+                        goal_tolerance=tol, obstacles=_drawn_vertices(obstacles),
+                        max_steps=int(max_steps))
+    _check_placement(scenario, True, polygons)
+    return scenario
+
+
+def _drawn_vertices(obstacles: Sequence[np.ndarray]) -> tuple:
+    """:func:`_polygon_vertices` of each of the float arrays ``obstacles`` (each a valid
+    polygon's), in one numpy pass: consecutive repeats dropped, then a closing repeat."""
+    if not len(obstacles):
+        return ()
+    coords = np.concatenate(obstacles)
+    sizes = np.array([len(v) for v in obstacles])
+    first = np.r_[0, np.cumsum(sizes)[:-1]]
+    keep = np.ones(len(coords), dtype=bool)
+    keep[1:] = np.any(coords[1:] != coords[:-1], axis=1)
+    keep[first] = True
+    rows = list(map(tuple, coords[keep].tolist()))
+    ends = np.cumsum(np.add.reduceat(keep, first)).tolist()
+    out, at = [], 0
+    for end in ends:
+        cleaned = rows[at:end]
+        if len(cleaned) > 1 and cleaned[0] == cleaned[-1]:  # a repeated closing vertex
+            cleaned.pop()
+        out.append(tuple(cleaned))
+        at = end
+    return tuple(out)
 
 
 def _parse_events(raw: Any) -> tuple[Event, ...]:

@@ -32,7 +32,7 @@ from fuzzy_gym.envs.placement import (
     check_reachable,
     check_start,
 )
-from fuzzy_gym.generate import generate_scenario
+from fuzzy_gym.generate import MapGenerator
 from fuzzy_gym.geometry import convex_parts, convex_parts_of
 from fuzzy_gym.mapcache import MapCache
 from fuzzy_gym.render import Renderer
@@ -277,6 +277,7 @@ class FuzzyNavEnv(gym.Env):
         self._map_kwargs_key = repr(sorted(self.map_kwargs.items()))
         self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
         self._map_seed: int | None = None
+        self._generator: MapGenerator | None = None  # map_kwargs checked at the first draw
         self.render_mode = arguments.render_mode(render_mode, self.metadata["render_modes"])
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
@@ -695,12 +696,18 @@ class FuzzyNavEnv(gym.Env):
             # a training map: a seed no evaluation suite uses (fuzzy_gym.envs.TRAIN_SEED_START)
             seed = int(self.np_random.integers(TRAIN_SEED_START, TRAIN_SEED_STOP))
             self._map_seed = seed
-            return generate_scenario(seed, **self.map_kwargs)
+            return self._generated(seed)
         seed = self.start_seed + int(self.np_random.integers(self.num_maps))
         self._map_seed = seed
         self._map_key = ("scenario", seed, self._map_kwargs_key)
-        return self._map_cache.get(self._map_key,
-                                   lambda: generate_scenario(seed, **self.map_kwargs))
+        return self._map_cache.get(self._map_key, lambda: self._generated(seed))
+
+    def _generated(self, seed: int) -> Scenario:
+        """``generate_scenario(seed, **map_kwargs)``, by the env's :class:`~fuzzy_gym.generate.
+        MapGenerator` (its arguments checked once, at the first draw: their errors then)."""
+        if self._generator is None:
+            self._generator = MapGenerator(**self.map_kwargs)
+        return self._generator.draw(seed)
 
     def _obstacle_geometry(self, scenario: Scenario) -> tuple:
         """``(scenario, verts, parts, owners, scene)`` of the scenario's obstacles (cached: the
