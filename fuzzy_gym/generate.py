@@ -59,7 +59,10 @@ def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) ->
     k = int(rng.integers(3, 8))
     angles = np.sort(rng.uniform(0, 2 * np.pi, k))
     radii = size * rng.uniform(0.55, 1.0, k)
-    pts = centre + np.stack((radii * np.cos(angles), radii * np.sin(angles)), axis=1)
+    # centre + np.stack((radii * cos, radii * sin), axis=1), the same sums
+    pts = np.empty((k, 2))
+    pts[:, 0] = centre[0] + radii * np.cos(angles)
+    pts[:, 1] = centre[1] + radii * np.sin(angles)
     # Polygon(pts).convex_hull's ring: compiled, or shapely's where that does not follow it
     ring = hull_ring(pts)
     if ring is None:
@@ -314,9 +317,22 @@ def _too_close(poly: Polygon, lo: np.ndarray, hi: np.ndarray, grown: list[Polygo
     """Whether ``poly`` (bounds ``lo``, ``hi``) comes within ``gap`` of a placed polygon:
     shapely's distance to each whose bounding box is nearer than ``gap`` (plus
     :data:`BOX_MARGIN`); a box farther away holds a polygon at least that far."""
-    apart = np.maximum(np.maximum(boxes[:, 0] - hi[0], lo[0] - boxes[:, 2]),
-                       np.maximum(boxes[:, 1] - hi[1], lo[1] - boxes[:, 3]))
-    return any(poly.distance(grown[i]) < gap for i in np.flatnonzero(apart < gap + BOX_MARGIN))
+    return any(poly.distance(grown[i]) < gap for i in _near_boxes(boxes, lo, hi, gap + BOX_MARGIN))
+
+
+@njit(cache=True)
+def _near_boxes(boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray, limit: float) -> np.ndarray:
+    """The rows of ``boxes`` ``(n, 4)`` nearer than ``limit`` to the box ``lo``, ``hi`` along
+    ``x`` or ``y`` (the greater of the gaps below ``limit``), in order."""
+    out = np.empty(len(boxes), np.int64)
+    k = 0
+    for i in range(len(boxes)):
+        apart = max(max(boxes[i, 0] - hi[0], lo[0] - boxes[i, 2]),
+                    max(boxes[i, 1] - hi[1], lo[1] - boxes[i, 3]))
+        if apart < limit:
+            out[k] = i
+            k += 1
+    return out[:k]
 
 
 def _start_and_goal(rng: np.random.Generator, polygons: list[Polygon], clear: Polygon,
@@ -414,15 +430,18 @@ def _order_statistic(upper: np.ndarray, m: int, p: int) -> float:
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
+    """``n`` points ``(n, 2)`` drawn uniformly in ``region`` (prepared), by rounds of ``4 n``
+    in its bounds; fewer where 50 rounds do not find them."""
     minx, miny, maxx, maxy = region.bounds
     out: list[np.ndarray] = []
+    found = 0
     for _ in range(50):
         cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
-        inside = shapely.contains_xy(region, cand[:, 0], cand[:, 1])
-        out.extend(cand[inside])
-        if len(out) >= n:
+        out.append(cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])])
+        found += len(out[-1])
+        if found >= n:
             break
-    return np.asarray(out[:n])
+    return np.concatenate(out)[:n]
 
 
 def _event_range(n_events) -> tuple[int, int]:

@@ -24,6 +24,8 @@ _ROBOT, _OBSTACLE = 1, 2  # pymunk collision types
 # four velocity settings; the setters themselves are the same
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
+# and a shape's collision type, set on every obstacle part of a new map
+_SET_COLLISION_TYPE = pymunk.Shape.collision_type.fset
 #: robot radii one physics step may travel at most (the anti-tunnelling bound)
 MAX_STEP_TRAVEL = 0.25
 #: physics steps per env step, beyond which one step would take seconds
@@ -134,7 +136,7 @@ class Physics:
         body = self.space.static_body
         for p in parts:
             poly = pymunk.Poly(body, p.tolist(), radius=0.0)
-            poly.collision_type = _OBSTACLE
+            _SET_COLLISION_TYPE(poly, _OBSTACLE)
             shapes.append(poly)
         self.space.add(*shapes)
 

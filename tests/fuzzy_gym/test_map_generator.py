@@ -1,0 +1,83 @@
+"""MapGenerator and what a drawn map skips: the same maps as generate_scenario, the far pair as
+numpy computes it, the drawn scenario as the loader gives it, the free space as free_space's."""
+
+import numpy as np
+import pytest
+import shapely
+
+import fuzzy_gym.generate as gen
+from fuzzy_gym import ScenarioError, generate_scenario
+from fuzzy_gym.generate import MapGenerator
+from fuzzy_gym.scenario import drawn_scenario, free_space, load_scenario, parse_reachable
+
+KWARGS = [{}, {"n_obstacles": 30, "concave_fraction": 1.0},
+          {"n_obstacles": 60, "arena": (0.0, 0.0, 40.0, 30.0), "robot_radius": 0.3},
+          {"n_obstacles": 5, "robot_radius": 0.005}, {"n_obstacles": 8, "n_events": (1, 2)}]
+
+
+@pytest.mark.parametrize("kwargs", KWARGS)
+def test_a_generator_draws_generate_scenarios_maps(kwargs):
+    g = MapGenerator(**kwargs)
+    for seed in range(3):
+        drawn, made = g.draw(seed), generate_scenario(seed, **kwargs)
+        assert drawn == made and drawn.to_dict() == made.to_dict()
+        assert drawn == load_scenario(made.to_dict())  # every check passes
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"n_obstacles": -1}, "n_obstacles: must be an integer >= 0, got -1"),
+    ({"concave_fraction": 2.0}, "concave_fraction: must be in [0, 1], got 2.0"),
+    ({"arena": (0, 0, -1, 5)},
+     "arena: expected xmin < xmax and ymin < ymax, got [0.0, 0.0, -1.0, 5.0]"),
+    ({"n_events": (3, 1)}, "n_events: expected lo <= hi, got (3, 1)"),
+])
+def test_a_generator_refuses_its_arguments_as_generate_scenario_does(kwargs, message):
+    with pytest.raises(ValueError) as made:
+        generate_scenario(0, **kwargs)
+    with pytest.raises(ValueError) as built:
+        MapGenerator(**kwargs)
+    assert str(built.value) == str(made.value) == message
+
+
+def test_the_far_pairs_are_numpys():
+    rng = np.random.default_rng(7)
+    sets = [rng.uniform(0, 20, (64, 2)) for _ in range(20)]
+    # repeated points and ties among distances: the order statistics around the percentile
+    sets += [np.round(rng.uniform(0, 1, (int(rng.integers(2, 70)), 2)), 1) for _ in range(200)]
+    for pts in sets:
+        d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+        expected = np.argwhere(d >= np.quantile(d, 0.9))
+        assert np.array_equal(gen._far_pairs(pts), expected)
+
+
+def test_the_drawn_scenario_is_the_loaders():
+    s = generate_scenario(3, n_obstacles=20)
+    arrays = [np.asarray(o, dtype=float) for o in s.obstacles]
+    # a repeated vertex and a closing one, which the loader drops
+    arrays[0] = np.concatenate([arrays[0][:1], arrays[0], arrays[0][:1]])
+    polygons = [shapely.polygons(v) for v in arrays]
+    d = s.to_dict()
+    drawn = drawn_scenario(s.name, s.arena, s.robot_radius, s.start, s.goal, arrays, polygons,
+                           s.max_steps)
+    assert drawn == parse_reachable(d) == s
+    assert repr(drawn.obstacles) == repr(s.obstacles)
+    near = [s.goal[0] + 0.1, s.goal[1] + 0.1, 0.0]  # 0.14 m from the goal: the tolerance's
+    with pytest.raises(ScenarioError) as told:
+        drawn_scenario(s.name, s.arena, s.robot_radius, near, s.goal, arrays, polygons,
+                       s.max_steps)
+    with pytest.raises(ScenarioError) as full:
+        load_scenario({**d, "robot": {"radius": s.robot_radius, "start": near}})
+    assert str(told.value) == str(full.value) and told.value.field == "goal_tolerance"
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_generators_free_space_is_free_spaces(seed):
+    s = generate_scenario(seed, n_obstacles=40)
+    r = 2.0 * s.robot_radius
+    clear = shapely.box(*s.arena).buffer(-r, join_style="mitre")
+    polygons = [shapely.polygons(np.asarray(o, dtype=float)) for o in s.obstacles]
+    region = gen._free_region(clear, polygons, r)
+    assert shapely.to_wkb(region) == shapely.to_wkb(free_space(s.arena, s.obstacles, r))
+    parts = sorted(shapely.get_parts(region), key=lambda g: g.area, reverse=True)
+    assert shapely.to_wkb(gen._largest_part(region)) == shapely.to_wkb(parts[0])
+    assert gen._largest_part(shapely.Polygon()) is None
