@@ -51,7 +51,11 @@ ROUTE_CELL = 0.25  # m, the raster of grid_route (coarser on large arenas: 200 c
 # covers it grown by r, shapely's buffers of 16 segments a quarter circle within a factor
 # cos(pi/64) of a disc), and a point moved by the rounding stays in it while
 # r * (2 cos(pi/64) - 1) > 0.71 mm, r > 0.71 mm. From this radius on, the loader is told so
-# and does not compute that free space's union again (every other check runs).
+# and does not compute that free space's union again. The same bound keeps the start and the
+# goal more than r from every obstacle, and (the arena shrunk by 2r, moved by 0.5 mm at most
+# on each axis) from the walls; the obstacles were drawn valid inside the arena: the scenario
+# is then made without those checks (scenario.drawn_scenario), the goal tolerance's alone
+# left to refuse a draw.
 REACHABLE_MIN_RADIUS = 0.01  # m
 
 
@@ -166,7 +170,7 @@ class MapGenerator:
             if ends is None:
                 continue
             try:
-                scenario = self._scenario(placed, polygons, *ends)
+                scenario = self._scenario(placed, *ends)
             except ScenarioError:
                 continue
             if events_hi == 0:
@@ -186,7 +190,7 @@ class MapGenerator:
         raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles "
                            "or size_range")
 
-    def _scenario(self, placed: list[np.ndarray], polygons: list[Polygon], start: list[float],
+    def _scenario(self, placed: list[np.ndarray], start: list[float],
                   goal: list[float]) -> Scenario:
         """The scenario of a drawn map, a :class:`ScenarioError` where the loader refuses it.
         From :data:`REACHABLE_MIN_RADIUS` on, :func:`~fuzzy_gym.scenario.drawn_scenario`
@@ -194,7 +198,7 @@ class MapGenerator:
         the loader itself."""
         if self.robot_radius >= REACHABLE_MIN_RADIUS:
             return drawn_scenario(self.name, self.arena, self.robot_radius, start, goal, placed,
-                                  polygons, self.max_steps)
+                                  self.max_steps)
         return load_scenario({
             "name": self.name,
             "arena": list(self.arena),
@@ -430,15 +434,23 @@ def _order_statistic(upper: np.ndarray, m: int, p: int) -> float:
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
-    """``n`` points ``(n, 2)`` drawn uniformly in ``region`` (prepared), by rounds of ``4 n``
-    in its bounds; fewer where 50 rounds do not find them."""
+    """``n`` points ``(n, 2)`` drawn uniformly in ``region`` (prepared): those inside of rounds
+    of ``4 n`` drawn in its bounds, in order; fewer where 50 rounds do not find them. A round's
+    points are tested in two goes, the first one and a half times as many as are still
+    needed: where those hold enough, the rest would only have been cut off."""
     minx, miny, maxx, maxy = region.bounds
     out: list[np.ndarray] = []
     found = 0
     for _ in range(50):
         cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
-        out.append(cand[shapely.contains_xy(region, cand[:, 0], cand[:, 1])])
-        found += len(out[-1])
+        head = min(len(cand), (n - found) * 3 // 2)
+        got = cand[:head][shapely.contains_xy(region, cand[:head, 0], cand[:head, 1])]
+        if len(got) < n - found:
+            tail = cand[head:]
+            got = np.concatenate([got, tail[shapely.contains_xy(region, tail[:, 0],
+                                                                 tail[:, 1])]])
+        out.append(got)
+        found += len(got)
         if found >= n:
             break
     return np.concatenate(out)[:n]

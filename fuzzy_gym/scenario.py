@@ -526,16 +526,16 @@ def parse_reachable(data: Mapping) -> Scenario:
 
 def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_radius: float,
                    start: Sequence[float], goal: Sequence[float],
-                   obstacles: Sequence[np.ndarray], polygons: Sequence[Polygon],
-                   max_steps: int) -> Scenario:
+                   obstacles: Sequence[np.ndarray], max_steps: int) -> Scenario:
     """:func:`parse_reachable` of a drawn map's file form (``fuzzy_gym.generate``), where the
     drawing has shown what the checks it skips would find: ``name`` (stripped), ``arena``,
     ``robot_radius`` and ``max_steps`` are checked, the obstacles are ``(k, 2)`` float arrays
-    whose shapely polygons ``polygons`` are valid (so simple, of positive area, with three
-    distinct vertices) and lie inside the arena. The checks left run as the loader runs them,
-    with its errors: the goal tolerance against the start's distance to the goal, and the
-    start and the goal against the walls and the obstacles. The obstacles' vertices are the
-    loader's: consecutive repeats and a closing repeat dropped."""
+    whose shapely polygons are valid (so simple, of positive area, with three distinct
+    vertices) and lie inside the arena, and the start and the goal are more than the
+    robot radius from the walls and the obstacles, in one component of the free space. The
+    check left runs as the loader runs it, with its error: the goal tolerance against the
+    start's distance to the goal. The obstacles' vertices are the loader's: consecutive
+    repeats and a closing repeat dropped."""
     start = (float(start[0]), float(start[1]), float(start[2]))
     goal = (float(goal[0]), float(goal[1]))
     tol = DEFAULT_GOAL_TOLERANCE
@@ -547,7 +547,6 @@ def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_ra
                         robot_radius=float(robot_radius), start=start, goal=goal,
                         goal_tolerance=tol, obstacles=_drawn_vertices(obstacles),
                         max_steps=int(max_steps))
-    _check_placement(scenario, True, polygons)
     return scenario
 
 

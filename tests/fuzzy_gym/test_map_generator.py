@@ -55,16 +55,13 @@ def test_the_drawn_scenario_is_the_loaders():
     arrays = [np.asarray(o, dtype=float) for o in s.obstacles]
     # a repeated vertex and a closing one, which the loader drops
     arrays[0] = np.concatenate([arrays[0][:1], arrays[0], arrays[0][:1]])
-    polygons = [shapely.polygons(v) for v in arrays]
     d = s.to_dict()
-    drawn = drawn_scenario(s.name, s.arena, s.robot_radius, s.start, s.goal, arrays, polygons,
-                           s.max_steps)
+    drawn = drawn_scenario(s.name, s.arena, s.robot_radius, s.start, s.goal, arrays, s.max_steps)
     assert drawn == parse_reachable(d) == s
     assert repr(drawn.obstacles) == repr(s.obstacles)
     near = [s.goal[0] + 0.1, s.goal[1] + 0.1, 0.0]  # 0.14 m from the goal: the tolerance's
     with pytest.raises(ScenarioError) as told:
-        drawn_scenario(s.name, s.arena, s.robot_radius, near, s.goal, arrays, polygons,
-                       s.max_steps)
+        drawn_scenario(s.name, s.arena, s.robot_radius, near, s.goal, arrays, s.max_steps)
     with pytest.raises(ScenarioError) as full:
         load_scenario({**d, "robot": {"radius": s.robot_radius, "start": near}})
     assert str(told.value) == str(full.value) and told.value.field == "goal_tolerance"
