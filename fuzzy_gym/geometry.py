@@ -590,10 +590,18 @@ def _hull_area(p: np.ndarray) -> float:
 
 
 def polygon_segments(polygons: Sequence[np.ndarray]) -> np.ndarray:
-    """Boundary edges of closed polygons as an ``(m, 4)`` array."""
-    segs = [np.concatenate((p, _next(p)), axis=1)
-            for p in (np.asarray(q, dtype=float) for q in polygons)]
-    return np.concatenate(segs) if segs else np.zeros((0, 4))
+    """Boundary edges of closed polygons as an ``(m, 4)`` array: each vertex and the next
+    (the first after the last), polygon after polygon, in one numpy pass over them all."""
+    arrays = [np.asarray(q, dtype=float) for q in polygons]
+    if not arrays:
+        return np.zeros((0, 4))
+    coords = np.concatenate(arrays)
+    sizes = np.array([len(a) for a in arrays])
+    ends = np.cumsum(sizes)
+    nxt = np.arange(1, len(coords) + 1)
+    some = sizes > 0
+    nxt[ends[some] - 1] = (ends - sizes)[some]  # a polygon's last vertex: its first next
+    return np.concatenate((coords, coords[nxt]), axis=1)
 
 
 def arena_segments(arena: Sequence[float]) -> np.ndarray:

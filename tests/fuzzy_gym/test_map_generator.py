@@ -8,6 +8,7 @@ import shapely
 import fuzzy_gym.generate as gen
 from fuzzy_gym import ScenarioError, generate_scenario
 from fuzzy_gym.generate import MapGenerator
+from fuzzy_gym.geometry import polygon_segments
 from fuzzy_gym.scenario import drawn_scenario, free_space, load_scenario, parse_reachable
 
 KWARGS = [{}, {"n_obstacles": 30, "concave_fraction": 1.0},
@@ -78,3 +79,12 @@ def test_the_generators_free_space_is_free_spaces(seed):
     parts = sorted(shapely.get_parts(region), key=lambda g: g.area, reverse=True)
     assert shapely.to_wkb(gen._largest_part(region)) == shapely.to_wkb(parts[0])
     assert gen._largest_part(shapely.Polygon()) is None
+
+
+def test_polygon_segments_join_each_vertex_to_the_next():
+    square = [[0, 0], [1, 0], [1, 1], [0, 1]]
+    triangle = np.array([[2.0, 0.0], [3.0, 0.0], [2.0, 1.0]])
+    assert polygon_segments([square, triangle]).tolist() == [
+        [0, 0, 1, 0], [1, 0, 1, 1], [1, 1, 0, 1], [0, 1, 0, 0],
+        [2, 0, 3, 0], [3, 0, 2, 1], [2, 1, 2, 0]]
+    assert polygon_segments([]).shape == (0, 4)
