@@ -277,7 +277,8 @@ class FuzzyNavEnv(gym.Env):
         self._map_kwargs_key = repr(sorted(self.map_kwargs.items()))
         self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
         self._map_seed: int | None = None
-        self._generator: MapGenerator | None = None  # map_kwargs checked at the first draw
+        # (repr of the map_kwargs it was made for, MapGenerator): made at the first draw
+        self._generator: tuple[str, MapGenerator] | None = None
         self.render_mode = arguments.render_mode(render_mode, self.metadata["render_modes"])
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
@@ -703,11 +704,13 @@ class FuzzyNavEnv(gym.Env):
         return self._map_cache.get(self._map_key, lambda: self._generated(seed))
 
     def _generated(self, seed: int) -> Scenario:
-        """``generate_scenario(seed, **map_kwargs)``, by the env's :class:`~fuzzy_gym.generate.
-        MapGenerator` (its arguments checked once, at the first draw: their errors then)."""
-        if self._generator is None:
-            self._generator = MapGenerator(**self.map_kwargs)
-        return self._generator.draw(seed)
+        """``generate_scenario(seed, **map_kwargs)``, by a :class:`~fuzzy_gym.generate.
+        MapGenerator` of the env's ``map_kwargs`` (their errors at the first draw), made again
+        where they have changed since."""
+        key = repr(sorted(self.map_kwargs.items()))
+        if self._generator is None or self._generator[0] != key:
+            self._generator = (key, MapGenerator(**self.map_kwargs))
+        return self._generator[1].draw(seed)
 
     def _obstacle_geometry(self, scenario: Scenario) -> tuple:
         """``(scenario, verts, parts, owners, scene)`` of the scenario's obstacles (cached: the

@@ -1,6 +1,7 @@
 """MapGenerator and what a drawn map skips: the same maps as generate_scenario, the far pair as
 numpy computes it, the drawn scenario as the loader gives it, the free space as free_space's."""
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import shapely
@@ -88,3 +89,14 @@ def test_polygon_segments_join_each_vertex_to_the_next():
         [0, 0, 1, 0], [1, 0, 1, 1], [1, 1, 0, 1], [0, 1, 0, 0],
         [2, 0, 3, 0], [3, 0, 2, 1], [2, 1, 2, 0]]
     assert polygon_segments([]).shape == (0, 4)
+
+
+def test_a_random_map_env_draws_by_its_map_kwargs_as_they_are_now():
+    env = gym.make("FuzzyNav-Random-v0", map_kwargs={"n_obstacles": 3})
+    env.reset(seed=1)
+    u = env.unwrapped
+    assert u.scenario == generate_scenario(u.map_seed, n_obstacles=3)
+    u.map_kwargs["n_obstacles"] = 7  # a curriculum's next stage
+    env.reset()
+    assert len(u.scenario.obstacles) == 7
+    assert u.scenario == generate_scenario(u.map_seed, n_obstacles=7)
