@@ -384,53 +384,22 @@ def _largest_part(free: shapely.Geometry) -> Polygon | None:
     return None if region.is_empty else region
 
 
-@njit(cache=True)
 def _far_pairs(pts: np.ndarray) -> np.ndarray:
-    """The pairs ``(i, j)`` (``(k, 2)``, in the order of ``np.argwhere``) of the points ``pts``
-    ``(m, 2)`` at least the 90th percentile of the ``m * m`` distances apart, numpy's numbers:
-    a distance ``np.linalg.norm``'s (``sqrt(dx * dx + dy * dy)``, the same both ways), the
-    percentile ``np.quantile``'s (linear interpolation between the order statistics around the
-    virtual index ``(m * m - 1) * 0.9``, ``_lerp``'s arithmetic). The ``m * m`` distances
-    sorted are the ``m`` zeros of the diagonal, then each of the ``m (m - 1) / 2`` above it
-    twice: the order statistics are read from those."""
-    m = len(pts)
-    n = m * m
-    d = np.zeros((m, m))
-    upper = np.empty(m * (m - 1) // 2)
-    k = 0
-    for i in range(m):
-        for j in range(i + 1, m):
-            dx = pts[i, 0] - pts[j, 0]
-            dy = pts[i, 1] - pts[j, 1]
-            d[i, j] = d[j, i] = upper[k] = np.sqrt(dx * dx + dy * dy)
-            k += 1
-    virtual = (n - 1) * 0.9
+    """The pairs ``(i, j)`` (``(k, 2)``, ``np.argwhere``'s) of the points ``pts`` ``(m, 2)`` at
+    least the 90th percentile of the ``m * m`` distances apart, numpy's numbers without
+    ``np.quantile``'s dispatch: a distance ``np.linalg.norm``'s (``sqrt(dx * dx + dy * dy)``),
+    the percentile the linear interpolation between the order statistics around the virtual
+    index ``(m * m - 1) * 0.9``, in ``np.quantile``'s arithmetic (its ``_lerp``)."""
+    dx = pts[:, None, 0] - pts[None, :, 0]
+    dy = pts[:, None, 1] - pts[None, :, 1]
+    d = np.sqrt(dx * dx + dy * dy)
+    virtual = (d.size - 1) * 0.9
     lo = int(np.floor(virtual))
-    a, b = _order_statistic(upper, m, lo), _order_statistic(upper, m, lo + 1)
+    a, b = np.partition(d.ravel(), [lo, lo + 1])[[lo, lo + 1]]
     gamma = virtual - np.floor(virtual)
     diff = b - a
     q = b - diff * (1.0 - gamma) if gamma >= 0.5 else a + diff * gamma
-    k = 0
-    for i in range(m):
-        for j in range(m):
-            if d[i, j] >= q:
-                k += 1
-    out = np.empty((k, 2), np.int64)
-    k = 0
-    for i in range(m):
-        for j in range(m):
-            if d[i, j] >= q:
-                out[k, 0], out[k, 1] = i, j
-                k += 1
-    return out
-
-
-@njit(cache=True)
-def _order_statistic(upper: np.ndarray, m: int, p: int) -> float:
-    """The ``p``-th smallest (from 0) of ``m`` zeros and each of ``upper`` (``>= 0``) twice."""
-    if p < m:
-        return 0.0
-    return np.partition(upper, (p - m) // 2)[(p - m) // 2]
+    return np.argwhere(d >= q)
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
