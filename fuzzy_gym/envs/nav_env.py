@@ -32,7 +32,7 @@ from fuzzy_gym.envs.placement import (
     check_reachable,
     check_start,
 )
-from fuzzy_gym.generate import generate_scenario
+from fuzzy_gym.generate import MapGenerator
 from fuzzy_gym.geometry import convex_parts, convex_parts_of
 from fuzzy_gym.mapcache import MapCache
 from fuzzy_gym.render import Renderer
@@ -277,6 +277,8 @@ class FuzzyNavEnv(gym.Env):
         self._map_kwargs_key = repr(sorted(self.map_kwargs.items()))
         self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
         self._map_seed: int | None = None
+        # (repr of the map_kwargs it was made for, MapGenerator): made at the first draw
+        self._generator: tuple[str, MapGenerator] | None = None
         self.render_mode = arguments.render_mode(render_mode, self.metadata["render_modes"])
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
@@ -699,12 +701,20 @@ class FuzzyNavEnv(gym.Env):
             # a training map: a seed no evaluation suite uses (fuzzy_gym.envs.TRAIN_SEED_START)
             seed = int(self.np_random.integers(TRAIN_SEED_START, TRAIN_SEED_STOP))
             self._map_seed = seed
-            return generate_scenario(seed, **self.map_kwargs)
+            return self._generated(seed)
         seed = self.start_seed + int(self.np_random.integers(self.num_maps))
         self._map_seed = seed
         self._map_key = ("scenario", seed, self._map_kwargs_key)
-        return self._map_cache.get(self._map_key,
-                                   lambda: generate_scenario(seed, **self.map_kwargs))
+        return self._map_cache.get(self._map_key, lambda: self._generated(seed))
+
+    def _generated(self, seed: int) -> Scenario:
+        """``generate_scenario(seed, **map_kwargs)``, by a :class:`~fuzzy_gym.generate.
+        MapGenerator` of the env's ``map_kwargs`` (their errors at the first draw), made again
+        where they have changed since."""
+        key = repr(sorted(self.map_kwargs.items()))
+        if self._generator is None or self._generator[0] != key:
+            self._generator = (key, MapGenerator(**self.map_kwargs))
+        return self._generator[1].draw(seed)
 
     def _obstacle_geometry(self, scenario: Scenario) -> tuple:
         """``(scenario, verts, parts, owners, scene, split)`` of the scenario's obstacles
