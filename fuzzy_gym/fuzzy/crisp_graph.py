@@ -25,6 +25,7 @@ import numpy as np
 import shapely
 from numba import njit
 
+from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
@@ -136,14 +137,28 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
     (the others are far from the samples: inside obstacles or outside).
 
-    Computed as the dual of shapely's Delaunay triangulation (the one GEOS builds its
-    Voronoi diagram on): every Delaunay edge shared by two triangles gives the Voronoi
-    edge between their circumcentres; a hull edge gives a ray, which leaves the arena.
-    Same edges as ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise,
-    in a fifth of the time.
+    Computed as the dual of the Delaunay triangulation GEOS builds its Voronoi diagram on
+    (:func:`~fuzzy_gym.fuzzy.delaunay.delaunay_triangles`, compiled; shapely's where that
+    cannot answer): every Delaunay edge shared by two triangles gives the Voronoi edge between
+    their circumcentres; a hull edge gives a ray, which leaves the arena. Same edges as
+    ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise.
     """
     if len(samples) < 3:
         return np.zeros((0, 2)), np.zeros((0, 2))
+    samples = np.asarray(samples, dtype=float)
+    ids = delaunay_triangles(samples)
+    if ids is None:
+        xy, ids = _geos_triangles(samples)
+    else:
+        xy = samples[ids]
+    xmin, ymin, xmax, ymax = (float(v) for v in arena)
+    return _dual_edges(len(samples), xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin,
+                       xmax, ymax)
+
+
+def _geos_triangles(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(xy, ids)``: shapely's Delaunay triangles of ``samples`` (``(T, 3, 2)`` corners) and
+    their corners' sample ids ``(T, 3)``."""
     # the samples as one line string (GEOS triangulates a geometry's distinct coordinates,
     # whatever its type: the same triangles as of a multipoint, without a point per sample);
     # the triangles' coordinates straight from the collection (no geometry object per triangle)
@@ -165,8 +180,7 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
         ids = order[pos]
     if not found:
         raise RuntimeError("Delaunay corners do not match the boundary samples")
-    xmin, ymin, xmax, ymax = (float(v) for v in arena)
-    return _dual_edges(n, xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin, xmax, ymax)
+    return xy, ids
 
 
 @njit(cache=True)

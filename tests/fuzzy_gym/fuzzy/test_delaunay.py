@@ -1,0 +1,52 @@
+"""The compiled Delaunay triangulation gives GEOS's triangles, corner for corner and in order."""
+
+import numpy as np
+import pytest
+import shapely
+
+from fuzzy_gym import generate_scenario
+from fuzzy_gym.fuzzy.crisp_graph import sample_boundaries, unique_points, voronoi_edges
+from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
+
+
+def _geos(points: np.ndarray) -> np.ndarray:
+    """``(T, 3, 2)``: shapely's triangles' corners, in its order."""
+    tri = shapely.delaunay_triangles(shapely.linestrings(points))
+    return shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3]
+
+
+def _sites(kind: str) -> np.ndarray:
+    rng = np.random.default_rng(3)
+    if kind == "grid":  # every square cocircular: GEOS's diagonals depend on its insertion order
+        g = np.arange(12) * 0.25
+        return np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    if kind == "circle":  # every site on one circle, and its centre
+        t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        return np.r_[np.c_[np.cos(t), np.sin(t)], [[0.0, 0.0]]]
+    if kind == "random":
+        return rng.uniform(-5, 5, (500, 2))
+    sc = generate_scenario(int(kind), n_obstacles=12)  # boundary samples of a map
+    return sample_boundaries([np.asarray(o) for o in sc.obstacles], sc.arena, 0.1)
+
+
+@pytest.mark.parametrize("kind", ["grid", "circle", "random", "4", "17"])
+def test_triangles_are_geos_corner_for_corner(kind):
+    sites = unique_points(_sites(kind))[0]
+    ids = delaunay_triangles(sites)
+    assert ids is not None
+    expected = _geos(sites)
+    assert ids.shape == (len(expected), 3)
+    np.testing.assert_array_equal(sites[ids], expected)
+
+
+def test_unsorted_or_repeated_sites_are_left_to_geos():
+    sites = unique_points(_sites("random"))[0]
+    assert delaunay_triangles(sites[::-1]) is None
+    assert delaunay_triangles(np.r_[sites[:1], sites]) is None
+    assert delaunay_triangles(sites[:2]) is None
+    # the Voronoi edges of unordered sites are still shapely's (through GEOS itself)
+    a, b = voronoi_edges(sites, (-5, -5, 5, 5))
+    ra, rb = voronoi_edges(sites[np.random.default_rng(0).permutation(len(sites))], (-5, -5, 5, 5))
+    assert len(a) > 900
+    key = lambda p, q: np.sort(np.round(np.c_[p, q], 9).view(complex), axis=1)  # noqa: E731
+    assert {tuple(r) for r in key(a, b)} == {tuple(r) for r in key(ra, rb)}
