@@ -54,6 +54,9 @@ __all__ = [
 # other are a tie that shapely breaks (its distances and ours differ by float noise only)
 _ALL_PAIRS = 2_000_000
 _TIE = 1e-9
+# the local update's zone tests: a compiled distance this far (m) from the bound is on the side of
+# it that shapely's is (the two differ by float noise, some 1e-14 m on a map's scale)
+_SURE = 1e-9
 GOAL_NODE = -2  # the goal as a node's next node (``RidgeGraph.cost_to_go``)
 
 
@@ -283,22 +286,68 @@ def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: floa
     return a[:m].copy(), b[:m].copy()
 
 
-def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A lower bound of the distance from a geometry with bounds ``box`` to each item with
-    bounds ``lo, hi`` (``(n, 2)``): the distance between the boxes."""
-    gap = np.maximum(np.maximum(lo - np.asarray(box[2:]), np.asarray(box[:2]) - hi), 0.0)
-    return np.hypot(gap[:, 0], gap[:, 1])
-
-
-def _within(poly, box, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
+def _within(poly, ring: np.ndarray, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
     """``(n,)`` bool: whether the segment ``a[i] -> b[i]`` (a point where ``a is b``) comes
-    within ``d`` of ``poly``; shapely measures only those whose bounding box does."""
-    out = np.zeros(len(a), dtype=bool)
-    near = np.flatnonzero(_box_distance(box, np.minimum(a, b), np.maximum(a, b)) <= d)
-    geoms = (shapely.points(a[near]) if a is b
-             else shapely.linestrings(np.stack([a[near], b[near]], 1)))
-    out[near] = shapely.distance(poly, geoms) <= d
+    within ``d`` of the polygon ``poly`` (``ring``: its closed ring), as shapely's distance
+    says: the compiled distance (:func:`_ring_distance`) answers where it lies farther than
+    :data:`_SURE` from ``d``, shapely for the rest (their distances differ by float noise)."""
+    dist = _ring_distance(np.ascontiguousarray(ring, dtype=float), np.ascontiguousarray(a),
+                          np.ascontiguousarray(b), a is b, d + _SURE)
+    out = dist < d - _SURE
+    near = np.flatnonzero(np.abs(dist - d) <= _SURE)
+    if len(near):
+        geoms = (shapely.points(a[near]) if a is b
+                 else shapely.linestrings(np.stack([a[near], b[near]], 1)))
+        out[near] = shapely.distance(poly, geoms) <= d
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _ring_distance(ring: np.ndarray, a: np.ndarray, b: np.ndarray, points: bool,
+                   beyond: float) -> np.ndarray:
+    """``(n,)``: the distance from the polygon of the closed ``ring`` (0 inside) to each segment
+    ``a[i] -> b[i]`` (the point ``a[i]`` where ``points``), or ``inf`` where their boxes lie
+    farther apart than ``beyond``: the least distance between an end and a side, or 0 where the
+    segment crosses a side or starts inside (a crossing number)."""
+    lo_x, lo_y = ring[:, 0].min(), ring[:, 1].min()
+    hi_x, hi_y = ring[:, 0].max(), ring[:, 1].max()
+    out = np.full(len(a), np.inf)
+    for i in range(len(a)):
+        ax, ay = a[i, 0], a[i, 1]
+        bx, by = (ax, ay) if points else (b[i, 0], b[i, 1])
+        gx = max(min(ax, bx) - hi_x, lo_x - max(ax, bx), 0.0)
+        gy = max(min(ay, by) - hi_y, lo_y - max(ay, by), 0.0)
+        if gx * gx + gy * gy > beyond * beyond:
+            continue
+        best = np.inf
+        inside = False
+        for k in range(len(ring) - 1):
+            px, py, qx, qy = ring[k, 0], ring[k, 1], ring[k + 1, 0], ring[k + 1, 1]
+            if (py > ay) != (qy > ay) and ax < px + (ay - py) * (qx - px) / (qy - py):
+                inside = not inside
+            best = min(best, _point_segment(ax, ay, px, py, qx, qy))
+            if not points:
+                best = min(best, _point_segment(bx, by, px, py, qx, qy),
+                           _point_segment(px, py, ax, ay, bx, by),
+                           _point_segment(qx, qy, ax, ay, bx, by))
+                o1 = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+                o2 = (bx - ax) * (qy - ay) - (by - ay) * (qx - ax)
+                o3 = (qx - px) * (ay - py) - (qy - py) * (ax - px)
+                o4 = (qx - px) * (by - py) - (qy - py) * (bx - px)
+                if ((o1 > 0 and o2 < 0) or (o1 < 0 and o2 > 0)) and (
+                        (o3 > 0 and o4 < 0) or (o3 < 0 and o4 > 0)):
+                    best = 0.0
+        out[i] = 0.0 if inside else best
+    return out
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _point_segment(x: float, y: float, px: float, py: float, qx: float, qy: float) -> float:
+    """The distance from ``(x, y)`` to the segment ``p -> q``."""
+    dx, dy = qx - px, qy - py
+    len2 = dx * dx + dy * dy
+    t = 0.0 if len2 == 0.0 else min(max(((x - px) * dx + (y - py) * dy) / len2, 0.0), 1.0)
+    return np.hypot(x - (px + t * dx), y - (py + t * dy))
 
 
 @dataclass
@@ -328,9 +377,10 @@ class _LocalUpdate:
     @classmethod
     def compute(cls, previous: CrispGraph, vertices, arena, spacing: float,
                 radius: float) -> _LocalUpdate:
-        poly = shapely.Polygon(np.asarray(vertices, dtype=float))
+        ring = np.asarray(vertices, dtype=float).reshape(-1, 2)
+        ring = np.r_[ring, ring[:1]]
+        poly = shapely.Polygon(ring)
         shapely.prepare(poly)
-        box = poly.bounds
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
@@ -338,12 +388,12 @@ class _LocalUpdate:
         samples = unique_points(np.r_[previous.samples, new])[0]
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
-        kept = np.flatnonzero(~_within(poly, box, oa, ob, np.nextafter(cut, -np.inf)))
-        window = samples[_within(poly, box, samples, samples, exact + reach)]
+        kept = np.flatnonzero(~_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
+        window = samples[_within(poly, ring, samples, samples, exact + reach)]
         la, lb = voronoi_edges(window, arena)
-        take = _within(poly, box, la, lb, np.nextafter(cut, -np.inf))
+        take = _within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
         la, lb = la[take], lb[take]
-        far = ~_within(poly, box, la, la, exact) | ~_within(poly, box, lb, lb, exact)
+        far = ~_within(poly, ring, la, la, exact) | ~_within(poly, ring, lb, lb, exact)
         return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
 
 
