@@ -8,9 +8,9 @@ suspect edges flipped while the site lies inside their circumcircle, or where th
 boundary would turn concave; the triangles listed by a depth-first visit from the frame's first
 edge). The same predicates on the same numbers give the same triangles, each from the same
 corner, in the same order, as GEOS: the Voronoi edges of eq. 11 are their dual
-(:func:`fuzzy_gym.fuzzy.crisp_graph.voronoi_edges`). Where GEOS would leave its double
-arithmetic (an orientation too close to call for its filter) or fail, the kernel says so and the
-caller asks GEOS itself.
+(:func:`fuzzy_gym.fuzzy.crisp_graph.voronoi_edges`); where an orientation is too close to
+call in doubles, the double-double arithmetic GEOS falls back on decides it. Where a walk does
+not end (GEOS's error) or the sites are not sorted and distinct, GEOS itself answers.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from numba import njit
 
 __all__ = ["delaunay_triangles"]
 
-# the kernel's answers besides a triangulation
+# the kernel's answers besides the triangles (_UNSURE: a walk that did not end)
 _DONE, _UNSURE = 0, 1
 _SPLIT = 134217729.0  # 2**27 + 1: Dekker's split of a double
 
@@ -82,14 +82,14 @@ def _counter_clockwise(ax: float, ay: float, bx: float, by: float, px: float,
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _in_circle(x: np.ndarray, y: np.ndarray, q: int, p: int, r: int, t: int) -> bool:
+def _in_circle(xy: np.ndarray, q: int, p: int, r: int, t: int) -> bool:
     """Whether ``t`` lies inside the circle through ``q, p, r`` beyond the round-off bound
     (GEOS's ``TrianglePredicate::isInCircleRobust`` answering ``INTERIOR``)."""
-    qpx, qpy = x[q] - x[p], y[q] - y[p]
-    rpx, rpy = x[r] - x[p], y[r] - y[p]
-    tpx, tpy = x[t] - x[p], y[t] - y[p]
-    tqx, tqy = x[t] - x[q], y[t] - y[q]
-    rqx, rqy = x[r] - x[q], y[r] - y[q]
+    qpx, qpy = xy[q, 0] - xy[p, 0], xy[q, 1] - xy[p, 1]
+    rpx, rpy = xy[r, 0] - xy[p, 0], xy[r, 1] - xy[p, 1]
+    tpx, tpy = xy[t, 0] - xy[p, 0], xy[t, 1] - xy[p, 1]
+    tqx, tqy = xy[t, 0] - xy[q, 0], xy[t, 1] - xy[q, 1]
+    rqx, rqy = xy[r, 0] - xy[q, 0], xy[r, 1] - xy[q, 1]
     qpxtpy, qpytpx = qpx * tpy, qpy * tpx
     tpxtqx, tpytqy = tpx * tqx, tpy * tqy
     qpxrpy, qpyrpx = qpx * rpy, qpy * rpx
@@ -101,9 +101,10 @@ def _in_circle(x: np.ndarray, y: np.ndarray, q: int, p: int, r: int, t: int) -> 
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _right_of(x: np.ndarray, y: np.ndarray, v: int, o: int, d: int) -> bool:
+def _right_of(xy: np.ndarray, v: int, o: int, d: int) -> bool:
     """Whether site ``v`` lies right of the edge ``o -> d`` (GEOS's ``Vertex::rightOf``)."""
-    return (x[d] - x[v]) * (y[o] - y[v]) > (y[d] - y[v]) * (x[o] - x[v])
+    return ((xy[d, 0] - xy[v, 0]) * (xy[o, 1] - xy[v, 1])
+            > (xy[d, 1] - xy[v, 1]) * (xy[o, 0] - xy[v, 0]))
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
@@ -140,25 +141,26 @@ def _new_edge(nxt: np.ndarray, org: np.ndarray, q: int, o: int, d: int) -> int:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _locate(nxt: np.ndarray, org: np.ndarray, x: np.ndarray, y: np.ndarray, v: int,
+def _locate(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, v: int,
             n_quartets: int) -> int:
     """An edge of the triangle holding site ``v``, walked to from the frame's first edge
     (GEOS's ``locateFromEdge``; -1: the walk did not end)."""
     e = 0
     for _ in range(n_quartets):
         o, d = org[e], org[e ^ 2]
-        if (x[v] == x[o] and y[v] == y[o]) or (x[v] == x[d] and y[v] == y[d]):
+        if ((xy[v, 0] == xy[o, 0] and xy[v, 1] == xy[o, 1])
+                or (xy[v, 0] == xy[d, 0] and xy[v, 1] == xy[d, 1])):
             return e
-        if _right_of(x, y, v, o, d):
+        if _right_of(xy, v, o, d):
             e ^= 2
             continue
         f = nxt[e]
-        if not _right_of(x, y, v, org[f], org[f ^ 2]):
+        if not _right_of(xy, v, org[f], org[f ^ 2]):
             e = f
             continue
         r = nxt[(e & -4) | ((e + 3) & 3)]  # dPrev: invRot . oNext . invRot
         f = (r & -4) | ((r + 3) & 3)
-        if not _right_of(x, y, v, org[f], org[f ^ 2]):
+        if not _right_of(xy, v, org[f], org[f ^ 2]):
             e = f
             continue
         return e
@@ -166,7 +168,7 @@ def _locate(nxt: np.ndarray, org: np.ndarray, x: np.ndarray, y: np.ndarray, v: i
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _flips(nxt: np.ndarray, org: np.ndarray, x: np.ndarray, y: np.ndarray, n: int, v: int,
+def _flips(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, n: int, v: int,
            e: int, start: int) -> None:
     """The suspect edges around the new site ``v`` (from ``e`` until the origin's next of one
     is ``start``) flipped while ``v`` lies inside the circle of the triangle beyond them, or
@@ -175,12 +177,12 @@ def _flips(nxt: np.ndarray, org: np.ndarray, x: np.ndarray, y: np.ndarray, n: in
     while True:
         t = _o_prev(nxt, e)
         o, d, td = org[e], org[e ^ 2], org[t ^ 2]
-        flip = _right_of(x, y, td, o, d) and _in_circle(x, y, o, td, d, v)
+        flip = _right_of(xy, td, o, d) and _in_circle(xy, o, td, d, v)
         concave = False
         if d >= n or o >= n:  # an edge to the frame: the origin's neighbours at its site's end
             s = e if d >= n else e ^ 2
             p, a, b = org[s], org[_o_prev(nxt, s) ^ 2], org[nxt[s] ^ 2]
-            concave = _counter_clockwise(x[a], y[a], x[b], y[b], x[p], y[p])
+            concave = _counter_clockwise(xy[a, 0], xy[a, 1], xy[b, 0], xy[b, 1], xy[p, 0], xy[p, 1])
         if concave:
             flip = True
         else:
@@ -202,7 +204,7 @@ def _flips(nxt: np.ndarray, org: np.ndarray, x: np.ndarray, y: np.ndarray, n: in
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def _triangulate(x: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, int]:
+def _triangulate(xy: np.ndarray, n: int) -> tuple[np.ndarray, int]:
     """``(corners (T, 3), status)``: the triangles of the ``n`` sites ``x, y`` (sorted, distinct;
     the frame's three corners follow them), each counter-clockwise from the edge GEOS starts it
     at, in GEOS's order (``status`` ``_UNSURE``: a walk that did not end, GEOS's error)."""
@@ -218,7 +220,7 @@ def _triangulate(x: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, int]
         _splice(nxt, zero + 4 * q + 2, zero + 4 * ((q + 1) % 3))
     q = zero + 3
     for v in range(n):
-        e = _locate(nxt, org, x, y, v, q)
+        e = _locate(nxt, org, xy, v, q)
         if e < 0:
             return np.zeros((0, 3), np.int64), _UNSURE
         base = _new_edge(nxt, org, q, org[e], v)
@@ -234,7 +236,7 @@ def _triangulate(x: np.ndarray, y: np.ndarray, n: int) -> tuple[np.ndarray, int]
             e = _o_prev(nxt, base)
             if _l_next(nxt, e) == start:
                 break
-        _flips(nxt, org, x, y, n, v, e, start)
+        _flips(nxt, org, xy, n, v, e, start)
     return _visit(nxt, org, n, q), _DONE
 
 
@@ -270,8 +272,8 @@ def delaunay_triangles(samples: np.ndarray) -> np.ndarray | None:
     """``(T, 3)`` indices into ``samples`` (``(n, 2)``, distinct rows in lexicographic order, as
     :func:`~fuzzy_gym.fuzzy.crisp_graph.unique_points` gives them): the Delaunay triangles
     ``shapely.delaunay_triangles`` gives for these points, corner for corner and in its order;
-    ``None`` where GEOS itself must answer (rows out of order or repeated, a non-finite one, or
-    an orientation too close to call in double arithmetic)."""
+    ``None`` where GEOS itself must answer (fewer than three rows, rows out of order or
+    repeated, a non-finite one, or a walk that does not end: GEOS's error)."""
     xy = np.asarray(samples, dtype=np.float64)
     n = len(xy)
     if n < 3 or not np.all(np.isfinite(xy)):
@@ -279,9 +281,10 @@ def delaunay_triangles(samples: np.ndarray) -> np.ndarray | None:
     x, y = xy[:, 0], xy[:, 1]
     if not np.all((x[1:] > x[:-1]) | ((x[1:] == x[:-1]) & (y[1:] > y[:-1]))):
         return None
+    # GEOS's frame: a triangle ten times the sites' extent beyond their bounds
     lo_x, hi_x, lo_y, hi_y = x[0], x[-1], float(y.min()), float(y.max())
     offset = max(hi_x - lo_x, hi_y - lo_y) * 10.0
-    fx = np.array([(hi_x + lo_x) / 2.0, lo_x - offset, hi_x + offset])
-    fy = np.array([hi_y + offset, lo_y - offset, lo_y - offset])
-    tri, status = _triangulate(np.concatenate([x, fx]), np.concatenate([y, fy]), n)
+    frame = np.array([[(hi_x + lo_x) / 2.0, hi_y + offset], [lo_x - offset, lo_y - offset],
+                      [hi_x + offset, lo_y - offset]])
+    tri, status = _triangulate(np.concatenate([xy, frame]), n)
     return tri if status == _DONE else None

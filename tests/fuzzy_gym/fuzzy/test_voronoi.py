@@ -1,4 +1,5 @@
-"""The compiled Delaunay triangulation gives GEOS's triangles, corner for corner and in order."""
+"""The Voronoi diagram behind the crisp graph: the compiled Delaunay triangulation gives GEOS's
+triangles corner for corner and in order; the local update's zone tests say what shapely says."""
 
 import numpy as np
 import pytest
@@ -50,3 +51,23 @@ def test_unsorted_or_repeated_sites_are_left_to_geos():
     assert len(a) > 900
     key = lambda p, q: np.sort(np.round(np.c_[p, q], 9).view(complex), axis=1)  # noqa: E731
     assert {tuple(r) for r in key(a, b)} == {tuple(r) for r in key(ra, rb)}
+
+
+def test_zone_tests_of_the_local_update_are_shapelys():
+    """The local update's "within d of the new obstacle" (compiled, shapely near the bound) says
+    what shapely's distance says, for segments and points, crossing, inside, near and far."""
+    from fuzzy_gym.fuzzy.crisp_graph import _within
+
+    rng = np.random.default_rng(7)
+    ring = np.array([[2.0, 2.0], [3.0, 2.0], [3.0, 2.6], [2.4, 2.3], [2.0, 3.0], [2.0, 2.0]])
+    poly = shapely.Polygon(ring)
+    a = rng.uniform(0, 5, (4000, 2))
+    b = a + rng.normal(0, 0.8, (4000, 2))
+    # a segment exactly 0.5 from the obstacle's lower side: on the bound itself
+    a[0], b[0] = [2.2, 1.5], [2.8, 1.5]
+    for d in (0.0, 0.5, np.nextafter(0.5, 0), 1.3):
+        for p, q in ((a, b), (a, a)):
+            geoms = shapely.points(p) if p is q else shapely.linestrings(np.stack([p, q], 1))
+            expected = shapely.distance(poly, geoms) <= d
+            np.testing.assert_array_equal(_within(poly, ring, p, q, d), expected)
+            assert 0 < expected.sum() < len(p)
