@@ -144,14 +144,11 @@ def _new_edge(nxt: np.ndarray, org: np.ndarray, q: int, o: int, d: int) -> int:
 def _locate(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, v: int,
             n_quartets: int) -> int:
     """An edge of the triangle holding site ``v``, walked to from the frame's first edge
-    (GEOS's ``locateFromEdge``; -1: the walk did not end)."""
+    (GEOS's ``locateFromEdge``; -1: the walk did not end). GEOS's first test, an end of the edge
+    equal to ``v``, never holds: the sites are distinct and ``v`` is not in the triangulation."""
     e = 0
     for _ in range(n_quartets):
-        o, d = org[e], org[e ^ 2]
-        if ((xy[v, 0] == xy[o, 0] and xy[v, 1] == xy[o, 1])
-                or (xy[v, 0] == xy[d, 0] and xy[v, 1] == xy[d, 1])):
-            return e
-        if _right_of(xy, v, o, d):
+        if _right_of(xy, v, org[e], org[e ^ 2]):
             e ^= 2
             continue
         f = nxt[e]
