@@ -888,10 +888,14 @@ class NearestSurface:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
-        if self._geoms is None:
-            self._geoms = self.surfaces.geometries()
         point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
-        d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
+        sf = self.surfaces
+        d, sure = _shapely_distance(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
+                                    np.ascontiguousarray(xy[far][point]), surface)
+        if not sure:
+            if self._geoms is None:
+                self._geoms = self.surfaces.geometries()
+            d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
         low = np.full(len(far), np.inf)
         np.minimum.at(low, point, d)
         out = np.full(len(far), np.iinfo(np.int64).max)
@@ -926,6 +930,55 @@ def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.nda
                 point[m], surface[m] = i, k
                 m += 1
     return point[:m].copy(), surface[:m].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _shapely_distance(seg_a: np.ndarray, seg_b: np.ndarray, is_polygon: np.ndarray,
+                      points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(d, sure)``: shapely's distance from each of ``points`` to the geometry of its
+    ``surface`` (:meth:`SurfaceSet.geometries`: a polygon's ring of its padded edge starts, closed
+    as shapely closes it, or a wall's segment), in GEOS's arithmetic (the least over the ring's
+    segments of ``Distance::pointToSegment``); ``sure`` False where a point lies inside a polygon
+    or within 1e-6 m of one (GEOS's containment test, not done here, might then answer)."""
+    d = np.empty(len(points))
+    sure = True
+    for i in range(len(points)):
+        x, y, k = points[i, 0], points[i, 1], surface[i]
+        if not is_polygon[k]:
+            d[i] = _geos_point_segment(x, y, seg_a[k, 0, 0], seg_a[k, 0, 1], seg_b[k, 0, 0],
+                                       seg_b[k, 0, 1])
+            continue
+        m = seg_a.shape[1]
+        closed = seg_a[k, m - 1, 0] == seg_a[k, 0, 0] and seg_a[k, m - 1, 1] == seg_a[k, 0, 1]
+        best = np.inf
+        inside = False
+        for j in range(m - 1 if closed else m):  # ring point m (unclosed): point 0 again
+            px, py = seg_a[k, j, 0], seg_a[k, j, 1]
+            qx, qy = seg_a[k, (j + 1) % m, 0], seg_a[k, (j + 1) % m, 1]
+            if (py > y) != (qy > y) and x < px + (y - py) * (qx - px) / (qy - py):
+                inside = not inside
+            best = min(best, _geos_point_segment(x, y, px, py, qx, qy))
+        d[i] = best
+        if inside or best <= 1e-6:
+            sure = False
+    return d, sure
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _geos_point_segment(x: float, y: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """The distance from ``(x, y)`` to the segment ``a -> b`` as GEOS's
+    ``Distance::pointToSegment`` computes it, operation for operation."""
+    if ax == bx and ay == by:
+        return np.sqrt((x - ax) * (x - ax) + (y - ay) * (y - ay))
+    r = ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / ((bx - ax) * (bx - ax)
+                                                         + (by - ay) * (by - ay))
+    if r <= 0.0:
+        return np.sqrt((x - ax) * (x - ax) + (y - ay) * (y - ay))
+    if r >= 1.0:
+        return np.sqrt((x - bx) * (x - bx) + (y - by) * (y - by))
+    s = ((ay - y) * (bx - ax) - (ax - x) * (by - ay)) / ((bx - ax) * (bx - ax)
+                                                         + (by - ay) * (by - ay))
+    return abs(s) * np.sqrt((bx - ax) * (bx - ax) + (by - ay) * (by - ay))
 
 
 def _free_space(surfaces: SurfaceSet, obstacles, arena):

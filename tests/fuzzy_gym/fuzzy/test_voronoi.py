@@ -71,3 +71,26 @@ def test_zone_tests_of_the_local_update_are_shapelys():
             expected = shapely.distance(poly, geoms) <= d
             np.testing.assert_array_equal(_within(poly, ring, p, q, d), expected)
             assert 0 < expected.sum() < len(p)
+
+
+def test_tie_distances_are_shapelys_bit_for_bit():
+    """The distances that break a tie between two surfaces (a point equidistant from two walls)
+    are shapely's, to the last bit, wherever the point lies clear of the polygon."""
+    from fuzzy_gym import FuzzyPlanner
+    from fuzzy_gym.fuzzy.crisp_graph import _shapely_distance
+
+    planner = FuzzyPlanner.from_scenario(generate_scenario(5, n_obstacles=15))
+    sf = planner.surfaces
+    rng = np.random.default_rng(5)
+    points = rng.uniform(planner.arena[0], planner.arena[2], (5000, 2))
+    surface = rng.integers(0, len(sf), 5000)
+    expected = shapely.distance(sf.geometries()[surface], shapely.points(points))
+    d, sure = _shapely_distance(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, bool), points,
+                                surface)
+    assert not sure  # some of the points lie inside an obstacle: shapely must answer
+    clear = expected > 1e-6
+    assert clear.sum() > 4000
+    np.testing.assert_array_equal(d[clear], expected[clear])
+    d, sure = _shapely_distance(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, bool),
+                                points[clear], surface[clear])
+    assert sure
