@@ -397,6 +397,33 @@ class _LocalUpdate:
         return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
 
 
+@njit(cache=True, error_model="numpy")
+def _reflections(a: np.ndarray, b: np.ndarray, mid: np.ndarray, r_a: np.ndarray,
+                 alpha_a: np.ndarray, radius: float, min_clearance: float,
+                 min_separation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(q_a, q_b, candidate)`` of the Voronoi edges ``a -> b`` with midpoints ``mid``: the
+    point ``q_a`` of the nearest surface (clearance ``r_a``, outward normal ``alpha_a``), its
+    reflection ``q_b`` across the edge's line, and whether the clearance and the separation of
+    the two pass (the arithmetic of numpy's array expressions, term by term)."""
+    n = len(a)
+    q_a = np.empty((n, 2))
+    q_b = np.empty((n, 2))
+    candidate = np.empty(n, np.bool_)
+    for i in range(n):
+        for k in range(2):
+            q_a[i, k] = mid[i, k] - (r_a[i] + radius) * alpha_a[i, k]
+        ux, uy = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1]
+        norm = max(np.sqrt(ux * ux + uy * uy), 1e-12)
+        ux, uy = ux / norm, uy / norm
+        vx, vy = q_a[i, 0] - mid[i, 0], q_a[i, 1] - mid[i, 1]
+        dot2 = 2 * (vx * ux + vy * uy)
+        q_b[i, 0] = (mid[i, 0] + dot2 * ux) - vx
+        q_b[i, 1] = (mid[i, 1] + dot2 * uy) - vy
+        sx, sy = q_a[i, 0] - q_b[i, 0], q_a[i, 1] - q_b[i, 1]
+        candidate[i] = r_a[i] > min_clearance and np.sqrt(sx * sx + sy * sy) >= min_separation
+    return q_a, q_b, candidate
+
+
 @dataclass
 class _EdgeTests:
     """The passage tests of eq. 11 on Voronoi edges ``(a, b)``, kept per edge so that a local
@@ -419,14 +446,9 @@ class _EdgeTests:
         # exact nearest surface and point at each ridge midpoint
         near_a, _ = nearest(mid)
         r_a, alpha_a = surfaces.evaluate(mid, near_a)
-        q_a = mid - (r_a + radius)[:, None] * alpha_a
-        # reflect q_a across the ridge line: the other generator's nearest point
-        u = b - a
-        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
-        v = q_a - mid
-        q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
-        separation = np.linalg.norm(q_a - q_b, axis=1)
-        candidate = (r_a > min_clearance) & (separation >= 1.5 * spacing)
+        # q_a, and its reflection across the ridge line: the other generator's nearest point
+        q_a, q_b, candidate = _reflections(a, b, mid, r_a, alpha_a, radius, min_clearance,
+                                           1.5 * spacing)
         cand = np.flatnonzero(candidate)
         # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
         end_r = np.full((len(a), 2), np.nan)
