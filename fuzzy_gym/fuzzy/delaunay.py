@@ -123,8 +123,14 @@ def _l_next(nxt: np.ndarray, e: int) -> int:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _splice(nxt: np.ndarray, a: int, b: int) -> None:
-    """Guibas and Stolfi's splice of the quad edges ``a`` and ``b``."""
+def _splice(nxt: np.ndarray, a: int, b: int, pos: np.ndarray,
+            fan_length: np.ndarray) -> None:
+    """Guibas and Stolfi's splice of the quad edges ``a`` and ``b`` (primal edges: the only ones
+    whose next edge changes, with the duals ``alpha``, ``beta``); the fan's cached run
+    (:func:`_locate`) ends before either where it holds them."""
+    for e in (a, b):
+        if 0 <= pos[e] < fan_length[0]:
+            fan_length[0] = pos[e]
     alpha = (nxt[a] & -4) | ((nxt[a] + 1) & 3)  # rot . oNext
     beta = (nxt[b] & -4) | ((nxt[b] + 1) & 3)
     t1, t2, t3, t4 = nxt[b], nxt[a], nxt[beta], nxt[alpha]
@@ -141,18 +147,33 @@ def _new_edge(nxt: np.ndarray, org: np.ndarray, q: int, o: int, d: int) -> int:
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _locate(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, v: int,
-            n_quartets: int) -> int:
+def _locate(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, v: int, n_quartets: int,
+            pos: np.ndarray, fan: np.ndarray, fan_length: np.ndarray) -> int:
     """An edge of the triangle holding site ``v``, walked to from the frame's first edge
     (GEOS's ``locateFromEdge``; -1: the walk did not end). GEOS's first test, an end of the edge
-    equal to ``v``, never holds: the sites are distinct and ``v`` is not in the triangulation."""
-    e = 0
-    for _ in range(n_quartets):
+    equal to ``v``, never holds: the sites are distinct and ``v`` is not in the triangulation.
+
+    The walk starts around the frame's first corner, one edge of its fan a step (about a hundred
+    steps a site, along the boundary's samples). ``fan`` caches that run of edges (row 0: edge
+    ``j + 1`` the origin's next of edge ``j``, edge 0 first; rows 1-3: its segments,
+    :func:`_fan_start`), as far as it holds (``fan_length``; a splice cuts it): the walk skips
+    the steps along it that :func:`_fan_start` proves it would take, and extends it."""
+    if fan_length[0] == 0:
+        fan[0, 0], fan[1, 0], fan[2, 0], fan[3, 0] = 0, 0, 1, 0
+        pos[0] = 0
+        fan_length[0] = 1
+    length = fan_length[0]
+    k = _fan_start(org, xy, v, fan, length)
+    e = fan[0, k]
+    for _ in range(k, n_quartets):
         if _right_of(xy, v, org[e], org[e ^ 2]):
             e ^= 2
             continue
         f = nxt[e]
         if not _right_of(xy, v, org[f], org[f ^ 2]):
+            if e == fan[0, length - 1] and length < fan.shape[1]:
+                _fan_append(org, xy, pos, fan, length, f)
+                length += 1
             e = f
             continue
         r = nxt[(e & -4) | ((e + 3) & 3)]  # dPrev: invRot . oNext . invRot
@@ -160,13 +181,68 @@ def _locate(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, v: int,
         if not _right_of(xy, v, org[f], org[f ^ 2]):
             e = f
             continue
+        fan_length[0] = length
         return e
+    fan_length[0] = length
     return -1
 
 
 @njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
-def _flips(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, n: int, v: int,
-           e: int, start: int) -> None:
+def _fan_append(org: np.ndarray, xy: np.ndarray, pos: np.ndarray, fan: np.ndarray, j: int,
+                f: int) -> None:
+    """Edge ``f`` as the fan's ``j``-th, in the segment of edge ``j - 1`` where the link from it
+    is of that segment's kind (1, 2: their far ends on one horizontal line, ``x`` rising or
+    falling; 3, 4: on one vertical line, ``y`` rising or falling), else in one of its own."""
+    p, q = org[fan[0, j - 1] ^ 2], org[f ^ 2]
+    kind = 0
+    if xy[q, 1] == xy[p, 1]:
+        kind = 1 if xy[q, 0] > xy[p, 0] else 2 if xy[q, 0] < xy[p, 0] else 0
+    elif xy[q, 0] == xy[p, 0]:
+        kind = 3 if xy[q, 1] > xy[p, 1] else 4
+    s = fan[1, j - 1]
+    fan[0, j] = f
+    pos[f] = j
+    if kind and (fan[3, s] == kind or (fan[3, s] == 0 and s == j - 1)):
+        fan[1, j], fan[2, s], fan[3, s] = s, j + 1, kind
+    else:
+        fan[1, j], fan[2, j], fan[3, j] = j, j + 1, 0
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _fan_start(org: np.ndarray, xy: np.ndarray, v: int, fan: np.ndarray, length: int) -> int:
+    """The fan edge the walk to ``v`` is at after as many steps as its index: the one before
+    the first fan edge ``j`` with ``v`` right of it (GEOS's ``rightOf``), that edge where
+    ``j`` is 0, the last where there is none. Along a segment whose far ends lie on one line
+    the test is monotone in them, in floating point too (``(x_j - v_x) K > C`` with ``K``, ``C``
+    fixed, a difference and a product rounded monotonically; ``y`` alike): the first that
+    passes is found by bisection, from its ends."""
+    o = org[fan[0, 0]]
+    k_y = xy[o, 1] - xy[v, 1]  # the segment's rise with x (kinds 1, 2) or fall with y (3, 4)
+    m_x = xy[o, 0] - xy[v, 0]
+    j = 0
+    while j < length:
+        end = min(fan[2, j], length)
+        kind = fan[3, j]
+        if _right_of(xy, v, o, org[fan[0, j] ^ 2]):
+            return max(j - 1, 0)
+        rising = ((kind == 1 and k_y > 0) or (kind == 2 and k_y < 0)
+                  or (kind == 3 and m_x < 0) or (kind == 4 and m_x > 0))
+        if end - j > 1 and rising and _right_of(xy, v, o, org[fan[0, end - 1] ^ 2]):
+            lo, hi = j, end - 1  # the test fails at lo, passes at hi
+            while hi - lo > 1:
+                mid = (lo + hi) // 2
+                if _right_of(xy, v, o, org[fan[0, mid] ^ 2]):
+                    hi = mid
+                else:
+                    lo = mid
+            return lo
+        j = end  # the test fails along the rest (constant, or falling from a failure)
+    return length - 1
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _flips(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, n: int, v: int, e: int, start: int,
+           pos: np.ndarray, fan_length: np.ndarray) -> None:
     """The suspect edges around the new site ``v`` (from ``e`` until the origin's next of one
     is ``start``) flipped while ``v`` lies inside the circle of the triangle beyond them, or
     where the triangulation's boundary would turn concave, not where the edge lies between
@@ -188,10 +264,10 @@ def _flips(nxt: np.ndarray, org: np.ndarray, xy: np.ndarray, n: int, v: int,
                 flip = False
         if flip:  # Guibas and Stolfi's swap
             a, b = _o_prev(nxt, e), _o_prev(nxt, e ^ 2)
-            _splice(nxt, e, a)
-            _splice(nxt, e ^ 2, b)
-            _splice(nxt, e, _l_next(nxt, a))
-            _splice(nxt, e ^ 2, _l_next(nxt, b))
+            _splice(nxt, e, a, pos, fan_length)
+            _splice(nxt, e ^ 2, b, pos, fan_length)
+            _splice(nxt, e, _l_next(nxt, a), pos, fan_length)
+            _splice(nxt, e ^ 2, _l_next(nxt, b), pos, fan_length)
             org[e], org[e ^ 2] = org[a ^ 2], org[b ^ 2]
             e = _o_prev(nxt, e)
         elif nxt[e] == start:
@@ -208,32 +284,35 @@ def _triangulate(xy: np.ndarray, n: int) -> tuple[np.ndarray, int]:
     cap = 3 * n + 3  # the frame, then each site joined to its triangle's three corners
     nxt = np.empty(4 * cap, np.int64)
     org = np.full(4 * cap, -1, np.int64)
+    pos = np.full(4 * cap, -1, np.int64)  # each edge's place in the cached fan (_locate)
+    fan = np.zeros((4, cap), np.int64)
+    fan_length = np.zeros(1, np.int64)
     # the frame: edges 0, 4, 8 from corner n to n + 1, n + 1 to n + 2, n + 2 to n, each spliced
     # to the next (every index an int64: each helper compiles once, for int64)
     zero = np.int64(0)
     for q in range(3):
         _new_edge(nxt, org, zero + q, zero + n + q, zero + n + (q + 1) % 3)
     for q in range(3):
-        _splice(nxt, zero + 4 * q + 2, zero + 4 * ((q + 1) % 3))
+        _splice(nxt, zero + 4 * q + 2, zero + 4 * ((q + 1) % 3), pos, fan_length)
     q = zero + 3
     for v in range(n):
-        e = _locate(nxt, org, xy, v, q)
+        e = _locate(nxt, org, xy, v, q, pos, fan, fan_length)
         if e < 0:
             return np.zeros((0, 3), np.int64), _UNSURE
         base = _new_edge(nxt, org, q, org[e], v)
         q += 1
-        _splice(nxt, base, e)
+        _splice(nxt, base, e, pos, fan_length)
         start = base
         while True:  # connect(e, base.sym)
             c = _new_edge(nxt, org, q, org[e ^ 2], org[base ^ 2])
             q += 1
-            _splice(nxt, c, _l_next(nxt, e))
-            _splice(nxt, c ^ 2, base ^ 2)
+            _splice(nxt, c, _l_next(nxt, e), pos, fan_length)
+            _splice(nxt, c ^ 2, base ^ 2, pos, fan_length)
             base = c
             e = _o_prev(nxt, base)
             if _l_next(nxt, e) == start:
                 break
-        _flips(nxt, org, xy, n, v, e, start)
+        _flips(nxt, org, xy, n, v, e, start, pos, fan_length)
     return _visit(nxt, org, n, q), _DONE
 
 
