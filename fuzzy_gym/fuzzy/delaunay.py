@@ -204,7 +204,8 @@ def _fan_append(org: np.ndarray, xy: np.ndarray, pos: np.ndarray, fan: np.ndarra
     pos[f] = j
     if kind and (fan[3, s] == kind or (fan[3, s] == 0 and s == j - 1)):
         fan[1, j], fan[2, s], fan[3, s] = s, j + 1, kind
-    else:
+    else:  # (the segment of edge j - 1 ends there, whatever it held before a cut)
+        fan[2, s] = j
         fan[1, j], fan[2, j], fan[3, j] = j, j + 1, 0
 
 
