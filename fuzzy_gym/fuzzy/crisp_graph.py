@@ -5,7 +5,8 @@ and above all others. With one obstacle width for every obstacle these are
 the generalized Voronoi diagram (medial axis) of the free space: the points
 equidistant from two inflated sub-obstacles (or walls) and nearer to them
 than to any other. :func:`build_crisp_graph` computes it from a Voronoi
-diagram of densely sampled boundaries (shapely), keeps the ridges that are
+diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds,
+compiled: :mod:`fuzzy_gym.fuzzy.delaunay`), keeps the ridges that are
 real passages, turns them into a graph weighted by length and a clearance
 penalty (arrays, :class:`RidgeGraph`; the networkx graph on demand), and directs
 every ridge along its shortest path to the goal (a compiled Dijkstra from the goal,
