@@ -27,7 +27,7 @@ import shapely
 from numba import njit
 
 from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
-from fuzzy_gym.fuzzy.shortest_paths import dijkstra
+from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
     SurfaceSet,
@@ -669,19 +669,44 @@ class RidgeGraph:
     @classmethod
     def of(cls, ends: np.ndarray, cost: np.ndarray, n_nodes: int) -> RidgeGraph:
         """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet."""
-        ends = np.ascontiguousarray(ends, dtype=np.int64)
-        order, edges, edge_first = _ridge_edges(ends, int(n_nodes))
-        return cls(int(n_nodes), ends, cost, order, edges, cost[edges[:, 2]], edge_first)
+        piece = np.flatnonzero(ends[:, 0] != ends[:, 1])
+        u, v = ends[piece, 0], ends[piece, 1]
+        # nodes in the order of their first appearance (u0, v0, u1, v1, ...)
+        flat = np.c_[u, v].ravel()
+        first = np.full(n_nodes, len(flat))
+        np.minimum.at(first, flat, np.arange(len(flat)))
+        order = np.argsort(first, kind="stable")[: int(np.sum(first < len(flat)))]
+        rank = np.full(n_nodes, len(order))
+        rank[order] = np.arange(len(order))
+        # a repeated node pair is one edge: its place is its first ridge's, its data the last's
+        _, edge_of = np.unique(np.minimum(u, v) * n_nodes + np.maximum(u, v), return_inverse=True)
+        edge_of = edge_of.ravel()
+        n_edges = int(edge_of.max()) + 1 if len(edge_of) else 0
+        first_ridge = np.full(n_edges, len(piece))
+        np.minimum.at(first_ridge, edge_of, np.arange(len(piece)))
+        last_ridge = np.full(n_edges, -1)
+        np.maximum.at(last_ridge, edge_of, np.arange(len(piece)))
+        a, b = u[first_ridge], v[first_ridge]
+        # an edge is listed from its endpoint that comes first in the node order, by its place
+        # in that node's adjacency
+        lo = np.where(rank[a] < rank[b], a, b)
+        hi = np.where(rank[a] < rank[b], b, a)
+        o = np.lexsort((first_ridge, rank[lo]))
+        edges = np.c_[lo[o], hi[o], piece[last_ridge[o]]].astype(np.int64)
+        return cls(int(n_nodes), ends, cost, order, edges, cost[piece[last_ridge[o]]],
+                   first_ridge[o])
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The graph with the goal (node ``n_nodes``) as compressed rows, each node's
-        neighbours in its adjacency order (its edges by first ridge, the goal's last): what
-        :func:`~fuzzy_gym.fuzzy.shortest_paths.csr_rows` gives for both directions of every
-        edge, ranked by first ridge, then the goal's, ranked after every ridge."""
-        return _adjacency_rows(self.n_nodes, len(self.ends), self.edges, self.edge_first,
-                               np.ascontiguousarray(self.edge_cost, dtype=np.float64),
-                               np.ascontiguousarray(self.goal_nodes, dtype=np.int64),
-                               np.ascontiguousarray(self.goal_cost, dtype=np.float64))
+        neighbours in its adjacency order (its edges by first ridge, the goal's last)."""
+        u, v = self.edges[:, 0], self.edges[:, 1]
+        g = self.goal_nodes
+        goal = np.full(len(g), self.n_nodes)
+        place = np.r_[self.edge_first, self.edge_first, len(self.ends) + np.arange(len(g)),
+                      len(self.ends) + np.arange(len(g))]
+        return csr_rows(self.n_nodes + 1, np.r_[u, v, goal, g], np.r_[v, u, g, goal],
+                        np.r_[self.edge_cost, self.edge_cost, self.goal_cost, self.goal_cost],
+                        place)
 
     def cost_to_go(self) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, parent)`` per ridge node: the Dijkstra cost to the goal (inf: none) and the
@@ -706,105 +731,6 @@ class RidgeGraph:
         for n, c in zip(self.goal_nodes.tolist(), self.goal_cost.tolist(), strict=True):
             G.add_edge("goal", n, cost=c, piece=-1)
         return G
-
-
-@njit(cache=True, error_model="numpy")
-def _ridge_edges(ends: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(order, edges, edge_first)`` of :class:`RidgeGraph` for the ridges ``ends``: the nodes
-    by first appearance (``u0, v0, u1, v1, ...``, ridges with one node for both ends left out),
-    and the edges (a node pair's ridges: its first ridge's place, its last ridge's data; listed
-    from the end that comes first in the node order) by that end's place in the node order,
-    then by first ridge, as ``(lo, hi, last ridge)``."""
-    E = len(ends)
-    rank = np.full(n_nodes, -1, np.int64)
-    order = np.empty(n_nodes, np.int64)
-    m = 0
-    piece = np.empty(E, np.int64)
-    P = 0
-    for i in range(E):
-        if ends[i, 0] == ends[i, 1]:
-            continue
-        piece[P] = i
-        P += 1
-        for k in range(2):
-            if rank[ends[i, k]] < 0:
-                rank[ends[i, k]] = m
-                order[m] = ends[i, k]
-                m += 1
-    # a node pair's ridges: a stable sort by the pair, runs of one pair
-    key = np.empty(P, np.int64)
-    for j in range(P):
-        u, v = ends[piece[j], 0], ends[piece[j], 1]
-        key[j] = min(u, v) * n_nodes + max(u, v)
-    by_key = np.argsort(key, kind="mergesort")
-    first = np.empty(P, np.int64)  # per edge (run): its first and last ridge (index into piece)
-    last = np.empty(P, np.int64)
-    U = 0
-    for j in range(P):
-        if j == 0 or key[by_key[j]] != key[by_key[j - 1]]:
-            first[U] = by_key[j]
-            U += 1
-        last[U - 1] = by_key[j]
-    place = np.empty(U, np.int64)
-    for w in range(U):
-        a, b = ends[piece[first[w]], 0], ends[piece[first[w]], 1]
-        place[w] = min(rank[a], rank[b]) * (P + 1) + first[w]
-    edges = np.empty((U, 3), np.int64)
-    edge_first = np.empty(U, np.int64)
-    for t, w in enumerate(np.argsort(place)):
-        a, b = ends[piece[first[w]], 0], ends[piece[first[w]], 1]
-        if rank[a] > rank[b]:
-            a, b = b, a
-        edges[t, 0], edges[t, 1], edges[t, 2] = a, b, piece[last[w]]
-        edge_first[t] = first[w]
-    return order[:m].copy(), edges, edge_first
-
-
-@njit(cache=True, error_model="numpy")
-def _adjacency_rows(n_nodes: int, n_ridges: int, edges: np.ndarray, edge_first: np.ndarray,
-                    edge_cost: np.ndarray, goal_nodes: np.ndarray,
-                    goal_cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(start, neighbour, weight)``: the ridge graph and the goal (node ``n_nodes``) as
-    compressed rows, each row by rank (an edge's first ridge; the ``i``-th goal edge
-    ``n_ridges + i``), for :func:`~fuzzy_gym.fuzzy.shortest_paths.dijkstra`."""
-    U, G = len(edges), len(goal_nodes)
-    n = n_nodes + 1
-    src = np.empty(2 * (U + G), np.int64)
-    dst = np.empty(2 * (U + G), np.int64)
-    wt = np.empty(2 * (U + G))
-    rk = np.empty(2 * (U + G), np.int64)
-    for i in range(U):
-        for k in range(2):
-            src[i + k * U], dst[i + k * U] = edges[i, k], edges[i, 1 - k]
-            wt[i + k * U], rk[i + k * U] = edge_cost[i], edge_first[i]
-    for i in range(G):
-        for k in range(2):
-            j = 2 * U + i + k * G
-            src[j], dst[j] = (n_nodes, goal_nodes[i]) if k == 0 else (goal_nodes[i], n_nodes)
-            wt[j], rk[j] = goal_cost[i], n_ridges + i
-    start = np.zeros(n + 1, np.int64)
-    for j in range(len(src)):
-        start[src[j] + 1] += 1
-    for i in range(n):
-        start[i + 1] += start[i]
-    fill = start[:n].copy()
-    entry = np.empty(len(src), np.int64)
-    for j in range(len(src)):
-        entry[fill[src[j]]] = j
-        fill[src[j]] += 1
-    for r in range(n):  # each row by rank (distinct within a row), an insertion sort
-        for m in range(start[r] + 1, start[r + 1]):
-            j = entry[m]
-            q = m - 1
-            while q >= start[r] and rk[entry[q]] > rk[j]:
-                entry[q + 1] = entry[q]
-                q -= 1
-            entry[q + 1] = j
-    neighbour = np.empty(len(src), np.int64)
-    weight = np.empty(len(src))
-    for m in range(len(src)):
-        neighbour[m], weight[m] = dst[entry[m]], wt[entry[m]]
-    return start, neighbour, weight
 
 
 def _connect_goal(graph: RidgeGraph, goal: np.ndarray, nodes: np.ndarray, ridges: _Ridges,
