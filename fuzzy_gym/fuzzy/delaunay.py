@@ -10,15 +10,21 @@ edge). The same predicates on the same numbers give the same triangles, each fro
 corner, in the same order, as GEOS: the Voronoi edges of eq. 11 are their dual
 (:func:`fuzzy_gym.fuzzy.crisp_graph.voronoi_edges`); where an orientation is too close to
 call in doubles, the double-double arithmetic GEOS falls back on decides it. Where a walk does
-not end (GEOS's error) or the sites are not sorted and distinct, GEOS itself answers.
+not end (GEOS's error), the sites are not sorted and distinct, or shapely's GEOS is not the
+release whose steps these are (:data:`GEOS_VERSION`), GEOS itself answers.
 """
 
 from __future__ import annotations
 
 import numpy as np
+import shapely
 from numba import njit
 
-__all__ = ["delaunay_triangles"]
+__all__ = ["delaunay_triangles", "GEOS_VERSION"]
+
+#: the GEOS release (major, minor) whose triangulation the kernel repeats: its in-circle test
+#: with a round-off bound, its convex boundary forced, its walk from the frame's first edge
+GEOS_VERSION = (3, 14)
 
 # the kernel's answers besides the triangles (_UNSURE: a walk that did not end)
 _DONE, _UNSURE = 0, 1
@@ -350,10 +356,11 @@ def delaunay_triangles(samples: np.ndarray) -> np.ndarray | None:
     :func:`~fuzzy_gym.fuzzy.crisp_graph.unique_points` gives them): the Delaunay triangles
     ``shapely.delaunay_triangles`` gives for these points, corner for corner and in its order;
     ``None`` where GEOS itself must answer (fewer than three rows, rows out of order or
-    repeated, a non-finite one, or a walk that does not end: GEOS's error)."""
+    repeated, a non-finite one, a walk that does not end: GEOS's error, or another GEOS
+    release than :data:`GEOS_VERSION`)."""
     xy = np.asarray(samples, dtype=np.float64)
     n = len(xy)
-    if n < 3 or not np.all(np.isfinite(xy)):
+    if n < 3 or tuple(shapely.geos_version[:2]) != GEOS_VERSION or not np.all(np.isfinite(xy)):
         return None
     x, y = xy[:, 0], xy[:, 1]
     if not np.all((x[1:] > x[:-1]) | ((x[1:] == x[:-1]) & (y[1:] > y[:-1]))):

@@ -7,7 +7,9 @@ import shapely
 
 from fuzzy_gym import generate_scenario
 from fuzzy_gym.fuzzy.crisp_graph import sample_boundaries, unique_points, voronoi_edges
-from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
+from fuzzy_gym.fuzzy.delaunay import GEOS_VERSION, delaunay_triangles
+
+_SAME_GEOS = tuple(shapely.geos_version[:2]) == GEOS_VERSION
 
 
 def _geos(points: np.ndarray) -> np.ndarray:
@@ -30,6 +32,7 @@ def _sites(kind: str) -> np.ndarray:
     return sample_boundaries([np.asarray(o) for o in sc.obstacles], sc.arena, 0.1)
 
 
+@pytest.mark.skipif(not _SAME_GEOS, reason="another GEOS release: shapely's triangles are used")
 @pytest.mark.parametrize("kind", ["grid", "circle", "random", "4", "17"])
 def test_triangles_are_geos_corner_for_corner(kind):
     sites = unique_points(_sites(kind))[0]
@@ -42,6 +45,7 @@ def test_triangles_are_geos_corner_for_corner(kind):
 
 def test_unsorted_or_repeated_sites_are_left_to_geos():
     sites = unique_points(_sites("random"))[0]
+    assert (delaunay_triangles(sites) is not None) == _SAME_GEOS
     assert delaunay_triangles(sites[::-1]) is None
     assert delaunay_triangles(np.r_[sites[:1], sites]) is None
     assert delaunay_triangles(sites[:2]) is None
