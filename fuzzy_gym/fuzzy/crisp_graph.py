@@ -5,7 +5,8 @@ and above all others. With one obstacle width for every obstacle these are
 the generalized Voronoi diagram (medial axis) of the free space: the points
 equidistant from two inflated sub-obstacles (or walls) and nearer to them
 than to any other. :func:`build_crisp_graph` computes it from a Voronoi
-diagram of densely sampled boundaries (shapely), keeps the ridges that are
+diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds,
+compiled: :mod:`fuzzy_gym.fuzzy.delaunay`), keeps the ridges that are
 real passages, turns them into a graph weighted by length and a clearance
 penalty (arrays, :class:`RidgeGraph`; the networkx graph on demand), and directs
 every ridge along its shortest path to the goal (a compiled Dijkstra from the goal,
@@ -25,6 +26,7 @@ import numpy as np
 import shapely
 from numba import njit
 
+from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
@@ -53,6 +55,9 @@ __all__ = [
 # other are a tie that shapely breaks (its distances and ours differ by float noise only)
 _ALL_PAIRS = 2_000_000
 _TIE = 1e-9
+# the local update's zone tests: a compiled distance this far (m) from the bound is on the side of
+# it that shapely's is (the two differ by float noise, some 1e-14 m on a map's scale)
+_SURE = 1e-9
 GOAL_NODE = -2  # the goal as a node's next node (``RidgeGraph.cost_to_go``)
 
 
@@ -136,14 +141,28 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
     (the others are far from the samples: inside obstacles or outside).
 
-    Computed as the dual of shapely's Delaunay triangulation (the one GEOS builds its
-    Voronoi diagram on): every Delaunay edge shared by two triangles gives the Voronoi
-    edge between their circumcentres; a hull edge gives a ray, which leaves the arena.
-    Same edges as ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise,
-    in a fifth of the time.
+    Computed as the dual of the Delaunay triangulation GEOS builds its Voronoi diagram on
+    (:func:`~fuzzy_gym.fuzzy.delaunay.delaunay_triangles`, compiled; shapely's where that
+    cannot answer): every Delaunay edge shared by two triangles gives the Voronoi edge between
+    their circumcentres; a hull edge gives a ray, which leaves the arena. Same edges as
+    ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise.
     """
     if len(samples) < 3:
         return np.zeros((0, 2)), np.zeros((0, 2))
+    samples = np.asarray(samples, dtype=float)
+    ids = delaunay_triangles(samples)
+    if ids is None:
+        xy, ids = _geos_triangles(samples)
+    else:
+        xy = samples[ids]
+    xmin, ymin, xmax, ymax = (float(v) for v in arena)
+    return _dual_edges(len(samples), xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin,
+                       xmax, ymax)
+
+
+def _geos_triangles(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(xy, ids)``: shapely's Delaunay triangles of ``samples`` (``(T, 3, 2)`` corners) and
+    their corners' sample ids ``(T, 3)``."""
     # the samples as one line string (GEOS triangulates a geometry's distinct coordinates,
     # whatever its type: the same triangles as of a multipoint, without a point per sample);
     # the triangles' coordinates straight from the collection (no geometry object per triangle)
@@ -165,8 +184,7 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
         ids = order[pos]
     if not found:
         raise RuntimeError("Delaunay corners do not match the boundary samples")
-    xmin, ymin, xmax, ymax = (float(v) for v in arena)
-    return _dual_edges(n, xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin, xmax, ymax)
+    return xy, ids
 
 
 @njit(cache=True)
@@ -269,22 +287,68 @@ def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: floa
     return a[:m].copy(), b[:m].copy()
 
 
-def _box_distance(box, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """A lower bound of the distance from a geometry with bounds ``box`` to each item with
-    bounds ``lo, hi`` (``(n, 2)``): the distance between the boxes."""
-    gap = np.maximum(np.maximum(lo - np.asarray(box[2:]), np.asarray(box[:2]) - hi), 0.0)
-    return np.hypot(gap[:, 0], gap[:, 1])
-
-
-def _within(poly, box, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
+def _within(poly, ring: np.ndarray, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
     """``(n,)`` bool: whether the segment ``a[i] -> b[i]`` (a point where ``a is b``) comes
-    within ``d`` of ``poly``; shapely measures only those whose bounding box does."""
-    out = np.zeros(len(a), dtype=bool)
-    near = np.flatnonzero(_box_distance(box, np.minimum(a, b), np.maximum(a, b)) <= d)
-    geoms = (shapely.points(a[near]) if a is b
-             else shapely.linestrings(np.stack([a[near], b[near]], 1)))
-    out[near] = shapely.distance(poly, geoms) <= d
+    within ``d`` of the polygon ``poly`` (``ring``: its closed ring), as shapely's distance
+    says: the compiled distance (:func:`_ring_distance`) answers where it lies farther than
+    :data:`_SURE` from ``d``, shapely for the rest (their distances differ by float noise)."""
+    dist = _ring_distance(np.ascontiguousarray(ring, dtype=float), np.ascontiguousarray(a),
+                          np.ascontiguousarray(b), a is b, d + _SURE)
+    out = dist < d - _SURE
+    near = np.flatnonzero(np.abs(dist - d) <= _SURE)
+    if len(near):
+        geoms = (shapely.points(a[near]) if a is b
+                 else shapely.linestrings(np.stack([a[near], b[near]], 1)))
+        out[near] = shapely.distance(poly, geoms) <= d
     return out
+
+
+@njit(cache=True, error_model="numpy")
+def _ring_distance(ring: np.ndarray, a: np.ndarray, b: np.ndarray, points: bool,
+                   beyond: float) -> np.ndarray:
+    """``(n,)``: the distance from the polygon of the closed ``ring`` (0 inside) to each segment
+    ``a[i] -> b[i]`` (the point ``a[i]`` where ``points``), or ``inf`` where their boxes lie
+    farther apart than ``beyond``: the least distance between an end and a side, or 0 where the
+    segment crosses a side or starts inside (a crossing number)."""
+    lo_x, lo_y = ring[:, 0].min(), ring[:, 1].min()
+    hi_x, hi_y = ring[:, 0].max(), ring[:, 1].max()
+    out = np.full(len(a), np.inf)
+    for i in range(len(a)):
+        ax, ay = a[i, 0], a[i, 1]
+        bx, by = (ax, ay) if points else (b[i, 0], b[i, 1])
+        gx = max(min(ax, bx) - hi_x, lo_x - max(ax, bx), 0.0)
+        gy = max(min(ay, by) - hi_y, lo_y - max(ay, by), 0.0)
+        if gx * gx + gy * gy > beyond * beyond:
+            continue
+        best = np.inf
+        inside = False
+        for k in range(len(ring) - 1):
+            px, py, qx, qy = ring[k, 0], ring[k, 1], ring[k + 1, 0], ring[k + 1, 1]
+            if (py > ay) != (qy > ay) and ax < px + (ay - py) * (qx - px) / (qy - py):
+                inside = not inside
+            best = min(best, _point_segment(ax, ay, px, py, qx, qy))
+            if not points:
+                best = min(best, _point_segment(bx, by, px, py, qx, qy),
+                           _point_segment(px, py, ax, ay, bx, by),
+                           _point_segment(qx, qy, ax, ay, bx, by))
+                o1 = (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+                o2 = (bx - ax) * (qy - ay) - (by - ay) * (qx - ax)
+                o3 = (qx - px) * (ay - py) - (qy - py) * (ax - px)
+                o4 = (qx - px) * (by - py) - (qy - py) * (bx - px)
+                if ((o1 > 0 and o2 < 0) or (o1 < 0 and o2 > 0)) and (
+                        (o3 > 0 and o4 < 0) or (o3 < 0 and o4 > 0)):
+                    best = 0.0
+        out[i] = 0.0 if inside else best
+    return out
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _point_segment(x: float, y: float, px: float, py: float, qx: float, qy: float) -> float:
+    """The distance from ``(x, y)`` to the segment ``p -> q``."""
+    dx, dy = qx - px, qy - py
+    len2 = dx * dx + dy * dy
+    t = 0.0 if len2 == 0.0 else min(max(((x - px) * dx + (y - py) * dy) / len2, 0.0), 1.0)
+    return np.hypot(x - (px + t * dx), y - (py + t * dy))
 
 
 @dataclass
@@ -314,9 +378,10 @@ class _LocalUpdate:
     @classmethod
     def compute(cls, previous: CrispGraph, vertices, arena, spacing: float,
                 radius: float) -> _LocalUpdate:
-        poly = shapely.Polygon(np.asarray(vertices, dtype=float))
+        ring = np.asarray(vertices, dtype=float).reshape(-1, 2)
+        ring = np.r_[ring, ring[:1]]
+        poly = shapely.Polygon(ring)
         shapely.prepare(poly)
-        box = poly.bounds
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
@@ -324,13 +389,40 @@ class _LocalUpdate:
         samples = unique_points(np.r_[previous.samples, new])[0]
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
-        kept = np.flatnonzero(~_within(poly, box, oa, ob, np.nextafter(cut, -np.inf)))
-        window = samples[_within(poly, box, samples, samples, exact + reach)]
+        kept = np.flatnonzero(~_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
+        window = samples[_within(poly, ring, samples, samples, exact + reach)]
         la, lb = voronoi_edges(window, arena)
-        take = _within(poly, box, la, lb, np.nextafter(cut, -np.inf))
+        take = _within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
         la, lb = la[take], lb[take]
-        far = ~_within(poly, box, la, la, exact) | ~_within(poly, box, lb, lb, exact)
+        far = ~_within(poly, ring, la, la, exact) | ~_within(poly, ring, lb, lb, exact)
         return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
+
+
+@njit(cache=True, error_model="numpy")
+def _reflections(a: np.ndarray, b: np.ndarray, mid: np.ndarray, r_a: np.ndarray,
+                 alpha_a: np.ndarray, radius: float, min_clearance: float,
+                 min_separation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(q_a, q_b, candidate)`` of the Voronoi edges ``a -> b`` with midpoints ``mid``: the
+    point ``q_a`` of the nearest surface (clearance ``r_a``, outward normal ``alpha_a``), its
+    reflection ``q_b`` across the edge's line, and whether the clearance and the separation of
+    the two pass (the arithmetic of numpy's array expressions, term by term)."""
+    n = len(a)
+    q_a = np.empty((n, 2))
+    q_b = np.empty((n, 2))
+    candidate = np.empty(n, np.bool_)
+    for i in range(n):
+        for k in range(2):
+            q_a[i, k] = mid[i, k] - (r_a[i] + radius) * alpha_a[i, k]
+        ux, uy = b[i, 0] - a[i, 0], b[i, 1] - a[i, 1]
+        norm = max(np.sqrt(ux * ux + uy * uy), 1e-12)
+        ux, uy = ux / norm, uy / norm
+        vx, vy = q_a[i, 0] - mid[i, 0], q_a[i, 1] - mid[i, 1]
+        dot2 = 2 * (vx * ux + vy * uy)
+        q_b[i, 0] = (mid[i, 0] + dot2 * ux) - vx
+        q_b[i, 1] = (mid[i, 1] + dot2 * uy) - vy
+        sx, sy = q_a[i, 0] - q_b[i, 0], q_a[i, 1] - q_b[i, 1]
+        candidate[i] = r_a[i] > min_clearance and np.sqrt(sx * sx + sy * sy) >= min_separation
+    return q_a, q_b, candidate
 
 
 @dataclass
@@ -355,14 +447,9 @@ class _EdgeTests:
         # exact nearest surface and point at each ridge midpoint
         near_a, _ = nearest(mid)
         r_a, alpha_a = surfaces.evaluate(mid, near_a)
-        q_a = mid - (r_a + radius)[:, None] * alpha_a
-        # reflect q_a across the ridge line: the other generator's nearest point
-        u = b - a
-        u /= np.maximum(np.linalg.norm(u, axis=1, keepdims=True), 1e-12)
-        v = q_a - mid
-        q_b = mid + 2 * np.einsum("ij,ij->i", v, u)[:, None] * u - v
-        separation = np.linalg.norm(q_a - q_b, axis=1)
-        candidate = (r_a > min_clearance) & (separation >= 1.5 * spacing)
+        # q_a, and its reflection across the ridge line: the other generator's nearest point
+        q_a, q_b, candidate = _reflections(a, b, mid, r_a, alpha_a, radius, min_clearance,
+                                           1.5 * spacing)
         cand = np.flatnonzero(candidate)
         # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
         end_r = np.full((len(a), 2), np.nan)
@@ -824,10 +911,14 @@ class NearestSurface:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
-        if self._geoms is None:
-            self._geoms = self.surfaces.geometries()
         point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
-        d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
+        sf = self.surfaces
+        d, sure = _shapely_distance(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
+                                    np.ascontiguousarray(xy[far][point]), surface)
+        if not sure:
+            if self._geoms is None:
+                self._geoms = self.surfaces.geometries()
+            d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
         low = np.full(len(far), np.inf)
         np.minimum.at(low, point, d)
         out = np.full(len(far), np.iinfo(np.int64).max)
@@ -862,6 +953,55 @@ def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.nda
                 point[m], surface[m] = i, k
                 m += 1
     return point[:m].copy(), surface[:m].copy()
+
+
+@njit(cache=True, error_model="numpy")
+def _shapely_distance(seg_a: np.ndarray, seg_b: np.ndarray, is_polygon: np.ndarray,
+                      points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, bool]:
+    """``(d, sure)``: shapely's distance from each of ``points`` to the geometry of its
+    ``surface`` (:meth:`SurfaceSet.geometries`: a polygon's ring of its padded edge starts, closed
+    as shapely closes it, or a wall's segment), in GEOS's arithmetic (the least over the ring's
+    segments of ``Distance::pointToSegment``); ``sure`` False where a point lies inside a polygon
+    or within 1e-6 m of one (GEOS's containment test, not done here, might then answer)."""
+    d = np.empty(len(points))
+    sure = True
+    for i in range(len(points)):
+        x, y, k = points[i, 0], points[i, 1], surface[i]
+        if not is_polygon[k]:
+            d[i] = _geos_point_segment(x, y, seg_a[k, 0, 0], seg_a[k, 0, 1], seg_b[k, 0, 0],
+                                       seg_b[k, 0, 1])
+            continue
+        m = seg_a.shape[1]
+        closed = seg_a[k, m - 1, 0] == seg_a[k, 0, 0] and seg_a[k, m - 1, 1] == seg_a[k, 0, 1]
+        best = np.inf
+        inside = False
+        for j in range(m - 1 if closed else m):  # ring point m (unclosed): point 0 again
+            px, py = seg_a[k, j, 0], seg_a[k, j, 1]
+            qx, qy = seg_a[k, (j + 1) % m, 0], seg_a[k, (j + 1) % m, 1]
+            if (py > y) != (qy > y) and x < px + (y - py) * (qx - px) / (qy - py):
+                inside = not inside
+            best = min(best, _geos_point_segment(x, y, px, py, qx, qy))
+        d[i] = best
+        if inside or best <= 1e-6:
+            sure = False
+    return d, sure
+
+
+@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+def _geos_point_segment(x: float, y: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """The distance from ``(x, y)`` to the segment ``a -> b`` as GEOS's
+    ``Distance::pointToSegment`` computes it, operation for operation."""
+    if ax == bx and ay == by:
+        return np.sqrt((x - ax) * (x - ax) + (y - ay) * (y - ay))
+    r = ((x - ax) * (bx - ax) + (y - ay) * (by - ay)) / ((bx - ax) * (bx - ax)
+                                                         + (by - ay) * (by - ay))
+    if r <= 0.0:
+        return np.sqrt((x - ax) * (x - ax) + (y - ay) * (y - ay))
+    if r >= 1.0:
+        return np.sqrt((x - bx) * (x - bx) + (y - by) * (y - by))
+    s = ((ay - y) * (bx - ax) - (ax - x) * (by - ay)) / ((bx - ax) * (bx - ax)
+                                                         + (by - ay) * (by - ay))
+    return abs(s) * np.sqrt((bx - ax) * (bx - ax) + (by - ay) * (by - ay))
 
 
 def _free_space(surfaces: SurfaceSet, obstacles, arena):
