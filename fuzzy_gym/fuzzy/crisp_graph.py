@@ -287,7 +287,7 @@ def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: floa
     return a[:m].copy(), b[:m].copy()
 
 
-def _within(poly, ring: np.ndarray, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
+def segments_within(poly, ring: np.ndarray, a: np.ndarray, b: np.ndarray, d: float) -> np.ndarray:
     """``(n,)`` bool: whether the segment ``a[i] -> b[i]`` (a point where ``a is b``) comes
     within ``d`` of the polygon ``poly`` (``ring``: its closed ring), as shapely's distance
     says: the compiled distance (:func:`_ring_distance`) answers where it lies farther than
@@ -389,12 +389,13 @@ class _LocalUpdate:
         samples = unique_points(np.r_[previous.samples, new])[0]
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
-        kept = np.flatnonzero(~_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
-        window = samples[_within(poly, ring, samples, samples, exact + reach)]
+        kept = np.flatnonzero(~segments_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
+        window = samples[segments_within(poly, ring, samples, samples, exact + reach)]
         la, lb = voronoi_edges(window, arena)
-        take = _within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
+        take = segments_within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
         la, lb = la[take], lb[take]
-        far = ~_within(poly, ring, la, la, exact) | ~_within(poly, ring, lb, lb, exact)
+        far = (~segments_within(poly, ring, la, la, exact)
+               | ~segments_within(poly, ring, lb, lb, exact))
         return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
 
 
@@ -913,7 +914,7 @@ class NearestSurface:
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
         point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
         sf = self.surfaces
-        d, sure = _shapely_distance(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
+        d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
                                     np.ascontiguousarray(xy[far][point]), surface)
         if not sure:
             if self._geoms is None:
@@ -956,7 +957,7 @@ def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.nda
 
 
 @njit(cache=True, error_model="numpy")
-def _shapely_distance(seg_a: np.ndarray, seg_b: np.ndarray, is_polygon: np.ndarray,
+def geos_distances(seg_a: np.ndarray, seg_b: np.ndarray, is_polygon: np.ndarray,
                       points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, bool]:
     """``(d, sure)``: shapely's distance from each of ``points`` to the geometry of its
     ``surface`` (:meth:`SurfaceSet.geometries`: a polygon's ring of its padded edge starts, closed
