@@ -1,22 +1,25 @@
 """SAC + HER on the goal env against its untrained policy, on held-out starts and goals.
 
-``python benchmarks/her_goal.py --timesteps 20000 --seeds 0 1 2 [--episodes 20] [--normalize]
-[--goal-distance LO HI] [--max-steps N] [--hyperparams KEY=VALUE ...] [--json PATH]``
-(``OMP_NUM_THREADS=1`` runs several at once without their torch threads contending;
-``docs/study.md``, "Goal-conditioned SAC + HER").
+``python benchmarks/her_goal.py [--timesteps 10000] [--seeds 0 1 2] [--episodes 50]
+[--goal-distance LO HI | --far] [--max-steps N] [--no-goal-frame] [--normalize]
+[--hyperparams KEY=VALUE ...] [--json PATH]`` (``OMP_NUM_THREADS=1``; ``docs/study.md``,
+"Goal-conditioned SAC + HER"). Without options it runs the README's settings and budget.
 
-Trains ``SAC("MultiInputPolicy", ...)`` with ``HerReplayBuffer`` (the README's settings unless
-``--hyperparams`` changes them, ``key=value`` as Python literals) on ``FuzzyNavGoal-v0`` for
-each seed, and evaluates the deterministic policy before and after training on the same
-held-out tasks: resets with seeds from ``EVAL_SEED_START`` up (a training env is seeded with
-the model's seed, so its draws are other ones). ``--goal-distance LO HI`` makes every env,
-the training env and the evaluation env alike, with ``goal_distance=(LO, HI)``: each reset
-draws its goal LO to HI m from its start, so the held-out tasks come from the distribution
-trained on, at other seeds; ``--max-steps N`` makes them with ``max_steps=N`` (the episodes'
-time limit, ``spec.max_episode_steps``). ``--normalize`` puts SB3's ``VecNormalize`` on
-every key of the observations (not the reward; HER relabels the raw goals, SB3 stores them
-so). Prints, per seed, the success rate and the mean final distance to the goal (m) of both,
-and the wall clock of the training.
+Trains ``SAC("MultiInputPolicy", ...)`` with ``HerReplayBuffer`` (the README's settings,
+:data:`SETTINGS`, with :class:`agents.goal_frame.GoalFrameExtractor` in the policy unless
+``--no-goal-frame``; ``--hyperparams`` changes them, ``key=value`` as Python literals) on
+``FuzzyNavGoal-v0`` for each seed, and evaluates the deterministic policy before and after
+training on the same held-out tasks: resets with seeds from ``EVAL_SEED_START`` up (a
+training env is seeded with the model's seed, so its draws are other ones). Every env, the
+training env and the evaluation env alike, is made with ``goal_distance=(LO, HI)`` (default
+the README's 1 to 3 m; ``--far``: the id's own goals, far apart) and ``max_steps=N`` (default
+the README's 50; the episodes' time limit), so the held-out tasks come from the distribution
+trained on, at other seeds. ``--normalize`` puts SB3's ``VecNormalize`` on every key of the
+observations (not the reward; HER relabels the raw goals, SB3 stores them so; not with the
+extractor, which reads raw positions). Prints, per seed, the success count and the mean final
+distance to the goal (m) of both, and the wall clock of the training; then the test: every
+seed's trained count above its untrained one, and Fisher's exact test (one-sided) on the
+pooled episodes.
 """
 
 from __future__ import annotations
@@ -34,9 +37,12 @@ import fuzzy_gym  # noqa: F401  (registers the ids)
 
 #: the first reset seed of the held-out tasks
 EVAL_SEED_START = 10_000
-#: the README's settings
-SETTINGS = {"learning_starts": 1000,
+#: the README's settings (the extractor is added unless --no-goal-frame)
+SETTINGS = {"learning_starts": 1000, "batch_size": 512, "learning_rate": 1e-3, "gamma": 0.95,
+            "tau": 0.05, "policy_kwargs": {"net_arch": [256, 256]},
             "replay_buffer_kwargs": {"n_sampled_goal": 4, "goal_selection_strategy": "future"}}
+#: the README's task: goals 1 to 3 m from the start, 50-step episodes
+GOAL_DISTANCE, MAX_STEPS = (1.0, 3.0), 50
 
 
 def evaluate(model, env_id: str, episodes: int, norm=None,
@@ -91,41 +97,78 @@ def run(env_id: str, seed: int, timesteps: int, episodes: int, settings: dict,
             "untrained": untrained, "trained": trained}
 
 
+def fisher_greater(trained: int, untrained: int, episodes: int) -> float:
+    """One-sided p-value of Fisher's exact test that ``trained`` successes in ``episodes``
+    are more than ``untrained`` in as many (scipy's ``fisher_exact``)."""
+    from scipy.stats import fisher_exact
+
+    table = [[trained, episodes - trained], [untrained, episodes - untrained]]
+    return float(fisher_exact(table, alternative="greater").pvalue)
+
+
+def verdict(rows: list[dict]) -> dict:
+    """The stated test over the seeds' rows: every seed's trained count above its untrained
+    count, and Fisher's one-sided p on the pooled episodes."""
+    trained = sum(r["trained"]["successes"] for r in rows)
+    untrained = sum(r["untrained"]["successes"] for r in rows)
+    episodes = sum(r["episodes"] for r in rows)
+    every = all(r["trained"]["successes"] > r["untrained"]["successes"] for r in rows)
+    return {"trained": trained, "untrained": untrained, "episodes": episodes,
+            "every_seed_above": every, "fisher_p": fisher_greater(trained, untrained, episodes)}
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env", default="FuzzyNavGoal-v0")
-    p.add_argument("--timesteps", type=int, default=20_000)
+    p.add_argument("--timesteps", type=int, default=10_000)
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--episodes", type=int, default=50)
     p.add_argument("--hyperparams", nargs="*", default=[], metavar="KEY=VALUE")
+    p.add_argument("--no-goal-frame", action="store_true",
+                   help="without GoalFrameExtractor in the policy")
     p.add_argument("--normalize", action="store_true",
                    help="VecNormalize on the observations (not the reward)")
-    p.add_argument("--goal-distance", type=float, nargs=2, default=None, metavar=("LO", "HI"),
-                   help="goals LO to HI m from the start, in training and evaluation")
-    p.add_argument("--max-steps", type=int, default=None, metavar="N",
-                   help="the episodes' time limit, in training and evaluation (default: the id's)")
+    p.add_argument("--goal-distance", type=float, nargs=2, default=GOAL_DISTANCE,
+                   metavar=("LO", "HI"),
+                   help="goals LO to HI m from the start, in training and evaluation "
+                        "(default: %(default)s)")
+    p.add_argument("--far", action="store_true",
+                   help="the id's own goals (no goal_distance)")
+    p.add_argument("--max-steps", type=int, default=MAX_STEPS, metavar="N",
+                   help="the episodes' time limit, in training and evaluation "
+                        "(default: %(default)s; 0: the id's)")
     p.add_argument("--json", default=None)
     args = p.parse_args(argv)
     settings = dict(SETTINGS)
     for item in args.hyperparams:
         key, _, value = item.partition("=")
         settings[key] = ast.literal_eval(value)
+    if not args.no_goal_frame:
+        if args.normalize:
+            p.error("--normalize: the goal frame extractor reads raw positions "
+                    "(add --no-goal-frame)")
+        from agents.goal_frame import GoalFrameExtractor
+
+        settings["policy_kwargs"] = {**settings.get("policy_kwargs", {}),
+                                     "features_extractor_class": GoalFrameExtractor}
     env_kwargs: dict = {}
-    if args.goal_distance is not None:
+    if not args.far:
         env_kwargs["goal_distance"] = tuple(args.goal_distance)
-    if args.max_steps is not None:
+    if args.max_steps:
         env_kwargs["max_steps"] = args.max_steps
     rows = []
     for seed in args.seeds:
         row = run(args.env, seed, args.timesteps, args.episodes, settings, args.normalize,
                   env_kwargs)
+        row["episodes"] = args.episodes
         rows.append(row)
         print(json.dumps(row), flush=True)
+    test = verdict(rows)
+    print(json.dumps({"test": test}), flush=True)
     result = {"env": args.env, "env_kwargs": env_kwargs, "settings": repr(settings),
               "normalize": args.normalize, "eval_seeds": [EVAL_SEED_START,
                                                           EVAL_SEED_START + args.episodes - 1],
-              "episodes": args.episodes,
-              "runs": rows}
+              "episodes": args.episodes, "runs": rows, "test": test}
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
