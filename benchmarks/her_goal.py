@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import copy
 import json
 import sys
 import time
@@ -84,8 +85,9 @@ def run(env_id: str, seed: int, timesteps: int, episodes: int, settings: dict,
         env = norm = VecNormalize(DummyVecEnv([lambda: gym.make(env_id, **kw)]), norm_reward=False,
                                   norm_obs_keys=["observation", "achieved_goal",
                                                  "desired_goal"])
+    # a copy: SB3 writes into the policy_kwargs it is given
     model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, seed=seed,
-                device="cpu", **settings)
+                device="cpu", **copy.deepcopy(settings))
     untrained = evaluate(model, env_id, episodes, norm, kw)
     t0 = time.perf_counter()
     model.learn(total_timesteps=timesteps)
