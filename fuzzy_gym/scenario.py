@@ -52,6 +52,7 @@ __all__ = [
     "check_number",
     "check_vector",
     "check_polygon",
+    "check_inside_arena",
     "check_name",
     "drawn_scenario",
     "stranding_events",
@@ -332,7 +333,8 @@ def _check_shapes(polygons: list, fields: list[str]) -> np.ndarray:
     return polys
 
 
-def _check_inside(polys: np.ndarray, arena: Sequence[float], fields: Sequence[str]) -> None:
+def check_inside_arena(polys: np.ndarray, arena: Sequence[float],
+                       fields: Sequence[str]) -> None:
     """The first of the shapely polygons ``polys`` with no part inside ``arena`` (nothing
     within the walls: a typo in a coordinate, or a map in other units) raises, naming its entry
     of ``fields``; one that crosses a wall is kept (the wall bounds it)."""
@@ -493,7 +495,7 @@ def _parse(data: Any, reachable: bool = False, base: str | os.PathLike | None = 
     if not isinstance(raw_obs, (list, tuple)):
         raise ScenarioError("obstacles", f"expected a list of polygons, got {_shown(raw_obs)}")
     obstacles, polygons = _polygons(raw_obs, "obstacles")
-    _check_inside(polygons, arena, [f"obstacles[{i}]" for i in range(len(obstacles))])
+    check_inside_arena(polygons, arena, [f"obstacles[{i}]" for i in range(len(obstacles))])
     max_steps = data.get("max_steps", DEFAULT_MAX_STEPS)
     if not is_integer(max_steps) or max_steps <= 0:
         raise ScenarioError("max_steps", f"expected a positive integer, got {_shown(max_steps)}")
@@ -510,7 +512,7 @@ def _parse(data: Any, reachable: bool = False, base: str | os.PathLike | None = 
         events=_parse_events(data.get("events", [])),
         map=None if grid is None else grid[0],
     )
-    _check_inside(np.array([Polygon(e.add) for e in scenario.events], dtype=object), arena,
+    check_inside_arena(np.array([Polygon(e.add) for e in scenario.events], dtype=object), arena,
                   [f"events[{i}].add" for i in range(len(scenario.events))])
     _check_placement(scenario, reachable, polygons)
     _check_events(scenario)

@@ -49,6 +49,7 @@ from fuzzy_gym.fuzzy.tables import FieldParams, candidate_lists, field_tables
 from fuzzy_gym.scenario import (
     Scenario,
     ScenarioError,
+    check_inside_arena,
     check_polygon,
     connected,
     free_space,
@@ -254,6 +255,8 @@ class FuzzyPlanner:
                 polys = shapely.polygons(shapely.linearrings(
                     np.concatenate(self.obstacles), indices=np.repeat(
                         np.arange(len(self.obstacles)), [len(v) for v in self.obstacles])))
+            check_inside_arena(polys, self.arena,
+                               [f"obstacles[{i}]" for i in range(len(self.obstacles))])
             near = np.flatnonzero(shapely.distance(polys, shapely.Point(
                 *self.goal)) < self.robot_radius)
             if len(near):
@@ -419,6 +422,7 @@ class FuzzyPlanner:
         verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
         if parts is not None and not _same_vertices([verts], [vertices], [parts]):
             parts = None
+        check_inside_arena(np.array([shapely.Polygon(verts)]), self.arena, ["obstacle"])
         self._check_clear_of_goal(verts, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:

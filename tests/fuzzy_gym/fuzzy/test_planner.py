@@ -442,3 +442,22 @@ def test_obstacles_are_checked_as_a_scenario_checks_them():
             FuzzyPlanner([square, bad, [[1, "x"]]], (0, 0, 20, 20), (15, 15), 0.2)
     with pytest.raises(ScenarioError, match=r"^obstacles\[1\]\[0\]\[1\]: expected a number"):
         FuzzyPlanner([square, [[1, "x"]], bow_tie], (0, 0, 20, 20), (15, 15), 0.2)
+
+
+def test_an_obstacle_wholly_outside_the_arena_is_refused_and_one_across_a_wall_kept():
+    """As the scenario loader: no part inside the walls is a typo (named with its bounds);
+    a polygon across a wall is bounded by it. A refused ``add_obstacle`` leaves the planner
+    as it was."""
+    arena, goal, inside = (0.0, 0.0, 10.0, 10.0), (8.0, 8.0), [[2, 2], [3, 2], [3, 3], [2, 3]]
+    outside = [[12, 2], [13, 2], [13, 3], [12, 3]]
+    across = [[9.5, 4], [11, 4], [11, 5], [9.5, 5]]
+    with pytest.raises(ScenarioError, match=r"^obstacles\[1\]: outside the arena \[0\.0, 0\.0, "
+                                            r"10\.0, 10\.0\]: no part of it lies inside "
+                                            r"\(its bounds \[12, 2, 13, 3\]\)$"):
+        FuzzyPlanner([inside, outside], arena, goal, 0.2)
+    planner = FuzzyPlanner([inside, across], arena, goal, 0.2)
+    before = planner.velocity([5.0, 5.0])
+    with pytest.raises(ScenarioError, match=r"^obstacle: outside the arena "):
+        planner.add_obstacle(outside)
+    assert len(planner.obstacles) == 2
+    np.testing.assert_array_equal(planner.velocity([5.0, 5.0]), before)
