@@ -269,16 +269,7 @@ class FuzzyNavEnv(gym.Env):
         self.substeps = positive_int("substeps", substeps)
         if self.substeps > self._MAX_SUBSTEPS:
             raise ValueError(f"substeps: at most {self._MAX_SUBSTEPS}, got {self.substeps}")
-        self.random_map = boolean("random_map", random_map)
-        self.map_kwargs = arguments.map_kwargs(map_kwargs, self.random_map)
-        self.num_maps = arguments.num_maps(num_maps, self.random_map)
-        self.start_seed = arguments.start_seed(start_seed, self.num_maps)
-        self._map_cache = arguments.map_cache(map_cache, self.num_maps)
-        self._map_kwargs_key = repr(sorted(self.map_kwargs.items()))
-        self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
-        self._map_seed: int | None = None
-        # (repr of the map_kwargs it was made for, MapGenerator): made at the first draw
-        self._generator: tuple[str, MapGenerator] | None = None
+        self._set_map_source(random_map, map_kwargs, num_maps, start_seed, map_cache)
         self.render_mode = arguments.render_mode(render_mode, self.metadata["render_modes"])
         self._max_steps_arg = arguments.max_steps(max_steps)
         self.random_start_goal = choice("random_start_goal", random_start_goal,
@@ -317,6 +308,20 @@ class FuzzyNavEnv(gym.Env):
         self._cache: tuple | None = None
         self._event_cache: EventTable | None = None
         self._build_world(self._scenario)
+
+    def _set_map_source(self, random_map, map_kwargs, num_maps, start_seed, map_cache) -> None:
+        """The random-map arguments, checked (class doc, "Arguments"), and the state of the
+        maps drawn from them."""
+        self.random_map = boolean("random_map", random_map)
+        self.map_kwargs = arguments.map_kwargs(map_kwargs, self.random_map)
+        self.num_maps = arguments.num_maps(num_maps, self.random_map)
+        self.start_seed = arguments.start_seed(start_seed, self.num_maps)
+        self._map_cache = arguments.map_cache(map_cache, self.num_maps)
+        self._map_kwargs_key = repr(sorted(self.map_kwargs.items()))
+        self._map_key: tuple | None = None  # the cache key of the current map (None: not kept)
+        self._map_seed: int | None = None
+        # (repr of the map_kwargs it was made for, MapGenerator): made at the first draw
+        self._generator: tuple[str, MapGenerator] | None = None
 
     # --- Gymnasium API ---------------------------------------------------------------------
 
