@@ -191,6 +191,28 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     assert pieces(q.crisp) == pieces(fresh.crisp)
 
 
+@pytest.mark.xfail(strict=True, reason="the local diagram of a window of the samples starts "
+                   "some triangles at another corner than the whole diagram: their circumcentres "
+                   "differ in the last bit (a centre from the corner of lowest id would be the "
+                   "same bits, and moves the recorded golden field at exact ties)")
+def test_add_obstacle_gives_the_field_of_a_full_build_bit_for_bit():
+    """Two boxes across the walls of an empty 10 x 6 m arena: the circumcentres of the local
+    diagram (the ridge ends, the largest clearance, the "auto" widths) are those of the whole
+    diagram, bit for bit, and so is the field."""
+    arena, goal = (0.0, 0.0, 10.0, 6.0), (8.0, 3.0)
+    boxes = [np.array([[5.53, -0.26], [8.53, -0.26], [8.53, 2.74], [5.53, 2.74]]),
+             np.array([[8.459, 4.666], [9.959, 4.666], [9.959, 6.166], [8.459, 6.166]])]
+    p = FuzzyPlanner([], arena, goal, 0.25)
+    for box in boxes:
+        p.add_obstacle(box)
+    fresh = FuzzyPlanner(boxes, arena, goal, 0.25)
+    assert p.crisp.stats["local_update"]
+    assert p.crisp.max_clearance == fresh.crisp.max_clearance
+    X, Y = np.meshgrid(np.linspace(0.001, 9.999, 45), np.linspace(0.001, 5.999, 45))
+    pts = np.c_[X.ravel(), Y.ravel()]
+    np.testing.assert_array_equal(p.velocity(pts), fresh.velocity(pts))
+
+
 def _integrate(planner, scenario, start, steps=4000, h=0.05):
     free = scenario.free_space()
     x = np.array(start, dtype=float)
