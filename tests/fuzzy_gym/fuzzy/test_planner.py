@@ -191,10 +191,12 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     assert pieces(q.crisp) == pieces(fresh.crisp)
 
 
-@pytest.mark.xfail(strict=True, reason="the local diagram of a window of the samples starts "
-                   "some triangles at another corner than the whole diagram: their circumcentres "
-                   "differ in the last bit (a centre from the corner of lowest id would be the "
-                   "same bits, and moves the recorded golden field at exact ties)")
+@pytest.mark.xfail(strict=True, reason="a circumcentre is computed from the corner its "
+                   "triangle starts at, which depends on the whole triangulation's visit order: "
+                   "the kept edges (the diagram before the obstacle) and the window's new ones "
+                   "differ in the last bit from the whole new diagram's (a centre from the "
+                   "corner of lowest id is the same bits, and moves the recorded golden field "
+                   "at exact ties)")
 def test_add_obstacle_gives_the_field_of_a_full_build_bit_for_bit():
     """Two boxes across the walls of an empty 10 x 6 m arena: the circumcentres of the local
     diagram (the ridge ends, the largest clearance, the "auto" widths) are those of the whole
