@@ -28,12 +28,27 @@ def _sites(kind: str) -> np.ndarray:
         return np.r_[np.c_[np.cos(t), np.sin(t)], [[0.0, 0.0]]]
     if kind == "random":
         return rng.uniform(-5, 5, (500, 2))
+    if kind == "collinear":  # no triangle at all
+        x = np.linspace(0, 1, 30)
+        return np.c_[x, 0.3 * x + 0.1]
+    if kind == "near_repeats":  # a fifth of the sites again, 1e-12 away
+        p = rng.uniform(0, 1, (200, 2))
+        return np.r_[p, p[:40] + rng.choice([-1e-12, 1e-12], (40, 2))]
+    if kind == "far_and_fine":  # a grid 1e-6 apart, 1e6 m from the origin
+        g = np.arange(8) * 1e-6 + 1e6
+        return np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    if kind == "rotated_l":  # the samples of a rotated L-shaped obstacle, without the walls
+        t = 0.7
+        rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        ell = np.array([[0, 0], [2, 0], [2, 0.5], [0.5, 0.5], [0.5, 2], [0, 2.0]]) @ rot.T + 4
+        return sample_boundaries([ell], (0, 0, 10, 10), 0.07, walls=False)
     sc = generate_scenario(int(kind), n_obstacles=12)  # boundary samples of a map
     return sample_boundaries([np.asarray(o) for o in sc.obstacles], sc.arena, 0.1)
 
 
 @pytest.mark.skipif(not _SAME_GEOS, reason="another GEOS release: shapely's triangles are used")
-@pytest.mark.parametrize("kind", ["grid", "circle", "random", "4", "17"])
+@pytest.mark.parametrize("kind", ["grid", "circle", "random", "collinear", "near_repeats",
+                                  "far_and_fine", "rotated_l", "4", "17"])
 def test_triangles_are_geos_corner_for_corner(kind):
     sites = unique_points(_sites(kind))[0]
     ids = delaunay_triangles(sites)
