@@ -28,9 +28,11 @@ def _sites(kind: str) -> np.ndarray:
         return np.r_[np.c_[np.cos(t), np.sin(t)], [[0.0, 0.0]]]
     if kind == "random":
         return rng.uniform(-5, 5, (500, 2))
-    if kind == "collinear":  # no triangle at all
+    if kind == "collinear":  # on one line in exact arithmetic, rounded off it: slivers
         x = np.linspace(0, 1, 30)
         return np.c_[x, 0.3 * x + 0.1]
+    if kind == "flat":  # exactly on one horizontal line: no triangle at all
+        return np.c_[np.linspace(0, 1, 30), np.zeros(30)]
     if kind == "near_repeats":  # a fifth of the sites again, 1e-12 away
         p = rng.uniform(0, 1, (200, 2))
         return np.r_[p, p[:40] + rng.choice([-1e-12, 1e-12], (40, 2))]
@@ -47,7 +49,7 @@ def _sites(kind: str) -> np.ndarray:
 
 
 @pytest.mark.skipif(not _SAME_GEOS, reason="another GEOS release: shapely's triangles are used")
-@pytest.mark.parametrize("kind", ["grid", "circle", "random", "collinear", "near_repeats",
+@pytest.mark.parametrize("kind", ["grid", "circle", "random", "collinear", "flat", "near_repeats",
                                   "far_and_fine", "rotated_l", "4", "17"])
 def test_triangles_are_geos_corner_for_corner(kind):
     sites = unique_points(_sites(kind))[0]
