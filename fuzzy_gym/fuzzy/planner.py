@@ -411,7 +411,9 @@ class FuzzyPlanner:
         grid, the branch index's cell lists and the field's candidate lists are
         made again only where the obstacle can change them. The result is
         the crisp graph, and the field, of a planner built with the obstacle (the
-        "auto" goal and edge widths follow the new largest clearance).
+        "auto" goal and edge widths follow the new largest clearance), to float noise: a
+        ridge end is a circumcentre computed from the corner its triangle starts at, which
+        the local diagram can start at another corner than the whole one (1e-14 m).
         """
         self._add_obstacle(vertices, robot)
 

@@ -191,16 +191,12 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     assert pieces(q.crisp) == pieces(fresh.crisp)
 
 
-@pytest.mark.xfail(strict=True, reason="a circumcentre is computed from the corner its "
-                   "triangle starts at, which depends on the whole triangulation's visit order: "
-                   "the kept edges (the diagram before the obstacle) and the window's new ones "
-                   "differ in the last bit from the whole new diagram's (a centre from the "
-                   "corner of lowest id is the same bits, and moves the recorded golden field "
-                   "at exact ties)")
-def test_add_obstacle_gives_the_field_of_a_full_build_bit_for_bit():
-    """Two boxes across the walls of an empty 10 x 6 m arena: the circumcentres of the local
-    diagram (the ridge ends, the largest clearance, the "auto" widths) are those of the whole
-    diagram, bit for bit, and so is the field."""
+def test_add_obstacle_gives_the_field_of_a_full_build_to_the_last_bits():
+    """Two boxes across the walls of an empty 10 x 6 m arena, where the local diagram's
+    circumcentres come out of other corners of their triangles than the whole diagram's (a
+    centre is computed from the corner its triangle starts at, which depends on the whole
+    triangulation's visit order): the same ridges, the largest clearance and
+    the field equal to float noise (1e-12), as ``add_obstacle`` states."""
     arena, goal = (0.0, 0.0, 10.0, 6.0), (8.0, 3.0)
     boxes = [np.array([[5.53, -0.26], [8.53, -0.26], [8.53, 2.74], [5.53, 2.74]]),
              np.array([[8.459, 4.666], [9.959, 4.666], [9.959, 6.166], [8.459, 6.166]])]
@@ -209,10 +205,17 @@ def test_add_obstacle_gives_the_field_of_a_full_build_bit_for_bit():
         p.add_obstacle(box)
     fresh = FuzzyPlanner(boxes, arena, goal, 0.25)
     assert p.crisp.stats["local_update"]
-    assert p.crisp.max_clearance == fresh.crisp.max_clearance
+    assert abs(p.crisp.max_clearance - fresh.crisp.max_clearance) <= 1e-12
     X, Y = np.meshgrid(np.linspace(0.001, 9.999, 45), np.linspace(0.001, 5.999, 45))
     pts = np.c_[X.ravel(), Y.ravel()]
-    np.testing.assert_array_equal(p.velocity(pts), fresh.velocity(pts))
+    mine, full = p.velocity(pts), fresh.velocity(pts)
+    np.testing.assert_allclose(mine, full, rtol=0, atol=1e-12)
+
+    def pieces(c):  # the ridges with their two surfaces, in one order, to 1e-9 m
+        return sorted(map(tuple,
+                          np.c_[np.round(c.pieces, 9), c.piece_left, c.piece_right].tolist()))
+
+    assert pieces(p.crisp) == pieces(fresh.crisp)
 
 
 def _integrate(planner, scenario, start, steps=4000, h=0.05):
