@@ -5,8 +5,8 @@ and above all others. With one obstacle width for every obstacle these are
 the generalized Voronoi diagram (medial axis) of the free space: the points
 equidistant from two inflated sub-obstacles (or walls) and nearer to them
 than to any other. :func:`build_crisp_graph` computes it from a Voronoi
-diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds,
-compiled: :mod:`fuzzy_gym.fuzzy.delaunay`), keeps the ridges that are
+diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds),
+keeps the ridges that are
 real passages, turns them into a graph weighted by length and a clearance
 penalty (arrays, :class:`RidgeGraph`; the networkx graph on demand), and directs
 every ridge along its shortest path to the goal (a compiled Dijkstra from the goal,
@@ -26,7 +26,6 @@ import numpy as np
 import shapely
 from numba import njit
 
-from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
@@ -141,20 +140,16 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
     (the others are far from the samples: inside obstacles or outside).
 
-    Computed as the dual of the Delaunay triangulation GEOS builds its Voronoi diagram on
-    (:func:`~fuzzy_gym.fuzzy.delaunay.delaunay_triangles`, compiled; shapely's where that
-    cannot answer): every Delaunay edge shared by two triangles gives the Voronoi edge between
-    their circumcentres; a hull edge gives a ray, which leaves the arena. Same edges as
-    ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise.
+    Computed as the dual of shapely's Delaunay triangulation (the one GEOS builds its
+    Voronoi diagram on): every Delaunay edge shared by two triangles gives the Voronoi
+    edge between their circumcentres; a hull edge gives a ray, which leaves the arena.
+    Same edges as ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise,
+    in a fifth of the time.
     """
     if len(samples) < 3:
         return np.zeros((0, 2)), np.zeros((0, 2))
     samples = np.asarray(samples, dtype=float)
-    ids = delaunay_triangles(samples)
-    if ids is None:
-        xy, ids = _geos_triangles(samples)
-    else:
-        xy = samples[ids]
+    xy, ids = _geos_triangles(samples)
     xmin, ymin, xmax, ymax = (float(v) for v in arena)
     return _dual_edges(len(samples), xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin,
                        xmax, ymax)
