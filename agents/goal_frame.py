@@ -47,14 +47,34 @@ def goal_frame_features(observation: torch.Tensor, achieved: torch.Tensor,
                      dim=1)
 
 
+def _check_space(space) -> None:
+    """Refuse (``TypeError``, naming the key) a space that is not the goal ids' ``Dict``: an
+    ``observation`` Box ``(n + 4,)`` (the heading's cos and sin at ``n``, ``n + 1``), and goal
+    Boxes ``(2,)`` whose ``achieved_goal`` bounds (the arena) are finite."""
+    keys = {"observation", "achieved_goal", "desired_goal"}
+    if not isinstance(space, spaces.Dict) or set(space.spaces) != keys:
+        raise TypeError("observation_space: GoalFrameExtractor needs the goal ids' Dict "
+                        f"space with keys {sorted(keys)}, got {space}")
+    obs = space["observation"]
+    if not isinstance(obs, spaces.Box) or len(obs.shape) != 1 or obs.shape[0] < 4:
+        raise TypeError(f"observation_space['observation']: expected a Box of shape (n + 4,) "
+                        f"(lidar, heading's cos and sin, v, w), got {obs}")
+    for key in ("achieved_goal", "desired_goal"):
+        if not isinstance(space[key], spaces.Box) or space[key].shape != (2,):
+            raise TypeError(f"observation_space[{key!r}]: expected a Box of shape (2,) "
+                            f"(x, y in m), got {space[key]}")
+    box = space["achieved_goal"]
+    if not (np.all(np.isfinite(box.low)) and np.all(np.isfinite(box.high))
+            and np.all(box.high > box.low)):
+        raise TypeError("observation_space['achieved_goal']: its bounds are the arena and must "
+                        f"be finite, low < high, got {box.low} .. {box.high}")
+
+
 class GoalFrameExtractor(BaseFeaturesExtractor):
     """SB3 features extractor for the goal ids' ``Dict`` observations (module docstring)."""
 
     def __init__(self, observation_space: spaces.Dict):
-        keys = {"observation", "achieved_goal", "desired_goal"}
-        if not isinstance(observation_space, spaces.Dict) or set(observation_space.spaces) != keys:
-            raise TypeError("observation_space: GoalFrameExtractor needs the goal ids' Dict "
-                            f"space with keys {sorted(keys)}, got {observation_space}")
+        _check_space(observation_space)
         n_obs = int(observation_space["observation"].shape[0])
         super().__init__(observation_space, features_dim=n_obs + 5)
         box = observation_space["achieved_goal"]

@@ -25,7 +25,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 from agents.vec_env import FuzzyNavVecEnv
 from fuzzy_gym.wrappers import FuzzyActionWrapper
 
-__all__ = ["zoo_vec_env", "zoo_train"]
+__all__ = ["zoo_vec_env", "zoo_train", "split_vec_env", "VEC_ENVS"]
 
 # the wrappers gym.make puts under the Monitor, which the native vector env does itself
 _MAKE_WRAPPERS = (gym.wrappers.TimeLimit, gym.wrappers.OrderEnforcing,
@@ -84,24 +84,37 @@ def _read_chain(env: gym.Env) -> tuple[Monitor | None, dict[str, Any]]:
 VEC_ENVS = ("native", "dummy", "subproc")
 
 
+def split_vec_env(args: list[str]) -> tuple[list[str], str | None]:
+    """``args`` without their ``--vec-env`` options (any prefix of it argparse would take, with
+    its value after a space or ``=``) and the last one's value (``None`` where there is none),
+    each value checked against :data:`VEC_ENVS` (``ValueError``: ``--vec-env: reason``)."""
+    kept, value, i = [], None, 0
+    while i < len(args):
+        name, eq, given = args[i].partition("=")
+        if len(name) < 5 or not "--vec-env".startswith(name):
+            kept.append(args[i])
+            i += 1
+            continue
+        if not eq:
+            given = args[i + 1] if i + 1 < len(args) else None
+            i += 1
+        i += 1
+        if given is None:
+            raise ValueError("--vec-env: a value is needed")
+        if given not in VEC_ENVS:
+            raise ValueError(f"--vec-env: {given!r} is not one of {', '.join(VEC_ENVS)}")
+        value = given
+    return kept, value
+
+
 def zoo_train(args: Sequence[str]) -> None:
     """rl-zoo3's ``train`` on the command-line arguments ``args`` (``python -m rl_zoo3.train``'s),
     with every env of the run :func:`zoo_vec_env`'s where ``args`` hold ``--vec-env native``
     (taken out before rl-zoo3 reads them); without it, rl-zoo3's own run."""
-    args = list(args)
-    native = False
-    for i, arg in enumerate(args):
-        if arg != "--vec-env" and not arg.startswith("--vec-env="):
-            continue
-        value = arg.partition("=")[2] if "=" in arg else (args[i + 1] if i + 1 < len(args)
-                                                             else None)
-        if value not in VEC_ENVS:
-            raise ValueError(f"--vec-env: {value!r} is not one of {', '.join(VEC_ENVS)}"
-                             if value is not None else "--vec-env: a value is needed")
-        if value == "native":
-            del args[i:i + (1 if "=" in arg else 2)]
-            native = True
-        break
+    args, value = split_vec_env(list(args))
+    native = value == "native"
+    if value not in (None, "native"):
+        args += ["--vec-env", value]
     from rl_zoo3 import train as zoo_module
     from rl_zoo3.exp_manager import ExperimentManager
 

@@ -54,7 +54,6 @@ __all__ = [
     "check_polygon",
     "check_inside_arena",
     "check_name",
-    "drawn_scenario",
     "stranding_events",
     "MAX_NAME_CHARS",
 ]
@@ -530,8 +529,9 @@ def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_ra
                    start: Sequence[float], goal: Sequence[float],
                    obstacles: Sequence[np.ndarray], max_steps: int) -> Scenario:
     """:func:`parse_reachable` of a drawn map's file form (``fuzzy_gym.generate``), where the
-    drawing has shown what the checks it skips would find: ``name`` (stripped), ``arena``,
-    ``robot_radius`` and ``max_steps`` are checked, the obstacles are ``(k, 2)`` float arrays
+    drawing has shown what the checks it skips would find; nothing here checks these, the caller
+    guarantees them: ``name`` (stripped), ``arena``, ``robot_radius`` and ``max_steps`` are
+    checked already, the obstacles are ``(k, 2)`` float arrays
     whose shapely polygons are valid (so simple, of positive area, with three distinct
     vertices) and lie inside the arena, and the start and the goal are more than the
     robot radius from the walls and the obstacles, in one component of the free space. The

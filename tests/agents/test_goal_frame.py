@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from gymnasium import spaces
 
 import fuzzy_gym  # noqa: F401 (registers the ids)
 from agents.goal_frame import GoalFrameExtractor
@@ -54,6 +55,26 @@ def test_relabelled_goal_gives_the_features_of_an_env_with_that_goal():
 def test_refuses_a_space_without_the_goal_keys():
     with pytest.raises(TypeError, match="observation_space"):
         GoalFrameExtractor(gym.make("FuzzyNav-v0").observation_space)
+
+
+def _goal_space(observation=None, achieved=None):
+    box2 = spaces.Box(0.0, 20.0, (2,), np.float32)
+    return spaces.Dict({"observation": observation or spaces.Box(-1, 1, (36,), np.float32),
+                        "achieved_goal": achieved or box2, "desired_goal": box2})
+
+
+@pytest.mark.parametrize("space, message", [
+    (_goal_space(observation=spaces.Discrete(3)), r"^observation_space\['observation'\]: "),
+    (_goal_space(observation=spaces.Box(-1, 1, (3,))), r"^observation_space\['observation'\]: "),
+    (_goal_space(achieved=spaces.Box(0, 20, (3,))), r"^observation_space\['achieved_goal'\]: "),
+    (_goal_space(achieved=spaces.Box(-np.inf, np.inf, (2,))),
+     r"^observation_space\['achieved_goal'\]: its bounds are the arena"),
+])
+def test_refuses_goal_spaces_it_cannot_read(space, message):
+    """A wrong key's space is named, not an index error or NaN features later."""
+    with pytest.raises(TypeError, match=message):
+        GoalFrameExtractor(space)
+    assert GoalFrameExtractor(_goal_space()).features_dim == 36 + 5
 
 
 def test_sac_her_trains_and_predicts_with_the_extractor():

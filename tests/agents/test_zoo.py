@@ -123,6 +123,9 @@ def test_rl_zoo3_with_a_wrapper_the_native_env_cannot_run_is_one_error_line(tmp_
     (["--vec-env", "bogus"], "error: --vec-env: 'bogus' is not one of native, dummy, subproc"),
     (["--vec-env=nativ"], "error: --vec-env: 'nativ' is not one of native, dummy, subproc"),
     (["--algo", "ppo", "--vec-env"], "error: --vec-env: a value is needed"),
+    (["--vec-env", "dummy", "--vec-env", "bogus"],
+     "error: --vec-env: 'bogus' is not one of native, dummy, subproc"),
+    (["--vec", "nativ"], "error: --vec-env: 'nativ' is not one of native, dummy, subproc"),
 ])
 def test_an_unknown_vec_env_is_one_error_line_before_rl_zoo3_runs(args, message, capsys):
     """Checked before rl-zoo3 is imported (its argparse would print its whole usage)."""
@@ -130,3 +133,15 @@ def test_an_unknown_vec_env_is_one_error_line_before_rl_zoo3_runs(args, message,
 
     assert main(args) == 2
     assert capsys.readouterr().err.splitlines() == [message]
+
+
+def test_the_last_vec_env_counts_as_in_argparse():
+    """Every ``--vec-env`` (or a prefix argparse takes) is taken out; the last one's value is
+    the run's: ``native`` selects the native env, another goes back to rl-zoo3 once."""
+    from agents.zoo import split_vec_env
+
+    assert split_vec_env(["--algo", "ppo", "--vec-env", "native", "--vec-env=subproc"]) == (
+        ["--algo", "ppo"], "subproc")
+    assert split_vec_env(["--vec-env", "dummy", "--vec", "native", "-n", "8"]) == (
+        ["-n", "8"], "native")
+    assert split_vec_env(["--verbose", "1"]) == (["--verbose", "1"], None)

@@ -191,7 +191,7 @@ def test_add_obstacle_local_voronoi_equals_a_full_build(seed):
     assert pieces(q.crisp) == pieces(fresh.crisp)
 
 
-def test_add_obstacle_gives_the_field_of_a_full_build_to_the_last_bits():
+def test_add_obstacle_gives_the_field_of_a_full_build_to_float_noise():
     """Two boxes across the walls of an empty 10 x 6 m arena, where the local diagram's
     circumcentres come out of other corners of their triangles than the whole diagram's (a
     centre is computed from the corner its triangle starts at, which depends on the whole

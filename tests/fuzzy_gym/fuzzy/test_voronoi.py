@@ -40,11 +40,11 @@ def test_tie_distances_are_shapelys_bit_for_bit():
     surface = rng.integers(0, len(sf), 5000)
     expected = shapely.distance(sf.geometries()[surface], shapely.points(points))
     d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, bool), points,
-                                surface)
+                            surface)
     assert not sure  # some of the points lie inside an obstacle: shapely must answer
     clear = expected > 1e-6
     assert clear.sum() > 4000
     np.testing.assert_array_equal(d[clear], expected[clear])
     d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, bool),
-                                points[clear], surface[clear])
+                            points[clear], surface[clear])
     assert sure
