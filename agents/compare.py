@@ -308,6 +308,31 @@ def _training_env(suite: str, scenarios: list[Any]) -> tuple[str, dict[str, Any]
     return "FuzzyNav-Random-v0", {"map_kwargs": kw}
 
 
+def _announce(trials, env_id, scenarios, timesteps, backend, address, workers, log) -> int:
+    """The workers of the run (``workers``, else one per trial up to the CPUs), said in one
+    line with the trials and where they train."""
+    workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
+    where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
+    log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
+        f"{workers if backend == 'local' or address is None else 'cluster'} workers")
+    return workers
+
+
+def _common_settings(suite, suites, timesteps, n_envs, eval_freq, eval_episodes, episodes,
+                     max_steps, warm_start_steps, scale, maps, vec_env) -> dict[str, Any]:
+    """The settings every trial of :func:`compare` shares (its arguments, as numbers; the eval
+    frequency a tenth of the budget unless given; ``vec_env`` only where it is not the
+    default, so that a trial's fingerprint names it where it differs)."""
+    common = _trial_settings(
+        suite, suites, timesteps=int(timesteps), n_envs=None if n_envs is None else int(n_envs),
+        eval_freq=eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
+        eval_episodes=int(eval_episodes), episodes=int(episodes), max_steps=max_steps,
+        warm_start_steps=int(warm_start_steps), scale=float(scale), maps=maps)
+    if vec_env != "dummy":
+        common["vec_env"] = vec_env
+    return common
+
+
 def compare(
     suite: str,
     out: str | os.PathLike,
@@ -362,24 +387,15 @@ def compare(
     check_compare_vec_env(vec_env, modes)
     suites = _suites(suite, also)
     scenarios = suites[suite]
-    common = _trial_settings(
-        suite, suites, timesteps=int(timesteps), n_envs=None if n_envs is None else int(n_envs),
-        eval_freq=eval_freq if eval_freq is not None else max(int(timesteps) // 10, 1),
-        eval_episodes=int(eval_episodes), episodes=int(episodes), max_steps=max_steps,
-        warm_start_steps=int(warm_start_steps), scale=float(scale),
-        maps=(num_maps, start_seed))
-    if vec_env != "dummy":  # a trial's settings (and its fingerprint) name it where it differs
-        common["vec_env"] = vec_env
-    env_id = common["env_id"]
-    out = Path(out)
+    common = _common_settings(suite, suites, timesteps, n_envs, eval_freq, eval_episodes,
+                              episodes, max_steps, warm_start_steps, scale,
+                              (num_maps, start_seed), vec_env)
+    env_id, out = common["env_id"], Path(out)
     check_fresh_out(out, resume)
     (out / "raw").mkdir(parents=True, exist_ok=True)
     trials = [_fingerprinted({**common, **_trial(out, algo, mode, seed, hyperparams)})
               for algo in algos for mode in modes for seed in range(int(seeds))]
-    workers = int(workers) if workers else min(len(trials), os.cpu_count() or 1)
-    where = scenarios[0].name if env_id == "FuzzyNav-v0" else "random maps"
-    log(f"{len(trials)} trials on {env_id} ({where}), {timesteps} steps each, backend {backend}, "
-        f"{workers if backend == 'local' or address is None else 'cluster'} workers")
+    workers = _announce(trials, env_id, scenarios, timesteps, backend, address, workers, log)
     t0 = time.perf_counter()
     results = _run_trials(trials, out, resume, backend, address, workers, log)
     train_wall = time.perf_counter() - t0
