@@ -36,6 +36,14 @@ numba version: the planner compiles in-process), in the child itself, or with
 within :data:`READY_LIMIT_S` is killed.
 The child's output is discarded; the compile notice (:class:`~fuzzy_gym.kernels.CompileWarning`)
 is this process's, once.
+
+After the field's kernels the child compiles :data:`AHEAD`, the build's Delaunay triangulation
+(:mod:`fuzzy_gym.fuzzy.delaunay`), for later builds: no process waits for it. A build uses it
+where it runs without compiling (:func:`ready`: compiled in this process, or in the cache with
+no child writing it), else GEOS's triangulation (the same triangles), so it adds nothing to
+the cold start. Where only it is missing from the cache, the first build starts a child for it
+alone (with no notice: nothing here waits). At exit a child that is past the field's kernels is
+left to finish it (seconds) and exits alone; one still compiling them is ended as before.
 """
 
 from __future__ import annotations
@@ -58,7 +66,7 @@ try:
 except ImportError:  # Windows: no flock, no compiling ahead
     fcntl = None
 
-__all__ = ["KERNELS", "ENV_VAR", "signatures", "start", "install", "main"]
+__all__ = ["KERNELS", "AHEAD", "ENV_VAR", "signatures", "start", "install", "ready", "main"]
 
 ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
 """``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
@@ -71,6 +79,10 @@ one-point field and the nearest surfaces. The batch field alone takes about as l
 as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
 moved to the child would only lengthen the longer one."""
 
+AHEAD = ("delaunay",)
+"""What the child compiles after :data:`KERNELS`, for builds to come: the compiled Delaunay
+triangulation of the crisp graph (about 3 s of CPU). No process waits for it (:func:`ready`)."""
+
 READY_LIMIT_S = 120.0
 """The longest a process waits for its child to say that it holds its locks."""
 
@@ -81,11 +93,11 @@ _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sy
 
 
 def _kernels() -> dict[str, Any]:
-    from fuzzy_gym.fuzzy import field, point, surfaces
+    from fuzzy_gym.fuzzy import delaunay, field, point, surfaces
 
     return {"surface_distance_at": surfaces.surface_distance_at, "new_scratch": field.new_scratch,
             "field_batch": field.field_batch, "field_at": point.field_at,
-            "nearest_at": point.nearest_at}
+            "nearest_at": point.nearest_at, "delaunay": delaunay.triangulate}
 
 
 def _array(dtype, ndim: int = 1):
@@ -165,7 +177,13 @@ def signatures() -> dict[str, tuple]:
     f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
     return {"surface_distance_at": (_surface_arrays_type(), types.int64, f, f),
             "new_scratch": (tables,), "field_batch": (tables, f8_2, f8_2),
-            "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2)}
+            "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2),
+            **_ahead_signatures()}
+
+
+def _ahead_signatures() -> dict[str, tuple]:
+    """Per kernel of :data:`AHEAD`, its argument types (the sites and the frame, their count)."""
+    return {"delaunay": (_array(types.float64, 2), types.int64)}
 
 
 def _cache_of(dispatcher):
@@ -241,6 +259,8 @@ class _Child:
         self.proc: subprocess.Popen | None = None
         self.pid = 0  # the process that started it (a fork's copy of this object is not it)
         self.ready = False
+        self.said_ready = False  # its first line read: it holds its locks
+        self.waited: tuple[str, ...] = ()  # the kernels of KERNELS it compiles
 
     def mine(self) -> bool:
         return self.proc is not None and self.pid == os.getpid()
@@ -253,15 +273,40 @@ class _Child:
         self.ready = True
         with contextlib.suppress(OSError, ValueError):
             if select.select([self.proc.stdout], [], [], READY_LIMIT_S)[0]:
-                self.proc.stdout.readline()
+                self.said_ready = bool(self.proc.stdout.readline())
             elif self.proc.poll() is None:
                 self.proc.kill()
 
+    def past_waited(self) -> bool:
+        """Whether the child holds no lock of :data:`KERNELS` any more: it said it held its
+        locks, and each of the field's kernels it took is in the cache or freed (it compiles
+        :data:`AHEAD` now, which nothing waits for)."""
+        with contextlib.suppress(OSError, ValueError):
+            if not self.said_ready and select.select([self.proc.stdout], [], [], 0)[0]:
+                self.said_ready = bool(self.proc.stdout.readline())
+        if not self.said_ready:
+            return False
+        kernels = _kernels()
+        for name in self.waited:
+            fd = _open_lock(_lock_path(name, kernels[name]) or "")
+            if fd is None:
+                return False
+            free = _try_lock(fd)
+            os.close(fd)
+            if not free:
+                return False
+        return True
+
     def end(self) -> None:
-        """At exit: a child still compiling is terminated and reaped."""
+        """At exit: a child still compiling the field's kernels is terminated and reaped; one
+        past them finishes :data:`AHEAD` alone (seconds), then exits."""
         if not self.mine():
             return
         if self.proc.poll() is None:
+            if self.past_waited():
+                with contextlib.suppress(OSError):
+                    self.proc.stdout.close()
+                return
             self.proc.terminate()
         with contextlib.suppress(subprocess.TimeoutExpired, OSError):
             self.proc.wait(timeout=10)
@@ -301,40 +346,61 @@ def _start(child: _Child) -> bool:
         return False
 
 
-def _start_child(child: _Child) -> bool:
+def _lock_free(name: str, dispatcher) -> bool | None:
+    """Whether no child holds kernel ``name``'s lock (``None``: no lock can be made there, a
+    read-only cache or none)."""
+    fd = _open_lock(_lock_path(name, dispatcher) or "")
+    if fd is None:
+        return None
+    free = _try_lock(fd)
+    os.close(fd)
+    return free
+
+
+def _to_compile(kernels: dict[str, Any]) -> tuple[list[str], list[str]] | None:
+    """``(waited, ahead)``: what a child of this process would compile of :data:`KERNELS` and
+    of :data:`AHEAD`; ``None`` where none may start (a lock held or none to be made)."""
     # the cheap questions first, numba's cache index last: once this process holds the field's
     # kernels or the build's (every build after the first), nothing is read from the cache
+    waited = [n for n in KERNELS if not kernels[n].signatures]
+    ahead = [n for n in AHEAD if not kernels[n].signatures]
+    if waited and not _build_compiles():
+        waited = []  # the build loads its kernels: too short to hide the field's compile behind
+    if not waited and not ahead:
+        return None
+    sigs = signatures() if waited else _ahead_signatures()
+    waited = [n for n in waited if not _is_cached(n, kernels[n], sigs[n])]
+    ahead = [n for n in ahead if not _is_cached(n, kernels[n], sigs[n])]
+    for name in waited:  # a lock held: another child compiles it; a lock we cannot make: no cache
+        if not _lock_free(name, kernels[name]):
+            return None
+    ahead = [n for n in ahead if _lock_free(n, kernels[n])]
+    return (waited, ahead) if waited or ahead else None
+
+
+def _start_child(child: _Child) -> bool:
     kernels = _kernels()
-    todo = [n for n in KERNELS if not kernels[n].signatures]
-    if not todo or not _build_compiles():
+    todo = _to_compile(kernels)
+    if todo is None:
         return False
-    sigs = signatures()
-    todo = [n for n in todo if not _is_cached(n, kernels[n], sigs[n])]
-    if not todo:
-        return False
-    for name in todo:  # a lock held: another child compiles it; a lock we cannot make: no cache
-        fd = _open_lock(_lock_path(name, kernels[name]) or "")
-        if fd is None:
-            return False
-        free = _try_lock(fd)
-        os.close(fd)
-        if not free:
-            return False
+    waited, ahead = todo
     package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     env = {**os.environ, ENV_VAR: "child",
            "PYTHONPATH": os.pathsep.join([package, *filter(None, [os.environ.get("PYTHONPATH")])])}
     try:
-        proc = subprocess.Popen([sys.executable, "-c", _CHILD, *todo],
+        proc = subprocess.Popen([sys.executable, "-c", _CHILD, *waited, *ahead],
                                 stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                 stderr=subprocess.DEVNULL, env=env, close_fds=True)
     except OSError:
         return False
     child.proc, child.pid, child.ready = proc, os.getpid(), False
+    child.said_ready, child.waited = False, tuple(waited)
     threading.Thread(target=proc.wait, name="fuzzy_gym-compile-ahead-reaper",
                      daemon=True).start()  # reaped when it exits: no zombie
-    from fuzzy_gym.kernels import NOTICE
+    if waited:  # what this process will wait for compiles; AHEAD alone keeps no one waiting
+        from fuzzy_gym.kernels import NOTICE
 
-    NOTICE.tell(_cache_of(kernels[todo[0]]).cache_path)
+        NOTICE.tell(_cache_of(kernels[waited[0]]).cache_path)
     return True
 
 
@@ -363,6 +429,8 @@ def install(child: _Child | None = None) -> None:
     in this process, so a call costs nothing more."""
     child = _THIS if child is None else child
     for name, dispatcher in _kernels().items():
+        if name in AHEAD:  # asked for only once cached (ready): nothing to wait for
+            continue
         cache = _cache_of(dispatcher)
         load = getattr(cache, "load_overload", None)
         if not callable(load) or getattr(load, "_fuzzy_gym_waits", False):
@@ -376,6 +444,21 @@ def install(child: _Child | None = None) -> None:
         waiting_load._fuzzy_gym_waits = True
         with contextlib.suppress(AttributeError, TypeError):
             cache.load_overload = waiting_load
+
+
+def ready(name: str) -> bool:
+    """Whether kernel ``name`` of :data:`AHEAD` runs without compiling in this process: it is
+    compiled here, or numba's cache holds it and no child is writing it (its lock is free).
+    Where numba caches nothing or its cache API is not the one read here: no."""
+    dispatcher = _kernels()[name]
+    if getattr(dispatcher, "signatures", None):
+        return True
+    try:
+        return (_cache_of(dispatcher) is not None
+                and _is_cached(name, dispatcher, _ahead_signatures()[name])
+                and bool(_lock_free(name, dispatcher)))
+    except Exception:  # noqa: BLE001 (numba's private cache layout changed: say no)
+        return False
 
 
 def main(names: list[str]) -> int:

@@ -145,13 +145,18 @@ class _CompileNotice(event.Listener):
 
 
 def _planner_kernels() -> None:
-    """A planner's construction, its field at one point and at several, and its nearest
-    surfaces (nothing where this process has called the field kernel)."""
+    """The compiled Delaunay triangulation of the crisp graph (which a build uses once it is
+    compiled or cached: :func:`fuzzy_gym.compile_ahead.ready`), a planner's construction, its
+    field at one point and at several, and its nearest surfaces (nothing where this process has
+    called them)."""
     import numpy as np
 
+    from fuzzy_gym.fuzzy.delaunay import delaunay_triangles, triangulate
     from fuzzy_gym.fuzzy.field import field_batch
     from fuzzy_gym.fuzzy.planner import FuzzyPlanner
 
+    if not getattr(triangulate, "signatures", True):
+        delaunay_triangles(np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]))
     if field_batch.signatures:
         return
     planner = FuzzyPlanner.from_scenario("default")

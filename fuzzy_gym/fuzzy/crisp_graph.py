@@ -5,9 +5,9 @@ and above all others. With one obstacle width for every obstacle these are
 the generalized Voronoi diagram (medial axis) of the free space: the points
 equidistant from two inflated sub-obstacles (or walls) and nearer to them
 than to any other. :func:`build_crisp_graph` computes it from a Voronoi
-diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds),
-keeps the ridges that are
-real passages, turns them into a graph weighted by length and a clearance
+diagram of densely sampled boundaries (the dual of the Delaunay triangulation GEOS builds,
+compiled once it is in numba's cache: :mod:`fuzzy_gym.fuzzy.delaunay`), keeps the ridges that
+are real passages, turns them into a graph weighted by length and a clearance
 penalty (arrays, :class:`RidgeGraph`; the networkx graph on demand), and directs
 every ridge along its shortest path to the goal (a compiled Dijkstra from the goal,
 :mod:`fuzzy_gym.fuzzy.shortest_paths`, with networkx's tie-breaking), so the fuzzy edges (eq. 12,
@@ -26,6 +26,8 @@ import numpy as np
 import shapely
 from numba import njit
 
+from fuzzy_gym import compile_ahead
+from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
 from fuzzy_gym.fuzzy.shortest_paths import csr_rows, dijkstra
 from fuzzy_gym.fuzzy.surfaces import (
     CandidateGrid,
@@ -140,16 +142,24 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
     """Edges ``(a, b)`` of the Voronoi diagram of ``samples`` with both ends inside the arena
     (the others are far from the samples: inside obstacles or outside).
 
-    Computed as the dual of shapely's Delaunay triangulation (the one GEOS builds its
-    Voronoi diagram on): every Delaunay edge shared by two triangles gives the Voronoi
-    edge between their circumcentres; a hull edge gives a ray, which leaves the arena.
-    Same edges as ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise,
-    in a fifth of the time.
+    Computed as the dual of the Delaunay triangulation GEOS builds its Voronoi diagram on:
+    every Delaunay edge shared by two triangles gives the Voronoi edge between their
+    circumcentres; a hull edge gives a ray, which leaves the arena. Same edges as
+    ``shapely.voronoi_polygons(..., only_edges=True)`` up to float noise, in a fifth of the
+    time. The triangles are the compiled kernel's
+    (:func:`~fuzzy_gym.fuzzy.delaunay.delaunay_triangles`: GEOS's, corner for corner and in
+    order) where it runs without compiling here (:func:`fuzzy_gym.compile_ahead.ready`: in this
+    process or in numba's cache, which a compile-ahead child fills), else shapely's: the same
+    edges either way.
     """
     if len(samples) < 3:
         return np.zeros((0, 2)), np.zeros((0, 2))
     samples = np.asarray(samples, dtype=float)
-    xy, ids = _geos_triangles(samples)
+    ids = delaunay_triangles(samples) if compile_ahead.ready("delaunay") else None
+    if ids is None:
+        xy, ids = _geos_triangles(samples)
+    else:
+        xy = samples[ids]
     xmin, ymin, xmax, ymax = (float(v) for v in arena)
     return _dual_edges(len(samples), xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin,
                        xmax, ymax)

@@ -19,6 +19,7 @@ import pytest
 
 from fuzzy_gym import FuzzyPlanner, compile_ahead
 from fuzzy_gym.fuzzy import point
+from fuzzy_gym.fuzzy.delaunay import delaunay_triangles
 from fuzzy_gym.fuzzy.field import field_batch
 
 pytestmark = pytest.mark.skipif(compile_ahead.fcntl is None, reason="no fcntl.flock")
@@ -26,6 +27,7 @@ pytestmark = pytest.mark.skipif(compile_ahead.fcntl is None, reason="no fcntl.fl
 
 @pytest.fixture(scope="module")
 def planner():
+    delaunay_triangles(np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]))  # compiled here
     p = FuzzyPlanner.from_scenario("default")
     p.velocity([3.0, 3.0])
     p.velocity(np.array([3.0, 3.0]))
@@ -64,9 +66,9 @@ def test_a_held_lock_makes_the_first_load_wait(tmp_path, monkeypatch):
 LEFT_OUT = ("point.nearest_at-", "surfaces._new_surface_arrays-")
 
 
-def _cache_less(dest) -> str:
+def _cache_less(dest, left_out: tuple[str, ...] = LEFT_OUT) -> str:
     """A ``NUMBA_CACHE_DIR`` at ``dest`` holding what this process's cache holds for the
-    planner's modules, less the files of the kernels :data:`LEFT_OUT`."""
+    planner's modules, less the files of the kernels ``left_out``."""
     from numba.core import caching  # numba's cache layout, as the module itself reads it
 
     from fuzzy_gym.geometry import scan_segments
@@ -77,7 +79,7 @@ def _cache_less(dest) -> str:
             d.py_func.__code__.co_filename))
         os.makedirs(sub, exist_ok=True)
         for f in os.listdir(src):
-            if f.endswith((".nbi", ".nbc")) and not f.startswith(LEFT_OUT):
+            if f.endswith((".nbi", ".nbc")) and not f.startswith(left_out):
                 shutil.copy2(os.path.join(src, f), sub)
     return str(dest)
 
@@ -241,3 +243,80 @@ def test_a_silent_child_is_ended_after_the_ready_limit(monkeypatch):
     child.wait_ready()
     assert child.proc.wait(timeout=10) == -9  # killed, and reaped here
     child.proc.stdout.close()
+
+
+AHEAD_ONLY = textwrap.dedent("""
+    import json, time
+    import numpy as np
+    from fuzzy_gym import FuzzyPlanner, compile_ahead
+    from fuzzy_gym.fuzzy import delaunay
+    before = compile_ahead.ready("delaunay")
+    first = FuzzyPlanner.from_scenario("default")  # GEOS's triangles; the child compiles
+    child = compile_ahead._THIS
+    started, waited = child.proc is not None, list(child.waited)
+    for _ in range(1200):
+        if not started or child.proc.returncode is not None:
+            break
+        time.sleep(0.1)
+    after = compile_ahead.ready("delaunay")
+    second = FuzzyPlanner.from_scenario("default")  # the kernel, loaded from the cache
+    same = first.crisp.voronoi[0].tobytes() == second.crisp.voronoi[0].tobytes() and all(
+        np.array_equal(getattr(first.crisp, f), getattr(second.crisp, f))
+        for f in ("nodes", "pieces", "piece_branch", "cost_to_go"))
+    print(json.dumps({"before": before, "started": started, "waited": waited, "after": after,
+                      "loaded": bool(delaunay.triangulate.signatures), "same": same,
+                      "code": child.proc.returncode if started else None}))
+""")
+
+
+def test_a_triangulation_missing_from_the_cache_is_compiled_by_a_child_alone(planner, tmp_path):
+    """A cache holding everything but the compiled Delaunay triangulation: the first build uses
+    GEOS's (the kernel is not ready), starts a child for the triangulation alone and says
+    nothing (no process waits for it); once the child is done the next build loads the kernel
+    and gives the same crisp graph."""
+    import json
+
+    env = {**os.environ, "PYTHONWARNINGS": "default",
+           "NUMBA_CACHE_DIR": _cache_less(tmp_path, ("delaunay.triangulate-",))}
+    env.pop(compile_ahead.ENV_VAR, None)
+    res = subprocess.run([sys.executable, "-c", AHEAD_ONLY], capture_output=True, text=True,
+                         timeout=600, env=env)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out == {"before": False, "started": True, "waited": [], "after": True,
+                   "loaded": True, "same": True, "code": 0}, out
+    assert "CompileWarning" not in res.stderr, res.stderr
+
+
+def _talking_child() -> compile_ahead._Child:
+    """A child that says it holds its locks, then sleeps."""
+    child = compile_ahead._Child()
+    child.proc = subprocess.Popen(
+        [sys.executable, "-c", "import time; print('ready', flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, stdin=subprocess.DEVNULL)
+    child.pid = os.getpid()
+    assert child.proc.stdout.readline() == b"ready\n"
+    child.said_ready = True
+    return child
+
+
+def test_at_exit_a_child_past_the_fields_kernels_is_left_to_finish(tmp_path, monkeypatch):
+    """At exit a child that still holds a field kernel's lock is terminated; one that holds
+    none (it compiles only the triangulation no process waits for) is left running."""
+    lock = tmp_path / "fuzzy_gym-nearest_at.lock"
+    monkeypatch.setattr(compile_ahead, "_lock_path", lambda name, dispatcher: str(lock))
+    fd = compile_ahead._open_lock(str(lock))
+    assert compile_ahead._try_lock(fd)  # as the child would hold it while it compiles
+    busy = _talking_child()
+    busy.waited = ("nearest_at",)
+    busy.end()
+    assert busy.proc.returncode == -15  # terminated, and reaped
+    os.close(fd)  # the field kernel done: its lock freed
+    past = _talking_child()
+    past.waited = ("nearest_at",)
+    past.end()
+    try:
+        assert past.proc.poll() is None  # still running: it finishes alone
+    finally:
+        past.proc.kill()
+        past.proc.wait(timeout=10)

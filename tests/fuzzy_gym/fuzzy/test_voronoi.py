@@ -1,10 +1,93 @@
-"""The Voronoi diagram behind the crisp graph: the local update's zone tests and the ties'
-distances say what shapely says."""
+"""The Voronoi diagram behind the crisp graph: the compiled Delaunay triangulation gives GEOS's
+triangles corner for corner and in order; the local update's zone tests say what shapely says."""
 
 import numpy as np
+import pytest
 import shapely
 
 from fuzzy_gym import generate_scenario
+from fuzzy_gym.fuzzy.crisp_graph import sample_boundaries, unique_points, voronoi_edges
+from fuzzy_gym.fuzzy.delaunay import GEOS_VERSION, delaunay_triangles
+
+_SAME_GEOS = tuple(shapely.geos_version[:2]) == GEOS_VERSION
+
+
+def _geos(points: np.ndarray) -> np.ndarray:
+    """``(T, 3, 2)``: shapely's triangles' corners, in its order."""
+    tri = shapely.delaunay_triangles(shapely.linestrings(points))
+    return shapely.get_coordinates(tri).reshape(-1, 4, 2)[:, :3]
+
+
+def _sites(kind: str) -> np.ndarray:
+    rng = np.random.default_rng(3)
+    if kind == "grid":  # every square cocircular: GEOS's diagonals depend on its insertion order
+        g = np.arange(12) * 0.25
+        return np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    if kind == "circle":  # every site on one circle, and its centre
+        t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        return np.r_[np.c_[np.cos(t), np.sin(t)], [[0.0, 0.0]]]
+    if kind == "random":
+        return rng.uniform(-5, 5, (500, 2))
+    if kind == "collinear":  # on one line in exact arithmetic, rounded off it: slivers
+        x = np.linspace(0, 1, 30)
+        return np.c_[x, 0.3 * x + 0.1]
+    if kind == "flat":  # exactly on one horizontal line: no triangle at all
+        return np.c_[np.linspace(0, 1, 30), np.zeros(30)]
+    if kind == "near_repeats":  # a fifth of the sites again, 1e-12 away
+        p = rng.uniform(0, 1, (200, 2))
+        return np.r_[p, p[:40] + rng.choice([-1e-12, 1e-12], (40, 2))]
+    if kind == "far_and_fine":  # a grid 1e-6 apart, 1e6 m from the origin
+        g = np.arange(8) * 1e-6 + 1e6
+        return np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    if kind == "rotated_l":  # the samples of a rotated L-shaped obstacle, without the walls
+        t = 0.7
+        rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        ell = np.array([[0, 0], [2, 0], [2, 0.5], [0.5, 0.5], [0.5, 2], [0, 2.0]]) @ rot.T + 4
+        return sample_boundaries([ell], (0, 0, 10, 10), 0.07, walls=False)
+    sc = generate_scenario(int(kind), n_obstacles=12)  # boundary samples of a map
+    return sample_boundaries([np.asarray(o) for o in sc.obstacles], sc.arena, 0.1)
+
+
+@pytest.mark.skipif(not _SAME_GEOS, reason="another GEOS release: shapely's triangles are used")
+@pytest.mark.parametrize("kind", ["grid", "circle", "random", "collinear", "flat", "near_repeats",
+                                  "far_and_fine", "rotated_l", "4", "17"])
+def test_triangles_are_geos_corner_for_corner(kind):
+    sites = unique_points(_sites(kind))[0]
+    ids = delaunay_triangles(sites)
+    assert ids is not None
+    expected = _geos(sites)
+    assert ids.shape == (len(expected), 3)
+    np.testing.assert_array_equal(sites[ids], expected)
+
+
+def test_unsorted_or_repeated_sites_are_left_to_geos():
+    sites = unique_points(_sites("random"))[0]
+    assert (delaunay_triangles(sites) is not None) == _SAME_GEOS
+    assert delaunay_triangles(sites[::-1]) is None
+    assert delaunay_triangles(np.r_[sites[:1], sites]) is None
+    assert delaunay_triangles(sites[:2]) is None
+    # the Voronoi edges of unordered sites are still shapely's (through GEOS itself)
+    a, b = voronoi_edges(sites, (-5, -5, 5, 5))
+    ra, rb = voronoi_edges(sites[np.random.default_rng(0).permutation(len(sites))], (-5, -5, 5, 5))
+    assert len(a) > 900
+    key = lambda p, q: np.sort(np.round(np.c_[p, q], 9).view(complex), axis=1)  # noqa: E731
+    assert {tuple(r) for r in key(a, b)} == {tuple(r) for r in key(ra, rb)}
+
+
+@pytest.mark.parametrize("seed", [0, 3, 11])
+def test_the_voronoi_edges_are_the_same_on_either_triangulation(seed, monkeypatch):
+    """The Voronoi edges of a map's samples are the same to the last bit whether the compiled
+    triangulation is ready (loaded or compiled here) or GEOS's is used."""
+    from fuzzy_gym import compile_ahead
+
+    sites = _sites(str(seed))
+    arena = generate_scenario(seed, n_obstacles=12).arena
+    monkeypatch.setattr(compile_ahead, "ready", lambda name: True)
+    a, b = voronoi_edges(sites, arena)
+    monkeypatch.setattr(compile_ahead, "ready", lambda name: False)
+    ga, gb = voronoi_edges(sites, arena)
+    assert len(a) > 1000
+    assert a.tobytes() == ga.tobytes() and b.tobytes() == gb.tobytes()
 
 
 def test_zone_tests_of_the_local_update_are_shapelys():
