@@ -66,6 +66,7 @@ from agents.bench import maps as map_bench
 from agents.bench.planner import free_points, free_square
 from agents.fuzzy_policy import FuzzyPolicy
 from fuzzy_gym import FuzzyPlanner, generate_scenario
+from fuzzy_gym.kernels import warm_up
 from fuzzy_gym.wrappers import FuzzyActionWrapper
 
 __all__ = ["run", "TARGETS", "machine", "cold_start_times"]
@@ -425,6 +426,7 @@ def run(*, steps: int = 2000, repeat: int = 3, calls: int = 1000, resets: int = 
         if not isinstance(value, bool):
             raise BenchError(f"{name}: must be a bool, got {value!r}")
     t_start = time.perf_counter()
+    warm_up()  # every figure leaves compilation out, the compiled triangulation's included
     host = machine()
     log(f"speed targets, one run: {host['platform']}, {host['cpus']} CPUs, python "
         f"{host['python']}" + ("" if host["load_average"] is None
