@@ -15,7 +15,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 
 from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
-from fuzzy_gym.hull import hull_ring
+from fuzzy_gym.hull import convex_hull_ring
 from fuzzy_gym.scenario import (
     DEFAULT_MAX_STEPS,
     Event,
@@ -59,28 +59,58 @@ ROUTE_CELL = 0.25  # m, the raster of grid_route (coarser on large arenas: 200 c
 REACHABLE_MIN_RADIUS = 0.01  # m
 
 
-def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A convex polygon of 3-7 vertices drawn around ``centre`` (radii ``size`` times 0.55 to
+    1): the convex hull of the points, rounded to mm (:func:`_rounded_mm`: the vertices and
+    their bounds)."""
     k = int(rng.integers(3, 8))
-    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
-    radii = size * rng.uniform(0.55, 1.0, k)
-    # centre + np.stack((radii * cos, radii * sin), axis=1), the same sums
-    pts = np.empty((k, 2))
-    pts[:, 0] = centre[0] + radii * np.cos(angles)
-    pts[:, 1] = centre[1] + radii * np.sin(angles)
-    # Polygon(pts).convex_hull's ring: compiled, or shapely's where that does not follow it
-    ring = hull_ring(pts)
-    if ring is None:
+    # rng.uniform(0, 2 pi, k), then rng.uniform(0.55, 1.0, k): low + (high - low) * u of the
+    # next 2 k doubles, bit for bit, drawn in one call
+    u = rng.random(2 * k)
+    angles = _TWO_PI * u[:k]
+    angles.sort()
+    verts, lo, hi, pts, ok = _convex_mm(centre, size, u[k:], np.cos(angles), np.sin(angles))
+    if not ok:  # a hull the compiled one does not follow: shapely's
         ring = shapely.get_coordinates(shapely.convex_hull(shapely.polygons(pts)))
-    return ring[:-1]
+        verts, lo, hi = _rounded_mm(ring[:-1])
+    return verts, lo, hi
 
 
+@njit(cache=True)
+def _convex_mm(centre: np.ndarray, size: float, u: np.ndarray, cos: np.ndarray,
+               sin: np.ndarray) -> tuple:
+    """``(verts, lo, hi, pts, ok)`` of :func:`_random_convex`: the points ``pts`` ``(k, 2)`` at the
+    radii ``size * rng.uniform(0.55, 1.0)`` of the draws ``u`` (``0.55 + (1.0 - 0.55) * u``)
+    in the directions of ``cos``, ``sin`` (numpy's, from the sorted angles), their convex hull
+    as ``Polygon(pts).convex_hull`` (:func:`fuzzy_gym.hull.convex_hull_ring`) rounded to mm,
+    and its bounds; ``ok`` is False where the compiled hull does not follow shapely's (then
+    ``verts``, ``lo`` and ``hi`` are empty)."""
+    k = len(cos)
+    pts = np.empty((k, 2))
+    for i in range(k):
+        radius = size * (0.55 + _RADIUS_SPAN * u[i])
+        # centre + np.stack((radii * cos, radii * sin), axis=1), the same sums
+        pts[i, 0] = centre[0] + radius * cos[i]
+        pts[i, 1] = centre[1] + radius * sin[i]
+    ring, ok = convex_hull_ring(pts)
+    if not ok:
+        return np.empty((0, 2)), np.empty(0), np.empty(0), pts, False
+    verts, lo, hi = _rounded_mm(ring[:-1])
+    return verts, lo, hi, pts, True
+
+
+_TWO_PI = 2 * np.pi - 0.0  # rng.uniform(0, 2 pi)'s range, high - low
+_RADIUS_SPAN = 1.0 - 0.55  # rng.uniform(0.55, 1.0)'s range
+_THICKNESS_SPAN = 0.3 - 0.18  # rng.uniform(0.18, 0.3)'s range
 _KINDS = ("U", "L", "C")
 
 
 def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
     """A U, L or C shape of outer size ``size`` with wall thickness ~size/4, randomly rotated."""
     kind = _KINDS[rng.integers(0, 3, dtype=np.int64)]  # rng.choice(_KINDS), the same draw
-    s, t = size, max(size * rng.uniform(0.18, 0.3), 0.25)
+    # rng.uniform(lo, hi) is lo + (hi - lo) * rng.random(), bit for bit, without its checks
+    s, t = size, max(size * (0.18 + _THICKNESS_SPAN * rng.random()), 0.25)
     if kind == "U":
         pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t),
                (-s + t, s), (-s, s)]
@@ -91,8 +121,9 @@ def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -
         pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t),
                (s, s), (-s, s)]
         pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
-    theta = rng.uniform(0, 2 * np.pi)
-    rot = np.array([[np.cos(theta), -np.sin(theta)], [np.sin(theta), np.cos(theta)]])
+    theta = _TWO_PI * rng.random()  # rng.uniform(0, 2 pi)
+    cos, sin = np.cos(theta), np.sin(theta)
+    rot = np.array([[cos, -sin], [sin, cos]])
     return centre + np.asarray(pts, dtype=float) @ rot.T
 
 
@@ -254,16 +285,21 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     n_concave = int(round(n_obstacles * concave_fraction))
     corner, far = np.array([xmin, ymin]), np.array([xmax, ymax])
     span = far - corner  # rng.uniform(corner, far) is corner + span * rng.random(2), bit for bit
+    # rng.uniform(*size_range) is low + (high - low) * rng.random(), bit for bit
+    size_low = float(size_range[0])
+    size_span = float(size_range[1]) - size_low
     tries = last = 0
     while (len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1)
            and tries - last < FULL_AFTER):
         tries += 1
-        size = rng.uniform(*size_range)
+        size = size_low + size_span * rng.random()
         centre = corner + span * rng.random(2)  # rng.uniform(corner, far), without its checks
         concave = len(placed) < n_concave
         # np.round(..., 3) and the bounds, compiled
-        verts, lo, hi = _rounded_mm((_random_concave if concave else _random_convex)(
-            rng, centre, size))
+        if concave:
+            verts, lo, hi = _rounded_mm(_random_concave(rng, centre, size))
+        else:
+            verts, lo, hi = _random_convex(rng, centre, size)
         if inside is not None:
             # inner is that rectangle: a valid polygon lies in it iff its vertices do
             if not (inside[0] <= lo[0] and inside[1] <= lo[1] and hi[0] <= inside[2]
@@ -321,7 +357,10 @@ def _too_close(poly: Polygon, lo: np.ndarray, hi: np.ndarray, grown: list[Polygo
     """Whether ``poly`` (bounds ``lo``, ``hi``) comes within ``gap`` of a placed polygon:
     shapely's distance to each whose bounding box is nearer than ``gap`` (plus
     :data:`BOX_MARGIN`); a box farther away holds a polygon at least that far."""
-    return any(poly.distance(grown[i]) < gap for i in _near_boxes(boxes, lo, hi, gap + BOX_MARGIN))
+    for i in _near_boxes(boxes, lo, hi, gap + BOX_MARGIN):
+        if poly.distance(grown[i]) < gap:
+            return True
+    return False
 
 
 @njit(cache=True)
@@ -395,7 +434,9 @@ def _far_pairs(pts: np.ndarray) -> np.ndarray:
     d = np.sqrt(dx * dx + dy * dy)
     virtual = (d.size - 1) * 0.9
     lo = int(np.floor(virtual))
-    a, b = np.partition(d.ravel(), [lo, lo + 1])[[lo, lo + 1]]
+    # the order statistics lo and lo + 1: one selection, then the least of those above it
+    part = np.partition(d.ravel(), lo)
+    a, b = part[lo], part[lo + 1:].min()
     gamma = virtual - np.floor(virtual)
     diff = b - a
     q = b - diff * (1.0 - gamma) if gamma >= 0.5 else a + diff * gamma

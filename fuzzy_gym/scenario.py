@@ -558,13 +558,15 @@ def _drawn_vertices(obstacles: Sequence[np.ndarray]) -> tuple:
     if not len(obstacles):
         return ()
     coords = np.concatenate(obstacles)
-    sizes = np.array([len(v) for v in obstacles])
-    first = np.r_[0, np.cumsum(sizes)[:-1]]
-    keep = np.ones(len(coords), dtype=bool)
-    keep[1:] = np.any(coords[1:] != coords[:-1], axis=1)
-    keep[first] = True
-    rows = list(map(tuple, coords[keep].tolist()))
-    ends = np.cumsum(np.add.reduceat(keep, first)).tolist()
+    ends = np.cumsum([len(v) for v in obstacles]).tolist()
+    # repeat[i]: row i + 1 repeats row i within one polygon (a polygon's first row repeats none)
+    repeat = (coords[1:, 0] == coords[:-1, 0]) & (coords[1:, 1] == coords[:-1, 1])
+    repeat[[e - 1 for e in ends[:-1]]] = False
+    if repeat.any():
+        keep = np.r_[True, ~repeat]
+        ends = np.cumsum(np.add.reduceat(keep, [0, *ends[:-1]])).tolist()
+        coords = coords[keep]
+    rows = list(map(tuple, coords.tolist()))
     out, at = [], 0
     for end in ends:
         cleaned = rows[at:end]
