@@ -143,21 +143,35 @@ def convex_parts_of(polygons: Sequence[Sequence[Sequence[float]]]) -> list[list[
         polys = shapely.polygons(shapely.linearrings(np.concatenate(rings), indices=ring_of))
         tris, owner = shapely.get_parts(shapely.constrained_delaunay_triangles(polys),
                                         return_index=True)
-        keep = shapely.area(tris) > 1e-12
-        tris, owner = tris[keep], owner[keep]
         areas = shapely.area(tris)
+        keep = areas > 1e-12
+        tris, owner, areas = tris[keep], owner[keep], areas[keep]
         coords, which = shapely.get_coordinates(tris, return_index=True)
-        bounds = np.r_[0, np.cumsum(np.bincount(which, minlength=len(tris)))]
-        first = np.searchsorted(owner, np.arange(len(concave) + 1))
+        bounds = np.zeros(len(tris) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(which, minlength=len(tris)), out=bounds[1:])
+        first = np.searchsorted(owner, np.arange(len(concave) + 1)).tolist()
         for c, k in enumerate(concave):
-            lo, hi = first[c], first[c + 1]
-            out[k] = _merged_parts(list(tris[lo:hi]),
-                                   [coords[bounds[t]:bounds[t + 1]] for t in range(lo, hi)],
-                                   areas[lo:hi].tolist())
+            out[k] = _parts_of_triangles(tris, coords, bounds, areas, first[c], first[c + 1])
     return out
 
 
-def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> list[np.ndarray]:
+def _parts_of_triangles(tris: np.ndarray, coords: np.ndarray, bounds: np.ndarray,
+                        areas: np.ndarray, lo: int, hi: int) -> list[np.ndarray]:
+    """:func:`_merged_parts` of the triangles ``tris[lo:hi]`` of one polygon (their closed
+    rings ``coords[bounds[t]:bounds[t + 1]]``, their ``areas``): the compiled merges on the
+    rings as they lie in ``coords`` where they decide every step, else the loop."""
+    if hi - lo > 1:
+        pool, at, lens, alive, done = _merged_compiled(coords[bounds[lo]:bounds[hi]],
+                                                       np.diff(bounds[lo:hi + 1]), areas[lo:hi])
+        if done:
+            return _convex_rings([pool[at[s]:at[s] + lens[s]] for s in np.flatnonzero(alive)])
+    return _merged_parts(list(tris[lo:hi]), [coords[bounds[t]:bounds[t + 1]] for t in
+                                             range(lo, hi)], areas[lo:hi].tolist(),
+                         compiled=False)
+
+
+def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float],
+                  compiled: bool = True) -> list[np.ndarray]:
     """The triangles ``parts`` of one polygon (their closed rings, their areas) merged while the
     union of two stays convex, first pair first and again from the first after each merge, as
     CCW parts. A pair turned down is not tried again until one of its two changes (the same
@@ -168,9 +182,10 @@ def _merged_parts(parts: list, rings: list[np.ndarray], areas: list[float]) -> l
     after a merge again only for the merged part's pairs (a pair's test reads only its two
     parts): the same tests, and so the same merges in the same order, as computing all of
     them after each merge, in time that grows with the square of the triangles, not the cube.
+    ``compiled=False``: the loop alone (the compiled merges have been tried).
     """
     n = len(parts)
-    if n > 1:  # the merges compiled, where they decide every step as the loop below does
+    if n > 1 and compiled:  # the merges compiled, where they decide every step as below
         pool, at, lens, alive, done = _merged_compiled(np.concatenate(rings),
                                                        np.array([len(r) for r in rings]),
                                                        np.array(areas))

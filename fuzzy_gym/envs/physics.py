@@ -26,6 +26,8 @@ _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
 # and a shape's collision type, set on every obstacle part of a new map
 _SET_COLLISION_TYPE = pymunk.Shape.collision_type.fset
+# the transform pymunk.Poly applies to its vertices when given none (an immutable tuple)
+_IDENTITY = pymunk.Transform.identity()
 #: robot radii one physics step may travel at most (the anti-tunnelling bound)
 MAX_STEP_TRAVEL = 0.25
 #: physics steps per env step, beyond which one step would take seconds
@@ -135,7 +137,7 @@ class Physics:
         shapes = []
         body = self.space.static_body
         for p in parts:
-            poly = pymunk.Poly(body, p.tolist(), radius=0.0)
+            poly = pymunk.Poly(body, p.tolist(), _IDENTITY, 0.0)
             _SET_COLLISION_TYPE(poly, _OBSTACLE)
             shapes.append(poly)
         self.space.add(*shapes)
