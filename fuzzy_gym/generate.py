@@ -29,7 +29,7 @@ from fuzzy_gym.scenario import (
     drawn_scenario,
     free_space,
     load_scenario,
-    parse_reachable,
+    with_drawn_events,
 )
 
 __all__ = ["generate_scenario", "MapGenerator", "blocking_events", "grid_route"]
@@ -210,8 +210,7 @@ class MapGenerator:
                                      int(rng.integers(events_lo, events_hi + 1)), min_gap=self.gap)
             if events is not None:
                 # scenario.with_events(events), whose start, goal and obstacles were just checked
-                return parse_reachable({**scenario.to_dict(),
-                                        "events": [e.to_dict() for e in events]})
+                return with_drawn_events(scenario, events)
             no_room_for_events = True
         if no_room_for_events:
             raise ValueError(f"n_events: none of the maps drawn had room for {events_lo}-"
@@ -570,31 +569,65 @@ def blocking_events(scenario: Scenario, rng: np.random.Generator, k: int, tries:
     obstacles = [np.asarray(o, float) for o in scenario.obstacles]
     start, goal = np.asarray(scenario.start[:2]), np.asarray(scenario.goal)
     events: list[Event] = []
+    polys = [Polygon(o) for o in obstacles]
+    free = free_space(scenario.arena, obstacles, r)  # then that of the obstacles and the walls
     for _ in range(k):
-        route = grid_route(free_space(scenario.arena, obstacles, r), start, goal)
+        route = grid_route(free, start, goal)
         if route is None:
             return None
-        polys = [Polygon(o) for o in obstacles]
-        blocked = shapely.union_all(polys) if polys else None
+        room = _Room(arena, shapely.union_all(polys) if polys else None)
         wall = None
         for _attempt in range(tries):
-            wall = _wall_across(route, rng, arena, blocked, r)
+            wall = _wall_across(route, rng, room, r)
             if wall is None:
                 continue
             poly = Polygon(wall)
             if (poly.distance(Point(*goal)) < r + 0.5
                     or poly.distance(Point(*start)) < EVENT_TRIGGER + r + 0.5
-                    or _tight(poly, polys, arena, gap)
-                    or not connected(free_space(scenario.arena, [*obstacles, wall], r),
-                                     start, goal)):
+                    or _tight(poly, polys, arena, gap)):
+                wall = None
+                continue
+            free = free_space(scenario.arena, [*obstacles, wall], r)
+            if not connected(free, start, goal):
                 wall = None
                 continue
             break
         if wall is None:
             return None
         obstacles.append(wall)
+        polys.append(poly)
         events.append(Event(check_polygon(wall.tolist(), "events"), when_near=EVENT_TRIGGER))
     return tuple(events)
+
+
+class _Room:
+    """What :func:`_wall_across` cuts its walls from on one map, each computed when first
+    asked and then kept for the map's other tries: the arena (``arena``), the obstacles'
+    union (``blocked``, None: none), the arena less that union (``room``), the union grown by
+    2 cm (``margin``) and the arena shrunk by 1 cm (``inside``)."""
+
+    def __init__(self, arena: Polygon, blocked: shapely.Geometry | None):
+        self.arena, self.blocked = arena, blocked
+        self._room = self._margin = self._inside = None
+
+    @property
+    def room(self) -> shapely.Geometry:
+        if self._room is None:
+            self._room = (self.arena.difference(self.blocked) if self.blocked is not None
+                          else self.arena)
+        return self._room
+
+    @property
+    def margin(self) -> shapely.Geometry:
+        if self._margin is None:
+            self._margin = self.blocked.buffer(0.02)
+        return self._margin
+
+    @property
+    def inside(self) -> shapely.Geometry:
+        if self._inside is None:
+            self._inside = self.arena.buffer(-0.01, join_style="mitre")
+        return self._inside
 
 
 def _tight(wall: Polygon, polys: list, arena, gap: float) -> bool:
@@ -604,11 +637,11 @@ def _tight(wall: Polygon, polys: list, arena, gap: float) -> bool:
     return bool(np.any((d > 0.05) & (d < gap)))
 
 
-def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked,
+def _wall_across(route: np.ndarray, rng: np.random.Generator, room: _Room,
                  r: float) -> np.ndarray | None:
     """A thin rectangle across ``route`` at a random point of its middle part (see
-    :func:`blocking_events`), clear of ``blocked`` (the obstacles' union, or None), or ``None``
-    where the point has no room."""
+    :func:`blocking_events`), clear of the obstacles (``room.blocked``, their union, or None),
+    or ``None`` where the point has no room."""
     seg = np.linalg.norm(np.diff(route, axis=0), axis=1)
     arc = np.r_[0.0, np.cumsum(seg)]
     if arc[-1] < 4 * EVENT_TRIGGER:
@@ -623,8 +656,8 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked,
         return None
     t /= np.linalg.norm(t)
     n = np.array([-t[1], t[0]])
-    room = arena.difference(blocked) if blocked is not None else arena
-    across = LineString([p - WALL_HALF_LENGTH * n, p + WALL_HALF_LENGTH * n]).intersection(room)
+    across = LineString([p - WALL_HALF_LENGTH * n, p + WALL_HALF_LENGTH * n]).intersection(
+        room.room)
     pieces = [g for g in shapely.get_parts(across) if g.distance(Point(*p)) < 1e-9 and g.length > 0]
     if not pieces:
         return None
@@ -636,10 +669,9 @@ def _wall_across(route: np.ndarray, rng: np.random.Generator, arena, blocked,
         return None
     h = 0.5 * WALL_THICKNESS * t
     # the rectangle's corners cut 2 cm clear of the obstacles and 1 cm inside the walls
-    rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(
-        arena.buffer(-0.01, join_style="mitre"))
-    if blocked is not None:
-        rect = rect.difference(blocked.buffer(0.02))
+    rect = Polygon([qa - h, qb - h, qb + h, qa + h]).intersection(room.inside)
+    if room.blocked is not None:
+        rect = rect.difference(room.margin)
     parts = [g for g in shapely.get_parts(rect)
              if isinstance(g, Polygon) and g.distance(Point(*p)) < 1e-9]
     if not parts:

@@ -552,6 +552,19 @@ def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_ra
     return scenario
 
 
+def with_drawn_events(scenario: Scenario, events: Sequence[Event]) -> Scenario:
+    """:func:`parse_reachable` of ``scenario``'s file form with ``events`` (``to_dict()`` of
+    both) for a map of :func:`drawn_scenario` (or of the loader) and events whose polygons
+    have been checked (:func:`check_polygon`): the scenario with the events, after the checks
+    of the loader that read them (inside the arena, :func:`_check_events`), with their
+    errors; what parsing the rest again would check, the scenario has passed already."""
+    out = dataclasses.replace(scenario, events=tuple(events))
+    check_inside_arena(np.array([Polygon(e.add) for e in out.events], dtype=object), out.arena,
+                       [f"events[{i}].add" for i in range(len(out.events))])
+    _check_events(out)
+    return out
+
+
 def _drawn_vertices(obstacles: Sequence[np.ndarray]) -> tuple:
     """:func:`_polygon_vertices` of each of the float arrays ``obstacles`` (each a valid
     polygon's), in one numpy pass: consecutive repeats dropped, then a closing repeat."""
