@@ -282,8 +282,7 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     grown: list[Polygon] = []
     boxes = np.empty((max(n_obstacles, 1), 4))  # the placed polygons' bounds
     n_concave = int(round(n_obstacles * concave_fraction))
-    corner, far = np.array([xmin, ymin]), np.array([xmax, ymax])
-    span = far - corner  # rng.uniform(corner, far) is corner + span * rng.random(2), bit for bit
+    width, height = xmax - xmin, ymax - ymin
     # rng.uniform(*size_range) is low + (high - low) * rng.random(), bit for bit
     size_low = float(size_range[0])
     size_span = float(size_range[1]) - size_low
@@ -291,8 +290,10 @@ def _place_obstacles(rng: np.random.Generator, n_obstacles: int, concave_fractio
     while (len(placed) < n_obstacles and tries < 200 * max(n_obstacles, 1)
            and tries - last < FULL_AFTER):
         tries += 1
-        size = size_low + size_span * rng.random()
-        centre = corner + span * rng.random(2)  # rng.uniform(corner, far), without its checks
+        # the size, then rng.uniform((xmin, ymin), (xmax, ymax)): corner + span * u, bit for bit
+        u_size, u_x, u_y = rng.random(3).tolist()
+        size = size_low + size_span * u_size
+        centre = np.array((xmin + width * u_x, ymin + height * u_y))
         concave = len(placed) < n_concave
         # np.round(..., 3) and the bounds, compiled
         if concave:
@@ -448,10 +449,12 @@ def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:
     points are tested in two goes, the first one and a half times as many as are still
     needed: where those hold enough, the rest would only have been cut off."""
     minx, miny, maxx, maxy = region.bounds
+    low, span = np.array((minx, miny)), np.array((maxx - minx, maxy - miny))
     out: list[np.ndarray] = []
     found = 0
     for _ in range(50):
-        cand = rng.uniform([minx, miny], [maxx, maxy], size=(4 * n, 2))
+        # rng.uniform([minx, miny], [maxx, maxy], size=(4 n, 2)): low + (high - low) * u
+        cand = low + span * rng.random((4 * n, 2))
         head = min(len(cand), (n - found) * 3 // 2)
         got = cand[:head][shapely.contains_xy(region, cand[:head, 0], cand[:head, 1])]
         if len(got) < n - found:

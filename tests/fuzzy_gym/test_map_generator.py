@@ -1,12 +1,15 @@
 """MapGenerator and what a drawn map skips: the same maps as generate_scenario, the far pair as
 numpy computes it, the drawn scenario as the loader gives it, the free space as free_space's."""
 
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 import shapely
 
 import fuzzy_gym.generate as gen
+import fuzzy_gym.scenario as scenario_module
 from fuzzy_gym import ScenarioError, generate_scenario
 from fuzzy_gym.generate import MapGenerator
 from fuzzy_gym.geometry import polygon_segments
@@ -100,3 +103,61 @@ def test_a_random_map_env_draws_by_its_map_kwargs_as_they_are_now():
     env.reset()
     assert len(u.scenario.obstacles) == 7
     assert u.scenario == generate_scenario(u.map_seed, n_obstacles=7)
+
+
+def _numpy_convex(rng, centre, size):
+    """A convex obstacle as numpy draws it: ``rng.uniform``'s angles, sorted, and radii, the
+    points as numpy sums them, shapely's hull rounded to mm."""
+    k = int(rng.integers(3, 8))
+    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
+    radii = size * rng.uniform(0.55, 1.0, k)
+    pts = centre + np.stack((radii * np.cos(angles), radii * np.sin(angles)), axis=1)
+    ring = shapely.get_coordinates(shapely.convex_hull(shapely.polygons(pts)))[:-1]
+    verts = np.round(ring, 3)
+    return verts, verts.min(axis=0), verts.max(axis=0)
+
+
+def test_a_convex_obstacle_is_numpys_and_shapelys():
+    ours, theirs = np.random.default_rng(11), np.random.default_rng(11)
+    for i in range(3000):
+        centre, size = ours.uniform(0, 20, 2), float(ours.uniform(0.01, 3.0))
+        theirs.uniform(0, 20, 2), theirs.uniform(0.01, 3.0)
+        got, want = gen._random_convex(ours, centre, size), _numpy_convex(theirs, centre, size)
+        for a, b in zip(got, want, strict=True):
+            assert a.dtype == b.dtype and np.array_equal(a, b), i
+    # collinear points: the compiled hull declines, shapely's line is what comes back
+    verts, lo, hi, pts, ok = gen._convex_mm(np.zeros(2), 1.0, np.zeros(3), np.ones(3),
+                                            np.zeros(3))
+    assert not ok and len(verts) == 0 and np.array_equal(pts, np.full((3, 2), [0.55, 0.0]))
+
+
+def test_the_drawn_vertices_are_the_loaders():
+    rng = np.random.default_rng(4)
+    for _ in range(500):  # small integer grids: repeated and closing vertices are frequent
+        arrays = [rng.integers(0, 3, (int(rng.integers(3, 8)), 2)).astype(float)
+                  for _ in range(int(rng.integers(1, 5)))]
+        want = tuple(scenario_module._polygon_vertices(a.tolist(), "obstacles")
+                     if len({tuple(v) for v in a.tolist()}) >= 3 else None for a in arrays)
+        if None in want:
+            continue
+        assert scenario_module._drawn_vertices(arrays) == want
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_events_join_the_drawn_map_as_the_loader_reads_them(seed):
+    g = MapGenerator(n_obstacles=8, n_events=(2, 3))
+    s = g.draw(seed)
+    assert len(s.events) >= 2
+    plain = dataclasses.replace(s, events=())
+    parsed = parse_reachable({**plain.to_dict(), "events": [e.to_dict() for e in s.events]})
+    joined = scenario_module.with_drawn_events(plain, s.events)
+    assert joined == parsed == s and repr(joined) == repr(parsed)
+    # an event over the goal: the loader's error, word for word
+    gx, gy = s.goal
+    over = scenario_module.Event(((gx - 0.5, gy - 0.5), (gx + 0.5, gy - 0.5), (gx + 0.5, gy + 0.5),
+                                  (gx - 0.5, gy + 0.5)), when_near=3.0)
+    with pytest.raises(ScenarioError) as told:
+        scenario_module.with_drawn_events(plain, (*s.events, over))
+    with pytest.raises(ScenarioError) as full:
+        load_scenario({**plain.to_dict(), "events": [e.to_dict() for e in (*s.events, over)]})
+    assert str(told.value) == str(full.value)
