@@ -99,8 +99,9 @@ class Placements:
     def __init__(self, s: Scenario):
         r = s.robot_radius
         self.free = free_space(s.arena, s.obstacles, r)
-        obstacles = [*s.obstacles, *(e.add for e in s.events)]
-        roomy = free_space(s.arena, obstacles, r)  # events counted: reachable whatever fires
+        # events counted: reachable whatever fires (without events, the same free space)
+        roomy = (free_space(s.arena, [*s.obstacles, *(e.add for e in s.events)], r)
+                 if s.events else self.free)
         self._parts = [p for p in getattr(roomy, "geoms", [roomy]) if not p.is_empty]
         # within a component, with twice the clearance (the generator's margin)
         self._inner = [p.buffer(-r) for p in self._parts]
