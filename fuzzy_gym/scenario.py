@@ -552,19 +552,34 @@ def drawn_scenario(name: str, arena: tuple[float, float, float, float], robot_ra
     return scenario
 
 
+def with_drawn_events(scenario: Scenario, events: Sequence[Event]) -> Scenario:
+    """:func:`parse_reachable` of ``scenario``'s file form with ``events`` (``to_dict()`` of
+    both) for a map of :func:`drawn_scenario` (or of the loader) and events whose polygons
+    have been checked (:func:`check_polygon`): the scenario with the events, after the checks
+    of the loader that read them (inside the arena, :func:`_check_events`), with their
+    errors; what parsing the rest again would check, the scenario has passed already."""
+    out = dataclasses.replace(scenario, events=tuple(events))
+    check_inside_arena(np.array([Polygon(e.add) for e in out.events], dtype=object), out.arena,
+                       [f"events[{i}].add" for i in range(len(out.events))])
+    _check_events(out)
+    return out
+
+
 def _drawn_vertices(obstacles: Sequence[np.ndarray]) -> tuple:
     """:func:`_polygon_vertices` of each of the float arrays ``obstacles`` (each a valid
     polygon's), in one numpy pass: consecutive repeats dropped, then a closing repeat."""
     if not len(obstacles):
         return ()
     coords = np.concatenate(obstacles)
-    sizes = np.array([len(v) for v in obstacles])
-    first = np.r_[0, np.cumsum(sizes)[:-1]]
-    keep = np.ones(len(coords), dtype=bool)
-    keep[1:] = np.any(coords[1:] != coords[:-1], axis=1)
-    keep[first] = True
-    rows = list(map(tuple, coords[keep].tolist()))
-    ends = np.cumsum(np.add.reduceat(keep, first)).tolist()
+    ends = np.cumsum([len(v) for v in obstacles]).tolist()
+    # repeat[i]: row i + 1 repeats row i within one polygon (a polygon's first row repeats none)
+    repeat = (coords[1:, 0] == coords[:-1, 0]) & (coords[1:, 1] == coords[:-1, 1])
+    repeat[[e - 1 for e in ends[:-1]]] = False
+    if repeat.any():
+        keep = np.r_[True, ~repeat]
+        ends = np.cumsum(np.add.reduceat(keep, [0, *ends[:-1]])).tolist()
+        coords = coords[keep]
+    rows = list(map(tuple, coords.tolist()))
     out, at = [], 0
     for end in ends:
         cleaned = rows[at:end]
