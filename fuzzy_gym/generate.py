@@ -156,10 +156,20 @@ def generate_scenario(
     (:func:`_start_and_goal`) and the events; a map with no room for them is drawn again.
     ``MapGenerator(**arguments).draw(rng)`` is the same map, the arguments checked once.
     """
-    if not isinstance(rng, np.random.Generator):
-        rng = np.random.default_rng(rng)
     return MapGenerator(n_obstacles, concave_fraction, arena, robot_radius, size_range, min_gap,
                         max_steps, name, n_events).draw(rng)
+
+
+def seeded(rng) -> np.random.Generator:
+    """``rng`` as a numpy ``Generator``: a ``Generator`` itself, ``None`` (fresh entropy) or an
+    integer seed >= 0 (``np.random.default_rng``'s); anything else is refused, naming ``rng``
+    (a bool, a float, a negative number: numpy's own error would name nothing)."""
+    if isinstance(rng, np.random.Generator):
+        return rng
+    if rng is not None and not (is_integer(rng) and rng >= 0):
+        raise ValueError(f"rng: expected a numpy Generator, None or an integer seed >= 0, "
+                         f"got {shown(rng)}")
+    return np.random.default_rng(rng)
 
 
 class MapGenerator:
@@ -186,13 +196,17 @@ class MapGenerator:
         self._inside = _rectangle(self._inner)
         # free_space's arena of the start's clearance (Scenario.free_space(margin=radius))
         self._clear = box(*self.arena).buffer(-2.0 * self.robot_radius, join_style="mitre")
+        if self._clear.is_empty:
+            raise ValueError(f"arena: {xmax - xmin:g} x {ymax - ymin:g} m leaves no room for a "
+                             f"start or a goal {2.0 * self.robot_radius:g} m (two robot radii) "
+                             f"clear of its walls")
 
     def draw(self, rng: np.random.Generator | int | None = None) -> Scenario:
         """A map (:func:`generate_scenario`'s, for these arguments)."""
-        if not isinstance(rng, np.random.Generator):
-            rng = np.random.default_rng(rng)
+        rng = seeded(rng)
         events_lo, events_hi = self.n_events
         no_room_for_events = False
+        refused = "no room for a start and a goal far apart"
         for _attempt in range(50):
             placed, polygons = _place_obstacles(rng, self.n_obstacles, self.concave_fraction,
                                                 self.arena, self._inner, self.gap,
@@ -202,7 +216,8 @@ class MapGenerator:
                 continue
             try:
                 scenario = self._scenario(placed, *ends)
-            except ScenarioError:
+            except ScenarioError as e:
+                refused = str(e)
                 continue
             if events_hi == 0:
                 return scenario
@@ -217,6 +232,10 @@ class MapGenerator:
                              f"{events_hi} walls across its route (routes shorter than "
                              f"{4 * EVENT_TRIGGER:g} m, or one way through); lower n_events or "
                              f"enlarge the arena")
+        if self.n_obstacles == 0:  # nothing to lower: the arena itself is too small
+            xmin, ymin, xmax, ymax = self.arena
+            raise ValueError(f"arena: {xmax - xmin:g} x {ymax - ymin:g} m has no room for a map "
+                             f"without obstacles (50 draws; the last refused: {refused})")
         raise RuntimeError("generate_scenario: could not place a valid map; lower n_obstacles "
                            "or size_range")
 

@@ -35,6 +35,8 @@ def test_a_generator_draws_generate_scenarios_maps(kwargs):
     ({"arena": (0, 0, -1, 5)},
      "arena: expected xmin < xmax and ymin < ymax, got [0.0, 0.0, -1.0, 5.0]"),
     ({"n_events": (3, 1)}, "n_events: expected lo <= hi, got (3, 1)"),
+    ({"arena": (0, 0, 0.8, 3)}, "arena: 0.8 x 3 m leaves no room for a start or a goal 0.4 m "
+                                "(two robot radii) clear of its walls"),
 ])
 def test_a_generator_refuses_its_arguments_as_generate_scenario_does(kwargs, message):
     with pytest.raises(ValueError) as made:
@@ -42,6 +44,25 @@ def test_a_generator_refuses_its_arguments_as_generate_scenario_does(kwargs, mes
     with pytest.raises(ValueError) as built:
         MapGenerator(**kwargs)
     assert str(built.value) == str(made.value) == message
+
+
+@pytest.mark.parametrize("rng", [-1, 1.5, True, "3", [1, 2]])
+def test_a_seed_that_is_no_seed_is_refused_by_name(rng):
+    """A seed is a numpy Generator, None or an integer >= 0; anything else names ``rng``."""
+    for draw in (generate_scenario, MapGenerator().draw):
+        with pytest.raises(ValueError, match=r"^rng: expected a numpy Generator, None or an "
+                                             r"integer seed >= 0, got "):
+            draw(rng)
+
+
+def test_an_arena_too_small_for_an_empty_map_is_named():
+    """No obstacle to lower: a 1 m arena whose start and goal always fall within the goal
+    tolerance (0.3 m) of each other names the arena and the loader's last refusal."""
+    with pytest.raises(ValueError, match=r"^arena: 1 x 1 m has no room for a map without "
+                                         r"obstacles \(50 draws; the last refused: "
+                                         r"goal_tolerance: "):
+        generate_scenario(0, n_obstacles=0, arena=(0, 0, 1, 1))
+    assert len(generate_scenario(0, n_obstacles=0, arena=(0, 0, 1.5, 1.5)).obstacles) == 0
 
 
 def test_the_far_pairs_are_numpys():
