@@ -113,14 +113,42 @@ def unique_points(xy: np.ndarray, decimals: int | None = None) -> tuple[np.ndarr
     """``(points, ids)``: the distinct rows of ``(n, 2)`` ``xy`` (rounded to ``decimals`` first
     where given) in lexicographic order, and each row's index among them: what
     ``np.unique(xy, axis=0, return_inverse=True)`` returns, sorted as one complex key (a
-    1-D sort, several times faster)."""
+    1-D sort, several times faster), or for rounded rows as one integer key
+    (:func:`_unique_rounded`)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     if decimals is not None:
         xy = np.round(xy, decimals)
+        found = _unique_rounded(xy, decimals)
+        if found is not None:
+            return found
     key = np.empty(len(xy), dtype=complex)
     key.real, key.imag = xy[:, 0], xy[:, 1]
     uniq, ids = np.unique(key, return_inverse=True)
-    return np.c_[uniq.real, uniq.imag], ids.ravel()
+    return uniq.view(float).reshape(-1, 2), ids.ravel()
+
+
+def _unique_rounded(xy: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`unique_points` of rows rounded to ``decimals``, or ``None`` where this way does not
+    apply (no rows, a zero, a key beyond 62 bits, a NaN). A rounded coordinate is ``m / 10**d``
+    for the integer ``m = rint(v * 10**d)`` (exactly, below 2**50), and distinct ``m`` are
+    distinct values in the same order: the distinct rows (found by their bits,
+    :func:`first_equal`) sort as one integer key ``(mx, my)``. A zero is left to the complex
+    sort (``-0.0`` and ``0.0`` are one value there, whichever it keeps)."""
+    mx, my = np.rint(xy[:, 0] * 10.0 ** decimals), np.rint(xy[:, 1] * 10.0 ** decimals)
+    if not len(xy):
+        return None
+    lo_x, hi_x, lo_y, hi_y = mx.min(), mx.max(), my.min(), my.max()
+    span = hi_y - lo_y + 1
+    if (not (max(-lo_x, hi_x, -lo_y, hi_y) < 2.0 ** 50 and (hi_x - lo_x + 1) * span < 2.0 ** 62)
+            or not np.all(xy)):
+        return None
+    first = first_equal(xy)
+    rep = np.flatnonzero(first == np.arange(len(xy)))
+    key = (mx[rep] - lo_x).astype(np.int64) * int(span) + (my[rep] - lo_y).astype(np.int64)
+    perm = np.argsort(key)  # distinct keys: any sort
+    rank = np.empty(len(xy), np.int64)  # each distinct row's place, at its first row
+    rank[rep[perm]] = np.arange(len(rep))
+    return xy[rep[perm]], rank[first]
 
 
 def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
@@ -455,8 +483,9 @@ class _EdgeTests:
         once = np.flatnonzero(first == np.arange(len(ends)))
         r_once = np.empty(len(ends))
         r_once[once] = nearest(ends[once])[1]
-        end_r[cand] = r_once[first].reshape(2, -1).T
-        free = cand[np.all(end_r[cand] > min_clearance, axis=1)]
+        r_ends = r_once[first]
+        end_r[cand] = r_ends.reshape(2, -1).T
+        free = cand[(r_ends[: len(cand)] > min_clearance) & (r_ends[len(cand):] > min_clearance)]
         near_b = np.full(len(a), -1, dtype=np.int64)
         near_b[free] = nearest(q_b[free])[0]
         passage = np.zeros(len(a), dtype=bool)
@@ -544,15 +573,15 @@ def build_crisp_graph(
     starts, ends, gens, sp, end_node = directed
     left, right = _piece_sides(ridges, starts, ends, gens)
     branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
-    pieces = np.c_[starts, ends]
+    pieces = np.concatenate([starts, ends], 1)
     b_left, b_right = _branch_sides(branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
              "nodes": len(G.order) + 1, "local_update": local is not None}
     end_cost = cost_to_go[end_node]
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, cost_to_go, pieces, left, right, branch, None, b_left, b_right,
-                      max_clearance, stats, piece_cost_to_go=np.c_[end_cost + piece_cost, end_cost],
-                      **kept)
+                      max_clearance, stats,
+                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1), **kept)
 
 
 def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
@@ -584,7 +613,7 @@ class _Ridges:
     @classmethod
     def of(cls, a: np.ndarray, b: np.ndarray, tests: _EdgeTests) -> _Ridges:
         """The Voronoi edges ``(a, b)`` that pass ``tests``, in their order."""
-        ok = tests.passage
+        ok = np.flatnonzero(tests.passage)  # indices: one pass, taken by every array
         return cls(a[ok], b[ok], tests.near_a[ok], tests.near_b[ok], tests.r_a[ok],
                    tests.q_a[ok], tests.end_r[ok])
 
@@ -630,12 +659,12 @@ def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: floa
     penalty), the graph's node points (node ``i``: the point ``nodes[i]``, the ridges' ends
     rounded to 1e-7 m) and ``(E, 2)`` each ridge's two nodes."""
     a, b = ridges.a, ridges.b
-    nodes, ids = unique_points(np.r_[a, b], 7)
+    nodes, ids = unique_points(np.concatenate([a, b]), 7)
     ia, ib = ids[: len(a)], ids[len(a):]
     length = np.linalg.norm(b - a, axis=1)
     cost = length * (1.0 + clearance_weight
                      * np.exp(-np.maximum(ridges.r_a, 0.0) / clearance_scale))
-    return cost, nodes, np.c_[ia, ib]
+    return cost, nodes, np.stack([ia, ib], 1)
 
 
 @dataclass
@@ -667,28 +696,30 @@ class RidgeGraph:
         """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet."""
         piece = np.flatnonzero(ends[:, 0] != ends[:, 1])
         u, v = ends[piece, 0], ends[piece, 1]
-        # nodes in the order of their first appearance (u0, v0, u1, v1, ...)
-        flat = np.c_[u, v].ravel()
+        # nodes in the order of their first appearance (u0, v0, u1, v1, ...): the places where
+        # a node first appears, marked, read in order
+        flat = np.stack([u, v], 1).ravel()
         first = np.full(n_nodes, len(flat))
         np.minimum.at(first, flat, np.arange(len(flat)))
-        order = np.argsort(first, kind="stable")[: int(np.sum(first < len(flat)))]
+        at_first = np.zeros(len(flat), bool)
+        at_first[first[first < len(flat)]] = True
+        order = flat[at_first]
         rank = np.full(n_nodes, len(order))
         rank[order] = np.arange(len(order))
         # a repeated node pair is one edge: its place is its first ridge's, its data the last's
-        _, edge_of = np.unique(np.minimum(u, v) * n_nodes + np.maximum(u, v), return_inverse=True)
-        edge_of = edge_of.ravel()
-        n_edges = int(edge_of.max()) + 1 if len(edge_of) else 0
-        first_ridge = np.full(n_edges, len(piece))
-        np.minimum.at(first_ridge, edge_of, np.arange(len(piece)))
-        last_ridge = np.full(n_edges, -1)
-        np.maximum.at(last_ridge, edge_of, np.arange(len(piece)))
+        lo, hi = np.minimum(u, v), np.maximum(u, v)
+        same = first_equal(np.stack([lo, hi], 1).astype(float))  # node ids < 2**53
+        first_ridge = np.flatnonzero(same == np.arange(len(piece)))
+        last_ridge = np.arange(len(piece))
+        np.maximum.at(last_ridge, same, np.arange(len(piece)))
+        last_ridge = last_ridge[first_ridge]
         a, b = u[first_ridge], v[first_ridge]
         # an edge is listed from its endpoint that comes first in the node order, by its place
-        # in that node's adjacency
+        # in that node's adjacency (first ridges differ: one sort of a combined key)
         lo = np.where(rank[a] < rank[b], a, b)
         hi = np.where(rank[a] < rank[b], b, a)
-        o = np.lexsort((first_ridge, rank[lo]))
-        edges = np.c_[lo[o], hi[o], piece[last_ridge[o]]].astype(np.int64)
+        o = np.argsort(rank[lo] * max(len(piece), 1) + first_ridge)
+        edges = np.stack([lo[o], hi[o], piece[last_ridge[o]]], 1).astype(np.int64)
         return cls(int(n_nodes), ends, cost, order, edges, cost[piece[last_ridge[o]]],
                    first_ridge[o])
 
@@ -698,11 +729,12 @@ class RidgeGraph:
         u, v = self.edges[:, 0], self.edges[:, 1]
         g = self.goal_nodes
         goal = np.full(len(g), self.n_nodes)
-        place = np.r_[self.edge_first, self.edge_first, len(self.ends) + np.arange(len(g)),
-                      len(self.ends) + np.arange(len(g))]
-        return csr_rows(self.n_nodes + 1, np.r_[u, v, goal, g], np.r_[v, u, g, goal],
-                        np.r_[self.edge_cost, self.edge_cost, self.goal_cost, self.goal_cost],
-                        place)
+        goal_place = len(self.ends) + np.arange(len(g))
+        place = np.concatenate([self.edge_first, self.edge_first, goal_place, goal_place])
+        return csr_rows(self.n_nodes + 1, np.concatenate([u, v, goal, g]),
+                        np.concatenate([v, u, g, goal]),
+                        np.concatenate([self.edge_cost, self.edge_cost, self.goal_cost,
+                                        self.goal_cost]), place)
 
     def cost_to_go(self) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, parent)`` per ridge node: the Dijkstra cost to the goal (inf: none) and the
@@ -766,22 +798,20 @@ def _direct_pieces(graph: RidgeGraph, nodes: np.ndarray, cost_to_go: np.ndarray,
         edges = edges[np.isfinite(cost_to_go[edges[:, 0]]) & np.isfinite(cost_to_go[edges[:, 1]])]
     if len(edges) == 0:
         return None
-    u, v, piece = edges.T
-    u_to_v = parent[u] == v
-    v_to_u = (parent[v] == u) & ~u_to_v
-    split = ~u_to_v & ~v_to_u
-    # one row per directed piece, in edge order (a split edge gives two halves)
-    reps = np.where(split, 2, 1)
-    row = np.repeat(np.arange(len(edges)), reps)
-    second = np.zeros(len(row), bool)
-    second[np.cumsum(reps)[split] - 1] = True
+    u_to_v = parent[edges[:, 0]] == edges[:, 1]
+    split = ~u_to_v & (parent[edges[:, 1]] != edges[:, 0])  # neither end's way: off the tree
+    # one row per directed piece, in edge order (a split edge gives two consecutive halves)
+    row = np.repeat(np.arange(len(edges)), 1 + split)
+    u, v, piece = edges[row].T
     sp = split[row]
-    # a split piece's first half ends at u, its second at v
-    end_node = np.where(sp, np.where(second, v[row], u[row]),
-                        np.where(u_to_v[row], v[row], u[row]))
-    start_node = np.where(u_to_v[row], u[row], v[row])
-    starts = np.where(sp[:, None], 0.5 * (nodes[u[row]] + nodes[v[row]]), nodes[start_node])
-    return starts, nodes[end_node], piece[row], sp, end_node
+    second = np.zeros(len(row), bool)
+    second[np.flatnonzero(sp)[1::2]] = True
+    # a piece ends at v where it flows u -> v; a split piece's first half ends at u, its second
+    # at v, and starts at the middle
+    end_node = np.where(u_to_v[row] | second, v, u)
+    starts = nodes[np.where(u_to_v[row], u, v)]
+    starts[sp] = 0.5 * (nodes[u[sp]] + nodes[v[sp]])
+    return starts, nodes[end_node], piece, sp, end_node
 
 
 def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
@@ -826,16 +856,18 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
     # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
+    n = len(starts)
     end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
-    node = first_equal(np.c_[np.r_[key, key], end_id].astype(float))  # keys < 2**53
-    u, v = node[: len(starts)], node[len(starts):]
-    comp = np.unique(_components(int(node.max()) + 1, u, v)[u], return_inverse=True)[1].ravel()
-    first = np.full(comp.max() + 1, len(starts))
-    np.minimum.at(first, comp, np.arange(len(starts)))
-    order = np.lexsort((first, key[first]))
-    rank = np.empty(len(order), int)
-    rank[order] = np.arange(len(order))
-    return rank[comp], len(order)
+    node = first_equal(np.stack([np.concatenate([key, key]), end_id], 1).astype(float))
+    u, v = node[:n], node[n:]  # (keys and ids < 2**53)
+    comp = _components(int(node.max()) + 1, u, v)[u]  # labelled by a node
+    # each branch's first piece (they differ: the rank below needs no stable sort)
+    first = np.full(len(node), n)
+    np.minimum.at(first, comp, np.arange(n))
+    first = first[first < n]
+    rank = np.empty(len(node), int)
+    rank[comp[first[np.argsort(key[first] * n + first)]]] = np.arange(len(first))
+    return rank[comp], len(first)
 
 
 def _branch_lines(pieces: np.ndarray, branch: np.ndarray, n_branch: int) -> np.ndarray:

@@ -379,11 +379,7 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
     """``(index, r, key)`` per point: among the surfaces its grid cell lists (``table``,
     ``counts`` as in :class:`CandidateGrid`), the nearest one (eq. 2's ``r`` rounded to 1e-9 m,
     as ``np.round(r, 9)``, then the lowest index: a vertex shared by two parts), its ``r`` and
-    that rounded ``r`` (inf, index -1, where the cell lists none).
-
-    The listed surface nearest by its centroid is measured first; a surface whose ``r`` is
-    then surely above the least found (:func:`surface_beyond`) cannot win and is not measured.
-    """
+    that rounded ``r`` (inf, index -1, where the cell lists none)."""
     n = len(points)
     index = np.full(n, -1, np.int64)
     r_out = np.full(n, np.inf)
@@ -393,20 +389,9 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
         ix = min(max(int(np.floor((x - x0) / cell)), 0), nx - 1)
         iy = min(max(int(np.floor((y - y0) / cell)), 0), ny - 1)
         c = ix * ny + iy
-        first, low = -1, np.inf
         for m in range(counts[c]):
             k = table[c, m]
-            dx, dy = x - surf.centroid_x[k], y - surf.centroid_y[k]
-            if math.sqrt(dx * dx + dy * dy) - surf.extent[k] < low:
-                first, low = k, math.sqrt(dx * dx + dy * dy) - surf.extent[k]
-        r_first = surface_distance(surf, first, x, y)[0] if first >= 0 else np.inf
-        bound = r_first
-        for m in range(counts[c]):
-            k = table[c, m]
-            if k != first and surface_beyond(surf, k, x, y, bound):
-                continue
-            r = r_first if k == first else surface_distance(surf, k, x, y)[0]
-            bound = min(bound, r)
+            r = surface_distance(surf, k, x, y)[0]
             key = np.rint(r * 1e9) / 1e9
             if key < key_out[i] or (key == key_out[i] and k < index[i]):
                 index[i], r_out[i], key_out[i] = k, r, key
