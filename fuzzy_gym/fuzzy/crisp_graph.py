@@ -18,7 +18,7 @@ edges near a point through :class:`~fuzzy_gym.fuzzy.branch_index.BranchIndex`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -402,14 +402,14 @@ class _LocalUpdate:
     def compute(cls, previous: CrispGraph, vertices, arena, spacing: float,
                 radius: float) -> _LocalUpdate:
         ring = np.asarray(vertices, dtype=float).reshape(-1, 2)
-        ring = np.r_[ring, ring[:1]]
+        ring = np.concatenate([ring, ring[:1]])
         poly = shapely.Polygon(ring)
         shapely.prepare(poly)
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
         new = sample_boundaries([vertices], arena, spacing, walls=False)
-        samples = unique_points(np.r_[previous.samples, new])[0]
+        samples = _merged_samples(previous.samples, new)
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
         kept = np.flatnonzero(~segments_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
@@ -419,7 +419,22 @@ class _LocalUpdate:
         la, lb = la[take], lb[take]
         far = (~segments_within(poly, ring, la, la, exact)
                | ~segments_within(poly, ring, lb, lb, exact))
-        return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
+        return cls(samples, np.concatenate([oa[kept], la]), np.concatenate([ob[kept], lb]), kept,
+                   far, cut)
+
+
+def _merged_samples(old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``unique_points(np.r_[old, new])[0]`` for ``old`` and ``new`` each distinct and in
+    lexicographic order (:func:`unique_points`' results): ``new``'s rows not in ``old``
+    inserted at their places, found by a search of the complex keys (the same order). Rows
+    with a zero are left to :func:`unique_points` (``-0.0`` and ``0.0`` are one key there)."""
+    old, new = np.ascontiguousarray(old, dtype=float), np.ascontiguousarray(new, dtype=float)
+    if not len(old) or not np.all(new):
+        return unique_points(np.concatenate([old, new]))[0]
+    old_key, new_key = old.view(complex).ravel(), new.view(complex).ravel()
+    at = np.searchsorted(old_key, new_key)
+    there = old_key[np.minimum(at, len(old) - 1)] == new_key
+    return np.insert(old, at[~there], new[~there], axis=0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -492,19 +507,21 @@ class _EdgeTests:
         passage[free] = near_b[free] != near_a[free]
         return cls(near_a, r_a, q_a, candidate, end_r, near_b, passage)
 
-    def take(self, idx: np.ndarray) -> _EdgeTests:
-        """The tests of the edges ``idx``."""
-        return _EdgeTests(*(getattr(self, f.name)[idx] for f in fields(self)))
-
-    def renumbered(self, first: int, shift: int) -> _EdgeTests:
-        """These tests with the surfaces from ``first`` on numbered ``shift`` higher."""
-        near_a, near_b = (np.where(k >= first, k + shift, k) for k in (self.near_a, self.near_b))
-        return replace(self, near_a=near_a, near_b=near_b)
-
-    def join(self, other: _EdgeTests) -> _EdgeTests:
-        """These edges' tests, then ``other``'s."""
-        return _EdgeTests(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
-                            for f in fields(self)))
+    def kept_then(self, idx: np.ndarray, first: int, shift: int,
+                  new: _EdgeTests) -> _EdgeTests:
+        """The tests of the edges ``idx`` (the surfaces from ``first`` on numbered ``shift``
+        higher), then ``new``'s: each array filled in place, in one pass."""
+        out = {}
+        for f in fields(self):
+            old, more = getattr(self, f.name), getattr(new, f.name)
+            arr = np.empty((len(idx) + len(more), *old.shape[1:]), np.result_type(old, more))
+            np.take(old, idx, axis=0, out=arr[: len(idx)], mode="clip")  # (valid indices)
+            arr[len(idx):] = more
+            out[f.name] = arr
+        for name in ("near_a", "near_b"):
+            kept = out[name][: len(idx)]
+            kept[kept >= first] += shift
+        return _EdgeTests(**out)
 
 
 def build_crisp_graph(
@@ -631,8 +648,8 @@ def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: n
         # the added obstacle's parts come before the walls, which move up by their number
         added = len(surfaces) - previous.n_surfaces
         first_wall = int(np.sum(surfaces.is_polygon)) - added
-        tests = previous.edge_tests.take(local.kept).renumbered(first_wall, added).join(
-            _EdgeTests.run(surfaces, nearest, a[n_old:], b[n_old:], spacing, min_clearance))
+        tests = previous.edge_tests.kept_then(local.kept, first_wall, added, _EdgeTests.run(
+            surfaces, nearest, a[n_old:], b[n_old:], spacing, min_clearance))
     if local is not None and not _local_zone_exact(local, tests, min_clearance, surfaces.radius,
                                                    spacing):
         return None
@@ -648,10 +665,13 @@ def _local_zone_exact(local: _LocalUpdate, tests: _EdgeTests, min_clearance: flo
     free_end = np.any(tests.end_r[n_old:] > min_clearance, axis=1)  # nan: not a candidate
     if np.any(tests.candidate[n_old:] & local.far_end & free_end):
         return False
+    # the clearances seen: at a candidate's midpoint, and at its ends above min_clearance (nan
+    # where no candidate), in one pass over the arrays
     old = tests.candidate[:n_old]
-    ends = tests.end_r[:n_old][old]
-    seen = np.concatenate([tests.r_a[:n_old][old], ends[ends > min_clearance]])
-    return not (seen + radius + spacing >= local.cut).any()
+    ends = tests.end_r[:n_old]
+    at_mid = old & (tests.r_a[:n_old] + radius + spacing >= local.cut)
+    at_end = (ends > min_clearance) & (ends + radius + spacing >= local.cut)
+    return not (at_mid.any() or (at_end[:, 0] & old).any() or (at_end[:, 1] & old).any())
 
 
 def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: float):
