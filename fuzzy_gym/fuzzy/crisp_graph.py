@@ -681,10 +681,18 @@ def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: floa
     a, b = ridges.a, ridges.b
     nodes, ids = unique_points(np.concatenate([a, b]), 7)
     ia, ib = ids[: len(a)], ids[len(a):]
-    length = np.linalg.norm(b - a, axis=1)
+    length = _norms(b - a)
     cost = length * (1.0 + clearance_weight
                      * np.exp(-np.maximum(ridges.r_a, 0.0) / clearance_scale))
     return cost, nodes, np.stack([ia, ib], 1)
+
+
+def _norms(d: np.ndarray) -> np.ndarray:
+    """``(n,)``: the length of each row of ``(n, 2)`` ``d``, as ``np.linalg.norm(d, axis=1)``
+    computes it (the square root of the sum of the two squares), without its reduction over
+    rows of two."""
+    x, y = d[:, 0], d[:, 1]
+    return np.sqrt(x * x + y * y)
 
 
 @dataclass
@@ -788,7 +796,7 @@ def _connect_goal(graph: RidgeGraph, goal: np.ndarray, nodes: np.ndarray, ridges
     order = graph.order
     if len(order) == 0:
         return
-    dg = np.linalg.norm(nodes[order] - goal, axis=1)
+    dg = _norms(nodes[order] - goal)
     # a node is a ridge end (rounded by at most 1e-7 m): its clearance is at most the largest
     # clearance seen at the ends, so only nodes that near the goal can have it in their cell
     bound = float(np.max(ridges.end_r, initial=0.0)) + 1e-6
