@@ -271,42 +271,42 @@ def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: floa
     # the triangle edges by (lower id, higher id, place): a stable sort of the edge keys,
     # as buckets by the lower id, each sorted by the higher one
     count = np.zeros(n + 1, np.int64)
-    for f in range(3 * T):
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        count[min(i, j) + 1] += 1
+    low = np.empty(3 * T, np.int64)  # each edge's ids, once
+    high_of = np.empty(3 * T, np.int64)
+    for t in range(T):
+        for c in range(3):
+            i, j = ids[t, c], ids[t, (c + 1) % 3]
+            low[3 * t + c], high_of[3 * t + c] = min(i, j), max(i, j)
+            count[min(i, j) + 1] += 1
     for i in range(n):
         count[i + 1] += count[i]
     fill = count[:n].copy()
     by_edge = np.empty(3 * T, np.int64)
     high = np.empty(3 * T, np.int64)
     for f in range(3 * T):
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        lo = min(i, j)
-        by_edge[fill[lo]], high[fill[lo]] = f, max(i, j)
-        fill[lo] += 1
-    for lo in range(n):  # insertion sort of each bucket (a few edges), stable
-        for m in range(count[lo] + 1, count[lo + 1]):
-            f, h = by_edge[m], high[m]
-            q = m - 1
-            while q >= count[lo] and high[q] > h:
-                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
-                q -= 1
-            by_edge[q + 1], high[q + 1] = f, h
-    # interior Delaunay edges: two triangles share each one (consecutive in that order)
+        by_edge[fill[low[f]]], high[fill[low[f]]] = f, high_of[f]
+        fill[low[f]] += 1
     a = np.empty((3 * T, 2))
     b = np.empty((3 * T, 2))
     m = 0
-    for s in range(3 * T - 1):
-        f, g = by_edge[s], by_edge[s + 1]
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        i2, j2 = ids[g // 3, g % 3], ids[g // 3, (g % 3 + 1) % 3]
-        if min(i, j) != min(i2, j2) or max(i, j) != max(i2, j2):
-            continue
-        ax, ay = centre[f // 3, 0], centre[f // 3, 1]
-        bx, by = centre[g // 3, 0], centre[g // 3, 1]
-        if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
-            a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
-            m += 1
+    for lo in range(n):
+        start, end = count[lo], count[lo + 1]
+        for s in range(start + 1, end):  # insertion sort of the bucket (a few edges), stable
+            f, h = by_edge[s], high[s]
+            q = s - 1
+            while q >= start and high[q] > h:
+                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
+                q -= 1
+            by_edge[q + 1], high[q + 1] = f, h
+        # interior Delaunay edges: two triangles share each one (consecutive in the bucket)
+        for s in range(start, end - 1):
+            if high[s] != high[s + 1]:
+                continue
+            f, g = by_edge[s] // 3, by_edge[s + 1] // 3
+            ax, ay, bx, by = centre[f, 0], centre[f, 1], centre[g, 0], centre[g, 1]
+            if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
+                a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
+                m += 1
     return a[:m].copy(), b[:m].copy()
 
 
