@@ -967,28 +967,30 @@ class NearestSurface:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
-        point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
+        pts = np.ascontiguousarray(xy[far])
+        point, surface = _near_ties(self.surfaces.arrays, pts, _TIE)
         sf = self.surfaces
         d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
-                                    np.ascontiguousarray(xy[far][point]), surface)
+                                 np.ascontiguousarray(pts[point]), surface)
         if not sure:
             if self._geoms is None:
                 self._geoms = self.surfaces.geometries()
-            d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
-        low = np.full(len(far), np.inf)
-        np.minimum.at(low, point, d)
-        out = np.full(len(far), np.iinfo(np.int64).max)
-        at_low = d == low[point]
-        np.minimum.at(out, point[at_low], surface[at_low])
+            d = shapely.distance(self._geoms[surface], shapely.points(pts[point]))
+        # the pairs come by point (each point has one at least), its surfaces in order: the
+        # least distance of each run, and the first surface of the run at it
+        run = np.flatnonzero(np.concatenate([[True], point[1:] != point[:-1]]))
+        at_low = np.flatnonzero(d == np.minimum.reduceat(d, run)[point])
+        first = np.concatenate([[True], point[at_low[1:]] != point[at_low[:-1]]])
+        out = surface[at_low[first]]
         idx[far] = out
-        r[far], _ = self.surfaces.evaluate(xy[far], out)
+        r[far], _ = self.surfaces.evaluate(pts, out)
 
 
 @njit(cache=True)
 def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.ndarray]:
     """``(point, surface)`` pairs: for each of ``points``, the surfaces whose distance (eq. 2's
     ``r`` plus the radius, 0 inside a polygon: shapely's distance, up to float noise) is within
-    ``tie`` of the least of them."""
+    ``tie`` of the least of them (one at least), by point, then surface."""
     n, K = len(points), len(surf.owner)
     d = np.empty(K)
     point = np.empty(n * K, np.int64)
