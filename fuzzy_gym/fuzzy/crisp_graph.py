@@ -54,6 +54,10 @@ __all__ = [
 # other are a tie that shapely breaks (its distances and ours differ by float noise only)
 _ALL_PAIRS = 2_000_000
 _TIE = 1e-9
+# NearestSurface's near grid: its reach as a fraction of the grid's, and the margin (m) below it
+# within which the near grid's nearest is taken (far above the 1e-9 m rounding of its ranking)
+_NEAR_FRACTION = 0.45
+_NEAR_MARGIN = 1e-6
 # the local update's zone tests: a compiled distance this far (m) from the bound is on the side of
 # it that shapely's is (the two differ by float noise, some 1e-14 m on a map's scale)
 _SURE = 1e-9
@@ -92,8 +96,9 @@ class CrispGraph:
     # its end node, plus the piece's own cost at the start); the guide of the field reads it
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) node points
-    # the nearest-surface grid the graph was built with (extended by a local update)
+    # the nearest-surface grids the graph was built with (extended by a local update)
     nearest_grid: CandidateGrid | None = None
+    near_grid: CandidateGrid | None = None
 
     @property
     def branch_geoms(self) -> np.ndarray:
@@ -566,7 +571,8 @@ def build_crisp_graph(
         count = len(surfaces) - previous.n_surfaces
         grown = (int(np.sum(surfaces.is_polygon)) - count, count)
     nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing,
-                             previous=previous.nearest_grid if grown else None, added=grown)
+                             previous=previous.nearest_grid if grown else None, added=grown,
+                             near_previous=previous.near_grid if grown else None)
     tests = _passages(surfaces, nearest, a, b, spacing, min_clearance, local, previous)
     if tests is None:
         # a free end outside the zone where the local diagram is exact, or a clearance
@@ -581,7 +587,8 @@ def build_crisp_graph(
     cost_to_go, parent = G.cost_to_go()
     directed = _direct_pieces(G, nodes, cost_to_go, parent)
     kept = {"samples": samples, "voronoi": (a, b), "edge_tests": tests, "nodes": nodes,
-            "n_surfaces": len(surfaces), "nearest_grid": nearest.grid}
+            "n_surfaces": len(surfaces), "nearest_grid": nearest.grid,
+            "near_grid": nearest.near_grid}
     if directed is None:
         empty = np.zeros(0, int)
         return CrispGraph(G, cost_to_go, np.zeros((0, 4)), empty, empty, empty,
@@ -923,7 +930,10 @@ class NearestSurface:
 
     A grid lists the surfaces within ``reach`` of each cell (:meth:`CandidateGrid.nearest`
     ranks them); a point whose nearest listed surface lies within ``reach`` has found its true
-    nearest (any unlisted one is farther).
+    nearest (any unlisted one is farther). A second grid of a smaller reach (``near_grid``,
+    fewer surfaces a cell) ranks every point first: where its nearest lies more than
+    :data:`_NEAR_MARGIN` within that reach, every surface of as low a rank is listed there, so
+    it is the grid's own answer; the other points ask the grid.
     The few others (open spaces) are ranked against every surface, compiled, and where two or
     more are within float noise of the nearest (a point equidistant from two walls) shapely's
     distances to those break the tie; on a map too large for that, an ``STRtree`` of the
@@ -931,17 +941,26 @@ class NearestSurface:
     """
 
     def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5,
-                 previous: CandidateGrid | None = None, added: tuple[int, int] | None = None):
+                 previous: CandidateGrid | None = None, added: tuple[int, int] | None = None,
+                 near_previous: CandidateGrid | None = None):
         self.surfaces = surfaces
         self.reach = float(reach)
-        # with ``previous``: the grid before the parts ``added`` (first, count) came in
+        # with ``previous`` (``near_previous``): the grid (near grid) before the parts ``added``
+        # (first, count) came in
         self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell, previous, added)
+        self.near_reach = _NEAR_FRACTION * self.reach
+        self.near_grid = CandidateGrid.for_surfaces(surfaces, arena, self.near_reach, cell,
+                                                    near_previous, added)
         self._tree: shapely.STRtree | None = None
         self._geoms: np.ndarray | None = None
 
     def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
-        idx, r, best = self.grid.nearest(self.surfaces, xy)
+        xy = np.ascontiguousarray(xy, dtype=float)
+        idx, r, best = self.near_grid.nearest(self.surfaces, xy)
+        rest = np.flatnonzero(~(best + self.surfaces.radius <= self.near_reach - _NEAR_MARGIN))
+        if len(rest):
+            idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces, xy[rest])
         far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
         if len(far) and len(far) * len(self.surfaces) <= _ALL_PAIRS:
             # every surface, compiled: where one is nearer than all others by more than float

@@ -56,6 +56,22 @@ def test_nearest_surface_matches_strtree(world):
     np.testing.assert_allclose(r, r_check)
 
 
+def test_near_grid_gives_the_grids_answer(world):
+    """Ranking by the near grid first changes no answer: where the full-reach grid answers, the
+    nearest surface and its ``r`` are its own, also about the near grid's reach (a point there
+    may list a surface of its cell beyond the nearest one it does not list)."""
+    s, surfaces = world
+    ns = NearestSurface(surfaces, s.arena, reach=2.2)
+    xy = np.random.default_rng(3).uniform(s.arena[:2], s.arena[2:], size=(8000, 2))
+    idx, r = ns(xy)
+    g_idx, g_r, g_key = ns.grid.nearest(surfaces, xy)
+    own = g_key + surfaces.radius <= ns.reach  # the others are ranked against every surface
+    about = np.abs(g_r + surfaces.radius - ns.near_reach) < 0.1
+    assert own.mean() > 0.5 and (own & about).sum() > 100
+    np.testing.assert_array_equal(idx[own], g_idx[own])
+    np.testing.assert_array_equal(r[own], g_r[own])
+
+
 def test_nearest_of_all_leaves_ties_to_shapely():
     # an empty 10 x 10 arena: its centre is equally far from the four walls, a point on a
     # diagonal from two; elsewhere one wall is nearest
