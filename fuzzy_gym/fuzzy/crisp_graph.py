@@ -58,6 +58,9 @@ _TIE = 1e-9
 # within which the near grid's nearest is taken (far above the 1e-9 m rounding of its ranking)
 _NEAR_FRACTION = 0.45
 _NEAR_MARGIN = 1e-6
+# ... made where the grid lists more surfaces than this a cell on average (fewer: it saves less
+# than it costs)
+_NEAR_CROWD = 3.0
 # the local update's zone tests: a compiled distance this far (m) from the bound is on the side of
 # it that shapely's is (the two differ by float noise, some 1e-14 m on a map's scale)
 _SURE = 1e-9
@@ -931,9 +934,9 @@ class NearestSurface:
     A grid lists the surfaces within ``reach`` of each cell (:meth:`CandidateGrid.nearest`
     ranks them); a point whose nearest listed surface lies within ``reach`` has found its true
     nearest (any unlisted one is farther). A second grid of a smaller reach (``near_grid``,
-    fewer surfaces a cell) ranks every point first: where its nearest lies more than
-    :data:`_NEAR_MARGIN` within that reach, every surface of as low a rank is listed there, so
-    it is the grid's own answer; the other points ask the grid.
+    fewer surfaces a cell; on a crowded map, :data:`_NEAR_CROWD`) ranks every point first: where
+    its nearest lies more than :data:`_NEAR_MARGIN` within that reach, every surface of as low a
+    rank is listed there, so it is the grid's own answer; the other points ask the grid.
     The few others (open spaces) are ranked against every surface, compiled, and where two or
     more are within float noise of the nearest (a point equidistant from two walls) shapely's
     distances to those break the tie; on a map too large for that, an ``STRtree`` of the
@@ -949,18 +952,24 @@ class NearestSurface:
         # (first, count) came in
         self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell, previous, added)
         self.near_reach = _NEAR_FRACTION * self.reach
-        self.near_grid = CandidateGrid.for_surfaces(surfaces, arena, self.near_reach, cell,
-                                                    near_previous, added)
+        self.near_grid: CandidateGrid | None = None
+        if near_previous is not None or self.grid.counts.mean() > _NEAR_CROWD:
+            self.near_grid = CandidateGrid.for_surfaces(surfaces, arena, self.near_reach, cell,
+                                                        near_previous, added)
         self._tree: shapely.STRtree | None = None
         self._geoms: np.ndarray | None = None
 
     def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
         xy = np.ascontiguousarray(xy, dtype=float)
-        idx, r, best = self.near_grid.nearest(self.surfaces, xy)
-        rest = np.flatnonzero(~(best + self.surfaces.radius <= self.near_reach - _NEAR_MARGIN))
-        if len(rest):
-            idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces, xy[rest])
+        if self.near_grid is None:
+            idx, r, best = self.grid.nearest(self.surfaces, xy)
+        else:
+            idx, r, best = self.near_grid.nearest(self.surfaces, xy)
+            rest = np.flatnonzero(~(best + self.surfaces.radius
+                                    <= self.near_reach - _NEAR_MARGIN))
+            if len(rest):
+                idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces, xy[rest])
         far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
         if len(far) and len(far) * len(self.surfaces) <= _ALL_PAIRS:
             # every surface, compiled: where one is nearer than all others by more than float

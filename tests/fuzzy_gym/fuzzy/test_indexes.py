@@ -6,6 +6,7 @@ import shapely
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner
+from fuzzy_gym.fuzzy import crisp_graph
 from fuzzy_gym.fuzzy.crisp_graph import (
     NearestSurface,
     sample_boundaries,
@@ -56,12 +57,14 @@ def test_nearest_surface_matches_strtree(world):
     np.testing.assert_allclose(r, r_check)
 
 
-def test_near_grid_gives_the_grids_answer(world):
+def test_near_grid_gives_the_grids_answer(world, monkeypatch):
     """Ranking by the near grid first changes no answer: where the full-reach grid answers, the
     nearest surface and its ``r`` are its own, also about the near grid's reach (a point there
     may list a surface of its cell beyond the nearest one it does not list)."""
     s, surfaces = world
+    monkeypatch.setattr(crisp_graph, "_NEAR_CROWD", 0.0)  # a near grid on any map
     ns = NearestSurface(surfaces, s.arena, reach=2.2)
+    assert ns.near_grid is not None
     xy = np.random.default_rng(3).uniform(s.arena[:2], s.arena[2:], size=(8000, 2))
     idx, r = ns(xy)
     g_idx, g_r, g_key = ns.grid.nearest(surfaces, xy)
