@@ -156,7 +156,13 @@ def _unique_rounded(xy: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndarr
     perm = np.argsort(key)  # distinct keys: any sort
     rank = np.empty(len(xy), np.int64)  # each distinct row's place, at its first row
     rank[rep[perm]] = np.arange(len(rep))
-    return xy[rep[perm]], rank[first]
+    return _rows(xy, rep[perm]), rank[first]
+
+
+def _rows(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``x[idx]`` for integer ``idx`` along the first axis: ``np.take``, several times faster
+    than numpy's fancy indexing of rows (a new C-ordered array either way)."""
+    return np.take(x, idx, axis=0)
 
 
 def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
@@ -421,13 +427,16 @@ class _LocalUpdate:
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
         kept = np.flatnonzero(~segments_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
-        window = samples[segments_within(poly, ring, samples, samples, exact + reach)]
+        window = _rows(samples, np.flatnonzero(segments_within(poly, ring, samples, samples,
+                                                               exact + reach)))
         la, lb = voronoi_edges(window, arena)
         take = segments_within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
-        la, lb = la[take], lb[take]
+        take = np.flatnonzero(take)
+        la, lb = _rows(la, take), _rows(lb, take)
         far = (~segments_within(poly, ring, la, la, exact)
                | ~segments_within(poly, ring, lb, lb, exact))
-        return cls(samples, np.concatenate([oa[kept], la]), np.concatenate([ob[kept], lb]), kept,
+        return cls(samples, np.concatenate([_rows(oa, kept), la]),
+                   np.concatenate([_rows(ob, kept), lb]), kept,
                    far, cut)
 
 
@@ -501,16 +510,16 @@ class _EdgeTests:
         # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
         end_r = np.full((len(a), 2), np.nan)
         # a Voronoi vertex ends up to three edges: each distinct end measured once
-        ends = np.concatenate([a[cand], b[cand]])
+        ends = np.concatenate([_rows(a, cand), _rows(b, cand)])
         first = first_equal(ends)
         once = np.flatnonzero(first == np.arange(len(ends)))
         r_once = np.empty(len(ends))
-        r_once[once] = nearest(ends[once])[1]
+        r_once[once] = nearest(_rows(ends, once))[1]
         r_ends = r_once[first]
         end_r[cand] = r_ends.reshape(2, -1).T
         free = cand[(r_ends[: len(cand)] > min_clearance) & (r_ends[len(cand):] > min_clearance)]
         near_b = np.full(len(a), -1, dtype=np.int64)
-        near_b[free] = nearest(q_b[free])[0]
+        near_b[free] = nearest(_rows(q_b, free))[0]
         passage = np.zeros(len(a), dtype=bool)
         passage[free] = near_b[free] != near_a[free]
         return cls(near_a, r_a, q_a, candidate, end_r, near_b, passage)
@@ -641,8 +650,8 @@ class _Ridges:
     def of(cls, a: np.ndarray, b: np.ndarray, tests: _EdgeTests) -> _Ridges:
         """The Voronoi edges ``(a, b)`` that pass ``tests``, in their order."""
         ok = np.flatnonzero(tests.passage)  # indices: one pass, taken by every array
-        return cls(a[ok], b[ok], tests.near_a[ok], tests.near_b[ok], tests.r_a[ok],
-                   tests.q_a[ok], tests.end_r[ok])
+        return cls(_rows(a, ok), _rows(b, ok), tests.near_a[ok], tests.near_b[ok],
+                   tests.r_a[ok], _rows(tests.q_a, ok), _rows(tests.end_r, ok))
 
 
 def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: np.ndarray,
@@ -806,12 +815,12 @@ def _connect_goal(graph: RidgeGraph, goal: np.ndarray, nodes: np.ndarray, ridges
     order = graph.order
     if len(order) == 0:
         return
-    dg = _norms(nodes[order] - goal)
+    dg = _norms(_rows(nodes, order) - goal)
     # a node is a ridge end (rounded by at most 1e-7 m): its clearance is at most the largest
     # clearance seen at the ends, so only nodes that near the goal can have it in their cell
     bound = float(np.max(ridges.end_r, initial=0.0)) + 1e-6
     near = np.flatnonzero(dg <= bound)
-    in_cell = near[dg[near] <= nearest(nodes[order[near]])[1]]
+    in_cell = near[dg[near] <= nearest(_rows(nodes, order[near]))[1]]
     if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
         free = _free_space(surfaces, obstacles, arena)
         closest = np.argsort(dg)[:50]
@@ -840,16 +849,16 @@ def _direct_pieces(graph: RidgeGraph, nodes: np.ndarray, cost_to_go: np.ndarray,
     split = ~u_to_v & (parent[edges[:, 1]] != edges[:, 0])  # neither end's way: off the tree
     # one row per directed piece, in edge order (a split edge gives two consecutive halves)
     row = np.repeat(np.arange(len(edges)), 1 + split)
-    u, v, piece = edges[row].T
+    u, v, piece = _rows(edges, row).T
     sp = split[row]
     second = np.zeros(len(row), bool)
     second[np.flatnonzero(sp)[1::2]] = True
     # a piece ends at v where it flows u -> v; a split piece's first half ends at u, its second
     # at v, and starts at the middle
     end_node = np.where(u_to_v[row] | second, v, u)
-    starts = nodes[np.where(u_to_v[row], u, v)]
-    starts[sp] = 0.5 * (nodes[u[sp]] + nodes[v[sp]])
-    return starts, nodes[end_node], piece, sp, end_node
+    starts = _rows(nodes, np.where(u_to_v[row], u, v))
+    starts[sp] = 0.5 * (_rows(nodes, u[sp]) + _rows(nodes, v[sp]))
+    return starts, _rows(nodes, end_node), piece, sp, end_node
 
 
 def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
@@ -857,7 +866,7 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     """``(left, right)``: the surfaces on the left (the ``i`` of eq. 15) and on the right of each
     directed piece ``starts -> ends`` of ridge ``gens``."""
     d = ends - starts
-    rel = ridges.q_a[gens] - 0.5 * (starts + ends)
+    rel = _rows(ridges.q_a, gens) - 0.5 * (starts + ends)
     a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
     left = np.where(a_left, ridges.near_a[gens], ridges.near_b[gens])
     right = np.where(a_left, ridges.near_b[gens], ridges.near_a[gens])
@@ -969,13 +978,13 @@ class NearestSurface:
             rest = np.flatnonzero(~(best + self.surfaces.radius
                                     <= self.near_reach - _NEAR_MARGIN))
             if len(rest):
-                idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces, xy[rest])
+                idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces,
+                                                                   _rows(xy, rest))
         far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
         if len(far) and len(far) * len(self.surfaces) <= _ALL_PAIRS:
             # every surface, compiled: where one is nearer than all others by more than float
             # noise, it is the one shapely finds; the others (near ties) are shapely's to break
-            idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays,
-                                                    np.ascontiguousarray(xy[far]), _TIE)
+            idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays, _rows(xy, far), _TIE)
             far = far[~sure]
             if len(far):
                 self._break_ties(xy, far, idx, r)
@@ -995,11 +1004,11 @@ class NearestSurface:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
-        pts = np.ascontiguousarray(xy[far])
+        pts = _rows(xy, far)
         point, surface = _near_ties(self.surfaces.arrays, pts, _TIE)
         sf = self.surfaces
         d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
-                                 np.ascontiguousarray(pts[point]), surface)
+                                 _rows(pts, point), surface)
         if not sure:
             if self._geoms is None:
                 self._geoms = self.surfaces.geometries()
