@@ -516,7 +516,7 @@ class _EdgeTests:
         r_once = np.empty(len(ends))
         r_once[once] = nearest(_rows(ends, once))[1]
         r_ends = r_once[first]
-        end_r[cand] = r_ends.reshape(2, -1).T
+        end_r[cand, 0], end_r[cand, 1] = r_ends[: len(cand)], r_ends[len(cand):]
         free = cand[(r_ends[: len(cand)] > min_clearance) & (r_ends[len(cand):] > min_clearance)]
         near_b = np.full(len(a), -1, dtype=np.int64)
         near_b[free] = nearest(_rows(q_b, free))[0]
@@ -742,7 +742,7 @@ class RidgeGraph:
     def of(cls, ends: np.ndarray, cost: np.ndarray, n_nodes: int) -> RidgeGraph:
         """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet."""
         piece = np.flatnonzero(ends[:, 0] != ends[:, 1])
-        u, v = ends[piece, 0], ends[piece, 1]
+        u, v = _rows(ends, piece).T
         # nodes in the order of their first appearance (u0, v0, u1, v1, ...): the places where
         # a node first appears, marked, read in order
         flat = np.stack([u, v], 1).ravel()
@@ -842,7 +842,8 @@ def _direct_pieces(graph: RidgeGraph, nodes: np.ndarray, cost_to_go: np.ndarray,
     """
     edges = graph.edges
     if len(edges):
-        edges = edges[np.isfinite(cost_to_go[edges[:, 0]]) & np.isfinite(cost_to_go[edges[:, 1]])]
+        edges = _rows(edges, np.flatnonzero(np.isfinite(cost_to_go[edges[:, 0]])
+                                            & np.isfinite(cost_to_go[edges[:, 1]])))
     if len(edges) == 0:
         return None
     u_to_v = parent[edges[:, 0]] == edges[:, 1]
@@ -851,13 +852,14 @@ def _direct_pieces(graph: RidgeGraph, nodes: np.ndarray, cost_to_go: np.ndarray,
     row = np.repeat(np.arange(len(edges)), 1 + split)
     u, v, piece = _rows(edges, row).T
     sp = split[row]
+    halves = np.flatnonzero(sp)
     second = np.zeros(len(row), bool)
-    second[np.flatnonzero(sp)[1::2]] = True
+    second[halves[1::2]] = True
     # a piece ends at v where it flows u -> v; a split piece's first half ends at u, its second
     # at v, and starts at the middle
     end_node = np.where(u_to_v[row] | second, v, u)
     starts = _rows(nodes, np.where(u_to_v[row], u, v))
-    starts[sp] = 0.5 * (_rows(nodes, u[sp]) + _rows(nodes, v[sp]))
+    starts[halves] = 0.5 * (_rows(nodes, u[halves]) + _rows(nodes, v[halves]))
     return starts, _rows(nodes, end_node), piece, sp, end_node
 
 
