@@ -18,7 +18,7 @@ edges near a point through :class:`~fuzzy_gym.fuzzy.branch_index.BranchIndex`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from functools import cached_property
 from typing import TYPE_CHECKING
 
@@ -56,6 +56,13 @@ __all__ = [
 # other are a tie that shapely breaks (its distances and ours differ by float noise only)
 _ALL_PAIRS = 2_000_000
 _TIE = 1e-9
+# NearestSurface's near grid: its reach as a fraction of the grid's, and the margin (m) below it
+# within which the near grid's nearest is taken (far above the 1e-9 m rounding of its ranking)
+_NEAR_FRACTION = 0.45
+_NEAR_MARGIN = 1e-6
+# ... made where the grid lists more surfaces than this a cell on average (fewer: it saves less
+# than it costs)
+_NEAR_CROWD = 3.0
 # the local update's zone tests: a compiled distance this far (m) from the bound is on the side of
 # it that shapely's is (the two differ by float noise, some 1e-14 m on a map's scale)
 _SURE = 1e-9
@@ -94,8 +101,9 @@ class CrispGraph:
     # its end node, plus the piece's own cost at the start); the guide of the field reads it
     piece_cost_to_go: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     nodes: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) node points
-    # the nearest-surface grid the graph was built with (extended by a local update)
+    # the nearest-surface grids the graph was built with (extended by a local update)
     nearest_grid: CandidateGrid | None = None
+    near_grid: CandidateGrid | None = None
 
     @property
     def branch_geoms(self) -> np.ndarray:
@@ -115,14 +123,48 @@ def unique_points(xy: np.ndarray, decimals: int | None = None) -> tuple[np.ndarr
     """``(points, ids)``: the distinct rows of ``(n, 2)`` ``xy`` (rounded to ``decimals`` first
     where given) in lexicographic order, and each row's index among them: what
     ``np.unique(xy, axis=0, return_inverse=True)`` returns, sorted as one complex key (a
-    1-D sort, several times faster)."""
+    1-D sort, several times faster), or for rounded rows as one integer key
+    (:func:`_unique_rounded`)."""
     xy = np.asarray(xy, dtype=float).reshape(-1, 2)
     if decimals is not None:
         xy = np.round(xy, decimals)
+        found = _unique_rounded(xy, decimals)
+        if found is not None:
+            return found
     key = np.empty(len(xy), dtype=complex)
     key.real, key.imag = xy[:, 0], xy[:, 1]
     uniq, ids = np.unique(key, return_inverse=True)
-    return np.c_[uniq.real, uniq.imag], ids.ravel()
+    return uniq.view(float).reshape(-1, 2), ids.ravel()
+
+
+def _unique_rounded(xy: np.ndarray, decimals: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`unique_points` of rows rounded to ``decimals``, or ``None`` where this way does not
+    apply (no rows, a zero, a key beyond 62 bits, a NaN). A rounded coordinate is ``m / 10**d``
+    for the integer ``m = rint(v * 10**d)`` (exactly, below 2**50), and distinct ``m`` are
+    distinct values in the same order: the distinct rows (found by their bits,
+    :func:`first_equal`) sort as one integer key ``(mx, my)``. A zero is left to the complex
+    sort (``-0.0`` and ``0.0`` are one value there, whichever it keeps)."""
+    mx, my = np.rint(xy[:, 0] * 10.0 ** decimals), np.rint(xy[:, 1] * 10.0 ** decimals)
+    if not len(xy):
+        return None
+    lo_x, hi_x, lo_y, hi_y = mx.min(), mx.max(), my.min(), my.max()
+    span = hi_y - lo_y + 1
+    if (not (max(-lo_x, hi_x, -lo_y, hi_y) < 2.0 ** 50 and (hi_x - lo_x + 1) * span < 2.0 ** 62)
+            or not np.all(xy)):
+        return None
+    first = first_equal(xy)
+    rep = np.flatnonzero(first == np.arange(len(xy)))
+    key = (mx[rep] - lo_x).astype(np.int64) * int(span) + (my[rep] - lo_y).astype(np.int64)
+    perm = np.argsort(key)  # distinct keys: any sort
+    rank = np.empty(len(xy), np.int64)  # each distinct row's place, at its first row
+    rank[rep[perm]] = np.arange(len(rep))
+    return _rows(xy, rep[perm]), rank[first]
+
+
+def _rows(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``x[idx]`` for integer ``idx`` along the first axis: ``np.take``, several times faster
+    than numpy's fancy indexing of rows (a new C-ordered array either way)."""
+    return np.take(x, idx, axis=0)
 
 
 def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> np.ndarray:
@@ -253,42 +295,42 @@ def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: floa
     # the triangle edges by (lower id, higher id, place): a stable sort of the edge keys,
     # as buckets by the lower id, each sorted by the higher one
     count = np.zeros(n + 1, np.int64)
-    for f in range(3 * T):
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        count[min(i, j) + 1] += 1
+    low = np.empty(3 * T, np.int64)  # each edge's ids, once
+    high_of = np.empty(3 * T, np.int64)
+    for t in range(T):
+        for c in range(3):
+            i, j = ids[t, c], ids[t, (c + 1) % 3]
+            low[3 * t + c], high_of[3 * t + c] = min(i, j), max(i, j)
+            count[min(i, j) + 1] += 1
     for i in range(n):
         count[i + 1] += count[i]
     fill = count[:n].copy()
     by_edge = np.empty(3 * T, np.int64)
     high = np.empty(3 * T, np.int64)
     for f in range(3 * T):
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        lo = min(i, j)
-        by_edge[fill[lo]], high[fill[lo]] = f, max(i, j)
-        fill[lo] += 1
-    for lo in range(n):  # insertion sort of each bucket (a few edges), stable
-        for m in range(count[lo] + 1, count[lo + 1]):
-            f, h = by_edge[m], high[m]
-            q = m - 1
-            while q >= count[lo] and high[q] > h:
-                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
-                q -= 1
-            by_edge[q + 1], high[q + 1] = f, h
-    # interior Delaunay edges: two triangles share each one (consecutive in that order)
+        by_edge[fill[low[f]]], high[fill[low[f]]] = f, high_of[f]
+        fill[low[f]] += 1
     a = np.empty((3 * T, 2))
     b = np.empty((3 * T, 2))
     m = 0
-    for s in range(3 * T - 1):
-        f, g = by_edge[s], by_edge[s + 1]
-        i, j = ids[f // 3, f % 3], ids[f // 3, (f % 3 + 1) % 3]
-        i2, j2 = ids[g // 3, g % 3], ids[g // 3, (g % 3 + 1) % 3]
-        if min(i, j) != min(i2, j2) or max(i, j) != max(i2, j2):
-            continue
-        ax, ay = centre[f // 3, 0], centre[f // 3, 1]
-        bx, by = centre[g // 3, 0], centre[g // 3, 1]
-        if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
-            a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
-            m += 1
+    for lo in range(n):
+        start, end = count[lo], count[lo + 1]
+        for s in range(start + 1, end):  # insertion sort of the bucket (a few edges), stable
+            f, h = by_edge[s], high[s]
+            q = s - 1
+            while q >= start and high[q] > h:
+                by_edge[q + 1], high[q + 1] = by_edge[q], high[q]
+                q -= 1
+            by_edge[q + 1], high[q + 1] = f, h
+        # interior Delaunay edges: two triangles share each one (consecutive in the bucket)
+        for s in range(start, end - 1):
+            if high[s] != high[s + 1]:
+                continue
+            f, g = by_edge[s] // 3, by_edge[s + 1] // 3
+            ax, ay, bx, by = centre[f, 0], centre[f, 1], centre[g, 0], centre[g, 1]
+            if (xmin < ax < xmax and ymin < ay < ymax and xmin < bx < xmax and ymin < by < ymax):
+                a[m, 0], a[m, 1], b[m, 0], b[m, 1] = ax, ay, bx, by
+                m += 1
     return a[:m].copy(), b[:m].copy()
 
 
@@ -384,24 +426,42 @@ class _LocalUpdate:
     def compute(cls, previous: CrispGraph, vertices, arena, spacing: float,
                 radius: float) -> _LocalUpdate:
         ring = np.asarray(vertices, dtype=float).reshape(-1, 2)
-        ring = np.r_[ring, ring[:1]]
+        ring = np.concatenate([ring, ring[:1]])
         poly = shapely.Polygon(ring)
         shapely.prepare(poly)
         reach = previous.max_clearance + radius + 2 * spacing
         cut = reach + spacing
         exact = cut + reach + spacing
         new = sample_boundaries([vertices], arena, spacing, walls=False)
-        samples = unique_points(np.r_[previous.samples, new])[0]
+        samples = _merged_samples(previous.samples, new)
         oa, ob = previous.voronoi
         # "< cut" for an edge (kept when farther), "<= exact + reach" for a site
         kept = np.flatnonzero(~segments_within(poly, ring, oa, ob, np.nextafter(cut, -np.inf)))
-        window = samples[segments_within(poly, ring, samples, samples, exact + reach)]
+        window = _rows(samples, np.flatnonzero(segments_within(poly, ring, samples, samples,
+                                                               exact + reach)))
         la, lb = voronoi_edges(window, arena)
         take = segments_within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
-        la, lb = la[take], lb[take]
+        take = np.flatnonzero(take)
+        la, lb = _rows(la, take), _rows(lb, take)
         far = (~segments_within(poly, ring, la, la, exact)
                | ~segments_within(poly, ring, lb, lb, exact))
-        return cls(samples, np.r_[oa[kept], la], np.r_[ob[kept], lb], kept, far, cut)
+        return cls(samples, np.concatenate([_rows(oa, kept), la]),
+                   np.concatenate([_rows(ob, kept), lb]), kept,
+                   far, cut)
+
+
+def _merged_samples(old: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """``unique_points(np.r_[old, new])[0]`` for ``old`` and ``new`` each distinct and in
+    lexicographic order (:func:`unique_points`' results): ``new``'s rows not in ``old``
+    inserted at their places, found by a search of the complex keys (the same order). Rows
+    with a zero are left to :func:`unique_points` (``-0.0`` and ``0.0`` are one key there)."""
+    old, new = np.ascontiguousarray(old, dtype=float), np.ascontiguousarray(new, dtype=float)
+    if not len(old) or not np.all(new):
+        return unique_points(np.concatenate([old, new]))[0]
+    old_key, new_key = old.view(complex).ravel(), new.view(complex).ravel()
+    at = np.searchsorted(old_key, new_key)
+    there = old_key[np.minimum(at, len(old) - 1)] == new_key
+    return np.insert(old, at[~there], new[~there], axis=0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -460,32 +520,35 @@ class _EdgeTests:
         # both ends free too (a Voronoi edge of the samples can reach into an obstacle)
         end_r = np.full((len(a), 2), np.nan)
         # a Voronoi vertex ends up to three edges: each distinct end measured once
-        ends = np.concatenate([a[cand], b[cand]])
+        ends = np.concatenate([_rows(a, cand), _rows(b, cand)])
         first = first_equal(ends)
         once = np.flatnonzero(first == np.arange(len(ends)))
         r_once = np.empty(len(ends))
-        r_once[once] = nearest(ends[once])[1]
-        end_r[cand] = r_once[first].reshape(2, -1).T
-        free = cand[np.all(end_r[cand] > min_clearance, axis=1)]
+        r_once[once] = nearest(_rows(ends, once))[1]
+        r_ends = r_once[first]
+        end_r[cand, 0], end_r[cand, 1] = r_ends[: len(cand)], r_ends[len(cand):]
+        free = cand[(r_ends[: len(cand)] > min_clearance) & (r_ends[len(cand):] > min_clearance)]
         near_b = np.full(len(a), -1, dtype=np.int64)
-        near_b[free] = nearest(q_b[free])[0]
+        near_b[free] = nearest(_rows(q_b, free))[0]
         passage = np.zeros(len(a), dtype=bool)
         passage[free] = near_b[free] != near_a[free]
         return cls(near_a, r_a, q_a, candidate, end_r, near_b, passage)
 
-    def take(self, idx: np.ndarray) -> _EdgeTests:
-        """The tests of the edges ``idx``."""
-        return _EdgeTests(*(getattr(self, f.name)[idx] for f in fields(self)))
-
-    def renumbered(self, first: int, shift: int) -> _EdgeTests:
-        """These tests with the surfaces from ``first`` on numbered ``shift`` higher."""
-        near_a, near_b = (np.where(k >= first, k + shift, k) for k in (self.near_a, self.near_b))
-        return replace(self, near_a=near_a, near_b=near_b)
-
-    def join(self, other: _EdgeTests) -> _EdgeTests:
-        """These edges' tests, then ``other``'s."""
-        return _EdgeTests(*(np.concatenate([getattr(self, f.name), getattr(other, f.name)])
-                            for f in fields(self)))
+    def kept_then(self, idx: np.ndarray, first: int, shift: int,
+                  new: _EdgeTests) -> _EdgeTests:
+        """The tests of the edges ``idx`` (the surfaces from ``first`` on numbered ``shift``
+        higher), then ``new``'s: each array filled in place, in one pass."""
+        out = {}
+        for f in fields(self):
+            old, more = getattr(self, f.name), getattr(new, f.name)
+            arr = np.empty((len(idx) + len(more), *old.shape[1:]), np.result_type(old, more))
+            np.take(old, idx, axis=0, out=arr[: len(idx)], mode="clip")  # (valid indices)
+            arr[len(idx):] = more
+            out[f.name] = arr
+        for name in ("near_a", "near_b"):
+            kept = out[name][: len(idx)]
+            kept[kept >= first] += shift
+        return _EdgeTests(**out)
 
 
 def build_crisp_graph(
@@ -530,7 +593,8 @@ def build_crisp_graph(
         count = len(surfaces) - previous.n_surfaces
         grown = (int(np.sum(surfaces.is_polygon)) - count, count)
     nearest = NearestSurface(surfaces, arena, reach=10 * surfaces.radius + 2 * spacing,
-                             previous=previous.nearest_grid if grown else None, added=grown)
+                             previous=previous.nearest_grid if grown else None, added=grown,
+                             near_previous=previous.near_grid if grown else None)
     tests = _passages(surfaces, nearest, a, b, spacing, min_clearance, local, previous)
     if tests is None:
         # a free end outside the zone where the local diagram is exact, or a clearance
@@ -545,7 +609,8 @@ def build_crisp_graph(
     cost_to_go, parent = G.cost_to_go()
     directed = _direct_pieces(G, nodes, cost_to_go, parent)
     kept = {"samples": samples, "voronoi": (a, b), "edge_tests": tests, "nodes": nodes,
-            "n_surfaces": len(surfaces), "nearest_grid": nearest.grid}
+            "n_surfaces": len(surfaces), "nearest_grid": nearest.grid,
+            "near_grid": nearest.near_grid}
     if directed is None:
         empty = np.zeros(0, int)
         return CrispGraph(G, cost_to_go, np.zeros((0, 4)), empty, empty, empty,
@@ -554,15 +619,15 @@ def build_crisp_graph(
     starts, ends, gens, sp, end_node = directed
     left, right = _piece_sides(ridges, starts, ends, gens)
     branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
-    pieces = np.c_[starts, ends]
+    pieces = np.concatenate([starts, ends], 1)
     b_left, b_right = _branch_sides(branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
              "nodes": len(G.order) + 1, "local_update": local is not None}
     end_cost = cost_to_go[end_node]
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, cost_to_go, pieces, left, right, branch, None, b_left, b_right,
-                      max_clearance, stats, piece_cost_to_go=np.c_[end_cost + piece_cost, end_cost],
-                      **kept)
+                      max_clearance, stats,
+                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1), **kept)
 
 
 def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
@@ -594,9 +659,9 @@ class _Ridges:
     @classmethod
     def of(cls, a: np.ndarray, b: np.ndarray, tests: _EdgeTests) -> _Ridges:
         """The Voronoi edges ``(a, b)`` that pass ``tests``, in their order."""
-        ok = tests.passage
-        return cls(a[ok], b[ok], tests.near_a[ok], tests.near_b[ok], tests.r_a[ok],
-                   tests.q_a[ok], tests.end_r[ok])
+        ok = np.flatnonzero(tests.passage)  # indices: one pass, taken by every array
+        return cls(_rows(a, ok), _rows(b, ok), tests.near_a[ok], tests.near_b[ok],
+                   tests.r_a[ok], _rows(tests.q_a, ok), _rows(tests.end_r, ok))
 
 
 def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: np.ndarray,
@@ -612,8 +677,8 @@ def _passages(surfaces: SurfaceSet, nearest: NearestSurface, a: np.ndarray, b: n
         # the added obstacle's parts come before the walls, which move up by their number
         added = len(surfaces) - previous.n_surfaces
         first_wall = int(np.sum(surfaces.is_polygon)) - added
-        tests = previous.edge_tests.take(local.kept).renumbered(first_wall, added).join(
-            _EdgeTests.run(surfaces, nearest, a[n_old:], b[n_old:], spacing, min_clearance))
+        tests = previous.edge_tests.kept_then(local.kept, first_wall, added, _EdgeTests.run(
+            surfaces, nearest, a[n_old:], b[n_old:], spacing, min_clearance))
     if local is not None and not _local_zone_exact(local, tests, min_clearance, surfaces.radius,
                                                    spacing):
         return None
@@ -629,10 +694,13 @@ def _local_zone_exact(local: _LocalUpdate, tests: _EdgeTests, min_clearance: flo
     free_end = np.any(tests.end_r[n_old:] > min_clearance, axis=1)  # nan: not a candidate
     if np.any(tests.candidate[n_old:] & local.far_end & free_end):
         return False
+    # the clearances seen: at a candidate's midpoint, and at its ends above min_clearance (nan
+    # where no candidate), in one pass over the arrays
     old = tests.candidate[:n_old]
-    ends = tests.end_r[:n_old][old]
-    seen = np.concatenate([tests.r_a[:n_old][old], ends[ends > min_clearance]])
-    return not (seen + radius + spacing >= local.cut).any()
+    ends = tests.end_r[:n_old]
+    at_mid = old & (tests.r_a[:n_old] + radius + spacing >= local.cut)
+    at_end = (ends > min_clearance) & (ends + radius + spacing >= local.cut)
+    return not (at_mid.any() or (at_end[:, 0] & old).any() or (at_end[:, 1] & old).any())
 
 
 def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: float):
@@ -640,12 +708,20 @@ def _ridge_graph(ridges: _Ridges, clearance_weight: float, clearance_scale: floa
     penalty), the graph's node points (node ``i``: the point ``nodes[i]``, the ridges' ends
     rounded to 1e-7 m) and ``(E, 2)`` each ridge's two nodes."""
     a, b = ridges.a, ridges.b
-    nodes, ids = unique_points(np.r_[a, b], 7)
+    nodes, ids = unique_points(np.concatenate([a, b]), 7)
     ia, ib = ids[: len(a)], ids[len(a):]
-    length = np.linalg.norm(b - a, axis=1)
+    length = _norms(b - a)
     cost = length * (1.0 + clearance_weight
                      * np.exp(-np.maximum(ridges.r_a, 0.0) / clearance_scale))
-    return cost, nodes, np.c_[ia, ib]
+    return cost, nodes, np.stack([ia, ib], 1)
+
+
+def _norms(d: np.ndarray) -> np.ndarray:
+    """``(n,)``: the length of each row of ``(n, 2)`` ``d``, as ``np.linalg.norm(d, axis=1)``
+    computes it (the square root of the sum of the two squares), without its reduction over
+    rows of two."""
+    x, y = d[:, 0], d[:, 1]
+    return np.sqrt(x * x + y * y)
 
 
 @dataclass
@@ -676,29 +752,31 @@ class RidgeGraph:
     def of(cls, ends: np.ndarray, cost: np.ndarray, n_nodes: int) -> RidgeGraph:
         """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet."""
         piece = np.flatnonzero(ends[:, 0] != ends[:, 1])
-        u, v = ends[piece, 0], ends[piece, 1]
-        # nodes in the order of their first appearance (u0, v0, u1, v1, ...)
-        flat = np.c_[u, v].ravel()
+        u, v = _rows(ends, piece).T
+        # nodes in the order of their first appearance (u0, v0, u1, v1, ...): the places where
+        # a node first appears, marked, read in order
+        flat = np.stack([u, v], 1).ravel()
         first = np.full(n_nodes, len(flat))
         np.minimum.at(first, flat, np.arange(len(flat)))
-        order = np.argsort(first, kind="stable")[: int(np.sum(first < len(flat)))]
+        at_first = np.zeros(len(flat), bool)
+        at_first[first[first < len(flat)]] = True
+        order = flat[at_first]
         rank = np.full(n_nodes, len(order))
         rank[order] = np.arange(len(order))
         # a repeated node pair is one edge: its place is its first ridge's, its data the last's
-        _, edge_of = np.unique(np.minimum(u, v) * n_nodes + np.maximum(u, v), return_inverse=True)
-        edge_of = edge_of.ravel()
-        n_edges = int(edge_of.max()) + 1 if len(edge_of) else 0
-        first_ridge = np.full(n_edges, len(piece))
-        np.minimum.at(first_ridge, edge_of, np.arange(len(piece)))
-        last_ridge = np.full(n_edges, -1)
-        np.maximum.at(last_ridge, edge_of, np.arange(len(piece)))
+        lo, hi = np.minimum(u, v), np.maximum(u, v)
+        same = first_equal(np.stack([lo, hi], 1).astype(float))  # node ids < 2**53
+        first_ridge = np.flatnonzero(same == np.arange(len(piece)))
+        last_ridge = np.arange(len(piece))
+        np.maximum.at(last_ridge, same, np.arange(len(piece)))
+        last_ridge = last_ridge[first_ridge]
         a, b = u[first_ridge], v[first_ridge]
         # an edge is listed from its endpoint that comes first in the node order, by its place
-        # in that node's adjacency
+        # in that node's adjacency (first ridges differ: one sort of a combined key)
         lo = np.where(rank[a] < rank[b], a, b)
         hi = np.where(rank[a] < rank[b], b, a)
-        o = np.lexsort((first_ridge, rank[lo]))
-        edges = np.c_[lo[o], hi[o], piece[last_ridge[o]]].astype(np.int64)
+        o = np.argsort(rank[lo] * max(len(piece), 1) + first_ridge)
+        edges = np.stack([lo[o], hi[o], piece[last_ridge[o]]], 1).astype(np.int64)
         return cls(int(n_nodes), ends, cost, order, edges, cost[piece[last_ridge[o]]],
                    first_ridge[o])
 
@@ -708,11 +786,12 @@ class RidgeGraph:
         u, v = self.edges[:, 0], self.edges[:, 1]
         g = self.goal_nodes
         goal = np.full(len(g), self.n_nodes)
-        place = np.r_[self.edge_first, self.edge_first, len(self.ends) + np.arange(len(g)),
-                      len(self.ends) + np.arange(len(g))]
-        return csr_rows(self.n_nodes + 1, np.r_[u, v, goal, g], np.r_[v, u, g, goal],
-                        np.r_[self.edge_cost, self.edge_cost, self.goal_cost, self.goal_cost],
-                        place)
+        goal_place = len(self.ends) + np.arange(len(g))
+        place = np.concatenate([self.edge_first, self.edge_first, goal_place, goal_place])
+        return csr_rows(self.n_nodes + 1, np.concatenate([u, v, goal, g]),
+                        np.concatenate([v, u, g, goal]),
+                        np.concatenate([self.edge_cost, self.edge_cost, self.goal_cost,
+                                        self.goal_cost]), place)
 
     def cost_to_go(self) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, parent)`` per ridge node: the Dijkstra cost to the goal (inf: none) and the
@@ -746,12 +825,12 @@ def _connect_goal(graph: RidgeGraph, goal: np.ndarray, nodes: np.ndarray, ridges
     order = graph.order
     if len(order) == 0:
         return
-    dg = np.linalg.norm(nodes[order] - goal, axis=1)
+    dg = _norms(_rows(nodes, order) - goal)
     # a node is a ridge end (rounded by at most 1e-7 m): its clearance is at most the largest
     # clearance seen at the ends, so only nodes that near the goal can have it in their cell
     bound = float(np.max(ridges.end_r, initial=0.0)) + 1e-6
     near = np.flatnonzero(dg <= bound)
-    in_cell = near[dg[near] <= nearest(nodes[order[near]])[1]]
+    in_cell = near[dg[near] <= nearest(_rows(nodes, order[near]))[1]]
     if len(in_cell) == 0:  # goal cell holds no ridge node: use the nearest visible ones
         free = _free_space(surfaces, obstacles, arena)
         closest = np.argsort(dg)[:50]
@@ -773,25 +852,25 @@ def _direct_pieces(graph: RidgeGraph, nodes: np.ndarray, cost_to_go: np.ndarray,
     """
     edges = graph.edges
     if len(edges):
-        edges = edges[np.isfinite(cost_to_go[edges[:, 0]]) & np.isfinite(cost_to_go[edges[:, 1]])]
+        edges = _rows(edges, np.flatnonzero(np.isfinite(cost_to_go[edges[:, 0]])
+                                            & np.isfinite(cost_to_go[edges[:, 1]])))
     if len(edges) == 0:
         return None
-    u, v, piece = edges.T
-    u_to_v = parent[u] == v
-    v_to_u = (parent[v] == u) & ~u_to_v
-    split = ~u_to_v & ~v_to_u
-    # one row per directed piece, in edge order (a split edge gives two halves)
-    reps = np.where(split, 2, 1)
-    row = np.repeat(np.arange(len(edges)), reps)
-    second = np.zeros(len(row), bool)
-    second[np.cumsum(reps)[split] - 1] = True
+    u_to_v = parent[edges[:, 0]] == edges[:, 1]
+    split = ~u_to_v & (parent[edges[:, 1]] != edges[:, 0])  # neither end's way: off the tree
+    # one row per directed piece, in edge order (a split edge gives two consecutive halves)
+    row = np.repeat(np.arange(len(edges)), 1 + split)
+    u, v, piece = _rows(edges, row).T
     sp = split[row]
-    # a split piece's first half ends at u, its second at v
-    end_node = np.where(sp, np.where(second, v[row], u[row]),
-                        np.where(u_to_v[row], v[row], u[row]))
-    start_node = np.where(u_to_v[row], u[row], v[row])
-    starts = np.where(sp[:, None], 0.5 * (nodes[u[row]] + nodes[v[row]]), nodes[start_node])
-    return starts, nodes[end_node], piece[row], sp, end_node
+    halves = np.flatnonzero(sp)
+    second = np.zeros(len(row), bool)
+    second[halves[1::2]] = True
+    # a piece ends at v where it flows u -> v; a split piece's first half ends at u, its second
+    # at v, and starts at the middle
+    end_node = np.where(u_to_v[row] | second, v, u)
+    starts = _rows(nodes, np.where(u_to_v[row], u, v))
+    starts[halves] = 0.5 * (_rows(nodes, u[halves]) + _rows(nodes, v[halves]))
+    return starts, _rows(nodes, end_node), piece, sp, end_node
 
 
 def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
@@ -799,7 +878,7 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     """``(left, right)``: the surfaces on the left (the ``i`` of eq. 15) and on the right of each
     directed piece ``starts -> ends`` of ridge ``gens``."""
     d = ends - starts
-    rel = ridges.q_a[gens] - 0.5 * (starts + ends)
+    rel = _rows(ridges.q_a, gens) - 0.5 * (starts + ends)
     a_left = d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0] > 0
     left = np.where(a_left, ridges.near_a[gens], ridges.near_b[gens])
     right = np.where(a_left, ridges.near_b[gens], ridges.near_a[gens])
@@ -836,16 +915,18 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
     # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
+    n = len(starts)
     end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
-    node = first_equal(np.c_[np.r_[key, key], end_id].astype(float))  # keys < 2**53
-    u, v = node[: len(starts)], node[len(starts):]
-    comp = np.unique(_components(int(node.max()) + 1, u, v)[u], return_inverse=True)[1].ravel()
-    first = np.full(comp.max() + 1, len(starts))
-    np.minimum.at(first, comp, np.arange(len(starts)))
-    order = np.lexsort((first, key[first]))
-    rank = np.empty(len(order), int)
-    rank[order] = np.arange(len(order))
-    return rank[comp], len(order)
+    node = first_equal(np.stack([np.concatenate([key, key]), end_id], 1).astype(float))
+    u, v = node[:n], node[n:]  # (keys and ids < 2**53)
+    comp = _components(int(node.max()) + 1, u, v)[u]  # labelled by a node
+    # each branch's first piece (they differ: the rank below needs no stable sort)
+    first = np.full(len(node), n)
+    np.minimum.at(first, comp, np.arange(n))
+    first = first[first < n]
+    rank = np.empty(len(node), int)
+    rank[comp[first[np.argsort(key[first] * n + first)]]] = np.arange(len(first))
+    return rank[comp], len(first)
 
 
 def _branch_lines(pieces: np.ndarray, branch: np.ndarray, n_branch: int) -> np.ndarray:
@@ -873,7 +954,10 @@ class NearestSurface:
 
     A grid lists the surfaces within ``reach`` of each cell (:meth:`CandidateGrid.nearest`
     ranks them); a point whose nearest listed surface lies within ``reach`` has found its true
-    nearest (any unlisted one is farther).
+    nearest (any unlisted one is farther). A second grid of a smaller reach (``near_grid``,
+    fewer surfaces a cell; on a crowded map, :data:`_NEAR_CROWD`) ranks every point first: where
+    its nearest lies more than :data:`_NEAR_MARGIN` within that reach, every surface of as low a
+    rank is listed there, so it is the grid's own answer; the other points ask the grid.
     The few others (open spaces) are ranked against every surface, compiled, and where two or
     more are within float noise of the nearest (a point equidistant from two walls) shapely's
     distances to those break the tie; on a map too large for that, an ``STRtree`` of the
@@ -881,23 +965,38 @@ class NearestSurface:
     """
 
     def __init__(self, surfaces: SurfaceSet, arena, reach: float, cell: float = 0.5,
-                 previous: CandidateGrid | None = None, added: tuple[int, int] | None = None):
+                 previous: CandidateGrid | None = None, added: tuple[int, int] | None = None,
+                 near_previous: CandidateGrid | None = None):
         self.surfaces = surfaces
         self.reach = float(reach)
-        # with ``previous``: the grid before the parts ``added`` (first, count) came in
+        # with ``previous`` (``near_previous``): the grid (near grid) before the parts ``added``
+        # (first, count) came in
         self.grid = CandidateGrid.for_surfaces(surfaces, arena, self.reach, cell, previous, added)
+        self.near_reach = _NEAR_FRACTION * self.reach
+        self.near_grid: CandidateGrid | None = None
+        if near_previous is not None or self.grid.counts.mean() > _NEAR_CROWD:
+            self.near_grid = CandidateGrid.for_surfaces(surfaces, arena, self.near_reach, cell,
+                                                        near_previous, added)
         self._tree: shapely.STRtree | None = None
         self._geoms: np.ndarray | None = None
 
     def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
-        idx, r, best = self.grid.nearest(self.surfaces, xy)
+        xy = np.ascontiguousarray(xy, dtype=float)
+        if self.near_grid is None:
+            idx, r, best = self.grid.nearest(self.surfaces, xy)
+        else:
+            idx, r, best = self.near_grid.nearest(self.surfaces, xy)
+            rest = np.flatnonzero(~(best + self.surfaces.radius
+                                    <= self.near_reach - _NEAR_MARGIN))
+            if len(rest):
+                idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces,
+                                                                   _rows(xy, rest))
         far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
         if len(far) and len(far) * len(self.surfaces) <= _ALL_PAIRS:
             # every surface, compiled: where one is nearer than all others by more than float
             # noise, it is the one shapely finds; the others (near ties) are shapely's to break
-            idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays,
-                                                    np.ascontiguousarray(xy[far]), _TIE)
+            idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays, _rows(xy, far), _TIE)
             far = far[~sure]
             if len(far):
                 self._break_ties(xy, far, idx, r)
@@ -917,28 +1016,30 @@ class NearestSurface:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
         surfaces within float noise of the nearest (:func:`_near_ties`) only."""
-        point, surface = _near_ties(self.surfaces.arrays, np.ascontiguousarray(xy[far]), _TIE)
+        pts = _rows(xy, far)
+        point, surface = _near_ties(self.surfaces.arrays, pts, _TIE)
         sf = self.surfaces
         d, sure = geos_distances(sf.seg_a, sf.seg_b, np.asarray(sf.is_polygon, dtype=np.bool_),
-                                    np.ascontiguousarray(xy[far][point]), surface)
+                                 _rows(pts, point), surface)
         if not sure:
             if self._geoms is None:
                 self._geoms = self.surfaces.geometries()
-            d = shapely.distance(self._geoms[surface], shapely.points(xy[far][point]))
-        low = np.full(len(far), np.inf)
-        np.minimum.at(low, point, d)
-        out = np.full(len(far), np.iinfo(np.int64).max)
-        at_low = d == low[point]
-        np.minimum.at(out, point[at_low], surface[at_low])
+            d = shapely.distance(self._geoms[surface], shapely.points(pts[point]))
+        # the pairs come by point (each point has one at least), its surfaces in order: the
+        # least distance of each run, and the first surface of the run at it
+        run = np.flatnonzero(np.concatenate([[True], point[1:] != point[:-1]]))
+        at_low = np.flatnonzero(d == np.minimum.reduceat(d, run)[point])
+        first = np.concatenate([[True], point[at_low[1:]] != point[at_low[:-1]]])
+        out = surface[at_low[first]]
         idx[far] = out
-        r[far], _ = self.surfaces.evaluate(xy[far], out)
+        r[far], _ = self.surfaces.evaluate(pts, out)
 
 
 @njit(cache=True)
 def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.ndarray]:
     """``(point, surface)`` pairs: for each of ``points``, the surfaces whose distance (eq. 2's
     ``r`` plus the radius, 0 inside a polygon: shapely's distance, up to float noise) is within
-    ``tie`` of the least of them."""
+    ``tie`` of the least of them (one at least), by point, then surface."""
     n, K = len(points), len(surf.owner)
     d = np.empty(K)
     point = np.empty(n * K, np.int64)
