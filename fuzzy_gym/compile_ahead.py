@@ -220,7 +220,7 @@ def _build_compiles() -> bool:
     from fuzzy_gym.fuzzy import branch_index, crisp_graph, reach, shortest_paths, surfaces, tables
 
     for d in (surfaces._new_surface_arrays, crisp_graph.first_equal, shortest_paths.dijkstra,
-              reach.local_pairs, branch_index._chains, tables.sight_lists):
+              reach.local_pairs, branch_index._chains, tables.pruned_and_sight):
         cache = _cache_of(d)
         if cache is None:
             return False

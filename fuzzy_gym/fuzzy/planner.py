@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import threading
 
@@ -73,11 +74,21 @@ ORDER_MIN_CELLS = 4000
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
+# what a plain obstacle's vertices are made of (_plain_pairs)
+_PAIR_TYPES, _TWO = frozenset((list, tuple)), frozenset((2,))
+_NUMBER_TYPES = frozenset((int, float))
 
 
 def _xy(point) -> str:
     """A point ``(x, y)`` for an error message, each coordinate to 6 significant digits."""
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
+
+
+def _plain_pairs(v: list | tuple) -> bool:
+    """Whether every vertex of ``v`` is a list or tuple of two Python ints or floats (bools and
+    other number types are not): the types counted in C, no Python loop over the vertices."""
+    return (set(map(type, v)) <= _PAIR_TYPES and set(map(len, v)) <= _TWO
+            and set(map(type, itertools.chain.from_iterable(v))) <= _NUMBER_TYPES)
 
 
 def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
@@ -89,9 +100,7 @@ def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | 
     for v in obstacles:
         if type(v) is np.ndarray and v.dtype == np.float64:
             arr = v
-        elif type(v) in (list, tuple) and all(
-                type(q) in (list, tuple) and len(q) == 2 and type(q[0]) in (int, float)
-                and type(q[1]) in (int, float) for q in v):
+        elif type(v) in (list, tuple) and _plain_pairs(v):
             try:
                 arr = np.array(v, dtype=float)
             except (ValueError, TypeError, OverflowError):

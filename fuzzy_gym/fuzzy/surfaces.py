@@ -359,6 +359,27 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     return cells[:k], items[:k]
 
 
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _cell_table(cells: np.ndarray, items: np.ndarray,
+                n_cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(table, counts)``: per cell of ``n_cells``, the items of the ``(cells[i], items[i])``
+    pairs (by item, then cell, as :func:`grid_pairs` gives them), ascending, padded with -1 to
+    the longest list (at least 1), and how many: a counting sort by cell, in one pass."""
+    counts = np.zeros(n_cells, np.int64)
+    for q in range(len(cells)):
+        counts[cells[q]] += 1
+    width = 1
+    for c in range(n_cells):
+        width = max(width, counts[c])
+    table = np.full((n_cells, width), -1, np.int64)
+    fill = np.zeros(n_cells, np.int64)
+    for q in range(len(cells)):
+        c = cells[q]
+        table[c, fill[c]] = items[q]
+        fill[c] += 1
+    return table, counts
+
+
 # surface_beyond's slack (m): far above a distance's float noise, far below the spacing
 _BEYOND_SLACK = 1e-6
 
@@ -495,21 +516,9 @@ class CandidateGrid:
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
         """The table of the ``(cell, item)`` pairs as :func:`grid_pairs` gives them (by item,
-        then cell)."""
+        then cell): :func:`_cell_table`."""
         nx, ny = self.shape
-        counts = np.bincount(cell_idx, minlength=nx * ny)
-        width = max(int(counts.max()) if len(counts) else 0, 1)
-        table = -np.ones((nx * ny, width), dtype=np.int64)
-        # by cell, then item: the pairs come by item, so a stable sort by cell (a radix sort
-        # for cell numbers of 16 bits) orders them by cell, then item
-        keys = cell_idx.astype(np.uint16) if nx * ny <= 2**16 else cell_idx
-        order = np.argsort(keys, kind="stable")
-        cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
-        starts = np.r_[0, np.cumsum(counts)[:-1]]
-        col = np.arange(len(cell_sorted)) - starts[cell_sorted]
-        table[cell_sorted, col] = geom_sorted
-        self.table = table
-        self.counts = counts
+        self.table, self.counts = _cell_table(cell_idx, geom_idx, nx * ny)
 
     def nearest(self, surfaces: SurfaceSet, points: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

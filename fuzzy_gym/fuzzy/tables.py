@@ -23,8 +23,8 @@ from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch",
-           "SCRATCH_FIELDS", "field_tables", "candidate_lists", "sight_lists", "SIGHT", "TOP",
-           "RIVALS"]
+           "SCRATCH_FIELDS", "field_tables", "candidate_lists", "sight_lists", "pruned_and_sight",
+           "SIGHT", "TOP", "RIVALS"]
 
 TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 RIVALS = TOP + 2  # surfaces ranked before the rival tests drop some (a wall seen through a wall)
@@ -320,22 +320,75 @@ def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float
     return new_start, new_items[:k]
 
 
-def _grown_lists(start: np.ndarray, items: np.ndarray, old: tuple[np.ndarray, np.ndarray],
-                 grown: tuple[int, int, np.ndarray], lists) -> tuple[np.ndarray, np.ndarray]:
-    """``lists(start, items)`` (a kernel that makes each cell's list of its cell list ``start,
-    items`` alone) after surfaces were inserted: ``grown = (first, added, touched)``, the
-    ``added`` new surfaces numbered from ``first`` are listed in the cells ``touched`` only,
-    and ``old`` is the result before. The other cells list the same surfaces as before (ids
-    from ``first`` on ``added`` higher), so their lists are the old ones renumbered; only the
-    touched cells' are made again: the same lists."""
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float,
+                     cell: float, ny: int, rank: int, within: float, prune: bool
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(start, items, sight_start, sight_items)``: :func:`prune_candidates` of the cell lists
+    (all of them kept where not ``prune``) and :func:`sight_lists` of those, in one pass: each
+    listed surface's distance from the cell's centre computed once for both (the same
+    numbers)."""
+    h = cell * math.sqrt(0.5)
+    n_cells = len(start) - 1
+    new_start = np.zeros(n_cells + 1, np.int64)
+    new_items = np.empty(len(items), np.int64)
+    sight_start = np.zeros(n_cells + 1, np.int64)
+    sight_items = np.empty(len(items), np.int64)
+    longest = 1
+    for c in range(n_cells):
+        longest = max(longest, start[c + 1] - start[c])
+    dist = np.empty(longest)
+    r = np.empty(longest)
+    k = m = 0
+    for c in range(n_cells):
+        lo, hi = start[c], start[c + 1]
+        cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
+        for e in range(lo, hi):
+            r[e - lo] = surface_distance(surf, items[e], cx, cy)[0]
+            dist[e - lo] = max(r[e - lo] + surf.radius, 0.0)
+        bound = math.inf
+        if prune and hi - lo > rank:  # as prune_candidates
+            bound = max(_kth_smallest(dist, hi - lo, rank) + h, within) + 1e-6 * max(1.0, within)
+        for e in range(lo, hi):
+            if not prune or dist[e - lo] - h <= bound:
+                s = items[e]
+                new_items[k] = s
+                k += 1
+                if surf.is_polygon[s] and r[e - lo] - h <= 1e-9:  # as sight_lists
+                    sight_items[m] = s
+                    m += 1
+        new_start[c + 1] = k
+        sight_start[c + 1] = m
+    return new_start, new_items[:k], sight_start, sight_items[:m]
+
+
+def _grown_lists(start: np.ndarray, items: np.ndarray, old: tuple,
+                 grown: tuple[int, int, np.ndarray], lists) -> tuple:
+    """``lists(start, items)`` (a kernel that makes each cell's lists, pairs of ``(start,
+    items)``, of its cell list ``start, items`` alone) after surfaces were inserted: ``grown =
+    (first, added, touched)``, the ``added`` new surfaces numbered from ``first`` are listed in
+    the cells ``touched`` only, and ``old`` is the result before. The other cells list the same
+    surfaces as before (ids from ``first`` on ``added`` higher), so their lists are the old
+    ones renumbered; only the touched cells' are made again: the same lists."""
     first, added, touched = grown
-    old_start, old_items = old
     n_cells = len(start) - 1
     redo = np.zeros(n_cells, dtype=bool)
     redo[touched] = True
     sub_start = np.r_[0, np.cumsum(np.where(redo, np.diff(start), 0))].astype(np.int64)
-    new_start, new_items = lists(sub_start, np.ascontiguousarray(
-        items[np.repeat(redo, np.diff(start))]))
+    made = lists(sub_start, np.ascontiguousarray(items[np.repeat(redo, np.diff(start))]))
+    out: tuple = ()
+    for q in range(0, len(made), 2):
+        out += _renumbered(old[q], old[q + 1], made[q], made[q + 1], redo, first, added)
+    return out
+
+
+def _renumbered(old_start: np.ndarray, old_items: np.ndarray, new_start: np.ndarray,
+                new_items: np.ndarray, redo: np.ndarray, first: int,
+                added: int) -> tuple[np.ndarray, np.ndarray]:
+    """The cell lists ``old_start, old_items`` (ids from ``first`` on ``added`` higher) with
+    those of the cells ``redo`` replaced by ``new_start, new_items`` (lists of those cells
+    only)."""
+    n_cells = len(redo)
     old_counts, new_counts = np.diff(old_start), np.diff(new_start)
     out_start = np.r_[0, np.cumsum(np.where(redo, new_counts, old_counts))].astype(np.int64)
     out = np.empty(out_start[-1], dtype=np.int64)
@@ -354,28 +407,23 @@ def candidate_lists(surfaces, grid, params: FieldParams, previous: tuple | None 
     """``(start, items, sight_start, sight_items)``: the candidate lists of the surface ``grid``
     (a :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid`) as the field reads them
     (:func:`prune_candidates`, but with the exponential reference) and the sight lists
-    (:func:`sight_lists`). ``previous``: those of the grid this one was extended from (its
-    ``grown``), of which only the cells the new surfaces are listed in are made again."""
+    (:func:`sight_lists`), both made by :func:`pruned_and_sight`. ``previous``: those of the
+    grid this one was extended from (its ``grown``), of which only the cells the new surfaces
+    are listed in are made again."""
     x0, y0, ny = float(grid.origin[0]), float(grid.origin[1]), int(grid.shape[1])
-    counts = grid.counts.astype(np.int64)
-    start = np.r_[0, np.cumsum(counts)].astype(np.int64)
-    valid = grid.table >= 0  # the table lists each cell's ids ascending, padded with -1
-    items = np.ascontiguousarray(grid.table[valid], dtype=np.int64)
+    start = np.zeros(len(grid.counts) + 1, np.int64)
+    np.cumsum(grid.counts, out=start[1:])
+    # the table lists each cell's ids ascending, padded with -1
+    items = np.ascontiguousarray(grid.table[grid.table >= 0], dtype=np.int64)
     grown = getattr(grid, "grown", None) if previous is not None else None
 
-    def pruned(start, items):
-        return prune_candidates(surfaces.arrays, start, items, x0, y0, grid.cell, ny, RIVALS,
-                                params.sigma + params.radius)
+    def lists(start, items):
+        # exp(-r) weighs every listed surface: the exponential reference keeps them all
+        return pruned_and_sight(surfaces.arrays, start, items, x0, y0, grid.cell, ny, RIVALS,
+                                params.sigma + params.radius, not params.exponential_reference)
 
-    def sight(start, items):
-        return sight_lists(surfaces.arrays, start, items, x0, y0, grid.cell, ny)
-
-    if not params.exponential_reference:  # exp(-r) weighs every listed surface: keep them all
-        start, items = (pruned(start, items) if grown is None
-                        else _grown_lists(start, items, previous[:2], grown, pruned))
-    sight_start, sight_items = (sight(start, items) if grown is None
-                                else _grown_lists(start, items, previous[2:], grown, sight))
-    return start, items, sight_start, sight_items
+    return lists(start, items) if grown is None else _grown_lists(start, items, previous, grown,
+                                                                  lists)
 
 
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,

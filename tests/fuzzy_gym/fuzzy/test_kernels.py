@@ -190,6 +190,29 @@ def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
     assert near > 100  # the points do come that close to obstacles
 
 
+@pytest.mark.parametrize("prune", [True, False])
+def test_pruned_and_sight_lists_in_one_pass_are_the_two_passes(prune):
+    """The build's one pass over the cell lists gives the pruned lists of
+    :func:`prune_candidates` (the lists unchanged without pruning) and the sight lists of
+    :func:`sight_lists` cut from those, entry for entry."""
+    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates, pruned_and_sight, sight_lists
+
+    s = generate_scenario(2, n_obstacles=300, arena=(0.0, 0.0, 63.0, 63.0))
+    p = FuzzyPlanner.from_scenario(s, sigma=3.0)
+    g = p._surface_grid
+    start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
+    items = g.table[g.table >= 0].astype(np.int64)
+    args = (p.surfaces.arrays, start, items, 0.0, 0.0, g.cell, g.shape[1])
+    within = 3.0 + p.robot_radius
+    want = prune_candidates(*args, RIVALS, within) if prune else (start, items)
+    assert (len(want[1]) < 0.9 * len(items)) == prune
+    want += sight_lists(p.surfaces.arrays, *want, 0.0, 0.0, g.cell, g.shape[1])
+    got = pruned_and_sight(*args, RIVALS, within, prune)
+    assert len(want[3]) > 100
+    for w, o in zip(want, got, strict=True):
+        np.testing.assert_array_equal(o, w)
+
+
 @njit
 def _shift_alone(t, s_k, alpha, goal_surface, n_g):
     """Rule IV of the kernel at points with one surface near them (value ``s_k``, normal
