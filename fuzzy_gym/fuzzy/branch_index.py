@@ -17,7 +17,7 @@ from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
-__all__ = ["BranchIndex", "merged_lines"]
+__all__ = ["BranchIndex", "branch_ends", "merged_lines", "piece_nodes"]
 
 
 def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -87,6 +87,57 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
             arriving[node[P + k]] = 0
         start[b + 1] = m
     return coords[:m].copy(), start, chain
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def branch_ends(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
+                node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(ends, next_branch)``: ``(B, m, 2)`` the points where each branch's directed pieces
+    (``pieces`` ``(P, 4)``, of branches ``branch``; ``node`` ``(2 P,)`` numbers their starts,
+    then their ends) end without a piece of the same branch starting there, by piece, ``inf``-
+    padded (``m >= 1``); and ``(B,)`` the branch of the lowest piece that starts where its first
+    such end lies (-1: none, or the branch itself)."""
+    P = len(pieces)
+    count = np.zeros(n_branch + 1, np.int64)
+    for k in range(P):
+        count[branch[k] + 1] += 1
+    for b in range(n_branch):
+        count[b + 1] += count[b]
+    fill = count[:n_branch].copy()
+    by_branch = np.empty(P, np.int64)  # the pieces by branch, each branch's ascending
+    for k in range(P):
+        by_branch[fill[branch[k]]] = k
+        fill[branch[k]] += 1
+    mark = np.full(2 * P, -1, np.int64)  # at a node, the last branch seen starting there
+    terminal = np.zeros(P, np.bool_)
+    longest = 1
+    for b in range(n_branch):
+        for q in range(count[b], count[b + 1]):
+            mark[node[by_branch[q]]] = b
+        n = 0
+        for q in range(count[b], count[b + 1]):
+            k = by_branch[q]
+            if mark[node[P + k]] != b:
+                terminal[k] = True
+                n += 1
+        longest = max(longest, n)
+    starts_at = np.full(2 * P, -1, np.int64)  # at a node, the lowest piece starting there
+    for k in range(P - 1, -1, -1):
+        starts_at[node[k]] = k
+    ends = np.full((n_branch, longest, 2), np.inf)
+    next_branch = np.full(n_branch, -1, np.int64)
+    for b in range(n_branch):
+        slot = 0
+        for q in range(count[b], count[b + 1]):
+            k = by_branch[q]
+            if terminal[k]:
+                ends[b, slot, 0], ends[b, slot, 1] = pieces[k, 2], pieces[k, 3]
+                if slot == 0 and starts_at[node[P + k]] >= 0:
+                    next_branch[b] = branch[starts_at[node[P + k]]]
+                slot += 1
+        if next_branch[b] == b:
+            next_branch[b] = -1
+    return ends, next_branch
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
@@ -181,16 +232,25 @@ def _runs(keys: np.ndarray,
     return keys[starts], starts, np.diff(np.r_[starts, len(keys)]), segs
 
 
-def merged_lines(crisp: CrispGraph) -> np.ndarray:
+def piece_nodes(crisp: CrispGraph) -> np.ndarray:
+    """``(2 P,)``: the crisp pieces' starts, then their ends, numbered by exact coordinates
+    (:func:`~fuzzy_gym.fuzzy.crisp_graph.first_equal`: the first of the equal points)."""
+    P = np.ascontiguousarray(crisp.pieces, dtype=float)
+    return first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
+
+
+def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarray:
     """``(B,)``: each branch's pieces merged into lines, as ``shapely.line_merge`` of its
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
-    joined here (:func:`_chains`), the others merged by shapely."""
+    joined here (:func:`_chains`), the others merged by shapely. ``node``: the
+    :func:`piece_nodes`, where already known."""
     P, n_b = crisp.pieces, len(crisp.left)
     lines = np.empty(n_b, dtype=object)
     if n_b == 0:
         return lines
     P = np.ascontiguousarray(P, dtype=float)
-    node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
+    if node is None:
+        node = piece_nodes(crisp)
     coords, start, chain = _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64),
                                    n_b, node)
     if chain.any():
@@ -221,12 +281,13 @@ class BranchIndex:
     point's reach); the index's own cell only bounds its memory: a larger one lists more
     segments that lie beyond reach, the same field. ``previous``: the index of the map before
     an obstacle was added, whose cell lists are reused where they cannot differ
-    (:meth:`_pairs`).
+    (:meth:`_pairs`). ``node``: the crisp graph's :func:`piece_nodes`, where already known.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
                  tolerance: float, node_reach: np.ndarray | None = None,
-                 reach_cell: float | None = None, previous: BranchIndex | None = None):
+                 reach_cell: float | None = None, previous: BranchIndex | None = None,
+                 node: np.ndarray | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
@@ -240,7 +301,7 @@ class BranchIndex:
             raise ValueError(f"node_reach: expected {n_nodes} node values, "
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
-        lines = shapely.simplify(merged_lines(crisp), tolerance, preserve_topology=False)
+        lines = shapely.simplify(merged_lines(crisp, node), tolerance, preserve_topology=False)
         parts, part_branch = shapely.get_parts(lines, return_index=True)
         coords, coord_part = shapely.get_coordinates(parts, return_index=True)
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part

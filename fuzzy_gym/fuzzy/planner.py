@@ -22,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, branch_ends, piece_nodes
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -91,33 +91,47 @@ def _plain_pairs(v: list | tuple) -> bool:
             and set(map(type, itertools.chain.from_iterable(v))) <= _NUMBER_TYPES)
 
 
+def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(flat, sizes)``: the vertices of all the ``obstacles`` in one float array and how many
+    each has, where every one is a float64 array ``(n, 2)`` or a list of ``[x, y]`` pairs of
+    Python numbers (:func:`_plain_pairs`), ``n >= 1``; ``None`` otherwise. Lists are converted
+    in one call for all of them."""
+    sizes, arrays = [], 0
+    for v in obstacles:
+        if type(v) is np.ndarray and v.dtype == np.float64:
+            if v.ndim != 2 or v.shape[1] != 2 or len(v) == 0:
+                return None
+            arrays += 1
+        elif not (type(v) in (list, tuple) and len(v) and _plain_pairs(v)):
+            return None
+        sizes.append(len(v))
+    if not sizes:
+        return np.zeros((0, 2)), np.zeros(0, np.int64)
+    try:
+        if arrays == 0:
+            flat = np.array(list(itertools.chain.from_iterable(obstacles)), dtype=float)
+        else:
+            flat = np.concatenate([np.array(v, dtype=float) for v in obstacles])
+    except (ValueError, TypeError, OverflowError):
+        return None
+    return flat, np.array(sizes)
+
+
 def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
     """What :func:`check_polygon` makes of each obstacle, as float arrays, and their shapely
     polygons, where every one is a float64 array or a list of ``[x, y]`` pairs of Python
     numbers and passes every check (the shapely tests in one call for all); ``None``
     otherwise."""
-    arrays = []
-    for v in obstacles:
-        if type(v) is np.ndarray and v.dtype == np.float64:
-            arr = v
-        elif type(v) in (list, tuple) and _plain_pairs(v):
-            try:
-                arr = np.array(v, dtype=float)
-            except (ValueError, TypeError, OverflowError):
-                return None
-        else:
-            return None
-        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0:
-            return None
-        arrays.append(arr)
-    if not arrays:
-        return arrays, None
+    flat = _plain_vertices(obstacles)
+    if flat is None:
+        return None
+    flat, sizes = flat
+    if not len(sizes):
+        return [], None
     # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
     # then a repeated closing vertex
-    flat = np.concatenate(arrays)
     if not np.isfinite(flat).all():
         return None
-    sizes = np.array([len(a) for a in arrays])
     starts = np.cumsum(sizes) - sizes
     keep = np.ones(len(flat), dtype=bool)
     keep[1:] = np.any(flat[1:] != flat[:-1], axis=1)
@@ -129,7 +143,8 @@ def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | 
     if np.any(kept < 3):
         return None
     flat = flat[keep]
-    arrays = np.split(flat, np.cumsum(kept)[:-1])
+    ends = np.cumsum(kept).tolist()
+    arrays = [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
     polys = shapely.polygons(shapely.linearrings(flat, indices=np.repeat(
         np.arange(len(arrays)), kept)))
     # fewer than 3 distinct vertices make a zero area
@@ -174,32 +189,10 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
-    # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
     node = first_equal(np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7))
-    n_node = int(node.max()) + 1
-    start_key = pb * n_node + node[: len(P)]
-    end_key = pb * n_node + node[len(P):]
-    # np.isin(end_key, start_key): an end whose first equal key is a start's (keys < 2**53)
-    key_id = first_equal(np.c_[np.r_[start_key, end_key], np.zeros(2 * len(P))].astype(float))
-    term = np.flatnonzero(key_id[len(P):] >= len(P))
-    term = term[np.argsort(pb[term], kind="stable")]
-    counts = np.bincount(pb[term], minlength=n_b)
-    ends = np.full((n_b, max(int(counts.max(initial=0)), 1), 2), np.inf)
-    slot = np.arange(len(term)) - np.repeat(np.cumsum(counts) - counts, counts)
-    ends[pb[term], slot] = P[term, 2:]
-    # the next branch: that of a piece of another branch starting where this one ends (the
-    # first terminal end of a branch that flows to both ends)
-    first = term[slot == 0]
-    nxt = np.full(n_b, -1)
-    starts_at = np.full(n_node, -1)
-    other = np.arange(len(P))[::-1]  # the lowest piece index wins
-    starts_at[node[: len(P)][other]] = other
-    cont = starts_at[node[len(P):][first]]
-    has = cont >= 0
-    nxt[pb[first[has]]] = pb[cont[has]]
-    nxt[nxt == np.arange(n_b)] = -1
-    return ends, nxt
+    return branch_ends(np.ascontiguousarray(P, dtype=float),
+                       np.ascontiguousarray(pb, dtype=np.int64), n_b, node)
 
 
 class FuzzyPlanner:
@@ -337,7 +330,9 @@ class FuzzyPlanner:
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
         reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
-        node = node_reach(self.crisp, piece_clearance(self.surfaces, self.crisp), self.arena[:2],
+        nodes = piece_nodes(self.crisp)  # the pieces' ends numbered: for both below
+        clearance = piece_clearance(self.surfaces, self.crisp, nodes)
+        node = node_reach(self.crisp, clearance, self.arena[:2],
                           reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
@@ -345,7 +340,8 @@ class FuzzyPlanner:
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
-                                     previous=self._branches if added is not None else None)
+                                     previous=self._branches if added is not None else None,
+                                     node=nodes)
         # after an added obstacle, the candidate lists of the cells it is not listed in are
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(

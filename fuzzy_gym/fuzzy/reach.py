@@ -40,6 +40,7 @@ import math
 import numpy as np
 from numba import njit
 
+from fuzzy_gym.fuzzy.crisp_graph import first_equal
 from fuzzy_gym.fuzzy.primitives import segment_offset_len2
 
 __all__ = ["NEED_SCALE", "node_reach", "piece_clearance", "reach_at", "reach_of_points",
@@ -49,16 +50,29 @@ NEED_SCALE = 1.1  # the margin on the clearance of the map-wide reach, kept loca
 LIPSCHITZ_STEP = math.sqrt(0.5)  # of a cell: the most two neighbouring node values may differ
 
 
-def piece_clearance(surfaces, crisp) -> np.ndarray:
+def piece_clearance(surfaces, crisp, node: np.ndarray | None = None) -> np.ndarray:
     """``(P,)``: the clearance of each crisp piece (distance to the inflated surfaces, eq. 2): the
-    largest of its two surfaces' at its two ends (a ridge lies between its two surfaces)."""
-    P = crisp.pieces
-    if len(P) == 0:
+    largest of its two surfaces' at its two ends (a ridge lies between its two surfaces).
+    ``node`` ``(2 P,)``: the pieces' starts, then their ends, numbered by exact coordinates
+    (``first_equal``), where already known. A piece that ends where a piece between the same
+    two surfaces starts (most of them: the pieces of a branch follow one another) has there
+    the distances of that start: they are computed once."""
+    P = np.ascontiguousarray(crisp.pieces, dtype=float)
+    m = len(P)
+    if m == 0:
         return np.zeros(0)
-    pts = np.concatenate([P[:, :2], P[:, :2], P[:, 2:], P[:, 2:]])
-    idx = np.concatenate([crisp.piece_left, crisp.piece_right] * 2)
-    r, _ = surfaces.evaluate(pts, idx)
-    return np.maximum(r.reshape(4, -1).max(axis=0), 0.0)
+    if node is None:
+        node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
+    left, right = crisp.piece_left, crisp.piece_right
+    starts_at = np.full(2 * m, -1, np.int64)
+    starts_at[node[:m]] = np.arange(m)  # at a start's number, a piece starting there
+    j = starts_at[node[m:]]
+    own = np.flatnonzero((j < 0) | (left[j] != left) | (right[j] != right))
+    r, _ = surfaces.evaluate(np.concatenate([P[:, :2], P[:, :2], P[own, 2:], P[own, 2:]]),
+                             np.concatenate([left, right, left[own], right[own]]))
+    ends = r[:2 * m].reshape(2, m)[:, j]  # (2, P): the distances at each end's start
+    ends[:, own] = r[2 * m:].reshape(2, -1)
+    return np.maximum(np.concatenate([r[:2 * m].reshape(2, m), ends]).max(axis=0), 0.0)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")

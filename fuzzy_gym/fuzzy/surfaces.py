@@ -169,20 +169,23 @@ class SurfaceSet:
         # the real edges of each surface (the padding repeats edge 0), flat, with the
         # per-edge constants of the distance computation
         K, E = self.seg_a.shape[:2]
-        repeat = (np.all(self.seg_a == self.seg_a[:, :1], axis=2)
-                  & np.all(self.seg_b == self.seg_b[:, :1], axis=2))
+        same = (self.seg_a == self.seg_a[:, :1]) & (self.seg_b == self.seg_b[:, :1])
+        repeat = same[:, :, 0] & same[:, :, 1]
         repeat[:, 0] = False
-        n_edges = np.where(repeat.any(axis=1), np.argmax(repeat, axis=1), E)
+        n_edges = repeat.argmax(axis=1)  # the first repeat; 0 where there is none
+        n_edges[n_edges == 0] = E
         real = np.arange(E)[None, :] < n_edges[:, None]
-        a, ab = self.seg_a[real], (self.seg_b - self.seg_a)[real]
+        a = self.seg_a[real]
+        ab = self.seg_b[real] - a
+        edge_start = np.zeros(K + 1, np.int64)
+        np.cumsum(n_edges, out=edge_start[1:])
         self.arrays = _new_surface_arrays(
-            np.r_[0, np.cumsum(n_edges)].astype(np.int64),
-            a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
+            edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
             self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
-            np.linalg.norm(np.r_["1", self.seg_a, self.seg_b] - self.centroid[:, None],
-                           axis=2).max(axis=1),
+            np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
+                           - self.centroid[:, None], axis=2).max(axis=1),
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 
