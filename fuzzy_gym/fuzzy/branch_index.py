@@ -143,6 +143,7 @@ def branch_ends(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
 # sort by key (a table of that many counts), beyond which in two (by surface, then by cell)
 _RUN_KEYS = 1 << 20
+_LINESTRING = 1  # shapely's type id of a LineString
 
 
 @njit(cache=True)
@@ -302,17 +303,19 @@ class BranchIndex:
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
         lines = shapely.simplify(merged_lines(crisp, node), tolerance, preserve_topology=False)
-        parts, part_branch = shapely.get_parts(lines, return_index=True)
+        if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
+            parts, part_branch = lines, None
+        else:
+            parts, part_branch = shapely.get_parts(lines, return_index=True)
         coords, coord_part = shapely.get_coordinates(parts, return_index=True)
         seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
         self.a, self.b = coords[seg], coords[seg + 1]
-        self.branch = part_branch[coord_part[seg]]
+        self.branch = coord_part[seg] if part_branch is None else part_branch[coord_part[seg]]
         # the cost to the goal at each segment end (the lowest of the pieces ending or starting
         # there): simplification keeps vertices of the pieces
         self.cost_a, self.cost_b = _cost_at(
-            np.r_[crisp.pieces[:, :2], crisp.pieces[:, 2:]],
-            np.r_[crisp.piece_cost_to_go[:, 0], crisp.piece_cost_to_go[:, 1]],
-            np.r_[self.a, self.b]).reshape(2, -1)
+            np.concatenate([crisp.pieces[:, :2], crisp.pieces[:, 2:]]),
+            crisp.piece_cost_to_go.T.ravel(), np.concatenate([self.a, self.b])).reshape(2, -1)
         cell_idx, seg_idx = self._pairs(float(reach), previous)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
         # key, then branch: runs per branch (segments are numbered in branch order, and a

@@ -262,34 +262,42 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
-                      n_edges: int) -> float:
-    """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]``,
-    ``e < n_edges`` (as :func:`point_segments`)."""
-    best = math.inf
+def _item_edges(a: np.ndarray, b: np.ndarray, g: int, n_edges: int, edge: np.ndarray) -> None:
+    """Into ``edge[:n_edges]``, per segment ``a[g, e] -> b[g, e]`` of item ``g``: its start
+    and end, ``b - a`` and ``max(|b - a|^2, 1e-300)`` (computed once per item, not per cell)."""
     for e in range(n_edges):
         ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-        apx, apy = x - a[g, e, 0], y - a[g, e, 1]
-        dx, dy = segment_offset_len2(apx, apy, ex, ey, max(ex * ex + ey * ey, 1e-300))
+        edge[e, 0], edge[e, 1] = a[g, e, 0], a[g, e, 1]
+        edge[e, 2], edge[e, 3] = b[g, e, 0], b[g, e, 1]
+        edge[e, 4], edge[e, 5], edge[e, 6] = ex, ey, max(ex * ex + ey * ey, 1e-300)
+
+
+@njit(cache=True, inline="always")
+def _distance_to_item(x: float, y: float, edge: np.ndarray, n_edges: int) -> float:
+    """Distance from ``(x, y)`` to the nearest of an item's segments ``edge[:n_edges]``
+    (:func:`_item_edges`; as :func:`point_segments`)."""
+    best = math.inf
+    for e in range(n_edges):
+        apx, apy = x - edge[e, 0], y - edge[e, 1]
+        dx, dy = segment_offset_len2(apx, apy, edge[e, 4], edge[e, 5], edge[e, 6])
         best = min(best, dx * dx + dy * dy)
     return math.sqrt(best)
 
 
 @njit(cache=True, inline="always")
-def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
-                    n_edges: int, closed: bool, reach: float) -> bool:
+def cell_near_item(cx: float, cy: float, half: float, edge: np.ndarray, n_edges: int,
+                   closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
-    item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
-    the first)."""
-    d = _distance_to_item(cx, cy, a, b, g, n_edges)
+    the item of segments ``edge[:n_edges]`` (:func:`_item_edges`; the item's other segments
+    repeat the first)."""
+    d = _distance_to_item(cx, cy, edge, n_edges)
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     if d <= reach - h:
         return True
     if closed:  # a centre inside the polygon: at distance 0, within every test below
         inside = True
         for e in range(n_edges):
-            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-            if not ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0:
+            if not edge[e, 4] * (cy - edge[e, 1]) - edge[e, 5] * (cx - edge[e, 0]) >= 0.0:
                 inside = False
                 break
         if inside:
@@ -303,12 +311,12 @@ def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarr
     if d <= reach:
         return True
     for e in range(n_edges):  # item vertices to the cell box
-        for vx, vy in ((a[g, e, 0], a[g, e, 1]), (b[g, e, 0], b[g, e, 1])):
+        for vx, vy in ((edge[e, 0], edge[e, 1]), (edge[e, 2], edge[e, 3])):
             gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
             if math.sqrt(gx * gx + gy * gy) <= reach:
                 return True
     for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # cell corners to the item
-        if _distance_to_item(cx + half * sx, cy + half * sy, a, b, g, n_edges) <= reach:
+        if _distance_to_item(cx + half * sx, cy + half * sy, edge, n_edges) <= reach:
             return True
     return False
 
@@ -344,6 +352,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
         n += (box[g, 1] - box[g, 0] + 1) * (box[g, 3] - box[g, 2] + 1)
     cells = np.empty(n, np.int64)
     items = np.empty(n, np.int64)
+    edge = np.empty((seg_a.shape[1], 7))
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -353,10 +362,11 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
                                and seg_b[g, n_edges - 1, 0] == seg_b[g, 0, 0]
                                and seg_b[g, n_edges - 1, 1] == seg_b[g, 0, 1]):
             n_edges -= 1
+        _item_edges(seg_a, seg_b, g, n_edges, edge)
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
                 if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a, seg_b, g, n_edges, closed[g], reach):
+                                  edge, n_edges, closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]

@@ -320,20 +320,35 @@ def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float
     return new_start, new_items[:k]
 
 
+@njit(cache=True, inline="always")
+def _renumbered(start: np.ndarray, items: np.ndarray, c: int, first: int, added: int,
+                out: np.ndarray, k: int) -> int:
+    """Cell ``c``'s list ``items[start[c]:start[c + 1]]`` into ``out`` from ``k``, the ids from
+    ``first`` on ``added`` higher; returns where it ends."""
+    for e in range(start[c], start[c + 1]):
+        out[k] = items[e] + added if items[e] >= first else items[e]
+        k += 1
+    return k
+
+
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float,
-                     cell: float, ny: int, rank: int, within: float, prune: bool
+                     cell: float, ny: int, rank: int, within: float, prune: bool,
+                     redo: np.ndarray, old: tuple, first: int, added: int
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(start, items, sight_start, sight_items)``: :func:`prune_candidates` of the cell lists
     (all of them kept where not ``prune``) and :func:`sight_lists` of those, in one pass: each
     listed surface's distance from the cell's centre computed once for both (the same
-    numbers)."""
+    numbers). Only the cells ``redo`` are made so; the others take the lists ``old`` (the four
+    arrays made before ``added`` surfaces were inserted at id ``first``), their ids from
+    ``first`` on ``added`` higher: the lists they would get (their surfaces are the same)."""
+    old_start, old_items, old_sight_start, old_sight_items = old
     h = cell * math.sqrt(0.5)
     n_cells = len(start) - 1
     new_start = np.zeros(n_cells + 1, np.int64)
-    new_items = np.empty(len(items), np.int64)
     sight_start = np.zeros(n_cells + 1, np.int64)
-    sight_items = np.empty(len(items), np.int64)
+    new_items = np.empty(len(items) + len(old_items), np.int64)
+    sight_items = np.empty(len(items) + len(old_items), np.int64)
     longest = 1
     for c in range(n_cells):
         longest = max(longest, start[c + 1] - start[c])
@@ -342,6 +357,10 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
     k = m = 0
     for c in range(n_cells):
         lo, hi = start[c], start[c + 1]
+        if not redo[c]:
+            k = _renumbered(old_start, old_items, c, first, added, new_items, k)
+            m = _renumbered(old_sight_start, old_sight_items, c, first, added, sight_items, m)
+            lo = hi  # nothing to make
         cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
         for e in range(lo, hi):
             r[e - lo] = surface_distance(surf, items[e], cx, cy)[0]
@@ -359,47 +378,9 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
                     m += 1
         new_start[c + 1] = k
         sight_start[c + 1] = m
+    if len(old_items):  # room was made for both: the lists alone
+        return new_start, new_items[:k].copy(), sight_start, sight_items[:m].copy()
     return new_start, new_items[:k], sight_start, sight_items[:m]
-
-
-def _grown_lists(start: np.ndarray, items: np.ndarray, old: tuple,
-                 grown: tuple[int, int, np.ndarray], lists) -> tuple:
-    """``lists(start, items)`` (a kernel that makes each cell's lists, pairs of ``(start,
-    items)``, of its cell list ``start, items`` alone) after surfaces were inserted: ``grown =
-    (first, added, touched)``, the ``added`` new surfaces numbered from ``first`` are listed in
-    the cells ``touched`` only, and ``old`` is the result before. The other cells list the same
-    surfaces as before (ids from ``first`` on ``added`` higher), so their lists are the old
-    ones renumbered; only the touched cells' are made again: the same lists."""
-    first, added, touched = grown
-    n_cells = len(start) - 1
-    redo = np.zeros(n_cells, dtype=bool)
-    redo[touched] = True
-    sub_start = np.r_[0, np.cumsum(np.where(redo, np.diff(start), 0))].astype(np.int64)
-    made = lists(sub_start, np.ascontiguousarray(items[np.repeat(redo, np.diff(start))]))
-    out: tuple = ()
-    for q in range(0, len(made), 2):
-        out += _renumbered(old[q], old[q + 1], made[q], made[q + 1], redo, first, added)
-    return out
-
-
-def _renumbered(old_start: np.ndarray, old_items: np.ndarray, new_start: np.ndarray,
-                new_items: np.ndarray, redo: np.ndarray, first: int,
-                added: int) -> tuple[np.ndarray, np.ndarray]:
-    """The cell lists ``old_start, old_items`` (ids from ``first`` on ``added`` higher) with
-    those of the cells ``redo`` replaced by ``new_start, new_items`` (lists of those cells
-    only)."""
-    n_cells = len(redo)
-    old_counts, new_counts = np.diff(old_start), np.diff(new_start)
-    out_start = np.r_[0, np.cumsum(np.where(redo, new_counts, old_counts))].astype(np.int64)
-    out = np.empty(out_start[-1], dtype=np.int64)
-    cell_of = np.repeat(np.arange(n_cells), old_counts)
-    keep = ~redo[cell_of]
-    cell_of, at = cell_of[keep], np.flatnonzero(keep)
-    ids = old_items[at]
-    out[out_start[cell_of] + at - old_start[cell_of]] = np.where(ids >= first, ids + added, ids)
-    cell_of = np.repeat(np.arange(n_cells), new_counts)
-    out[out_start[cell_of] + np.arange(len(new_items)) - new_start[cell_of]] = new_items
-    return out_start, out
 
 
 def candidate_lists(surfaces, grid, params: FieldParams, previous: tuple | None = None
@@ -408,22 +389,26 @@ def candidate_lists(surfaces, grid, params: FieldParams, previous: tuple | None 
     (a :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid`) as the field reads them
     (:func:`prune_candidates`, but with the exponential reference) and the sight lists
     (:func:`sight_lists`), both made by :func:`pruned_and_sight`. ``previous``: those of the
-    grid this one was extended from (its ``grown``), of which only the cells the new surfaces
-    are listed in are made again."""
+    grid this one was extended from (its ``grown``: the new surfaces' first id, their number
+    and the cells that list them), of which only those cells' lists are made again."""
     x0, y0, ny = float(grid.origin[0]), float(grid.origin[1]), int(grid.shape[1])
     start = np.zeros(len(grid.counts) + 1, np.int64)
     np.cumsum(grid.counts, out=start[1:])
     # the table lists each cell's ids ascending, padded with -1
     items = np.ascontiguousarray(grid.table[grid.table >= 0], dtype=np.int64)
     grown = getattr(grid, "grown", None) if previous is not None else None
-
-    def lists(start, items):
-        # exp(-r) weighs every listed surface: the exponential reference keeps them all
-        return pruned_and_sight(surfaces.arrays, start, items, x0, y0, grid.cell, ny, RIVALS,
-                                params.sigma + params.radius, not params.exponential_reference)
-
-    return lists(start, items) if grown is None else _grown_lists(start, items, previous, grown,
-                                                                  lists)
+    if grown is None:
+        redo, first, added = np.ones(len(grid.counts), np.bool_), 0, 0
+        old = (np.zeros(1, np.int64), np.zeros(0, np.int64)) * 2  # no lists before
+    else:
+        first, added, touched = grown
+        redo = np.zeros(len(grid.counts), np.bool_)
+        redo[touched] = True
+        old = tuple(np.ascontiguousarray(a, dtype=np.int64) for a in previous)
+    # exp(-r) weighs every listed surface: the exponential reference keeps them all
+    return pruned_and_sight(surfaces.arrays, start, items, x0, y0, grid.cell, ny, RIVALS,
+                            params.sigma + params.radius, not params.exponential_reference, redo,
+                            old, int(first), int(added))
 
 
 def field_tables(surfaces, grid, branch_index, crisp, branch_ends: np.ndarray,

@@ -207,7 +207,9 @@ def test_pruned_and_sight_lists_in_one_pass_are_the_two_passes(prune):
     want = prune_candidates(*args, RIVALS, within) if prune else (start, items)
     assert (len(want[1]) < 0.9 * len(items)) == prune
     want += sight_lists(p.surfaces.arrays, *want, 0.0, 0.0, g.cell, g.shape[1])
-    got = pruned_and_sight(*args, RIVALS, within, prune)
+    none = (np.zeros(1, np.int64), np.zeros(0, np.int64)) * 2  # every cell made anew
+    got = pruned_and_sight(*args, RIVALS, within, prune, np.ones(len(start) - 1, np.bool_), none,
+                           0, 0)
     assert len(want[3]) > 100
     for w, o in zip(want, got, strict=True):
         np.testing.assert_array_equal(o, w)
