@@ -17,7 +17,7 @@ from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
-__all__ = ["BranchIndex", "branch_ends", "merged_lines", "piece_nodes"]
+__all__ = ["BranchIndex", "merged_lines", "piece_nodes"]
 
 
 def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -87,57 +87,6 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
             arriving[node[P + k]] = 0
         start[b + 1] = m
     return coords[:m].copy(), start, chain
-
-
-@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def branch_ends(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
-                node: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(ends, next_branch)``: ``(B, m, 2)`` the points where each branch's directed pieces
-    (``pieces`` ``(P, 4)``, of branches ``branch``; ``node`` ``(2 P,)`` numbers their starts,
-    then their ends) end without a piece of the same branch starting there, by piece, ``inf``-
-    padded (``m >= 1``); and ``(B,)`` the branch of the lowest piece that starts where its first
-    such end lies (-1: none, or the branch itself)."""
-    P = len(pieces)
-    count = np.zeros(n_branch + 1, np.int64)
-    for k in range(P):
-        count[branch[k] + 1] += 1
-    for b in range(n_branch):
-        count[b + 1] += count[b]
-    fill = count[:n_branch].copy()
-    by_branch = np.empty(P, np.int64)  # the pieces by branch, each branch's ascending
-    for k in range(P):
-        by_branch[fill[branch[k]]] = k
-        fill[branch[k]] += 1
-    mark = np.full(2 * P, -1, np.int64)  # at a node, the last branch seen starting there
-    terminal = np.zeros(P, np.bool_)
-    longest = 1
-    for b in range(n_branch):
-        for q in range(count[b], count[b + 1]):
-            mark[node[by_branch[q]]] = b
-        n = 0
-        for q in range(count[b], count[b + 1]):
-            k = by_branch[q]
-            if mark[node[P + k]] != b:
-                terminal[k] = True
-                n += 1
-        longest = max(longest, n)
-    starts_at = np.full(2 * P, -1, np.int64)  # at a node, the lowest piece starting there
-    for k in range(P - 1, -1, -1):
-        starts_at[node[k]] = k
-    ends = np.full((n_branch, longest, 2), np.inf)
-    next_branch = np.full(n_branch, -1, np.int64)
-    for b in range(n_branch):
-        slot = 0
-        for q in range(count[b], count[b + 1]):
-            k = by_branch[q]
-            if terminal[k]:
-                ends[b, slot, 0], ends[b, slot, 1] = pieces[k, 2], pieces[k, 3]
-                if slot == 0 and starts_at[node[P + k]] >= 0:
-                    next_branch[b] = branch[starts_at[node[P + k]]]
-                slot += 1
-        if next_branch[b] == b:
-            next_branch[b] = -1
-    return ends, next_branch
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting

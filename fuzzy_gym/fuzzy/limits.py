@@ -103,11 +103,12 @@ def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float,
         return 0
     xmin, ymin, xmax, ymax = (float(x) for x in arena)
     nx, ny = max(1, math.ceil((xmax - xmin) / cell)), max(1, math.ceil((ymax - ymin) / cell))
-    lo = np.minimum(seg_a.min(axis=1), seg_b.min(axis=1)) - reach
-    hi = np.maximum(seg_a.max(axis=1), seg_b.max(axis=1)) + reach
-    ix = np.clip(np.floor((np.c_[lo[:, 0], hi[:, 0]] - xmin) / cell), 0, nx - 1)
-    iy = np.clip(np.floor((np.c_[lo[:, 1], hi[:, 1]] - ymin) / cell), 0, ny - 1)
-    return int(((ix[:, 1] - ix[:, 0] + 1) * (iy[:, 1] - iy[:, 0] + 1)).sum())
+    ends = np.concatenate([seg_a, seg_b], axis=1)
+    # (K, 2, 2): the box's low and high corner, each as cell columns (x) and rows (y)
+    box = np.stack([ends.min(axis=1) - reach, ends.max(axis=1) + reach], axis=1)
+    ij = np.clip(np.floor((box - (xmin, ymin)) / cell), 0, (nx - 1, ny - 1))
+    span = ij[:, 1] - ij[:, 0] + 1
+    return int((span[:, 0] * span[:, 1]).sum())
 
 
 def check_grid_pairs(n: int, reach: float, field: str = "obstacles") -> None:

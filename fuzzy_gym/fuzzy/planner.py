@@ -22,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex, branch_ends, piece_nodes
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_nodes
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -189,10 +189,32 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
+    # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
     node = first_equal(np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7))
-    return branch_ends(np.ascontiguousarray(P, dtype=float),
-                       np.ascontiguousarray(pb, dtype=np.int64), n_b, node)
+    n_node = int(node.max()) + 1
+    start_key = pb * n_node + node[: len(P)]
+    end_key = pb * n_node + node[len(P):]
+    # np.isin(end_key, start_key): an end whose first equal key is a start's (keys < 2**53)
+    key_id = first_equal(np.c_[np.r_[start_key, end_key], np.zeros(2 * len(P))].astype(float))
+    term = np.flatnonzero(key_id[len(P):] >= len(P))
+    term = term[np.argsort(pb[term], kind="stable")]
+    counts = np.bincount(pb[term], minlength=n_b)
+    ends = np.full((n_b, max(int(counts.max(initial=0)), 1), 2), np.inf)
+    slot = np.arange(len(term)) - np.repeat(np.cumsum(counts) - counts, counts)
+    ends[pb[term], slot] = P[term, 2:]
+    # the next branch: that of a piece of another branch starting where this one ends (the
+    # first terminal end of a branch that flows to both ends)
+    first = term[slot == 0]
+    nxt = np.full(n_b, -1)
+    starts_at = np.full(n_node, -1)
+    other = np.arange(len(P))[::-1]  # the lowest piece index wins
+    starts_at[node[: len(P)][other]] = other
+    cont = starts_at[node[len(P):][first]]
+    has = cont >= 0
+    nxt[pb[first[has]]] = pb[cont[has]]
+    nxt[nxt == np.arange(n_b)] = -1
+    return ends, nxt
 
 
 class FuzzyPlanner:
@@ -429,8 +451,9 @@ class FuzzyPlanner:
         verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
         if parts is not None and not _same_vertices([verts], [vertices], [parts]):
             parts = None
-        check_inside_arena(np.array([shapely.Polygon(verts)]), self.arena, ["obstacle"])
-        self._check_clear_of_goal(verts, "obstacle")
+        poly = shapely.Polygon(verts)
+        check_inside_arena(np.array([poly]), self.arena, ["obstacle"])
+        self._check_clear_of_goal(poly, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
             self._check_reachable([*self.obstacles, verts], robot, "obstacle", "robot")
@@ -478,10 +501,12 @@ class FuzzyPlanner:
                                        f"lie in different components of the free space (the "
                                        f"obstacles enclose one of them)")
 
-    def _check_clear_of_goal(self, verts: np.ndarray, field: str) -> None:
-        """An obstacle within the robot radius of the goal makes it unreachable: the field would
-        hold the robot short of it (``ScenarioError`` naming the obstacle)."""
-        d = shapely.Polygon(verts).distance(shapely.Point(*self.goal))
+    def _check_clear_of_goal(self, obstacle, field: str) -> None:
+        """An obstacle (its vertices, or its shapely polygon) within the robot radius of the goal
+        makes it unreachable: the field would hold the robot short of it (``ScenarioError``
+        naming the obstacle)."""
+        poly = obstacle if isinstance(obstacle, shapely.Polygon) else shapely.Polygon(obstacle)
+        d = poly.distance(shapely.Point(*self.goal))
         if d < self.robot_radius:
             where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
             raise ScenarioError(field,
