@@ -17,16 +17,16 @@ from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
-__all__ = ["BranchIndex", "merged_lines", "piece_nodes"]
+__all__ = ["BranchIndex", "merged_lines", "piece_ends"]
 
 
-def _cost_at(points: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
-    """``(m,)``: at each ``query`` point, the lowest ``cost`` of the ``points`` equal to it
-    (both rounded to 1e-7 m), inf where none is."""
-    ids = first_equal(np.round(np.concatenate([points, query]), 7))
+def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
+    """``(m,)``: at each ``query`` point, the lowest ``cost`` of the points ``rounded`` (to
+    1e-7 m) equal to it (rounded too), inf where none is."""
+    ids = first_equal(np.concatenate([rounded, np.round(query, 7)]))
     low = np.full(len(ids), np.inf)
-    np.minimum.at(low, ids[: len(points)], cost)
-    return low[ids[len(points):]]
+    np.minimum.at(low, ids[: len(rounded)], cost)
+    return low[ids[len(rounded):]]
 
 
 @njit(cache=True)
@@ -182,25 +182,27 @@ def _runs(keys: np.ndarray,
     return keys[starts], starts, np.diff(np.r_[starts, len(keys)]), segs
 
 
-def piece_nodes(crisp: CrispGraph) -> np.ndarray:
-    """``(2 P,)``: the crisp pieces' starts, then their ends, numbered by exact coordinates
-    (:func:`~fuzzy_gym.fuzzy.crisp_graph.first_equal`: the first of the equal points)."""
+def piece_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
+    """``(node, rounded)``: the crisp pieces' starts, then their ends: ``(2 P,)`` numbered by
+    exact coordinates (:func:`~fuzzy_gym.fuzzy.crisp_graph.first_equal`: the first of the
+    equal points), and ``(2 P, 2)`` rounded to 1e-7 m."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
-    return first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
+    ends = np.concatenate([P[:, :2], P[:, 2:]])
+    return first_equal(ends), np.round(ends, 7)
 
 
 def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarray:
     """``(B,)``: each branch's pieces merged into lines, as ``shapely.line_merge`` of its
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
-    joined here (:func:`_chains`), the others merged by shapely. ``node``: the
-    :func:`piece_nodes`, where already known."""
+    joined here (:func:`_chains`), the others merged by shapely. ``node``: the pieces' ends
+    numbered (:func:`piece_ends`), where already known."""
     P, n_b = crisp.pieces, len(crisp.left)
     lines = np.empty(n_b, dtype=object)
     if n_b == 0:
         return lines
     P = np.ascontiguousarray(P, dtype=float)
     if node is None:
-        node = piece_nodes(crisp)
+        node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
     coords, start, chain = _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64),
                                    n_b, node)
     if chain.any():
@@ -231,13 +233,13 @@ class BranchIndex:
     point's reach); the index's own cell only bounds its memory: a larger one lists more
     segments that lie beyond reach, the same field. ``previous``: the index of the map before
     an obstacle was added, whose cell lists are reused where they cannot differ
-    (:meth:`_pairs`). ``node``: the crisp graph's :func:`piece_nodes`, where already known.
+    (:meth:`_pairs`). ``ends``: the crisp graph's :func:`piece_ends`, where already known.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
                  tolerance: float, node_reach: np.ndarray | None = None,
                  reach_cell: float | None = None, previous: BranchIndex | None = None,
-                 node: np.ndarray | None = None):
+                 ends: tuple[np.ndarray, np.ndarray] | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
@@ -251,6 +253,7 @@ class BranchIndex:
             raise ValueError(f"node_reach: expected {n_nodes} node values, "
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
+        node, rounded = piece_ends(crisp) if ends is None else ends
         lines = shapely.simplify(merged_lines(crisp, node), tolerance, preserve_topology=False)
         if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
             parts, part_branch = lines, None
@@ -262,9 +265,8 @@ class BranchIndex:
         self.branch = coord_part[seg] if part_branch is None else part_branch[coord_part[seg]]
         # the cost to the goal at each segment end (the lowest of the pieces ending or starting
         # there): simplification keeps vertices of the pieces
-        self.cost_a, self.cost_b = _cost_at(
-            np.concatenate([crisp.pieces[:, :2], crisp.pieces[:, 2:]]),
-            crisp.piece_cost_to_go.T.ravel(), np.concatenate([self.a, self.b])).reshape(2, -1)
+        self.cost_a, self.cost_b = _cost_at(rounded, crisp.piece_cost_to_go.T.ravel(),
+                                            np.concatenate([self.a, self.b])).reshape(2, -1)
         cell_idx, seg_idx = self._pairs(float(reach), previous)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
         # key, then branch: runs per branch (segments are numbered in branch order, and a

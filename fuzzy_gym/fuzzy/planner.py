@@ -22,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_nodes
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_ends
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -84,11 +84,13 @@ def _xy(point) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
 
 
-def _plain_pairs(v: list | tuple) -> bool:
-    """Whether every vertex of ``v`` is a list or tuple of two Python ints or floats (bools and
-    other number types are not): the types counted in C, no Python loop over the vertices."""
-    return (set(map(type, v)) <= _PAIR_TYPES and set(map(len, v)) <= _TWO
-            and set(map(type, itertools.chain.from_iterable(v))) <= _NUMBER_TYPES)
+def _plain_pairs(vertices) -> bool:
+    """Whether every one of ``vertices`` (an iterable) is a list or tuple of two Python ints or
+    floats (bools and other number types are not): the types counted in C, no Python loop
+    over the vertices."""
+    vertices = list(vertices)
+    return (set(map(type, vertices)) <= _PAIR_TYPES and set(map(len, vertices)) <= _TWO
+            and set(map(type, itertools.chain.from_iterable(vertices))) <= _NUMBER_TYPES)
 
 
 def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
@@ -102,11 +104,15 @@ def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
             if v.ndim != 2 or v.shape[1] != 2 or len(v) == 0:
                 return None
             arrays += 1
-        elif not (type(v) in (list, tuple) and len(v) and _plain_pairs(v)):
+        elif not (type(v) in (list, tuple) and len(v)):
             return None
         sizes.append(len(v))
     if not sizes:
         return np.zeros((0, 2)), np.zeros(0, np.int64)
+    # the lists' vertices: all of them at once where there are only lists
+    if not (_plain_pairs(itertools.chain.from_iterable(obstacles)) if arrays == 0 else all(
+            type(v) is np.ndarray or _plain_pairs(v) for v in obstacles)):
+        return None
     try:
         if arrays == 0:
             flat = np.array(list(itertools.chain.from_iterable(obstacles)), dtype=float)
@@ -180,18 +186,22 @@ def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
     return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
 
 
-def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
+def _downstream_ends(crisp: CrispGraph,
+                     rounded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
     there (-1: the goal, or none). In practice ``m`` is 1: the two halves of a piece split at
-    its middle flow apart, so their (left, right) sides swap and they belong to two branches."""
+    its middle flow apart, so their (left, right) sides swap and they belong to two branches.
+    ``rounded``: the pieces' starts, then their ends, rounded to 1e-7 m, where already known."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
-    node = first_equal(np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7))
+    if rounded is None:
+        rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
+    node = first_equal(rounded)
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
@@ -345,15 +355,16 @@ class FuzzyPlanner:
         # (the map-wide reach); locally, at most the clearance of the ridge discs that cover the
         # point: Rule III and the guide read the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
-        self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
+        # the pieces' ends numbered and rounded: for the ends, the clearances and the index
+        ends = piece_ends(self.crisp)
+        self._branch_ends, self._next_branch = _downstream_ends(self.crisp, ends[1])
         # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
         # cells, so a fixed cell made the index grow with the square of the largest clearance
         # (open arenas); a cell lists every segment within its reach (the largest at its
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
         reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
-        nodes = piece_nodes(self.crisp)  # the pieces' ends numbered: for both below
-        clearance = piece_clearance(self.surfaces, self.crisp, nodes)
+        clearance = piece_clearance(self.surfaces, self.crisp, ends[0])
         node = node_reach(self.crisp, clearance, self.arena[:2],
                           reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
@@ -363,7 +374,7 @@ class FuzzyPlanner:
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
                                      previous=self._branches if added is not None else None,
-                                     node=nodes)
+                                     ends=ends)
         # after an added obstacle, the candidate lists of the cells it is not listed in are
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(
