@@ -227,25 +227,6 @@ def _cell_near_segment(cx: float, cy: float, half: float, h: float, ax: float, a
     return False
 
 
-@njit(cache=True, inline="always")
-def _sure_near(cx: float, cy: float, h: float, ax: float, ay: float, bx: float, by: float,
-               length: float, reach: float) -> int:
-    """What :func:`_cell_near_segment` decides, where the distances from the cell's centre to
-    the segment's ends ``a``, ``b`` (``length`` apart) decide it by far more than float noise:
-    1 where one end lies well within ``reach - h`` (its first test holds), 0 where both lie
-    well beyond ``reach + h + length`` (the segment lies beyond ``reach + h``: its second test
-    fails), -1 where they do not tell (no square root, no division)."""
-    da2 = (cx - ax) * (cx - ax) + (cy - ay) * (cy - ay)
-    db2 = (cx - bx) * (cx - bx) + (cy - by) * (cy - by)
-    inner = reach - h
-    if inner > 0.0 and min(da2, db2) <= inner * inner * (1.0 - 1e-9):
-        return 1
-    outer = reach + h + length
-    if max(da2, db2) >= outer * outer * (1.0 + 1e-9):
-        return 0
-    return -1
-
-
 def cell_reach(shape, cell: float, node: np.ndarray, rcell: float, rshape) -> np.ndarray:
     """``(nx * ny,)``: per cell of the grid of ``shape`` cells of side ``cell``, the largest
     node reach ``node`` of the reach grid (cells of ``rcell``, ``rshape``, the same origin)
@@ -300,15 +281,12 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
         ax, ay, bx, by = seg_a[g, 0, 0], seg_a[g, 0, 1], seg_b[g, 0, 0], seg_b[g, 0, 1]
         ex, ey = bx - ax, by - ay
         len2 = max(ex * ex + ey * ey, 1e-300)
-        length = math.sqrt(len2)
         for ix in range(i0, i1):
             cx = ox + (ix + 0.5) * cell
             for iy in range(j0, j1):
                 c = ix * ny_ + iy
-                cy = oy + (iy + 0.5) * cell
-                sure = _sure_near(cx, cy, h, ax, ay, bx, by, length, cell_reach[c])
-                if sure > 0 or (sure < 0 and _cell_near_segment(
-                        cx, cy, half, h, ax, ay, bx, by, ex, ey, len2, cell_reach[c])):
+                if _cell_near_segment(cx, oy + (iy + 0.5) * cell, half, h, ax, ay, bx, by, ex,
+                                      ey, len2, cell_reach[c]):
                     cells[k], items[k] = c, g
                     k += 1
     return cells[:k], items[:k]
