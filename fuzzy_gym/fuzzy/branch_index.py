@@ -301,7 +301,7 @@ class BranchIndex:
             # the ends, then of the pairs of end numbers)
             ends = first_equal(np.concatenate([old_a, self.a, old_b, self.b]))
             n = len(old_a) + len(self.a)
-            pair = first_equal(np.c_[ends[:n], ends[n:]].astype(float))[len(old_a):]
+            pair = first_equal(np.stack([ends[:n], ends[n:]], axis=1).astype(float))[len(old_a):]
             same = np.where(pair < len(old_a), pair, -1)
             changed[1:, 1:] = np.cumsum(np.cumsum(
                 (reach != old_reach).reshape(nx, ny), axis=0), axis=1)

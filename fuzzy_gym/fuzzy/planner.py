@@ -206,7 +206,9 @@ def _downstream_ends(crisp: CrispGraph,
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
     # np.isin(end_key, start_key): an end whose first equal key is a start's (keys < 2**53)
-    key_id = first_equal(np.c_[np.r_[start_key, end_key], np.zeros(2 * len(P))].astype(float))
+    keys = np.zeros((2 * len(P), 2))
+    keys[: len(P), 0], keys[len(P):, 0] = start_key, end_key
+    key_id = first_equal(keys)
     term = np.flatnonzero(key_id[len(P):] >= len(P))
     term = term[np.argsort(pb[term], kind="stable")]
     counts = np.bincount(pb[term], minlength=n_b)
