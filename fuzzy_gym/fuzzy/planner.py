@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import threading
 
@@ -21,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_ends
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -73,6 +74,9 @@ ORDER_MIN_CELLS = 4000
 # branch polylines simplified within this fraction of the sample spacing (Rule III lookup)
 _SIMPLIFY = 0.05
 _FLOAT64 = np.dtype(np.float64)  # the dtype of a native float64 array (one instance)
+# what a plain obstacle's vertices are made of (_plain_pairs)
+_PAIR_TYPES, _TWO = frozenset((list, tuple)), frozenset((2,))
+_NUMBER_TYPES = frozenset((int, float))
 
 
 def _xy(point) -> str:
@@ -80,35 +84,60 @@ def _xy(point) -> str:
     return "(" + ", ".join(f"{float(c):g}" for c in point) + ")"
 
 
+def _plain_pairs(vertices) -> bool:
+    """Whether every one of ``vertices`` (an iterable) is a list or tuple of two Python ints or
+    floats (bools and other number types are not): the types counted in C, no Python loop
+    over the vertices."""
+    vertices = list(vertices)
+    return (set(map(type, vertices)) <= _PAIR_TYPES and set(map(len, vertices)) <= _TWO
+            and set(map(type, itertools.chain.from_iterable(vertices))) <= _NUMBER_TYPES)
+
+
+def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(flat, sizes)``: the vertices of all the ``obstacles`` in one float array and how many
+    each has, where every one is a float64 array ``(n, 2)`` or a list of ``[x, y]`` pairs of
+    Python numbers (:func:`_plain_pairs`), ``n >= 1``; ``None`` otherwise. Lists are converted
+    in one call for all of them."""
+    sizes, arrays = [], 0
+    for v in obstacles:
+        if type(v) is np.ndarray and v.dtype == np.float64:
+            if v.ndim != 2 or v.shape[1] != 2 or len(v) == 0:
+                return None
+            arrays += 1
+        elif not (type(v) in (list, tuple) and len(v)):
+            return None
+        sizes.append(len(v))
+    if not sizes:
+        return np.zeros((0, 2)), np.zeros(0, np.int64)
+    # the lists' vertices: all of them at once where there are only lists
+    if not (_plain_pairs(itertools.chain.from_iterable(obstacles)) if arrays == 0 else all(
+            type(v) is np.ndarray or _plain_pairs(v) for v in obstacles)):
+        return None
+    try:
+        if arrays == 0:
+            flat = np.array(list(itertools.chain.from_iterable(obstacles)), dtype=float)
+        else:
+            flat = np.concatenate([np.array(v, dtype=float) for v in obstacles])
+    except (ValueError, TypeError, OverflowError):
+        return None
+    return flat, np.array(sizes)
+
+
 def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
     """What :func:`check_polygon` makes of each obstacle, as float arrays, and their shapely
     polygons, where every one is a float64 array or a list of ``[x, y]`` pairs of Python
     numbers and passes every check (the shapely tests in one call for all); ``None``
     otherwise."""
-    arrays = []
-    for v in obstacles:
-        if type(v) is np.ndarray and v.dtype == np.float64:
-            arr = v
-        elif type(v) in (list, tuple) and all(
-                type(q) in (list, tuple) and len(q) == 2 and type(q[0]) in (int, float)
-                and type(q[1]) in (int, float) for q in v):
-            try:
-                arr = np.array(v, dtype=float)
-            except (ValueError, TypeError, OverflowError):
-                return None
-        else:
-            return None
-        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0:
-            return None
-        arrays.append(arr)
-    if not arrays:
-        return arrays, None
+    flat = _plain_vertices(obstacles)
+    if flat is None:
+        return None
+    flat, sizes = flat
+    if not len(sizes):
+        return [], None
     # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
     # then a repeated closing vertex
-    flat = np.concatenate(arrays)
     if not np.isfinite(flat).all():
         return None
-    sizes = np.array([len(a) for a in arrays])
     starts = np.cumsum(sizes) - sizes
     keep = np.ones(len(flat), dtype=bool)
     keep[1:] = np.any(flat[1:] != flat[:-1], axis=1)
@@ -120,7 +149,8 @@ def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | 
     if np.any(kept < 3):
         return None
     flat = flat[keep]
-    arrays = np.split(flat, np.cumsum(kept)[:-1])
+    ends = np.cumsum(kept).tolist()
+    arrays = [flat[a:b] for a, b in zip([0, *ends[:-1]], ends, strict=True)]
     polys = shapely.polygons(shapely.linearrings(flat, indices=np.repeat(
         np.arange(len(arrays)), kept)))
     # fewer than 3 distinct vertices make a zero area
@@ -156,23 +186,29 @@ def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
     return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
 
 
-def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
+def _downstream_ends(crisp: CrispGraph,
+                     rounded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
     there (-1: the goal, or none). In practice ``m`` is 1: the two halves of a piece split at
-    its middle flow apart, so their (left, right) sides swap and they belong to two branches."""
+    its middle flow apart, so their (left, right) sides swap and they belong to two branches.
+    ``rounded``: the pieces' starts, then their ends, rounded to 1e-7 m, where already known."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
-    node = first_equal(np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7))
+    if rounded is None:
+        rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
+    node = first_equal(rounded)
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
     # np.isin(end_key, start_key): an end whose first equal key is a start's (keys < 2**53)
-    key_id = first_equal(np.c_[np.r_[start_key, end_key], np.zeros(2 * len(P))].astype(float))
+    keys = np.zeros((2 * len(P), 2))
+    keys[: len(P), 0], keys[len(P):, 0] = start_key, end_key
+    key_id = first_equal(keys)
     term = np.flatnonzero(key_id[len(P):] >= len(P))
     term = term[np.argsort(pb[term], kind="stable")]
     counts = np.bincount(pb[term], minlength=n_b)
@@ -321,14 +357,17 @@ class FuzzyPlanner:
         # (the map-wide reach); locally, at most the clearance of the ridge discs that cover the
         # point: Rule III and the guide read the local reach, 1-Lipschitz (fuzzy_gym.fuzzy.reach)
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
-        self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
+        # the pieces' ends numbered and rounded: for the ends, the clearances and the index
+        ends = piece_ends(self.crisp)
+        self._branch_ends, self._next_branch = _downstream_ends(self.crisp, ends[1])
         # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
         # cells, so a fixed cell made the index grow with the square of the largest clearance
         # (open arenas); a cell lists every segment within its reach (the largest at its
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
         reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
-        node = node_reach(self.crisp, piece_clearance(self.surfaces, self.crisp), self.arena[:2],
+        clearance = piece_clearance(self.surfaces, self.crisp, ends[0])
+        node = node_reach(self.crisp, clearance, self.arena[:2],
                           reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
         self._branches = BranchIndex(self.crisp, len(self.surfaces), self.arena,
@@ -336,7 +375,8 @@ class FuzzyPlanner:
                                      cell=max(2 * cell, self._branch_reach / REACH_CELLS),
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
-                                     previous=self._branches if added is not None else None)
+                                     previous=self._branches if added is not None else None,
+                                     ends=ends)
         # after an added obstacle, the candidate lists of the cells it is not listed in are
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(
@@ -424,8 +464,9 @@ class FuzzyPlanner:
         verts = np.asarray(check_polygon(vertices, "obstacle"), dtype=float)
         if parts is not None and not _same_vertices([verts], [vertices], [parts]):
             parts = None
-        check_inside_arena(np.array([shapely.Polygon(verts)]), self.arena, ["obstacle"])
-        self._check_clear_of_goal(verts, "obstacle")
+        poly = shapely.Polygon(verts)
+        check_inside_arena(np.array([poly]), self.arena, ["obstacle"])
+        self._check_clear_of_goal(poly, "obstacle")
         check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
         if robot is not None:
             self._check_reachable([*self.obstacles, verts], robot, "obstacle", "robot")
@@ -473,10 +514,12 @@ class FuzzyPlanner:
                                        f"lie in different components of the free space (the "
                                        f"obstacles enclose one of them)")
 
-    def _check_clear_of_goal(self, verts: np.ndarray, field: str) -> None:
-        """An obstacle within the robot radius of the goal makes it unreachable: the field would
-        hold the robot short of it (``ScenarioError`` naming the obstacle)."""
-        d = shapely.Polygon(verts).distance(shapely.Point(*self.goal))
+    def _check_clear_of_goal(self, obstacle, field: str) -> None:
+        """An obstacle (its vertices, or its shapely polygon) within the robot radius of the goal
+        makes it unreachable: the field would hold the robot short of it (``ScenarioError``
+        naming the obstacle)."""
+        poly = obstacle if isinstance(obstacle, shapely.Polygon) else shapely.Polygon(obstacle)
+        d = poly.distance(shapely.Point(*self.goal))
         if d < self.robot_radius:
             where = "covers the goal" if d == 0 else f"is {d:.3g} m from the goal"
             raise ScenarioError(field,

@@ -169,20 +169,23 @@ class SurfaceSet:
         # the real edges of each surface (the padding repeats edge 0), flat, with the
         # per-edge constants of the distance computation
         K, E = self.seg_a.shape[:2]
-        repeat = (np.all(self.seg_a == self.seg_a[:, :1], axis=2)
-                  & np.all(self.seg_b == self.seg_b[:, :1], axis=2))
+        same = (self.seg_a == self.seg_a[:, :1]) & (self.seg_b == self.seg_b[:, :1])
+        repeat = same[:, :, 0] & same[:, :, 1]
         repeat[:, 0] = False
-        n_edges = np.where(repeat.any(axis=1), np.argmax(repeat, axis=1), E)
+        n_edges = repeat.argmax(axis=1)  # the first repeat; 0 where there is none
+        n_edges[n_edges == 0] = E
         real = np.arange(E)[None, :] < n_edges[:, None]
-        a, ab = self.seg_a[real], (self.seg_b - self.seg_a)[real]
+        a = self.seg_a[real]
+        ab = self.seg_b[real] - a
+        edge_start = np.zeros(K + 1, np.int64)
+        np.cumsum(n_edges, out=edge_start[1:])
         self.arrays = _new_surface_arrays(
-            np.r_[0, np.cumsum(n_edges)].astype(np.int64),
-            a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
+            edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
             self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
-            np.linalg.norm(np.r_["1", self.seg_a, self.seg_b] - self.centroid[:, None],
-                           axis=2).max(axis=1),
+            np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
+                           - self.centroid[:, None], axis=2).max(axis=1),
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 
@@ -259,34 +262,42 @@ def point_segments(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _distance_to_item(x: float, y: float, a: np.ndarray, b: np.ndarray, g: int,
-                      n_edges: int) -> float:
-    """Distance from ``(x, y)`` to the nearest of the segments ``a[g, e] -> b[g, e]``,
-    ``e < n_edges`` (as :func:`point_segments`)."""
-    best = math.inf
+def _item_edges(a: np.ndarray, b: np.ndarray, g: int, n_edges: int, edge: np.ndarray) -> None:
+    """Into ``edge[:n_edges]``, per segment ``a[g, e] -> b[g, e]`` of item ``g``: its start
+    and end, ``b - a`` and ``max(|b - a|^2, 1e-300)`` (computed once per item, not per cell)."""
     for e in range(n_edges):
         ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-        apx, apy = x - a[g, e, 0], y - a[g, e, 1]
-        dx, dy = segment_offset_len2(apx, apy, ex, ey, max(ex * ex + ey * ey, 1e-300))
+        edge[e, 0], edge[e, 1] = a[g, e, 0], a[g, e, 1]
+        edge[e, 2], edge[e, 3] = b[g, e, 0], b[g, e, 1]
+        edge[e, 4], edge[e, 5], edge[e, 6] = ex, ey, max(ex * ex + ey * ey, 1e-300)
+
+
+@njit(cache=True, inline="always")
+def _distance_to_item(x: float, y: float, edge: np.ndarray, n_edges: int) -> float:
+    """Distance from ``(x, y)`` to the nearest of an item's segments ``edge[:n_edges]``
+    (:func:`_item_edges`; as :func:`point_segments`)."""
+    best = math.inf
+    for e in range(n_edges):
+        apx, apy = x - edge[e, 0], y - edge[e, 1]
+        dx, dy = segment_offset_len2(apx, apy, edge[e, 4], edge[e, 5], edge[e, 6])
         best = min(best, dx * dx + dy * dy)
     return math.sqrt(best)
 
 
 @njit(cache=True, inline="always")
-def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarray, g: int,
-                    n_edges: int, closed: bool, reach: float) -> bool:
+def cell_near_item(cx: float, cy: float, half: float, edge: np.ndarray, n_edges: int,
+                   closed: bool, reach: float) -> bool:
     """Whether the cell of centre ``(cx, cy)`` and half side ``half`` lies within ``reach`` of
-    item ``g`` (the segments ``a[g], b[g]``, the first ``n_edges`` of them: the others repeat
-    the first)."""
-    d = _distance_to_item(cx, cy, a, b, g, n_edges)
+    the item of segments ``edge[:n_edges]`` (:func:`_item_edges`; the item's other segments
+    repeat the first)."""
+    d = _distance_to_item(cx, cy, edge, n_edges)
     h = (2.0 * half) * math.sqrt(0.5)  # the half diagonal
     if d <= reach - h:
         return True
     if closed:  # a centre inside the polygon: at distance 0, within every test below
         inside = True
         for e in range(n_edges):
-            ex, ey = b[g, e, 0] - a[g, e, 0], b[g, e, 1] - a[g, e, 1]
-            if not ex * (cy - a[g, e, 1]) - ey * (cx - a[g, e, 0]) >= 0.0:
+            if not edge[e, 4] * (cy - edge[e, 1]) - edge[e, 5] * (cx - edge[e, 0]) >= 0.0:
                 inside = False
                 break
         if inside:
@@ -300,12 +311,12 @@ def cell_near_item(cx: float, cy: float, half: float, a: np.ndarray, b: np.ndarr
     if d <= reach:
         return True
     for e in range(n_edges):  # item vertices to the cell box
-        for vx, vy in ((a[g, e, 0], a[g, e, 1]), (b[g, e, 0], b[g, e, 1])):
+        for vx, vy in ((edge[e, 0], edge[e, 1]), (edge[e, 2], edge[e, 3])):
             gx, gy = max(abs(vx - cx) - half, 0.0), max(abs(vy - cy) - half, 0.0)
             if math.sqrt(gx * gx + gy * gy) <= reach:
                 return True
     for sx, sy in ((-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)):  # cell corners to the item
-        if _distance_to_item(cx + half * sx, cy + half * sy, a, b, g, n_edges) <= reach:
+        if _distance_to_item(cx + half * sx, cy + half * sy, edge, n_edges) <= reach:
             return True
     return False
 
@@ -341,6 +352,7 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
         n += (box[g, 1] - box[g, 0] + 1) * (box[g, 3] - box[g, 2] + 1)
     cells = np.empty(n, np.int64)
     items = np.empty(n, np.int64)
+    edge = np.empty((seg_a.shape[1], 7))
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -350,13 +362,35 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
                                and seg_b[g, n_edges - 1, 0] == seg_b[g, 0, 0]
                                and seg_b[g, n_edges - 1, 1] == seg_b[g, 0, 1]):
             n_edges -= 1
+        _item_edges(seg_a, seg_b, g, n_edges, edge)
         for ix in range(box[g, 0], box[g, 1] + 1):
             for iy in range(box[g, 2], box[g, 3] + 1):
                 if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                   seg_a, seg_b, g, n_edges, closed[g], reach):
+                                  edge, n_edges, closed[g], reach):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
+
+
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _cell_table(cells: np.ndarray, items: np.ndarray,
+                n_cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(table, counts)``: per cell of ``n_cells``, the items of the ``(cells[i], items[i])``
+    pairs (by item, then cell, as :func:`grid_pairs` gives them), ascending, padded with -1 to
+    the longest list (at least 1), and how many: a counting sort by cell, in one pass."""
+    counts = np.zeros(n_cells, np.int64)
+    for q in range(len(cells)):
+        counts[cells[q]] += 1
+    width = 1
+    for c in range(n_cells):
+        width = max(width, counts[c])
+    table = np.full((n_cells, width), -1, np.int64)
+    fill = np.zeros(n_cells, np.int64)
+    for q in range(len(cells)):
+        c = cells[q]
+        table[c, fill[c]] = items[q]
+        fill[c] += 1
+    return table, counts
 
 
 # surface_beyond's slack (m): far above a distance's float noise, far below the spacing
@@ -495,21 +529,9 @@ class CandidateGrid:
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
         """The table of the ``(cell, item)`` pairs as :func:`grid_pairs` gives them (by item,
-        then cell)."""
+        then cell): :func:`_cell_table`."""
         nx, ny = self.shape
-        counts = np.bincount(cell_idx, minlength=nx * ny)
-        width = max(int(counts.max()) if len(counts) else 0, 1)
-        table = -np.ones((nx * ny, width), dtype=np.int64)
-        # by cell, then item: the pairs come by item, so a stable sort by cell (a radix sort
-        # for cell numbers of 16 bits) orders them by cell, then item
-        keys = cell_idx.astype(np.uint16) if nx * ny <= 2**16 else cell_idx
-        order = np.argsort(keys, kind="stable")
-        cell_sorted, geom_sorted = cell_idx[order], geom_idx[order]
-        starts = np.r_[0, np.cumsum(counts)[:-1]]
-        col = np.arange(len(cell_sorted)) - starts[cell_sorted]
-        table[cell_sorted, col] = geom_sorted
-        self.table = table
-        self.counts = counts
+        self.table, self.counts = _cell_table(cell_idx, geom_idx, nx * ny)
 
     def nearest(self, surfaces: SurfaceSet, points: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
