@@ -43,7 +43,7 @@ where it runs without compiling (:func:`ready`: compiled in this process, or in 
 no child writing it), else GEOS's triangulation (the same triangles), so it adds nothing to
 the cold start. Where only it is missing from the cache, the first build starts a child for it
 alone (with no notice: nothing here waits). At exit a child that is past the field's kernels is
-left to finish it (seconds) and exits alone; one still compiling them is ended as before.
+left to finish it (seconds) and exits alone; one still compiling them is ended.
 """
 
 from __future__ import annotations

@@ -145,18 +145,13 @@ class _CompileNotice(event.Listener):
 
 
 def _planner_kernels() -> None:
-    """The compiled Delaunay triangulation of the crisp graph (which a build uses once it is
-    compiled or cached: :func:`fuzzy_gym.compile_ahead.ready`), a planner's construction, its
-    field at one point and at several, and its nearest surfaces (nothing where this process has
-    called them)."""
+    """A planner's construction, its field at one point and at several, and its nearest
+    surfaces (nothing where this process has called the field kernel)."""
     import numpy as np
 
-    from fuzzy_gym.fuzzy.delaunay import delaunay_triangles, triangulate
     from fuzzy_gym.fuzzy.field import field_batch
     from fuzzy_gym.fuzzy.planner import FuzzyPlanner
 
-    if not getattr(triangulate, "signatures", True):
-        delaunay_triangles(np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]))
     if field_batch.signatures:
         return
     planner = FuzzyPlanner.from_scenario("default")
@@ -265,8 +260,22 @@ def _batched_kernels() -> None:
         env.close()
 
 
+def _triangulation_kernel() -> None:
+    """The crisp graph's compiled Delaunay triangulation, which a build uses once it runs
+    without compiling (:func:`fuzzy_gym.compile_ahead.ready`): loaded, or compiled here where
+    no compile-ahead child has cached it by now (last: a child started by the first build has
+    then mostly done it)."""
+    import numpy as np
+
+    from fuzzy_gym.fuzzy.delaunay import delaunay_triangles, triangulate
+
+    if getattr(triangulate, "signatures", True):  # compiled here, or numba compiles nothing
+        return
+    delaunay_triangles(np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 0.0]]))
+
+
 WARM_UP = (_planner_kernels, _env_kernels, _vector_env_kernels, _follower_kernels,
-           _batched_kernels)
+           _batched_kernels, _triangulation_kernel)
 """What :func:`warm_up` runs, in order: each calls a part of the package's kernels once."""
 
 

@@ -295,7 +295,7 @@ def triangulate(xy: np.ndarray, n: int) -> tuple[np.ndarray, int]:
     fan = np.zeros((4, cap), np.int64)
     fan_length = np.zeros(1, np.int64)
     # the frame: edges 0, 4, 8 from corner n to n + 1, n + 1 to n + 2, n + 2 to n, each spliced
-    # to the next (every index an int64: each helper compiles once, for int64)
+    # to the next (every index an int64: each inner function compiles once, for int64)
     zero = np.int64(0)
     for q in range(3):
         _new_edge(nxt, org, zero + q, zero + n + q, zero + n + (q + 1) % 3)
