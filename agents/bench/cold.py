@@ -13,7 +13,9 @@ Fresh Python processes in turn, each timing ``import fuzzy_gym``,
 
 Each gives wall clock figures and CPU time: ``import_to_velocity_cpu_s`` is what the process
 itself spent up to its first ``velocity`` (the child's compile not included), ``process_cpu_s``
-what the process and its children used in all (user + system, where the platform says). On
+what the process and its children used in all (user + system, where the platform says; a
+compile child still at the triangulation when its process exits finishes alone, and its CPU
+time is then not counted). On
 an idle machine with two cores the cold wall time is about the larger of the process's and
 the child's CPU time; on a busy one the wall time grows with the load and the CPU times are
 the steadier figures (compare the two empty-cache rows of one run).
