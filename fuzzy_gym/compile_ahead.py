@@ -448,15 +448,16 @@ def install(child: _Child | None = None) -> None:
 
 def ready(name: str) -> bool:
     """Whether kernel ``name`` of :data:`AHEAD` runs without compiling in this process: it is
-    compiled here, or numba's cache holds it and no child is writing it (its lock is free).
-    Where numba caches nothing or its cache API is not the one read here: no."""
+    compiled here, or numba's cache holds it and no child is writing it (its lock is free, or
+    cannot be made: a read-only cache, which no child writes either). Where numba caches
+    nothing or its cache API is not the one read here: no."""
     dispatcher = _kernels()[name]
     if getattr(dispatcher, "signatures", None):
         return True
     try:
         return (_cache_of(dispatcher) is not None
                 and _is_cached(name, dispatcher, _ahead_signatures()[name])
-                and bool(_lock_free(name, dispatcher)))
+                and _lock_free(name, dispatcher) is not False)
     except Exception:  # noqa: BLE001 (numba's private cache layout changed: say no)
         return False
 

@@ -320,3 +320,21 @@ def test_at_exit_a_child_past_the_fields_kernels_is_left_to_finish(tmp_path, mon
     finally:
         past.proc.kill()
         past.proc.wait(timeout=10)
+
+
+@pytest.mark.parametrize(("cached", "lock_free", "expected"), [
+    (False, True, False),  # not in the cache: GEOS's triangulation
+    (True, True, True),  # cached, no child writing it
+    (True, False, False),  # a child still writes it
+    (True, None, True),  # a read-only cache holding it: no lock, no child
+])
+def test_the_triangulation_is_ready_where_cached_and_no_child_writes_it(
+        monkeypatch, cached, lock_free, expected):
+    """:func:`compile_ahead.ready` of a kernel not compiled in this process: numba's cache and
+    the kernel's lock decide."""
+    d = _Dispatcher()
+    monkeypatch.setattr(compile_ahead, "_kernels", lambda: {"delaunay": d})
+    monkeypatch.setattr(compile_ahead, "_cache_of", lambda dispatcher: dispatcher._cache)
+    monkeypatch.setattr(compile_ahead, "_is_cached", lambda name, dispatcher, sig: cached)
+    monkeypatch.setattr(compile_ahead, "_lock_free", lambda name, dispatcher: lock_free)
+    assert compile_ahead.ready("delaunay") is expected
