@@ -42,8 +42,9 @@ After the field's kernels the child compiles :data:`AHEAD`, the build's Delaunay
 where it runs without compiling (:func:`ready`: compiled in this process, or in the cache with
 no child writing it), else GEOS's triangulation (the same triangles), so it adds nothing to
 the cold start. Where only it is missing from the cache, the first build starts a child for it
-alone (with no notice: nothing here waits). At exit a child that is past the field's kernels is
-left to finish it (seconds) and exits alone; one still compiling them is ended.
+alone (with no notice: nothing here waits). At exit a child whose process has had its first
+field call is left to finish (seconds: the field's last kernels, then the triangulation) and
+exits alone; one whose process never called the field is ended.
 """
 
 from __future__ import annotations
@@ -78,6 +79,10 @@ loads them instead of compiling them again, then the batch field (the first ``ve
 one-point field and the nearest surfaces. The batch field alone takes about as long to compile
 as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
 moved to the child would only lengthen the longer one."""
+
+FIELD = ("field_batch", "field_at", "nearest_at")
+"""The kernels of :data:`KERNELS` that only the field calls (the others, the build calls too):
+once a process has asked for one, its child's work left is seconds (:meth:`_Child.may_finish`)."""
 
 AHEAD = ("delaunay",)
 """What the child compiles after :data:`KERNELS`, for builds to come: the compiled Delaunay
@@ -261,6 +266,7 @@ class _Child:
         self.ready = False
         self.said_ready = False  # its first line read: it holds its locks
         self.waited: tuple[str, ...] = ()  # the kernels of KERNELS it compiles
+        self.asked: set[str] = set()  # the kernels of KERNELS this process has asked for
 
     def mine(self) -> bool:
         return self.proc is not None and self.pid == os.getpid()
@@ -277,33 +283,21 @@ class _Child:
             elif self.proc.poll() is None:
                 self.proc.kill()
 
-    def past_waited(self) -> bool:
-        """Whether the child holds no lock of :data:`KERNELS` any more: it said it held its
-        locks, and each of the field's kernels it took is in the cache or freed (it compiles
-        :data:`AHEAD` now, which nothing waits for)."""
-        with contextlib.suppress(OSError, ValueError):
-            if not self.said_ready and select.select([self.proc.stdout], [], [], 0)[0]:
-                self.said_ready = bool(self.proc.stdout.readline())
-        if not self.said_ready:
-            return False
-        kernels = _kernels()
-        for name in self.waited:
-            fd = _open_lock(_lock_path(name, kernels[name]) or "")
-            if fd is None:
-                return False
-            free = _try_lock(fd)
-            os.close(fd)
-            if not free:
-                return False
-        return True
+    def may_finish(self) -> bool:
+        """Whether the child may finish alone when this process exits: it compiles nothing this
+        process waits for (:data:`AHEAD` alone), or this process has had its first field call
+        (the child has said it holds its locks, and what it has left, the field's last kernels
+        and :data:`AHEAD`, is seconds of work the next process would do again)."""
+        return not self.waited or (self.said_ready and bool(self.asked & set(FIELD)))
 
     def end(self) -> None:
-        """At exit: a child still compiling the field's kernels is terminated and reaped; one
-        past them finishes :data:`AHEAD` alone (seconds), then exits."""
+        """At exit: a child whose process never had its first field call is terminated and
+        reaped (its whole compile was still ahead); another finishes alone (:meth:`may_finish`:
+        seconds), then exits."""
         if not self.mine():
             return
         if self.proc.poll() is None:
-            if self.past_waited():
+            if self.may_finish():
                 with contextlib.suppress(OSError):
                     self.proc.stdout.close()
                 return
@@ -408,6 +402,7 @@ def _wait_for(name: str, dispatcher, child: _Child) -> None:
     """Return once no child holds ``name``'s lock (at most :data:`WAIT_LIMIT_S`)."""
     if os.environ.get(ENV_VAR) == "child" or fcntl is None:
         return
+    child.asked.add(name)
     child.wait_ready()
     path = _lock_path(name, dispatcher)
     if path is None or not os.path.exists(path):

@@ -300,26 +300,25 @@ def _talking_child() -> compile_ahead._Child:
     return child
 
 
-def test_at_exit_a_child_past_the_fields_kernels_is_left_to_finish(tmp_path, monkeypatch):
-    """At exit a child that still holds a field kernel's lock is terminated; one that holds
-    none (it compiles only the triangulation no process waits for) is left running."""
-    lock = tmp_path / "fuzzy_gym-nearest_at.lock"
-    monkeypatch.setattr(compile_ahead, "_lock_path", lambda name, dispatcher: str(lock))
-    fd = compile_ahead._open_lock(str(lock))
-    assert compile_ahead._try_lock(fd)  # as the child would hold it while it compiles
+def test_at_exit_a_child_is_ended_unless_the_field_was_asked_for():
+    """At exit a child compiling the field's kernels for a process that never asked for one
+    (it only built a planner: the whole compile is still ahead) is terminated; one whose
+    process has asked for a field kernel (seconds of work left), or one compiling only the
+    triangulation, is left to finish."""
     busy = _talking_child()
-    busy.waited = ("nearest_at",)
+    busy.waited = compile_ahead.KERNELS
+    busy.asked = {"surface_distance_at", "new_scratch"}  # the build's own loads
     busy.end()
     assert busy.proc.returncode == -15  # terminated, and reaped
-    os.close(fd)  # the field kernel done: its lock freed
-    past = _talking_child()
-    past.waited = ("nearest_at",)
-    past.end()
-    try:
-        assert past.proc.poll() is None  # still running: it finishes alone
-    finally:
-        past.proc.kill()
-        past.proc.wait(timeout=10)
+    for waited, asked in ((compile_ahead.KERNELS, {"field_at"}), ((), set())):
+        left = _talking_child()
+        left.waited, left.asked = waited, asked
+        left.end()
+        try:
+            assert left.proc.poll() is None  # still running: it finishes alone
+        finally:
+            left.proc.kill()
+            left.proc.wait(timeout=10)
 
 
 @pytest.mark.parametrize(("cached", "lock_free", "expected"), [
