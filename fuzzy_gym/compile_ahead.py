@@ -25,7 +25,8 @@ kernel. The lock is how every case stays right:
   several start a child at once, one child compiles each kernel and the others compile
   nothing; no kernel compiles twice;
 - a process that exits before its first field call ends its child (terminated and reaped at
-  exit); a child whose parent is gone finishes its kernel and exits.
+  exit); one that has called the field leaves it to finish (seconds), and a child whose parent
+  is gone finishes its kernels and exits.
 
 It does nothing on one core (the two would take turns), where the field's kernels are cached
 already (a second process), where the build's are (:func:`_build_compiles`: nothing to
