@@ -161,11 +161,14 @@ def generate_scenario(
 
 
 def seeded(rng) -> np.random.Generator:
-    """``rng`` as a numpy ``Generator``: a ``Generator`` itself, ``None`` (fresh entropy) or an
-    integer seed >= 0 (``np.random.default_rng``'s); anything else is refused, naming ``rng``
-    (a bool, a float, a negative number: numpy's own error would name nothing)."""
+    """``rng`` as a numpy ``Generator``: a ``Generator`` itself, ``None`` (fresh entropy), an
+    integer seed >= 0, or numpy's own seed objects, a ``SeedSequence`` or a ``BitGenerator``
+    (each as ``np.random.default_rng`` takes it); anything else is refused, naming ``rng`` (a
+    bool, a float, a negative number: numpy's own error would name nothing)."""
     if isinstance(rng, np.random.Generator):
         return rng
+    if isinstance(rng, (np.random.SeedSequence, np.random.BitGenerator)):
+        return np.random.default_rng(rng)
     if rng is not None and not (is_integer(rng) and rng >= 0):
         raise ValueError(f"rng: expected a numpy Generator, None or an integer seed >= 0, "
                          f"got {shown(rng)}")

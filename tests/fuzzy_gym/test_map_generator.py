@@ -1,6 +1,7 @@
 """MapGenerator and what a drawn map skips: the same maps as generate_scenario, the far pair as
 numpy computes it, the drawn scenario as the loader gives it, the free space as free_space's."""
 
+import copy
 import dataclasses
 
 import gymnasium as gym
@@ -44,6 +45,18 @@ def test_a_generator_refuses_its_arguments_as_generate_scenario_does(kwargs, mes
     with pytest.raises(ValueError) as built:
         MapGenerator(**kwargs)
     assert str(built.value) == str(made.value) == message
+
+
+def test_numpys_seed_objects_are_seeds():
+    """A ``SeedSequence`` and a ``BitGenerator`` seed a map as ``np.random.default_rng`` takes
+    them: the map of the Generator numpy makes of each."""
+    for seed in (np.random.SeedSequence(2), np.random.PCG64(5)):
+        expected = generate_scenario(np.random.default_rng(copy.deepcopy(seed)), n_obstacles=4)
+        drawn = generate_scenario(seed, n_obstacles=4)
+        assert drawn.obstacles and len(drawn.obstacles) == len(expected.obstacles)
+        for a, b in zip(drawn.obstacles, expected.obstacles, strict=True):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(drawn.start, expected.start)
 
 
 @pytest.mark.parametrize("rng", [-1, 1.5, True, "3", [1, 2]])
