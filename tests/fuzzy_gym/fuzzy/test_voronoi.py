@@ -60,6 +60,42 @@ def test_triangles_are_geos_corner_for_corner(kind):
     np.testing.assert_array_equal(sites[ids], expected)
 
 
+def _hard_sites(kind: str) -> np.ndarray:
+    """Sites whose in-circle and orientation tests are ties or near ties in doubles."""
+    g = np.arange(9) * 0.07
+    grid = np.stack(np.meshgrid(g, g), -1).reshape(-1, 2)
+    if kind == "rotated_grid":  # cocircular squares, rounded off their circles
+        t = np.pi / 6
+        return grid @ np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]).T
+    if kind == "hex":  # every site on six neighbours' circles
+        return np.array([[i * 0.1 + (j % 2) * 0.05, j * 0.1 * np.sqrt(3) / 2]
+                         for i in range(12) for j in range(12)])
+    if kind == "rings":  # three circles of 100 sites, one centre, and an offset copy
+        t = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+        c = np.c_[np.cos(t), np.sin(t)]
+        return np.r_[c, 0.5 * c, c + 3.0]
+    if kind == "two_lines":  # two parallel rows of sites, staggered
+        x = np.linspace(0, 1, 40)
+        return np.r_[np.c_[x, np.zeros(40)], np.c_[x + 0.0125, np.full(40, 1e-3)]]
+    if kind == "nested_walls":  # a box's wall samples around a smaller box's
+        outer = shapely.segmentize(shapely.box(0, 0, 6, 6).exterior, 0.0667)
+        inner = shapely.segmentize(shapely.box(1.8, 1.8, 3.6, 3.0).exterior, 0.0667)
+        return np.r_[shapely.get_coordinates(outer), shapely.get_coordinates(inner)]
+    return np.random.default_rng(5).uniform(0, 1, (300, 2)) * 1e-150  # tiny: no underflow
+
+
+@pytest.mark.skipif(not _SAME_GEOS, reason="another GEOS release: shapely's triangles are used")
+@pytest.mark.parametrize("kind", ["rotated_grid", "hex", "rings", "two_lines", "nested_walls",
+                                  "tiny"])
+def test_near_ties_are_decided_as_geos_decides_them(kind):
+    sites = unique_points(_hard_sites(kind))[0]
+    ids = delaunay_triangles(sites)
+    assert ids is not None
+    expected = _geos(sites)
+    assert len(expected) > len(sites) // 2
+    np.testing.assert_array_equal(sites[ids], expected)
+
+
 def test_unsorted_or_repeated_sites_are_left_to_geos():
     sites = unique_points(_sites("random"))[0]
     assert (delaunay_triangles(sites) is not None) == _SAME_GEOS
