@@ -266,12 +266,19 @@ class FuzzyPlanner:
             raise TypeError(f"params: expected a FuzzyParams (or use "
                             f"from_scenario(..., **params)), got {shown(params)}")
         self.params = params or FuzzyParams()
-        self.arena = tuple(float(x) for x in arena)
+        try:
+            self.arena = tuple(float(x) for x in arena)
+        except (TypeError, ValueError, OverflowError):
+            self.arena = ()
         if len(self.arena) != 4 or not np.all(np.isfinite(self.arena)) or not (
                 self.arena[0] < self.arena[2] and self.arena[1] < self.arena[3]):
             raise ValueError(f"arena: expected finite [xmin, ymin, xmax, ymax] with xmin < xmax, "
                              f"ymin < ymax, got {shown(arena)}")
-        self.goal = np.asarray(goal, dtype=float).reshape(2)
+        try:
+            self.goal = np.asarray(goal, dtype=float).reshape(2)
+        except (TypeError, ValueError, OverflowError):
+            raise ValueError(f"goal: must be a finite point [x, y] in the arena, "
+                             f"got {shown(goal)}") from None
         if not (np.all(np.isfinite(self.goal)) and self.arena[0] <= self.goal[0] <= self.arena[2]
                 and self.arena[1] <= self.goal[1] <= self.arena[3]):
             raise ValueError(f"goal: must be a finite point in the arena, got {_xy(self.goal)}")

@@ -403,6 +403,15 @@ def test_fuzzy_params_numbers():
         FuzzyParams(v_rep=10**400)
 
 
+@pytest.mark.parametrize(("arena", "goal", "field"), [
+    ("abcd", (9, 9), "arena"), ((0, 0, 10), (9, 9), "arena"), (None, (9, 9), "arena"),
+    ((0, 0, "x", 10), (9, 9), "arena"), ((0, 0, 10, 10), (9, 9, 1), "goal"),
+    ((0, 0, 10, 10), "ab", "goal"), ((0, 0, 10, 10), None, "goal")])
+def test_an_arena_or_a_goal_that_is_no_such_thing_is_refused_by_name(arena, goal, field):
+    with pytest.raises(ValueError, match=rf"^{field}: "):
+        FuzzyPlanner([], arena, goal, 0.2)
+
+
 def test_planner_refuses_an_obstacle_at_the_goal():
     """Only the scenario loader refused these before: the field then stalled short of the goal."""
     box = [[9.0, 9.0], [11.0, 9.0], [11.0, 11.0], [9.0, 11.0]]
