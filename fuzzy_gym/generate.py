@@ -161,14 +161,20 @@ def generate_scenario(
 
 
 def seeded(rng) -> np.random.Generator:
-    """``rng`` as a numpy ``Generator``: a ``Generator`` itself, ``None`` (fresh entropy), an
-    integer seed >= 0, or numpy's own seed objects, a ``SeedSequence`` or a ``BitGenerator``
-    (each as ``np.random.default_rng`` takes it); anything else is refused, naming ``rng`` (a
-    bool, a float, a negative number: numpy's own error would name nothing)."""
+    """``rng`` as a numpy ``Generator``: a ``Generator`` itself, else what
+    ``np.random.default_rng`` takes (``None`` for fresh entropy, an integer seed >= 0, a
+    sequence of them, a ``SeedSequence``, a ``BitGenerator``, a ``RandomState``); anything else
+    is refused, naming ``rng`` (a float, a negative number, a string: numpy's own error names
+    nothing), and so is a bool (numpy would take ``True`` as the seed 1)."""
     if isinstance(rng, np.random.Generator):
         return rng
-    if isinstance(rng, (np.random.SeedSequence, np.random.BitGenerator)):
-        return np.random.default_rng(rng)
+    if not isinstance(rng, (bool, np.bool_)):
+        try:
+            return np.random.default_rng(rng)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"rng: expected a numpy Generator, None or an integer seed >= 0, "
+                     f"got {shown(rng)}")
     if rng is not None and not (is_integer(rng) and rng >= 0):
         raise ValueError(f"rng: expected a numpy Generator, None or an integer seed >= 0, "
                          f"got {shown(rng)}")

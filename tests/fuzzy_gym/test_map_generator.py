@@ -48,9 +48,11 @@ def test_a_generator_refuses_its_arguments_as_generate_scenario_does(kwargs, mes
 
 
 def test_numpys_seed_objects_are_seeds():
-    """A ``SeedSequence`` and a ``BitGenerator`` seed a map as ``np.random.default_rng`` takes
-    them: the map of the Generator numpy makes of each."""
-    for seed in (np.random.SeedSequence(2), np.random.PCG64(5)):
+    """What ``np.random.default_rng`` takes besides an integer (a ``SeedSequence``, a
+    ``BitGenerator``, a ``RandomState``, a sequence of integers) seeds a map as numpy takes
+    it: the map of the Generator numpy makes of each."""
+    for seed in (np.random.SeedSequence(2), np.random.PCG64(5), np.random.RandomState(1),
+                 [1, 2]):
         expected = generate_scenario(np.random.default_rng(copy.deepcopy(seed)), n_obstacles=4)
         drawn = generate_scenario(seed, n_obstacles=4)
         assert drawn.obstacles and len(drawn.obstacles) == len(expected.obstacles)
@@ -59,9 +61,9 @@ def test_numpys_seed_objects_are_seeds():
         np.testing.assert_array_equal(drawn.start, expected.start)
 
 
-@pytest.mark.parametrize("rng", [-1, 1.5, True, "3", [1, 2]])
+@pytest.mark.parametrize("rng", [-1, 1.5, True, np.True_, "3", [1, -2], [0.5]])
 def test_a_seed_that_is_no_seed_is_refused_by_name(rng):
-    """A seed is a numpy Generator, None or an integer >= 0; anything else names ``rng``."""
+    """A seed is what numpy takes for one, less a bool; anything else names ``rng``."""
     for draw in (generate_scenario, MapGenerator().draw):
         with pytest.raises(ValueError, match=r"^rng: expected a numpy Generator, None or an "
                                              r"integer seed >= 0, got "):
