@@ -289,7 +289,11 @@ class FuzzyPlanner:
         if not (np.isfinite(self.robot_radius) and self.robot_radius > 0):
             raise ValueError(f"robot_radius: must be a positive number, "
                              f"got {shown(robot_radius)}")
-        obstacles = list(obstacles)
+        try:
+            obstacles = list(obstacles)
+        except TypeError:
+            raise ValueError(f"obstacles: expected a list of polygons, got "
+                             f"{shown(obstacles)}") from None
         self.obstacles, polys = _checked_obstacles(obstacles)
         if parts is not None and not _same_vertices(self.obstacles, obstacles, parts):
             parts = None

@@ -412,6 +412,12 @@ def test_an_arena_or_a_goal_that_is_no_such_thing_is_refused_by_name(arena, goal
         FuzzyPlanner([], arena, goal, 0.2)
 
 
+@pytest.mark.parametrize("obstacles", [None, 3])
+def test_obstacles_that_are_no_list_are_refused_by_name(obstacles):
+    with pytest.raises(ValueError, match=r"^obstacles: expected a list of polygons, got "):
+        FuzzyPlanner(obstacles, (0, 0, 10, 10), (9, 9), 0.2)
+
+
 def test_planner_refuses_an_obstacle_at_the_goal():
     """Only the scenario loader refused these before: the field then stalled short of the goal."""
     box = [[9.0, 9.0], [11.0, 9.0], [11.0, 11.0], [9.0, 11.0]]
