@@ -18,13 +18,16 @@ compile child still at the triangulation when its process exits finishes alone, 
 time is then not counted). On
 an idle machine with two cores the cold wall time is about the larger of the process's and
 the child's CPU time; on a busy one the wall time grows with the load and the CPU times are
-the steadier figures (compare the two empty-cache rows of one run).
+the steadier figures (compare the two empty-cache rows of one run). ``child_after_s``: how long
+a compile child left to finish ran on after its process had exited; the next process starts
+only then, so no row runs beside another's child.
 
     fuzzy-gym bench cold [--json bench_cold.json]
 """
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import platform
@@ -40,6 +43,11 @@ try:
     import resource
 except ImportError:  # Windows has no resource module: no CPU time there
     resource = None
+
+try:
+    import fcntl
+except ImportError:  # Windows: no compile child, nothing to wait for
+    fcntl = None
 
 __all__ = ["run", "first_calls", "FIRST_CALLS"]
 
@@ -88,7 +96,32 @@ def first_calls(cache_dir: str, ahead: bool = True) -> dict[str, Any]:
     out["process_s"] = wall
     out["process_cpu_s"] = None if before is None else after - before
     out["notices"] = res.stderr.count("CompileWarning")
+    out["child_after_s"] = _wait_for_children(cache_dir)
     return out
+
+
+def _wait_for_children(cache_dir: str, limit_s: float = 300.0) -> float:
+    """Seconds until no compile child writes the cache ``cache_dir`` (every
+    ``fuzzy_gym-*.lock`` under it free, at most ``limit_s``): a child left to finish at its
+    process's exit (:mod:`fuzzy_gym.compile_ahead`) would otherwise run beside the next one."""
+    t0 = time.perf_counter()
+    if fcntl is None:
+        return 0.0
+    for path in glob.glob(os.path.join(cache_dir, "**", "fuzzy_gym-*.lock"), recursive=True):
+        try:
+            fd = os.open(path, os.O_RDWR)
+        except OSError:
+            continue
+        try:
+            while time.perf_counter() - t0 < limit_s:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except OSError:
+                    time.sleep(0.05)
+        finally:
+            os.close(fd)  # the lock, where taken, goes with it
+    return time.perf_counter() - t0
 
 
 def _children_cpu() -> float | None:
@@ -114,7 +147,7 @@ def run(*, log: Log = print) -> dict[str, Any]:
     log("")
     log(f"{'numba cache':34s} {'import':>7s} {'planner':>8s} {'velocity':>9s} "
         f"{'import..vel':>12s} {'CPU':>6s} {'env':>6s} {'process':>8s} {'CPU all':>8s} "
-        f"{'notices':>8s}")
+        f"{'notices':>8s} {'child after':>12s}")
     with tempfile.TemporaryDirectory(prefix="fuzzy_gym-cold-") as cache, \
             tempfile.TemporaryDirectory(prefix="fuzzy_gym-cold-") as alone:
         for label, what, folder, ahead in (
@@ -126,7 +159,8 @@ def run(*, log: Log = print) -> dict[str, Any]:
             log(f"{what:34s} {r['import_s']:7.2f} {r['from_scenario_s']:8.2f} "
                 f"{r['velocity_s']:9.2f} {r['import_to_velocity_s']:12.2f} "
                 f"{r['import_to_velocity_cpu_s']:6.2f} {r['env_s']:6.2f} {r['process_s']:8.2f} "
-                f"{_seconds(r['process_cpu_s']):>8s} {r['notices']:8d}")
+                f"{_seconds(r['process_cpu_s']):>8s} {r['notices']:8d} "
+                f"{r['child_after_s']:12.2f}")
     end = os.getloadavg() if hasattr(os, "getloadavg") else None
     out["load_average_at_end"] = end
     if end is not None:
