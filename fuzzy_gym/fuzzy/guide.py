@@ -110,7 +110,7 @@ def in_sight(grid, surf, sc, px: float, py: float, ux: float, uy: float, slack: 
     -1 if it does, else the first obstacle part found in its way.
 
     Walks the cells of the sight grid (``grid``: per cell, the obstacle parts within the
-    robot radius of one of its points, :func:`fuzzy_gym.fuzzy.tables.sight_lists`) that the
+    robot radius of one of its points, :func:`fuzzy_gym.fuzzy.tables.pruned_and_sight`) that the
     line crosses (Amanatides-Woo) and measures each part listed there once (a lower bound
     first: the distance from the part's centroid to the line less its extent). Exact: a part
     that comes within the robot radius of a point of the line is listed in that point's cell.

@@ -23,8 +23,8 @@ from fuzzy_gym.fuzzy.structs import StructType
 from fuzzy_gym.fuzzy.surfaces import surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch",
-           "SCRATCH_FIELDS", "field_tables", "candidate_lists", "sight_lists", "pruned_and_sight",
-           "SIGHT", "TOP", "RIVALS"]
+           "SCRATCH_FIELDS", "field_tables", "candidate_lists", "pruned_and_sight", "SIGHT",
+           "TOP", "RIVALS"]
 
 TOP = 4  # surfaces per point that compete in eq. 12 (a fifth is below Gr's reach in practice)
 RIVALS = TOP + 2  # surfaces ranked before the rival tests drop some (a wall seen through a wall)
@@ -153,7 +153,7 @@ class FieldTables(structref.StructRefProxy):
     (under 1 us) instead of some forty arrays (about 7 us). Fields: ``surfaces``
     (:class:`~fuzzy_gym.fuzzy.surfaces.SurfaceArrays`), ``grid`` (:class:`SurfaceGrid`),
     ``sight`` (the same cells listing only the obstacle parts a sight line through the cell can
-    come within the robot radius of, :func:`sight_lists`), ``branches``
+    come within the robot radius of, :func:`pruned_and_sight`), ``branches``
     (:class:`BranchArrays`), ``params`` (:class:`FieldParams`),
     ``max_candidates`` (the longest candidate list of a grid cell), ``per_key`` (the most
     segments the branch index lists under one (cell, surface) key, at least 1) and
@@ -254,72 +254,6 @@ def _kth_smallest(values: np.ndarray, n: int, k: int) -> float:
     return best[k - 1]
 
 
-@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def prune_candidates(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
-                     ny: int, rank: int, within: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell, the listed surfaces that can matter at some point of the cell.
-
-    The field ranks a point's ``rank`` nearest listed surfaces and gives Rule I weight only
-    within ``within`` metres (sigma plus the robot radius, triangular reference). With ``c`` the
-    cell's centre, ``h`` its half diagonal and ``d_rank`` the distance from ``c`` to its
-    ``rank``-th nearest listed surface, every point of the cell has ``rank`` listed surfaces
-    within ``d_rank + h``; a surface farther than ``max(d_rank + h, within)`` from every point of
-    the cell (its distance from ``c`` minus ``h``) is never ranked and weighs nothing there, so it
-    is dropped. The result is the same field with shorter lists where the map's largest
-    clearance set a wide reach (big, open maps).
-    """
-    h = cell * math.sqrt(0.5)
-    n_cells = len(start) - 1
-    new_start = np.zeros(n_cells + 1, np.int64)
-    new_items = np.empty(len(items), np.int64)
-    longest = 1
-    for c in range(n_cells):
-        longest = max(longest, start[c + 1] - start[c])
-    dist = np.empty(longest)
-    k = 0
-    for c in range(n_cells):
-        lo, hi = start[c], start[c + 1]
-        cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
-        for e in range(lo, hi):
-            dist[e - lo] = max(surface_distance(surf, items[e], cx, cy)[0] + surf.radius, 0.0)
-        bound = math.inf
-        if hi - lo > rank:
-            # margin: an excluded surface's generalized value differs from the rank-th one's by
-            # more than the ranking's rounding (1e-9 in units of sigma <= within)
-            bound = max(_kth_smallest(dist, hi - lo, rank) + h, within) + 1e-6 * max(1.0, within)
-        for e in range(lo, hi):
-            if dist[e - lo] - h <= bound:
-                new_items[k] = items[e]
-                k += 1
-        new_start[c + 1] = k
-    return new_start, new_items[:k]
-
-
-@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def sight_lists(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: float, cell: float,
-                ny: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per cell, the listed obstacle parts that come within the robot radius of some point of
-    the cell: those whose distance from the cell's centre, less its half diagonal, is at most
-    the radius. A sight line (:func:`fuzzy_gym.fuzzy.guide.in_sight`) is blocked only by a part
-    within the radius of one of its points, which lies in a cell it crosses; the candidate
-    lists hold every part within sigma plus the radius of the cell, so these are a subset of
-    them, in the same order."""
-    h = cell * math.sqrt(0.5)
-    n_cells = len(start) - 1
-    new_start = np.zeros(n_cells + 1, np.int64)
-    new_items = np.empty(len(items), np.int64)
-    k = 0
-    for c in range(n_cells):
-        cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
-        for e in range(start[c], start[c + 1]):
-            s = items[e]
-            if surf.is_polygon[s] and surface_distance(surf, s, cx, cy)[0] - h <= 1e-9:
-                new_items[k] = s
-                k += 1
-        new_start[c + 1] = k
-    return new_start, new_items[:k]
-
-
 @njit(cache=True, inline="always")
 def _renumbered(start: np.ndarray, items: np.ndarray, c: int, first: int, added: int,
                 out: np.ndarray, k: int) -> int:
@@ -336,12 +270,27 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
                      cell: float, ny: int, rank: int, within: float, prune: bool,
                      redo: np.ndarray, old: tuple, first: int, added: int
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(start, items, sight_start, sight_items)``: :func:`prune_candidates` of the cell lists
-    (all of them kept where not ``prune``) and :func:`sight_lists` of those, in one pass: each
-    listed surface's distance from the cell's centre computed once for both (the same
-    numbers). Only the cells ``redo`` are made so; the others take the lists ``old`` (the four
-    arrays made before ``added`` surfaces were inserted at id ``first``), their ids from
-    ``first`` on ``added`` higher: the lists they would get (their surfaces are the same)."""
+    """``(start, items, sight_start, sight_items)``: per cell of the lists ``start, items``, the
+    listed surfaces that can matter at some point of the cell (all of them where not
+    ``prune``), and of those the obstacle parts that come within the robot radius of it, in one
+    pass (each listed surface's distance from the cell's centre computed once for both).
+
+    Pruning: the field ranks a point's ``rank`` nearest listed surfaces and gives Rule I weight
+    only within ``within`` metres (sigma plus the robot radius, triangular reference). With
+    ``c`` the cell's centre, ``h`` its half diagonal and ``d_rank`` the distance from ``c`` to
+    its ``rank``-th nearest listed surface, every point of the cell has ``rank`` listed
+    surfaces within ``d_rank + h``; a surface farther than ``max(d_rank + h, within)`` from
+    every point of the cell (its distance from ``c`` minus ``h``) is never ranked and weighs
+    nothing there, so it is dropped: the same field with shorter lists where the map's largest
+    clearance set a wide reach (big, open maps).
+
+    Sight lists: a sight line (:func:`fuzzy_gym.fuzzy.guide.in_sight`) is blocked only by a part
+    within the radius of one of its points, which lies in a cell it crosses: the parts whose
+    distance from the cell's centre, less ``h``, is at most the radius, in the same order.
+
+    Only the cells ``redo`` are made so; the others take the lists ``old`` (the four arrays
+    made before ``added`` surfaces were inserted at id ``first``), their ids from ``first`` on
+    ``added`` higher: the lists they would get (their surfaces are the same)."""
     old_start, old_items, old_sight_start, old_sight_items = old
     h = cell * math.sqrt(0.5)
     n_cells = len(start) - 1
@@ -366,14 +315,16 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
             r[e - lo] = surface_distance(surf, items[e], cx, cy)[0]
             dist[e - lo] = max(r[e - lo] + surf.radius, 0.0)
         bound = math.inf
-        if prune and hi - lo > rank:  # as prune_candidates
+        if prune and hi - lo > rank:
+            # margin: an excluded surface's generalized value differs from the rank-th one's by
+            # more than the ranking's rounding (1e-9 in units of sigma <= within)
             bound = max(_kth_smallest(dist, hi - lo, rank) + h, within) + 1e-6 * max(1.0, within)
         for e in range(lo, hi):
             if not prune or dist[e - lo] - h <= bound:
                 s = items[e]
                 new_items[k] = s
                 k += 1
-                if surf.is_polygon[s] and r[e - lo] - h <= 1e-9:  # as sight_lists
+                if surf.is_polygon[s] and r[e - lo] - h <= 1e-9:  # a sight-list part
                     sight_items[m] = s
                     m += 1
         new_start[c + 1] = k
@@ -386,9 +337,9 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
 def candidate_lists(surfaces, grid, params: FieldParams, previous: tuple | None = None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``(start, items, sight_start, sight_items)``: the candidate lists of the surface ``grid``
-    (a :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid`) as the field reads them
-    (:func:`prune_candidates`, but with the exponential reference) and the sight lists
-    (:func:`sight_lists`), both made by :func:`pruned_and_sight`. ``previous``: those of the
+    (a :class:`~fuzzy_gym.fuzzy.surfaces.CandidateGrid`) as the field reads them (pruned, but
+    with the exponential reference) and the sight lists, both made by
+    :func:`pruned_and_sight`. ``previous``: those of the
     grid this one was extended from (its ``grown``: the new surfaces' first id, their number
     and the cells that list them), of which only those cells' lists are made again."""
     x0, y0, ny = float(grid.origin[0]), float(grid.origin[1]), int(grid.shape[1])

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from numba import njit
 
+from agents.bench.planner import free_square
 from fuzzy_gym import FuzzyPlanner, generate_scenario
 from fuzzy_gym.fuzzy import fuzzy_graph as fg
 from fuzzy_gym.fuzzy import membership, primitives, rules
@@ -130,20 +131,35 @@ def test_planner_pickles_and_copies_with_its_compiled_tables():
         np.testing.assert_array_equal(q.velocity(pts), want)
 
 
-@pytest.mark.parametrize("sigma", [1.0, 3.0])
-def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
-    """At any point of a cell, its six nearest listed surfaces and every surface within sigma
-    stay in the cell's pruned list (the rest can neither be ranked nor weigh in Rule I)."""
-    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates
+def _lists(p, within: float, prune: bool = True):
+    """The planner's surface grid's cell lists and :func:`pruned_and_sight` of them, every
+    cell made anew: ``(g, start, items, (new_start, new_items, sight_start, sight_items))``."""
+    from fuzzy_gym.fuzzy.tables import RIVALS, pruned_and_sight
 
-    s = generate_scenario(2, n_obstacles=300, arena=(0.0, 0.0, 63.0, 63.0))
-    p = FuzzyPlanner.from_scenario(s, sigma=sigma)
     g = p._surface_grid
     start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
     items = g.table[g.table >= 0].astype(np.int64)
-    new_start, new_items = prune_candidates(p.surfaces.arrays, start, items, 0.0, 0.0, g.cell,
-                                            g.shape[1], RIVALS, sigma + p.robot_radius)
+    none = (np.zeros(1, np.int64), np.zeros(0, np.int64)) * 2  # no lists before
+    out = pruned_and_sight(p.surfaces.arrays, start, items, float(g.origin[0]),
+                           float(g.origin[1]), g.cell, g.shape[1], RIVALS, within, prune,
+                           np.ones(len(start) - 1, np.bool_), none, 0, 0)
+    return g, start, items, out
+
+
+@pytest.mark.parametrize("sigma", [1.0, 3.0])
+def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
+    """At any point of a cell, its six nearest listed surfaces and every surface within sigma
+    stay in the cell's pruned list (the rest can neither be ranked nor weigh in Rule I);
+    without pruning the lists are the grid's own."""
+    from fuzzy_gym.fuzzy.tables import RIVALS
+
+    s = generate_scenario(2, n_obstacles=300, arena=(0.0, 0.0, 63.0, 63.0))
+    p = FuzzyPlanner.from_scenario(s, sigma=sigma)
+    g, start, items, (new_start, new_items, _, _) = _lists(p, sigma + p.robot_radius)
     assert len(new_items) < 0.9 * len(items)  # it does prune on a big open map
+    _, _, _, (all_start, all_items, _, _) = _lists(p, sigma + p.robot_radius, prune=False)
+    np.testing.assert_array_equal(all_start, start)
+    np.testing.assert_array_equal(all_items, items)
     rng = np.random.default_rng(0)
     pts = rng.uniform(0.0, 63.0, size=(3000, 2))
     ij = np.minimum(np.floor(pts / g.cell).astype(int), np.array(g.shape) - 1)
@@ -160,22 +176,19 @@ def test_pruned_candidates_keep_every_surface_that_can_matter(sigma):
 def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
     """A sight line is blocked only by a part within the robot radius of one of its points: at
     any point, every obstacle part that close is in its cell's sight list, the arena walls never
-    are, and the lists are much shorter than the candidate lists they are cut from."""
-    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates, sight_lists
-
+    are, and the lists are much shorter than the pruned candidate lists they are cut from (in
+    their order)."""
     s = generate_scenario(3, n_obstacles=60)
     p = FuzzyPlanner.from_scenario(s)
-    g = p._surface_grid
-    start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
-    items = g.table[g.table >= 0].astype(np.int64)
-    x0, y0 = float(g.origin[0]), float(g.origin[1])
-    # cut from the pruned candidate lists, as the field's tables are
-    start, items = prune_candidates(p.surfaces.arrays, start, items, x0, y0, g.cell, g.shape[1],
-                                    RIVALS, p.params.sigma + p.robot_radius)
-    s_start, s_items = sight_lists(p.surfaces.arrays, start, items, x0, y0, g.cell, g.shape[1])
+    g, _, _, (start, items, s_start, s_items) = _lists(p, p.params.sigma + p.robot_radius)
     assert len(s_items) < 0.5 * len(items)
     polygon = np.asarray(p.surfaces.is_polygon)
     assert polygon[s_items].all()
+    for c in range(len(start) - 1):  # a subset of the cell's candidates, in their order
+        cand = items[start[c]:start[c + 1]].tolist()
+        sight = s_items[s_start[c]:s_start[c + 1]].tolist()
+        assert [e for e in cand if e in set(sight)] == sight
+    x0, y0 = float(g.origin[0]), float(g.origin[1])
     rng = np.random.default_rng(1)
     pts = rng.uniform(p.arena[:2], p.arena[2:], size=(3000, 2))
     ij = np.minimum(np.floor((pts - [x0, y0]) / g.cell).astype(int), np.array(g.shape) - 1)
@@ -190,29 +203,18 @@ def test_sight_lists_hold_every_obstacle_part_within_the_radius_of_the_cell():
     assert near > 100  # the points do come that close to obstacles
 
 
-@pytest.mark.parametrize("prune", [True, False])
-def test_pruned_and_sight_lists_in_one_pass_are_the_two_passes(prune):
-    """The build's one pass over the cell lists gives the pruned lists of
-    :func:`prune_candidates` (the lists unchanged without pruning) and the sight lists of
-    :func:`sight_lists` cut from those, entry for entry."""
-    from fuzzy_gym.fuzzy.tables import RIVALS, prune_candidates, pruned_and_sight, sight_lists
-
-    s = generate_scenario(2, n_obstacles=300, arena=(0.0, 0.0, 63.0, 63.0))
-    p = FuzzyPlanner.from_scenario(s, sigma=3.0)
-    g = p._surface_grid
-    start = np.r_[0, np.cumsum(g.counts)].astype(np.int64)
-    items = g.table[g.table >= 0].astype(np.int64)
-    args = (p.surfaces.arrays, start, items, 0.0, 0.0, g.cell, g.shape[1])
-    within = 3.0 + p.robot_radius
-    want = prune_candidates(*args, RIVALS, within) if prune else (start, items)
-    assert (len(want[1]) < 0.9 * len(items)) == prune
-    want += sight_lists(p.surfaces.arrays, *want, 0.0, 0.0, g.cell, g.shape[1])
-    none = (np.zeros(1, np.int64), np.zeros(0, np.int64)) * 2  # every cell made anew
-    got = pruned_and_sight(*args, RIVALS, within, prune, np.ones(len(start) - 1, np.bool_), none,
-                           0, 0)
-    assert len(want[3]) > 100
-    for w, o in zip(want, got, strict=True):
-        np.testing.assert_array_equal(o, w)
+def test_the_planners_lists_are_the_ones_made_anew():
+    """The lists a planner holds (its candidate and sight tables, after an added obstacle too,
+    where the cells it does not touch are renumbered from the lists before) are those
+    :func:`pruned_and_sight` makes of every cell at once."""
+    s = generate_scenario(4, n_obstacles=30)
+    p = FuzzyPlanner.from_scenario(s)
+    for _ in range(2):
+        _, _, _, want = _lists(p, p.params.sigma + p.robot_radius)
+        assert len(want[3]) > 100
+        for w, o in zip(want, p._lists, strict=True):
+            np.testing.assert_array_equal(o, w)
+        p.add_obstacle(free_square(s, side=0.6, seed=1))
 
 
 @njit
