@@ -189,13 +189,17 @@ def test_pool_workers_wait_for_the_child_instead_of_compiling(tmp_path, planner,
     r, _ = planner.nearest_surfaces(np.array([3.0, 3.0]))
     script = tmp_path / "pool.py"
     script.write_text(POOL)
-    env = {**os.environ, "NUMBA_CACHE_DIR": _cache_less(tmp_path / "cache")}
-    env.pop(compile_ahead.ENV_VAR, None)
-    res = subprocess.run([sys.executable, str(script), method], capture_output=True, text=True,
-                         timeout=600, env=env)
-    assert res.returncode == 0, res.stderr[-2000:]
-    out = json.loads(res.stdout.strip().splitlines()[-1])
-    assert out["started"] and out["running"], out  # the workers came while it compiled
+    for attempt in range(3):  # a child that compiles one kernel can be done before the pool
+        env = {**os.environ, "NUMBA_CACHE_DIR": _cache_less(tmp_path / f"cache{attempt}")}
+        env.pop(compile_ahead.ENV_VAR, None)
+        res = subprocess.run([sys.executable, str(script), method], capture_output=True,
+                             text=True, timeout=600, env=env)
+        assert res.returncode == 0, res.stderr[-2000:]
+        out = json.loads(res.stdout.strip().splitlines()[-1])
+        assert out["started"], out
+        if out["running"]:  # the workers came while it compiled: the case under test
+            break
+    assert out["running"], f"the child was done before the pool in 3 runs: {out}"
     assert [w[0] for w in out["workers"]] == [0, 0] and out["here"][0] == 0, out
     assert all(w[1] == r.tolist() for w in out["workers"])
 
