@@ -187,8 +187,7 @@ def piece_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     exact coordinates (:func:`~fuzzy_gym.fuzzy.crisp_graph.first_equal`: the first of the
     equal points), and ``(2 P, 2)`` rounded to 1e-7 m."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
-    ends = np.concatenate([P[:, :2], P[:, 2:]])
-    return first_equal(ends), np.round(ends, 7)
+    return first_equal(np.concatenate([P[:, :2], P[:, 2:]])), crisp.rounded_ends()[0]
 
 
 def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarray:
@@ -196,20 +195,85 @@ def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarra
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
     joined here (:func:`_chains`), the others merged by shapely. ``node``: the pieces' ends
     numbered (:func:`piece_ends`), where already known."""
-    P, n_b = crisp.pieces, len(crisp.left)
-    lines = np.empty(n_b, dtype=object)
-    if n_b == 0:
-        return lines
-    P = np.ascontiguousarray(P, dtype=float)
+    if len(crisp.left) == 0:
+        return np.empty(0, dtype=object)
+    return _lines_of(crisp, _paths(crisp, node), np.ones(len(crisp.left), bool))
+
+
+def _paths(crisp: CrispGraph,
+           node: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_chains` of the crisp graph's pieces (``node``: :func:`piece_ends`' numbers)."""
+    P = np.ascontiguousarray(crisp.pieces, dtype=float)
     if node is None:
         node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
-    coords, start, chain = _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64),
-                                   n_b, node)
-    if chain.any():
-        lines[chain] = shapely.linestrings(coords, indices=np.repeat(
-            np.arange(int(chain.sum())), np.diff(start)[chain]))
-    if not chain.all():
-        lines[~chain] = shapely.line_merge(crisp.branch_geoms[~chain])
+    return _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64), len(crisp.left),
+                   node)
+
+
+def _lines_of(crisp: CrispGraph, paths: tuple[np.ndarray, np.ndarray, np.ndarray],
+              which: np.ndarray) -> np.ndarray:
+    """``(w,)``: the merged lines (:func:`merged_lines`) of the branches ``which`` (a mask), in
+    their order, from the branches' :func:`_paths`."""
+    coords, start, chain = paths
+    lines = np.empty(len(chain), dtype=object)
+    joined = chain & which
+    if joined.any():
+        length = np.diff(start)
+        rows = np.repeat(joined[chain], length[chain])  # the points of the paths asked for
+        lines[joined] = shapely.linestrings(coords[rows], indices=np.repeat(
+            np.arange(int(joined.sum())), length[joined]))
+    rest = ~chain & which
+    if rest.any():
+        lines[rest] = shapely.line_merge(crisp.branch_geoms[rest])
+    return lines[which]
+
+
+def _same_paths(paths: tuple[np.ndarray, np.ndarray, np.ndarray],
+                old: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """``(B,)``: for each branch of ``paths`` (:func:`_paths`) that is one path, the branch of
+    ``old`` whose path has the same points, bit for bit and in the same order (-1: none)."""
+    coords, start, chain = paths
+    o_coords, o_start, o_chain = old
+    same = np.full(len(chain), -1, np.int64)
+    nb, ob = np.flatnonzero(chain), np.flatnonzero(o_chain)
+    if not len(nb) or not len(ob):
+        return same
+    # a candidate: the old path with the same first two points (a path has two at least)
+    first = first_equal(np.concatenate([o_coords[o_start[ob]], coords[start[nb]]]))
+    second = first_equal(np.concatenate([o_coords[o_start[ob] + 1], coords[start[nb] + 1]]))
+    pair = first_equal(np.stack([first, second], 1).astype(float))[len(ob):]  # ids < 2**53
+    length, o_length = np.diff(start), np.diff(o_start)
+    cand = np.flatnonzero(pair < len(ob))
+    cand = cand[length[nb[cand]] == o_length[ob[pair[cand]]]]
+    k, ko = nb[cand], ob[pair[cand]]
+    n = length[k]
+    off = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    new_bits = coords[np.repeat(start[k], n) + off].view(np.int64)
+    old_bits = o_coords[np.repeat(o_start[ko], n) + off].view(np.int64)
+    differ = (new_bits[:, 0] != old_bits[:, 0]) | (new_bits[:, 1] != old_bits[:, 1])
+    ok = np.ones(len(k), bool)
+    ok[np.repeat(np.arange(len(k)), n)[differ]] = False
+    same[k[ok]] = ko[ok]
+    return same
+
+
+def _simplified(crisp: CrispGraph, paths: tuple[np.ndarray, np.ndarray, np.ndarray],
+                tolerance: float, previous: tuple | None) -> np.ndarray:
+    """``(B,)``: ``shapely.simplify`` of the :func:`merged_lines` (Douglas-Peucker within
+    ``tolerance``, topology not preserved); ``previous``: an earlier index's ``(tolerance,
+    paths, lines)``, whose simplified line of a path with the same points is taken (the
+    simplification of a line depends on its points alone)."""
+    n_b = len(crisp.left)
+    lines = np.empty(n_b, dtype=object)
+    todo = np.ones(n_b, bool)
+    if previous is not None and previous[0] == tolerance and n_b:
+        same = _same_paths(paths, previous[1])
+        found = same >= 0
+        lines[found] = previous[2][same[found]]
+        todo = ~found
+    if todo.any():
+        lines[todo] = shapely.simplify(_lines_of(crisp, paths, todo), tolerance,
+                                       preserve_topology=False)
     return lines
 
 
@@ -254,7 +318,9 @@ class BranchIndex:
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
         node, rounded = piece_ends(crisp) if ends is None else ends
-        lines = shapely.simplify(merged_lines(crisp, node), tolerance, preserve_topology=False)
+        paths = _paths(crisp, node)
+        lines = _simplified(crisp, paths, float(tolerance), getattr(previous, "_lines", None))
+        self._lines = (float(tolerance), paths, lines)  # for the next index (_simplified)
         if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
             parts, part_branch = lines, None
         else:
@@ -318,7 +384,7 @@ class BranchIndex:
 
     def __getstate__(self) -> dict:
         # what the next index reuses is not kept in a copy or a pickle (it builds anew)
-        return {k: v for k, v in self.__dict__.items() if k != "_reuse"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_reuse", "_lines")}
 
     @staticmethod
     def shape_for(bounds, cell: float) -> tuple[int, int]:

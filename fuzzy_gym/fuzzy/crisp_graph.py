@@ -104,6 +104,19 @@ class CrispGraph:
     # the nearest-surface grids the graph was built with (extended by a local update)
     nearest_grid: CandidateGrid | None = None
     near_grid: CandidateGrid | None = None
+    # (pieces, rounded, ids): the pieces' starts, then their ends, rounded to 1e-7 m, and each
+    # one's first equal among them, for the ``pieces`` array it was made of (rounded_ends)
+    _rounded: tuple | None = field(default=None, repr=False, compare=False)
+
+    def rounded_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(rounded, ids)``: the pieces' starts, then their ends, ``(2 P, 2)`` rounded to 1e-7 m,
+        and ``(2 P,)`` each one's first equal among them
+        (:func:`first_equal`), made once (the build makes them for its branches)."""
+        if self._rounded is None or self._rounded[0] is not self.pieces:
+            P = np.ascontiguousarray(self.pieces, dtype=float)
+            rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
+            self._rounded = (self.pieces, rounded, first_equal(rounded))
+        return self._rounded[1], self._rounded[2]
 
     @property
     def branch_geoms(self) -> np.ndarray:
@@ -618,7 +631,7 @@ def build_crisp_graph(
                           {"local_update": local is not None}, **kept)
     starts, ends, gens, sp, end_node = directed
     left, right = _piece_sides(ridges, starts, ends, gens)
-    branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
+    branch, n_branch, rounded, end_id = _branches(starts, ends, left, right, len(surfaces))
     pieces = np.concatenate([starts, ends], 1)
     b_left, b_right = _branch_sides(branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
@@ -627,7 +640,8 @@ def build_crisp_graph(
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, cost_to_go, pieces, left, right, branch, None, b_left, b_right,
                       max_clearance, stats,
-                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1), **kept)
+                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1),
+                      _rounded=(pieces, rounded, end_id), **kept)
 
 
 def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
@@ -788,10 +802,12 @@ class RidgeGraph:
         goal = np.full(len(g), self.n_nodes)
         goal_place = len(self.ends) + np.arange(len(g))
         place = np.concatenate([self.edge_first, self.edge_first, goal_place, goal_place])
+        # no two entries of a node share a place: an edge's two entries leave two nodes, the
+        # edges' first ridges differ, the goal's places follow them and its nodes differ
         return csr_rows(self.n_nodes + 1, np.concatenate([u, v, goal, g]),
                         np.concatenate([v, u, g, goal]),
                         np.concatenate([self.edge_cost, self.edge_cost, self.goal_cost,
-                                        self.goal_cost]), place)
+                                        self.goal_cost]), place, distinct=True)
 
     def cost_to_go(self) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, parent)`` per ridge node: the Dijkstra cost to the goal (inf: none) and the
@@ -908,15 +924,18 @@ def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.ndarray,
-              n_surfaces: int) -> tuple[np.ndarray, int]:
-    """``(branch, n_branch)``: each piece's branch, a connected run of pieces with the same
-    (left, right) surfaces; branches numbered by those surfaces, then by their first piece."""
+              n_surfaces: int) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """``(branch, n_branch, rounded, end_id)``: each piece's branch, a connected run of pieces
+    with the same (left, right) surfaces; branches numbered by those surfaces, then by their
+    first piece; and the pieces' starts, then ends, rounded to 1e-7 m, each numbered by its
+    first equal (:meth:`CrispGraph.rounded_ends`)."""
     key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
     # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
     n = len(starts)
-    end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
+    rounded = np.round(np.concatenate([starts, ends]), 7)
+    end_id = first_equal(rounded)
     node = first_equal(np.stack([np.concatenate([key, key]), end_id], 1).astype(float))
     u, v = node[:n], node[n:]  # (keys and ids < 2**53)
     comp = _components(int(node.max()) + 1, u, v)[u]  # labelled by a node
@@ -926,7 +945,7 @@ def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.
     first = first[first < n]
     rank = np.empty(len(node), int)
     rank[comp[first[np.argsort(key[first] * n + first)]]] = np.arange(len(first))
-    return rank[comp], len(first)
+    return rank[comp], len(first), rounded, end_id
 
 
 def _branch_lines(pieces: np.ndarray, branch: np.ndarray, n_branch: int) -> np.ndarray:

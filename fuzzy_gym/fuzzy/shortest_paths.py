@@ -18,15 +18,18 @@ __all__ = ["dijkstra", "csr_rows"]
 
 
 def csr_rows(n_nodes: int, src: np.ndarray, dst: np.ndarray, weight: np.ndarray,
-             rank: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+             rank: np.ndarray, distinct: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(start, neighbour, weight)``: the directed entries ``src[i] -> dst[i]`` as compressed
-    rows over ``n_nodes`` nodes, each row in the order of ``rank`` (ties in the given order)."""
+    rows over ``n_nodes`` nodes, each row in the order of ``rank`` (ties in the given order).
+    ``distinct``: no two entries share both ``src`` and ``rank`` (there are no ties), so an
+    unstable sort gives the same rows, several times faster."""
     src, rank = np.asarray(src), np.asarray(rank)
     span = int(rank.max()) + 1 if len(rank) else 1
     if (rank.dtype.kind in "iu" and len(rank) and int(rank.min()) >= 0
             and n_nodes * span < 2 ** 62):
         # by (src, rank), ties in the given order: one stable sort of a combined key
-        o = np.argsort(src.astype(np.int64) * span + rank.astype(np.int64), kind="stable")
+        o = np.argsort(src.astype(np.int64) * span + rank.astype(np.int64),
+                       kind="quicksort" if distinct else "stable")
     else:
         o = np.lexsort((np.arange(len(src)), rank, src))
     start = np.zeros(n_nodes + 1, np.int64)
