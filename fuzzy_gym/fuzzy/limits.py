@@ -57,25 +57,34 @@ def boundary_samples(arena, obstacles, spacing: float) -> int:
     return int(math.ceil(total))
 
 
-def _samples_bound(arena, obstacles, spacing: float) -> float:
-    """An upper bound of :func:`boundary_samples` (every perimeter in one pass over all the
-    obstacles, plus a margin far above the rounding of either sum)."""
+def _samples_share(obstacles, spacing: float) -> float:
+    """The obstacles' part of :func:`boundary_samples` (their perimeters over ``spacing`` plus
+    their vertices), every perimeter in one pass over all of them."""
+    if not len(obstacles):
+        return 0.0
+    v = [np.asarray(o, dtype=float).reshape(-1, 2) for o in obstacles]
+    flat = np.concatenate(v)
+    size = np.array([len(o) for o in v])
+    nxt = np.arange(1, len(flat) + 1)
+    nxt[np.cumsum(size) - 1] = np.cumsum(size) - size  # each ring's last vertex to its first
+    return float(np.linalg.norm(flat[nxt] - flat, axis=1).sum() / spacing + len(flat))
+
+
+def _samples_bound(arena, share: float, spacing: float) -> float:
+    """An upper bound of :func:`boundary_samples` from the obstacles' ``share``
+    (:func:`_samples_share`, or sums of it): a margin far above the rounding of either sum."""
     xmin, ymin, xmax, ymax = (float(x) for x in arena)
-    total = 2.0 * ((xmax - xmin) + (ymax - ymin)) / spacing + 4
-    if len(obstacles):
-        v = [np.asarray(o, dtype=float).reshape(-1, 2) for o in obstacles]
-        flat = np.concatenate(v)
-        size = np.array([len(o) for o in v])
-        nxt = np.arange(1, len(flat) + 1)
-        nxt[np.cumsum(size) - 1] = np.cumsum(size) - size  # each ring's last vertex to its first
-        total += np.linalg.norm(flat[nxt] - flat, axis=1).sum() / spacing + len(flat)
+    total = 2.0 * ((xmax - xmin) + (ymax - ymin)) / spacing + 4 + share
     return total * (1 + 1e-9) + 1 if math.isfinite(total) else math.inf
 
 
-def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None:
+def check_planner_size(arena, obstacles, spacing: float, added: int = 0,
+                       known: tuple[int, float] | None = None) -> float:
     """Refuse a map the planner cannot build within its caps (``ScenarioError`` naming ``arena``
     or ``obstacles``, with the count and the cap); ``added`` names the obstacle being added
-    (``obstacle``) rather than the map."""
+    (``obstacle``) rather than the map. Returns the obstacles' share of the samples' bound,
+    which a later check of the same obstacles and more takes as ``known = (count, share)``:
+    the first ``count`` obstacles' share, not summed again."""
     xmin, ymin, xmax, ymax = (float(x) for x in arena)
     area = (xmax - xmin) * (ymax - ymin)
     if area > MAX_ARENA_AREA:
@@ -83,14 +92,17 @@ def check_planner_size(arena, obstacles, spacing: float, added: int = 0) -> None
                                      f"{MAX_ARENA_AREA:,.0f} m^2 (500 m x 500 m: its grids of "
                                      f"{GRID_CELL} m cells would need "
                                      f"{math.ceil(area / GRID_CELL ** 2):,} cells)")
-    if _samples_bound(arena, obstacles, spacing) <= MAX_BOUNDARY_SAMPLES:
-        return  # the count is below the cap by more than its rounding: no need to count exactly
+    count, share = (0, 0.0) if known is None else known
+    share += _samples_share(obstacles[count:], spacing)
+    if _samples_bound(arena, share, spacing) <= MAX_BOUNDARY_SAMPLES:
+        return share  # the count is below the cap by more than its rounding: no exact count
     n = boundary_samples(arena, obstacles, spacing)
     if n > MAX_BOUNDARY_SAMPLES:
         field = "obstacle" if added else "obstacles"
         raise ScenarioError(field, f"the walls and obstacles need {n:,} boundary samples at "
                                    f"{spacing:g} m spacing, more than the fuzzy planner's limit of "
                                    f"{MAX_BOUNDARY_SAMPLES:,}")
+    return share
 
 
 def grid_pairs_bound(seg_a: np.ndarray, seg_b: np.ndarray, arena, reach: float,

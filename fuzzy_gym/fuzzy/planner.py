@@ -310,7 +310,9 @@ class FuzzyPlanner:
             raise ScenarioError("goal", f"within the robot radius ({self.robot_radius:g}) of the "
                                         f"arena wall ({wall:.3g} m)")
         self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
-        check_planner_size(self.arena, self.obstacles, self.spacing)
+        # the obstacles' share of the samples' bound, for the next added obstacle's check
+        self._samples_share = (len(self.obstacles),
+                               check_planner_size(self.arena, self.obstacles, self.spacing))
         if start is not None:
             self._check_reachable(self.obstacles, start, "start")
         self._f = (membership.triangular if self.params.reference == "triangular"
@@ -354,9 +356,8 @@ class FuzzyPlanner:
         # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule IV's
         # "goal above all others" sees every surface listed, so the reach is one for all)
         reach = max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6
-        check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena,
-                                          reach, cell),
-                         reach, "obstacles" if added is None else "obstacle")
+        check_grid_pairs(self._grid_pairs_bound(reach, cell, grown), reach,
+                         "obstacles" if added is None else "obstacle")
         self._surface_grid = CandidateGrid.for_surfaces(
             self.surfaces, self.arena, reach=reach, cell=cell,
             previous=getattr(self, "_surface_grid", None) if grown else None, added=grown)
@@ -388,6 +389,21 @@ class FuzzyPlanner:
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(
             getattr(self, "_lists", None) if grown else None)
+
+    def _grid_pairs_bound(self, reach: float, cell: float, grown: tuple[int, int] | None) -> int:
+        """:func:`grid_pairs_bound` of the surfaces (kept as ``_grid_pairs``, with the reach):
+        after parts ``grown = (first, count)`` came in at the same reach, the bound before plus
+        theirs (each surface's pairs are those of its own box: an integer sum, the same)."""
+        known = getattr(self, "_grid_pairs", None) if grown else None
+        if known is not None and known[0] == reach:
+            part = slice(grown[0], grown[0] + grown[1])
+            n = known[1] + grid_pairs_bound(self.surfaces.seg_a[part], self.surfaces.seg_b[part],
+                                            self.arena, reach, cell)
+        else:
+            n = grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena, reach,
+                                 cell)
+        self._grid_pairs = (reach, n)
+        return n
 
     def __getstate__(self) -> dict:
         # the compiled tables are numba references: rebuilt from what they were packed from
@@ -474,11 +490,13 @@ class FuzzyPlanner:
         poly = shapely.Polygon(verts)
         check_inside_arena(np.array([poly]), self.arena, ["obstacle"])
         self._check_clear_of_goal(poly, "obstacle")
-        check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
+        share = check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1,
+                                   known=getattr(self, "_samples_share", None))
         if robot is not None:
             self._check_reachable([*self.obstacles, verts], robot, "obstacle", "robot")
         before = dict(self.__dict__, obstacles=list(self.obstacles))
         try:
+            self._samples_share = (len(self.obstacles) + 1, share)
             self.obstacles.append(verts)
             first = int(np.sum(self.surfaces.is_polygon))  # the new parts go before the walls
             self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1,
