@@ -229,3 +229,26 @@ def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypat
     for name in ("keys", "starts", "counts", "segs"):
         np.testing.assert_array_equal(getattr(one, name), getattr(two, name))
         assert getattr(one, name).dtype == getattr(two, name).dtype == np.int64
+
+
+def test_branch_index_after_add_obstacle_is_the_one_built_without_reuse(world):
+    """After ``add_obstacle`` the branch index takes the simplified line of each branch whose
+    path did not change from the index before (most of them): the same segments, costs and
+    entries as an index of the same graph built from nothing."""
+    from agents.bench.planner import free_square
+    from fuzzy_gym.fuzzy import branch_index
+
+    s, _ = world
+    planner = FuzzyPlanner.from_scenario(s)
+    before = planner._branches
+    planner.add_obstacle(free_square(s, seed=0))
+    one = planner._branches
+    same = branch_index._same_paths(one._lines[1], before._lines[1])
+    assert 0.5 * len(same) < np.count_nonzero(same >= 0) < len(same)  # reused, not all
+    fresh = branch_index.BranchIndex(planner.crisp, len(planner.surfaces), planner.arena,
+                                     reach=planner._branch_reach, cell=one.cell,
+                                     tolerance=0.05 * planner.spacing, node_reach=one.node_reach,
+                                     reach_cell=one.reach_cell)
+    for name in ("a", "b", "branch", "cost_a", "cost_b", "keys", "starts", "counts", "segs"):
+        got, want = getattr(one, name), getattr(fresh, name)
+        assert got.dtype == want.dtype and got.tobytes() == want.tobytes(), name

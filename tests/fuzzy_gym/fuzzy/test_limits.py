@@ -24,6 +24,15 @@ def test_boundary_samples_count_the_walls_and_the_obstacles():
     assert boundary_samples((0, 0, 20, 10), [square], 0.1) == 600 + 4 + 80 + 4
 
 
+def test_the_size_check_returns_the_obstacles_share_for_the_next_check():
+    square = [[1, 1], [3, 1], [3, 3], [1, 3]]  # perimeter 8 m: 80 samples at 0.1 m, 4 vertices
+    share = check_planner_size((0, 0, 20, 10), [square], 0.1)
+    assert share == pytest.approx(84.0, abs=1e-9)
+    moved = [[x + 5, y] for x, y in square]
+    both = check_planner_size((0, 0, 20, 10), [square, moved], 0.1, added=1, known=(1, share))
+    assert both == pytest.approx(168.0, abs=1e-9)
+
+
 def test_too_many_boundary_samples_are_refused_by_the_planner_and_by_add_obstacle():
     with pytest.raises(ScenarioError, match=r"^obstacles: the walls and obstacles need 120,004 "
                                             r"boundary samples at 0.01 m spacing, more than the "

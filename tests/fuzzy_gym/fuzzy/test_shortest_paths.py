@@ -75,3 +75,18 @@ def test_dijkstra_on_a_square_takes_the_first_settled_of_two_equal_ways():
     # listing 2 before 1 in node 0's row turns the tie the other way
     start, nbr, weight = csr_rows(5, src, dst, w, np.r_[1, 0, 0, 0, 0, 0, 0, 0, 0, 0])
     np.testing.assert_array_equal(dijkstra(start, nbr, weight, 0)[1], [-1, 0, 0, 2, 3])
+
+
+def test_csr_rows_of_distinct_keys_sorted_unstably_are_the_stable_rows():
+    """Entries that share no (source, rank) pair have one order: the unstable sort that
+    ``distinct=True`` asks for gives the rows of the stable one, entry for entry."""
+    rng = np.random.default_rng(3)
+    n, m = 300, 4000
+    src = rng.integers(0, n, m)
+    rank = rng.permutation(m)  # distinct ranks: no two entries tie
+    dst, w = rng.integers(0, n, m), rng.random(m)
+    want = csr_rows(n, src, dst, w, rank)
+    got = csr_rows(n, src, dst, w, rank, distinct=True)
+    assert not np.all(np.diff(want[1]) >= 0)  # rows in rank order, not sorted by neighbour
+    for g, x in zip(got, want, strict=True):
+        assert g.dtype == x.dtype and g.tobytes() == x.tobytes()
