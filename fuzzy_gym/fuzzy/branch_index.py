@@ -17,7 +17,7 @@ from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
-__all__ = ["BranchIndex", "merged_lines", "piece_ends"]
+__all__ = ["BranchIndex", "merged_lines", "path_match", "piece_ends"]
 
 
 def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -31,13 +31,15 @@ def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.nda
 
 @njit(cache=True)
 def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
-            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(coords, start, chain)``: each branch whose directed pieces (``pieces`` ``(P, 4)``, of
-    branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their ends, by exact
-    coordinates) make one path, each piece leaving where another arrives, as that path's points
-    ``coords[start[b]:start[b + 1]]`` from its first start to its last end (``chain[b]``); the
-    other branches (a fork, a loop, a piece of zero length) have no points. Such a path is what
-    GEOS's line merge makes of the branch: one line, in the direction of most of its pieces."""
+            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(coords, start, chain, piece_at)``: each branch whose directed pieces (``pieces``
+    ``(P, 4)``, of branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their
+    ends, by exact coordinates) make one path, each piece leaving where another arrives, as that
+    path's points ``coords[start[b]:start[b + 1]]`` from its first start to its last end
+    (``chain[b]``), and the piece that leaves each point (``piece_at``; -1 at a path's last);
+    the other branches (a fork, a loop, a piece of zero length) have no points. Such a path is
+    what GEOS's line merge makes of the branch: one line, in the direction of most of its
+    pieces."""
     P = len(pieces)
     count = np.zeros(n_branch + 1, np.int64)
     for k in range(P):
@@ -53,6 +55,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
     arriving = np.zeros(2 * P, np.int64)  # how many pieces end there
     chain = np.zeros(n_branch, np.bool_)
     coords = np.empty((P + n_branch, 2))
+    piece_at = np.full(P + n_branch, -1, np.int64)
     start = np.zeros(n_branch + 1, np.int64)
     m = 0
     for b in range(n_branch):
@@ -76,17 +79,19 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
             n, k = 1, first
             while k >= 0 and n <= count[b + 1] - count[b]:
                 coords[m + n, 0], coords[m + n, 1] = pieces[k, 2], pieces[k, 3]
+                piece_at[m + n - 1] = k
                 n += 1
                 k = leaving[node[P + k]]
             if n - 1 == count[b + 1] - count[b]:
                 chain[b] = True
+                piece_at[m + n - 1] = -1
                 m += n
         for q in range(count[b], count[b + 1]):  # clear the branch's marks
             k = by_branch[q]
             leaving[node[k]] = -1
             arriving[node[P + k]] = 0
         start[b + 1] = m
-    return coords[:m].copy(), start, chain
+    return coords[:m].copy(), start, chain, piece_at[:m].copy()
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
@@ -200,8 +205,7 @@ def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarra
     return _lines_of(crisp, _paths(crisp, node), np.ones(len(crisp.left), bool))
 
 
-def _paths(crisp: CrispGraph,
-           node: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _paths(crisp: CrispGraph, node: np.ndarray | None = None) -> tuple:
     """:func:`_chains` of the crisp graph's pieces (``node``: :func:`piece_ends`' numbers)."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
     if node is None:
@@ -210,11 +214,10 @@ def _paths(crisp: CrispGraph,
                    node)
 
 
-def _lines_of(crisp: CrispGraph, paths: tuple[np.ndarray, np.ndarray, np.ndarray],
-              which: np.ndarray) -> np.ndarray:
+def _lines_of(crisp: CrispGraph, paths: tuple, which: np.ndarray) -> np.ndarray:
     """``(w,)``: the merged lines (:func:`merged_lines`) of the branches ``which`` (a mask), in
     their order, from the branches' :func:`_paths`."""
-    coords, start, chain = paths
+    coords, start, chain = paths[:3]
     lines = np.empty(len(chain), dtype=object)
     joined = chain & which
     if joined.any():
@@ -228,16 +231,18 @@ def _lines_of(crisp: CrispGraph, paths: tuple[np.ndarray, np.ndarray, np.ndarray
     return lines[which]
 
 
-def _same_paths(paths: tuple[np.ndarray, np.ndarray, np.ndarray],
-                old: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-    """``(B,)``: for each branch of ``paths`` (:func:`_paths`) that is one path, the branch of
-    ``old`` whose path has the same points, bit for bit and in the same order (-1: none)."""
-    coords, start, chain = paths
-    o_coords, o_start, o_chain = old
+def _same_paths(paths: tuple, old: tuple, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(same, same_piece)``: for each branch of ``paths`` (:func:`_paths`) that is one path,
+    the branch of ``old`` whose path has the same points, bit for bit and in the same order
+    (-1: none), and for each of the ``n_pieces`` pieces on such a path, the piece of ``old``
+    in its place (-1: none)."""
+    coords, start, chain, piece_at = paths
+    o_coords, o_start, o_chain, o_piece_at = old
     same = np.full(len(chain), -1, np.int64)
+    same_piece = np.full(n_pieces, -1, np.int64)
     nb, ob = np.flatnonzero(chain), np.flatnonzero(o_chain)
     if not len(nb) or not len(ob):
-        return same
+        return same, same_piece
     # a candidate: the old path with the same first two points (a path has two at least)
     first = first_equal(np.concatenate([o_coords[o_start[ob]], coords[start[nb]]]))
     second = first_equal(np.concatenate([o_coords[o_start[ob] + 1], coords[start[nb] + 1]]))
@@ -248,28 +253,44 @@ def _same_paths(paths: tuple[np.ndarray, np.ndarray, np.ndarray],
     k, ko = nb[cand], ob[pair[cand]]
     n = length[k]
     off = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-    new_bits = coords[np.repeat(start[k], n) + off].view(np.int64)
-    old_bits = o_coords[np.repeat(o_start[ko], n) + off].view(np.int64)
+    rows, o_rows = np.repeat(start[k], n) + off, np.repeat(o_start[ko], n) + off
+    new_bits, old_bits = coords[rows].view(np.int64), o_coords[o_rows].view(np.int64)
     differ = (new_bits[:, 0] != old_bits[:, 0]) | (new_bits[:, 1] != old_bits[:, 1])
+    path = np.repeat(np.arange(len(k)), n)
     ok = np.ones(len(k), bool)
-    ok[np.repeat(np.arange(len(k)), n)[differ]] = False
+    ok[path[differ]] = False
     same[k[ok]] = ko[ok]
-    return same
+    at = ok[path] & (piece_at[rows] >= 0)  # the points of the same paths that a piece leaves
+    same_piece[piece_at[rows[at]]] = o_piece_at[o_rows[at]]
+    return same, same_piece
 
 
-def _simplified(crisp: CrispGraph, paths: tuple[np.ndarray, np.ndarray, np.ndarray],
-                tolerance: float, previous: tuple | None) -> np.ndarray:
+def path_match(crisp: CrispGraph, node: np.ndarray | None, previous: BranchIndex | None,
+               tolerance: float) -> tuple:
+    """``(paths, same, same_piece)``: the branches' :func:`_paths` (``node``:
+    :func:`piece_ends`' numbers) and, with ``previous`` (the index of the map before, lines
+    simplified within the same ``tolerance``), :func:`_same_paths` of the graph it was built
+    on (``None`` without)."""
+    paths = _paths(crisp, node)
+    old = getattr(previous, "_lines", None)
+    if old is None or old[0] != float(tolerance) or not len(crisp.left):
+        return paths, None, None
+    return (paths, *_same_paths(paths, old[1], len(crisp.pieces)))
+
+
+def _simplified(crisp: CrispGraph, paths: tuple, tolerance: float, same: np.ndarray | None,
+                old_lines: np.ndarray | None) -> np.ndarray:
     """``(B,)``: ``shapely.simplify`` of the :func:`merged_lines` (Douglas-Peucker within
-    ``tolerance``, topology not preserved); ``previous``: an earlier index's ``(tolerance,
-    paths, lines)``, whose simplified line of a path with the same points is taken (the
-    simplification of a line depends on its points alone)."""
+    ``tolerance``, topology not preserved); ``same``: for each branch, the one of an earlier
+    index (lines ``old_lines``, the same tolerance) with the same path (:func:`_same_paths`),
+    whose simplified line is taken (the simplification of a line depends on its points
+    alone)."""
     n_b = len(crisp.left)
     lines = np.empty(n_b, dtype=object)
     todo = np.ones(n_b, bool)
-    if previous is not None and previous[0] == tolerance and n_b:
-        same = _same_paths(paths, previous[1])
+    if same is not None:
         found = same >= 0
-        lines[found] = previous[2][same[found]]
+        lines[found] = old_lines[same[found]]
         todo = ~found
     if todo.any():
         lines[todo] = shapely.simplify(_lines_of(crisp, paths, todo), tolerance,
@@ -297,13 +318,14 @@ class BranchIndex:
     point's reach); the index's own cell only bounds its memory: a larger one lists more
     segments that lie beyond reach, the same field. ``previous``: the index of the map before
     an obstacle was added, whose cell lists are reused where they cannot differ
-    (:meth:`_pairs`). ``ends``: the crisp graph's :func:`piece_ends`, where already known.
+    (:meth:`_pairs`). ``ends``: the crisp graph's :func:`piece_ends`, where already known;
+    ``match``: :func:`path_match` of ``previous`` (the same tolerance), where already known.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
                  tolerance: float, node_reach: np.ndarray | None = None,
                  reach_cell: float | None = None, previous: BranchIndex | None = None,
-                 ends: tuple[np.ndarray, np.ndarray] | None = None):
+                 ends: tuple[np.ndarray, np.ndarray] | None = None, match: tuple | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
@@ -318,9 +340,11 @@ class BranchIndex:
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
         node, rounded = piece_ends(crisp) if ends is None else ends
-        paths = _paths(crisp, node)
-        lines = _simplified(crisp, paths, float(tolerance), getattr(previous, "_lines", None))
-        self._lines = (float(tolerance), paths, lines)  # for the next index (_simplified)
+        tolerance = float(tolerance)
+        paths, same, _ = path_match(crisp, node, previous, tolerance) if match is None else match
+        old = getattr(previous, "_lines", None)
+        lines = _simplified(crisp, paths, tolerance, same, None if old is None else old[2])
+        self._lines = (tolerance, paths, lines)  # for the next index (path_match)
         if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
             parts, part_branch = lines, None
         else:

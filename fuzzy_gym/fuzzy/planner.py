@@ -22,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_ends
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, path_match, piece_ends
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -225,6 +225,27 @@ def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     return ends, nxt
 
 
+def _known_clearance(before: CrispGraph | None, crisp: CrispGraph, same_piece: np.ndarray | None,
+                     grown: tuple[int, int] | None,
+                     clearance: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(pieces, clearance)``: the pieces of ``crisp`` on a branch path that came back unchanged
+    from the graph ``before`` (``same_piece``: :func:`~fuzzy_gym.fuzzy.branch_index.path_match`'s)
+    between the same two surfaces (``grown = (first, count)``: the added parts, before which the
+    walls move up), with their ``clearance`` there: the same ends and surfaces, the same
+    distances."""
+    if before is None or same_piece is None or grown is None or clearance is None or len(
+            clearance) != len(before.pieces):
+        return None
+    first, count = grown
+    idx = np.flatnonzero(same_piece >= 0)
+    old = same_piece[idx]
+    old_left, old_right = before.piece_left[old], before.piece_right[old]
+    ok = ((crisp.piece_left[idx] == np.where(old_left >= first, old_left + count, old_left))
+          & (crisp.piece_right[idx] == np.where(old_right >= first, old_right + count,
+                                                old_right)))
+    return idx[ok], clearance[old[ok]]
+
+
 class FuzzyPlanner:
     """Reference velocity field of eq. 17 over a map of polygon obstacles.
 
@@ -335,6 +356,7 @@ class FuzzyPlanner:
         (its parts ``grown = (first, count)`` among the surfaces), whose build keeps what does
         not depend on it."""
         p = self.params
+        before = getattr(self, "crisp", None) if added is not None else None
         self.crisp: CrispGraph = build_crisp_graph(
             self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
             clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
@@ -374,7 +396,13 @@ class FuzzyPlanner:
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
         reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
-        clearance = piece_clearance(self.surfaces, self.crisp, ends[0])
+        # the branches' paths, and where an obstacle was added, those that came back unchanged
+        match = path_match(self.crisp, ends[0], self._branches if added is not None else None,
+                           _SIMPLIFY * self.spacing)
+        clearance = piece_clearance(self.surfaces, self.crisp, ends[0],
+                                    _known_clearance(before, self.crisp, match[2], grown,
+                                                     getattr(self, "_clearance", None)))
+        self._clearance = clearance
         node = node_reach(self.crisp, clearance, self.arena[:2],
                           reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
@@ -384,7 +412,7 @@ class FuzzyPlanner:
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
                                      previous=self._branches if added is not None else None,
-                                     ends=ends)
+                                     ends=ends, match=match)
         # after an added obstacle, the candidate lists of the cells it is not listed in are
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(

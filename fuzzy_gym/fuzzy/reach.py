@@ -50,17 +50,31 @@ NEED_SCALE = 1.1  # the margin on the clearance of the map-wide reach, kept loca
 LIPSCHITZ_STEP = math.sqrt(0.5)  # of a cell: the most two neighbouring node values may differ
 
 
-def piece_clearance(surfaces, crisp, node: np.ndarray | None = None) -> np.ndarray:
+def piece_clearance(surfaces, crisp, node: np.ndarray | None = None,
+                    known: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """``(P,)``: the clearance of each crisp piece (distance to the inflated surfaces, eq. 2): the
     largest of its two surfaces' at its two ends (a ridge lies between its two surfaces).
     ``node`` ``(2 P,)``: the pieces' starts, then their ends, numbered by exact coordinates
     (``first_equal``), where already known. A piece that ends where a piece between the same
     two surfaces starts (most of them: the pieces of a branch follow one another) has there
-    the distances of that start: they are computed once."""
+    the distances of that start: they are computed once. ``known``: ``(pieces, clearance)``
+    of some pieces, known (the same ends and surfaces on an earlier graph): the others are
+    measured, each at its two ends (the same distances)."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
     m = len(P)
     if m == 0:
         return np.zeros(0)
+    if known is not None:
+        out = np.empty(m)
+        rest = np.ones(m, bool)
+        rest[known[0]] = False
+        rest = np.flatnonzero(rest)
+        out[known[0]] = known[1]
+        left, right, Q = crisp.piece_left[rest], crisp.piece_right[rest], P[rest]
+        r, _ = surfaces.evaluate(np.concatenate([Q[:, :2], Q[:, :2], Q[:, 2:], Q[:, 2:]]),
+                                 np.concatenate([left, right, left, right]))
+        out[rest] = np.maximum(r.reshape(4, -1).max(axis=0), 0.0)
+        return out
     if node is None:
         node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
     left, right = crisp.piece_left, crisp.piece_right

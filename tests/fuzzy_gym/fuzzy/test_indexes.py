@@ -233,18 +233,24 @@ def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypat
 
 def test_branch_index_after_add_obstacle_is_the_one_built_without_reuse(world):
     """After ``add_obstacle`` the branch index takes the simplified line of each branch whose
-    path did not change from the index before (most of them): the same segments, costs and
-    entries as an index of the same graph built from nothing."""
+    path did not change from the index before (most of them), and the planner the clearance of
+    its pieces: the same segments, costs and entries as an index of the same graph built from
+    nothing, the same clearances as measured anew."""
     from agents.bench.planner import free_square
     from fuzzy_gym.fuzzy import branch_index
+    from fuzzy_gym.fuzzy.reach import piece_clearance
 
     s, _ = world
     planner = FuzzyPlanner.from_scenario(s)
     before = planner._branches
     planner.add_obstacle(free_square(s, seed=0))
     one = planner._branches
-    same = branch_index._same_paths(one._lines[1], before._lines[1])
+    same, same_piece = branch_index._same_paths(one._lines[1], before._lines[1],
+                                                len(planner.crisp.pieces))
     assert 0.5 * len(same) < np.count_nonzero(same >= 0) < len(same)  # reused, not all
+    assert 0.5 * len(same_piece) < np.count_nonzero(same_piece >= 0) < len(same_piece)
+    assert planner._clearance.tobytes() == piece_clearance(planner.surfaces,
+                                                           planner.crisp).tobytes()
     fresh = branch_index.BranchIndex(planner.crisp, len(planner.surfaces), planner.arena,
                                      reach=planner._branch_reach, cell=one.cell,
                                      tolerance=0.05 * planner.spacing, node_reach=one.node_reach,
