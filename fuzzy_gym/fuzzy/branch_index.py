@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
+from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, _mix, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
@@ -231,37 +231,49 @@ def _lines_of(crisp: CrispGraph, paths: tuple, which: np.ndarray) -> np.ndarray:
     return lines[which]
 
 
-def _same_paths(paths: tuple, old: tuple, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(same, same_piece)``: for each branch of ``paths`` (:func:`_paths`) that is one path,
-    the branch of ``old`` whose path has the same points, bit for bit and in the same order
-    (-1: none), and for each of the ``n_pieces`` pieces on such a path, the piece of ``old``
-    in its place (-1: none)."""
-    coords, start, chain, piece_at = paths
-    o_coords, o_start, o_chain, o_piece_at = old
+@njit(cache=True)
+def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece_at: np.ndarray,
+                 o_coords: np.ndarray, o_start: np.ndarray, o_chain: np.ndarray,
+                 o_piece_at: np.ndarray, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(same, same_piece)``: for each branch that is one path (:func:`_chains`' ``coords,
+    start, chain, piece_at``), the first branch of the old paths (``o_...``) whose path has the
+    same points, bit for bit and in the same order (-1: none), and for each of the
+    ``n_pieces`` pieces on such a path, the old piece in its place (-1: none). The old paths
+    are found by a hash table of their first points' bits."""
     same = np.full(len(chain), -1, np.int64)
     same_piece = np.full(n_pieces, -1, np.int64)
-    nb, ob = np.flatnonzero(chain), np.flatnonzero(o_chain)
-    if not len(nb) or not len(ob):
-        return same, same_piece
-    # a candidate: the old path with the same first two points (a path has two at least)
-    first = first_equal(np.concatenate([o_coords[o_start[ob]], coords[start[nb]]]))
-    second = first_equal(np.concatenate([o_coords[o_start[ob] + 1], coords[start[nb] + 1]]))
-    pair = first_equal(np.stack([first, second], 1).astype(float))[len(ob):]  # ids < 2**53
-    length, o_length = np.diff(start), np.diff(o_start)
-    cand = np.flatnonzero(pair < len(ob))
-    cand = cand[length[nb[cand]] == o_length[ob[pair[cand]]]]
-    k, ko = nb[cand], ob[pair[cand]]
-    n = length[k]
-    off = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
-    rows, o_rows = np.repeat(start[k], n) + off, np.repeat(o_start[ko], n) + off
-    new_bits, old_bits = coords[rows].view(np.int64), o_coords[o_rows].view(np.int64)
-    differ = (new_bits[:, 0] != old_bits[:, 0]) | (new_bits[:, 1] != old_bits[:, 1])
-    path = np.repeat(np.arange(len(k)), n)
-    ok = np.ones(len(k), bool)
-    ok[path[differ]] = False
-    same[k[ok]] = ko[ok]
-    at = ok[path] & (piece_at[rows] >= 0)  # the points of the same paths that a piece leaves
-    same_piece[piece_at[rows[at]]] = o_piece_at[o_rows[at]]
+    bits, o_bits = coords.view(np.uint64), o_coords.view(np.uint64)
+    size = 1
+    while size < 2 * len(o_chain):
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, np.int64)
+    for ob in range(len(o_chain)):
+        if o_chain[ob]:
+            r = o_start[ob]
+            h = _mix(o_bits[r, 0] ^ _mix(o_bits[r, 1])) & mask
+            while table[h] >= 0:
+                h = (h + np.uint64(1)) & mask
+            table[h] = ob
+    for b in range(len(chain)):
+        if not chain[b]:
+            continue
+        r, n = start[b], start[b + 1] - start[b]
+        h = _mix(bits[r, 0] ^ _mix(bits[r, 1])) & mask
+        while table[h] >= 0:  # the old paths in the probe run: the first equal one
+            ob = table[h]
+            q = o_start[ob]
+            equal = o_start[ob + 1] - q == n
+            t = 0
+            while equal and t < n:
+                equal = bits[r + t, 0] == o_bits[q + t, 0] and bits[r + t, 1] == o_bits[q + t, 1]
+                t += 1
+            if equal:
+                same[b] = ob
+                for t in range(n - 1):
+                    same_piece[piece_at[r + t]] = o_piece_at[q + t]
+                break
+            h = (h + np.uint64(1)) & mask
     return same, same_piece
 
 
@@ -269,20 +281,20 @@ def path_match(crisp: CrispGraph, node: np.ndarray | None, previous: BranchIndex
                tolerance: float) -> tuple:
     """``(paths, same, same_piece)``: the branches' :func:`_paths` (``node``:
     :func:`piece_ends`' numbers) and, with ``previous`` (the index of the map before, lines
-    simplified within the same ``tolerance``), :func:`_same_paths` of the graph it was built
-    on (``None`` without)."""
+    simplified within the same ``tolerance``), :func:`_match_paths` against the paths of the
+    graph it was built on (``None`` without)."""
     paths = _paths(crisp, node)
     old = getattr(previous, "_lines", None)
     if old is None or old[0] != float(tolerance) or not len(crisp.left):
         return paths, None, None
-    return (paths, *_same_paths(paths, old[1], len(crisp.pieces)))
+    return (paths, *_match_paths(*paths, *old[1], len(crisp.pieces)))
 
 
 def _simplified(crisp: CrispGraph, paths: tuple, tolerance: float, same: np.ndarray | None,
                 old_lines: np.ndarray | None) -> np.ndarray:
     """``(B,)``: ``shapely.simplify`` of the :func:`merged_lines` (Douglas-Peucker within
     ``tolerance``, topology not preserved); ``same``: for each branch, the one of an earlier
-    index (lines ``old_lines``, the same tolerance) with the same path (:func:`_same_paths`),
+    index (lines ``old_lines``, the same tolerance) with the same path (:func:`path_match`),
     whose simplified line is taken (the simplification of a line depends on its points
     alone)."""
     n_b = len(crisp.left)

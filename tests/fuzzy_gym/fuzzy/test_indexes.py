@@ -245,8 +245,8 @@ def test_branch_index_after_add_obstacle_is_the_one_built_without_reuse(world):
     before = planner._branches
     planner.add_obstacle(free_square(s, seed=0))
     one = planner._branches
-    same, same_piece = branch_index._same_paths(one._lines[1], before._lines[1],
-                                                len(planner.crisp.pieces))
+    _, same, same_piece = branch_index.path_match(planner.crisp, None, before,
+                                                  0.05 * planner.spacing)
     assert 0.5 * len(same) < np.count_nonzero(same >= 0) < len(same)  # reused, not all
     assert 0.5 * len(same_piece) < np.count_nonzero(same_piece >= 0) < len(same_piece)
     assert planner._clearance.tobytes() == piece_clearance(planner.surfaces,
