@@ -13,11 +13,11 @@ import numpy as np
 import shapely
 from numba import njit
 
-from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal
+from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, _mix, first_equal
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
-__all__ = ["BranchIndex", "merged_lines", "piece_ends"]
+__all__ = ["BranchIndex", "merged_lines", "path_match", "piece_ends"]
 
 
 def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.ndarray:
@@ -31,13 +31,15 @@ def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.nda
 
 @njit(cache=True)
 def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
-            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(coords, start, chain)``: each branch whose directed pieces (``pieces`` ``(P, 4)``, of
-    branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their ends, by exact
-    coordinates) make one path, each piece leaving where another arrives, as that path's points
-    ``coords[start[b]:start[b + 1]]`` from its first start to its last end (``chain[b]``); the
-    other branches (a fork, a loop, a piece of zero length) have no points. Such a path is what
-    GEOS's line merge makes of the branch: one line, in the direction of most of its pieces."""
+            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(coords, start, chain, piece_at)``: each branch whose directed pieces (``pieces``
+    ``(P, 4)``, of branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their
+    ends, by exact coordinates) make one path, each piece leaving where another arrives, as that
+    path's points ``coords[start[b]:start[b + 1]]`` from its first start to its last end
+    (``chain[b]``), and the piece that leaves each point (``piece_at``; -1 at a path's last);
+    the other branches (a fork, a loop, a piece of zero length) have no points. Such a path is
+    what GEOS's line merge makes of the branch: one line, in the direction of most of its
+    pieces."""
     P = len(pieces)
     count = np.zeros(n_branch + 1, np.int64)
     for k in range(P):
@@ -53,6 +55,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
     arriving = np.zeros(2 * P, np.int64)  # how many pieces end there
     chain = np.zeros(n_branch, np.bool_)
     coords = np.empty((P + n_branch, 2))
+    piece_at = np.full(P + n_branch, -1, np.int64)
     start = np.zeros(n_branch + 1, np.int64)
     m = 0
     for b in range(n_branch):
@@ -76,17 +79,19 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
             n, k = 1, first
             while k >= 0 and n <= count[b + 1] - count[b]:
                 coords[m + n, 0], coords[m + n, 1] = pieces[k, 2], pieces[k, 3]
+                piece_at[m + n - 1] = k
                 n += 1
                 k = leaving[node[P + k]]
             if n - 1 == count[b + 1] - count[b]:
                 chain[b] = True
+                piece_at[m + n - 1] = -1
                 m += n
         for q in range(count[b], count[b + 1]):  # clear the branch's marks
             k = by_branch[q]
             leaving[node[k]] = -1
             arriving[node[P + k]] = 0
         start[b + 1] = m
-    return coords[:m].copy(), start, chain
+    return coords[:m].copy(), start, chain, piece_at[:m].copy()
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
@@ -187,8 +192,7 @@ def piece_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     exact coordinates (:func:`~fuzzy_gym.fuzzy.crisp_graph.first_equal`: the first of the
     equal points), and ``(2 P, 2)`` rounded to 1e-7 m."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
-    ends = np.concatenate([P[:, :2], P[:, 2:]])
-    return first_equal(ends), np.round(ends, 7)
+    return first_equal(np.concatenate([P[:, :2], P[:, 2:]])), crisp.rounded_ends()[0]
 
 
 def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarray:
@@ -196,20 +200,113 @@ def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarra
     geometry makes them: the pieces of a branch that make one path (all of them in practice)
     joined here (:func:`_chains`), the others merged by shapely. ``node``: the pieces' ends
     numbered (:func:`piece_ends`), where already known."""
-    P, n_b = crisp.pieces, len(crisp.left)
-    lines = np.empty(n_b, dtype=object)
-    if n_b == 0:
-        return lines
-    P = np.ascontiguousarray(P, dtype=float)
+    if len(crisp.left) == 0:
+        return np.empty(0, dtype=object)
+    return _lines_of(crisp, _paths(crisp, node), np.ones(len(crisp.left), bool))
+
+
+def _paths(crisp: CrispGraph, node: np.ndarray | None = None) -> tuple:
+    """:func:`_chains` of the crisp graph's pieces (``node``: :func:`piece_ends`' numbers)."""
+    P = np.ascontiguousarray(crisp.pieces, dtype=float)
     if node is None:
         node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
-    coords, start, chain = _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64),
-                                   n_b, node)
-    if chain.any():
-        lines[chain] = shapely.linestrings(coords, indices=np.repeat(
-            np.arange(int(chain.sum())), np.diff(start)[chain]))
-    if not chain.all():
-        lines[~chain] = shapely.line_merge(crisp.branch_geoms[~chain])
+    return _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64), len(crisp.left),
+                   node)
+
+
+def _lines_of(crisp: CrispGraph, paths: tuple, which: np.ndarray) -> np.ndarray:
+    """``(w,)``: the merged lines (:func:`merged_lines`) of the branches ``which`` (a mask), in
+    their order, from the branches' :func:`_paths`."""
+    coords, start, chain = paths[:3]
+    lines = np.empty(len(chain), dtype=object)
+    joined = chain & which
+    if joined.any():
+        length = np.diff(start)
+        rows = np.repeat(joined[chain], length[chain])  # the points of the paths asked for
+        lines[joined] = shapely.linestrings(coords[rows], indices=np.repeat(
+            np.arange(int(joined.sum())), length[joined]))
+    rest = ~chain & which
+    if rest.any():
+        lines[rest] = shapely.line_merge(crisp.branch_geoms[rest])
+    return lines[which]
+
+
+@njit(cache=True)
+def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece_at: np.ndarray,
+                 o_coords: np.ndarray, o_start: np.ndarray, o_chain: np.ndarray,
+                 o_piece_at: np.ndarray, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(same, same_piece)``: for each branch that is one path (:func:`_chains`' ``coords,
+    start, chain, piece_at``), the first branch of the old paths (``o_...``) whose path has the
+    same points, bit for bit and in the same order (-1: none), and for each of the
+    ``n_pieces`` pieces on such a path, the old piece in its place (-1: none). The old paths
+    are found by a hash table of their first points' bits."""
+    same = np.full(len(chain), -1, np.int64)
+    same_piece = np.full(n_pieces, -1, np.int64)
+    bits, o_bits = coords.view(np.uint64), o_coords.view(np.uint64)
+    size = 1
+    while size < 2 * len(o_chain):
+        size *= 2
+    mask = np.uint64(size - 1)
+    table = np.full(size, -1, np.int64)
+    for ob in range(len(o_chain)):
+        if o_chain[ob]:
+            r = o_start[ob]
+            h = _mix(o_bits[r, 0] ^ _mix(o_bits[r, 1])) & mask
+            while table[h] >= 0:
+                h = (h + np.uint64(1)) & mask
+            table[h] = ob
+    for b in range(len(chain)):
+        if not chain[b]:
+            continue
+        r, n = start[b], start[b + 1] - start[b]
+        h = _mix(bits[r, 0] ^ _mix(bits[r, 1])) & mask
+        while table[h] >= 0:  # the old paths in the probe run: the first equal one
+            ob = table[h]
+            q = o_start[ob]
+            equal = o_start[ob + 1] - q == n
+            t = 0
+            while equal and t < n:
+                equal = bits[r + t, 0] == o_bits[q + t, 0] and bits[r + t, 1] == o_bits[q + t, 1]
+                t += 1
+            if equal:
+                same[b] = ob
+                for t in range(n - 1):
+                    same_piece[piece_at[r + t]] = o_piece_at[q + t]
+                break
+            h = (h + np.uint64(1)) & mask
+    return same, same_piece
+
+
+def path_match(crisp: CrispGraph, node: np.ndarray | None, previous: BranchIndex | None,
+               tolerance: float) -> tuple:
+    """``(paths, same, same_piece)``: the branches' :func:`_paths` (``node``:
+    :func:`piece_ends`' numbers) and, with ``previous`` (the index of the map before, lines
+    simplified within the same ``tolerance``), :func:`_match_paths` against the paths of the
+    graph it was built on (``None`` without)."""
+    paths = _paths(crisp, node)
+    old = getattr(previous, "_lines", None)
+    if old is None or old[0] != float(tolerance) or not len(crisp.left):
+        return paths, None, None
+    return (paths, *_match_paths(*paths, *old[1], len(crisp.pieces)))
+
+
+def _simplified(crisp: CrispGraph, paths: tuple, tolerance: float, same: np.ndarray | None,
+                old_lines: np.ndarray | None) -> np.ndarray:
+    """``(B,)``: ``shapely.simplify`` of the :func:`merged_lines` (Douglas-Peucker within
+    ``tolerance``, topology not preserved); ``same``: for each branch, the one of an earlier
+    index (lines ``old_lines``, the same tolerance) with the same path (:func:`path_match`),
+    whose simplified line is taken (the simplification of a line depends on its points
+    alone)."""
+    n_b = len(crisp.left)
+    lines = np.empty(n_b, dtype=object)
+    todo = np.ones(n_b, bool)
+    if same is not None:
+        found = same >= 0
+        lines[found] = old_lines[same[found]]
+        todo = ~found
+    if todo.any():
+        lines[todo] = shapely.simplify(_lines_of(crisp, paths, todo), tolerance,
+                                       preserve_topology=False)
     return lines
 
 
@@ -233,13 +330,14 @@ class BranchIndex:
     point's reach); the index's own cell only bounds its memory: a larger one lists more
     segments that lie beyond reach, the same field. ``previous``: the index of the map before
     an obstacle was added, whose cell lists are reused where they cannot differ
-    (:meth:`_pairs`). ``ends``: the crisp graph's :func:`piece_ends`, where already known.
+    (:meth:`_pairs`). ``ends``: the crisp graph's :func:`piece_ends`, where already known;
+    ``match``: :func:`path_match` of ``previous`` (the same tolerance), where already known.
     """
 
     def __init__(self, crisp: CrispGraph, n_surfaces: int, bounds, reach: float, cell: float,
                  tolerance: float, node_reach: np.ndarray | None = None,
                  reach_cell: float | None = None, previous: BranchIndex | None = None,
-                 ends: tuple[np.ndarray, np.ndarray] | None = None):
+                 ends: tuple[np.ndarray, np.ndarray] | None = None, match: tuple | None = None):
         xmin, ymin, xmax, ymax = bounds
         self.origin = np.array([xmin, ymin], dtype=float)
         self.cell = float(cell)
@@ -254,7 +352,11 @@ class BranchIndex:
                              f"got shape {self.node_reach.shape}")
         self.n_surfaces = int(n_surfaces)
         node, rounded = piece_ends(crisp) if ends is None else ends
-        lines = shapely.simplify(merged_lines(crisp, node), tolerance, preserve_topology=False)
+        tolerance = float(tolerance)
+        paths, same, _ = path_match(crisp, node, previous, tolerance) if match is None else match
+        old = getattr(previous, "_lines", None)
+        lines = _simplified(crisp, paths, tolerance, same, None if old is None else old[2])
+        self._lines = (tolerance, paths, lines)  # for the next index (path_match)
         if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
             parts, part_branch = lines, None
         else:
@@ -318,7 +420,7 @@ class BranchIndex:
 
     def __getstate__(self) -> dict:
         # what the next index reuses is not kept in a copy or a pickle (it builds anew)
-        return {k: v for k, v in self.__dict__.items() if k != "_reuse"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("_reuse", "_lines")}
 
     @staticmethod
     def shape_for(bounds, cell: float) -> tuple[int, int]:

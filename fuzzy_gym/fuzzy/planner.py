@@ -22,7 +22,7 @@ from fuzzy_gym.checks import is_integer
 from fuzzy_gym.files import shown
 from fuzzy_gym.fuzzy import membership
 from fuzzy_gym.fuzzy import point as point_kernels
-from fuzzy_gym.fuzzy.branch_index import BranchIndex, piece_ends
+from fuzzy_gym.fuzzy.branch_index import BranchIndex, path_match, piece_ends
 from fuzzy_gym.fuzzy.control_law import (
     ACC_DEN,
     ACC_FAMILY,
@@ -186,22 +186,18 @@ def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
     return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
 
 
-def _downstream_ends(crisp: CrispGraph,
-                     rounded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _downstream_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
     there (-1: the goal, or none). In practice ``m`` is 1: the two halves of a piece split at
-    its middle flow apart, so their (left, right) sides swap and they belong to two branches.
-    ``rounded``: the pieces' starts, then their ends, rounded to 1e-7 m, where already known."""
+    its middle flow apart, so their (left, right) sides swap and they belong to two branches."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
-    if rounded is None:
-        rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
-    node = first_equal(rounded)
+    node = crisp.rounded_ends()[1]
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
@@ -227,6 +223,27 @@ def _downstream_ends(crisp: CrispGraph,
     nxt[pb[first[has]]] = pb[cont[has]]
     nxt[nxt == np.arange(n_b)] = -1
     return ends, nxt
+
+
+def _known_clearance(before: CrispGraph | None, crisp: CrispGraph, same_piece: np.ndarray | None,
+                     grown: tuple[int, int] | None,
+                     clearance: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(pieces, clearance)``: the pieces of ``crisp`` on a branch path that came back unchanged
+    from the graph ``before`` (``same_piece``: :func:`~fuzzy_gym.fuzzy.branch_index.path_match`'s)
+    between the same two surfaces (``grown = (first, count)``: the added parts, before which the
+    walls move up), with their ``clearance`` there: the same ends and surfaces, the same
+    distances."""
+    if before is None or same_piece is None or grown is None or clearance is None or len(
+            clearance) != len(before.pieces):
+        return None
+    first, count = grown
+    idx = np.flatnonzero(same_piece >= 0)
+    old = same_piece[idx]
+    old_left, old_right = before.piece_left[old], before.piece_right[old]
+    ok = ((crisp.piece_left[idx] == np.where(old_left >= first, old_left + count, old_left))
+          & (crisp.piece_right[idx] == np.where(old_right >= first, old_right + count,
+                                                old_right)))
+    return idx[ok], clearance[old[ok]]
 
 
 class FuzzyPlanner:
@@ -314,7 +331,9 @@ class FuzzyPlanner:
             raise ScenarioError("goal", f"within the robot radius ({self.robot_radius:g}) of the "
                                         f"arena wall ({wall:.3g} m)")
         self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
-        check_planner_size(self.arena, self.obstacles, self.spacing)
+        # the obstacles' share of the samples' bound, for the next added obstacle's check
+        self._samples_share = (len(self.obstacles),
+                               check_planner_size(self.arena, self.obstacles, self.spacing))
         if start is not None:
             self._check_reachable(self.obstacles, start, "start")
         self._f = (membership.triangular if self.params.reference == "triangular"
@@ -337,6 +356,7 @@ class FuzzyPlanner:
         (its parts ``grown = (first, count)`` among the surfaces), whose build keeps what does
         not depend on it."""
         p = self.params
+        before = getattr(self, "crisp", None) if added is not None else None
         self.crisp: CrispGraph = build_crisp_graph(
             self.surfaces, self.obstacles, self.arena, self.goal, self.spacing,
             clearance_weight=p.clearance_weight, clearance_scale=p.clearance_scale,
@@ -358,9 +378,8 @@ class FuzzyPlanner:
         # clearance away (the rivals ranked below it matter only as far as Gr reaches; Rule IV's
         # "goal above all others" sees every surface listed, so the reach is one for all)
         reach = max(sigma, 1.1 * self.crisp.max_clearance + p.gr_width) + self.robot_radius + 1e-6
-        check_grid_pairs(grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena,
-                                          reach, cell),
-                         reach, "obstacles" if added is None else "obstacle")
+        check_grid_pairs(self._grid_pairs_bound(reach, cell, grown), reach,
+                         "obstacles" if added is None else "obstacle")
         self._surface_grid = CandidateGrid.for_surfaces(
             self.surfaces, self.arena, reach=reach, cell=cell,
             previous=getattr(self, "_surface_grid", None) if grown else None, added=grown)
@@ -370,14 +389,20 @@ class FuzzyPlanner:
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         # the pieces' ends numbered and rounded: for the ends, the clearances and the index
         ends = piece_ends(self.crisp)
-        self._branch_ends, self._next_branch = _downstream_ends(self.crisp, ends[1])
+        self._branch_ends, self._next_branch = _downstream_ends(self.crisp)
         # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
         # cells, so a fixed cell made the index grow with the square of the largest clearance
         # (open arenas); a cell lists every segment within its reach (the largest at its
         # corners) of any of its points, so a larger one only adds segments that the field skips
         # as out of reach (the same field)
         reach_cell = max(2 * cell, self._branch_reach / REACH_GRID_CELLS)
-        clearance = piece_clearance(self.surfaces, self.crisp, ends[0])
+        # the branches' paths, and where an obstacle was added, those that came back unchanged
+        match = path_match(self.crisp, ends[0], self._branches if added is not None else None,
+                           _SIMPLIFY * self.spacing)
+        clearance = piece_clearance(self.surfaces, self.crisp, ends[0],
+                                    _known_clearance(before, self.crisp, match[2], grown,
+                                                     getattr(self, "_clearance", None)))
+        self._clearance = clearance
         node = node_reach(self.crisp, clearance, self.arena[:2],
                           reach_cell, BranchIndex.shape_for(self.arena, reach_cell), p.gr_width,
                           self.spacing, cap=self._branch_reach)
@@ -387,11 +412,26 @@ class FuzzyPlanner:
                                      tolerance=_SIMPLIFY * self.spacing, node_reach=node,
                                      reach_cell=reach_cell,
                                      previous=self._branches if added is not None else None,
-                                     ends=ends)
+                                     ends=ends, match=match)
         # after an added obstacle, the candidate lists of the cells it is not listed in are
         # the ones before (tables.candidate_lists)
         self._tables, self._point = self._pack_tables(
             getattr(self, "_lists", None) if grown else None)
+
+    def _grid_pairs_bound(self, reach: float, cell: float, grown: tuple[int, int] | None) -> int:
+        """:func:`grid_pairs_bound` of the surfaces (kept as ``_grid_pairs``, with the reach):
+        after parts ``grown = (first, count)`` came in at the same reach, the bound before plus
+        theirs (each surface's pairs are those of its own box: an integer sum, the same)."""
+        known = getattr(self, "_grid_pairs", None) if grown else None
+        if known is not None and known[0] == reach:
+            part = slice(grown[0], grown[0] + grown[1])
+            n = known[1] + grid_pairs_bound(self.surfaces.seg_a[part], self.surfaces.seg_b[part],
+                                            self.arena, reach, cell)
+        else:
+            n = grid_pairs_bound(self.surfaces.seg_a, self.surfaces.seg_b, self.arena, reach,
+                                 cell)
+        self._grid_pairs = (reach, n)
+        return n
 
     def __getstate__(self) -> dict:
         # the compiled tables are numba references: rebuilt from what they were packed from
@@ -478,11 +518,13 @@ class FuzzyPlanner:
         poly = shapely.Polygon(verts)
         check_inside_arena(np.array([poly]), self.arena, ["obstacle"])
         self._check_clear_of_goal(poly, "obstacle")
-        check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1)
+        share = check_planner_size(self.arena, [*self.obstacles, verts], self.spacing, added=1,
+                                   known=getattr(self, "_samples_share", None))
         if robot is not None:
             self._check_reachable([*self.obstacles, verts], robot, "obstacle", "robot")
         before = dict(self.__dict__, obstacles=list(self.obstacles))
         try:
+            self._samples_share = (len(self.obstacles) + 1, share)
             self.obstacles.append(verts)
             first = int(np.sum(self.surfaces.is_polygon))  # the new parts go before the walls
             self.surfaces = self.surfaces.extend(verts, owner=len(self.obstacles) - 1,
