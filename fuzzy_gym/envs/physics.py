@@ -24,8 +24,15 @@ _ROBOT, _OBSTACLE = 1, 2  # pymunk collision types
 # four velocity settings; the setters themselves are the same
 _SET_VELOCITY = pymunk.Body.velocity.fset
 _SET_ANGULAR_VELOCITY = pymunk.Body.angular_velocity.fset
-# and a shape's collision type, set on every obstacle part of a new map
+# and the properties a new world sets (a shape's collision type on every obstacle part of a new
+# map, the space's, the robot's bodies' and joints'): the same setters, once each
 _SET_COLLISION_TYPE = pymunk.Shape.collision_type.fset
+_SET_COLLISION_SLOP = pymunk.Space.collision_slop.fset
+_SET_POSITION = pymunk.Body.position.fset
+_SET_ANGLE = pymunk.Body.angle.fset
+_SET_MAX_BIAS = pymunk.Constraint.max_bias.fset
+_SET_MAX_FORCE = pymunk.Constraint.max_force.fset
+_SET_ERROR_BIAS = pymunk.Constraint.error_bias.fset
 # the transform pymunk.Poly applies to its vertices when given none (an immutable tuple)
 _IDENTITY = pymunk.Transform.identity()
 #: robot radii one physics step may travel at most (the anti-tunnelling bound)
@@ -48,18 +55,20 @@ def substeps_for(substeps: int, max_speed: float, dt: float, radius: float) -> i
 
 
 def walled_space(arena: Sequence[float]) -> pymunk.Space:
-    """A gravity-free pymunk space (collision slop 0.1 mm) walled by the arena's four edges."""
+    """A gravity-free pymunk space (collision slop 0.1 mm) walled by the arena's four edges.
+
+    A new pymunk space has no gravity and 10 solver iterations, a new shape no friction and no
+    elasticity: those are the values wanted, and are not set again."""
     space = pymunk.Space()
-    space.gravity = (0.0, 0.0)
-    space.iterations = 10
     # m of overlap tolerated (pymunk's default, 0.1, is pixel-sized)
-    space.collision_slop = 1e-4
-    walls = []
+    _SET_COLLISION_SLOP(space, 1e-4)
     x0, y0, x1, y1 = arena
+    body = space.static_body
+    walls = []
     for a, b in (((x0, y0), (x1, y0)), ((x1, y0), (x1, y1)), ((x1, y1), (x0, y1)),
                  ((x0, y1), (x0, y0))):
-        seg = pymunk.Segment(space.static_body, a, b, 0.0)
-        seg.friction, seg.elasticity, seg.collision_type = 0.0, 0.0, _OBSTACLE
+        seg = pymunk.Segment(body, a, b, 0.0)
+        _SET_COLLISION_TYPE(seg, _OBSTACLE)
         walls.append(seg)
     space.add(*walls)
     return space
@@ -148,26 +157,27 @@ class Physics:
         space, r = self.space, self.radius
         body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
         sx, sy, sh = start
-        body.position = (sx, sy)
-        body.angle = sh
-        disc = pymunk.Circle(body, r)
-        disc.friction, disc.elasticity, disc.collision_type = 0.0, 0.0, _ROBOT
+        _SET_POSITION(body, (sx, sy))
+        _SET_ANGLE(body, sh)
+        disc = pymunk.Circle(body, r)  # no friction, no elasticity (a new shape's)
+        _SET_COLLISION_TYPE(disc, _ROBOT)
         ctrl = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        ctrl.position, ctrl.angle = (sx, sy), sh
+        _SET_POSITION(ctrl, (sx, sy))
+        _SET_ANGLE(ctrl, sh)
         pivot = pymunk.PivotJoint(ctrl, body, (0.0, 0.0), (0.0, 0.0))
-        pivot.max_bias = 0.0  # velocity matching only, no position correction
+        _SET_MAX_BIAS(pivot, 0.0)  # velocity matching only, no position correction
         # motor force: ten times what the largest velocity change of one env step needs within
         # one physics step, and no more, so that contacts win over it at any setting: the speed
         # swings by min(max_accel dt, 2 max_speed) at most, its direction turns by the step's
         # heading change (a unit vector moves by 2 at most)
         dv = min(max_accel * self.dt, 2.0 * self.max_speed) + self.max_speed * min(
             self.max_turn_rate * self.dt, 2.0)
-        pivot.max_force = 10.0 * m * dv / self.h
+        _SET_MAX_FORCE(pivot, 10.0 * m * dv / self.h)
         gear = pymunk.GearJoint(ctrl, body, 0.0, 1.0)
-        gear.max_bias = 0.0
-        gear.error_bias = 0.0
-        gear.max_force = 10.0 * body.moment * min(max_angular_accel * self.dt,
-                                                  2.0 * self.max_turn_rate) / self.h
+        _SET_MAX_BIAS(gear, 0.0)
+        _SET_ERROR_BIAS(gear, 0.0)
+        _SET_MAX_FORCE(gear, 10.0 * body.moment * min(max_angular_accel * self.dt,
+                                                      2.0 * self.max_turn_rate) / self.h)
         space.add(body, disc, ctrl, pivot, gear)
         space.on_collision(_ROBOT, _OBSTACLE, begin=self._on_contact, pre_solve=self._on_contact)
         return body, ctrl, disc
