@@ -422,7 +422,7 @@ def _start_and_goal(rng: np.random.Generator, polygons: list[Polygon], clear: Po
         return None
     # a far pair, but not always the farthest: pick among the pairs above the 90th percentile
     far = _far_pairs(pts)
-    i, j = far[rng.integers(len(far))]
+    i, j = divmod(int(far[rng.integers(len(far))]), len(pts))
     if i == j:
         return None
     heading = float(rng.uniform(-np.pi, np.pi))
@@ -452,23 +452,29 @@ def _largest_part(free: shapely.Geometry) -> Polygon | None:
 
 
 def _far_pairs(pts: np.ndarray) -> np.ndarray:
-    """The pairs ``(i, j)`` (``(k, 2)``, ``np.argwhere``'s) of the points ``pts`` ``(m, 2)`` at
-    least the 90th percentile of the ``m * m`` distances apart, numpy's numbers without
-    ``np.quantile``'s dispatch: a distance ``np.linalg.norm``'s (``sqrt(dx * dx + dy * dy)``),
-    the percentile the linear interpolation between the order statistics around the virtual
-    index ``(m * m - 1) * 0.9``, in ``np.quantile``'s arithmetic (its ``_lerp``)."""
-    dx = pts[:, None, 0] - pts[None, :, 0]
-    dy = pts[:, None, 1] - pts[None, :, 1]
-    d = np.sqrt(dx * dx + dy * dy)
+    """The pairs ``(i, j)`` of the points ``pts`` ``(m, 2)`` at least the 90th percentile of the
+    ``m * m`` distances apart, as the flat indices ``i * m + j`` in order (``np.argwhere``'s
+    pairs, row-major), numpy's numbers without ``np.quantile``'s dispatch: a distance
+    ``np.linalg.norm``'s (``sqrt(dx * dx + dy * dy)``), the percentile the linear interpolation
+    between the order statistics around the virtual index ``(m * m - 1) * 0.9``, in
+    ``np.quantile``'s arithmetic (its ``_lerp``)."""
+    x, y = pts[:, 0].copy(), pts[:, 1].copy()
+    # dx * dx + dy * dy, then its square root, in place: the same operations on the same numbers
+    d = np.subtract.outer(x, x)
+    d *= d
+    dy = np.subtract.outer(y, y)
+    dy *= dy
+    d += dy
+    np.sqrt(d, out=d)
     virtual = (d.size - 1) * 0.9
-    lo = int(np.floor(virtual))
+    lo = int(virtual)  # np.floor of a number >= 0
     # the order statistics lo and lo + 1: one selection, then the least of those above it
     part = np.partition(d.ravel(), lo)
     a, b = part[lo], part[lo + 1:].min()
-    gamma = virtual - np.floor(virtual)
+    gamma = virtual - lo
     diff = b - a
     q = b - diff * (1.0 - gamma) if gamma >= 0.5 else a + diff * gamma
-    return np.argwhere(d >= q)
+    return np.flatnonzero(d >= q)
 
 
 def _sample_in(rng: np.random.Generator, region, n: int) -> np.ndarray:

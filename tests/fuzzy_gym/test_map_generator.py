@@ -87,8 +87,8 @@ def test_the_far_pairs_are_numpys():
     sets += [np.round(rng.uniform(0, 1, (int(rng.integers(2, 70)), 2)), 1) for _ in range(200)]
     for pts in sets:
         d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-        expected = np.argwhere(d >= np.quantile(d, 0.9))
-        assert np.array_equal(gen._far_pairs(pts), expected)
+        expected = np.argwhere(d >= np.quantile(d, 0.9))  # the pairs (i, j), row-major
+        assert np.array_equal(gen._far_pairs(pts), expected[:, 0] * len(pts) + expected[:, 1])
 
 
 def test_the_drawn_scenario_is_the_loaders():
