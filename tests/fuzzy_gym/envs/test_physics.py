@@ -247,3 +247,19 @@ def test_push_out_at_a_seam_pushes_once(make_world):
         env.step(FORWARD)
     # not pushed out twice (0.04 m)
     assert env.unwrapped.robot_pose[1] == pytest.approx(9.0 + 0.2, abs=5e-3)
+
+
+def test_the_world_is_frictionless_gravity_free_and_ten_iterations(make_world):
+    # the values a new pymunk space and shape have, which the world does not set again
+    env = gym.make("FuzzyNav-v0", scenario=make_world([[[5.0, 5.0], [6.0, 5.0], [6.0, 6.0]]]))
+    env.reset(seed=0)
+    physics = env.unwrapped._physics
+    space = physics.space
+    assert tuple(space.gravity) == (0.0, 0.0) and space.iterations == 10
+    assert space.collision_slop == 1e-4
+    shapes = space.shapes
+    assert len(shapes) == 4 + 1 + 1  # the walls, the triangle, the robot's disc
+    assert all(s.friction == 0.0 and s.elasticity == 0.0 for s in shapes)
+    assert sorted(s.collision_type for s in shapes) == [1, 2, 2, 2, 2, 2]
+    assert physics.disc.collision_type == 1
+    assert tuple(physics.body.position) == (2.0, 5.0) == tuple(physics.ctrl.position)
