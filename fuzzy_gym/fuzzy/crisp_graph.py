@@ -511,7 +511,8 @@ class _EdgeTests:
         radius = surfaces.radius
         mid = 0.5 * (a + b)
         # exact nearest surface and point at each ridge midpoint
-        near_a, r_a, alpha_a = nearest(mid, normals=True)
+        near_a, _ = nearest(mid)
+        r_a, alpha_a = surfaces.evaluate(mid, near_a)
         # q_a, and its reflection across the ridge line: the other generator's nearest point
         q_a, q_b, candidate = _reflections(a, b, mid, r_a, alpha_a, radius, min_clearance,
                                            1.5 * spacing)
@@ -979,47 +980,36 @@ class NearestSurface:
         self._tree: shapely.STRtree | None = None
         self._geoms: np.ndarray | None = None
 
-    def __call__(self, xy: np.ndarray, normals: bool = False) -> tuple[np.ndarray, ...]:
-        """``(index, r)``: the nearest surface of each point and the distance ``r`` to it; where
-        ``normals``, ``(index, r, alpha)`` with the outward normal there too (what
-        ``surfaces.evaluate(xy, index)`` gives, without measuring the grid's points again)."""
+    def __call__(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(index, r)``: the nearest surface of each point and the distance ``r`` to it."""
         xy = np.ascontiguousarray(xy, dtype=float)
-        grid = self.grid if self.near_grid is None else self.near_grid
-        found = grid.nearest(self.surfaces, xy, normals)
-        idx, r, best = found[:3]
-        alpha = found[3] if normals else None
-        if self.near_grid is not None:
+        if self.near_grid is None:
+            idx, r, best = self.grid.nearest(self.surfaces, xy)
+        else:
+            idx, r, best = self.near_grid.nearest(self.surfaces, xy)
             rest = np.flatnonzero(~(best + self.surfaces.radius
                                     <= self.near_reach - _NEAR_MARGIN))
             if len(rest):
-                found = self.grid.nearest(self.surfaces, _rows(xy, rest), normals)
-                idx[rest], r[rest], best[rest] = found[:3]
-                if normals:
-                    alpha[rest] = found[3]
+                idx[rest], r[rest], best[rest] = self.grid.nearest(self.surfaces,
+                                                                   _rows(xy, rest))
         far = np.flatnonzero(~(best + self.surfaces.radius <= self.reach))
-        if len(far):
-            self._far(xy, far, idx, r)
-            if normals:  # the normals of the points ranked beyond the grid
-                r[far], alpha[far] = self.surfaces.evaluate(_rows(xy, far), idx[far])
-        return (idx, r, alpha) if normals else (idx, r)
-
-    def _far(self, xy: np.ndarray, far: np.ndarray, idx: np.ndarray, r: np.ndarray) -> None:
-        """``idx[far]``, ``r[far]``: the nearest surfaces of the points beyond the grid's reach."""
-        if len(far) * len(self.surfaces) <= _ALL_PAIRS:
+        if len(far) and len(far) * len(self.surfaces) <= _ALL_PAIRS:
             # every surface, compiled: where one is nearer than all others by more than float
             # noise, it is the one shapely finds; the others (near ties) are shapely's to break
             idx[far], r[far], sure = nearest_of_all(self.surfaces.arrays, _rows(xy, far), _TIE)
             far = far[~sure]
             if len(far):
                 self._break_ties(xy, far, idx, r)
-            return
-        if self._tree is None:
-            self._tree = shapely.STRtree(self.surfaces.geometries())
-        inp, found = self._tree.query_nearest(shapely.points(xy[far]))
-        out = np.full(len(far), np.iinfo(np.int64).max)
-        np.minimum.at(out, inp, found)  # ties (parts sharing a vertex): the lowest index
-        idx[far] = out
-        r[far], _ = self.surfaces.evaluate(xy[far], out)
+                return idx, r
+        if len(far):
+            if self._tree is None:
+                self._tree = shapely.STRtree(self.surfaces.geometries())
+            inp, found = self._tree.query_nearest(shapely.points(xy[far]))
+            out = np.full(len(far), np.iinfo(np.int64).max)
+            np.minimum.at(out, inp, found)  # ties (parts sharing a vertex): the lowest index
+            idx[far] = out
+            r[far], _ = self.surfaces.evaluate(xy[far], out)
+        return idx, r
 
     def _break_ties(self, xy: np.ndarray, far: np.ndarray, idx: np.ndarray,
                     r: np.ndarray) -> None:

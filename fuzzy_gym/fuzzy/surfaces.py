@@ -408,50 +408,28 @@ def surface_beyond(surf: SurfaceArrays, k: int, x: float, y: float, r: float) ->
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x0: float,
-                   y0: float, cell: float, nx: int, ny: int, points: np.ndarray,
-                   normals: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(index, r, key, alpha)`` per point: among the surfaces its grid cell lists (``table``,
+                   y0: float, cell: float, nx: int, ny: int,
+                   points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(index, r, key)`` per point: among the surfaces its grid cell lists (``table``,
     ``counts`` as in :class:`CandidateGrid`), the nearest one (eq. 2's ``r`` rounded to 1e-9 m,
-    as ``np.round(r, 9)``, then the lowest index: a vertex shared by two parts), its ``r``, that
-    rounded ``r`` (inf, index -1, where the cell lists none) and, where ``normals``, its outward
-    normal (:func:`surface_distance`'s ``alpha``; ``(0, 2)`` otherwise, 0 where none is listed).
-
-    The listed surface nearest by its centroid bound (:func:`surface_beyond`) is measured
-    first; a surface surely farther than the nearest so far is not measured (its rounded ``r``
-    is above that one's): the least ``(key, index)`` of them all, whatever the order."""
+    as ``np.round(r, 9)``, then the lowest index: a vertex shared by two parts), its ``r`` and
+    that rounded ``r`` (inf, index -1, where the cell lists none)."""
     n = len(points)
     index = np.full(n, -1, np.int64)
     r_out = np.full(n, np.inf)
     key_out = np.full(n, np.inf)
-    alpha = np.zeros((n if normals else 0, 2))
     for i in range(n):
         x, y = points[i, 0], points[i, 1]
         ix = min(max(int(np.floor((x - x0) / cell)), 0), nx - 1)
         iy = min(max(int(np.floor((y - y0) / cell)), 0), ny - 1)
         c = ix * ny + iy
-        first, low = 0, np.inf
-        for m in range(counts[c]):  # the least centroid bound first
+        for m in range(counts[c]):
             k = table[c, m]
-            dx, dy = x - surf.centroid_x[k], y - surf.centroid_y[k]
-            bound = math.sqrt(dx * dx + dy * dy) - surf.extent[k]
-            if bound < low:
-                first, low = m, bound
-        for q in range(-1, counts[c]):
-            if q == first:
-                continue
-            k = table[c, first if q < 0 else q]
-            if q >= 0 and surface_beyond(surf, k, x, y, r_out[i]):
-                continue
-            if normals:
-                r, a_x, a_y = surface_distance(surf, k, x, y)
-            else:
-                r, a_x, a_y = surface_distance(surf, k, x, y)[0], 0.0, 0.0
+            r = surface_distance(surf, k, x, y)[0]
             key = np.rint(r * 1e9) / 1e9
             if key < key_out[i] or (key == key_out[i] and k < index[i]):
                 index[i], r_out[i], key_out[i] = k, r, key
-                if normals:
-                    alpha[i, 0], alpha[i, 1] = a_x, a_y
-    return index, r_out, key_out, alpha
+    return index, r_out, key_out
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
@@ -469,20 +447,11 @@ def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
     sure = np.zeros(n, np.bool_)
     for i in range(n):
         x, y = points[i, 0], points[i, 1]
-        first, low = 0, np.inf
-        for k in range(K):  # the least centroid bound first (the least (r, index) all the same)
-            dx, dy = x - surf.centroid_x[k], y - surf.centroid_y[k]
-            bound = math.sqrt(dx * dx + dy * dy) - surf.extent[k]
-            if bound < low:
-                first, low = k, bound
-        for q in range(-1, K):
-            if q == first:
-                continue
-            k = first if q < 0 else q
-            if q >= 0 and surface_beyond(surf, k, x, y, r_out[i]):
+        for k in range(K):
+            if surface_beyond(surf, k, x, y, r_out[i]):
                 continue
             r = surface_distance(surf, k, x, y)[0]
-            if r < r_out[i] or (r == r_out[i] and k < index[i]):
+            if r < r_out[i]:
                 index[i], r_out[i] = k, r
         if r_out[i] + surf.radius <= tie:  # inside or on a polygon, or touching a wall
             continue
@@ -564,15 +533,12 @@ class CandidateGrid:
         nx, ny = self.shape
         self.table, self.counts = _cell_table(cell_idx, geom_idx, nx * ny)
 
-    def nearest(self, surfaces: SurfaceSet, points: np.ndarray, normals: bool = False
-                ) -> tuple[np.ndarray, ...]:
-        """:func:`nearest_listed` at ``(n, 2)`` points for the grid of ``surfaces``: ``(index, r,
-        key)``, and the outward normals ``alpha`` after them where ``normals``."""
-        out = nearest_listed(surfaces.arrays, self.table, self.counts, float(self.origin[0]),
-                             float(self.origin[1]), self.cell, int(self.shape[0]),
-                             int(self.shape[1]), np.ascontiguousarray(points, dtype=float),
-                             bool(normals))
-        return out if normals else out[:3]
+    def nearest(self, surfaces: SurfaceSet, points: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`nearest_listed` at ``(n, 2)`` points for the grid of ``surfaces``."""
+        return nearest_listed(surfaces.arrays, self.table, self.counts, float(self.origin[0]),
+                              float(self.origin[1]), self.cell, int(self.shape[0]),
+                              int(self.shape[1]), np.ascontiguousarray(points, dtype=float))
 
     @classmethod
     def for_surfaces(cls, surfaces: SurfaceSet, bounds, reach: float, cell: float,
