@@ -188,7 +188,8 @@ def piece_ends(crisp: CrispGraph) -> tuple[np.ndarray, np.ndarray]:
     equal points), and ``(2 P, 2)`` rounded to 1e-7 m."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
     ends = np.concatenate([P[:, :2], P[:, 2:]])
-    return first_equal(ends), np.round(ends, 7)
+    rounded = getattr(crisp, "piece_rounded", None)  # made with the graph, where it was
+    return first_equal(ends), np.round(ends, 7) if rounded is None else rounded
 
 
 def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarray:

@@ -104,6 +104,10 @@ class CrispGraph:
     # the nearest-surface grids the graph was built with (extended by a local update)
     nearest_grid: CandidateGrid | None = None
     near_grid: CandidateGrid | None = None
+    # (2 P, 2): the pieces' starts, then their ends, rounded to 1e-7 m, and (2 P,) those points
+    # numbered (first_equal): made for the branches, read again by the planner's indexes
+    piece_rounded: np.ndarray | None = None
+    piece_nodes: np.ndarray | None = None
 
     @property
     def branch_geoms(self) -> np.ndarray:
@@ -618,7 +622,9 @@ def build_crisp_graph(
                           {"local_update": local is not None}, **kept)
     starts, ends, gens, sp, end_node = directed
     left, right = _piece_sides(ridges, starts, ends, gens)
-    branch, n_branch = _branches(starts, ends, left, right, len(surfaces))
+    rounded = np.round(np.concatenate([starts, ends]), 7)
+    end_id = first_equal(rounded)
+    branch, n_branch = _branches(starts, ends, left, right, len(surfaces), end_id)
     pieces = np.concatenate([starts, ends], 1)
     b_left, b_right = _branch_sides(branch, n_branch, left, right)
     stats = {"samples": len(samples), "ridge_pieces": len(ridges.a), "branches": n_branch,
@@ -627,7 +633,8 @@ def build_crisp_graph(
     piece_cost = cost[gens] * np.where(sp, 0.5, 1.0)  # a split piece's half costs half
     return CrispGraph(G, cost_to_go, pieces, left, right, branch, None, b_left, b_right,
                       max_clearance, stats,
-                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1), **kept)
+                      piece_cost_to_go=np.stack([end_cost + piece_cost, end_cost], 1),
+                      piece_rounded=rounded, piece_nodes=end_id, **kept)
 
 
 def _boundary_voronoi(obstacles, arena, spacing: float, radius: float,
@@ -885,7 +892,7 @@ def _piece_sides(ridges: _Ridges, starts: np.ndarray, ends: np.ndarray,
     return left, right
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _root(root: np.ndarray, i: int) -> int:
     while root[i] != i:
         root[i] = root[root[i]]  # path halving
@@ -908,15 +915,18 @@ def _components(n: int, u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def _branches(starts: np.ndarray, ends: np.ndarray, left: np.ndarray, right: np.ndarray,
-              n_surfaces: int) -> tuple[np.ndarray, int]:
+              n_surfaces: int, end_id: np.ndarray | None = None) -> tuple[np.ndarray, int]:
     """``(branch, n_branch)``: each piece's branch, a connected run of pieces with the same
-    (left, right) surfaces; branches numbered by those surfaces, then by their first piece."""
+    (left, right) surfaces; branches numbered by those surfaces, then by their first piece.
+    ``end_id``: the starts, then the ends, rounded to 1e-7 m and numbered (:func:`first_equal`),
+    where already known."""
     key = left * n_surfaces + right
     # pieces of one key that share an end are one branch: components of the graph on
     # (key, end point) nodes
     # (only equal numbers matter: the branches are ranked by their surfaces and first piece)
     n = len(starts)
-    end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
+    if end_id is None:
+        end_id = first_equal(np.round(np.concatenate([starts, ends]), 7))
     node = first_equal(np.stack([np.concatenate([key, key]), end_id], 1).astype(float))
     u, v = node[:n], node[n:]  # (keys and ids < 2**53)
     comp = _components(int(node.max()) + 1, u, v)[u]  # labelled by a node

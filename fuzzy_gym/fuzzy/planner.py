@@ -186,22 +186,24 @@ def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
     return bool(np.array_equal(np.concatenate(checked), np.concatenate(given)))
 
 
-def _downstream_ends(crisp: CrispGraph,
-                     rounded: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def _downstream_ends(crisp: CrispGraph, rounded: np.ndarray | None = None,
+                     node: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """``(B, m, 2)``: the points where each branch's directed pieces end without a piece of the
     same branch going on, ``inf``-padded; and ``(B,)`` the branch the way to the goal takes from
     there (-1: the goal, or none). In practice ``m`` is 1: the two halves of a piece split at
     its middle flow apart, so their (left, right) sides swap and they belong to two branches.
-    ``rounded``: the pieces' starts, then their ends, rounded to 1e-7 m, where already known."""
+    ``rounded``: the pieces' starts, then their ends, rounded to 1e-7 m, and ``node``: those
+    points numbered (``first_equal``), where already known."""
     P, pb = crisp.pieces, crisp.piece_branch
     n_b = len(crisp.left)
     if len(P) == 0:
         return np.full((n_b, 1, 2), np.inf), np.full(n_b, -1)
     # a piece end is terminal when no piece of its branch starts there
     # piece ends numbered by their point (rounded to 1e-7 m): only equal numbers matter here
-    if rounded is None:
-        rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
-    node = first_equal(rounded)
+    if node is None:
+        if rounded is None:
+            rounded = np.round(np.concatenate([P[:, :2], P[:, 2:]]), 7)
+        node = first_equal(rounded)
     n_node = int(node.max()) + 1
     start_key = pb * n_node + node[: len(P)]
     end_key = pb * n_node + node[len(P):]
@@ -370,7 +372,8 @@ class FuzzyPlanner:
         self._branch_reach = 1.1 * self.crisp.max_clearance + p.gr_width + 2 * self.spacing
         # the pieces' ends numbered and rounded: for the ends, the clearances and the index
         ends = piece_ends(self.crisp)
-        self._branch_ends, self._next_branch = _downstream_ends(self.crisp, ends[1])
+        self._branch_ends, self._next_branch = _downstream_ends(
+            self.crisp, ends[1], getattr(self.crisp, "piece_nodes", None))
         # cells grow with the map-wide reach: a segment is listed in about (2 reach / cell)^2
         # cells, so a fixed cell made the index grow with the square of the largest clearance
         # (open arenas); a cell lists every segment within its reach (the largest at its

@@ -35,7 +35,7 @@ def csr_rows(n_nodes: int, src: np.ndarray, dst: np.ndarray, weight: np.ndarray,
             np.ascontiguousarray(weight[o], dtype=np.float64))
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _less(hd, hc, i, j):
     return hd[i] < hd[j] or (hd[i] == hd[j] and hc[i] < hc[j])
 

@@ -237,7 +237,7 @@ SCRATCH_FIELDS = ("cand_id", "cand_r", "cand_ax", "cand_ay", "cand_s", "cand_key
 structref.define_proxy(Scratch, ScratchType, list(SCRATCH_FIELDS))
 
 
-@njit(cache=True, no_cfunc_wrapper=True, no_cpython_wrapper=True, error_model="numpy")
+@njit(cache=True, inline="always")
 def _kth_smallest(values: np.ndarray, n: int, k: int) -> float:
     """The ``k``-th smallest of ``values[:n]`` (``1 <= k <= n``): ``np.sort(values[:n])[k - 1]``,
     keeping the ``k`` smallest so far in order (``k`` is small: the ranked surfaces)."""
