@@ -248,7 +248,7 @@ def _build_compiles() -> bool:
         cache = _cache_of(d)
         if cache is None:
             return False
-        if d.signatures:
+        if d.overloads:  # compiled here (its signatures, without listing them)
             continue
         try:
             if not cache._cache_file._load_index():
@@ -357,8 +357,8 @@ def _to_compile(kernels: dict[str, Any]) -> tuple[list[str], list[str]] | None:
     of :data:`AHEAD`; ``None`` where none may start (a lock held or none to be made)."""
     # the cheap questions first, numba's cache index last: once this process holds the field's
     # kernels or the build's (every build after the first), nothing is read from the cache
-    waited = [n for n in KERNELS if not kernels[n].signatures]
-    ahead = [n for n in AHEAD if not kernels[n].signatures]
+    waited = [n for n in KERNELS if not kernels[n].overloads]
+    ahead = [n for n in AHEAD if not kernels[n].overloads]
     if waited and not _build_compiles():
         waited = []  # the build loads its kernels: too short to hide the field's compile behind
     if not waited and not ahead:
@@ -448,7 +448,7 @@ def ready(name: str) -> bool:
     cannot be made: a read-only cache, which no child writes either). Where numba caches
     nothing or its cache API is not the one read here: no."""
     dispatcher = _kernels()[name]
-    if getattr(dispatcher, "signatures", None):
+    if getattr(dispatcher, "overloads", None):  # compiled here
         return True
     try:
         return (_cache_of(dispatcher) is not None
