@@ -731,6 +731,92 @@ def _norms(d: np.ndarray) -> np.ndarray:
     return np.sqrt(x * x + y * y)
 
 
+@njit(cache=True, error_model="numpy")
+def _ridge_edges(ends: np.ndarray, cost: np.ndarray, n_nodes: int):
+    """``(order, edges, edge_cost, edge_first, start, neighbour, weight)`` of
+    :meth:`RidgeGraph.of` for the ridges ``ends`` (``(E, 2)`` nodes) of ``cost``: the nodes in
+    the order of their first appearance (``u0, v0, u1, v1, ...`` over the ridges whose ends
+    differ, numbered ``j`` among them); one edge per node pair, at its first ridge's place
+    ``j`` with its last ridge's cost and index, listed from its end that comes first in that
+    order, the edges by that end's place in it, then by ``j``; and the edges as compressed
+    rows (each node's neighbours by ``j``), in one pass and two counting sorts."""
+    E = len(ends)
+    piece = np.empty(E, np.int64)
+    P = 0
+    for i in range(E):
+        if ends[i, 0] != ends[i, 1]:
+            piece[P] = i
+            P += 1
+    rank = np.full(n_nodes, -1, np.int64)
+    order = np.empty(2 * P, np.int64)
+    M = 0
+    for j in range(P):
+        for c in range(2):
+            w = ends[piece[j], c]
+            if rank[w] < 0:
+                rank[w], order[M] = M, w
+                M += 1
+    # the first ridge of each (low, high) node pair: a bucket per low node, searched in order
+    bucket = np.zeros(n_nodes + 1, np.int64)
+    for j in range(P):
+        bucket[min(ends[piece[j], 0], ends[piece[j], 1]) + 1] += 1
+    for w in range(n_nodes):
+        bucket[w + 1] += bucket[w]
+    fill = bucket[:n_nodes].copy()
+    in_bucket = np.empty(P, np.int64)
+    first_of = np.empty(P, np.int64)
+    last_of = np.empty(P, np.int64)  # at a first ridge: the pair's last one
+    U = 0
+    for j in range(P):
+        a, b = ends[piece[j], 0], ends[piece[j], 1]
+        lo, hi = min(a, b), max(a, b)
+        first_of[j] = j
+        for q in range(bucket[lo], fill[lo]):
+            m = in_bucket[q]
+            if max(ends[piece[m], 0], ends[piece[m], 1]) == hi:
+                first_of[j] = m
+                break
+        in_bucket[fill[lo]] = j
+        fill[lo] += 1
+        last_of[first_of[j]] = j
+        U += first_of[j] == j
+    # the edges by (their first end's place in the order, first ridge), and the rows
+    by_rank = np.zeros(M + 1, np.int64)
+    degree = np.zeros(n_nodes + 1, np.int64)
+    for j in range(P):
+        if first_of[j] == j:
+            a, b = ends[piece[j], 0], ends[piece[j], 1]
+            by_rank[min(rank[a], rank[b]) + 1] += 1
+            degree[a + 1] += 1
+            degree[b + 1] += 1
+    for k in range(M):
+        by_rank[k + 1] += by_rank[k]
+    for w in range(n_nodes):
+        degree[w + 1] += degree[w]
+    start = degree.copy()
+    edges = np.empty((U, 3), np.int64)
+    edge_cost = np.empty(U)
+    edge_first = np.empty(U, np.int64)
+    neighbour = np.empty(2 * U, np.int64)
+    weight = np.empty(2 * U)
+    for j in range(P):
+        if first_of[j] != j:
+            continue
+        a, b = ends[piece[j], 0], ends[piece[j], 1]
+        if rank[b] < rank[a]:
+            a, b = b, a
+        k = by_rank[rank[a]]
+        by_rank[rank[a]] += 1
+        ridge = piece[last_of[j]]
+        edges[k, 0], edges[k, 1], edges[k, 2] = a, b, ridge
+        edge_cost[k], edge_first[k] = cost[ridge], j
+        neighbour[degree[a]], weight[degree[a]] = b, cost[ridge]
+        neighbour[degree[b]], weight[degree[b]] = a, cost[ridge]
+        degree[a] += 1
+        degree[b] += 1
+    return order[:M].copy(), edges, edge_cost, edge_first, start, neighbour, weight
+
+
 @dataclass
 class RidgeGraph:
     """The undirected ridge graph joined to the goal, as arrays.
@@ -754,42 +840,52 @@ class RidgeGraph:
     edge_first: np.ndarray  # (U,) the index of each edge's first ridge (its adjacency place)
     goal_nodes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     goal_cost: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # ``(start, neighbour, weight)``: the ridge edges alone as compressed rows, as :meth:`of`
+    # makes them (None: :meth:`rows` sorts every entry)
+    ridge_rows: tuple | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def of(cls, ends: np.ndarray, cost: np.ndarray, n_nodes: int) -> RidgeGraph:
-        """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet."""
-        piece = np.flatnonzero(ends[:, 0] != ends[:, 1])
-        u, v = _rows(ends, piece).T
-        # nodes in the order of their first appearance (u0, v0, u1, v1, ...): the places where
-        # a node first appears, marked, read in order
-        flat = np.stack([u, v], 1).ravel()
-        first = np.full(n_nodes, len(flat))
-        np.minimum.at(first, flat, np.arange(len(flat)))
-        at_first = np.zeros(len(flat), bool)
-        at_first[first[first < len(flat)]] = True
-        order = flat[at_first]
-        rank = np.full(n_nodes, len(order))
-        rank[order] = np.arange(len(order))
-        # a repeated node pair is one edge: its place is its first ridge's, its data the last's
-        lo, hi = np.minimum(u, v), np.maximum(u, v)
-        same = first_equal(np.stack([lo, hi], 1).astype(float))  # node ids < 2**53
-        first_ridge = np.flatnonzero(same == np.arange(len(piece)))
-        last_ridge = np.arange(len(piece))
-        np.maximum.at(last_ridge, same, np.arange(len(piece)))
-        last_ridge = last_ridge[first_ridge]
-        a, b = u[first_ridge], v[first_ridge]
-        # an edge is listed from its endpoint that comes first in the node order, by its place
-        # in that node's adjacency (first ridges differ: one sort of a combined key)
-        lo = np.where(rank[a] < rank[b], a, b)
-        hi = np.where(rank[a] < rank[b], b, a)
-        o = np.argsort(rank[lo] * max(len(piece), 1) + first_ridge)
-        edges = np.stack([lo[o], hi[o], piece[last_ridge[o]]], 1).astype(np.int64)
-        return cls(int(n_nodes), ends, cost, order, edges, cost[piece[last_ridge[o]]],
-                   first_ridge[o])
+        """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet
+        (:func:`_ridge_edges`, which gives its ridge rows too: :meth:`rows` adds the goal's)."""
+        order, edges, edge_cost, edge_first, start, neighbour, weight = _ridge_edges(
+            np.ascontiguousarray(ends, dtype=np.int64), np.ascontiguousarray(cost, dtype=float),
+            int(n_nodes))
+        graph = cls(int(n_nodes), ends, cost, order, edges, edge_cost, edge_first)
+        graph.ridge_rows = (start, neighbour, weight)
+        return graph
 
     def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The graph with the goal (node ``n_nodes``) as compressed rows, each node's
-        neighbours in its adjacency order (its edges by first ridge, the goal's last)."""
+        neighbours in its adjacency order (its edges by first ridge, the goal's last): the
+        ridge rows of :meth:`of` with the goal's entries put in, else
+        :func:`~fuzzy_gym.fuzzy.shortest_paths.csr_rows` of every entry."""
+        g = np.asarray(self.goal_nodes)
+        extra = np.bincount(g, minlength=self.n_nodes) if len(g) else None
+        if self.ridge_rows is None or (extra is not None and (
+                len(extra) != self.n_nodes or extra.max() > 1)):
+            return self._sorted_rows()
+        start, neighbour, weight = self.ridge_rows
+        n, size = self.n_nodes, len(neighbour) + 2 * len(g)
+        if extra is None:  # no goal entries: the goal's row is empty
+            return np.append(start, start[-1]), neighbour, weight
+        # a node's goal entry comes last in its row (its place follows every ridge's), and the
+        # goal's row, last, lists them in their order
+        out_start = np.zeros(n + 2, np.int64)
+        np.cumsum(np.diff(start) + extra, out=out_start[1:n + 1])
+        out_start[n + 1] = size
+        before = np.cumsum(extra) - extra  # goal entries in the rows before each node's
+        at = np.arange(len(neighbour)) + np.repeat(before, np.diff(start))
+        out_neighbour = np.empty(size, np.int64)
+        out_weight = np.empty(size)
+        out_neighbour[at], out_weight[at] = neighbour, weight
+        last = out_start[g + 1] - 1
+        out_neighbour[last], out_weight[last] = n, self.goal_cost
+        out_neighbour[out_start[n]:], out_weight[out_start[n]:] = g, self.goal_cost
+        return out_start, out_neighbour, out_weight
+
+    def _sorted_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`rows` by one sort of every entry (:func:`csr_rows`)."""
         u, v = self.edges[:, 0], self.edges[:, 1]
         g = self.goal_nodes
         goal = np.full(len(g), self.n_nodes)

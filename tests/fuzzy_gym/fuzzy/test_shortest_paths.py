@@ -60,6 +60,23 @@ def test_ridge_graph_and_dijkstra_are_networkx_bit_for_bit(seed):
             assert cost_to_go[n] == np.inf and parent[n] == -1
     # the ties are real: some node has two shortest ways in
     assert any(len(p) > 1 for p in pred.values())
+    # the ridge rows with the goal's entries put in are the rows of one sort of every entry
+    for got, sorted_ in zip(graph.rows(), graph._sorted_rows(), strict=True):
+        np.testing.assert_array_equal(got, sorted_)
+        assert got.dtype == sorted_.dtype
+
+
+def test_ridge_rows_without_a_goal_list_each_ridge_from_both_ends_by_first_ridge():
+    # ridges 0-1, 1-2, 2-0, a loop at 1 (no edge) and 1-0 again (the edge keeps ridge 0's place
+    # and takes ridge 4's cost)
+    ends = np.array([[0, 1], [1, 2], [2, 0], [1, 1], [1, 0]])
+    graph = RidgeGraph.of(ends, np.array([1.0, 2.0, 3.0, 4.0, 5.0]), 3)
+    start, nbr, weight = graph.rows()
+    np.testing.assert_array_equal(start, [0, 2, 4, 6, 6])  # the goal's row is empty
+    np.testing.assert_array_equal(nbr, [1, 2, 0, 2, 1, 0])
+    np.testing.assert_array_equal(weight, [5.0, 3.0, 5.0, 2.0, 2.0, 3.0])
+    for got, sorted_ in zip((start, nbr, weight), graph._sorted_rows(), strict=True):
+        np.testing.assert_array_equal(got, sorted_)
 
 
 def test_dijkstra_on_a_square_takes_the_first_settled_of_two_equal_ways():
