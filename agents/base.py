@@ -107,15 +107,27 @@ class ScriptedPolicy:
         ``(1, 2)`` action back. The policy controls one env, so only batches of
         one make sense.
         """
-        batched = (observation.ndim == self._batch_ndim if type(observation) is np.ndarray
-                   else _is_batched(observation, self._batch_ndim))
-        if batched and len(observation) != 1:
-            raise ValueError(f"observation: a batch of {len(observation)}; a scripted policy "
-                             "drives one env (it reads the state from it), so only batches of "
-                             "one make sense")
-        if episode_start is not None and bool(np.any(episode_start)):
+        if type(observation) is np.ndarray:
+            batched = observation.ndim == self._batch_ndim
+        else:
+            batched = _is_batched(observation, self._batch_ndim)
+        if batched:
+            if len(observation) != 1:
+                raise ValueError(f"observation: a batch of {len(observation)}; a scripted "
+                                 "policy drives one env (it reads the state from it), so only "
+                                 "batches of one make sense")
+            seen = observation[0]
+        else:
+            seen = observation
+        if episode_start is not None and _starts(episode_start):
             self.reset()
-        self._check_same_env(observation[0] if batched else observation)
+        # _check_same_env's usual case, one predict per step, without the call
+        last, env = self._last_call, self._bare
+        step = None if env is None else getattr(env, "step_count", None)
+        if last is not None and step is not None and last[0] != step and seen is not None:
+            self._last_call = (step, None, seen)
+        else:
+            self._check_same_env(seen)
         action = self.act(observation)
         if type(action) is not np.ndarray or action.dtype is not _FLOAT32:
             action = np.asarray(action, dtype=np.float32)
@@ -154,6 +166,14 @@ class ScriptedPolicy:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}()"
+
+
+def _starts(episode_start: Any) -> bool:
+    """Whether ``episode_start`` (SB3's: a bool array of one, or any array-like) starts an
+    episode: any of its entries true."""
+    if type(episode_start) is np.ndarray and episode_start.dtype.kind == "b":
+        return bool(episode_start.any())
+    return bool(np.any(episode_start))
 
 
 def _is_batched(observation: Any, batch_ndim: int | None) -> bool:

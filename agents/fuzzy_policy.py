@@ -50,6 +50,8 @@ class FuzzyPolicy(ScriptedPolicy):
         self.follower = PlannerFollower(env, self.map, **params)
         self.shield = bool(shield)
         self.params = params
+        # predict's usual call may skip act() where a subclass does not change it
+        self._plain_act = type(self).act is FuzzyPolicy.act
 
     @property
     def planner(self) -> FuzzyPlanner | None:
@@ -87,6 +89,21 @@ class FuzzyPolicy(ScriptedPolicy):
 
     def act(self, observation=None) -> np.ndarray:
         return self.follower.shielded_act() if self.shield else self.follower.act()
+
+    def predict(self, observation: Any, state: Any = None, episode_start: Any = None,
+                deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """:meth:`ScriptedPolicy.predict <agents.base.ScriptedPolicy.predict>`; its usual call
+        (one observation array, no episode start, the env stepped since the last call, the
+        command under the envelope) goes to the follower at once."""
+        if (episode_start is None and type(observation) is np.ndarray and self._plain_act
+                and observation.ndim != self._batch_ndim and self.shield):
+            last, env = self._last_call, self._bare
+            if last is not None and env is not None:
+                step = getattr(env, "step_count", None)
+                if step is not None and last[0] != step:
+                    self._last_call = (step, None, observation)
+                    return self.follower.shielded_act(), state  # (2,) float32, a new array
+        return super().predict(observation, state, episode_start, deterministic)
 
 
 class BatchedFuzzyPolicy:

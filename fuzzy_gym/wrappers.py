@@ -161,11 +161,12 @@ class FuzzyActionWrapper(gym.Wrapper, gym.utils.RecordConstructorArgs):
             sent, planner_action, bound, late = self.follower._residual_step(
                 a0, a1, self.scale, True)
             self._planner_action = None  # the next observation's is found with its action
-            obs, reward, terminated, truncated, info = self.env.step(sent)
+            out = self.env.step(sent)
             # the env's info is new each step: the array is the info's own
+            info = out[4]
             info["planner_action"] = planner_action
             info["shield_bound"], info["shield_late"] = bound, late
-            return obs, reward, terminated, truncated, info
+            return out
         sent = self.action(action)
         if self._sent is not None:
             self.follower.commit(self._sent)  # the braking the next step holds

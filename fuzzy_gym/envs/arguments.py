@@ -25,13 +25,17 @@ from fuzzy_gym.scenario import Scenario
 __all__ = ["action", "goal_distance", "map_kwargs", "num_maps", "start_seed", "map_cache",
            "render_mode", "scenario_source", "generated_arena", "max_steps", "generated_max_steps"]
 
+_FLOAT32, _FLOAT64 = np.dtype(np.float32), np.dtype(np.float64)  # an action's usual dtypes
+
 
 def action(value: Any) -> tuple[float, float]:
     """The two entries of an action (speed, turn) as floats; anything but two finite real
     numbers is a ``ValueError`` naming ``action``."""
-    # the usual case
-    if type(value) is np.ndarray and value.shape == (2,) and value.dtype.kind == "f":
-        a0, a1 = value[0], value[1]
+    if type(value) is np.ndarray and value.shape == (2,) and (
+            value.dtype is _FLOAT32 or value.dtype is _FLOAT64):
+        a0, a1 = value.tolist()  # the usual case: Python floats in one call
+    elif type(value) is np.ndarray and value.shape == (2,) and value.dtype.kind == "f":
+        a0, a1 = float(value[0]), float(value[1])
     else:
         try:
             a0, a1 = value
@@ -41,7 +45,7 @@ def action(value: Any) -> tuple[float, float]:
         for a in (a0, a1):
             if not is_real(a):
                 raise ValueError(f"action: expected 2 numbers (speed, turn), got {value!r:.80}")
-    a0, a1 = float(a0), float(a1)
+        a0, a1 = float(a0), float(a1)
     if not (math.isfinite(a0) and math.isfinite(a1)):  # NaN would poison the physics state
         raise ValueError(f"action: must be finite, got {[a0, a1]}")
     return a0, a1

@@ -615,7 +615,7 @@ class FuzzyNavEnv(gym.Env):
 
     def _info(self, success: bool, contact: bool, rewards: dict[str, float]) -> dict[str, Any]:
         events = self._events
-        return {
+        info = {
             "is_success": success,
             "collision": contact,
             "cost": 1.0 if contact else 0.0,
@@ -623,10 +623,12 @@ class FuzzyNavEnv(gym.Env):
             "clearance": self._clearance,
             "rewards": rewards,
             "events": events.fired,
-            **({"events_waiting": events.waiting} if events.waiting else {}),
-            **({"events_refused": events.refused, "event_refused": events.refusal}
-               if events.refused else {}),
         }
+        if events.waiting:
+            info["events_waiting"] = events.waiting
+        if events.refused:
+            info["events_refused"], info["event_refused"] = events.refused, events.refusal
+        return info
 
     def _observe(self):
         v, w = self._physics.v, self._physics.w

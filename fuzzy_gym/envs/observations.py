@@ -58,7 +58,9 @@ class VectorObservation:
     def _fill(self, ranges: np.ndarray, x: float, y: float, heading: float, v: float, w: float,
               d: float) -> None:
         buf, n = self._buf, self.n_beams
-        np.divide(ranges, self.lidar_range, out=buf[:n], casting="same_kind")
+        # the float64 quotients rounded to float32, as np.divide(..., out=buf[:n]) writes them
+        # (its output cast costs more than the assignment's)
+        buf[:n] = ranges / self.lidar_range
         if d > 0.0:
             gx, gy = self.goal_x - x, self.goal_y - y
             c, s = math.cos(heading), math.sin(heading)

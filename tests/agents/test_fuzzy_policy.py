@@ -148,3 +148,29 @@ def test_scripted_policy_refuses_observations_of_another_env():
     mean, _ = evaluate_policy(FuzzyPolicy(env_b), env_b, n_eval_episodes=1)
     assert mean > 10  # reaches the goal (success bonus 10, plus progress)
 
+
+
+def test_predicts_usual_call_sends_what_the_checked_call_sends():
+    # one observation and no episode start (the usual call) against a batch of one with
+    # SB3's episode starts (the checked path), on two copies of one episode; a subclass's
+    # own act() is what its predict sends
+    class Braking(FuzzyPolicy):
+        def act(self, observation=None):
+            return np.zeros(2, dtype=np.float32)
+
+    env_a, env_b = gym.make("FuzzyNav-Random-v0"), gym.make("FuzzyNav-Random-v0")
+    usual, checked = FuzzyPolicy(env_a), FuzzyPolicy(env_b)
+    obs_a, _ = env_a.reset(seed=3)
+    obs_b, _ = env_b.reset(seed=3)
+    usual.reset()
+    for step in range(120):
+        a, _ = usual.predict(obs_a)
+        b, _ = checked.predict(obs_b[None], episode_start=np.array([step == 0]))
+        assert a.shape == (2,) and a.dtype == np.float32 and b.shape == (1, 2)
+        assert np.array_equal(a, b[0])
+        assert usual.last_shield.bound == checked.last_shield.bound
+        obs_a, *_ = env_a.step(a)
+        obs_b, *_ = env_b.step(b[0])
+    assert np.array_equal(obs_a, obs_b)
+    braking = Braking(env_a)
+    assert np.array_equal(braking.predict(obs_a)[0], np.zeros(2, np.float32))
