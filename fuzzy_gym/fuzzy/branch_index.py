@@ -13,7 +13,7 @@ import numpy as np
 import shapely
 from numba import njit
 
-from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, _mix, first_equal
+from fuzzy_gym.fuzzy.crisp_graph import CrispGraph, first_equal, mix64
 from fuzzy_gym.fuzzy.reach import cell_reach, local_pairs, reach_of_points
 from fuzzy_gym.fuzzy.surfaces import point_segments
 
@@ -251,7 +251,7 @@ def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece
     for ob in range(len(o_chain)):
         if o_chain[ob]:
             r = o_start[ob]
-            h = _mix(o_bits[r, 0] ^ _mix(o_bits[r, 1])) & mask
+            h = mix64(o_bits[r, 0] ^ mix64(o_bits[r, 1])) & mask
             while table[h] >= 0:
                 h = (h + np.uint64(1)) & mask
             table[h] = ob
@@ -259,7 +259,7 @@ def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece
         if not chain[b]:
             continue
         r, n = start[b], start[b + 1] - start[b]
-        h = _mix(bits[r, 0] ^ _mix(bits[r, 1])) & mask
+        h = mix64(bits[r, 0] ^ mix64(bits[r, 1])) & mask
         while table[h] >= 0:  # the old paths in the probe run: the first equal one
             ob = table[h]
             q = o_start[ob]

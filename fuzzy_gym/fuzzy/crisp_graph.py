@@ -248,7 +248,7 @@ def _geos_triangles(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(cache=True)
-def _mix(z: np.uint64) -> np.uint64:
+def mix64(z: np.uint64) -> np.uint64:
     """splitmix64's finaliser: every bit of ``z`` moves every bit of the result (round numbers,
     whose float bits end in zeros, spread over a table)."""
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
@@ -270,7 +270,7 @@ def first_equal(xy: np.ndarray) -> np.ndarray:
     table = np.full(size, -1, np.int64)
     out = np.empty(n, np.int64)
     for i in range(n):
-        h = _mix(bits[i, 0] ^ _mix(bits[i, 1])) & mask
+        h = mix64(bits[i, 0] ^ mix64(bits[i, 1])) & mask
         out[i] = i
         while table[h] >= 0:
             m = table[h]
