@@ -10,7 +10,7 @@ import pytest
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner, ScenarioError
-from fuzzy_gym.fuzzy import branch_index
+from fuzzy_gym.fuzzy import branch_index, limits
 from fuzzy_gym.fuzzy.limits import grid_pairs_bound
 from fuzzy_gym.fuzzy.reach import piece_clearance
 
@@ -81,6 +81,8 @@ def test_a_sequence_of_adds_is_the_one_measured_anew(scenario):
         assert one._grid_pairs[1] == grid_pairs_bound(one.surfaces.seg_a, one.surfaces.seg_b,
                                                       one.arena, one._grid_pairs[0])
         assert one._samples_share[0] == len(one.obstacles) == len(s.obstacles) + len(reused)
+        assert one._samples_share[1] == pytest.approx(
+            limits._samples_share(one.obstacles, one.spacing), rel=1e-12)
     # most paths came back unchanged, every time: the reuse was exercised
     assert min(r[0] for r in reused) > 0.5 and min(r[1] for r in reused) > 0.5
     assert same_reach >= 2  # the grid pairs' bound summed for the new obstacle only

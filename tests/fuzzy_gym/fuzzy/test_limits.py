@@ -33,6 +33,30 @@ def test_the_size_check_returns_the_obstacles_share_for_the_next_check():
     assert both == pytest.approx(168.0, abs=1e-9)
 
 
+def test_the_share_of_earlier_obstacles_refuses_exactly_what_the_count_refuses():
+    """At the cap, the check that takes the earlier obstacles' share (``known``) refuses a
+    bar exactly when the count is over the cap, with the count's message: the share only
+    spares the count where the map is far below it."""
+    arena, spacing = (0, 0, 20, 10), 0.001  # walls: 60,004 samples
+    first = [[[1, 1], [2, 1], [2, 2], [1, 2]], [[4, 4], [5, 4], [5, 5.5], [4, 5.5]]]
+    share = check_planner_size(arena, first, spacing)
+    assert boundary_samples(arena, first, spacing) == 60_004 + 4_004 + 5_004
+    # a bar 0.5 m wide: 2,000 (0.5 + L) + 4 samples, the count at the cap for L = 14.992
+    refused = 0
+    for length in np.nextafter(14.992, 0) + np.r_[-1e-3, -5e-4, 0.0, 1e-12, 5e-4, 1e-3]:
+        bar = [[3, 7], [3 + length, 7], [3 + length, 7.5], [3, 7.5]]
+        n = boundary_samples(arena, [*first, bar], spacing)
+        assert abs(n - MAX_BOUNDARY_SAMPLES) <= 2
+        if n > MAX_BOUNDARY_SAMPLES:
+            refused += 1
+            with pytest.raises(ScenarioError, match=rf"^obstacle: .* need {n:,} boundary "):
+                check_planner_size(arena, [*first, bar], spacing, added=1, known=(2, share))
+        else:
+            got = check_planner_size(arena, [*first, bar], spacing, added=1, known=(2, share))
+            assert got == pytest.approx(n - 60_004, abs=1.0)
+    assert 0 < refused < 6  # both sides of the cap were tried
+
+
 def test_too_many_boundary_samples_are_refused_by_the_planner_and_by_add_obstacle():
     with pytest.raises(ScenarioError, match=r"^obstacles: the walls and obstacles need 120,004 "
                                             r"boundary samples at 0.01 m spacing, more than the "
