@@ -107,3 +107,63 @@ def test_csr_rows_of_distinct_keys_sorted_unstably_are_the_stable_rows():
     assert not np.all(np.diff(want[1]) >= 0)  # rows in rank order, not sorted by neighbour
     for g, x in zip(got, want, strict=True):
         assert g.dtype == x.dtype and g.tobytes() == x.tobytes()
+
+
+def _rows_by_hand(ends, cost, n_nodes, goal_nodes, goal_cost):
+    """``(order, edges, edge_cost, edge_first, rows)`` of the ridge graph built one ridge at a
+    time with dicts: the nodes by first appearance over the ridges whose ends differ, an edge
+    per node pair at its first ridge's place with its last ridge's cost and index, listed from
+    its end that comes first in that order; each node's neighbours by place, its goal entry
+    (if any) after them, the goal's row in the goal list's order."""
+    order, place_of, last_of = [], {}, {}
+    for j, i in enumerate(k for k in range(len(ends)) if ends[k][0] != ends[k][1]):
+        a, b = (int(c) for c in ends[i])
+        for w in (a, b):
+            if w not in order:
+                order.append(w)
+        pair = (min(a, b), max(a, b))
+        place_of.setdefault(pair, (j, a, b))
+        last_of[pair] = i
+    rank = {w: r for r, w in enumerate(order)}
+    edges = []
+    for pair, (j, a, b) in place_of.items():
+        lo, hi = (a, b) if rank[a] < rank[b] else (b, a)
+        edges.append((rank[lo], j, lo, hi, last_of[pair]))
+    edges.sort()
+    rows = [[] for _ in range(n_nodes + 1)]
+    for _, _j, lo, hi, i in sorted(edges, key=lambda e: e[1]):
+        rows[lo].append((hi, cost[i]))
+        rows[hi].append((lo, cost[i]))
+    for g, c in zip(goal_nodes, goal_cost, strict=True):
+        rows[g].append((n_nodes, c))
+        rows[n_nodes].append((g, c))
+    start = np.cumsum([0] + [len(r) for r in rows])
+    flat = [e for r in rows for e in r]
+    return (order, [(lo, hi, i) for _, _, lo, hi, i in edges],
+            [cost[i] for *_, i in edges], [j for _, j, *_ in edges],
+            (start, [e[0] for e in flat], [e[1] for e in flat]))
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_ridge_graph_arrays_and_rows_are_those_built_by_hand(seed):
+    """:meth:`RidgeGraph.of` and :meth:`RidgeGraph.rows` against a graph built one ridge at a
+    time: repeated pairs either way round, loops, isolated nodes, and goal lists that are
+    empty, of distinct nodes, or that name one node twice (the sorted rows' case)."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 30))
+    ends, cost = _random_ridges(seed, n, int(rng.integers(1, 60)))
+    if seed % 10 == 9:  # loops alone, or no ridge at all
+        ends, cost = (ends[:3] * 0 + [[0, 0]], cost[:3]) if seed % 20 == 9 else (ends[:0], cost[:0])
+    graph = RidgeGraph.of(ends, cost, n)
+    goal = [np.zeros(0, np.int64), rng.permutation(n)[: int(rng.integers(1, n + 1))],
+            rng.integers(0, n, 4)][seed % 3].astype(np.int64)
+    graph.goal_nodes, graph.goal_cost = goal, rng.integers(0, 3, len(goal)) + 0.25
+    order, edges, edge_cost, edge_first, rows = _rows_by_hand(
+        ends, cost, n, goal.tolist(), graph.goal_cost.tolist())
+    np.testing.assert_array_equal(graph.order, order)
+    np.testing.assert_array_equal(graph.edges.reshape(-1, 3), np.reshape(edges, (-1, 3)))
+    np.testing.assert_array_equal(graph.edge_cost, edge_cost)
+    np.testing.assert_array_equal(graph.edge_first, edge_first)
+    for got, want in zip(graph.rows(), rows, strict=True):
+        np.testing.assert_array_equal(got, want)
+    assert graph.rows()[0][-1] == 2 * len(edges) + 2 * len(goal)
