@@ -303,3 +303,31 @@ def test_goal_id_has_an_episode_length_for_her():
         _, _, term, trunc, _ = env.step(np.zeros(2, np.float32))
         steps += 1
     assert (steps, trunc, term) == (GOAL_EPISODE_STEPS, True, False)
+
+
+@pytest.mark.parametrize("action", [
+    np.array([0.3, -0.7], np.float32), np.array([0.3, -0.7], np.float16),
+    np.array([0.3, -0.7], ">f8"), np.array([0.3, 9.0, -0.7])[::2], [0.3, -0.7],
+    (np.float32(0.3), -0.7), np.array([1, -1]), np.array([0.3, -0.7], np.longdouble),
+])
+def test_every_form_of_an_action_steps_as_its_float64_values(action):
+    # the speed and turn are read as the float64 numbers the entries hold, whatever their
+    # dtype, byte order or container: the same pose and observation, bit for bit
+    want = np.array([float(a) for a in action])
+    envs = [gym.make("FuzzyNav-v0"), gym.make("FuzzyNav-v0")]
+    for env in envs:
+        env.reset(seed=2)
+    for _ in range(5):
+        got, ref = envs[0].step(action), envs[1].step(want)
+        assert got[0].tobytes() == ref[0].tobytes() and got[1] == ref[1]
+    np.testing.assert_array_equal(envs[0].unwrapped.robot_pose, envs[1].unwrapped.robot_pose)
+    assert envs[0].unwrapped.robot_velocity[0] != 0.0
+
+
+@pytest.mark.parametrize("action", [np.array([0.0, np.nan], np.float16),
+                                    np.array([np.inf, 0.0], ">f8"), [float("nan"), 0.0]])
+def test_non_finite_entries_of_any_form_are_refused(action):
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action: must be finite, got \[(nan|inf|0\.0), "):
+        env.step(action)
