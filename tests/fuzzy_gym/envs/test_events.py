@@ -216,3 +216,26 @@ def test_events_at_reset_that_close_every_way_are_refused_at_load():
 def test_generated_events_that_cannot_fit_name_n_events():
     with pytest.raises(ValueError, match=r"^n_events: none of the maps drawn had room"):
         generate_scenario(0, n_obstacles=1, arena=(0, 0, 6, 6), n_events=1)
+
+
+def test_info_lists_waiting_then_refused_events_after_the_fixed_keys():
+    # a room whose one door (x = 5, y 9.2..10.8) shuts at step 3 (refused: it would close every
+    # way from the robot) and a 0.6 m box over the robot from step 1 (waits while it is there)
+    sc = {"name": "ev", "arena": [0, 0, 20, 20], "goal": [17.0, 6.0], "max_steps": 50,
+          "robot": {"radius": 0.2, "start": [2.5, 10.0, 0.0]},
+          "obstacles": [[[5, 0], [5.3, 0], [5.3, 9.2], [5, 9.2]],
+                        [[5, 10.8], [5.3, 10.8], [5.3, 20], [5, 20]]],
+          "events": [{"add": [[5, 9.22], [5.3, 9.22], [5.3, 10.78], [5, 10.78]], "at_step": 3},
+                     {"add": [[2.3, 9.8], [2.9, 9.8], [2.9, 10.4], [2.3, 10.4]], "at_step": 1}]}
+    env = gym.make("FuzzyNav-v0", scenario=sc)
+    env.reset(seed=0)
+    fixed = ["is_success", "collision", "cost", "distance_to_goal", "clearance", "rewards",
+             "events"]
+    infos = [env.step(np.zeros(2, np.float32))[4] for _ in range(4)]
+    assert list(infos[0]) == list(infos[1]) == [*fixed, "events_waiting"]
+    assert list(infos[2]) == list(infos[3]) == [*fixed, "events_waiting", "events_refused",
+                                                "event_refused"]
+    assert all(i["events_waiting"] == (1,) and i["events"] == () for i in infos)
+    assert infos[2]["events_refused"] == (0,)
+    assert infos[2]["event_refused"].startswith("events[0]: would close every way")
+    assert len(env.unwrapped.obstacles) == 2
