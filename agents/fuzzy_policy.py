@@ -50,8 +50,6 @@ class FuzzyPolicy(ScriptedPolicy):
         self.follower = PlannerFollower(env, self.map, **params)
         self.shield = bool(shield)
         self.params = params
-        # predict's usual call may skip act() where a subclass does not change it
-        self._plain_act = type(self).act is FuzzyPolicy.act
 
     @property
     def planner(self) -> FuzzyPlanner | None:
@@ -95,7 +93,7 @@ class FuzzyPolicy(ScriptedPolicy):
         """:meth:`ScriptedPolicy.predict <agents.base.ScriptedPolicy.predict>`; its usual call
         (one observation array, no episode start, the env stepped since the last call, the
         command under the envelope) goes to the follower at once."""
-        if (episode_start is None and type(observation) is np.ndarray and self._plain_act
+        if (episode_start is None and type(observation) is np.ndarray and self._plain()
                 and observation.ndim != self._batch_ndim and self.shield):
             last, env = self._last_call, self._bare
             if last is not None and env is not None:
@@ -104,6 +102,11 @@ class FuzzyPolicy(ScriptedPolicy):
                     self._last_call = (step, None, observation)
                     return self.follower.shielded_act(), state  # (2,) float32, a new array
         return super().predict(observation, state, episode_start, deterministic)
+
+    def _plain(self) -> bool:
+        """Whether ``act`` is this class's own (no subclass, instance attribute or later patch
+        changes it): only then may predict's usual call skip it."""
+        return type(self).act is FuzzyPolicy.act and "act" not in self.__dict__
 
 
 class BatchedFuzzyPolicy:

@@ -855,9 +855,12 @@ class RidgeGraph:
     def of(cls, ends: np.ndarray, cost: np.ndarray, n_nodes: int) -> RidgeGraph:
         """The graph of the ridges ``ends`` (``(E, 2)`` node pairs) of ``cost``, no goal yet
         (:func:`_ridge_edges`, which gives its ridge rows too: :meth:`rows` adds the goal's)."""
+        ids = np.ascontiguousarray(ends, dtype=np.int64).reshape(-1, 2)
+        if len(ids) and (ids.min() < 0 or ids.max() >= n_nodes):  # the kernel reads by them
+            raise ValueError(f"ends: node ids must lie in 0 .. {int(n_nodes) - 1}, got "
+                             f"{int(ids.min())} .. {int(ids.max())}")
         order, edges, edge_cost, edge_first, start, neighbour, weight = _ridge_edges(
-            np.ascontiguousarray(ends, dtype=np.int64), np.ascontiguousarray(cost, dtype=float),
-            int(n_nodes))
+            ids, np.ascontiguousarray(cost, dtype=float), int(n_nodes))
         graph = cls(int(n_nodes), ends, cost, order, edges, edge_cost, edge_first)
         graph.ridge_rows = (start, neighbour, weight)
         return graph

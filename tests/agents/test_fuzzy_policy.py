@@ -174,3 +174,20 @@ def test_predicts_usual_call_sends_what_the_checked_call_sends():
     assert np.array_equal(obs_a, obs_b)
     braking = Braking(env_a)
     assert np.array_equal(braking.predict(obs_a)[0], np.zeros(2, np.float32))
+
+
+def test_an_act_set_on_the_instance_later_is_what_predict_sends():
+    # an act() put on the instance (a wrapper, a mock) after the policy was made is called on
+    # every step, the usual call included
+    env = gym.make("FuzzyNav-v0")
+    policy = FuzzyPolicy(env)
+    obs, _ = env.reset(seed=0)
+    first, _ = policy.predict(obs)
+    assert np.abs(first).max() > 0.1  # the planner drives off at once
+    policy.act = lambda observation=None: np.zeros(2, np.float32)
+    for _ in range(3):
+        action, _ = policy.predict(obs)
+        assert np.array_equal(action, np.zeros(2, np.float32))
+        obs, *_ = env.step(action)
+    del policy.act  # the class's own again: the planner's command
+    assert np.abs(policy.predict(obs)[0]).max() > 0.1

@@ -167,3 +167,12 @@ def test_ridge_graph_arrays_and_rows_are_those_built_by_hand(seed):
     for got, want in zip(graph.rows(), rows, strict=True):
         np.testing.assert_array_equal(got, want)
     assert graph.rows()[0][-1] == 2 * len(edges) + 2 * len(goal)
+
+
+@pytest.mark.parametrize("ends", [[[0, 5]], [[0, -1]], [[3, 0]]])
+def test_a_ridge_graph_refuses_node_ids_outside_its_nodes(ends):
+    # the compiled pass indexes its tables by the ids: one out of 0 .. n_nodes - 1 is refused
+    # by name before it runs
+    with pytest.raises(ValueError, match=r"ends: node ids must lie in 0 \.\. 2"):
+        RidgeGraph.of(np.array(ends), np.array([1.0]), 3)
+    assert RidgeGraph.of(np.array([[0, 2]]), np.array([1.0]), 3).edges.tolist() == [[0, 2, 0]]
