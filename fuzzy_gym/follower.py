@@ -168,31 +168,33 @@ def follow_residual(pt: PointTables, x: float, y: float, heading: float, a0: flo
 
 @njit(cache=True)
 def residual_into(pt: PointTables, x: float, y: float, heading: float, a0: float, a1: float,
-                  scale: float, v: float, w: float, dyn, held_turn: float,
-                  segments: np.ndarray, rules: np.ndarray, command: np.ndarray,
-                  sent: np.ndarray, r: np.ndarray, alpha: np.ndarray
-                  ) -> tuple[bool, bool, float, int]:
+                  scale: float, v: float, w: float, held_turn: float, segments: np.ndarray,
+                  k: np.ndarray, command: np.ndarray, sent: np.ndarray, r: np.ndarray,
+                  alpha: np.ndarray) -> tuple[bool, bool, float, int]:
     """:func:`follow_residual` with the command sent written into ``sent`` ``(2,)`` float32
-    (the planner's into ``command``) and the rules' constants in one array ``rules`` (the
-    contact band, the progress kept, the envelope's margin): ``bound``, ``late``, the turn
-    sent (a float, the one the next step's braking holds) and how many nearest surfaces were
-    written. Nothing is checked."""
+    (the planner's into ``command``) and the constants in one float64 array ``k`` (the six of
+    ``dyn``, then the rules' contact band, progress kept and envelope margin): ``bound``,
+    ``late``, the turn sent (a float, the one the next step's braking holds) and how many
+    nearest surfaces were written. Nothing is checked."""
+    dyn = (k[0], k[1], k[2], k[3], k[4], k[5])
     s0, s1, bound, late, n = follow_residual(pt, x, y, heading, a0, a1, scale, v, w, dyn,
-                                             held_turn, segments, rules[0], rules[1],
-                                             rules[2], command, r, alpha)
+                                             held_turn, segments, k[6], k[7], k[8], command,
+                                             r, alpha)
     sent[0], sent[1] = s0, s1
     return bound, late, float(s1), n
 
 
 @njit(cache=True)
 def shielded_into(pt: PointTables, x: float, y: float, heading: float, v: float, w: float,
-                  dyn, held_turn: float, segments: np.ndarray, margin: float,
-                  command: np.ndarray, sent: np.ndarray) -> tuple[bool, bool, float]:
+                  held_turn: float, segments: np.ndarray, k: np.ndarray, command: np.ndarray,
+                  sent: np.ndarray) -> tuple[bool, bool, float]:
     """:func:`follow_shielded` with the command sent written into ``sent`` ``(2,)`` float32
-    (the planner's into ``command``): ``bound``, ``late`` and the turn sent (a float). Nothing
-    is checked."""
+    (the planner's into ``command``), the constants ``k`` as :func:`residual_into`'s (its
+    last the envelope's margin): ``bound``, ``late`` and the turn sent (a float). Nothing is
+    checked."""
+    dyn = (k[0], k[1], k[2], k[3], k[4], k[5])
     s0, s1, bound, late = follow_shielded(pt, x, y, heading, v, w, dyn, held_turn, segments,
-                                          margin, command)
+                                          k[8], command)
     sent[0], sent[1] = s0, s1
     return bound, late, float(s1)
 
@@ -507,8 +509,8 @@ class PlannerFollower:
                 physics = u._physics
                 sent = _empty(2, _FLOAT32)
                 call = self._shielded_call
-                args = (hot[2], x, y, u._heading, physics.v, physics.w, self._dyn,
-                        self._held_turn, hot[3], SHIELD_MARGIN, self._command, sent)
+                args = (hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
+                        hot[3], hot[4], self._command, sent)
                 bound, late, self._held_turn = call(*args)
                 if call is shielded_into:  # the first call on this map: numba chose the types
                     self._shielded_call = compiled_entry(shielded_into, args)
@@ -619,7 +621,7 @@ class PlannerFollower:
         """The planner in step (:meth:`refresh`) and what the one-call steps read of it while
         the env's obstacle list stays the one it is now (the same list, as long: a reset binds a
         new one, an added obstacle lengthens it): ``(the list, its length, the point tables, the
-        known segments, the rules' constants (band, progress kept, margin), the arena)``; None
+        known segments, the constants ``k`` of :func:`residual_into`, the arena)``; None
         where each step must look (seen mode, an env that is not a FuzzyNavEnv's own, which
         the callers' own paths refresh)."""
         if not self._direct or self.map.knowledge != "full":
@@ -629,7 +631,7 @@ class PlannerFollower:
         band, fraction = self._rule_constants()
         self._residual_call, self._shielded_call = residual_into, shielded_into
         self._hot = (obstacles, len(obstacles), planner.point_tables, self._known_segments(),
-                     np.array([band, fraction, SHIELD_MARGIN]),
+                     np.array([*self._dyn, band, fraction, SHIELD_MARGIN]),
                      tuple(float(c) for c in planner.arena))
         return self._hot
 
@@ -651,7 +653,7 @@ class PlannerFollower:
                 heading, physics = u._heading, u._physics
                 sent, command = _empty(2, _FLOAT32), _empty(2, _FLOAT32)
                 call = self._residual_call
-                args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w, self._dyn,
+                args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
                         self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
                 bound, late, turn, n = call(*args)
                 if call is residual_into:  # the first call on this map: numba chose the types

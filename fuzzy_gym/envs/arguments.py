@@ -34,6 +34,8 @@ def action(value: Any) -> tuple[float, float]:
     if type(value) is np.ndarray and value.shape == (2,) and (
             value.dtype is _FLOAT32 or value.dtype is _FLOAT64):
         a0, a1 = value.tolist()  # the usual case: Python floats in one call
+        if a0 - a0 == 0.0 == a1 - a1:  # both finite (inf - inf and NaN are NaN)
+            return a0, a1
     elif type(value) is np.ndarray and value.shape == (2,) and value.dtype.kind == "f":
         a0, a1 = float(value[0]), float(value[1])
     else:
