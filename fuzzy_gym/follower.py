@@ -509,11 +509,15 @@ class PlannerFollower:
                 physics = u._physics
                 sent = _empty(2, _FLOAT32)
                 call = self._shielded_call
-                args = (hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
-                        hot[3], hot[4], self._command, sent)
-                bound, late, self._held_turn = call(*args)
-                if call is shielded_into:  # the first call on this map: numba chose the types
+                if call is shielded_into:  # the first call on this map: numba chooses the types
+                    args = (hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
+                            hot[3], hot[4], self._command, sent)
+                    bound, late, self._held_turn = call(*args)
                     self._shielded_call = compiled_entry(shielded_into, args)
+                else:
+                    bound, late, self._held_turn = call(
+                        hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
+                        hot[3], hot[4], self._command, sent)
                 self._last = (sent, bound, late)
                 return sent
         self.refresh()
@@ -653,11 +657,16 @@ class PlannerFollower:
                 heading, physics = u._heading, u._physics
                 sent, command = _empty(2, _FLOAT32), _empty(2, _FLOAT32)
                 call = self._residual_call
-                args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
-                        self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
-                bound, late, turn, n = call(*args)
-                if call is residual_into:  # the first call on this map: numba chose the types
+                if call is residual_into:  # the first call on this map: numba chooses the types
+                    args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
+                            self._held_turn, hot[3], hot[4], command, sent, self._r,
+                            self._alpha)
+                    bound, late, turn, n = call(*args)
                     self._residual_call = compiled_entry(residual_into, args)
+                else:
+                    bound, late, turn, n = call(
+                        hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
+                        self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
                 self._looked = (hot[2], [x, y, heading], n)
                 if commit:
                     self._held_turn = turn

@@ -133,6 +133,29 @@ def test_non_finite_action_is_refused_and_state_kept():
     assert np.isfinite(obs).all() and np.isfinite(reward)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("bad", [(np.inf, 0.0), (0.0, -np.inf), (0.5, np.nan), (np.inf, np.inf)])
+def test_non_finite_usual_action_is_refused(dtype, bad):
+    env = gym.make("FuzzyNav-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action: must be finite"):
+        env.step(np.array(bad, dtype))
+
+
+def test_observation_vector_is_the_float64_arithmetic_rounded_once():
+    from fuzzy_gym.envs.observations import VectorObservation
+
+    layout = VectorObservation(4, 5.0, 0.5, 2.0, (0.0, 0.0, 6.0, 8.0))
+    layout.set_goal((3.0, 4.0), 0.2, (0.0, 0.0, 6.0, 8.0))
+    ranges = np.array([0.1, 2.5, 5.0, 1.0 / 3.0])
+    # robot at (0, 0) facing +x: the goal 5 m away (half the 10 m diagonal), bearing (0.6, 0.8)
+    obs = layout.observe(ranges, 0.0, 0.0, 0.0, -0.25, 3.0, 5.0)
+    expected = np.array([0.02, 0.5, 1.0, (1.0 / 3.0) / 5.0, 0.5, 0.6, 0.8, -0.5, 1.0])
+    np.testing.assert_array_equal(obs, expected.astype(np.float32))
+    at_goal = layout.observe(ranges, 3.0, 4.0, 1.0, 0.0, 0.0, 0.0)  # no bearing: (1, 0)
+    np.testing.assert_array_equal(at_goal[4:], np.float32([0.0, 1.0, 0.0, 0.0, 0.0]))
+
+
 def test_add_obstacle_keeps_clear_of_robot_and_goal():
     env = gym.make("FuzzyNav-v0")
     env.reset(seed=0)
