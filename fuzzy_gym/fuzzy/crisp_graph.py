@@ -739,6 +739,39 @@ def _norms(d: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, error_model="numpy")
+def _first_ridges(ends: np.ndarray, piece: np.ndarray, n_nodes: int):
+    """``(first_of, last_of, U)`` for the ridges ``piece`` (indices into ``ends``, ends
+    differing), numbered ``j``: the first ridge ``j`` of each one's (low, high) node pair, at a
+    first ridge the pair's last one, and the number of pairs (a bucket per low node, searched
+    in order)."""
+    P = len(piece)
+    bucket = np.zeros(n_nodes + 1, np.int64)
+    for j in range(P):
+        bucket[min(ends[piece[j], 0], ends[piece[j], 1]) + 1] += 1
+    for w in range(n_nodes):
+        bucket[w + 1] += bucket[w]
+    fill = bucket[:n_nodes].copy()
+    in_bucket = np.empty(P, np.int64)
+    first_of = np.empty(P, np.int64)
+    last_of = np.empty(P, np.int64)
+    U = 0
+    for j in range(P):
+        a, b = ends[piece[j], 0], ends[piece[j], 1]
+        lo, hi = min(a, b), max(a, b)
+        first_of[j] = j
+        for q in range(bucket[lo], fill[lo]):
+            m = in_bucket[q]
+            if max(ends[piece[m], 0], ends[piece[m], 1]) == hi:
+                first_of[j] = m
+                break
+        in_bucket[fill[lo]] = j
+        fill[lo] += 1
+        last_of[first_of[j]] = j
+        U += first_of[j] == j
+    return first_of, last_of, U
+
+
+@njit(cache=True, error_model="numpy")
 def _ridge_edges(ends: np.ndarray, cost: np.ndarray, n_nodes: int):
     """``(order, edges, edge_cost, edge_first, start, neighbour, weight)`` of
     :meth:`RidgeGraph.of` for the ridges ``ends`` (``(E, 2)`` nodes) of ``cost``: the nodes in
@@ -763,30 +796,7 @@ def _ridge_edges(ends: np.ndarray, cost: np.ndarray, n_nodes: int):
             if rank[w] < 0:
                 rank[w], order[M] = M, w
                 M += 1
-    # the first ridge of each (low, high) node pair: a bucket per low node, searched in order
-    bucket = np.zeros(n_nodes + 1, np.int64)
-    for j in range(P):
-        bucket[min(ends[piece[j], 0], ends[piece[j], 1]) + 1] += 1
-    for w in range(n_nodes):
-        bucket[w + 1] += bucket[w]
-    fill = bucket[:n_nodes].copy()
-    in_bucket = np.empty(P, np.int64)
-    first_of = np.empty(P, np.int64)
-    last_of = np.empty(P, np.int64)  # at a first ridge: the pair's last one
-    U = 0
-    for j in range(P):
-        a, b = ends[piece[j], 0], ends[piece[j], 1]
-        lo, hi = min(a, b), max(a, b)
-        first_of[j] = j
-        for q in range(bucket[lo], fill[lo]):
-            m = in_bucket[q]
-            if max(ends[piece[m], 0], ends[piece[m], 1]) == hi:
-                first_of[j] = m
-                break
-        in_bucket[fill[lo]] = j
-        fill[lo] += 1
-        last_of[first_of[j]] = j
-        U += first_of[j] == j
+    first_of, last_of, U = _first_ridges(ends, piece[:P], n_nodes)
     # the edges by (their first end's place in the order, first ridge), and the rows
     by_rank = np.zeros(M + 1, np.int64)
     degree = np.zeros(n_nodes + 1, np.int64)
