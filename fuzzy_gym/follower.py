@@ -496,30 +496,24 @@ class PlannerFollower:
 
     def shielded_act(self) -> np.ndarray:
         """:meth:`act` under the braking envelope (the command is sent: :meth:`commit`)."""
-        # the one-call step: the map's kept tables (:meth:`_ready`, taken again where the env's
-        # obstacle list is another or longer) and the robot in the arena
-        u, hot = self._bare, self._hot
-        if hot is None or u._obstacles is not hot[0] or len(hot[0]) != hot[1]:
-            hot = self._ready()
-        if hot is not None:
-            x, y = u._x, u._y
-            xmin, ymin, xmax, ymax = hot[5]
-            if xmin <= x <= xmax and ymin <= y <= ymax:  # the field and the envelope in one call
-                self._looked = None
-                physics = u._physics
-                sent = _empty(2, _FLOAT32)
-                call = self._shielded_call
-                if call is shielded_into:  # the first call on this map: numba chooses the types
-                    args = (hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
-                            hot[3], hot[4], self._command, sent)
-                    bound, late, self._held_turn = call(*args)
-                    self._shielded_call = compiled_entry(shielded_into, args)
-                else:
-                    bound, late, self._held_turn = call(
-                        hot[2], x, y, u._heading, physics.v, physics.w, self._held_turn,
+        at = self._hot_pose()
+        if at is not None:  # the field and the envelope in one call
+            hot, x, y, heading = at
+            self._looked = None
+            physics = self._bare._physics
+            sent = _empty(2, _FLOAT32)
+            call = self._shielded_call
+            if call is shielded_into:  # the first call on this map: numba chooses the types
+                args = (hot[2], x, y, heading, physics.v, physics.w, self._held_turn,
                         hot[3], hot[4], self._command, sent)
-                self._last = (sent, bound, late)
-                return sent
+                bound, late, self._held_turn = call(*args)
+                self._shielded_call = compiled_entry(shielded_into, args)
+            else:
+                bound, late, self._held_turn = call(
+                    hot[2], x, y, heading, physics.v, physics.w, self._held_turn,
+                    hot[3], hot[4], self._command, sent)
+            self._last = (sent, bound, late)
+            return sent
         self.refresh()
         u, planner = self._bare, self.planner
         x, y, heading = u.robot_pose.tolist()
@@ -639,39 +633,48 @@ class PlannerFollower:
                      tuple(float(c) for c in planner.arena))
         return self._hot
 
+    def _hot_pose(self) -> tuple | None:
+        """``(tables, x, y, heading)`` for a one-call step: the map's kept tables (:meth:`_ready`,
+        taken again where the env's obstacle list is another or longer) and the robot's pose, or
+        None where the one-call step does not apply (no kept tables, or the robot outside the
+        arena)."""
+        u, hot = self._bare, self._hot
+        if hot is None or u._obstacles is not hot[0] or len(hot[0]) != hot[1]:
+            hot = self._ready()
+            if hot is None:
+                return None
+        x, y = u._x, u._y
+        xmin, ymin, xmax, ymax = hot[5]
+        if xmin <= x <= xmax and ymin <= y <= ymax:
+            return hot, x, y, u._heading
+        return None
+
     def _residual_step(self, a0: float, a1: float, scale: float, commit: bool
                        ) -> tuple[np.ndarray, np.ndarray, bool, bool]:
         """The residual's step of version 2 for the agent's action ``(a0, a1)`` (finite
         floats) at ``scale``, the map known now, in one compiled call (:func:`residual_into`):
         the command to send (a new array), the planner's command (another), ``bound`` and
         ``late``; with ``commit``, remembered as sent (:meth:`commit`)."""
-        # the one-call step: the map's kept tables (:meth:`_ready`, taken again where the env's
-        # obstacle list is another or longer) and the robot in the arena
-        u, hot = self._bare, self._hot
-        if hot is None or u._obstacles is not hot[0] or len(hot[0]) != hot[1]:
-            hot = self._ready()
-        if hot is not None:
-            x, y = u._x, u._y
-            xmin, ymin, xmax, ymax = hot[5]
-            if xmin <= x <= xmax and ymin <= y <= ymax:
-                heading, physics = u._heading, u._physics
-                sent, command = _empty(2, _FLOAT32), _empty(2, _FLOAT32)
-                call = self._residual_call
-                if call is residual_into:  # the first call on this map: numba chooses the types
-                    args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
-                            self._held_turn, hot[3], hot[4], command, sent, self._r,
-                            self._alpha)
-                    bound, late, turn, n = call(*args)
-                    self._residual_call = compiled_entry(residual_into, args)
-                else:
-                    bound, late, turn, n = call(
-                        hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
+        at = self._hot_pose()
+        if at is not None:
+            hot, x, y, heading = at
+            physics = self._bare._physics
+            sent, command = _empty(2, _FLOAT32), _empty(2, _FLOAT32)
+            call = self._residual_call
+            if call is residual_into:  # the first call on this map: numba chooses the types
+                args = (hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
                         self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
-                self._looked = (hot[2], [x, y, heading], n)
-                if commit:
-                    self._held_turn = turn
-                    self._last = (sent, bound, late)
-                return sent, command, bound, late
+                bound, late, turn, n = call(*args)
+                self._residual_call = compiled_entry(residual_into, args)
+            else:
+                bound, late, turn, n = call(
+                    hot[2], x, y, heading, a0, a1, scale, physics.v, physics.w,
+                    self._held_turn, hot[3], hot[4], command, sent, self._r, self._alpha)
+            self._looked = (hot[2], [x, y, heading], n)
+            if commit:
+                self._held_turn = turn
+                self._last = (sent, bound, late)
+            return sent, command, bound, late
         result, command = self._residual_at_checked(a0, a1, scale)
         if commit:
             self.commit(result)
