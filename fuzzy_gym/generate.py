@@ -57,6 +57,9 @@ ROUTE_CELL = 0.25  # m, the raster of grid_route (coarser on large arenas: 200 c
 # is then made without those checks (scenario.drawn_scenario), the goal tolerance's alone
 # left to refuse a draw.
 REACHABLE_MIN_RADIUS = 0.01  # m
+# two polygons this many clearances apart have buffers (16 segments a quarter circle, the input
+# simplified by a hundredth of the clearance) that surely do not meet (_grown_union)
+GROWN_APART = 2.1
 
 
 def _random_convex(rng: np.random.Generator, centre: np.ndarray, size: float
@@ -437,8 +440,41 @@ def _free_region(clear: Polygon, polygons: list[Polygon], clearance: float) -> s
     one of its ring)."""
     if not polygons:
         return clear
-    grown = shapely.buffer(np.array(polygons, dtype=object), clearance, quad_segs=16)
-    return clear.difference(shapely.union_all(grown))
+    polys = np.array(polygons, dtype=object)
+    grown = shapely.buffer(polys, clearance, quad_segs=16)
+    return clear.difference(_grown_union(polys, grown, clearance))
+
+
+def _grown_union(polys: np.ndarray, grown: np.ndarray, clearance: float) -> shapely.Geometry:
+    """``shapely.union_all(grown)``, the buffers ``grown`` of the polygons ``polys`` by
+    ``clearance``, as the same region with the same vertices (its rings may start elsewhere and
+    come in another order: ``shapely.normalize`` makes the two equal).
+
+    The overlay of a union nodes every segment it is given, also of the buffers that meet no
+    other. Two buffers may meet only where their polygons come within :data:`GROWN_APART`
+    clearances of each other; where each buffer may meet one other at most, the pairs are
+    united alone (one shapely call) and put with the lone buffers in one MultiPolygon of parts
+    surely apart. A node of a pair is then the intersection of the same two input segments as
+    in the union of all (the homogeneous formula of GEOS gives it whichever segment comes
+    first or which way each runs); where three or more buffers may meet, a segment may be cut
+    at a node before it meets the next, and the union of all is computed as before."""
+    n = len(polys)
+    limit = GROWN_APART * clearance
+    i, j = np.triu_indices(n, 1)
+    b = shapely.bounds(polys)
+    # the boxes' gap along x or y: at most the polygons' distance
+    gap = np.maximum(np.maximum(b[j, 0] - b[i, 2], b[i, 0] - b[j, 2]),
+                     np.maximum(b[j, 1] - b[i, 3], b[i, 1] - b[j, 3]))
+    near = gap < limit
+    i, j = i[near], j[near]
+    near = shapely.distance(polys[i], polys[j]) < limit
+    i, j = i[near], j[near]
+    if len(np.unique(np.concatenate((i, j)))) < 2 * len(i):  # a buffer in two pairs
+        return shapely.union_all(grown)
+    alone = np.ones(n, dtype=bool)
+    alone[i] = alone[j] = False
+    pieces = [*grown[alone], *shapely.get_parts(shapely.union(grown[i], grown[j]))]
+    return pieces[0] if len(pieces) == 1 else shapely.multipolygons(pieces)
 
 
 def _largest_part(free: shapely.Geometry) -> Polygon | None:

@@ -121,6 +121,23 @@ def test_the_generators_free_space_is_free_spaces(seed):
     assert gen._largest_part(shapely.Polygon()) is None
 
 
+@pytest.mark.parametrize(("seed", "n", "pairs"), [(0, 10, 1), (4, 10, 2), (1, 10, 0), (0, 40, -1)])
+def test_the_buffers_united_in_pairs_are_the_union_of_all(seed, n, pairs):
+    # 10 obstacles: each buffer meets one other at most (pairs: those that meet), united in
+    # pairs; 40: three or more meet (pairs -1), the union of all
+    s = generate_scenario(seed, n_obstacles=n)
+    r = 2.0 * s.robot_radius
+    polys = np.array([shapely.polygons(np.asarray(o, dtype=float)) for o in s.obstacles])
+    grown = shapely.buffer(polys, r, quad_segs=16)
+    union, every = gen._grown_union(polys, grown, r), shapely.union_all(grown)
+    # the same rings, vertex for vertex, once each starts at the same vertex
+    assert shapely.to_wkb(shapely.normalize(union)) == shapely.to_wkb(shapely.normalize(every))
+    if pairs < 0:
+        assert shapely.to_wkb(union) == shapely.to_wkb(every)
+    else:
+        assert len(shapely.get_parts(union)) == n - pairs
+
+
 def test_polygon_segments_join_each_vertex_to_the_next():
     square = [[0, 0], [1, 0], [1, 1], [0, 1]]
     triangle = np.array([[2.0, 0.0], [3.0, 0.0], [2.0, 1.0]])
