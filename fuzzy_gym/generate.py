@@ -58,7 +58,7 @@ ROUTE_CELL = 0.25  # m, the raster of grid_route (coarser on large arenas: 200 c
 # left to refuse a draw.
 REACHABLE_MIN_RADIUS = 0.01  # m
 # two polygons this many clearances apart have buffers (16 segments a quarter circle, the input
-# simplified by a hundredth of the clearance) that surely do not meet (_grown_union)
+# simplified by a hundredth of the clearance) that surely do not meet (_grown_parts)
 GROWN_APART = 2.1
 
 
@@ -435,46 +435,69 @@ def _start_and_goal(rng: np.random.Generator, polygons: list[Polygon], clear: Po
 
 def _free_region(clear: Polygon, polygons: list[Polygon], clearance: float) -> shapely.Geometry:
     """:func:`~fuzzy_gym.scenario.free_space` of the obstacles ``polygons`` for ``clearance``
-    (``clear``: ``box(*arena).buffer(-clearance, join_style="mitre")``): the same geometry,
-    from the same shapely calls on the same coordinates (a polygon of a vertex array is the
-    one of its ring)."""
+    (``clear``: ``box(*arena).buffer(-clearance, join_style="mitre")``): the same region, from
+    the same shapely buffers, with the same vertices (its rings may start elsewhere and come
+    in another order: ``shapely.normalize`` makes the two equal)."""
     if not polygons:
         return clear
     polys = np.array(polygons, dtype=object)
     grown = shapely.buffer(polys, clearance, quad_segs=16)
-    return clear.difference(_grown_union(polys, grown, clearance))
+    return _clear_less(clear, _grown_parts(polys, grown, clearance))
 
 
-def _grown_union(polys: np.ndarray, grown: np.ndarray, clearance: float) -> shapely.Geometry:
-    """``shapely.union_all(grown)``, the buffers ``grown`` of the polygons ``polys`` by
-    ``clearance``, as the same region with the same vertices (its rings may start elsewhere and
-    come in another order: ``shapely.normalize`` makes the two equal).
+def _grown_parts(polys: np.ndarray, grown: np.ndarray, clearance: float) -> np.ndarray:
+    """The parts of ``shapely.union_all(grown)``, the buffers ``grown`` of the polygons ``polys``
+    by ``clearance``, with the same vertices (in another order: see :func:`_free_region`).
 
     The overlay of a union nodes every segment it is given, also of the buffers that meet no
     other. Two buffers may meet only where their polygons come within :data:`GROWN_APART`
     clearances of each other; where each buffer may meet one other at most, the pairs are
-    united alone (one shapely call) and put with the lone buffers in one MultiPolygon of parts
-    surely apart. A node of a pair is then the intersection of the same two input segments as
-    in the union of all (the homogeneous formula of GEOS gives it whichever segment comes
-    first or which way each runs); where three or more buffers may meet, a segment may be cut
-    at a node before it meets the next, and the union of all is computed as before."""
+    united alone (one shapely call), the other buffers kept as they are. A node of a pair is
+    then the intersection of the same two input segments as in the union of all (the
+    homogeneous formula of GEOS gives it whichever segment comes first or which way each
+    runs); where three or more buffers may meet, a segment may be cut at a node before it
+    meets the next, and the union of all is computed."""
     n = len(polys)
     limit = GROWN_APART * clearance
-    i, j = np.triu_indices(n, 1)
     b = shapely.bounds(polys)
-    # the boxes' gap along x or y: at most the polygons' distance
-    gap = np.maximum(np.maximum(b[j, 0] - b[i, 2], b[i, 0] - b[j, 2]),
-                     np.maximum(b[j, 1] - b[i, 3], b[i, 1] - b[j, 3]))
-    near = gap < limit
-    i, j = i[near], j[near]
+    lo, hi = b[:, :2], b[:, 2:]
+    # the boxes' gap along x or y (the greater): at most the polygons' distance
+    gap = np.maximum(lo[None, :] - hi[:, None], lo[:, None] - hi[None, :]).max(axis=2)
+    i, j = np.nonzero(gap < limit)
+    keep = i < j
+    i, j = i[keep], j[keep]
     near = shapely.distance(polys[i], polys[j]) < limit
     i, j = i[near], j[near]
-    if len(np.unique(np.concatenate((i, j)))) < 2 * len(i):  # a buffer in two pairs
-        return shapely.union_all(grown)
+    if len(i) and np.bincount(np.concatenate((i, j))).max() > 1:  # a buffer in two pairs
+        return shapely.get_parts(shapely.union_all(grown))
     alone = np.ones(n, dtype=bool)
     alone[i] = alone[j] = False
-    pieces = [*grown[alone], *shapely.get_parts(shapely.union(grown[i], grown[j]))]
-    return pieces[0] if len(pieces) == 1 else shapely.multipolygons(pieces)
+    return np.concatenate((grown[alone], shapely.get_parts(shapely.union(grown[i], grown[j]))))
+
+
+def _clear_less(clear: Polygon, parts: np.ndarray) -> shapely.Geometry:
+    """``clear.difference`` of the polygons ``parts`` (disjoint: :func:`_grown_parts`), with the
+    same vertices (in another order: see :func:`_free_region`). A part strictly inside
+    ``clear`` meets nothing there: the overlay keeps its ring as a hole of the component it
+    lies in. Only the other parts are cut from ``clear``, then each hole is put in the
+    component that holds its first vertex; where a part has holes of its own (a component
+    inside it), or a vertex is not in exactly one component, the overlay of all is computed."""
+    inside = shapely.contains_properly(clear, parts)
+    every = parts[0] if len(parts) == 1 else shapely.multipolygons(parts)
+    if not inside.any() or shapely.get_num_interior_rings(parts).any():
+        return clear.difference(every)
+    cut = parts[~inside]
+    rest = clear.difference(cut[0] if len(cut) == 1 else shapely.multipolygons(cut)
+                            ) if len(cut) else clear
+    comps = shapely.get_parts(rest)
+    rings = shapely.get_exterior_ring(parts[inside])
+    first = shapely.get_coordinates(shapely.get_point(rings, 0))
+    held = np.array([shapely.contains_xy(c, first[:, 0], first[:, 1]) for c in comps])
+    if len(comps) == 0 or not (held.sum(axis=0) == 1).all():
+        return clear.difference(every)
+    out = [shapely.polygons(shapely.get_exterior_ring(c), holes=[*c.interiors, *rings[held[k]]])
+           if held[k].any() else c for k, c in enumerate(comps)]
+    return out[0] if len(out) == 1 else shapely.multipolygons(out)
 
 
 def _largest_part(free: shapely.Geometry) -> Polygon | None:

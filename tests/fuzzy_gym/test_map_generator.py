@@ -115,7 +115,8 @@ def test_the_generators_free_space_is_free_spaces(seed):
     clear = shapely.box(*s.arena).buffer(-r, join_style="mitre")
     polygons = [shapely.polygons(np.asarray(o, dtype=float)) for o in s.obstacles]
     region = gen._free_region(clear, polygons, r)
-    assert shapely.to_wkb(region) == shapely.to_wkb(free_space(s.arena, s.obstacles, r))
+    assert (shapely.to_wkb(shapely.normalize(region))
+            == shapely.to_wkb(shapely.normalize(free_space(s.arena, s.obstacles, r))))
     parts = sorted(shapely.get_parts(region), key=lambda g: g.area, reverse=True)
     assert shapely.to_wkb(gen._largest_part(region)) == shapely.to_wkb(parts[0])
     assert gen._largest_part(shapely.Polygon()) is None
@@ -129,13 +130,20 @@ def test_the_buffers_united_in_pairs_are_the_union_of_all(seed, n, pairs):
     r = 2.0 * s.robot_radius
     polys = np.array([shapely.polygons(np.asarray(o, dtype=float)) for o in s.obstacles])
     grown = shapely.buffer(polys, r, quad_segs=16)
-    union, every = gen._grown_union(polys, grown, r), shapely.union_all(grown)
+    parts, every = gen._grown_parts(polys, grown, r), shapely.union_all(grown)
     # the same rings, vertex for vertex, once each starts at the same vertex
-    assert shapely.to_wkb(shapely.normalize(union)) == shapely.to_wkb(shapely.normalize(every))
+    assert (shapely.to_wkb(shapely.normalize(shapely.multipolygons(parts)))
+            == shapely.to_wkb(shapely.normalize(shapely.multipolygons(shapely.get_parts(every)))))
     if pairs < 0:
-        assert shapely.to_wkb(union) == shapely.to_wkb(every)
+        assert shapely.to_wkb(every) == shapely.to_wkb(shapely.multipolygons(parts))
     else:
-        assert len(shapely.get_parts(union)) == n - pairs
+        assert len(parts) == n - pairs
+    clear = shapely.box(*s.arena).buffer(-r, join_style="mitre")
+    inside = shapely.contains_properly(clear, parts)
+    assert inside.any()  # holes put in alone (with the others cut from clear, if any)
+    free = gen._clear_less(clear, parts)
+    assert (shapely.to_wkb(shapely.normalize(free))
+            == shapely.to_wkb(shapely.normalize(clear.difference(every))))
 
 
 def test_polygon_segments_join_each_vertex_to_the_next():
