@@ -437,7 +437,10 @@ def _free_region(clear: Polygon, polygons: list[Polygon], clearance: float) -> s
     """:func:`~fuzzy_gym.scenario.free_space` of the obstacles ``polygons`` for ``clearance``
     (``clear``: ``box(*arena).buffer(-clearance, join_style="mitre")``): the same region, from
     the same shapely buffers, with the same vertices (its rings may start elsewhere and come
-    in another order: ``shapely.normalize`` makes the two equal)."""
+    in another order: ``shapely.normalize`` makes the two equal). What the drawing reads of it
+    is then the same: its components' bounds, the points each contains, and their areas (up
+    to the last bits of sums taken from another vertex: an exact tie of two areas alone could
+    turn out otherwise)."""
     if not polygons:
         return clear
     polys = np.array(polygons, dtype=object)
