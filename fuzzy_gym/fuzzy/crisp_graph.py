@@ -190,7 +190,22 @@ def sample_boundaries(obstacles, arena, spacing: float, walls: bool = True) -> n
         geoms += list(shapely.linearrings(np.concatenate(rings), indices=np.repeat(
             np.arange(len(rings)), [len(r) for r in rings])))
     dense = shapely.segmentize(np.array(geoms, dtype=object), spacing)
-    return unique_points(shapely.get_coordinates(dense), 9)[0]
+    return _distinct_rows(np.round(shapely.get_coordinates(dense), 9))
+
+
+def _distinct_rows(xy: np.ndarray) -> np.ndarray:
+    """``unique_points(xy)[0]`` for ``(n, 2)`` float ``xy``: where every value is finite and none
+    is ``-0.0``, equal rows are equal bits, so a sort of the complex keys' values (no indices)
+    gives the same rows; else :func:`unique_points` itself."""
+    if len(xy) < 2 or not np.isfinite(xy).all() or np.signbit(xy[xy == 0.0]).any():
+        return unique_points(xy)[0]
+    key = np.empty(len(xy), dtype=complex)
+    key.real, key.imag = xy[:, 0], xy[:, 1]
+    key.sort()
+    keep = np.empty(len(key), bool)
+    keep[0] = True
+    np.not_equal(key[1:], key[:-1], out=keep[1:])
+    return key[keep].view(float).reshape(-1, 2)
 
 
 def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
