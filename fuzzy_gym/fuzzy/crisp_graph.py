@@ -226,13 +226,16 @@ def voronoi_edges(samples: np.ndarray, arena) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((0, 2)), np.zeros((0, 2))
     samples = np.asarray(samples, dtype=float)
     ids = delaunay_triangles(samples) if compile_ahead.ready("delaunay") else None
-    if ids is None:
+    if ids is None:  # the corners as shapely gives them, each its own point
         xy, ids = _geos_triangles(samples)
-    else:
-        xy = samples[ids]
+        points = xy.reshape(-1, 2)
+        corners = np.arange(len(points)).reshape(-1, 3)
+    else:  # the corners are the samples of their ids
+        ids = np.ascontiguousarray(ids, dtype=np.int64)
+        points, corners = samples, ids
     xmin, ymin, xmax, ymax = (float(v) for v in arena)
-    return _dual_edges(len(samples), xy, np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin,
-                       xmax, ymax)
+    return _dual_edges(len(samples), np.ascontiguousarray(points), corners,
+                       np.ascontiguousarray(ids, dtype=np.int64), xmin, ymin, xmax, ymax)
 
 
 def _geos_triangles(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -299,27 +302,29 @@ def first_equal(xy: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _dual_edges(n: int, xy: np.ndarray, ids: np.ndarray, xmin: float, ymin: float, xmax: float,
-                ymax: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(a, b)``: the Voronoi edges dual to the interior edges of the Delaunay triangles ``xy``
-    (``(T, 3, 2)`` corners, the samples ``ids`` ``(T, 3)`` of ``n``), both ends inside the arena,
-    by Delaunay edge (its two sample ids, lower first, then its place), each from its first
-    triangle's circumcentre to its second's (the arithmetic of the circumcentre as numpy's,
-    term by term)."""
-    T = len(xy)
+def _dual_edges(n: int, points: np.ndarray, corners: np.ndarray, ids: np.ndarray, xmin: float,
+                ymin: float, xmax: float, ymax: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(a, b)``: the Voronoi edges dual to the interior edges of the Delaunay triangles whose
+    corners are ``points[corners]`` (``corners`` ``(T, 3)``; the samples ``ids`` ``(T, 3)`` of
+    ``n``), both ends inside the arena, by Delaunay edge (its two sample ids, lower first, then
+    its place), each from its first triangle's circumcentre to its second's (the arithmetic of
+    the circumcentre as numpy's, term by term)."""
+    T = len(corners)
     # circumcentres, relative to the first corner for precision (nan for a flat triangle, whose
     # edges the arena test then drops)
     centre = np.empty((T, 2))
     for t in range(T):
-        e1x, e1y = xy[t, 1, 0] - xy[t, 0, 0], xy[t, 1, 1] - xy[t, 0, 1]
-        e2x, e2y = xy[t, 2, 0] - xy[t, 0, 0], xy[t, 2, 1] - xy[t, 0, 1]
+        i0, i1, i2 = corners[t, 0], corners[t, 1], corners[t, 2]
+        x0, y0 = points[i0, 0], points[i0, 1]
+        e1x, e1y = points[i1, 0] - x0, points[i1, 1] - y0
+        e2x, e2y = points[i2, 0] - x0, points[i2, 1] - y0
         det = 2.0 * (e1x * e2y - e1y * e2x)
         n1, n2 = e1x * e1x + e1y * e1y, e2x * e2x + e2y * e2y
         if det == 0.0:
             centre[t, 0] = centre[t, 1] = np.nan
         else:
-            centre[t, 0] = xy[t, 0, 0] + (e2y * n1 - e1y * n2) / det
-            centre[t, 1] = xy[t, 0, 1] + (e1x * n2 - e2x * n1) / det
+            centre[t, 0] = x0 + (e2y * n1 - e1y * n2) / det
+            centre[t, 1] = y0 + (e1x * n2 - e2x * n1) / det
     # the triangle edges by (lower id, higher id, place): a stable sort of the edge keys,
     # as buckets by the lower id, each sorted by the higher one
     count = np.zeros(n + 1, np.int64)
