@@ -941,9 +941,22 @@ class RidgeGraph:
     def cost_to_go(self) -> tuple[np.ndarray, np.ndarray]:
         """``(cost, parent)`` per ridge node: the Dijkstra cost to the goal (inf: none) and the
         next node on the way (-1: none; ``GOAL_NODE``: the goal itself)."""
-        dist, parent = dijkstra(*self.rows(), self.n_nodes)
+        dist, parent = dijkstra(*self._search_rows(), self.n_nodes)
         cost, parent = dist[:-1], parent[:-1]
         return cost, np.where(parent == self.n_nodes, GOAL_NODE, parent)
+
+    def _search_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The rows :meth:`cost_to_go`'s search from the goal needs: :meth:`rows` without the
+        goal's entries in the ridge nodes' rows (the ridge rows of :meth:`of`, then the goal's
+        row). The goal, the source, is settled first, and an entry to a settled node is passed
+        over: those entries change no distance, parent or push, so the search finds the same."""
+        g = np.asarray(self.goal_nodes)
+        if self.ridge_rows is None or (len(g) and not 0 <= g.min() <= g.max() < self.n_nodes):
+            return self.rows()
+        start, neighbour, weight = self.ridge_rows
+        return (np.append(start, start[-1] + len(g)),
+                np.concatenate([neighbour, g.astype(np.int64, copy=False)]),
+                np.concatenate([weight, np.asarray(self.goal_cost, dtype=np.float64)]))
 
     @cached_property
     def graph(self) -> nx.Graph:
