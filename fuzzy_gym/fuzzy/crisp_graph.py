@@ -476,8 +476,9 @@ class _LocalUpdate:
         take = segments_within(poly, ring, la, lb, np.nextafter(cut, -np.inf))
         take = np.flatnonzero(take)
         la, lb = _rows(la, take), _rows(lb, take)
-        far = (~segments_within(poly, ring, la, la, exact)
-               | ~segments_within(poly, ring, lb, lb, exact))
+        ends = np.concatenate([la, lb])  # both ends' tests in one pass
+        near = segments_within(poly, ring, ends, ends, exact)
+        far = ~(near[: len(la)] & near[len(la):])
         return cls(samples, np.concatenate([_rows(oa, kept), la]),
                    np.concatenate([_rows(ob, kept), lb]), kept,
                    far, cut)
