@@ -38,11 +38,6 @@ def csr_rows(n_nodes: int, src: np.ndarray, dst: np.ndarray, weight: np.ndarray,
             np.ascontiguousarray(weight[o], dtype=np.float64))
 
 
-@njit(cache=True, inline="always")
-def _less(hd, hc, i, j):
-    return hd[i] < hd[j] or (hd[i] == hd[j] and hc[i] < hc[j])
-
-
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def dijkstra(start: np.ndarray, neighbour: np.ndarray, weight: np.ndarray,
              source: int) -> tuple[np.ndarray, np.ndarray]:
@@ -66,21 +61,21 @@ def dijkstra(start: np.ndarray, neighbour: np.ndarray, weight: np.ndarray,
     while size:
         d, v = hd[0], hn[0]
         size -= 1
-        if size:  # the last entry to the root, sifted down
-            hd[0], hc[0], hn[0] = hd[size], hc[size], hn[size]
-            i = np.int64(0)  # not the literal 0: _less compiles once, for int64
+        if size:  # the last entry into the root's place, sifted down (children move up)
+            xd, xc, xn = hd[size], hc[size], hn[size]
+            i = 0
             while True:
                 c = 2 * i + 1
                 if c >= size:
                     break
-                if c + 1 < size and _less(hd, hc, c + 1, c):
+                if c + 1 < size and (hd[c + 1] < hd[c]
+                                     or (hd[c + 1] == hd[c] and hc[c + 1] < hc[c])):
                     c += 1
-                if not _less(hd, hc, c, i):
+                if not (hd[c] < xd or (hd[c] == xd and hc[c] < xc)):
                     break
-                hd[i], hd[c] = hd[c], hd[i]
-                hc[i], hc[c] = hc[c], hc[i]
-                hn[i], hn[c] = hn[c], hn[i]
+                hd[i], hc[i], hn[i] = hd[c], hc[c], hn[c]
                 i = c
+            hd[i], hc[i], hn[i] = xd, xc, xn
         if done[v]:
             continue
         done[v] = True
@@ -93,16 +88,14 @@ def dijkstra(start: np.ndarray, neighbour: np.ndarray, weight: np.ndarray,
             if vu < seen[u]:
                 seen[u] = vu
                 parent[u] = v
-                i = size  # push, sifted up
-                hd[i], hc[i], hn[i] = vu, count, u
+                i = size  # push, sifted up (parents move down)
                 size += 1
-                count += 1
                 while i > 0:
                     p = (i - 1) // 2
-                    if not _less(hd, hc, i, p):
+                    if not (vu < hd[p] or (vu == hd[p] and count < hc[p])):
                         break
-                    hd[i], hd[p] = hd[p], hd[i]
-                    hc[i], hc[p] = hc[p], hc[i]
-                    hn[i], hn[p] = hn[p], hn[i]
+                    hd[i], hc[i], hn[i] = hd[p], hc[p], hn[p]
                     i = p
+                hd[i], hc[i], hn[i] = vu, count, u
+                count += 1
     return dist, parent
