@@ -115,24 +115,29 @@ def surface_distances(surf: SurfaceArrays, points: np.ndarray,
 
 
 def _padded_parts(parts: list[np.ndarray], n_edges: int
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(seg_a, seg_b, centroid)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge starts and
-    ends, each part's padded with copies of its first edge, and ``(K, 2)`` the centroids
-    (shapely's, all in one call)."""
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    """``(seg_a, seg_b, centroid, flat)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge
+    starts and ends, each part's padded with copies of its first edge, ``(K, 2)`` the
+    centroids (shapely's, all in one call), and ``flat = (coords, ab, n)``: the real edges
+    alone, flat (their starts, the parts' vertices in order, and their vectors ``b - a``), and
+    each part's number of vertices."""
     if not parts:
-        return np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2))
+        return (np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2)),
+                (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64)))
     # edge e of part k starts at its vertex e and ends at its vertex e + 1 (the last at vertex
     # 0); the padding repeats edge 0 (vertex 0 to vertex 1 % n): one gather for all parts
     coords = np.concatenate(parts).astype(float, copy=False)
-    n = np.array([len(p) for p in parts])
-    first = (np.cumsum(n) - n)[:, None]
-    e, n = np.arange(n_edges)[None, :], n[:, None]
+    sizes = np.array([len(p) for p in parts])
+    first = (np.cumsum(sizes) - sizes)[:, None]
+    e, n = np.arange(n_edges)[None, :], sizes[:, None]
     real = e < n
+    at_b = first + (e + 1) % n
     seg_a = coords[np.where(real, first + e, first)]
-    seg_b = coords[np.where(real, first + (e + 1) % n, first + 1 % n)]
-    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), n[:, 0]))
+    seg_b = coords[np.where(real, at_b, first + 1 % n)]
+    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), sizes))
     centroid = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
-    return seg_a, seg_b, centroid
+    # the real edges' ends: vertex by vertex, as the padded rows list them first
+    return seg_a, seg_b, centroid, (coords, coords[at_b[real]] - coords, sizes)
 
 
 @dataclass
@@ -149,7 +154,9 @@ class SurfaceSet:
     @classmethod
     def build(cls, obstacles, arena, radius: float, parts: list | None = None) -> SurfaceSet:
         """The surfaces of ``obstacles`` in ``arena``; ``parts``: per obstacle, its convex parts
-        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known."""
+        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known.
+        The flat arrays (:meth:`__post_init__`'s) come from the parts as they are, not from
+        the padded rows: the same numbers."""
         polys: list[np.ndarray] = []
         owner: list[int] = []
         for i, pieces in enumerate(convex_parts_of(obstacles) if parts is None else parts):
@@ -157,13 +164,30 @@ class SurfaceSet:
             owner += [i] * len(pieces)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
-        poly_a, poly_b, poly_centroid = _padded_parts(polys, n_edges)
-        seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
-        seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
-        centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
-        is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
-        return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)],
-                   radius)
+        poly_a, poly_b, poly_centroid, (coords, ab, sizes) = _padded_parts(polys, n_edges)
+        out = cls.__new__(cls)
+        out.seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
+        out.seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
+        out.centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
+        out.is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
+        out.owner = np.r_[owner, -np.ones(len(walls), int)]
+        out.radius = radius
+        # the farthest vertex from each centroid (a wall's two ends, a part's vertices)
+        wall_c = out.centroid[len(polys):]
+        off = np.concatenate([coords - np.repeat(poly_centroid, sizes, axis=0),
+                              walls[:, :2] - wall_c, walls[:, 2:] - wall_c])
+        off *= off
+        dist = np.sqrt(off[:, 0] + off[:, 1])
+        extent = np.empty(len(out.owner))
+        if len(polys):
+            extent[: len(polys)] = np.maximum.reduceat(dist[: len(coords)],
+                                                       np.cumsum(sizes) - sizes)
+        extent[len(polys):] = np.maximum(dist[len(coords): len(coords) + len(walls)],
+                                         dist[len(coords) + len(walls):])
+        out._pack(np.r_[sizes, np.ones(len(walls), np.int64)],
+                  np.concatenate([coords, walls[:, :2]]),
+                  np.concatenate([ab, walls[:, 2:] - walls[:, :2]]), extent)
+        return out
 
     def __post_init__(self) -> None:
         # the real edges of each surface (the padding repeats edge 0), flat, with the
@@ -176,16 +200,21 @@ class SurfaceSet:
         n_edges[n_edges == 0] = E
         real = np.arange(E)[None, :] < n_edges[:, None]
         a = self.seg_a[real]
-        ab = self.seg_b[real] - a
-        edge_start = np.zeros(K + 1, np.int64)
+        self._pack(n_edges, a, self.seg_b[real] - a,
+                   np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
+                                  - self.centroid[:, None], axis=2).max(axis=1))
+
+    def _pack(self, n_edges: np.ndarray, a: np.ndarray, ab: np.ndarray,
+              extent: np.ndarray) -> None:
+        """:class:`SurfaceArrays` of the surfaces' ``n_edges`` real edges: their starts ``a``
+        and vectors ``ab`` (flat, surface by surface) and each surface's ``extent``."""
+        edge_start = np.zeros(len(n_edges) + 1, np.int64)
         np.cumsum(n_edges, out=edge_start[1:])
         self.arrays = _new_surface_arrays(
             edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
-            self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
-            np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
-                           - self.centroid[:, None], axis=2).max(axis=1),
+            self.centroid[:, 0].copy(), self.centroid[:, 1].copy(), extent,
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 
@@ -210,7 +239,7 @@ class SurfaceSet:
             return out
 
         old_a, old_b = pad(self.seg_a), pad(self.seg_b)
-        new_a, new_b, cents = _padded_parts(parts, n_edges)
+        new_a, new_b, cents, _ = _padded_parts(parts, n_edges)
         order = lambda old, new: np.concatenate([old[:n_poly], new, old[n_poly:]])  # noqa: E731
         return SurfaceSet(
             order(old_a, new_a),
