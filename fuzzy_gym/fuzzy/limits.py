@@ -57,14 +57,17 @@ def boundary_samples(arena, obstacles, spacing: float) -> int:
     return int(math.ceil(total))
 
 
-def _samples_share(obstacles, spacing: float) -> float:
+def _samples_share(obstacles, spacing: float, flat: tuple | None = None) -> float:
     """The obstacles' part of :func:`boundary_samples` (their perimeters over ``spacing`` plus
-    their vertices), every perimeter in one pass over all of them."""
+    their vertices), every perimeter in one pass over all of them; ``flat = (vertices,
+    sizes)``: their float vertices in one array and how many each has, where known."""
     if not len(obstacles):
         return 0.0
-    v = [np.asarray(o, dtype=float).reshape(-1, 2) for o in obstacles]
-    flat = np.concatenate(v)
-    size = np.array([len(o) for o in v])
+    if flat is None:
+        v = [np.asarray(o, dtype=float).reshape(-1, 2) for o in obstacles]
+        flat, size = np.concatenate(v), np.array([len(o) for o in v])
+    else:
+        flat, size = flat
     nxt = np.arange(1, len(flat) + 1)
     nxt[np.cumsum(size) - 1] = np.cumsum(size) - size  # each ring's last vertex to its first
     return float(np.linalg.norm(flat[nxt] - flat, axis=1).sum() / spacing + len(flat))
@@ -79,12 +82,14 @@ def _samples_bound(arena, share: float, spacing: float) -> float:
 
 
 def check_planner_size(arena, obstacles, spacing: float, added: int = 0,
-                       known: tuple[int, float] | None = None) -> float:
+                       known: tuple[int, float] | None = None,
+                       flat: tuple | None = None) -> float:
     """Refuse a map the planner cannot build within its caps (``ScenarioError`` naming ``arena``
     or ``obstacles``, with the count and the cap); ``added`` names the obstacle being added
     (``obstacle``) rather than the map. Returns the obstacles' share of the samples' bound,
     which a later check of the same obstacles and more takes as ``known = (count, share)``:
-    the first ``count`` obstacles' share, not summed again."""
+    the first ``count`` obstacles' share, not summed again. ``flat``: ``(vertices, sizes)`` of
+    the obstacles (without ``known``) as float arrays, where already made."""
     xmin, ymin, xmax, ymax = (float(x) for x in arena)
     area = (xmax - xmin) * (ymax - ymin)
     if area > MAX_ARENA_AREA:
@@ -93,7 +98,7 @@ def check_planner_size(arena, obstacles, spacing: float, added: int = 0,
                                      f"{GRID_CELL} m cells would need "
                                      f"{math.ceil(area / GRID_CELL ** 2):,} cells)")
     count, share = (0, 0.0) if known is None else known
-    share += _samples_share(obstacles[count:], spacing)
+    share += _samples_share(obstacles[count:], spacing, flat if known is None else None)
     if _samples_bound(arena, share, spacing) <= MAX_BOUNDARY_SAMPLES:
         return share  # the count is below the cap by more than its rounding: no exact count
     n = boundary_samples(arena, obstacles, spacing)

@@ -123,17 +123,17 @@ def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
     return flat, np.array(sizes)
 
 
-def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | None:
-    """What :func:`check_polygon` makes of each obstacle, as float arrays, and their shapely
-    polygons, where every one is a float64 array or a list of ``[x, y]`` pairs of Python
-    numbers and passes every check (the shapely tests in one call for all); ``None``
-    otherwise."""
+def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None, tuple] | None:
+    """What :func:`check_polygon` makes of each obstacle, as float arrays, their shapely
+    polygons and ``(flat, sizes)``, all the arrays' vertices in one and how many each has,
+    where every one is a float64 array or a list of ``[x, y]`` pairs of Python numbers and
+    passes every check (the shapely tests in one call for all); ``None`` otherwise."""
     flat = _plain_vertices(obstacles)
     if flat is None:
         return None
     flat, sizes = flat
     if not len(sizes):
-        return [], None
+        return [], None, (flat, sizes)
     # the vertices of all of them in one array: each obstacle's consecutive duplicates dropped,
     # then a repeated closing vertex
     if not np.isfinite(flat).all():
@@ -157,20 +157,23 @@ def _plain_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None] | 
     if not (np.all(shapely.area(shapely.convex_hull(polys)) > 1e-12)
             and np.all(shapely.is_valid(polys))):
         return None
-    return arrays, polys
+    return arrays, polys, (flat, kept)
 
 
-def _checked_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None]:
+def _checked_obstacles(obstacles) -> tuple[list[np.ndarray], np.ndarray | None, tuple]:
     """:func:`check_polygon` of each obstacle (``obstacles[i]``) as float arrays: in one pass
     over all of them (:func:`_plain_obstacles`, which gives their shapely polygons too) where
     that can tell, else one at a time, so that the first bad one is named with its reason
-    (polygons ``None``)."""
+    (polygons ``None``); and ``(flat, sizes)``: the arrays' vertices in one, and how many
+    each has."""
     obstacles = list(obstacles)
     plain = _plain_obstacles(obstacles)
     if plain is not None:
         return plain
-    return [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
-            for i, v in enumerate(obstacles)], None
+    arrays = [np.asarray(check_polygon(v, f"obstacles[{i}]"), dtype=float)
+              for i, v in enumerate(obstacles)]
+    sizes = np.array([len(v) for v in arrays], dtype=np.int64)
+    return arrays, None, (np.concatenate(arrays) if arrays else np.zeros((0, 2)), sizes)
 
 
 def _same_vertices(checked: list[np.ndarray], given: list, parts: list) -> bool:
@@ -311,16 +314,21 @@ class FuzzyPlanner:
         except TypeError:
             raise ValueError(f"obstacles: expected a list of polygons, got "
                              f"{shown(obstacles)}") from None
-        self.obstacles, polys = _checked_obstacles(obstacles)
+        self.obstacles, polys, (flat, sizes) = _checked_obstacles(obstacles)
         if parts is not None and not _same_vertices(self.obstacles, obstacles, parts):
             parts = None
         if self.obstacles:  # the distances in one shapely call; the first too near is named
             if polys is None:
                 polys = shapely.polygons(shapely.linearrings(
-                    np.concatenate(self.obstacles), indices=np.repeat(
-                        np.arange(len(self.obstacles)), [len(v) for v in self.obstacles])))
-            check_inside_arena(polys, self.arena,
-                               [f"obstacles[{i}]" for i in range(len(self.obstacles))])
+                    flat, indices=np.repeat(np.arange(len(self.obstacles)), sizes)))
+            # an obstacle whose vertices all lie strictly within the walls lies inside the
+            # arena: only the others are asked (check_inside_arena names the first outside)
+            starts = np.cumsum(sizes) - sizes
+            lo, hi = np.minimum.reduceat(flat, starts), np.maximum.reduceat(flat, starts)
+            edge = np.flatnonzero(np.any(lo <= self.arena[:2], axis=1)
+                                  | np.any(hi >= self.arena[2:], axis=1))
+            if len(edge):
+                check_inside_arena(polys[edge], self.arena, [f"obstacles[{i}]" for i in edge])
             near = np.flatnonzero(shapely.distance(polys, shapely.Point(
                 *self.goal)) < self.robot_radius)
             if len(near):
@@ -333,7 +341,8 @@ class FuzzyPlanner:
         self.spacing = sample_spacing(self.robot_radius, self.params.spacing)
         # the obstacles' share of the samples' bound, for the next added obstacle's check
         self._samples_share = (len(self.obstacles),
-                               check_planner_size(self.arena, self.obstacles, self.spacing))
+                               check_planner_size(self.arena, self.obstacles, self.spacing,
+                                                  flat=(flat, sizes)))
         if start is not None:
             self._check_reachable(self.obstacles, start, "start")
         self._f = (membership.triangular if self.params.reference == "triangular"
