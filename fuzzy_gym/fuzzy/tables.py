@@ -20,7 +20,7 @@ from numba import njit
 from numba.experimental import structref
 
 from fuzzy_gym.fuzzy.structs import StructType
-from fuzzy_gym.fuzzy.surfaces import surface_distance
+from fuzzy_gym.fuzzy.surfaces import surface_beyond, surface_distance
 
 __all__ = ["FieldParams", "SurfaceGrid", "BranchArrays", "FieldTables", "Scratch",
            "SCRATCH_FIELDS", "field_tables", "candidate_lists", "pruned_and_sight", "SIGHT",
@@ -288,6 +288,10 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
     within the radius of one of its points, which lies in a cell it crosses: the parts whose
     distance from the cell's centre, less ``h``, is at most the radius, in the same order.
 
+    A cell that lists ``rank`` surfaces or fewer ranks none away (nor does any without
+    ``prune``): there only the obstacle parts that :func:`~fuzzy_gym.fuzzy.surfaces.surface_beyond`
+    cannot place beyond the radius are measured, for the sight lists.
+
     Only the cells ``redo`` are made so; the others take the lists ``old`` (the four arrays
     made before ``added`` surfaces were inserted at id ``first``), their ids from ``first`` on
     ``added`` higher: the lists they would get (their surfaces are the same)."""
@@ -311,11 +315,16 @@ def pruned_and_sight(surf, start: np.ndarray, items: np.ndarray, x0: float, y0: 
             m = _renumbered(old_sight_start, old_sight_items, c, first, added, sight_items, m)
             lo = hi  # nothing to make
         cx, cy = x0 + (c // ny + 0.5) * cell, y0 + (c % ny + 0.5) * cell
+        ranked = prune and hi - lo > rank
         for e in range(lo, hi):
-            r[e - lo] = surface_distance(surf, items[e], cx, cy)[0]
+            s = items[e]
+            if ranked or (surf.is_polygon[s] and not surface_beyond(surf, s, cx, cy, h + 1e-9)):
+                r[e - lo] = surface_distance(surf, s, cx, cy)[0]
+            else:  # kept unranked, and surely farther than a sight-list part: not measured
+                r[e - lo] = math.inf
             dist[e - lo] = max(r[e - lo] + surf.radius, 0.0)
         bound = math.inf
-        if prune and hi - lo > rank:
+        if ranked:
             # margin: an excluded surface's generalized value differs from the rank-th one's by
             # more than the ranking's rounding (1e-9 in units of sigma <= within)
             bound = max(_kth_smallest(dist, hi - lo, rank) + h, within) + 1e-6 * max(1.0, within)
