@@ -360,7 +360,9 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     Cells are indexed ``ix * ny + iy``; pairs come by item, then cell. The cells are those
     overlapping each item's bounding box grown by ``reach``; a cell whose centre lies within
     ``reach - h`` of the item (``h`` the half diagonal) is in, one beyond ``reach + h`` is
-    out, and in between the exact distance between the cell and the item decides.
+    out, and in between the exact distance between the cell and the item decides. A cell whose
+    centre lies within ``reach - h`` of the item's first vertex, by more than the rounding of
+    either distance, is in without the item's distance (it is at most that vertex's).
     """
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
@@ -382,6 +384,11 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     cells = np.empty(n, np.int64)
     items = np.empty(n, np.int64)
     edge = np.empty((seg_a.shape[1], 7))
+    half = 0.5 * cell
+    # the margin: far above the rounding of a distance at the grid's coordinates
+    sure = reach - (2.0 * half) * math.sqrt(0.5) - 1e-7 * (
+        1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
+    sure2 = sure * sure if sure > 0.0 else -1.0
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -392,10 +399,13 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
                                and seg_b[g, n_edges - 1, 1] == seg_b[g, 0, 1]):
             n_edges -= 1
         _item_edges(seg_a, seg_b, g, n_edges, edge)
+        vx, vy = edge[0, 0], edge[0, 1]
         for ix in range(box[g, 0], box[g, 1] + 1):
+            cx = ox + (ix + 0.5) * cell
             for iy in range(box[g, 2], box[g, 3] + 1):
-                if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                  edge, n_edges, closed[g], reach):
+                cy = oy + (iy + 0.5) * cell
+                if ((cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
+                        or cell_near_item(cx, cy, half, edge, n_edges, closed[g], reach)):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
