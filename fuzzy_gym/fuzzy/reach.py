@@ -266,7 +266,11 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
     none), its cells ``old_cells[old_start[m]:old_start[m + 1]]`` for its segment ``m``, and
     ``changed`` ``(nx + 1, ny + 1)``, the prefix sums of the cells whose reach differs from
     its. A segment found there whose box holds no changed cell has the cells it had: the test
-    reads only the segment, the cell and the cell's reach. Without one, ``same`` is all -1."""
+    reads only the segment, the cell and the cell's reach. Without one, ``same`` is all -1.
+
+    A cell whose centre lies within its reach less ``h`` (the half diagonal) of the segment's
+    start, by more than the rounding of either distance, is in without the segment's distance
+    (it is at most the start's): the test's first answer."""
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
     half = 0.5 * cell
@@ -282,6 +286,13 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
         n += (box[g, 1] - box[g, 0] + 1) * (box[g, 3] - box[g, 2] + 1)
     cells = np.empty(n, np.int64)
     items = np.empty(n, np.int64)
+    # per cell, the squared distance from a segment's start that puts it in (-1: none); the
+    # margin far above the rounding of a distance at the grid's coordinates
+    margin = 1e-7 * (1.0 + cap + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
+    sure2 = np.empty(len(cell_reach))
+    for c in range(len(cell_reach)):
+        s = cell_reach[c] - h - margin
+        sure2[c] = s * s if s > 0.0 else -1.0
     k = 0
     for g in range(len(seg_a)):
         i0, i1, j0, j1 = box[g, 0], box[g, 1] + 1, box[g, 2], box[g, 3] + 1
@@ -299,8 +310,10 @@ def local_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray
             cx = ox + (ix + 0.5) * cell
             for iy in range(j0, j1):
                 c = ix * ny_ + iy
-                if _cell_near_segment(cx, oy + (iy + 0.5) * cell, half, h, ax, ay, bx, by, ex,
-                                      ey, len2, cell_reach[c]):
+                cy = oy + (iy + 0.5) * cell
+                if ((cx - ax) * (cx - ax) + (cy - ay) * (cy - ay) <= sure2[c]
+                        or _cell_near_segment(cx, cy, half, h, ax, ay, bx, by, ex, ey, len2,
+                                              cell_reach[c])):
                     cells[k], items[k] = c, g
                     k += 1
     return cells[:k], items[:k]
