@@ -114,16 +114,48 @@ def surface_distances(surf: SurfaceArrays, points: np.ndarray,
     return r, alpha
 
 
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _part_centroids(coords: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(centroid, extent)`` of the polygons whose vertices are ``coords``, ``sizes[k]`` each in
+    turn: the area centroid as GEOS computes it (the triangles of each edge with the first
+    vertex, summed in ring order: shapely's ``centroid``, the same numbers), NaN where the
+    area sums to 0 (the caller asks shapely there), and the largest distance from it to a
+    vertex."""
+    centroid = np.empty((len(sizes), 2))
+    extent = np.empty(len(sizes))
+    at = 0
+    for k in range(len(sizes)):
+        n = sizes[k]
+        x0, y0 = coords[at, 0], coords[at, 1]
+        sx = sy = area = 0.0
+        for i in range(n):  # the closed ring's edges, the last back to the first vertex
+            j, q = at + i, at + (i + 1) % n
+            x1, y1, x2, y2 = coords[j, 0], coords[j, 1], coords[q, 0], coords[q, 1]
+            a2 = -1.0 * ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))  # a CCW ring's sign
+            sx += a2 * (x0 + x1 + x2)
+            sy += a2 * (y0 + y1 + y2)
+            area += a2
+        cx, cy = (sx / 3.0 / area, sy / 3.0 / area) if area != 0.0 else (np.nan, np.nan)
+        far = 0.0
+        for j in range(at, at + n):
+            dx, dy = coords[j, 0] - cx, coords[j, 1] - cy
+            far = max(far, math.sqrt(dx * dx + dy * dy))
+        centroid[k, 0], centroid[k, 1], extent[k] = cx, cy, far
+        at += n
+    return centroid, extent
+
+
 def _padded_parts(parts: list[np.ndarray], n_edges: int
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """``(seg_a, seg_b, centroid, flat)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge
     starts and ends, each part's padded with copies of its first edge, ``(K, 2)`` the
-    centroids (shapely's, all in one call), and ``flat = (coords, ab, n)``: the real edges
-    alone, flat (their starts, the parts' vertices in order, and their vectors ``b - a``), and
-    each part's number of vertices."""
+    centroids (shapely's numbers, :func:`_part_centroids`), and ``flat = (coords, ab, n,
+    extent)``: the real edges alone, flat (their starts, the parts' vertices in order, and
+    their vectors ``b - a``), each part's number of vertices and its extent (the farthest
+    vertex from the centroid)."""
     if not parts:
         return (np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2)),
-                (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64)))
+                (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0)))
     # edge e of part k starts at its vertex e and ends at its vertex e + 1 (the last at vertex
     # 0); the padding repeats edge 0 (vertex 0 to vertex 1 % n): one gather for all parts
     coords = np.concatenate(parts).astype(float, copy=False)
@@ -134,10 +166,16 @@ def _padded_parts(parts: list[np.ndarray], n_edges: int
     at_b = first + (e + 1) % n
     seg_a = coords[np.where(real, first + e, first)]
     seg_b = coords[np.where(real, at_b, first + 1 % n)]
-    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), sizes))
-    centroid = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
+    centroid, extent = _part_centroids(np.ascontiguousarray(coords), sizes)
+    flat = np.isnan(centroid[:, 0])
+    if flat.any():  # an area that sums to 0: shapely's centroid of the ring
+        rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), sizes))
+        centroid[flat] = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings[flat])))
+        off = coords - np.repeat(centroid, sizes, axis=0)
+        off *= off
+        extent = np.maximum.reduceat(np.sqrt(off[:, 0] + off[:, 1]), first[:, 0])
     # the real edges' ends: vertex by vertex, as the padded rows list them first
-    return seg_a, seg_b, centroid, (coords, coords[at_b[real]] - coords, sizes)
+    return seg_a, seg_b, centroid, (coords, coords[at_b[real]] - coords, sizes, extent)
 
 
 @dataclass
@@ -164,7 +202,8 @@ class SurfaceSet:
             owner += [i] * len(pieces)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
-        poly_a, poly_b, poly_centroid, (coords, ab, sizes) = _padded_parts(polys, n_edges)
+        poly_a, poly_b, poly_centroid, (coords, ab, sizes, part_extent) = _padded_parts(
+            polys, n_edges)
         out = cls.__new__(cls)
         out.seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
         out.seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
@@ -172,18 +211,13 @@ class SurfaceSet:
         out.is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
         out.owner = np.r_[owner, -np.ones(len(walls), int)]
         out.radius = radius
-        # the farthest vertex from each centroid (a wall's two ends, a part's vertices)
+        # the farthest vertex from each centroid (a part's vertices, a wall's two ends)
         wall_c = out.centroid[len(polys):]
-        off = np.concatenate([coords - np.repeat(poly_centroid, sizes, axis=0),
-                              walls[:, :2] - wall_c, walls[:, 2:] - wall_c])
+        off = np.concatenate([walls[:, :2] - wall_c, walls[:, 2:] - wall_c])
         off *= off
         dist = np.sqrt(off[:, 0] + off[:, 1])
-        extent = np.empty(len(out.owner))
-        if len(polys):
-            extent[: len(polys)] = np.maximum.reduceat(dist[: len(coords)],
-                                                       np.cumsum(sizes) - sizes)
-        extent[len(polys):] = np.maximum(dist[len(coords): len(coords) + len(walls)],
-                                         dist[len(coords) + len(walls):])
+        extent = np.concatenate([part_extent, np.maximum(dist[: len(walls)],
+                                                         dist[len(walls):])])
         out._pack(np.r_[sizes, np.ones(len(walls), np.int64)],
                   np.concatenate([coords, walls[:, :2]]),
                   np.concatenate([ab, walls[:, 2:] - walls[:, :2]]), extent)
