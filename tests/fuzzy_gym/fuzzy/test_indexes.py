@@ -13,7 +13,8 @@ from fuzzy_gym.fuzzy.crisp_graph import (
     unique_points,
     voronoi_edges,
 )
-from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, nearest_of_all
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, _padded_parts, nearest_of_all
+from fuzzy_gym.geometry import convex_parts_of
 
 
 @pytest.fixture(scope="module")
@@ -92,6 +93,42 @@ def test_nearest_of_all_leaves_ties_to_shapely():
     np.minimum.at(best, inp, found)
     np.testing.assert_array_equal(got, best)
     np.testing.assert_array_equal(r_got, surfaces.evaluate(xy, best)[0])
+
+
+def test_surface_centroids_are_shapelys():
+    """The parts' centroids are shapely's (GEOS's triangle sums in its order), bit for bit, on
+    a map's parts and on convex polygons far from the origin; a ring of no area falls back to
+    shapely's own."""
+    rng = np.random.default_rng(7)
+    s = fuzzy_gym.generate_scenario(11, n_obstacles=40)
+    parts = [q for ps in convex_parts_of(s.obstacles) for q in ps]
+    for _ in range(300):
+        m = int(rng.integers(3, 40))
+        ang = np.sort(rng.uniform(0.0, 2.0 * np.pi, m))
+        r = rng.uniform(0.01, 50.0) * (1.0 + 0.3 * rng.uniform(size=m))
+        c = rng.uniform(-1.0, 1.0, 2) * 10.0 ** rng.integers(0, 7)
+        parts.append(np.c_[c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)])
+    parts.append(np.array([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0]]))
+    centroid = _padded_parts(parts, max(len(p) for p in parts))[2]
+    rings = [shapely.LinearRing(p) for p in parts]
+    expected = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
+    assert centroid.tobytes() == expected.tobytes()
+    np.testing.assert_array_equal(centroid[-1], [1.5, 0.0])  # its ring's length centroid
+
+
+def test_built_surfaces_are_those_of_their_padded_rows(world):
+    """A built set's compiled arrays, made from its parts, are those its padded rows give (as
+    after pickling): the same distances, normals and nearest surfaces, bit for bit."""
+    s, surfaces = world
+    again = SurfaceSet(surfaces.seg_a, surfaces.seg_b, surfaces.is_polygon, surfaces.centroid,
+                       surfaces.owner, surfaces.radius)
+    xy = np.random.default_rng(2).uniform(s.arena[:2], s.arena[2:], size=(2000, 2))
+    idx = np.arange(len(xy)) % len(surfaces)
+    for a, b in zip(surfaces.evaluate(xy, idx), again.evaluate(xy, idx), strict=True):
+        assert a.tobytes() == b.tobytes()
+    for a, b in zip(nearest_of_all(surfaces.arrays, xy, 1e-9),
+                    nearest_of_all(again.arrays, xy, 1e-9), strict=True):
+        assert a.tobytes() == b.tobytes()
 
 
 def test_branch_index_distances(world):
