@@ -84,9 +84,10 @@ def piece_clearance(surfaces, crisp, node: np.ndarray | None = None,
     own = np.flatnonzero((j < 0) | (left[j] != left) | (right[j] != right))
     r, _ = surfaces.evaluate(np.concatenate([P[:, :2], P[:, :2], P[own, 2:], P[own, 2:]]),
                              np.concatenate([left, right, left[own], right[own]]))
-    ends = r[:2 * m].reshape(2, m)[:, j]  # (2, P): the distances at each end's start
-    ends[:, own] = r[2 * m:].reshape(2, -1)
-    return np.maximum(np.concatenate([r[:2 * m].reshape(2, m), ends]).max(axis=0), 0.0)
+    at_start = np.maximum(r[:m], r[m: 2 * m])  # the larger of the two surfaces' (exact)
+    at_end = at_start[j]  # the distances at each end's start
+    at_end[own] = np.maximum(r[2 * m: 2 * m + len(own)], r[2 * m + len(own):])
+    return np.maximum(np.maximum(at_start, at_end, out=at_end), 0.0, out=at_end)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
