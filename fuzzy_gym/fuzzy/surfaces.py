@@ -114,25 +114,68 @@ def surface_distances(surf: SurfaceArrays, points: np.ndarray,
     return r, alpha
 
 
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
+def _part_centroids(coords: np.ndarray, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(centroid, extent)`` of the polygons whose vertices are ``coords``, ``sizes[k]`` each in
+    turn: the area centroid as GEOS computes it (the triangles of each edge with the first
+    vertex, summed in ring order: shapely's ``centroid``, the same numbers), NaN where the
+    area sums to 0 (the caller asks shapely there), and the largest distance from it to a
+    vertex."""
+    centroid = np.empty((len(sizes), 2))
+    extent = np.empty(len(sizes))
+    at = 0
+    for k in range(len(sizes)):
+        n = sizes[k]
+        x0, y0 = coords[at, 0], coords[at, 1]
+        sx = sy = area = 0.0
+        for i in range(n):  # the closed ring's edges, the last back to the first vertex
+            j, q = at + i, at + (i + 1) % n
+            x1, y1, x2, y2 = coords[j, 0], coords[j, 1], coords[q, 0], coords[q, 1]
+            a2 = -1.0 * ((x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0))  # a CCW ring's sign
+            sx += a2 * (x0 + x1 + x2)
+            sy += a2 * (y0 + y1 + y2)
+            area += a2
+        cx, cy = (sx / 3.0 / area, sy / 3.0 / area) if area != 0.0 else (np.nan, np.nan)
+        far = 0.0
+        for j in range(at, at + n):
+            dx, dy = coords[j, 0] - cx, coords[j, 1] - cy
+            far = max(far, math.sqrt(dx * dx + dy * dy))
+        centroid[k, 0], centroid[k, 1], extent[k] = cx, cy, far
+        at += n
+    return centroid, extent
+
+
 def _padded_parts(parts: list[np.ndarray], n_edges: int
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(seg_a, seg_b, centroid)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge starts and
-    ends, each part's padded with copies of its first edge, and ``(K, 2)`` the centroids
-    (shapely's, all in one call)."""
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    """``(seg_a, seg_b, centroid, flat)`` of CCW convex ``parts``: ``(K, n_edges, 2)`` edge
+    starts and ends, each part's padded with copies of its first edge, ``(K, 2)`` the
+    centroids (shapely's numbers, :func:`_part_centroids`), and ``flat = (coords, ab, n,
+    extent)``: the real edges alone, flat (their starts, the parts' vertices in order, and
+    their vectors ``b - a``), each part's number of vertices and its extent (the farthest
+    vertex from the centroid)."""
     if not parts:
-        return np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2))
+        return (np.zeros((0, n_edges, 2)), np.zeros((0, n_edges, 2)), np.zeros((0, 2)),
+                (np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64), np.zeros(0)))
     # edge e of part k starts at its vertex e and ends at its vertex e + 1 (the last at vertex
     # 0); the padding repeats edge 0 (vertex 0 to vertex 1 % n): one gather for all parts
     coords = np.concatenate(parts).astype(float, copy=False)
-    n = np.array([len(p) for p in parts])
-    first = (np.cumsum(n) - n)[:, None]
-    e, n = np.arange(n_edges)[None, :], n[:, None]
+    sizes = np.array([len(p) for p in parts])
+    first = (np.cumsum(sizes) - sizes)[:, None]
+    e, n = np.arange(n_edges)[None, :], sizes[:, None]
     real = e < n
+    at_b = first + (e + 1) % n
     seg_a = coords[np.where(real, first + e, first)]
-    seg_b = coords[np.where(real, first + (e + 1) % n, first + 1 % n)]
-    rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), n[:, 0]))
-    centroid = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
-    return seg_a, seg_b, centroid
+    seg_b = coords[np.where(real, at_b, first + 1 % n)]
+    centroid, extent = _part_centroids(np.ascontiguousarray(coords), sizes)
+    flat = np.isnan(centroid[:, 0])
+    if flat.any():  # an area that sums to 0: shapely's centroid of the ring
+        rings = shapely.linearrings(coords, indices=np.repeat(np.arange(len(parts)), sizes))
+        centroid[flat] = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings[flat])))
+        off = coords - np.repeat(centroid, sizes, axis=0)
+        off *= off
+        extent = np.maximum.reduceat(np.sqrt(off[:, 0] + off[:, 1]), first[:, 0])
+    # the real edges' ends: vertex by vertex, as the padded rows list them first
+    return seg_a, seg_b, centroid, (coords, coords[at_b[real]] - coords, sizes, extent)
 
 
 @dataclass
@@ -149,7 +192,9 @@ class SurfaceSet:
     @classmethod
     def build(cls, obstacles, arena, radius: float, parts: list | None = None) -> SurfaceSet:
         """The surfaces of ``obstacles`` in ``arena``; ``parts``: per obstacle, its convex parts
-        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known."""
+        (:func:`~fuzzy_gym.geometry.convex_parts_of` of ``obstacles``) where already known.
+        The flat arrays (:meth:`__post_init__`'s) come from the parts as they are, not from
+        the padded rows: the same numbers."""
         polys: list[np.ndarray] = []
         owner: list[int] = []
         for i, pieces in enumerate(convex_parts_of(obstacles) if parts is None else parts):
@@ -157,13 +202,26 @@ class SurfaceSet:
             owner += [i] * len(pieces)
         walls = arena_segments(arena)
         n_edges = max([len(p) for p in polys] + [1])
-        poly_a, poly_b, poly_centroid = _padded_parts(polys, n_edges)
-        seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
-        seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
-        centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
-        is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
-        return cls(seg_a, seg_b, is_polygon, centroid, np.r_[owner, -np.ones(len(walls), int)],
-                   radius)
+        poly_a, poly_b, poly_centroid, (coords, ab, sizes, part_extent) = _padded_parts(
+            polys, n_edges)
+        out = cls.__new__(cls)
+        out.seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
+        out.seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
+        out.centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
+        out.is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
+        out.owner = np.r_[owner, -np.ones(len(walls), int)]
+        out.radius = radius
+        # the farthest vertex from each centroid (a part's vertices, a wall's two ends)
+        wall_c = out.centroid[len(polys):]
+        off = np.concatenate([walls[:, :2] - wall_c, walls[:, 2:] - wall_c])
+        off *= off
+        dist = np.sqrt(off[:, 0] + off[:, 1])
+        extent = np.concatenate([part_extent, np.maximum(dist[: len(walls)],
+                                                         dist[len(walls):])])
+        out._pack(np.r_[sizes, np.ones(len(walls), np.int64)],
+                  np.concatenate([coords, walls[:, :2]]),
+                  np.concatenate([ab, walls[:, 2:] - walls[:, :2]]), extent)
+        return out
 
     def __post_init__(self) -> None:
         # the real edges of each surface (the padding repeats edge 0), flat, with the
@@ -176,16 +234,21 @@ class SurfaceSet:
         n_edges[n_edges == 0] = E
         real = np.arange(E)[None, :] < n_edges[:, None]
         a = self.seg_a[real]
-        ab = self.seg_b[real] - a
-        edge_start = np.zeros(K + 1, np.int64)
+        self._pack(n_edges, a, self.seg_b[real] - a,
+                   np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
+                                  - self.centroid[:, None], axis=2).max(axis=1))
+
+    def _pack(self, n_edges: np.ndarray, a: np.ndarray, ab: np.ndarray,
+              extent: np.ndarray) -> None:
+        """:class:`SurfaceArrays` of the surfaces' ``n_edges`` real edges: their starts ``a``
+        and vectors ``ab`` (flat, surface by surface) and each surface's ``extent``."""
+        edge_start = np.zeros(len(n_edges) + 1, np.int64)
         np.cumsum(n_edges, out=edge_start[1:])
         self.arrays = _new_surface_arrays(
             edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
             np.ascontiguousarray(self.is_polygon, dtype=np.bool_),
-            self.centroid[:, 0].copy(), self.centroid[:, 1].copy(),
-            np.linalg.norm(np.concatenate([self.seg_a, self.seg_b], axis=1)
-                           - self.centroid[:, None], axis=2).max(axis=1),
+            self.centroid[:, 0].copy(), self.centroid[:, 1].copy(), extent,
             np.asarray(self.owner, dtype=np.int64), float(self.radius),
         )
 
@@ -210,7 +273,7 @@ class SurfaceSet:
             return out
 
         old_a, old_b = pad(self.seg_a), pad(self.seg_b)
-        new_a, new_b, cents = _padded_parts(parts, n_edges)
+        new_a, new_b, cents, _ = _padded_parts(parts, n_edges)
         order = lambda old, new: np.concatenate([old[:n_poly], new, old[n_poly:]])  # noqa: E731
         return SurfaceSet(
             order(old_a, new_a),
@@ -331,7 +394,9 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     Cells are indexed ``ix * ny + iy``; pairs come by item, then cell. The cells are those
     overlapping each item's bounding box grown by ``reach``; a cell whose centre lies within
     ``reach - h`` of the item (``h`` the half diagonal) is in, one beyond ``reach + h`` is
-    out, and in between the exact distance between the cell and the item decides.
+    out, and in between the exact distance between the cell and the item decides. A cell whose
+    centre lies within ``reach - h`` of the item's first vertex, by more than the rounding of
+    either distance, is in without the item's distance (it is at most that vertex's).
     """
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
@@ -353,6 +418,11 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     cells = np.empty(n, np.int64)
     items = np.empty(n, np.int64)
     edge = np.empty((seg_a.shape[1], 7))
+    half = 0.5 * cell
+    # the margin: far above the rounding of a distance at the grid's coordinates
+    sure = reach - (2.0 * half) * math.sqrt(0.5) - 1e-7 * (
+        1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
+    sure2 = sure * sure if sure > 0.0 else -1.0
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -363,10 +433,13 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
                                and seg_b[g, n_edges - 1, 1] == seg_b[g, 0, 1]):
             n_edges -= 1
         _item_edges(seg_a, seg_b, g, n_edges, edge)
+        vx, vy = edge[0, 0], edge[0, 1]
         for ix in range(box[g, 0], box[g, 1] + 1):
+            cx = ox + (ix + 0.5) * cell
             for iy in range(box[g, 2], box[g, 3] + 1):
-                if cell_near_item(ox + (ix + 0.5) * cell, oy + (iy + 0.5) * cell, 0.5 * cell,
-                                  edge, n_edges, closed[g], reach):
+                cy = oy + (iy + 0.5) * cell
+                if ((cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
+                        or cell_near_item(cx, cy, half, edge, n_edges, closed[g], reach)):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
     return cells[:k], items[:k]
