@@ -9,6 +9,8 @@ to the goal at each segment's ends (for the guide, :mod:`fuzzy_gym.fuzzy.guide`)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import shapely
 from numba import njit
@@ -30,16 +32,65 @@ def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.nda
 
 
 @njit(cache=True)
-def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
-            node: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(coords, start, chain, piece_at)``: each branch whose directed pieces (``pieces``
+def _point_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
+    """The distance from ``p`` to the segment ``a -> b``, as GEOS's ``pointToSegment`` reckons
+    it (the same operations in the same order: the same bits)."""
+    if ax == bx and ay == by:
+        return math.sqrt((px - ax) * (px - ax) + (py - ay) * (py - ay))
+    len2 = (bx - ax) * (bx - ax) + (by - ay) * (by - ay)
+    r = ((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / len2
+    if r <= 0.0:
+        return math.sqrt((px - ax) * (px - ax) + (py - ay) * (py - ay))
+    if r >= 1.0:
+        return math.sqrt((px - bx) * (px - bx) + (py - by) * (py - by))
+    s = ((ay - py) * (bx - ax) - (ax - px) * (by - ay)) / len2
+    return abs(s) * math.sqrt(len2)
+
+
+@njit(cache=True)
+def _douglas_peucker(coords: np.ndarray, lo: int, hi: int, tolerance: float, keep: np.ndarray,
+                     stack: np.ndarray) -> None:
+    """Marks in ``keep`` the points of ``coords[lo:hi + 1]`` that Douglas-Peucker within
+    ``tolerance`` keeps, as GEOS's ``DouglasPeuckerLineSimplifier`` does (``shapely.simplify``
+    without topology): a section's farthest point (the first of equal distances) splits it
+    while farther than ``tolerance``, else the section's inner points go. ``stack``: room for
+    ``hi - lo + 1`` sections (the sections are independent: their order does not matter)."""
+    keep[lo:hi + 1] = True
+    stack[0, 0], stack[0, 1] = lo, hi
+    top = 1
+    while top > 0:
+        top -= 1
+        i, j = stack[top, 0], stack[top, 1]
+        if i + 1 >= j:
+            continue
+        ax, ay, bx, by = coords[i, 0], coords[i, 1], coords[j, 0], coords[j, 1]
+        far, at = -1.0, i
+        for k in range(i + 1, j):
+            d = _point_segment(coords[k, 0], coords[k, 1], ax, ay, bx, by)
+            if d > far:
+                far, at = d, k
+        if far <= tolerance:
+            keep[i + 1:j] = False
+        else:
+            stack[top, 0], stack[top, 1] = i, at
+            stack[top + 1, 0], stack[top + 1, 1] = at, j
+            top += 2
+
+
+@njit(cache=True)
+def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndarray,
+            tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                       np.ndarray]:
+    """``(coords, start, chain, piece_at, segs)``: each branch whose directed pieces (``pieces``
     ``(P, 4)``, of branches ``branch``; ``node`` ``(2 P,)`` numbers their starts, then their
     ends, by exact coordinates) make one path, each piece leaving where another arrives, as that
     path's points ``coords[start[b]:start[b + 1]]`` from its first start to its last end
     (``chain[b]``), and the piece that leaves each point (``piece_at``; -1 at a path's last);
     the other branches (a fork, a loop, a piece of zero length) have no points. Such a path is
     what GEOS's line merge makes of the branch: one line, in the direction of most of its
-    pieces."""
+    pieces. ``segs`` ``(S, 3)``: the segments of the paths simplified within ``tolerance``
+    (:func:`_douglas_peucker`), by branch, in order: the rows of their two ends in ``coords``
+    and their branch."""
     P = len(pieces)
     count = np.zeros(n_branch + 1, np.int64)
     for k in range(P):
@@ -57,7 +108,10 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
     coords = np.empty((P + n_branch, 2))
     piece_at = np.full(P + n_branch, -1, np.int64)
     start = np.zeros(n_branch + 1, np.int64)
-    m = 0
+    keep = np.zeros(P + n_branch, np.bool_)
+    stack = np.empty((P + n_branch, 2), np.int64)
+    segs = np.empty((P, 3), np.int64)
+    m = s_count = 0
     for b in range(n_branch):
         simple = True
         for q in range(count[b], count[b + 1]):
@@ -85,19 +139,25 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int,
             if n - 1 == count[b + 1] - count[b]:
                 chain[b] = True
                 piece_at[m + n - 1] = -1
+                _douglas_peucker(coords, m, m + n - 1, tolerance, keep, stack)
+                last = m
+                for r in range(m + 1, m + n):
+                    if keep[r]:
+                        segs[s_count, 0], segs[s_count, 1], segs[s_count, 2] = last, r, b
+                        s_count += 1
+                        last = r
                 m += n
         for q in range(count[b], count[b + 1]):  # clear the branch's marks
             k = by_branch[q]
             leaving[node[k]] = -1
             arriving[node[P + k]] = 0
         start[b + 1] = m
-    return coords[:m].copy(), start, chain, piece_at[:m].copy()
+    return coords[:m].copy(), start, chain, piece_at[:m].copy(), segs[:s_count].copy()
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
 # sort by key (a table of that many counts), beyond which in two (by surface, then by cell)
 _RUN_KEYS = 1 << 20
-_LINESTRING = 1  # shapely's type id of a LineString
 
 
 @njit(cache=True)
@@ -205,13 +265,14 @@ def merged_lines(crisp: CrispGraph, node: np.ndarray | None = None) -> np.ndarra
     return _lines_of(crisp, _paths(crisp, node), np.ones(len(crisp.left), bool))
 
 
-def _paths(crisp: CrispGraph, node: np.ndarray | None = None) -> tuple:
-    """:func:`_chains` of the crisp graph's pieces (``node``: :func:`piece_ends`' numbers)."""
+def _paths(crisp: CrispGraph, node: np.ndarray | None = None, tolerance: float = 0.0) -> tuple:
+    """:func:`_chains` of the crisp graph's pieces (``node``: :func:`piece_ends`' numbers; the
+    paths simplified within ``tolerance``)."""
     P = np.ascontiguousarray(crisp.pieces, dtype=float)
     if node is None:
         node = first_equal(np.concatenate([P[:, :2], P[:, 2:]]))
     return _chains(P, np.ascontiguousarray(crisp.piece_branch, dtype=np.int64), len(crisp.left),
-                   node)
+                   node, float(tolerance))
 
 
 def _lines_of(crisp: CrispGraph, paths: tuple, which: np.ndarray) -> np.ndarray:
@@ -280,34 +341,47 @@ def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece
 def path_match(crisp: CrispGraph, node: np.ndarray | None, previous: BranchIndex | None,
                tolerance: float) -> tuple:
     """``(paths, same, same_piece)``: the branches' :func:`_paths` (``node``:
-    :func:`piece_ends`' numbers) and, with ``previous`` (the index of the map before, lines
-    simplified within the same ``tolerance``), :func:`_match_paths` against the paths of the
-    graph it was built on (``None`` without)."""
-    paths = _paths(crisp, node)
+    :func:`piece_ends`' numbers; simplified within ``tolerance``) and, with ``previous`` (the
+    index of the map before, lines simplified within the same ``tolerance``),
+    :func:`_match_paths` against the paths of the graph it was built on (``None`` without)."""
+    paths = _paths(crisp, node, tolerance)
     old = getattr(previous, "_lines", None)
     if old is None or old[0] != float(tolerance) or not len(crisp.left):
         return paths, None, None
-    return (paths, *_match_paths(*paths, *old[1], len(crisp.pieces)))
+    return (paths, *_match_paths(*paths[:4], *old[1][:4], len(crisp.pieces)))
 
 
-def _simplified(crisp: CrispGraph, paths: tuple, tolerance: float, same: np.ndarray | None,
-                old_lines: np.ndarray | None) -> np.ndarray:
-    """``(B,)``: ``shapely.simplify`` of the :func:`merged_lines` (Douglas-Peucker within
-    ``tolerance``, topology not preserved); ``same``: for each branch, the one of an earlier
-    index (lines ``old_lines``, the same tolerance) with the same path (:func:`path_match`),
-    whose simplified line is taken (the simplification of a line depends on its points
-    alone)."""
-    n_b = len(crisp.left)
-    lines = np.empty(n_b, dtype=object)
-    todo = np.ones(n_b, bool)
-    if same is not None:
-        found = same >= 0
-        lines[found] = old_lines[same[found]]
-        todo = ~found
-    if todo.any():
-        lines[todo] = shapely.simplify(_lines_of(crisp, paths, todo), tolerance,
-                                       preserve_topology=False)
-    return lines
+def _segments(crisp: CrispGraph, paths: tuple, tolerance: float,
+              rounded: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(a, b, branch, cost_a, cost_b)``: the segments of the branches' lines simplified within
+    ``tolerance`` (``shapely.simplify`` of the :func:`merged_lines`, topology not preserved),
+    by branch, in order, and the lowest cost to the goal of the pieces ending or starting at
+    each end (``rounded``: the pieces' ends rounded, :func:`piece_ends`). The paths
+    (:func:`_paths`) come simplified (:func:`_douglas_peucker`), and their ends are the ends of
+    pieces, whose cost is read by their number among the rounded ends; the branches that are no
+    path (none in practice) are merged and simplified by shapely."""
+    coords, _, chain, piece_at, rows = paths
+    low_of = crisp.rounded_ends()[1]  # each rounded end's first equal
+    cost = crisp.piece_cost_to_go.T.ravel()
+    low = np.full(len(cost), np.inf)
+    np.minimum.at(low, low_of, cost)
+    ends = piece_at[rows[:, :2] - [0, 1]]  # the piece leaving a, the one arriving at b
+    ends[:, 1] += len(crisp.pieces)
+    a, b, branch = coords[rows[:, 0]], coords[rows[:, 1]], rows[:, 2]
+    cost_a, cost_b = low[low_of[ends[:, 0]]], low[low_of[ends[:, 1]]]
+    if chain.all():
+        return a, b, branch, cost_a, cost_b
+    rest = ~chain
+    lines = shapely.simplify(_lines_of(crisp, paths, rest), tolerance, preserve_topology=False)
+    parts, part_branch = shapely.get_parts(lines, return_index=True)
+    xy, xy_part = shapely.get_coordinates(parts, return_index=True)
+    seg = np.flatnonzero(xy_part[1:] == xy_part[:-1])  # consecutive vertices of one part
+    r_a, r_b = xy[seg], xy[seg + 1]
+    r_cost = _cost_at(rounded, cost, np.concatenate([r_a, r_b])).reshape(2, -1)
+    r_branch = np.flatnonzero(rest)[part_branch[xy_part[seg]]]
+    order = np.argsort(np.concatenate([branch, r_branch]), kind="stable")
+    return tuple(np.concatenate(pair)[order] for pair in (
+        (a, r_a), (b, r_b), (branch, r_branch), (cost_a, r_cost[0]), (cost_b, r_cost[1])))
 
 
 class BranchIndex:
@@ -353,22 +427,12 @@ class BranchIndex:
         self.n_surfaces = int(n_surfaces)
         node, rounded = piece_ends(crisp) if ends is None else ends
         tolerance = float(tolerance)
-        paths, same, _ = path_match(crisp, node, previous, tolerance) if match is None else match
-        old = getattr(previous, "_lines", None)
-        lines = _simplified(crisp, paths, tolerance, same, None if old is None else old[2])
-        self._lines = (tolerance, paths, lines)  # for the next index (path_match)
-        if np.all(shapely.get_type_id(lines) == _LINESTRING):  # each line is its one part
-            parts, part_branch = lines, None
-        else:
-            parts, part_branch = shapely.get_parts(lines, return_index=True)
-        coords, coord_part = shapely.get_coordinates(parts, return_index=True)
-        seg = np.flatnonzero(coord_part[1:] == coord_part[:-1])  # consecutive vertices of one part
-        self.a, self.b = coords[seg], coords[seg + 1]
-        self.branch = coord_part[seg] if part_branch is None else part_branch[coord_part[seg]]
-        # the cost to the goal at each segment end (the lowest of the pieces ending or starting
-        # there): simplification keeps vertices of the pieces
-        self.cost_a, self.cost_b = _cost_at(rounded, crisp.piece_cost_to_go.T.ravel(),
-                                            np.concatenate([self.a, self.b])).reshape(2, -1)
+        paths = _paths(crisp, node, tolerance) if match is None else match[0]
+        # the segments and the cost to the goal at their ends (the lowest of the pieces ending
+        # or starting there): simplification keeps vertices of the pieces
+        self.a, self.b, self.branch, self.cost_a, self.cost_b = _segments(crisp, paths,
+                                                                          tolerance, rounded)
+        self._lines = (tolerance, paths)  # for the next index (path_match)
         cell_idx, seg_idx = self._pairs(float(reach), previous)
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
         # key, then branch: runs per branch (segments are numbered in branch order, and a

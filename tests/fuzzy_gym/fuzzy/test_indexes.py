@@ -210,6 +210,30 @@ def test_branch_lines_are_shapelys_line_merge(world):
     assert got[0].geom_type == "LineString" and got[1].geom_type == "MultiLineString"
 
 
+def test_branch_paths_simplify_as_shapely_does():
+    """The branch index simplifies its paths itself (Douglas-Peucker, as GEOS's ``simplify``
+    without topology): the same points, bit for bit, as ``shapely.simplify`` of the line, on
+    random, noisy, collinear lines with repeated points and ties of distance."""
+    from fuzzy_gym.fuzzy.branch_index import _douglas_peucker
+
+    rng = np.random.default_rng(3)
+    for t in range(3000):
+        n = int(rng.integers(2, 40))
+        if t % 3 == 0:  # a random walk of small steps
+            xy = np.cumsum(rng.normal(scale=0.02, size=(n, 2)), axis=0)
+        elif t % 3 == 1:  # on one line, points repeated
+            u = np.sort(rng.integers(0, 8, n)) * 0.1
+            xy = np.column_stack([u, 2 * u + 0.3])
+        else:  # on a coarse grid: repeats and equal distances
+            xy = rng.integers(0, 4, size=(n, 2)) * 0.05
+        tolerance = float(rng.choice([0.0, 0.005, 0.02, 0.05]))
+        keep, stack = np.zeros(n, bool), np.empty((n, 2), np.int64)
+        _douglas_peucker(xy, 0, n - 1, tolerance, keep, stack)
+        want = shapely.get_coordinates(shapely.simplify(shapely.linestrings(xy), tolerance,
+                                                        preserve_topology=False))
+        assert xy[keep].tobytes() == want.tobytes(), (t, xy, tolerance)
+
+
 def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypatch):
     """The branch index's one counting sort by (cell, surface) key and its two counting sorts
     (by surface, then by cell: a map with too many keys for one table) give the same index: the
@@ -232,10 +256,10 @@ def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypat
 
 
 def test_branch_index_after_add_obstacle_is_the_one_built_without_reuse(world):
-    """After ``add_obstacle`` the branch index takes the simplified line of each branch whose
-    path did not change from the index before (most of them), and the planner the clearance of
-    its pieces: the same segments, costs and entries as an index of the same graph built from
-    nothing, the same clearances as measured anew."""
+    """After ``add_obstacle`` the planner takes the clearance of the pieces of each branch whose
+    path did not change from the index before (most of them), and the branch index the cells of
+    its segments away from the cells whose reach changed: the same segments, costs and entries
+    as an index of the same graph built from nothing, the same clearances as measured anew."""
     from agents.bench.planner import free_square
     from fuzzy_gym.fuzzy import branch_index
     from fuzzy_gym.fuzzy.reach import piece_clearance
