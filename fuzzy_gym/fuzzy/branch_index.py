@@ -88,7 +88,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndar
     (``chain[b]``), and the piece that leaves each point (``piece_at``; -1 at a path's last);
     the other branches (a fork, a loop, a piece of zero length) have no points. Such a path is
     what GEOS's line merge makes of the branch: one line, in the direction of most of its
-    pieces. ``segs`` ``(S, 3)``: the segments of the paths simplified within ``tolerance``
+    pieces. ``segs`` ``(3, S)``: the segments of the paths simplified within ``tolerance``
     (:func:`_douglas_peucker`), by branch, in order: the rows of their two ends in ``coords``
     and their branch."""
     P = len(pieces)
@@ -110,7 +110,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndar
     start = np.zeros(n_branch + 1, np.int64)
     keep = np.zeros(P + n_branch, np.bool_)
     stack = np.empty((P + n_branch, 2), np.int64)
-    segs = np.empty((P, 3), np.int64)
+    segs = np.empty((3, P), np.int64)
     m = s_count = 0
     for b in range(n_branch):
         simple = True
@@ -143,7 +143,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndar
                 last = m
                 for r in range(m + 1, m + n):
                     if keep[r]:
-                        segs[s_count, 0], segs[s_count, 1], segs[s_count, 2] = last, r, b
+                        segs[0, s_count], segs[1, s_count], segs[2, s_count] = last, r, b
                         s_count += 1
                         last = r
                 m += n
@@ -152,7 +152,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndar
             leaving[node[k]] = -1
             arriving[node[P + k]] = 0
         start[b + 1] = m
-    return coords[:m].copy(), start, chain, piece_at[:m].copy(), segs[:s_count].copy()
+    return coords[:m].copy(), start, chain, piece_at[:m].copy(), segs[:, :s_count].copy()
 
 
 # the keys (cells x surfaces) up to which the branch index sorts its entries in one counting
@@ -365,10 +365,10 @@ def _segments(crisp: CrispGraph, paths: tuple, tolerance: float,
     cost = crisp.piece_cost_to_go.T.ravel()
     low = np.full(len(cost), np.inf)
     np.minimum.at(low, low_of, cost)
-    ends = piece_at[rows[:, :2] - [0, 1]]  # the piece leaving a, the one arriving at b
-    ends[:, 1] += len(crisp.pieces)
-    a, b, branch = coords[rows[:, 0]], coords[rows[:, 1]], rows[:, 2]
-    cost_a, cost_b = low[low_of[ends[:, 0]]], low[low_of[ends[:, 1]]]
+    a, b, branch = coords[rows[0]], coords[rows[1]], rows[2]
+    # the piece leaving a, the end of the one arriving at b
+    cost_a = low[low_of[piece_at[rows[0]]]]
+    cost_b = low[low_of[piece_at[rows[1] - 1] + len(crisp.pieces)]]
     if chain.all():
         return a, b, branch, cost_a, cost_b
     rest = ~chain
@@ -427,13 +427,14 @@ class BranchIndex:
         self.n_surfaces = int(n_surfaces)
         node, rounded = piece_ends(crisp) if ends is None else ends
         tolerance = float(tolerance)
-        paths = _paths(crisp, node, tolerance) if match is None else match[0]
+        paths, same = path_match(crisp, node, previous, tolerance)[:2] if match is None else (
+            match[:2])
         # the segments and the cost to the goal at their ends (the lowest of the pieces ending
         # or starting there): simplification keeps vertices of the pieces
         self.a, self.b, self.branch, self.cost_a, self.cost_b = _segments(crisp, paths,
                                                                           tolerance, rounded)
         self._lines = (tolerance, paths)  # for the next index (path_match)
-        cell_idx, seg_idx = self._pairs(float(reach), previous)
+        cell_idx, seg_idx = self._pairs(float(reach), previous, same, len(crisp.left))
         # each (cell, segment) pair is listed under both surfaces of the segment's branch, by
         # key, then branch: runs per branch (segments are numbered in branch order, and a
         # segment is listed once per key: its branch's two surfaces differ); the pairs come by
@@ -449,11 +450,14 @@ class BranchIndex:
         else:
             self.keys, self.starts, self.counts, self.segs = _runs(*_sorted_entries(*args))
 
-    def _pairs(self, cap: float, previous: BranchIndex | None) -> tuple[np.ndarray, np.ndarray]:
+    def _pairs(self, cap: float, previous: BranchIndex | None, same_path: np.ndarray | None,
+               n_branch: int) -> tuple[np.ndarray, np.ndarray]:
         """:func:`~fuzzy_gym.fuzzy.reach.local_pairs` of the segments: with ``previous`` (an
         index on the same grids with the same map-wide reach ``cap``), the cells of its
         segments that come back unchanged, away from the cells whose reach changed, are taken
-        from it. Keeps what the next index needs for that (``_reuse``)."""
+        from it: the segments of the branches whose path it had (``same_path``, of
+        :func:`path_match`; ``n_branch`` branches), which simplify to the same segments. Keeps
+        what the next index needs for that (``_reuse``)."""
         reach = cell_reach(self.shape, self.cell, self.node_reach, self.reach_cell,
                            self.reach_shape)
         nx, ny = self.shape
@@ -461,14 +465,15 @@ class BranchIndex:
         changed = np.zeros((nx + 1, ny + 1), np.int64)
         old_cells, old_start = np.zeros(0, np.int64), np.zeros(1, np.int64)
         old = getattr(previous, "_reuse", None)
-        if old is not None and old[0] == (cap, self.cell, self.shape, tuple(self.origin)):
-            _, old_a, old_b, old_reach, old_cells, old_start = old
-            # a segment of the previous index with exactly these coordinates (first_equal: of
-            # the ends, then of the pairs of end numbers)
-            ends = first_equal(np.concatenate([old_a, self.a, old_b, self.b]))
-            n = len(old_a) + len(self.a)
-            pair = first_equal(np.stack([ends[:n], ends[n:]], axis=1).astype(float))[len(old_a):]
-            same = np.where(pair < len(old_a), pair, -1)
+        first = np.searchsorted(self.branch, np.arange(n_branch + 1))  # each branch's first
+        if (old is not None and same_path is not None
+                and old[0] == (cap, self.cell, self.shape, tuple(self.origin))):
+            _, old_first, old_reach, old_cells, old_start = old
+            # the segment in the same place of the same path before (a branch's segments follow
+            # one another)
+            was = same_path[self.branch]
+            same = np.where(was >= 0, old_first[was] + np.arange(len(self.a))
+                            - first[self.branch], -1)
             changed[1:, 1:] = np.cumsum(np.cumsum(
                 (reach != old_reach).reshape(nx, ny), axis=0), axis=1)
         if len(self.a):
@@ -478,8 +483,8 @@ class BranchIndex:
                                       old_cells, old_start, changed)
         else:
             cells = segs = np.zeros(0, np.int64)
-        self._reuse = ((cap, self.cell, self.shape, tuple(self.origin)), self.a, self.b, reach,
-                       cells, np.searchsorted(segs, np.arange(len(self.a) + 1)))
+        self._reuse = ((cap, self.cell, self.shape, tuple(self.origin)), first, reach, cells,
+                       np.searchsorted(segs, np.arange(len(self.a) + 1)))
         return cells, segs
 
     def __getstate__(self) -> dict:
