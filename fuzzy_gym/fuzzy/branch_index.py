@@ -31,7 +31,7 @@ def _cost_at(rounded: np.ndarray, cost: np.ndarray, query: np.ndarray) -> np.nda
     return low[ids[len(rounded):]]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: no compile of its own
 def _point_segment(px: float, py: float, ax: float, ay: float, bx: float, by: float) -> float:
     """The distance from ``p`` to the segment ``a -> b``, as GEOS's ``pointToSegment`` reckons
     it (the same operations in the same order: the same bits)."""
@@ -47,7 +47,7 @@ def _point_segment(px: float, py: float, ax: float, ay: float, bx: float, by: fl
     return abs(s) * math.sqrt(len2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined: no compile of its own
 def _douglas_peucker(coords: np.ndarray, lo: int, hi: int, tolerance: float, keep: np.ndarray,
                      stack: np.ndarray) -> None:
     """Marks in ``keep`` the points of ``coords[lo:hi + 1]`` that Douglas-Peucker within
