@@ -6,14 +6,15 @@ import shapely
 
 import fuzzy_gym
 from fuzzy_gym import FuzzyPlanner
-from fuzzy_gym.fuzzy import crisp_graph
+from fuzzy_gym.fuzzy import branch_index, crisp_graph
+from fuzzy_gym.fuzzy import surfaces as surface_module
 from fuzzy_gym.fuzzy.crisp_graph import (
     NearestSurface,
     sample_boundaries,
     unique_points,
     voronoi_edges,
 )
-from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, _padded_parts, nearest_of_all
+from fuzzy_gym.fuzzy.surfaces import CandidateGrid, SurfaceSet, nearest_of_all
 from fuzzy_gym.geometry import convex_parts_of
 
 
@@ -109,7 +110,7 @@ def test_surface_centroids_are_shapelys():
         c = rng.uniform(-1.0, 1.0, 2) * 10.0 ** rng.integers(0, 7)
         parts.append(np.c_[c[0] + r * np.cos(ang), c[1] + r * np.sin(ang)])
     parts.append(np.array([[0.0, 0.0], [1.0, 0.0], [3.0, 0.0]]))
-    centroid = _padded_parts(parts, max(len(p) for p in parts))[2]
+    centroid = surface_module._padded_parts(parts, max(len(p) for p in parts))[2]
     rings = [shapely.LinearRing(p) for p in parts]
     expected = shapely.get_coordinates(shapely.centroid(shapely.polygons(rings)))
     assert centroid.tobytes() == expected.tobytes()
@@ -251,8 +252,6 @@ def test_branch_paths_simplify_as_shapely_does():
     """The branch index simplifies its paths itself (Douglas-Peucker, as GEOS's ``simplify``
     without topology): the same points, bit for bit, as ``shapely.simplify`` of the line, on
     random, noisy, collinear lines with repeated points and ties of distance."""
-    from fuzzy_gym.fuzzy.branch_index import _douglas_peucker
-
     rng = np.random.default_rng(3)
     for t in range(3000):
         n = int(rng.integers(2, 40))
@@ -265,7 +264,7 @@ def test_branch_paths_simplify_as_shapely_does():
             xy = rng.integers(0, 4, size=(n, 2)) * 0.05
         tolerance = float(rng.choice([0.0, 0.005, 0.02, 0.05]))
         keep, stack = np.zeros(n, bool), np.empty((n, 2), np.int64)
-        _douglas_peucker(xy, 0, n - 1, tolerance, keep, stack)
+        branch_index._douglas_peucker(xy, 0, n - 1, tolerance, keep, stack)
         want = shapely.get_coordinates(shapely.simplify(shapely.linestrings(xy), tolerance,
                                                         preserve_topology=False))
         assert xy[keep].tobytes() == want.tobytes(), (t, xy, tolerance)
@@ -275,8 +274,6 @@ def test_branch_index_sorts_its_entries_alike_by_one_key_or_two(world, monkeypat
     """The branch index's one counting sort by (cell, surface) key and its two counting sorts
     (by surface, then by cell: a map with too many keys for one table) give the same index: the
     same runs of keys and the same segments in them."""
-    from fuzzy_gym.fuzzy import branch_index
-
     s, _ = world
     planner = FuzzyPlanner.from_scenario(s)
     one = planner._branches
@@ -298,7 +295,6 @@ def test_branch_index_after_add_obstacle_is_the_one_built_without_reuse(world):
     its segments away from the cells whose reach changed: the same segments, costs and entries
     as an index of the same graph built from nothing, the same clearances as measured anew."""
     from agents.bench.planner import free_square
-    from fuzzy_gym.fuzzy import branch_index
     from fuzzy_gym.fuzzy.reach import piece_clearance
 
     s, _ = world
