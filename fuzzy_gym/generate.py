@@ -107,6 +107,7 @@ _TWO_PI = 2 * np.pi - 0.0  # rng.uniform(0, 2 pi)'s range, high - low
 _RADIUS_SPAN = 1.0 - 0.55  # rng.uniform(0.55, 1.0)'s range
 _THICKNESS_SPAN = 0.3 - 0.18  # rng.uniform(0.18, 0.3)'s range
 _KINDS = ("U", "L", "C")
+_HEADING_SPAN = np.pi - -np.pi  # rng.uniform(-pi, pi)'s range
 
 
 def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
@@ -114,20 +115,26 @@ def _random_concave(rng: np.random.Generator, centre: np.ndarray, size: float) -
     kind = _KINDS[rng.integers(0, 3, dtype=np.int64)]  # rng.choice(_KINDS), the same draw
     # rng.uniform(lo, hi) is lo + (hi - lo) * rng.random(), bit for bit, without its checks
     s, t = size, max(size * (0.18 + _THICKNESS_SPAN * rng.random()), 0.25)
-    if kind == "U":
-        pts = [(-s, -s), (s, -s), (s, s), (s - t, s), (s - t, -s + t), (-s + t, -s + t),
-               (-s + t, s), (-s, s)]
-    elif kind == "L":
-        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s), (-s, s)]
-    else:  # C: a U with its arms turned inward
-        a = s * 0.45
-        pts = [(-s, -s), (s, -s), (s, -s + t), (-s + t, -s + t), (-s + t, s - t), (s, s - t),
-               (s, s), (-s, s)]
-        pts = pts[:2] + [(s, -a)] + [(s - t, -a)] + pts[3:5] + [(s - t, a), (s, a)] + pts[6:]
+    a = s * 0.45  # the C's arms
+    # the corners' coordinates, each one of these numbers (_SHAPES: which, corner by corner)
+    pts = np.array((-s, s, s - t, -s + t, -a, a))[_SHAPES[kind]]
     theta = _TWO_PI * rng.random()  # rng.uniform(0, 2 pi)
     cos, sin = np.cos(theta), np.sin(theta)
     rot = np.array([[cos, -sin], [sin, cos]])
-    return centre + np.asarray(pts, dtype=float) @ rot.T
+    return centre + pts @ rot.T
+
+
+# the corners of the U, L and C shapes of _random_concave, as indices into its numbers
+# (-s, s, s - t, -s + t, -a, a) of the outer half-size s, the wall thickness t and the C's arm a
+_SHAPES = {
+    "U": np.array([(0, 0), (1, 0), (1, 1), (2, 1), (2, 3), (3, 3), (3, 1), (0, 1)]),
+    "L": np.array([(0, 0), (1, 0), (1, 3), (3, 3), (3, 1), (0, 1)]),
+    # a U with its arms turned inward
+    "C": np.array([(0, 0), (1, 0), (1, 4), (2, 4), (3, 3), (3, 2), (2, 5), (1, 5), (1, 1),
+                   (0, 1)]),
+}
+for _corners in _SHAPES.values():
+    _corners.flags.writeable = False
 
 
 def generate_scenario(
@@ -428,7 +435,7 @@ def _start_and_goal(rng: np.random.Generator, polygons: list[Polygon], clear: Po
     i, j = divmod(int(far[rng.integers(len(far))]), len(pts))
     if i == j:
         return None
-    heading = float(rng.uniform(-np.pi, np.pi))
+    heading = -np.pi + _HEADING_SPAN * rng.random()  # rng.uniform(-pi, pi), bit for bit
     start = [round(float(pts[i, 0]), 3), round(float(pts[i, 1]), 3), round(heading, 3)]
     return start, [round(float(pts[j, 0]), 3), round(float(pts[j, 1]), 3)]
 
@@ -463,9 +470,9 @@ def _grown_parts(polys: np.ndarray, grown: np.ndarray, clearance: float) -> np.n
     n = len(polys)
     limit = GROWN_APART * clearance
     b = shapely.bounds(polys)
-    lo, hi = b[:, :2], b[:, 2:]
+    x0, y0, x1, y1 = b.T[:, :, None]
     # the boxes' gap along x or y (the greater): at most the polygons' distance
-    gap = np.maximum(lo[None, :] - hi[:, None], lo[:, None] - hi[None, :]).max(axis=2)
+    gap = np.maximum(np.maximum(x0.T - x1, x0 - x1.T), np.maximum(y0.T - y1, y0 - y1.T))
     i, j = np.nonzero(gap < limit)
     keep = i < j
     i, j = i[keep], j[keep]
@@ -486,9 +493,8 @@ def _clear_less(clear: Polygon, parts: np.ndarray) -> shapely.Geometry:
     component that holds its first vertex; where a part has holes of its own (a component
     inside it), or a vertex is not in exactly one component, the overlay of all is computed."""
     inside = shapely.contains_properly(clear, parts)
-    every = parts[0] if len(parts) == 1 else shapely.multipolygons(parts)
     if not inside.any() or shapely.get_num_interior_rings(parts).any():
-        return clear.difference(every)
+        return _less_all(clear, parts)
     cut = parts[~inside]
     rest = clear.difference(cut[0] if len(cut) == 1 else shapely.multipolygons(cut)
                             ) if len(cut) else clear
@@ -497,10 +503,15 @@ def _clear_less(clear: Polygon, parts: np.ndarray) -> shapely.Geometry:
     first = shapely.get_coordinates(shapely.get_point(rings, 0))
     held = np.array([shapely.contains_xy(c, first[:, 0], first[:, 1]) for c in comps])
     if len(comps) == 0 or not (held.sum(axis=0) == 1).all():
-        return clear.difference(every)
+        return _less_all(clear, parts)
     out = [shapely.polygons(shapely.get_exterior_ring(c), holes=[*c.interiors, *rings[held[k]]])
            if held[k].any() else c for k, c in enumerate(comps)]
     return out[0] if len(out) == 1 else shapely.multipolygons(out)
+
+
+def _less_all(clear: Polygon, parts: np.ndarray) -> shapely.Geometry:
+    """``clear.difference`` of every one of the polygons ``parts``: the overlay of all."""
+    return clear.difference(parts[0] if len(parts) == 1 else shapely.multipolygons(parts))
 
 
 def _largest_part(free: shapely.Geometry) -> Polygon | None:
