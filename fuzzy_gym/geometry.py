@@ -662,9 +662,10 @@ def ray_cast(
     return np.minimum(t.min(axis=1), max_range)
 
 
-def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, set]:
-    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, the
-    part each edge belongs to, and every part edge's key (its ends rounded to 1e-9 m).
+def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Edges of CCW convex parts, without the diagonals two parts of one polygon share, and the
+    part each edge belongs to: an edge is dropped where another runs the other way between the
+    same two ends, rounded to 1e-9 m (:func:`_unpaired`).
 
     A shared diagonal lies inside the polygon: no ray from outside reaches it
     before the outer boundary, and it is never the nearest segment to an
@@ -673,11 +674,27 @@ def _boundary_edges(parts: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray
     edges = polygon_segments(parts)
     part = np.repeat(np.arange(len(parts)), [len(p) for p in parts]).astype(np.int64)
     if len(edges) == 0:
-        return edges, part, set()
-    key = np.round(edges, 9).tolist()
-    fwd = set(map(tuple, key))
-    keep = np.asarray([(k[2], k[3], k[0], k[1]) not in fwd for k in key], dtype=bool)
-    return edges[keep], part[keep], fwd
+        return edges, part
+    keep = _unpaired(edges)
+    return edges[keep], part[keep]
+
+
+_ROW = np.dtype((np.void, 32))  # an edge's four float64 numbers as one value
+
+
+def _unpaired(edges: np.ndarray) -> np.ndarray:
+    """Whether each of the edges ``(m, 4)`` has no edge the other way between its two ends,
+    the ends rounded to 1e-9 m: whether ``(x2, y2, x1, y1)`` of its rounded numbers is not among
+    the rounded edges (as tuples of floats in a set: equal numbers, -0.0 equal to 0.0; the
+    numbers are finite), by their bytes after adding 0.0 (which turns -0.0 into 0.0 alone)."""
+    r = np.round(edges, 9)
+    r += 0.0
+    fwd = r.view(_ROW).ravel()
+    rev = np.ascontiguousarray(r[:, [2, 3, 0, 1]]).view(_ROW).ravel()
+    rows = np.sort(fwd)
+    at = np.searchsorted(rows, rev)
+    at[at == len(rows)] = 0
+    return rows[at] != rev
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
@@ -756,11 +773,10 @@ class SegmentScene:
                     max_range, owners)
 
     def _build(self, parts: list[np.ndarray], arena: Sequence[float], beam_angles: np.ndarray,
-               max_range: float, owners: Sequence[int] | None) -> set:
-        """The scene of the CCW ``parts`` (the constructor's arguments); every part edge's key
-        (:func:`_boundary_edges`)."""
+               max_range: float, owners: Sequence[int] | None) -> None:
+        """The scene of the CCW ``parts`` (the constructor's arguments)."""
         walls = arena_segments(arena)[::-1][:, [2, 3, 0, 1]]  # CW: free space on the right
-        obst, part, keys = _boundary_edges(parts)
+        obst, part = _boundary_edges(parts)
         owners = np.arange(len(parts)) if owners is None else np.asarray(owners, dtype=np.int64)
         self.segments = np.ascontiguousarray(np.concatenate([obst, walls]))
         self.segments.flags.writeable = False
@@ -771,7 +787,6 @@ class SegmentScene:
         self.beam_angles = np.asarray(beam_angles, dtype=float)
         self._cos = np.ascontiguousarray(np.cos(self.beam_angles))
         self._sin = np.ascontiguousarray(np.sin(self.beam_angles))
-        return keys
 
     def scan(self, x: float, y: float, heading: float, out: np.ndarray | None = None,
              hits: np.ndarray | None = None) -> tuple[np.ndarray, float]:

@@ -36,8 +36,9 @@ class GrowingScene(SegmentScene):
     def __init__(self, parts: Sequence[np.ndarray], arena: Sequence[float],
                  beam_angles: np.ndarray, max_range: float, owners: Sequence[int] | None = None):
         self._parts = [ccw(np.asarray(p, dtype=float)) for p in parts]
-        # SegmentScene's construction, whose part edge keys are the scene's
-        self._edge_keys = self._build(self._parts, arena, beam_angles, max_range, owners)
+        self._build(self._parts, arena, beam_angles, max_range, owners)  # SegmentScene's
+        # every part edge's key (_keys), made when an obstacle is first added (None: not yet)
+        self._edge_keys: set | None = None
         self._arena = tuple(arena)
         self._owners = list(range(len(parts)) if owners is None else owners)
         self.edges_built = sum(len(p) for p in self._parts)
@@ -45,6 +46,8 @@ class GrowingScene(SegmentScene):
 
     def add(self, parts: Sequence[np.ndarray], owner: int) -> None:
         """Append the edges of obstacle ``owner``'s convex parts (CCW ``(k, 2)`` arrays)."""
+        if self._edge_keys is None:
+            self._edge_keys = set(_keys(polygon_segments(self._parts)))
         parts = [ccw(np.asarray(p, dtype=float)) for p in parts]
         self._parts.extend(parts)
         self._owners.extend([owner] * len(parts))
@@ -102,7 +105,7 @@ class GrowingScene(SegmentScene):
         clone.__setstate__(self.__getstate__())
         clone._parts = list(self._parts)
         clone._owners = list(self._owners)
-        clone._edge_keys = set(self._edge_keys)
+        clone._edge_keys = None if self._edge_keys is None else set(self._edge_keys)
         clone._seg_buf = self._seg_buf.copy()
         clone._own_buf = self._own_buf.copy()
         clone._expose()
