@@ -1177,7 +1177,8 @@ class NearestSurface:
                     r: np.ndarray) -> None:
         """``idx[far]``, ``r[far]`` as shapely's nearest query finds them (the lowest index
         among the surfaces at the least of its distances), from shapely's distances to the
-        surfaces within float noise of the nearest (:func:`_near_ties`) only."""
+        surfaces within float noise of the nearest (:func:`_near_ties`) only; ``idx[far]``,
+        ``r[far]`` hold :func:`nearest_of_all`'s answer (a surface and its ``r``) before."""
         pts = _rows(xy, far)
         point, surface = _near_ties(self.surfaces.arrays, pts, _TIE)
         sf = self.surfaces
@@ -1193,8 +1194,11 @@ class NearestSurface:
         at_low = np.flatnonzero(d == np.minimum.reduceat(d, run)[point])
         first = np.concatenate([[True], point[at_low[1:]] != point[at_low[:-1]]])
         out = surface[at_low[first]]
-        idx[far] = out
-        r[far], _ = self.surfaces.evaluate(pts, out)
+        # ``r`` where the nearest changes (elsewhere it is the one measured for it already)
+        moved = np.flatnonzero(out != idx[far])
+        if len(moved):
+            idx[far[moved]] = out[moved]
+            r[far[moved]] = self.surfaces.evaluate(_rows(pts, moved), out[moved])[0]
 
 
 @njit(cache=True)

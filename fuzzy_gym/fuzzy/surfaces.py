@@ -496,12 +496,16 @@ def nearest_listed(surf: SurfaceArrays, table: np.ndarray, counts: np.ndarray, x
         ix = min(max(int(np.floor((x - x0) / cell)), 0), nx - 1)
         iy = min(max(int(np.floor((y - y0) / cell)), 0), ny - 1)
         c = ix * ny + iy
+        # ranked by the rounded r times 1e9, an integer (distinct ones stay distinct and in
+        # order divided by 1e9 at any r below 1e6 m): one division a point, not a pair
+        best, low, at = -1, np.inf, np.inf
         for m in range(counts[c]):
             k = table[c, m]
             r = surface_distance(surf, k, x, y)[0]
-            key = np.rint(r * 1e9) / 1e9
-            if key < key_out[i] or (key == key_out[i] and k < index[i]):
-                index[i], r_out[i], key_out[i] = k, r, key
+            key = np.rint(r * 1e9)
+            if key < low or (key == low and k < best):
+                best, low, at = k, key, r
+        index[i], r_out[i], key_out[i] = best, at, low / 1e9
     return index, r_out, key_out
 
 
