@@ -91,11 +91,14 @@ def piece_clearance(surfaces, crisp, node: np.ndarray | None = None,
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def _node_need(mid: np.ndarray, radius: np.ndarray, need: np.ndarray, x0: float, y0: float,
-               cell: float, nx: int, ny: int, base: float) -> np.ndarray:
+def _node_reach(mid: np.ndarray, radius: np.ndarray, need: np.ndarray, x0: float, y0: float,
+                cell: float, nx: int, ny: int, base: float, step: float,
+                cap: float) -> np.ndarray:
     """``(nx + 1) * (ny + 1)``: per node ``i * (ny + 1) + j``, the largest ``need`` of the discs
     (centre ``mid``, ``radius``) that meet a cell with that corner (the node's box of half side
-    ``cell``), ``base`` where none does."""
+    ``cell``), ``base`` where none does; then the least node function at least that whose
+    neighbours differ by at most ``step`` (exact for the L1 distance between nodes: a forward
+    and a backward raster pass), capped at ``cap``."""
     out = np.full((nx + 1) * (ny + 1), base)
     for d in range(len(mid)):
         mx, my, rho = mid[d, 0], mid[d, 1], radius[d]
@@ -110,31 +113,24 @@ def _node_need(mid: np.ndarray, radius: np.ndarray, need: np.ndarray, x0: float,
                 if gx * gx + gy * gy <= rho * rho:
                     k = i * (ny + 1) + j
                     out[k] = max(out[k], need[d])
-    return out
-
-
-@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
-def _lipschitz_envelope(g: np.ndarray, nx: int, ny: int, step: float, cap: float) -> None:
-    """In place: the least node function at least ``g`` whose neighbours differ by at most
-    ``step`` (exact for the L1 distance between nodes: a forward and a backward raster pass),
-    then capped at ``cap``."""
     m = ny + 1
     for i in range(nx + 1):
         for j in range(m):
             k = i * m + j
             if i > 0:
-                g[k] = max(g[k], g[k - m] - step)
+                out[k] = max(out[k], out[k - m] - step)
             if j > 0:
-                g[k] = max(g[k], g[k - 1] - step)
+                out[k] = max(out[k], out[k - 1] - step)
     for i in range(nx, -1, -1):
         for j in range(m - 1, -1, -1):
             k = i * m + j
             if i < nx:
-                g[k] = max(g[k], g[k + m] - step)
+                out[k] = max(out[k], out[k + m] - step)
             if j < m - 1:
-                g[k] = max(g[k], g[k + 1] - step)
-    for k in range(len(g)):
-        g[k] = min(g[k], cap)
+                out[k] = max(out[k], out[k + 1] - step)
+    for k in range(len(out)):
+        out[k] = min(out[k], cap)
+    return out
 
 
 def node_reach(crisp, clearance: np.ndarray, origin, cell: float, shape, gr_width: float,
@@ -147,11 +143,10 @@ def node_reach(crisp, clearance: np.ndarray, origin, cell: float, shape, gr_widt
     mid = np.ascontiguousarray(0.5 * (P[:, :2] + P[:, 2:]), dtype=float).reshape(-1, 2)
     half = 0.5 * np.hypot(P[:, 2] - P[:, 0], P[:, 3] - P[:, 1]) if len(P) else np.zeros(0)
     base = gr_width + 2 * spacing
-    g = _node_need(mid, np.ascontiguousarray(clearance + half, dtype=float),
-                   np.ascontiguousarray(NEED_SCALE * clearance + base, dtype=float),
-                   float(origin[0]), float(origin[1]), float(cell), nx, ny, float(base))
-    _lipschitz_envelope(g, nx, ny, LIPSCHITZ_STEP * float(cell), float(cap))
-    return g
+    return _node_reach(mid, np.ascontiguousarray(clearance + half, dtype=float),
+                       np.ascontiguousarray(NEED_SCALE * clearance + base, dtype=float),
+                       float(origin[0]), float(origin[1]), float(cell), nx, ny, float(base),
+                       LIPSCHITZ_STEP * float(cell), float(cap))
 
 
 @njit(cache=True, inline="always")
