@@ -244,6 +244,7 @@ class SurfaceSet:
         and vectors ``ab`` (flat, surface by surface) and each surface's ``extent``."""
         edge_start = np.zeros(len(n_edges) + 1, np.int64)
         np.cumsum(n_edges, out=edge_start[1:])
+        self._flat = (n_edges, a, ab, extent)  # for extend: the arrays of one more obstacle
         self.arrays = _new_surface_arrays(
             edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
@@ -254,7 +255,7 @@ class SurfaceSet:
 
     def __getstate__(self) -> dict:
         # the compiled arrays are a numba reference: rebuilt from the padded arrays
-        return {k: v for k, v in self.__dict__.items() if k != "arrays"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("arrays", "_flat")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
@@ -273,16 +274,21 @@ class SurfaceSet:
             return out
 
         old_a, old_b = pad(self.seg_a), pad(self.seg_b)
-        new_a, new_b, cents, _ = _padded_parts(parts, n_edges)
+        new_a, new_b, cents, (coords, ab, sizes, extent) = _padded_parts(parts, n_edges)
         order = lambda old, new: np.concatenate([old[:n_poly], new, old[n_poly:]])  # noqa: E731
-        return SurfaceSet(
-            order(old_a, new_a),
-            order(old_b, new_b),
-            np.r_[self.is_polygon[:n_poly], np.ones(len(parts), bool), self.is_polygon[n_poly:]],
-            order(self.centroid, cents),
-            np.r_[self.owner[:n_poly], np.full(len(parts), owner), self.owner[n_poly:]],
-            self.radius,
-        )
+        out = SurfaceSet.__new__(SurfaceSet)
+        out.seg_a, out.seg_b = order(old_a, new_a), order(old_b, new_b)
+        out.is_polygon = order(self.is_polygon, np.ones(len(parts), bool))
+        out.centroid = order(self.centroid, cents)
+        out.owner = order(np.asarray(self.owner), np.full(len(parts), owner))
+        out.radius = self.radius
+        # the flat arrays: the new parts' real edges before the walls' (the numbers
+        # __post_init__ reads from the padded rows)
+        n_old, a_old, ab_old, extent_old = self._flat
+        at = int(n_old[:n_poly].sum())
+        out._pack(order(n_old, sizes), np.concatenate([a_old[:at], coords, a_old[at:]]),
+                  np.concatenate([ab_old[:at], ab, ab_old[at:]]), order(extent_old, extent))
+        return out
 
     def __len__(self) -> int:
         return len(self.owner)
@@ -397,6 +403,9 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     out, and in between the exact distance between the cell and the item decides. A cell whose
     centre lies within ``reach - h`` of the item's first vertex, by more than the rounding of
     either distance, is in without the item's distance (it is at most that vertex's).
+
+    A convex polygon's cell whose centre lies within ``reach - h`` of its vertices' mean (a
+    point of the polygon) by twice the margin is in as well, a column's run of them at once.
     """
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
@@ -420,9 +429,10 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     edge = np.empty((seg_a.shape[1], 7))
     half = 0.5 * cell
     # the margin: far above the rounding of a distance at the grid's coordinates
-    sure = reach - (2.0 * half) * math.sqrt(0.5) - 1e-7 * (
-        1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
+    margin = 1e-7 * (1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
+    sure = reach - (2.0 * half) * math.sqrt(0.5) - margin
     sure2 = sure * sure if sure > 0.0 else -1.0
+    inner = sure - margin
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -434,11 +444,23 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
             n_edges -= 1
         _item_edges(seg_a, seg_b, g, n_edges, edge)
         vx, vy = edge[0, 0], edge[0, 1]
+        mx = my = 0.0  # a polygon's vertices' mean: a point of it
+        for e in range(n_edges):
+            mx += edge[e, 0]
+            my += edge[e, 1]
+        mx, my = mx / n_edges, my / n_edges
         for ix in range(box[g, 0], box[g, 1] + 1):
             cx = ox + (ix + 0.5) * cell
+            # the cells whose centre lies within ``inner`` of the mean: in, by the margin
+            lo_in, hi_in = 1, 0
+            if closed[g] and abs(cx - mx) < inner:
+                w = math.sqrt(inner * inner - (cx - mx) * (cx - mx))
+                lo_in = int(math.ceil((my - w - oy) / cell - 0.5))
+                hi_in = int(math.floor((my + w - oy) / cell - 0.5))
             for iy in range(box[g, 2], box[g, 3] + 1):
                 cy = oy + (iy + 0.5) * cell
-                if ((cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
+                if (lo_in <= iy <= hi_in
+                        or (cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
                         or cell_near_item(cx, cy, half, edge, n_edges, closed[g], reach)):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
@@ -537,6 +559,9 @@ def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
     return index, r_out, sure
 
 
+_LAST = np.iinfo(np.int64).max  # a padding entry while a row of the table is sorted
+
+
 class CandidateGrid:
     """Per grid cell, the indices of items within ``reach`` of the cell (padded with -1).
 
@@ -579,8 +604,14 @@ class CandidateGrid:
         new_counts = np.bincount(cells, minlength=len(self.counts))
         counts = self.counts + new_counts
         old = self.table
-        table = np.full((len(counts), max(int(counts.max(initial=0)), 1)), -1, dtype=np.int64)
-        table[:, : old.shape[1]] = np.where(old >= first, old + added, old)  # -1 stays -1
+        width = max(int(counts.max(initial=0)), 1)
+        renumbered = np.where(old >= first, old + added, old)  # -1 stays -1
+        if width == old.shape[1]:
+            table = renumbered
+        else:
+            table = np.full((len(counts), width), -1, dtype=np.int64)
+            table[:, : old.shape[1]] = renumbered
+        touched = np.flatnonzero(new_counts)
         if len(cells):
             # the new items after each touched cell's old ones (pairs come by item, then cell:
             # a stable sort by cell keeps them by item), then each touched row sorted again
@@ -589,15 +620,14 @@ class CandidateGrid:
             starts = np.cumsum(new_counts) - new_counts
             col = self.counts[cell_sorted] + np.arange(len(cell_sorted)) - starts[cell_sorted]
             table[cell_sorted, col] = items[order] + first
-            touched = np.flatnonzero(new_counts)
             rows = table[touched]
-            rows[rows < 0] = np.iinfo(np.int64).max  # the padding sorts last
+            rows[rows < 0] = _LAST  # the padding sorts last
             rows.sort(axis=1)
-            rows[rows == np.iinfo(np.int64).max] = -1
+            rows[rows == _LAST] = -1
             table[touched] = rows
         out.table, out.counts = table, counts
         # what tables.candidate_lists reuses: the new items and the cells that list them
-        out.grown = (first, added, np.flatnonzero(new_counts))
+        out.grown = (first, added, touched)
         return out
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
