@@ -465,10 +465,14 @@ class BranchIndex:
         changed = np.zeros((nx + 1, ny + 1), np.int64)
         old_cells, old_start = np.zeros(0, np.int64), np.zeros(1, np.int64)
         old = getattr(previous, "_reuse", None)
-        first = np.searchsorted(self.branch, np.arange(n_branch + 1))  # each branch's first
         if (old is not None and same_path is not None
                 and old[0] == (cap, self.cell, self.shape, tuple(self.origin))):
-            _, old_first, old_reach, old_cells, old_start = old
+            _, old_branches, old_reach, old_cells, old_segs = old
+            # each branch's first segment, now and before, and where each old segment's cells
+            # start (made here, for an index that is built again: not at every build)
+            first = np.searchsorted(self.branch, np.arange(n_branch + 1))
+            old_first = np.searchsorted(previous.branch, np.arange(old_branches + 1))
+            old_start = np.searchsorted(old_segs, np.arange(len(previous.a) + 1))
             # the segment in the same place of the same path before (a branch's segments follow
             # one another)
             was = same_path[self.branch]
@@ -483,8 +487,8 @@ class BranchIndex:
                                       old_cells, old_start, changed)
         else:
             cells = segs = np.zeros(0, np.int64)
-        self._reuse = ((cap, self.cell, self.shape, tuple(self.origin)), first, reach, cells,
-                       np.searchsorted(segs, np.arange(len(self.a) + 1)))
+        self._reuse = ((cap, self.cell, self.shape, tuple(self.origin)), n_branch, reach, cells,
+                       segs)
         return cells, segs
 
     def __getstate__(self) -> dict:
