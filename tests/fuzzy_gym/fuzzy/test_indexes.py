@@ -42,6 +42,52 @@ def test_candidate_grid_is_shapely_dwithin(world, reach):
     assert got == expected
 
 
+def _exact_pairs(surfaces, shape, origin, cell, reach):
+    """Every cell of each item's box placed by :func:`surface_module.cell_near_item` alone."""
+    cells, items = [], []
+    for g in range(len(surfaces)):
+        a, b = surfaces.seg_a[g], surfaces.seg_b[g]
+        n_edges = len(a)
+        while n_edges > 1 and np.array_equal(a[n_edges - 1], a[0]) and np.array_equal(
+                b[n_edges - 1], b[0]):
+            n_edges -= 1
+        edge = np.empty((len(a), 7))
+        surface_module._item_edges(surfaces.seg_a, surfaces.seg_b, g, n_edges, edge)
+        lo = np.minimum(a.min(axis=0), b.min(axis=0)) - reach
+        hi = np.maximum(a.max(axis=0), b.max(axis=0)) + reach
+        i0, j0 = np.clip(np.floor((lo - origin) / cell).astype(int), 0, np.array(shape) - 1)
+        i1, j1 = np.clip(np.floor((hi - origin) / cell).astype(int), 0, np.array(shape) - 1)
+        for ix in range(i0, i1 + 1):
+            for iy in range(j0, j1 + 1):
+                c = origin + (np.array([ix, iy]) + 0.5) * cell
+                if surface_module.cell_near_item(c[0], c[1], 0.5 * cell, edge, n_edges,
+                                                 bool(surfaces.is_polygon[g]), reach):
+                    cells.append(ix * shape[1] + iy)
+                    items.append(g)
+    return np.array(cells, np.int64), np.array(items, np.int64)
+
+
+@pytest.mark.parametrize("offset", [0.0, 1e4])
+@pytest.mark.parametrize("reach", [0.0, 0.21, 3.3])
+def test_grid_pairs_are_those_of_the_exact_test(reach, offset):
+    """The cells the grid places without the exact distance (about a part's middle, near its
+    first vertex) are those the exact test places: a part much wider than the reach, whose
+    inner cells lie far from every vertex, a thin one, and the walls, in the same order."""
+    big = np.array([[1.13, 1.07], [8.91, 1.41], [9.37, 7.77], [1.61, 8.29]]) + offset
+    thin = np.array([[2.03, 9.11], [8.87, 9.17], [8.89, 9.23], [2.01, 9.19]]) + offset
+    arena = (offset, offset, offset + 10.3, offset + 10.1)
+    surfaces = SurfaceSet.build([big, thin], arena, 0.2)
+    cell = 0.25
+    shape = (42, 41)
+    origin = np.array(arena[:2])
+    cells, items = surface_module.grid_pairs(shape, origin, cell, surfaces.seg_a,
+                                             surfaces.seg_b, surfaces.is_polygon, reach)
+    want_cells, want_items = _exact_pairs(surfaces, shape, origin, cell, reach)
+    assert len(want_cells) > 100
+    np.testing.assert_array_equal(items, want_items)
+    np.testing.assert_array_equal(cells, want_cells)
+
+
 def test_nearest_surface_matches_strtree(world):
     s, surfaces = world
     xy = np.random.default_rng(0).uniform(s.arena[:2], s.arena[2:], size=(4000, 2))
