@@ -405,9 +405,6 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     out, and in between the exact distance between the cell and the item decides. A cell whose
     centre lies within ``reach - h`` of the item's first vertex, by more than the rounding of
     either distance, is in without the item's distance (it is at most that vertex's).
-
-    A convex polygon's cell whose centre lies within ``reach - h`` of its vertices' mean (a
-    point of the polygon) by twice the margin is in as well, a column's run of them at once.
     """
     nx_, ny_ = shape
     ox, oy = origin[0], origin[1]
@@ -431,10 +428,9 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
     edge = np.empty((seg_a.shape[1], 7))
     half = 0.5 * cell
     # the margin: far above the rounding of a distance at the grid's coordinates
-    margin = 1e-7 * (1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
-    sure = reach - (2.0 * half) * math.sqrt(0.5) - margin
+    sure = reach - (2.0 * half) * math.sqrt(0.5) - 1e-7 * (
+        1.0 + reach + abs(ox) + abs(oy) + (nx_ + ny_) * cell)
     sure2 = sure * sure if sure > 0.0 else -1.0
-    inner = sure - margin
     k = 0
     for g in range(len(seg_a)):
         # the padding: the trailing copies of the first segment (the same distances)
@@ -446,23 +442,11 @@ def grid_pairs(shape, origin, cell: float, seg_a: np.ndarray, seg_b: np.ndarray,
             n_edges -= 1
         _item_edges(seg_a, seg_b, g, n_edges, edge)
         vx, vy = edge[0, 0], edge[0, 1]
-        mx = my = 0.0  # a polygon's vertices' mean: a point of it
-        for e in range(n_edges):
-            mx += edge[e, 0]
-            my += edge[e, 1]
-        mx, my = mx / n_edges, my / n_edges
         for ix in range(box[g, 0], box[g, 1] + 1):
             cx = ox + (ix + 0.5) * cell
-            # the cells whose centre lies within ``inner`` of the mean: in, by the margin
-            lo_in, hi_in = 1, 0
-            if closed[g] and abs(cx - mx) < inner:
-                w = math.sqrt(inner * inner - (cx - mx) * (cx - mx))
-                lo_in = int(math.ceil((my - w - oy) / cell - 0.5))
-                hi_in = int(math.floor((my + w - oy) / cell - 0.5))
             for iy in range(box[g, 2], box[g, 3] + 1):
                 cy = oy + (iy + 0.5) * cell
-                if (lo_in <= iy <= hi_in
-                        or (cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
+                if ((cx - vx) * (cx - vx) + (cy - vy) * (cy - vy) <= sure2
                         or cell_near_item(cx, cy, half, edge, n_edges, closed[g], reach)):
                     cells[k], items[k] = ix * ny_ + iy, g
                     k += 1
