@@ -70,9 +70,9 @@ def _exact_pairs(surfaces, shape, origin, cell, reach):
 @pytest.mark.parametrize("offset", [0.0, 1e4])
 @pytest.mark.parametrize("reach", [0.0, 0.21, 3.3])
 def test_grid_pairs_are_those_of_the_exact_test(reach, offset):
-    """The cells the grid places without the exact distance (about a part's middle, near its
-    first vertex) are those the exact test places: a part much wider than the reach, whose
-    inner cells lie far from every vertex, a thin one, and the walls, in the same order."""
+    """The cells the grid places without the exact distance (those near an item's first
+    vertex) are those the exact test places: a part much wider than the reach, whose inner
+    cells lie far from every vertex, a thin one, and the walls, in the same order."""
     big = np.array([[1.13, 1.07], [8.91, 1.41], [9.37, 7.77], [1.61, 8.29]]) + offset
     thin = np.array([[2.03, 9.11], [8.87, 9.17], [8.89, 9.23], [2.01, 9.19]]) + offset
     arena = (offset, offset, offset + 10.3, offset + 10.1)
