@@ -109,13 +109,18 @@ def _plain_vertices(obstacles) -> tuple[np.ndarray, np.ndarray] | None:
         sizes.append(len(v))
     if not sizes:
         return np.zeros((0, 2)), np.zeros(0, np.int64)
-    # the lists' vertices: all of them at once where there are only lists
-    if not (_plain_pairs(itertools.chain.from_iterable(obstacles)) if arrays == 0 else all(
-            type(v) is np.ndarray or _plain_pairs(v) for v in obstacles)):
+    if arrays == 0:  # only lists: all their vertices at once, their numbers in one flat list
+        pairs = list(itertools.chain.from_iterable(obstacles))
+        if not (set(map(type, pairs)) <= _PAIR_TYPES and set(map(len, pairs)) <= _TWO):
+            return None
+        numbers = list(itertools.chain.from_iterable(pairs))
+        if not set(map(type, numbers)) <= _NUMBER_TYPES:
+            return None
+    elif not all(type(v) is np.ndarray or _plain_pairs(v) for v in obstacles):
         return None
     try:
         if arrays == 0:
-            flat = np.array(list(itertools.chain.from_iterable(obstacles)), dtype=float)
+            flat = np.array(numbers, dtype=float).reshape(-1, 2)
         else:
             flat = np.concatenate([np.array(v, dtype=float) for v in obstacles])
     except (ValueError, TypeError, OverflowError):
