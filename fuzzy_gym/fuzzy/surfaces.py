@@ -208,8 +208,11 @@ class SurfaceSet:
         out.seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
         out.seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
         out.centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
-        out.is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
-        out.owner = np.r_[owner, -np.ones(len(walls), int)]
+        out.is_polygon = np.zeros(len(polys) + len(walls), bool)
+        out.is_polygon[: len(polys)] = True
+        # the owners as np.r_ made them: float where there are no parts
+        out.owner = np.concatenate([np.array(owner, dtype=np.int64) if owner else np.zeros(0),
+                                    np.full(len(walls), -1)])
         out.radius = radius
         # the farthest vertex from each centroid (a part's vertices, a wall's two ends)
         wall_c = out.centroid[len(polys):]
@@ -218,7 +221,7 @@ class SurfaceSet:
         dist = np.sqrt(off[:, 0] + off[:, 1])
         extent = np.concatenate([part_extent, np.maximum(dist[: len(walls)],
                                                          dist[len(walls):])])
-        out._pack(np.r_[sizes, np.ones(len(walls), np.int64)],
+        out._pack(np.concatenate([sizes, np.ones(len(walls), np.int64)]),
                   np.concatenate([coords, walls[:, :2]]),
                   np.concatenate([ab, walls[:, 2:] - walls[:, :2]]), extent)
         return out
