@@ -208,8 +208,11 @@ class SurfaceSet:
         out.seg_a = np.concatenate([poly_a, walls[:, None, :2].repeat(n_edges, axis=1)])
         out.seg_b = np.concatenate([poly_b, walls[:, None, 2:].repeat(n_edges, axis=1)])
         out.centroid = np.concatenate([poly_centroid, 0.5 * (walls[:, :2] + walls[:, 2:])])
-        out.is_polygon = np.r_[np.ones(len(polys), bool), np.zeros(len(walls), bool)]
-        out.owner = np.r_[owner, -np.ones(len(walls), int)]
+        out.is_polygon = np.zeros(len(polys) + len(walls), bool)
+        out.is_polygon[: len(polys)] = True
+        # the owners as np.r_ made them: float where there are no parts
+        out.owner = np.concatenate([np.array(owner, dtype=np.int64) if owner else np.zeros(0),
+                                    np.full(len(walls), -1)])
         out.radius = radius
         # the farthest vertex from each centroid (a part's vertices, a wall's two ends)
         wall_c = out.centroid[len(polys):]
@@ -218,7 +221,7 @@ class SurfaceSet:
         dist = np.sqrt(off[:, 0] + off[:, 1])
         extent = np.concatenate([part_extent, np.maximum(dist[: len(walls)],
                                                          dist[len(walls):])])
-        out._pack(np.r_[sizes, np.ones(len(walls), np.int64)],
+        out._pack(np.concatenate([sizes, np.ones(len(walls), np.int64)]),
                   np.concatenate([coords, walls[:, :2]]),
                   np.concatenate([ab, walls[:, 2:] - walls[:, :2]]), extent)
         return out
@@ -244,6 +247,7 @@ class SurfaceSet:
         and vectors ``ab`` (flat, surface by surface) and each surface's ``extent``."""
         edge_start = np.zeros(len(n_edges) + 1, np.int64)
         np.cumsum(n_edges, out=edge_start[1:])
+        self._flat = (n_edges, a, ab, extent)  # for extend: the arrays of one more obstacle
         self.arrays = _new_surface_arrays(
             edge_start, a[:, 0].copy(), a[:, 1].copy(), ab[:, 0].copy(), ab[:, 1].copy(),
             1.0 / np.maximum(ab[:, 0] ** 2 + ab[:, 1] ** 2, 1e-300),
@@ -254,7 +258,7 @@ class SurfaceSet:
 
     def __getstate__(self) -> dict:
         # the compiled arrays are a numba reference: rebuilt from the padded arrays
-        return {k: v for k, v in self.__dict__.items() if k != "arrays"}
+        return {k: v for k, v in self.__dict__.items() if k not in ("arrays", "_flat")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
@@ -273,16 +277,23 @@ class SurfaceSet:
             return out
 
         old_a, old_b = pad(self.seg_a), pad(self.seg_b)
-        new_a, new_b, cents, _ = _padded_parts(parts, n_edges)
+        new_a, new_b, cents, (coords, ab, sizes, extent) = _padded_parts(parts, n_edges)
         order = lambda old, new: np.concatenate([old[:n_poly], new, old[n_poly:]])  # noqa: E731
-        return SurfaceSet(
-            order(old_a, new_a),
-            order(old_b, new_b),
-            np.r_[self.is_polygon[:n_poly], np.ones(len(parts), bool), self.is_polygon[n_poly:]],
-            order(self.centroid, cents),
-            np.r_[self.owner[:n_poly], np.full(len(parts), owner), self.owner[n_poly:]],
-            self.radius,
-        )
+        out = SurfaceSet.__new__(SurfaceSet)
+        out.seg_a, out.seg_b = order(old_a, new_a), order(old_b, new_b)
+        out.is_polygon = order(self.is_polygon, np.ones(len(parts), bool))
+        out.centroid = order(self.centroid, cents)
+        out.owner = order(np.asarray(self.owner), np.full(len(parts), owner))
+        out.radius = self.radius
+        # the flat arrays: the new parts' real edges before the walls' (the numbers
+        # __post_init__ reads from the padded rows)
+        if getattr(self, "_flat", None) is None:  # a set not packed here: read its rows
+            self.__post_init__()
+        n_old, a_old, ab_old, extent_old = self._flat
+        at = int(n_old[:n_poly].sum())
+        out._pack(order(n_old, sizes), np.concatenate([a_old[:at], coords, a_old[at:]]),
+                  np.concatenate([ab_old[:at], ab, ab_old[at:]]), order(extent_old, extent))
+        return out
 
     def __len__(self) -> int:
         return len(self.owner)
@@ -541,6 +552,9 @@ def nearest_of_all(surf: SurfaceArrays, points: np.ndarray,
     return index, r_out, sure
 
 
+_LAST = np.iinfo(np.int64).max  # a padding entry while a row of the table is sorted
+
+
 class CandidateGrid:
     """Per grid cell, the indices of items within ``reach`` of the cell (padded with -1).
 
@@ -583,8 +597,14 @@ class CandidateGrid:
         new_counts = np.bincount(cells, minlength=len(self.counts))
         counts = self.counts + new_counts
         old = self.table
-        table = np.full((len(counts), max(int(counts.max(initial=0)), 1)), -1, dtype=np.int64)
-        table[:, : old.shape[1]] = np.where(old >= first, old + added, old)  # -1 stays -1
+        width = max(int(counts.max(initial=0)), 1)
+        renumbered = np.where(old >= first, old + added, old)  # -1 stays -1
+        if width == old.shape[1]:
+            table = renumbered
+        else:
+            table = np.full((len(counts), width), -1, dtype=np.int64)
+            table[:, : old.shape[1]] = renumbered
+        touched = np.flatnonzero(new_counts)
         if len(cells):
             # the new items after each touched cell's old ones (pairs come by item, then cell:
             # a stable sort by cell keeps them by item), then each touched row sorted again
@@ -593,15 +613,14 @@ class CandidateGrid:
             starts = np.cumsum(new_counts) - new_counts
             col = self.counts[cell_sorted] + np.arange(len(cell_sorted)) - starts[cell_sorted]
             table[cell_sorted, col] = items[order] + first
-            touched = np.flatnonzero(new_counts)
             rows = table[touched]
-            rows[rows < 0] = np.iinfo(np.int64).max  # the padding sorts last
+            rows[rows < 0] = _LAST  # the padding sorts last
             rows.sort(axis=1)
-            rows[rows == np.iinfo(np.int64).max] = -1
+            rows[rows == _LAST] = -1
             table[touched] = rows
         out.table, out.counts = table, counts
         # what tables.candidate_lists reuses: the new items and the cells that list them
-        out.grown = (first, added, np.flatnonzero(new_counts))
+        out.grown = (first, added, touched)
         return out
 
     def _fill(self, cell_idx: np.ndarray, geom_idx: np.ndarray) -> None:
