@@ -265,7 +265,7 @@ def _geos_triangles(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return xy, ids
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def mix64(z: np.uint64) -> np.uint64:
     """splitmix64's finaliser: every bit of ``z`` moves every bit of the result (round numbers,
     whose float bits end in zeros, spread over a table)."""
@@ -274,7 +274,7 @@ def mix64(z: np.uint64) -> np.uint64:
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def first_equal(xy: np.ndarray) -> np.ndarray:
     """``(n,)``: for each row of ``xy`` ``(n, 2)`` float64, the index of the first row equal to it
     (``-0.0`` equals ``0.0``; a NaN equals nothing, not even itself), by a hash table of the
@@ -301,7 +301,7 @@ def first_equal(xy: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _dual_edges(n: int, points: np.ndarray, corners: np.ndarray, ids: np.ndarray, xmin: float,
                 ymin: float, xmax: float, ymax: float) -> tuple[np.ndarray, np.ndarray]:
     """``(a, b)``: the Voronoi edges dual to the interior edges of the Delaunay triangles whose
@@ -383,7 +383,7 @@ def segments_within(poly, ring: np.ndarray, a: np.ndarray, b: np.ndarray, d: flo
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _ring_distance(ring: np.ndarray, a: np.ndarray, b: np.ndarray, points: bool,
                    beyond: float) -> np.ndarray:
     """``(n,)``: the distance from the polygon of the closed ``ring`` (0 inside) to each segment
@@ -498,7 +498,7 @@ def _merged_samples(old: np.ndarray, new: np.ndarray) -> np.ndarray:
     return np.insert(old, at[~there], new[~there], axis=0)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _reflections(a: np.ndarray, b: np.ndarray, mid: np.ndarray, r_a: np.ndarray,
                  alpha_a: np.ndarray, radius: float, min_clearance: float,
                  min_separation: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -759,7 +759,7 @@ def _norms(d: np.ndarray) -> np.ndarray:
     return np.sqrt(x * x + y * y)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _first_ridges(ends: np.ndarray, piece: np.ndarray, n_nodes: int):
     """``(first_of, last_of, U)`` for the ridges ``piece`` (indices into ``ends``, ends
     differing), numbered ``j``: the first ridge ``j`` of each one's (low, high) node pair, at a
@@ -792,7 +792,7 @@ def _first_ridges(ends: np.ndarray, piece: np.ndarray, n_nodes: int):
     return first_of, last_of, U
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _ridge_edges(ends: np.ndarray, cost: np.ndarray, n_nodes: int):
     """``(order, edges, edge_cost, edge_first, start, neighbour, weight)`` of
     :meth:`RidgeGraph.of` for the ridges ``ends`` (``(E, 2)`` nodes) of ``cost``: the nodes in
@@ -1197,7 +1197,7 @@ class NearestSurface:
         r[far], _ = self.surfaces.evaluate(pts, out)
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.ndarray]:
     """``(point, surface)`` pairs: for each of ``points``, the surfaces whose distance (eq. 2's
     ``r`` plus the radius, 0 inside a polygon: shapely's distance, up to float noise) is within
@@ -1224,7 +1224,7 @@ def _near_ties(surf, points: np.ndarray, tie: float) -> tuple[np.ndarray, np.nda
     return point[:m].copy(), surface[:m].copy()
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def geos_distances(seg_a: np.ndarray, seg_b: np.ndarray, is_polygon: np.ndarray,
                       points: np.ndarray, surface: np.ndarray) -> tuple[np.ndarray, bool]:
     """``(d, sure)``: shapely's distance from each of ``points`` to the geometry of its
