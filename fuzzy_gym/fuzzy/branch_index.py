@@ -77,7 +77,7 @@ def _douglas_peucker(coords: np.ndarray, lo: int, hi: int, tolerance: float, kee
             top += 2
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndarray,
             tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
                                        np.ndarray]:
@@ -160,7 +160,7 @@ def _chains(pieces: np.ndarray, branch: np.ndarray, n_branch: int, node: np.ndar
 _RUN_KEYS = 1 << 20
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _sorted_runs(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
                  left: np.ndarray, right: np.ndarray, n_cells: int,
                  n_surfaces: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -200,7 +200,7 @@ def _sorted_runs(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
     return run_keys, run_starts, run_counts, out
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _sorted_entries(cells: np.ndarray, segs: np.ndarray, seg_branch: np.ndarray,
                     left: np.ndarray, right: np.ndarray, n_cells: int,
                     n_surfaces: int) -> tuple[np.ndarray, np.ndarray]:
@@ -292,7 +292,7 @@ def _lines_of(crisp: CrispGraph, paths: tuple, which: np.ndarray) -> np.ndarray:
     return lines[which]
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _match_paths(coords: np.ndarray, start: np.ndarray, chain: np.ndarray, piece_at: np.ndarray,
                  o_coords: np.ndarray, o_start: np.ndarray, o_chain: np.ndarray,
                  o_piece_at: np.ndarray, n_pieces: int) -> tuple[np.ndarray, np.ndarray]:
