@@ -494,7 +494,7 @@ def _pair_test(a: np.ndarray, b: np.ndarray, total: float) -> int:
     return shares
 
 
-@njit(cache=True)
+@njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
 def _ccw_convex(v: np.ndarray) -> tuple[int, np.ndarray, np.ndarray]:
     """``(status, ccw, dropped)`` of a polygon ``v`` ``(n, 2)``: :func:`ccw` of it (the same
     vertices, the same order) and whether that turns left within 1e-9 at every vertex
