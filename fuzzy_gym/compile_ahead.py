@@ -73,13 +73,15 @@ __all__ = ["KERNELS", "AHEAD", "ENV_VAR", "signatures", "start", "install", "rea
 ENV_VAR = "FUZZY_GYM_COMPILE_AHEAD"
 """``0``: never start a child; ``child``: this is the child (set by :func:`start`)."""
 
-KERNELS = ("surface_distance_at", "new_scratch", "field_batch", "field_at", "nearest_at")
-"""What the child compiles, in this order: two small kernels that the build calls too (the
-surface distance of one candidate, the working arrays of one point), first, so that the build
-loads them instead of compiling them again, then the batch field (the first ``velocity``), the
-one-point field and the nearest surfaces. The batch field alone takes about as long to compile
-as the whole build (about 17 s of CPU each): the two halves are even, and a kernel of the build
-moved to the child would only lengthen the longer one."""
+KERNELS = ("surface_distance_at", "new_scratch", "pruned_and_sight", "field_batch", "field_at",
+           "nearest_at")
+"""What the child compiles, in this order: three kernels that the build calls too (the surface
+distance of one candidate, the working arrays of one point, the pruned candidate lists and the
+sight lists of :mod:`fuzzy_gym.fuzzy.tables`, the build's last large kernel), first, so that the
+build loads them instead of compiling them (the child has compiled them long before the build
+gets there), then the batch field (the first ``velocity``), the one-point field and the nearest
+surfaces. The build's kernels and the child's path to the batch field take about as long to
+compile (about 20 s of CPU each): the two halves are even."""
 
 FIELD = ("field_batch", "field_at", "nearest_at")
 """The kernels of :data:`KERNELS` that only the field calls (the others, the build calls too):
@@ -99,11 +101,12 @@ _CHILD = "import sys; from fuzzy_gym.compile_ahead import main; sys.exit(main(sy
 
 
 def _kernels() -> dict[str, Any]:
-    from fuzzy_gym.fuzzy import delaunay, field, point, surfaces
+    from fuzzy_gym.fuzzy import delaunay, field, point, surfaces, tables
 
     return {"surface_distance_at": surfaces.surface_distance_at, "new_scratch": field.new_scratch,
-            "field_batch": field.field_batch, "field_at": point.field_at,
-            "nearest_at": point.nearest_at, "delaunay": delaunay.triangulate}
+            "pruned_and_sight": tables.pruned_and_sight, "field_batch": field.field_batch,
+            "field_at": point.field_at, "nearest_at": point.nearest_at,
+            "delaunay": delaunay.triangulate}
 
 
 def _array(dtype, ndim: int = 1):
@@ -180,9 +183,15 @@ def signatures() -> dict[str, tuple]:
     """Per kernel of :data:`KERNELS`, the argument types the planner calls it with."""
     tables = field_tables_type()
     point = point_tables_type(tables)
-    f, f8, f8_2 = types.float64, _array(types.float64), _array(types.float64, 2)
-    return {"surface_distance_at": (_surface_arrays_type(), types.int64, f, f),
-            "new_scratch": (tables,), "field_batch": (tables, f8_2, f8_2),
+    f, i, f8, f8_2 = types.float64, types.int64, _array(types.float64), _array(types.float64, 2)
+    i8 = _array(types.int64)
+    # the surfaces, the cell lists (start, items), the grid (x0, y0, cell, ny), the rank, the
+    # reach, whether to prune, the cells to redo, the old lists, the first id and how many added
+    pruned = (_surface_arrays_type(), i8, i8, f, f, f, i, i, f, types.boolean,
+              _array(types.boolean), types.UniTuple(i8, 4), i, i)
+    return {"surface_distance_at": (_surface_arrays_type(), i, f, f),
+            "new_scratch": (tables,), "pruned_and_sight": pruned,
+            "field_batch": (tables, f8_2, f8_2),
             "field_at": (point, f, f, f8), "nearest_at": (point, f, f, f8, f8_2),
             **_ahead_signatures()}
 

@@ -40,7 +40,7 @@ def test_the_signatures_are_those_the_planner_calls_with(planner):
     equal those of a built planner's tables."""
     sigs = compile_ahead.signatures()
     assert numba.typeof(planner._tables) == compile_ahead.field_tables_type()
-    for name in ("field_batch", "field_at", "nearest_at"):  # called from Python here
+    for name in ("field_batch", "field_at", "nearest_at", "pruned_and_sight"):  # from Python
         assert compile_ahead._kernels()[name].signatures == [sigs[name]], name
     for name, dispatcher in compile_ahead._kernels().items():  # and by compiled callers: the
         index = dispatcher._cache._cache_file._load_index()  # cache holds one version, ours
