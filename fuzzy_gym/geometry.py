@@ -685,8 +685,9 @@ _ROW = np.dtype((np.void, 32))  # an edge's four float64 numbers as one value
 def _unpaired(edges: np.ndarray) -> np.ndarray:
     """Whether each of the edges ``(m, 4)`` has no edge the other way between its two ends,
     the ends rounded to 1e-9 m: whether ``(x2, y2, x1, y1)`` of its rounded numbers is not among
-    the rounded edges (as tuples of floats in a set: equal numbers, -0.0 equal to 0.0; the
-    numbers are finite), by their bytes after adding 0.0 (which turns -0.0 into 0.0 alone)."""
+    the rounded edges (as tuples of floats in a set: equal numbers, -0.0 equal to 0.0, a NaN
+    equal to nothing), by their bytes after adding 0.0 (which turns -0.0 into 0.0 alone); an
+    edge with a NaN end pairs with none."""
     r = np.round(edges, 9)
     r += 0.0
     fwd = r.view(_ROW).ravel()
@@ -694,7 +695,7 @@ def _unpaired(edges: np.ndarray) -> np.ndarray:
     rows = np.sort(fwd)
     at = np.searchsorted(rows, rev)
     at[at == len(rows)] = 0
-    return rows[at] != rev
+    return (rows[at] != rev) | np.isnan(r).any(axis=1)
 
 
 @njit(cache=True, no_cfunc_wrapper=True, error_model="numpy")
