@@ -285,10 +285,8 @@ class SurfaceSet:
         out.centroid = order(self.centroid, cents)
         out.owner = order(np.asarray(self.owner), np.full(len(parts), owner))
         out.radius = self.radius
-        # the flat arrays: the new parts' real edges before the walls' (the numbers
-        # __post_init__ reads from the padded rows)
-        if getattr(self, "_flat", None) is None:  # a set not packed here: read its rows
-            self.__post_init__()
+        # the flat arrays (every set is packed: built, constructed or unpickled): the new
+        # parts' real edges before the walls' (the numbers __post_init__ reads from the rows)
         n_old, a_old, ab_old, extent_old = self._flat
         at = int(n_old[:n_poly].sum())
         out._pack(order(n_old, sizes), np.concatenate([a_old[:at], coords, a_old[at:]]),
